@@ -1,0 +1,392 @@
+"""Boards: maps in the CS188 text format, cells as flat indices, neighbour tables, distances.
+
+The map of this module
+----------------------
+- :class:`Board` -- the immutable board: ``n`` cells, ``index(x, y)`` / ``cell(i)``, the
+  ``(n, 5)`` neighbour table, Manhattan and maze distances as vectors.
+- :func:`parse_layout` -- text to :class:`Board`, with ``file:line:col`` errors.
+- :func:`generate_open` -- an ``open:WxH`` room of any size, for large-scale runs.
+- :func:`load_layout` -- a name (shipped map), a path, or ``open:WxH[:G]``.
+- :func:`shipped_layouts` -- the names of the maps that ship with the package.
+- :func:`bfs_distances` -- vectorised breadth-first search over a neighbour table.
+
+Conventions
+-----------
+Coordinates are ``(x, y)`` with ``y = 0`` at the bottom row of the text, as in CS188; the
+outside of the map is wall. The board's cells are the open cells connected to a ghost start
+(the ghosts' state space); open cells that no ghost can reach (the CS188 "jail" strip) are
+drawn but are not cells. Moves are indexed ``0..4`` = Stop, North, South, East, West, and
+``neighbours[i, k]`` is the cell that move ``k`` leads to from cell ``i``, or ``-1`` for a wall.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ghostbusters.errors import GhostbustersError, LayoutError
+
+MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
+#: ``(dx, dy)`` of each move, in :data:`MOVES` order.
+DELTAS = np.array([(0, 0), (0, 1), (0, -1), (1, 0), (-1, 0)], dtype=np.int64)
+
+WALL, PACMAN, GHOST = "%", "P", "G"
+OPEN_CHARS = frozenset(" .o")
+#: The largest map side accepted, in characters or generated cells.
+MAX_SIDE = 2048
+#: The largest map file read, in bytes.
+MAX_BYTES = 8 * 1024 * 1024
+LAYOUT_SUFFIX = ".lay"
+
+
+def bfs_distances(neighbours: np.ndarray, sources: int | np.ndarray) -> np.ndarray:
+    """Breadth-first distances from ``sources`` over a ``(m, 5)`` neighbour table.
+
+    Parameters
+    ----------
+    neighbours : (m, 5) int array, ``-1`` where a move hits a wall.
+    sources : one index or an array of indices (distance 0).
+
+    Returns
+    -------
+    (m,) int32 array of distances, ``-1`` where unreachable.
+    """
+    dist = np.full(neighbours.shape[0], -1, dtype=np.int32)
+    frontier = np.unique(np.atleast_1d(np.asarray(sources, dtype=np.int64)))
+    dist[frontier] = 0
+    step = 0
+    while frontier.size:
+        step += 1
+        reached = neighbours[frontier, 1:].ravel()
+        reached = reached[reached >= 0]
+        reached = np.unique(reached[dist[reached] < 0])
+        dist[reached] = step
+        frontier = reached
+    return dist
+
+
+@dataclass(frozen=True, eq=False)
+class Board:
+    """An immutable board: the ghosts' state space as ``n`` flat cell indices.
+
+    Attributes
+    ----------
+    name : where the board came from (a layout name, a path or ``open:WxH``).
+    text : the map text, as parsed (kept for game records).
+    walls : (width, height) bool, indexed ``[x, y]``; True for a wall.
+    xy : (n, 2) int, the ``(x, y)`` of each cell, ordered by ``y`` then ``x``.
+    neighbours : (n, 5) int, the cell each move leads to, ``-1`` for a wall.
+    pacman_start : Pacman's starting cell.
+    ghost_starts : the ghosts' starting cells, in reading order of the map.
+    region : (n,) int, the connected component of each cell (``0..regions-1``).
+    """
+
+    name: str
+    text: str
+    walls: np.ndarray
+    xy: np.ndarray
+    neighbours: np.ndarray
+    pacman_start: int
+    ghost_starts: tuple[int, ...]
+    region: np.ndarray
+    _index_grid: np.ndarray = field(repr=False)
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n(self) -> int:
+        """The number of cells."""
+        return int(self.xy.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.walls.shape[0])
+
+    @property
+    def height(self) -> int:
+        return int(self.walls.shape[1])
+
+    @property
+    def regions(self) -> int:
+        """The number of connected regions of cells."""
+        return int(self.region.max()) + 1
+
+    def index(self, x: int, y: int) -> int:
+        """The flat index of cell ``(x, y)``; ``ValueError`` if it is not a cell."""
+        if 0 <= x < self.width and 0 <= y < self.height and self._index_grid[x, y] >= 0:
+            return int(self._index_grid[x, y])
+        raise ValueError(f"({x}, {y}) is not a cell of {self.name}")
+
+    def cell(self, i: int) -> tuple[int, int]:
+        """The ``(x, y)`` of cell ``i``."""
+        x, y = self.xy[i]
+        return int(x), int(y)
+
+    @property
+    def index_grid(self) -> np.ndarray:
+        """(width, height) int: the cell index at each ``[x, y]``, ``-1`` where none."""
+        view = self._index_grid.view()
+        view.flags.writeable = False
+        return view
+
+    def legal_moves(self, i: int) -> list[int]:
+        """The moves (indices into :data:`MOVES`) that do not hit a wall, Stop included."""
+        return [k for k in range(5) if self.neighbours[i, k] >= 0]
+
+    def manhattan(self, i: int) -> np.ndarray:
+        """(n,) int: Manhattan distance from cell ``i`` to every cell (cached per cell)."""
+        key = ("manhattan", int(i))
+        cache = self._cache
+        if key not in cache:
+            if len(cache) > 4096:
+                cache.clear()
+            dist = np.abs(self.xy - self.xy[i]).sum(axis=1).astype(np.int32)
+            dist.flags.writeable = False
+            cache[key] = dist
+        return cache[key]
+
+    def maze(self, i: int) -> np.ndarray:
+        """(n,) int: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.
+
+        Computed once per source cell by breadth-first search and kept.
+        """
+        key = ("maze", int(i))
+        cache = self._cache
+        if key not in cache:
+            dist = bfs_distances(self.neighbours, int(i))
+            dist.flags.writeable = False
+            cache[key] = dist
+        return cache[key]
+
+    def ascii(self, marks: dict[int, str] | None = None) -> str:
+        """The map as text, with ``marks`` (cell -> character) drawn over it."""
+        rows = [list(r.replace(PACMAN, " ").replace(GHOST, " ")) for r in self.text.splitlines()]
+        for i, ch in (marks or {}).items():
+            x, y = self.cell(i)
+            rows[self.height - 1 - y][x] = ch
+        return "\n".join("".join(r) for r in rows)
+
+
+def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board:
+    """Make a :class:`Board` from rectangular rows of known characters."""
+    height, width = len(rows), len(rows[0])
+    chars = np.array([list(r) for r in rows], dtype="<U1")[::-1].T  # [x, y], y = 0 at bottom
+    walls = chars == WALL
+    pacmen = np.argwhere(chars == PACMAN)
+    ghosts = np.argwhere(chars == GHOST)
+
+    def where(x: int, y: int) -> tuple[int, int]:
+        row = height - 1 - y
+        return line_of[row], x + 1
+
+    if len(pacmen) == 0:
+        raise LayoutError(source, 1, 1, "no Pacman start ('P') in the map")
+    if len(pacmen) > 1:
+        # Report the second one, in reading order (top row first).
+        order = sorted(pacmen.tolist(), key=lambda p: (-p[1], p[0]))
+        raise LayoutError(source, *where(*order[1]), "a second Pacman start ('P'); a map has one")
+    if len(ghosts) == 0:
+        raise LayoutError(source, 1, 1, "no ghost start ('G') in the map")
+
+    # Every open position of the grid, then the ghosts' component(s) of it.
+    open_grid = ~walls
+    all_index = np.full(walls.shape, -1, dtype=np.int64)
+    open_xy = np.argwhere(open_grid)
+    open_xy = open_xy[np.lexsort((open_xy[:, 0], open_xy[:, 1]))]
+    all_index[open_xy[:, 0], open_xy[:, 1]] = np.arange(len(open_xy))
+    all_nbrs = _neighbour_table(open_xy, all_index)
+
+    ghosts = sorted(ghosts.tolist(), key=lambda p: (-p[1], p[0]))
+    for gx, gy in ghosts:
+        if (all_nbrs[all_index[gx, gy], 1:] < 0).all():
+            raise LayoutError(
+                source, *where(gx, gy), "this ghost start is walled in: no open cell next to it"
+            )
+    ghost_ids = np.array([all_index[gx, gy] for gx, gy in ghosts])
+    reach = bfs_distances(all_nbrs, ghost_ids) >= 0
+    px, py = pacmen[0]
+    if not reach[all_index[px, py]]:
+        raise LayoutError(
+            source, *where(px, py), "Pacman's start is not connected to any ghost start"
+        )
+
+    xy = open_xy[reach]
+    index_grid = np.full(walls.shape, -1, dtype=np.int64)
+    index_grid[xy[:, 0], xy[:, 1]] = np.arange(len(xy))
+    neighbours = _neighbour_table(xy, index_grid)
+    region = _label_regions(neighbours)
+    return Board(
+        name=name,
+        text="\n".join(rows),
+        walls=walls,
+        xy=xy,
+        neighbours=neighbours,
+        pacman_start=int(index_grid[px, py]),
+        ghost_starts=tuple(int(index_grid[gx, gy]) for gx, gy in ghosts),
+        region=region,
+        _index_grid=index_grid,
+    )
+
+
+def _neighbour_table(xy: np.ndarray, index_grid: np.ndarray) -> np.ndarray:
+    width, height = index_grid.shape
+    target = xy[:, None, :] + DELTAS[None, :, :]
+    inside = (
+        (target[..., 0] >= 0)
+        & (target[..., 0] < width)
+        & (target[..., 1] >= 0)
+        & (target[..., 1] < height)
+    )
+    tx = np.clip(target[..., 0], 0, width - 1)
+    ty = np.clip(target[..., 1], 0, height - 1)
+    return np.where(inside, index_grid[tx, ty], -1)
+
+
+def _label_regions(neighbours: np.ndarray) -> np.ndarray:
+    region = np.full(neighbours.shape[0], -1, dtype=np.int64)
+    label = 0
+    while (unlabelled := np.flatnonzero(region < 0)).size:
+        region[bfs_distances(neighbours, unlabelled[0]) >= 0] = label
+        label += 1
+    return region
+
+
+def parse_layout(text: str, source: str = "<string>", name: str | None = None) -> Board:
+    """Parse a map in the CS188 ``.lay`` format.
+
+    ``%`` is a wall, ``P`` Pacman's start, ``G`` a ghost start; space, ``.`` and ``o`` are
+    open. Rows must all have the same length; blank lines at the end are ignored.
+
+    Raises
+    ------
+    LayoutError
+        With ``source:line:col`` for every problem found in the text.
+    """
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise LayoutError(source, 1, 1, "the map is empty")
+    first = 0
+    while not lines[first].strip():
+        first += 1
+    rows = lines[first:]
+    line_of = [first + k + 1 for k in range(len(rows))]
+    if len(rows) > MAX_SIDE or max(len(r) for r in rows) > MAX_SIDE:
+        raise LayoutError(
+            source, 1, 1, f"the map is larger than {MAX_SIDE}x{MAX_SIDE} characters"
+        )
+    width = len(rows[0])
+    for k, row in enumerate(rows):
+        for col, ch in enumerate(row):
+            if ch not in OPEN_CHARS and ch not in (WALL, PACMAN, GHOST):
+                raise LayoutError(
+                    source, line_of[k], col + 1,
+                    f"unknown character {ch!r} (use '%' wall, 'P' Pacman, 'G' ghost, ' ' open)",
+                )
+        if len(row) != width:
+            raise LayoutError(
+                source, line_of[k], min(len(row), width) + 1,
+                f"ragged row: {len(row)} characters where the first row has {width}",
+            )
+    return _build(name or source, rows, source, line_of)
+
+
+def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
+    """An open room of ``width`` x ``height`` cells with a wall around it.
+
+    Pacman starts at the bottom-left cell; the ghosts start spread along the top row.
+    """
+    spec = f"open:{width}x{height}" + (f":{ghosts}" if ghosts != 1 else "")
+    if not (1 <= width <= MAX_SIDE - 2 and 1 <= height <= MAX_SIDE - 2) or width * height < 2:
+        raise GhostbustersError(
+            f"{spec}: width and height must be 1..{MAX_SIDE - 2} with at least 2 cells"
+        )
+    if not 1 <= ghosts <= width * height - 1:
+        raise GhostbustersError(f"{spec}: between 1 and {width * height - 1} ghosts fit")
+    grid = np.full((height + 2, width + 2), " ", dtype="<U1")
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = WALL
+    grid[height, 1] = PACMAN
+    free = [(r, c) for r in range(1, height + 1) for c in range(1, width + 1)]
+    free.remove((height, 1))
+    # Top row first, evenly spaced along the reading order of the free cells.
+    picks = np.linspace(0, len(free) - 1, ghosts + 2)[1:-1] if ghosts > 1 else [width - 1]
+    for p in picks:
+        r, c = free[int(round(p))]
+        grid[r, c] = GHOST
+    rows = ["".join(r) for r in grid]
+    return _build(spec, rows, spec, list(range(1, len(rows) + 1)))
+
+
+def _layouts_dir() -> Path:
+    """The shipped maps: packaged inside the wheel, or the source tree's ``layouts/``."""
+    packaged = resources.files("ghostbusters") / "layouts"
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parent.parent / "layouts"
+
+
+def shipped_layouts() -> dict[str, Path]:
+    """Shipped map names -> their files, sorted by name."""
+    folder = _layouts_dir()
+    if not folder.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(folder.glob(f"*{LAYOUT_SUFFIX}"))}
+
+
+def read_layout_file(path: Path, name: str | None = None) -> Board:
+    """Read and parse a map file; unreadable, binary or oversized files are errors."""
+    source = str(path)
+    try:
+        if path.stat().st_size > MAX_BYTES:
+            raise LayoutError(source, 1, 1, f"the file is larger than {MAX_BYTES} bytes")
+        data = path.read_bytes()
+    except OSError as exc:
+        raise GhostbustersError(f"{source}: cannot read the map: {exc.strerror}") from None
+    if b"\0" in data:
+        line = data[: data.index(b"\0")].count(b"\n") + 1
+        raise LayoutError(source, line, 1, "this is not a text file (it holds NUL bytes)")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise LayoutError(source, line, col, "this is not a UTF-8 text file") from None
+    return parse_layout(text, source=source, name=name or path.stem)
+
+
+def load_layout(spec: str) -> Board:
+    """A board from a shipped map name, a file path, or ``open:WxH[:G]``.
+
+    Raises
+    ------
+    GhostbustersError
+        If nothing matches ``spec`` or the map is bad.
+    """
+    if spec.startswith("open:"):
+        parts = spec[5:].split(":")
+        try:
+            w, h = (int(v) for v in parts[0].lower().split("x"))
+            g = int(parts[1]) if len(parts) > 1 else 1
+            if len(parts) > 2:
+                raise ValueError
+        except ValueError:
+            raise GhostbustersError(
+                f"bad generated layout {spec!r}: use open:WIDTHxHEIGHT or open:WxH:GHOSTS"
+            ) from None
+        return generate_open(w, h, g)
+    path = Path(spec)
+    if path.is_file():
+        return read_layout_file(path)
+    shipped = shipped_layouts()
+    key = spec[: -len(LAYOUT_SUFFIX)] if spec.endswith(LAYOUT_SUFFIX) else spec
+    if key in shipped:
+        return read_layout_file(shipped[key], name=key)
+    if path.exists():
+        raise GhostbustersError(f"{spec}: not a file")
+    names = ", ".join(shipped) or "none found"
+    raise GhostbustersError(
+        f"no layout {spec!r}: not a file, and not a shipped map ({names}), nor open:WxH"
+    )

@@ -1,0 +1,1 @@
+"""Ways to show a game: the text board here, the pygame board in its own module."""

@@ -1,0 +1,1 @@
+"""Measurements: benchmarks, and comparisons of inference modules on the same evidence."""

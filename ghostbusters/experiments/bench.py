@@ -1,0 +1,137 @@
+"""``ghostbusters bench``: the project's speed figures, measured on this machine.
+
+- :func:`benchmark` -- registers a measurement with its target; the core ones are here and
+  other modules (listed in :data:`BENCH_MODULES`) register theirs on import.
+- :func:`time_call` -- the median time of a call, repeated for a minimum duration.
+- :func:`run_benchmarks` -- runs them all and prints a table: figure, target, met or not.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from tabulate import tabulate
+
+from ghostbusters.board import Board, load_layout
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import Hunter, play_game
+from ghostbusters.inference.base import Observation
+from ghostbusters.inference.exact import ExactInference
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+
+#: Modules that register more benchmarks when imported.
+BENCH_MODULES: list[str] = []
+
+
+@dataclass(frozen=True)
+class Benchmark:
+    name: str
+    unit: str
+    target: float
+    higher_is_better: bool
+    measure: Callable[[bool], float]
+
+
+BENCHMARKS: list[Benchmark] = []
+
+
+def benchmark(name: str, unit: str, target: float, higher_is_better: bool = False):
+    """Register ``measure(quick) -> value`` as a benchmark with its target."""
+
+    def wrap(fn: Callable[[bool], float]) -> Callable[[bool], float]:
+        BENCHMARKS.append(Benchmark(name, unit, target, higher_is_better, fn))
+        return fn
+
+    return wrap
+
+
+def time_call(fn: Callable[[], object], min_seconds: float = 0.2, rounds: int = 5) -> float:
+    """Median seconds per call of ``fn`` over ``rounds`` rounds of at least ``min_seconds / rounds``."""
+    fn()  # warm caches (tables are built once per board)
+    per_round = []
+    budget = min_seconds / rounds
+    for _ in range(rounds):
+        calls, start = 0, time.perf_counter()
+        while True:
+            fn()
+            calls += 1
+            elapsed = time.perf_counter() - start
+            if elapsed >= budget:
+                break
+        per_round.append(elapsed / calls)
+    return float(np.median(per_round))
+
+
+def _exact_update_us(layout: str, quick: bool) -> float:
+    """Mean of the times of one elapse and one observe, one ghost (µs)."""
+    board = load_layout(layout)
+    module = ExactInference()
+    module.initialize(board, [make_ghost_model("clockwise")], make_sensor("sonar"),
+                      np.random.default_rng(0))
+    obs = Observation(turn=1, pacman=board.pacman_start, readings=(5,))
+    budget = 0.1 if quick else 0.5
+    t_elapse = time_call(lambda: module.elapse(obs), budget)
+    t_observe = time_call(lambda: module.observe(obs), budget)
+    return (t_elapse + t_observe) / 2 * 1e6
+
+
+def _games_per_second(layout: str, quick: bool) -> float:
+    board: Board = load_layout(layout)
+    models = [make_ghost_model("random")] * 4
+    sensor = make_sensor("sonar")
+    games = 10 if quick else 60
+    play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")), seed=0)
+    start = time.perf_counter()
+    for seed in range(games):
+        play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")),
+                  seed=seed)
+    return games / (time.perf_counter() - start)
+
+
+@benchmark("exact update, 1 ghost, bigHunt", "µs", 20)
+def _bench_exact_big_hunt(quick: bool) -> float:
+    return _exact_update_us("bigHunt", quick)
+
+
+@benchmark("exact update, 1 ghost, open:60x60", "µs", 100)
+def _bench_exact_60(quick: bool) -> float:
+    return _exact_update_us("open:60x60", quick)
+
+
+@benchmark("exact update, 1 ghost, open:1000x1000", "µs", 30_000)
+def _bench_exact_1e6(quick: bool) -> float:
+    return _exact_update_us("open:1000x1000", quick)
+
+
+@benchmark("games/s, smallHunt, greedy+exact, 4 random ghosts", "games/s", 300, True)
+def _bench_games_small(quick: bool) -> float:
+    return _games_per_second("smallHunt", quick)
+
+
+@benchmark("games/s, bigHunt, greedy+exact, 4 random ghosts", "games/s", 30, True)
+def _bench_games_big(quick: bool) -> float:
+    return _games_per_second("bigHunt", quick)
+
+
+def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
+    """Run every registered benchmark (or those whose name contains ``only``) and print them."""
+    for name in BENCH_MODULES:
+        importlib.import_module(name)
+    rows = []
+    for b in BENCHMARKS:
+        if only and only not in b.name:
+            continue
+        value = b.measure(quick)
+        met = value >= b.target if b.higher_is_better else value <= b.target
+        sign = ">=" if b.higher_is_better else "<="
+        rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {b.target:,g} {b.unit}",
+                     "yes" if met else "NO"])
+        print(f"  {b.name}: {value:,.1f} {b.unit}", flush=True)
+    print()
+    print(tabulate(rows, headers=["benchmark", "measured", "target", "met"]))
+    return 0

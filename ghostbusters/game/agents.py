@@ -1,0 +1,87 @@
+"""Pacman's agents: they see Pacman's cell, the readings and the beliefs, never the ghosts.
+
+- :class:`Agent` -- the interface: ``reset`` per game, ``act`` per turn.
+- :class:`GreedyAgent` -- the P4 hunter: chase the nearest most-likely ghost cell.
+- :class:`StopAgent`, :class:`RandomAgent` -- for tests and baselines.
+- :data:`AGENTS` and :func:`make_agent` -- the registry.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.inference.base import Observation
+
+
+class Agent(ABC):
+    """Chooses Pacman's move (an index into :data:`ghostbusters.board.MOVES`)."""
+
+    name: ClassVar[str]
+
+    def reset(self, board: Board, rng: np.random.Generator) -> None:
+        """Start a new game on ``board``."""
+        self.board = board
+        self.rng = rng
+
+    @abstractmethod
+    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+        """The move for this turn, given what Pacman knows: his cell, readings, beliefs."""
+
+
+class StopAgent(Agent):
+    """Never moves."""
+
+    name = "stop"
+
+    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+        return 0
+
+
+class RandomAgent(Agent):
+    """A uniformly random legal move, Stop included."""
+
+    name = "random"
+
+    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+        legal = np.flatnonzero(self.board.neighbours[observation.pacman] >= 0)
+        return int(legal[self.rng.integers(legal.size)])
+
+
+class GreedyAgent(Agent):
+    """The P4 greedy hunter.
+
+    For each living ghost take its most likely cell; of those, pick the closest by maze
+    distance, and make the legal move that brings Pacman closest to it (ties go to the first
+    move in Stop, North, South, East, West order). Maze distances come from the board's
+    breadth-first search, computed once per target cell.
+    """
+
+    name = "greedy"
+
+    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+        board, here = self.board, observation.pacman
+        living = np.flatnonzero(beliefs.sum(axis=1) > 0)
+        if living.size == 0:
+            return 0
+        targets = np.argmax(beliefs[living], axis=1)
+        dists = [board.maze(t)[here] for t in targets.tolist()]
+        target = int(targets[int(np.argmin(dists))])
+        nbrs = board.neighbours[here]
+        to_target = board.maze(target)[np.maximum(nbrs, 0)]
+        to_target = np.where(nbrs >= 0, to_target, np.iinfo(np.int32).max)
+        return int(np.argmin(to_target))
+
+
+AGENTS: dict[str, type[Agent]] = {a.name: a for a in (GreedyAgent, StopAgent, RandomAgent)}
+
+
+def make_agent(name: str) -> Agent:
+    """An agent by registry name."""
+    if name not in AGENTS:
+        raise GhostbustersError(f"unknown agent {name!r}; choose from {', '.join(AGENTS)}")
+    return AGENTS[name]()

@@ -1,0 +1,159 @@
+"""The rules of the hunt: the state of one game and what happens in one turn.
+
+Each turn Pacman moves (Stop, North, South, East or West; never into a wall), then every living
+ghost moves by its model, all at once, given where every ghost was. A ghost that shares
+Pacman's cell after either move is captured: +200 points, and it leaves the board. Each turn
+costs 1 point. Pacman wins when every ghost is captured; after ``max_moves`` turns the game
+ends. At the start of every turn (and of the game) Pacman gets one reading per ghost from the
+sensor, ``None`` for a captured ghost.
+
+:func:`streams` makes the game's random streams from one seed, so a game is a function of its
+seed, and the ghosts' moves do not depend on how much randomness an inference module uses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.inference.base import Observation
+from ghostbusters.models.ghosts import GhostModel
+from ghostbusters.models.sensors import Sensor
+
+CAPTURE_POINTS = 200
+TURN_COST = 1
+DEFAULT_MAX_MOVES = 500
+
+
+@dataclass(frozen=True)
+class Streams:
+    """The independent random streams of one game, all from its seed."""
+
+    world: np.random.Generator  # ghost moves and sensor readings
+    agent: np.random.Generator
+    inference: np.random.Generator
+    extras: np.random.SeedSequence
+
+    def extra(self, k: int) -> np.random.Generator:
+        """Stream ``k`` for an extra module watching the same game (comparisons)."""
+        seq = self.extras
+        return np.random.default_rng(
+            np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, k))
+        )
+
+
+def streams(seed: int | None) -> Streams:
+    """The streams of a game: one ``SeedSequence`` from ``seed``, spawned per consumer."""
+    world, agent, inference, extras = np.random.SeedSequence(seed).spawn(4)
+    return Streams(
+        world=np.random.default_rng(world),
+        agent=np.random.default_rng(agent),
+        inference=np.random.default_rng(inference),
+        extras=extras,
+    )
+
+
+class Game:
+    """One game's state and rules.
+
+    Attributes
+    ----------
+    pacman : Pacman's cell.
+    ghosts : (G,) each ghost's true cell, ``-1`` once captured. Never shown to the agent.
+    score, turn : the score so far and the number of moves made.
+    observation : the latest :class:`Observation` (what Pacman knows now).
+    """
+
+    def __init__(
+        self,
+        board: Board,
+        ghost_models: Sequence[GhostModel],
+        sensor: Sensor,
+        rng: np.random.Generator,
+        max_moves: int = DEFAULT_MAX_MOVES,
+    ) -> None:
+        if not 1 <= len(ghost_models) <= len(board.ghost_starts):
+            raise ValueError(
+                f"{board.name} has {len(board.ghost_starts)} ghost starts; "
+                f"asked for {len(ghost_models)} ghosts"
+            )
+        self.board = board
+        self.ghost_models = tuple(ghost_models)
+        self.sensor = sensor
+        self.rng = rng
+        self.max_moves = int(max_moves)
+        self.pacman = board.pacman_start
+        self.ghosts = np.array(board.ghost_starts[: len(ghost_models)], dtype=np.int64)
+        self.score = 0
+        self.turn = 0
+        groups: dict[int, tuple[GhostModel, list[int]]] = {}
+        for g, model in enumerate(self.ghost_models):
+            groups.setdefault(id(model), (model, []))[1].append(g)
+        self._groups = [(m, np.array(rows)) for m, rows in groups.values()]
+        self.observation = self._observe()
+
+    @property
+    def num_ghosts(self) -> int:
+        return len(self.ghost_models)
+
+    @property
+    def captured(self) -> np.ndarray:
+        return self.ghosts < 0
+
+    @property
+    def won(self) -> bool:
+        return bool(self.captured.all())
+
+    @property
+    def over(self) -> bool:
+        return self.won or self.turn >= self.max_moves
+
+    def _observe(self) -> Observation:
+        living = np.flatnonzero(self.ghosts >= 0)
+        readings: list[int | None] = [None] * self.num_ghosts
+        if living.size:
+            values = self.sensor.sample(self.board, self.ghosts[living], self.pacman, self.rng)
+            for g, r in zip(living.tolist(), values.tolist()):
+                readings[g] = r
+        return Observation(turn=self.turn, pacman=self.pacman, readings=tuple(readings))
+
+    def _capture(self) -> list[int]:
+        caught = np.flatnonzero(self.ghosts == self.pacman)
+        if caught.size:
+            self.ghosts[caught] = -1
+            self.score += CAPTURE_POINTS * int(caught.size)
+        return caught.tolist()
+
+    def _move_ghosts(self) -> None:
+        before = self.ghosts.copy()
+        for model, rows in self._groups:
+            rows = rows[before[rows] >= 0]
+            if not rows.size:
+                continue
+            others = None
+            if model.uses_context:
+                # Each ghost sees where every other ghost was before this move.
+                others = np.stack([np.delete(before, g) for g in rows])
+            self.ghosts[rows] = model.sample(self.board, before[rows], self.rng, self.pacman, others)
+
+    def step(self, move: int) -> list[int]:
+        """Play one turn with Pacman's ``move``; returns the ghosts captured in it.
+
+        Raises ``ValueError`` for an illegal move or a game that is over.
+        """
+        if self.over:
+            raise ValueError("the game is over")
+        target = int(self.board.neighbours[self.pacman, move]) if 0 <= move < 5 else -1
+        if target < 0:
+            raise ValueError(f"illegal move {move} from cell {self.pacman}")
+        self.pacman = target
+        self.turn += 1
+        self.score -= TURN_COST
+        caught = self._capture()
+        self._move_ghosts()
+        caught += self._capture()
+        self.observation = self._observe()
+        return caught

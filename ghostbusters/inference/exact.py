@@ -1,0 +1,143 @@
+"""Exact filtering: the forward algorithm, one belief vector per ghost, all ghosts at once.
+
+- :func:`uniform` -- the prior: uniform over the ghosts' state space.
+- :func:`normalise` -- rows to sum 1; rows with no mass reset to uniform (and are counted).
+- :func:`elapse_step` -- the passage of time: one sparse matrix-vector product per row.
+- :class:`ExactInference` -- the ``exact`` module (a ``(G, n)`` array, one row per ghost).
+- :class:`ExactGhostInference` -- the same filter for one ghost, on the student interface.
+
+The filter conditions on everything the game tells Pacman: a living ghost was not on Pacman's
+new cell before it moved (it would have been captured by his move) nor after (likewise by its
+own), so both steps give that cell zero probability.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.inference.base import GhostInference, InferenceModule, Observation
+from ghostbusters.models.ghosts import GhostModel, Transition
+from ghostbusters.models.sensors import Sensor
+
+
+def uniform(board: Board, rows: int) -> np.ndarray:
+    """(rows, n) uniform beliefs."""
+    return np.full((rows, board.n), 1.0 / board.n)
+
+
+def normalise(beliefs: np.ndarray, rows: np.ndarray, avoid: int | None = None) -> int:
+    """Normalise ``beliefs[rows]`` in place; rows with no mass become uniform.
+
+    The uniform reset leaves out cell ``avoid`` (Pacman's cell, where no living ghost is).
+    Returns the number of rows reset.
+    """
+    if rows.size == 0:
+        return 0
+    sub = beliefs[rows]
+    total = sub.sum(axis=1)
+    dead = ~(total > 0)  # also catches NaN from a broken likelihood
+    sub[~dead] /= total[~dead, None]
+    if dead.any():
+        reset = np.ones(beliefs.shape[1])
+        if avoid is not None and beliefs.shape[1] > 1:
+            reset[avoid] = 0.0
+        sub[dead] = reset / reset.sum()
+    beliefs[rows] = sub
+    return int(dead.sum())
+
+
+def elapse_step(table: Transition, beliefs: np.ndarray, pacman: int | None) -> np.ndarray:
+    """``B'(j) = sum_i P(j | i) B(i)`` per row, after ruling out Pacman's cell before the move."""
+    if pacman is not None:
+        beliefs = beliefs.copy()
+        beliefs[..., pacman] = 0.0
+    return table.elapse(beliefs)
+
+
+class ExactInference(InferenceModule):
+    """The forward algorithm for each ghost, vectorised over ghosts.
+
+    Ghosts are filtered independently with their model's :class:`Transition` table (a
+    context-dependent model, such as ``dispersing``, contributes its one-ghost approximation;
+    tracking that exactly is ``exact-joint``'s job).
+    """
+
+    name = "exact"
+
+    def initialize(
+        self,
+        board: Board,
+        ghost_models: Sequence[GhostModel],
+        sensor: Sensor,
+        rng: np.random.Generator,
+    ) -> None:
+        super().initialize(board, ghost_models, sensor, rng)
+        self._beliefs = uniform(board, len(ghost_models))
+        self.captured = np.zeros(len(ghost_models), dtype=bool)
+        groups: dict[int, tuple[Transition, list[int]]] = {}
+        for g, model in enumerate(ghost_models):
+            groups.setdefault(id(model), (model.table(board), []))[1].append(g)
+        self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
+
+    def _capture(self, observation: Observation) -> np.ndarray:
+        newly = observation.captured & ~self.captured
+        if newly.any():
+            self.captured |= newly
+            self._beliefs[newly] = 0.0
+        return np.flatnonzero(~self.captured)
+
+    def observe(self, observation: Observation) -> None:
+        living = self._capture(observation)
+        if living.size == 0:
+            return
+        readings = np.array([observation.readings[g] for g in living])
+        table = self.sensor.table(self.board)
+        valid = (readings >= 0) & (readings < table.shape[1])
+        like = np.zeros((living.size, self.board.n))
+        if valid.any():
+            like[valid] = self.sensor.likelihoods(self.board, readings[valid], observation.pacman)
+        self._beliefs[living] *= like
+        self.resets += normalise(self._beliefs, living, observation.pacman)
+
+    def elapse(self, observation: Observation) -> None:
+        living = self._capture(observation)
+        for table, rows in self._groups:
+            rows = rows[~self.captured[rows]]
+            if rows.size:
+                self._beliefs[rows] = elapse_step(table, self._beliefs[rows], observation.pacman)
+        self.resets += normalise(self._beliefs, living, observation.pacman)
+
+    @property
+    def beliefs(self) -> np.ndarray:
+        view = self._beliefs.view()
+        view.flags.writeable = False
+        return view
+
+
+class ExactGhostInference(GhostInference):
+    """The forward algorithm for one ghost, on the :class:`GhostInference` interface."""
+
+    name = "exact"
+
+    def initialize(
+        self, board: Board, ghost_model: GhostModel, sensor: Sensor, rng: np.random.Generator
+    ) -> None:
+        super().initialize(board, ghost_model, sensor, rng)
+        self._belief = uniform(board, 1)
+        self._table = ghost_model.table(board)
+        self._all = np.zeros(1, dtype=np.int64)
+
+    def observe(self, reading: int, pacman: int) -> None:
+        self._belief *= self.sensor.likelihood(self.board, reading, pacman)
+        self.resets += normalise(self._belief, self._all, pacman)
+
+    def elapse(self, pacman: int) -> None:
+        self._belief = elapse_step(self._table, self._belief, pacman)
+        self.resets += normalise(self._belief, self._all, pacman)
+
+    @property
+    def belief(self) -> np.ndarray:
+        return self._belief[0].copy()

@@ -1,0 +1,336 @@
+"""Ghost motion models: one object each, sampled by the game and read as probabilities by inference.
+
+The map of this module
+----------------------
+- :class:`GhostModel` -- the shared interface. ``move_probs`` gives ``P(move | cell, context)``
+  over the five moves of the board's neighbour table for many cells at once; ``sample`` draws
+  from exactly those probabilities; cell-only models also give a :class:`Transition` table
+  built once per board.
+- :class:`Transition` -- the sparse table of a cell-only model: successors and probabilities
+  per cell (every row sums to 1), plus the predecessor form that makes one filtering step a
+  gather and a sum.
+- The models: :class:`Clockwise` (default), :class:`RandomWalk`, :class:`Stationary`,
+  :class:`Dispersing` (depends on the other ghosts), :class:`GoSouth`.
+- :data:`GHOST_MODELS` and :func:`make_ghost_model` -- the registry, by name, with
+  parameters as ``name:key=value,...`` (e.g. ``clockwise:p=0.9``).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ghostbusters.board import DELTAS, Board
+from ghostbusters.errors import GhostbustersError
+
+#: The move that undoes each move (Stop, North, South, East, West).
+REVERSE = np.array([0, 2, 1, 4, 3])
+
+
+@dataclass(frozen=True, eq=False)
+class Transition:
+    """The transition table of a cell-only model on one board.
+
+    Attributes
+    ----------
+    succ : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks).
+    probs : (n, 5) float, ``P(move | cell)``; zero on walls; every row sums to 1.
+    pred : (n, 5) int, for each cell ``j`` the cell that reaches ``j`` by each move's reverse,
+        ``n`` (a padding index) where none does.
+    pred_probs : (n, 5) float, the probability of that predecessor's move into ``j``.
+    """
+
+    succ: np.ndarray
+    probs: np.ndarray
+    pred: np.ndarray
+    pred_probs: np.ndarray
+
+    @classmethod
+    def build(cls, board: Board, probs: np.ndarray) -> Transition:
+        nbrs = board.neighbours
+        n = board.n
+        succ = np.where(nbrs >= 0, nbrs, np.arange(n)[:, None])
+        # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
+        # the reverse direction; this turns a step into a gather (no scatter-add).
+        pred = np.where(nbrs[:, REVERSE] >= 0, nbrs[:, REVERSE], n)
+        pred_probs = np.where(
+            pred < n, probs[np.minimum(pred, n - 1), np.arange(5)[None, :]], 0.0
+        )
+        for a in (succ, probs, pred, pred_probs):
+            a.flags.writeable = False
+        return cls(succ=succ, probs=probs, pred=pred, pred_probs=pred_probs)
+
+    def elapse(self, belief: np.ndarray) -> np.ndarray:
+        """One step of the forward algorithm: ``B'(j) = sum_i P(j | i) B(i)``.
+
+        ``belief`` is ``(..., n)``; the result has the same shape.
+        """
+        padded = np.concatenate([belief, np.zeros(belief.shape[:-1] + (1,))], axis=-1)
+        return np.einsum("...jk,jk->...j", padded[..., self.pred], self.pred_probs)
+
+    def matrix(self) -> np.ndarray:
+        """The dense ``(n, n)`` matrix ``T[i, j] = P(j | i)`` (for tests and small boards)."""
+        n = self.succ.shape[0]
+        t = np.zeros((n, n))
+        np.add.at(t, (np.repeat(np.arange(n), 5), self.succ.ravel()), self.probs.ravel())
+        return t
+
+
+def sample_moves(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Draw one move index per row of ``probs`` (``(m, 5)``), exactly from those rows."""
+    cdf = np.cumsum(probs, axis=1)
+    u = rng.random(probs.shape[0]) * cdf[:, -1]
+    # The first entry whose cumulative sum exceeds u always has positive probability.
+    return np.argmax(cdf > u[:, None], axis=1)
+
+
+class GhostModel(ABC):
+    """How a ghost moves: ``P(next cell | cell, Pacman's cell, the other ghosts' cells)``.
+
+    The five moves are those of :data:`ghostbusters.board.MOVES` and of the board's neighbour
+    table; a move into a wall always has probability 0 and every row sums to 1.
+    """
+
+    #: The registry name.
+    name: ClassVar[str]
+    #: True when the motion depends on the other ghosts' cells (or Pacman's).
+    uses_context: ClassVar[bool] = False
+
+    def params(self) -> dict[str, float]:
+        """The model's parameters (for records and reports)."""
+        return {}
+
+    def spec(self) -> str:
+        """A string that :func:`make_ghost_model` turns back into this model."""
+        p = self.params()
+        return self.name + (":" + ",".join(f"{k}={v:g}" for k, v in p.items()) if p else "")
+
+    @abstractmethod
+    def cell_probs(self, board: Board) -> np.ndarray:
+        """(n, 5) ``P(move | cell)`` for every cell, without context.
+
+        For context-dependent models this is the approximation used by a filter that tracks
+        one ghost without knowing where the others are.
+        """
+
+    def move_probs(
+        self,
+        board: Board,
+        cells: np.ndarray,
+        pacman: int | None = None,
+        others: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(m, 5) ``P(move | cell, context)`` for ``m`` cells at once.
+
+        Parameters
+        ----------
+        cells : (m,) cell indices.
+        pacman : Pacman's cell when the ghosts move.
+        others : (m, k) the other ghosts' cells for each row, ``-1`` for a captured ghost.
+        """
+        return self.table(board).probs[cells]
+
+    def table(self, board: Board) -> Transition:
+        """The :class:`Transition` table of :meth:`cell_probs`, built once per board."""
+        key = ("transition", self.name, tuple(self.params().items()))
+        if key not in board._cache:
+            probs = np.asarray(self.cell_probs(board), dtype=np.float64)
+            board._cache[key] = Transition.build(board, probs)
+        return board._cache[key]
+
+    def sample(
+        self,
+        board: Board,
+        cells: np.ndarray,
+        rng: np.random.Generator,
+        pacman: int | None = None,
+        others: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(m,) next cells, each drawn from :meth:`move_probs` for its row."""
+        cells = np.asarray(cells)
+        moves = sample_moves(self.move_probs(board, cells, pacman, others), rng)
+        nxt = board.neighbours[cells, moves]
+        return np.where(nxt >= 0, nxt, cells)
+
+
+def _legal(board: Board) -> np.ndarray:
+    return board.neighbours >= 0
+
+
+def _uniform(legal: np.ndarray) -> np.ndarray:
+    return legal / legal.sum(axis=1, keepdims=True)
+
+
+def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
+    """Equal shares among the legal moves of highest score (ties split evenly)."""
+    s = np.where(legal, score, -np.inf)
+    best = np.isclose(s, s.max(axis=1, keepdims=True), rtol=0, atol=1e-9) & legal
+    return best / best.sum(axis=1, keepdims=True)
+
+
+def _check_p(name: str, p: float) -> float:
+    if not 0.0 <= p <= 1.0:
+        raise GhostbustersError(f"ghost model {name}: p must be in [0, 1], got {p}")
+    return float(p)
+
+
+class RandomWalk(GhostModel):
+    """Uniform over the legal moves, Stop included."""
+
+    name = "random"
+
+    def cell_probs(self, board: Board) -> np.ndarray:
+        return _uniform(_legal(board))
+
+
+class Stationary(GhostModel):
+    """Never moves."""
+
+    name = "stationary"
+
+    def cell_probs(self, board: Board) -> np.ndarray:
+        probs = np.zeros((board.n, 5))
+        probs[:, 0] = 1.0
+        return probs
+
+
+class Clockwise(GhostModel):
+    """The lecture's Ghostbusters HMM: usually move clockwise, sometimes at random.
+
+    With probability ``p`` the ghost takes the legal move closest to the clockwise tangent;
+    otherwise (probability ``1 - p``) it picks uniformly among its legal moves, Stop included.
+
+    The tangent, precisely: let ``c`` be the mean ``(x, y)`` of the cells of the ghost's
+    connected region and ``r = (x, y) - c`` the cell's offset from it, with ``y`` pointing up
+    the screen. The clockwise tangent is ``t = (r_y, -r_x)``, ``r`` turned a quarter turn
+    clockwise as seen on screen (above the centre it points east, right of it south). The
+    moves closest to ``t`` are the legal non-Stop moves ``m`` maximising ``m . t``; ties (and
+    the centre itself, where ``t = 0``) share ``p`` evenly, and a cell with no legal move gives
+    ``p`` to Stop.
+    """
+
+    name = "clockwise"
+
+    def __init__(self, p: float = 0.8) -> None:
+        self.p = _check_p(self.name, p)
+
+    def params(self) -> dict[str, float]:
+        return {"p": self.p}
+
+    def tangent(self, board: Board) -> np.ndarray:
+        """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring)."""
+        xy = board.xy.astype(np.float64)
+        counts = np.bincount(board.region)
+        centre = np.stack(
+            [np.bincount(board.region, weights=xy[:, d]) / counts for d in (0, 1)], axis=1
+        )
+        r = xy - centre[board.region]
+        return np.stack([r[:, 1], -r[:, 0]], axis=1)
+
+    def cell_probs(self, board: Board) -> np.ndarray:
+        legal = _legal(board)
+        score = self.tangent(board) @ DELTAS.T.astype(np.float64)
+        moving = legal.copy()
+        moving[:, 0] = False
+        stuck = ~moving.any(axis=1)
+        moving[stuck, 0] = True
+        return self.p * _best_share(score, moving) + (1 - self.p) * _uniform(legal)
+
+
+class GoSouth(GhostModel):
+    """A test model: with probability ``p`` move South when it can, otherwise at random."""
+
+    name = "gosouth"
+
+    def __init__(self, p: float = 0.8) -> None:
+        self.p = _check_p(self.name, p)
+
+    def params(self) -> dict[str, float]:
+        return {"p": self.p}
+
+    def cell_probs(self, board: Board) -> np.ndarray:
+        legal = _legal(board)
+        south = np.zeros_like(legal)
+        south[:, 2] = legal[:, 2]
+        south[~legal[:, 2], 0] = True  # blocked: the biased part stays put
+        return self.p * south + (1 - self.p) * _uniform(legal)
+
+
+class Dispersing(GhostModel):
+    """Moves away from the other ghosts.
+
+    With probability ``p`` (default 0.5) the ghost takes the legal move (Stop included) that
+    maximises the sum of Manhattan distances from its next cell to the other living ghosts
+    (ties split evenly); otherwise it moves uniformly at random. Its motion depends on the
+    other ghosts, so only a joint filter tracks it exactly; :meth:`cell_probs`, what a filter
+    of one ghost must assume, is the random walk.
+    """
+
+    name = "dispersing"
+    uses_context = True
+
+    def __init__(self, p: float = 0.5) -> None:
+        self.p = _check_p(self.name, p)
+
+    def params(self) -> dict[str, float]:
+        return {"p": self.p}
+
+    def cell_probs(self, board: Board) -> np.ndarray:
+        return _uniform(_legal(board))
+
+    def move_probs(
+        self,
+        board: Board,
+        cells: np.ndarray,
+        pacman: int | None = None,
+        others: np.ndarray | None = None,
+    ) -> np.ndarray:
+        cells = np.asarray(cells)
+        legal = board.neighbours[cells] >= 0
+        uniform = _uniform(legal)
+        if others is None or others.shape[-1] == 0:
+            return uniform
+        nxt = np.where(legal, board.neighbours[cells], cells[:, None])  # (m, 5)
+        alive = others >= 0  # (m, k)
+        oxy = board.xy[np.maximum(others, 0)]  # (m, k, 2)
+        dist = np.abs(board.xy[nxt][:, :, None, :] - oxy[:, None, :, :]).sum(axis=-1)
+        score = (dist * alive[:, None, :]).sum(axis=-1).astype(np.float64)
+        return self.p * _best_share(score, legal) + (1 - self.p) * uniform
+
+
+GHOST_MODELS: dict[str, type[GhostModel]] = {
+    m.name: m for m in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth)
+}
+
+
+def parse_spec(spec: str, kind: str) -> tuple[str, dict[str, float]]:
+    """Split ``name:key=value,...`` (a bare ``name:value`` sets ``p``)."""
+    name, _, rest = spec.partition(":")
+    params: dict[str, float] = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq:
+            key, value = "p", key
+        try:
+            params[key.strip()] = float(value)
+        except ValueError:
+            raise GhostbustersError(f"{kind} {spec!r}: {value!r} is not a number") from None
+    return name.strip(), params
+
+
+def make_ghost_model(spec: str) -> GhostModel:
+    """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``."""
+    name, params = parse_spec(spec, "ghost model")
+    if name not in GHOST_MODELS:
+        raise GhostbustersError(
+            f"unknown ghost model {name!r}; choose from {', '.join(GHOST_MODELS)}"
+        )
+    try:
+        return GHOST_MODELS[name](**params)
+    except TypeError:
+        raise GhostbustersError(
+            f"ghost model {name!r} takes no parameter {', '.join(params)}"
+        ) from None
