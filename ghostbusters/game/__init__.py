@@ -1,7 +1,15 @@
 """The game: its rules, its loop and listeners, and Pacman's agents."""
 
 from ghostbusters.game.agents import AGENTS, Agent, GreedyAgent, RandomAgent, StopAgent, make_agent
-from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, play_game
+from ghostbusters.game.loop import (
+    GameResult,
+    GameSession,
+    Hunter,
+    Listener,
+    TurnEvent,
+    Watcher,
+    play_game,
+)
 from ghostbusters.game.rules import Game, Streams, streams
 
 __all__ = [
@@ -9,6 +17,7 @@ __all__ = [
     "Agent",
     "Game",
     "GameResult",
+    "GameSession",
     "GreedyAgent",
     "Hunter",
     "Listener",
@@ -16,6 +25,7 @@ __all__ = [
     "StopAgent",
     "Streams",
     "TurnEvent",
+    "Watcher",
     "make_agent",
     "play_game",
     "streams",

@@ -5,7 +5,9 @@
 - :class:`Listener` -- ``on_start`` / ``on_turn`` / ``on_end`` hooks; displays, recorders and
   comparisons are listeners, so the loop knows none of them.
 - :class:`Hunter` -- Pacman: an inference module feeding an agent.
+- :class:`GameSession` -- one game stepped turn by turn (interactive front ends drive it).
 - :class:`GameResult` and :func:`play_game` -- run one seeded game to its end.
+- :class:`Watcher` -- a listener that runs another inference module on the same evidence.
 
 The loop knows no display and no inference: it asks ``Hunter`` for a move and tells
 listeners what happened.
@@ -96,6 +98,80 @@ class GameResult:
     stats: dict[str, int] = field(default_factory=dict)
 
 
+class GameSession:
+    """One game, stepped by its caller: the loop behind :func:`play_game`, and the driver for
+    interactive front ends (a person's key press is the ``move`` of :meth:`advance`).
+
+    ``start()`` plays turn 0 (the first readings); each ``advance(move)`` plays one turn, with
+    ``move=None`` asking the hunter's agent. Listeners hear every turn either way.
+    """
+
+    def __init__(
+        self,
+        board: Board,
+        ghost_models: Sequence[GhostModel],
+        sensor: Sensor,
+        hunter: Hunter,
+        seed: int | None = None,
+        max_moves: int = DEFAULT_MAX_MOVES,
+        listeners: Sequence[Listener] = (),
+    ) -> None:
+        self.seed = seed
+        self.hunter = hunter
+        self.listeners = list(listeners)
+        self.streams = streams(seed)
+        self.game = Game(board, ghost_models, sensor, self.streams.world, max_moves=max_moves)
+        self._clock = time.perf_counter()
+        self.result: GameResult | None = None
+
+    def start(self) -> TurnEvent:
+        self._clock = time.perf_counter()
+        self.hunter.start(self.game, self.streams)
+        for listener in self.listeners:
+            listener.on_start(self.game, self.streams)
+        return self._report(None, [])
+
+    @property
+    def over(self) -> bool:
+        return self.game.over
+
+    def advance(self, move: int | None = None) -> TurnEvent:
+        """Play one turn; ``move`` defaults to the agent's choice. Raises if the game is over."""
+        if move is None:
+            move = self.hunter.act(self.game.observation)
+        caught = self.game.step(move)
+        return self._report(move, caught)
+
+    def _report(self, move: int | None, caught: list[int]) -> TurnEvent:
+        game = self.game
+        observation = game.observation
+        self.hunter.update(observation)
+        event = TurnEvent(
+            observation=observation,
+            move=move,
+            captured=tuple(caught),
+            score=game.score,
+            beliefs=self.hunter.inference.beliefs,
+            ghosts=game.ghosts.copy(),
+        )
+        for listener in self.listeners:
+            listener.on_turn(event)
+        if game.over and self.result is None:
+            self.result = GameResult(
+                seed=self.seed,
+                won=game.won,
+                score=game.score,
+                moves=game.turn,
+                captured=int(game.captured.sum()),
+                ghosts=game.num_ghosts,
+                seconds=time.perf_counter() - self._clock,
+                stats=self.hunter.inference.stats(),
+            )
+            for listener in self.listeners:
+                listener.on_end(self.result)
+        return event
+
+
 def play_game(
     board: Board,
     ghost_models: Sequence[GhostModel],
@@ -109,42 +185,37 @@ def play_game(
 
     The game is a function of ``seed``: the same seed gives the same game.
     """
-    start = time.perf_counter()
-    rng = streams(seed)
-    game = Game(board, ghost_models, sensor, rng.world, max_moves=max_moves)
-    hunter.start(game, rng)
-    for listener in listeners:
-        listener.on_start(game, rng)
-    move: int | None = None
-    caught: list[int] = []
-    while True:
-        observation = game.observation
-        hunter.update(observation)
-        if listeners:
-            event = TurnEvent(
-                observation=observation,
-                move=move,
-                captured=tuple(caught),
-                score=game.score,
-                beliefs=hunter.inference.beliefs,
-                ghosts=game.ghosts.copy(),
-            )
-            for listener in listeners:
-                listener.on_turn(event)
-        if game.over:
-            break
-        move = hunter.act(observation)
-        caught = game.step(move)
-    result = GameResult(
-        seed=seed,
-        won=game.won,
-        score=game.score,
-        moves=game.turn,
-        captured=int(game.captured.sum()),
-        ghosts=game.num_ghosts,
-        seconds=time.perf_counter() - start,
-        stats=hunter.inference.stats(),
-    )
-    for listener in listeners:
-        listener.on_end(result)
-    return result
+    session = GameSession(board, ghost_models, sensor, hunter, seed, max_moves, listeners)
+    session.start()
+    while not session.over:
+        session.advance()
+    assert session.result is not None
+    return session.result
+
+
+class Watcher(Listener):
+    """Runs one more inference module on exactly the observations Pacman gets.
+
+    It never drives Pacman; comparisons and the display's compare view use it. Watcher ``k``
+    draws its randomness from the game's extra stream ``k``, so adding watchers changes
+    nothing else in the game.
+    """
+
+    def __init__(self, inference: InferenceModule, k: int = 0) -> None:
+        self.inference = inference
+        self.k = k
+        self.last: TurnEvent | None = None
+
+    def on_start(self, game: Game, streams: Streams) -> None:
+        self.inference.initialize(game.board, game.ghost_models, game.sensor,
+                                  streams.extra(self.k))
+
+    def on_turn(self, event: TurnEvent) -> None:
+        if event.observation.turn > 0:
+            self.inference.elapse(event.observation)
+        self.inference.observe(event.observation)
+        self.last = event
+
+    @property
+    def beliefs(self) -> np.ndarray:
+        return self.inference.beliefs
