@@ -171,7 +171,7 @@ class Board:
 
 def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board:
     """Make a :class:`Board` from rectangular rows of known characters."""
-    height, width = len(rows), len(rows[0])
+    height = len(rows)
     chars = np.array([list(r) for r in rows], dtype="<U1")[::-1].T  # [x, y], y = 0 at bottom
     walls = chars == WALL
     pacmen = np.argwhere(chars == PACMAN)
