@@ -68,6 +68,35 @@ def bfs_distances(neighbours: np.ndarray, sources: int | np.ndarray) -> np.ndarr
     return dist
 
 
+def all_pairs_distances(neighbours: np.ndarray) -> np.ndarray:
+    """(m, m) int32 breadth-first distances between every pair of cells, ``-1`` if unreachable.
+
+    All sources advance together: each layer is four column gathers of a boolean matrix.
+    """
+    m = neighbours.shape[0]
+    dist = np.full((m, m), -1, dtype=np.int32)
+    frontier = np.eye(m, dtype=bool)
+    seen = frontier.copy()
+    np.fill_diagonal(dist, 0)
+    moves = [(np.flatnonzero(neighbours[:, k] >= 0), neighbours[:, k]) for k in range(1, 5)]
+    step = 0
+    while frontier.any():
+        step += 1
+        reached = np.zeros_like(frontier)
+        for cells, nbr in moves:
+            # A cell j is reached from source s if a neighbour of j was on s's frontier.
+            reached[:, cells] |= frontier[:, nbr[cells]]
+        reached &= ~seen
+        seen |= reached
+        dist[reached] = step
+        frontier = reached
+    return dist
+
+
+#: Boards up to this many cells keep all maze distances in one matrix.
+ALL_PAIRS_LIMIT = 1024
+
+
 @dataclass(frozen=True, eq=False)
 class Board:
     """An immutable board: the ghosts' state space as ``n`` flat cell indices.
@@ -82,6 +111,9 @@ class Board:
     pacman_start : Pacman's starting cell.
     ghost_starts : the ghosts' starting cells, in reading order of the map.
     region : (n,) int, the connected component of each cell (``0..regions-1``).
+    index_grid : (width, height) int, the cell at each ``[x, y]``, ``-1`` where none.
+
+    Every array is read-only; tables derived from the board are cached in ``_cache``.
     """
 
     name: str
@@ -92,7 +124,7 @@ class Board:
     pacman_start: int
     ghost_starts: tuple[int, ...]
     region: np.ndarray
-    _index_grid: np.ndarray = field(repr=False)
+    index_grid: np.ndarray = field(repr=False)
     _cache: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -115,21 +147,14 @@ class Board:
 
     def index(self, x: int, y: int) -> int:
         """The flat index of cell ``(x, y)``; ``ValueError`` if it is not a cell."""
-        if 0 <= x < self.width and 0 <= y < self.height and self._index_grid[x, y] >= 0:
-            return int(self._index_grid[x, y])
+        if 0 <= x < self.width and 0 <= y < self.height and self.index_grid[x, y] >= 0:
+            return int(self.index_grid[x, y])
         raise ValueError(f"({x}, {y}) is not a cell of {self.name}")
 
     def cell(self, i: int) -> tuple[int, int]:
         """The ``(x, y)`` of cell ``i``."""
         x, y = self.xy[i]
         return int(x), int(y)
-
-    @property
-    def index_grid(self) -> np.ndarray:
-        """(width, height) int: the cell index at each ``[x, y]``, ``-1`` where none."""
-        view = self._index_grid.view()
-        view.flags.writeable = False
-        return view
 
     def legal_moves(self, i: int) -> list[int]:
         """The moves (indices into :data:`MOVES`) that do not hit a wall, Stop included."""
@@ -152,6 +177,8 @@ class Board:
 
         Computed once per source cell by breadth-first search and kept.
         """
+        if self.n <= ALL_PAIRS_LIMIT:
+            return self._all_pairs()[int(i)]
         key = ("maze", int(i))
         cache = self._cache
         if key not in cache:
@@ -159,6 +186,23 @@ class Board:
             dist.flags.writeable = False
             cache[key] = dist
         return cache[key]
+
+    def _all_pairs(self) -> np.ndarray:
+        if "maze-all" not in self._cache:
+            table = all_pairs_distances(self.neighbours)
+            table.flags.writeable = False
+            self._cache["maze-all"] = table
+        return self._cache["maze-all"]
+
+    def maze_rows(self, cells: np.ndarray) -> np.ndarray:
+        """(k, n) int: :meth:`maze` for several source cells at once.
+
+        Boards of up to :data:`ALL_PAIRS_LIMIT` cells compute every pair once, in one
+        breadth-first sweep from all sources; larger boards search from each source lazily.
+        """
+        if self.n <= ALL_PAIRS_LIMIT:
+            return self._all_pairs()[cells]
+        return np.stack([self.maze(c) for c in np.asarray(cells).tolist()])
 
     def ascii(self, marks: dict[int, str] | None = None) -> str:
         """The map as text, with ``marks`` (cell -> character) drawn over it."""
@@ -217,6 +261,8 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board
     index_grid[xy[:, 0], xy[:, 1]] = np.arange(len(xy))
     neighbours = _neighbour_table(xy, index_grid)
     region = _label_regions(neighbours)
+    for a in (walls, xy, neighbours, region, index_grid):
+        a.flags.writeable = False
     return Board(
         name=name,
         text="\n".join(rows),
@@ -226,7 +272,7 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board
         pacman_start=int(index_grid[px, py]),
         ghost_starts=tuple(int(index_grid[gx, gy]) for gx, gy in ghosts),
         region=region,
-        _index_grid=index_grid,
+        index_grid=index_grid,
     )
 
 

@@ -65,15 +65,13 @@ class GreedyAgent(Agent):
 
     def act(self, observation: Observation, beliefs: np.ndarray) -> int:
         board, here = self.board, observation.pacman
-        living = np.flatnonzero(beliefs.sum(axis=1) > 0)
-        if living.size == 0:
+        living = beliefs.any(axis=1)
+        if not living.any():
             return 0
-        targets = np.argmax(beliefs[living], axis=1)
-        dists = [board.maze(t)[here] for t in targets.tolist()]
-        target = int(targets[int(np.argmin(dists))])
+        maze = board.maze_rows(np.argmax(beliefs[living], axis=1))  # (k, n)
+        row = maze[int(np.argmin(maze[:, here]))]
         nbrs = board.neighbours[here]
-        to_target = board.maze(target)[np.maximum(nbrs, 0)]
-        to_target = np.where(nbrs >= 0, to_target, np.iinfo(np.int32).max)
+        to_target = np.where(nbrs >= 0, row[nbrs], np.iinfo(np.int32).max)
         return int(np.argmin(to_target))
 
 

@@ -28,24 +28,24 @@ def uniform(board: Board, rows: int) -> np.ndarray:
     return np.full((rows, board.n), 1.0 / board.n)
 
 
-def normalise(beliefs: np.ndarray, rows: np.ndarray, avoid: int | None = None) -> int:
-    """Normalise ``beliefs[rows]`` in place; rows with no mass become uniform.
+def normalise(beliefs: np.ndarray, avoid: int | None = None, skip: np.ndarray | None = None) -> int:
+    """Normalise the rows of ``beliefs`` (``(G, n)``) in place; rows with no mass become uniform.
 
-    The uniform reset leaves out cell ``avoid`` (Pacman's cell, where no living ghost is).
-    Returns the number of rows reset.
+    The uniform reset leaves out cell ``avoid`` (Pacman's cell, where no living ghost is);
+    rows marked in ``skip`` (captured ghosts) stay as they are. Returns the number of resets.
     """
-    if rows.size == 0:
-        return 0
-    sub = beliefs[rows]
-    total = sub.sum(axis=1)
+    total = beliefs.sum(axis=1)
+    if skip is not None:
+        total[skip] = 1.0
     dead = ~(total > 0)  # also catches NaN from a broken likelihood
-    sub[~dead] /= total[~dead, None]
     if dead.any():
-        reset = np.ones(beliefs.shape[1])
-        if avoid is not None and beliefs.shape[1] > 1:
+        n = beliefs.shape[1]
+        reset = np.ones(n)
+        if avoid is not None and n > 1:
             reset[avoid] = 0.0
-        sub[dead] = reset / reset.sum()
-    beliefs[rows] = sub
+        beliefs[dead] = reset / reset.sum()
+        total[dead] = 1.0
+    beliefs /= total[:, None]
     return int(dead.sum())
 
 
@@ -82,33 +82,29 @@ class ExactInference(InferenceModule):
             groups.setdefault(id(model), (model.table(board), []))[1].append(g)
         self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
 
-    def _capture(self, observation: Observation) -> np.ndarray:
-        newly = observation.captured & ~self.captured
-        if newly.any():
-            self.captured |= newly
-            self._beliefs[newly] = 0.0
-        return np.flatnonzero(~self.captured)
+    def _sync_captures(self, observation: Observation) -> np.ndarray:
+        """Zero the rows of newly captured ghosts; the readings with 0 for captured ghosts."""
+        readings = observation.readings
+        if None in readings:
+            captured = np.array([r is None for r in readings])
+            self._beliefs[captured & ~self.captured] = 0.0
+            self.captured = captured | self.captured
+            return np.array([0 if r is None else r for r in readings])
+        return np.array(readings)
 
     def observe(self, observation: Observation) -> None:
-        living = self._capture(observation)
-        if living.size == 0:
-            return
-        readings = np.array([observation.readings[g] for g in living])
-        table = self.sensor.table(self.board)
-        valid = (readings >= 0) & (readings < table.shape[1])
-        like = np.zeros((living.size, self.board.n))
-        if valid.any():
-            like[valid] = self.sensor.likelihoods(self.board, readings[valid], observation.pacman)
-        self._beliefs[living] *= like
-        self.resets += normalise(self._beliefs, living, observation.pacman)
+        readings = self._sync_captures(observation)
+        self._beliefs *= self.sensor.likelihoods(self.board, readings, observation.pacman)
+        self.resets += normalise(self._beliefs, observation.pacman, self.captured)
 
     def elapse(self, observation: Observation) -> None:
-        living = self._capture(observation)
-        for table, rows in self._groups:
-            rows = rows[~self.captured[rows]]
-            if rows.size:
+        self._sync_captures(observation)
+        if len(self._groups) == 1:
+            self._beliefs = elapse_step(self._groups[0][0], self._beliefs, observation.pacman)
+        else:
+            for table, rows in self._groups:
                 self._beliefs[rows] = elapse_step(table, self._beliefs[rows], observation.pacman)
-        self.resets += normalise(self._beliefs, living, observation.pacman)
+        self.resets += normalise(self._beliefs, observation.pacman, self.captured)
 
     @property
     def beliefs(self) -> np.ndarray:
@@ -128,15 +124,14 @@ class ExactGhostInference(GhostInference):
         super().initialize(board, ghost_model, sensor, rng)
         self._belief = uniform(board, 1)
         self._table = ghost_model.table(board)
-        self._all = np.zeros(1, dtype=np.int64)
 
     def observe(self, reading: int, pacman: int) -> None:
         self._belief *= self.sensor.likelihood(self.board, reading, pacman)
-        self.resets += normalise(self._belief, self._all, pacman)
+        self.resets += normalise(self._belief, pacman)
 
     def elapse(self, pacman: int) -> None:
         self._belief = elapse_step(self._table, self._belief, pacman)
-        self.resets += normalise(self._belief, self._all, pacman)
+        self.resets += normalise(self._belief, pacman)
 
     @property
     def belief(self) -> np.ndarray:

@@ -85,18 +85,29 @@ class Sensor(ABC):
         return like
 
     def likelihoods(self, board: Board, readings: np.ndarray, pacman: int) -> np.ndarray:
-        """(k, n): :meth:`likelihood` for ``k`` readings at once (all valid readings)."""
-        like = self.table(board)[board.manhattan(pacman)][:, readings].T.copy()
+        """(k, n): :meth:`likelihood` for ``k`` readings at once."""
+        table = self.table(board)
+        readings = np.asarray(readings)
+        valid = (readings >= 0) & (readings < table.shape[1])
+        like = table[board.manhattan(pacman)[None, :], np.where(valid, readings, 0)[:, None]]
+        if not valid.all():
+            like[~valid] = 0.0
         like[:, pacman] = 0.0
         return like
+
+    def _cdf(self, board: Board) -> np.ndarray:
+        key = ("sensor-cdf", self.name, tuple(self.params().items()))
+        if key not in board._cache:
+            board._cache[key] = np.cumsum(self.table(board), axis=1)
+        return board._cache[key]
 
     def sample(
         self, board: Board, ghosts: np.ndarray, pacman: int, rng: np.random.Generator
     ) -> np.ndarray:
         """(k,) readings for ghosts at ``ghosts``, each drawn from its row of the table."""
-        rows = self.table(board)[board.manhattan(pacman)[np.asarray(ghosts)]]
-        cdf = np.cumsum(rows, axis=1)
-        u = rng.random(rows.shape[0]) * cdf[:, -1]
+        cdf = self._cdf(board)[board.manhattan(pacman)[np.asarray(ghosts)]]
+        u = rng.random(cdf.shape[0]) * cdf[:, -1]
+        # The first reading whose cumulative probability exceeds u has positive probability.
         return np.argmax(cdf > u[:, None], axis=1)
 
     def format(self, reading: int | None) -> str:
