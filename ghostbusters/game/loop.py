@@ -94,7 +94,7 @@ class GameResult:
     moves: int
     captured: int
     ghosts: int
-    seconds: float
+    seconds: float = field(compare=False)  # wall-clock time: not part of the game
     stats: dict[str, int] = field(default_factory=dict)
 
 

@@ -1,0 +1,102 @@
+"""The command line: output, exit codes, and one-line errors (never a traceback)."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from ghostbusters.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_run_prints_games_and_a_summary(capsys):
+    code, out, err = run(capsys, "run", "--layout", "smallHunt", "--ghosts", "random",
+                         "--games", "3", "--seed", "4")
+    assert code == 0, err
+    assert out.count("\ngame ") + out.startswith("game ") == 3
+    for word in ("wins", "score", "mean", "sd", "moves", "time per game", "belief resets"):
+        assert word in out
+    assert "smallHunt: greedy + exact, 4 random ghost(s), sonar" in out
+
+
+def test_run_is_deterministic(capsys):
+    args = ("run", "-l", "openHunt", "-n", "2", "--seed", "11", "--agent", "random",
+            "--max-moves", "30")
+
+    def games():
+        lines = run(capsys, *args)[1].splitlines()
+        return [re.sub(r"\s+[\d.]+ ms", "", s) for s in lines if s.startswith("game ")]
+
+    first = games()
+    assert first == games() and len(first) == 2
+
+
+def test_text_mode_draws_the_board(capsys):
+    code, out, _ = run(capsys, "run", "-l", "oneHunt", "--text", "--max-moves", "3", "--show-ghosts")
+    assert code == 0
+    assert out.count("turn ") == 4
+    assert "%%%%%%%%%%" in out and "P" in out and "readings 1:" in out
+
+
+def test_layouts_lists_the_maps(capsys):
+    code, out, _ = run(capsys, "layouts")
+    assert code == 0
+    for line in ("smallHunt  20x8", "bigHunt    27x20"):
+        assert line in out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["run", "--layout", "nowhere"], "no layout 'nowhere'"),
+        (["run", "--ghosts", "zigzag"], "unknown ghost model"),
+        (["run", "--sensor", "radar"], "unknown sensor"),
+        (["run", "--inference", "magic"], "unknown inference"),
+        (["run", "--num-ghosts", "9"], "too many"),
+        (["run", "--ghosts", "random;random"], "lists 2 models for 4 ghosts"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [["run", "--games", "0"], ["run", "--seed", "-1"], ["fly"], []])
+def test_argparse_errors_exit_2(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_a_bad_map_file_gives_its_position(tmp_path, capsys):
+    bad = tmp_path / "bad.lay"
+    bad.write_text("%%%%\n%P?%\n%G %\n%%%%\n")
+    code, _, err = run(capsys, "run", "--layout", str(bad))
+    assert code == 2 and f"{bad}:2:3: unknown character '?'" in err
+
+
+def test_python_dash_m_and_the_console_script():
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
+    proc = subprocess.run([sys.executable, "-m", "ghostbusters", "run", "-l", "oneHunt"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0 and "oneHunt: greedy + exact" in proc.stdout
+    proc = subprocess.run([sys.executable, "-m", "ghostbusters", "run", "-l", "x.lay"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.startswith("ghostbusters: error: ")
+
+
+def test_bench_runs_and_reports_targets(capsys):
+    code, out, _ = run(capsys, "bench", "--quick", "--only", "bigHunt")
+    assert code == 0
+    assert "exact update, 1 ghost, bigHunt" in out and "target" in out

@@ -1,0 +1,208 @@
+"""Exact inference: equal to brute-force enumeration; normalised; resets; captures; loading."""
+
+from __future__ import annotations
+
+import itertools
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ghostbusters.board import load_layout, parse_layout
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import Hunter, Listener, play_game
+from ghostbusters.inference import base
+from ghostbusters.inference.base import Observation, PerGhost, make_inference
+from ghostbusters.inference.exact import ExactInference
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import Sonar
+
+TINY = "%%%%%\n%P  %\n%  G%\n%%%%%\n"
+
+
+def _transition_by_enumeration(board, model):
+    """T[i, j] summed move by move from the model's definition."""
+    probs = model.cell_probs(board)
+    t = np.zeros((board.n, board.n))
+    for i in range(board.n):
+        for k in range(5):
+            j = board.neighbours[i, k]
+            if j >= 0:
+                t[i, j] += probs[i, k]
+    return t
+
+
+def _sonar(d, r, width=7):
+    total = sum(2.0 ** (width - abs(e)) for e in range(-width, width + 1))
+    return sum(2.0 ** (width - abs(e)) for e in range(-width, width + 1) if max(0, d + e) == r) / total
+
+
+def _brute_force(board, model, pacman_path, readings):
+    """P(ghost cell at the last step | readings, not captured) over every ghost path."""
+    t = _transition_by_enumeration(board, model)
+    n = board.n
+    post = np.zeros(n)
+    for path in itertools.product(range(n), repeat=len(pacman_path)):
+        w = 1.0 / n
+        for step, (cell, pac, r) in enumerate(zip(path, pacman_path, readings)):
+            if step > 0:
+                # Not caught by Pacman's move (the ghost was not on his new cell), then moved.
+                w *= (path[step - 1] != pac) * t[path[step - 1], cell]
+            d = abs(board.cell(cell)[0] - board.cell(pac)[0]) + abs(board.cell(cell)[1] - board.cell(pac)[1])
+            w *= (cell != pac) * _sonar(d, r)
+            if w == 0:
+                break
+        post[path[-1]] += w
+    return post / post.sum()
+
+
+@pytest.mark.parametrize("ghost", ["clockwise", "random", "gosouth"])
+def test_exact_equals_brute_force_enumeration(ghost):
+    board = parse_layout(TINY)
+    model = make_ghost_model(ghost)
+    p = board.pacman_start
+    east = board.neighbours[p, 3]
+    south = board.neighbours[east, 2]
+    pacman_path = [p, east, south, south, east]
+    readings = [2, 1, 0, 3, 1]
+    module = ExactInference()
+    module.initialize(board, [model], Sonar(), np.random.default_rng(0))
+    for step in range(len(pacman_path)):
+        obs = Observation(turn=step, pacman=pacman_path[step], readings=(readings[step],))
+        if step:
+            module.elapse(obs)
+        module.observe(obs)
+        expect = _brute_force(board, model, pacman_path[: step + 1], readings[: step + 1])
+        assert np.abs(module.beliefs[0] - expect).max() <= 1e-12
+
+
+def test_ghosts_are_filtered_independently():
+    board = load_layout("smallHunt")
+    model = make_ghost_model("clockwise")
+    both = ExactInference()
+    both.initialize(board, [model, model], Sonar(), np.random.default_rng(0))
+    one = ExactInference()
+    one.initialize(board, [model], Sonar(), np.random.default_rng(0))
+    for turn, (a, b) in enumerate([(5, 9), (4, 9), (6, 2)]):
+        obs2 = Observation(turn, board.pacman_start, (a, b))
+        obs1 = Observation(turn, board.pacman_start, (a,))
+        for m, o in ((both, obs2), (one, obs1)):
+            if turn:
+                m.elapse(o)
+            m.observe(o)
+    assert np.allclose(both.beliefs[0], one.beliefs[0], atol=1e-15)
+
+
+def test_impossible_evidence_resets_to_uniform_and_is_counted():
+    board = load_layout("oneHunt")
+    module = make_inference("exact")
+    module.initialize(board, [make_ghost_model("random")], Sonar(), np.random.default_rng(0))
+    far = board.manhattan(board.pacman_start).max()
+    module.observe(Observation(0, board.pacman_start, (far + 8,)))  # beyond any cell's reach
+    b = module.beliefs[0]
+    assert module.resets == 1 and not np.isnan(b).any()
+    assert b[board.pacman_start] == 0.0
+    assert np.allclose(b[np.arange(board.n) != board.pacman_start], 1 / (board.n - 1))
+    module.observe(Observation(0, board.pacman_start, (10_000,)))
+    assert module.resets == 2 and module.stats() == {"resets": 2}
+
+
+def test_capture_zeroes_the_row_and_the_rest_goes_on():
+    board = load_layout("smallHunt")
+    model = make_ghost_model("random")
+    module = make_inference("exact")
+    module.initialize(board, [model, model], Sonar(), np.random.default_rng(0))
+    module.observe(Observation(0, board.pacman_start, (3, 7)))
+    obs = Observation(1, board.pacman_start, (None, 6))
+    module.elapse(obs)
+    module.observe(obs)
+    assert not module.beliefs[0].any()
+    assert module.beliefs[1].sum() == pytest.approx(1.0)
+
+
+class _CheckBeliefs(Listener):
+    def __init__(self):
+        self.turns = 0
+
+    def on_turn(self, event):
+        living = [g for g, r in enumerate(event.observation.readings) if r is not None]
+        sums = event.beliefs.sum(axis=1)
+        assert np.allclose(sums[living], 1.0, atol=1e-9)
+        assert not event.beliefs[[g for g in range(len(sums)) if g not in living]].any()
+        assert np.isfinite(event.beliefs).all() and (event.beliefs >= 0).all()
+        assert (event.beliefs[:, event.observation.pacman] == 0).all()
+        self.turns += 1
+
+
+def test_beliefs_stay_normalised_over_a_long_game():
+    board = load_layout("bigHunt")
+    check = _CheckBeliefs()
+    models = [make_ghost_model("clockwise")] * 4
+    hunter = Hunter(make_inference("exact"), make_agent("random"))
+    play_game(board, models, Sonar(), hunter, seed=5, max_moves=1500, listeners=[check])
+    assert check.turns > 1000
+
+
+def test_per_ghost_module_equals_the_vectorised_one():
+    board = load_layout("smallHunt")
+    models = [make_ghost_model("clockwise")] * 4
+    results = []
+    for spec in ("exact", "exact-ghost"):
+        record = []
+
+        class Keep(Listener):
+            def on_turn(self, event, record=record):
+                record.append(np.array(event.beliefs))
+
+        hunter = Hunter(make_inference(spec), make_agent("greedy"))
+        results.append(play_game(board, models, Sonar(), hunter, seed=2, listeners=[Keep()]))
+        if spec == "exact-ghost":
+            assert isinstance(hunter.inference, PerGhost)
+        results.append(record)
+    assert results[0] == results[2]
+    assert all(np.allclose(a, b, atol=1e-12) for a, b in zip(results[1], results[3]))
+
+
+STUDENT = '''
+from ghostbusters.inference.exact import ExactGhostInference
+
+class Mine(ExactGhostInference):
+    name = "mine"
+'''
+
+
+def test_loading_by_name_module_path_file_and_entry_point(tmp_path, monkeypatch):
+    assert type(make_inference("exact")) is ExactInference
+    assert type(make_inference("ghostbusters.inference.exact:ExactInference")) is ExactInference
+    path = tmp_path / "student.py"
+    path.write_text(STUDENT)
+    module = make_inference(f"{path}:Mine")
+    assert isinstance(module, PerGhost) and module.name == "mine"
+
+    fake = SimpleNamespace(name="thirdparty", load=lambda: ExactInference)
+    monkeypatch.setattr(base, "entry_points", lambda group: [fake] if group == base.ENTRY_POINT_GROUP else [])
+    assert type(make_inference("thirdparty")) is ExactInference
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("nosuch", "unknown inference 'nosuch'"),
+        ("exact:particles=3", "no option particles"),
+        ("ghostbusters.board:Board", "is not an InferenceModule"),
+        ("ghostbusters.nothere:X", "cannot import"),
+        ("ghostbusters.inference.exact:Nope", "has no Nope"),
+        ("missing_file.py:X", "no file"),
+    ],
+)
+def test_loading_errors(spec, message):
+    with pytest.raises(GhostbustersError, match=message):
+        make_inference(spec)
+
+
+def test_a_student_file_that_raises_on_import(tmp_path):
+    path = tmp_path / "broken.py"
+    path.write_text("raise RuntimeError('oops')\n")
+    with pytest.raises(GhostbustersError, match="raised RuntimeError: oops"):
+        make_inference(f"{path}:Anything")

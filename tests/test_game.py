@@ -1,0 +1,128 @@
+"""The game: rules, scoring, captures, determinism, listeners, and the greedy hunter's results."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ghostbusters.board import load_layout, parse_layout
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import GameSession, Hunter, Listener, Watcher, play_game
+from ghostbusters.game.rules import CAPTURE_POINTS, Game, streams
+from ghostbusters.inference.base import make_inference
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import Sonar
+
+
+class Tape(Listener):
+    """Keeps every turn's observation and true ghost cells."""
+
+    def __init__(self):
+        self.turns = []
+        self.result = None
+
+    def on_turn(self, event):
+        self.turns.append((event.observation, tuple(event.ghosts.tolist()), event.score, event.move))
+
+    def on_end(self, result):
+        self.result = result
+
+
+def _play(seed, layout="smallHunt", ghost="clockwise", agent="greedy", listeners=(),
+          sensor=None, **kw):
+    board = load_layout(layout)
+    models = [make_ghost_model(ghost)] * len(board.ghost_starts)
+    hunter = Hunter(make_inference("exact"), make_agent(agent))
+    return play_game(board, models, sensor or Sonar(), hunter, seed=seed, listeners=listeners, **kw)
+
+
+def test_same_seed_same_game_other_seed_other_game():
+    tapes = [Tape(), Tape(), Tape()]
+    for tape, seed in zip(tapes, (4, 4, 5)):
+        _play(seed, agent="random", listeners=[tape], max_moves=60)
+    assert tapes[0].turns == tapes[1].turns
+    assert tapes[0].result == tapes[1].result
+    assert tapes[0].turns != tapes[2].turns
+
+
+def test_watchers_do_not_change_the_game():
+    plain, watched = Tape(), Tape()
+    _play(9, listeners=[plain])
+    watcher = Watcher(make_inference("exact-ghost"), k=0)
+    _play(9, listeners=[watched, watcher])
+    assert plain.turns == watched.turns
+    assert watcher.last is not None and watcher.last.observation == watched.turns[-1][0]
+
+
+def test_capture_by_pacmans_move():
+    board = parse_layout("%%%%\n%PG%\n%%%%\n")
+    game = Game(board, [make_ghost_model("stationary")], Sonar(), streams(0).world)
+    assert game.observation.readings[0] is not None
+    caught = game.step(3)  # East, onto the ghost
+    assert caught == [0] and game.won and game.over
+    assert game.score == CAPTURE_POINTS - 1
+    assert game.observation.readings == (None,)
+
+
+def test_capture_by_the_ghosts_move_and_turn_cost():
+    board = parse_layout("%%%\n%G%\n% %\n%P%\n%%%\n")
+    game = Game(board, [make_ghost_model("gosouth:p=1")], Sonar(), streams(0).world)
+    assert game.step(0) == [] and game.score == -1
+    assert game.ghosts[0] == board.index(1, 2)
+    assert game.step(0) == [0]
+    assert game.won and game.score == CAPTURE_POINTS - 2 and game.turn == 2
+
+
+def test_illegal_moves_and_a_finished_game():
+    board = parse_layout("%%%%\n%PG%\n%%%%\n")
+    game = Game(board, [make_ghost_model("stationary")], Sonar(), streams(0).world, max_moves=3)
+    with pytest.raises(ValueError, match="illegal move"):
+        game.step(1)  # North is a wall
+    with pytest.raises(ValueError, match="illegal move"):
+        game.step(9)
+    game.step(3)
+    with pytest.raises(ValueError, match="over"):
+        game.step(0)
+    with pytest.raises(ValueError, match="ghost starts"):
+        Game(board, [make_ghost_model("random")] * 2, Sonar(), streams(0).world)
+
+
+def test_max_moves_ends_the_game():
+    tape = Tape()
+    result = _play(1, agent="stop", listeners=[tape], max_moves=7)
+    assert result.moves == 7 and not result.won and result.score == -7
+    assert [t[0].turn for t in tape.turns] == list(range(8))
+    assert tape.turns[0][3] is None and all(t[3] == 0 for t in tape.turns[1:])
+
+
+def test_session_steps_with_given_moves():
+    board = load_layout("oneHunt")
+    hunter = Hunter(make_inference("exact"), make_agent("stop"))
+    session = GameSession(board, [make_ghost_model("random")], Sonar(), hunter, seed=3)
+    first = session.start()
+    assert first.observation.turn == 0 and first.move is None
+    event = session.advance(2)  # South, whatever the agent would do
+    assert event.move == 2 and event.observation.pacman == board.neighbours[board.pacman_start, 2]
+
+
+def test_readings_are_taken_after_the_ghosts_move():
+    # With a noiseless sonar each reading is the distance to that turn's (moved) ghost.
+    board = load_layout("openHunt")
+    tape = Tape()
+    _play(3, layout="openHunt", ghost="random", agent="random", listeners=[tape], max_moves=40,
+          sensor=Sonar(width=0))
+    checked = 0
+    for obs, ghosts, _, _ in tape.turns:
+        for g, r in enumerate(obs.readings):
+            if r is not None:
+                assert r == board.manhattan(obs.pacman)[ghosts[g]]
+                checked += 1
+    assert checked > 100
+
+
+def test_greedy_exact_hunts_random_ghosts_on_small_hunt():
+    results = [_play(seed, ghost="random") for seed in range(10)]
+    wins = sum(r.won for r in results)
+    mean = np.mean([r.score for r in results])
+    assert wins >= 9, [r.score for r in results]
+    assert mean >= 700

@@ -1,0 +1,122 @@
+"""Ghost motion models: proper distributions, the clockwise tangent, samplers that match."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ghostbusters.board import load_layout, parse_layout
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.models.ghosts import GHOST_MODELS, Clockwise, make_ghost_model
+
+LAYOUTS = ["oneHunt", "smallHunt", "bigHunt", "ring", "maze", "room"]
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+@pytest.mark.parametrize("name", sorted(GHOST_MODELS))
+def test_every_row_is_a_distribution_with_no_mass_on_walls(layout, name):
+    board = load_layout(layout)
+    table = make_ghost_model(name).table(board)
+    assert np.allclose(table.probs.sum(axis=1), 1.0, atol=1e-12)
+    assert (table.probs >= 0).all()
+    assert (table.probs[board.neighbours < 0] == 0).all()
+    # The predecessor form is the same chain: both give the same dense matrix.
+    dense = table.matrix()
+    assert np.allclose(dense.sum(axis=1), 1.0)
+    b = np.random.default_rng(0).dirichlet(np.ones(board.n))
+    assert np.allclose(table.elapse(b), b @ dense, atol=1e-14)
+
+
+def test_clockwise_tangent_points_clockwise_on_screen():
+    board = load_layout("ring")
+    t = Clockwise().tangent(board)
+    cx, cy = board.xy.mean(axis=0)
+    top = int(np.argmax(board.xy[:, 1] - abs(board.xy[:, 0] - cx)))  # above the centre
+    right = int(np.argmax(board.xy[:, 0] - abs(board.xy[:, 1] - cy)))  # right of it
+    assert t[top, 0] > 0 and abs(t[top, 1]) < t[top, 0]  # east
+    assert t[right, 1] < 0 and abs(t[right, 0]) < -t[right, 1]  # south
+
+
+def test_clockwise_probabilities_on_the_top_corridor():
+    board = load_layout("ring")
+    model = Clockwise(p=0.8)
+    probs = model.table(board).probs
+    # A cell in the middle of the top corridor: East is the clockwise move.
+    x = board.width // 2
+    y = board.height - 2
+    i = board.index(x, y)
+    legal = (board.neighbours[i] >= 0).sum()
+    expect = np.where(board.neighbours[i] >= 0, 0.2 / legal, 0.0)
+    expect[3] += 0.8
+    assert np.allclose(probs[i], expect, atol=1e-12)
+
+
+def test_ghost_on_the_ring_circulates_clockwise():
+    board = load_layout("ring")
+    model = Clockwise(p=0.8)
+    rng = np.random.default_rng(7)
+    cells = np.array(board.ghost_starts * 25)  # 100 ghosts at once
+    centre = board.xy.mean(axis=0)
+    angle = np.arctan2(*(board.xy[cells] - centre).T[::-1])
+    turned = np.zeros(cells.size)
+    for _ in range(300):
+        cells = model.sample(board, cells, rng)
+        new = np.arctan2(*(board.xy[cells] - centre).T[::-1])
+        turned += (new - angle + np.pi) % (2 * np.pi) - np.pi
+        angle = new
+    # Clockwise on screen (y up) is a decreasing angle: every ghost went round at least once.
+    assert (turned < -2 * np.pi).all()
+
+
+@pytest.mark.parametrize("name", ["clockwise", "random", "gosouth", "stationary"])
+def test_sampler_draws_from_the_table(name):
+    board = load_layout("smallHunt")
+    model = make_ghost_model(name)
+    table = model.table(board)
+    rng = np.random.default_rng(3)
+    cell = board.ghost_starts[2]
+    draws = model.sample(board, np.full(200_000, cell), rng)
+    freq = np.bincount(draws, minlength=board.n) / draws.size
+    expect = np.zeros(board.n)
+    np.add.at(expect, table.succ[cell], table.probs[cell])
+    # Binomial standard error at 200,000 draws is below 0.0012; allow 5 of them.
+    assert np.abs(freq - expect).max() < 0.006
+
+
+def test_dispersing_moves_away_from_the_other_ghost():
+    board = parse_layout("%%%%%%%\n%P    %\n%G   G%\n%%%%%%%\n")
+    model = make_ghost_model("dispersing")
+    g = board.index(2, 1)  # one step right of the left ghost's start
+    other = board.index(5, 1)
+    probs = model.move_probs(board, np.array([g]), None, np.array([[other]]))[0]
+    legal = board.neighbours[g] >= 0
+    uniform = legal / legal.sum()
+    # North and West both add one to the Manhattan distance: they share p = 0.5.
+    expect = 0.5 * uniform
+    expect[[1, 4]] += 0.25
+    assert np.allclose(probs, expect)
+    # With the other ghost captured (-1) it is a random walk.
+    alone = model.move_probs(board, np.array([g]), None, np.array([[-1]]))[0]
+    assert np.allclose(alone, uniform)
+    assert model.uses_context
+
+
+def test_gosouth_prefers_south():
+    board = load_layout("room")
+    probs = make_ghost_model("gosouth:p=0.6").table(board).probs
+    has_south = board.neighbours[:, 2] >= 0
+    assert (probs[has_south, 2] > 0.6).all()
+
+
+def test_specs_and_errors():
+    assert make_ghost_model("clockwise:p=0.9").p == 0.9
+    assert make_ghost_model("clockwise:0.7").p == 0.7
+    assert make_ghost_model("clockwise").spec() == "clockwise:p=0.8"
+    with pytest.raises(GhostbustersError, match="unknown ghost model"):
+        make_ghost_model("zigzag")
+    with pytest.raises(GhostbustersError, match="p must be in"):
+        make_ghost_model("clockwise:p=1.5")
+    with pytest.raises(GhostbustersError, match="not a number"):
+        make_ghost_model("clockwise:p=x")
+    with pytest.raises(GhostbustersError, match="takes no parameter"):
+        make_ghost_model("random:p=0.5")
