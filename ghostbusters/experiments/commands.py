@@ -1,0 +1,118 @@
+"""``ghostbusters compare``: the command line of :mod:`ghostbusters.experiments.compare`.
+
+- :func:`register` -- adds the ``compare`` subcommand.
+- :func:`cmd_compare` -- parses the world, runs the comparison with a progress bar (stderr,
+  only on a terminal), prints the table, and writes CSV, JSON and PNG plots to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from tabulate import tabulate
+
+from ghostbusters.cli import add_world_arguments, build_world, positive_int
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.compare import Comparison, run_comparison
+from ghostbusters.game.agents import AGENTS
+
+DEFAULT_SPECS = ["exact", "particle:25", "particle:300", "particle:3000", "joint:3000"]
+
+
+def parse_workers(text: str) -> int:
+    """``--workers``: a whole number >= 1 (checked here so that a bad value is one line)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise GhostbustersError(f"--workers {text!r} is not a whole number") from None
+    if value < 1:
+        raise GhostbustersError(f"--workers {text!r} must be at least 1")
+    return value
+
+
+def _table(c: Comparison) -> str:
+    rows = []
+    for m in c.modules:
+        rows.append([
+            m.spec, "" if m.particles is None else m.particles, f"{m.tv_mean:.4f}",
+            f"{m.tv_p95:.4f}", f"{m.p_true:.3f}", f"{m.argmax_hit:.1%}",
+            f"{m.us_per_update:,.1f}", f"{m.win_rate:.0%}", f"{m.mean_score:.1f}", m.resets,
+        ])
+    headers = ["module", "particles", "TV mean", "TV p95", "P(true)", "argmax hit",
+               "µs/update", "wins", "score", "resets"]
+    return tabulate(rows, headers=headers, disable_numparse=True,
+                    colalign=("left",) + ("right",) * 9)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    workers = parse_workers(args.workers)
+    board, ghost_models, sensor = build_world(args)
+    defaults = {"particles": args.particles, "resampling": args.resampling}
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
+        raise GhostbustersError(f"--out {out} exists and is not a directory")
+
+    from tqdm import tqdm
+
+    show = not args.quiet and sys.stderr.isatty()
+    with tqdm(total=args.games, desc="compare", unit="game", file=sys.stderr,
+              disable=not show, leave=False) as bar:
+        result = run_comparison(
+            board, ghost_models, sensor, args.inference, args.games, args.seed,
+            defaults=defaults, agent=args.agent, max_moves=args.max_moves, workers=workers,
+            on_game=lambda _record: bar.update(1),
+        )
+
+    cfg = result.config
+    print(f"{cfg['layout']} ({cfg['cells']} cells), {len(cfg['ghosts'])} "
+          f"{'/'.join(sorted(set(cfg['ghosts'])))} ghost(s), {cfg['sensor']}, {cfg['agent']} "
+          f"agent, {cfg['games']} games from seed {cfg['seed']}, "
+          f"{result.seconds:.1f} s with {workers} worker(s)")
+    print(_table(result))
+    print("TV, P(true), argmax hit: per living ghost per turn, on the readings of the games "
+          "exact drives.\nwins, score: the same seeds with that module driving (its own "
+          "evidence, since Pacman moves differently).")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        result.write_csv(out / "compare.csv")
+        result.write_json(out / "compare.json")
+        written = ["compare.csv", "compare.json"]
+        from ghostbusters.experiments.plots import PlotsUnavailableError, write_plots
+
+        try:
+            written += [p.name for p in write_plots(result, out)]
+        except PlotsUnavailableError as exc:
+            print(f"ghostbusters: warning: {exc}", file=sys.stderr)
+        print(f"wrote {', '.join(written)} to {out}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``compare`` to the ``ghostbusters`` command."""
+    p = sub.add_parser(
+        "compare", help="compare inference modules against exact on the same seeded games",
+        description="Run inference modules side by side on the same seeded games and readings, "
+                    "with exact as the reference, and report their error, speed and the "
+                    "games they win when they drive Pacman.",
+    )
+    add_world_arguments(p)
+    p.add_argument("--inference", "-i", nargs="+", default=DEFAULT_SPECS, metavar="SPEC",
+                   help="modules to compare: exact, particle:N, joint:N, package.module:Class, "
+                        f"path/to/file.py:Class (default {' '.join(DEFAULT_SPECS)}); exact is "
+                        "always added as the reference")
+    p.add_argument("--particles", type=positive_int, default=None,
+                   help="particles for modules whose spec does not say")
+    p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
+    p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
+                   help="the agent each module drives (default greedy)")
+    p.add_argument("--games", "-n", type=positive_int, default=20,
+                   help="games (seeds --seed, --seed+1, ...; default 20)")
+    p.add_argument("--workers", "-w", default="1",
+                   help="local processes to spread the games over (default 1); the results "
+                        "do not depend on it, except the timings")
+    p.add_argument("--out", "-o", default=None, metavar="DIR",
+                   help="write compare.csv, compare.json and PNG plots (with matplotlib) here")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(handler=cmd_compare)

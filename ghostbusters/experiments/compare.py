@@ -1,0 +1,447 @@
+"""Inference modules compared on the same seeded games and the same readings.
+
+The map of this module
+----------------------
+- :func:`run_comparison` -- the engine: plays ``games`` seeded games, in this process or over a
+  pool of local processes, and returns a :class:`Comparison`.
+- :func:`play_compared` -- one seed's work (a function of the seed alone): the reference game
+  with every module watching, then one game per module with that module driving.
+- :class:`Timed` -- wraps a module: times its updates and turns its exceptions into one-line
+  :class:`~ghostbusters.errors.GhostbustersError` naming the spec.
+- :class:`Scorer` -- the listener that measures every watcher against the reference each turn.
+- :class:`Comparison`, :class:`ModuleSummary` -- the aggregate, with CSV/JSON writers.
+
+How a seed is played
+--------------------
+1. **Reference game.** ``exact`` drives the agent (it is the reference); every module runs
+   alongside as a :class:`~ghostbusters.game.loop.Watcher` on exactly Pacman's observations.
+   Per living ghost per turn we record the total-variation distance of the module's belief to
+   exact's, the probability it gives to the true cell and whether its argmax is the true cell.
+2. **Driving games.** The same seed once more per module, with that module as the Hunter's
+   inference, for win rate and score. The ghosts' and sensor's randomness is the same, but
+   Pacman moves differently, so the evidence in these games differs from the reference game.
+   ``exact``'s driving game *is* the reference game (watchers change nothing in a game).
+
+Watcher streams: a module's randomness is the game's extra stream ``k = crc32(spec)``, so a
+module's figures do not depend on which other modules are compared or in what order.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import time
+import zlib
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.metrics import argmax_hit, percentile, prob_true, tv_distance
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
+from ghostbusters.game.rules import DEFAULT_MAX_MOVES
+from ghostbusters.inference.base import InferenceModule, Observation, PerGhost, make_inference
+from ghostbusters.models.ghosts import GhostModel
+from ghostbusters.models.sensors import Sensor
+
+REFERENCE = "exact"
+
+#: Summary fields that measure this machine, not the algorithms (left out of identity checks).
+TIMING_FIELDS = ("us_per_update",)
+
+
+def stream_key(spec: str) -> int:
+    """The extra-stream index of the module ``spec`` in the reference game (stable: crc32)."""
+    return zlib.crc32(spec.encode("utf-8"))
+
+
+def particle_count(module: InferenceModule) -> int | None:
+    """The number of particles a module uses, if it says (``particles`` or ``num_particles``)."""
+    probe: Any = module.factory() if isinstance(module, PerGhost) else module
+    for attr in ("particles", "num_particles", "n_particles"):
+        value = getattr(probe, attr, None)
+        if isinstance(value, int | np.integer) and not isinstance(value, bool):
+            return int(value)
+    return None
+
+
+class Timed(InferenceModule):
+    """A module, timed: seconds spent per full update (elapse + observe + one beliefs read).
+
+    Turn 0 (the first observe, with no elapse) is not counted. Reading the beliefs once per
+    turn is included because some filters build them lazily from their particles.
+    Exceptions from the wrapped module become a :class:`GhostbustersError` naming ``spec``.
+    """
+
+    def __init__(self, inner: InferenceModule, spec: str) -> None:
+        self.inner = inner
+        self.spec = spec
+        self.name = getattr(inner, "name", spec)
+        self.seconds = 0.0
+        self.updates = 0
+        self._turn = 0.0
+        self._fresh = False
+
+    def _fail(self, what: str, exc: Exception) -> GhostbustersError:
+        return GhostbustersError(f"inference {self.spec!r}: {what} raised "
+                                 f"{type(exc).__name__}: {exc}")
+
+    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
+                   rng: np.random.Generator) -> None:
+        super().initialize(board, ghost_models, sensor, rng)
+        try:
+            self.inner.initialize(board, ghost_models, sensor, rng)
+        except GhostbustersError:
+            raise
+        except Exception as exc:
+            raise self._fail("initialize", exc) from None
+
+    def elapse(self, observation: Observation) -> None:
+        start = time.perf_counter()
+        try:
+            self.inner.elapse(observation)
+        except Exception as exc:
+            raise self._fail("elapse", exc) from None
+        self._turn = time.perf_counter() - start
+
+    def observe(self, observation: Observation) -> None:
+        start = time.perf_counter()
+        try:
+            self.inner.observe(observation)
+        except Exception as exc:
+            raise self._fail("observe", exc) from None
+        if observation.turn > 0:
+            self._turn += time.perf_counter() - start
+            self._fresh = True
+
+    @property
+    def beliefs(self) -> np.ndarray:
+        start = time.perf_counter()
+        try:
+            out = np.asarray(self.inner.beliefs, dtype=np.float64)
+        except Exception as exc:
+            raise self._fail("beliefs", exc) from None
+        if self._fresh:
+            self.seconds += self._turn + time.perf_counter() - start
+            self.updates += 1
+            self._fresh = False
+        if out.shape != (self.num_ghosts, self.board.n):
+            raise GhostbustersError(f"inference {self.spec!r}: beliefs have shape {out.shape}, "
+                                    f"expected {(self.num_ghosts, self.board.n)}")
+        return out
+
+    def stats(self) -> dict[str, int]:
+        return self.inner.stats()
+
+
+@dataclass
+class ModuleRecord:
+    """One module's measurements in one seed's games."""
+
+    tv: np.ndarray  # one per living ghost per turn, in turn order
+    p_true: np.ndarray
+    hit: np.ndarray
+    turn_tv: np.ndarray  # (turns,) summed TV over the living ghosts of each turn
+    seconds: float
+    updates: int
+    resets: int
+    won: bool
+    score: int
+    moves: int
+
+
+@dataclass
+class GameRecord:
+    """Everything one seed contributes to a comparison."""
+
+    seed: int
+    turn_count: np.ndarray  # (turns,) living ghosts per turn in the reference game
+    modules: list[ModuleRecord]
+    reference: GameResult
+
+
+class Scorer(Listener):
+    """Measures every watcher's beliefs against the reference (Pacman's exact) every turn.
+
+    Put it after the watchers in the listener list, so they have seen the turn already.
+    """
+
+    def __init__(self, watchers: Sequence[Watcher]) -> None:
+        self.watchers = list(watchers)
+        self.tv: list[np.ndarray] = []
+        self.p_true: list[np.ndarray] = []
+        self.hit: list[np.ndarray] = []
+        self.turn_tv: list[np.ndarray] = []
+        self.turn_count: list[int] = []
+
+    def on_turn(self, event: TurnEvent) -> None:
+        alive = np.flatnonzero(event.ghosts >= 0)
+        if alive.size == 0:  # the winning turn: nothing left to track
+            return
+        cells = event.ghosts[alive]
+        reference = np.asarray(event.beliefs)[alive]
+        stacked = np.stack([w.beliefs[alive] for w in self.watchers])  # (M, alive, n)
+        tv = tv_distance(stacked, reference[None])
+        self.tv.append(tv)
+        self.p_true.append(prob_true(stacked, np.broadcast_to(cells, tv.shape)))
+        self.hit.append(argmax_hit(stacked, np.broadcast_to(cells, tv.shape)))
+        self.turn_tv.append(tv.sum(axis=1))
+        self.turn_count.append(int(alive.size))
+
+    def columns(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Module ``m``'s TV, P(true), hit (per ghost-turn) and TV per turn, as arrays."""
+        if not self.tv:
+            empty = np.zeros(0)
+            return empty, empty, np.zeros(0, dtype=bool), empty
+        return (np.concatenate([t[m] for t in self.tv]),
+                np.concatenate([p[m] for p in self.p_true]),
+                np.concatenate([h[m] for h in self.hit]),
+                np.array([t[m] for t in self.turn_tv]))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What every game of a comparison needs (picklable, sent once to each worker)."""
+
+    board: Board
+    ghost_models: tuple[GhostModel, ...]
+    sensor: Sensor
+    specs: tuple[str, ...]
+    defaults: dict[str, Any] = field(default_factory=dict)
+    agent: str = "greedy"
+    max_moves: int = DEFAULT_MAX_MOVES
+
+
+def _module(plan: Plan, spec: str) -> Timed:
+    return Timed(make_inference(spec, **plan.defaults), spec)
+
+
+def play_compared(plan: Plan, seed: int) -> GameRecord:
+    """The reference game of ``seed`` with every module watching, then each module driving."""
+    watchers = [Watcher(_module(plan, spec), stream_key(spec)) for spec in plan.specs]
+    scorer = Scorer(watchers)
+    hunter = Hunter(_module(plan, REFERENCE), make_agent(plan.agent))
+    world = (plan.board, plan.ghost_models, plan.sensor)
+    reference = play_game(*world, hunter, seed=seed, max_moves=plan.max_moves,
+                          listeners=[*watchers, scorer])
+    records = []
+    for m, (spec, watcher) in enumerate(zip(plan.specs, watchers)):
+        if spec == REFERENCE:
+            driven = reference
+        else:
+            driver = Hunter(_module(plan, spec), make_agent(plan.agent))
+            driven = play_game(*world, driver, seed=seed, max_moves=plan.max_moves)
+        tv, p_true, hit, turn_tv = scorer.columns(m)
+        timed = watcher.inference
+        assert isinstance(timed, Timed)
+        records.append(ModuleRecord(
+            tv=tv, p_true=p_true, hit=hit, turn_tv=turn_tv, seconds=timed.seconds,
+            updates=timed.updates, resets=int(timed.stats().get("resets", 0)),
+            won=driven.won, score=driven.score, moves=driven.moves,
+        ))
+    return GameRecord(seed=seed, turn_count=np.array(scorer.turn_count, dtype=np.int64),
+                      modules=records, reference=reference)
+
+
+_PLAN: Plan | None = None
+
+
+def _init_worker(plan: Plan) -> None:
+    global _PLAN
+    _PLAN = plan
+
+
+def _work(seed: int) -> GameRecord:
+    assert _PLAN is not None, "worker not initialised"
+    return play_compared(_PLAN, seed)
+
+
+@dataclass(frozen=True)
+class ModuleSummary:
+    """One module over all the games of a comparison (one row of the table)."""
+
+    spec: str
+    name: str
+    particles: int | None
+    tv_mean: float
+    tv_p95: float
+    p_true: float
+    argmax_hit: float
+    us_per_update: float
+    win_rate: float
+    mean_score: float
+    mean_moves: float
+    resets: int
+    samples: int  # living-ghost turns measured
+
+
+@dataclass
+class Comparison:
+    """The result of :func:`run_comparison`."""
+
+    config: dict[str, Any]
+    modules: list[ModuleSummary]
+    error_by_turn: dict[str, list[float]]  # spec -> mean TV at turn t over games and ghosts
+    ghosts_by_turn: list[int]  # living-ghost samples behind each turn's mean
+    games: list[dict[str, Any]]  # per seed: the reference game and each module's driving game
+    seconds: float = 0.0
+
+    def to_dict(self, timing: bool = True) -> dict[str, Any]:
+        """A JSON-ready dict; ``timing=False`` leaves out machine-dependent figures."""
+        modules = [asdict(s) for s in self.modules]
+        if not timing:
+            for row in modules:
+                for key in TIMING_FIELDS:
+                    row.pop(key)
+        out: dict[str, Any] = {"config": self.config, "modules": modules,
+                               "error_by_turn": self.error_by_turn,
+                               "ghosts_by_turn": self.ghosts_by_turn, "games": self.games}
+        if timing:
+            out["seconds"] = self.seconds
+        return out
+
+    def write_json(self, path: Path) -> None:
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+
+    def write_csv(self, path: Path) -> None:
+        rows = [asdict(s) for s in self.modules]
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+
+
+def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
+               seconds: float) -> Comparison:
+    turns = max((r.turn_count.size for r in records), default=0)
+    counts = np.zeros(turns, dtype=np.int64)
+    for r in records:
+        counts[: r.turn_count.size] += r.turn_count
+    summaries, curves = [], {}
+    for m, spec in enumerate(plan.specs):
+        rows = [r.modules[m] for r in records]
+        tv = np.concatenate([x.tv for x in rows])
+        p_true = np.concatenate([x.p_true for x in rows])
+        hit = np.concatenate([x.hit for x in rows])
+        turn_sum = np.zeros(turns)
+        for x in rows:
+            turn_sum[: x.turn_tv.size] += x.turn_tv
+        curves[spec] = (turn_sum / np.maximum(counts, 1)).tolist()
+        updates = sum(x.updates for x in rows)
+        probe = make_inference(spec, **plan.defaults)
+        summaries.append(ModuleSummary(
+            spec=spec, name=str(getattr(probe, "name", spec)), particles=particle_count(probe),
+            tv_mean=float(tv.mean()) if tv.size else 0.0, tv_p95=percentile(tv, 95),
+            p_true=float(p_true.mean()) if p_true.size else 0.0,
+            argmax_hit=float(hit.mean()) if hit.size else 0.0,
+            us_per_update=sum(x.seconds for x in rows) / max(updates, 1) * 1e6,
+            win_rate=float(np.mean([x.won for x in rows])),
+            mean_score=float(np.mean([x.score for x in rows])),
+            mean_moves=float(np.mean([x.moves for x in rows])),
+            resets=sum(x.resets for x in rows), samples=int(tv.size),
+        ))
+    games = [{
+        "seed": r.seed,
+        "reference": {"won": r.reference.won, "score": r.reference.score,
+                      "moves": r.reference.moves},
+        "driving": {spec: {"won": x.won, "score": x.score, "moves": x.moves}
+                    for spec, x in zip(plan.specs, r.modules)},
+    } for r in records]
+    return Comparison(config=config, modules=summaries, error_by_turn=curves,
+                      ghosts_by_turn=counts.tolist(), games=games, seconds=seconds)
+
+
+def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None) -> tuple[str, ...]:
+    """The specs to compare, ``exact`` first; raises GhostbustersError for bad or repeated ones."""
+    specs = [s.strip() for s in specs]
+    seen: set[str] = set()
+    for spec in specs:
+        if not spec:
+            raise GhostbustersError("an empty --inference spec")
+        if spec in seen:
+            raise GhostbustersError(f"--inference lists {spec!r} twice")
+        seen.add(spec)
+        make_inference(spec, **(defaults or {}))  # fail now, not in a worker
+    if REFERENCE not in seen:
+        specs.insert(0, REFERENCE)
+    return tuple(specs)
+
+
+def run_comparison(
+    board: Board,
+    ghost_models: Sequence[GhostModel],
+    sensor: Sensor,
+    specs: Sequence[str],
+    games: int,
+    seed: int = 0,
+    *,
+    defaults: dict[str, Any] | None = None,
+    agent: str = "greedy",
+    max_moves: int = DEFAULT_MAX_MOVES,
+    workers: int = 1,
+    on_game: Callable[[GameRecord], None] | None = None,
+) -> Comparison:
+    """Compare inference modules on ``games`` seeded games (seeds ``seed .. seed+games-1``).
+
+    Parameters
+    ----------
+    specs : module specs (``exact`` is added as the reference if missing).
+    defaults : options for every module whose constructor takes them (e.g. ``particles``).
+    agent : the agent every module drives (the reference game's too).
+    workers : local processes; the results do not depend on it (each game is a function of
+        its seed, and games are aggregated in seed order).
+    on_game : called in this process as each game finishes (progress bars).
+
+    Returns
+    -------
+    The :class:`Comparison`; every figure but ``us_per_update`` and ``seconds`` is a function
+    of the arguments alone.
+    """
+    if games < 1:
+        raise GhostbustersError(f"games must be at least 1 (got {games})")
+    if workers < 1:
+        raise GhostbustersError(f"workers must be at least 1 (got {workers})")
+    make_agent(agent)
+    defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
+    plan = Plan(board, tuple(ghost_models), sensor, check_specs(specs, defaults), defaults,
+                agent, max_moves)
+    seeds = list(range(seed, seed + games))
+    start = time.perf_counter()
+    if workers == 1:
+        records = []
+        for s in seeds:
+            records.append(play_compared(plan, s))
+            if on_game:
+                on_game(records[-1])
+    else:
+        by_seed: dict[int, GameRecord] = {}
+        # spawn: a clean interpreter per worker, safe whatever threads this process runs
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, games), mp_context=context,
+                                 initializer=_init_worker, initargs=(plan,)) as pool:
+            futures = [pool.submit(_work, s) for s in seeds]
+            try:
+                for future in as_completed(futures):
+                    record = future.result()
+                    by_seed[record.seed] = record
+                    if on_game:
+                        on_game(record)
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+        records = [by_seed[s] for s in seeds]
+    config = {
+        "layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
+        "sensor": sensor.spec(), "agent": agent, "games": games, "seed": seed,
+        "max_moves": max_moves, "specs": list(plan.specs), "defaults": defaults,
+        "reference": REFERENCE,
+    }
+    return _summarise(plan, records, config, time.perf_counter() - start)
