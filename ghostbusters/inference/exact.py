@@ -75,7 +75,10 @@ class ExactInference(InferenceModule):
         rng: np.random.Generator,
     ) -> None:
         super().initialize(board, ghost_models, sensor, rng)
-        self._beliefs = uniform(board, len(ghost_models))
+        # A zero column after the cells lets the predecessor table pad with index n.
+        self._padded = np.zeros((len(ghost_models), board.n + 1))
+        self._beliefs = self._padded[:, : board.n]
+        self._beliefs[:] = 1.0 / board.n
         self.captured = np.zeros(len(ghost_models), dtype=bool)
         groups: dict[int, tuple[Transition, list[int]]] = {}
         for g, model in enumerate(ghost_models):
@@ -99,11 +102,13 @@ class ExactInference(InferenceModule):
 
     def elapse(self, observation: Observation) -> None:
         self._sync_captures(observation)
+        # Ruled out before the move: a ghost on Pacman's new cell would have been captured.
+        self._beliefs[:, observation.pacman] = 0.0
         if len(self._groups) == 1:
-            self._beliefs = elapse_step(self._groups[0][0], self._beliefs, observation.pacman)
+            self._beliefs[:] = self._groups[0][0].elapse_padded(self._padded)
         else:
             for table, rows in self._groups:
-                self._beliefs[rows] = elapse_step(table, self._beliefs[rows], observation.pacman)
+                self._beliefs[rows] = table.elapse_padded(self._padded[rows])
         self.resets += normalise(self._beliefs, observation.pacman, self.captured)
 
     @property

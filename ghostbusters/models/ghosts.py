@@ -38,15 +38,17 @@ class Transition:
     ----------
     succ : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks).
     probs : (n, 5) float, ``P(move | cell)``; zero on walls; every row sums to 1.
-    pred : (n, 5) int, for each cell ``j`` the cell that reaches ``j`` by each move's reverse,
-        ``n`` (a padding index) where none does.
+    pred : (n, 5) int, for each cell ``j`` the cell that enters ``j`` by move ``k`` (its
+        neighbour in the reverse direction), or ``n`` (a padding index) where a wall is.
     pred_probs : (n, 5) float, the probability of that predecessor's move into ``j``.
+    cdf : (n, 5) float, the running sum of ``probs`` along the moves (for sampling).
     """
 
     succ: np.ndarray
     probs: np.ndarray
     pred: np.ndarray
     pred_probs: np.ndarray
+    cdf: np.ndarray
 
     @classmethod
     def build(cls, board: Board, probs: np.ndarray) -> Transition:
@@ -55,13 +57,13 @@ class Transition:
         succ = np.where(nbrs >= 0, nbrs, np.arange(n)[:, None])
         # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
         # the reverse direction; this turns a step into a gather (no scatter-add).
-        pred = np.where(nbrs[:, REVERSE] >= 0, nbrs[:, REVERSE], n)
-        pred_probs = np.where(
-            pred < n, probs[np.minimum(pred, n - 1), np.arange(5)[None, :]], 0.0
-        )
-        for a in (succ, probs, pred, pred_probs):
+        entering = nbrs[:, REVERSE]
+        pred = np.where(entering >= 0, entering, n)
+        pred_probs = np.where(entering >= 0, probs[np.minimum(pred, n - 1), np.arange(5)], 0.0)
+        cdf = np.cumsum(probs, axis=1)
+        for a in (succ, probs, pred, pred_probs, cdf):
             a.flags.writeable = False
-        return cls(succ=succ, probs=probs, pred=pred, pred_probs=pred_probs)
+        return cls(succ=succ, probs=probs, pred=pred, pred_probs=pred_probs, cdf=cdf)
 
     def elapse(self, belief: np.ndarray) -> np.ndarray:
         """One step of the forward algorithm: ``B'(j) = sum_i P(j | i) B(i)``.
@@ -69,7 +71,11 @@ class Transition:
         ``belief`` is ``(..., n)``; the result has the same shape.
         """
         padded = np.concatenate([belief, np.zeros(belief.shape[:-1] + (1,))], axis=-1)
-        return np.einsum("...jk,jk->...j", padded[..., self.pred], self.pred_probs)
+        return self.elapse_padded(padded)
+
+    def elapse_padded(self, padded: np.ndarray) -> np.ndarray:
+        """:meth:`elapse` of ``(..., n + 1)`` beliefs whose last entry is 0 (no copy made)."""
+        return np.einsum("...jk,jk->...j", padded.take(self.pred, axis=-1), self.pred_probs)
 
     def matrix(self) -> np.ndarray:
         """The dense ``(n, n)`` matrix ``T[i, j] = P(j | i)`` (for tests and small boards)."""
@@ -81,8 +87,12 @@ class Transition:
 
 def sample_moves(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Draw one move index per row of ``probs`` (``(m, 5)``), exactly from those rows."""
-    cdf = np.cumsum(probs, axis=1)
-    u = rng.random(probs.shape[0]) * cdf[:, -1]
+    return draw_from_cdf(np.cumsum(probs, axis=1), rng)
+
+
+def draw_from_cdf(cdf: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One index per row of ``cdf``, the running sums of a distribution along each row."""
+    u = rng.random(cdf.shape[0]) * cdf[:, -1]
     # The first entry whose cumulative sum exceeds u always has positive probability.
     return np.argmax(cdf > u[:, None], axis=1)
 
@@ -135,7 +145,9 @@ class GhostModel(ABC):
 
     def table(self, board: Board) -> Transition:
         """The :class:`Transition` table of :meth:`cell_probs`, built once per board."""
-        key = ("transition", self.name, tuple(self.params().items()))
+        key = self.__dict__.get("_table_key")
+        if key is None:
+            key = self._table_key = ("transition", self.name, tuple(self.params().items()))
         if key not in board._cache:
             probs = np.asarray(self.cell_probs(board), dtype=np.float64)
             board._cache[key] = Transition.build(board, probs)
@@ -151,9 +163,12 @@ class GhostModel(ABC):
     ) -> np.ndarray:
         """(m,) next cells, each drawn from :meth:`move_probs` for its row."""
         cells = np.asarray(cells)
-        moves = sample_moves(self.move_probs(board, cells, pacman, others), rng)
-        nxt = board.neighbours[cells, moves]
-        return np.where(nxt >= 0, nxt, cells)
+        if self.uses_context:
+            moves = sample_moves(self.move_probs(board, cells, pacman, others), rng)
+            nxt = board.neighbours[cells, moves]
+            return np.where(nxt >= 0, nxt, cells)
+        table = self.table(board)
+        return table.succ[cells, draw_from_cdf(table.cdf[cells], rng)]
 
 
 def _legal(board: Board) -> np.ndarray:

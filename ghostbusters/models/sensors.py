@@ -53,6 +53,13 @@ class Sensor(ABC):
         """The sensor's parameters (for records and reports)."""
         return {}
 
+    def _key(self, what: str) -> tuple:
+        """The key of this sensor's tables in a board's cache (parameters fixed at creation)."""
+        keys = self.__dict__.setdefault("_keys", {})
+        if what not in keys:
+            keys[what] = (what, self.name, tuple(self.params().items()))
+        return keys[what]
+
     def spec(self) -> str:
         """A string that :func:`make_sensor` turns back into this sensor."""
         p = self.params()
@@ -64,7 +71,7 @@ class Sensor(ABC):
 
     def table(self, board: Board) -> np.ndarray:
         """:meth:`distance_table` for every distance on ``board``, built once per board."""
-        key = ("sensor", self.name, tuple(self.params().items()))
+        key = self._key("sensor")
         if key not in board._cache:
             t = self.distance_table(board.width + board.height)
             t.flags.writeable = False
@@ -96,7 +103,7 @@ class Sensor(ABC):
         return like
 
     def _cdf(self, board: Board) -> np.ndarray:
-        key = ("sensor-cdf", self.name, tuple(self.params().items()))
+        key = self._key("sensor-cdf")
         if key not in board._cache:
             board._cache[key] = np.cumsum(self.table(board), axis=1)
         return board._cache[key]
