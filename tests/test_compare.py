@@ -86,6 +86,9 @@ def test_exact_is_always_the_reference(world):
     board, models, sensor = world
     c = run_comparison(board, models, sensor, ["exact-ghost"], games=1)
     assert [m.spec for m in c.modules] == ["exact", "exact-ghost"]
+    other = run_comparison(board, models, sensor, ["exact"], games=1, reference="exact-ghost")
+    assert [m.spec for m in other.modules] == ["exact-ghost", "exact"]
+    assert other.config["reference"] == "exact-ghost" and other.modules[1].tv_p95 < 1e-12
     assert stream_key("particle:300") == stream_key("particle:300") != stream_key("particle:25")
 
 

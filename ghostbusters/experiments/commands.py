@@ -62,6 +62,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         result = run_comparison(
             board, ghost_models, sensor, args.inference, args.games, args.seed,
             defaults=defaults, agent=args.agent, max_moves=args.max_moves, workers=workers,
+            reference=args.reference,
             on_game=lambda _record: bar.update(1),
         )
 
@@ -71,9 +72,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
           f"agent, {cfg['games']} games from seed {cfg['seed']}, "
           f"{result.seconds:.1f} s with {workers} worker(s)")
     print(_table(result))
-    print("TV, P(true), argmax hit: per living ghost per turn, on the readings of the games "
-          "exact drives.\nwins, score: the same seeds with that module driving (its own "
-          "evidence, since Pacman moves differently).")
+    ref = cfg["reference"]
+    print(f"TV (distance to {ref}), P(true), argmax hit: per living ghost per turn, on the "
+          f"readings of the games {ref} drives.\nwins, score: the same seeds with that module "
+          "driving (its own evidence, since Pacman moves differently).")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         result.write_csv(out / "compare.csv")
@@ -100,8 +102,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_world_arguments(p)
     p.add_argument("--inference", "-i", nargs="+", default=DEFAULT_SPECS, metavar="SPEC",
                    help="modules to compare: exact, particle:N, joint:N, package.module:Class, "
-                        f"path/to/file.py:Class (default {' '.join(DEFAULT_SPECS)}); exact is "
-                        "always added as the reference")
+                        f"path/to/file.py:Class (default {' '.join(DEFAULT_SPECS)}); the "
+                        "reference is always added")
+    p.add_argument("--reference", default="exact",
+                   help="the module the others are measured against and that drives the "
+                        "reference games (default exact; exact-joint for dispersing ghosts)")
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for modules whose spec does not say")
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")

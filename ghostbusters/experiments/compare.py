@@ -13,7 +13,8 @@ The map of this module
 
 How a seed is played
 --------------------
-1. **Reference game.** ``exact`` drives the agent (it is the reference); every module runs
+1. **Reference game.** ``exact`` drives the agent (it is the reference; ``reference=`` names
+   another, e.g. ``exact-joint`` when ghosts react to each other); every module runs
    alongside as a :class:`~ghostbusters.game.loop.Watcher` on exactly Pacman's observations.
    Per living ghost per turn we record the total-variation distance of the module's belief to
    exact's, the probability it gives to the true cell and whether its argmax is the true cell.
@@ -217,6 +218,7 @@ class Plan:
     defaults: dict[str, Any] = field(default_factory=dict)
     agent: str = "greedy"
     max_moves: int = DEFAULT_MAX_MOVES
+    reference: str = REFERENCE
 
 
 def _module(plan: Plan, spec: str) -> Timed:
@@ -227,13 +229,13 @@ def play_compared(plan: Plan, seed: int) -> GameRecord:
     """The reference game of ``seed`` with every module watching, then each module driving."""
     watchers = [Watcher(_module(plan, spec), stream_key(spec)) for spec in plan.specs]
     scorer = Scorer(watchers)
-    hunter = Hunter(_module(plan, REFERENCE), make_agent(plan.agent))
+    hunter = Hunter(_module(plan, plan.reference), make_agent(plan.agent))
     world = (plan.board, plan.ghost_models, plan.sensor)
     reference = play_game(*world, hunter, seed=seed, max_moves=plan.max_moves,
                           listeners=[*watchers, scorer])
     records = []
     for m, (spec, watcher) in enumerate(zip(plan.specs, watchers)):
-        if spec == REFERENCE:
+        if spec == plan.reference:
             driven = reference
         else:
             driver = Hunter(_module(plan, spec), make_agent(plan.agent))
@@ -358,8 +360,10 @@ def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
                       ghosts_by_turn=counts.tolist(), games=games, seconds=seconds)
 
 
-def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None) -> tuple[str, ...]:
-    """The specs to compare, ``exact`` first; raises GhostbustersError for bad or repeated ones."""
+def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None,
+                reference: str = REFERENCE) -> tuple[str, ...]:
+    """The specs to compare, the reference first if missing; raises GhostbustersError for bad or
+    repeated ones."""
     specs = [s.strip() for s in specs]
     seen: set[str] = set()
     for spec in specs:
@@ -369,8 +373,9 @@ def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None) ->
             raise GhostbustersError(f"--inference lists {spec!r} twice")
         seen.add(spec)
         make_inference(spec, **(defaults or {}))  # fail now, not in a worker
-    if REFERENCE not in seen:
-        specs.insert(0, REFERENCE)
+    if reference not in seen:
+        make_inference(reference, **(defaults or {}))
+        specs.insert(0, reference)
     return tuple(specs)
 
 
@@ -386,15 +391,18 @@ def run_comparison(
     agent: str = "greedy",
     max_moves: int = DEFAULT_MAX_MOVES,
     workers: int = 1,
+    reference: str = REFERENCE,
     on_game: Callable[[GameRecord], None] | None = None,
 ) -> Comparison:
     """Compare inference modules on ``games`` seeded games (seeds ``seed .. seed+games-1``).
 
     Parameters
     ----------
-    specs : module specs (``exact`` is added as the reference if missing).
+    specs : module specs (the reference is added if missing).
     defaults : options for every module whose constructor takes them (e.g. ``particles``).
     agent : the agent every module drives (the reference game's too).
+    reference : the module every other is measured against, and that drives the reference
+        games (``exact``; ``exact-joint`` for ghosts that react to each other).
     workers : local processes; the results do not depend on it (each game is a function of
         its seed, and games are aggregated in seed order).
     on_game : called in this process as each game finishes (progress bars).
@@ -410,8 +418,9 @@ def run_comparison(
         raise GhostbustersError(f"workers must be at least 1 (got {workers})")
     make_agent(agent)
     defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
-    plan = Plan(board, tuple(ghost_models), sensor, check_specs(specs, defaults), defaults,
-                agent, max_moves)
+    reference = reference.strip()
+    plan = Plan(board, tuple(ghost_models), sensor, check_specs(specs, defaults, reference),
+                defaults, agent, max_moves, reference)
     seeds = list(range(seed, seed + games))
     start = time.perf_counter()
     if workers == 1:
@@ -442,6 +451,6 @@ def run_comparison(
         "layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
         "sensor": sensor.spec(), "agent": agent, "games": games, "seed": seed,
         "max_moves": max_moves, "specs": list(plan.specs), "defaults": defaults,
-        "reference": REFERENCE,
+        "reference": reference,
     }
     return _summarise(plan, records, config, time.perf_counter() - start)

@@ -2,7 +2,8 @@
 
 - :func:`write_plots` -- writes the three plots below into a directory and returns the paths:
   ``error_vs_particles.png`` (mean and 95th-percentile TV distance to exact),
-  ``time_vs_particles.png`` (µs per update) and ``error_over_turns.png`` (mean TV by turn).
+  ``time_vs_particles.png`` (µs per update) and ``error_over_turns.png`` (mean TV by turn,
+  while at least :data:`MIN_SAMPLES` living ghosts are measured at that turn).
 - :class:`PlotsUnavailableError` -- raised when matplotlib is missing; its message names the
   ``plots`` extra.
 
@@ -20,6 +21,9 @@ from ghostbusters.errors import GhostbustersError
 
 if TYPE_CHECKING:
     from ghostbusters.experiments.compare import Comparison, ModuleSummary
+
+#: Turns with fewer living-ghost samples than this are left off the error-over-turns plot.
+MIN_SAMPLES = 5
 
 FILES = ("error_vs_particles.png", "time_vs_particles.png", "error_over_turns.png")
 
@@ -81,10 +85,14 @@ def _against_particles(plt: Any, comparison: Comparison, path: Path, title: str,
 
 def _over_turns(plt: Any, comparison: Comparison, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
+    counts = comparison.ghosts_by_turn
+    # The last turns of the longest games rest on a ghost or two: stop where samples get thin.
+    enough = [t for t, c in enumerate(counts) if c >= min(MIN_SAMPLES, counts[0])] if counts else []
+    stop = enough[-1] + 1 if enough else 0
     for spec, curve in comparison.error_by_turn.items():
-        ax.plot(range(len(curve)), curve, label=spec, linewidth=1.2)
+        ax.plot(range(stop), curve[:stop], label=spec, linewidth=1.2)
     ax.set_xlabel("turn")
-    ax.set_ylabel("mean TV distance to exact")
+    ax.set_ylabel(f"mean TV distance to {comparison.config['reference']}")
     ax.set_title(f"Error over the turns of a game ({comparison.config['layout']}, "
                  f"{comparison.config['games']} games)")
     ax.grid(True, alpha=0.3)
@@ -101,7 +109,7 @@ def write_plots(comparison: Comparison, out_dir: Path) -> list[Path]:
     paths = [out_dir / name for name in FILES]
     where = f"{comparison.config['layout']}, {comparison.config['games']} games"
     _against_particles(plt, comparison, paths[0], f"Error vs particles ({where})",
-                       "TV distance to exact (per ghost per turn)",
+                       f"TV distance to {comparison.config['reference']} (per ghost per turn)",
                        [("tv_mean", "-"), ("tv_p95", "--")], logy=False)
     _against_particles(plt, comparison, paths[1], f"Time per update vs particles ({where})",
                        "µs per update (elapse + observe + beliefs)", [("us_per_update", "-")], logy=True)
