@@ -1,0 +1,109 @@
+"""Replaying a game record: any inference module, smoothing and Viterbi on its exact evidence.
+
+- :func:`replay` -- run an inference module over a record's observations, in the game loop's
+  order (turn 0: observe; then elapse, observe), and collect its beliefs per turn.
+- :func:`smooth_record`, :func:`explain_record` -- forward-backward and Viterbi for every ghost
+  of a record (see :mod:`ghostbusters.inference.smoothing`).
+- :func:`truth_scores` -- how much belief sat on the true cells (records that keep ``truth``).
+
+The module's random stream is the game's own inference stream (``streams(seed).inference``),
+so replaying the hunter's module reproduces the game's beliefs exactly, particle filters too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ghostbusters.game.record import GameRecord
+from ghostbusters.game.rules import streams
+from ghostbusters.inference.base import InferenceModule, make_inference
+from ghostbusters.inference.smoothing import (
+    GameExplanation,
+    GameSmoothing,
+    explain_game,
+    smooth_game,
+)
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A module's beliefs over a record.
+
+    Attributes
+    ----------
+    name : the module's name.
+    beliefs : (T, G, n) the beliefs after each turn's observation.
+    resets : the module's belief resets over the game.
+    """
+
+    name: str
+    beliefs: np.ndarray
+    resets: int
+
+
+def replay(
+    record: GameRecord,
+    inference: InferenceModule | str = "exact",
+    rng: np.random.Generator | None = None,
+    **options: object,
+) -> Replay:
+    """Run ``inference`` (a module or a spec for :func:`make_inference`) on ``record``.
+
+    Parameters
+    ----------
+    rng : the module's random stream; by default the game's inference stream (seed 0 for an
+        unseeded record).
+    options : defaults for :func:`make_inference` (e.g. ``particles=300``).
+    """
+    module = make_inference(inference, **options) if isinstance(inference, str) else inference
+    if rng is None:
+        rng = streams(record.seed if record.seed is not None else 0).inference
+    module.initialize(record.board, record.ghost_models, record.sensor, rng)
+    beliefs = np.empty((record.turns, record.num_ghosts, record.board.n))
+    for t, obs in enumerate(record.observations()):
+        if t:
+            module.elapse(obs)
+        module.observe(obs)
+        beliefs[t] = module.beliefs
+    stats = module.stats() if hasattr(module, "stats") else {}
+    return Replay(name=getattr(module, "name", type(module).__name__), beliefs=beliefs,
+                  resets=int(stats.get("resets", 0)))
+
+
+def smooth_record(record: GameRecord, capture: bool = True) -> GameSmoothing:
+    """Filtered and smoothed beliefs, ``(T, G, n)`` each, every ghost on its own readings."""
+    return smooth_game(record.board, record.ghost_models, record.sensor, record.pacman,
+                       record.readings, capture)
+
+
+def explain_record(record: GameRecord, capture: bool = True) -> GameExplanation:
+    """The most likely path of every ghost: ``paths`` ``(T, G)``, ``-1`` once captured."""
+    return explain_game(record.board, record.ghost_models, record.sensor, record.pacman,
+                        record.readings, capture)
+
+
+def truth_scores(record: GameRecord, beliefs: np.ndarray) -> dict[str, float] | None:
+    """Scores of ``(T, G, n)`` beliefs against the true cells, over living ghost-turns.
+
+    Returns ``mean_p`` (the mean belief on the true cell) and ``top1`` (how often the most
+    likely cell is the true one), or ``None`` if the record keeps no truth.
+    """
+    if record.truth is None:
+        return None
+    t, g = np.nonzero(record.truth >= 0)
+    if t.size == 0:
+        return {"mean_p": float("nan"), "top1": float("nan")}
+    cells = record.truth[t, g]
+    p = beliefs[t, g, cells]
+    top = np.argmax(beliefs[t, g], axis=1) == cells
+    return {"mean_p": float(p.mean()), "top1": float(top.mean())}
+
+
+def path_score(record: GameRecord, paths: np.ndarray) -> float | None:
+    """How often a ``(T, G)`` path is on the true cell, over living ghost-turns."""
+    if record.truth is None:
+        return None
+    alive = record.truth >= 0
+    return float((paths[alive] == record.truth[alive]).mean()) if alive.any() else float("nan")
