@@ -1,0 +1,97 @@
+"""The display's colours, and beliefs turned into cell colours (numpy only, no pygame).
+
+- The palette: :data:`BACKGROUND`, :data:`FLOOR`, :data:`WALL`, :data:`PACMAN`, text colours.
+- :func:`ghost_colour` -- one distinct hue per ghost (cycling after :data:`GHOST_HUES`).
+- :func:`intensity` -- belief to colour strength on a log scale relative to each ghost's most
+  likely cell, so that a cell with a thousandth of the peak is still faintly visible.
+- :func:`blend` -- the ``(n, 3)`` cell colours of several ghosts' beliefs at once.
+- :data:`READING_COLOURS` -- the colour sensor's readings drawn as their own colours.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Colour = tuple[int, int, int]
+
+BACKGROUND: Colour = (12, 12, 20)
+FLOOR: Colour = (22, 24, 34)
+#: Open squares that are not cells (no ghost can reach them; the CS188 "jail" strip).
+DEAD_FLOOR: Colour = (16, 16, 22)
+GRID: Colour = (34, 37, 50)
+WALL: Colour = (24, 36, 112)
+WALL_EDGE: Colour = (80, 115, 235)
+PACMAN: Colour = (255, 222, 40)
+TEXT: Colour = (225, 228, 236)
+DIM_TEXT: Colour = (140, 146, 160)
+STATUS_BG: Colour = (8, 8, 14)
+BANNER_WON: Colour = (70, 200, 110)
+BANNER_LOST: Colour = (225, 80, 80)
+
+#: Ghost hues, chosen far apart in hue and none close to the wall blue or Pacman yellow.
+GHOST_HUES: tuple[Colour, ...] = (
+    (255, 64, 64),     # red
+    (40, 220, 230),    # cyan
+    (255, 150, 30),    # orange
+    (255, 100, 220),   # pink
+    (120, 235, 70),    # green
+    (170, 120, 255),   # violet
+    (255, 255, 255),   # white
+    (200, 160, 90),    # tan
+)
+
+#: The colour sensor's readings in their own colours (red, orange, yellow, green).
+READING_COLOURS: dict[str, Colour] = {
+    "red": (240, 50, 50),
+    "orange": (255, 150, 30),
+    "yellow": (250, 230, 50),
+    "green": (60, 210, 80),
+}
+
+#: How many powers of ten below a ghost's peak belief are still drawn.
+DECADES = 3.0
+#: The weakest visible strength: any cell with positive belief gets at least this much.
+FLOOR_STRENGTH = 0.10
+
+
+def ghost_colour(g: int) -> Colour:
+    """The hue of ghost ``g`` (0-based)."""
+    return GHOST_HUES[g % len(GHOST_HUES)]
+
+
+def ghost_hues(count: int) -> np.ndarray:
+    """(count, 3) float hues of ghosts ``0..count-1``."""
+    return np.array([ghost_colour(g) for g in range(count)], dtype=np.float64)
+
+
+def intensity(beliefs: np.ndarray) -> np.ndarray:
+    """(G, n) colour strength in ``[0, 1]`` for (G, n) beliefs.
+
+    A ghost's most likely cell gets 1; strength falls linearly in ``log10(p / max)`` down to
+    :data:`FLOOR_STRENGTH` at ``DECADES`` powers of ten below the peak, and stays there for
+    anything smaller but positive. A zero belief is 0 (no colour at all), as is a captured
+    ghost's all-zero row.
+    """
+    b = np.asarray(beliefs, dtype=np.float64)
+    peak = b.max(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(peak > 0, b / np.where(peak > 0, peak, 1.0), 0.0)
+        level = 1.0 + np.log10(np.where(rel > 0, rel, 1.0)) / DECADES
+    strength = FLOOR_STRENGTH + (1.0 - FLOOR_STRENGTH) * np.clip(level, 0.0, 1.0)
+    return np.where(rel > 0, strength, 0.0)
+
+
+def blend(beliefs: np.ndarray, floor: Colour = FLOOR) -> np.ndarray:
+    """(n, 3) uint8 colours of the cells for (G, n) beliefs, several ghosts blended.
+
+    The hue of a cell is the strength-weighted mean of the ghosts' hues; how far it moves
+    from the floor colour towards that hue is the largest strength among the ghosts there,
+    so one confident ghost is as bright alone as it is next to a vague one.
+    """
+    a = intensity(beliefs)  # (G, n)
+    total = a.sum(axis=0)
+    hue = a.T @ ghost_hues(a.shape[0])  # (n, 3), weighted sum
+    hue /= np.where(total > 0, total, 1.0)[:, None]
+    alpha = a.max(axis=0)[:, None] if a.shape[0] else np.zeros((a.shape[1], 1))
+    out = np.asarray(floor, dtype=np.float64) * (1.0 - alpha) + hue * alpha
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)

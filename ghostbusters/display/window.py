@@ -1,0 +1,403 @@
+"""The interactive pygame window: keyboard or agent play, compare panes, banner, help.
+
+- :class:`PlaySetup` -- what ``ghostbusters play`` asked for (world, inference specs, agent).
+- :class:`Match` -- one game and its panes, with no pygame: the first inference spec is
+  Pacman's (it drives the agent, or just shows beliefs for a person at the keys), the others
+  are :class:`~ghostbusters.game.loop.Watcher` s on the same session, and every pane's
+  total-variation distance to an exact pane (added unseen if none is shown) is kept live.
+- :class:`PlayWindow` -- draws a match's panes side by side and handles the keys: arrows/WASD
+  move (one turn a press), P pause, +/- speed, G ghosts, B beliefs, N numbers, R next seed,
+  H help, Q/Esc quit. It draws on any Surface, so tests and recordings run off-screen.
+- :func:`open_screen` -- the display window, or :class:`NoDisplayError` (one line, exit 2).
+- :func:`run_window`, :func:`run_headless` -- the interactive loop, and a recorded game played
+  off-screen to its end.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.display import colours as pal
+from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import GameResult, GameSession, Hunter, TurnEvent, Watcher
+from ghostbusters.game.rules import DEFAULT_MAX_MOVES
+from ghostbusters.inference.base import make_inference
+from ghostbusters.models.ghosts import GhostModel
+from ghostbusters.models.sensors import Sensor
+
+#: SDL drivers that draw nowhere a person can see.
+HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
+PANE_GAP = 8
+FRAME_RATE = 60
+MIN_FPS, MAX_FPS = 0.5, 240.0
+
+HELP_LINES = (
+    "arrows / WASD   move (one turn per press), Space: stay",
+    "P               pause / resume the agent",
+    "+ / -           agent speed",
+    "G               show / hide the true ghosts",
+    "B               beliefs on / off",
+    "N               each ghost's most likely cell",
+    "R               restart with the next seed",
+    "H               this help",
+    "Q / Esc         quit",
+)
+
+
+class NoDisplayError(GhostbustersError):
+    """No display to open a window on."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(
+            f"no display available ({reason}); use `ghostbusters run --text`, or "
+            "`ghostbusters play --record DIR --agent greedy` to write PNG frames"
+        )
+
+
+def total_variation(beliefs: np.ndarray, reference: np.ndarray) -> float:
+    """Mean over the ghosts alive in ``reference`` of ``0.5 * sum |b - ref|``."""
+    alive = reference.sum(axis=1) > 0
+    if not alive.any():
+        return 0.0
+    return float(0.5 * np.abs(beliefs[alive] - reference[alive]).sum(axis=1).mean())
+
+
+def _is_exact(spec: str) -> bool:
+    return spec.strip() == "exact"
+
+
+@dataclass
+class PlaySetup:
+    """The world and the players of ``ghostbusters play``."""
+
+    board: Board
+    ghost_models: Sequence[GhostModel]
+    sensor: Sensor
+    specs: Sequence[str] = ("exact",)
+    options: dict[str, object] = field(default_factory=dict)
+    agent: str | None = None
+    seed: int = 0
+    max_moves: int = DEFAULT_MAX_MOVES
+    fps: float = 8.0
+    zoom: float = 1.0
+    show_ghosts: bool = False
+    record: Path | None = None
+
+
+class Match:
+    """One game with one pane per inference spec (see the module docstring)."""
+
+    def __init__(self, setup: PlaySetup, seed: int) -> None:
+        self.setup = setup
+        self.seed = seed
+        specs = list(setup.specs)
+        self.specs = specs
+        modules = [make_inference(s, **setup.options) for s in specs]
+        # A person at the keys still gets beliefs: the Hunter's module runs, the agent idles.
+        self.hunter = Hunter(modules[0], make_agent(setup.agent or "stop"))
+        self.watchers = [Watcher(m, k) for k, m in enumerate(modules[1:])]
+        self.reference: int | Watcher | None = None
+        if len(specs) > 1:
+            exact = [k for k, s in enumerate(specs) if _is_exact(s)]
+            if exact:
+                self.reference = exact[0]
+            else:
+                self.reference = Watcher(make_inference("exact"), len(specs))
+        listeners: list = list(self.watchers)
+        if isinstance(self.reference, Watcher):
+            listeners.append(self.reference)
+        self.session = GameSession(setup.board, setup.ghost_models, setup.sensor, self.hunter,
+                                   seed=seed, max_moves=setup.max_moves, listeners=listeners)
+        self.event: TurnEvent = self.session.start()
+
+    @property
+    def over(self) -> bool:
+        return self.session.over
+
+    @property
+    def result(self) -> GameResult | None:
+        return self.session.result
+
+    def pane_beliefs(self) -> list[np.ndarray]:
+        """(G, n) beliefs of each pane, the driving module first."""
+        return [self.event.beliefs] + [w.beliefs for w in self.watchers]
+
+    def distances(self) -> list[float | None]:
+        """Each pane's total-variation distance to the exact reference (``None``: no compare)."""
+        if self.reference is None:
+            return [None] * len(self.specs)
+        panes = self.pane_beliefs()
+        ref = self.reference.beliefs if isinstance(self.reference, Watcher) \
+            else panes[self.reference]
+        return [total_variation(b, ref) for b in panes]
+
+    def step(self, move: int | None = None) -> TurnEvent | None:
+        """One turn (``move=None``: the agent's); ``None`` if the game is over or the move is
+        into a wall."""
+        if self.over:
+            return None
+        if move is not None and self.setup.board.neighbours[self.event.observation.pacman,
+                                                              move] < 0:
+            return None
+        self.event = self.session.advance(move)
+        return self.event
+
+
+def pane_views(setup: PlaySetup, cell: int) -> tuple[list[BoardView], tuple[int, int]]:
+    """One view per pane at ``cell`` pixels, and the size of all panes side by side."""
+    views = [BoardView(setup.board, cell, len(setup.ghost_models), setup.sensor)
+             for _ in setup.specs]
+    w, h = views[0].size
+    return views, (len(views) * w + (len(views) - 1) * PANE_GAP, h)
+
+
+def open_screen(size: tuple[int, int]) -> Any:
+    """A resizable window of ``size``; :class:`NoDisplayError` if no display can be opened."""
+    pg = load_pygame()
+    if (sys.platform.startswith("linux") and "SDL_VIDEODRIVER" not in os.environ
+            and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")):
+        # Asking SDL here only adds its own complaints on stderr to the same answer.
+        raise NoDisplayError("neither DISPLAY nor WAYLAND_DISPLAY is set")
+    try:
+        pg.display.init()
+        driver = pg.display.get_driver()
+        if driver in HEADLESS_DRIVERS:
+            pg.display.quit()
+            raise NoDisplayError(f"SDL video driver is {driver!r}")
+        screen = pg.display.set_mode(size, pg.RESIZABLE)
+    except pg.error as exc:
+        pg.display.quit()
+        raise NoDisplayError(str(exc).splitlines()[0] if str(exc) else "SDL could not open a window") \
+            from None
+    pg.display.set_caption("ghostbusters")
+    return screen
+
+
+class PlayWindow:
+    """A match drawn as panes side by side, with the keyboard and the agent's clock.
+
+    Parameters
+    ----------
+    setup : what to play.
+    screen : the Surface to draw on (the display's, or an off-screen one); ``None`` makes an
+        off-screen Surface of the right size.
+    """
+
+    MOVE_KEYS = {
+        "up": 1, "w": 1, "down": 2, "s": 2, "right": 3, "d": 3, "left": 4, "a": 4,
+        "space": 0, ".": 0,
+    }
+
+    def __init__(self, setup: PlaySetup, screen: Any = None) -> None:
+        self.pg = load_pygame()
+        self.setup = setup
+        self.seed = setup.seed
+        self.fps = float(setup.fps)
+        self.paused = False
+        self.show_ghosts = setup.show_ghosts
+        self.show_beliefs = True
+        self.numbers = False
+        self.help = False
+        self.running = True
+        self.show_speed = True  # the agent's speed in the status bar (not in snapshots)
+        self._due = 0.0
+        self.cell = default_cell_size(setup.board, len(setup.specs), setup.zoom)
+        self._make_views(self.cell)
+        self.screen = screen if screen is not None else self.pg.Surface(self.size)
+        self.new_game(self.seed)
+
+    # -- state ------------------------------------------------------------------------------
+
+    def _make_views(self, cell: int) -> None:
+        self.views, self.size = pane_views(self.setup, cell)
+
+    def new_game(self, seed: int) -> None:
+        self.seed = seed
+        self.match = Match(self.setup, seed)
+        self._due = 0.0
+        self._record()
+
+    def resize(self, width: int, height: int) -> None:
+        """Fit the cells to a window of ``width`` x ``height`` (the status bar keeps its lines)."""
+        b, panes = self.setup.board, len(self.setup.specs)
+        status = self.views[0].status_height
+        cell = min((width - (panes - 1) * PANE_GAP) // (panes * b.width),
+                   (height - status) // b.height)
+        cell = max(4, int(cell))
+        if cell != self.cell:
+            self.cell = cell
+            self._make_views(cell)
+
+    # -- input ------------------------------------------------------------------------------
+
+    def handle(self, event: Any) -> None:
+        """React to one pygame event."""
+        pg = self.pg
+        if event.type == pg.QUIT:
+            self.running = False
+        elif event.type == pg.VIDEORESIZE:
+            self.resize(event.w, event.h)
+        elif event.type == pg.KEYDOWN:
+            self.key(pg.key.name(event.key), getattr(event, "unicode", ""))
+
+    def key(self, name: str, char: str = "") -> None:
+        """A key press, by pygame key name (``"up"``, ``"p"``, ...)."""
+        if name in ("q", "escape"):
+            self.running = False
+        elif name == "h":
+            self.help = not self.help
+        elif name == "p":
+            self.paused = not self.paused
+        elif name == "g":
+            self.show_ghosts = not self.show_ghosts
+        elif name == "b":
+            self.show_beliefs = not self.show_beliefs
+        elif name == "n":
+            self.numbers = not self.numbers
+        elif name == "r":
+            self.new_game(self.seed + 1)
+        elif name in ("=", "+", "[+]", "keypad +") or char == "+":
+            self.fps = min(MAX_FPS, self.fps * 1.5)
+        elif name in ("-", "[-]", "keypad -") or char == "-":
+            self.fps = max(MIN_FPS, self.fps / 1.5)
+        elif name in self.MOVE_KEYS and self.setup.agent is None and not self.paused:
+            if self.match.step(self.MOVE_KEYS[name]) is not None:
+                self._record()
+
+    def process_events(self) -> bool:
+        """Handle the queued events; False once the player has quit."""
+        for event in self.pg.event.get():
+            self.handle(event)
+        return self.running
+
+    def tick(self, seconds: float) -> int:
+        """Let ``seconds`` pass on the agent's clock; returns the turns played."""
+        if self.setup.agent is None or self.paused or self.match.over:
+            return 0
+        self._due += seconds * self.fps
+        played = 0
+        while self._due >= 1.0 and not self.match.over:
+            self._due -= 1.0
+            self.match.step()
+            self._record()
+            played += 1
+        return played
+
+    # -- drawing ----------------------------------------------------------------------------
+
+    def frames(self) -> list[Frame]:
+        """One :class:`Frame` per pane for the current turn."""
+        m, ev = self.match, self.match.event
+        obs = ev.observation
+        tv = m.distances()
+        agent = self.setup.agent or "keyboard"
+        frames = []
+        for k, (spec, beliefs) in enumerate(zip(m.specs, m.pane_beliefs())):
+            if tv[k] is not None:
+                note = f"TV {tv[k]:.3f}" + ("  (exact)" if tv[k] == 0 and _is_exact(spec) else "")
+            else:
+                note = f"{agent}" + (f" {self.fps:g}/s" if self.setup.agent and self.show_speed else "")
+            if k == 0 and self.paused:
+                note = "paused  " + note
+            title = spec + ("  drives" if k == 0 and len(m.specs) > 1 else "") + \
+                f"   seed {m.seed}"
+            frames.append(Frame(
+                beliefs=beliefs, pacman=obs.pacman, readings=obs.readings, turn=obs.turn,
+                score=ev.score, title=title, note=note,
+                ghosts=ev.ghosts if self.show_ghosts else None, facing=ev.move,
+                numbers="argmax" if self.numbers else "off", show_beliefs=self.show_beliefs,
+            ))
+        return frames
+
+    def draw(self) -> Any:
+        """Draw the panes, then the banner or the help on top; returns the Surface."""
+        screen = self.screen
+        screen.fill(pal.BACKGROUND)
+        x = 0
+        for view, frame in zip(self.views, self.frames()):
+            if x + view.size[0] <= screen.get_width() and view.size[1] <= screen.get_height():
+                view.draw(screen, frame, (x, 0))
+            x += view.size[0] + PANE_GAP
+        if self.match.over and self.match.result is not None:
+            self._banner(self.match.result)
+        if self.help:
+            self._overlay(["Keys"] + list(HELP_LINES), pal.TEXT)
+        return screen
+
+    def _box(self, lines: Sequence[tuple[str, pal.Colour]], border: pal.Colour) -> None:
+        pg, font = self.pg, self.views[0].font
+        if font is None:
+            return
+        surfs = [font.render(s, True, c) for s, c in lines]
+        w = max(s.get_width() for s in surfs) + 32
+        h = sum(s.get_height() + 4 for s in surfs) + 24
+        sw, sh = self.screen.get_size()
+        box = pg.Surface((w, h), pg.SRCALPHA)
+        box.fill((0, 0, 0, 215))
+        pg.draw.rect(box, border, box.get_rect(), 2)
+        y = 12
+        for s in surfs:
+            box.blit(s, ((w - s.get_width()) // 2, y))
+            y += s.get_height() + 4
+        board_h = self.views[0].board_size[1]
+        self.screen.blit(box, ((sw - w) // 2, max(0, (board_h - h) // 2)))
+
+    def _banner(self, r: GameResult) -> None:
+        colour = pal.BANNER_WON if r.won else pal.BANNER_LOST
+        head = "WON" if r.won else "LOST"
+        self._box([(f"{head}   score {r.score}", colour),
+                   (f"{r.moves} turns, {r.captured}/{r.ghosts} ghosts caught", pal.TEXT),
+                   ("R: play again (next seed)    Q: quit", pal.DIM_TEXT)], colour)
+
+    def _overlay(self, lines: Sequence[str], colour: pal.Colour) -> None:
+        self._box([(lines[0], colour)] + [(s, pal.DIM_TEXT) for s in lines[1:]], pal.WALL_EDGE)
+
+    def _record(self) -> None:
+        """With ``--record``, write this turn's frame as a PNG."""
+        folder = self.setup.record
+        if folder is None:
+            return
+        self.draw()
+        turn = self.match.event.observation.turn
+        self.pg.image.save(self.screen, str(folder / f"game{self.seed}_turn{turn:04d}.png"))
+
+
+def run_window(setup: PlaySetup) -> int:
+    """Open the window and play until the player quits; :class:`NoDisplayError` without one."""
+    pg = load_pygame()
+    _, size = pane_views(setup, default_cell_size(setup.board, len(setup.specs), setup.zoom))
+    screen = open_screen(size)
+    try:
+        window = PlayWindow(setup, screen)
+        clock = pg.time.Clock()
+        while window.process_events():
+            window.screen = pg.display.get_surface()
+            window.tick(clock.get_time() / 1000.0)
+            window.draw()
+            pg.display.flip()
+            clock.tick(FRAME_RATE)
+    finally:
+        pg.display.quit()
+    return 0
+
+
+def run_headless(setup: PlaySetup) -> GameResult:
+    """Play one game off-screen to its end under the agent, recording every turn."""
+    if setup.agent is None:
+        raise GhostbustersError("an off-screen game needs --agent (nobody is at the keys)")
+    window = PlayWindow(setup)
+    while not window.match.over:
+        window.match.step()
+        window._record()
+    assert window.match.result is not None
+    return window.match.result
