@@ -37,7 +37,10 @@ def normalise(beliefs: np.ndarray, avoid: int | None = None, skip: np.ndarray | 
     total = beliefs.sum(axis=1)
     if skip is not None:
         total[skip] = 1.0
-    dead = ~(total > 0)  # also catches NaN from a broken likelihood
+    if total.min() > 0:  # the usual case; NaN compares False and takes the slow path
+        beliefs /= total[:, None]
+        return 0
+    dead = ~(total > 0)
     if dead.any():
         n = beliefs.shape[1]
         reset = np.ones(n)
@@ -80,6 +83,7 @@ class ExactInference(InferenceModule):
         self._beliefs = self._padded[:, : board.n]
         self._beliefs[:] = 1.0 / board.n
         self.captured = np.zeros(len(ghost_models), dtype=bool)
+        self._any_captured = False
         groups: dict[int, tuple[Transition, list[int]]] = {}
         for g, model in enumerate(ghost_models):
             groups.setdefault(id(model), (model.table(board), []))[1].append(g)
@@ -92,13 +96,16 @@ class ExactInference(InferenceModule):
             captured = np.array([r is None for r in readings])
             self._beliefs[captured & ~self.captured] = 0.0
             self.captured = captured | self.captured
+            self._any_captured = True
             return np.array([0 if r is None else r for r in readings])
         return np.array(readings)
 
     def observe(self, observation: Observation) -> None:
         readings = self._sync_captures(observation)
         self._beliefs *= self.sensor.likelihoods(self.board, readings, observation.pacman)
-        self.resets += normalise(self._beliefs, observation.pacman, self.captured)
+        self.resets += normalise(
+            self._beliefs, observation.pacman, self.captured if self._any_captured else None
+        )
 
     def elapse(self, observation: Observation) -> None:
         self._sync_captures(observation)
@@ -109,7 +116,9 @@ class ExactInference(InferenceModule):
         else:
             for table, rows in self._groups:
                 self._beliefs[rows] = table.elapse_padded(self._padded[rows])
-        self.resets += normalise(self._beliefs, observation.pacman, self.captured)
+        self.resets += normalise(
+            self._beliefs, observation.pacman, self.captured if self._any_captured else None
+        )
 
     @property
     def beliefs(self) -> np.ndarray:

@@ -75,7 +75,13 @@ class Transition:
 
     def elapse_padded(self, padded: np.ndarray) -> np.ndarray:
         """:meth:`elapse` of ``(..., n + 1)`` beliefs whose last entry is 0 (no copy made)."""
-        return np.einsum("...jk,jk->...j", padded.take(self.pred, axis=-1), self.pred_probs)
+        rows = padded.reshape(-1, padded.shape[-1])
+        if rows.shape[1] > 4096:
+            # On large boards a 1-D gather per row is much faster than one 2-D gather.
+            out = np.stack([np.einsum("jk,jk->j", r[self.pred], self.pred_probs) for r in rows])
+        else:
+            out = np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
+        return out.reshape(padded.shape[:-1] + (-1,))
 
     def matrix(self) -> np.ndarray:
         """The dense ``(n, n)`` matrix ``T[i, j] = P(j | i)`` (for tests and small boards)."""

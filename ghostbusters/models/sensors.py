@@ -93,14 +93,23 @@ class Sensor(ABC):
 
     def likelihoods(self, board: Board, readings: np.ndarray, pacman: int) -> np.ndarray:
         """(k, n): :meth:`likelihood` for ``k`` readings at once."""
-        table = self.table(board)
+        by_reading = self._by_reading(board)
         readings = np.asarray(readings)
-        valid = (readings >= 0) & (readings < table.shape[1])
-        like = table[board.manhattan(pacman)[None, :], np.where(valid, readings, 0)[:, None]]
-        if not valid.all():
+        valid = (readings >= 0) & (readings < by_reading.shape[0])
+        if valid.all():
+            like = by_reading[readings].take(board.manhattan(pacman), axis=1)
+        else:
+            like = by_reading[np.where(valid, readings, 0)].take(board.manhattan(pacman), axis=1)
             like[~valid] = 0.0
         like[:, pacman] = 0.0
         return like
+
+    def _by_reading(self, board: Board) -> np.ndarray:
+        """The table transposed, ``(R, D + 1)``: one contiguous row per reading."""
+        key = self._key("sensor-by-reading")
+        if key not in board._cache:
+            board._cache[key] = np.ascontiguousarray(self.table(board).T)
+        return board._cache[key]
 
     def _cdf(self, board: Board) -> np.ndarray:
         key = self._key("sensor-cdf")
