@@ -1,0 +1,178 @@
+"""The ``replay`` and ``stationary`` subcommands (registered through ``cli.COMMAND_MODULES``).
+
+- ``ghostbusters replay game.json --inference I [--beliefs out.json] [--smooth] [--viterbi]
+  [--out FILE]`` -- re-run a module on a record's evidence; print a summary (scored against
+  the true cells when the record keeps them); write the beliefs and the whole-game analysis.
+- ``ghostbusters stationary --layout L --ghosts M [--top K]`` -- the stationary distribution of
+  a ghost model on a map: whether it is unique, and the map with its most likely cells.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tabulate import tabulate
+
+from ghostbusters.errors import GhostbustersError
+
+_FILE_HELP = "write JSON here ('-' for standard output)"
+
+
+def _write_json(path: str, data: Any) -> None:
+    if path == "-":
+        print(json.dumps(data, separators=(",", ":")))
+        return
+    target = Path(path)
+    tmp = target.with_name(target.name + ".tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(data, f, separators=(",", ":"))
+            f.write("\n")
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise GhostbustersError(f"{path}: cannot write: {exc.strerror}") from None
+
+
+def _fmt(score: dict[str, float] | None, key: str) -> str:
+    return "-" if score is None else f"{score[key]:.3f}"
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from ghostbusters.cli import inference_options
+    from ghostbusters.game.record import read_record
+    from ghostbusters.game.replay import (
+        explain_record,
+        path_score,
+        replay,
+        smooth_record,
+        truth_scores,
+    )
+
+    record = read_record(args.record)
+    run = replay(record, args.inference, **inference_options(args))
+    captured = int((record.readings[-1] < 0).sum())
+    seed = "unseeded" if record.seed is None else record.seed
+    print(f"{args.record}: {record.board.name}, {record.num_ghosts} ghost(s) "
+          f"{'/'.join(sorted({m.spec() for m in record.ghost_models}))}, "
+          f"{record.sensor.spec()}, seed {seed}, {record.turns} turns, "
+          f"{captured}/{record.num_ghosts} captured")
+
+    rows = [[f"filtered ({run.name})", _fmt(truth_scores(record, run.beliefs), "mean_p"),
+             _fmt(truth_scores(record, run.beliefs), "top1"), run.resets]]
+    out: dict[str, Any] = {
+        "record": str(args.record),
+        "inference": args.inference,
+        "turns": record.turns,
+        "ghosts": record.num_ghosts,
+        "cells": record.board.n,
+        "scores": {"filtered": truth_scores(record, run.beliefs)},
+    }
+    if args.smooth:
+        sm = smooth_record(record)
+        score = truth_scores(record, sm.smoothed)
+        rows.append(["smoothed (forward-backward)", _fmt(score, "mean_p"), _fmt(score, "top1"),
+                     sum(sm.resets)])
+        out["scores"]["smoothed"] = score
+        out["smoothed"] = sm.smoothed.tolist()
+    if args.viterbi:
+        ex = explain_record(record)
+        hit = path_score(record, ex.paths)
+        rows.append(["Viterbi path", "-", "-" if hit is None else f"{hit:.3f}", sum(ex.resets)])
+        out["scores"]["viterbi_top1"] = hit
+        out["viterbi"] = {"paths": ex.paths.T.tolist(),
+                          "log_prob": [float(v) for v in ex.log_probs]}
+    print(tabulate(rows, headers=["beliefs", "mean P(true cell)", "true cell on top / on path",
+                                  "resets"]))
+    if record.truth is None:
+        print("(this record keeps no true cells, so nothing is scored)")
+    if args.viterbi:
+        for g, lp in enumerate(ex.log_probs):
+            alive = int((ex.paths[:, g] >= 0).sum())
+            cells = [record.board.cell(int(c)) for c in ex.paths[:alive, g][-5:]]
+            print(f"ghost {g + 1}: most likely path over {alive} turns, log P = {lp:.2f}, "
+                  f"ends {' '.join(f'({x},{y})' for x, y in cells)}")
+
+    if args.beliefs:
+        _write_json(args.beliefs, {
+            "record": str(args.record), "inference": args.inference, "name": run.name,
+            "turns": record.turns, "ghosts": record.num_ghosts, "cells": record.board.n,
+            "beliefs": run.beliefs.tolist(),
+        })
+        print(f"wrote {args.beliefs}: beliefs per turn per ghost ({record.turns} x "
+              f"{record.num_ghosts} x {record.board.n})")
+    if args.out:
+        _write_json(args.out, out)
+        print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_stationary(args: argparse.Namespace) -> int:
+    from ghostbusters.board import load_layout
+    from ghostbusters.inference.stationary import stationary_distribution
+    from ghostbusters.models.ghosts import make_ghost_model
+
+    board = load_layout(args.layout)
+    model = make_ghost_model(args.ghosts)
+    result = stationary_distribution(model, board)
+    print(f"{board.name}, {model.spec()} ghost: {result.message}")
+    if board.regions > 1:
+        for r in result.regions:
+            print(f"  region {r.region + 1} ({r.cells.size} cells): {r.status}, "
+                  f"{r.closed} closed class(es)")
+    vector = result.vector
+    top = np.argsort(-vector, kind="stable")[: args.top]
+    top = top[vector[top] > 0]
+    marks = {int(c): str(k) for k, c in enumerate(top[:10])}
+    marks.update({int(c): "+" for c in top[10:]})
+    print()
+    print(board.ascii(marks))
+    print("\n0..9: the most likely cells, in order" + ("; +: the rest of the top cells"
+                                                       if top.size > 10 else ""))
+    rows = [[k, f"({x},{y})", f"{vector[c]:.4f}"]
+            for k, c in enumerate(top.tolist()) for x, y in [board.cell(c)]]
+    print(tabulate(rows, headers=["rank", "cell", "P"]))
+    if args.out:
+        _write_json(args.out, {"layout": board.name, "ghosts": model.spec(),
+                               "status": result.status, "message": result.message,
+                               "periods": list(result.periods), "vector": vector.tolist()})
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``replay`` and ``stationary``."""
+    from ghostbusters.cli import add_inference_arguments, positive_int
+
+    p = sub.add_parser(
+        "replay", help="re-run inference, smoothing and Viterbi on a recorded game",
+        description="Re-run an inference module on exactly the evidence of a game record "
+                    "(from 'ghostbusters run --record'), print how well it tracked the ghosts, "
+                    "and optionally smooth the game (forward-backward) and find each ghost's "
+                    "most likely path (Viterbi). Each ghost is analysed on its own readings.")
+    p.add_argument("record", help="a game record (.json)")
+    add_inference_arguments(p)
+    p.add_argument("--beliefs", metavar="FILE", default=None,
+                   help="write the module's beliefs per turn per ghost (turns x ghosts x cells) "
+                        "as JSON")
+    p.add_argument("--smooth", action="store_true",
+                   help="also smooth: P(cell at t | every reading of the game)")
+    p.add_argument("--viterbi", action="store_true", help="also find the most likely paths")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help=_FILE_HELP + ": the scores, smoothed beliefs and Viterbi paths")
+    p.set_defaults(handler=cmd_replay)
+
+    p = sub.add_parser(
+        "stationary", help="where a ghost's belief ends up with no readings",
+        description="The stationary distribution of a ghost model on a map: whether it is "
+                    "unique (or the chain is reducible or periodic), and its most likely cells.")
+    p.add_argument("--layout", "-l", default="smallHunt",
+                   help="a shipped map name, a .lay path, or open:WxH (default smallHunt)")
+    p.add_argument("--ghosts", "-g", default="clockwise",
+                   help="one ghost model, e.g. clockwise:p=0.9 (default clockwise)")
+    p.add_argument("--top", type=positive_int, default=10, help="cells to list (default 10)")
+    p.add_argument("--out", metavar="FILE", default=None, help=_FILE_HELP)
+    p.set_defaults(handler=cmd_stationary)
