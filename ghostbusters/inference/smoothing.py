@@ -317,7 +317,7 @@ def viterbi(
         if not np.isfinite(last.max()):
             last = delta[alive - 1]
     cell = _lowest_best(last)
-    log_prob = offset + float(last[cell])
+    log_prob = float(offset + last[cell])
     path[alive - 1] = cell
     for t in range(alive - 1, 0, -1):
         cell = _lowest_best(delta[t - 1]) if restart[t] else int(back[t, cell])
