@@ -203,3 +203,15 @@ def test_cli_bad_input_is_one_line_and_exit_2(args, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and err[0].startswith("ghostbusters: error:")
+
+
+def test_exact_joint_agrees_with_exact_for_independent_ghosts(world):
+    board, models, sensor = world
+    spec = "exact-joint"
+    if spec not in BUILTIN:
+        pytest.skip("no exact-joint module yet")
+    pytest.importorskip(BUILTIN[spec].partition(":")[0])
+    c = run_comparison(board, models, sensor, ["exact"], games=2, reference=spec)
+    assert [m.spec for m in c.modules] == [spec, "exact"]
+    # Clockwise ghosts ignore each other: the joint posterior's marginals are exact's beliefs.
+    assert summary(c, "exact").tv_p95 < 1e-9
