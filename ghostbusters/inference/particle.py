@@ -1,0 +1,473 @@
+"""The particle filter: each ghost's belief as ``N`` weighted cell samples, all ghosts at once.
+
+The map of this module
+----------------------
+- :func:`spread` -- the even ("uniform") initial particles: particle ``i`` on cell ``i mod n``
+  when ``N >= n`` (the lecture's prior), evenly spaced over the cells when ``N < n``.
+- :class:`MoveTable` / :func:`move_table` -- a cell-only model's successors and cumulative
+  move probabilities, built once per board; :func:`sample_successors` moves any array of
+  particles with one uniform draw each.
+- :func:`likelihood_table` / :func:`particle_likelihood` -- ``P(reading | particle)`` from
+  the Manhattan distance of each particle to Pacman, ``O(N)`` whatever the board size.
+- :func:`optimal_weights` -- the fully adapted proposal's per-particle weights and moves.
+- :class:`ParticleFilter` -- the ``particle`` module, ``(G, N)`` particles.
+- :class:`ParticleGhostInference` -- the same filter for one ghost (``particle-ghost``).
+
+Conditioning
+------------
+The filter conditions on the same events as :mod:`ghostbusters.inference.exact`: a particle on
+Pacman's new cell before the ghosts move gets weight 0 (that ghost would have been captured),
+and the likelihood is 0 at distance 0 (Pacman's cell). When every particle of a ghost has
+weight 0 the evidence was impossible under the particles: they are spread evenly again over
+every cell but Pacman's and ``resets`` counts it.
+
+Proposals
+---------
+``bootstrap`` moves particles by the ghost model and weights by the likelihood. ``optimal``
+defers the move to the next reading: it weights each particle by
+``sum_k P(k | cell) P(reading | succ_k)``, resamples, then draws each successor in proportion
+to those terms (the fully adapted filter, exact on a discrete grid).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.inference.base import GhostInference, InferenceModule, Observation
+from ghostbusters.inference.resampling import DEFAULT_SCHEME, effective_sample_size, get_scheme
+from ghostbusters.models.ghosts import GhostModel, Transition
+from ghostbusters.models.sensors import Sensor
+
+PROPOSALS = ("bootstrap", "optimal")
+INITS = ("uniform", "random")
+
+
+def spread(n: int, m: int, exclude: int | None = None) -> np.ndarray:
+    """(m,) cells spread evenly over ``0..n-1`` (leaving out ``exclude`` when there is another)."""
+    cells = np.arange(n)
+    if exclude is not None and n > 1:
+        cells = np.delete(cells, exclude)
+    k = cells.size
+    if m >= k:
+        return cells[np.arange(m) % k]
+    return cells[(np.arange(m) * k) // m]
+
+
+def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
+                 exclude: int | None = None) -> np.ndarray:
+    """Cells drawn uniformly from ``0..n-1`` (leaving out ``exclude`` when there is another)."""
+    if exclude is None or n == 1:
+        return rng.integers(n, size=shape)
+    draw = rng.integers(n - 1, size=shape)
+    return draw + (draw >= exclude)
+
+
+@dataclass(frozen=True, eq=False)
+class MoveTable:
+    """A cell-only model's moves in Walker's alias form, for one uniform draw per particle.
+
+    Slot ``5 * i + k`` of cell ``i`` is chosen with probability 1/5 (``k`` = the integer part
+    of ``5 u``); it yields ``first`` when the rest of ``5 u`` is below ``cut - k`` and
+    ``second`` otherwise. Every move's total over the slots is exactly its probability, and a
+    move of probability 0 (a wall) is never yielded.
+
+    Attributes
+    ----------
+    cut : (n * 5,) float, ``k + threshold`` of each slot.
+    first, second : (n * 5,) int, the slot's own successor and its alias's successor.
+    succ : (n, 5) int, the successor of each move.
+    transition : the model's :class:`Transition` table.
+    """
+
+    cut: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+    succ: np.ndarray
+    transition: Transition
+
+
+def alias_tables(probs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Walker's alias tables for rows of 5 probabilities: thresholds and alias columns.
+
+    Each of 4 rounds pairs every row's smallest unfinished column (scaled by 5, at most 1)
+    with its largest (at least 1), which tops it up; the last column keeps threshold 1.
+    """
+    m, k = probs.shape
+    rows = np.arange(m)
+    scaled = probs * float(k)
+    thr = np.ones((m, k))
+    alias = np.tile(np.arange(k), (m, 1))
+    done = np.zeros((m, k), dtype=bool)
+    for _ in range(k - 1):
+        small = np.argmin(np.where(done, np.inf, scaled), axis=1)
+        masked = np.where(done, -np.inf, scaled)
+        masked[rows, small] = -np.inf
+        large = np.argmax(masked, axis=1)
+        thr[rows, small] = scaled[rows, small]
+        alias[rows, small] = large
+        scaled[rows, large] -= 1.0 - scaled[rows, small]
+        done[rows, small] = True
+    thr = np.clip(thr, 0.0, 1.0)
+    thr[probs <= 0] = 0.0  # a wall's slot always defers to its alias
+    return thr, alias
+
+
+def move_table(board: Board, model: GhostModel) -> MoveTable:
+    """The :class:`MoveTable` of ``model``'s cell-only probabilities, built once per board."""
+    key = ("particle-moves", model.name, tuple(model.params().items()))
+    if key not in board._cache:
+        t = model.table(board)
+        thr, alias = alias_tables(t.probs)
+        rows = np.arange(board.n)[:, None]
+        cut = (thr + np.arange(5)[None, :]).ravel()
+        first = np.ascontiguousarray(t.succ).ravel()
+        second = t.succ[rows, alias].ravel()
+        board._cache[key] = MoveTable(cut=cut, first=first, second=second,
+                                      succ=np.asarray(t.succ), transition=t)
+    return board._cache[key]
+
+
+def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Each particle's next cell, drawn from its cell's move probabilities (any shape)."""
+    v = rng.random(cells.shape)
+    v *= 5.0
+    slot = np.minimum(v.astype(np.intp), 4)  # 5 u can round up to 5.0
+    slot += cells * 5
+    return np.where(v < table.cut[slot], table.first[slot], table.second[slot])
+
+
+def coordinates(board: Board) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) x and (n,) y of the cells as separate arrays (cached; gathers are cheaper)."""
+    key = ("particle-xy",)
+    if key not in board._cache:
+        board._cache[key] = (np.ascontiguousarray(board.xy[:, 0]),
+                             np.ascontiguousarray(board.xy[:, 1]))
+    return board._cache[key]
+
+
+def likelihood_table(board: Board, sensor: Sensor) -> np.ndarray:
+    """``(R + 1, D + 1)``: ``P(reading | d)`` by reading, with distance 0 (Pacman's cell) 0.
+
+    Row ``R`` is all zeros, for readings the sensor can never give (see
+    :func:`particle_likelihood`).
+    """
+    key = ("particle-likelihood", sensor.name, tuple(sensor.params().items()))
+    if key not in board._cache:
+        t = sensor.table(board)
+        out = np.zeros((t.shape[1] + 1, t.shape[0]))
+        out[:-1] = t.T
+        out[:, 0] = 0.0
+        out.flags.writeable = False
+        board._cache[key] = out
+    return board._cache[key]
+
+
+def particle_likelihood(board: Board, sensor: Sensor, cells: np.ndarray,
+                        readings: np.ndarray | int, pacman: int) -> np.ndarray:
+    """``P(reading | particle)``, shape of ``cells``: ``(N,)`` with one reading, or
+    ``(G, N)`` with ``(G,)`` readings.
+
+    A reading outside the sensor's range has likelihood 0 everywhere, as in exact inference.
+    """
+    table = likelihood_table(board, sensor)
+    x, y = coordinates(board)
+    px, py = board.xy[pacman]
+    d = np.abs(x[cells] - px)
+    d += np.abs(y[cells] - py)
+    r = np.asarray(readings)
+    r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
+    if r.ndim == 0:
+        return table[int(r)][d]
+    d += (r * table.shape[1])[:, None]
+    return table.ravel()[d]
+
+
+def optimal_weights(board: Board, table: MoveTable, sensor: Sensor, cells: np.ndarray,
+                    reading: int, pacman: int) -> tuple[np.ndarray, np.ndarray]:
+    """The fully adapted proposal for ``(N,)`` particles.
+
+    Returns
+    -------
+    terms : (N, 5) ``P(k | cell) P(reading | succ_k)``; a particle's successor is drawn in
+        proportion to its row.
+    succ : (N, 5) the successor cell of each move.
+    """
+    succ = table.succ[cells]
+    like = particle_likelihood(board, sensor, succ.ravel(), reading, pacman)
+    return table.transition.probs[cells] * like.reshape(succ.shape), succ
+
+
+def draw_rows(terms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One column index per row of non-negative ``terms`` (rows with a positive sum)."""
+    cdf = np.cumsum(terms, axis=1)
+    u = rng.random(terms.shape[0]) * cdf[:, -1]
+    return np.argmax(cdf > u[:, None], axis=1)
+
+
+class ParticleFilter(InferenceModule):
+    """A particle filter per ghost, vectorised over ghosts: particles are ``(G, N)`` cells.
+
+    Parameters
+    ----------
+    particles : N, particles per ghost (default 300).
+    resampling : ``systematic`` (default), ``stratified``, ``multinomial`` or ``residual``.
+    ess : resample only when the effective sample size falls below ``ess * N`` (a fraction in
+        ``(0, 1]``); ``None`` resamples after every reading.
+    init : ``uniform`` (particles spread evenly, see :func:`spread`) or ``random``.
+    proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal``.
+
+    Context-dependent ghost models (``dispersing``) contribute their one-ghost approximation;
+    the ``joint`` filter tracks them exactly.
+    """
+
+    name = "particle"
+    positional = "particles"
+
+    def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
+                 ess: float | None = None, init: str = "uniform",
+                 proposal: str = "bootstrap") -> None:
+        self.num_particles = check_particles(particles)
+        self.scheme_name = str(resampling)
+        self.scheme = get_scheme(self.scheme_name)
+        self.ess = check_ess(ess)
+        self.init = check_choice("init", init, INITS)
+        self.proposal = check_choice("proposal", proposal, PROPOSALS)
+        self.resamples = 0
+
+    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
+                   rng: np.random.Generator) -> None:
+        super().initialize(board, ghost_models, sensor, rng)
+        g, m = len(ghost_models), self.num_particles
+        if self.init == "uniform":
+            self.particles = np.tile(spread(board.n, m), (g, 1))
+        else:
+            self.particles = rng.integers(board.n, size=(g, m))
+        self.weights = np.full((g, m), 1.0 / m)
+        self.captured = np.zeros(g, dtype=bool)
+        self.resamples = 0
+        self._pending: int | None = None  # optimal proposal: Pacman's cell of a deferred move
+        self._beliefs: np.ndarray | None = None
+        groups: dict[int, tuple[MoveTable, list[int]]] = {}
+        for k, model in enumerate(ghost_models):
+            groups.setdefault(id(model), (move_table(board, model), []))[1].append(k)
+        self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
+        self._table_of = [None] * g
+        for table, rows in self._groups:
+            for k in rows.tolist():
+                self._table_of[k] = table
+
+    # -- steps ---------------------------------------------------------------------------
+    def _capture(self, observation: Observation) -> np.ndarray:
+        self.captured |= observation.captured
+        return np.flatnonzero(~self.captured)
+
+    def _move(self, rows_mask: np.ndarray) -> None:
+        for table, rows in self._groups:
+            rows = rows[rows_mask[rows]]
+            if rows.size:
+                self.particles[rows] = sample_successors(table, self.particles[rows], self.rng)
+
+    def _reinitialise(self, rows: np.ndarray, pacman: int) -> None:
+        """The lecture's rule for impossible evidence: spread the particles again (counted)."""
+        if rows.size == 0:
+            return
+        m = self.num_particles
+        if self.init == "uniform":
+            self.particles[rows] = spread(self.board.n, m, exclude=pacman)
+        else:
+            self.particles[rows] = random_cells(self.board.n, (rows.size, m), self.rng, pacman)
+        self.weights[rows] = 1.0 / m
+        self.resets += int(rows.size)
+
+    def _normalise(self, rows: np.ndarray, pacman: int) -> np.ndarray:
+        """Rows to sum 1; returns the rows that had weight left (the others are reset)."""
+        total = self.weights[rows].sum(axis=1)
+        alive = total > 0
+        self.weights[rows[alive]] /= total[alive, None]
+        self._reinitialise(rows[~alive], pacman)
+        return rows[alive]
+
+    def _resample(self, rows: np.ndarray, pacman: int) -> None:
+        """After a reading: reset rows with no weight left, resample or normalise the rest."""
+        total = self.weights[rows].sum(axis=1)
+        alive = total > 0
+        self._reinitialise(rows[~alive], pacman)
+        m = self.num_particles
+        for g, t in zip(rows[alive].tolist(), total[alive].tolist()):
+            w = self.weights[g]
+            if self.ess is not None and effective_sample_size(w) >= self.ess * m:
+                w /= t
+                continue
+            self.particles[g] = self.particles[g, self.scheme(w, m, self.rng)]
+            w.fill(1.0 / m)
+            self.resamples += 1
+
+    def elapse(self, observation: Observation) -> None:
+        self._beliefs = None
+        living = self._capture(observation)
+        if self._pending is not None:  # two elapses in a row: make the deferred move now
+            self._move(~self.captured)
+            self._pending = None
+        if living.size == 0:
+            return
+        pacman = observation.pacman
+        if living.size == 1:
+            g = int(living[0])
+            self.weights[g][self.particles[g] == pacman] = 0.0  # it would have been captured
+        else:
+            sub = self.weights[living]
+            sub[self.particles[living] == pacman] = 0.0
+            self.weights[living] = sub
+        # No need to renormalise here (the reading does), only to catch rows left with nothing.
+        dead = ~(self.weights[living].max(axis=1) > 0)
+        self._reinitialise(living[dead], pacman)
+        kept = living[~dead]
+        if self.proposal == "optimal":
+            self._pending = pacman
+            # Particles just reset are spread over the cells; they move with the reading.
+            return
+        mask = np.zeros(self.num_ghosts, dtype=bool)
+        mask[kept] = True
+        self._move(mask)
+
+    def observe(self, observation: Observation) -> None:
+        self._beliefs = None
+        living = self._capture(observation)
+        pacman = observation.pacman
+        pending, self._pending = self._pending, None
+        if living.size == 0:
+            return
+        readings = np.array([observation.readings[g] for g in living])
+        if pending is None:
+            if living.size == 1:  # one row: a plain gather, no 2-D indexing
+                g = int(living[0])
+                self.weights[g] *= particle_likelihood(self.board, self.sensor,
+                                                       self.particles[g], readings[0], pacman)
+            else:
+                self.weights[living] *= particle_likelihood(
+                    self.board, self.sensor, self.particles[living], readings, pacman)
+            self._resample(living, pacman)
+            return
+        for g, reading in zip(living.tolist(), readings.tolist()):
+            self._observe_optimal(g, reading, pacman)
+
+    def _observe_optimal(self, g: int, reading: int, pacman: int) -> None:
+        terms, succ = optimal_weights(self.board, self._table_of[g], self.sensor,
+                                      self.particles[g], reading, pacman)
+        row = np.array([g])
+        self.weights[g] *= terms.sum(axis=1)
+        if self._normalise(row, pacman).size == 0:
+            return  # impossible evidence: the particles were spread again
+        m = self.num_particles
+        if self.ess is None or effective_sample_size(self.weights[g]) < self.ess * m:
+            idx = self.scheme(self.weights[g], m, self.rng)
+            self.weights[g] = 1.0 / m
+            self.resamples += 1
+            terms, succ = terms[idx], succ[idx]
+        # Rows with no mass (weight 0) draw column 0: Stop, they stay put.
+        self.particles[g] = succ[np.arange(m), draw_rows(terms, self.rng)]
+
+    # -- reading -------------------------------------------------------------------------
+    @property
+    def beliefs(self) -> np.ndarray:
+        if self._beliefs is None:
+            g, n = self.num_ghosts, self.board.n
+            flat = (self.particles + (np.arange(g) * n)[:, None]).ravel()
+            out = np.bincount(flat, weights=self.weights.ravel(), minlength=g * n).reshape(g, n)
+            if self._pending is not None:
+                # A deferred move: the prediction is the histogram pushed through the model.
+                for table, rows in self._groups:
+                    out[rows] = table.transition.elapse(out[rows])
+            out[self.captured] = 0.0
+            total = out.sum(axis=1, keepdims=True)
+            np.divide(out, total, out=out, where=total > 0)
+            out.flags.writeable = False
+            self._beliefs = out
+        return self._beliefs
+
+    def stats(self) -> dict[str, int]:
+        out = {"resets": int(self.resets)}
+        if self.ess is not None:
+            out["resamples"] = int(self.resamples)
+        return out
+
+
+class ParticleGhostInference(GhostInference):
+    """:class:`ParticleFilter` for one ghost, on the :class:`GhostInference` interface.
+
+    Takes the same options; it runs the same code on a single row.
+    """
+
+    name = "particle"
+    positional = "particles"
+
+    def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
+                 ess: float | None = None, init: str = "uniform",
+                 proposal: str = "bootstrap") -> None:
+        self._filter = ParticleFilter(particles=particles, resampling=resampling, ess=ess,
+                                      init=init, proposal=proposal)
+
+    def initialize(self, board: Board, ghost_model: GhostModel, sensor: Sensor,
+                   rng: np.random.Generator) -> None:
+        super().initialize(board, ghost_model, sensor, rng)
+        self._filter.initialize(board, [ghost_model], sensor, rng)
+
+    def observe(self, reading: int, pacman: int) -> None:
+        self._filter.observe(Observation(turn=0, pacman=pacman, readings=(int(reading),)))
+
+    def elapse(self, pacman: int) -> None:
+        self._filter.elapse(Observation(turn=1, pacman=pacman, readings=(0,)))
+
+    @property
+    def belief(self) -> np.ndarray:
+        return self._filter.beliefs[0].copy()
+
+    @property
+    def particles(self) -> np.ndarray:
+        """(N,) the particles' cells."""
+        return self._filter.particles[0]
+
+    @property
+    def resets(self) -> int:  # type: ignore[override]
+        return self._filter.resets if hasattr(self, "_filter") else 0
+
+    @resets.setter
+    def resets(self, value: int) -> None:
+        pass  # the count lives in the wrapped filter
+
+
+def check_particles(particles: Any) -> int:
+    """``particles`` as a positive whole number, or :class:`GhostbustersError`."""
+    try:
+        value = int(particles)
+    except (TypeError, ValueError):
+        value = None
+    if value is None or value != particles or value < 1:
+        raise GhostbustersError(f"particles must be a whole number >= 1, got {particles!r}")
+    return value
+
+
+def check_ess(ess: Any) -> float | None:
+    """``ess`` as a fraction in ``(0, 1]`` or ``None``, or :class:`GhostbustersError`."""
+    if ess is None or (isinstance(ess, str) and ess.lower() in ("none", "always", "")):
+        return None
+    try:
+        value = float(ess)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not 0 < value <= 1:
+        raise GhostbustersError(f"ess must be a fraction in (0, 1] or None, got {ess!r}")
+    return value
+
+
+def check_choice(option: str, value: Any, choices: Sequence[str]) -> str:
+    """``value`` if it is one of ``choices``, or :class:`GhostbustersError` naming them."""
+    if value not in choices:
+        raise GhostbustersError(f"unknown {option} {value!r}; choose from {', '.join(choices)}")
+    return str(value)

@@ -1,0 +1,157 @@
+"""Resampling for particle filters: schemes behind one signature, and weight helpers.
+
+The map of this module
+----------------------
+Every scheme has the signature ``scheme(weights, m, rng) -> indices``: ``weights`` is an
+``(N,)`` array of non-negative weights with a positive sum (they need not be normalised),
+``m`` the number of offspring, and the result an ``(m,)`` int64 array of indices into
+``weights``. Each index ``i`` is drawn ``m * w_i`` times on average (``w`` normalised): every
+scheme is unbiased, and a zero weight is never drawn. They differ in their variance.
+
+- :func:`multinomial` -- ``m`` independent draws (the lecture's "draw with replacement").
+- :func:`stratified` -- one uniform draw in each of ``m`` equal strata of ``[0, 1)``.
+- :func:`systematic` -- one uniform draw shifted across all strata (the default: the lowest
+  variance in practice and the cheapest).
+- :func:`residual` -- ``floor(m * w_i)`` copies of each index, the remainder multinomial.
+- :data:`SCHEMES`, :data:`DEFAULT_SCHEME` and :func:`get_scheme` -- the registry by name.
+- :func:`normalise_log_weights` -- weights from log weights without underflow.
+- :func:`effective_sample_size` -- ``(sum w)^2 / sum w^2``, the usual trigger for resampling.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ghostbusters.errors import GhostbustersError
+
+Scheme = Callable[[np.ndarray, int, np.random.Generator], np.ndarray]
+
+
+def _cdf(weights: np.ndarray) -> tuple[np.ndarray, float]:
+    """The cumulative weights and their total (checked positive and finite)."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.ndim != 1 or w.size == 0:
+        raise ValueError("weights must be a non-empty 1-D array")
+    cdf = np.cumsum(w)
+    total = float(cdf[-1])
+    if not 0 < total < np.inf:
+        raise ValueError("weights must have a positive, finite sum")
+    return cdf, total
+
+
+def counts_to_indices(counts: np.ndarray) -> np.ndarray:
+    """Offspring counts per particle to the sorted list of parent indices."""
+    return np.repeat(np.arange(counts.size), counts)
+
+
+def _strata(weights: np.ndarray, m: int, u: np.ndarray | float) -> np.ndarray:
+    """Parents of the points ``(k + u_k) / m``, one per stratum ``k``, in ``O(N)``.
+
+    The points below a cumulative weight ``c`` are those of every stratum ``k < floor(m c)``
+    and, in stratum ``floor(m c)``, its point if ``u_k < frac(m c)``; offspring counts are
+    the differences of that count along the cumulative weights. A zero weight leaves the
+    cumulative sum flat, so it gets no offspring. ``u`` is a scalar (systematic) or has
+    ``m + 1`` entries (stratified; the last is never used for a real stratum).
+    """
+    mc, total = _cdf(weights)
+    # The end must be exactly m so that the last stratum is filled; from the last positive
+    # weight on (trailing zeros share its cumulative sum).
+    last = mc.size - 1 if weights[-1] > 0 else int(np.flatnonzero(np.asarray(weights) > 0)[-1])
+    mc *= m / total
+    mc[last:] = m
+    below = mc.astype(np.int64)  # floor: mc >= 0
+    mc -= below  # now the fractional part
+    # Where below == m the fraction is 0 and nothing is added.
+    below += (u[below] if isinstance(u, np.ndarray) else u) < mc
+    counts = np.empty_like(below)
+    counts[0] = below[0]
+    np.subtract(below[1:], below[:-1], out=counts[1:])
+    return counts_to_indices(counts)
+
+
+def multinomial(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
+    """``m`` independent draws with probabilities proportional to ``weights``.
+
+    Returned sorted (the order of the offspring carries no information).
+    """
+    cdf, total = _cdf(weights)
+    u = rng.random(m)
+    u.sort()
+    u *= total
+    # Keep every point strictly below the total, so rounding cannot run off the end.
+    np.minimum(u, np.nextafter(total, 0.0), out=u)
+    return np.searchsorted(cdf, u, side="right").astype(np.int64)
+
+
+def stratified(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
+    """One independent uniform draw in each stratum ``[k/m, (k+1)/m)``."""
+    return _strata(weights, m, rng.random(m + 1))
+
+
+def systematic(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
+    """The points ``(k + u) / m`` for one uniform ``u``: a single random number per call."""
+    return _strata(weights, m, float(rng.random()))
+
+
+def residual(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
+    """``floor(m * w_i)`` copies of each ``i``, then multinomial draws on what is left over."""
+    w = np.asarray(weights, dtype=np.float64)
+    _cdf(w)  # validates
+    scaled = w * (m / w.sum())
+    copies = np.floor(scaled).astype(np.int64)
+    # Rounding can push the deterministic part past m by a copy; take it back from the largest.
+    while (excess := int(copies.sum()) - m) > 0:
+        copies[np.argsort(copies)[-excess:]] -= 1
+    rest = m - int(copies.sum())
+    if rest > 0:
+        leftover = np.maximum(scaled - copies, 0.0)
+        if not leftover.sum() > 0:  # all mass was placed; draw the rest from the weights
+            leftover = w
+        copies += np.bincount(multinomial(leftover, rest, rng), minlength=w.size)
+    return counts_to_indices(copies)
+
+
+#: The schemes by name.
+SCHEMES: dict[str, Scheme] = {
+    "multinomial": multinomial,
+    "systematic": systematic,
+    "stratified": stratified,
+    "residual": residual,
+}
+DEFAULT_SCHEME = "systematic"
+
+
+def get_scheme(name: str) -> Scheme:
+    """The scheme called ``name``; :class:`GhostbustersError` naming the choices otherwise."""
+    try:
+        return SCHEMES[name]
+    except (KeyError, TypeError):
+        raise GhostbustersError(
+            f"unknown resampling scheme {name!r}; choose from {', '.join(SCHEMES)}"
+        ) from None
+
+
+def normalise_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, float]:
+    """Normalised weights from log weights, and the log of their total.
+
+    The largest log weight is subtracted before exponentiating, so weights never all
+    underflow. When every log weight is ``-inf`` (or NaN) the weights are all zero and the
+    log total is ``-inf``: the caller decides how to recover.
+    """
+    lw = np.asarray(log_weights, dtype=np.float64)
+    finite = np.isfinite(lw)
+    if not finite.any():
+        return np.zeros(lw.shape), -np.inf
+    top = lw[finite].max()
+    w = np.where(finite, np.exp(np.where(finite, lw, top) - top), 0.0)
+    total = w.sum()
+    return w / total, float(top + np.log(total))
+
+
+def effective_sample_size(weights: np.ndarray) -> float:
+    """``(sum w)^2 / sum w^2``: ``N`` for equal weights, 1 when one particle holds everything."""
+    w = np.asarray(weights, dtype=np.float64)
+    sq = float(np.dot(w, w))
+    return float(w.sum()) ** 2 / sq if sq > 0 else 0.0

@@ -1,0 +1,200 @@
+"""Joint inference: exact-joint against brute force, the joint particle filter against it."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from ghostbusters.board import load_layout
+from ghostbusters.cli import main
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
+from ghostbusters.inference.base import Observation, make_inference
+from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.exact_joint import MAX_STATES, ExactJointInference
+from ghostbusters.inference.joint import JointParticleFilter
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+
+
+class Recorder(Listener):
+    def __init__(self) -> None:
+        self.observations: list[Observation] = []
+        self.beliefs: list[np.ndarray] = []
+
+    def on_turn(self, event) -> None:
+        self.observations.append(event.observation)
+        self.beliefs.append(np.array(event.beliefs))
+
+
+def brute_force(board, models, sensor, observations):
+    """Marginals after each observation, by naive enumeration of joint states (-1 = caught)."""
+    n, g_all = board.n, len(models)
+    belief = {s: 1.0 / n**g_all for s in itertools.product(range(n), repeat=g_all)}
+    out = []
+    for t, obs in enumerate(observations):
+        c = obs.pacman
+        if t > 0:
+            nxt: dict = {}
+            for s, p in belief.items():
+                before = [-1 if x == c else x for x in s]
+                options = []
+                for g in range(g_all):
+                    if before[g] < 0:
+                        options.append([(1.0, -1)])
+                        continue
+                    others = np.array([[before[k] for k in range(g_all) if k != g]])
+                    probs = models[g].move_probs(board, np.array([before[g]]), c, others)[0]
+                    opts = []
+                    for move in range(5):
+                        if probs[move] > 0:
+                            cell = int(board.neighbours[before[g], move])
+                            opts.append((float(probs[move]), -1 if cell == c else cell))
+                    options.append(opts)
+                for combo in itertools.product(*options):
+                    q = p
+                    for prob, _ in combo:
+                        q *= prob
+                    key = tuple(cell for _, cell in combo)
+                    nxt[key] = nxt.get(key, 0.0) + q
+            belief = nxt
+        post = {}
+        for s, p in belief.items():
+            q = p
+            for g in range(g_all):
+                r = obs.readings[g]
+                if r is None:
+                    q *= s[g] == -1
+                elif s[g] == -1:
+                    q = 0.0
+                else:
+                    q *= sensor.likelihood(board, r, c)[s[g]]
+            post[s] = q
+        total = sum(post.values())
+        belief = {s: q / total for s, q in post.items()}
+        marg = np.zeros((g_all, n))
+        for s, p in belief.items():
+            for g in range(g_all):
+                if s[g] >= 0 and obs.readings[g] is not None:
+                    marg[g, s[g]] += p
+        out.append(marg)
+    return out
+
+
+@pytest.mark.parametrize("layout, ghosts, seed", [("open:3x3:2", 2, 3), ("open:3x2:3", 3, 1)])
+def test_exact_joint_equals_brute_force_with_dispersing_ghosts(layout, ghosts, seed):
+    board = load_layout(layout)
+    models = [make_ghost_model("dispersing:p=0.8")] * ghosts
+    sensor = make_sensor("sonar:width=1")
+    rec = Recorder()
+    play_game(board, models, sensor, Hunter(ExactJointInference(), make_agent("greedy")),
+              seed=seed, max_moves=4, listeners=[rec])
+    assert len(rec.observations) >= 3
+    expected = brute_force(board, models, sensor, rec.observations)
+    for got, want in zip(rec.beliefs, expected):
+        assert np.abs(got - want).max() <= 1e-12
+
+
+def test_exact_joint_handles_captures_like_brute_force():
+    board = load_layout("open:3x3:2")
+    models = [make_ghost_model("dispersing:p=0.9")] * 2
+    sensor = make_sensor("sonar:width=1")
+    for seed in range(40):
+        rec = Recorder()
+        play_game(board, models, sensor, Hunter(ExactJointInference(), make_agent("greedy")),
+                  seed=seed, max_moves=6, listeners=[rec])
+        if any(None in o.readings for o in rec.observations):
+            break
+    else:
+        pytest.fail("no game with a capture")
+    expected = brute_force(board, models, sensor, rec.observations)
+    for got, want in zip(rec.beliefs, expected):
+        assert np.abs(got - want).max() <= 1e-12
+
+
+def _tv(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean over living ghosts of the total-variation distance between belief rows."""
+    rows = b.sum(axis=1) > 0
+    return float(0.5 * np.abs(a[rows] - b[rows]).sum(axis=1).mean())
+
+
+class TvMeter(Listener):
+    """TV of several watchers' beliefs to a reference, per turn."""
+
+    def __init__(self, reference: Watcher, others: dict[str, Watcher]) -> None:
+        self.reference, self.others = reference, others
+        self.tv: dict[str, list[float]] = {k: [] for k in others}
+
+    def on_turn(self, event) -> None:
+        ref = self.reference.beliefs
+        if ref.sum() == 0:
+            return
+        for k, w in self.others.items():
+            self.tv[k].append(_tv(w.beliefs, ref))
+
+
+def test_joint_filter_tracks_exact_joint_and_independent_exact_does_not():
+    board = load_layout("open:6x6:2")
+    models = [make_ghost_model("dispersing:p=0.9")] * 2
+    sensor = make_sensor("sonar:width=2")
+    tv: dict[str, list[float]] = {"joint": [], "exact": []}
+    for seed in range(3):
+        reference = Watcher(ExactJointInference(), 0)
+        others = {"joint": Watcher(JointParticleFilter(particles=10_000), 1),
+                  "exact": Watcher(ExactInference(), 2)}
+        meter = TvMeter(reference, others)
+        play_game(board, models, sensor, Hunter(ExactInference(), make_agent("stop")),
+                  seed=seed, max_moves=25, listeners=[reference, *others.values(), meter])
+        for k in tv:
+            tv[k] += meter.tv[k]
+    joint, independent = np.mean(tv["joint"]), np.mean(tv["exact"])
+    assert joint <= 0.05
+    assert independent >= 2 * joint and independent >= 0.05
+
+
+def test_joint_filter_pins_captures_and_keeps_beliefs_valid():
+    board = load_layout("smallHunt")
+    models = [make_ghost_model("clockwise")] * 4
+    sensor = make_sensor("sonar")
+    result = play_game(board, models, sensor,
+                       Hunter(JointParticleFilter(particles=2000), make_agent("greedy")), seed=0)
+    assert result.captured >= 1
+    module = JointParticleFilter(particles=500)
+    rec = Recorder()
+    play_game(board, models, sensor, Hunter(module, make_agent("greedy")), seed=1,
+              listeners=[rec])
+    for obs, b in zip(rec.observations, rec.beliefs):
+        for g, r in enumerate(obs.readings):
+            assert b[g].sum() == pytest.approx(0.0 if r is None else 1.0)
+    caught = [g for g, r in enumerate(rec.observations[-1].readings) if r is None]
+    assert (module.particles[:, caught] == -1).all()
+    assert module.particles.shape == (500, 4)
+
+
+def test_exact_joint_refuses_too_many_states():
+    board = load_layout("bigHunt")
+    with pytest.raises(GhostbustersError, match="limit of 2,000,000"):
+        ExactJointInference().initialize(board, [make_ghost_model("random")] * 3,
+                                         make_sensor("sonar"), np.random.default_rng(0))
+    assert board.n**3 > MAX_STATES
+
+
+def test_cli_joint_and_exact_joint(capsys):
+    assert main(["run", "--layout", "smallHunt", "--inference", "joint", "--particles", "1000",
+                 "--games", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "greedy + joint" in out and "wins" in out
+    assert main(["run", "--layout", "open:5x5:2", "--ghosts", "dispersing",
+                 "--inference", "exact-joint", "--max-moves", "30"]) == 0
+    assert main(["run", "--layout", "bigHunt", "--inference", "exact-joint"]) == 2
+    err = capsys.readouterr().err
+    assert "exact-joint" in err and "2,000,000" in err and "Traceback" not in err
+
+
+def test_joint_options_are_checked():
+    for spec in ("joint:0", "joint:resampling=nope", "joint:ess=2", "joint:init=x"):
+        with pytest.raises(GhostbustersError):
+            make_inference(spec)

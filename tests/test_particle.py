@@ -1,0 +1,225 @@
+"""The particle filter: agreement with exact inference, its options, its errors and the CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ghostbusters.board import load_layout
+from ghostbusters.cli import main
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
+from ghostbusters.inference.base import Observation, PerGhost, make_inference
+from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.particle import (
+    ParticleFilter,
+    ParticleGhostInference,
+    alias_tables,
+    move_table,
+    spread,
+)
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+
+
+def _tv(a: np.ndarray, b: np.ndarray) -> float:
+    rows = b.sum(axis=1) > 0
+    return float(0.5 * np.abs(a[rows] - b[rows]).sum(axis=1).mean())
+
+
+class TvMeter(Listener):
+    def __init__(self, reference: Watcher, others: dict) -> None:
+        self.reference, self.others = reference, others
+        self.tv = {k: [] for k in others}
+
+    def on_turn(self, event) -> None:
+        if self.reference.beliefs.sum() == 0:
+            return
+        for k, w in self.others.items():
+            self.tv[k].append(_tv(w.beliefs, self.reference.beliefs))
+
+
+def mean_tv(layout, models, sensor, modules: dict, seeds, max_moves=40, agent="stop"):
+    board = load_layout(layout)
+    tv = {k: [] for k in modules}
+    for seed in seeds:
+        ref = Watcher(ExactInference(), 0)
+        watchers = {k: Watcher(make(), i + 1) for i, (k, make) in enumerate(modules.items())}
+        meter = TvMeter(ref, watchers)
+        play_game(board, models, sensor, Hunter(ExactInference(), make_agent(agent)),
+                  seed=seed, max_moves=max_moves, listeners=[ref, *watchers.values(), meter])
+        for k in tv:
+            tv[k] += meter.tv[k]
+    return {k: float(np.mean(v)) for k, v in tv.items()}
+
+
+def test_tv_to_exact_falls_as_one_over_root_n():
+    sizes = [100, 300, 1000, 3000, 10_000]
+    tv = mean_tv("smallHunt", [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+                 {n: (lambda n=n: ParticleFilter(particles=n)) for n in sizes}, seeds=range(3))
+    values = np.array([tv[n] for n in sizes])
+    slope = np.polyfit(np.log(sizes), np.log(values), 1)[0]
+    print("TV by N", dict(zip(sizes, values.round(4))), "slope", round(slope, 3))
+    assert -0.75 <= slope <= -0.3, (slope, values)
+    assert np.all(np.diff(values) < 0)
+
+
+def test_optimal_proposal_is_closer_to_exact_than_bootstrap():
+    """Random-walk ghosts and a sharp sensor, where the proposal matters most (measured
+    here: about 0.09 against 0.17 mean TV at N = 300)."""
+    tv = mean_tv("smallHunt", [make_ghost_model("random")] * 2, make_sensor("sonar:width=2"),
+                 {"bootstrap": lambda: ParticleFilter(particles=300),
+                  "optimal": lambda: ParticleFilter(particles=300, proposal="optimal")},
+                 seeds=range(6))
+    assert tv["optimal"] < 0.75 * tv["bootstrap"], tv
+
+
+@pytest.mark.parametrize("resampling", ["multinomial", "stratified", "residual"])
+def test_every_scheme_and_ess_tracks_exact(resampling):
+    tv = mean_tv("smallHunt", [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+                 {"pf": lambda: ParticleFilter(particles=3000, resampling=resampling),
+                  "ess": lambda: ParticleFilter(particles=3000, resampling=resampling, ess=0.5),
+                  "ghost": lambda: make_inference(f"particle-ghost:3000,resampling={resampling}"),
+                  "opt": lambda: ParticleFilter(particles=3000, proposal="optimal", ess=0.5,
+                                                init="random")},
+                 seeds=[5], max_moves=25)
+    assert max(tv.values()) < 0.12, tv
+
+
+def test_weights_are_exact_for_a_stationary_ghost_without_resampling():
+    """Stationary ghosts and an even prior: the weighted histogram is the exact belief."""
+    board = load_layout("oneHunt")
+    models = [make_ghost_model("stationary")]
+    sensor = make_sensor("sonar:width=2")
+    pf = ParticleFilter(particles=3 * board.n, ess=1e-9)  # never resample
+    ex = ExactInference()
+    rng = np.random.default_rng(0)
+    for m in (pf, ex):
+        m.initialize(board, models, sensor, rng)
+    assert np.allclose(pf.beliefs, 1.0 / board.n)
+    path = [board.pacman_start, *board.neighbours[board.pacman_start, 1:3].tolist()]
+    for t, cell in enumerate(path):
+        obs = Observation(turn=t, pacman=int(cell), readings=(4,))
+        for m in (pf, ex):
+            if t:
+                m.elapse(obs)
+            m.observe(obs)
+        assert np.abs(pf.beliefs - ex.beliefs).max() < 1e-12
+        assert pf.beliefs[0, int(cell)] == 0.0
+
+
+def test_even_prior_and_alias_tables():
+    assert spread(5, 12).tolist() == [0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 0, 1]
+    assert spread(10, 4).tolist() == [0, 2, 5, 7]
+    assert 3 not in spread(5, 20, exclude=3).tolist()
+    rng = np.random.default_rng(2)
+    p = rng.random((200, 5)) * (rng.random((200, 5)) < 0.6)
+    p[p.sum(axis=1) == 0, 0] = 1.0
+    p /= p.sum(axis=1, keepdims=True)
+    thr, alias = alias_tables(p)
+    rebuilt = np.zeros_like(p)
+    rows = np.arange(200)
+    for k in range(5):
+        rebuilt[rows, k] += thr[:, k] / 5
+        np.add.at(rebuilt, (rows, alias[:, k]), (1 - thr[:, k]) / 5)
+    assert np.abs(rebuilt - p).max() < 1e-12
+    assert not rebuilt[p == 0].any()
+
+
+def test_sampled_moves_follow_the_model():
+    board = load_layout("open:5x5")
+    model = make_ghost_model("clockwise:p=0.7")
+    table = move_table(board, model)
+    cell = board.index(3, 2)  # no wall around it: five distinct successors
+    from ghostbusters.inference.particle import sample_successors
+
+    nxt = sample_successors(table, np.full(200_000, cell), np.random.default_rng(4))
+    freq = np.bincount(nxt, minlength=board.n)[table.succ[cell]]
+    probs = model.table(board).probs[cell]
+    # 5 standard errors of a binomial proportion at 200,000 draws.
+    assert np.all(np.abs(freq / 200_000 - probs) <= 5 * np.sqrt(probs * (1 - probs) / 2e5) + 1e-9)
+
+
+def test_impossible_reading_reinitialises_and_is_counted():
+    board = load_layout("oneHunt")
+    sensor = make_sensor("sonar:width=0")  # exact distances
+    for proposal in ("bootstrap", "optimal"):
+        pf = ParticleFilter(particles=500, proposal=proposal)
+        pf.initialize(board, [make_ghost_model("random")], sensor, np.random.default_rng(0))
+        pacman = board.pacman_start
+        pf.observe(Observation(0, pacman, (2,)))
+        assert pf.resets == 0
+        # Distance 0 is Pacman's own cell, where no living ghost can be: impossible.
+        pf.elapse(Observation(1, pacman, (0,)))
+        pf.observe(Observation(1, pacman, (0,)))
+        assert pf.resets == 1 and pf.stats()["resets"] == 1
+        b = pf.beliefs[0]
+        assert b.sum() == pytest.approx(1.0) and b[pacman] == 0.0 and np.isfinite(b).all()
+        assert (b > 0).sum() == board.n - 1
+        pf.observe(Observation(1, pacman, (10**6,)))  # a reading the sensor never gives
+        assert pf.resets == 2
+    ghost = make_inference("particle-ghost:200")
+    assert isinstance(ghost, PerGhost)
+    ghost.initialize(board, [make_ghost_model("random")], sensor, np.random.default_rng(1))
+    ghost.observe(Observation(0, board.pacman_start, (0,)))
+    assert ghost.resets == 1 and ghost.stats() == {"resets": 1}
+
+
+def test_captured_ghost_row_is_zero():
+    board = load_layout("smallHunt")
+    pf = ParticleFilter(particles=100)
+    pf.initialize(board, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+                  np.random.default_rng(0))
+    pf.observe(Observation(0, board.pacman_start, (5, 6)))
+    pf.elapse(Observation(1, board.pacman_start, (None, 6)))
+    pf.observe(Observation(1, board.pacman_start, (None, 6)))
+    b = pf.beliefs
+    assert b[0].sum() == 0.0 and b[1].sum() == pytest.approx(1.0)
+
+
+def test_greedy_with_300_particles_wins_on_small_hunt():
+    board = load_layout("smallHunt")
+    models = [make_ghost_model("clockwise")] * len(board.ghost_starts)
+    results = [play_game(board, models, make_sensor("sonar"),
+                         Hunter(ParticleFilter(particles=300), make_agent("greedy")), seed=s)
+               for s in range(8)]
+    assert sum(r.won for r in results) >= 6
+    assert np.mean([r.score for r in results]) > 300
+
+
+def test_cli_particle_stratified(capsys):
+    code = main(["run", "--layout", "smallHunt", "--inference", "particle", "--particles",
+                 "5000", "--resampling", "stratified", "--games", "2"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "greedy + particle" in out and "games" in out and "belief resets" in out
+    assert main(["run", "--inference", "particle:300,proposal=optimal,ess=0.5"]) == 0
+    assert "resamples" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--inference", "particle", "--resampling", "nope"], "unknown resampling scheme 'nope'"),
+    (["--inference", "particle:0"], "particles must be a whole number >= 1"),
+    (["--inference", "particle:proposal=best"], "unknown proposal 'best'"),
+    (["--inference", "particle:ess=1.5"], "ess must be a fraction"),
+])
+def test_cli_errors_exit_2(capsys, argv, message):
+    assert main(["run", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_zero_particles_flag_exits_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--inference", "particle", "--particles", "0"])
+    assert exc.value.code == 2
+    assert "must be at least 1" in capsys.readouterr().err
+
+
+def test_particle_ghost_is_registered():
+    module = make_inference("particle-ghost:50")
+    assert isinstance(module, PerGhost)
+    assert isinstance(module.factory(), ParticleGhostInference)
+    with pytest.raises(GhostbustersError):
+        make_inference("particle-ghost:resampling=bad")

@@ -1,0 +1,79 @@
+"""Resampling schemes: unbiased offspring counts, no zero-weight offspring, the registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.inference.resampling import (
+    SCHEMES,
+    effective_sample_size,
+    get_scheme,
+    normalise_log_weights,
+)
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_mean_offspring_counts_are_n_times_w(name):
+    """Over R seeded rounds, the mean count of each particle is within 5 standard errors of
+    N w_i, using the multinomial variance N w (1 - w) (an upper bound for the other schemes'
+    per-particle variance) plus 1/4 for the rounding of the deterministic schemes."""
+    rng = np.random.default_rng(7)
+    n, rounds = 50, 4000
+    w = rng.gamma(0.5, size=n)
+    w[[3, 17, 49]] = 0.0  # zeros, the last one included
+    w /= w.sum()
+    scheme = get_scheme(name)
+    counts = np.zeros(n)
+    for _ in range(rounds):
+        idx = scheme(w, n, rng)
+        assert idx.shape == (n,) and idx.dtype == np.int64
+        counts += np.bincount(idx, minlength=n)
+    mean = counts / rounds
+    se = np.sqrt((n * w * (1 - w) + 0.25) / rounds)
+    assert np.all(np.abs(mean - n * w) <= 5 * se)
+    assert mean[[3, 17, 49]].sum() == 0.0
+
+
+@pytest.mark.parametrize("name", sorted(SCHEMES))
+def test_schemes_take_unnormalised_weights_and_other_sizes(name):
+    rng = np.random.default_rng(1)
+    w = np.array([0.0, 3.0, 0.0, 1.0, 0.0])
+    idx = get_scheme(name)(w, 1000, rng)
+    assert idx.size == 1000 and set(np.unique(idx)) <= {1, 3}
+    assert abs((idx == 1).mean() - 0.75) < 0.06
+    one = get_scheme(name)(np.array([0.0, 0.0, 2.0]), 7, rng)
+    assert one.tolist() == [2] * 7
+
+
+def test_low_variance_schemes_are_nearly_deterministic():
+    rng = np.random.default_rng(3)
+    w = np.array([0.5, 0.25, 0.125, 0.125])
+    for name in ("systematic", "stratified", "residual"):
+        counts = np.bincount(get_scheme(name)(w, 8, rng), minlength=4)
+        if name != "stratified":
+            assert counts.tolist() == [4, 2, 1, 1]
+        assert counts.sum() == 8
+
+
+def test_unknown_scheme_is_a_clear_error():
+    with pytest.raises(GhostbustersError, match="unknown resampling scheme 'nope'.*systematic"):
+        get_scheme("nope")
+
+
+def test_bad_weights_raise():
+    with pytest.raises(ValueError):
+        get_scheme("systematic")(np.zeros(4), 4, np.random.default_rng(0))
+
+
+def test_log_weights_and_ess():
+    w, log_total = normalise_log_weights(np.array([-1000.0, -1001.0, -np.inf]))
+    assert w.sum() == pytest.approx(1.0) and w[2] == 0.0
+    assert w[0] / w[1] == pytest.approx(np.e)
+    assert log_total == pytest.approx(-1000 + np.log(1 + np.exp(-1)))
+    zero, lt = normalise_log_weights(np.full(3, -np.inf))
+    assert not zero.any() and lt == -np.inf
+    assert effective_sample_size(np.full(10, 0.1)) == pytest.approx(10)
+    assert effective_sample_size(np.array([1.0, 0, 0])) == pytest.approx(1)
+    assert effective_sample_size(np.zeros(3)) == 0.0
