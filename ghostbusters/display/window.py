@@ -9,8 +9,13 @@
   move (one turn a press), P pause, +/- speed, G ghosts, B beliefs, N numbers, R next seed,
   H help, Q/Esc quit. It draws on any Surface, so tests and recordings run off-screen.
 - :func:`open_screen` -- the display window, or :class:`NoDisplayError` (one line, exit 2).
-- :func:`run_window`, :func:`run_headless` -- the interactive loop, and a recorded game played
+- :func:`run_loop` -- the interactive loop for any window object (play, replay, stationary).
+- :func:`run_window`, :func:`run_headless` -- the play window's loop, and a recorded game played
   off-screen to its end.
+
+With ``--record DIR`` every turn's frame is a PNG in ``DIR`` and every game is a JSON game record
+(:class:`~ghostbusters.game.record.Recorder`): the first game ``DIR/game.json``, games after a
+restart ``DIR/game-SEED.json``; a game left before its end is saved as a partial record.
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import make_agent
-from ghostbusters.game.loop import GameResult, GameSession, Hunter, TurnEvent, Watcher
+from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
+from ghostbusters.game.record import Recorder, record_path
 from ghostbusters.game.rules import DEFAULT_MAX_MOVES
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import GhostModel
@@ -57,10 +63,12 @@ HELP_LINES = (
 class NoDisplayError(GhostbustersError):
     """No display to open a window on."""
 
-    def __init__(self, reason: str) -> None:
+    def __init__(self, reason: str, hint: str | None = None) -> None:
+        self.reason = reason
         super().__init__(
-            f"no display available ({reason}); use `ghostbusters run --text`, or "
-            "`ghostbusters play --record DIR --agent greedy` to write PNG frames"
+            f"no display available ({reason}); " + (hint or (
+                "use `ghostbusters run --text`, or "
+                "`ghostbusters play --record DIR --agent greedy` to write PNG frames"))
         )
 
 
@@ -95,9 +103,12 @@ class PlaySetup:
 
 
 class Match:
-    """One game with one pane per inference spec (see the module docstring)."""
+    """One game with one pane per inference spec (see the module docstring).
 
-    def __init__(self, setup: PlaySetup, seed: int) -> None:
+    ``listeners`` hear the game too (e.g. a :class:`~ghostbusters.game.record.Recorder`).
+    """
+
+    def __init__(self, setup: PlaySetup, seed: int, listeners: Sequence[Listener] = ()) -> None:
         self.setup = setup
         self.seed = seed
         specs = list(setup.specs)
@@ -113,11 +124,12 @@ class Match:
                 self.reference = exact[0]
             else:
                 self.reference = Watcher(make_inference("exact"), len(specs))
-        listeners: list = list(self.watchers)
+        heard: list = list(self.watchers)
         if isinstance(self.reference, Watcher):
-            listeners.append(self.reference)
+            heard.append(self.reference)
+        heard += list(listeners)
         self.session = GameSession(setup.board, setup.ghost_models, setup.sensor, self.hunter,
-                                   seed=seed, max_moves=setup.max_moves, listeners=listeners)
+                                   seed=seed, max_moves=setup.max_moves, listeners=heard)
         self.event: TurnEvent = self.session.start()
 
     @property
@@ -161,24 +173,25 @@ def pane_views(setup: PlaySetup, cell: int) -> tuple[list[BoardView], tuple[int,
     return views, (len(views) * w + (len(views) - 1) * PANE_GAP, h)
 
 
-def open_screen(size: tuple[int, int]) -> Any:
-    """A resizable window of ``size``; :class:`NoDisplayError` if no display can be opened."""
+def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
+    """A resizable window of ``size``; :class:`NoDisplayError` (with ``hint`` for what to do
+    instead) if no display can be opened."""
     pg = load_pygame()
     if (sys.platform.startswith("linux") and "SDL_VIDEODRIVER" not in os.environ
             and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")):
         # Asking SDL here only adds its own complaints on stderr to the same answer.
-        raise NoDisplayError("neither DISPLAY nor WAYLAND_DISPLAY is set")
+        raise NoDisplayError("neither DISPLAY nor WAYLAND_DISPLAY is set", hint)
     try:
         pg.display.init()
         driver = pg.display.get_driver()
         if driver in HEADLESS_DRIVERS:
             pg.display.quit()
-            raise NoDisplayError(f"SDL video driver is {driver!r}")
+            raise NoDisplayError(f"SDL video driver is {driver!r}", hint)
         screen = pg.display.set_mode(size, pg.RESIZABLE)
     except pg.error as exc:
         pg.display.quit()
-        raise NoDisplayError(str(exc).splitlines()[0] if str(exc) else "SDL could not open a window") \
-            from None
+        raise NoDisplayError(str(exc).splitlines()[0] if str(exc) else "SDL could not open a window",
+                             hint) from None
     pg.display.set_caption("ghostbusters")
     return screen
 
@@ -214,6 +227,8 @@ class PlayWindow:
         self.cell = default_cell_size(setup.board, len(setup.specs), setup.zoom)
         self._make_views(self.cell)
         self.screen = screen if screen is not None else self.pg.Surface(self.size)
+        self.recorder: Recorder | None = None
+        self.first_seed = setup.seed
         self.new_game(self.seed)
 
     # -- state ------------------------------------------------------------------------------
@@ -222,10 +237,34 @@ class PlayWindow:
         self.views, self.size = pane_views(self.setup, cell)
 
     def new_game(self, seed: int) -> None:
+        self.save_record()  # the game being left, if it has not ended (and so saved) yet
         self.seed = seed
-        self.match = Match(self.setup, seed)
+        listeners = []
+        if self.setup.record is not None:
+            self.recorder = Recorder(self.record_file(seed), seed=seed, meta={
+                "agent": self.setup.agent or "keyboard", "inference": self.setup.specs[0],
+                "source": "ghostbusters play"})
+            listeners.append(self.recorder)
+        self.match = Match(self.setup, seed, listeners)
         self._due = 0.0
         self._record()
+
+    def record_file(self, seed: int) -> Path | None:
+        """The game record of the game with ``seed`` under ``--record`` (``None`` without)."""
+        folder = self.setup.record
+        if folder is None:
+            return None
+        path = folder / "game.json"
+        return path if seed == self.first_seed else record_path(path, seed)
+
+    def save_record(self) -> None:
+        """Write the current game's record now if it has not ended (an ended game saved itself)."""
+        if self.recorder is not None and not self.match.over and self.recorder.path is not None:
+            self.recorder.save(self.recorder.path)
+
+    def close(self) -> None:
+        """The window is closing: keep the record of an unfinished game."""
+        self.save_record()
 
     def resize(self, width: int, height: int) -> None:
         """Fit the cells to a window of ``width`` x ``height`` (the status bar keeps its lines)."""
@@ -372,13 +411,18 @@ class PlayWindow:
         self.pg.image.save(self.screen, str(folder / f"game{self.seed}_turn{turn:04d}.png"))
 
 
-def run_window(setup: PlaySetup) -> int:
-    """Open the window and play until the player quits; :class:`NoDisplayError` without one."""
+def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -> int:
+    """Open a window of ``size``, build ``make_window(screen)`` and run it until the user quits.
+
+    The window object needs ``process_events() -> bool``, ``tick(seconds)``, ``draw()``, a
+    ``screen`` attribute and optionally ``close()`` (called however the loop ends).
+    :class:`NoDisplayError` (with ``hint``) if there is no display.
+    """
     pg = load_pygame()
-    _, size = pane_views(setup, default_cell_size(setup.board, len(setup.specs), setup.zoom))
-    screen = open_screen(size)
+    screen = open_screen(size, hint)
+    window = None
     try:
-        window = PlayWindow(setup, screen)
+        window = make_window(screen)
         clock = pg.time.Clock()
         while window.process_events():
             window.screen = pg.display.get_surface()
@@ -387,8 +431,16 @@ def run_window(setup: PlaySetup) -> int:
             pg.display.flip()
             clock.tick(FRAME_RATE)
     finally:
+        if window is not None and hasattr(window, "close"):
+            window.close()
         pg.display.quit()
     return 0
+
+
+def run_window(setup: PlaySetup) -> int:
+    """Open the window and play until the player quits; :class:`NoDisplayError` without one."""
+    _, size = pane_views(setup, default_cell_size(setup.board, len(setup.specs), setup.zoom))
+    return run_loop(lambda screen: PlayWindow(setup, screen), size)
 
 
 def run_headless(setup: PlaySetup) -> GameResult:

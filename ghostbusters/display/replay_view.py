@@ -1,0 +1,313 @@
+"""A recorded game on the pygame board, stepped forwards and backwards (``play --replay``).
+
+- :class:`ReplayData` -- what a replay shows, from a :class:`~ghostbusters.game.record.GameRecord`
+  and an inference spec: filtered beliefs (the module re-run on the record's evidence), the
+  smoothed beliefs and the Viterbi paths (computed the first time they are asked for), the
+  score and Pacman's facing per turn.
+- :class:`ReplayWindow` -- the board at turn ``t`` with the keys: Right/Left or ``.``/``,``
+  step, Home/End jump, Space/P play or pause at ``fps``, +/- speed, S filtered/smoothed, V the
+  Viterbi path, G the recorded true ghosts, B beliefs, N argmax numbers, H help, Q/Esc quit.
+  It draws on any Surface, so snapshots and tests run off-screen.
+- :func:`render_replay` -- one frame of a record on a new off-screen Surface.
+- :func:`run_replay` -- the window's interactive loop.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.display import colours as pal
+from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.game.record import GameRecord
+from ghostbusters.game.replay import explain_record, replay, smooth_record
+from ghostbusters.game.rules import CAPTURE_POINTS, TURN_COST
+
+FILTERED, SMOOTHED = "filtered", "smoothed"
+
+HELP_LINES = (
+    "Right / .       next turn",
+    "Left / ,        previous turn",
+    "Home / End      first / last turn",
+    "Space / P       play / pause",
+    "+ / -           playing speed",
+    "S               filtered / smoothed beliefs",
+    "V               Viterbi path (most likely path so far)",
+    "G               recorded true ghosts",
+    "B               beliefs on / off",
+    "N               each ghost's most likely cell",
+    "H               this help",
+    "Q / Esc         quit",
+)
+
+
+class ReplayData:
+    """A record's beliefs, paths and per-turn facts for the display.
+
+    Parameters
+    ----------
+    record : the game.
+    inference : the spec of the module whose filtered beliefs are shown (default exact).
+    options : defaults for :func:`~ghostbusters.inference.base.make_inference`.
+    """
+
+    def __init__(self, record: GameRecord, inference: str = "exact",
+                 options: dict[str, object] | None = None) -> None:
+        self.record = record
+        self.inference = inference
+        self.options = dict(options or {})
+        self.filtered = replay(record, inference, **self.options).beliefs
+
+    @property
+    def turns(self) -> int:
+        return self.record.turns
+
+    @cached_property
+    def smoothed(self) -> np.ndarray:
+        """(T, G, n) forward-backward beliefs (computed on first use)."""
+        return smooth_record(self.record).smoothed
+
+    @cached_property
+    def paths(self) -> np.ndarray:
+        """(T, G) each ghost's most likely path, ``-1`` once captured (computed on first use)."""
+        return explain_record(self.record).paths
+
+    @cached_property
+    def scores(self) -> np.ndarray:
+        """(T,) the score at each turn, from the game's own points per capture and per move."""
+        captured = (self.record.readings < 0).sum(axis=1)
+        return CAPTURE_POINTS * captured - TURN_COST * np.arange(self.turns)
+
+    @cached_property
+    def facing(self) -> np.ndarray:
+        """(T,) Pacman's last real move at each turn (a Stop keeps the one before; 0 at first)."""
+        p = self.record.pacman
+        moves = np.zeros(self.turns, dtype=np.int64)
+        if self.turns > 1:
+            nb = self.record.board.neighbours[p[:-1]]  # (T-1, 5); column 0 is Stop
+            moved = nb[:, 1:] == p[1:, None]
+            moves[1:] = np.where(moved.any(axis=1), moved.argmax(axis=1) + 1, 0)
+        # Carry the last non-Stop move forward: the index of the latest turn that moved.
+        last = np.maximum.accumulate(np.where(moves > 0, np.arange(self.turns), 0))
+        return moves[last]
+
+    def beliefs(self, t: int, smoothed: bool) -> np.ndarray:
+        """(G, n) the beliefs shown at turn ``t``."""
+        return (self.smoothed if smoothed else self.filtered)[t]
+
+    def path_rows(self, t: int) -> list[list[int]]:
+        """Each ghost's most likely path over turns ``0..t`` (captured turns left out)."""
+        upto = self.paths[: t + 1].T
+        return [row[row >= 0].tolist() for row in upto]
+
+
+class ReplayWindow:
+    """A record drawn at one turn, with the keys of the module docstring.
+
+    Parameters
+    ----------
+    data : the replay.
+    screen : the Surface to draw on; ``None`` makes an off-screen one of the right size.
+    fps : turns per second when playing.
+    zoom : scales the cells.
+    show_ghosts : start with the recorded true ghosts shown.
+    name : the record's name in the status bar (e.g. its file name).
+    """
+
+    def __init__(self, data: ReplayData, screen: Any = None, fps: float = 8.0, zoom: float = 1.0,
+                 show_ghosts: bool = False, name: str = "") -> None:
+        from ghostbusters.display.window import MAX_FPS, MIN_FPS
+
+        self.pg = load_pygame()
+        self.data = data
+        self.name = name
+        self.turn = 0
+        self.smoothed = False
+        self.viterbi = False
+        self.show_ghosts = show_ghosts and data.record.truth is not None
+        self.show_beliefs = True
+        self.numbers = False
+        self.help = False
+        self.playing = False
+        self.running = True
+        self.fps = float(fps)
+        self._fps_range = (MIN_FPS, MAX_FPS)
+        self._due = 0.0
+        self.message = ""  # a passing note in the status bar (e.g. "no true cells recorded")
+        rec = data.record
+        self.cell = default_cell_size(rec.board, 1, zoom)
+        self.view = BoardView(rec.board, self.cell, rec.num_ghosts, rec.sensor)
+        self.screen = screen if screen is not None else self.pg.Surface(self.view.size)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.view.size
+
+    @property
+    def last(self) -> int:
+        return self.data.turns - 1
+
+    # -- state ------------------------------------------------------------------------------
+
+    def seek(self, t: int) -> None:
+        """Show turn ``t`` (clamped to the record)."""
+        self.turn = int(np.clip(t, 0, self.last))
+        self.message = ""
+
+    def resize(self, width: int, height: int) -> None:
+        b = self.data.record.board
+        cell = max(4, min(width // b.width, (height - self.view.status_height) // b.height))
+        if cell != self.cell:
+            rec = self.data.record
+            self.cell = cell
+            self.view = BoardView(b, cell, rec.num_ghosts, rec.sensor)
+
+    # -- input ------------------------------------------------------------------------------
+
+    def handle(self, event: Any) -> None:
+        """React to one pygame event."""
+        pg = self.pg
+        if event.type == pg.QUIT:
+            self.running = False
+        elif event.type == pg.VIDEORESIZE:
+            self.resize(event.w, event.h)
+        elif event.type == pg.KEYDOWN:
+            self.key(pg.key.name(event.key), getattr(event, "unicode", ""))
+
+    def key(self, name: str, char: str = "") -> None:
+        """A key press, by pygame key name (``"right"``, ``"s"``, ...)."""
+        if name in ("q", "escape"):
+            self.running = False
+        elif name in ("right", ".") or char == ".":
+            self.playing = False
+            self.seek(self.turn + 1)
+        elif name in ("left", ",") or char == ",":
+            self.playing = False
+            self.seek(self.turn - 1)
+        elif name == "home":
+            self.seek(0)
+        elif name == "end":
+            self.seek(self.last)
+        elif name in ("space", "p"):
+            self.playing = not self.playing
+            self._due = 0.0
+            if self.playing and self.turn >= self.last:
+                self.seek(0)  # play again from the start
+        elif name == "s":
+            self.smoothed = not self.smoothed
+        elif name == "v":
+            self.viterbi = not self.viterbi
+        elif name == "g":
+            if self.data.record.truth is None:
+                self.message = "this record keeps no true ghost cells"
+            else:
+                self.show_ghosts = not self.show_ghosts
+        elif name == "b":
+            self.show_beliefs = not self.show_beliefs
+        elif name == "n":
+            self.numbers = not self.numbers
+        elif name == "h":
+            self.help = not self.help
+        elif name in ("=", "+", "[+]", "keypad +") or char == "+":
+            self.fps = min(self._fps_range[1], self.fps * 1.5)
+        elif name in ("-", "[-]", "keypad -") or char == "-":
+            self.fps = max(self._fps_range[0], self.fps / 1.5)
+
+    def process_events(self) -> bool:
+        """Handle the queued events; False once the user has quit."""
+        for event in self.pg.event.get():
+            self.handle(event)
+        return self.running
+
+    def tick(self, seconds: float) -> int:
+        """Let ``seconds`` pass while playing; returns the turns stepped (stops at the end)."""
+        if not self.playing:
+            return 0
+        self._due += seconds * self.fps
+        stepped = 0
+        while self._due >= 1.0 and self.turn < self.last:
+            self._due -= 1.0
+            self.turn += 1
+            stepped += 1
+        if self.turn >= self.last:
+            self.playing = False
+        return stepped
+
+    # -- drawing ----------------------------------------------------------------------------
+
+    def frame(self) -> Frame:
+        """The :class:`Frame` of the current turn and view."""
+        d, t = self.data, self.turn
+        rec = d.record
+        obs = rec.observation(t)
+        which = f"{SMOOTHED} (forward-backward)" if self.smoothed else f"{FILTERED} ({d.inference})"
+        title = f"{which}   turn {t} of {self.last}"
+        notes = [self.message] if self.message else []
+        if self.viterbi:
+            notes.append("Viterbi path")
+        if self.show_ghosts:
+            notes.append("true ghosts")
+        if self.playing:
+            notes.append(f"playing {self.fps:g}/s")
+        elif self.name:
+            notes.append(self.name)
+        return Frame(
+            beliefs=d.beliefs(t, self.smoothed), pacman=obs.pacman, readings=obs.readings,
+            turn=t, score=int(d.scores[t]), title=title, note="  ".join(notes),
+            ghosts=rec.truth[t] if self.show_ghosts and rec.truth is not None else None,
+            paths=d.path_rows(t) if self.viterbi else None, facing=int(d.facing[t]),
+            numbers="argmax" if self.numbers else "off", show_beliefs=self.show_beliefs,
+        )
+
+    def draw(self) -> Any:
+        """Draw the current frame (and the help on top); returns the Surface."""
+        screen = self.screen
+        screen.fill(pal.BACKGROUND)
+        if self.view.size[0] <= screen.get_width() and self.view.size[1] <= screen.get_height():
+            self.view.draw(screen, self.frame())
+        if self.help:
+            self._help()
+        return screen
+
+    def _help(self) -> None:
+        pg, font = self.pg, self.view.font
+        if font is None:
+            return
+        lines = [("Replay keys", pal.TEXT)] + [(s, pal.DIM_TEXT) for s in HELP_LINES]
+        surfs = [font.render(s, True, c) for s, c in lines]
+        w = max(s.get_width() for s in surfs) + 32
+        h = sum(s.get_height() + 4 for s in surfs) + 24
+        box = pg.Surface((w, h), pg.SRCALPHA)
+        box.fill((0, 0, 0, 215))
+        pg.draw.rect(box, pal.WALL_EDGE, box.get_rect(), 2)
+        y = 12
+        for s in surfs:
+            box.blit(s, (16, y))
+            y += s.get_height() + 4
+        sw = self.screen.get_width()
+        self.screen.blit(box, ((sw - w) // 2, max(0, (self.view.board_size[1] - h) // 2)))
+
+
+def render_replay(data: ReplayData, turn: int, smoothed: bool = False, viterbi: bool = False,
+                  show_ghosts: bool = False, zoom: float = 1.0, numbers: bool = False) -> Any:
+    """Turn ``turn`` (clamped to the record) of a replay drawn on a new off-screen Surface."""
+    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts)
+    window.seek(turn)
+    window.smoothed, window.viterbi, window.numbers = smoothed, viterbi, numbers
+    return window.draw()
+
+
+def run_replay(data: ReplayData, fps: float = 8.0, zoom: float = 1.0, show_ghosts: bool = False,
+               name: str = "", record_path: str = "game.json") -> int:
+    """Open the replay window until the user quits; ``NoDisplayError`` without a display."""
+    from ghostbusters.display.window import run_loop
+
+    board = data.record.board
+    cell = default_cell_size(board, 1, zoom)
+    size = BoardView(board, cell, data.record.num_ghosts, data.record.sensor).size
+    hint = (f"render a turn with `ghostbusters snapshot --replay {record_path} --turn T "
+            "out.png` (add --smoothed / --viterbi)")
+    return run_loop(lambda screen: ReplayWindow(data, screen, fps=fps, zoom=zoom,
+                                                show_ghosts=show_ghosts, name=name), size, hint)

@@ -1,0 +1,140 @@
+"""A ghost model's stationary distribution on the pygame board (``play --stationary``).
+
+- :class:`StationaryWindow` -- the board coloured by the distribution (as one ghost's belief),
+  the chain's status in the title and its one-line explanation, wrapped, in the status bar.
+  Keys: N the most likely cell, H help, Q/Esc quit; the window can be resized.
+- :func:`render_stationary` -- the same on a new off-screen Surface (snapshots, tests).
+- :func:`run_stationary` -- the window's interactive loop.
+
+The distribution comes from :func:`~ghostbusters.inference.stationary.stationary_distribution`,
+which refuses context-dependent models (``dispersing``) with a one-line error.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.display import colours as pal
+from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.inference.stationary import Stationary, stationary_distribution
+from ghostbusters.models.ghosts import GhostModel
+
+
+class StationaryWindow:
+    """The stationary distribution of ``model`` on ``board``, drawn on ``screen`` (or off-screen).
+
+    Raises :class:`~ghostbusters.errors.GhostbustersError` for a model with no one-ghost chain.
+    """
+
+    def __init__(self, board: Board, model: GhostModel, screen: Any = None,
+                 zoom: float = 1.0, result: Stationary | None = None) -> None:
+        self.pg = load_pygame()
+        self.board = board
+        self.model = model
+        self.result: Stationary = result if result is not None else \
+            stationary_distribution(model, board)
+        self.numbers = False
+        self.help = False
+        self.running = True
+        self.cell = default_cell_size(board, 1, zoom)
+        self.view = BoardView(board, self.cell, 1)
+        self.screen = screen if screen is not None else self.pg.Surface(self.view.size)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.view.size
+
+    def frame(self) -> Frame:
+        r = self.result
+        note = r.status + ("" if r.converged else " (not converged)")
+        return Frame(beliefs=r.vector[None, :], title=f"stationary: {self.model.spec()} ghost",
+                     note=note, numbers="argmax" if self.numbers else "off")
+
+    def handle(self, event: Any) -> None:
+        pg = self.pg
+        if event.type == pg.QUIT:
+            self.running = False
+        elif event.type == pg.VIDEORESIZE:
+            b = self.board
+            cell = max(4, min(event.w // b.width, (event.h - self.view.status_height) // b.height))
+            if cell != self.cell:
+                self.cell = cell
+                self.view = BoardView(b, cell, 1)
+        elif event.type == pg.KEYDOWN:
+            name = pg.key.name(event.key)
+            if name in ("q", "escape"):
+                self.running = False
+            elif name == "n":
+                self.numbers = not self.numbers
+            elif name == "h":
+                self.help = not self.help
+
+    def process_events(self) -> bool:
+        for event in self.pg.event.get():
+            self.handle(event)
+        return self.running
+
+    def tick(self, seconds: float) -> int:
+        return 0  # nothing moves
+
+    def draw(self) -> Any:
+        """The board, then the explanation over the status bar's turn and reading lines."""
+        screen, view = self.screen, self.view
+        screen.fill(pal.BACKGROUND)
+        if view.size[0] > screen.get_width() or view.size[1] > screen.get_height():
+            return screen
+        view.draw(screen, self.frame())
+        lines = self._message_lines()
+        if self.help:
+            lines = ["N: the most likely cell    H: help    Q / Esc: quit"]
+        # The turn/score and reading lines mean nothing here: the message takes their place.
+        top = view.board_size[1] + 4 + view.line
+        screen.fill(pal.STATUS_BG, self.pg.Rect(0, top, view.board_size[0], 2 * view.line))
+        for k, line in enumerate(lines[:2]):
+            surf = view.text(line, pal.DIM_TEXT, small=True)
+            if surf is not None:
+                screen.blit(surf, (6, top + k * view.line + 2))
+        return screen
+
+    def _message_lines(self) -> list[str]:
+        font = self.view.small
+        if font is None:
+            return []
+        width = self.view.board_size[0] - 12
+        chars = max(20, int(width / max(1, font.size("m")[0] * 0.8)))
+        lines = textwrap.wrap(self.result.message, chars)
+        # Shorten until two lines fit (the font is proportional; the guess above may be long).
+        while chars > 20 and any(font.size(s)[0] > width for s in lines[:2]):
+            chars -= 4
+            lines = textwrap.wrap(self.result.message, chars)
+        if len(lines) > 2:
+            lines = [lines[0], textwrap.shorten(" ".join(lines[1:]), chars, placeholder=" ...")]
+        return lines
+
+    @property
+    def most_likely(self) -> int:
+        return int(np.argmax(self.result.vector))
+
+
+def render_stationary(board: Board, model: GhostModel, zoom: float = 1.0,
+                      numbers: bool = False) -> Any:
+    """The stationary distribution drawn on a new off-screen Surface."""
+    window = StationaryWindow(board, model, zoom=zoom)
+    window.numbers = numbers
+    return window.draw()
+
+
+def run_stationary(board: Board, model: GhostModel, zoom: float = 1.0,
+                   hint: str | None = None) -> int:
+    """Open the window until the user quits; ``GhostbustersError`` for a dispersing model or
+    no display (checked in that order; ``hint`` says what to do without a display)."""
+    from ghostbusters.display.window import run_loop
+
+    result = stationary_distribution(model, board)  # refuse a model without a chain first
+    size = BoardView(board, default_cell_size(board, 1, zoom), 1).size
+    return run_loop(lambda screen: StationaryWindow(board, model, screen, zoom, result), size,
+                    hint)
