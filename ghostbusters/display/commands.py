@@ -248,7 +248,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--agent", "-a", default=None, choices=sorted(AGENTS),
                    help="let an agent play (default: you, at the keys)")
     p.add_argument("--fps", type=_positive_float, default=8.0,
-                   help="agent turns per second (default 8)")
+                   help="agent turns per second, or replayed turns with --replay (default 8)")
     p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
                    help="panes side by side on the same game, one inference module each, "
                         "e.g. --compare exact particle:300 particle:25")
