@@ -50,13 +50,12 @@ INITS = ("uniform", "random")
 
 def spread(n: int, m: int, exclude: int | None = None) -> np.ndarray:
     """(m,) cells spread evenly over ``0..n-1`` (leaving out ``exclude`` when there is another)."""
-    cells = np.arange(n)
-    if exclude is not None and n > 1:
-        cells = np.delete(cells, exclude)
-    k = cells.size
-    if m >= k:
-        return cells[np.arange(m) % k]
-    return cells[(np.arange(m) * k) // m]
+    skip = exclude is not None and n > 1
+    k = n - 1 if skip else n
+    idx = np.arange(m) % k if m >= k else (np.arange(m) * k) // m
+    if skip:
+        idx += idx >= exclude  # O(m): no array of all the cells
+    return idx
 
 
 def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
@@ -73,21 +72,21 @@ class MoveTable:
     """A cell-only model's moves in Walker's alias form, for one uniform draw per particle.
 
     Slot ``5 * i + k`` of cell ``i`` is chosen with probability 1/5 (``k`` = the integer part
-    of ``5 u``); it yields ``first`` when the rest of ``5 u`` is below ``cut - k`` and
-    ``second`` otherwise. Every move's total over the slots is exactly its probability, and a
+    of ``5 u``); it yields the slot's own move when the rest of ``5 u`` is below its threshold
+    and the slot's alias otherwise. Every move's total over the slots is exactly its probability, and a
     move of probability 0 (a wall) is never yielded.
 
     Attributes
     ----------
     cut : (n * 5,) float, ``k + threshold`` of each slot.
-    first, second : (n * 5,) int, the slot's own successor and its alias's successor.
+    pairs : (n * 5 * 2,) int32, for slot ``s`` its alias's successor at ``2 s`` and its own
+        successor at ``2 s + 1`` (one gather picks either).
     succ : (n, 5) int, the successor of each move.
     transition : the model's :class:`Transition` table.
     """
 
     cut: np.ndarray
-    first: np.ndarray
-    second: np.ndarray
+    pairs: np.ndarray
     succ: np.ndarray
     transition: Transition
 
@@ -126,28 +125,58 @@ def move_table(board: Board, model: GhostModel) -> MoveTable:
         thr, alias = alias_tables(t.probs)
         rows = np.arange(board.n)[:, None]
         cut = (thr + np.arange(5)[None, :]).ravel()
-        first = np.ascontiguousarray(t.succ).ravel()
-        second = t.succ[rows, alias].ravel()
-        board._cache[key] = MoveTable(cut=cut, first=first, second=second,
-                                      succ=np.asarray(t.succ), transition=t)
+        # int32 halves the memory the gathers touch on big boards (cells < 2**31).
+        first = np.ascontiguousarray(t.succ, dtype=np.int32).ravel()
+        second = t.succ[rows, alias].astype(np.int32).ravel()
+        pairs = np.stack([second, first], axis=1).ravel()
+        board._cache[key] = MoveTable(cut=cut, pairs=pairs, succ=np.asarray(t.succ),
+                                      transition=t)
     return board._cache[key]
 
 
-def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Each particle's next cell, drawn from its cell's move probabilities (any shape)."""
-    v = rng.random(cells.shape)
+class Workspace:
+    """Scratch arrays reused across steps: fresh large arrays cost page faults on every step."""
+
+    def __init__(self) -> None:
+        self._arrays: dict[tuple[str, tuple[int, ...]], np.ndarray] = {}
+
+    def get(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        key = (name, shape)
+        a = self._arrays.get(key)
+        if a is None or a.dtype != dtype:
+            a = self._arrays[key] = np.empty(shape, dtype=dtype)
+        return a
+
+
+def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Generator,
+                      out: np.ndarray | None = None, work: Workspace | None = None) -> np.ndarray:
+    """Each particle's next cell, drawn from its cell's move probabilities (any shape).
+
+    ``out`` (int32, may be ``cells`` itself) receives the result; ``work`` lends scratch space.
+    """
+    work = work or Workspace()
+    shape = cells.shape
+    v = rng.random(shape, out=work.get("v", shape, np.float64))
+    # Generator.random() is k / 2**53 with k < 2**53, and 5 k / 2**53 rounds to below 5, so
+    # the slot never spills into the next cell.
     v *= 5.0
-    slot = np.minimum(v.astype(np.intp), 4)  # 5 u can round up to 5.0
-    slot += cells * 5
-    return np.where(v < table.cut[slot], table.first[slot], table.second[slot])
+    slot = work.get("slot", shape, np.intp)
+    np.multiply(cells, 5, out=slot)
+    slot += v.astype(np.intp)
+    keep = np.less(v, table.cut[slot], out=work.get("keep", shape, np.bool_))
+    slot <<= 1  # pairs[2 s] is the alias's successor, pairs[2 s + 1] the slot's own
+    slot += keep
+    if out is None:
+        return table.pairs[slot]
+    return np.take(table.pairs, slot, out=out)
 
 
 def coordinates(board: Board) -> tuple[np.ndarray, np.ndarray]:
     """(n,) x and (n,) y of the cells as separate arrays (cached; gathers are cheaper)."""
     key = ("particle-xy",)
     if key not in board._cache:
-        board._cache[key] = (np.ascontiguousarray(board.xy[:, 0]),
-                             np.ascontiguousarray(board.xy[:, 1]))
+        board._cache[key] = (np.ascontiguousarray(board.xy[:, 0], dtype=np.int32),
+                             np.ascontiguousarray(board.xy[:, 1], dtype=np.int32))
     return board._cache[key]
 
 
@@ -169,23 +198,31 @@ def likelihood_table(board: Board, sensor: Sensor) -> np.ndarray:
 
 
 def particle_likelihood(board: Board, sensor: Sensor, cells: np.ndarray,
-                        readings: np.ndarray | int, pacman: int) -> np.ndarray:
+                        readings: np.ndarray | int, pacman: int, out: np.ndarray | None = None,
+                        work: Workspace | None = None) -> np.ndarray:
     """``P(reading | particle)``, shape of ``cells``: ``(N,)`` with one reading, or
     ``(G, N)`` with ``(G,)`` readings.
 
     A reading outside the sensor's range has likelihood 0 everywhere, as in exact inference.
+    ``out`` (float64) receives the result; ``work`` lends scratch space.
     """
     table = likelihood_table(board, sensor)
     x, y = coordinates(board)
     px, py = board.xy[pacman]
-    d = np.abs(x[cells] - px)
-    d += np.abs(y[cells] - py)
+    work = work or Workspace()
+    d = np.take(x, cells, out=work.get("dx", cells.shape, np.int32))
+    d -= px
+    np.abs(d, out=d)
+    dy = np.take(y, cells, out=work.get("dy", cells.shape, np.int32))
+    dy -= py
+    np.abs(dy, out=dy)
+    d += dy
     r = np.asarray(readings)
     r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
     if r.ndim == 0:
-        return table[int(r)][d]
+        return np.take(table[int(r)], d, out=out)
     d += (r * table.shape[1])[:, None]
-    return table.ravel()[d]
+    return np.take(table.ravel(), d, out=out)
 
 
 def optimal_weights(board: Board, table: MoveTable, sensor: Sensor, cells: np.ndarray,
@@ -244,132 +281,99 @@ class ParticleFilter(InferenceModule):
                    rng: np.random.Generator) -> None:
         super().initialize(board, ghost_models, sensor, rng)
         g, m = len(ghost_models), self.num_particles
+        # int32 cells: half the memory traffic of int64 (boards have fewer than 2**31 cells).
         if self.init == "uniform":
-            self.particles = np.tile(spread(board.n, m), (g, 1))
+            self.particles = np.tile(spread(board.n, m).astype(np.int32), (g, 1))
         else:
-            self.particles = rng.integers(board.n, size=(g, m))
+            self.particles = rng.integers(board.n, size=(g, m), dtype=np.int32)
         self.weights = np.full((g, m), 1.0 / m)
+        self._work = Workspace()
         self.captured = np.zeros(g, dtype=bool)
         self.resamples = 0
         self._pending: int | None = None  # optimal proposal: Pacman's cell of a deferred move
         self._beliefs: np.ndarray | None = None
-        groups: dict[int, tuple[MoveTable, list[int]]] = {}
-        for k, model in enumerate(ghost_models):
-            groups.setdefault(id(model), (move_table(board, model), []))[1].append(k)
-        self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
-        self._table_of = [None] * g
-        for table, rows in self._groups:
-            for k in rows.tolist():
-                self._table_of[k] = table
+        self._tables = [move_table(board, model) for model in ghost_models]
 
-    # -- steps ---------------------------------------------------------------------------
-    def _capture(self, observation: Observation) -> np.ndarray:
+    # -- steps (one row per ghost, each vectorised over its particles) --------------------
+    def _living(self, observation: Observation) -> list[int]:
         self.captured |= observation.captured
-        return np.flatnonzero(~self.captured)
+        return np.flatnonzero(~self.captured).tolist()
 
-    def _move(self, rows_mask: np.ndarray) -> None:
-        for table, rows in self._groups:
-            rows = rows[rows_mask[rows]]
-            if rows.size:
-                self.particles[rows] = sample_successors(table, self.particles[rows], self.rng)
-
-    def _reinitialise(self, rows: np.ndarray, pacman: int) -> None:
+    def _reinitialise(self, g: int, pacman: int) -> None:
         """The lecture's rule for impossible evidence: spread the particles again (counted)."""
-        if rows.size == 0:
-            return
-        m = self.num_particles
+        n, m = self.board.n, self.num_particles
         if self.init == "uniform":
-            self.particles[rows] = spread(self.board.n, m, exclude=pacman)
+            self.particles[g] = spread(n, m, exclude=pacman)
         else:
-            self.particles[rows] = random_cells(self.board.n, (rows.size, m), self.rng, pacman)
-        self.weights[rows] = 1.0 / m
-        self.resets += int(rows.size)
+            self.particles[g] = random_cells(n, (m,), self.rng, pacman)
+        self.weights[g] = 1.0 / m
+        self.resets += 1
 
-    def _normalise(self, rows: np.ndarray, pacman: int) -> np.ndarray:
-        """Rows to sum 1; returns the rows that had weight left (the others are reset)."""
-        total = self.weights[rows].sum(axis=1)
-        alive = total > 0
-        self.weights[rows[alive]] /= total[alive, None]
-        self._reinitialise(rows[~alive], pacman)
-        return rows[alive]
-
-    def _resample(self, rows: np.ndarray, pacman: int) -> None:
-        """After a reading: reset rows with no weight left, resample or normalise the rest."""
-        total = self.weights[rows].sum(axis=1)
-        alive = total > 0
-        self._reinitialise(rows[~alive], pacman)
-        m = self.num_particles
-        for g, t in zip(rows[alive].tolist(), total[alive].tolist()):
-            w = self.weights[g]
-            if self.ess is not None and effective_sample_size(w) >= self.ess * m:
-                w /= t
-                continue
-            self.particles[g] = self.particles[g, self.scheme(w, m, self.rng)]
-            w.fill(1.0 / m)
-            self.resamples += 1
+    def _should_resample(self, w: np.ndarray) -> bool:
+        return self.ess is None or effective_sample_size(w) < self.ess * self.num_particles
 
     def elapse(self, observation: Observation) -> None:
         self._beliefs = None
-        living = self._capture(observation)
-        if self._pending is not None:  # two elapses in a row: make the deferred move now
-            self._move(~self.captured)
-            self._pending = None
-        if living.size == 0:
-            return
+        pending, self._pending = self._pending, None
         pacman = observation.pacman
-        if living.size == 1:
-            g = int(living[0])
-            self.weights[g][self.particles[g] == pacman] = 0.0  # it would have been captured
-        else:
-            sub = self.weights[living]
-            sub[self.particles[living] == pacman] = 0.0
-            self.weights[living] = sub
-        # No need to renormalise here (the reading does), only to catch rows left with nothing.
-        dead = ~(self.weights[living].max(axis=1) > 0)
-        self._reinitialise(living[dead], pacman)
-        kept = living[~dead]
-        if self.proposal == "optimal":
-            self._pending = pacman
-            # Particles just reset are spread over the cells; they move with the reading.
-            return
-        mask = np.zeros(self.num_ghosts, dtype=bool)
-        mask[kept] = True
-        self._move(mask)
+        living = self._living(observation)
+        for g in living:
+            cells, w = self.particles[g], self.weights[g]
+            if pending is not None:  # two elapses in a row: make the deferred move first
+                sample_successors(self._tables[g], cells, self.rng, cells, self._work)
+            at = cells == pacman
+            if at.any():
+                w[at] = 0.0  # that ghost would have been captured by Pacman's move
+                if not w.any():
+                    self._reinitialise(g, pacman)
+                    continue
+            if self.proposal == "bootstrap":
+                sample_successors(self._tables[g], cells, self.rng, cells, self._work)
+        if self.proposal == "optimal" and living:
+            self._pending = pacman  # the move waits for the reading
 
     def observe(self, observation: Observation) -> None:
         self._beliefs = None
-        living = self._capture(observation)
-        pacman = observation.pacman
         pending, self._pending = self._pending, None
-        if living.size == 0:
-            return
-        readings = np.array([observation.readings[g] for g in living])
-        if pending is None:
-            if living.size == 1:  # one row: a plain gather, no 2-D indexing
-                g = int(living[0])
-                self.weights[g] *= particle_likelihood(self.board, self.sensor,
-                                                       self.particles[g], readings[0], pacman)
+        pacman = observation.pacman
+        for g in self._living(observation):
+            reading = int(observation.readings[g])
+            if pending is not None:
+                self._observe_optimal(g, reading, pacman)
+                continue
+            w, m = self.weights[g], self.num_particles
+            w *= particle_likelihood(self.board, self.sensor, self.particles[g], reading, pacman,
+                                     self._work.get("like", (m,), np.float64), self._work)
+            total = w.sum()
+            if not total > 0:
+                self._reinitialise(g, pacman)
+            elif self._should_resample(w):
+                parents = self.scheme(w, m, self.rng)
+                self.particles[g] = np.take(self.particles[g], parents,
+                                            out=self._work.get("cells", (m,), np.int32))
+                w.fill(1.0 / m)
+                self.resamples += 1
             else:
-                self.weights[living] *= particle_likelihood(
-                    self.board, self.sensor, self.particles[living], readings, pacman)
-            self._resample(living, pacman)
-            return
-        for g, reading in zip(living.tolist(), readings.tolist()):
-            self._observe_optimal(g, reading, pacman)
+                w /= total  # long games never underflow
 
     def _observe_optimal(self, g: int, reading: int, pacman: int) -> None:
-        terms, succ = optimal_weights(self.board, self._table_of[g], self.sensor,
-                                      self.particles[g], reading, pacman)
-        row = np.array([g])
-        self.weights[g] *= terms.sum(axis=1)
-        if self._normalise(row, pacman).size == 0:
-            return  # impossible evidence: the particles were spread again
+        """Weight by the predictive likelihood, resample, then move by the adapted proposal."""
         m = self.num_particles
-        if self.ess is None or effective_sample_size(self.weights[g]) < self.ess * m:
-            idx = self.scheme(self.weights[g], m, self.rng)
-            self.weights[g] = 1.0 / m
+        terms, succ = optimal_weights(self.board, self._tables[g], self.sensor,
+                                      self.particles[g], reading, pacman)
+        w = self.weights[g]
+        w *= terms.sum(axis=1)
+        total = w.sum()
+        if not total > 0:
+            self._reinitialise(g, pacman)
+            return
+        if self._should_resample(w):
+            idx = self.scheme(w, m, self.rng)
+            w.fill(1.0 / m)
             self.resamples += 1
             terms, succ = terms[idx], succ[idx]
+        else:
+            w /= total
         # Rows with no mass (weight 0) draw column 0: Stop, they stay put.
         self.particles[g] = succ[np.arange(m), draw_rows(terms, self.rng)]
 
@@ -382,8 +386,8 @@ class ParticleFilter(InferenceModule):
             out = np.bincount(flat, weights=self.weights.ravel(), minlength=g * n).reshape(g, n)
             if self._pending is not None:
                 # A deferred move: the prediction is the histogram pushed through the model.
-                for table, rows in self._groups:
-                    out[rows] = table.transition.elapse(out[rows])
+                for k in np.flatnonzero(~self.captured).tolist():
+                    out[k] = self._tables[k].transition.elapse(out[k])
             out[self.captured] = 0.0
             total = out.sum(axis=1, keepdims=True)
             np.divide(out, total, out=out, where=total > 0)

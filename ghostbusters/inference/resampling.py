@@ -46,29 +46,44 @@ def counts_to_indices(counts: np.ndarray) -> np.ndarray:
     return np.repeat(np.arange(counts.size), counts)
 
 
-def _strata(weights: np.ndarray, m: int, u: np.ndarray | float) -> np.ndarray:
-    """Parents of the points ``(k + u_k) / m``, one per stratum ``k``, in ``O(N)``.
+def _parents(below: np.ndarray, m: int) -> np.ndarray:
+    """Parent of each point ``k`` given ``below[i]`` = the number of points under particle
+    ``i``'s cumulative weight: the first ``i`` with ``below[i] > k``, which is
+    ``#{i : below[i] <= k}`` as ``below`` never decreases. A zero weight repeats the count
+    before it, so it is never first."""
+    return np.cumsum(np.bincount(below, minlength=m + 1)[:m])
 
-    The points below a cumulative weight ``c`` are those of every stratum ``k < floor(m c)``
-    and, in stratum ``floor(m c)``, its point if ``u_k < frac(m c)``; offspring counts are
-    the differences of that count along the cumulative weights. A zero weight leaves the
-    cumulative sum flat, so it gets no offspring. ``u`` is a scalar (systematic) or has
-    ``m + 1`` entries (stratified; the last is never used for a real stratum).
-    """
+
+def _scaled_cdf(weights: np.ndarray, m: int) -> np.ndarray:
+    """``m`` times the normalised cumulative weights, exactly ``m`` from the last positive
+    weight on (trailing zeros share its cumulative sum), so the last point is always placed."""
     mc, total = _cdf(weights)
-    # The end must be exactly m so that the last stratum is filled; from the last positive
-    # weight on (trailing zeros share its cumulative sum).
-    last = mc.size - 1 if weights[-1] > 0 else int(np.flatnonzero(np.asarray(weights) > 0)[-1])
+    w = np.asarray(weights)
+    last = mc.size - 1 if w[-1] > 0 else int(np.flatnonzero(w > 0)[-1])
     mc *= m / total
     mc[last:] = m
+    return mc
+
+
+def _systematic_parents(weights: np.ndarray, m: int, u: float) -> np.ndarray:
+    """Parents of the points ``(k + u) / m``: ``#{k : k + u < m c}`` is ``ceil(m c - u)``."""
+    mc = _scaled_cdf(weights, m)
+    mc -= u
+    np.ceil(mc, out=mc)
+    return _parents(mc.astype(np.int64), m)
+
+
+def _stratified_parents(weights: np.ndarray, m: int, u: np.ndarray) -> np.ndarray:
+    """Parents of the points ``(k + u_k) / m`` (``u`` has ``m + 1`` entries, the last unused).
+
+    The points below ``c`` are those of every stratum ``k < floor(m c)`` and, in stratum
+    ``floor(m c)``, its point if ``u_k < frac(m c)`` (where ``m c = m`` the fraction is 0).
+    """
+    mc = _scaled_cdf(weights, m)
     below = mc.astype(np.int64)  # floor: mc >= 0
-    mc -= below  # now the fractional part
-    # Where below == m the fraction is 0 and nothing is added.
-    below += (u[below] if isinstance(u, np.ndarray) else u) < mc
-    counts = np.empty_like(below)
-    counts[0] = below[0]
-    np.subtract(below[1:], below[:-1], out=counts[1:])
-    return counts_to_indices(counts)
+    mc -= below
+    below += u[below] < mc
+    return _parents(below, m)
 
 
 def multinomial(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
@@ -87,12 +102,12 @@ def multinomial(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.nda
 
 def stratified(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
     """One independent uniform draw in each stratum ``[k/m, (k+1)/m)``."""
-    return _strata(weights, m, rng.random(m + 1))
+    return _stratified_parents(weights, m, rng.random(m + 1))
 
 
 def systematic(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
     """The points ``(k + u) / m`` for one uniform ``u``: a single random number per call."""
-    return _strata(weights, m, float(rng.random()))
+    return _systematic_parents(weights, m, float(rng.random()))
 
 
 def residual(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
