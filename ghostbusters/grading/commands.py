@@ -1,0 +1,77 @@
+"""The ``grade`` and ``starter`` subcommands (argument parsing only; the work is elsewhere)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ghostbusters.errors import GhostbustersError
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be more than 0")
+    return value
+
+
+def cmd_grade(args: argparse.Namespace) -> int:
+    from ghostbusters.grading.cases import load_questions
+    from ghostbusters.grading.grader import check_student_path, grade, select_questions
+    from ghostbusters.grading.report import format_case, format_report, write_json
+
+    check_student_path(args.path)
+    wanted = args.questions.split(",") if args.questions is not None else None
+    select_questions(load_questions(), wanted)  # fail before starting any process
+    if args.json:
+        try:  # a bad --json path is a user error, found before grading
+            open(args.json, "a", encoding="utf-8").close()
+        except OSError as exc:
+            raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
+
+    def progress(result):  # one line per case while it runs, on stderr
+        if not args.quiet:
+            print(format_case(result).splitlines()[0], file=sys.stderr, flush=True)
+
+    report = grade(args.path, wanted, timeout=args.timeout, progress=progress)
+    if args.json:
+        write_json(report, args.json)
+    print(format_report(report, verbose=args.verbose))
+    return 0
+
+
+def cmd_starter(args: argparse.Namespace) -> int:
+    from ghostbusters.grading.starter import write_starter
+
+    path = write_starter(args.dir, force=args.force)
+    print(f"wrote {path}")
+    print(f"grade it with: ghostbusters grade {path}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("grade", help="grade a student's inference module (headless)",
+                       description="Grade a student's inference module against the shipped "
+                                   "test cases; every test runs in a separate process with a "
+                                   "time limit.")
+    p.add_argument("path", help="the student's .py file (see `ghostbusters starter`)")
+    p.add_argument("--questions", "-q", default=None,
+                   help="comma-separated questions to grade, e.g. q1,q3 (default all)")
+    p.add_argument("--json", default=None, metavar="FILE",
+                   help="also write Gradescope's results.json format to FILE")
+    p.add_argument("--timeout", type=_positive_float, default=20.0, metavar="S",
+                   help="seconds allowed per test case (default 20)")
+    p.add_argument("--verbose", "-v", action="store_true",
+                   help="show details of passed cases too")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(handler=cmd_grade)
+
+    p = sub.add_parser("starter", help="write the student template into a folder",
+                       description="Write student_inference.py, the template students fill in "
+                                   "for `ghostbusters grade`.")
+    p.add_argument("dir", help="the folder to write into (created if missing)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.set_defaults(handler=cmd_starter)

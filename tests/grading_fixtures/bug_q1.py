@@ -1,0 +1,11 @@
+"""q1's planted bug: observe() starts from the belief of the last elapse, so readings that
+arrive without an elapse between them forget each other (a real game hides this)."""
+
+from _bugs import ForgetfulObserve, Ghost
+from reference_solution import *  # noqa: F403
+from reference_solution import ExactInference as _Exact
+
+
+class ExactInference(ForgetfulObserve, Ghost):
+    def make_inner(self):
+        return _Exact()

@@ -1,0 +1,16 @@
+"""q4's planted bug: the initial spread puts N // n particles on every cell and drops the
+remainder, so N that is not a multiple of n gets too few (and a uniform histogram)."""
+
+from reference_solution import *  # noqa: F403
+from reference_solution import ParticleFilter as _Particle
+
+
+class ParticleFilter(_Particle):
+    def __init__(self, particles=300, **options):
+        self._asked, self._options = particles, options
+        super().__init__(particles=particles, **options)
+
+    def initialize(self, board, ghost_model, sensor, rng):
+        n, m = board.n, self._asked
+        super().__init__(particles=(m // n) * n if m >= n else m, **self._options)
+        super().initialize(board, ghost_model, sensor, rng)

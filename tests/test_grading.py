@@ -1,0 +1,249 @@
+"""The autograder: starter scores 0, the reference full marks, each planted bug loses exactly
+its question, and broken student code (hangs, sys.exit, print floods, crashes, garbage,
+import errors) fails its tests with a clear reason while the rest are graded."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from ghostbusters.cli import main
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.grading.cases import load_file, load_questions
+from ghostbusters.grading.grader import grade
+from ghostbusters.grading.report import gradescope_results
+from ghostbusters.grading.starter import write_starter
+
+FIXTURES = Path(__file__).parent / "grading_fixtures"
+QUESTIONS = list(load_questions())
+
+
+def scores(report) -> dict[str, float]:
+    return {q.id: report.question_score(q.id) for q in report.questions}
+
+
+def full(report) -> dict[str, float]:
+    return {q.id: q.points for q in report.questions}
+
+
+@pytest.fixture(scope="module")
+def reference_report():
+    return grade(FIXTURES / "reference_solution.py", timeout=60)
+
+
+def test_shipped_cases_cover_the_nine_questions():
+    assert QUESTIONS == [f"q{k}" for k in range(1, 10)]
+    for q in load_questions().values():
+        assert q.points > 0 and q.title
+
+
+def test_reference_scores_full_marks(reference_report):
+    failed = [(r.case.label, r.message) for r in reference_report.results if not r.passed]
+    assert failed == []
+    assert reference_report.score == reference_report.max_score
+
+
+def test_starter_scores_zero(tmp_path):
+    path = write_starter(tmp_path / "hw")
+    report = grade(path, timeout=30)
+    assert report.score == 0
+    assert all("NotImplementedError" in r.message for r in report.results)
+
+
+@pytest.mark.parametrize("question", QUESTIONS)
+def test_each_planted_bug_loses_exactly_its_question(question, reference_report):
+    report = grade(FIXTURES / f"bug_{question}.py", timeout=60)
+    got, want = scores(report), full(reference_report)
+    assert got[question] < want[question]
+    assert {q: s for q, s in got.items() if q != question} == \
+        {q: s for q, s in want.items() if q != question}
+
+
+def student(tmp_path: Path, body: str, name: str = "student.py") -> Path:
+    path = tmp_path / name
+    path.write_text(f"import sys\nsys.path.insert(0, {str(FIXTURES)!r})\n"
+                    + textwrap.dedent(body))
+    return path
+
+
+def test_a_hang_times_out_and_the_rest_is_graded(tmp_path):
+    path = student(tmp_path, """
+        from reference_solution import ExactInference as _E, ParticleFilter  # noqa: F401
+
+        class ExactInference(_E):
+            def observe(self, reading, pacman):
+                while True:
+                    pass
+        """)
+    report = grade(path, ["q1", "q4"], timeout=1.5)
+    assert scores(report) == {"q1": 0, "q4": report.questions[1].points}
+    assert all("timed out after 1.5 s" in r.message for r in report.results[:3])
+
+
+def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
+    path = student(tmp_path, """
+        import os
+        from reference_solution import ExactInference as _E, ParticleFilter as _P
+
+        class ExactInference(_E):
+            def observe(self, reading, pacman):
+                sys.exit(3)
+
+        class ParticleFilter(_P):
+            def observe(self, reading, pacman):
+                while True:
+                    print("spam " * 100)
+        """)
+    report = grade(path, ["q1", "q2", "q4", "q5"], timeout=20)
+    by_q = scores(report)
+    assert by_q["q1"] == 0 and by_q["q5"] == 0
+    assert by_q["q2"] == load_questions()["q2"].points
+    assert by_q["q4"] == load_questions()["q4"].points
+    messages = {r.case.question: r.message for r in report.results if not r.passed}
+    assert "sys.exit(3)" in messages["q1"]
+    assert "output flood" in messages["q5"]
+
+    crash = student(tmp_path, """
+        import os
+        from reference_solution import ExactInference as _E
+
+        class ExactInference(_E):
+            def elapse(self, pacman):
+                os._exit(7)
+        """, "crash.py")
+    report = grade(crash, ["q1", "q2"], timeout=20)
+    assert scores(report)["q1"] > 0 and scores(report)["q2"] == 0
+    assert "exit code 7" in report.results[-1].message
+
+
+@pytest.mark.parametrize("belief, reason", [
+    ("np.ones((2, self.board.n)) / (2 * self.board.n)", "shape"),
+    ("np.full(self.board.n, np.nan)", "NaN"),
+    ("np.r_[-0.5, np.full(self.board.n - 1, 1.5 / (self.board.n - 1))]", "negative"),
+    ("np.ones(self.board.n)", "sums to"),
+    ("'not numbers'", "not an array of numbers"),
+])
+def test_garbage_beliefs_fail_with_the_reason(tmp_path, belief, reason):
+    path = student(tmp_path, f"""
+        import numpy as np
+        from reference_solution import ExactInference as _E
+
+        class ExactInference(_E):
+            @property
+            def belief(self):
+                return {belief}
+        """)
+    report = grade(path, ["q1"], timeout=20)
+    assert report.score == 0
+    assert all(reason in r.message for r in report.results), report.results[0].message
+
+
+def test_an_exception_names_the_students_line(tmp_path):
+    path = student(tmp_path, """
+        from reference_solution import ExactInference as _E
+
+        class ExactInference(_E):
+            def observe(self, reading, pacman):
+                return 1 / 0
+        """)
+    report = grade(path, ["q1"], timeout=20)
+    assert "ZeroDivisionError" in report.results[0].message
+    assert "student.py:8 in observe" in report.results[0].message
+
+
+def test_a_module_that_does_not_import_fails_everything_and_writes_json(tmp_path, capsys):
+    path = tmp_path / "broken.py"
+    path.write_text("import numpy\nraise RuntimeError('oops')\n")
+    out = tmp_path / "results.json"
+    assert main(["grade", str(path), "--json", str(out), "--quiet"]) == 0
+    data = json.loads(out.read_text())
+    assert data["score"] == 0
+    assert len(data["tests"]) == sum(len(q.cases) for q in load_questions().values())
+    assert all("does not import" in t["output"] and "RuntimeError: oops" in t["output"]
+               for t in data["tests"])
+    assert "does not import" in capsys.readouterr().out
+
+
+def test_json_has_gradescopes_format(reference_report, tmp_path):
+    data = gradescope_results(reference_report)
+    assert set(data) >= {"score", "tests", "output"}
+    assert data["score"] == sum(t["score"] for t in data["tests"]) == reference_report.max_score
+    for t in data["tests"]:
+        assert {"name", "score", "max_score", "output"} <= set(t)
+        assert isinstance(t["name"], str) and isinstance(t["output"], str)
+        assert t["score"] == t["max_score"]
+    json.dumps(data)  # serialisable
+
+
+def test_cli_grade_questions_and_report(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    code = main(["grade", str(FIXTURES / "bug_q3.py"), "--questions", "q3", "--json", str(out),
+                 "--quiet"])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "q3  Exact inference: full game: 4/5" in text
+    assert "FAIL  q3.2" in text and "NaN" in text
+    assert "Total: 4/5" in text
+    assert json.loads(out.read_text())["score"] == 4
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["grade", "no/such/file.py"], "no such file"),
+    (["grade", "{fixtures}"], "not a file"),
+    (["grade", "{fixtures}/../test_grading.py", "--questions", "q1,q42"], "unknown question q42"),
+    (["grade", "{fixtures}/../conftest.txt"], "no such file"),
+    (["grade", "{fixtures}/_bugs.py", "--timeout", "0"], "must be more than 0"),
+])
+def test_cli_bad_input_exits_2_with_one_line(argv, message, capsys):
+    argv = [a.replace("{fixtures}", str(FIXTURES)) for a in argv]
+    if "--timeout" in argv:  # argparse's own check: usage, then one error line
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        assert message in capsys.readouterr().err.strip().splitlines()[-1]
+        return
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err
+    assert len(err.splitlines()) == 1
+
+
+def test_not_python_file(tmp_path, capsys):
+    path = tmp_path / "notes.txt"
+    path.write_text("hi")
+    assert main(["grade", str(path)]) == 2
+    assert "not a Python file" in capsys.readouterr().err
+
+
+def test_starter_command(tmp_path, capsys):
+    assert main(["starter", str(tmp_path / "hw")]) == 0
+    written = tmp_path / "hw" / "student_inference.py"
+    text = written.read_text()
+    for cls in ("class ExactInference(GhostInference)", "class ParticleFilter(GhostInference)",
+                "class JointParticleFilter(InferenceModule)"):
+        assert cls in text
+    assert main(["starter", str(tmp_path / "hw")]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert main(["starter", str(tmp_path / "hw"), "--force"]) == 0
+    assert main(["starter", str(written)]) == 2
+
+
+def test_bad_case_files_name_the_file(tmp_path):
+    bad = tmp_path / "q1.toml"
+    bad.write_text('[question]\nid = "q1"\ntitle = "t"\n[[case]]\nname = "x"\n')
+    with pytest.raises(GhostbustersError, match=r"q1.toml: case 1 \('x'\): missing key"):
+        load_file(bad)
+    bad.write_text('[question]\nid = "q1"\ntitle = "t"\n[[case]]\nname = "x"\npoints = 1\n'
+                   'kind = "beliefs"\nstudent = "ExactInference"\nlayout = "room"\nfeed = "x"\n')
+    with pytest.raises(GhostbustersError, match="q1.toml: case 1 .*feed must be"):
+        load_file(bad)
+    bad.write_text("not = [toml")
+    with pytest.raises(GhostbustersError, match="q1.toml: not valid TOML"):
+        load_file(bad)
+    bad.write_text('[question]\nid = "q1"\ntitle = "t"\n[[case]]\nname = "x"\npoints = 1\n'
+                   'kind = "beliefs"\nstudent = "ExactInference"\nlayout = "room"\ncolour = 1\n')
+    with pytest.raises(GhostbustersError, match="unknown key 'colour'"):
+        load_file(bad)
