@@ -26,7 +26,8 @@ from ghostbusters.models.ghosts import GHOST_MODELS, GhostModel, make_ghost_mode
 from ghostbusters.models.sensors import Sensor, make_sensor
 
 #: Modules whose ``register(subparsers)`` adds more subcommands.
-COMMAND_MODULES: list[str] = []
+COMMAND_MODULES: list[str] = ["ghostbusters.experiments.commands", "ghostbusters.display.commands",
+                               "ghostbusters.game.commands", "ghostbusters.grading.commands"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -61,8 +62,7 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
                    help="a shipped map name, a .lay path, or open:WxH[:G] (default smallHunt)")
     p.add_argument("--ghosts", "-g", default="clockwise",
                    help=f"ghost model ({', '.join(GHOST_MODELS)}), with parameters as "
-                        "clockwise:p=0.9; a comma-free list 'a;b' gives one per ghost "
-                        "(default clockwise)")
+                        "clockwise:p=0.9; 'a;b;...' gives each ghost its own (default clockwise)")
     p.add_argument("--num-ghosts", "-k", type=positive_int, default=None,
                    help="how many ghosts (default: one per ghost start of the map)")
     p.add_argument("--sensor", default="sonar", help="sonar or colour (default sonar)")
@@ -115,8 +115,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     for k in range(args.games):
         hunter = Hunter(make_inference(args.inference, **inference_options(args)),
                         make_agent(args.agent))
+        extra_listeners = []
+        if args.record:
+            from ghostbusters.game.record import Recorder, record_path
+
+            path = args.record if args.games == 1 else record_path(args.record, args.seed + k)
+            extra_listeners.append(Recorder(path, seed=args.seed + k,
+                                            meta={"agent": args.agent, "inference": args.inference}))
         r = play_game(board, ghost_models, sensor, hunter, seed=args.seed + k,
-                      max_moves=args.max_moves, listeners=listeners)
+                      max_moves=args.max_moves, listeners=listeners + extra_listeners)
         results.append(r)
         extra = "".join(f"  {k2} {v}" for k2, v in r.stats.items() if v)
         print(f"game {k + 1:>3}  seed {r.seed:<6} {'won ' if r.won else 'lost'}  "
@@ -125,7 +132,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scores = [r.score for r in results]
     moves = [r.moves for r in results]
     wins = sum(r.won for r in results)
-    resets = sum(r.stats.get("resets", 0) for r in results)
+    counters = {key: sum(r.stats.get(key, 0) for r in results)
+                for key in dict.fromkeys(k for r in results for k in r.stats)}
     rows = [
         ["games", len(results)],
         ["wins", f"{wins} ({wins / len(results):.0%})"],
@@ -133,8 +141,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"{statistics.pstdev(scores):.1f}  min {min(scores)}  max {max(scores)}"],
         ["moves", f"mean {statistics.fmean(moves):.1f}"],
         ["time per game", f"{statistics.fmean(r.seconds for r in results) * 1000:.2f} ms"],
-        ["belief resets", resets],
     ]
+    labels = {"resets": "belief resets"}
+    rows += [[labels.get(key, key.replace("_", " ")), value] for key, value in counters.items()]
     print()
     print(f"{board.name}: {args.agent} + {args.inference}, {len(ghost_models)} "
           f"{'/'.join(sorted({m.spec() for m in ghost_models}))} ghost(s), {sensor.spec()}")
@@ -170,6 +179,10 @@ def register_core(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",
                    help="with --text, also mark the true ghost cells")
+    p.add_argument("--record", metavar="PATH", default=None,
+                   help="write each game as a JSON record (for 'ghostbusters replay'); with "
+                        "--games > 1 one file per game, the seed before the suffix: "
+                        "game.json -> game-0.json, game-1.json, ...")
     p.set_defaults(handler=cmd_run)
 
     p = sub.add_parser("layouts", help="list the shipped maps")

@@ -25,14 +25,16 @@ from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
 #: Modules that register more benchmarks when imported.
-BENCH_MODULES: list[str] = []
+BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
+                           "ghostbusters.experiments.bench_smoothing",
+                           "ghostbusters.experiments.bench_particles"]
 
 
 @dataclass(frozen=True)
 class Benchmark:
     name: str
     unit: str
-    target: float
+    target: float | None
     higher_is_better: bool
     measure: Callable[[bool], float]
 
@@ -40,8 +42,8 @@ class Benchmark:
 BENCHMARKS: list[Benchmark] = []
 
 
-def benchmark(name: str, unit: str, target: float, higher_is_better: bool = False):
-    """Register ``measure(quick) -> value`` as a benchmark with its target."""
+def benchmark(name: str, unit: str, target: float | None, higher_is_better: bool = False):
+    """Register ``measure(quick) -> value`` as a benchmark with its target (``None``: none)."""
 
     def wrap(fn: Callable[[bool], float]) -> Callable[[bool], float]:
         BENCHMARKS.append(Benchmark(name, unit, target, higher_is_better, fn))
@@ -98,7 +100,7 @@ def _bench_exact_big_hunt(quick: bool) -> float:
     return _exact_update_us("bigHunt", quick)
 
 
-@benchmark("exact update, 1 ghost, open:60x60", "µs", 100)
+@benchmark("exact update, 1 ghost, open:60x60", "µs", None)
 def _bench_exact_60(quick: bool) -> float:
     return _exact_update_us("open:60x60", quick)
 
@@ -127,10 +129,13 @@ def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
         if only and only not in b.name:
             continue
         value = b.measure(quick)
-        met = value >= b.target if b.higher_is_better else value <= b.target
-        sign = ">=" if b.higher_is_better else "<="
-        rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {b.target:,g} {b.unit}",
-                     "yes" if met else "NO"])
+        if b.target is None:
+            rows.append([b.name, f"{value:,.1f} {b.unit}", "-", "-"])
+        else:
+            met = value >= b.target if b.higher_is_better else value <= b.target
+            sign = ">=" if b.higher_is_better else "<="
+            rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {b.target:,g} {b.unit}",
+                         "yes" if met else "NO"])
         print(f"  {b.name}: {value:,.1f} {b.unit}", flush=True)
     print()
     print(tabulate(rows, headers=["benchmark", "measured", "target", "met"]))

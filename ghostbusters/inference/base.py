@@ -202,6 +202,10 @@ class PerGhost(InferenceModule):
 BUILTIN: dict[str, str] = {
     "exact": "ghostbusters.inference.exact:ExactInference",
     "exact-ghost": "ghostbusters.inference.exact:ExactGhostInference",
+    "particle": "ghostbusters.inference.particle:ParticleFilter",
+    "particle-ghost": "ghostbusters.inference.particle:ParticleGhostInference",
+    "joint": "ghostbusters.inference.joint:JointParticleFilter",
+    "exact-joint": "ghostbusters.inference.exact_joint:ExactJointInference",
 }
 
 
@@ -266,7 +270,7 @@ def _import_target(target: str) -> Any:
 def resolve_inference(spec: str) -> tuple[type, dict[str, Any]]:
     """The class and the options that a spec names (see the module docstring)."""
     head, sep, rest = spec.partition(":")
-    eps = {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    eps = {} if head in BUILTIN else {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
     if head in BUILTIN or head in eps:
         cls = _import_target(BUILTIN[head]) if head in BUILTIN else eps[head].load()
         options = _parse_options(rest, getattr(cls, "positional", None))
