@@ -198,3 +198,42 @@ def test_joint_options_are_checked():
     for spec in ("joint:0", "joint:resampling=nope", "joint:ess=2", "joint:init=x"):
         with pytest.raises(GhostbustersError):
             make_inference(spec)
+
+
+def test_exact_joint_with_one_ghost_is_exact_inference():
+    board = load_layout("oneHunt")
+    models = [make_ghost_model("clockwise")]
+    sensor = make_sensor("sonar")
+    joint, ex = Watcher(ExactJointInference(), 0), Watcher(ExactInference(), 1)
+    rec = Recorder()
+    play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")), seed=2,
+              max_moves=30, listeners=[joint, ex, rec])
+    assert np.abs(joint.beliefs - ex.beliefs).max() <= 1e-12
+
+
+def test_impossible_readings_reset_joint_filters_and_are_counted():
+    board = load_layout("open:4x4:2")
+    models = [make_ghost_model("random")] * 2
+    sensor = make_sensor("sonar:width=0")  # exact distances: reading 0 is Pacman's own cell
+    for module in (JointParticleFilter(particles=400, ess=0.5), ExactJointInference()):
+        module.initialize(board, models, sensor, np.random.default_rng(0))
+        c = board.pacman_start
+        module.observe(Observation(0, c, (2, 3)))
+        assert module.resets == 0
+        module.elapse(Observation(1, c, (0, 3)))
+        module.observe(Observation(1, c, (0, 3)))
+        assert module.resets == 1 and module.stats()["resets"] == 1
+        b = module.beliefs
+        assert np.allclose(b.sum(axis=1), 1.0) and np.isfinite(b).all()
+        assert (b[:, c] == 0).all()
+
+
+def test_exact_joint_capture_without_a_move_sums_the_ghost_out():
+    board = load_layout("open:3x3:2")
+    module = ExactJointInference()
+    module.initialize(board, [make_ghost_model("dispersing")] * 2, make_sensor("sonar:width=1"),
+                      np.random.default_rng(0))
+    module.observe(Observation(0, board.pacman_start, (2, None)))
+    b = module.beliefs
+    assert b[1].sum() == 0.0 and b[0].sum() == pytest.approx(1.0)
+    assert module.joint_belief.shape == (board.n,)

@@ -85,7 +85,9 @@ def _move_probs(board: Board, models: Sequence[GhostModel], living: Sequence[int
 class ExactJointInference(InferenceModule):
     """The forward algorithm over the product of the living ghosts' cells.
 
-    Exact for every ghost model, context-dependent ones (``dispersing``) included. Refuses
+    Exact for every ghost model, context-dependent ones (``dispersing``) included, as long as
+    the context is the other ghosts' cells (a model that also reads Pacman's cell would need
+    its table rebuilt for every cell of his). Refuses
     (:class:`GhostbustersError`) boards where ``n^G`` exceeds :data:`MAX_STATES` (2,000,000).
     """
 

@@ -59,7 +59,8 @@ class JointParticleFilter(InferenceModule):
 
     Parameters
     ----------
-    particles : N, the number of joint particles (default 300).
+    particles : N, the number of joint particles (default 1,000: one particle now has to
+        cover every ghost at once, and 300 lose track of four ghosts now and then).
     resampling : ``systematic`` (default), ``stratified``, ``multinomial`` or ``residual``.
     ess : resample only when the effective sample size falls below ``ess * N``; ``None``
         resamples after every reading.
@@ -70,7 +71,7 @@ class JointParticleFilter(InferenceModule):
     name = "joint"
     positional = "particles"
 
-    def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
+    def __init__(self, particles: int = 1000, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = "uniform") -> None:
         self.num_particles = check_particles(particles)
         self.scheme_name = str(resampling)

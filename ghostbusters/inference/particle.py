@@ -1,15 +1,16 @@
-"""The particle filter: each ghost's belief as ``N`` weighted cell samples, all ghosts at once.
+"""The particle filter: each ghost's belief as ``N`` weighted cell samples, in ``O(N)`` per step.
 
 The map of this module
 ----------------------
 - :func:`spread` -- the even ("uniform") initial particles: particle ``i`` on cell ``i mod n``
   when ``N >= n`` (the lecture's prior), evenly spaced over the cells when ``N < n``.
-- :class:`MoveTable` / :func:`move_table` -- a cell-only model's successors and cumulative
-  move probabilities, built once per board; :func:`sample_successors` moves any array of
-  particles with one uniform draw each.
+- :class:`MoveTable` / :func:`move_table` / :func:`alias_tables` -- a cell-only model's moves
+  in Walker's alias form, built once per board; :func:`sample_successors` moves any array of
+  particles with one uniform draw each and three gathers.
 - :func:`likelihood_table` / :func:`particle_likelihood` -- ``P(reading | particle)`` from
   the Manhattan distance of each particle to Pacman, ``O(N)`` whatever the board size.
 - :func:`optimal_weights` -- the fully adapted proposal's per-particle weights and moves.
+- :class:`Workspace` -- scratch arrays reused from step to step.
 - :class:`ParticleFilter` -- the ``particle`` module, ``(G, N)`` particles.
 - :class:`ParticleGhostInference` -- the same filter for one ghost (``particle-ghost``).
 
@@ -248,7 +249,9 @@ def draw_rows(terms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 class ParticleFilter(InferenceModule):
-    """A particle filter per ghost, vectorised over ghosts: particles are ``(G, N)`` cells.
+    """A particle filter per ghost: ``particles`` are ``(G, N)`` int32 cells, ``weights``
+    ``(G, N)``. Each ghost's row is updated in a handful of array operations over its ``N``
+    particles; no step touches all ``n`` cells (only reading :attr:`beliefs` does).
 
     Parameters
     ----------
