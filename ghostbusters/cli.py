@@ -12,7 +12,8 @@ import argparse
 import importlib
 import statistics
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from tabulate import tabulate
 
@@ -36,24 +37,30 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def positive_int(text: str) -> int:
+def _number(text: str, cast: type, ok: Callable[[float], bool], need: str) -> Any:
     try:
-        value = int(text)
+        value = cast(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+        kind = "a whole number" if cast is int else "a number"
+        raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
+    if not ok(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {need}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number, at least 1."""
+    return _number(text, int, lambda v: v >= 1, "at least 1")
 
 
 def non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or more")
-    return value
+    """An argparse type: a whole number, 0 or more."""
+    return _number(text, int, lambda v: v >= 0, "0 or more")
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a number above 0."""
+    return _number(text, float, lambda v: v > 0, "more than 0")
 
 
 def add_world_arguments(p: argparse.ArgumentParser) -> None:

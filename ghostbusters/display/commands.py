@@ -20,6 +20,7 @@ from ghostbusters.cli import (
     build_world,
     inference_options,
     non_negative_int,
+    positive_float,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS
@@ -28,16 +29,6 @@ from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be more than 0")
-    return value
 
 
 def _folder(path: str | None) -> Path | None:
@@ -232,7 +223,7 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
     add_world_arguments(p)
     p.set_defaults(layout=None)  # the mode picks the map: smallHunt to hunt, room to bust
     add_inference_arguments(p)
-    p.add_argument("--zoom", type=_positive_float, default=1.0,
+    p.add_argument("--zoom", type=positive_float, default=1.0,
                    help="scale the cells (default 1: fit the screen)")
     p.add_argument("--show-ghosts", action="store_true", help="draw the true ghosts")
 
@@ -247,7 +238,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _display_arguments(p)
     p.add_argument("--agent", "-a", default=None, choices=sorted(AGENTS),
                    help="let an agent play (default: you, at the keys)")
-    p.add_argument("--fps", type=_positive_float, default=8.0,
+    p.add_argument("--fps", type=positive_float, default=8.0,
                    help="agent turns per second, or replayed turns with --replay (default 8)")
     p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
                    help="panes side by side on the same game, one inference module each, "

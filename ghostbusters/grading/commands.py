@@ -5,17 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ghostbusters.cli import positive_float
 from ghostbusters.errors import GhostbustersError
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be more than 0")
-    return value
 
 
 def cmd_grade(args: argparse.Namespace) -> int:
@@ -62,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma-separated questions to grade, e.g. q1,q3 (default all)")
     p.add_argument("--json", default=None, metavar="FILE",
                    help="also write Gradescope's results.json format to FILE")
-    p.add_argument("--timeout", type=_positive_float, default=20.0, metavar="S",
+    p.add_argument("--timeout", type=positive_float, default=20.0, metavar="S",
                    help="seconds allowed per test case (default 20)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="show details of passed cases too")

@@ -192,10 +192,19 @@ def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
     return best / best.sum(axis=1, keepdims=True)
 
 
-def _check_p(name: str, p: float) -> float:
-    if not 0.0 <= p <= 1.0:
-        raise GhostbustersError(f"ghost model {name}: p must be in [0, 1], got {p}")
-    return float(p)
+class BiasedModel(GhostModel):
+    """A model that follows a bias with probability ``p`` and moves at random otherwise."""
+
+    default_p: ClassVar[float]
+
+    def __init__(self, p: float | None = None) -> None:
+        p = self.default_p if p is None else p
+        if not 0.0 <= p <= 1.0:
+            raise GhostbustersError(f"ghost model {self.name}: p must be in [0, 1], got {p}")
+        self.p = float(p)
+
+    def params(self) -> dict[str, float]:
+        return {"p": self.p}
 
 
 class RandomWalk(GhostModel):
@@ -218,7 +227,7 @@ class Stationary(GhostModel):
         return probs
 
 
-class Clockwise(GhostModel):
+class Clockwise(BiasedModel):
     """The lecture's Ghostbusters HMM: usually move clockwise, sometimes at random.
 
     With probability ``p`` the ghost takes the legal move closest to the clockwise tangent;
@@ -234,12 +243,7 @@ class Clockwise(GhostModel):
     """
 
     name = "clockwise"
-
-    def __init__(self, p: float = 0.8) -> None:
-        self.p = _check_p(self.name, p)
-
-    def params(self) -> dict[str, float]:
-        return {"p": self.p}
+    default_p = 0.8
 
     def tangent(self, board: Board) -> np.ndarray:
         """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring)."""
@@ -261,16 +265,11 @@ class Clockwise(GhostModel):
         return self.p * _best_share(score, moving) + (1 - self.p) * _uniform(legal)
 
 
-class GoSouth(GhostModel):
+class GoSouth(BiasedModel):
     """A test model: with probability ``p`` move South when it can, otherwise at random."""
 
     name = "gosouth"
-
-    def __init__(self, p: float = 0.8) -> None:
-        self.p = _check_p(self.name, p)
-
-    def params(self) -> dict[str, float]:
-        return {"p": self.p}
+    default_p = 0.8
 
     def cell_probs(self, board: Board) -> np.ndarray:
         legal = _legal(board)
@@ -280,7 +279,7 @@ class GoSouth(GhostModel):
         return self.p * south + (1 - self.p) * _uniform(legal)
 
 
-class Dispersing(GhostModel):
+class Dispersing(BiasedModel):
     """Moves away from the other ghosts.
 
     With probability ``p`` (default 0.5) the ghost takes the legal move (Stop included) that
@@ -291,13 +290,8 @@ class Dispersing(GhostModel):
     """
 
     name = "dispersing"
+    default_p = 0.5
     uses_context = True
-
-    def __init__(self, p: float = 0.5) -> None:
-        self.p = _check_p(self.name, p)
-
-    def params(self) -> dict[str, float]:
-        return {"p": self.p}
 
     def cell_probs(self, board: Board) -> np.ndarray:
         return _uniform(_legal(board))
