@@ -52,6 +52,9 @@ class RandomAgent(Agent):
         return int(legal[self.rng.integers(legal.size)])
 
 
+_FAR = np.iinfo(np.int32).max  # the distance of a move into a wall
+
+
 class GreedyAgent(Agent):
     """The P4 greedy hunter.
 
@@ -71,7 +74,7 @@ class GreedyAgent(Agent):
         maze = board.maze_rows(np.argmax(beliefs[living], axis=1))  # (k, n)
         row = maze[int(np.argmin(maze[:, here]))]
         nbrs = board.neighbours[here]
-        to_target = np.where(nbrs >= 0, row[nbrs], np.iinfo(np.int32).max)
+        to_target = np.where(nbrs >= 0, row[nbrs], _FAR)
         return int(np.argmin(to_target))
 
 

@@ -93,6 +93,7 @@ class Game:
         for g, model in enumerate(self.ghost_models):
             groups.setdefault(id(model), (model, []))[1].append(g)
         self._groups = [(m, np.array(rows)) for m, rows in groups.values()]
+        self._living = len(ghost_models)
         self.observation = self._observe()
 
     @property
@@ -105,32 +106,38 @@ class Game:
 
     @property
     def won(self) -> bool:
-        return bool(self.captured.all())
+        return self._living == 0
 
     @property
     def over(self) -> bool:
-        return self.won or self.turn >= self.max_moves
+        return self._living == 0 or self.turn >= self.max_moves
 
     def _observe(self) -> Observation:
-        living = np.flatnonzero(self.ghosts >= 0)
-        readings: list[int | None] = [None] * self.num_ghosts
-        if living.size:
-            values = self.sensor.sample(self.board, self.ghosts[living], self.pacman, self.rng)
-            for g, r in zip(living.tolist(), values.tolist()):
-                readings[g] = r
-        return Observation(turn=self.turn, pacman=self.pacman, readings=tuple(readings))
+        if self._living == len(self.ghosts):
+            values = self.sensor.sample(self.board, self.ghosts, self.pacman, self.rng)
+            readings: tuple[int | None, ...] = tuple(values.tolist())
+        else:
+            living = self.ghosts >= 0
+            values = iter(self.sensor.sample(self.board, self.ghosts[living], self.pacman,
+                                             self.rng).tolist())
+            readings = tuple(next(values) if alive else None for alive in living.tolist())
+        return Observation(turn=self.turn, pacman=self.pacman, readings=readings)
 
     def _capture(self) -> list[int]:
-        caught = np.flatnonzero(self.ghosts == self.pacman)
-        if caught.size:
-            self.ghosts[caught] = -1
-            self.score += CAPTURE_POINTS * int(caught.size)
+        hit = self.ghosts == self.pacman
+        if not hit.any():
+            return []
+        caught = np.flatnonzero(hit)
+        self.ghosts[caught] = -1
+        self._living -= caught.size
+        self.score += CAPTURE_POINTS * int(caught.size)
         return caught.tolist()
 
     def _move_ghosts(self) -> None:
         before = self.ghosts.copy()
         for model, rows in self._groups:
-            rows = rows[before[rows] >= 0]
+            if self._living < len(before):
+                rows = rows[before[rows] >= 0]
             if not rows.size:
                 continue
             others = None

@@ -31,6 +31,7 @@ import sys
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, ClassVar
@@ -63,7 +64,14 @@ class Observation:
     @property
     def captured(self) -> np.ndarray:
         """(G,) bool: which ghosts are captured."""
-        return np.array([r is None for r in self.readings], dtype=bool)
+        return self.reading_array < 0
+
+    @cached_property
+    def reading_array(self) -> np.ndarray:
+        """(G,) int: the readings as an array, ``-1`` for a captured ghost (read-only)."""
+        values = np.array([-1 if r is None else r for r in self.readings], dtype=np.int64)
+        values.flags.writeable = False
+        return values
 
 
 class InferenceModule(ABC):

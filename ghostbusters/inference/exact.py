@@ -90,15 +90,15 @@ class ExactInference(InferenceModule):
         self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
 
     def _sync_captures(self, observation: Observation) -> np.ndarray:
-        """Zero the rows of newly captured ghosts; the readings with 0 for captured ghosts."""
-        readings = observation.readings
-        if None in readings:
-            captured = np.array([r is None for r in readings])
+        """Zero the rows of newly captured ghosts; the readings, with 0 for captured ghosts."""
+        readings = observation.reading_array
+        if self._any_captured or None in observation.readings:
+            captured = readings < 0
             self._beliefs[captured & ~self.captured] = 0.0
             self.captured = captured | self.captured
             self._any_captured = True
-            return np.array([0 if r is None else r for r in readings])
-        return np.array(readings)
+            return np.maximum(readings, 0)
+        return readings
 
     def observe(self, observation: Observation) -> None:
         readings = self._sync_captures(observation)
