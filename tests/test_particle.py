@@ -12,6 +12,7 @@ from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
 from ghostbusters.inference.base import Observation, PerGhost, make_inference
 from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.joint import JointParticleFilter
 from ghostbusters.inference.particle import (
     ParticleFilter,
     ParticleGhostInference,
@@ -223,3 +224,37 @@ def test_particle_ghost_is_registered():
     assert isinstance(module.factory(), ParticleGhostInference)
     with pytest.raises(GhostbustersError):
         make_inference("particle-ghost:resampling=bad")
+
+
+@pytest.mark.parametrize("make", [
+    lambda n: ParticleFilter(particles=n),
+    lambda n: JointParticleFilter(particles=n),
+], ids=["particle", "joint"])
+def test_systematic_resampling_uses_all_particles_after_one_reading(make):
+    """The even prior in cell order made systematic resampling act on n particles, not N
+    (TV 0.18 at N = 400 and at 40,000 alike). Multinomial resampling's expected TV at
+    N = 40,000 on these 40 cells is at most 0.5 sqrt(2 / pi) sqrt(n / N) ~ 0.013 (measured
+    about 0.01, systematic now about 0.006); 0.03 leaves room for a seed's noise and sits far
+    below the degenerate 0.18."""
+    board = load_layout("oneHunt")
+    models, sensor = [make_ghost_model("clockwise")], make_sensor("sonar")
+    obs = Observation(0, board.pacman_start, (5,))
+    exact = ExactInference()
+    exact.initialize(board, models, sensor, np.random.default_rng(0))
+    exact.observe(obs)
+    module = make(40_000)
+    module.initialize(board, models, sensor, np.random.default_rng(0))
+    module.observe(obs)
+    assert getattr(module, "scheme_name", "systematic") == "systematic"
+    assert _tv(module.beliefs, exact.beliefs) < 0.03
+
+
+def test_even_prior_is_each_cell_equally_often_in_a_random_order():
+    board = load_layout("oneHunt")
+    pf = ParticleFilter(particles=10 * board.n)
+    pf.initialize(board, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+                  np.random.default_rng(3))
+    for row in pf.particles:
+        assert np.bincount(row, minlength=board.n).tolist() == [10] * board.n
+        assert not np.array_equal(row, spread(board.n, row.size))
+    assert not np.array_equal(pf.particles[0], pf.particles[1])

@@ -36,11 +36,11 @@ from ghostbusters.inference.particle import (
     check_ess,
     check_particles,
     coordinates,
+    even_cells,
     likelihood_table,
     move_table,
     random_cells,
     sample_successors,
-    spread,
 )
 from ghostbusters.inference.resampling import (
     DEFAULT_SCHEME,
@@ -97,8 +97,10 @@ class JointParticleFilter(InferenceModule):
         n, m = self.board.n, self.num_particles
         if self.init == "random":
             return random_cells(n, (m, ghosts.size), self.rng, avoid)
-        col = spread(n, m, exclude=avoid)
-        return np.stack([self.rng.permutation(col) for _ in range(ghosts.size)], axis=1)
+        # Each column in its own random order: an order periodic in the cells would defeat
+        # systematic resampling, and equal orders would tie the ghosts together.
+        return np.stack([even_cells(n, m, self.rng, avoid) for _ in range(ghosts.size)],
+                        axis=1).reshape(m, ghosts.size)
 
     # -- steps ---------------------------------------------------------------------------
     def _pin(self, observation: Observation) -> None:

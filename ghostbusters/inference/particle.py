@@ -2,8 +2,10 @@
 
 The map of this module
 ----------------------
-- :func:`spread` -- the even ("uniform") initial particles: particle ``i`` on cell ``i mod n``
-  when ``N >= n`` (the lecture's prior), evenly spaced over the cells when ``N < n``.
+- :func:`spread` -- the even ("uniform") initial cells: ``i mod n`` for ``i < N`` when
+  ``N >= n`` (the lecture's prior), evenly spaced over the cells when ``N < n``;
+  :func:`even_cells` puts that multiset in a random order (see "Why the even prior is
+  shuffled").
 - :class:`MoveTable` / :func:`move_table` / :func:`alias_tables` -- a cell-only model's moves
   in Walker's alias form, built once per board; :func:`sample_successors` moves any array of
   particles with one uniform draw each and three gathers.
@@ -21,6 +23,19 @@ Pacman's new cell before the ghosts move gets weight 0 (that ghost would have be
 and the likelihood is 0 at distance 0 (Pacman's cell). When every particle of a ghost has
 weight 0 the evidence was impossible under the particles: they are spread evenly again over
 every cell but Pacman's and ``resets`` counts it.
+
+Why the even prior is shuffled
+------------------------------
+Systematic resampling lays one comb of ``N`` evenly spaced points over the particles'
+cumulative weights, in particle order. With particle ``i`` on cell ``i mod n`` the weights
+after a reading are periodic in ``i`` with period ``n``, so every block of ``n`` particles
+sees the same comb offsets and gets the same offspring: ``N`` particles act like ``n``, and
+the error stops falling with ``N`` (measured on oneHunt after one reading: TV to exact 0.18
+at ``N`` = 400 and at 40,000). The filter therefore places the same multiset of cells in a
+random order, one permutation at initialisation (and at a reset), drawn from the module's
+generator; no per-step shuffle is needed. Later steps keep the order aperiodic: resampling
+returns children sorted by parent index, i.e. in the parents' (random) order, and moves never
+reorder particles.
 
 Proposals
 ---------
@@ -57,6 +72,12 @@ def spread(n: int, m: int, exclude: int | None = None) -> np.ndarray:
     if skip:
         idx += idx >= exclude  # O(m): no array of all the cells
     return idx
+
+
+def even_cells(n: int, m: int, rng: np.random.Generator, exclude: int | None = None
+               ) -> np.ndarray:
+    """(m,) the cells of :func:`spread` in a random order (see the module docstring)."""
+    return rng.permutation(spread(n, m, exclude))
 
 
 def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
@@ -259,7 +280,8 @@ class ParticleFilter(InferenceModule):
     resampling : ``systematic`` (default), ``stratified``, ``multinomial`` or ``residual``.
     ess : resample only when the effective sample size falls below ``ess * N`` (a fraction in
         ``(0, 1]``); ``None`` resamples after every reading.
-    init : ``uniform`` (particles spread evenly, see :func:`spread`) or ``random``.
+    init : ``uniform`` (the cells of :func:`spread`, each cell equally often, in a random
+        order: :func:`even_cells`) or ``random`` (independent uniform draws).
     proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal``.
 
     Context-dependent ghost models (``dispersing``) contribute their one-ghost approximation;
@@ -286,7 +308,10 @@ class ParticleFilter(InferenceModule):
         g, m = len(ghost_models), self.num_particles
         # int32 cells: half the memory traffic of int64 (boards have fewer than 2**31 cells).
         if self.init == "uniform":
-            self.particles = np.tile(spread(board.n, m).astype(np.int32), (g, 1))
+            # One permutation per ghost: an order periodic in the cells defeats systematic
+            # resampling (see the module docstring).
+            self.particles = np.array([even_cells(board.n, m, rng) for _ in range(g)],
+                                      dtype=np.int32).reshape(g, m)
         else:
             self.particles = rng.integers(board.n, size=(g, m), dtype=np.int32)
         self.weights = np.full((g, m), 1.0 / m)
@@ -306,7 +331,7 @@ class ParticleFilter(InferenceModule):
         """The lecture's rule for impossible evidence: spread the particles again (counted)."""
         n, m = self.board.n, self.num_particles
         if self.init == "uniform":
-            self.particles[g] = spread(n, m, exclude=pacman)
+            self.particles[g] = even_cells(n, m, self.rng, exclude=pacman)
         else:
             self.particles[g] = random_cells(n, (m,), self.rng, pacman)
         self.weights[g] = 1.0 / m
