@@ -237,3 +237,59 @@ def test_exact_joint_capture_without_a_move_sums_the_ghost_out():
     b = module.beliefs
     assert b[1].sum() == 0.0 and b[0].sum() == pytest.approx(1.0)
     assert module.joint_belief.shape == (board.n,)
+
+
+def path_marginals(board, models, pacman_cells):
+    """Each ghost's marginal after each elapse, by enumerating every joint path (initial
+    state and moves; -1 = captured) without merging, conditioned on the ghost being alive."""
+    n, g_all = board.n, len(models)
+    paths = [(1.0 / n**g_all, s) for s in itertools.product(range(n), repeat=g_all)]
+    out = []
+    for c in pacman_cells:
+        longer = []
+        for p, s in paths:
+            before = [-1 if x == c else x for x in s]
+            options = []
+            for g in range(g_all):
+                if before[g] < 0:
+                    options.append([(1.0, -1)])
+                    continue
+                others = np.array([[before[k] for k in range(g_all) if k != g]])
+                probs = models[g].move_probs(board, np.array([before[g]]), c, others)[0]
+                options.append([(float(probs[m]), -1 if board.neighbours[before[g], m] == c
+                                 else int(board.neighbours[before[g], m]))
+                                for m in range(5) if probs[m] > 0])
+            for combo in itertools.product(*options):
+                longer.append((p * float(np.prod([q for q, _ in combo])),
+                               tuple(cell for _, cell in combo)))
+        paths = longer
+        marg = np.zeros((g_all, n))
+        for p, s in paths:
+            for g in range(g_all):
+                if s[g] >= 0:
+                    marg[g, s[g]] += p
+        out.append(marg / marg.sum(axis=1, keepdims=True))
+    return out
+
+
+def test_exact_joint_elapse_only_predicts_like_path_enumeration():
+    """Elapse-only calls (the grader's elapse cases) with the game's readings in each
+    Observation: the capture that a reading of None reports is conditioned on by the next
+    observe, not by elapse, so every ghost's row stays a prediction summing to 1 (it used to
+    be all zeros from the reported capture on, and the other ghost conditioned on it)."""
+    board = load_layout("open:3x3:2")
+    models = [make_ghost_model("dispersing:p=0.8")] * 2
+    module = ExactJointInference()
+    module.initialize(board, models, make_sensor("sonar:width=1"), np.random.default_rng(0))
+    path = [board.index(1, 1), board.index(1, 2), board.index(2, 2)]
+    readings = [(2, 1), (None, 2), (None, 3)]  # ghost 0 reported caught from turn 2 on
+    expected = path_marginals(board, models, path)
+    for t, (cell, r) in enumerate(zip(path, readings), start=1):
+        module.elapse(Observation(t, cell, r))
+        b = module.beliefs
+        assert np.allclose(b.sum(axis=1), 1.0, atol=1e-12)
+        assert np.abs(b - expected[t - 1]).max() <= 1e-12
+    # The next reading takes the capture in: ghost 0's row is zero, ghost 1's sums to 1.
+    module.observe(Observation(3, path[-1], (None, 3)))
+    assert module.beliefs[0].sum() == 0.0 and module.beliefs[1].sum() == pytest.approx(1.0)
+    assert module.resets == 0

@@ -13,13 +13,21 @@ One step, as the game plays it
 Ghosts move independently *given the previous joint state*, so the joint transition is a sum
 over the ``5^L`` move combinations of products of per-ghost move probabilities; each term is
 scattered to its successor state with ``np.bincount`` (the predecessor form is a scatter
-here, as successors of distinct states collide). A ghost on Pacman's new cell is captured by
-his move (it stays, and leaves the others' context: those states' probabilities are computed
-afresh); a ghost that lands on Pacman is captured. Each ghost's successor coordinate has one
-extra value, "captured now"; the turn's readings then select it for the ghosts whose reading
-became ``None`` and exclude it for the others, and the captured ghosts' axes are dropped.
-Impossible evidence resets to uniform over the states with no ghost on Pacman's cell, counted
-in ``resets``.
+here, as successors of distinct states collide). Each living ghost's coordinate runs over
+``0..n``, where ``n`` means "captured since the last reading" (so ``(n + 1)^L`` numbers are
+stored; the limit is stated on ``n^G``). A ghost on Pacman's new cell is captured by his move
+(it goes to ``n`` and leaves the others' context: those states' probabilities are computed
+afresh); a ghost that lands on Pacman is captured.
+
+Elapse reads no readings: the capture that a ``None`` reading reports is conditioned on by
+``observe`` (which selects coordinate ``n`` for that ghost and drops its axis, and excludes it
+for the others), as the other filters and the grader's elapse-only cases expect. Between an
+elapse and the next reading each ghost's row of :attr:`beliefs` is its prediction given that
+it is still on the board. (Taking captures in at elapse, as this module once did, zeroed a
+ghost's row in elapse-only feeds and conditioned the others on its capture.) A capture that
+no state foresaw (a reading of ``None`` with no move in between, or a bust) sums that ghost
+out. Impossible evidence resets to uniform over the states with no ghost on Pacman's cell,
+counted in ``resets``.
 """
 
 from __future__ import annotations
@@ -74,9 +82,12 @@ def joint_move_probs(board: Board, models: Sequence[GhostModel], living: Sequenc
 
 
 def _move_probs(board: Board, models: Sequence[GhostModel], living: Sequence[int], g: int,
-                coords: np.ndarray, j: int, pacman: int | None) -> np.ndarray:
+                coords: np.ndarray, j: int, pacman: int | None,
+                cells: np.ndarray | None = None) -> np.ndarray:
+    """(m, 5) ghost ``g``'s move probabilities in the states ``coords`` (``-1`` = captured,
+    then ``cells`` gives a valid cell to compute with)."""
     model = models[g]
-    cells = coords[:, j]
+    cells = coords[:, j] if cells is None else cells
     if not model.uses_context:
         return model.table(board).probs[cells]
     return model.move_probs(board, cells, pacman, _context(coords, living, g, len(models)))
@@ -104,32 +115,37 @@ class ExactJointInference(InferenceModule):
             )
         super().initialize(board, ghost_models, sensor, rng)
         self.living = list(range(len(ghost_models)))
-        self.joint = np.full(states, 1.0 / states)
+        one = np.ones(board.n + 1)
+        one[-1] = 0.0
+        self._set_product(one)
         self._beliefs: np.ndarray | None = None
 
     # -- steps ---------------------------------------------------------------------------
     def _shape(self) -> tuple[int, ...]:
-        return (self.board.n,) * len(self.living)
+        return (self.board.n + 1,) * len(self.living)
 
-    def _uniform(self, pacman: int) -> None:
-        """Uniform over the joint states with no living ghost on Pacman's cell (a reset)."""
-        one = np.ones(self.board.n)
-        if self.board.n > 1:
-            one[pacman] = 0.0
+    def _set_product(self, one: np.ndarray) -> None:
+        """The joint belief: the product of ``one`` (``(n + 1,)``) over the living ghosts."""
         joint = np.ones(())
         for _ in self.living:
             joint = np.multiply.outer(joint, one)
-        self.joint = (joint / joint.sum()).ravel()
+        self.joint = np.ascontiguousarray(joint / joint.sum()).ravel()
+
+    def _uniform(self, pacman: int) -> None:
+        """Uniform over the joint states with no living ghost on Pacman's cell (a reset)."""
+        one = np.ones(self.board.n + 1)
+        one[-1] = 0.0
+        if self.board.n > 1:
+            one[pacman] = 0.0
+        self._set_product(one)
         self.resets += 1
 
-    def _normalise(self, pacman: int) -> None:
-        total = self.joint.sum()
-        if total > 0:
-            self.joint /= total
-        else:
-            self._uniform(pacman)
-
     def elapse(self, observation: Observation) -> None:
+        """Move every living ghost; captures wait in the ``n`` coordinate for :meth:`observe`.
+
+        The readings are not read here: the reading that reports a capture is conditioned on
+        in :meth:`observe` (as every other filter does), so elapse-only calls keep predicting.
+        """
         self._beliefs = None
         living = self.living
         if not living:
@@ -138,31 +154,29 @@ class ExactJointInference(InferenceModule):
         big_l = len(living)
         support = np.flatnonzero(self.joint > 0)
         mass = self.joint[support]
-        coords = np.stack(np.unravel_index(support, self._shape()), axis=1)  # (k, L)
-        probs = joint_move_probs(board, self.ghost_models, living)[support].copy()  # (k, L, 5)
-        at_pacman = coords == c
-        hit = np.flatnonzero(at_pacman.any(axis=1))
-        if hit.size:
-            # Caught by Pacman's move: such ghosts stay (and are then "captured now"), and
-            # the others' context no longer holds them.
-            ctx = coords[hit].copy()
-            ctx_living = list(living)
+        coords = np.stack(np.unravel_index(support, self._shape()), axis=1)  # (k, L), n = caught
+        # Out of play for this move: caught since the last reading, or by Pacman's move.
+        gone = (coords == n) | (coords == c)
+        cells = np.minimum(coords, n - 1)  # a valid index for the gone ones (overwritten)
+        probs = np.empty((support.size, big_l, 5))
+        clean = np.flatnonzero(~gone.any(axis=1))
+        if clean.size:
+            flat = np.ravel_multi_index(tuple(coords[clean].T), (n,) * big_l)
+            probs[clean] = joint_move_probs(board, self.ghost_models, living)[flat]
+        dirty = np.flatnonzero(gone.any(axis=1))
+        if dirty.size:
+            # The gone ghosts leave the others' context: these states' moves computed afresh.
+            ctx = np.where(gone[dirty], -1, coords[dirty])
             for j, g in enumerate(living):
-                model = self.ghost_models[g]
-                if model.uses_context:
-                    others = _context(ctx, ctx_living, g, self.num_ghosts)
-                    for jj, gg in enumerate(living):
-                        if gg != g:
-                            col = gg if gg < g else gg - 1
-                            others[at_pacman[hit, jj], col] = -1
-                    probs[hit, j] = model.move_probs(board, ctx[:, j], c, others)
-            stay = np.zeros(5)
-            stay[0] = 1.0
-            probs[at_pacman] = stay
-        # Successor coordinate per ghost and move, in 0..n where n means "captured now".
-        succ = np.where(board.neighbours[coords] >= 0, board.neighbours[coords],
-                        coords[..., None])  # (k, L, 5)
-        succ = np.where((succ == c) | at_pacman[..., None], n, succ)
+                probs[dirty, j] = _move_probs(board, self.ghost_models, living, g, ctx, j, c,
+                                              cells[dirty, j])
+        stay = np.zeros(5)
+        stay[0] = 1.0
+        probs[gone] = stay
+        # Successor coordinate per ghost and move, in 0..n where n means "captured".
+        nbrs = board.neighbours[cells]
+        succ = np.where(nbrs >= 0, nbrs, cells[..., None])  # (k, L, 5)
+        succ = np.where((succ == c) | gone[..., None], n, succ)
         strides = (n + 1) ** np.arange(big_l - 1, -1, -1)
         out = np.zeros((n + 1) ** big_l)
         # All but the last ghost's moves in a loop; the last ghost's five at once.
@@ -176,54 +190,71 @@ class ExactJointInference(InferenceModule):
             dest_last = dest[:, None] + succ[:, -1, :] * strides[-1]
             keep = w_last > 0
             out += np.bincount(dest_last[keep], weights=w_last[keep], minlength=out.size)
-        # The readings say which ghosts were captured this turn and which were not.
-        caught = observation.captured
-        pick = tuple(n if caught[g] else slice(0, n) for g in living)
-        self.joint = np.ascontiguousarray(out.reshape((n + 1,) * big_l)[pick]).ravel()
-        self.living = [g for g in living if not caught[g]]
-        if self.living:
-            self._normalise(c)
-        else:
-            self.joint = np.ones(1)
+        self.joint = out / out.sum()
 
     def observe(self, observation: Observation) -> None:
         self._beliefs = None
         if not self.living:
             return
-        shape = self._shape()
-        joint = self.joint.reshape(shape)
-        # A capture not seen through elapse (no move in between): sum that ghost out.
-        gone = [j for j, g in enumerate(self.living) if observation.readings[g] is None]
-        if gone:
-            joint = joint.sum(axis=tuple(gone))
-            self.living = [g for g in self.living if observation.readings[g] is not None]
-            if not self.living:
-                self.joint = np.ones(1)
-                return
+        n = self.board.n
+        joint = self.joint.reshape(self._shape())
+        keep: list[int] = []
         for j, g in enumerate(self.living):
-            like = self.sensor.likelihood(self.board, observation.readings[g], observation.pacman)
             view = [1] * len(self.living)
-            view[j] = self.board.n
-            joint = joint * like.reshape(view)
+            view[j] = n + 1
+            reading = observation.readings[g]
+            if reading is None:
+                factor = np.zeros(n + 1)
+                factor[n] = 1.0
+                # A capture no state foresaw (no move since the last reading, or a bust):
+                # that ghost is summed out instead (the factor 1 everywhere).
+                if not np.moveaxis(joint, j, 0)[n].any():
+                    factor[:] = 1.0
+            else:
+                factor = np.zeros(n + 1)
+                factor[:n] = self.sensor.likelihood(self.board, reading, observation.pacman)
+                keep.append(j)
+            joint = joint * factor.reshape(view)
+        gone = tuple(j for j in range(len(self.living)) if j not in keep)
+        if gone:
+            joint = joint.sum(axis=gone)
+            self.living = [self.living[j] for j in keep]
         self.joint = np.ascontiguousarray(joint).ravel()
-        self._normalise(observation.pacman)
+        if not self.living:
+            self.joint = np.ones(1)
+            return
+        total = self.joint.sum()
+        if total > 0:
+            self.joint /= total
+        else:
+            self._uniform(observation.pacman)
 
     # -- reading -------------------------------------------------------------------------
     @property
     def beliefs(self) -> np.ndarray:
-        """(G, n) the per-ghost marginals of the joint belief (zero rows once captured)."""
+        """(G, n) the per-ghost marginals of the joint belief (zero rows once captured).
+
+        A ghost's row is conditioned on its being on the board: between an elapse and the
+        reading that follows, a capture not yet reported is left out of its row.
+        """
         if self._beliefs is None:
-            out = np.zeros((self.num_ghosts, self.board.n))
+            n = self.board.n
+            out = np.zeros((self.num_ghosts, n))
             if self.living:
                 joint = self.joint.reshape(self._shape())
                 axes = tuple(range(len(self.living)))
                 for j, g in enumerate(self.living):
-                    out[g] = joint.sum(axis=tuple(a for a in axes if a != j))
+                    row = joint.sum(axis=tuple(a for a in axes if a != j))[:n]
+                    total = row.sum()
+                    out[g] = row / total if total > 0 else row
             out.flags.writeable = False
             self._beliefs = out
         return self._beliefs
 
     @property
     def joint_belief(self) -> np.ndarray:
-        """The joint belief over the living ghosts, shape ``(n,) * L`` (C order)."""
-        return self.joint.reshape(self._shape())
+        """The joint belief over the living ghosts' cells, shape ``(n,) * L`` (C order),
+        given that none of them has been captured since the last reading."""
+        cells = self.joint.reshape(self._shape())[(slice(0, self.board.n),) * len(self.living)]
+        total = cells.sum()
+        return cells / total if total > 0 else cells
