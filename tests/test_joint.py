@@ -155,14 +155,16 @@ def test_joint_filter_tracks_exact_joint_and_independent_exact_does_not():
     assert independent >= 2 * joint and independent >= 0.05
 
 
-def test_joint_filter_pins_captures_and_keeps_beliefs_valid():
+@pytest.mark.parametrize("proposal", ["bootstrap", "optimal"])
+def test_joint_filter_pins_captures_and_keeps_beliefs_valid(proposal):
     board = load_layout("smallHunt")
     models = [make_ghost_model("clockwise")] * 4
     sensor = make_sensor("sonar")
     result = play_game(board, models, sensor,
-                       Hunter(JointParticleFilter(particles=2000), make_agent("greedy")), seed=0)
+                       Hunter(JointParticleFilter(particles=2000, proposal=proposal),
+                              make_agent("greedy")), seed=0)
     assert result.captured >= 1
-    module = JointParticleFilter(particles=500)
+    module = JointParticleFilter(particles=500, proposal=proposal)
     rec = Recorder()
     play_game(board, models, sensor, Hunter(module, make_agent("greedy")), seed=1,
               listeners=[rec])
@@ -195,7 +197,8 @@ def test_cli_joint_and_exact_joint(capsys):
 
 
 def test_joint_options_are_checked():
-    for spec in ("joint:0", "joint:resampling=nope", "joint:ess=2", "joint:init=x"):
+    for spec in ("joint:0", "joint:resampling=nope", "joint:ess=2", "joint:init=x",
+                 "joint:proposal=best"):
         with pytest.raises(GhostbustersError):
             make_inference(spec)
 
@@ -215,7 +218,9 @@ def test_impossible_readings_reset_joint_filters_and_are_counted():
     board = load_layout("open:4x4:2")
     models = [make_ghost_model("random")] * 2
     sensor = make_sensor("sonar:width=0")  # exact distances: reading 0 is Pacman's own cell
-    for module in (JointParticleFilter(particles=400, ess=0.5), ExactJointInference()):
+    for module in (JointParticleFilter(particles=400, ess=0.5),
+                   JointParticleFilter(particles=400, ess=0.5, proposal="optimal"),
+                   JointParticleFilter(particles=400, proposal="optimal"), ExactJointInference()):
         module.initialize(board, models, sensor, np.random.default_rng(0))
         c = board.pacman_start
         module.observe(Observation(0, c, (2, 3)))
@@ -293,3 +298,55 @@ def test_exact_joint_elapse_only_predicts_like_path_enumeration():
     module.observe(Observation(3, path[-1], (None, 3)))
     assert module.beliefs[0].sum() == 0.0 and module.beliefs[1].sum() == pytest.approx(1.0)
     assert module.resets == 0
+
+
+def _joint_tv(modules: dict, layout: str, ghost: str, sensor: str, seeds) -> dict[str, float]:
+    """Mean TV of joint filters to exact-joint on seeded games (a standing Pacman)."""
+    board = load_layout(layout)
+    models = [make_ghost_model(ghost)] * 2
+    tv: dict[str, list[float]] = {k: [] for k in modules}
+    for seed in seeds:
+        reference = Watcher(ExactJointInference(), 0)
+        others = {k: Watcher(make(), i + 1) for i, (k, make) in enumerate(modules.items())}
+        meter = TvMeter(reference, others)
+        play_game(board, models, make_sensor(sensor), Hunter(ExactInference(), make_agent("stop")),
+                  seed=seed, max_moves=25, listeners=[reference, *others.values(), meter])
+        for k in tv:
+            tv[k] += meter.tv[k]
+    return {k: float(np.mean(v)) for k, v in tv.items()}
+
+
+def test_optimal_joint_proposal_is_closer_to_exact_joint_than_bootstrap():
+    """Two mostly random dispersing ghosts and a sharp sensor, N = 500 each: measured mean
+    TV 0.105 (bootstrap) against 0.078 (optimal) here, a ratio of 0.74 (0.73-0.77 on other
+    seed sets); 0.85 leaves room without letting equal filters pass."""
+    tv = _joint_tv({"bootstrap": lambda: JointParticleFilter(particles=500),
+                    "optimal": lambda: JointParticleFilter(particles=500, proposal="optimal")},
+                   "open:5x5:2", "dispersing:p=0.3", "sonar:width=1", range(10))
+    assert tv["optimal"] < 0.85 * tv["bootstrap"], tv
+
+
+def test_optimal_joint_elapse_only_and_observe_only_calls():
+    """The optimal proposal defers each move to the next reading: elapse-only calls must
+    still predict (against path enumeration), and observe-only calls (turn 0, the grader's
+    observe cases) still reweight. With N = 50,000 on 9 cells the sampling TV is about
+    0.4 sqrt(n / N) ~ 0.005; the bound 0.02 is four times that."""
+    board = load_layout("open:3x3:2")
+    models = [make_ghost_model("dispersing:p=0.8")] * 2
+    sensor = make_sensor("sonar:width=1")
+    module = JointParticleFilter(particles=50_000, proposal="optimal")
+    module.initialize(board, models, sensor, np.random.default_rng(0))
+    path = [board.index(1, 1), board.index(1, 2), board.index(2, 2)]
+    expected = path_marginals(board, models, path)
+    for t, cell in enumerate(path, start=1):
+        module.elapse(Observation(t, cell, (2, 1)))
+        assert np.allclose(module.beliefs.sum(axis=1), 1.0)
+        assert _tv(module.beliefs, expected[t - 1]) < 0.02
+    stationary = [make_ghost_model("stationary")] * 2
+    exact, joint = ExactJointInference(), JointParticleFilter(50_000, proposal="optimal")
+    for m in (exact, joint):
+        m.initialize(board, stationary, sensor, np.random.default_rng(1))
+    for t, (cell, r) in enumerate([(0, (2, 3)), (4, (1, 1)), (8, (2, 3))]):
+        for m in (exact, joint):
+            m.observe(Observation(t, cell, r))
+        assert _tv(joint.beliefs, exact.beliefs) < 0.02

@@ -19,11 +19,25 @@ Once a ghost's reading is ``None`` it stays pinned to the captured state in ever
 When every particle has weight 0 because of a capture no particle foresaw, the capture is
 pinned anyway (counted in ``stats()["pins"]``); when the readings themselves are impossible
 the particles are drawn afresh from the uniform prior and ``resets`` counts it.
+
+Proposals
+---------
+``bootstrap`` (the default) is the turn above: move by the model, weight by the product of
+the ghosts' likelihoods. With several ghosts that product is sharp and few particles
+survive it. ``optimal`` is the fully adapted filter: given a particle the ghosts move
+independently, so the adapted proposal factorises over ghosts. Elapse only computes each
+ghost's five move probabilities ``P(k | particle)`` and successors (the move is *deferred*);
+observe weights each particle by ``prod_g sum_k P(k | particle) L_g(succ_k)``, resamples, then
+draws each ghost's successor in proportion to ``P(k | particle) L_g(succ_k)``. While a move is
+deferred (after elapse, before the reading) :attr:`beliefs` is the exact prediction of the
+particles; a second elapse first makes the deferred move by the model, and an observe with
+no move pending (turn 0, observe-only calls) is the bootstrap reweighting.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,6 +45,7 @@ from ghostbusters.board import Board
 from ghostbusters.inference.base import InferenceModule, Observation
 from ghostbusters.inference.particle import (
     INITS,
+    PROPOSALS,
     MoveTable,
     check_choice,
     check_ess,
@@ -48,10 +63,42 @@ from ghostbusters.inference.resampling import (
     get_scheme,
     normalise_log_weights,
 )
-from ghostbusters.models.ghosts import GhostModel, sample_moves
+from ghostbusters.models.ghosts import GhostModel, draw_from_cdf, sample_moves
 from ghostbusters.models.sensors import Sensor
 
 CAPTURED = -1
+
+
+@dataclass(frozen=True, eq=False)
+class _Deferred:
+    """A move computed at elapse and made at the next reading (the ``optimal`` proposal).
+
+    Attributes
+    ----------
+    before : (N, G) the particles before the move, ghosts caught by Pacman's move captured.
+    probs, succ : per moving ghost, (N, 5) ``P(k | particle)`` and the successor of each move
+        (``CAPTURED`` where the ghost lands on Pacman, or for a ghost already caught).
+    """
+
+    before: np.ndarray
+    probs: dict[int, np.ndarray]
+    succ: dict[int, np.ndarray]
+
+
+def padded_moves(board: Board, model: GhostModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(n + 1, 5)`` move probabilities and int32 successors of ``model``'s cell-only table,
+    plus a last row for the captured state (Stop, to ``CAPTURED``), so that a column of
+    particles indexes it directly (``CAPTURED`` = -1 is the last row). Built once per board.
+    """
+    key = ("joint-moves", model.name, tuple(model.params().items()))
+    if key not in board._cache:
+        t = model.table(board)
+        probs = np.vstack([t.probs, [[1.0, 0.0, 0.0, 0.0, 0.0]]])
+        succ = np.vstack([t.succ, np.full((1, 5), CAPTURED)]).astype(np.int32)
+        for a in (probs, succ):
+            a.flags.writeable = False
+        board._cache[key] = (probs, succ)
+    return board._cache[key]
 
 
 class JointParticleFilter(InferenceModule):
@@ -66,18 +113,22 @@ class JointParticleFilter(InferenceModule):
         resamples after every reading.
     init : ``uniform`` (each ghost's column spread evenly over the cells, the columns shuffled
         independently) or ``random`` (independent uniform draws).
+    proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal`` (the
+        fully adapted proposal, see the module docstring).
     """
 
     name = "joint"
     positional = "particles"
 
     def __init__(self, particles: int = 1000, resampling: str = DEFAULT_SCHEME,
-                 ess: float | None = None, init: str = "uniform") -> None:
+                 ess: float | None = None, init: str = "uniform",
+                 proposal: str = "bootstrap") -> None:
         self.num_particles = check_particles(particles)
         self.scheme_name = str(resampling)
         self.scheme = get_scheme(self.scheme_name)
         self.ess = check_ess(ess)
         self.init = check_choice("init", init, INITS)
+        self.proposal = check_choice("proposal", proposal, PROPOSALS)
         self.resamples = 0
         self.pins = 0
 
@@ -91,12 +142,16 @@ class JointParticleFilter(InferenceModule):
         self.pins = 0
         self._tables: list[MoveTable] = [move_table(board, m) for m in ghost_models]
         self._beliefs: np.ndarray | None = None
+        self._deferred: _Deferred | None = None
+        self._at_prior = True  # the particles are the uniform prior, unweighted
 
     def _prior(self, ghosts: np.ndarray, avoid: int | None) -> np.ndarray:
         """(N, len(ghosts)) cells from the uniform prior (leaving out ``avoid``)."""
         n, m = self.board.n, self.num_particles
         if self.init == "random":
             return random_cells(n, (m, ghosts.size), self.rng, avoid)
+        if ghosts.size == 0:
+            return np.empty((m, 0), dtype=np.int64)
         # Each column in its own random order: an order periodic in the cells would defeat
         # systematic resampling, and equal orders would tie the ghosts together.
         return np.stack([even_cells(n, m, self.rng, avoid) for _ in range(ghosts.size)],
@@ -107,13 +162,26 @@ class JointParticleFilter(InferenceModule):
         self.captured |= observation.captured
         self.particles[:, self.captured] = CAPTURED
 
-    def elapse(self, observation: Observation) -> None:
-        self._beliefs = None
-        pacman = observation.pacman
+    def _before(self, pacman: int) -> np.ndarray:
+        """(N, G) the particles as the ghosts start to move: captured ghosts, and ghosts on
+        Pacman's new cell (caught by his move: they neither move nor are seen), CAPTURED."""
         before = self.particles
         before[:, self.captured] = CAPTURED
-        # A ghost on Pacman's new cell is caught by his move: it neither moves nor is seen.
-        before = np.where(before == pacman, CAPTURED, before)
+        return np.where(before == pacman, CAPTURED, before)
+
+    def elapse(self, observation: Observation) -> None:
+        self._beliefs = None
+        self._at_prior = False
+        if self._deferred is not None:  # two elapses in a row: make the deferred move first
+            self.particles = self._move(self._deferred)
+            self._deferred = None
+        if self.proposal == "optimal":
+            self._deferred = self._defer(observation.pacman)
+        else:
+            self._elapse_bootstrap(observation.pacman)
+
+    def _elapse_bootstrap(self, pacman: int) -> None:
+        before = self._before(pacman)
         after = before.copy()
         g_all = self.num_ghosts
         for g in np.flatnonzero(~self.captured).tolist():
@@ -133,28 +201,78 @@ class JointParticleFilter(InferenceModule):
         after[after == pacman] = CAPTURED  # landed on Pacman
         self.particles = after
 
-    def _likelihood(self, observation: Observation, ghosts: np.ndarray) -> np.ndarray:
-        """(N,) the product over ``ghosts`` of each particle's likelihood of its reading."""
+    def _defer(self, pacman: int) -> _Deferred:
+        """Each moving ghost's move probabilities and successors given its whole particle."""
+        before = self._before(pacman)
+        g_all = self.num_ghosts
+        probs: dict[int, np.ndarray] = {}
+        succ: dict[int, np.ndarray] = {}
+        for g in np.flatnonzero(~self.captured).tolist():
+            cells = before[:, g]
+            model = self.ghost_models[g]
+            table_probs, table_succ = padded_moves(self.board, model)
+            if model.uses_context:
+                others = before[:, [k for k in range(g_all) if k != g]]
+                p = np.asarray(model.move_probs(self.board, np.maximum(cells, 0), pacman,
+                                                others), dtype=np.float64)
+                p[cells < 0] = table_probs[-1]
+            else:
+                p = table_probs[cells]  # CAPTURED (-1) picks the last row: Stop, captured
+            nxt = table_succ[cells]
+            nxt[nxt == pacman] = CAPTURED  # landed on Pacman
+            probs[g], succ[g] = p, nxt
+        return _Deferred(before=before, probs=probs, succ=succ)
+
+    def _move(self, deferred: _Deferred) -> np.ndarray:
+        """(N, G) the particles after the deferred move, drawn from the model alone."""
+        after = deferred.before.copy()
+        rows = np.arange(self.num_particles)
+        for g, p in deferred.probs.items():
+            after[:, g] = deferred.succ[g][rows, sample_moves(p, self.rng)]
+        return after
+
+    def _cell_likelihood(self, cells: np.ndarray, reading: int | None,
+                         pacman: int) -> np.ndarray:
+        """``P(reading | cell)`` for an array of cells (any shape, ``CAPTURED`` allowed).
+
+        A ``None`` reading has likelihood 1 for the captured state and 0 elsewhere; a number
+        has likelihood 0 for it (a living ghost is not in the captured state).
+        """
+        if reading is None:
+            return (cells == CAPTURED).astype(np.float64)
         table = likelihood_table(self.board, self.sensor)
         x, y = coordinates(self.board)
-        px, py = self.board.xy[observation.pacman]
+        px, py = self.board.xy[pacman]
+        r = reading if 0 <= reading < table.shape[0] - 1 else table.shape[0] - 1
+        # CAPTURED (-1) gathers the last cell's coordinates; its likelihood is zeroed below.
+        d = np.take(x, cells)
+        d -= px
+        np.abs(d, out=d)
+        dy = np.take(y, cells)
+        dy -= py
+        np.abs(dy, out=dy)
+        d += dy
+        like = np.take(table[r], d)
+        like[cells < 0] = 0.0
+        return like
+
+    def _likelihood(self, observation: Observation, ghosts: np.ndarray) -> np.ndarray:
+        """(N,) the product over ``ghosts`` of each particle's likelihood of its reading."""
         out = np.ones(self.num_particles)
         for g in ghosts.tolist():
-            cells = self.particles[:, g]
-            reading = observation.readings[g]
-            if reading is None:
-                out *= cells == CAPTURED
-                continue
-            r = reading if 0 <= reading < table.shape[0] - 1 else table.shape[0] - 1
-            safe = np.maximum(cells, 0)
-            d = np.abs(x[safe] - px) + np.abs(y[safe] - py)
-            like = table[r][d]
-            like[cells < 0] = 0.0  # a living ghost is not in the captured state
-            out *= like
+            out *= self._cell_likelihood(self.particles[:, g], observation.readings[g],
+                                         observation.pacman)
         return out
 
     def observe(self, observation: Observation) -> None:
         self._beliefs = None
+        if self._deferred is not None:
+            deferred, self._deferred = self._deferred, None
+            self._observe_optimal(observation, deferred)
+            return
+        if self.proposal == "optimal" and self._at_prior:
+            self._observe_prior(observation)
+            return
         newly = np.flatnonzero(observation.captured & ~self.captured)
         living = np.flatnonzero(~observation.captured)
         like = self._likelihood(observation, living)
@@ -179,6 +297,76 @@ class JointParticleFilter(InferenceModule):
         else:
             self.log_weights = np.log(weights)  # keep them on a safe scale
 
+    def _observe_optimal(self, observation: Observation, deferred: _Deferred) -> None:
+        """Weight by each particle's predictive likelihood, resample, then make the move by
+        the fully adapted proposal, one ghost at a time (each vectorised over particles)."""
+        m, pacman = self.num_particles, observation.pacman
+        like, caught = np.ones(m), np.ones(m)
+        cdfs: dict[int, np.ndarray] = {}
+        for g, p in deferred.probs.items():
+            reading = observation.readings[g]
+            terms = p * self._cell_likelihood(deferred.succ[g], reading, pacman)
+            if reading is None:
+                caught *= terms.sum(axis=1)
+            else:
+                # Running sums along the moves: the last is the particle's factor, and the
+                # successor is drawn from them.
+                cdfs[g] = np.cumsum(terms, axis=1)
+                like *= cdfs[g][:, -1]
+        newly = np.flatnonzero(observation.captured & ~self.captured)
+        if newly.size:
+            if (like * caught).any():
+                like = like * caught
+            else:
+                self.pins += int(newly.size)  # no particle foresaw the capture: pin it
+        with np.errstate(divide="ignore"):
+            self.log_weights = self.log_weights + np.log(like)
+        weights, _ = normalise_log_weights(self.log_weights)
+        if not weights.any():
+            self.particles = deferred.before.copy()
+            self._pin(observation)
+            self._reset(np.flatnonzero(~observation.captured), pacman)
+            return
+        if self.ess is None or effective_sample_size(weights) < self.ess * m:
+            parents = self.scheme(weights, m, self.rng)
+            self.particles = deferred.before[parents]
+            self.log_weights = np.zeros(m)
+            self.resamples += 1
+        else:
+            parents = np.arange(m)
+            self.particles = deferred.before.copy()
+            self.log_weights = np.log(weights)
+        base = parents * 5
+        for g, cdf in cdfs.items():
+            # A row with no mass has weight 0 and takes move 0 (it is never drawn again).
+            col = draw_from_cdf(cdf[parents], self.rng)
+            self.particles[:, g] = deferred.succ[g].ravel()[base + col]
+        self._pin(observation)  # the ghosts reported captured are captured in every particle
+
+    def _observe_prior(self, observation: Observation) -> None:
+        """The fully adapted step from the uniform prior (the first reading): the ghosts are
+        independent there and each reading concerns one ghost, so each living ghost's column
+        is drawn from its exact posterior ``P(cell | reading)``, with equal weights.
+
+        O(n) per ghost, once. A ghost whose reading is impossible keeps its prior (the reset
+        rule, counted) and a ``None`` reading pins the ghost.
+        """
+        self._at_prior = False
+        self._pin(observation)
+        m, pacman = self.num_particles, observation.pacman
+        impossible = False
+        for g in np.flatnonzero(~self.captured).tolist():
+            like = self.sensor.likelihood(self.board, observation.readings[g], pacman)
+            if not like.sum() > 0:
+                impossible = True
+                continue
+            # Drawn by the resampling scheme, then shuffled: its output is sorted by cell,
+            # and sorted columns side by side would tie the ghosts' cells together.
+            self.particles[:, g] = self.rng.permutation(self.scheme(like, m, self.rng))
+        self.log_weights = np.zeros(m)
+        if impossible:
+            self.resets += 1
+
     def _reset(self, living: np.ndarray, pacman: int) -> None:
         """Impossible readings: draw every living ghost afresh from the uniform prior."""
         self.particles[:, living] = self._prior(living, pacman)
@@ -197,17 +385,31 @@ class JointParticleFilter(InferenceModule):
         if self._beliefs is None:
             g, n = self.num_ghosts, self.board.n
             w = self.weights
-            cells = self.particles
-            keep = cells >= 0
-            flat = (cells + (np.arange(g) * n)[None, :])[keep]
-            wts = np.broadcast_to(w[:, None], cells.shape)[keep]
-            out = np.bincount(flat, weights=wts, minlength=g * n).astype(float).reshape(g, n)
+            if self._deferred is not None:
+                out = self._predicted(w)
+            else:
+                cells = self.particles
+                keep = cells >= 0
+                flat = (cells + (np.arange(g) * n)[None, :])[keep]
+                wts = np.broadcast_to(w[:, None], cells.shape)[keep]
+                out = np.bincount(flat, weights=wts, minlength=g * n).astype(float).reshape(g, n)
             out[self.captured] = 0.0
             total = out.sum(axis=1, keepdims=True)
             np.divide(out, total, out=out, where=total > 0)
             out.flags.writeable = False
             self._beliefs = out
         return self._beliefs
+
+    def _predicted(self, w: np.ndarray) -> np.ndarray:
+        """(G, n) the weighted histogram of the deferred move's successors (a prediction)."""
+        assert self._deferred is not None
+        n = self.board.n
+        out = np.zeros((self.num_ghosts, n))
+        for g, p in self._deferred.probs.items():
+            succ = self._deferred.succ[g]
+            keep = succ >= 0
+            out[g] = np.bincount(succ[keep], weights=(w[:, None] * p)[keep], minlength=n)
+        return out
 
     def stats(self) -> dict[str, int]:
         out = {"resets": int(self.resets)}
