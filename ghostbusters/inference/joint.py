@@ -44,12 +44,8 @@ import numpy as np
 from ghostbusters.board import Board
 from ghostbusters.inference.base import InferenceModule, Observation
 from ghostbusters.inference.particle import (
-    INITS,
-    PROPOSALS,
     MoveTable,
-    check_choice,
-    check_ess,
-    check_particles,
+    configure,
     coordinates,
     even_cells,
     likelihood_table,
@@ -60,7 +56,6 @@ from ghostbusters.inference.particle import (
 from ghostbusters.inference.resampling import (
     DEFAULT_SCHEME,
     effective_sample_size,
-    get_scheme,
     normalise_log_weights,
 )
 from ghostbusters.models.ghosts import GhostModel, draw_from_cdf, sample_moves
@@ -123,13 +118,7 @@ class JointParticleFilter(InferenceModule):
     def __init__(self, particles: int = 1000, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = "uniform",
                  proposal: str = "bootstrap") -> None:
-        self.num_particles = check_particles(particles)
-        self.scheme_name = str(resampling)
-        self.scheme = get_scheme(self.scheme_name)
-        self.ess = check_ess(ess)
-        self.init = check_choice("init", init, INITS)
-        self.proposal = check_choice("proposal", proposal, PROPOSALS)
-        self.resamples = 0
+        configure(self, particles, resampling, ess, init, proposal)
         self.pins = 0
 
     def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,

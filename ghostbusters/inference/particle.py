@@ -294,13 +294,7 @@ class ParticleFilter(InferenceModule):
     def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = "uniform",
                  proposal: str = "bootstrap") -> None:
-        self.num_particles = check_particles(particles)
-        self.scheme_name = str(resampling)
-        self.scheme = get_scheme(self.scheme_name)
-        self.ess = check_ess(ess)
-        self.init = check_choice("init", init, INITS)
-        self.proposal = check_choice("proposal", proposal, PROPOSALS)
-        self.resamples = 0
+        configure(self, particles, resampling, ess, init, proposal)
 
     def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
                    rng: np.random.Generator) -> None:
@@ -472,6 +466,18 @@ class ParticleGhostInference(GhostInference):
     @resets.setter
     def resets(self, value: int) -> None:
         pass  # the count lives in the wrapped filter
+
+
+def configure(module: Any, particles: Any, resampling: Any, ess: Any, init: Any,
+              proposal: Any) -> None:
+    """Check the options every particle filter takes and set them on ``module``."""
+    module.num_particles = check_particles(particles)
+    module.scheme_name = str(resampling)
+    module.scheme = get_scheme(module.scheme_name)
+    module.ess = check_ess(ess)
+    module.init = check_choice("init", init, INITS)
+    module.proposal = check_choice("proposal", proposal, PROPOSALS)
+    module.resamples = 0
 
 
 def check_particles(particles: Any) -> int:
