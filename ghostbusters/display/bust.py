@@ -39,7 +39,8 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
+from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.rules import streams
 from ghostbusters.inference.base import InferenceModule, Observation
@@ -208,47 +209,42 @@ BUST_HELP = (
 )
 
 
-class BustWindow:
+class BustWindow(BoardWindow):
     """Bust mode in a window (or on any Surface): clicks probe or bust, keys as in the help."""
 
     def __init__(self, make_game: Any, seed: int, zoom: float = 1.0, show_ghosts: bool = False,
                  title: str = "exact", screen: Any = None, record: Path | None = None) -> None:
-        self.pg = load_pygame()
+        super().__init__()
         self.make_game = make_game
         self.title = title
         self.show_ghosts = show_ghosts
         self.record = record
         self.armed = False
-        self.help = False
-        self.running = True
         self.game: BustGame = make_game(seed)
         board = self.game.board
-        cell = max(28, default_cell_size(board, 1, zoom))  # room for the percentages
-        self.view = BoardView(board, cell, len(self.game.ghost_models), self.game.sensor)
-        self.screen = screen if screen is not None else self.pg.Surface(self.view.size)
+        self.cell = max(28, default_cell_size(board, 1, zoom))  # room for the percentages
+        self.view = BoardView(board, self.cell, len(self.game.ghost_models), self.game.sensor)
+        self.screen = self._own_screen(screen)
         self._frames = 0
 
     def handle(self, event: Any) -> None:
-        pg = self.pg
-        if event.type == pg.QUIT:
-            self.running = False
-        elif event.type == pg.MOUSEBUTTONDOWN and event.button == 1:
+        """A left click probes or busts; other events as in every window."""
+        if event.type == self.pg.MOUSEBUTTONDOWN and event.button == 1:
             self.click(self.view.cell_at(event.pos))
-        elif event.type == pg.KEYDOWN:
-            self.key(pg.key.name(event.key))
+        else:
+            super().handle(event)
 
-    def key(self, name: str) -> None:
-        if name in ("q", "escape"):
-            self.running = False
-        elif name in ("b", "space"):
+    def resize(self, width: int, height: int) -> None:
+        """Bust mode keeps its cell size in a resized window (the board stays at the top left)."""
+
+    def on_key(self, name: str, char: str) -> None:
+        if name in ("b", "space"):
             self.armed = not self.armed and not self.game.over
         elif name in ("t", "return", "enter") and not self.game.over:
             self.game.wait()
             self._record()
         elif name == "g":
             self.show_ghosts = not self.show_ghosts
-        elif name == "h":
-            self.help = not self.help
         elif name == "r":
             self.game = self.make_game((self.game.seed or 0) + 1)
             self.armed = False
@@ -262,11 +258,6 @@ class BustWindow:
         else:
             self.game.probe(cell)
         self._record()
-
-    def process_events(self) -> bool:
-        for event in self.pg.event.get():
-            self.handle(event)
-        return self.running
 
     def frame(self) -> Frame:
         g = self.game
@@ -287,33 +278,20 @@ class BustWindow:
     def draw(self) -> Any:
         self.screen.fill(pal.BACKGROUND)
         self.view.draw(self.screen, self.frame())
-        font = self.view.font
-        if font is not None and (self.help or self.game.over):
-            g = self.game
-            lines = [("BUSTED!", pal.BANNER_WON),
-                     (f"score {g.score}: {g.readings_taken} readings, {g.wrong_busts} misses",
-                      pal.TEXT), ("R: play again    Q: quit", pal.DIM_TEXT)] if g.over else \
-                [("Bust mode", pal.TEXT)] + [(s, pal.DIM_TEXT) for s in BUST_HELP]
-            surfs = [font.render(s, True, c) for s, c in lines]
-            w = max(s.get_width() for s in surfs) + 32
-            h = sum(s.get_height() + 4 for s in surfs) + 24
-            box = self.pg.Surface((w, h), self.pg.SRCALPHA)
-            box.fill((0, 0, 0, 215))
-            y = 12
-            for s in surfs:
-                box.blit(s, ((w - s.get_width()) // 2, y))
-                y += s.get_height() + 4
-            sw = self.screen.get_width()
-            self.screen.blit(box, ((sw - w) // 2, max(0, (self.view.board_size[1] - h) // 2)))
+        g = self.game
+        if g.over:
+            self._box([("BUSTED!", pal.BANNER_WON),
+                       (f"score {g.score}: {g.readings_taken} readings, {g.wrong_busts} misses",
+                        pal.TEXT), ("R: play again    Q: quit", pal.DIM_TEXT)])
+        elif self.help:
+            self._help_box("Bust mode", BUST_HELP, border=None)
         return self.screen
 
     def _record(self) -> None:
         if self.record is None:
             return
-        self.draw()
         self._frames += 1
-        self.pg.image.save(self.screen,
-                           str(self.record / f"bust{self.game.seed}_{self._frames:04d}.png"))
+        self._save_frame(self.record / f"bust{self.game.seed}_{self._frames:04d}.png")
 
 
 def run_bust(window: BustWindow) -> int:

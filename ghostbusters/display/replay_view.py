@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
+from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.game.record import GameRecord
 from ghostbusters.game.replay import explain_record, replay, smooth_record
 from ghostbusters.game.rules import CAPTURE_POINTS, TURN_COST
@@ -103,7 +104,7 @@ class ReplayData:
         return [row[row >= 0].tolist() for row in upto]
 
 
-class ReplayWindow:
+class ReplayWindow(BoardWindow):
     """A record drawn at one turn, with the keys of the module docstring.
 
     Parameters
@@ -118,9 +119,7 @@ class ReplayWindow:
 
     def __init__(self, data: ReplayData, screen: Any = None, fps: float = 8.0, zoom: float = 1.0,
                  show_ghosts: bool = False, name: str = "") -> None:
-        from ghostbusters.display.window import MAX_FPS, MIN_FPS
-
-        self.pg = load_pygame()
+        super().__init__()
         self.data = data
         self.name = name
         self.turn = 0
@@ -129,21 +128,13 @@ class ReplayWindow:
         self.show_ghosts = show_ghosts and data.record.truth is not None
         self.show_beliefs = True
         self.numbers = False
-        self.help = False
         self.playing = False
-        self.running = True
         self.fps = float(fps)
-        self._fps_range = (MIN_FPS, MAX_FPS)
-        self._due = 0.0
         self.message = ""  # a passing note in the status bar (e.g. "no true cells recorded")
         rec = data.record
         self.cell = default_cell_size(rec.board, 1, zoom)
-        self.view = BoardView(rec.board, self.cell, rec.num_ghosts, rec.sensor)
-        self.screen = screen if screen is not None else self.pg.Surface(self.view.size)
-
-    @property
-    def size(self) -> tuple[int, int]:
-        return self.view.size
+        self._make_views(self.cell)
+        self.screen = self._own_screen(screen)
 
     @property
     def last(self) -> int:
@@ -156,31 +147,17 @@ class ReplayWindow:
         self.turn = int(np.clip(t, 0, self.last))
         self.message = ""
 
-    def resize(self, width: int, height: int) -> None:
-        b = self.data.record.board
-        cell = max(4, min(width // b.width, (height - self.view.status_height) // b.height))
-        if cell != self.cell:
-            rec = self.data.record
-            self.cell = cell
-            self.view = BoardView(b, cell, rec.num_ghosts, rec.sensor)
+    def _make_views(self, cell: int) -> None:
+        rec = self.data.record
+        self.view = BoardView(rec.board, cell, rec.num_ghosts, rec.sensor)
 
     # -- input ------------------------------------------------------------------------------
 
-    def handle(self, event: Any) -> None:
-        """React to one pygame event."""
-        pg = self.pg
-        if event.type == pg.QUIT:
-            self.running = False
-        elif event.type == pg.VIDEORESIZE:
-            self.resize(event.w, event.h)
-        elif event.type == pg.KEYDOWN:
-            self.key(pg.key.name(event.key), getattr(event, "unicode", ""))
-
-    def key(self, name: str, char: str = "") -> None:
-        """A key press, by pygame key name (``"right"``, ``"s"``, ...)."""
-        if name in ("q", "escape"):
-            self.running = False
-        elif name in ("right", ".") or char == ".":
+    def on_key(self, name: str, char: str) -> None:
+        """Stepping, playing, speed and the toggles (by pygame key name: ``"right"``, ``"s"``)."""
+        if self._speed_key(name, char):
+            return
+        if name in ("right", ".") or char == ".":
             self.playing = False
             self.seek(self.turn + 1)
         elif name in ("left", ",") or char == ",":
@@ -208,32 +185,18 @@ class ReplayWindow:
             self.show_beliefs = not self.show_beliefs
         elif name == "n":
             self.numbers = not self.numbers
-        elif name == "h":
-            self.help = not self.help
-        elif name in ("=", "+", "[+]", "keypad +") or char == "+":
-            self.fps = min(self._fps_range[1], self.fps * 1.5)
-        elif name in ("-", "[-]", "keypad -") or char == "-":
-            self.fps = max(self._fps_range[0], self.fps / 1.5)
-
-    def process_events(self) -> bool:
-        """Handle the queued events; False once the user has quit."""
-        for event in self.pg.event.get():
-            self.handle(event)
-        return self.running
 
     def tick(self, seconds: float) -> int:
         """Let ``seconds`` pass while playing; returns the turns stepped (stops at the end)."""
         if not self.playing:
             return 0
-        self._due += seconds * self.fps
-        stepped = 0
-        while self._due >= 1.0 and self.turn < self.last:
-            self._due -= 1.0
-            self.turn += 1
-            stepped += 1
+        stepped = self._run_clock(seconds, lambda: self.turn < self.last, self._next_turn)
         if self.turn >= self.last:
             self.playing = False
         return stepped
+
+    def _next_turn(self) -> None:
+        self.turn += 1
 
     # -- drawing ----------------------------------------------------------------------------
 
@@ -268,26 +231,8 @@ class ReplayWindow:
         if self.view.size[0] <= screen.get_width() and self.view.size[1] <= screen.get_height():
             self.view.draw(screen, self.frame())
         if self.help:
-            self._help()
+            self._help_box("Replay keys", HELP_LINES, centred=False)
         return screen
-
-    def _help(self) -> None:
-        pg, font = self.pg, self.view.font
-        if font is None:
-            return
-        lines = [("Replay keys", pal.TEXT)] + [(s, pal.DIM_TEXT) for s in HELP_LINES]
-        surfs = [font.render(s, True, c) for s, c in lines]
-        w = max(s.get_width() for s in surfs) + 32
-        h = sum(s.get_height() + 4 for s in surfs) + 24
-        box = pg.Surface((w, h), pg.SRCALPHA)
-        box.fill((0, 0, 0, 215))
-        pg.draw.rect(box, pal.WALL_EDGE, box.get_rect(), 2)
-        y = 12
-        for s in surfs:
-            box.blit(s, (16, y))
-            y += s.get_height() + 4
-        sw = self.screen.get_width()
-        self.screen.blit(box, ((sw - w) // 2, max(0, (self.view.board_size[1] - h) // 2)))
 
 
 def render_replay(data: ReplayData, turn: int, smoothed: bool = False, viterbi: bool = False,

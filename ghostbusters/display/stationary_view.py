@@ -19,12 +19,13 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
+from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.inference.stationary import Stationary, stationary_distribution
 from ghostbusters.models.ghosts import GhostModel
 
 
-class StationaryWindow:
+class StationaryWindow(BoardWindow):
     """The stationary distribution of ``model`` on ``board``, drawn on ``screen`` (or off-screen).
 
     Raises :class:`~ghostbusters.errors.GhostbustersError` for a model with no one-ghost chain.
@@ -32,21 +33,18 @@ class StationaryWindow:
 
     def __init__(self, board: Board, model: GhostModel, screen: Any = None,
                  zoom: float = 1.0, result: Stationary | None = None) -> None:
-        self.pg = load_pygame()
+        super().__init__()
         self.board = board
         self.model = model
         self.result: Stationary = result if result is not None else \
             stationary_distribution(model, board)
         self.numbers = False
-        self.help = False
-        self.running = True
         self.cell = default_cell_size(board, 1, zoom)
-        self.view = BoardView(board, self.cell, 1)
-        self.screen = screen if screen is not None else self.pg.Surface(self.view.size)
+        self._make_views(self.cell)
+        self.screen = self._own_screen(screen)
 
-    @property
-    def size(self) -> tuple[int, int]:
-        return self.view.size
+    def _make_views(self, cell: int) -> None:
+        self.view = BoardView(self.board, cell, 1)
 
     def frame(self) -> Frame:
         r = self.result
@@ -54,32 +52,9 @@ class StationaryWindow:
         return Frame(beliefs=r.vector[None, :], title=f"stationary: {self.model.spec()} ghost",
                      note=note, numbers="argmax" if self.numbers else "off")
 
-    def handle(self, event: Any) -> None:
-        pg = self.pg
-        if event.type == pg.QUIT:
-            self.running = False
-        elif event.type == pg.VIDEORESIZE:
-            b = self.board
-            cell = max(4, min(event.w // b.width, (event.h - self.view.status_height) // b.height))
-            if cell != self.cell:
-                self.cell = cell
-                self.view = BoardView(b, cell, 1)
-        elif event.type == pg.KEYDOWN:
-            name = pg.key.name(event.key)
-            if name in ("q", "escape"):
-                self.running = False
-            elif name == "n":
-                self.numbers = not self.numbers
-            elif name == "h":
-                self.help = not self.help
-
-    def process_events(self) -> bool:
-        for event in self.pg.event.get():
-            self.handle(event)
-        return self.running
-
-    def tick(self, seconds: float) -> int:
-        return 0  # nothing moves
+    def on_key(self, name: str, char: str) -> None:
+        if name == "n":
+            self.numbers = not self.numbers
 
     def draw(self) -> Any:
         """The board, then the explanation over the status bar's turn and reading lines."""

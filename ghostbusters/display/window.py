@@ -7,7 +7,9 @@
   total-variation distance to an exact pane (added unseen if none is shown) is kept live.
 - :class:`PlayWindow` -- draws a match's panes side by side and handles the keys: arrows/WASD
   move (one turn a press), P pause, +/- speed, G ghosts, B beliefs, N numbers, R next seed,
-  H help, Q/Esc quit. It draws on any Surface, so tests and recordings run off-screen.
+  H help, Q/Esc quit (the keys, resizing and the clock shared by every window are in
+  :class:`~ghostbusters.display.window_base.BoardWindow`). It draws on any Surface, so tests
+  and recordings run off-screen.
 - :func:`open_screen` -- the display window, or :class:`NoDisplayError` (one line, exit 2).
 - :func:`run_loop` -- the interactive loop for any window object (play, replay, stationary).
 - :func:`run_window`, :func:`run_headless` -- the play window's loop, and a recorded game played
@@ -32,6 +34,9 @@ import numpy as np
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.display.window_base import MAX_FPS as MAX_FPS  # kept importable from here
+from ghostbusters.display.window_base import MIN_FPS as MIN_FPS
+from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
@@ -45,7 +50,6 @@ from ghostbusters.models.sensors import Sensor
 HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
 PANE_GAP = 8
 FRAME_RATE = 60
-MIN_FPS, MAX_FPS = 0.5, 240.0
 
 HELP_LINES = (
     "arrows / WASD   move (one turn per press), Space: stay",
@@ -196,7 +200,7 @@ def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
     return screen
 
 
-class PlayWindow:
+class PlayWindow(BoardWindow):
     """A match drawn as panes side by side, with the keyboard and the agent's clock.
 
     Parameters
@@ -211,8 +215,10 @@ class PlayWindow:
         "space": 0, ".": 0,
     }
 
+    pane_gap = PANE_GAP
+
     def __init__(self, setup: PlaySetup, screen: Any = None) -> None:
-        self.pg = load_pygame()
+        super().__init__()
         self.setup = setup
         self.seed = setup.seed
         self.fps = float(setup.fps)
@@ -220,21 +226,31 @@ class PlayWindow:
         self.show_ghosts = setup.show_ghosts
         self.show_beliefs = True
         self.numbers = False
-        self.help = False
-        self.running = True
         self.show_speed = True  # the agent's speed in the status bar (not in snapshots)
-        self._due = 0.0
         self.cell = default_cell_size(setup.board, len(setup.specs), setup.zoom)
         self._make_views(self.cell)
-        self.screen = screen if screen is not None else self.pg.Surface(self.size)
+        self.screen = self._own_screen(screen)
         self.recorder: Recorder | None = None
         self.first_seed = setup.seed
         self.new_game(self.seed)
 
     # -- state ------------------------------------------------------------------------------
 
+    @property
+    def panes(self) -> int:  # type: ignore[override]
+        return len(self.views)
+
+    @property
+    def view(self) -> BoardView:
+        """The first pane's view (all panes share its sizes)."""
+        return self.views[0]
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self._size
+
     def _make_views(self, cell: int) -> None:
-        self.views, self.size = pane_views(self.setup, cell)
+        self.views, self._size = pane_views(self.setup, cell)
 
     def new_game(self, seed: int) -> None:
         self.save_record()  # the game being left, if it has not ended (and so saved) yet
@@ -266,36 +282,13 @@ class PlayWindow:
         """The window is closing: keep the record of an unfinished game."""
         self.save_record()
 
-    def resize(self, width: int, height: int) -> None:
-        """Fit the cells to a window of ``width`` x ``height`` (the status bar keeps its lines)."""
-        b, panes = self.setup.board, len(self.setup.specs)
-        status = self.views[0].status_height
-        cell = min((width - (panes - 1) * PANE_GAP) // (panes * b.width),
-                   (height - status) // b.height)
-        cell = max(4, int(cell))
-        if cell != self.cell:
-            self.cell = cell
-            self._make_views(cell)
-
     # -- input ------------------------------------------------------------------------------
 
-    def handle(self, event: Any) -> None:
-        """React to one pygame event."""
-        pg = self.pg
-        if event.type == pg.QUIT:
-            self.running = False
-        elif event.type == pg.VIDEORESIZE:
-            self.resize(event.w, event.h)
-        elif event.type == pg.KEYDOWN:
-            self.key(pg.key.name(event.key), getattr(event, "unicode", ""))
-
-    def key(self, name: str, char: str = "") -> None:
-        """A key press, by pygame key name (``"up"``, ``"p"``, ...)."""
-        if name in ("q", "escape"):
-            self.running = False
-        elif name == "h":
-            self.help = not self.help
-        elif name == "p":
+    def on_key(self, name: str, char: str) -> None:
+        """Moves, pause, toggles, restart and speed (by pygame key name: ``"up"``, ``"p"``)."""
+        if self._speed_key(name, char):
+            return
+        if name == "p":
             self.paused = not self.paused
         elif name == "g":
             self.show_ghosts = not self.show_ghosts
@@ -305,32 +298,19 @@ class PlayWindow:
             self.numbers = not self.numbers
         elif name == "r":
             self.new_game(self.seed + 1)
-        elif name in ("=", "+", "[+]", "keypad +") or char == "+":
-            self.fps = min(MAX_FPS, self.fps * 1.5)
-        elif name in ("-", "[-]", "keypad -") or char == "-":
-            self.fps = max(MIN_FPS, self.fps / 1.5)
         elif name in self.MOVE_KEYS and self.setup.agent is None and not self.paused:
             if self.match.step(self.MOVE_KEYS[name]) is not None:
                 self._record()
-
-    def process_events(self) -> bool:
-        """Handle the queued events; False once the player has quit."""
-        for event in self.pg.event.get():
-            self.handle(event)
-        return self.running
 
     def tick(self, seconds: float) -> int:
         """Let ``seconds`` pass on the agent's clock; returns the turns played."""
         if self.setup.agent is None or self.paused or self.match.over:
             return 0
-        self._due += seconds * self.fps
-        played = 0
-        while self._due >= 1.0 and not self.match.over:
-            self._due -= 1.0
-            self.match.step()
-            self._record()
-            played += 1
-        return played
+        return self._run_clock(seconds, lambda: not self.match.over, self._agent_turn)
+
+    def _agent_turn(self) -> None:
+        self.match.step()
+        self._record()
 
     # -- drawing ----------------------------------------------------------------------------
 
@@ -370,26 +350,8 @@ class PlayWindow:
         if self.match.over and self.match.result is not None:
             self._banner(self.match.result)
         if self.help:
-            self._overlay(["Keys"] + list(HELP_LINES), pal.TEXT)
+            self._help_box("Keys", HELP_LINES)
         return screen
-
-    def _box(self, lines: Sequence[tuple[str, pal.Colour]], border: pal.Colour) -> None:
-        pg, font = self.pg, self.views[0].font
-        if font is None:
-            return
-        surfs = [font.render(s, True, c) for s, c in lines]
-        w = max(s.get_width() for s in surfs) + 32
-        h = sum(s.get_height() + 4 for s in surfs) + 24
-        sw, sh = self.screen.get_size()
-        box = pg.Surface((w, h), pg.SRCALPHA)
-        box.fill((0, 0, 0, 215))
-        pg.draw.rect(box, border, box.get_rect(), 2)
-        y = 12
-        for s in surfs:
-            box.blit(s, ((w - s.get_width()) // 2, y))
-            y += s.get_height() + 4
-        board_h = self.views[0].board_size[1]
-        self.screen.blit(box, ((sw - w) // 2, max(0, (board_h - h) // 2)))
 
     def _banner(self, r: GameResult) -> None:
         colour = pal.BANNER_WON if r.won else pal.BANNER_LOST
@@ -398,17 +360,13 @@ class PlayWindow:
                    (f"{r.moves} turns, {r.captured}/{r.ghosts} ghosts caught", pal.TEXT),
                    ("R: play again (next seed)    Q: quit", pal.DIM_TEXT)], colour)
 
-    def _overlay(self, lines: Sequence[str], colour: pal.Colour) -> None:
-        self._box([(lines[0], colour)] + [(s, pal.DIM_TEXT) for s in lines[1:]], pal.WALL_EDGE)
-
     def _record(self) -> None:
         """With ``--record``, write this turn's frame as a PNG."""
         folder = self.setup.record
         if folder is None:
             return
-        self.draw()
         turn = self.match.event.observation.turn
-        self.pg.image.save(self.screen, str(folder / f"game{self.seed}_turn{turn:04d}.png"))
+        self._save_frame(folder / f"game{self.seed}_turn{turn:04d}.png")
 
 
 def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -> int:
