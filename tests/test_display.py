@@ -22,11 +22,7 @@ def board():
     return load_layout("smallHunt")
 
 
-@pytest.fixture(autouse=True)
-def display():
-    pygame.display.init()
-    yield
-    pygame.display.quit()
+pytestmark = pytest.mark.usefixtures("pygame_display")
 
 
 def setup_for(board, specs=("exact",), agent=None, **kw) -> PlaySetup:

@@ -27,12 +27,7 @@ from ghostbusters.inference.stationary import stationary_distribution
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
-
-@pytest.fixture(autouse=True)
-def display():
-    pygame.display.init()
-    yield
-    pygame.display.quit()
+pytestmark = pytest.mark.usefixtures("pygame_display")
 
 
 @pytest.fixture(scope="module")

@@ -25,11 +25,7 @@ from ghostbusters.models.sensors import make_sensor
 KINDS = ("play", "compare", "replay", "stationary", "bust")
 
 
-@pytest.fixture(autouse=True)
-def display():
-    pygame.display.init()
-    yield
-    pygame.display.quit()
+pytestmark = pytest.mark.usefixtures("pygame_display")
 
 
 @pytest.fixture(scope="module")
