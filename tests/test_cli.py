@@ -100,3 +100,8 @@ def test_bench_runs_and_reports_targets(capsys):
     code, out, _ = run(capsys, "bench", "--quick", "--only", "bigHunt")
     assert code == 0
     assert "exact update, 1 ghost, bigHunt" in out and "target" in out
+
+
+def test_bench_with_no_matching_name(capsys):
+    code, _, err = run(capsys, "bench", "--only", "no-such-benchmark")
+    assert code == 2 and "no benchmark name contains 'no-such-benchmark'" in err

@@ -17,6 +17,7 @@ import numpy as np
 from tabulate import tabulate
 
 from ghostbusters.board import Board, load_layout
+from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.inference.base import Observation
@@ -124,10 +125,13 @@ def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
     """Run every registered benchmark (or those whose name contains ``only``) and print them."""
     for name in BENCH_MODULES:
         importlib.import_module(name)
+    chosen = [b for b in BENCHMARKS if not only or only in b.name]
+    if not chosen:
+        raise GhostbustersError(
+            f"no benchmark name contains {only!r}; they are: " + "; ".join(b.name for b in BENCHMARKS)
+        )
     rows = []
-    for b in BENCHMARKS:
-        if only and only not in b.name:
-            continue
+    for b in chosen:
         value = b.measure(quick)
         if b.target is None:
             rows.append([b.name, f"{value:,.1f} {b.unit}", "-", "-"])
