@@ -190,6 +190,20 @@ def test_cli_without_matplotlib_warns_once_and_writes_data(tmp_path, capsys, mon
     assert not any((out / name).exists() for name in FILES)
 
 
+def test_cli_out_never_replaces_an_earlier_run_unasked(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "compare.csv").write_text("earlier\n")
+    args = ["compare", "--layout", "oneHunt", "-i", "exact", "--games", "1", "--out", str(out),
+            "--quiet"]
+    assert main(args) == 2
+    captured = capsys.readouterr()
+    assert "compare.csv" in captured.err and "--force" in captured.err and captured.out == ""
+    assert (out / "compare.csv").read_text() == "earlier\n"
+    assert main([*args, "--force"]) == 0
+    assert (out / "compare.csv").read_text().startswith("spec,")
+
+
 @pytest.mark.parametrize("args", [
     ["-i", "nope"],
     ["-i", "exact", "exact"],

@@ -247,3 +247,62 @@ def test_bad_case_files_name_the_file(tmp_path):
                    'kind = "beliefs"\nstudent = "ExactInference"\nlayout = "room"\ncolour = 1\n')
     with pytest.raises(GhostbustersError, match="unknown key 'colour'"):
         load_file(bad)
+
+
+def test_json_is_never_replaced_unasked(tmp_path, capsys):
+    out = tmp_path / "results.json"
+    out.write_text("earlier results\n")
+    ref = str(FIXTURES / "reference_solution.py")
+    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "exists" in err[0] and "--force" in err[0]
+    assert out.read_text() == "earlier results\n"
+    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet", "--force"]) == 0
+    assert json.loads(out.read_text())["score"] == 3
+    assert f"wrote {out}" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("where, message", [("folder", "is a folder"),
+                                            ("missing/r.json", "no folder")])
+def test_bad_json_path_fails_before_grading_and_creates_nothing(tmp_path, capsys, where,
+                                                                message):
+    (tmp_path / "folder").mkdir()
+    ref = str(FIXTURES / "reference_solution.py")
+    assert main(["grade", ref, "-q", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and captured.out == ""
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder"]
+
+
+def test_interrupted_grading_still_writes_the_summary_and_the_json(tmp_path, capsys,
+                                                                   monkeypatch):
+    import ghostbusters.grading.grader as grader
+
+    real = grader.run_case
+    calls = []
+
+    def interrupt_third(case, runner):  # Ctrl-C while the third case runs
+        calls.append(case)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(case, runner)
+
+    monkeypatch.setattr(grader, "run_case", interrupt_third)
+    out = tmp_path / "results.json"
+    code = main(["grade", str(FIXTURES / "reference_solution.py"), "-q", "q1,q2", "--json",
+                 str(out), "--quiet"])
+    text = capsys.readouterr().out
+    assert code == 130
+    assert "interrupted" in text and "Total: 2/6" in text
+    data = json.loads(out.read_text())
+    assert data["score"] == 2 and len(data["tests"]) == 6
+    assert [t["score"] for t in data["tests"]] == [1, 1, 0, 0, 0, 0]
+    assert all(t["output"] == "failed: " + grader.NOT_RUN for t in data["tests"][2:])
+    assert "interrupted" in data["output"]
+
+
+def test_a_syntax_error_names_the_students_line(tmp_path):
+    path = tmp_path / "student.py"
+    path.write_text("x = 1\ndef f(:\n    pass\n")
+    report = grade(path, ["q1"], timeout=20)
+    assert report.import_error == "SyntaxError: invalid syntax (at student.py:2: def f(:)"

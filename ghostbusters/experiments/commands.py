@@ -2,7 +2,8 @@
 
 - :func:`register` -- adds the ``compare`` subcommand.
 - :func:`cmd_compare` -- parses the world, runs the comparison with a progress bar (stderr,
-  only on a terminal), prints the table, and writes CSV, JSON and PNG plots to ``--out``.
+  only on a terminal), prints the table, and writes CSV, JSON and PNG plots to ``--out``
+  (refusing to replace an earlier run's files without ``--force``: :func:`check_out_dir`).
 """
 
 from __future__ import annotations
@@ -51,8 +52,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     board, ghost_models, sensor = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
-    if out is not None and out.exists() and not out.is_dir():
-        raise GhostbustersError(f"--out {out} exists and is not a directory")
+    if out is not None:
+        check_out_dir(out, force=args.force)
 
     from tqdm import tqdm
 
@@ -91,6 +92,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_out_dir(out: Path, force: bool) -> None:
+    """Fail before running if ``--out`` is a file or holds an earlier run's results unasked."""
+    from ghostbusters.experiments.plots import FILES
+
+    if out.exists() and not out.is_dir():
+        raise GhostbustersError(f"--out {out} exists and is not a directory")
+    earlier = [name for name in ("compare.csv", "compare.json", *FILES) if (out / name).exists()]
+    if earlier and not force:
+        raise GhostbustersError(f"--out {out} already holds {', '.join(earlier)}; add --force "
+                                "to replace them, or choose another folder")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``compare`` to the ``ghostbusters`` command."""
     p = sub.add_parser(
@@ -119,5 +132,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "do not depend on it, except the timings")
     p.add_argument("--out", "-o", default=None, metavar="DIR",
                    help="write compare.csv, compare.json and PNG plots (with matplotlib) here")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results of an earlier run in --out")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_compare)

@@ -71,8 +71,11 @@ def _against_particles(plt: Any, comparison: Comparison, path: Path, title: str,
     ax.set_xscale("log")
     if not families:
         ax.set_xlim(1, 1e4)
+    axes = [ax.xaxis]
     if logy and any(getattr(m, series[0][0]) > 0 for m in comparison.modules):
         ax.set_yscale("log")
+        axes.append(ax.yaxis)
+    _plain_log_labels(axes)
     ax.set_xlabel("particles")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
@@ -81,6 +84,16 @@ def _against_particles(plt: Any, comparison: Comparison, path: Path, title: str,
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _plain_log_labels(axes: list[Any]) -> None:
+    """Log axes ticked 1-2-5 and labelled 50, 200, 1,000 (not 5x10^1, nor unlabelled)."""
+    from matplotlib import ticker
+
+    for axis in axes:
+        axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _pos: f"{v:,.4g}"))
+        axis.set_minor_formatter(ticker.NullFormatter())
 
 
 def _over_turns(plt: Any, comparison: Comparison, path: Path) -> None:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 from ghostbusters.cli import positive_float
 from ghostbusters.errors import GhostbustersError
@@ -18,20 +20,38 @@ def cmd_grade(args: argparse.Namespace) -> int:
     wanted = args.questions.split(",") if args.questions is not None else None
     select_questions(load_questions(), wanted)  # fail before starting any process
     if args.json:
-        try:  # a bad --json path is a user error, found before grading
-            open(args.json, "a", encoding="utf-8").close()
-        except OSError as exc:
-            raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
+        check_json_path(Path(args.json), force=args.force)
 
     def progress(result):  # one line per case while it runs, on stderr
         if not args.quiet:
             print(format_case(result).splitlines()[0], file=sys.stderr, flush=True)
 
     report = grade(args.path, wanted, timeout=args.timeout, progress=progress)
-    if args.json:
-        write_json(report, args.json)
     print(format_report(report, verbose=args.verbose))
-    return 0
+    if args.json:
+        try:
+            write_json(report, args.json)
+        except OSError as exc:
+            raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
+        print(f"wrote {args.json}")
+    return 130 if report.interrupted else 0
+
+
+def check_json_path(path: Path, force: bool) -> None:
+    """Fail before grading if ``--json`` cannot be written or would replace a file unasked."""
+    if path.is_dir():
+        raise GhostbustersError(f"--json {path}: is a folder")
+    if path.exists():
+        if not force:
+            raise GhostbustersError(f"--json {path} exists; add --force to replace it")
+        if not os.access(path, os.W_OK):
+            raise GhostbustersError(f"--json {path}: not writable")
+        return
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise GhostbustersError(f"--json {path}: no folder {folder}")
+    if not os.access(folder, os.W_OK):
+        raise GhostbustersError(f"--json {path}: cannot write in {folder}")
 
 
 def cmd_starter(args: argparse.Namespace) -> int:
@@ -53,6 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma-separated questions to grade, e.g. q1,q3 (default all)")
     p.add_argument("--json", default=None, metavar="FILE",
                    help="also write Gradescope's results.json format to FILE")
+    p.add_argument("--force", action="store_true", help="replace an existing --json file")
     p.add_argument("--timeout", type=positive_float, default=20.0, metavar="S",
                    help="seconds allowed per test case (default 20)")
     p.add_argument("--verbose", "-v", action="store_true",

@@ -57,6 +57,8 @@ from ghostbusters.models.sensors import Sensor, make_sensor
 
 #: How far a belief's sum may be from 1.
 SUM_TOLERANCE = 1e-6
+#: The reason given for the cases left when grading is interrupted.
+NOT_RUN = "not run: grading was interrupted"
 #: Calls are ("observe" | "elapse", Observation).
 Call = tuple[str, Observation]
 
@@ -383,6 +385,8 @@ class GradeReport:
     results: list[CaseResult] = field(default_factory=list)
     import_error: str | None = None
     seconds: float = 0.0
+    #: True when grading stopped early (Ctrl-C); the cases not run then fail with that reason.
+    interrupted: bool = False
 
     @property
     def score(self) -> float:
@@ -515,18 +519,29 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     timeout : seconds per case (and for importing the file).
     folder : a folder of case files instead of the shipped ones.
     progress : called with each case's result as it is known.
+
+    Returns
+    -------
+    The report. After Ctrl-C it has ``interrupted`` set and the cases not graded fail with
+    :data:`NOT_RUN`, so the caller can still print the summary and write the JSON.
     """
     p = check_student_path(path)
     chosen = select_questions(load_questions(folder), questions)
     report = GradeReport(path=str(p), questions=chosen)
     clock = time.perf_counter()
     with StudentRunner(p, timeout=timeout) as runner:
-        for q in chosen:
-            for case in q.cases:
-                result = run_case(case, runner)
-                report.results.append(result)
-                if progress is not None:
-                    progress(result)
+        try:
+            for q in chosen:
+                for case in q.cases:
+                    result = run_case(case, runner)
+                    report.results.append(result)
+                    if progress is not None:
+                        progress(result)
+        except KeyboardInterrupt:
+            report.interrupted = True
+            done = {id(r.case) for r in report.results}
+            report.results += [CaseResult(c, False, NOT_RUN) for q in chosen for c in q.cases
+                               if id(c) not in done]
         report.import_error = runner.import_error
     report.seconds = time.perf_counter() - clock
     return report

@@ -34,6 +34,8 @@ def format_report(report: GradeReport, verbose: bool = False) -> str:
     lines = [f"Grading {report.path}"]
     if report.import_error:
         lines.append(f"  the module does not import: {report.import_error}")
+    if report.interrupted:
+        lines.append("  interrupted: the cases not graded score 0")
     for q in report.questions:
         got = report.question_score(q.id)
         lines.append("")
@@ -74,6 +76,8 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
                for q in report.questions]
     if report.import_error:
         summary.insert(0, f"The module does not import: {report.import_error}")
+    if report.interrupted:
+        summary.insert(0, "Grading was interrupted: the cases not graded score 0.")
     return {
         "score": report.score,
         "output": "\n".join(summary),
@@ -85,6 +89,8 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
 
 
 def write_json(report: GradeReport, path: str | Path) -> None:
-    """Write :func:`gradescope_results` to ``path``."""
-    Path(path).write_text(json.dumps(gradescope_results(report), indent=2) + "\n",
-                          encoding="utf-8")
+    """Write :func:`gradescope_results` to ``path`` (whole or not at all: via a temporary file)."""
+    path = Path(path)
+    part = path.with_name(path.name + ".part")
+    part.write_text(json.dumps(gradescope_results(report), indent=2) + "\n", encoding="utf-8")
+    part.replace(path)

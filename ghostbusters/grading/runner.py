@@ -92,6 +92,11 @@ def describe_exception(exc: BaseException, student_file: str | None = None) -> s
         return f"output flood: the code {exc}"
     if isinstance(exc, MemoryError):
         return "MemoryError: the code ran out of memory"
+    if isinstance(exc, SyntaxError) and exc.lineno is not None:
+        # the frames are importlib's; the place that matters is in the exception itself
+        name = Path(exc.filename).name if exc.filename else "the file"
+        text = f": {exc.text.strip()}" if exc.text and exc.text.strip() else ""
+        return f"{type(exc).__name__}: {exc.msg} (at {name}:{exc.lineno}{text})"
     head = f"{type(exc).__name__}: {exc}".strip().rstrip(":")
     if len(head) > 300:
         head = head[:300] + "..."
