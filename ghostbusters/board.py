@@ -95,6 +95,8 @@ def all_pairs_distances(neighbours: np.ndarray) -> np.ndarray:
 
 #: Boards up to this many cells keep all maze distances in one matrix.
 ALL_PAIRS_LIMIT = 1024
+#: The memory each kind of cached per-source distance vector (Manhattan, maze) may take.
+DISTANCE_CACHE_BYTES = 64 * 1024 * 1024
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,31 +163,44 @@ class Board:
         return [k for k in range(5) if self.neighbours[i, k] >= 0]
 
     def manhattan(self, i: int) -> np.ndarray:
-        """(n,) int: Manhattan distance from cell ``i`` to every cell (cached per cell)."""
-        key = ("manhattan", int(i))
-        cache = self._cache
-        if key not in cache:
-            if len(cache) > 4096:
-                cache.clear()
-            dist = np.abs(self.xy - self.xy[i]).sum(axis=1).astype(np.int32)
-            dist.flags.writeable = False
-            cache[key] = dist
-        return cache[key]
+        """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell)."""
+        store = self._rows("manhattan")
+        row = store.get(i)
+        if row is None:
+            row = self._keep(store, i, np.abs(self.xy - self.xy[i]).sum(axis=1).astype(np.int32))
+        return row
 
     def maze(self, i: int) -> np.ndarray:
-        """(n,) int: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.
+        """(n,) int32: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.
 
-        Computed once per source cell by breadth-first search and kept.
+        Computed by breadth-first search and cached per source cell.
         """
         if self.n <= ALL_PAIRS_LIMIT:
             return self._all_pairs()[int(i)]
-        key = ("maze", int(i))
-        cache = self._cache
-        if key not in cache:
-            dist = bfs_distances(self.neighbours, int(i))
-            dist.flags.writeable = False
-            cache[key] = dist
-        return cache[key]
+        store = self._rows("maze")
+        row = store.get(i)
+        if row is None:
+            row = self._keep(store, i, bfs_distances(self.neighbours, int(i)))
+        return row
+
+    def _rows(self, kind: str) -> dict[int, np.ndarray]:
+        """The cache of per-source distance vectors of one kind."""
+        store = self._cache.get(("distance-rows", kind))
+        if store is None:
+            store = self._cache[("distance-rows", kind)] = {}
+        return store
+
+    def _keep(self, store: dict[int, np.ndarray], i: int, row: np.ndarray) -> np.ndarray:
+        """Cache ``row`` under source ``i``, dropping the oldest rows beyond the byte budget.
+
+        The budget bounds memory on big boards (a row of ``open:1000x1000`` is 4 MB, and a game
+        visits a new source cell almost every turn); small boards keep every row.
+        """
+        if len(store) >= max(16, DISTANCE_CACHE_BYTES // max(row.nbytes, 1)):
+            del store[next(iter(store))]  # dicts keep insertion order: the oldest goes
+        row.flags.writeable = False
+        store[int(i)] = row
+        return row
 
     def _all_pairs(self) -> np.ndarray:
         if "maze-all" not in self._cache:

@@ -103,6 +103,21 @@ def test_manhattan_vector():
     assert b.manhattan(i).tolist() == expect
 
 
+def test_distance_caches_stay_within_their_budget(monkeypatch):
+    from ghostbusters import board as board_module
+
+    b = load_layout("open:40x40")  # more cells than ALL_PAIRS_LIMIT: maze rows cached lazily
+    row_bytes = 4 * b.n
+    monkeypatch.setattr(board_module, "DISTANCE_CACHE_BYTES", 20 * row_bytes)
+    for i in range(0, b.n, 7):
+        assert b.manhattan(i)[i] == 0 and b.maze(i)[i] == 0
+    for kind in ("manhattan", "maze"):
+        kept = b._cache[("distance-rows", kind)]
+        assert 16 <= len(kept) <= 20
+    # An evicted row is recomputed, equal to the first.
+    assert b.manhattan(0).tolist() == np.abs(b.xy - b.xy[0]).sum(axis=1).tolist()
+
+
 def test_generated_open_room():
     b = load_layout("open:7x5:3")
     assert b.n == 35 and len(b.ghost_starts) == 3

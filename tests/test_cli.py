@@ -63,6 +63,18 @@ def test_layouts_lists_the_maps(capsys):
         (["run", "--inference", "magic"], "unknown inference"),
         (["run", "--num-ghosts", "9"], "too many"),
         (["run", "--ghosts", "random;random"], "lists 2 models for 4 ghosts"),
+        (["run", "--ghosts", "clockwise:p="], "'' is not a number"),
+        (["run", "--ghosts", "clockwise:p=nan"], "p must be in [0, 1]"),
+        (["run", "--ghosts", ";"], "--ghosts is empty"),
+        (["run", "--sensor", "sonar:width=-1"], "width must be a whole number 0..64"),
+        (["run", "--sensor", "sonar:width=nan"], "width must be a whole number 0..64"),
+        (["run", "--sensor", "colour:width=inf"], "width must be a whole number 0..64"),
+        (["run", "--sensor", "sonar:width=2.5"], "width must be a whole number 0..64"),
+        (["run", "--inference", ":Class"], "unknown inference ':Class'"),
+        (["run", "--inference", "exact:3"], "write it as key=value"),
+        (["run", "--inference", "student.py"], "name the class, as student.py:ClassName"),
+        (["run", "--layout", "open:3x3:0"], "between 1 and 8 ghosts fit"),
+        (["run", "--layout", "open:axb"], "bad generated layout"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(capsys, argv, message):

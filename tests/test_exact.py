@@ -206,3 +206,22 @@ def test_a_student_file_that_raises_on_import(tmp_path):
     path.write_text("raise RuntimeError('oops')\n")
     with pytest.raises(GhostbustersError, match="raised RuntimeError: oops"):
         make_inference(f"{path}:Anything")
+
+
+@pytest.mark.parametrize("source, message", [
+    ("import sys\nsys.exit(3)\n", "raised SystemExit: 3"),
+    ("class X(:\n", "raised SyntaxError"),
+])
+def test_a_student_file_that_exits_or_does_not_parse(tmp_path, source, message):
+    path = tmp_path / "student.py"
+    path.write_text(source)
+    with pytest.raises(GhostbustersError, match=message):
+        make_inference(f"{path}:X")
+
+
+def test_a_file_spec_without_a_class_names_the_fix(tmp_path):
+    path = tmp_path / "student.py"
+    path.write_text("X = 1\n")
+    for spec in (str(path), f"{path}:"):
+        with pytest.raises(GhostbustersError, match=f"as {path}:ClassName"):
+            make_inference(spec)

@@ -126,3 +126,24 @@ def test_greedy_exact_hunts_random_ghosts_on_small_hunt():
     mean = np.mean([r.score for r in results])
     assert wins >= 9, [r.score for r in results]
     assert mean >= 700
+
+
+TWO_ROOMS = """
+%%%%%%%%%
+%P  %  G%
+%   %   %
+%  G%   %
+%%%%%%%%%
+"""
+
+
+@pytest.mark.parametrize("inference", ["exact", "particle:200"])
+def test_greedy_ignores_a_ghost_in_another_region(inference):
+    # Ghost 0 is walled off in the right room: its maze distance is -1, which must not make
+    # it the "closest" target (Pacman would then stand still forever).
+    board = parse_layout(TWO_ROOMS)
+    assert board.regions == 2
+    models = [make_ghost_model("stationary")] * 2
+    hunter = Hunter(make_inference(inference), make_agent("greedy"))
+    result = play_game(board, models, Sonar(), hunter, seed=0, max_moves=60)
+    assert result.captured == 1 and not result.won and result.moves == 60

@@ -350,3 +350,12 @@ def test_optimal_joint_elapse_only_and_observe_only_calls():
         for m in (exact, joint):
             m.observe(Observation(t, cell, r))
         assert _tv(joint.beliefs, exact.beliefs) < 0.02
+
+
+def test_exact_joint_move_cache_tells_nearby_parameters_apart():
+    from ghostbusters.inference.exact_joint import joint_move_probs
+
+    board = load_layout("open:3x3:2")
+    a = [make_ghost_model("dispersing:p=0.5")] * 2
+    b = [make_ghost_model("dispersing:p=0.5000001")] * 2
+    assert not np.array_equal(joint_move_probs(board, a, [0, 1]), joint_move_probs(board, b, [0, 1]))

@@ -120,3 +120,18 @@ def test_specs_and_errors():
         make_ghost_model("clockwise:p=x")
     with pytest.raises(GhostbustersError, match="takes no parameter"):
         make_ghost_model("random:p=0.5")
+
+
+@pytest.mark.parametrize("spec", ["clockwise:p=0.8", "clockwise:p=0.123456789", "gosouth:p=1",
+                                  "dispersing:p=0.30000000000000004", "random"])
+def test_a_spec_reads_back_as_the_same_model(spec):
+    model = make_ghost_model(spec)
+    again = make_ghost_model(model.spec())
+    assert type(again) is type(model) and again.params() == model.params()
+
+
+def test_nearby_parameters_do_not_share_cached_tables():
+    board = load_layout("oneHunt")
+    a, b = make_ghost_model("clockwise:p=0.8"), make_ghost_model("clockwise:p=0.8000001")
+    assert a.spec() != b.spec()
+    assert not np.array_equal(a.table(board).probs, b.table(board).probs)

@@ -58,10 +58,10 @@ _FAR = np.iinfo(np.int32).max  # the distance of a move into a wall
 class GreedyAgent(Agent):
     """The P4 greedy hunter.
 
-    For each living ghost take its most likely cell; of those, pick the closest by maze
-    distance, and make the legal move that brings Pacman closest to it (ties go to the first
-    move in Stop, North, South, East, West order). Maze distances come from the board's
-    breadth-first search, computed once per target cell.
+    For each living ghost take its most likely cell; of those Pacman can reach, pick the
+    closest by maze distance (none reachable: Stop), and make the legal move that brings
+    Pacman closest to it (ties go to the first move in Stop, North, South, East, West
+    order). Maze distances come from the board's breadth-first search, cached per target.
     """
 
     name = "greedy"
@@ -72,7 +72,14 @@ class GreedyAgent(Agent):
         if not living.any():
             return 0
         maze = board.maze_rows(np.argmax(beliefs[living], axis=1))  # (k, n)
-        row = maze[int(np.argmin(maze[:, here]))]
+        away = maze[:, here]
+        nearest = int(np.argmin(away))
+        if away[nearest] < 0:  # a target in another region of the board: distance -1
+            reachable = away >= 0
+            if not reachable.any():
+                return 0
+            nearest = int(np.argmin(np.where(reachable, away, _FAR)))
+        row = maze[nearest]
         nbrs = board.neighbours[here]
         to_target = np.where(nbrs >= 0, row[nbrs], _FAR)
         return int(np.argmin(to_target))

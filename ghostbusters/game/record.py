@@ -272,7 +272,7 @@ class _Checker:
                 if v is None and nullable:
                     out[t, g] = -1
                 elif self.is_kind(v, int):
-                    out[t, g] = v
+                    out[t, g] = clamp_int64(v)
                 else:
                     raise self.fail(f"{where}[{t}][{g}] must be a whole number"
                                     + (" or null" if nullable else ""))
@@ -344,7 +344,7 @@ def record_from_dict(data: Any, source: str = "<record>") -> GameRecord:
         raise c.fail("'turns.pacman' is empty: a record has at least turn 0")
     if not all(c.is_kind(v, int) for v in pacman_list):
         raise c.fail("'turns.pacman' must hold whole numbers")
-    pacman = np.array(pacman_list, dtype=np.int64)
+    pacman = np.array([clamp_int64(v) for v in pacman_list], dtype=np.int64)
     steps = len(pacman)
     raw = c.get(turns, "readings", "turns", list)
     if len(raw) != steps:
@@ -397,6 +397,11 @@ def record_from_dict(data: Any, source: str = "<record>") -> GameRecord:
     return GameRecord(board=board, ghost_models=tuple(ghost_models), sensor=sensor, seed=seed,
                       max_moves=max_moves, pacman=pacman, readings=readings, truth=truth,
                       result=result, meta=meta)
+
+
+def clamp_int64(value: int) -> int:
+    """A JSON integer brought into int64 range: one too large is out of range all the same."""
+    return max(-(2**62), min(2**62, value))
 
 
 def raw_negative(raw: list[list[Any]]) -> np.ndarray:

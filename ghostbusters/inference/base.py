@@ -256,19 +256,23 @@ def _import_target(target: str) -> Any:
         sys.modules[unique] = module
         try:
             spec.loader.exec_module(module)
-        except Exception as exc:  # the user's code: report, never a traceback
+        except (Exception, SystemExit) as exc:  # the user's code: report, never a traceback
+            sys.modules.pop(unique, None)
             raise GhostbustersError(
                 f"inference {target!r}: loading {path} raised {type(exc).__name__}: {exc}"
             ) from None
     else:
         try:
             module = importlib.import_module(module_name)
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:
             raise GhostbustersError(
-                f"inference {target!r}: cannot import {module_name}: {exc}"
+                f"inference {target!r}: cannot import {module_name}: "
+                f"{type(exc).__name__}: {exc}"
             ) from None
     if not attr:
-        raise GhostbustersError(f"inference {target!r}: name the class, as {target}:ClassName")
+        raise GhostbustersError(
+            f"inference {target!r}: name the class, as {module_name}:ClassName"
+        )
     try:
         return getattr(module, attr)
     except AttributeError:
@@ -287,6 +291,8 @@ def resolve_inference(spec: str) -> tuple[type, dict[str, Any]]:
         cls_name, _, opts = rest.partition(":")
         cls = _import_target(f"{head}:{cls_name}")
         options = _parse_options(opts, getattr(cls, "positional", None))
+    elif head.endswith(".py"):
+        raise GhostbustersError(f"inference {spec!r}: name the class, as {head}:ClassName")
     else:
         known = ", ".join(sorted(set(BUILTIN) | set(eps)))
         raise GhostbustersError(

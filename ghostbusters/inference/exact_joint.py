@@ -66,7 +66,8 @@ def joint_move_probs(board: Board, models: Sequence[GhostModel], living: Sequenc
     models but, as in the game, only the ghosts' own cells set the context.
     """
     n, big_l = board.n, len(living)
-    key = ("exact-joint-moves", tuple(m.spec() for m in models), tuple(living))
+    key = ("exact-joint-moves", tuple((m.name, tuple(m.params().items())) for m in models),
+           tuple(living))
     if key in board._cache:
         return board._cache[key]
     size = n**big_l

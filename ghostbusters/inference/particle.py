@@ -480,14 +480,20 @@ def configure(module: Any, particles: Any, resampling: Any, ess: Any, init: Any,
     module.resamples = 0
 
 
+#: The most particles per ghost a filter takes (about 45 bytes of arrays each).
+MAX_PARTICLES = 10_000_000
+
+
 def check_particles(particles: Any) -> int:
-    """``particles`` as a positive whole number, or :class:`GhostbustersError`."""
+    """``particles`` as a whole number ``1..MAX_PARTICLES``, or :class:`GhostbustersError`."""
     try:
         value = int(particles)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: inf
         value = None
-    if value is None or value != particles or value < 1:
-        raise GhostbustersError(f"particles must be a whole number >= 1, got {particles!r}")
+    if value is None or value != particles or not 1 <= value <= MAX_PARTICLES:
+        raise GhostbustersError(
+            f"particles must be a whole number 1..{MAX_PARTICLES:,}, got {particles!r}"
+        )
     return value
 
 

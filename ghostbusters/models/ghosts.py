@@ -121,8 +121,7 @@ class GhostModel(ABC):
 
     def spec(self) -> str:
         """A string that :func:`make_ghost_model` turns back into this model."""
-        p = self.params()
-        return self.name + (":" + ",".join(f"{k}={v:g}" for k, v in p.items()) if p else "")
+        return format_spec(self.name, self.params())
 
     @abstractmethod
     def cell_probs(self, board: Board) -> np.ndarray:
@@ -319,6 +318,16 @@ class Dispersing(BiasedModel):
 GHOST_MODELS: dict[str, type[GhostModel]] = {
     m.name: m for m in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth)
 }
+
+
+def format_spec(name: str, params: dict[str, float]) -> str:
+    """``name:key=value,...``, each value short but exact (``parse_spec`` reads it back)."""
+
+    def exact(v: float) -> str:
+        short = f"{v:g}"
+        return short if float(short) == v else repr(float(v))
+
+    return name + (":" + ",".join(f"{k}={exact(v)}" for k, v in params.items()) if params else "")
 
 
 def parse_spec(spec: str, kind: str) -> tuple[str, dict[str, float]]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.models.ghosts import parse_spec
+from ghostbusters.models.ghosts import format_spec, parse_spec
 
 
 def noise_pmf(width: int) -> np.ndarray:
@@ -40,6 +40,15 @@ def noisy_distance_table(max_distance: int, width: int) -> np.ndarray:
     r = np.maximum(0, d + np.arange(-width, width + 1)[None, :])
     np.add.at(table, (np.broadcast_to(d, r.shape), r), np.broadcast_to(pmf, r.shape))
     return table
+
+
+def noise_width(sensor: str, width: float) -> int:
+    """``width`` as a whole number ``0..64``, or :class:`GhostbustersError` (NaN and inf too)."""
+    if not (0 <= width <= 64 and width == int(width)):  # NaN fails the first test
+        raise GhostbustersError(
+            f"sensor {sensor}: width must be a whole number 0..64, got {width:g}"
+        )
+    return int(width)
 
 
 class Sensor(ABC):
@@ -62,8 +71,7 @@ class Sensor(ABC):
 
     def spec(self) -> str:
         """A string that :func:`make_sensor` turns back into this sensor."""
-        p = self.params()
-        return self.name + (":" + ",".join(f"{k}={v:g}" for k, v in p.items()) if p else "")
+        return format_spec(self.name, self.params())
 
     @abstractmethod
     def distance_table(self, max_distance: int) -> np.ndarray:
@@ -152,9 +160,7 @@ class Sonar(Sensor):
     name = "sonar"
 
     def __init__(self, width: float = 7) -> None:
-        if width != int(width) or not 0 <= width <= 64:
-            raise GhostbustersError(f"sensor sonar: width must be a whole number 0..64, got {width}")
-        self.width = int(width)
+        self.width = noise_width("sonar", width)
 
     def params(self) -> dict[str, float]:
         return {"width": self.width}
@@ -185,9 +191,7 @@ class Colour(Sensor):
     BANDS = (2, 4, 6)
 
     def __init__(self, width: float = 2) -> None:
-        if width != int(width) or not 0 <= width <= 64:
-            raise GhostbustersError(f"sensor colour: width must be a whole number 0..64, got {width}")
-        self.width = int(width)
+        self.width = noise_width("colour", width)
 
     def params(self) -> dict[str, float]:
         return {"width": self.width}
