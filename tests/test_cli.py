@@ -29,15 +29,17 @@ def test_run_prints_games_and_a_summary(capsys):
 
 
 def test_run_is_deterministic(capsys):
-    args = ("run", "-l", "openHunt", "-n", "2", "--seed", "11", "--agent", "random",
-            "--max-moves", "30")
+    # The text board shows every reading and the true ghosts each turn, so equal output
+    # means equal games (a summary line alone, "lost score -30", would match by chance).
+    def games(seed):
+        out = run(capsys, "run", "-l", "openHunt", "-n", "2", "--seed", seed, "--agent",
+                  "random", "--max-moves", "20", "--text", "--show-ghosts")[1]
+        return re.sub(r"[\d.]+ ms", "", out)
 
-    def games():
-        lines = run(capsys, *args)[1].splitlines()
-        return [re.sub(r"\s+[\d.]+ ms", "", s) for s in lines if s.startswith("game ")]
-
-    first = games()
-    assert first == games() and len(first) == 2
+    first = games("11")
+    assert first.count("readings 1:") == 2 * 21
+    assert first == games("11")
+    assert first != games("12")
 
 
 def test_text_mode_draws_the_board(capsys):
