@@ -109,8 +109,8 @@ class BoardView:
         self.num_ghosts = num_ghosts
         self.sensor = sensor
         self.board_size = (board.width * self.cell, board.height * self.cell)
-        self.font = self._font(int(np.clip(self.cell * 0.7, 14, 22)))
-        self.small = self._font(int(np.clip(self.cell * 0.55, 11, 18)))
+        self.font = self._font(int(np.clip(self.cell * 0.7, 17, 22)))  # legible in compare panes
+        self.small = self._font(int(np.clip(self.cell * 0.55, 14, 18)))
         self.line = (self.font.get_linesize() if self.font else 16) + 2
         self.status_height = 4 * self.line + 8
         self.size = (self.board_size[0], self.board_size[1] + self.status_height)

@@ -38,6 +38,7 @@ from ghostbusters.display.window_base import MAX_FPS as MAX_FPS  # kept importab
 from ghostbusters.display.window_base import MIN_FPS as MIN_FPS
 from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
 from ghostbusters.game.record import Recorder, record_path
@@ -81,7 +82,7 @@ def total_variation(beliefs: np.ndarray, reference: np.ndarray) -> float:
     alive = reference.sum(axis=1) > 0
     if not alive.any():
         return 0.0
-    return float(0.5 * np.abs(beliefs[alive] - reference[alive]).sum(axis=1).mean())
+    return float(tv_distance(beliefs[alive], reference[alive]).mean())
 
 
 def _is_exact(spec: str) -> bool:

@@ -40,6 +40,7 @@ import numpy as np
 
 from ghostbusters.board import Board, load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
 from ghostbusters.grading.cases import Case, Question, load_questions
@@ -339,7 +340,7 @@ def compare_l2(student: list[np.ndarray], reference: list[np.ndarray], alive: li
 def tv_distances(student: list[np.ndarray], exact: list[np.ndarray],
                  alive: list[np.ndarray]) -> np.ndarray:
     """Total-variation distance per checked step and living ghost (flattened)."""
-    out = [0.5 * np.abs(s[a] - e[a]).sum(axis=1) for s, e, a in zip(student, exact, alive)]
+    out = [tv_distance(s[a], e[a]) for s, e, a in zip(student, exact, alive)]
     return np.concatenate(out) if out else np.zeros(0)
 
 
@@ -349,7 +350,7 @@ def compare_tv(student: list[np.ndarray], exact: list[np.ndarray], alive: list[n
     assert case.tv_step is not None and case.tv_mean is not None
     for k, (s, e, a) in enumerate(zip(student, exact, alive)):
         for g in np.flatnonzero(a):
-            d = 0.5 * float(np.abs(s[g] - e[g]).sum())
+            d = float(tv_distance(s[g], e[g]))
             if d > case.tv_step:
                 return (f"{_step_name(scenario, k)}, ghost {g}: total-variation distance to "
                         f"exact beliefs {d:.3f} > {case.tv_step:g}")
