@@ -273,3 +273,9 @@ def test_bad_zoom_is_an_argument_error(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["play", "--zoom", "0"])
     assert exc.value.code == 2
+
+
+def test_bust_mode_without_a_display_says_it_needs_one(capsys):
+    assert main(["play", "--mode", "bust"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no display" in err[0] and "bust mode is played with the mouse" in err[0]

@@ -299,7 +299,11 @@ def run_bust(window: BustWindow) -> int:
     from ghostbusters.display.window import open_screen
 
     pg = window.pg
-    window.screen = open_screen(window.view.size)
+    window.screen = open_screen(
+        window.view.size,
+        hint="bust mode is played with the mouse, so it needs one; for a headless hunt use "
+             "`ghostbusters run --text` or `ghostbusters play --record DIR --agent greedy`",
+    )
     try:
         clock = pg.time.Clock()
         while window.process_events():
