@@ -30,6 +30,28 @@ class Recorder(Listener):
         self.beliefs.append(np.array(event.beliefs))
 
 
+def joint_moves(board, models, state, pacman):
+    """Every joint successor of ``state`` with its probability, straight from the models.
+
+    A ghost on Pacman's cell before it moves is caught by his move; one that moves onto it is
+    caught by its own (-1 either way, and a caught ghost stays caught).
+    """
+    g_all = len(models)
+    before = [-1 if x == pacman else x for x in state]
+    options = []
+    for g in range(g_all):
+        if before[g] < 0:
+            options.append([(1.0, -1)])
+            continue
+        others = np.array([[before[k] for k in range(g_all) if k != g]])
+        probs = models[g].move_probs(board, np.array([before[g]]), pacman, others)[0]
+        options.append([(float(probs[m]), -1 if board.neighbours[before[g], m] == pacman
+                         else int(board.neighbours[before[g], m]))
+                        for m in range(5) if probs[m] > 0])
+    for combo in itertools.product(*options):
+        yield float(np.prod([q for q, _ in combo])), tuple(cell for _, cell in combo)
+
+
 def brute_force(board, models, sensor, observations):
     """Marginals after each observation, by naive enumeration of joint states (-1 = caught)."""
     n, g_all = board.n, len(models)
@@ -40,26 +62,8 @@ def brute_force(board, models, sensor, observations):
         if t > 0:
             nxt: dict = {}
             for s, p in belief.items():
-                before = [-1 if x == c else x for x in s]
-                options = []
-                for g in range(g_all):
-                    if before[g] < 0:
-                        options.append([(1.0, -1)])
-                        continue
-                    others = np.array([[before[k] for k in range(g_all) if k != g]])
-                    probs = models[g].move_probs(board, np.array([before[g]]), c, others)[0]
-                    opts = []
-                    for move in range(5):
-                        if probs[move] > 0:
-                            cell = int(board.neighbours[before[g], move])
-                            opts.append((float(probs[move]), -1 if cell == c else cell))
-                    options.append(opts)
-                for combo in itertools.product(*options):
-                    q = p
-                    for prob, _ in combo:
-                        q *= prob
-                    key = tuple(cell for _, cell in combo)
-                    nxt[key] = nxt.get(key, 0.0) + q
+                for q, key in joint_moves(board, models, s, c):
+                    nxt[key] = nxt.get(key, 0.0) + p * q
             belief = nxt
         post = {}
         for s, p in belief.items():
@@ -253,20 +257,7 @@ def path_marginals(board, models, pacman_cells):
     for c in pacman_cells:
         longer = []
         for p, s in paths:
-            before = [-1 if x == c else x for x in s]
-            options = []
-            for g in range(g_all):
-                if before[g] < 0:
-                    options.append([(1.0, -1)])
-                    continue
-                others = np.array([[before[k] for k in range(g_all) if k != g]])
-                probs = models[g].move_probs(board, np.array([before[g]]), c, others)[0]
-                options.append([(float(probs[m]), -1 if board.neighbours[before[g], m] == c
-                                 else int(board.neighbours[before[g], m]))
-                                for m in range(5) if probs[m] > 0])
-            for combo in itertools.product(*options):
-                longer.append((p * float(np.prod([q for q, _ in combo])),
-                               tuple(cell for _, cell in combo)))
+            longer += [(p * q, nxt) for q, nxt in joint_moves(board, models, s, c)]
         paths = longer
         marg = np.zeros((g_all, n))
         for p, s in paths:
