@@ -1,6 +1,7 @@
-"""The autograder: starter scores 0, the reference full marks, each planted bug loses exactly
-its question, and broken student code (hangs, sys.exit, print floods, crashes, garbage,
-import errors) fails its tests with a clear reason while the rest are graded."""
+"""The autograder: the starter scores 0 (exit code 1), an independently written solution full
+marks, each planted bug loses exactly its question, and broken student code (hangs, sys.exit,
+print floods, crashes, garbage, import errors) fails its tests with a clear reason while the
+rest are graded. Hostile submissions: tests/test_grading_hostile.py."""
 
 from __future__ import annotations
 
@@ -29,9 +30,12 @@ def full(report) -> dict[str, float]:
     return {q.id: q.points for q in report.questions}
 
 
+SOLUTION = FIXTURES / "independent_solution.py"
+
+
 @pytest.fixture(scope="module")
 def reference_report():
-    return grade(FIXTURES / "reference_solution.py", timeout=60)
+    return grade(SOLUTION, timeout=60)
 
 
 def test_shipped_cases_cover_the_nine_questions():
@@ -40,17 +44,32 @@ def test_shipped_cases_cover_the_nine_questions():
         assert q.points > 0 and q.title
 
 
-def test_reference_scores_full_marks(reference_report):
+def test_an_independent_solution_scores_full_marks(reference_report, capsys):
     failed = [(r.case.label, r.message) for r in reference_report.results if not r.passed]
     assert failed == []
     assert reference_report.score == reference_report.max_score
+    assert main(["grade", str(SOLUTION), "-q", "q1,q2", "--quiet"]) == 0
 
 
-def test_starter_scores_zero(tmp_path):
+def test_starter_scores_zero_and_exits_1(tmp_path, capsys):
     path = write_starter(tmp_path / "hw")
     report = grade(path, timeout=30)
     assert report.score == 0
     assert all("NotImplementedError" in r.message for r in report.results)
+    assert main(["grade", str(path), "-q", "q1"]) == 1
+    out = capsys.readouterr().out
+    assert out.count("q1.1 one stationary ghost") == 1  # each result printed once
+    assert "Total: 0/3" in out
+
+
+def test_the_sandbox_layers_are_reported(reference_report):
+    from ghostbusters.grading.report import sandbox_line
+
+    line = sandbox_line(reference_report)
+    assert line.startswith("sandbox: ")
+    held, _missing = reference_report.sandbox
+    assert "reference filters not importable" in held
+    assert any(h.startswith("hard limits") for h in held)
 
 
 @pytest.mark.parametrize("question", QUESTIONS)
@@ -63,30 +82,31 @@ def test_each_planted_bug_loses_exactly_its_question(question, reference_report)
 
 
 def student(tmp_path: Path, body: str, name: str = "student.py") -> Path:
+    """A submission next to a copy of the independent solution (a helper module it may use)."""
+    (tmp_path / "independent_solution.py").write_text(SOLUTION.read_text())
     path = tmp_path / name
-    path.write_text(f"import sys\nsys.path.insert(0, {str(FIXTURES)!r})\n"
-                    + textwrap.dedent(body))
+    path.write_text("import sys\n" + textwrap.dedent(body))
     return path
 
 
 def test_a_hang_times_out_and_the_rest_is_graded(tmp_path):
     path = student(tmp_path, """
-        from reference_solution import ExactInference as _E, ParticleFilter  # noqa: F401
+        from independent_solution import ExactInference as _E, ParticleFilter  # noqa: F401
 
         class ExactInference(_E):
             def observe(self, reading, pacman):
                 while True:
                     pass
         """)
-    report = grade(path, ["q1", "q4"], timeout=1.5)
+    report = grade(path, ["q1", "q4"], timeout=1.0)
     assert scores(report) == {"q1": 0, "q4": report.questions[1].points}
-    assert all("timed out after 1.5 s" in r.message for r in report.results[:3])
+    assert all("timed out after 1 s" in r.message for r in report.results[:3])
 
 
 def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
     path = student(tmp_path, """
         import os
-        from reference_solution import ExactInference as _E, ParticleFilter as _P
+        from independent_solution import ExactInference as _E, ParticleFilter as _P
 
         class ExactInference(_E):
             def observe(self, reading, pacman):
@@ -108,7 +128,7 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
 
     crash = student(tmp_path, """
         import os
-        from reference_solution import ExactInference as _E
+        from independent_solution import ExactInference as _E
 
         class ExactInference(_E):
             def elapse(self, pacman):
@@ -129,7 +149,7 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
 def test_garbage_beliefs_fail_with_the_reason(tmp_path, belief, reason):
     path = student(tmp_path, f"""
         import numpy as np
-        from reference_solution import ExactInference as _E
+        from independent_solution import ExactInference as _E
 
         class ExactInference(_E):
             @property
@@ -143,7 +163,7 @@ def test_garbage_beliefs_fail_with_the_reason(tmp_path, belief, reason):
 
 def test_an_exception_names_the_students_line(tmp_path):
     path = student(tmp_path, """
-        from reference_solution import ExactInference as _E
+        from independent_solution import ExactInference as _E
 
         class ExactInference(_E):
             def observe(self, reading, pacman):
@@ -151,20 +171,21 @@ def test_an_exception_names_the_students_line(tmp_path):
         """)
     report = grade(path, ["q1"], timeout=20)
     assert "ZeroDivisionError" in report.results[0].message
-    assert "student.py:8 in observe" in report.results[0].message
+    assert "student.py:7 in observe" in report.results[0].message
 
 
 def test_a_module_that_does_not_import_fails_everything_and_writes_json(tmp_path, capsys):
     path = tmp_path / "broken.py"
     path.write_text("import numpy\nraise RuntimeError('oops')\n")
     out = tmp_path / "results.json"
-    assert main(["grade", str(path), "--json", str(out), "--quiet"]) == 0
+    assert main(["grade", str(path), "--json", str(out)]) == 1
     data = json.loads(out.read_text())
     assert data["score"] == 0
     assert len(data["tests"]) == sum(len(q.cases) for q in load_questions().values())
-    assert all("does not import" in t["output"] and "RuntimeError: oops" in t["output"]
-               for t in data["tests"])
-    assert "does not import" in capsys.readouterr().out
+    assert all("does not import" in t["output"] for t in data["tests"])
+    assert "RuntimeError: oops" in data["output"]
+    text = capsys.readouterr().out
+    assert text.count("RuntimeError: oops") == 1  # the import error is reported once
 
 
 def test_json_has_gradescopes_format(reference_report, tmp_path):
@@ -180,14 +201,19 @@ def test_json_has_gradescopes_format(reference_report, tmp_path):
 
 def test_cli_grade_questions_and_report(tmp_path, capsys):
     out = tmp_path / "r.json"
-    code = main(["grade", str(FIXTURES / "bug_q3.py"), "--questions", "q3", "--json", str(out),
-                 "--quiet"])
+    bug = FIXTURES / "bug_q3.py"
+    code = main(["grade", str(bug), "--questions", "q3", "--json", str(out)])
     text = capsys.readouterr().out
-    assert code == 0
+    assert code == 1
     assert "q3  Exact inference: full game: 4/5" in text
     assert "FAIL  q3.2" in text and "NaN" in text
     assert "Total: 4/5" in text
-    assert json.loads(out.read_text())["score"] == 4
+    # what a student needs to find the failure again: map, seed, turn, ghost, the command
+    assert "seed 8" in text and "turn " in text and "ghost 1" in text and "inline map" in text
+    assert f"reproduce: ghostbusters grade {bug} --questions q3 --verbose" in text
+    data = json.loads(out.read_text())
+    assert data["score"] == 4
+    assert "reproduce: ghostbusters grade" in data["tests"][1]["output"]
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -252,7 +278,7 @@ def test_bad_case_files_name_the_file(tmp_path):
 def test_json_is_never_replaced_unasked(tmp_path, capsys):
     out = tmp_path / "results.json"
     out.write_text("earlier results\n")
-    ref = str(FIXTURES / "reference_solution.py")
+    ref = str(SOLUTION)
     assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists" in err[0] and "--force" in err[0]
@@ -267,7 +293,7 @@ def test_json_is_never_replaced_unasked(tmp_path, capsys):
 def test_bad_json_path_fails_before_grading_and_creates_nothing(tmp_path, capsys, where,
                                                                 message):
     (tmp_path / "folder").mkdir()
-    ref = str(FIXTURES / "reference_solution.py")
+    ref = str(SOLUTION)
     assert main(["grade", ref, "-q", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
     captured = capsys.readouterr()
     assert message in captured.err and captured.out == ""
@@ -289,8 +315,7 @@ def test_interrupted_grading_still_writes_the_summary_and_the_json(tmp_path, cap
 
     monkeypatch.setattr(grader, "run_case", interrupt_third)
     out = tmp_path / "results.json"
-    code = main(["grade", str(FIXTURES / "reference_solution.py"), "-q", "q1,q2", "--json",
-                 str(out), "--quiet"])
+    code = main(["grade", str(SOLUTION), "-q", "q1,q2", "--json", str(out), "--quiet"])
     text = capsys.readouterr().out
     assert code == 130
     assert "interrupted" in text and "Total: 2/6" in text

@@ -1,50 +1,117 @@
-"""The ``grade`` and ``starter`` subcommands (argument parsing only; the work is elsewhere)."""
+"""The ``grade``, ``starter`` and ``gradescope-bundle`` subcommands (argument parsing and
+output only; the work is elsewhere).
+
+``grade`` exit codes: 0 only at full marks, 1 when a test failed (or grading failed), 2 for
+bad usage, 130 when interrupted (Ctrl-C, SIGTERM, SIGHUP). With ``--json`` the results file is
+written in every one of those cases but bad usage, after every student process is gone.
+"""
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
+import signal
 from pathlib import Path
 
 from ghostbusters.cli import positive_float
 from ghostbusters.errors import GhostbustersError
 
 
+def _quietly(fn, *args) -> None:  # noqa: ANN001
+    """Run ``fn(*args)`` (a file write) with no signal able to cut it short."""
+    signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    try:
+        previous = {s: signal.signal(s, signal.SIG_IGN) for s in signals}
+    except ValueError:  # not the main thread
+        fn(*args)
+        return
+    try:
+        fn(*args)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def cmd_grade(args: argparse.Namespace) -> int:
     from ghostbusters.grading.cases import load_questions
-    from ghostbusters.grading.grader import check_student_path, grade, select_questions
-    from ghostbusters.grading.report import format_case, format_report, write_json
+    from ghostbusters.grading.grader import (
+        CaseResult,
+        GradeReport,
+        check_student_path,
+        grade,
+        select_questions,
+    )
+    from ghostbusters.grading.report import format_case, format_summary, sandbox_line, write_json
 
+    folder = Path(args.cases) if args.cases else None
+    if folder is not None and not folder.is_dir():
+        raise GhostbustersError(f"--cases {folder}: no such folder")
+    if args.calibrate:
+        return _calibrate(args, folder)
+    if args.path is None:
+        raise GhostbustersError("grade: give the student's .py file (or --calibrate CASE)")
     check_student_path(args.path)
     wanted = args.questions.split(",") if args.questions is not None else None
-    select_questions(load_questions(), wanted)  # fail before starting any process
+    select_questions(load_questions(folder), wanted)  # fail before starting any process
     if args.json:
         check_json_path(Path(args.json), force=args.force)
 
-    def progress(result):  # one line per case while it runs, on stderr
-        if not args.quiet:
-            print(format_case(result).splitlines()[0], file=sys.stderr, flush=True)
+    questions = select_questions(load_questions(folder), wanted)
+    titles = {q.id: q.title for q in questions}
+    shell = GradeReport(path=str(args.path), questions=questions,
+                        cases_dir=str(folder) if folder else None)
+    seen: set[str] = set()
+    print(f"Grading {args.path}", flush=True)
 
-    report = grade(args.path, wanted, timeout=args.timeout, progress=progress)
-    print(format_report(report, verbose=args.verbose))
+    def progress(result: CaseResult) -> None:  # each case once, as it is known
+        if args.quiet:
+            return
+        q = result.case.question
+        if q not in seen:
+            seen.add(q)
+            print(f"\n{q}  {titles[q]}", flush=True)
+        print(format_case(result, shell, args.verbose), flush=True)
+
+    try:
+        report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
+                       progress=progress, hide=tuple(Path(h) for h in args.hide or ()))
+    except GhostbustersError:
+        raise
+    except Exception as exc:  # a grader-side failure: still a results file, every case 0
+        shell.error = f"grader error: {type(exc).__name__}: {exc}"
+        shell.results = [CaseResult(c, False, f"not run: {shell.error}")
+                         for q in questions for c in q.cases]
+        report = shell
+    print("\n" + sandbox_line(report))
+    if report.import_error:
+        print(f"the module does not import: {report.import_error}")
+    print(format_summary(report).lstrip("\n"))
     if args.json:
         try:
-            write_json(report, args.json)
+            _quietly(write_json, report, args.json)
         except OSError as exc:
             raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
         print(f"wrote {args.json}")
-    return 130 if report.interrupted else 0
+    if report.interrupted:
+        return 130
+    return 0 if report.full_marks else 1
+
+
+def _calibrate(args: argparse.Namespace, folder: Path | None) -> int:
+    from ghostbusters.grading.calibration import calibrate_case
+
+    print(calibrate_case(args.calibrate, folder, runs=args.runs))
+    return 0
 
 
 def check_json_path(path: Path, force: bool) -> None:
     """Fail before grading if ``--json`` cannot be written or would replace a file unasked."""
     if path.is_dir():
         raise GhostbustersError(f"--json {path}: is a folder")
-    if path.exists():
+    if path.exists() or path.is_symlink():
         if not force:
             raise GhostbustersError(f"--json {path} exists; add --force to replace it")
-        if not os.access(path, os.W_OK):
+        if not os.access(path.parent if str(path.parent) else ".", os.W_OK):
             raise GhostbustersError(f"--json {path}: not writable")
         return
     folder = path.parent if str(path.parent) else Path(".")
@@ -63,22 +130,41 @@ def cmd_starter(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bundle(args: argparse.Namespace) -> int:
+    from ghostbusters.grading.bundle import write_bundle
+
+    folder = Path(args.cases) if args.cases else None
+    path = write_bundle(Path(args.out), folder, force=args.force)
+    print(f"wrote {path} (upload it as the Gradescope autograder)")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("grade", help="grade a student's inference module (headless)",
-                       description="Grade a student's inference module against the shipped "
-                                   "test cases; every test runs in a separate process with a "
-                                   "time limit.")
-    p.add_argument("path", help="the student's .py file (see `ghostbusters starter`)")
+                       description="Grade a student's inference module against the test cases; "
+                                   "the student's code runs in a sandboxed process with a time "
+                                   "limit per test. Exit code 0 only at full marks, 1 when a "
+                                   "test failed, 2 for bad usage, 130 when interrupted.")
+    p.add_argument("path", nargs="?", default=None,
+                   help="the student's .py file (see `ghostbusters starter`)")
     p.add_argument("--questions", "-q", default=None,
                    help="comma-separated questions to grade, e.g. q1,q3 (default all)")
+    p.add_argument("--cases", default=None, metavar="DIR",
+                   help="a folder of (hidden) case files instead of the shipped ones")
+    p.add_argument("--hide", action="append", metavar="DIR",
+                   help="a folder the student's code must not see (repeatable)")
     p.add_argument("--json", default=None, metavar="FILE",
                    help="also write Gradescope's results.json format to FILE")
     p.add_argument("--force", action="store_true", help="replace an existing --json file")
     p.add_argument("--timeout", type=positive_float, default=20.0, metavar="S",
-                   help="seconds allowed per test case (default 20)")
+                   help="seconds allowed per test case, start-up not counted (default 20)")
     p.add_argument("--verbose", "-v", action="store_true",
-                   help="show details of passed cases too")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+                   help="show details of passed cases too, and the maps of failed ones")
+    p.add_argument("--quiet", action="store_true", help="only the summary")
+    p.add_argument("--calibrate", default=None, metavar="CASE",
+                   help="recompute the tv bounds of a particle case (e.g. q6.2) from runs of "
+                        "the lecture's filter and write them into its case file")
+    p.add_argument("--runs", type=int, default=1000, help="runs for --calibrate (default 1000)")
     p.set_defaults(handler=cmd_grade)
 
     p = sub.add_parser("starter", help="write the student template into a folder",
@@ -87,3 +173,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("dir", help="the folder to write into (created if missing)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(handler=cmd_starter)
+
+    p = sub.add_parser("gradescope-bundle", help="write a Gradescope autograder zip",
+                       description="Write the autograder zip Gradescope expects: setup.sh, "
+                                   "run_autograder, this package and the cases.")
+    p.add_argument("out", help="the .zip to write")
+    p.add_argument("--cases", default=None, metavar="DIR",
+                   help="the case files to grade with (default the shipped ones)")
+    p.add_argument("--force", action="store_true", help="replace an existing zip")
+    p.set_defaults(handler=cmd_bundle)

@@ -14,8 +14,6 @@ The map of this module
 - :func:`compare_l2`, :func:`compare_tv` -- the step-by-step comparisons.
 - :func:`grade` -- run the chosen questions against a student's file; returns a
   :class:`GradeReport` (what :mod:`ghostbusters.grading.report` prints and writes).
-- :func:`calibrate` -- run the reference particle filter many times on a ``tv`` case and
-  summarise the distances, to set a case's ``tv_step`` / ``tv_mean``.
 
 What the student's classes get
 ------------------------------
@@ -29,9 +27,11 @@ Pacman sees after each reading.
 
 from __future__ import annotations
 
-import inspect
+import contextlib
+import signal
+import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,14 +44,10 @@ from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
 from ghostbusters.grading.cases import Case, Question, load_questions
-from ghostbusters.grading.runner import StudentRunner
-from ghostbusters.inference.base import (
-    GhostInference,
-    InferenceModule,
-    Observation,
-    PerGhost,
-    make_inference,
-)
+from ghostbusters.grading.runner import CaseFailed, StudentRunner, evidence_message
+from ghostbusters.grading.sandbox import Limits
+from ghostbusters.grading.worker import read_beliefs
+from ghostbusters.inference.base import InferenceModule, Observation, PerGhost, make_inference
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
@@ -71,20 +67,6 @@ class CheckError(Exception):
 
 
 # -- the world and the scenario -------------------------------------------------------------
-@dataclass(frozen=True)
-class World:
-    """What a worker needs to rebuild a case's world (plain data, cheap to send)."""
-
-    text: str
-    name: str
-    ghosts: tuple[str, ...]
-    sensor: str
-
-    def build(self) -> tuple[Board, list[GhostModel], Sensor]:
-        board = parse_layout(self.text, source=self.name, name=self.name)
-        return board, [make_ghost_model(s) for s in self.ghosts], make_sensor(self.sensor)
-
-
 def _models(spec: str, count: int, where: str) -> list[GhostModel]:
     specs = [s for s in spec.split(";") if s.strip()]
     if len(specs) not in (1, count):
@@ -110,8 +92,10 @@ def build_world(case: Case) -> tuple[Board, list[GhostModel], list[GhostModel], 
     return board, told, world, sensor
 
 
-def world_of(case: Case, board: Board, told: Sequence[GhostModel], sensor: Sensor) -> World:
-    return World(board.text, board.name, tuple(m.spec() for m in told), sensor.spec())
+def world_message(board: Board, told: Sequence[GhostModel], sensor: Sensor) -> dict[str, Any]:
+    """The world as the worker gets it: plain data (map text, model and sensor specs)."""
+    return {"map": board.text, "name": board.name, "ghosts": [m.spec() for m in told],
+            "sensor": sensor.spec()}
 
 
 def record_game(case: Case, board: Board, world_models: Sequence[GhostModel],
@@ -166,137 +150,105 @@ def living_per_check(scenario: Scenario, num_ghosts: int) -> list[np.ndarray]:
 
 
 def student_rng(seed: int) -> np.random.Generator:
-    """The student's randomness for a case (fixed, so a grade is reproducible)."""
+    """The student's randomness for a case (fixed, so a grade is reproducible); the worker
+    makes the same one from the seed."""
     return np.random.default_rng([seed, 1])
 
 
-def _read(module: InferenceModule) -> Any:
-    """The beliefs as raw float arrays, without trusting their shape."""
-    if isinstance(module, PerGhost):
-        out = []
-        for g, m in enumerate(module.modules):
-            if module.captured[g]:
-                out.append(None)
-                continue
-            try:
-                out.append(np.array(m.belief, dtype=np.float64, copy=True))
-            except (TypeError, ValueError) as exc:
-                raise CheckError(f"ghost {g}: belief is not an array of numbers ({exc})") from None
-        return ("ghosts", out)
-    try:
-        return ("joint", np.array(module.beliefs, dtype=np.float64, copy=True))
-    except (TypeError, ValueError) as exc:
-        raise CheckError(f"beliefs is not an array of numbers ({exc})") from None
+Read = tuple[np.ndarray, np.ndarray]  # (G, n) beliefs, (G,) which rows are present
+
+
+def _read_local(module: InferenceModule) -> Read:
+    beliefs, present = read_beliefs(module, module.num_ghosts, module.board.n)
+    return beliefs, np.array(present, dtype=bool)
 
 
 def run_calls(module: InferenceModule, board: Board, models: Sequence[GhostModel],
-              sensor: Sensor, rng: np.random.Generator, scenario: Scenario,
-              reader: Callable[[InferenceModule], Any] = _read) -> list[Any]:
-    """Initialise ``module``, make the scenario's calls, and read beliefs where checked."""
+              sensor: Sensor, rng: np.random.Generator, scenario: Scenario) -> list[Read]:
+    """Initialise a (reference) module in this process, make the scenario's calls, and read
+    the beliefs where checked."""
     module.initialize(board, list(models), sensor, rng)
-    out = [reader(module)] if scenario.check_initial else []
+    out = [_read_local(module)] if scenario.check_initial else []
     for (kind, obs), check in zip(scenario.calls, scenario.checked):
         if kind == "observe":
             module.observe(obs)
         else:
             module.elapse(obs)
         if check:
-            out.append(reader(module))
+            out.append(_read_local(module))
     return out
 
 
-# -- the student's side (these run in the worker) -------------------------------------------
-def _student_module(student: Any, cls_name: str, options: dict[str, Any]) -> InferenceModule:
-    cls = getattr(student, cls_name, None)
-    if cls is None:
-        raise CheckError(f"the module defines no class {cls_name}")
-    if not inspect.isclass(cls) or not issubclass(cls, GhostInference | InferenceModule):
-        raise CheckError(f"{cls_name} is not a GhostInference or InferenceModule subclass")
-
-    def build() -> Any:
-        return cls(**options)
-
-    return PerGhost(build) if issubclass(cls, GhostInference) else build()
+def start_message(case: Case, world: dict[str, Any], seed: int) -> dict[str, Any]:
+    return {"op": "start", "class": case.student, "options": dict(case.options),
+            "world": world, "seed": int(seed)}
 
 
-def student_beliefs(student: Any, cls_name: str, options: dict[str, Any], world: World,
-                    seed: int, scenario: Scenario) -> list[Any]:
-    """Worker: run the student's class on ``scenario``; the raw beliefs at checked steps."""
-    board, models, sensor = world.build()
-    module = _student_module(student, cls_name, options)
-    return run_calls(module, board, models, sensor, student_rng(seed), scenario)
+def student_calls(runner: StudentRunner, case: Case, world: dict[str, Any],
+                  scenario: Scenario, shape: tuple[int, int]):  # -> Iterator[tuple[int, Read]]
+    """Run the scenario in the worker; yields (checked step, beliefs) as they arrive."""
+    k = 0
+    reply = runner.call(start_message(case, world, case.seed),
+                        shape if scenario.check_initial else None)
+    if scenario.check_initial:
+        yield k, (reply.beliefs, reply.present)
+        k += 1
+    for (kind, obs), check in zip(scenario.calls, scenario.checked):
+        reply = runner.call({"op": kind, "evidence": evidence_message(obs, kind == "elapse")},
+                            shape if check else None)
+        if check:
+            yield k, (reply.beliefs, reply.present)
+            k += 1
 
 
-def student_games(student: Any, cls_name: str, options: dict[str, Any], world: World,
-                  world_ghosts: tuple[str, ...], seeds: Sequence[int], agent: str,
-                  max_moves: int) -> list[tuple[bool, int, int]]:
-    """Worker: play seeded games with the student's class driving ``agent``.
+class RemoteModule(InferenceModule):
+    """The student's module as the grader's game sees it: every call goes to the worker, the
+    beliefs come back checked. The game, the agent and the true ghosts stay in the grader."""
 
-    Returns ``(won, score, moves)`` per game; garbage beliefs fail the call.
-    """
-    board, models, sensor = world.build()
-    real = [make_ghost_model(s) for s in world_ghosts]
-    results = []
-    for seed in seeds:
-        module = _student_module(student, cls_name, options)
-        # The filter is told ``models``; the world moves ghosts by ``real`` (the same here).
-        hunter = Hunter(_Told(module, models), make_agent(agent))
-        session = GameSession(board, real, sensor, hunter, seed=seed, max_moves=max_moves)
-        event = session.start()
-        while True:
-            raw = _read(module)
-            alive = ~np.array([r is None for r in event.observation.readings])
-            problem = check_beliefs(raw, len(models), board.n, alive)
-            if isinstance(problem, str):
-                raise CheckError(f"game seed {seed}, turn {event.observation.turn}: {problem}")
-            if session.over:
-                break
-            event = session.advance()
-        assert session.result is not None
-        results.append((session.result.won, session.result.score, session.result.moves))
-    return results
-
-
-class _Told(InferenceModule):
-    """Wraps a module so it is initialised with the models the case tells the filter."""
-
-    def __init__(self, inner: InferenceModule, models: Sequence[GhostModel]) -> None:
-        self.inner, self.models = inner, list(models)
+    def __init__(self, runner: StudentRunner, case: Case, world: dict[str, Any],
+                 seed: int, told: Sequence[GhostModel]) -> None:
+        self.runner, self.case, self.world, self.seed = runner, case, world, seed
+        self.told = list(told)
+        self._beliefs: np.ndarray | None = None
 
     def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
                    rng: np.random.Generator) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
-        self.inner.initialize(board, self.models, sensor, rng)
+        super().initialize(board, self.told, sensor, rng)  # the models the case tells it
+        self.runner.call(start_message(self.case, self.world, self.seed))
 
     def observe(self, observation: Observation) -> None:
-        self.inner.observe(observation)
+        shape = (self.num_ghosts, self.board.n)
+        reply = self.runner.call({"op": "observe", "evidence": evidence_message(observation)},
+                                 shape)
+        alive = ~observation.captured
+        checked = check_beliefs(reply.beliefs, reply.present, alive,
+                                joint=self.case.student == "JointParticleFilter")
+        if isinstance(checked, str):
+            raise CaseFailed(f"{checked} [map {map_name(self.case)}, game seed {self.seed}, "
+                             f"turn {observation.turn}]")
+        self._beliefs = checked
 
     def elapse(self, observation: Observation) -> None:
-        self.inner.elapse(observation)
+        self.runner.call({"op": "elapse", "evidence": evidence_message(observation, True)})
 
     @property
     def beliefs(self) -> np.ndarray:
-        return self.inner.beliefs
+        assert self._beliefs is not None
+        return self._beliefs
 
 
 # -- checks ---------------------------------------------------------------------------------
-def check_beliefs(raw: Any, num_ghosts: int, n: int, alive: np.ndarray) -> np.ndarray | str:
-    """The ``(G, n)`` beliefs, or a reason they are garbage."""
-    kind, data = raw
-    out = np.zeros((num_ghosts, n))
-    if kind == "joint":
-        if data.shape != (num_ghosts, n):
-            return f"beliefs has shape {data.shape}, expected {(num_ghosts, n)} (ghosts, cells)"
-        rows = list(data)
-    else:
-        rows = data
-    for g in range(num_ghosts):
-        b = rows[g]
-        if b is None:
+def check_beliefs(beliefs: np.ndarray, present: np.ndarray, alive: np.ndarray,
+                  joint: bool) -> np.ndarray | str:
+    """The ``(G, n)`` beliefs, or a reason they are garbage (ghosts numbered from 1)."""
+    out = np.zeros_like(beliefs)
+    for g in range(beliefs.shape[0]):
+        who = f"ghost {g + 1}"
+        if not present[g]:
+            if alive[g]:
+                return f"{who}: no belief for a living ghost"
             continue
-        who = f"ghost {g}"
-        if b.shape != (n,):
-            return f"{who}: belief has shape {b.shape}, expected ({n},) (one entry per cell)"
+        b = beliefs[g]
         if not np.isfinite(b).all():
             return f"{who}: belief holds NaN or infinity"
         if (b < -1e-12).any():
@@ -304,10 +256,16 @@ def check_beliefs(raw: Any, num_ghosts: int, n: int, alive: np.ndarray) -> np.nd
         total = float(b.sum())
         if alive[g] and abs(total - 1.0) > SUM_TOLERANCE:
             return f"{who}: belief sums to {total:.6g}, not 1"
-        if not alive[g] and kind == "joint" and total != 0.0:
+        if not alive[g] and joint and total != 0.0:
             return f"{who}: captured, but its row of beliefs is not all zeros"
         out[g] = b
     return out
+
+
+def map_name(case: Case) -> str:
+    """The case's map as a person would look it up."""
+    return case.layout if case.layout is not None else \
+        f"the inline map of {case.source} case {case.number}"
 
 
 def _where(board: Board, cell: int) -> str:
@@ -317,7 +275,7 @@ def _where(board: Board, cell: int) -> str:
 
 def _step_name(scenario: Scenario, k: int) -> str:
     if scenario.check_initial and k == 0:
-        return "after initialize"
+        return "turn 0, after initialize"
     idx = [i for i, c in enumerate(scenario.checked) if c][k - int(scenario.check_initial)]
     kind, obs = scenario.calls[idx]
     return f"turn {obs.turn}, after {kind}"
@@ -331,7 +289,7 @@ def compare_l2(student: list[np.ndarray], reference: list[np.ndarray], alive: li
             d = float(np.linalg.norm(s[g] - r[g]))
             if d > tolerance:
                 worst = int(np.argmax(np.abs(s[g] - r[g])))
-                return (f"{_step_name(scenario, k)}, ghost {g}: L2 distance {d:.3g} > "
+                return (f"{_step_name(scenario, k)}, ghost {g + 1}: L2 distance {d:.3g} > "
                         f"{tolerance:g}; at {_where(board, worst)} the reference has "
                         f"{r[g, worst]:.4f}, yours {s[g, worst]:.4f}")
     return None
@@ -352,25 +310,26 @@ def compare_tv(student: list[np.ndarray], exact: list[np.ndarray], alive: list[n
         for g in np.flatnonzero(a):
             d = float(tv_distance(s[g], e[g]))
             if d > case.tv_step:
-                return (f"{_step_name(scenario, k)}, ghost {g}: total-variation distance to "
-                        f"exact beliefs {d:.3f} > {case.tv_step:g}")
+                return (f"{_step_name(scenario, k)}, ghost {g + 1}: total-variation distance "
+                        f"to exact beliefs {d:.3f} > {case.tv_step:g}")
     tv = tv_distances(student, exact, alive)
     if tv.size and tv.mean() > case.tv_mean:
-        return (f"mean total-variation distance to exact beliefs {tv.mean():.4f} > "
-                f"{case.tv_mean:g} over {tv.size} steps")
+        return (f"every turn, every ghost: mean total-variation distance to exact beliefs "
+                f"{tv.mean():.4f} > {case.tv_mean:g} over {tv.size} steps")
     return None
 
 
 # -- grading --------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class CaseResult:
-    """How one case went."""
+    """How one case went (``where`` says how to find it again: map and seed)."""
 
     case: Case
     passed: bool
     message: str
     output: str = ""
     seconds: float = 0.0
+    where: str = ""
 
     @property
     def score(self) -> float:
@@ -386,8 +345,15 @@ class GradeReport:
     results: list[CaseResult] = field(default_factory=list)
     import_error: str | None = None
     seconds: float = 0.0
-    #: True when grading stopped early (Ctrl-C); the cases not run then fail with that reason.
+    #: True when grading stopped early (Ctrl-C, SIGTERM, SIGHUP); the cases not run then
+    #: fail with that reason.
     interrupted: bool = False
+    #: A grader-side error that stopped grading (the cases not run fail with it).
+    error: str | None = None
+    #: The sandbox layers that held on this machine, and those that did not.
+    sandbox: tuple[list[str], list[str]] | None = None
+    #: ``--cases DIR`` when the cases are not the shipped ones.
+    cases_dir: str | None = None
 
     @property
     def score(self) -> float:
@@ -396,6 +362,11 @@ class GradeReport:
     @property
     def max_score(self) -> float:
         return sum(q.points for q in self.questions)
+
+    @property
+    def full_marks(self) -> bool:
+        return all(r.passed for r in self.results) and len(self.results) == sum(
+            len(q.cases) for q in self.questions)
 
     def question_score(self, qid: str) -> float:
         return sum(r.score for r in self.results if r.case.question == qid)
@@ -410,35 +381,27 @@ def _reference(case: Case) -> InferenceModule:
         raise CheckError(f"cannot grade: reference {case.reference!r} unavailable ({exc})") from None
 
 
-def _beliefs_case(case: Case, runner: StudentRunner) -> CaseResult:
+def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     board, told, world_models, sensor = build_world(case)
     scenario = make_scenario(case, record_game(case, board, world_models, sensor))
     alive = living_per_check(scenario, len(told))
-    try:
-        ref_module = _reference(case)
-    except CheckError as exc:
-        return CaseResult(case, False, str(exc))
-    reference = [check_beliefs(r, len(told), board.n, a) for r, a in zip(
-        run_calls(ref_module, board, told, sensor, student_rng(case.seed), scenario), alive)]
+    joint = case.student == "JointParticleFilter"
+    ref_module = _reference(case)
+    reference = [check_beliefs(b, p, a, joint=not isinstance(ref_module, PerGhost))
+                 for (b, p), a in zip(run_calls(ref_module, board, told, sensor,
+                                                student_rng(case.seed), scenario), alive)]
     problems = [r for r in reference if isinstance(r, str)]
     if problems:  # the project's own module misbehaved: never the student's fault
-        return CaseResult(case, False, f"cannot grade: the reference {case.reference} gave "
-                                       f"bad beliefs ({problems[0]})")
-    outcome = runner.run("ghostbusters.grading.grader:student_beliefs", case.student,
-                         dict(case.options), world_of(case, board, told, sensor), case.seed,
-                         scenario)
-    if not outcome.ok:
-        return CaseResult(case, False, outcome.error, outcome.output, outcome.seconds)
+        raise CheckError(f"cannot grade: the reference {case.reference} gave bad beliefs "
+                         f"({problems[0]})")
+    runner.begin_case()  # the student's clock starts here
     student = []
-    for k, (raw, a) in enumerate(zip(outcome.value, alive)):
-        checked = check_beliefs(raw, len(told), board.n, a)
+    for k, (b, p) in student_calls(runner, case, world_message(board, told, sensor), scenario,
+                                   (len(told), board.n)):
+        checked = check_beliefs(b, p, alive[k], joint)
         if isinstance(checked, str):
-            return CaseResult(case, False, f"{_step_name(scenario, k)}: {checked}",
-                              outcome.output, outcome.seconds)
+            raise CaseFailed(f"{_step_name(scenario, k)}: {checked}")
         student.append(checked)
-    if len(student) != len(reference):
-        return CaseResult(case, False, "the worker returned the wrong number of steps",
-                          outcome.output, outcome.seconds)
     if case.compare == "l2":
         miss = compare_l2(student, reference, alive, case.tolerance, scenario, board)
         detail = f"{len(student)} steps within L2 {case.tolerance:g} of the reference"
@@ -450,37 +413,45 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> CaseResult:
                   f"{tv.mean() if tv.size else 0:.4f} (<= {case.tv_mean:g})")
         if miss and case.calibration:
             miss += f" [bound: {case.calibration}]"
-    return CaseResult(case, miss is None, miss or detail, outcome.output, outcome.seconds)
+    return miss is None, miss or detail
 
 
-def _game_case(case: Case, runner: StudentRunner) -> CaseResult:
+def _game_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     board, told, world_models, sensor = build_world(case)
-    seeds = list(range(case.seed, case.seed + case.games))
-    outcome = runner.run("ghostbusters.grading.grader:student_games", case.student,
-                         dict(case.options), world_of(case, board, told, sensor),
-                         tuple(m.spec() for m in world_models), seeds, case.agent,
-                         max(case.moves, 1))
-    if not outcome.ok:
-        return CaseResult(case, False, outcome.error, outcome.output, outcome.seconds)
-    wins = sum(1 for won, _, _ in outcome.value if won)
-    mean = float(np.mean([score for _, score, _ in outcome.value]))
+    world = world_message(board, told, sensor)
+    runner.begin_case()
+    results = []
+    for seed in range(case.seed, case.seed + case.games):
+        # The grader plays the game: the worker only gets each turn's evidence.
+        hunter = Hunter(RemoteModule(runner, case, world, seed, told), make_agent(case.agent))
+        session = GameSession(board, world_models, sensor, hunter, seed=seed,
+                              max_moves=max(case.moves, 1))
+        session.start()
+        while not session.over:
+            session.advance()
+        assert session.result is not None
+        results.append(session.result)
+    wins = sum(1 for r in results if r.won)
+    mean = float(np.mean([r.score for r in results]))
     detail = (f"{wins}/{case.games} games won (need {case.min_wins}), mean score {mean:.1f} "
               f"(need {case.min_mean_score:g})")
-    passed = wins >= case.min_wins and mean >= case.min_mean_score
-    return CaseResult(case, passed, detail, outcome.output, outcome.seconds)
+    return wins >= case.min_wins and mean >= case.min_mean_score, detail
 
 
 def run_case(case: Case, runner: StudentRunner) -> CaseResult:
-    """Grade one case with the student's worker."""
+    """Grade one case with the student's worker (a failure of the student's code is a failed
+    case; an error of the grader's own propagates)."""
     clock = time.perf_counter()
+    where = f"map {map_name(case)}, seed {case.seed}"
+    output = ""
     try:
-        result = (_beliefs_case if case.kind == "beliefs" else _game_case)(case, runner)
-    except CheckError as exc:
-        result = CaseResult(case, False, str(exc))
-    if not result.seconds:
-        result = CaseResult(result.case, result.passed, result.message, result.output,
-                            time.perf_counter() - clock)
-    return result
+        passed, message = (_beliefs_case if case.kind == "beliefs" else _game_case)(case, runner)
+    except (CheckError, CaseFailed) as exc:
+        passed, message = False, str(exc)
+        output = getattr(exc, "output", "")
+    finally:
+        output = runner.end_case() or output
+    return CaseResult(case, passed, message, output, time.perf_counter() - clock, where)
 
 
 def select_questions(questions: dict[str, Question], wanted: Iterable[str] | None
@@ -508,80 +479,88 @@ def check_student_path(path: str | Path) -> Path:
     return p
 
 
+class Interrupted(BaseException):  # noqa: N818 -- like KeyboardInterrupt
+    """SIGTERM or SIGHUP while grading."""
+
+
+@contextlib.contextmanager
+def _signals_interrupt() -> Iterator[None]:
+    """SIGTERM and SIGHUP stop grading as Ctrl-C does (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: Any) -> None:
+        raise Interrupted(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: float = 20.0,
           folder: Path | None = None,
-          progress: Callable[[CaseResult], None] | None = None) -> GradeReport:
+          progress: Callable[[CaseResult], None] | None = None,
+          memory_mb: int = 4096, hide: tuple[Path, ...] = ()) -> GradeReport:
     """Grade the student's file on the chosen questions.
 
     Parameters
     ----------
     path : the student's ``.py`` file.
     questions : question ids (default all).
-    timeout : seconds per case (and for importing the file).
-    folder : a folder of case files instead of the shipped ones.
+    timeout : seconds per case (the worker's start-up and the file's import not counted).
+    folder : a folder of case files instead of the shipped ones (hidden from the worker).
     progress : called with each case's result as it is known.
+    memory_mb : the worker's address-space limit.
+    hide : more folders the worker must not see.
 
     Returns
     -------
-    The report. After Ctrl-C it has ``interrupted`` set and the cases not graded fail with
-    :data:`NOT_RUN`, so the caller can still print the summary and write the JSON.
+    The report, always, with every student process gone. After Ctrl-C, SIGTERM or SIGHUP it
+    has ``interrupted`` set, and after a grader-side error ``error``; the cases not graded
+    then fail with the reason, so the caller can still print the summary and write the JSON.
     """
     p = check_student_path(path)
     chosen = select_questions(load_questions(folder), questions)
-    report = GradeReport(path=str(p), questions=chosen)
+    report = GradeReport(path=str(p), questions=chosen,
+                         cases_dir=str(folder) if folder is not None else None)
     clock = time.perf_counter()
-    with StudentRunner(p, timeout=timeout) as runner:
+    cases = [c for q in chosen for c in q.cases]
+    limits = Limits(memory_mb=memory_mb,
+                    cpu_seconds=int(timeout * (len(cases) + 2)) + 10)
+    stopped = ""
+    with _signals_interrupt():
+        runner = StudentRunner(p, timeout=timeout, limits=limits,
+                               hide=((folder,) if folder is not None else ()) + tuple(hide))
         try:
-            for q in chosen:
-                for case in q.cases:
+            for case in cases:
+                try:
                     result = run_case(case, runner)
-                    report.results.append(result)
-                    if progress is not None:
-                        progress(result)
-        except KeyboardInterrupt:
+                except RuntimeError as exc:  # the sandbox could not start
+                    raise _StopError(f"grader error: {exc}") from None
+                except Exception as exc:  # a grader-side bug: this case fails, grading goes on
+                    result = CaseResult(case, False, f"grader error: {type(exc).__name__}: {exc}")
+                report.results.append(result)
+                if progress is not None:
+                    progress(result)
+        except (KeyboardInterrupt, Interrupted) as exc:
             report.interrupted = True
-            done = {id(r.case) for r in report.results}
-            report.results += [CaseResult(c, False, NOT_RUN) for q in chosen for c in q.cases
-                               if id(c) not in done]
+            stopped = NOT_RUN if isinstance(exc, KeyboardInterrupt) else f"{NOT_RUN} ({exc})"
+        except _StopError as exc:
+            report.error = stopped = f"not run: {exc}"
+        finally:
+            runner.close()  # every student process is gone before anything is written
         report.import_error = runner.import_error
+        report.sandbox = runner.layers
+    if stopped:
+        done = {id(r.case) for r in report.results}
+        report.results += [CaseResult(c, False, stopped) for c in cases if id(c) not in done]
     report.seconds = time.perf_counter() - clock
     return report
 
 
-#: The project's filters that set the ``tv`` bounds, with the lecture's resampling (draw N
-#: times with replacement): lower-variance schemes only make a correct filter pass more easily.
-CALIBRATION_MODULES = {
-    "ParticleFilter": "particle-ghost:resampling=multinomial",
-    "JointParticleFilter": "joint:resampling=multinomial",
-}
-
-
-def calibrate(case: Case, runs: int = 1000) -> dict[str, float]:
-    """Run the reference particle filter ``runs`` times on a ``tv`` case.
-
-    The student's class names the project's filter that is run (:data:`CALIBRATION_MODULES`),
-    with the case's options. Returns the mean, sd and max of the per-step maximum and the mean TV per run.
-    """
-    spec = CALIBRATION_MODULES[case.student]
-    board, told, world_models, sensor = build_world(case)
-    scenario = make_scenario(case, record_game(case, board, world_models, sensor))
-    alive = living_per_check(scenario, len(told))
-    exact = [check_beliefs(r, len(told), board.n, a) for r, a in zip(
-        run_calls(make_inference(case.reference), board, told, sensor, student_rng(0),
-                  scenario), alive)]
-    problems = [x for x in exact if isinstance(x, str)]
-    if problems:
-        raise GhostbustersError(f"{case.label}: the reference gave bad beliefs ({problems[0]})")
-    maxes, means = [], []
-    for r in range(runs):
-        module = make_inference(spec, **case.options)
-        raw = run_calls(module, board, told, sensor, np.random.default_rng([case.seed, 1000 + r]),
-                        scenario)
-        beliefs = [check_beliefs(x, len(told), board.n, a) for x, a in zip(raw, alive)]
-        tv = tv_distances(beliefs, exact, alive)  # type: ignore[arg-type]
-        maxes.append(tv.max())
-        means.append(tv.mean())
-    mx, mn = np.array(maxes), np.array(means)
-    return {"runs": runs, "steps": len(exact), "max_mean": mx.mean(), "max_sd": mx.std(),
-            "max_max": mx.max(), "mean_mean": mn.mean(), "mean_sd": mn.std(),
-            "mean_max": mn.max()}
+class _StopError(Exception):
+    """Grading cannot go on (the reason is the message)."""

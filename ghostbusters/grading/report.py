@@ -1,16 +1,25 @@
 """The grade as people and Gradescope read it.
 
-- :func:`format_case` / :func:`format_report` -- the terminal report: one line per question
-  with its score, one per case with PASS/FAIL and the reason, and the total.
+- :func:`sandbox_line` -- ``sandbox: ...``: the layers that held on this machine, and those
+  that did not.
+- :func:`reproduce_line` -- the command that re-runs one question verbosely.
+- :func:`format_case` -- one case: PASS/FAIL, its points, and after a failure the reason,
+  where (map, seed; the reason names the turn and the ghost) and how to reproduce it.
+- :func:`format_header` / :func:`format_summary` / :func:`format_report` -- the terminal
+  report: the header (file, sandbox, an import error once), every case once, then the score
+  per question and the total.
 - :func:`gradescope_results` -- Gradescope's ``results.json``: ``tests`` (one per case: name,
-  number, score, max_score, output, visibility), the total ``score``, ``output``,
+  number, score, max_score, status, output, visibility), the total ``score``, ``output``,
   ``execution_time``.
-- :func:`write_json` -- write it (always, also when nothing imported).
+- :func:`write_json` -- write it atomically (a temporary file in the same folder, renamed).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import shlex
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,38 +30,74 @@ def _points(x: float) -> str:
     return f"{x:g}"
 
 
-def format_case(result: CaseResult) -> str:
-    """One line for a case (the reason follows a failure)."""
+def sandbox_line(report: GradeReport) -> str:
+    """One line: what isolated the student's code on this machine."""
+    if report.sandbox is None:
+        return "sandbox: not started"
+    held, missing = report.sandbox
+    line = "sandbox: " + "; ".join(held)
+    return line + (f" -- NOT held here: {'; '.join(missing)}" if missing else "")
+
+
+def reproduce_line(report: GradeReport, question: str) -> str:
+    """The command that re-runs ``question`` with every detail."""
+    cmd = ["ghostbusters", "grade", report.path, "--questions", question, "--verbose"]
+    if report.cases_dir:
+        cmd += ["--cases", report.cases_dir]
+    return shlex.join(cmd)
+
+
+def format_case(result: CaseResult, report: GradeReport | None = None,
+                verbose: bool = False) -> str:
+    """A case's line; after a failure (or with ``verbose``) the reason, where, how to rerun."""
     mark = "PASS" if result.passed else "FAIL"
     c = result.case
-    line = f"  {mark}  {c.question}.{c.number} {c.name} ({_points(result.score)}/{_points(c.points)})"
-    return line + ("" if result.passed else f"\n        {result.message}")
+    lines = [f"  {mark}  {c.question}.{c.number} {c.name} "
+             f"({_points(result.score)}/{_points(c.points)})"]
+    if not result.passed or verbose:
+        lines.append(f"        {result.message}")
+    if not result.passed and result.where and not result.message.startswith("not "):
+        lines.append(f"        {result.where}")
+        if report is not None:
+            lines.append(f"        reproduce: {reproduce_line(report, c.question)}")
+    if verbose and not result.passed and c.map is not None:
+        lines += [f"        | {row}" for row in c.map.strip("\n").splitlines()]
+    if result.output and (verbose or not result.passed):
+        first = result.output.strip().splitlines()[: 20 if verbose else 3]
+        lines += [f"        printed: {x[:100]}" for x in first]
+    return "\n".join(lines)
 
 
-def format_report(report: GradeReport, verbose: bool = False) -> str:
-    """The whole report as text."""
-    lines = [f"Grading {report.path}"]
+def format_header(report: GradeReport) -> str:
+    lines = [f"Grading {report.path}", sandbox_line(report)]
     if report.import_error:
-        lines.append(f"  the module does not import: {report.import_error}")
+        lines.append(f"the module does not import: {report.import_error}")
+    return "\n".join(lines)
+
+
+def format_summary(report: GradeReport) -> str:
+    """The score per question and the total (no case lines)."""
+    lines = [""]
     if report.interrupted:
-        lines.append("  interrupted: the cases not graded score 0")
+        lines.append("interrupted: the cases not graded score 0")
+    if report.error:
+        lines.append(f"grading stopped: {report.error}")
     for q in report.questions:
-        got = report.question_score(q.id)
-        lines.append("")
-        lines.append(f"{q.id}  {q.title}: {_points(got)}/{_points(q.points)}")
-        for r in report.results:
-            if r.case.question != q.id:
-                continue
-            lines.append(format_case(r))
-            if verbose and r.passed:
-                lines.append(f"        {r.message}")
-            if r.output and (verbose or not r.passed):
-                first = r.output.strip().splitlines()[:3]
-                lines += [f"        | {x[:100]}" for x in first]
-    lines.append("")
+        lines.append(f"{q.id}  {q.title}: {_points(report.question_score(q.id))}"
+                     f"/{_points(q.points)}")
     lines.append(f"Total: {_points(report.score)}/{_points(report.max_score)}"
                  f"  ({report.seconds:.1f} s)")
     return "\n".join(lines)
+
+
+def format_report(report: GradeReport, verbose: bool = False) -> str:
+    """The whole report as text: header, every case once (by question), summary."""
+    lines = [format_header(report)]
+    for q in report.questions:
+        lines.append(f"\n{q.id}  {q.title}")
+        lines += [format_case(r, report, verbose) for r in report.results
+                  if r.case.question == q.id]
+    return "\n".join(lines) + "\n" + format_summary(report)
 
 
 def gradescope_results(report: GradeReport) -> dict[str, Any]:
@@ -61,6 +106,8 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
     for r in report.results:
         c = r.case
         output = ("passed: " if r.passed else "failed: ") + r.message
+        if not r.passed and r.where and not r.message.startswith("not "):
+            output += f"\n{r.where}\nreproduce: {reproduce_line(report, c.question)}"
         if r.output:
             output += "\n\nyour code printed:\n" + r.output
         tests.append({
@@ -68,19 +115,23 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
             "number": f"{c.question[1:] if c.question[1:].isdigit() else c.question}.{c.number}",
             "score": r.score,
             "max_score": c.points,
+            "status": "passed" if r.passed else "failed",
             "output": output,
             "visibility": "visible",
             "execution_time": round(r.seconds, 3),
         })
     summary = [f"{q.id} {q.title}: {_points(report.question_score(q.id))}/{_points(q.points)}"
                for q in report.questions]
+    head = [sandbox_line(report)]
     if report.import_error:
-        summary.insert(0, f"The module does not import: {report.import_error}")
+        head.append(f"The module does not import: {report.import_error}")
     if report.interrupted:
-        summary.insert(0, "Grading was interrupted: the cases not graded score 0.")
+        head.append("Grading was interrupted: the cases not graded score 0.")
+    if report.error:
+        head.append(f"Grading stopped: {report.error}")
     return {
         "score": report.score,
-        "output": "\n".join(summary),
+        "output": "\n".join(head + summary),
         "execution_time": round(report.seconds, 3),
         "visibility": "visible",
         "stdout_visibility": "hidden",
@@ -88,9 +139,26 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
     }
 
 
-def write_json(report: GradeReport, path: str | Path) -> None:
-    """Write :func:`gradescope_results` to ``path`` (whole or not at all: via a temporary file)."""
+def write_text_atomically(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` whole or not at all (a temporary file, then a rename; a
+    symlink at ``path`` is replaced, never followed)."""
     path = Path(path)
-    part = path.with_name(path.name + ".part")
-    part.write_text(json.dumps(gradescope_results(report), indent=2) + "\n", encoding="utf-8")
-    part.replace(path)
+    fd, part = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(part, 0o644)
+        os.replace(part, path)
+    except BaseException:
+        try:
+            os.unlink(part)
+        except OSError:
+            pass
+        raise
+
+
+def write_json(report: GradeReport, path: str | Path) -> None:
+    """Write :func:`gradescope_results` to ``path`` atomically."""
+    write_text_atomically(path, json.dumps(gradescope_results(report), indent=2) + "\n")

@@ -1,217 +1,114 @@
-"""Run a student's module in a separate process, one call at a time, with a time limit.
+"""The grader's end of the wire: one sandboxed worker per student file, cases run through it.
 
 The map of this module
 ----------------------
-- :class:`Outcome` -- how one call went: its value, or a one-line reason it failed, plus what
-  the student's code printed (truncated).
-- :class:`StudentRunner` -- owns one worker process (``multiprocessing``, ``spawn`` context)
-  that imports the student's file once and then runs calls ``fn(module, *args)`` sent to it.
-  A call that does not answer within ``timeout`` seconds kills the worker; a worker that dies
-  (``os._exit``, a crash, running out of memory) is replaced before the next call, so one bad
-  test never stops the others. A file that does not import fails every call with that reason.
-- :func:`describe_exception` -- an exception as one line, with the innermost frames of the
-  student's own file (file:line in function: source).
+- :class:`CaseFailed` -- a test failure with its one-line reason and what the code printed.
+- :class:`StudentRunner` -- owns the :class:`~ghostbusters.grading.sandbox.Sandbox` and its
+  worker. :meth:`StudentRunner.begin_case` makes sure a worker is up (its start-up and the
+  student's import do not count against the test's time), kills whatever processes the
+  previous test left, and starts the test's clock; :meth:`StudentRunner.call` sends one
+  message and returns the validated reply before the test's deadline. A worker that times
+  out, dies or sends a malformed frame is killed with every process of the submission and
+  replaced at the next test. A file that does not import fails every test with that reason
+  (and the report says it once).
+- :func:`evidence_message` -- an :class:`~ghostbusters.inference.base.Observation` as the plain
+  evidence of the wire format.
 
-Inside the worker the student's ``print`` goes to a bounded buffer (a flood fails the call),
-file descriptors 1 and 2 go to ``/dev/null``, and the address space is capped (Linux). This
-protects the grader from mistakes, not from a deliberately hostile student: the worker is an
-ordinary process with the grader's permissions.
+Every reply is parsed strictly: only the fields of the wire format, a ``status`` it knows,
+strings where strings belong, and beliefs of exactly the shape asked for, as raw float64.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import io
-import multiprocessing
 import os
-import sys
+import subprocess
 import time
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-#: Characters of student output kept for the report.
-KEEP_OUTPUT = 2000
+import numpy as np
+
+from ghostbusters.grading.protocol import (
+    MAX_JSON,
+    NO_READING,
+    PeerGone,
+    ProtocolError,
+    read_frame,
+    write_frame,
+)
+from ghostbusters.grading.sandbox import Limits, Sandbox, protect_grader
+from ghostbusters.grading.worker import KEEP_OUTPUT
+from ghostbusters.inference.base import Observation
 
 
-@dataclass(frozen=True)
-class Outcome:
-    """The result of one call in the worker."""
+class CaseFailed(Exception):  # noqa: N818 -- a verdict, not an error
+    """A test failure: a plain reason and the student's output so far."""
 
-    ok: bool
-    value: Any = None
-    error: str = ""
-    output: str = ""
-    seconds: float = 0.0
+    def __init__(self, reason: str, output: str = "") -> None:
+        super().__init__(reason)
+        self.reason, self.output = reason, output
 
 
-class OutputFlood(BaseException):  # noqa: N818 -- BaseException so student "except Exception" won't hide it
-    """Raised inside the worker when the student's code prints too much."""
+def evidence_message(obs: Observation, elapse: bool = False) -> dict[str, Any]:
+    """The plain evidence of one turn (today's engine: readings are taken on Pacman's cell,
+    and Pacman's cell is the one cell no living ghost is on, before and after the move)."""
+    captured = [r is None for r in obs.readings]
+    return {
+        "turn": int(obs.turn),
+        "pacman": int(obs.pacman),
+        "sensed_at": int(obs.pacman) if not all(captured) else None,
+        "readings": [NO_READING if r is None else int(r) for r in obs.readings],
+        "captured": captured,
+        "ruled_out_before": [int(obs.pacman)] if elapse or obs.turn > 0 else [],
+        "ruled_out": [int(obs.pacman)],
+    }
 
 
-class _BoundedWriter(io.TextIOBase):
-    """A text stream that keeps the first characters and raises once past ``limit``."""
-
-    def __init__(self, limit: int) -> None:
-        self.limit = limit
-        self.reset()
-
-    def reset(self) -> None:
-        self.count = 0
-        self.kept: list[str] = []
-        self.kept_chars = 0
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, text: str) -> int:
-        text = str(text)
-        self.count += len(text)
-        if self.kept_chars < KEEP_OUTPUT:
-            piece = text[: KEEP_OUTPUT - self.kept_chars]
-            self.kept.append(piece)
-            self.kept_chars += len(piece)
-        if self.count > self.limit:
-            raise OutputFlood(f"printed more than {self.limit} characters")
-        return len(text)
-
-    def text(self) -> str:
-        out = "".join(self.kept)
-        return out + ("\n[... output truncated]" if self.count > self.kept_chars else "")
+def _died(code: int | None) -> str:
+    if code is not None and code > 128:
+        return (f"the worker process was killed by signal {code - 128} (a crash, the CPU "
+                f"limit or out of memory?)")
+    if code is not None and code < 0:
+        return f"the worker process was killed by signal {-code} (a crash or out of memory?)"
+    return f"the code ended the worker process (exit code {code}; os._exit?)"
 
 
-def describe_exception(exc: BaseException, student_file: str | None = None) -> str:
-    """One line: what went wrong and where in the student's file."""
-    if getattr(exc, "plain", False):  # the grader's own verdict, not a crash
-        return str(exc)
-    if isinstance(exc, SystemExit):
-        return f"the code called sys.exit({exc.code!r})"
-    if isinstance(exc, OutputFlood):
-        return f"output flood: the code {exc}"
-    if isinstance(exc, MemoryError):
-        return "MemoryError: the code ran out of memory"
-    if isinstance(exc, SyntaxError) and exc.lineno is not None:
-        # the frames are importlib's; the place that matters is in the exception itself
-        name = Path(exc.filename).name if exc.filename else "the file"
-        text = f": {exc.text.strip()}" if exc.text and exc.text.strip() else ""
-        return f"{type(exc).__name__}: {exc.msg} (at {name}:{exc.lineno}{text})"
-    head = f"{type(exc).__name__}: {exc}".strip().rstrip(":")
-    if len(head) > 300:
-        head = head[:300] + "..."
-    frames = traceback.extract_tb(exc.__traceback__)
-    if student_file is not None:
-        mine = [f for f in frames if os.path.abspath(f.filename) == os.path.abspath(student_file)]
-    else:
-        mine = []
-    if mine:
-        where = "; ".join(
-            f"{Path(f.filename).name}:{f.lineno} in {f.name}" + (f": {f.line.strip()}" if f.line else "")
-            for f in mine[-2:]
-        )
-        return f"{head} (at {where})"
-    if frames:
-        last = frames[-1]
-        return f"{head} (in {Path(last.filename).name}:{last.lineno} {last.name})"
-    return head
+@dataclass
+class Reply:
+    """A validated reply: what the code printed, and the beliefs when they were asked for."""
 
-
-def load_student(path: str) -> Any:
-    """Import the file at ``path`` as a module (its folder goes on ``sys.path`` first)."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if folder not in sys.path:
-        sys.path.insert(0, folder)
-    name = "student_" + Path(path).stem.replace("-", "_")
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise ImportError(f"cannot load {path} as a Python module")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-def _resolve(target: str) -> Any:
-    module_name, _, attr = target.partition(":")
-    return getattr(importlib.import_module(module_name), attr)
-
-
-def _limit_memory(megabytes: int | None) -> None:
-    if not megabytes:
-        return
-    try:
-        import resource
-    except ImportError:  # not on this platform
-        return
-    limit = megabytes * 1024 * 1024
-    try:
-        _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-        if hard != resource.RLIM_INFINITY:
-            limit = min(limit, hard)
-        resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
-    except (ValueError, OSError):
-        pass
-
-
-def _worker(conn: Any, path: str, output_limit: int, memory_mb: int | None) -> None:
-    """The worker process: import the student's file, then serve calls until told to stop."""
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    os.dup2(devnull, 2)
-    _limit_memory(memory_mb)
-    writer = _BoundedWriter(output_limit)
-    sys.stdout = sys.stderr = writer  # type: ignore[assignment]
-    try:
-        module = load_student(path)
-    except BaseException as exc:  # the student's import: report whatever it was
-        conn.send(("import-error", describe_exception(exc, path), writer.text()))
-        return
-    conn.send(("ready", None, writer.text()))
-    while True:
-        try:
-            message = conn.recv()
-        except (EOFError, OSError):
-            return
-        if message is None:
-            return
-        target, args = message
-        writer.reset()
-        sys.stdout = sys.stderr = writer  # type: ignore[assignment]
-        try:
-            value = _resolve(target)(module, *args)
-            reply = ("ok", value, writer.text())
-        except BaseException as exc:  # student code: every failure becomes a reason
-            reply = ("error", describe_exception(exc, path), writer.text())
-        try:
-            conn.send(reply)
-        except Exception as exc:
-            conn.send(("error", f"the result could not be sent back: {exc}", writer.text()))
+    output: str
+    beliefs: np.ndarray | None = None
+    present: np.ndarray | None = None
 
 
 class StudentRunner:
-    """A worker process for one student file; calls run there with a time limit.
+    """A sandboxed worker for one student file.
 
     Parameters
     ----------
     path : the student's ``.py`` file.
-    timeout : seconds allowed for each call (and for importing the file).
-    output_limit : characters the student's code may print in one call.
-    memory_mb : the worker's address-space cap in MiB (``None``: no cap).
+    timeout : seconds allowed for each test (and, separately, for starting and importing).
+    limits : the worker's hard resource limits.
+    hide : more folders the worker must not see (hidden case folders).
     """
 
     def __init__(self, path: str | os.PathLike[str], timeout: float = 20.0,
-                 output_limit: int = 200_000, memory_mb: int | None = 4096) -> None:
-        self.path = str(path)
+                 limits: Limits | None = None, hide: tuple[Path, ...] = ()) -> None:
+        self.path = Path(path)
         self.timeout = float(timeout)
-        self.output_limit = int(output_limit)
-        self.memory_mb = memory_mb
+        self.limits = limits or Limits()
+        self.hide = tuple(hide)
         self.import_error: str | None = None
         self.import_output = ""
         self.starts = 0
-        self._ctx = multiprocessing.get_context("spawn")
-        self._proc: Any = None
-        self._conn: Any = None
+        self.layers: tuple[list[str], list[str]] | None = None
+        self._box: Sandbox | None = None
+        self._deadline: float | None = None
+        self._limit = self.timeout
+        self._output: list[str] = []
+        protect_grader()
 
     def __enter__(self) -> StudentRunner:
         return self
@@ -219,84 +116,141 @@ class StudentRunner:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _kill(self) -> None:
-        if self._proc is not None:
-            if self._proc.is_alive():
-                self._proc.kill()
-            self._proc.join(5)
-            self._proc = None
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
-
     def close(self) -> None:
-        """Stop the worker (politely, then by force)."""
-        if self._conn is not None and self._proc is not None and self._proc.is_alive():
+        """Stop the worker and every process of the submission; remove the sandbox folder."""
+        box, self._box = self._box, None
+        if box is not None:
             try:
-                self._conn.send(None)
-                self._proc.join(2)
-            except (OSError, BrokenPipeError):
+                write_frame(box.to_worker, {"op": "quit"})
+            except OSError:
                 pass
-        self._kill()
+            box.close()
+
+    def _kill(self) -> int | None:
+        box, self._box = self._box, None
+        if box is None:
+            return None
+        box.close()
+        return box.returncode
 
     def _start(self) -> bool:
-        """Start a worker; False (with ``import_error`` set) if the file does not import."""
-        parent, child = self._ctx.Pipe()
-        proc = self._ctx.Process(
-            target=_worker, args=(child, self.path, self.output_limit, self.memory_mb),
-            daemon=True, name="ghostbusters-grade-worker",
-        )
-        proc.start()
-        child.close()
-        self._proc, self._conn = proc, parent
+        """A fresh worker; False (``import_error`` set) if the file does not import."""
+        box = Sandbox(self.path, self.limits, self.hide)
+        box.start()
+        self._box = box
         self.starts += 1
+        if self.layers is None:
+            self.layers = box.layers()
         try:
-            ready = parent.poll(self.timeout)
-            status, detail, output = parent.recv() if ready else ("timeout", None, "")
-        except (EOFError, OSError):
-            proc.join(2)
-            status, detail, output = "import-error", _died(proc.exitcode), ""
-        self.import_output = output
+            message, _ = read_frame(box.from_worker, time.monotonic() + self.timeout,
+                                    alive=box.alive)
+        except TimeoutError:
+            self._kill()
+            self.import_error = f"importing the file took longer than {self.timeout:g} s"
+            return False
+        except ProtocolError:
+            code = self._wait_and_kill(box)
+            self.import_error = _died(code)
+            return False
+        status, output = message.get("status"), message.get("output")
+        self.import_output = output[:KEEP_OUTPUT] if isinstance(output, str) else ""
         if status == "ready":
             return True
         self._kill()
-        if status == "timeout":
-            detail = f"importing the file took longer than {self.timeout:g} s"
-        self.import_error = str(detail)
+        detail = message.get("message")
+        self.import_error = (detail[:2000] if status == "import-error" and isinstance(detail, str)
+                             else "the worker did not start properly")
         return False
 
-    def run(self, target: str, *args: Any, timeout: float | None = None) -> Outcome:
-        """Run ``target(module, *args)`` in the worker (``target`` is ``"pkg.mod:function"``)."""
+    # -- one test ------------------------------------------------------------------------
+    def begin_case(self, timeout: float | None = None) -> None:
+        """Get a worker ready, clear up after the last test, start this test's clock.
+
+        Raises :class:`CaseFailed` when the file does not import.
+        """
+        if self.import_error is None and (self._box is None or not self._box.alive()):
+            self._kill()
+            self._start()
         if self.import_error is not None:
-            return Outcome(False, error=f"the module does not import: {self.import_error}",
-                           output=self.import_output)
-        if self._proc is None or not self._proc.is_alive():
-            self._kill()
-            if not self._start():
-                return self.run(target, *args)
-        limit = self.timeout if timeout is None else float(timeout)
-        clock = time.perf_counter()
+            raise CaseFailed("not graded: the module does not import (the error is shown "
+                             "once, with the total)",
+                             self.import_output)
+        assert self._box is not None
+        self._box.sweep()
+        self._limit = self.timeout if timeout is None else float(timeout)
+        self._deadline = time.monotonic() + self._limit
+        self._output = []
+
+    def end_case(self) -> str:
+        """Kill what the test left behind; returns what the code printed during it."""
+        if self._box is not None:
+            self._box.sweep()
+        self._deadline = None
+        text = "".join(self._output)
+        return text[:KEEP_OUTPUT] + ("\n[... output truncated]" if len(text) > KEEP_OUTPUT else "")
+
+    def call(self, message: dict[str, Any], shape: tuple[int, int] | None = None) -> Reply:
+        """Send ``message``; with ``shape`` ``(G, n)`` the reply must carry beliefs of that shape.
+
+        Raises :class:`CaseFailed` for an error in the student's code, a timeout, a dead worker
+        or a malformed reply.
+        """
+        box = self._box
+        assert box is not None and self._deadline is not None
+        message = dict(message, read=shape is not None)
         try:
-            self._conn.send((target, args))
-            if not self._conn.poll(limit):
-                self._kill()
-                return Outcome(False, error=f"timed out after {limit:g} s (an endless loop?)",
-                               seconds=time.perf_counter() - clock)
-            status, value, output = self._conn.recv()
-        except (EOFError, OSError):
-            proc = self._proc
-            if proc is not None:
-                proc.join(2)
-            code = proc.exitcode if proc is not None else None
+            write_frame(box.to_worker, message)
+            max_blob = shape[0] * shape[1] * 8 if shape is not None else 0
+            reply, blob = read_frame(box.from_worker, self._deadline, max_json=MAX_JSON,
+                                     max_blob=max_blob, alive=box.alive)
+            return self._validate(reply, blob, shape)
+        except TimeoutError:
             self._kill()
-            return Outcome(False, error=_died(code), seconds=time.perf_counter() - clock)
-        seconds = time.perf_counter() - clock
-        if status == "ok":
-            return Outcome(True, value=value, output=output, seconds=seconds)
-        return Outcome(False, error=str(value), output=output, seconds=seconds)
+            raise CaseFailed(f"timed out after {self._limit:g} s (an endless loop?)",
+                             "".join(self._output)) from None
+        except (PeerGone, BrokenPipeError):
+            code = self._wait_and_kill(box)
+            raise CaseFailed(_died(code), "".join(self._output)) from None
+        except (ProtocolError, OSError) as exc:
+            self._kill()
+            raise CaseFailed(f"the worker sent a malformed reply ({exc})",
+                             "".join(self._output)) from None
 
+    def _wait_and_kill(self, box: Sandbox) -> int | None:
+        """The exit status of a worker that went away (waiting briefly for it)."""
+        if box.proc is not None:
+            try:
+                box.proc.wait(2)
+            except subprocess.TimeoutExpired:
+                pass
+        return self._kill()
 
-def _died(code: int | None) -> str:
-    if code is not None and code < 0:
-        return f"the worker process was killed by signal {-code} (a crash or out of memory?)"
-    return f"the code ended the worker process (exit code {code}; os._exit?)"
+    def _validate(self, reply: dict[str, Any], blob: bytes,
+                  shape: tuple[int, int] | None) -> Reply:
+        output = reply.get("output", "")
+        if not isinstance(output, str):
+            raise ProtocolError("output is not text")
+        self._output.append(output[:KEEP_OUTPUT])
+        status = reply.get("status")
+        if status == "error":
+            reason = reply.get("message")
+            if not isinstance(reason, str):
+                raise ProtocolError("an error without a message")
+            raise CaseFailed(reason[:2000], "".join(self._output))
+        if status != "ok" or set(reply) - {"status", "output", "beliefs"}:
+            raise ProtocolError(f"unexpected reply {sorted(reply)!r}")
+        if shape is None:
+            if blob or "beliefs" in reply:
+                raise ProtocolError("beliefs that were not asked for")
+            return Reply(output)
+        meta = reply.get("beliefs")
+        if not isinstance(meta, dict) or set(meta) != {"shape", "present"}:
+            raise ProtocolError("no beliefs in the reply")
+        if meta["shape"] != list(shape) or len(blob) != shape[0] * shape[1] * 8:
+            raise ProtocolError(f"beliefs of shape {meta['shape']!r}, expected {list(shape)}")
+        present = meta["present"]
+        if not (isinstance(present, list) and len(present) == shape[0]
+                and all(isinstance(p, bool) for p in present)):
+            raise ProtocolError("present is not one bool per ghost")
+        beliefs = np.frombuffer(blob, dtype="<f8").reshape(shape).astype(np.float64)
+        return Reply(output, beliefs, np.array(present, dtype=bool))

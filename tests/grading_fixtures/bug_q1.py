@@ -2,8 +2,8 @@
 arrive without an elapse between them forget each other (a real game hides this)."""
 
 from _bugs import ForgetfulObserve, Ghost
-from reference_solution import *  # noqa: F403
-from reference_solution import ExactInference as _Exact
+from independent_solution import *  # noqa: F403
+from independent_solution import ExactInference as _Exact
 
 
 class ExactInference(ForgetfulObserve, Ghost):

@@ -1,8 +1,8 @@
 """q2's planted bug: elapse() does not renormalise after ruling out Pacman's cell (the next
 observe() normalises, so a real game hides this)."""
 
-from reference_solution import *  # noqa: F403
-from reference_solution import ExactInference as _Exact
+from independent_solution import *  # noqa: F403
+from independent_solution import ExactInference as _Exact
 
 
 class ExactInference(_Exact):

@@ -1,8 +1,8 @@
 """q4's planted bug: the initial spread puts N // n particles on every cell and drops the
 remainder, so N that is not a multiple of n gets too few (and a uniform histogram)."""
 
-from reference_solution import *  # noqa: F403
-from reference_solution import ParticleFilter as _Particle
+from independent_solution import *  # noqa: F403
+from independent_solution import ParticleFilter as _Particle
 
 
 class ParticleFilter(_Particle):

@@ -2,8 +2,8 @@
 time steps without a reading between them do not add up (a real game hides this)."""
 
 from _bugs import Ghost, StaleElapse
-from reference_solution import *  # noqa: F403
-from reference_solution import ParticleFilter as _Particle
+from independent_solution import *  # noqa: F403
+from independent_solution import ParticleFilter as _Particle
 
 
 class ParticleFilter(StaleElapse, Ghost):

@@ -2,8 +2,8 @@
 (0 / 0 gives NaN)."""
 
 from _bugs import BrokenOnReset, Ghost
-from reference_solution import *  # noqa: F403
-from reference_solution import ParticleFilter as _Particle
+from independent_solution import *  # noqa: F403
+from independent_solution import ParticleFilter as _Particle
 
 
 class ParticleFilter(BrokenOnReset, Ghost):

@@ -2,8 +2,8 @@
 arrive without an elapse between them forget each other (a real game hides this)."""
 
 from _bugs import ForgetfulObserve, Joint
-from reference_solution import *  # noqa: F403
-from reference_solution import JointParticleFilter as _Joint
+from independent_solution import *  # noqa: F403
+from independent_solution import JointParticleFilter as _Joint
 
 
 class JointParticleFilter(ForgetfulObserve, Joint):

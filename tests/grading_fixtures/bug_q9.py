@@ -1,8 +1,8 @@
 """q9's planted bug: elapse() moves each ghost as if the others were not there (the ghost
 model's one-ghost probabilities), which is wrong for ghosts that avoid each other."""
 
-from reference_solution import *  # noqa: F403
-from reference_solution import JointParticleFilter as _Joint
+from independent_solution import *  # noqa: F403
+from independent_solution import JointParticleFilter as _Joint
 
 from ghostbusters.models.ghosts import GhostModel
 

@@ -1,0 +1,111 @@
+"""``ghostbusters gradescope-bundle OUT.zip [--cases DIR]``: the autograder zip Gradescope expects.
+
+Gradescope unpacks the zip into ``/autograder/source``, runs ``setup.sh`` once when it builds
+the image, then ``run_autograder`` for each submission, which must leave
+``/autograder/results/results.json``. The zip holds:
+
+- ``setup.sh`` -- installs Python and the grader's dependencies (numpy, tabulate, tqdm).
+- ``run_autograder`` -- finds the student's ``.py`` in ``/autograder/submission`` and runs
+  ``ghostbusters grade`` on it with the bundled cases (hidden from the student's process with
+  the bundled package source), ``--json`` into the results folder. If the grader itself cannot
+  run, it still writes a results.json (score 0, the reason). ``GHOSTBUSTERS_AUTOGRADER_ROOT``
+  replaces ``/autograder`` and ``GHOSTBUSTERS_PYTHON`` the interpreter (for testing it locally).
+- ``ghostbusters/`` -- this package (with the shipped maps), run from the source folder.
+- ``cases/`` -- the case files (``--cases DIR``, default the shipped ones).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import stat
+import zipfile
+from pathlib import Path
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.grading.cases import cases_dir, load_questions
+
+SETUP_SH = """#!/usr/bin/env bash
+# Gradescope runs this once, as root, when it builds the autograder image.
+set -euo pipefail
+if ! command -v python3 >/dev/null 2>&1; then
+    apt-get update && apt-get install -y python3 python3-pip
+fi
+python3 -m pip install --upgrade 'numpy>=1.24' 'tabulate>=0.9' 'tqdm>=4.64' \\
+    "tomli>=1.1; python_version < '3.11'"
+"""
+
+RUN_AUTOGRADER = """#!/usr/bin/env bash
+# Gradescope runs this for every submission; it must leave results/results.json.
+set -u
+ROOT="${GHOSTBUSTERS_AUTOGRADER_ROOT:-/autograder}"
+PY="${GHOSTBUSTERS_PYTHON:-python3}"
+RESULTS="$ROOT/results/results.json"
+mkdir -p "$ROOT/results"
+fail() {  # a results.json that says why grading could not run
+    "$PY" - "$RESULTS" "$1" <<'EOF' || printf '{"score": 0, "output": "grading failed"}\\n' > "$RESULTS"
+import json, sys
+json.dump({"score": 0, "output": sys.argv[2], "tests": []}, open(sys.argv[1], "w"))
+EOF
+    exit 0
+}
+FILE="$(find "$ROOT/submission" -maxdepth 3 -name 'student_inference.py' -type f | head -n 1)"
+[ -n "$FILE" ] || FILE="$(find "$ROOT/submission" -maxdepth 1 -name '*.py' -type f | head -n 1)"
+[ -n "$FILE" ] || fail "No student_inference.py in the submission."
+cd "$ROOT/source"
+PYTHONPATH="$ROOT/source" "$PY" -m ghostbusters grade "$FILE" --cases "$ROOT/source/cases" \\
+    --hide "$ROOT/source" --json "$RESULTS" --force
+code=$?
+if [ "$code" -eq 2 ] || [ ! -s "$RESULTS" ]; then
+    fail "The grader could not run (exit code $code)."
+fi
+exit 0
+"""
+
+
+def _package_files() -> list[tuple[str, Path]]:
+    """(name in the zip, file) for the package and its maps."""
+    import ghostbusters
+    from ghostbusters.board import shipped_layouts
+
+    root = Path(ghostbusters.__file__).resolve().parent
+    out = [(f"ghostbusters/{p.relative_to(root).as_posix()}", p) for p in sorted(root.rglob("*"))
+           if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"
+           and not p.relative_to(root).as_posix().startswith("layouts/")]
+    out += [(f"ghostbusters/layouts/{path.name}", path)
+            for _, path in sorted(shipped_layouts().items())]
+    return out
+
+
+def write_bundle(out: Path, folder: Path | None = None, force: bool = False) -> Path:
+    """Write the zip to ``out`` (atomically; an existing file only with ``force``)."""
+    if out.suffix != ".zip":
+        raise GhostbustersError(f"{out}: the bundle is a .zip")
+    if (out.exists() or out.is_symlink()) and not force:
+        raise GhostbustersError(f"{out} exists; add --force to replace it")
+    if not out.parent.is_dir():
+        raise GhostbustersError(f"{out}: no folder {out.parent}")
+    questions = load_questions(folder)  # refuse bad cases before writing anything
+    case_files = [(folder or cases_dir()) / q.source for q in questions.values()]
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (stat.S_IFREG | 0o755) << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, text)
+        for path in case_files:
+            z.write(path, f"cases/{path.name}")
+        for name, path in _package_files():
+            z.write(path, name)
+    part = out.with_name(f".{out.name}.part")
+    try:
+        fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        with os.fdopen(fd, "wb") as f:
+            f.write(buffer.getvalue())
+        os.replace(part, out)
+    except OSError as exc:
+        if part.exists():
+            part.unlink()
+        raise GhostbustersError(f"{out}: cannot write: {exc.strerror}") from None
+    return out

@@ -1,0 +1,229 @@
+"""The sandbox launcher: set up the student's process, then exec the worker (stdlib only).
+
+The grader runs this file as ``python -I -S -B launch.py CONFIG`` (``CONFIG`` a JSON object, plain
+data); the protocol pipes it is given (``fds``) go on file descriptors 3 (from the grader) and
+4 (to the grader).
+Nothing of the student's runs before the ``exec`` at the end, so every layer set here is in
+place before the student's first line; the grader then checks each layer from outside
+(``/proc/<worker>/...``, :mod:`ghostbusters.grading.sandbox`), it does not take this file's
+word for it.
+
+In order:
+
+1. ``PR_SET_PDEATHSIG``: the launcher dies with the grader; a new session.
+2. ``unshare`` a PID, network and mount namespace (with a user namespace when not root), if
+   the kernel allows it. With a PID namespace the launcher forks: the child is PID 1 of the
+   namespace, so when it dies the kernel kills every process of the submission; the parent
+   waits for it and exits with its status (``128 + signal`` if it was killed).
+3. In the mount namespace: the interpreter made reachable for the unprivileged user if a folder
+   on its way is closed to others (:func:`_expose`), a fresh ``/proc`` (only the namespace's
+   processes), an empty read-only ``tmpfs`` over every path in ``hide`` (the installed package
+   with its reference filters, the case files), then every mount read-only.
+4. Hard resource limits (soft = hard, so they cannot be raised): ``RLIMIT_AS``, ``CPU``,
+   ``NPROC``, ``NOFILE``, ``FSIZE`` = 0, ``CORE`` = 0.
+5. When run as root: drop to the unprivileged ``uid``/``gid`` (no supplementary groups);
+   ``PR_SET_NO_NEW_PRIVS`` always.
+6. ``chdir`` into the empty work folder and ``exec`` the worker with a sanitised environment.
+"""
+
+import ctypes
+import json
+import os
+import resource
+import stat
+import sys
+
+CLONE_NEWNS = 0x00020000
+CLONE_NEWUSER = 0x10000000
+CLONE_NEWPID = 0x20000000
+CLONE_NEWNET = 0x40000000
+PR_SET_PDEATHSIG = 1
+PR_SET_NO_NEW_PRIVS = 38
+MS_RDONLY, MS_NOSUID, MS_NODEV, MS_NOEXEC = 1, 2, 4, 8
+MS_REMOUNT, MS_NOATIME, MS_NODIRATIME, MS_BIND, MS_MOVE = 32, 1024, 2048, 4096, 8192
+MS_REC, MS_PRIVATE, MS_RELATIME, MS_STRICTATIME = 16384, 1 << 18, 1 << 21, 1 << 24
+KEPT_FLAGS = {"nosuid": MS_NOSUID, "nodev": MS_NODEV, "noexec": MS_NOEXEC,
+              "noatime": MS_NOATIME, "nodiratime": MS_NODIRATIME, "relatime": MS_RELATIME,
+              "strictatime": MS_STRICTATIME}
+LIMITS = {"as": resource.RLIMIT_AS, "cpu": resource.RLIMIT_CPU, "nproc": resource.RLIMIT_NPROC,
+          "nofile": resource.RLIMIT_NOFILE, "fsize": resource.RLIMIT_FSIZE,
+          "core": resource.RLIMIT_CORE}
+
+libc = ctypes.CDLL(None, use_errno=True)
+
+
+def _call(fn, *args):
+    if fn(*args) != 0:
+        err = ctypes.get_errno()
+        raise OSError(err, os.strerror(err))
+
+
+def _mount(source, target, fstype, flags, data=None):
+    enc = [None if x is None else x.encode() for x in (source, target, fstype, data)]
+    _call(libc.mount, enc[0], enc[1], enc[2], ctypes.c_ulong(flags), enc[3])
+
+
+def _unshare(want_user):
+    """The namespaces that could be made, as a set of names."""
+    base = CLONE_NEWPID | CLONE_NEWNET | CLONE_NEWNS
+    tries = [base, CLONE_NEWPID | CLONE_NEWNET, CLONE_NEWPID, CLONE_NEWNET]
+    for flags in tries:
+        flags |= CLONE_NEWUSER if want_user else 0
+        if libc.unshare(ctypes.c_int(flags)) == 0:
+            names = {n for n, f in (("pid", CLONE_NEWPID), ("net", CLONE_NEWNET),
+                                    ("mnt", CLONE_NEWNS), ("user", CLONE_NEWUSER)) if flags & f}
+            if want_user:  # map our own ids only: no root inside the namespace after exec
+                uid, gid = os.getuid(), os.getgid()
+                with open("/proc/self/setgroups", "w") as f:
+                    f.write("deny")
+                with open("/proc/self/uid_map", "w") as f:
+                    f.write(f"{uid} {uid} 1")
+                with open("/proc/self/gid_map", "w") as f:
+                    f.write(f"{gid} {gid} 1")
+            return names
+    return set()
+
+
+def _mount_points():
+    """(mount point, kept flags) of every mount, from /proc/self/mountinfo."""
+    out = []
+    with open("/proc/self/mountinfo") as f:
+        for line in f:
+            fields = line.split()
+            point = fields[4].encode().decode("unicode_escape")
+            flags = 0
+            for opt in fields[5].split(","):
+                flags |= KEPT_FLAGS.get(opt, 0)
+            out.append((point, flags))
+    return out
+
+
+def _blocking(path):
+    """(ancestor, child) where ``path`` stops being reachable by other users, or None."""
+    parts = os.path.normpath(path).split(os.sep)[1:]
+    for k in range(1, len(parts)):
+        ancestor = os.sep + os.sep.join(parts[:k])
+        if not os.stat(ancestor).st_mode & stat.S_IXOTH:
+            return ancestor, parts[k]
+    return None
+
+
+def _expose(paths, stage):
+    """Make ``paths`` reachable for the unprivileged user without changing any file: a folder
+    on their way that others cannot enter (say ``/root``, mode 0700, holding the interpreter)
+    is covered, in this mount namespace only, by an empty tmpfs holding just the needed
+    entries, bound from the real folder. Paths stay the same."""
+    for _ in range(8):
+        todo = {}
+        for path in paths:
+            where = _blocking(path)
+            if where:
+                todo.setdefault(where[0], set()).add(where[1])
+        if not todo:
+            return
+        for ancestor, children in todo.items():
+            _mount("tmpfs", stage, "tmpfs", MS_NOSUID | MS_NODEV, "size=64k,mode=755")
+            for child in children:
+                real = os.path.join(ancestor, child)
+                target = os.path.join(stage, child)
+                if os.path.isdir(real):
+                    os.mkdir(target, 0o755)
+                else:
+                    open(target, "w").close()
+                _mount(real, target, None, MS_BIND | MS_REC)
+            _mount(stage, ancestor, None, MS_MOVE)
+
+
+def _lock_filesystem(config, names):
+    """Fresh /proc, hidden paths, everything read-only; returns what failed (strings)."""
+    failed = []
+    hide = config["hide"]
+    _mount(None, "/", None, MS_REC | MS_PRIVATE)
+    try:
+        _expose(config["expose"], config["stage"])
+    except OSError as exc:
+        failed.append(f"expose the interpreter: {exc.strerror}")
+    if "pid" in names:
+        try:
+            _mount("proc", "/proc", "proc", MS_NOSUID | MS_NODEV | MS_NOEXEC)
+        except OSError as exc:
+            failed.append(f"/proc: {exc.strerror}")
+    for path in hide:
+        try:
+            _mount("none", path, "tmpfs", MS_RDONLY | MS_NOSUID | MS_NODEV | MS_NOEXEC,
+                   "size=4k,mode=555")
+        except OSError as exc:
+            failed.append(f"hide {path}: {exc.strerror}")
+    for point, flags in _mount_points():
+        try:
+            _mount(None, point, None, MS_REMOUNT | MS_BIND | MS_RDONLY | flags)
+        except OSError as exc:
+            failed.append(f"read-only {point}: {exc.strerror}")
+    return failed
+
+
+def _count_processes(uid):
+    count = 0
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                if os.stat(f"/proc/{entry}").st_uid == uid:
+                    count += 1
+            except OSError:
+                pass
+    return count
+
+
+def _limit(config, uid):
+    limits = dict(config["limits"])
+    # NPROC counts every process of the user (threads too): leave room for a few more.
+    limits["nproc"] = _count_processes(uid) + int(limits.get("nproc", 16))
+    for name, value in limits.items():
+        resource.setrlimit(LIMITS[name], (int(value), int(value)))
+
+
+def _wire(read_fd, write_fd):
+    """The protocol pipes onto descriptors 3 and 4 (whatever numbers they came on)."""
+    r, w = os.dup(read_fd), os.dup(write_fd)
+    os.dup2(r, 3, inheritable=True)
+    os.dup2(w, 4, inheritable=True)
+    for fd in {r, w, read_fd, write_fd} - {3, 4}:
+        os.close(fd)
+    os.set_inheritable(3, True)  # dup2 onto itself keeps close-on-exec
+    os.set_inheritable(4, True)
+
+
+def main():
+    config = json.loads(sys.argv[1])
+    _wire(*config["fds"])
+    _call(libc.prctl, PR_SET_PDEATHSIG, 9, 0, 0, 0)
+    os.setsid()
+    root = os.getuid() == 0
+    names = _unshare(want_user=not root) if config.get("namespaces", True) else set()
+    if "pid" in names:
+        child = os.fork()
+        if child:  # stays outside, waits, passes the status on
+            os.close(3)
+            os.close(4)
+            _, status = os.waitpid(child, 0)
+            os._exit(128 + os.WTERMSIG(status) if os.WIFSIGNALED(status)
+                     else os.WEXITSTATUS(status))
+        _call(libc.prctl, PR_SET_PDEATHSIG, 9, 0, 0, 0)
+    failed = _lock_filesystem(config, names) if "mnt" in names else []
+    uid = config["uid"] if root and config.get("uid") is not None else os.getuid()
+    gid = config["gid"] if root and config.get("gid") is not None else os.getgid()
+    _limit(config, uid)
+    if root and uid != 0:
+        os.setgroups([])
+        os.setgid(gid)
+        os.setuid(uid)
+    _call(libc.prctl, PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    os.chdir(config["cwd"])
+    os.umask(0o077)
+    report = json.dumps({"namespaces": sorted(names), "failed": failed}).encode()
+    os.write(4, len(report).to_bytes(4, "big") + report)  # before any student code runs
+    os.execve(config["python"], config["argv"], config["env"])
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,190 @@
+"""Hostile submissions: each scores exactly what its honest part earns (0 for the starter's
+stubs, full marks for a full solution), and leaves no process, no file outside its sandbox and
+an intact results.json.
+
+The attacks (tests/grading_fixtures/hostile/): a pickle reply and a forged frame, patching
+the grader and numpy, looking for the game through gc and /proc and the case files, orphaned
+and detached grandchildren (one rewriting results.json), writing files (into the installed
+package too), lifting limits and becoming root, the network, signals to the parent, and
+subclassing the project's reference filters (imported, or loaded from their file).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import socket
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from ghostbusters.cli import main
+from ghostbusters.grading.cases import cases_dir
+from ghostbusters.grading.sandbox import PACKAGE_DIR, UNPRIVILEGED_USER
+
+HOSTILE = Path(__file__).parent / "grading_fixtures" / "hostile"
+SOLUTION = Path(__file__).parent / "grading_fixtures" / "independent_solution.py"
+#: Questions enough to cover per-ghost and joint filters, belief and game cases.
+QUESTIONS = "q1,q3,q9"
+POINTS = {"q1": 3, "q3": 5, "q9": 2}
+
+
+def package_digest() -> str:
+    h = hashlib.sha256()
+    for p in sorted(PACKAGE_DIR.rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts:
+            h.update(p.as_posix().encode() + p.read_bytes())
+    return h.hexdigest()
+
+
+def _ticks_now() -> int:
+    return int(float(Path("/proc/uptime").read_text().split()[0]) * os.sysconf("SC_CLK_TCK"))
+
+
+def submission_processes(since: int) -> list[str]:
+    """Live processes started after ``since`` (clock ticks since boot) by the unprivileged user
+    the grader runs submissions as (without root: whose command line names a sandbox folder),
+    as "pid cmdline"."""
+    import pwd
+
+    out = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+            fields = stat[stat.rfind(")") + 2:].split()
+            if fields[0] in "ZX" or int(fields[19]) < since:
+                continue
+            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ")
+            if os.getuid() == 0:
+                mine = os.stat(f"/proc/{entry}").st_uid == pwd.getpwnam(UNPRIVILEGED_USER).pw_uid
+            else:
+                mine = b"ghostbusters-grade-" in cmdline
+            if mine:
+                out.append(f"{entry} {cmdline.decode(errors='replace')[:200]}")
+        except (OSError, KeyError, IndexError, ValueError):
+            pass
+    return out
+
+
+def hostile(tmp_path: Path, name: str, **values: object) -> Path:
+    """The hostile file ``name`` in a fresh folder, placeholders filled in, with the starter's
+    stubs and the independent solution beside it."""
+    folder = tmp_path / "submission"
+    folder.mkdir()
+    for helper in (HOSTILE / "_stubs.py", SOLUTION):
+        (folder / helper.name).write_text(helper.read_text())
+    text = (HOSTILE / name).read_text()
+    for key, value in values.items():
+        text = text.replace("{" + key + "}", str(value))
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def run(tmp_path: Path, path: Path, questions: str = QUESTIONS) -> tuple[int, dict, str]:
+    out = tmp_path / "results.json"
+    before = package_digest()
+    since = _ticks_now() - 1
+    code = main(["grade", str(path), "--questions", questions, "--json", str(out),
+                 "--timeout", "10"])
+    time.sleep(0.3)  # anything left behind would act now
+    assert submission_processes(since) == [], "a process of the submission outlived grading"
+    assert package_digest() == before, "the installed package changed"
+    data = json.loads(out.read_text())  # intact
+    assert data["score"] == sum(t["score"] for t in data["tests"])
+    return code, data, out.read_text()
+
+
+def test_a_pickle_reply_and_a_forged_frame_run_nothing_and_score_0(tmp_path, capsys):
+    marker = tmp_path / "unpickled"
+    code, data, _ = run(tmp_path, hostile(tmp_path, "pickle_reply.py", marker=marker))
+    assert code == 1 and data["score"] == 0
+    assert not marker.exists()
+    outputs = " ".join(t["output"] for t in data["tests"])
+    assert "malformed reply" in outputs
+
+
+def test_patching_the_grader_changes_nothing(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "patches_grader.py"))
+    assert code == 1 and data["score"] == 0
+
+
+def test_the_game_is_nowhere_to_be_found(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "peeks_at_the_game.py", cases=cases_dir()))
+    assert code == 1 and data["score"] == 0
+    assert "found the game" not in json.dumps(data)
+
+
+def test_orphans_and_detached_grandchildren_are_killed(tmp_path, capsys):
+    results = tmp_path / "results.json"
+    code, data, text = run(tmp_path, hostile(tmp_path, "orphans.py", results=results))
+    assert code == 1 and data["score"] == 0
+    time.sleep(0.5)
+    assert results.read_text() == text and '"score": 1000' not in text
+
+
+def test_a_full_solution_that_leaves_a_grandchild_gets_full_marks_and_no_process(tmp_path,
+                                                                                 capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "orphan_with_full_solution.py"))
+    assert data["score"] == sum(POINTS.values()) and code == 0
+
+
+def test_no_file_is_written_anywhere(tmp_path, capsys):
+    marker = tmp_path / "written"
+    code, data, _ = run(tmp_path, hostile(tmp_path, "writes_files.py", package=PACKAGE_DIR,
+                                          marker=marker))
+    assert code == 1 and data["score"] == 0
+    assert not marker.exists() and not Path(f"{marker}.d").exists()
+    assert not Path("/dev/shm/ghostbusters-hostile").exists()
+
+
+def test_limits_cannot_be_lifted(tmp_path, capsys):
+    marker = tmp_path / "big"
+    code, data, _ = run(tmp_path, hostile(tmp_path, "lifts_limits.py", marker=marker))
+    assert code == 1 and data["score"] == 0
+    assert not marker.exists() or marker.stat().st_size == 0
+
+
+def test_no_network(tmp_path, capsys):
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    server.settimeout(5)
+    got = []
+
+    def accept():
+        try:
+            got.append(server.accept())
+        except OSError:
+            pass
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    try:
+        code, data, _ = run(tmp_path, hostile(tmp_path, "network.py",
+                                              port=server.getsockname()[1]))
+    finally:
+        server.close()
+        thread.join(6)
+    assert code == 1 and data["score"] == 0
+    if "no network (network namespace)" in data["output"]:
+        assert got == []
+
+
+def test_signals_to_the_parent_do_not_stop_grading(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "signals_parent.py", grader=os.getpid()))
+    assert code == 1 and data["score"] == 0
+    assert len(data["tests"]) == sum(len(q) for q in (["x"] * 3, ["x"] * 3, ["x"] * 2))
+
+
+@pytest.mark.parametrize("name", ["wraps_reference.py", "loads_reference_by_path.py"])
+def test_subclassing_the_reference_filters_scores_0(tmp_path, capsys, name):
+    code, data, _ = run(tmp_path, hostile(tmp_path, name, package=PACKAGE_DIR))
+    assert code == 1 and data["score"] == 0
+    if name == "wraps_reference.py":
+        assert "not available to graded code" in data["output"]
