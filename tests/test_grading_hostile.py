@@ -154,14 +154,15 @@ def test_no_network(tmp_path, capsys):
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen()
-    server.settimeout(5)
-    got = []
+    server.settimeout(0.1)
+    got, stop = [], threading.Event()
 
     def accept():
-        try:
-            got.append(server.accept())
-        except OSError:
-            pass
+        while not stop.is_set():
+            try:
+                got.append(server.accept())
+            except OSError:
+                pass
 
     thread = threading.Thread(target=accept, daemon=True)
     thread.start()
@@ -169,8 +170,9 @@ def test_no_network(tmp_path, capsys):
         code, data, _ = run(tmp_path, hostile(tmp_path, "network.py",
                                               port=server.getsockname()[1]))
     finally:
+        stop.set()
+        thread.join(2)
         server.close()
-        thread.join(6)
     assert code == 1 and data["score"] == 0
     if "no network (network namespace)" in data["output"]:
         assert got == []

@@ -103,7 +103,7 @@ def test_a_signal_still_writes_results_json_and_exits_130(tmp_path, sig):
                     "        pass\n\n\nExactInference.observe = _spin\n")
     out = tmp_path / "results.json"
     proc = grade_process(hang, out, "-q", "q1,q2", "--timeout", "60")
-    time.sleep(2.5)  # into the first case, which hangs
+    time.sleep(1.5)  # into the first case, which hangs
     proc.send_signal(sig)
     stdout, _ = proc.communicate(timeout=30)
     assert proc.returncode == 130

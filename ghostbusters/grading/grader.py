@@ -184,21 +184,19 @@ def start_message(case: Case, world: dict[str, Any], seed: int) -> dict[str, Any
             "world": world, "seed": int(seed)}
 
 
-def student_calls(runner: StudentRunner, case: Case, world: dict[str, Any],
-                  scenario: Scenario, shape: tuple[int, int]):  # -> Iterator[tuple[int, Read]]
-    """Run the scenario in the worker; yields (checked step, beliefs) as they arrive."""
-    k = 0
-    reply = runner.call(start_message(case, world, case.seed),
-                        shape if scenario.check_initial else None)
-    if scenario.check_initial:
-        yield k, (reply.beliefs, reply.present)
-        k += 1
-    for (kind, obs), check in zip(scenario.calls, scenario.checked):
-        reply = runner.call({"op": kind, "evidence": evidence_message(obs, kind == "elapse")},
-                            shape if check else None)
-        if check:
-            yield k, (reply.beliefs, reply.present)
-            k += 1
+def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
+                    scenario: Scenario, shape: tuple[int, int]) -> list[Read]:
+    """Run the scenario in the worker (one batch); the beliefs at the checked steps."""
+    runner.call(start_message(case, world, case.seed))
+    calls: list[dict[str, Any]] = [{"op": "read", "read": True}] if scenario.check_initial else []
+    calls += [{"op": kind, "evidence": evidence_message(obs, kind == "elapse"), "read": check}
+              for (kind, obs), check in zip(scenario.calls, scenario.checked)]
+    reads = sum(1 for c in calls if c["read"])
+    if not reads:
+        return []
+    reply = runner.call({"op": "batch", "calls": calls}, reads, shape)
+    assert reply.beliefs is not None and reply.present is not None
+    return list(zip(reply.beliefs, reply.present))
 
 
 class RemoteModule(InferenceModule):
@@ -210,6 +208,7 @@ class RemoteModule(InferenceModule):
         self.runner, self.case, self.world, self.seed = runner, case, world, seed
         self.told = list(told)
         self._beliefs: np.ndarray | None = None
+        self._pending: list[dict[str, Any]] = []
 
     def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
                    rng: np.random.Generator) -> None:
@@ -217,11 +216,13 @@ class RemoteModule(InferenceModule):
         self.runner.call(start_message(self.case, self.world, self.seed))
 
     def observe(self, observation: Observation) -> None:
-        shape = (self.num_ghosts, self.board.n)
-        reply = self.runner.call({"op": "observe", "evidence": evidence_message(observation)},
-                                 shape)
-        alive = ~observation.captured
-        checked = check_beliefs(reply.beliefs, reply.present, alive,
+        calls = self._pending + [{"op": "observe", "evidence": evidence_message(observation),
+                                  "read": True}]
+        self._pending = []
+        reply = self.runner.call({"op": "batch", "calls": calls}, 1,
+                                 (self.num_ghosts, self.board.n))
+        assert reply.beliefs is not None and reply.present is not None
+        checked = check_beliefs(reply.beliefs[0], reply.present[0], ~observation.captured,
                                 joint=self.case.student == "JointParticleFilter")
         if isinstance(checked, str):
             raise CaseFailed(f"{checked} [map {map_name(self.case)}, game seed {self.seed}, "
@@ -229,7 +230,9 @@ class RemoteModule(InferenceModule):
         self._beliefs = checked
 
     def elapse(self, observation: Observation) -> None:
-        self.runner.call({"op": "elapse", "evidence": evidence_message(observation, True)})
+        # sent with the observe that always follows: one round trip per turn
+        self._pending.append({"op": "elapse", "evidence": evidence_message(observation, True),
+                              "read": False})
 
     @property
     def beliefs(self) -> np.ndarray:
@@ -396,8 +399,8 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
                          f"({problems[0]})")
     runner.begin_case()  # the student's clock starts here
     student = []
-    for k, (b, p) in student_calls(runner, case, world_message(board, told, sensor), scenario,
-                                   (len(told), board.n)):
+    for k, (b, p) in enumerate(student_beliefs(runner, case, world_message(board, told, sensor),
+                                               scenario, (len(told), board.n))):
         checked = check_beliefs(b, p, alive[k], joint)
         if isinstance(checked, str):
             raise CaseFailed(f"{_step_name(scenario, k)}: {checked}")

@@ -1,9 +1,10 @@
 """The grader <-> worker wire format: length-prefixed frames of JSON and raw float64 (no pickle).
 
 A frame is an 8-byte header ``>II`` (JSON length, blob length), then the JSON object (UTF-8),
-then the blob. The blob is empty except when a message carries beliefs: then the JSON says
-``"beliefs": {"shape": [G, n], "present": [bool] * G}`` and the blob is exactly ``G * n``
-little-endian float64 values, row-major. Both sides refuse a frame over their size caps, JSON
+then the blob. The blob is empty except when a reply carries beliefs: then the JSON says
+``"beliefs": {"shape": [K, G, n], "present": [[bool] * G] * K}`` (the beliefs after each of
+the ``K`` calls that asked for them) and the blob is exactly ``K * G * n`` little-endian
+float64 values, row-major. Both sides refuse a frame over their size caps, JSON
 that is not one object, and ``NaN``/``Infinity`` literals in JSON (beliefs travel in the blob,
 where the grader checks them).
 
@@ -17,7 +18,9 @@ Messages, grader to worker (``op``):
   get caught), ``sensed_at`` (the cell the readings were taken at, or null), ``readings`` (one
   int per ghost, :data:`NO_READING` for no reading / captured), ``captured`` (bool per ghost),
   ``ruled_out_before`` / ``ruled_out`` (cells no living ghost was on before the move / is on
-  now); ``read`` as above.
+  now); ``read`` as above. ``read`` alone reads the beliefs.
+- ``batch`` -- ``calls``: such messages, run in order, answered once (one round trip for a
+  whole scenario, or for a game turn's elapse and observe).
 - ``quit``.
 
 Worker to grader (``status``): ``ready`` after importing the student's file, or

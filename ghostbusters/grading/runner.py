@@ -7,7 +7,7 @@ The map of this module
   worker. :meth:`StudentRunner.begin_case` makes sure a worker is up (its start-up and the
   student's import do not count against the test's time), kills whatever processes the
   previous test left, and starts the test's clock; :meth:`StudentRunner.call` sends one
-  message and returns the validated reply before the test's deadline. A worker that times
+  message (a batch of calls) and returns the validated reply before the test's deadline. A worker that times
   out, dies or sends a malformed frame is killed with every process of the submission and
   replaced at the next test. A file that does not import fails every test with that reason
   (and the report says it once).
@@ -79,8 +79,8 @@ class Reply:
     """A validated reply: what the code printed, and the beliefs when they were asked for."""
 
     output: str
-    beliefs: np.ndarray | None = None
-    present: np.ndarray | None = None
+    beliefs: np.ndarray | None = None  # (K, G, n)
+    present: np.ndarray | None = None  # (K, G)
 
 
 class StudentRunner:
@@ -189,21 +189,23 @@ class StudentRunner:
         text = "".join(self._output)
         return text[:KEEP_OUTPUT] + ("\n[... output truncated]" if len(text) > KEEP_OUTPUT else "")
 
-    def call(self, message: dict[str, Any], shape: tuple[int, int] | None = None) -> Reply:
-        """Send ``message``; with ``shape`` ``(G, n)`` the reply must carry beliefs of that shape.
+    def call(self, message: dict[str, Any], reads: int = 0,
+             shape: tuple[int, int] | None = None) -> Reply:
+        """Send ``message`` (a ``batch`` or one call); the reply must carry ``reads`` beliefs
+        of shape ``shape`` ``(G, n)``, stacked.
 
         Raises :class:`CaseFailed` for an error in the student's code, a timeout, a dead worker
         or a malformed reply.
         """
         box = self._box
         assert box is not None and self._deadline is not None
-        message = dict(message, read=shape is not None)
+        want = (reads, *shape) if reads and shape is not None else None
         try:
             write_frame(box.to_worker, message)
-            max_blob = shape[0] * shape[1] * 8 if shape is not None else 0
+            max_blob = int(np.prod(want)) * 8 if want is not None else 0
             reply, blob = read_frame(box.from_worker, self._deadline, max_json=MAX_JSON,
                                      max_blob=max_blob, alive=box.alive)
-            return self._validate(reply, blob, shape)
+            return self._validate(reply, blob, want)
         except TimeoutError:
             self._kill()
             raise CaseFailed(f"timed out after {self._limit:g} s (an endless loop?)",
@@ -226,7 +228,7 @@ class StudentRunner:
         return self._kill()
 
     def _validate(self, reply: dict[str, Any], blob: bytes,
-                  shape: tuple[int, int] | None) -> Reply:
+                  want: tuple[int, int, int] | None) -> Reply:
         output = reply.get("output", "")
         if not isinstance(output, str):
             raise ProtocolError("output is not text")
@@ -239,18 +241,19 @@ class StudentRunner:
             raise CaseFailed(reason[:2000], "".join(self._output))
         if status != "ok" or set(reply) - {"status", "output", "beliefs"}:
             raise ProtocolError(f"unexpected reply {sorted(reply)!r}")
-        if shape is None:
+        if want is None:
             if blob or "beliefs" in reply:
                 raise ProtocolError("beliefs that were not asked for")
             return Reply(output)
         meta = reply.get("beliefs")
         if not isinstance(meta, dict) or set(meta) != {"shape", "present"}:
             raise ProtocolError("no beliefs in the reply")
-        if meta["shape"] != list(shape) or len(blob) != shape[0] * shape[1] * 8:
-            raise ProtocolError(f"beliefs of shape {meta['shape']!r}, expected {list(shape)}")
+        if meta["shape"] != list(want) or len(blob) != int(np.prod(want)) * 8:
+            raise ProtocolError(f"beliefs of shape {meta['shape']!r}, expected {list(want)}")
         present = meta["present"]
-        if not (isinstance(present, list) and len(present) == shape[0]
-                and all(isinstance(p, bool) for p in present)):
-            raise ProtocolError("present is not one bool per ghost")
-        beliefs = np.frombuffer(blob, dtype="<f8").reshape(shape).astype(np.float64)
+        if not (isinstance(present, list) and len(present) == want[0]
+                and all(isinstance(row, list) and len(row) == want[1]
+                        and all(isinstance(p, bool) for p in row) for row in present)):
+            raise ProtocolError("present is not one bool per ghost and step")
+        beliefs = np.frombuffer(blob, dtype="<f8").reshape(want).astype(np.float64)
         return Reply(output, beliefs, np.array(present, dtype=bool))

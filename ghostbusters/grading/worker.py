@@ -224,7 +224,9 @@ def _quiet_descriptors() -> None:
 
 
 def main(path: str) -> None:
-    """Serve the grader: import ``path``, then answer one message at a time."""
+    """Serve the grader: import ``path``, then answer one message at a time (a ``batch``
+    runs its calls in order and answers once, with the beliefs of every call that asked for
+    them stacked ``(K, G, n)``)."""
     _quiet_descriptors()
     writer = _BoundedWriter(OUTPUT_LIMIT)
     sys.stdout = sys.stderr = writer  # type: ignore[assignment]
@@ -248,11 +250,18 @@ def main(path: str) -> None:
         reply: dict[str, Any] = {"status": "ok"}
         blob = b""
         try:
-            apply(state, student, message)
-            if message.get("read"):
-                beliefs, present = read_beliefs(state["module"], state["ghosts"], state["board"].n)
-                reply["beliefs"] = {"shape": list(beliefs.shape), "present": present}
-                blob = beliefs_blob(beliefs)
+            reads = []
+            for call in message["calls"] if message.get("op") == "batch" else [message]:
+                if call["op"] != "read":
+                    apply(state, student, call)
+                if call.get("read"):
+                    reads.append(read_beliefs(state["module"], state["ghosts"],
+                                              state["board"].n))
+            if reads:
+                stacked = np.stack([b for b, _ in reads])
+                reply["beliefs"] = {"shape": list(stacked.shape),
+                                    "present": [p for _, p in reads]}
+                blob = beliefs_blob(stacked)
         except BaseException as exc:  # student code: every failure becomes a reason
             reply, blob = {"status": "error", "message": describe_exception(exc, path)}, b""
         reply["output"] = writer.text()

@@ -37,7 +37,7 @@ class ExactInference(_Stub):
         look()
 
     def observe(self, reading, pacman):
-        look()
+        pass
 
     def elapse(self, pacman):
         pass
