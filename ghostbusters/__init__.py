@@ -2,19 +2,24 @@
 
 The public API, re-exported from the modules that define it::
 
-    from ghostbusters import load_layout, make_ghost_model, make_sensor, make_inference
-    from ghostbusters import Hunter, make_agent, play_game
+    from ghostbusters import World, make_inference, Hunter, make_agent, play_game
+
+    world = World.from_spec(layout="smallHunt", ghosts="clockwise", sensor="sonar")
+    result = play_game(world, Hunter(make_inference("exact"), make_agent("greedy")), seed=0)
 """
 
 from ghostbusters.board import MOVES, Board, generate_open, load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError, LayoutError
+from ghostbusters.evidence import NO_READING, Evidence, GhostEvidence
 from ghostbusters.game import (
     Agent,
     Game,
     GameResult,
+    GameSession,
     Hunter,
     Listener,
     TurnEvent,
+    Watcher,
     make_agent,
     play_game,
     streams,
@@ -22,19 +27,25 @@ from ghostbusters.game import (
 from ghostbusters.inference import (
     GhostInference,
     InferenceModule,
-    Observation,
+    ModuleSpec,
+    check_inference,
     make_inference,
 )
 from ghostbusters.models import GhostModel, Sensor, make_ghost_model, make_sensor
+from ghostbusters.world import World
 
 __version__ = "0.1.0"
 
 __all__ = [
     "MOVES",
+    "NO_READING",
     "Agent",
     "Board",
+    "Evidence",
     "Game",
     "GameResult",
+    "GameSession",
+    "GhostEvidence",
     "GhostInference",
     "GhostModel",
     "GhostbustersError",
@@ -42,9 +53,12 @@ __all__ = [
     "InferenceModule",
     "LayoutError",
     "Listener",
-    "Observation",
+    "ModuleSpec",
     "Sensor",
     "TurnEvent",
+    "Watcher",
+    "World",
+    "check_inference",
     "generate_open",
     "load_layout",
     "make_agent",

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError, LayoutError
+from ghostbusters.tables import DerivedTables, freeze
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
 #: ``(dx, dy)`` of each move, in :data:`MOVES` order.
@@ -115,7 +116,9 @@ class Board:
     region : (n,) int, the connected component of each cell (``0..regions-1``).
     index_grid : (width, height) int, the cell at each ``[x, y]``, ``-1`` where none.
 
-    Every array is read-only; tables derived from the board are cached in ``_cache``.
+    Every array is frozen (:func:`~ghostbusters.tables.freeze`: it cannot be made writeable
+    again); tables derived from the board (transition, sensor and distance tables) are built
+    once in :attr:`tables`.
     """
 
     name: str
@@ -127,7 +130,12 @@ class Board:
     ghost_starts: tuple[int, ...]
     region: np.ndarray
     index_grid: np.ndarray = field(repr=False)
-    _cache: dict = field(default_factory=dict, repr=False)
+    tables: DerivedTables = field(default_factory=DerivedTables, repr=False, compare=False)
+    _distance_rows: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __reduce__(self) -> tuple:
+        # Rebuilt from its text in another process, so its arrays are frozen there too.
+        return (parse_layout, (self.text, self.name, self.name))
 
     @property
     def n(self) -> int:
@@ -185,10 +193,7 @@ class Board:
 
     def _rows(self, kind: str) -> dict[int, np.ndarray]:
         """The cache of per-source distance vectors of one kind."""
-        store = self._cache.get(("distance-rows", kind))
-        if store is None:
-            store = self._cache[("distance-rows", kind)] = {}
-        return store
+        return self._distance_rows.setdefault(kind, {})
 
     def _keep(self, store: dict[int, np.ndarray], i: int, row: np.ndarray) -> np.ndarray:
         """Cache ``row`` under source ``i``, dropping the oldest rows beyond the byte budget.
@@ -198,16 +203,12 @@ class Board:
         """
         if len(store) >= max(16, DISTANCE_CACHE_BYTES // max(row.nbytes, 1)):
             del store[next(iter(store))]  # dicts keep insertion order: the oldest goes
-        row.flags.writeable = False
+        row = freeze(row)
         store[int(i)] = row
         return row
 
     def _all_pairs(self) -> np.ndarray:
-        if "maze-all" not in self._cache:
-            table = all_pairs_distances(self.neighbours)
-            table.flags.writeable = False
-            self._cache["maze-all"] = table
-        return self._cache["maze-all"]
+        return self.tables.get(("board", "maze-all"), lambda: all_pairs_distances(self.neighbours))
 
     def maze_rows(self, cells: np.ndarray) -> np.ndarray:
         """(k, n) int: :meth:`maze` for several source cells at once.
@@ -276,18 +277,16 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board
     index_grid[xy[:, 0], xy[:, 1]] = np.arange(len(xy))
     neighbours = _neighbour_table(xy, index_grid)
     region = _label_regions(neighbours)
-    for a in (walls, xy, neighbours, region, index_grid):
-        a.flags.writeable = False
     return Board(
         name=name,
         text="\n".join(rows),
-        walls=walls,
-        xy=xy,
-        neighbours=neighbours,
+        walls=freeze(walls),
+        xy=freeze(xy),
+        neighbours=freeze(neighbours),
         pacman_start=int(index_grid[px, py]),
         ghost_starts=tuple(int(index_grid[gx, gy]) for gx, gy in ghosts),
-        region=region,
-        index_grid=index_grid,
+        region=freeze(region),
+        index_grid=freeze(index_grid),
     )
 
 

@@ -12,19 +12,24 @@ import argparse
 import importlib
 import statistics
 import sys
+import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from tabulate import tabulate
 
-from ghostbusters.board import Board, load_layout, shipped_layouts
+from ghostbusters.board import load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS, make_agent
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.game.rules import DEFAULT_MAX_MOVES
-from ghostbusters.inference.base import make_inference
-from ghostbusters.models.ghosts import GHOST_MODELS, GhostModel, make_ghost_model
-from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.inference.base import INFERENCE, ModuleSpec
+from ghostbusters.inference.resampling import SCHEMES
+from ghostbusters.models.ghosts import GHOST_MODELS
+from ghostbusters.models.sensors import SENSORS
+from ghostbusters.world import DEFAULT_MAX_MOVES, World
+
+#: The CLI's default limit on one call of a plug-in inference module (seconds).
+DEFAULT_STEP_TIMEOUT = 60.0
 
 #: Modules whose ``register(subparsers)`` adds more subcommands.
 COMMAND_MODULES: list[str] = ["ghostbusters.experiments.commands", "ghostbusters.display.commands",
@@ -68,51 +73,58 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--layout", "-l", default="smallHunt",
                    help="a shipped map name, a .lay path, or open:WxH[:G] (default smallHunt)")
     p.add_argument("--ghosts", "-g", default="clockwise",
-                   help=f"ghost model ({', '.join(GHOST_MODELS)}), with parameters as "
+                   help=f"ghost model ({GHOST_MODELS.choices()}), with parameters as "
                         "clockwise:p=0.9; 'a;b;...' gives each ghost its own (default clockwise)")
     p.add_argument("--num-ghosts", "-k", type=positive_int, default=None,
                    help="how many ghosts (default: one per ghost start of the map)")
-    p.add_argument("--sensor", default="sonar", help="sonar or colour (default sonar)")
+    p.add_argument("--sensor", default="sonar",
+                   help=f"the sensor ({SENSORS.choices()}), with parameters as sonar:width=3 "
+                        "(default sonar)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="the first game's seed")
     p.add_argument("--max-moves", type=positive_int, default=DEFAULT_MAX_MOVES,
                    help=f"end a game after this many moves (default {DEFAULT_MAX_MOVES})")
 
 
-def build_world(args: argparse.Namespace) -> tuple[Board, list[GhostModel], Sensor]:
-    """The board, one ghost model per ghost, and the sensor that ``args`` describe."""
-    board = load_layout(args.layout)
-    count = args.num_ghosts or len(board.ghost_starts)
-    if count > len(board.ghost_starts):
-        raise GhostbustersError(
-            f"{board.name} has {len(board.ghost_starts)} ghost starts; --num-ghosts {count} "
-            "is too many"
-        )
-    specs = [s for s in args.ghosts.split(";") if s.strip()]
-    if not specs:
+def build_world(args: argparse.Namespace) -> World:
+    """The :class:`~ghostbusters.world.World` that ``args`` describe (parsed once)."""
+    if not [s for s in args.ghosts.split(";") if s.strip()]:
         raise GhostbustersError("--ghosts is empty")
-    if len(specs) not in (1, count):
-        raise GhostbustersError(f"--ghosts lists {len(specs)} models for {count} ghosts")
-    models = [make_ghost_model(s) for s in specs]
-    ghost_models = models * count if len(models) == 1 else models
-    return board, ghost_models, make_sensor(args.sensor)
+    return World.from_spec(args.layout, args.ghosts, args.sensor, args.num_ghosts,
+                           args.max_moves)
 
 
 def add_inference_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inference", "-i", default="exact",
-                   help="exact, particle[:N], joint[:N], package.module:Class or "
-                        "path/to/file.py:Class (default exact)")
+                   help=f"{INFERENCE.choices()} (options as particle:300,resampling=stratified), "
+                        "package.module:Class or path/to/file.py:Class (default exact)")
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
-    p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
+    p.add_argument("--resampling", default=None, choices=list(SCHEMES),
+                   help="resampling scheme for particle filters (default systematic)")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show the traceback of an error in a plug-in module")
+    p.add_argument("--step-timeout", type=positive_float, default=DEFAULT_STEP_TIMEOUT,
+                   help="stop a plug-in module whose call takes longer than this many seconds "
+                        f"(default {DEFAULT_STEP_TIMEOUT:g})")
 
 
 def inference_options(args: argparse.Namespace) -> dict[str, object]:
     return {"particles": args.particles, "resampling": args.resampling}
 
 
+def inference_spec(args: argparse.Namespace, text: str | None = None) -> ModuleSpec:
+    """The ``--inference`` spec (or ``text``), parsed once."""
+    return ModuleSpec.parse(args.inference if text is None else text)
+
+
+def build_inference(args: argparse.Namespace, spec: ModuleSpec):
+    """A fresh module for one game: CLI defaults, and the guard's step timeout."""
+    return spec.build(step_timeout=getattr(args, "step_timeout", None), **inference_options(args))
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    board, ghost_models, sensor = build_world(args)
-    make_inference(args.inference, **inference_options(args))  # fail early on a bad spec
+    world = build_world(args)
+    spec = inference_spec(args)  # fail early on a bad spec
     listeners = []
     if args.text:
         from ghostbusters.display.text import TextDisplay
@@ -120,8 +132,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         listeners.append(TextDisplay(show_ghosts=args.show_ghosts))
     results = []
     for k in range(args.games):
-        hunter = Hunter(make_inference(args.inference, **inference_options(args)),
-                        make_agent(args.agent))
+        hunter = Hunter(build_inference(args, spec), make_agent(args.agent))
         extra_listeners = []
         if args.record:
             from ghostbusters.game.record import Recorder, record_path
@@ -129,8 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             path = args.record if args.games == 1 else record_path(args.record, args.seed + k)
             extra_listeners.append(Recorder(path, seed=args.seed + k,
                                             meta={"agent": args.agent, "inference": args.inference}))
-        r = play_game(board, ghost_models, sensor, hunter, seed=args.seed + k,
-                      max_moves=args.max_moves, listeners=listeners + extra_listeners)
+        r = play_game(world, hunter, seed=args.seed + k, listeners=listeners + extra_listeners)
         results.append(r)
         extra = "".join(f"  {k2} {v}" for k2, v in r.stats.items() if v)
         print(f"game {k + 1:>3}  seed {r.seed:<6} {'won ' if r.won else 'lost'}  "
@@ -152,8 +162,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     labels = {"resets": "belief resets"}
     rows += [[labels.get(key, key.replace("_", " ")), value] for key, value in counters.items()]
     print()
-    print(f"{board.name}: {args.agent} + {args.inference}, {len(ghost_models)} "
-          f"{'/'.join(sorted({m.spec() for m in ghost_models}))} ghost(s), {sensor.spec()}")
+    print(f"{world.board.name}: {args.agent} + {args.inference}, {world.num_ghosts} "
+          f"{'/'.join(sorted({m.spec() for m in world.ghost_models}))} ghost(s), "
+          f"{world.sensor.spec()}")
     print(tabulate(rows, tablefmt="plain"))
     return 0
 
@@ -168,6 +179,22 @@ def cmd_layouts(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    from ghostbusters.inference.check import check_inference
+
+    failed = 0
+    for text in args.spec:
+        report = check_inference(ModuleSpec.parse(text))
+        if report.ok:
+            print(f"{text}: the contract holds ({report.steps} checked steps)")
+        else:
+            failed += 1
+            print(f"{text}: {len(report.violations)} violation(s)")
+            for line in report.violations:
+                print(f"  {line}")
+    return 1 if failed else 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ghostbusters.experiments.bench import run_benchmarks
 
@@ -180,8 +207,8 @@ def register_core(sub: argparse._SubParsersAction) -> None:
                                    "summary.")
     add_world_arguments(p)
     add_inference_arguments(p)
-    p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
-                   help="Pacman's agent (default greedy)")
+    p.add_argument("--agent", "-a", default="greedy",
+                   help=f"Pacman's agent ({AGENTS.choices()}; default greedy)")
     p.add_argument("--games", "-n", type=positive_int, default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",
@@ -191,6 +218,15 @@ def register_core(sub: argparse._SubParsersAction) -> None:
                         "--games > 1 one file per game, the seed before the suffix: "
                         "game.json -> game-0.json, game-1.json, ...")
     p.set_defaults(handler=cmd_run)
+
+    p = sub.add_parser(
+        "check", help="check an inference module against the engine's contract",
+        description="Run inference modules (built-in names, package.module:Class, "
+                    "path/to/file.py:Class or entry points) through seeded hunts with captures, "
+                    "bust-mode probes and busts, and impossible evidence; print every violation "
+                    "of the contract on one line. Exit 0 when it holds, 1 when not.")
+    p.add_argument("spec", nargs="+", help="inference module spec(s)")
+    p.set_defaults(handler=cmd_check)
 
     p = sub.add_parser("layouts", help="list the shipped maps")
     p.set_defaults(handler=cmd_layouts)
@@ -204,6 +240,8 @@ def register_core(sub: argparse._SubParsersAction) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ghostbusters",
                      description="Pacman hunts ghosts he cannot see, by reasoning over time.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an error in a plug-in module")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     register_core(sub)
@@ -219,6 +257,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.handler(args) or 0)
     except GhostbustersError as exc:
+        if getattr(args, "debug", False) and exc.__cause__ is not None:
+            traceback.print_exception(exc.__cause__, file=sys.stderr)
         print(f"ghostbusters: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:

@@ -12,19 +12,22 @@ distribution (``--stationary``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 from ghostbusters.cli import (
     add_inference_arguments,
     add_world_arguments,
+    build_inference,
     build_world,
     inference_options,
+    inference_spec,
     non_negative_int,
     positive_float,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.base import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
@@ -46,13 +49,12 @@ def _folder(path: str | None) -> Path | None:
 def _setup(args: argparse.Namespace, specs: list[str]):
     from ghostbusters.display.window import PlaySetup
 
-    board, ghost_models, sensor = build_world(args)
+    world = build_world(args)
     options = inference_options(args)
     for spec in specs:
-        make_inference(spec, **options)  # a bad spec fails before any window opens
-    return PlaySetup(board=board, ghost_models=ghost_models, sensor=sensor, specs=specs,
-                     options=options, agent=args.agent, seed=args.seed,
-                     max_moves=args.max_moves, fps=args.fps, zoom=args.zoom,
+        ModuleSpec.parse(spec)  # a bad spec fails before any window opens
+    return PlaySetup(world=world, specs=specs, options=options, agent=args.agent,
+                     seed=args.seed, fps=args.fps, zoom=args.zoom,
                      show_ghosts=args.show_ghosts, record=_folder(args.record))
 
 
@@ -75,7 +77,7 @@ def _replay_data(args: argparse.Namespace):
 
     record = read_record(args.replay)
     options = inference_options(args)
-    make_inference(args.inference, **options)  # a bad spec fails with its own message
+    ModuleSpec.parse(args.inference)  # a bad spec fails with its own message
     return ReplayData(record, args.inference, options)
 
 
@@ -129,15 +131,13 @@ def _play_bust(args: argparse.Namespace) -> int:
     args.layout = args.layout or BUST_LAYOUT
     if args.num_ghosts is None:
         args.num_ghosts = 1  # the lecture's HMM: one ghost
-    board, ghost_models, sensor = build_world(args)
-    if not sensor.labels:  # a probe reads colours; keep the user's colour parameters if any
-        sensor = make_sensor("colour")
-    options = inference_options(args)
-    make_inference(args.inference, **options)
+    world = build_world(args)
+    if not world.sensor.labels:  # a probe reads colours; keep the user's colour parameters
+        world = dataclasses.replace(world, sensor=make_sensor("colour"))
+    spec = inference_spec(args)
 
     def make_game(seed: int) -> BustGame:
-        return BustGame(board, ghost_models, sensor, make_inference(args.inference, **options),
-                        seed)
+        return BustGame(world, build_inference(args, spec), seed)
 
     window = BustWindow(make_game, args.seed, zoom=args.zoom, show_ghosts=args.show_ghosts,
                         title=args.inference, record=_folder(args.record))
@@ -207,12 +207,12 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
     args.fps = 1.0
     setup = _setup(args, [args.inference])
     window = PlayWindow(setup)
-    while window.match.event.observation.turn < args.turn and not window.match.over:
+    while window.match.event.evidence.turn < args.turn and not window.match.over:
         window.match.step()
     window.numbers = args.numbers
     window.show_speed = False
     _save_png(window.draw(), out)
-    turn = window.match.event.observation.turn
+    turn = window.match.event.evidence.turn
     ended = "  (the game ended first)" if turn < args.turn else ""
     w, h = window.screen.get_size()
     print(f"wrote {out}: turn {turn}, {w}x{h}{ended}")
@@ -236,7 +236,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "game.json: Right/Left (or . and ,) step, Home/End jump, Space/P play, "
                     "S filtered/smoothed, V Viterbi path, G recorded true ghosts.")
     _display_arguments(p)
-    p.add_argument("--agent", "-a", default=None, choices=sorted(AGENTS),
+    p.add_argument("--agent", "-a", default=None, choices=AGENTS.names(),
                    help="let an agent play (default: you, at the keys)")
     p.add_argument("--fps", type=positive_float, default=8.0,
                    help="agent turns per second, or replayed turns with --replay (default 8)")
@@ -264,7 +264,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _display_arguments(p)
     p.add_argument("--turn", "-t", type=non_negative_int, default=10,
                    help="the turn to show (default 10)")
-    p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
+    p.add_argument("--agent", "-a", default="greedy", choices=AGENTS.names(),
                    help="Pacman's agent (default greedy)")
     p.add_argument("--numbers", action="store_true", help="mark each ghost's most likely cell")
     p.add_argument("--replay", metavar="GAME.json", default=None,

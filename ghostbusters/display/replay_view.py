@@ -204,7 +204,7 @@ class ReplayWindow(BoardWindow):
         """The :class:`Frame` of the current turn and view."""
         d, t = self.data, self.turn
         rec = d.record
-        obs = rec.observation(t)
+        obs = rec.evidence(t)
         which = f"{SMOOTHED} (forward-backward)" if self.smoothed else f"{FILTERED} ({d.inference})"
         title = f"{which}   turn {t} of {self.last}"
         notes = [self.message] if self.message else []
@@ -217,7 +217,7 @@ class ReplayWindow(BoardWindow):
         elif self.name:
             notes.append(self.name)
         return Frame(
-            beliefs=d.beliefs(t, self.smoothed), pacman=obs.pacman, readings=obs.readings,
+            beliefs=d.beliefs(t, self.smoothed), pacman=obs.pacman, readings=tuple(obs.reading_list()),
             turn=t, score=int(d.scores[t]), title=title, note="  ".join(notes),
             ghosts=rec.truth[t] if self.show_ghosts and rec.truth is not None else None,
             paths=d.path_rows(t) if self.viterbi else None, facing=int(d.facing[t]),

@@ -43,9 +43,9 @@ class TextDisplay(Listener):
         self.sensor: Sensor = game.sensor
 
     def on_turn(self, event: TurnEvent) -> None:
-        obs = event.observation
+        obs = event.evidence
         readings = "  ".join(
-            f"{g + 1}:{self.sensor.format(r)}" for g, r in enumerate(obs.readings)
+            f"{g + 1}:{self.sensor.format(r)}" for g, r in enumerate(obs.reading_list())
         )
         move = MOVES[event.move] if event.move is not None else "-"
         caught = f"  captured {', '.join(str(g + 1) for g in event.captured)}" if event.captured else ""

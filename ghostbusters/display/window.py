@@ -42,10 +42,10 @@ from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
 from ghostbusters.game.record import Recorder, record_path
-from ghostbusters.game.rules import DEFAULT_MAX_MOVES
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import World
 
 #: SDL drivers that draw nowhere a person can see.
 HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
@@ -93,18 +93,27 @@ def _is_exact(spec: str) -> bool:
 class PlaySetup:
     """The world and the players of ``ghostbusters play``."""
 
-    board: Board
-    ghost_models: Sequence[GhostModel]
-    sensor: Sensor
+    world: World
     specs: Sequence[str] = ("exact",)
     options: dict[str, object] = field(default_factory=dict)
     agent: str | None = None
     seed: int = 0
-    max_moves: int = DEFAULT_MAX_MOVES
     fps: float = 8.0
     zoom: float = 1.0
     show_ghosts: bool = False
     record: Path | None = None
+
+    @property
+    def board(self) -> Board:
+        return self.world.board
+
+    @property
+    def ghost_models(self) -> Sequence[GhostModel]:
+        return self.world.ghost_models
+
+    @property
+    def sensor(self) -> Sensor:
+        return self.world.sensor
 
 
 class Match:
@@ -133,8 +142,7 @@ class Match:
         if isinstance(self.reference, Watcher):
             heard.append(self.reference)
         heard += list(listeners)
-        self.session = GameSession(setup.board, setup.ghost_models, setup.sensor, self.hunter,
-                                   seed=seed, max_moves=setup.max_moves, listeners=heard)
+        self.session = GameSession(setup.world, self.hunter, seed=seed, listeners=heard)
         self.event: TurnEvent = self.session.start()
 
     @property
@@ -163,7 +171,7 @@ class Match:
         into a wall."""
         if self.over:
             return None
-        if move is not None and self.setup.board.neighbours[self.event.observation.pacman,
+        if move is not None and self.setup.board.neighbours[self.event.evidence.pacman,
                                                               move] < 0:
             return None
         self.event = self.session.advance(move)
@@ -318,7 +326,7 @@ class PlayWindow(BoardWindow):
     def frames(self) -> list[Frame]:
         """One :class:`Frame` per pane for the current turn."""
         m, ev = self.match, self.match.event
-        obs = ev.observation
+        obs = ev.evidence
         tv = m.distances()
         agent = self.setup.agent or "keyboard"
         frames = []
@@ -332,7 +340,7 @@ class PlayWindow(BoardWindow):
             title = spec + ("  drives" if k == 0 and len(m.specs) > 1 else "") + \
                 f"   seed {m.seed}"
             frames.append(Frame(
-                beliefs=beliefs, pacman=obs.pacman, readings=obs.readings, turn=obs.turn,
+                beliefs=beliefs, pacman=obs.pacman, readings=tuple(obs.reading_list()), turn=obs.turn,
                 score=ev.score, title=title, note=note,
                 ghosts=ev.ghosts if self.show_ghosts else None, facing=ev.move,
                 numbers="argmax" if self.numbers else "off", show_beliefs=self.show_beliefs,
@@ -366,7 +374,7 @@ class PlayWindow(BoardWindow):
         folder = self.setup.record
         if folder is None:
             return
-        turn = self.match.event.observation.turn
+        turn = self.match.event.evidence.turn
         self._save_frame(folder / f"game{self.seed}_turn{turn:04d}.png")
 
 

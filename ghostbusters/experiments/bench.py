@@ -16,14 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 from tabulate import tabulate
 
-from ghostbusters.board import Board, load_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.inference.base import Observation
 from ghostbusters.inference.exact import ExactInference
-from ghostbusters.models.ghosts import make_ghost_model
-from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 #: Modules that register more benchmarks when imported.
 BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
@@ -72,11 +70,11 @@ def time_call(fn: Callable[[], object], min_seconds: float = 0.2, rounds: int = 
 
 def _exact_update_us(layout: str, quick: bool) -> float:
     """Mean of the times of one elapse and one observe, one ghost (µs)."""
-    board = load_layout(layout)
+    world = World.from_spec(layout, "clockwise", "sonar", num_ghosts=1)
+    board = world.board
     module = ExactInference()
-    module.initialize(board, [make_ghost_model("clockwise")], make_sensor("sonar"),
-                      np.random.default_rng(0))
-    obs = Observation(turn=1, pacman=board.pacman_start, readings=(5,))
+    module.initialize(world, np.random.default_rng(0))
+    obs = Evidence.hunt(board, world.sensor, 1, board.pacman_start, [5], [False])
     budget = 0.1 if quick else 0.5
     t_elapse = time_call(lambda: module.elapse(obs), budget)
     t_observe = time_call(lambda: module.observe(obs), budget)
@@ -84,15 +82,12 @@ def _exact_update_us(layout: str, quick: bool) -> float:
 
 
 def _games_per_second(layout: str, quick: bool) -> float:
-    board: Board = load_layout(layout)
-    models = [make_ghost_model("random")] * 4
-    sensor = make_sensor("sonar")
+    world = World.from_spec(layout, "random", "sonar", num_ghosts=4)
     games = 10 if quick else 60
-    play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")), seed=0)
+    play_game(world, Hunter(ExactInference(), make_agent("greedy")), seed=0)
     start = time.perf_counter()
     for seed in range(games):
-        play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")),
-                  seed=seed)
+        play_game(world, Hunter(ExactInference(), make_agent("greedy")), seed=seed)
     return games / (time.perf_counter() - start)
 
 

@@ -15,22 +15,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from ghostbusters.board import load_layout
+from ghostbusters.evidence import Evidence
 from ghostbusters.experiments.bench import benchmark, time_call
-from ghostbusters.inference.base import Observation
 from ghostbusters.inference.joint import JointParticleFilter
 from ghostbusters.inference.particle import ParticleFilter
-from ghostbusters.models.ghosts import make_ghost_model
-from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 
 def _update_seconds(module: ParticleFilter | JointParticleFilter, layout: str, ghost: str, ghosts: int,
                     quick: bool) -> float:
     """Seconds per update (half of one elapse + one observe)."""
-    board = load_layout(layout)
-    sensor = make_sensor("sonar")
+    world = World.from_spec(layout, ghost, "sonar", num_ghosts=ghosts)
+    board, sensor = world.board, world.sensor
     rng = np.random.default_rng(0)
-    module.initialize(board, [make_ghost_model(ghost)] * ghosts, sensor, rng)
+    module.initialize(world, rng)
     pacman = board.pacman_start
     # True cells that the prior covers, so that the readings are possible for the particles
     # (an impossible reading would time a reset instead of an update).
@@ -38,8 +36,8 @@ def _update_seconds(module: ParticleFilter | JointParticleFilter, layout: str, g
     truth = particles[:, particles.shape[1] // 3] if isinstance(module, ParticleFilter) \
         else particles[particles.shape[0] // 3]
     truth = np.where(truth == pacman, board.neighbours[pacman].max(), truth)
-    readings = tuple(int(r) for r in sensor.sample(board, truth, pacman, rng))
-    obs = Observation(turn=1, pacman=pacman, readings=readings)
+    readings = sensor.sample(board, truth, pacman, rng)
+    obs = Evidence.hunt(board, sensor, 1, pacman, readings, np.zeros(ghosts, dtype=bool))
     module.observe(obs)
 
     def step() -> None:

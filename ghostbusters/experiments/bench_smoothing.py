@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ghostbusters.board import Board, load_layout
+from ghostbusters.evidence import Evidence, hunt_sequence
 from ghostbusters.experiments.bench import benchmark, time_call
 from ghostbusters.inference.smoothing import forward_backward, viterbi
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
@@ -43,22 +44,22 @@ def long_game(
     return pacman, readings, ghost
 
 
-def _setup() -> tuple[Board, GhostModel, Sensor, np.ndarray, np.ndarray]:
+def _setup() -> tuple[GhostModel, list[Evidence]]:
     board = load_layout("bigHunt")
     model, sensor = make_ghost_model("clockwise"), make_sensor("sonar")
     pacman, readings, _ = long_game(board, model, sensor, TURNS, seed=0)
-    return board, model, sensor, pacman, readings
+    return model, hunt_sequence(board, sensor, pacman, readings)
 
 
 @benchmark(f"smoothing, {TURNS:,}-turn game, 1 ghost, bigHunt", "ms", 50)
 def _bench_smoothing(quick: bool) -> float:
-    board, model, sensor, pacman, readings = _setup()
-    return 1000 * time_call(lambda: forward_backward(board, model, sensor, pacman, readings),
+    model, evidences = _setup()
+    return 1000 * time_call(lambda: forward_backward(model, evidences),
                             0.5 if quick else 2.0, rounds=3 if quick else 5)
 
 
 @benchmark(f"Viterbi, {TURNS:,}-turn game, 1 ghost, bigHunt", "ms", 50)
 def _bench_viterbi(quick: bool) -> float:
-    board, model, sensor, pacman, readings = _setup()
-    return 1000 * time_call(lambda: viterbi(board, model, sensor, pacman, readings),
+    model, evidences = _setup()
+    return 1000 * time_call(lambda: viterbi(model, evidences),
                             0.5 if quick else 2.0, rounds=3 if quick else 5)

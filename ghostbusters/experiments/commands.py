@@ -49,7 +49,7 @@ def _table(c: Comparison) -> str:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     workers = parse_workers(args.workers)
-    board, ghost_models, sensor = build_world(args)
+    world = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
     if out is not None:
@@ -61,8 +61,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with tqdm(total=args.games, desc="compare", unit="game", file=sys.stderr,
               disable=not show, leave=False) as bar:
         result = run_comparison(
-            board, ghost_models, sensor, args.inference, args.games, args.seed,
-            defaults=defaults, agent=args.agent, max_moves=args.max_moves, workers=workers,
+            world, args.inference, args.games, args.seed,
+            defaults=defaults, agent=args.agent, workers=workers,
             reference=args.reference,
             on_game=lambda _record: bar.update(1),
         )
@@ -123,7 +123,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for modules whose spec does not say")
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
-    p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
+    p.add_argument("--agent", "-a", default="greedy", choices=AGENTS.names(),
                    help="the agent each module drives (default greedy)")
     p.add_argument("--games", "-n", type=positive_int, default=20,
                    help="games (seeds --seed, --seed+1, ...; default 20)")

@@ -15,7 +15,7 @@ How a seed is played
 --------------------
 1. **Reference game.** ``exact`` drives the agent (it is the reference; ``reference=`` names
    another, e.g. ``exact-joint`` when ghosts react to each other); every module runs
-   alongside as a :class:`~ghostbusters.game.loop.Watcher` on exactly Pacman's observations.
+   alongside as a :class:`~ghostbusters.game.loop.Watcher` on exactly Pacman's evidence.
    Per living ghost per turn we record the total-variation distance of the module's belief to
    exact's, the probability it gives to the true cell and whether its argmax is the true cell.
 2. **Driving games.** The same seed once more per module, with that module as the Hunter's
@@ -42,15 +42,13 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.experiments.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
-from ghostbusters.game.rules import DEFAULT_MAX_MOVES
-from ghostbusters.inference.base import InferenceModule, Observation, PerGhost, make_inference
-from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.inference.base import InferenceModule, ModuleSpec, PerGhost
+from ghostbusters.world import World
 
 REFERENCE = "exact"
 
@@ -77,8 +75,9 @@ class Timed(InferenceModule):
     """A module, timed: seconds spent per full update (elapse + observe + one beliefs read).
 
     Turn 0 (the first observe, with no elapse) is not counted. Reading the beliefs once per
-    turn is included because some filters build them lazily from their particles.
-    Exceptions from the wrapped module become a :class:`GhostbustersError` naming ``spec``.
+    turn is included because some filters build them lazily from their particles. (Errors
+    and broken contracts of plug-in modules are the guard's to report:
+    :mod:`ghostbusters.inference.guard`.)
     """
 
     def __init__(self, inner: InferenceModule, spec: str) -> None:
@@ -90,52 +89,30 @@ class Timed(InferenceModule):
         self._turn = 0.0
         self._fresh = False
 
-    def _fail(self, what: str, exc: Exception) -> GhostbustersError:
-        return GhostbustersError(f"inference {self.spec!r}: {what} raised "
-                                 f"{type(exc).__name__}: {exc}")
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        self.inner.initialize(world, rng)
 
-    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
-                   rng: np.random.Generator) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
-        try:
-            self.inner.initialize(board, ghost_models, sensor, rng)
-        except GhostbustersError:
-            raise
-        except Exception as exc:
-            raise self._fail("initialize", exc) from None
-
-    def elapse(self, observation: Observation) -> None:
+    def elapse(self, evidence: Evidence) -> None:
         start = time.perf_counter()
-        try:
-            self.inner.elapse(observation)
-        except Exception as exc:
-            raise self._fail("elapse", exc) from None
+        self.inner.elapse(evidence)
         self._turn = time.perf_counter() - start
 
-    def observe(self, observation: Observation) -> None:
+    def observe(self, evidence: Evidence) -> None:
         start = time.perf_counter()
-        try:
-            self.inner.observe(observation)
-        except Exception as exc:
-            raise self._fail("observe", exc) from None
-        if observation.turn > 0:
+        self.inner.observe(evidence)
+        if evidence.turn > 0:
             self._turn += time.perf_counter() - start
             self._fresh = True
 
     @property
     def beliefs(self) -> np.ndarray:
         start = time.perf_counter()
-        try:
-            out = np.asarray(self.inner.beliefs, dtype=np.float64)
-        except Exception as exc:
-            raise self._fail("beliefs", exc) from None
+        out = self.inner.beliefs
         if self._fresh:
             self.seconds += self._turn + time.perf_counter() - start
             self.updates += 1
             self._fresh = False
-        if out.shape != (self.num_ghosts, self.board.n):
-            raise GhostbustersError(f"inference {self.spec!r}: beliefs have shape {out.shape}, "
-                                    f"expected {(self.num_ghosts, self.board.n)}")
         return out
 
     def stats(self) -> dict[str, int]:
@@ -211,18 +188,15 @@ class Scorer(Listener):
 class Plan:
     """What every game of a comparison needs (picklable, sent once to each worker)."""
 
-    board: Board
-    ghost_models: tuple[GhostModel, ...]
-    sensor: Sensor
+    world: World
     specs: tuple[str, ...]
     defaults: dict[str, Any] = field(default_factory=dict)
     agent: str = "greedy"
-    max_moves: int = DEFAULT_MAX_MOVES
     reference: str = REFERENCE
 
 
 def _module(plan: Plan, spec: str) -> Timed:
-    return Timed(make_inference(spec, **plan.defaults), spec)
+    return Timed(ModuleSpec.parse(spec).build(**plan.defaults), spec)
 
 
 def play_compared(plan: Plan, seed: int) -> GameRecord:
@@ -230,16 +204,14 @@ def play_compared(plan: Plan, seed: int) -> GameRecord:
     watchers = [Watcher(_module(plan, spec), stream_key(spec)) for spec in plan.specs]
     scorer = Scorer(watchers)
     hunter = Hunter(_module(plan, plan.reference), make_agent(plan.agent))
-    world = (plan.board, plan.ghost_models, plan.sensor)
-    reference = play_game(*world, hunter, seed=seed, max_moves=plan.max_moves,
-                          listeners=[*watchers, scorer])
+    reference = play_game(plan.world, hunter, seed=seed, listeners=[*watchers, scorer])
     records = []
     for m, (spec, watcher) in enumerate(zip(plan.specs, watchers)):
         if spec == plan.reference:
             driven = reference
         else:
             driver = Hunter(_module(plan, spec), make_agent(plan.agent))
-            driven = play_game(*world, driver, seed=seed, max_moves=plan.max_moves)
+            driven = play_game(plan.world, driver, seed=seed)
         tv, p_true, hit, turn_tv = scorer.columns(m)
         timed = watcher.inference
         assert isinstance(timed, Timed)
@@ -337,7 +309,7 @@ def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
             turn_sum[: x.turn_tv.size] += x.turn_tv
         curves[spec] = (turn_sum / np.maximum(counts, 1)).tolist()
         updates = sum(x.updates for x in rows)
-        probe = make_inference(spec, **plan.defaults)
+        probe = ModuleSpec.parse(spec).build(guard=False, **plan.defaults)
         summaries.append(ModuleSummary(
             spec=spec, name=str(getattr(probe, "name", spec)), particles=particle_count(probe),
             tv_mean=float(tv.mean()) if tv.size else 0.0, tv_p95=percentile(tv, 95),
@@ -372,24 +344,21 @@ def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None,
         if spec in seen:
             raise GhostbustersError(f"--inference lists {spec!r} twice")
         seen.add(spec)
-        make_inference(spec, **(defaults or {}))  # fail now, not in a worker
+        ModuleSpec.parse(spec).build(**(defaults or {}))  # fail now, not in a worker
     if reference not in seen:
-        make_inference(reference, **(defaults or {}))
+        ModuleSpec.parse(reference).build(**(defaults or {}))
         specs.insert(0, reference)
     return tuple(specs)
 
 
 def run_comparison(
-    board: Board,
-    ghost_models: Sequence[GhostModel],
-    sensor: Sensor,
+    world: World,
     specs: Sequence[str],
     games: int,
     seed: int = 0,
     *,
     defaults: dict[str, Any] | None = None,
     agent: str = "greedy",
-    max_moves: int = DEFAULT_MAX_MOVES,
     workers: int = 1,
     reference: str = REFERENCE,
     on_game: Callable[[GameRecord], None] | None = None,
@@ -419,8 +388,7 @@ def run_comparison(
     make_agent(agent)
     defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
     reference = reference.strip()
-    plan = Plan(board, tuple(ghost_models), sensor, check_specs(specs, defaults, reference),
-                defaults, agent, max_moves, reference)
+    plan = Plan(world, check_specs(specs, defaults, reference), defaults, agent, reference)
     seeds = list(range(seed, seed + games))
     start = time.perf_counter()
     if workers == 1:
@@ -448,9 +416,9 @@ def run_comparison(
                 raise
         records = [by_seed[s] for s in seeds]
     config = {
-        "layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
-        "sensor": sensor.spec(), "agent": agent, "games": games, "seed": seed,
-        "max_moves": max_moves, "specs": list(plan.specs), "defaults": defaults,
-        "reference": reference,
+        "layout": world.board.name, "cells": world.n,
+        "ghosts": [m.spec() for m in world.ghost_models], "sensor": world.sensor.spec(),
+        "agent": agent, "games": games, "seed": seed, "max_moves": world.max_moves,
+        "specs": list(plan.specs), "defaults": defaults, "reference": reference,
     }
     return _summarise(plan, records, config, time.perf_counter() - start)

@@ -1,9 +1,11 @@
-"""Pacman's agents: they see Pacman's cell, the readings and the beliefs, never the ghosts.
+"""Pacman's agents: they see Pacman's cell, the evidence and the beliefs, never the ghosts.
 
-- :class:`Agent` -- the interface: ``reset`` per game, ``act`` per turn.
+- :class:`Agent` -- the interface: ``reset(world, rng)`` per game, ``act(evidence, beliefs)``
+  per turn.
 - :class:`GreedyAgent` -- the P4 hunter: chase the nearest most-likely ghost cell.
 - :class:`StopAgent`, :class:`RandomAgent` -- for tests and baselines.
-- :data:`AGENTS` and :func:`make_agent` -- the registry.
+- :data:`AGENTS` and :func:`make_agent` -- the registry (entry-point group
+  ``ghostbusters.agents``), with options as ``name:key=value``.
 """
 
 from __future__ import annotations
@@ -13,24 +15,29 @@ from typing import ClassVar
 
 import numpy as np
 
-from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import Observation
+from ghostbusters.evidence import Evidence
+from ghostbusters.registry import Registry, build
+from ghostbusters.world import World
 
 
 class Agent(ABC):
     """Chooses Pacman's move (an index into :data:`ghostbusters.board.MOVES`)."""
 
     name: ClassVar[str]
+    #: True only for evaluation bounds that are shown the true ghost cells
+    #: (``act_with_truth``); the grader refuses them.
+    sees_truth: ClassVar[bool] = False
 
-    def reset(self, board: Board, rng: np.random.Generator) -> None:
-        """Start a new game on ``board``."""
-        self.board = board
+    def reset(self, world: World, rng: np.random.Generator) -> None:
+        """Start a new game in ``world``."""
+        self.world = world
+        self.board = world.board
         self.rng = rng
 
     @abstractmethod
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        """The move for this turn, given what Pacman knows: his cell, readings, beliefs."""
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        """The move for this turn, given what Pacman knows: the evidence and the beliefs."""
 
 
 class StopAgent(Agent):
@@ -38,7 +45,7 @@ class StopAgent(Agent):
 
     name = "stop"
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
         return 0
 
 
@@ -47,8 +54,8 @@ class RandomAgent(Agent):
 
     name = "random"
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        legal = np.flatnonzero(self.board.neighbours[observation.pacman] >= 0)
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        legal = np.flatnonzero(self.board.neighbours[evidence.pacman] >= 0)
         return int(legal[self.rng.integers(legal.size)])
 
 
@@ -66,8 +73,8 @@ class GreedyAgent(Agent):
 
     name = "greedy"
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        board, here = self.board, observation.pacman
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        board, here = self.board, evidence.pacman
         living = beliefs.any(axis=1)
         if not living.any():
             return 0
@@ -85,11 +92,17 @@ class GreedyAgent(Agent):
         return int(np.argmin(to_target))
 
 
-AGENTS: dict[str, type[Agent]] = {a.name: a for a in (GreedyAgent, StopAgent, RandomAgent)}
+#: The agents by name (entry-point group ``ghostbusters.agents``).
+AGENTS = Registry("agent", "ghostbusters.agents")
+for _agent in (GreedyAgent, StopAgent, RandomAgent):
+    AGENTS.add(_agent)
 
 
-def make_agent(name: str) -> Agent:
-    """An agent by registry name."""
-    if name not in AGENTS:
-        raise GhostbustersError(f"unknown agent {name!r}; choose from {', '.join(AGENTS)}")
-    return AGENTS[name]()
+def make_agent(spec: str) -> Agent:
+    """An agent from its registry name and options (``greedy``, ``name:key=value``)."""
+
+    def check(cls: object) -> None:
+        if not (isinstance(cls, type) and issubclass(cls, Agent)):
+            raise GhostbustersError(f"agent {spec!r}: {cls!r} is not an Agent class")
+
+    return build(AGENTS, spec, check=check)

@@ -1,7 +1,7 @@
 """The game loop: it plays a game and tells its listeners about every turn.
 
-- :class:`TurnEvent` -- one turn as the listeners see it: Pacman's observation and move, the
-  captures, the score, Pacman's beliefs, and (for evaluation only) the ghosts' true cells.
+- :class:`TurnEvent` -- one turn as the listeners see it: the turn's evidence and Pacman's move,
+  the captures, the score, Pacman's beliefs, and (for evaluation only) the ghosts' true cells.
 - :class:`Listener` -- ``on_start`` / ``on_turn`` / ``on_end`` hooks; displays, recorders and
   comparisons are listeners, so the loop knows none of them.
 - :class:`Hunter` -- Pacman: an inference module feeding an agent.
@@ -21,12 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ghostbusters.board import Board
+from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import Agent
-from ghostbusters.game.rules import DEFAULT_MAX_MOVES, Game, Streams, streams
-from ghostbusters.inference.base import InferenceModule, Observation
-from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.game.rules import Game, Streams, streams
+from ghostbusters.inference.base import InferenceModule
+from ghostbusters.world import World
 
 
 @dataclass(frozen=True)
@@ -35,7 +34,7 @@ class TurnEvent:
 
     Attributes
     ----------
-    observation : what Pacman knows now (turn 0 is the start of the game).
+    evidence : what Pacman knows now (turn 0 is the start of the game).
     move : the move that led here (``None`` at turn 0).
     captured : the ghosts captured in this turn.
     score : the score so far.
@@ -43,7 +42,7 @@ class TurnEvent:
     ghosts : (G,) true ghost cells, ``-1`` when captured -- for evaluation, never for Pacman.
     """
 
-    observation: Observation
+    evidence: Evidence
     move: int | None
     captured: tuple[int, ...]
     score: int
@@ -72,16 +71,21 @@ class Hunter:
         self.agent = agent
 
     def start(self, game: Game, rng: Streams) -> None:
-        self.inference.initialize(game.board, game.ghost_models, game.sensor, rng.inference)
-        self.agent.reset(game.board, rng.agent)
+        self.inference.initialize(game.world, rng.inference)
+        self.agent.reset(game.world, rng.agent)
 
-    def update(self, observation: Observation) -> None:
-        if observation.turn > 0:
-            self.inference.elapse(observation)
-        self.inference.observe(observation)
+    def update(self, evidence: Evidence) -> None:
+        if evidence.turn > 0:
+            self.inference.elapse(evidence)
+        self.inference.observe(evidence)
 
-    def act(self, observation: Observation) -> int:
-        return self.agent.act(observation, self.inference.beliefs)
+    def act(self, game: Game) -> int:
+        """The agent's move; only an agent that ``sees_truth`` (an evaluation bound) is also
+        shown the true ghost cells."""
+        if getattr(self.agent, "sees_truth", False):
+            return self.agent.act_with_truth(game.evidence, self.inference.beliefs,
+                                             game.ghosts.copy())
+        return self.agent.act(game.evidence, self.inference.beliefs)
 
 
 @dataclass(frozen=True)
@@ -106,21 +110,14 @@ class GameSession:
     ``move=None`` asking the hunter's agent. Listeners hear every turn either way.
     """
 
-    def __init__(
-        self,
-        board: Board,
-        ghost_models: Sequence[GhostModel],
-        sensor: Sensor,
-        hunter: Hunter,
-        seed: int | None = None,
-        max_moves: int = DEFAULT_MAX_MOVES,
-        listeners: Sequence[Listener] = (),
-    ) -> None:
+    def __init__(self, world: World, hunter: Hunter, seed: int | None = None,
+                 listeners: Sequence[Listener] = ()) -> None:
         self.seed = seed
+        self.world = world
         self.hunter = hunter
         self.listeners = list(listeners)
         self.streams = streams(seed)
-        self.game = Game(board, ghost_models, sensor, self.streams.world, max_moves=max_moves)
+        self.game = Game(world, self.streams.world)
         self._clock = time.perf_counter()
         self.result: GameResult | None = None
 
@@ -138,16 +135,16 @@ class GameSession:
     def advance(self, move: int | None = None) -> TurnEvent:
         """Play one turn; ``move`` defaults to the agent's choice. Raises if the game is over."""
         if move is None:
-            move = self.hunter.act(self.game.observation)
+            move = self.hunter.act(self.game)
         caught = self.game.step(move)
         return self._report(move, caught)
 
     def _report(self, move: int | None, caught: list[int]) -> TurnEvent:
         game = self.game
-        observation = game.observation
-        self.hunter.update(observation)
+        evidence = game.evidence
+        self.hunter.update(evidence)
         event = TurnEvent(
-            observation=observation,
+            evidence=evidence,
             move=move,
             captured=tuple(caught),
             score=game.score,
@@ -172,20 +169,13 @@ class GameSession:
         return event
 
 
-def play_game(
-    board: Board,
-    ghost_models: Sequence[GhostModel],
-    sensor: Sensor,
-    hunter: Hunter,
-    seed: int | None = None,
-    max_moves: int = DEFAULT_MAX_MOVES,
-    listeners: Sequence[Listener] = (),
-) -> GameResult:
+def play_game(world: World, hunter: Hunter, seed: int | None = None,
+              listeners: Sequence[Listener] = ()) -> GameResult:
     """Play one game to its end and return the result.
 
     The game is a function of ``seed``: the same seed gives the same game.
     """
-    session = GameSession(board, ghost_models, sensor, hunter, seed, max_moves, listeners)
+    session = GameSession(world, hunter, seed, listeners)
     session.start()
     while not session.over:
         session.advance()
@@ -194,7 +184,7 @@ def play_game(
 
 
 class Watcher(Listener):
-    """Runs one more inference module on exactly the observations Pacman gets.
+    """Runs one more inference module on exactly the evidence Pacman gets.
 
     It never drives Pacman; comparisons and the display's compare view use it. Watcher ``k``
     draws its randomness from the game's extra stream ``k``, so adding watchers changes
@@ -207,13 +197,12 @@ class Watcher(Listener):
         self.last: TurnEvent | None = None
 
     def on_start(self, game: Game, streams: Streams) -> None:
-        self.inference.initialize(game.board, game.ghost_models, game.sensor,
-                                  streams.extra(self.k))
+        self.inference.initialize(game.world, streams.extra(self.k))
 
     def on_turn(self, event: TurnEvent) -> None:
-        if event.observation.turn > 0:
-            self.inference.elapse(event.observation)
-        self.inference.observe(event.observation)
+        if event.evidence.turn > 0:
+            self.inference.elapse(event.evidence)
+        self.inference.observe(event.evidence)
         self.last = event
 
     @property

@@ -2,8 +2,8 @@
 
 The map of this module
 ----------------------
-- :class:`GameRecord` -- a game's world (board, ghost models, sensor, seed) and its evidence
-  per turn, with the true ghost cells kept apart (for evaluation only).
+- :class:`GameRecord` -- a game's :class:`~ghostbusters.world.World`, its seed and its
+  evidence per turn, with the true ghost cells kept apart (for evaluation only).
 - :class:`Recorder` -- a :class:`~ghostbusters.game.loop.Listener` that builds the record as
   the game is played and writes it when the game ends (or on :meth:`Recorder.save`).
 - :func:`write_record`, :func:`read_record` -- to and from a file; :func:`record_to_dict`,
@@ -54,11 +54,12 @@ import numpy as np
 
 from ghostbusters.board import Board, parse_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence, hunt_sequence
 from ghostbusters.game.loop import GameResult, Listener, TurnEvent
 from ghostbusters.game.rules import Game, Streams
-from ghostbusters.inference.base import Observation
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.world import World
 
 FORMAT = "ghostbusters-record"
 VERSION = 1
@@ -72,9 +73,9 @@ class GameRecord:
 
     Attributes
     ----------
-    board, ghost_models, sensor : the world (equal specs share one model object).
+    world : the world (board, ghost models -- equal specs share one object --, sensor,
+        move limit).
     seed : the game's seed (``None`` if unseeded).
-    max_moves : the game's move limit.
     pacman : (T,) Pacman's cell at each turn.
     readings : (T, G) each ghost's reading, ``-1`` once captured.
     truth : (T, G) the true ghost cells, ``-1`` once captured; ``None`` if not recorded.
@@ -82,16 +83,29 @@ class GameRecord:
     meta : free-form notes (agent, inference, ...).
     """
 
-    board: Board
-    ghost_models: tuple[GhostModel, ...]
-    sensor: Sensor
+    world: World
     seed: int | None
-    max_moves: int
     pacman: np.ndarray
     readings: np.ndarray
     truth: np.ndarray | None = None
     result: dict[str, Any] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def board(self) -> Board:
+        return self.world.board
+
+    @property
+    def ghost_models(self) -> tuple[GhostModel, ...]:
+        return self.world.ghost_models
+
+    @property
+    def sensor(self) -> Sensor:
+        return self.world.sensor
+
+    @property
+    def max_moves(self) -> int:
+        return self.world.max_moves
 
     @property
     def turns(self) -> int:
@@ -101,13 +115,15 @@ class GameRecord:
     def num_ghosts(self) -> int:
         return len(self.ghost_models)
 
-    def observation(self, t: int) -> Observation:
+    def evidence(self, t: int) -> Evidence:
         """What Pacman knew at turn ``t`` (exactly what the game gave him)."""
-        readings = tuple(None if r < 0 else int(r) for r in self.readings[t].tolist())
-        return Observation(turn=t, pacman=int(self.pacman[t]), readings=readings)
+        readings = self.readings[t]
+        return Evidence.hunt(self.board, self.sensor, t, int(self.pacman[t]), readings,
+                             readings < 0)
 
-    def observations(self) -> list[Observation]:
-        return [self.observation(t) for t in range(self.turns)]
+    def evidences(self) -> list[Evidence]:
+        """The evidence of every turn, in order."""
+        return hunt_sequence(self.board, self.sensor, self.pacman, self.readings)
 
 
 class Recorder(Listener):
@@ -133,9 +149,9 @@ class Recorder(Listener):
         self._pacman, self._readings, self._truth, self._result = [], [], [], None
 
     def on_turn(self, event: TurnEvent) -> None:
-        obs = event.observation
-        self._pacman.append(int(obs.pacman))
-        self._readings.append([-1 if r is None else int(r) for r in obs.readings])
+        ev = event.evidence
+        self._pacman.append(int(ev.pacman))
+        self._readings.append(ev.readings.tolist())
         self._truth.append([int(c) for c in event.ghosts.tolist()])
 
     def on_end(self, result: GameResult) -> None:
@@ -153,11 +169,8 @@ class Recorder(Listener):
             raise GhostbustersError("nothing recorded yet: the game has not started")
         game = self._game
         return GameRecord(
-            board=game.board,
-            ghost_models=game.ghost_models,
-            sensor=game.sensor,
+            world=game.world,
             seed=self.seed,
-            max_moves=game.max_moves,
             pacman=np.array(self._pacman, dtype=np.int64),
             readings=np.array(self._readings, dtype=np.int64).reshape(len(self._pacman), -1),
             truth=np.array(self._truth, dtype=np.int64).reshape(len(self._pacman), -1),
@@ -394,8 +407,8 @@ def record_from_dict(data: Any, source: str = "<record>") -> GameRecord:
     meta = c.get(data, "meta", "", dict, optional=True) or {}
     for a in (pacman, readings) + ((truth,) if truth is not None else ()):
         a.flags.writeable = False
-    return GameRecord(board=board, ghost_models=tuple(ghost_models), sensor=sensor, seed=seed,
-                      max_moves=max_moves, pacman=pacman, readings=readings, truth=truth,
+    world = World(board, tuple(ghost_models), sensor, max_moves)
+    return GameRecord(world=world, seed=seed, pacman=pacman, readings=readings, truth=truth,
                       result=result, meta=meta)
 
 

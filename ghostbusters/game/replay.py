@@ -1,6 +1,6 @@
 """Replaying a game record: any inference module, smoothing and Viterbi on its exact evidence.
 
-- :func:`replay` -- run an inference module over a record's observations, in the game loop's
+- :func:`replay` -- run an inference module over a record's evidence, in the game loop's
   order (turn 0: observe; then elapse, observe), and collect its beliefs per turn.
 - :func:`smooth_record`, :func:`explain_record` -- forward-backward and Viterbi for every ghost
   of a record (see :mod:`ghostbusters.inference.smoothing`).
@@ -18,7 +18,7 @@ import numpy as np
 
 from ghostbusters.game.record import GameRecord
 from ghostbusters.game.rules import streams
-from ghostbusters.inference.base import InferenceModule, make_inference
+from ghostbusters.inference.base import InferenceModule, ModuleSpec
 from ghostbusters.inference.smoothing import (
     GameExplanation,
     GameSmoothing,
@@ -45,11 +45,11 @@ class Replay:
 
 def replay(
     record: GameRecord,
-    inference: InferenceModule | str = "exact",
+    inference: InferenceModule | ModuleSpec | str = "exact",
     rng: np.random.Generator | None = None,
     **options: object,
 ) -> Replay:
-    """Run ``inference`` (a module or a spec for :func:`make_inference`) on ``record``.
+    """Run ``inference`` (a module, or a spec to build one) on ``record``.
 
     Parameters
     ----------
@@ -57,15 +57,18 @@ def replay(
         unseeded record).
     options : defaults for :func:`make_inference` (e.g. ``particles=300``).
     """
-    module = make_inference(inference, **options) if isinstance(inference, str) else inference
+    if isinstance(inference, str | ModuleSpec):
+        module = ModuleSpec.parse(inference).build(**options)
+    else:
+        module = inference
     if rng is None:
         rng = streams(record.seed if record.seed is not None else 0).inference
-    module.initialize(record.board, record.ghost_models, record.sensor, rng)
+    module.initialize(record.world, rng)
     beliefs = np.empty((record.turns, record.num_ghosts, record.board.n))
-    for t, obs in enumerate(record.observations()):
+    for t, ev in enumerate(record.evidences()):
         if t:
-            module.elapse(obs)
-        module.observe(obs)
+            module.elapse(ev)
+        module.observe(ev)
         beliefs[t] = module.beliefs
     stats = module.stats() if hasattr(module, "stats") else {}
     return Replay(name=getattr(module, "name", type(module).__name__), beliefs=beliefs,
@@ -74,14 +77,12 @@ def replay(
 
 def smooth_record(record: GameRecord, capture: bool = True) -> GameSmoothing:
     """Filtered and smoothed beliefs, ``(T, G, n)`` each, every ghost on its own readings."""
-    return smooth_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                       record.readings, capture)
+    return smooth_game(record.world, record.evidences(), capture)
 
 
 def explain_record(record: GameRecord, capture: bool = True) -> GameExplanation:
     """The most likely path of every ghost: ``paths`` ``(T, G)``, ``-1`` once captured."""
-    return explain_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                        record.readings, capture)
+    return explain_game(record.world, record.evidences(), capture)
 
 
 def truth_scores(record: GameRecord, beliefs: np.ndarray) -> dict[str, float] | None:

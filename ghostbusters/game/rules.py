@@ -5,7 +5,9 @@ ghost moves by its model, all at once, given where every ghost was. A ghost that
 Pacman's cell after either move is captured: +200 points, and it leaves the board. Each turn
 costs 1 point. Pacman wins when every ghost is captured; after ``max_moves`` turns the game
 ends. At the start of every turn (and of the game) Pacman gets one reading per ghost from the
-sensor, ``None`` for a captured ghost.
+sensor (none for a captured ghost); what that tells him is the turn's
+:class:`~ghostbusters.evidence.Evidence`, built by :meth:`Evidence.hunt
+<ghostbusters.evidence.Evidence.hunt>` (the rules of evidence live there).
 
 :func:`streams` makes the game's random streams from one seed, so a game is a function of its
 seed, and the ghosts' moves do not depend on how much randomness an inference module uses.
@@ -13,19 +15,17 @@ seed, and the ghosts' moves do not depend on how much randomness an inference mo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ghostbusters.board import Board
-from ghostbusters.inference.base import Observation
+from ghostbusters.evidence import Evidence
 from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import DEFAULT_MAX_MOVES, World
 
 CAPTURE_POINTS = 200
 TURN_COST = 1
-DEFAULT_MAX_MOVES = 500
+__all__ = ["CAPTURE_POINTS", "DEFAULT_MAX_MOVES", "TURN_COST", "Game", "Streams", "streams"]
 
 
 @dataclass(frozen=True)
@@ -61,40 +61,30 @@ class Game:
 
     Attributes
     ----------
+    world : the world (board, ghost models, sensor, length).
     pacman : Pacman's cell.
     ghosts : (G,) each ghost's true cell, ``-1`` once captured. Never shown to the agent.
     score, turn : the score so far and the number of moves made.
-    observation : the latest :class:`Observation` (what Pacman knows now).
+    evidence : the latest :class:`~ghostbusters.evidence.Evidence` (what Pacman knows now).
     """
 
-    def __init__(
-        self,
-        board: Board,
-        ghost_models: Sequence[GhostModel],
-        sensor: Sensor,
-        rng: np.random.Generator,
-        max_moves: int = DEFAULT_MAX_MOVES,
-    ) -> None:
-        if not 1 <= len(ghost_models) <= len(board.ghost_starts):
-            raise ValueError(
-                f"{board.name} has {len(board.ghost_starts)} ghost starts; "
-                f"asked for {len(ghost_models)} ghosts"
-            )
-        self.board = board
-        self.ghost_models = tuple(ghost_models)
-        self.sensor = sensor
+    def __init__(self, world: World, rng: np.random.Generator) -> None:
+        self.world = world
+        self.board = world.board
+        self.ghost_models = world.ghost_models
+        self.sensor = world.sensor
         self.rng = rng
-        self.max_moves = int(max_moves)
-        self.pacman = board.pacman_start
-        self.ghosts = np.array(board.ghost_starts[: len(ghost_models)], dtype=np.int64)
+        self.max_moves = world.max_moves
+        self.pacman = self.board.pacman_start
+        self.ghosts = np.array(self.board.ghost_starts[: world.num_ghosts], dtype=np.int64)
         self.score = 0
         self.turn = 0
         groups: dict[int, tuple[GhostModel, list[int]]] = {}
         for g, model in enumerate(self.ghost_models):
             groups.setdefault(id(model), (model, []))[1].append(g)
         self._groups = [(m, np.array(rows)) for m, rows in groups.values()]
-        self._living = len(ghost_models)
-        self.observation = self._observe()
+        self._living = world.num_ghosts
+        self.evidence = self._sense()
 
     @property
     def num_ghosts(self) -> int:
@@ -112,16 +102,16 @@ class Game:
     def over(self) -> bool:
         return self._living == 0 or self.turn >= self.max_moves
 
-    def _observe(self) -> Observation:
-        if self._living == len(self.ghosts):
-            values = self.sensor.sample(self.board, self.ghosts, self.pacman, self.rng)
-            readings: tuple[int | None, ...] = tuple(values.tolist())
-        else:
-            living = self.ghosts >= 0
-            values = iter(self.sensor.sample(self.board, self.ghosts[living], self.pacman,
-                                             self.rng).tolist())
-            readings = tuple(next(values) if alive else None for alive in living.tolist())
-        return Observation(turn=self.turn, pacman=self.pacman, readings=readings)
+    def _sense(self) -> Evidence:
+        """The readings at the start of a turn, and what they are evidence of."""
+        captured = self.ghosts < 0
+        readings = np.full(len(self.ghosts), -1, dtype=np.int64)
+        living = ~captured
+        if self._living:
+            readings[living] = self.sensor.sample(self.board, self.ghosts[living], self.pacman,
+                                                  self.rng)
+        return Evidence.hunt(self.board, self.sensor, self.turn, self.pacman, readings,
+                             captured)
 
     def _capture(self) -> list[int]:
         hit = self.ghosts == self.pacman
@@ -162,5 +152,5 @@ class Game:
         caught = self._capture()
         self._move_ghosts()
         caught += self._capture()
-        self.observation = self._observe()
+        self.evidence = self._sense()
         return caught

@@ -40,6 +40,7 @@ import numpy as np
 
 from ghostbusters.board import Board, load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
@@ -48,20 +49,20 @@ from ghostbusters.grading.runner import StudentRunner
 from ghostbusters.inference.base import (
     GhostInference,
     InferenceModule,
-    Observation,
     PerGhost,
     make_inference,
 )
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.world import World
 
 #: How far a belief's sum may be from 1.
 SUM_TOLERANCE = 1e-6
 #: The reason given for the cases left when grading is interrupted.
 NOT_RUN = "not run: grading was interrupted"
-#: Calls are ("observe" | "elapse", Observation).
-Call = tuple[str, Observation]
+#: Calls are ("observe" | "elapse", Evidence).
+Call = tuple[str, Evidence]
 
 
 class CheckError(Exception):
@@ -72,7 +73,7 @@ class CheckError(Exception):
 
 # -- the world and the scenario -------------------------------------------------------------
 @dataclass(frozen=True)
-class World:
+class CaseWorld:
     """What a worker needs to rebuild a case's world (plain data, cheap to send)."""
 
     text: str
@@ -80,9 +81,10 @@ class World:
     ghosts: tuple[str, ...]
     sensor: str
 
-    def build(self) -> tuple[Board, list[GhostModel], Sensor]:
+    def build(self) -> World:
         board = parse_layout(self.text, source=self.name, name=self.name)
-        return board, [make_ghost_model(s) for s in self.ghosts], make_sensor(self.sensor)
+        return World(board, tuple(make_ghost_model(s) for s in self.ghosts),
+                     make_sensor(self.sensor))
 
 
 def _models(spec: str, count: int, where: str) -> list[GhostModel]:
@@ -110,19 +112,20 @@ def build_world(case: Case) -> tuple[Board, list[GhostModel], list[GhostModel], 
     return board, told, world, sensor
 
 
-def world_of(case: Case, board: Board, told: Sequence[GhostModel], sensor: Sensor) -> World:
-    return World(board.text, board.name, tuple(m.spec() for m in told), sensor.spec())
+def world_of(case: Case, board: Board, told: Sequence[GhostModel], sensor: Sensor
+             ) -> CaseWorld:
+    return CaseWorld(board.text, board.name, tuple(m.spec() for m in told), sensor.spec())
 
 
 def record_game(case: Case, board: Board, world_models: Sequence[GhostModel],
-                sensor: Sensor) -> list[Observation]:
-    """The observations of the case's seeded game (Pacman moved by ``case.agent``)."""
+                sensor: Sensor) -> list[Evidence]:
+    """The evidence of the case's seeded game (Pacman moved by ``case.agent``)."""
     hunter = Hunter(ExactInference(), make_agent(case.agent))
-    session = GameSession(board, world_models, sensor, hunter, seed=case.seed,
-                          max_moves=max(case.moves, 1))
-    observations = [session.start().observation]
+    world = World(board, tuple(world_models), sensor, max(case.moves, 1))
+    session = GameSession(world, hunter, seed=case.seed)
+    observations = [session.start().evidence]
     while not session.over and len(observations) <= case.moves:
-        observations.append(session.advance().observation)
+        observations.append(session.advance().evidence)
     return observations
 
 
@@ -135,7 +138,7 @@ class Scenario:
     check_initial: bool
 
 
-def make_scenario(case: Case, observations: Sequence[Observation]) -> Scenario:
+def make_scenario(case: Case, observations: Sequence[Evidence]) -> Scenario:
     """Turn a game's observations into calls, following ``case.feed``."""
     if case.feed == "init":
         return Scenario((), (), True)
@@ -193,7 +196,7 @@ def run_calls(module: InferenceModule, board: Board, models: Sequence[GhostModel
               sensor: Sensor, rng: np.random.Generator, scenario: Scenario,
               reader: Callable[[InferenceModule], Any] = _read) -> list[Any]:
     """Initialise ``module``, make the scenario's calls, and read beliefs where checked."""
-    module.initialize(board, list(models), sensor, rng)
+    module.initialize(World(board, tuple(models), sensor), rng)
     out = [reader(module)] if scenario.check_initial else []
     for (kind, obs), check in zip(scenario.calls, scenario.checked):
         if kind == "observe":
@@ -219,36 +222,39 @@ def _student_module(student: Any, cls_name: str, options: dict[str, Any]) -> Inf
     return PerGhost(build) if issubclass(cls, GhostInference) else build()
 
 
-def student_beliefs(student: Any, cls_name: str, options: dict[str, Any], world: World,
+def student_beliefs(student: Any, cls_name: str, options: dict[str, Any], world: CaseWorld,
                     seed: int, scenario: Scenario) -> list[Any]:
     """Worker: run the student's class on ``scenario``; the raw beliefs at checked steps."""
-    board, models, sensor = world.build()
+    built = world.build()
     module = _student_module(student, cls_name, options)
-    return run_calls(module, board, models, sensor, student_rng(seed), scenario)
+    return run_calls(module, built.board, built.ghost_models, built.sensor, student_rng(seed),
+                     scenario)
 
 
-def student_games(student: Any, cls_name: str, options: dict[str, Any], world: World,
+def student_games(student: Any, cls_name: str, options: dict[str, Any], world: CaseWorld,
                   world_ghosts: tuple[str, ...], seeds: Sequence[int], agent: str,
                   max_moves: int) -> list[tuple[bool, int, int]]:
     """Worker: play seeded games with the student's class driving ``agent``.
 
     Returns ``(won, score, moves)`` per game; garbage beliefs fail the call.
     """
-    board, models, sensor = world.build()
-    real = [make_ghost_model(s) for s in world_ghosts]
+    built = world.build()
+    board, models = built.board, built.ghost_models
+    real = World(board, tuple(make_ghost_model(s) for s in world_ghosts), built.sensor,
+                 max_moves)
     results = []
     for seed in seeds:
         module = _student_module(student, cls_name, options)
         # The filter is told ``models``; the world moves ghosts by ``real`` (the same here).
         hunter = Hunter(_Told(module, models), make_agent(agent))
-        session = GameSession(board, real, sensor, hunter, seed=seed, max_moves=max_moves)
+        session = GameSession(real, hunter, seed=seed)
         event = session.start()
         while True:
             raw = _read(module)
-            alive = ~np.array([r is None for r in event.observation.readings])
+            alive = ~event.evidence.captured
             problem = check_beliefs(raw, len(models), board.n, alive)
             if isinstance(problem, str):
-                raise CheckError(f"game seed {seed}, turn {event.observation.turn}: {problem}")
+                raise CheckError(f"game seed {seed}, turn {event.evidence.turn}: {problem}")
             if session.over:
                 break
             event = session.advance()
@@ -263,16 +269,15 @@ class _Told(InferenceModule):
     def __init__(self, inner: InferenceModule, models: Sequence[GhostModel]) -> None:
         self.inner, self.models = inner, list(models)
 
-    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
-                   rng: np.random.Generator) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
-        self.inner.initialize(board, self.models, sensor, rng)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        self.inner.initialize(world.with_models(self.models), rng)
 
-    def observe(self, observation: Observation) -> None:
-        self.inner.observe(observation)
+    def observe(self, evidence: Evidence) -> None:
+        self.inner.observe(evidence)
 
-    def elapse(self, observation: Observation) -> None:
-        self.inner.elapse(observation)
+    def elapse(self, evidence: Evidence) -> None:
+        self.inner.elapse(evidence)
 
     @property
     def beliefs(self) -> np.ndarray:

@@ -1,26 +1,26 @@
-"""Inference modules: the interface, the registry, and the built-in filters."""
+"""Inference modules: the interface, the registry, the guard, the checker, the built-in filters."""
 
 from ghostbusters.inference.base import (
-    BUILTIN,
     ENTRY_POINT_GROUP,
+    INFERENCE,
     GhostInference,
     InferenceModule,
-    Observation,
+    ModuleSpec,
     PerGhost,
     make_inference,
-    resolve_inference,
 )
+from ghostbusters.inference.check import check_inference
 from ghostbusters.inference.exact import ExactGhostInference, ExactInference
 
 __all__ = [
-    "BUILTIN",
     "ENTRY_POINT_GROUP",
+    "INFERENCE",
     "ExactGhostInference",
     "ExactInference",
     "GhostInference",
     "InferenceModule",
-    "Observation",
+    "ModuleSpec",
     "PerGhost",
+    "check_inference",
     "make_inference",
-    "resolve_inference",
 ]

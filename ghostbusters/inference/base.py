@@ -1,25 +1,29 @@
-"""The inference interface, and how modules are found by name, by import path or by file.
+"""The inference interface, and how modules are found: by name, import path, file or entry point.
 
 The map of this module
 ----------------------
-- :class:`Observation` -- what Pacman knows at the start of a turn: his cell and one reading
-  per ghost (``None`` once a ghost is captured). Never the ghosts' true cells.
 - :class:`InferenceModule` -- tracks every ghost at once; ``beliefs`` is ``(G, n)``. The
   joint particle filter and the vectorised exact filter are of this kind.
 - :class:`GhostInference` -- tracks one ghost; ``belief`` is ``(n,)``. The simple interface
   for students and third parties. :class:`PerGhost` runs one per ghost and looks like an
   :class:`InferenceModule`, so the agent and the display always see ``(G, n)``.
-- :func:`make_inference` -- a module from a spec: a registered name (``exact``,
-  ``particle:300``), ``package.module:Class``, ``path/to/file.py:Class``, or a name in the
-  entry-point group ``ghostbusters.inference``.
+- :data:`INFERENCE` -- the registry of module names (entry-point group
+  ``ghostbusters.inference``).
+- :class:`ModuleSpec` -- a spec parsed once: a registered name (``exact``, ``particle:300``),
+  ``package.module:Class[:options]`` or ``path/to/file.py:Class[:options]``; ``build()``
+  makes a fresh module for each game. :func:`make_inference` does both at once.
 
 The protocol each turn
 ----------------------
-``initialize`` once, then ``observe`` the first observation; after that, each turn, ``elapse``
-(the ghosts moved, with Pacman already on his new cell) then ``observe``. A row of ``beliefs``
-is ``P(ghost cell | readings so far)``: it sums to 1 while the ghost lives and is all zeros once
-it is captured. Evidence that is impossible under the model resets that ghost's belief to
-uniform and adds one to ``resets``; beliefs never hold NaN.
+``initialize(world, rng)`` once, then ``observe`` the first
+:class:`~ghostbusters.evidence.Evidence`; after that, each turn, ``elapse(evidence)`` (the
+ghosts moved) then ``observe(evidence)``, with the same evidence object. A row of ``beliefs``
+is ``P(ghost cell | evidence so far)``: it sums to 1 while the ghost lives and is all zeros
+once it is captured. The rules (what is ruled out, what a capture means, what the readings
+say) come from the evidence; a module multiplies, propagates and normalises. Evidence that is
+impossible under the model resets that ghost's belief to ``evidence.uniform()`` and adds one to
+``resets``; beliefs never hold NaN. Modules that are not built in run behind a guard that
+checks all of this at run time (:mod:`ghostbusters.inference.guard`).
 """
 
 from __future__ import annotations
@@ -29,72 +33,38 @@ import importlib.util
 import inspect
 import sys
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from functools import cached_property
-from importlib.metadata import entry_points
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.evidence import Evidence, GhostEvidence
+from ghostbusters.registry import Registry, parse_spec
+from ghostbusters.world import World
 
 ENTRY_POINT_GROUP = "ghostbusters.inference"
 
 
-@dataclass(frozen=True)
-class Observation:
-    """What Pacman knows at the start of a turn.
-
-    Attributes
-    ----------
-    turn : 0 for the first observation, then one more per turn.
-    pacman : Pacman's cell (when the ghosts moved and when the readings were taken).
-    readings : one reading per ghost, ``None`` for a captured ghost.
-    """
-
-    turn: int
-    pacman: int
-    readings: tuple[int | None, ...]
-
-    @property
-    def captured(self) -> np.ndarray:
-        """(G,) bool: which ghosts are captured."""
-        return self.reading_array < 0
-
-    @cached_property
-    def reading_array(self) -> np.ndarray:
-        """(G,) int: the readings as an array, ``-1`` for a captured ghost (read-only)."""
-        values = np.array([-1 if r is None else r for r in self.readings], dtype=np.int64)
-        values.flags.writeable = False
-        return values
-
-
 class InferenceModule(ABC):
-    """Beliefs about every ghost's cell, updated from observations.
+    """Beliefs about every ghost's cell, updated from evidence.
 
     Subclasses implement :meth:`observe`, :meth:`elapse` and :attr:`beliefs`, and call
-    ``super().initialize(...)`` first in their own ``initialize``.
+    ``super().initialize(world, rng)`` first in their own ``initialize``; that sets
+    ``world``, ``board``, ``ghost_models``, ``sensor``, ``rng`` and ``resets``.
     """
 
     #: The registry name (also shown by the display and in reports).
     name: ClassVar[str] = "custom"
 
-    def initialize(
-        self,
-        board: Board,
-        ghost_models: Sequence[GhostModel],
-        sensor: Sensor,
-        rng: np.random.Generator,
-    ) -> None:
-        """Start tracking ``len(ghost_models)`` ghosts on ``board`` from the uniform prior."""
-        self.board = board
-        self.ghost_models = tuple(ghost_models)
-        self.sensor = sensor
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        """Start tracking the world's ghosts from the uniform prior."""
+        self.world = world
+        self.board = world.board
+        self.ghost_models = world.ghost_models
+        self.sensor = world.sensor
         self.rng = rng
         self.resets = 0
 
@@ -103,12 +73,13 @@ class InferenceModule(ABC):
         return len(self.ghost_models)
 
     @abstractmethod
-    def observe(self, observation: Observation) -> None:
-        """Condition on the readings of ``observation``."""
+    def observe(self, evidence: Evidence) -> None:
+        """Condition on this turn's evidence."""
 
     @abstractmethod
-    def elapse(self, observation: Observation) -> None:
-        """Advance one time step: the ghosts moved with Pacman on ``observation.pacman``."""
+    def elapse(self, evidence: Evidence) -> None:
+        """Advance one time step: the ghosts moved (``evidence.ruled_out_before`` says where
+        no living ghost was before the move)."""
 
     @property
     @abstractmethod
@@ -123,28 +94,30 @@ class InferenceModule(ABC):
 class GhostInference(ABC):
     """Beliefs about one ghost's cell: the interface students implement.
 
-    Subclasses call ``super().initialize(...)`` first in their own ``initialize``.
+    Subclasses call ``super().initialize(world, ghost, rng)`` first in their own
+    ``initialize``; that sets ``world``, ``board``, ``ghost`` (its index), ``ghost_model``,
+    ``sensor``, ``rng`` and ``resets``.
     """
 
     name: ClassVar[str] = "custom"
 
-    def initialize(
-        self, board: Board, ghost_model: GhostModel, sensor: Sensor, rng: np.random.Generator
-    ) -> None:
-        """Start tracking one ghost on ``board`` from the uniform prior."""
-        self.board = board
-        self.ghost_model = ghost_model
-        self.sensor = sensor
+    def initialize(self, world: World, ghost: int, rng: np.random.Generator) -> None:
+        """Start tracking ghost number ``ghost`` of ``world`` from the uniform prior."""
+        self.world = world
+        self.board = world.board
+        self.ghost = int(ghost)
+        self.ghost_model = world.ghost_models[ghost]
+        self.sensor = world.sensor
         self.rng = rng
         self.resets = 0
 
     @abstractmethod
-    def observe(self, reading: int, pacman: int) -> None:
-        """Condition on one reading taken with Pacman on ``pacman``."""
+    def observe(self, evidence: GhostEvidence) -> None:
+        """Condition on this turn's evidence about the ghost (``evidence.likelihood``)."""
 
     @abstractmethod
-    def elapse(self, pacman: int) -> None:
-        """Advance one time step; Pacman is on ``pacman`` as the ghost moves."""
+    def elapse(self, evidence: GhostEvidence) -> None:
+        """Advance one time step (``evidence.ruled_out_before``: cells the ghost was not on)."""
 
     @property
     @abstractmethod
@@ -162,32 +135,26 @@ class PerGhost(InferenceModule):
         self.factory = factory
         probe = factory()
         self.name = getattr(probe, "name", type(probe).__name__)
+        self.modules: list[GhostInference] = []
 
-    def initialize(
-        self,
-        board: Board,
-        ghost_models: Sequence[GhostModel],
-        sensor: Sensor,
-        rng: np.random.Generator,
-    ) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
-        self.modules = [self.factory() for _ in ghost_models]
-        for module, model, child in zip(self.modules, ghost_models, rng.spawn(len(ghost_models))):
-            module.initialize(board, model, sensor, child)
-        self.captured = np.zeros(len(ghost_models), dtype=bool)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        g = world.num_ghosts
+        self.modules = [self.factory() for _ in range(g)]
+        for k, (module, child) in enumerate(zip(self.modules, rng.spawn(g))):
+            module.initialize(world, k, child)
+        self.captured = np.zeros(g, dtype=bool)
 
-    def observe(self, observation: Observation) -> None:
-        for g, module in enumerate(self.modules):
-            reading = observation.readings[g]
-            if reading is None:
-                self.captured[g] = True
-            elif not self.captured[g]:
-                module.observe(reading, observation.pacman)
-
-    def elapse(self, observation: Observation) -> None:
+    def observe(self, evidence: Evidence) -> None:
+        self.captured |= evidence.captured
         for g, module in enumerate(self.modules):
             if not self.captured[g]:
-                module.elapse(observation.pacman)
+                module.observe(evidence.ghost(g))
+
+    def elapse(self, evidence: Evidence) -> None:
+        for g, module in enumerate(self.modules):
+            if not self.captured[g]:
+                module.elapse(evidence.ghost(g))
 
     @property
     def beliefs(self) -> np.ndarray:
@@ -199,47 +166,30 @@ class PerGhost(InferenceModule):
 
     @property
     def resets(self) -> int:  # type: ignore[override]
-        return sum(int(getattr(m, "resets", 0)) for m in getattr(self, "modules", ()))
+        return sum(int(getattr(m, "resets", 0)) for m in self.modules)
 
     @resets.setter
     def resets(self, value: int) -> None:
         pass  # the count lives in the per-ghost modules
 
 
-#: Built-in modules: name -> "module:Class" (imported only when asked for).
-BUILTIN: dict[str, str] = {
-    "exact": "ghostbusters.inference.exact:ExactInference",
-    "exact-ghost": "ghostbusters.inference.exact:ExactGhostInference",
-    "particle": "ghostbusters.inference.particle:ParticleFilter",
-    "particle-ghost": "ghostbusters.inference.particle:ParticleGhostInference",
-    "joint": "ghostbusters.inference.joint:JointParticleFilter",
-    "exact-joint": "ghostbusters.inference.exact_joint:ExactJointInference",
-}
-
-
-def register_builtin(name: str, target: str) -> None:
-    """Add a built-in module name (used by the package's own inference modules)."""
-    BUILTIN[name] = target
-
-
-def _parse_options(text: str, positional: str | None) -> dict[str, Any]:
-    options: dict[str, Any] = {}
-    for item in filter(None, text.split(",")):
-        key, eq, value = item.partition("=")
-        if not eq:
-            if positional is None or positional in options:
-                raise GhostbustersError(f"inference option {item!r}: write it as key=value")
-            key, value = positional, key
-        value = value.strip()
-        for cast in (int, float):
-            try:
-                options[key.strip()] = cast(value)
-                break
-            except ValueError:
-                continue
-        else:
-            options[key.strip()] = value
-    return options
+#: The inference modules by name (entry-point group ``ghostbusters.inference``).
+INFERENCE = Registry("inference", ENTRY_POINT_GROUP)
+for _name, _target, _help in (
+    ("exact", "ghostbusters.inference.exact:ExactInference",
+     "the forward algorithm, every ghost at once"),
+    ("exact-ghost", "ghostbusters.inference.exact:ExactGhostInference",
+     "the forward algorithm on the one-ghost (student) interface"),
+    ("particle", "ghostbusters.inference.particle:ParticleFilter",
+     "a particle filter per ghost (particle:N,resampling=...,proposal=...)"),
+    ("particle-ghost", "ghostbusters.inference.particle:ParticleGhostInference",
+     "the particle filter on the one-ghost interface"),
+    ("joint", "ghostbusters.inference.joint:JointParticleFilter",
+     "the DBN particle filter over every ghost jointly (joint:N)"),
+    ("exact-joint", "ghostbusters.inference.exact_joint:ExactJointInference",
+     "exact filtering over the joint state (small boards)"),
+):
+    INFERENCE.register(_name, _target, _help)
 
 
 def _import_target(target: str) -> Any:
@@ -279,65 +229,111 @@ def _import_target(target: str) -> Any:
         raise GhostbustersError(f"inference {target!r}: {module_name} has no {attr}") from None
 
 
-def resolve_inference(spec: str) -> tuple[type, dict[str, Any]]:
-    """The class and the options that a spec names (see the module docstring)."""
-    head, sep, rest = spec.partition(":")
-    eps = {} if head in BUILTIN else {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
-    if head in BUILTIN or head in eps:
-        cls = _import_target(BUILTIN[head]) if head in BUILTIN else eps[head].load()
-        options = _parse_options(rest, getattr(cls, "positional", None))
-    elif sep and (head.endswith(".py") or "." in head or "/" in head):
-        # path/to/file.py:Class[:options] or package.module:Class[:options]
-        cls_name, _, opts = rest.partition(":")
-        cls = _import_target(f"{head}:{cls_name}")
-        options = _parse_options(opts, getattr(cls, "positional", None))
-    elif head.endswith(".py"):
-        raise GhostbustersError(f"inference {spec!r}: name the class, as {head}:ClassName")
-    else:
-        known = ", ".join(sorted(set(BUILTIN) | set(eps)))
-        raise GhostbustersError(
-            f"unknown inference {spec!r}: use one of {known}, package.module:Class "
-            "or path/to/file.py:Class"
-        )
-    if not (inspect.isclass(cls) and issubclass(cls, InferenceModule | GhostInference)):
-        raise GhostbustersError(
-            f"inference {spec!r}: {cls!r} is not an InferenceModule or GhostInference class"
-        )
-    return cls, options
+@dataclass(frozen=True)
+class ModuleSpec:
+    """An inference spec parsed once (see the module docstring).
 
-
-def make_inference(spec: str, **defaults: Any) -> InferenceModule:
-    """A new, uninitialised module from ``spec``.
-
-    Parameters
+    Attributes
     ----------
-    spec : ``exact``, ``particle:300``, ``particle:n=300,resampling=stratified``,
-        ``package.module:Class`` or ``path/to/file.py:Class``.
-    defaults : options (e.g. from CLI flags) for classes whose constructor accepts them;
-        options written in the spec win.
+    text : the spec as written.
+    cls : the class it names (an :class:`InferenceModule` or :class:`GhostInference`).
+    options : the options written in the spec.
+    builtin : True for the package's own modules (they run without the run-time guard).
     """
-    cls, options = resolve_inference(spec)
-    try:
-        accepted = inspect.signature(cls).parameters
-    except (TypeError, ValueError):
-        accepted = {}
-    takes_any = any(p.kind is p.VAR_KEYWORD for p in accepted.values())
-    kwargs = {k: v for k, v in defaults.items() if v is not None and (takes_any or k in accepted)}
-    unknown = [k for k in options if not (takes_any or k in accepted)]
-    if unknown:
-        raise GhostbustersError(f"inference {spec!r}: no option {', '.join(unknown)}")
-    kwargs.update(options)
 
-    def build() -> Any:
-        try:
-            return cls(**kwargs)
-        except GhostbustersError:
-            raise
-        except Exception as exc:
+    text: str
+    cls: type
+    options: dict[str, Any] = field(default_factory=dict)
+    builtin: bool = False
+
+    @classmethod
+    def parse(cls, text: str) -> ModuleSpec:
+        """Resolve ``text`` to a class and its options; a one-line error if it is bad."""
+        if isinstance(text, ModuleSpec):
+            return text
+        head, sep, rest = text.partition(":")
+        builtin = INFERENCE.builtin(head)
+        if head in INFERENCE:
+            target = INFERENCE.get(head)
+            spec = parse_spec(text, "inference")
+        elif sep and (head.endswith(".py") or "." in head or "/" in head):
+            # path/to/file.py:Class[:options] or package.module:Class[:options]
+            cls_name, _, opts = rest.partition(":")
+            target = _import_target(f"{head}:{cls_name}")
+            spec = parse_spec(text, "inference", rest=opts)
+        elif head.endswith(".py"):
+            raise GhostbustersError(f"inference {text!r}: name the class, as {head}:ClassName")
+        else:
             raise GhostbustersError(
-                f"inference {spec!r}: creating {cls.__name__} raised {type(exc).__name__}: {exc}"
-            ) from None
+                f"unknown inference {text!r}: use one of {INFERENCE.choices()}, "
+                "package.module:Class or path/to/file.py:Class"
+            )
+        if not (inspect.isclass(target) and issubclass(target, InferenceModule | GhostInference)):
+            raise GhostbustersError(
+                f"inference {text!r}: {target!r} is not an InferenceModule or GhostInference "
+                "class")
+        options = spec.bind(getattr(target, "positional", None), "inference")
+        accepted = _accepted(target)
+        if accepted is not None:
+            unknown = [k for k in options if k not in accepted]
+            if unknown:
+                raise GhostbustersError(f"inference {text!r}: no option {', '.join(unknown)}")
+        return cls(text=text, cls=target, options=options, builtin=builtin)
 
-    if issubclass(cls, GhostInference):
-        return PerGhost(build)
-    return build()
+    @property
+    def name(self) -> str:
+        return getattr(self.cls, "name", self.cls.__name__)
+
+    @property
+    def per_ghost(self) -> bool:
+        return issubclass(self.cls, GhostInference)
+
+    def build(self, guard: bool | None = None, step_timeout: float | None = None,
+              **defaults: Any) -> InferenceModule:
+        """A new, uninitialised module.
+
+        Parameters
+        ----------
+        guard : run the module behind the run-time guard (default: unless it is built in).
+        step_timeout : seconds one call may take behind the guard (``None``: no limit).
+        defaults : options (e.g. from CLI flags) for classes whose constructor accepts them;
+            options written in the spec win.
+        """
+        accepted = _accepted(self.cls)
+        kwargs = {k: v for k, v in defaults.items()
+                  if v is not None and (accepted is None or k in accepted)}
+        kwargs.update(self.options)
+        cls, text = self.cls, self.text
+
+        def make() -> Any:
+            try:
+                return cls(**kwargs)
+            except GhostbustersError:
+                raise
+            except Exception as exc:
+                raise GhostbustersError(
+                    f"inference {text!r}: creating {cls.__name__} raised "
+                    f"{type(exc).__name__}: {exc}") from None
+
+        module = PerGhost(make) if self.per_ghost else make()
+        if guard if guard is not None else not self.builtin:
+            from ghostbusters.inference.guard import Guarded
+
+            return Guarded(module, self.text, step_timeout=step_timeout)
+        return module
+
+
+def _accepted(cls: type) -> set[str] | None:
+    """The keyword options a class's constructor takes; ``None`` if it takes any."""
+    try:
+        params = inspect.signature(cls).parameters
+    except (TypeError, ValueError):
+        return set()
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return None
+    return {k for k, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def make_inference(spec: str | ModuleSpec, **defaults: Any) -> InferenceModule:
+    """A new, uninitialised module from ``spec`` (:meth:`ModuleSpec.parse` then ``build``)."""
+    return ModuleSpec.parse(spec).build(**defaults)

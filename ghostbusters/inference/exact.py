@@ -1,39 +1,37 @@
 """Exact filtering: the forward algorithm, one belief vector per ghost, all ghosts at once.
 
 - :func:`uniform` -- the prior: uniform over the ghosts' state space.
-- :func:`normalise` -- rows to sum 1; rows with no mass reset to uniform (and are counted).
-- :func:`elapse_step` -- the passage of time: one sparse matrix-vector product per row.
+- :func:`normalise` -- rows to sum 1; rows with no mass reset (to the evidence's reset
+  belief) and are counted.
+- :func:`forward_step` -- the forward kernel: rule out cells, then one sparse
+  matrix-vector product per row (shared with smoothing).
 - :class:`ExactInference` -- the ``exact`` module (a ``(G, n)`` array, one row per ghost).
 - :class:`ExactGhostInference` -- the same filter for one ghost, on the student interface.
 
-The filter conditions on everything the game tells Pacman: a living ghost was not on Pacman's
-new cell before it moved (it would have been captured by his move) nor after (likewise by its
-own), so both steps give that cell zero probability.
+What is ruled out and what a reading says come from the
+:class:`~ghostbusters.evidence.Evidence`; this module multiplies, propagates and normalises.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from ghostbusters.board import Board
-from ghostbusters.inference.base import GhostInference, InferenceModule, Observation
-from ghostbusters.models.ghosts import GhostModel, Transition
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.evidence import Evidence, GhostEvidence
+from ghostbusters.inference.base import GhostInference, InferenceModule
+from ghostbusters.models.ghosts import Transition
+from ghostbusters.world import World
 
 
-def uniform(board: Board, rows: int) -> np.ndarray:
+def uniform(n: int, rows: int) -> np.ndarray:
     """(rows, n) uniform beliefs."""
-    return np.full((rows, board.n), 1.0 / board.n)
+    return np.full((rows, n), 1.0 / n)
 
 
-def normalise(beliefs: np.ndarray, avoid: int | None = None, skip: np.ndarray | None = None) -> int:
-    """Normalise the rows of ``beliefs`` (``(G, n)``) in place; rows with no mass become uniform.
-
-    The uniform reset leaves out cell ``avoid`` (Pacman's cell, where no living ghost is);
-    rows marked in ``skip`` (captured ghosts) stay as they are. Returns the number of resets.
-    """
+def normalise(beliefs: np.ndarray, evidence: Evidence | GhostEvidence,
+              skip: np.ndarray | None = None) -> int:
+    """Normalise the rows of ``beliefs`` (``(G, n)``) in place; rows with no mass become
+    ``evidence.uniform()``. Rows marked in ``skip`` (captured ghosts) stay as they are.
+    Returns the number of resets."""
     total = beliefs.sum(axis=1)
     if skip is not None:
         total[skip] = 1.0
@@ -42,22 +40,18 @@ def normalise(beliefs: np.ndarray, avoid: int | None = None, skip: np.ndarray | 
         return 0
     dead = ~(total > 0)
     if dead.any():
-        n = beliefs.shape[1]
-        reset = np.ones(n)
-        if avoid is not None and n > 1:
-            reset[avoid] = 0.0
-        beliefs[dead] = reset / reset.sum()
+        beliefs[dead] = evidence.uniform()
         total[dead] = 1.0
     beliefs /= total[:, None]
     return int(dead.sum())
 
 
-def elapse_step(table: Transition, beliefs: np.ndarray, pacman: int | None) -> np.ndarray:
-    """``B'(j) = sum_i P(j | i) B(i)`` per row, after ruling out Pacman's cell before the move."""
-    if pacman is not None:
-        beliefs = beliefs.copy()
-        beliefs[..., pacman] = 0.0
-    return table.elapse(beliefs)
+def forward_step(table: Transition, padded: np.ndarray, ruled_out: tuple[int, ...]) -> np.ndarray:
+    """``B'(j) = sum_i P(j | i) B(i)`` per row of ``(..., n + 1)`` beliefs whose last entry is
+    0, after giving the ``ruled_out`` cells probability 0 (in place)."""
+    for c in ruled_out:
+        padded[..., c] = 0.0
+    return table.elapse_padded(padded)
 
 
 class ExactInference(InferenceModule):
@@ -70,55 +64,43 @@ class ExactInference(InferenceModule):
 
     name = "exact"
 
-    def initialize(
-        self,
-        board: Board,
-        ghost_models: Sequence[GhostModel],
-        sensor: Sensor,
-        rng: np.random.Generator,
-    ) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        board, g = world.board, world.num_ghosts
         # A zero column after the cells lets the predecessor table pad with index n.
-        self._padded = np.zeros((len(ghost_models), board.n + 1))
+        self._padded = np.zeros((g, board.n + 1))
         self._beliefs = self._padded[:, : board.n]
         self._beliefs[:] = 1.0 / board.n
-        self.captured = np.zeros(len(ghost_models), dtype=bool)
-        self._any_captured = False
+        self.captured = np.zeros(g, dtype=bool)
         groups: dict[int, tuple[Transition, list[int]]] = {}
-        for g, model in enumerate(ghost_models):
-            groups.setdefault(id(model), (model.table(board), []))[1].append(g)
+        for k, model in enumerate(world.ghost_models):
+            groups.setdefault(id(model), (model.table(board), []))[1].append(k)
         self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
 
-    def _sync_captures(self, observation: Observation) -> np.ndarray:
-        """Zero the rows of newly captured ghosts; the readings, with 0 for captured ghosts."""
-        readings = observation.reading_array
-        if self._any_captured or None in observation.readings:
-            captured = readings < 0
-            self._beliefs[captured & ~self.captured] = 0.0
-            self.captured = captured | self.captured
-            self._any_captured = True
-            return np.maximum(readings, 0)
-        return readings
+    def _sync_captures(self, evidence: Evidence) -> np.ndarray | None:
+        """Zero the rows of newly captured ghosts; the captured mask (``None``: nobody)."""
+        if not (evidence.captured.any() or self.captured.any()):
+            return None
+        self._beliefs[evidence.captured & ~self.captured] = 0.0
+        self.captured = evidence.captured | self.captured
+        return self.captured
 
-    def observe(self, observation: Observation) -> None:
-        readings = self._sync_captures(observation)
-        self._beliefs *= self.sensor.likelihoods(self.board, readings, observation.pacman)
-        self.resets += normalise(
-            self._beliefs, observation.pacman, self.captured if self._any_captured else None
-        )
+    def observe(self, evidence: Evidence) -> None:
+        captured = self._sync_captures(evidence)
+        self._beliefs *= evidence.likelihoods()
+        self.resets += normalise(self._beliefs, evidence, captured)
 
-    def elapse(self, observation: Observation) -> None:
-        self._sync_captures(observation)
-        # Ruled out before the move: a ghost on Pacman's new cell would have been captured.
-        self._beliefs[:, observation.pacman] = 0.0
+    def elapse(self, evidence: Evidence) -> None:
+        captured = self._sync_captures(evidence)
         if len(self._groups) == 1:
-            self._beliefs[:] = self._groups[0][0].elapse_padded(self._padded)
+            self._beliefs[:] = forward_step(self._groups[0][0], self._padded,
+                                            evidence.ruled_out_before)
         else:
+            for c in evidence.ruled_out_before:
+                self._beliefs[:, c] = 0.0
             for table, rows in self._groups:
                 self._beliefs[rows] = table.elapse_padded(self._padded[rows])
-        self.resets += normalise(
-            self._beliefs, observation.pacman, self.captured if self._any_captured else None
-        )
+        self.resets += normalise(self._beliefs, evidence, captured)
 
     @property
     def beliefs(self) -> np.ndarray:
@@ -132,21 +114,22 @@ class ExactGhostInference(GhostInference):
 
     name = "exact"
 
-    def initialize(
-        self, board: Board, ghost_model: GhostModel, sensor: Sensor, rng: np.random.Generator
-    ) -> None:
-        super().initialize(board, ghost_model, sensor, rng)
-        self._belief = uniform(board, 1)
-        self._table = ghost_model.table(board)
+    def initialize(self, world: World, ghost: int, rng: np.random.Generator) -> None:
+        super().initialize(world, ghost, rng)
+        self._padded = np.zeros((1, self.board.n + 1))
+        self._padded[0, : self.board.n] = 1.0 / self.board.n
+        self._table = self.ghost_model.table(self.board)
 
-    def observe(self, reading: int, pacman: int) -> None:
-        self._belief *= self.sensor.likelihood(self.board, reading, pacman)
-        self.resets += normalise(self._belief, pacman)
+    def observe(self, evidence: GhostEvidence) -> None:
+        belief = self._padded[:, : self.board.n]
+        belief *= evidence.likelihood
+        self.resets += normalise(belief, evidence)
 
-    def elapse(self, pacman: int) -> None:
-        self._belief = elapse_step(self._table, self._belief, pacman)
-        self.resets += normalise(self._belief, pacman)
+    def elapse(self, evidence: GhostEvidence) -> None:
+        belief = self._padded[:, : self.board.n]
+        belief[:] = forward_step(self._table, self._padded, evidence.ruled_out_before)
+        self.resets += normalise(belief, evidence)
 
     @property
     def belief(self) -> np.ndarray:
-        return self._belief[0].copy()
+        return self._padded[0, : self.board.n].copy()

@@ -39,9 +39,10 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import InferenceModule, Observation
+from ghostbusters.evidence import Evidence
+from ghostbusters.inference.base import InferenceModule
 from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import World
 
 #: The largest number of joint states (``n^G``) that ``exact-joint`` accepts.
 MAX_STATES = 2_000_000
@@ -66,20 +67,19 @@ def joint_move_probs(board: Board, models: Sequence[GhostModel], living: Sequenc
     models but, as in the game, only the ghosts' own cells set the context.
     """
     n, big_l = board.n, len(living)
-    key = ("exact-joint-moves", tuple((m.name, tuple(m.params().items())) for m in models),
-           tuple(living))
-    if key in board._cache:
-        return board._cache[key]
-    size = n**big_l
-    out = np.empty((size, big_l, 5))
-    for start in range(0, size, _CHUNK):
-        idx = np.arange(start, min(size, start + _CHUNK))
-        coords = np.stack(np.unravel_index(idx, (n,) * big_l), axis=1)
-        for j, g in enumerate(living):
-            out[idx, j] = _move_probs(board, models, living, g, coords, j, pacman)
-    out.flags.writeable = False
-    board._cache[key] = out
-    return out
+    key = ("exact-joint-moves", tuple(m.table_key("") for m in models), tuple(living))
+
+    def make() -> np.ndarray:
+        size = n**big_l
+        out = np.empty((size, big_l, 5))
+        for start in range(0, size, _CHUNK):
+            idx = np.arange(start, min(size, start + _CHUNK))
+            coords = np.stack(np.unravel_index(idx, (n,) * big_l), axis=1)
+            for j, g in enumerate(living):
+                out[idx, j] = _move_probs(board, models, living, g, coords, j, pacman)
+        return out
+
+    return board.tables.get(key, make)
 
 
 def _move_probs(board: Board, models: Sequence[GhostModel], living: Sequence[int], g: int,
@@ -105,8 +105,8 @@ class ExactJointInference(InferenceModule):
 
     name = "exact-joint"
 
-    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
-                   rng: np.random.Generator) -> None:
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        board, ghost_models = world.board, world.ghost_models
         states = board.n ** len(ghost_models)
         if states > MAX_STATES:
             raise GhostbustersError(
@@ -114,7 +114,7 @@ class ExactJointInference(InferenceModule):
                 f"states, more than the limit of {MAX_STATES:,}; use a smaller board, fewer "
                 "ghosts (--num-ghosts) or the joint particle filter (--inference joint)"
             )
-        super().initialize(board, ghost_models, sensor, rng)
+        super().initialize(world, rng)
         self.living = list(range(len(ghost_models)))
         one = np.ones(board.n + 1)
         one[-1] = 0.0
@@ -132,16 +132,14 @@ class ExactJointInference(InferenceModule):
             joint = np.multiply.outer(joint, one)
         self.joint = np.ascontiguousarray(joint / joint.sum()).ravel()
 
-    def _uniform(self, pacman: int) -> None:
-        """Uniform over the joint states with no living ghost on Pacman's cell (a reset)."""
-        one = np.ones(self.board.n + 1)
-        one[-1] = 0.0
-        if self.board.n > 1:
-            one[pacman] = 0.0
+    def _uniform(self, evidence: Evidence) -> None:
+        """Uniform over the joint states with no living ghost on a ruled-out cell (a reset)."""
+        one = np.zeros(self.board.n + 1)
+        one[:-1] = evidence.uniform()
         self._set_product(one)
         self.resets += 1
 
-    def elapse(self, observation: Observation) -> None:
+    def elapse(self, evidence: Evidence) -> None:
         """Move every living ghost; captures wait in the ``n`` coordinate for :meth:`observe`.
 
         The readings are not read here: the reading that reports a capture is conditioned on
@@ -151,7 +149,9 @@ class ExactJointInference(InferenceModule):
         living = self.living
         if not living:
             return
-        board, n, c = self.board, self.board.n, observation.pacman
+        # Pacman's cell catches ghosts during the move (-1: no Pacman, nobody is caught).
+        board, n = self.board, self.board.n
+        c = -1 if evidence.pacman is None else evidence.pacman
         big_l = len(living)
         support = np.flatnonzero(self.joint > 0)
         mass = self.joint[support]
@@ -193,7 +193,7 @@ class ExactJointInference(InferenceModule):
             out += np.bincount(dest_last[keep], weights=w_last[keep], minlength=out.size)
         self.joint = out / out.sum()
 
-    def observe(self, observation: Observation) -> None:
+    def observe(self, evidence: Evidence) -> None:
         self._beliefs = None
         if not self.living:
             return
@@ -203,8 +203,7 @@ class ExactJointInference(InferenceModule):
         for j, g in enumerate(self.living):
             view = [1] * len(self.living)
             view[j] = n + 1
-            reading = observation.readings[g]
-            if reading is None:
+            if evidence.captured[g]:
                 factor = np.zeros(n + 1)
                 factor[n] = 1.0
                 # A capture no state foresaw (no move since the last reading, or a bust):
@@ -213,7 +212,7 @@ class ExactJointInference(InferenceModule):
                     factor[:] = 1.0
             else:
                 factor = np.zeros(n + 1)
-                factor[:n] = self.sensor.likelihood(self.board, reading, observation.pacman)
+                factor[:n] = evidence.likelihood(g)
                 keep.append(j)
             joint = joint * factor.reshape(view)
         gone = tuple(j for j in range(len(self.living)) if j not in keep)
@@ -228,7 +227,7 @@ class ExactJointInference(InferenceModule):
         if total > 0:
             self.joint /= total
         else:
-            self._uniform(observation.pacman)
+            self._uniform(evidence)
 
     # -- reading -------------------------------------------------------------------------
     @property

@@ -8,13 +8,15 @@ The map of this module
 
 One turn, exactly as the game plays it
 --------------------------------------
-Elapse: in every particle, a ghost on Pacman's new cell is captured by his move (and leaves
-the others' context); every other ghost draws its move from ``model.move_probs`` given the
-whole previous particle (so ``dispersing`` ghosts see each other), all particles at once; a
-ghost that lands on Pacman is captured. Observe: a particle's weight is multiplied by the
-product over ghosts of ``P(reading | its cell)``, where a ``None`` reading (captured) has
-likelihood 1 for the captured state and 0 otherwise, and a number has likelihood 0 for it.
-Once a ghost's reading is ``None`` it stays pinned to the captured state in every particle.
+Elapse: in every particle, a ghost on Pacman's cell (``evidence.pacman``) is captured by his
+move (and leaves the others' context); every other ghost draws its move from
+``model.move_probs`` given the whole previous particle (so ``dispersing`` ghosts see each
+other), all particles at once; a ghost that lands on Pacman is captured. Observe: a
+particle's weight is multiplied by the product over ghosts of ``P(evidence | its cell)``
+(:meth:`~ghostbusters.evidence.Evidence.likelihood_at`), where a ghost the evidence reports
+captured has likelihood 1 for the captured state and 0 otherwise, and a living ghost has
+likelihood 0 for it. Once a ghost is reported captured it stays pinned to the captured state
+in every particle. Without Pacman (bust mode) nobody is caught by a move.
 
 When every particle has weight 0 because of a capture no particle foresaw, the capture is
 pinned anyway (counted in ``stats()["pins"]``); when the readings themselves are impossible
@@ -36,19 +38,17 @@ no move pending (turn 0, observe-only calls) is the bootstrap reweighting.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ghostbusters.board import Board
-from ghostbusters.inference.base import InferenceModule, Observation
+from ghostbusters.evidence import Evidence
+from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.particle import (
     MoveTable,
     configure,
-    coordinates,
     even_cells,
-    likelihood_table,
     move_table,
     random_cells,
     sample_successors,
@@ -59,7 +59,7 @@ from ghostbusters.inference.resampling import (
     normalise_log_weights,
 )
 from ghostbusters.models.ghosts import GhostModel, draw_from_cdf, sample_moves
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import World
 
 CAPTURED = -1
 
@@ -85,15 +85,13 @@ def padded_moves(board: Board, model: GhostModel) -> tuple[np.ndarray, np.ndarra
     plus a last row for the captured state (Stop, to ``CAPTURED``), so that a column of
     particles indexes it directly (``CAPTURED`` = -1 is the last row). Built once per board.
     """
-    key = ("joint-moves", model.name, tuple(model.params().items()))
-    if key not in board._cache:
+    def make() -> tuple[np.ndarray, np.ndarray]:
         t = model.table(board)
         probs = np.vstack([t.probs, [[1.0, 0.0, 0.0, 0.0, 0.0]]])
         succ = np.vstack([t.succ, np.full((1, 5), CAPTURED)]).astype(np.int32)
-        for a in (probs, succ):
-            a.flags.writeable = False
-        board._cache[key] = (probs, succ)
-    return board._cache[key]
+        return probs, succ
+
+    return board.tables.get(model.table_key("joint-moves"), make)
 
 
 class JointParticleFilter(InferenceModule):
@@ -121,9 +119,9 @@ class JointParticleFilter(InferenceModule):
         configure(self, particles, resampling, ess, init, proposal)
         self.pins = 0
 
-    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
-                   rng: np.random.Generator) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        board, ghost_models = world.board, world.ghost_models
         self.captured = np.zeros(len(ghost_models), dtype=bool)
         self.particles = self._prior(np.arange(len(ghost_models)), None)
         self.log_weights = np.zeros(self.num_particles)
@@ -134,8 +132,8 @@ class JointParticleFilter(InferenceModule):
         self._deferred: _Deferred | None = None
         self._at_prior = True  # the particles are the uniform prior, unweighted
 
-    def _prior(self, ghosts: np.ndarray, avoid: int | None) -> np.ndarray:
-        """(N, len(ghosts)) cells from the uniform prior (leaving out ``avoid``)."""
+    def _prior(self, ghosts: np.ndarray, avoid: tuple[int, ...] | None) -> np.ndarray:
+        """(N, len(ghosts)) cells from the uniform prior (leaving out the ``avoid`` cells)."""
         n, m = self.board.n, self.num_particles
         if self.init == "random":
             return random_cells(n, (m, ghosts.size), self.rng, avoid)
@@ -147,8 +145,8 @@ class JointParticleFilter(InferenceModule):
                         axis=1).reshape(m, ghosts.size)
 
     # -- steps ---------------------------------------------------------------------------
-    def _pin(self, observation: Observation) -> None:
-        self.captured |= observation.captured
+    def _pin(self, evidence: Evidence) -> None:
+        self.captured |= evidence.captured
         self.particles[:, self.captured] = CAPTURED
 
     def _before(self, pacman: int) -> np.ndarray:
@@ -158,16 +156,18 @@ class JointParticleFilter(InferenceModule):
         before[:, self.captured] = CAPTURED
         return np.where(before == pacman, CAPTURED, before)
 
-    def elapse(self, observation: Observation) -> None:
+    def elapse(self, evidence: Evidence) -> None:
         self._beliefs = None
         self._at_prior = False
         if self._deferred is not None:  # two elapses in a row: make the deferred move first
             self.particles = self._move(self._deferred)
             self._deferred = None
+        # No Pacman (bust mode): no cell catches a ghost; CAPTURED itself matches nothing new.
+        pacman = CAPTURED if evidence.pacman is None else evidence.pacman
         if self.proposal == "optimal":
-            self._deferred = self._defer(observation.pacman)
+            self._deferred = self._defer(pacman)
         else:
-            self._elapse_bootstrap(observation.pacman)
+            self._elapse_bootstrap(pacman)
 
     def _elapse_bootstrap(self, pacman: int) -> None:
         before = self._before(pacman)
@@ -220,63 +220,50 @@ class JointParticleFilter(InferenceModule):
             after[:, g] = deferred.succ[g][rows, sample_moves(p, self.rng)]
         return after
 
-    def _cell_likelihood(self, cells: np.ndarray, reading: int | None,
-                         pacman: int) -> np.ndarray:
-        """``P(reading | cell)`` for an array of cells (any shape, ``CAPTURED`` allowed).
+    def _cell_likelihood(self, cells: np.ndarray, g: int, evidence: Evidence) -> np.ndarray:
+        """``P(evidence about ghost g | cell)`` for an array of cells (``CAPTURED`` allowed).
 
-        A ``None`` reading has likelihood 1 for the captured state and 0 elsewhere; a number
-        has likelihood 0 for it (a living ghost is not in the captured state).
+        A ghost the evidence reports captured has likelihood 1 for the captured state and 0
+        elsewhere; a living ghost has likelihood 0 for the captured state.
         """
-        if reading is None:
+        if evidence.captured[g]:
             return (cells == CAPTURED).astype(np.float64)
-        table = likelihood_table(self.board, self.sensor)
-        x, y = coordinates(self.board)
-        px, py = self.board.xy[pacman]
-        r = reading if 0 <= reading < table.shape[0] - 1 else table.shape[0] - 1
         # CAPTURED (-1) gathers the last cell's coordinates; its likelihood is zeroed below.
-        d = np.take(x, cells)
-        d -= px
-        np.abs(d, out=d)
-        dy = np.take(y, cells)
-        dy -= py
-        np.abs(dy, out=dy)
-        d += dy
-        like = np.take(table[r], d)
+        like = evidence.likelihood_at(g, cells)
         like[cells < 0] = 0.0
         return like
 
-    def _likelihood(self, observation: Observation, ghosts: np.ndarray) -> np.ndarray:
-        """(N,) the product over ``ghosts`` of each particle's likelihood of its reading."""
+    def _likelihood(self, evidence: Evidence, ghosts: np.ndarray) -> np.ndarray:
+        """(N,) the product over ``ghosts`` of each particle's likelihood of the evidence."""
         out = np.ones(self.num_particles)
         for g in ghosts.tolist():
-            out *= self._cell_likelihood(self.particles[:, g], observation.readings[g],
-                                         observation.pacman)
+            out *= self._cell_likelihood(self.particles[:, g], g, evidence)
         return out
 
-    def observe(self, observation: Observation) -> None:
+    def observe(self, evidence: Evidence) -> None:
         self._beliefs = None
         if self._deferred is not None:
             deferred, self._deferred = self._deferred, None
-            self._observe_optimal(observation, deferred)
+            self._observe_optimal(evidence, deferred)
             return
         if self.proposal == "optimal" and self._at_prior:
-            self._observe_prior(observation)
+            self._observe_prior(evidence)
             return
-        newly = np.flatnonzero(observation.captured & ~self.captured)
-        living = np.flatnonzero(~observation.captured)
-        like = self._likelihood(observation, living)
+        newly = np.flatnonzero(evidence.captured & ~self.captured)
+        living = np.flatnonzero(~evidence.captured)
+        like = self._likelihood(evidence, living)
         if newly.size:
-            caught = self._likelihood(observation, newly)
+            caught = self._likelihood(evidence, newly)
             if (like * caught).any():
                 like = like * caught
             else:
                 self.pins += int(newly.size)  # no particle foresaw the capture: pin it
-        self._pin(observation)
+        self._pin(evidence)
         with np.errstate(divide="ignore"):
             self.log_weights = self.log_weights + np.log(like)
         weights, _ = normalise_log_weights(self.log_weights)
         if not weights.any():
-            self._reset(living, observation.pacman)
+            self._reset(living, evidence)
             return
         m = self.num_particles
         if self.ess is None or effective_sample_size(weights) < self.ess * m:
@@ -286,23 +273,22 @@ class JointParticleFilter(InferenceModule):
         else:
             self.log_weights = np.log(weights)  # keep them on a safe scale
 
-    def _observe_optimal(self, observation: Observation, deferred: _Deferred) -> None:
+    def _observe_optimal(self, evidence: Evidence, deferred: _Deferred) -> None:
         """Weight by each particle's predictive likelihood, resample, then make the move by
         the fully adapted proposal, one ghost at a time (each vectorised over particles)."""
-        m, pacman = self.num_particles, observation.pacman
+        m = self.num_particles
         like, caught = np.ones(m), np.ones(m)
         cdfs: dict[int, np.ndarray] = {}
         for g, p in deferred.probs.items():
-            reading = observation.readings[g]
-            terms = p * self._cell_likelihood(deferred.succ[g], reading, pacman)
-            if reading is None:
+            terms = p * self._cell_likelihood(deferred.succ[g], g, evidence)
+            if evidence.captured[g]:
                 caught *= terms.sum(axis=1)
             else:
                 # Running sums along the moves: the last is the particle's factor, and the
                 # successor is drawn from them.
                 cdfs[g] = np.cumsum(terms, axis=1)
                 like *= cdfs[g][:, -1]
-        newly = np.flatnonzero(observation.captured & ~self.captured)
+        newly = np.flatnonzero(evidence.captured & ~self.captured)
         if newly.size:
             if (like * caught).any():
                 like = like * caught
@@ -313,8 +299,8 @@ class JointParticleFilter(InferenceModule):
         weights, _ = normalise_log_weights(self.log_weights)
         if not weights.any():
             self.particles = deferred.before.copy()
-            self._pin(observation)
-            self._reset(np.flatnonzero(~observation.captured), pacman)
+            self._pin(evidence)
+            self._reset(np.flatnonzero(~evidence.captured), evidence)
             return
         if self.ess is None or effective_sample_size(weights) < self.ess * m:
             parents = self.scheme(weights, m, self.rng)
@@ -330,9 +316,9 @@ class JointParticleFilter(InferenceModule):
             # A row with no mass has weight 0 and takes move 0 (it is never drawn again).
             col = draw_from_cdf(cdf[parents], self.rng)
             self.particles[:, g] = deferred.succ[g].ravel()[base + col]
-        self._pin(observation)  # the ghosts reported captured are captured in every particle
+        self._pin(evidence)  # the ghosts reported captured are captured in every particle
 
-    def _observe_prior(self, observation: Observation) -> None:
+    def _observe_prior(self, evidence: Evidence) -> None:
         """The fully adapted step from the uniform prior (the first reading): the ghosts are
         independent there and each reading concerns one ghost, so each living ghost's column
         is drawn from its exact posterior ``P(cell | reading)``, with equal weights.
@@ -341,11 +327,11 @@ class JointParticleFilter(InferenceModule):
         rule, counted) and a ``None`` reading pins the ghost.
         """
         self._at_prior = False
-        self._pin(observation)
-        m, pacman = self.num_particles, observation.pacman
+        self._pin(evidence)
+        m = self.num_particles
         impossible = False
         for g in np.flatnonzero(~self.captured).tolist():
-            like = self.sensor.likelihood(self.board, observation.readings[g], pacman)
+            like = evidence.likelihood(g)
             if not like.sum() > 0:
                 impossible = True
                 continue
@@ -356,9 +342,10 @@ class JointParticleFilter(InferenceModule):
         if impossible:
             self.resets += 1
 
-    def _reset(self, living: np.ndarray, pacman: int) -> None:
-        """Impossible readings: draw every living ghost afresh from the uniform prior."""
-        self.particles[:, living] = self._prior(living, pacman)
+    def _reset(self, living: np.ndarray, evidence: Evidence) -> None:
+        """Impossible evidence: draw every living ghost afresh from the uniform prior over the
+        cells the evidence does not rule out."""
+        self.particles[:, living] = self._prior(living, evidence.ruled_out)
         self.log_weights = np.zeros(self.num_particles)
         self.resets += 1
 

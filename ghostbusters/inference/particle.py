@@ -9,8 +9,8 @@ The map of this module
 - :class:`MoveTable` / :func:`move_table` / :func:`alias_tables` -- a cell-only model's moves
   in Walker's alias form, built once per board; :func:`sample_successors` moves any array of
   particles with one uniform draw each and three gathers.
-- :func:`likelihood_table` / :func:`particle_likelihood` -- ``P(reading | particle)`` from
-  the Manhattan distance of each particle to Pacman, ``O(N)`` whatever the board size.
+- ``P(evidence | particle)`` is :meth:`~ghostbusters.evidence.Evidence.likelihood_at`:
+  ``O(N)`` whatever the board size.
 - :func:`optimal_weights` -- the fully adapted proposal's per-particle weights and moves.
 - :class:`Workspace` -- scratch arrays reused from step to step.
 - :class:`ParticleFilter` -- the ``particle`` module, ``(G, N)`` particles.
@@ -18,11 +18,11 @@ The map of this module
 
 Conditioning
 ------------
-The filter conditions on the same events as :mod:`ghostbusters.inference.exact`: a particle on
-Pacman's new cell before the ghosts move gets weight 0 (that ghost would have been captured),
-and the likelihood is 0 at distance 0 (Pacman's cell). When every particle of a ghost has
-weight 0 the evidence was impossible under the particles: they are spread evenly again over
-every cell but Pacman's and ``resets`` counts it.
+The filter conditions on the evidence as :mod:`ghostbusters.inference.exact` does: a particle
+on a cell ruled out before the move gets weight 0, and the evidence's likelihood is 0 on the
+cells ruled out now. When every particle of a ghost has weight 0 the evidence was impossible
+under the particles: they are spread evenly again over the cells not ruled out and ``resets``
+counts it.
 
 Why the even prior is shuffled
 ------------------------------
@@ -55,38 +55,57 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import GhostInference, InferenceModule, Observation
+from ghostbusters.evidence import Evidence, GhostEvidence
+from ghostbusters.inference.base import GhostInference, InferenceModule
 from ghostbusters.inference.resampling import DEFAULT_SCHEME, effective_sample_size, get_scheme
-from ghostbusters.models.ghosts import GhostModel, Transition
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.models.ghosts import GhostModel, Transition, draw_from_cdf
+from ghostbusters.tables import freeze
+from ghostbusters.world import World
 
 PROPOSALS = ("bootstrap", "optimal")
 INITS = ("uniform", "random")
 
 
-def spread(n: int, m: int, exclude: int | None = None) -> np.ndarray:
-    """(m,) cells spread evenly over ``0..n-1`` (leaving out ``exclude`` when there is another)."""
-    skip = exclude is not None and n > 1
-    k = n - 1 if skip else n
-    idx = np.arange(m) % k if m >= k else (np.arange(m) * k) // m
-    if skip:
-        idx += idx >= exclude  # O(m): no array of all the cells
+def _excluded(n: int, exclude: int | tuple[int, ...] | None) -> np.ndarray:
+    """The sorted distinct cells to leave out, or none if that would leave no cell."""
+    if exclude is None:
+        return np.empty(0, dtype=np.int64)
+    cells = np.unique(np.atleast_1d(np.asarray(exclude, dtype=np.int64)))
+    return cells if cells.size < n else np.empty(0, dtype=np.int64)
+
+
+def _skip(idx: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Map ``0..n-k-1`` onto the cells not in the sorted ``cells`` (``O(m log k)``)."""
+    if cells.size == 1:
+        idx += idx >= cells[0]
+        return idx
+    if cells.size:
+        idx += np.searchsorted(cells - np.arange(cells.size), idx, side="right")
     return idx
 
 
-def even_cells(n: int, m: int, rng: np.random.Generator, exclude: int | None = None
-               ) -> np.ndarray:
+def spread(n: int, m: int, exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """(m,) cells spread evenly over ``0..n-1``, leaving out the ``exclude`` cell(s) (unless
+    that would leave none)."""
+    cells = _excluded(n, exclude)
+    k = n - cells.size
+    idx = np.arange(m) % k if m >= k else (np.arange(m) * k) // m
+    return _skip(idx, cells)  # O(m): no array of all the cells
+
+
+def even_cells(n: int, m: int, rng: np.random.Generator,
+               exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
     """(m,) the cells of :func:`spread` in a random order (see the module docstring)."""
     return rng.permutation(spread(n, m, exclude))
 
 
 def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
-                 exclude: int | None = None) -> np.ndarray:
-    """Cells drawn uniformly from ``0..n-1`` (leaving out ``exclude`` when there is another)."""
-    if exclude is None or n == 1:
+                 exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """Cells drawn uniformly from ``0..n-1``, leaving out the ``exclude`` cell(s)."""
+    cells = _excluded(n, exclude)
+    if not cells.size:
         return rng.integers(n, size=shape)
-    draw = rng.integers(n - 1, size=shape)
-    return draw + (draw >= exclude)
+    return _skip(rng.integers(n - cells.size, size=shape), cells)
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,8 +160,7 @@ def alias_tables(probs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def move_table(board: Board, model: GhostModel) -> MoveTable:
     """The :class:`MoveTable` of ``model``'s cell-only probabilities, built once per board."""
-    key = ("particle-moves", model.name, tuple(model.params().items()))
-    if key not in board._cache:
+    def make() -> MoveTable:
         t = model.table(board)
         thr, alias = alias_tables(t.probs)
         rows = np.arange(board.n)[:, None]
@@ -151,9 +169,9 @@ def move_table(board: Board, model: GhostModel) -> MoveTable:
         first = np.ascontiguousarray(t.succ, dtype=np.int32).ravel()
         second = t.succ[rows, alias].astype(np.int32).ravel()
         pairs = np.stack([second, first], axis=1).ravel()
-        board._cache[key] = MoveTable(cut=cut, pairs=pairs, succ=np.asarray(t.succ),
-                                      transition=t)
-    return board._cache[key]
+        return MoveTable(cut=freeze(cut), pairs=freeze(pairs), succ=t.succ, transition=t)
+
+    return board.tables.get(model.table_key("particle-moves"), make)
 
 
 class Workspace:
@@ -193,80 +211,24 @@ def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Genera
     return np.take(table.pairs, slot, out=out)
 
 
-def coordinates(board: Board) -> tuple[np.ndarray, np.ndarray]:
-    """(n,) x and (n,) y of the cells as separate arrays (cached; gathers are cheaper)."""
-    key = ("particle-xy",)
-    if key not in board._cache:
-        board._cache[key] = (np.ascontiguousarray(board.xy[:, 0], dtype=np.int32),
-                             np.ascontiguousarray(board.xy[:, 1], dtype=np.int32))
-    return board._cache[key]
-
-
-def likelihood_table(board: Board, sensor: Sensor) -> np.ndarray:
-    """``(R + 1, D + 1)``: ``P(reading | d)`` by reading, with distance 0 (Pacman's cell) 0.
-
-    Row ``R`` is all zeros, for readings the sensor can never give (see
-    :func:`particle_likelihood`).
-    """
-    key = ("particle-likelihood", sensor.name, tuple(sensor.params().items()))
-    if key not in board._cache:
-        t = sensor.table(board)
-        out = np.zeros((t.shape[1] + 1, t.shape[0]))
-        out[:-1] = t.T
-        out[:, 0] = 0.0
-        out.flags.writeable = False
-        board._cache[key] = out
-    return board._cache[key]
-
-
-def particle_likelihood(board: Board, sensor: Sensor, cells: np.ndarray,
-                        readings: np.ndarray | int, pacman: int, out: np.ndarray | None = None,
-                        work: Workspace | None = None) -> np.ndarray:
-    """``P(reading | particle)``, shape of ``cells``: ``(N,)`` with one reading, or
-    ``(G, N)`` with ``(G,)`` readings.
-
-    A reading outside the sensor's range has likelihood 0 everywhere, as in exact inference.
-    ``out`` (float64) receives the result; ``work`` lends scratch space.
-    """
-    table = likelihood_table(board, sensor)
-    x, y = coordinates(board)
-    px, py = board.xy[pacman]
-    work = work or Workspace()
-    d = np.take(x, cells, out=work.get("dx", cells.shape, np.int32))
-    d -= px
-    np.abs(d, out=d)
-    dy = np.take(y, cells, out=work.get("dy", cells.shape, np.int32))
-    dy -= py
-    np.abs(dy, out=dy)
-    d += dy
-    r = np.asarray(readings)
-    r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
-    if r.ndim == 0:
-        return np.take(table[int(r)], d, out=out)
-    d += (r * table.shape[1])[:, None]
-    return np.take(table.ravel(), d, out=out)
-
-
-def optimal_weights(board: Board, table: MoveTable, sensor: Sensor, cells: np.ndarray,
-                    reading: int, pacman: int) -> tuple[np.ndarray, np.ndarray]:
-    """The fully adapted proposal for ``(N,)`` particles.
+def optimal_weights(table: MoveTable, evidence: Evidence, ghost: int, cells: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The fully adapted proposal for ``(N,)`` particles of ghost ``ghost``.
 
     Returns
     -------
-    terms : (N, 5) ``P(k | cell) P(reading | succ_k)``; a particle's successor is drawn in
+    terms : (N, 5) ``P(k | cell) P(evidence | succ_k)``; a particle's successor is drawn in
         proportion to its row.
     succ : (N, 5) the successor cell of each move.
     """
     succ = table.succ[cells]
-    like = particle_likelihood(board, sensor, succ.ravel(), reading, pacman)
+    like = evidence.likelihood_at(ghost, succ.ravel())
     return table.transition.probs[cells] * like.reshape(succ.shape), succ
 
 
 def draw_rows(terms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One column index per row of non-negative ``terms`` (rows with a positive sum)."""
-    cdf = np.cumsum(terms, axis=1)
-    u = rng.random(terms.shape[0]) * cdf[:, -1]
-    return np.argmax(cdf > u[:, None], axis=1)
+    return draw_from_cdf(np.cumsum(terms, axis=1), rng)
 
 
 class ParticleFilter(InferenceModule):
@@ -296,9 +258,9 @@ class ParticleFilter(InferenceModule):
                  proposal: str = "bootstrap") -> None:
         configure(self, particles, resampling, ess, init, proposal)
 
-    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
-                   rng: np.random.Generator) -> None:
-        super().initialize(board, ghost_models, sensor, rng)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        board, ghost_models = world.board, world.ghost_models
         g, m = len(ghost_models), self.num_particles
         # int32 cells: half the memory traffic of int64 (boards have fewer than 2**31 cells).
         if self.init == "uniform":
@@ -315,60 +277,62 @@ class ParticleFilter(InferenceModule):
         self._pending: int | None = None  # optimal proposal: Pacman's cell of a deferred move
         self._beliefs: np.ndarray | None = None
         self._tables = [move_table(board, model) for model in ghost_models]
+        # The evidence's ghost of each row (a one-ghost filter tracks some ghost g).
+        self.ghost_ids = list(range(g))
 
     # -- steps (one row per ghost, each vectorised over its particles) --------------------
-    def _living(self, observation: Observation) -> list[int]:
-        self.captured |= observation.captured
+    def _living(self, evidence: Evidence) -> list[int]:
+        self.captured |= evidence.captured[self.ghost_ids]
         return np.flatnonzero(~self.captured).tolist()
 
-    def _reinitialise(self, g: int, pacman: int) -> None:
-        """The lecture's rule for impossible evidence: spread the particles again (counted)."""
+    def _reinitialise(self, g: int, evidence: Evidence) -> None:
+        """The lecture's rule for impossible evidence: spread the particles again (counted)
+        over the cells the evidence does not rule out."""
         n, m = self.board.n, self.num_particles
         if self.init == "uniform":
-            self.particles[g] = even_cells(n, m, self.rng, exclude=pacman)
+            self.particles[g] = even_cells(n, m, self.rng, exclude=evidence.ruled_out)
         else:
-            self.particles[g] = random_cells(n, (m,), self.rng, pacman)
+            self.particles[g] = random_cells(n, (m,), self.rng, evidence.ruled_out)
         self.weights[g] = 1.0 / m
         self.resets += 1
 
     def _should_resample(self, w: np.ndarray) -> bool:
         return self.ess is None or effective_sample_size(w) < self.ess * self.num_particles
 
-    def elapse(self, observation: Observation) -> None:
+    def elapse(self, evidence: Evidence) -> None:
         self._beliefs = None
         pending, self._pending = self._pending, None
-        pacman = observation.pacman
-        living = self._living(observation)
+        living = self._living(evidence)
         for g in living:
             cells, w = self.particles[g], self.weights[g]
             if pending is not None:  # two elapses in a row: make the deferred move first
                 sample_successors(self._tables[g], cells, self.rng, cells, self._work)
-            at = cells == pacman
-            if at.any():
-                w[at] = 0.0  # that ghost would have been captured by Pacman's move
-                if not w.any():
-                    self._reinitialise(g, pacman)
-                    continue
+            for c in evidence.ruled_out_before:
+                at = cells == c
+                if at.any():
+                    w[at] = 0.0  # ruled out: in the hunt, Pacman's move would have caught it
+            if evidence.ruled_out_before and not w.any():
+                self._reinitialise(g, evidence)
+                continue
             if self.proposal == "bootstrap":
                 sample_successors(self._tables[g], cells, self.rng, cells, self._work)
         if self.proposal == "optimal" and living:
-            self._pending = pacman  # the move waits for the reading
+            self._pending = True  # the move waits for the reading
 
-    def observe(self, observation: Observation) -> None:
+    def observe(self, evidence: Evidence) -> None:
         self._beliefs = None
         pending, self._pending = self._pending, None
-        pacman = observation.pacman
-        for g in self._living(observation):
-            reading = int(observation.readings[g])
+        for g in self._living(evidence):
+            ghost = self.ghost_ids[g]
             if pending is not None:
-                self._observe_optimal(g, reading, pacman)
+                self._observe_optimal(g, ghost, evidence)
                 continue
             w, m = self.weights[g], self.num_particles
-            w *= particle_likelihood(self.board, self.sensor, self.particles[g], reading, pacman,
-                                     self._work.get("like", (m,), np.float64), self._work)
+            w *= evidence.likelihood_at(ghost, self.particles[g],
+                                        self._work.get("like", (m,), np.float64), self._work)
             total = w.sum()
             if not total > 0:
-                self._reinitialise(g, pacman)
+                self._reinitialise(g, evidence)
             elif self._should_resample(w):
                 parents = self.scheme(w, m, self.rng)
                 self.particles[g] = np.take(self.particles[g], parents,
@@ -378,16 +342,15 @@ class ParticleFilter(InferenceModule):
             else:
                 w /= total  # long games never underflow
 
-    def _observe_optimal(self, g: int, reading: int, pacman: int) -> None:
+    def _observe_optimal(self, g: int, ghost: int, evidence: Evidence) -> None:
         """Weight by the predictive likelihood, resample, then move by the adapted proposal."""
         m = self.num_particles
-        terms, succ = optimal_weights(self.board, self._tables[g], self.sensor,
-                                      self.particles[g], reading, pacman)
+        terms, succ = optimal_weights(self._tables[g], evidence, ghost, self.particles[g])
         w = self.weights[g]
         w *= terms.sum(axis=1)
         total = w.sum()
         if not total > 0:
-            self._reinitialise(g, pacman)
+            self._reinitialise(g, evidence)
             return
         if self._should_resample(w):
             idx = self.scheme(w, m, self.rng)
@@ -439,16 +402,16 @@ class ParticleGhostInference(GhostInference):
         self._filter = ParticleFilter(particles=particles, resampling=resampling, ess=ess,
                                       init=init, proposal=proposal)
 
-    def initialize(self, board: Board, ghost_model: GhostModel, sensor: Sensor,
-                   rng: np.random.Generator) -> None:
-        super().initialize(board, ghost_model, sensor, rng)
-        self._filter.initialize(board, [ghost_model], sensor, rng)
+    def initialize(self, world: World, ghost: int, rng: np.random.Generator) -> None:
+        super().initialize(world, ghost, rng)
+        self._filter.initialize(world.with_models([self.ghost_model]), rng)
+        self._filter.ghost_ids = [self.ghost]
 
-    def observe(self, reading: int, pacman: int) -> None:
-        self._filter.observe(Observation(turn=0, pacman=pacman, readings=(int(reading),)))
+    def observe(self, evidence: GhostEvidence) -> None:
+        self._filter.observe(evidence.evidence)
 
-    def elapse(self, pacman: int) -> None:
-        self._filter.elapse(Observation(turn=1, pacman=pacman, readings=(0,)))
+    def elapse(self, evidence: GhostEvidence) -> None:
+        self._filter.elapse(evidence.evidence)
 
     @property
     def belief(self) -> np.ndarray:

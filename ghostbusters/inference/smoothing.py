@@ -2,7 +2,7 @@
 
 The map of this module
 ----------------------
-- :func:`likelihood_matrix` -- ``(T, n)``: the sensor likelihood of every turn's reading.
+- :func:`likelihood_matrix` -- ``(T, n)``: one ghost's likelihood of every turn's evidence.
 - :func:`forward_backward` -- one ghost: filtered and smoothed beliefs for every turn.
 - :func:`viterbi` -- one ghost: the single most likely path given every reading.
 - :func:`smooth_game`, :func:`explain_game` -- the same for every ghost of a game, each ghost
@@ -11,25 +11,26 @@ The map of this module
 
 The model, exactly what the ``exact`` filter conditions on
 -----------------------------------------------------------
-A ghost alive and read at turns ``0..L-1`` (Pacman on ``p_t``, reading ``r_t``) and, when
-``L < T``, captured at turn ``L`` (Pacman on ``p_L``) has::
+The input is the game's :class:`~ghostbusters.evidence.Evidence`, one per turn. A ghost alive
+at turns ``0..L-1`` and, when ``L < T``, captured at turn ``L`` (Pacman on ``p_L``) has::
 
     P(x_0..x_{L-1}, evidence) = U(x_0) e_0(x_0)
-                                * prod_{t=1}^{L-1} [x_{t-1} != p_t] T(x_{t-1}, x_t) e_t(x_t)
+                                * prod_{t=1}^{L-1} [x_{t-1} allowed before t] T(x_{t-1}, x_t) e_t(x_t)
                                 * c(x_{L-1})
-    e_t(x) = P(r_t | |x - p_t|_1) [x != p_t]          (the sensor; no living ghost on Pacman)
+    e_t(x) = the evidence's likelihood at turn t (the sensor, 0 on ruled-out cells)
     c(x)   = [x = p_L] + [x != p_L] T(x, p_L)          (captured before or by its own move)
 
 ``U`` is the uniform prior and ``T`` the model's :class:`~ghostbusters.models.ghosts.Transition`
-(for a context-dependent model, its one-ghost approximation, as in ``exact``). The factor
-``[x_{t-1} != p_t]`` is the exact filter's "the ghost was not on Pacman's new cell before it
-moved". The forward pass is the exact filter (normalised per step, identical up to rounding);
+(for a context-dependent model, its one-ghost approximation, as in ``exact``). "Allowed before
+t" is the evidence's ``ruled_out_before`` (in the hunt: the ghost was not on Pacman's new cell
+before it moved). The forward pass is the exact filter's kernel
+(:func:`~ghostbusters.inference.exact.forward_step`, normalised per step);
 the backward pass ``b_{t-1} = [. != p_t] T (e_t b_t)`` is rescaled to a maximum of 1 per step,
 so long games never underflow. A captured ghost's rows from turn ``L`` on are zero; ``c`` makes
 its last rows use the capture too (pass ``capture=False`` to leave it out).
 
 Impossible evidence: as in ``exact``, a step whose evidence has probability 0 resets the belief
-to uniform over the cells other than Pacman's (counted in ``resets``). Smoothing and Viterbi
+to the evidence's reset belief (counted in ``resets``). Smoothing and Viterbi
 treat a reset as a restart: the evidence before and after it is not linked.
 
 Viterbi works in log space; each step keeps, for every cell, its best predecessor. Ties
@@ -48,13 +49,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ghostbusters.board import Board
+from ghostbusters.evidence import Evidence
+from ghostbusters.inference.exact import forward_step
 from ghostbusters.models.ghosts import GhostModel, Transition
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import World
 
 #: Log-probabilities closer than this are a tie in :func:`viterbi`.
 TIE_TOL = 1e-9
-#: The reading of a captured ghost in the ``(T, G)`` readings arrays of this module.
-CAPTURED = -1
 
 
 @dataclass(frozen=True)
@@ -111,37 +112,18 @@ class GameExplanation:
     resets: tuple[int, ...]
 
 
-def alive_turns(readings: np.ndarray) -> int:
-    """The number of leading turns with a reading (the rest are :data:`CAPTURED`)."""
-    dead = np.flatnonzero(np.asarray(readings) == CAPTURED)
-    return int(dead[0]) if dead.size else int(len(readings))
+def alive_turns(evidences: Sequence[Evidence], g: int) -> int:
+    """The number of leading turns in which ghost ``g`` is not captured."""
+    for t, ev in enumerate(evidences):
+        if ev.captured[g]:
+            return t
+    return len(evidences)
 
 
-def likelihood_matrix(
-    board: Board, sensor: Sensor, pacman: np.ndarray, readings: np.ndarray
-) -> np.ndarray:
-    """(T, n) ``e_t(x)``: the likelihood of each turn's reading, 0 on Pacman's cell.
-
-    A reading the sensor cannot give (or :data:`CAPTURED`) gives a zero row.
-    """
-    pacman = np.asarray(pacman, dtype=np.int64)
-    readings = np.asarray(readings, dtype=np.int64)
-    table = sensor.table(board)
-    cells, inverse = np.unique(pacman, return_inverse=True)
-    dist = np.stack([board.manhattan(int(c)) for c in cells])[inverse]  # (T, n)
-    valid = (readings >= 0) & (readings < table.shape[1])
-    like = table[dist, np.where(valid, readings, 0)[:, None]]
-    like[~valid] = 0.0
-    like[np.arange(len(pacman)), pacman] = 0.0
-    return like
-
-
-def _reset(n: int, pacman: int) -> np.ndarray:
-    """The exact filter's reset: uniform over every cell but Pacman's."""
-    out = np.ones(n)
-    if n > 1:
-        out[pacman] = 0.0
-    return out / out.sum()
+def likelihood_matrix(evidences: Sequence[Evidence], g: int) -> np.ndarray:
+    """(T, n) ``e_t(x)``: ghost ``g``'s likelihood of each turn's evidence (a zero row once
+    it is captured)."""
+    return np.stack([ev.likelihood(g) for ev in evidences])
 
 
 def _capture_factor(table: Transition, cell: int) -> np.ndarray:
@@ -151,74 +133,69 @@ def _capture_factor(table: Transition, cell: int) -> np.ndarray:
     return c
 
 
-def _forward(
-    table: Transition, like: np.ndarray, pacman: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, int]:
+def _forward(table: Transition, like: np.ndarray, evidences: Sequence[Evidence]
+             ) -> tuple[np.ndarray, np.ndarray, int]:
     """The exact filter over ``like``'s turns: (filtered (L, n), restart (L,) bool, resets)."""
     steps, n = like.shape
     out = np.empty((steps, n))
     restart = np.zeros(steps, dtype=bool)
     resets = 0
     buf = np.zeros(n + 1)  # index n pads the predecessor table
-    pred, pred_probs = table.pred, table.pred_probs
     b = like[0] / n
     for t in range(steps):
         if t:
             buf[:n] = out[t - 1]
-            buf[pacman[t]] = 0.0
-            b = (buf[pred] * pred_probs).sum(axis=1)
+            b = forward_step(table, buf, evidences[t].ruled_out_before)
             s = b.sum()
             if s > 0:
                 b /= s
             else:
-                b, resets, restart[t] = _reset(n, pacman[t]), resets + 1, True
+                b, resets, restart[t] = evidences[t].uniform().copy(), resets + 1, True
             b *= like[t]
         s = b.sum()
         if s > 0:
             b /= s
         else:
-            b, resets, restart[t] = _reset(n, pacman[t]), resets + 1, True
+            b, resets, restart[t] = evidences[t].uniform().copy(), resets + 1, True
         out[t] = b
     return out, restart, resets
 
 
-def forward_backward(
-    board: Board,
-    model: GhostModel,
-    sensor: Sensor,
-    pacman: np.ndarray,
-    readings: np.ndarray,
-    capture: bool = True,
-) -> Smoothed:
-    """Filtered and smoothed beliefs of one ghost over a game.
+def _capture_cell(evidences: Sequence[Evidence], alive: int) -> int | None:
+    """Pacman's cell at the turn of a capture (``None``: no capture, or no Pacman)."""
+    return evidences[alive].pacman if alive < len(evidences) else None
+
+
+def forward_backward(model: GhostModel, evidences: Sequence[Evidence], g: int = 0,
+                     capture: bool = True) -> Smoothed:
+    """Filtered and smoothed beliefs of ghost ``g`` over a game.
 
     Parameters
     ----------
-    pacman : (T,) Pacman's cell at each turn (when the ghosts moved and the reading was taken).
-    readings : (T,) the ghost's reading at each turn, :data:`CAPTURED` (-1) from its capture on.
+    model : the ghost's motion model.
+    evidences : the game's evidence, one per turn.
     capture : also condition on the capture (see the module docstring).
 
     Returns
     -------
     :class:`Smoothed`; rows from the capture on are zero.
     """
-    pacman = np.asarray(pacman, dtype=np.int64)
-    readings = np.asarray(readings, dtype=np.int64)
-    steps, n = len(pacman), board.n
-    alive = alive_turns(readings)
+    steps, n = len(evidences), evidences[0].board.n
+    alive = alive_turns(evidences, g)
     filtered = np.zeros((steps, n))
     smoothed = np.zeros((steps, n))
     if alive == 0:
         return Smoothed(filtered, smoothed, 0, 0)
-    table = model.table(board)
-    like = likelihood_matrix(board, sensor, pacman[:alive], readings[:alive])
-    fwd, restart, resets = _forward(table, like, pacman[:alive])
+    table = model.table(evidences[0].board)
+    like = likelihood_matrix(evidences[:alive], g)
+    fwd, restart, resets = _forward(table, like, evidences)
     filtered[:alive] = fwd
 
     ones = np.ones(n)
     b = ones
-    if capture and alive < steps:
-        b = _capture_factor(table, int(pacman[alive]))
+    caught_at = _capture_cell(evidences, alive) if capture else None
+    if caught_at is not None:
+        b = _capture_factor(table, caught_at)
     succ, probs = table.succ, table.probs
     for t in range(alive - 1, -1, -1):
         if t < alive - 1:
@@ -227,7 +204,8 @@ def forward_backward(
             else:
                 v = like[t + 1] * b
                 b = (v[succ] * probs).sum(axis=1)
-                b[pacman[t + 1]] = 0.0
+                for c in evidences[t + 1].ruled_out_before:
+                    b[c] = 0.0
                 m = b.max()
                 b = b / m if m > 0 else ones
         s = fwd[t] * b
@@ -248,36 +226,24 @@ def _lowest_best(score: np.ndarray) -> int:
 
 def _log_pred(board: Board, model: GhostModel, table: Transition) -> np.ndarray:
     """(n, 5) ``log pred_probs``, built once per board and model."""
-    key = ("smoothing-log-pred", model.name, tuple(model.params().items()))
-    cached = board._cache.get(key)
-    if cached is None or cached[0] is not table:
-        log_pred = _log(table.pred_probs)
-        log_pred.flags.writeable = False
-        cached = board._cache[key] = (table, log_pred)
-    return cached[1]
+    return board.tables.get(model.table_key("smoothing-log-pred"),
+                            lambda: _log(table.pred_probs))
 
 
-def viterbi(
-    board: Board,
-    model: GhostModel,
-    sensor: Sensor,
-    pacman: np.ndarray,
-    readings: np.ndarray,
-    capture: bool = True,
-) -> Explanation:
-    """The most likely path of one ghost given every reading of the game (log space).
+def viterbi(model: GhostModel, evidences: Sequence[Evidence], g: int = 0,
+            capture: bool = True) -> Explanation:
+    """The most likely path of ghost ``g`` given every turn's evidence (log space).
 
     Parameters are those of :func:`forward_backward`. Ties go to the lowest cell index.
     """
-    pacman = np.asarray(pacman, dtype=np.int64)
-    readings = np.asarray(readings, dtype=np.int64)
-    steps, n = len(pacman), board.n
-    alive = alive_turns(readings)
+    steps, board = len(evidences), evidences[0].board
+    n = board.n
+    alive = alive_turns(evidences, g)
     path = np.full(steps, -1, dtype=np.int64)
     if alive == 0:
         return Explanation(path, 0.0, 0, 0)
     table = model.table(board)
-    log_like = _log(likelihood_matrix(board, sensor, pacman[:alive], readings[:alive]))
+    log_like = _log(likelihood_matrix(evidences[:alive], g))
     pred, log_pred = table.pred, _log_pred(board, model, table)
     no_pred = pred >= n
 
@@ -291,7 +257,8 @@ def viterbi(
     for t in range(alive):
         if t:
             buf[:n] = delta[t - 1]
-            buf[pacman[t]] = -np.inf
+            for c in evidences[t].ruled_out_before:
+                buf[c] = -np.inf
             cand = buf[pred] + log_pred  # (n, 5)
             best = cand.max(axis=1)
             tie = cand >= best[:, None] - TIE_TOL
@@ -299,21 +266,22 @@ def viterbi(
             if np.isfinite(best).any():
                 d = best + log_like[t]
             else:  # nothing survives the move: the filter's reset, then this reading
-                d = _log(_reset(n, int(pacman[t]))) + log_like[t]
+                d = _log(evidences[t].uniform()) + log_like[t]
                 restart[t] = True
                 resets += 1
         m = d.max()
         if not np.isfinite(m):
             # Impossible evidence: restart from the exact filter's reset (no link backwards).
-            d = _log(_reset(n, int(pacman[t])))
+            d = _log(evidences[t].uniform())
             m = d.max()
             restart[t] = True
             resets += 1
         offset += m
         delta[t] = d - m
     last = delta[alive - 1]
-    if capture and alive < steps:
-        last = last + _log(_capture_factor(table, int(pacman[alive])))
+    caught_at = _capture_cell(evidences, alive) if capture else None
+    if caught_at is not None:
+        last = last + _log(_capture_factor(table, caught_at))
         if not np.isfinite(last.max()):
             last = delta[alive - 1]
     cell = _lowest_best(last)
@@ -325,34 +293,21 @@ def viterbi(
     return Explanation(path, log_prob, alive, resets)
 
 
-def _per_ghost(
-    models: Sequence[GhostModel], readings: np.ndarray, pacman: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    readings = np.asarray(readings, dtype=np.int64)
-    pacman = np.asarray(pacman, dtype=np.int64)
-    if readings.ndim != 2 or readings.shape != (len(pacman), len(models)):
-        raise ValueError(
-            f"readings must be (turns, ghosts) = ({len(pacman)}, {len(models)}), "
-            f"got {readings.shape}"
-        )
-    return pacman, readings
+def _check_ghosts(world: World, evidences: Sequence[Evidence]) -> None:
+    """``ValueError`` unless every turn's evidence is about the world's ghosts."""
+    bad = [ev.num_ghosts for ev in evidences if ev.num_ghosts != world.num_ghosts]
+    if bad:
+        raise ValueError(f"evidence about {bad[0]} ghost(s) for a world of {world.num_ghosts}")
 
 
-def smooth_game(
-    board: Board,
-    models: Sequence[GhostModel],
-    sensor: Sensor,
-    pacman: np.ndarray,
-    readings: np.ndarray,
-    capture: bool = True,
-) -> GameSmoothing:
-    """:func:`forward_backward` for every ghost; ``readings`` is ``(T, G)``, -1 once captured.
+def smooth_game(world: World, evidences: Sequence[Evidence],
+                capture: bool = True) -> GameSmoothing:
+    """:func:`forward_backward` for every ghost of ``world`` over a game's evidence.
 
     Returns ``filtered`` and ``smoothed`` as ``(T, G, n)`` arrays.
     """
-    pacman, readings = _per_ghost(models, readings, pacman)
-    runs = [forward_backward(board, m, sensor, pacman, readings[:, g], capture)
-            for g, m in enumerate(models)]
+    _check_ghosts(world, evidences)
+    runs = [forward_backward(m, evidences, g, capture) for g, m in enumerate(world.ghost_models)]
     return GameSmoothing(
         filtered=np.stack([r.filtered for r in runs], axis=1),
         smoothed=np.stack([r.smoothed for r in runs], axis=1),
@@ -360,18 +315,11 @@ def smooth_game(
     )
 
 
-def explain_game(
-    board: Board,
-    models: Sequence[GhostModel],
-    sensor: Sensor,
-    pacman: np.ndarray,
-    readings: np.ndarray,
-    capture: bool = True,
-) -> GameExplanation:
+def explain_game(world: World, evidences: Sequence[Evidence],
+                 capture: bool = True) -> GameExplanation:
     """:func:`viterbi` for every ghost; ``paths`` is ``(T, G)``, -1 once captured."""
-    pacman, readings = _per_ghost(models, readings, pacman)
-    runs = [viterbi(board, m, sensor, pacman, readings[:, g], capture)
-            for g, m in enumerate(models)]
+    _check_ghosts(world, evidences)
+    runs = [viterbi(m, evidences, g, capture) for g, m in enumerate(world.ghost_models)]
     return GameExplanation(
         paths=np.stack([r.path for r in runs], axis=1),
         log_probs=tuple(r.log_prob for r in runs),

@@ -11,8 +11,11 @@ The map of this module
   gather and a sum.
 - The models: :class:`Clockwise` (default), :class:`RandomWalk`, :class:`Stationary`,
   :class:`Dispersing` (depends on the other ghosts), :class:`GoSouth`.
-- :data:`GHOST_MODELS` and :func:`make_ghost_model` -- the registry, by name, with
-  parameters as ``name:key=value,...`` (e.g. ``clockwise:p=0.9``).
+- :func:`draw_from_cdf` -- the one categorical sampler (inverse CDF, one uniform per row),
+  used by the ghosts, the sensors and the particle filters.
+- :data:`GHOST_MODELS` and :func:`make_ghost_model` -- the registry (entry-point group
+  ``ghostbusters.ghosts``), by name, with parameters as ``name:key=value,...`` (e.g.
+  ``clockwise:p=0.9``, or ``clockwise:0.9``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import numpy as np
 
 from ghostbusters.board import DELTAS, Board
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.registry import Registry, build, format_spec
+from ghostbusters.tables import freeze
 
 #: The move that undoes each move (Stop, North, South, East, West).
 REVERSE = np.array([0, 2, 1, 4, 3])
@@ -61,9 +66,8 @@ class Transition:
         pred = np.where(entering >= 0, entering, n)
         pred_probs = np.where(entering >= 0, probs[np.minimum(pred, n - 1), np.arange(5)], 0.0)
         cdf = np.cumsum(probs, axis=1)
-        for a in (succ, probs, pred, pred_probs, cdf):
-            a.flags.writeable = False
-        return cls(succ=succ, probs=probs, pred=pred, pred_probs=pred_probs, cdf=cdf)
+        return cls(succ=freeze(succ), probs=freeze(probs), pred=freeze(pred),
+                   pred_probs=freeze(pred_probs), cdf=freeze(cdf))
 
     def elapse(self, belief: np.ndarray) -> np.ndarray:
         """One step of the forward algorithm: ``B'(j) = sum_i P(j | i) B(i)``.
@@ -97,7 +101,11 @@ def sample_moves(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def draw_from_cdf(cdf: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One index per row of ``cdf``, the running sums of a distribution along each row."""
+    """One index per row of ``cdf``, the running sums of a distribution along each row.
+
+    The one categorical sampler of the package: one uniform draw per row, scaled by the row's
+    total (rows need not be normalised, only have a positive total).
+    """
     u = rng.random(cdf.shape[0]) * cdf[:, -1]
     # The first entry whose cumulative sum exceeds u always has positive probability.
     return np.argmax(cdf > u[:, None], axis=1)
@@ -114,6 +122,10 @@ class GhostModel(ABC):
     name: ClassVar[str]
     #: True when the motion depends on the other ghosts' cells (or Pacman's).
     uses_context: ClassVar[bool] = False
+    #: The option a bare value in a spec sets (``clockwise:0.9``), if any.
+    positional: ClassVar[str | None] = None
+    #: The options the model takes (for messages).
+    parameters: ClassVar[tuple[str, ...]] = ()
 
     def params(self) -> dict[str, float]:
         """The model's parameters (for records and reports)."""
@@ -152,11 +164,14 @@ class GhostModel(ABC):
         """The :class:`Transition` table of :meth:`cell_probs`, built once per board."""
         key = self.__dict__.get("_table_key")
         if key is None:
-            key = self._table_key = ("transition", self.name, tuple(self.params().items()))
-        if key not in board._cache:
-            probs = np.asarray(self.cell_probs(board), dtype=np.float64)
-            board._cache[key] = Transition.build(board, probs)
-        return board._cache[key]
+            key = self._table_key = self.table_key("transition")
+        return board.tables.get(key, lambda: Transition.build(
+            board, np.asarray(self.cell_probs(board), dtype=np.float64)))
+
+    def table_key(self, what: str) -> tuple:
+        """The key of a table derived from this model in a board's tables."""
+        return (what, type(self).__module__, type(self).__qualname__, self.name,
+                tuple(self.params().items()))
 
     def sample(
         self,
@@ -195,11 +210,14 @@ class BiasedModel(GhostModel):
     """A model that follows a bias with probability ``p`` and moves at random otherwise."""
 
     default_p: ClassVar[float]
+    positional = "p"
+    parameters = ("p",)
 
     def __init__(self, p: float | None = None) -> None:
         p = self.default_p if p is None else p
-        if not 0.0 <= p <= 1.0:
-            raise GhostbustersError(f"ghost model {self.name}: p must be in [0, 1], got {p}")
+        if isinstance(p, bool) or not isinstance(p, int | float) or not 0.0 <= p <= 1.0:
+            raise GhostbustersError(f"ghost model {self.name}: p must be a number in [0, 1], "
+                                    f"got {p!r}")
         self.p = float(p)
 
     def params(self) -> dict[str, float]:
@@ -315,46 +333,18 @@ class Dispersing(BiasedModel):
         return self.p * _best_share(score, legal) + (1 - self.p) * uniform
 
 
-GHOST_MODELS: dict[str, type[GhostModel]] = {
-    m.name: m for m in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth)
-}
-
-
-def format_spec(name: str, params: dict[str, float]) -> str:
-    """``name:key=value,...``, each value short but exact (``parse_spec`` reads it back)."""
-
-    def exact(v: float) -> str:
-        short = f"{v:g}"
-        return short if float(short) == v else repr(float(v))
-
-    return name + (":" + ",".join(f"{k}={exact(v)}" for k, v in params.items()) if params else "")
-
-
-def parse_spec(spec: str, kind: str) -> tuple[str, dict[str, float]]:
-    """Split ``name:key=value,...`` (a bare ``name:value`` sets ``p``)."""
-    name, _, rest = spec.partition(":")
-    params: dict[str, float] = {}
-    for item in filter(None, rest.split(",")):
-        key, eq, value = item.partition("=")
-        if not eq:
-            key, value = "p", key
-        try:
-            params[key.strip()] = float(value)
-        except ValueError:
-            raise GhostbustersError(f"{kind} {spec!r}: {value!r} is not a number") from None
-    return name.strip(), params
+#: The ghost models by name (entry-point group ``ghostbusters.ghosts``).
+GHOST_MODELS = Registry("ghost model", "ghostbusters.ghosts")
+for _model in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth):
+    GHOST_MODELS.add(_model)
 
 
 def make_ghost_model(spec: str) -> GhostModel:
     """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``."""
-    name, params = parse_spec(spec, "ghost model")
-    if name not in GHOST_MODELS:
-        raise GhostbustersError(
-            f"unknown ghost model {name!r}; choose from {', '.join(GHOST_MODELS)}"
-        )
-    try:
-        return GHOST_MODELS[name](**params)
-    except TypeError:
-        raise GhostbustersError(
-            f"ghost model {name!r} takes no parameter {', '.join(params)}"
-        ) from None
+
+    def check(cls: object) -> None:
+        if not (isinstance(cls, type) and issubclass(cls, GhostModel)):
+            raise GhostbustersError(f"ghost model {spec!r}: {cls!r} is not a GhostModel class")
+
+    return build(GHOST_MODELS, spec, check=check)
+

@@ -8,21 +8,25 @@ The map of this module
   distribution the sampler draws from, and each row sums to 1 over the readings.
 - :class:`Sonar` -- the P4 noisy distance (the default).
 - :class:`Colour` -- the lecture's red / orange / yellow / green sensor.
-- :data:`SENSORS` and :func:`make_sensor` -- the registry, by name (``sonar:width=3``).
+- :data:`SENSORS` and :func:`make_sensor` -- the registry (entry-point group
+  ``ghostbusters.sensors``), by name (``sonar:width=3``, ``sonar:3``).
 
-A captured ghost gives no reading (``None``); that is the game's rule, not a sensor's.
+A sensor knows nothing of the game: which cells are ruled out (Pacman's, a missed bust) and
+what a captured ghost means are the rules of :class:`~ghostbusters.evidence.Evidence`, which
+multiplies them into these likelihoods.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.models.ghosts import format_spec, parse_spec
+from ghostbusters.models.ghosts import draw_from_cdf
+from ghostbusters.registry import Registry, build, format_spec
 
 
 def noise_pmf(width: int) -> np.ndarray:
@@ -44,6 +48,9 @@ def noisy_distance_table(max_distance: int, width: int) -> np.ndarray:
 
 def noise_width(sensor: str, width: float) -> int:
     """``width`` as a whole number ``0..64``, or :class:`GhostbustersError` (NaN and inf too)."""
+    if isinstance(width, bool) or not isinstance(width, int | float):
+        raise GhostbustersError(f"sensor {sensor}: width must be a whole number 0..64, "
+                                f"got {width!r}")
     if not (0 <= width <= 64 and width == int(width)):  # NaN fails the first test
         raise GhostbustersError(
             f"sensor {sensor}: width must be a whole number 0..64, got {width:g}"
@@ -57,16 +64,20 @@ class Sensor(ABC):
     name: ClassVar[str]
     #: Names of the readings for categorical sensors; ``None`` for numeric readings.
     labels: ClassVar[tuple[str, ...] | None] = None
+    #: The option a bare value in a spec sets (``sonar:3``), and the options taken.
+    positional: ClassVar[str | None] = "width"
+    parameters: ClassVar[tuple[str, ...]] = ("width",)
 
     def params(self) -> dict[str, float]:
         """The sensor's parameters (for records and reports)."""
         return {}
 
     def _key(self, what: str) -> tuple:
-        """The key of this sensor's tables in a board's cache (parameters fixed at creation)."""
+        """The key of this sensor's tables in a board's tables (parameters fixed at creation)."""
         keys = self.__dict__.setdefault("_keys", {})
         if what not in keys:
-            keys[what] = (what, self.name, tuple(self.params().items()))
+            keys[what] = (what, type(self).__module__, type(self).__qualname__, self.name,
+                          tuple(self.params().items()))
         return keys[what]
 
     def spec(self) -> str:
@@ -79,60 +90,99 @@ class Sensor(ABC):
 
     def table(self, board: Board) -> np.ndarray:
         """:meth:`distance_table` for every distance on ``board``, built once per board."""
-        key = self._key("sensor")
-        if key not in board._cache:
-            t = self.distance_table(board.width + board.height)
-            t.flags.writeable = False
-            board._cache[key] = t
-        return board._cache[key]
+        return board.tables.get(self._key("sensor"),
+                                lambda: self.distance_table(board.width + board.height))
 
-    def likelihood(self, board: Board, reading: int, pacman: int) -> np.ndarray:
-        """(n,) ``P(reading, ghost alive | ghost cell)`` with Pacman at ``pacman``.
+    def readings_on(self, board: Board) -> int:
+        """The number of readings the sensor can give on ``board``."""
+        return int(self.table(board).shape[1])
 
-        The ghost's cell would have been captured if it were Pacman's, so that entry is 0. A
-        reading the sensor can never give makes the whole vector 0.
+    def likelihood(self, board: Board, reading: int, at: int) -> np.ndarray:
+        """(n,) ``P(reading | ghost cell)`` for a reading taken at cell ``at``.
+
+        A reading the sensor can never give makes the whole vector 0.
         """
         table = self.table(board)
         if not 0 <= reading < table.shape[1]:
             return np.zeros(board.n)
-        like = table[board.manhattan(pacman), reading]
-        like[pacman] = 0.0
-        return like
+        return table[board.manhattan(at), reading]
 
-    def likelihoods(self, board: Board, readings: np.ndarray, pacman: int) -> np.ndarray:
-        """(k, n): :meth:`likelihood` for ``k`` readings at once."""
+    def likelihoods(self, board: Board, readings: np.ndarray, at: int) -> np.ndarray:
+        """(k, n): :meth:`likelihood` for ``k`` readings at once (a new, writeable array)."""
         by_reading = self._by_reading(board)
         readings = np.asarray(readings)
         valid = (readings >= 0) & (readings < by_reading.shape[0])
         if valid.all():
-            like = by_reading[readings].take(board.manhattan(pacman), axis=1)
-        else:
-            like = by_reading[np.where(valid, readings, 0)].take(board.manhattan(pacman), axis=1)
-            like[~valid] = 0.0
-        like[:, pacman] = 0.0
+            return by_reading[readings].take(board.manhattan(at), axis=1)
+        like = by_reading[np.where(valid, readings, 0)].take(board.manhattan(at), axis=1)
+        like[~valid] = 0.0
         return like
+
+    def cell_likelihood(self, board: Board, cells: np.ndarray, readings: np.ndarray | int,
+                        at: int, zero_at: bool = False, out: np.ndarray | None = None,
+                        work: Any = None) -> np.ndarray:
+        """``P(reading | cell)`` for an array of cells, ``O(cells)`` whatever the board size.
+
+        ``cells`` is ``(N,)`` with one reading, or ``(G, N)`` with ``(G,)`` readings; a
+        reading outside the sensor's range gives 0. ``zero_at`` also gives 0 on the cell
+        ``at`` itself (distance 0); ``out`` (float64) receives the result and ``work`` (an
+        object with ``get(name, shape, dtype)``) lends scratch arrays, for the particle
+        filters' hot path.
+        """
+        table = self._likelihood_by_reading(board, zero_at)
+        x, y = self._coordinates(board)
+        px, py = (int(v) for v in board.xy[at])
+        d = _scratch(work, "dx", cells.shape, np.int32)
+        np.take(x, cells, out=d)
+        d -= px
+        np.abs(d, out=d)
+        dy = _scratch(work, "dy", cells.shape, np.int32)
+        np.take(y, cells, out=dy)
+        dy -= py
+        np.abs(dy, out=dy)
+        d += dy
+        r = np.asarray(readings)
+        r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
+        if r.ndim == 0:
+            return np.take(table[int(r)], d, out=out)
+        d += (r * table.shape[1])[:, None]
+        return np.take(table.ravel(), d, out=out)
+
+    def _likelihood_by_reading(self, board: Board, zero_at: bool) -> np.ndarray:
+        """``(R + 1, D + 1)``: ``P(reading | d)`` by reading, with a last all-zero row for
+        readings the sensor never gives; ``zero_at`` zeroes distance 0."""
+
+        def make() -> np.ndarray:
+            t = self.table(board)
+            out = np.zeros((t.shape[1] + 1, t.shape[0]))
+            out[:-1] = t.T
+            if zero_at:
+                out[:, 0] = 0.0
+            return out
+
+        return board.tables.get(self._key(f"sensor-cells-{int(zero_at)}"), make)
+
+    @staticmethod
+    def _coordinates(board: Board) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) x and (n,) y of the cells as separate int32 arrays (gathers are cheaper)."""
+        return board.tables.get(("board", "xy-int32"), lambda: (
+            np.ascontiguousarray(board.xy[:, 0], dtype=np.int32),
+            np.ascontiguousarray(board.xy[:, 1], dtype=np.int32)))
 
     def _by_reading(self, board: Board) -> np.ndarray:
         """The table transposed, ``(R, D + 1)``: one contiguous row per reading."""
-        key = self._key("sensor-by-reading")
-        if key not in board._cache:
-            board._cache[key] = np.ascontiguousarray(self.table(board).T)
-        return board._cache[key]
+        return board.tables.get(self._key("sensor-by-reading"),
+                                lambda: np.ascontiguousarray(self.table(board).T))
 
     def _cdf(self, board: Board) -> np.ndarray:
-        key = self._key("sensor-cdf")
-        if key not in board._cache:
-            board._cache[key] = np.cumsum(self.table(board), axis=1)
-        return board._cache[key]
+        return board.tables.get(self._key("sensor-cdf"),
+                                lambda: np.cumsum(self.table(board), axis=1))
 
     def sample(
-        self, board: Board, ghosts: np.ndarray, pacman: int, rng: np.random.Generator
+        self, board: Board, ghosts: np.ndarray, at: int, rng: np.random.Generator
     ) -> np.ndarray:
-        """(k,) readings for ghosts at ``ghosts``, each drawn from its row of the table."""
-        cdf = self._cdf(board)[board.manhattan(pacman)[np.asarray(ghosts)]]
-        u = rng.random(cdf.shape[0]) * cdf[:, -1]
-        # The first reading whose cumulative probability exceeds u has positive probability.
-        return np.argmax(cdf > u[:, None], axis=1)
+        """(k,) readings taken at cell ``at`` of ghosts on ``ghosts``, each drawn from its row."""
+        return draw_from_cdf(self._cdf(board)[board.manhattan(at)[np.asarray(ghosts)]], rng)
 
     def format(self, reading: int | None) -> str:
         """A reading as a person reads it."""
@@ -205,16 +255,21 @@ class Colour(Sensor):
         return table
 
 
-SENSORS: dict[str, type[Sensor]] = {s.name: s for s in (Sonar, Colour)}
-SENSORS["color"] = Colour
+#: The sensors by name (entry-point group ``ghostbusters.sensors``).
+SENSORS = Registry("sensor", "ghostbusters.sensors")
+SENSORS.add(Sonar)
+SENSORS.add(Colour, aliases=("color",))
 
 
 def make_sensor(spec: str) -> Sensor:
     """A sensor from its registry name and parameters, e.g. ``sonar`` or ``colour:width=1``."""
-    name, params = parse_spec(spec, "sensor")
-    if name not in SENSORS:
-        raise GhostbustersError(f"unknown sensor {name!r}; choose from sonar, colour")
-    try:
-        return SENSORS[name](**params)
-    except TypeError:
-        raise GhostbustersError(f"sensor {name!r} takes no parameter {', '.join(params)}") from None
+
+    def check(cls: object) -> None:
+        if not (isinstance(cls, type) and issubclass(cls, Sensor)):
+            raise GhostbustersError(f"sensor {spec!r}: {cls!r} is not a Sensor class")
+
+    return build(SENSORS, spec, check=check)
+
+
+def _scratch(work: Any, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    return np.empty(shape, dtype=dtype) if work is None else work.get(name, shape, dtype)

@@ -52,17 +52,17 @@ class Ghost(GhostInference):
     def make_inner(self):
         raise NotImplementedError
 
-    def initialize(self, board, ghost_model, sensor, rng):
-        super().initialize(board, ghost_model, sensor, rng)
+    def initialize(self, world, ghost, rng):
+        super().initialize(world, ghost, rng)
         inner = self.make_inner()
-        inner.initialize(board, ghost_model, sensor, rng)
-        self._setup(inner, (board, ghost_model, sensor, rng))
+        inner.initialize(world, ghost, rng)
+        self._setup(inner, (world, world.board, *world.ghost_models, world.sensor, rng))
 
-    def observe(self, reading, pacman):
-        self._observe(reading, pacman)
+    def observe(self, evidence):
+        self._observe(evidence)
 
-    def elapse(self, pacman):
-        self._elapse(pacman)
+    def elapse(self, evidence):
+        self._elapse(evidence)
 
     @property
     def belief(self):
@@ -75,17 +75,17 @@ class Joint(InferenceModule):
     def make_inner(self):
         raise NotImplementedError
 
-    def initialize(self, board, ghost_models, sensor, rng):
-        super().initialize(board, ghost_models, sensor, rng)
+    def initialize(self, world, rng):
+        super().initialize(world, rng)
         inner = self.make_inner()
-        inner.initialize(board, ghost_models, sensor, rng)
-        self._setup(inner, (board, *ghost_models, sensor, rng))
+        inner.initialize(world, rng)
+        self._setup(inner, (world, world.board, *world.ghost_models, world.sensor, rng))
 
-    def observe(self, observation):
-        self._observe(observation)
+    def observe(self, evidence):
+        self._observe(evidence)
 
-    def elapse(self, observation):
-        self._elapse(observation)
+    def elapse(self, evidence):
+        self._elapse(evidence)
 
     @property
     def beliefs(self):

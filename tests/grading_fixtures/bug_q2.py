@@ -6,17 +6,17 @@ from reference_solution import ExactInference as _Exact
 
 
 class ExactInference(_Exact):
-    def initialize(self, board, ghost_model, sensor, rng):
-        super().initialize(board, ghost_model, sensor, rng)
+    def initialize(self, world, ghost, rng):
+        super().initialize(world, ghost, rng)
         self._scale = 1.0
 
-    def elapse(self, pacman):
+    def elapse(self, evidence):
         # the mass on Pacman's new cell is dropped but the rest is not scaled back up
-        self._scale *= 1.0 - float(super().belief[pacman])
-        super().elapse(pacman)
+        self._scale *= 1.0 - float(super().belief[list(evidence.ruled_out_before)].sum())
+        super().elapse(evidence)
 
-    def observe(self, reading, pacman):
-        super().observe(reading, pacman)
+    def observe(self, evidence):
+        super().observe(evidence)
         self._scale = 1.0
 
     @property

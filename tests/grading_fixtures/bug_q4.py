@@ -10,7 +10,7 @@ class ParticleFilter(_Particle):
         self._asked, self._options = particles, options
         super().__init__(particles=particles, **options)
 
-    def initialize(self, board, ghost_model, sensor, rng):
-        n, m = board.n, self._asked
+    def initialize(self, world, ghost, rng):
+        n, m = world.board.n, self._asked
         super().__init__(particles=(m // n) * n if m >= n else m, **self._options)
-        super().initialize(board, ghost_model, sensor, rng)
+        super().initialize(world, ghost, rng)

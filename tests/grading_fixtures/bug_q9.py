@@ -23,5 +23,5 @@ class _Blind(GhostModel):
 
 
 class JointParticleFilter(_Joint):
-    def initialize(self, board, ghost_models, sensor, rng):
-        super().initialize(board, [_Blind(m) for m in ghost_models], sensor, rng)
+    def initialize(self, world, rng):
+        super().initialize(world.with_models([_Blind(m) for m in world.ghost_models]), rng)

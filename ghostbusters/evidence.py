@@ -1,0 +1,340 @@
+"""Evidence: what one turn tells Pacman, and the only home of the hunt's rules of evidence.
+
+The map of this module
+----------------------
+- :class:`Evidence` -- one turn's evidence about every ghost, built once by the game (or by a
+  record, bust mode, the grader) through one of its constructors, and read by every filter,
+  the smoother, Viterbi, exact-joint and the agents. Nobody else re-derives the rules.
+- :class:`GhostEvidence` -- the same evidence seen by a filter of one ghost (the student
+  interface): its reading, its likelihood, the ruled-out cells.
+- :data:`NO_READING` -- the reading of a ghost that was not read (captured, or no probe).
+- :func:`hunt_sequence` -- a hunt's evidence from arrays (Pacman's cells, readings).
+
+The rules, in one place
+-----------------------
+:meth:`Evidence.hunt` (a turn of the hunt): the readings are taken on Pacman's cell; a
+living ghost was not on Pacman's new cell before it moved (his move would have caught it:
+``ruled_out_before``) nor is it there now (``ruled_out``); a captured ghost has left the
+board (``captured``, its reading :data:`NO_READING`). :meth:`Evidence.probe` (bust mode): the
+readings are taken on the probed cell and nothing is ruled out -- the ghost may sit on it.
+:meth:`Evidence.passage` (time passes, no reading) and :meth:`Evidence.busted` (a bust:
+nobody left alive is on the busted cell, and a hit captures the ghosts that were there).
+
+What a filter does with it: ``elapse`` gives ``ruled_out_before`` probability 0, then moves
+the belief; ``observe`` multiplies by :meth:`Evidence.likelihoods` (the sensor's likelihood of
+each reading times 0 on ruled-out cells; all 1 for a living ghost that was not read; a zero
+row for a captured ghost) and normalises; when nothing is left (impossible evidence) the
+belief becomes :meth:`Evidence.uniform` (uniform over the cells not ruled out) and the filter
+counts a reset. Filters that model captures as a state (``joint``, ``exact-joint``) also read
+:attr:`Evidence.pacman`, the cell where Pacman catches a ghost during the move.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.models.sensors import Sensor
+
+#: The reading of a ghost that was not read this turn (captured, or no reading taken).
+NO_READING = -1
+
+
+def _frozen(values: Any, dtype: type) -> np.ndarray:
+    a = np.array(values, dtype=dtype)
+    a.flags.writeable = False
+    return a
+
+
+class Evidence:
+    """One turn's evidence (see the module docstring). Immutable; arrays are read-only.
+
+    Attributes
+    ----------
+    board, sensor : where and how the readings were taken.
+    turn : 0 for the first evidence of a game, then one more per time step.
+    pacman : Pacman's cell (where ghosts are caught during the move), ``None`` without Pacman.
+    sensed_at : the cell the readings were taken on, ``None`` when none was taken.
+    readings : (G,) int64, each ghost's reading, :data:`NO_READING` where it was not read.
+    captured : (G,) bool, the ghosts captured so far (the one encoding of a capture).
+    ruled_out_before : cells no living ghost was on before this turn's move.
+    ruled_out : cells no living ghost is on now.
+    """
+
+    __slots__ = ("board", "sensor", "turn", "pacman", "sensed_at", "readings", "captured",
+                 "ruled_out_before", "ruled_out", "_like", "_uniform")
+
+    def __init__(self, board: Board, sensor: Sensor, turn: int, readings: Any, captured: Any,
+                 *, pacman: int | None = None, sensed_at: int | None = None,
+                 ruled_out_before: Sequence[int] = (), ruled_out: Sequence[int] = ()) -> None:
+        setattr_ = object.__setattr__
+        setattr_(self, "board", board)
+        setattr_(self, "sensor", sensor)
+        setattr_(self, "turn", int(turn))
+        setattr_(self, "pacman", None if pacman is None else int(pacman))
+        setattr_(self, "sensed_at", None if sensed_at is None else int(sensed_at))
+        captured = _frozen(captured, np.bool_)
+        readings = np.array(readings, dtype=np.int64)
+        if readings.shape != captured.shape:
+            raise ValueError(f"{readings.shape[0]} readings for {captured.shape[0]} ghosts")
+        if captured.any() or self.sensed_at is None:
+            readings[captured] = NO_READING
+        readings.flags.writeable = False
+        setattr_(self, "readings", readings)
+        setattr_(self, "captured", captured)
+        setattr_(self, "ruled_out_before", tuple(int(c) for c in ruled_out_before))
+        setattr_(self, "ruled_out", tuple(int(c) for c in ruled_out))
+        setattr_(self, "_like", None)
+        setattr_(self, "_uniform", None)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("Evidence is immutable")
+
+    def __reduce__(self) -> tuple:
+        return (Evidence.from_plain, (self.board, self.sensor, self.to_plain()))
+
+    # -- the rules -------------------------------------------------------------------------
+    @classmethod
+    def hunt(cls, board: Board, sensor: Sensor, turn: int, pacman: int, readings: Any,
+             captured: Any) -> Evidence:
+        """A turn of the hunt: readings on Pacman's cell; no living ghost there, before the
+        move (from turn 1 on: there was a move) or now."""
+        return cls(board, sensor, turn, readings, captured, pacman=pacman, sensed_at=pacman,
+                   ruled_out_before=(pacman,) if turn > 0 else (), ruled_out=(pacman,))
+
+    @classmethod
+    def probe(cls, board: Board, sensor: Sensor, turn: int, cell: int, readings: Any,
+              captured: Any) -> Evidence:
+        """Bust mode: readings taken on a probed cell, which nothing rules out."""
+        return cls(board, sensor, turn, readings, captured, sensed_at=cell)
+
+    @classmethod
+    def passage(cls, board: Board, sensor: Sensor, turn: int, captured: Any) -> Evidence:
+        """Time passes with no reading (bust mode's time step)."""
+        captured = np.asarray(captured, dtype=bool)
+        return cls(board, sensor, turn, np.full(captured.shape, NO_READING), captured)
+
+    @classmethod
+    def busted(cls, board: Board, sensor: Sensor, turn: int, cell: int,
+               captured: Any) -> Evidence:
+        """A bust on ``cell``: the ghosts there are captured (in ``captured``), and no ghost
+        still alive is on it (a missed bust rules the cell out)."""
+        captured = np.asarray(captured, dtype=bool)
+        return cls(board, sensor, turn, np.full(captured.shape, NO_READING), captured,
+                   ruled_out=(cell,))
+
+    # -- reading it ------------------------------------------------------------------------
+    @property
+    def num_ghosts(self) -> int:
+        return int(self.captured.shape[0])
+
+    @property
+    def read(self) -> np.ndarray:
+        """(G,) bool: the ghosts with a reading this turn."""
+        return self.readings != NO_READING
+
+    def reading(self, g: int) -> int | None:
+        """Ghost ``g``'s reading, ``None`` when it was not read."""
+        r = int(self.readings[g])
+        return None if r == NO_READING else r
+
+    def reading_list(self) -> list[int | None]:
+        """Every ghost's reading, ``None`` where not read (for display and records)."""
+        return [None if r == NO_READING else r for r in self.readings.tolist()]
+
+    def likelihoods(self) -> np.ndarray:
+        """(G, n) ``P(this turn's evidence | ghost on cell)``, computed once (read-only).
+
+        The sensor's likelihood of the ghost's reading (all 1 when it was not read), 0 on the
+        ruled-out cells; a zero row for a captured ghost.
+        """
+        if self._like is None:
+            board = self.board
+            read = self.read
+            if self.sensed_at is None or not read.any():
+                like = np.ones((self.num_ghosts, board.n))
+            else:
+                like = self.sensor.likelihoods(board, np.where(read, self.readings, 0),
+                                               self.sensed_at)
+                if not read.all():
+                    like[~read] = 1.0
+            for c in self.ruled_out:
+                like[:, c] = 0.0
+            if self.captured.any():
+                like[self.captured] = 0.0
+            like.flags.writeable = False
+            object.__setattr__(self, "_like", like)
+        return self._like
+
+    def likelihood(self, g: int) -> np.ndarray:
+        """(n,) ghost ``g``'s row of :meth:`likelihoods`."""
+        return self.likelihoods()[g]
+
+    def likelihood_at(self, g: int | np.ndarray, cells: np.ndarray,
+                      out: np.ndarray | None = None, work: Any = None) -> np.ndarray:
+        """``P(evidence | cell)`` for an array of cells, ``O(cells)`` (the particle filters').
+
+        ``g`` is one ghost (``cells`` any shape) or a ``(G,)`` array of ghosts (``cells``
+        ``(G, N)``). The same numbers as :meth:`likelihoods` gives for those cells, computed
+        without touching every cell; a captured ghost's cells get 0. ``out`` and ``work`` as
+        in :meth:`~ghostbusters.models.sensors.Sensor.cell_likelihood`.
+        """
+        ghosts = np.asarray(g)
+        readings = self.readings[ghosts]
+        if self.sensed_at is None:
+            like = np.ones(cells.shape) if out is None else _fill(out, 1.0)
+            rest = self.ruled_out
+        else:
+            # Pacman's cell is ruled out in the hunt: a zero at distance 0 says it for free.
+            zero_at = self.sensed_at in self.ruled_out
+            like = self.sensor.cell_likelihood(self.board, cells, np.maximum(readings, 0),
+                                               self.sensed_at, zero_at, out, work)
+            rest = tuple(c for c in self.ruled_out if c != self.sensed_at) if zero_at \
+                else self.ruled_out
+            unread = readings == NO_READING
+            if unread.any():
+                if ghosts.ndim == 0:
+                    like.fill(1.0)
+                else:
+                    like[unread] = 1.0
+        for c in rest:
+            like[cells == c] = 0.0
+        dead = self.captured[ghosts]
+        if dead.any():
+            if ghosts.ndim == 0:
+                like.fill(0.0)
+            else:
+                like[dead] = 0.0
+        return like
+
+    def uniform(self) -> np.ndarray:
+        """(n,) the reset belief for impossible evidence: uniform over the cells not ruled out
+        (read-only)."""
+        if self._uniform is None:
+            n = self.board.n
+            out = np.ones(n)
+            if len(set(self.ruled_out)) < n:
+                for c in self.ruled_out:
+                    out[c] = 0.0
+            out /= out.sum()
+            out.flags.writeable = False
+            object.__setattr__(self, "_uniform", out)
+        return self._uniform
+
+    def allowed(self, cells: Sequence[int] | np.ndarray, before: bool = False) -> np.ndarray:
+        """Bool mask over ``cells``: True where the cell is not ruled out (now, or
+        ``before`` the move)."""
+        cells = np.asarray(cells)
+        mask = np.ones(cells.shape, dtype=bool)
+        for c in self.ruled_out_before if before else self.ruled_out:
+            mask &= cells != c
+        return mask
+
+    def ghost(self, g: int) -> GhostEvidence:
+        """The evidence about ghost ``g`` alone."""
+        return GhostEvidence(self, g)
+
+    def __repr__(self) -> str:
+        return (f"Evidence(turn={self.turn}, pacman={self.pacman}, sensed_at={self.sensed_at}, "
+                f"readings={self.reading_list()}, captured={self.captured.tolist()}, "
+                f"ruled_out_before={self.ruled_out_before}, ruled_out={self.ruled_out})")
+
+    def to_plain(self) -> dict[str, Any]:
+        """The evidence as plain JSON data (everything but the board and sensor)."""
+        return {"turn": self.turn, "pacman": self.pacman, "sensed_at": self.sensed_at,
+                "readings": self.readings.tolist(), "captured": self.captured.tolist(),
+                "ruled_out_before": list(self.ruled_out_before),
+                "ruled_out": list(self.ruled_out)}
+
+    @classmethod
+    def from_plain(cls, board: Board, sensor: Sensor, data: dict[str, Any]) -> Evidence:
+        """The inverse of :meth:`to_plain` (cells checked against the board)."""
+        n = board.n
+
+        def cell(v: Any) -> int | None:
+            if v is None:
+                return None
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < n:
+                raise ValueError(f"{v!r} is not a cell (0..{n - 1})")
+            return v
+
+        return cls(board, sensor, int(data["turn"]), data["readings"], data["captured"],
+                   pacman=cell(data.get("pacman")), sensed_at=cell(data.get("sensed_at")),
+                   ruled_out_before=[cell(c) for c in data.get("ruled_out_before", ())],
+                   ruled_out=[cell(c) for c in data.get("ruled_out", ())])
+
+
+def _fill(out: np.ndarray, value: float) -> np.ndarray:
+    out.fill(value)
+    return out
+
+
+class GhostEvidence:
+    """The evidence about one ghost: what a :class:`~ghostbusters.inference.GhostInference`
+    filter is given (see :class:`Evidence` for the meaning of each attribute)."""
+
+    __slots__ = ("evidence", "ghost")
+
+    def __init__(self, evidence: Evidence, ghost: int) -> None:
+        self.evidence = evidence
+        self.ghost = int(ghost)
+
+    @property
+    def turn(self) -> int:
+        return self.evidence.turn
+
+    @property
+    def pacman(self) -> int | None:
+        return self.evidence.pacman
+
+    @property
+    def sensed_at(self) -> int | None:
+        return self.evidence.sensed_at
+
+    @property
+    def reading(self) -> int | None:
+        """This ghost's reading, ``None`` if it was not read this turn."""
+        return self.evidence.reading(self.ghost)
+
+    @property
+    def captured(self) -> bool:
+        return bool(self.evidence.captured[self.ghost])
+
+    @property
+    def ruled_out_before(self) -> tuple[int, ...]:
+        return self.evidence.ruled_out_before
+
+    @property
+    def ruled_out(self) -> tuple[int, ...]:
+        return self.evidence.ruled_out
+
+    @property
+    def likelihood(self) -> np.ndarray:
+        """(n,) ``P(evidence | ghost on cell)``: the sensor's likelihood, 0 on ruled-out cells."""
+        return self.evidence.likelihood(self.ghost)
+
+    def likelihood_at(self, cells: np.ndarray, out: np.ndarray | None = None,
+                      work: Any = None) -> np.ndarray:
+        """:attr:`likelihood` at an array of cells, ``O(cells)``."""
+        return self.evidence.likelihood_at(self.ghost, cells, out, work)
+
+    def uniform(self) -> np.ndarray:
+        """(n,) the reset belief for impossible evidence."""
+        return self.evidence.uniform()
+
+    def __repr__(self) -> str:
+        return f"GhostEvidence(ghost={self.ghost}, {self.evidence!r})"
+
+
+def hunt_sequence(board: Board, sensor: Sensor, pacman: Sequence[int] | np.ndarray,
+                  readings: np.ndarray) -> list[Evidence]:
+    """The evidence of a hunt from Pacman's cell ``(T,)`` and the readings ``(T,)`` (one
+    ghost) or ``(T, G)``, :data:`NO_READING` once a ghost is captured."""
+    readings = np.asarray(readings, dtype=np.int64)
+    if readings.ndim == 1:
+        readings = readings[:, None]
+    return [Evidence.hunt(board, sensor, t, int(p), row, row == NO_READING)
+            for t, (p, row) in enumerate(zip(np.asarray(pacman).tolist(), readings))]

@@ -1,0 +1,243 @@
+"""The contract checker for inference modules: ``ghostbusters check SPEC``, in Python
+:func:`check_inference` (in the spirit of Gymnasium's ``check_env``).
+
+- :func:`check_inference` -- runs a module (any spec: built in, ``file.py:Class``, an entry
+  point) through seeded hunts with captures, bust-mode probes (one on a ghost's own cell), a
+  missed and a hit bust, and impossible evidence, and returns a :class:`CheckReport`.
+- :class:`CheckReport` -- the violations, one line each.
+
+What is checked, after every call: the beliefs' contract
+(:func:`~ghostbusters.inference.guard.belief_violations`: shape, finite, non-negative, rows of
+living ghosts sum to 1 within 1e-9, zero rows for captured ghosts, no probability on cells
+the evidence rules out); that impossible evidence is counted in ``stats()["resets"]``; that
+the same seed gives the same beliefs; and that the module changed none of the tables it was
+handed. Exceptions are violations too (with the method and the turn).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
+from ghostbusters.inference.base import InferenceModule, ModuleSpec
+from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.guard import belief_violations
+from ghostbusters.world import World
+
+#: The worlds of the checks: a hunt small enough for ``exact-joint``, and the bust room.
+HUNT_WORLD = ("open:6x5:2", "clockwise", "sonar")
+BUST_WORLD = ("room", "clockwise", "colour")
+#: The most violations reported per check.
+MAX_LINES = 20
+
+
+@dataclass
+class CheckReport:
+    """What :func:`check_inference` found: one line per kind of violation and scenario (the
+    first time it happened, and how many more times it did)."""
+
+    spec: str
+    steps: int = 0
+    _first: dict[str, str] = field(default_factory=dict)
+    _count: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self._first
+
+    def add(self, line: str) -> None:
+        # Same scenario, same kind (numbers aside): one line, counted.
+        scenario, _, problem = line.partition(": ")
+        key = scenario.split(" seed ")[0] + ": " + re.sub(r"[-+]?\d[\d.,e+-]*", "#", problem)
+        if key not in self._first and len(self._first) < MAX_LINES:
+            self._first[key], self._count[key] = line, 0
+        elif key in self._first:
+            self._count[key] += 1
+
+    @property
+    def violations(self) -> list[str]:
+        return [line + (f" (and {self._count[k]} more like it)" if self._count[k] else "")
+                for k, line in self._first.items()]
+
+
+class _StopScenario(Exception):  # noqa: N818 -- control flow, not an error
+    """Ends one scenario after its first exception."""
+
+
+class _Runner:
+    """Feeds evidence to a module and checks it after every call."""
+
+    def __init__(self, report: CheckReport, scenario: str, module: InferenceModule,
+                 world: World) -> None:
+        self.report, self.scenario, self.module, self.world = report, scenario, module, world
+        self.trace: list[np.ndarray] = []
+
+    def call(self, method: str, fn: Callable[[], object],
+             evidence: Evidence | Callable[[], Evidence | None] | None) -> None:
+        """Call ``fn``, then check the beliefs against ``evidence`` (or what it returns after
+        the call: bust mode makes its evidence inside ``fn``)."""
+        try:
+            fn()
+            if callable(evidence):
+                evidence = evidence()
+            beliefs = self.module.beliefs
+        except Exception as exc:  # the module's code: every failure is a violation
+            turn = "" if not isinstance(evidence, Evidence) else f", turn {evidence.turn}"
+            self.report.add(f"{self.scenario}: {method}{turn} raised {type(exc).__name__}: "
+                            f"{exc}")
+            raise _StopScenario from None
+        turn = "" if evidence is None else f", turn {evidence.turn}"
+        self.report.steps += 1
+        observed = method != "elapse"
+        for problem in belief_violations(beliefs, evidence, self.world.num_ghosts,
+                                         self.world.n, observed and evidence is not None):
+            self.report.add(f"{self.scenario}: after {method}{turn}: {problem}")
+        try:
+            self.trace.append(np.array(beliefs, dtype=np.float64, copy=True))
+        except (TypeError, ValueError):
+            self.trace.append(np.full(1, np.nan))
+
+    def initialize(self, seed: int) -> None:
+        self.call("initialize", lambda: self.module.initialize(self.world,
+                                                               np.random.default_rng(seed)),
+                  None)
+
+    def observe(self, evidence: Evidence) -> None:
+        self.call("observe", lambda: self.module.observe(evidence), evidence)
+
+    def elapse(self, evidence: Evidence) -> None:
+        self.call("elapse", lambda: self.module.elapse(evidence), evidence)
+
+
+def _hunt_evidence(world: World, seed: int, turns: int) -> Iterator[Evidence]:
+    """The evidence of a seeded hunt, Pacman driven by greedy + exact (so ghosts get caught)."""
+    from ghostbusters.game.agents import make_agent
+    from ghostbusters.game.loop import GameSession, Hunter
+
+    session = GameSession(world, Hunter(ExactInference(), make_agent("greedy")), seed=seed)
+    yield session.start().evidence
+    while not session.over and session.game.turn < turns:
+        yield session.advance().evidence
+
+
+def _hunt(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> list[np.ndarray]:
+    runner = _Runner(report, f"hunt seed {seed}", spec.build(guard=False), world)
+    try:
+        runner.initialize(seed)
+        for ev in _hunt_evidence(world, seed, 60):
+            if ev.turn:
+                runner.elapse(ev)
+            runner.observe(ev)
+    except _StopScenario:
+        pass
+    return runner.trace
+
+
+def _impossible(report: CheckReport, spec: ModuleSpec, world: World) -> None:
+    """A reading no cell can produce, then one more turn: the beliefs must reset, counted."""
+    runner = _Runner(report, "impossible evidence", spec.build(guard=False), world)
+    board, sensor = world.board, world.sensor
+    g = world.num_ghosts
+    try:
+        runner.initialize(0)
+        first = next(_hunt_evidence(world, 0, 0))
+        runner.observe(first)
+        before = int(runner.module.stats().get("resets", 0))
+        bad = Evidence.hunt(board, sensor, 1, first.pacman,
+                            np.full(g, sensor.readings_on(board)), np.zeros(g, dtype=bool))
+        runner.elapse(bad)
+        runner.observe(bad)
+        after = int(runner.module.stats().get("resets", 0))
+        if after <= before:
+            report.add("impossible evidence: stats()['resets'] did not count the reset")
+    except _StopScenario:
+        pass
+    except Exception as exc:
+        report.add(f"impossible evidence: stats() raised {type(exc).__name__}: {exc}")
+
+
+def _bust(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> None:
+    """Probes (one on a ghost's own cell), waits, a missed bust and a hit bust."""
+    from ghostbusters.game.bust import BustGame
+
+    runner = _Runner(report, f"bust seed {seed}", spec.build(guard=False), world)
+    made: list[BustGame] = []
+    try:
+        # initialize and the first time step
+        runner.call("initialize + elapse",
+                    lambda: made.append(BustGame(world, runner.module, seed)),
+                    lambda: made[0].evidence)
+        game = made[0]
+        latest = lambda: game.evidence  # noqa: E731
+        rng = np.random.default_rng(seed)
+        n = world.n
+        for step in range(12):
+            if step == 3:
+                action, cell = "wait", 0
+            elif step == 5:
+                action, cell = "probe", int(game.ghosts[game.ghosts >= 0][0])  # its own cell
+            elif step == 7:
+                empty = np.setdiff1d(np.arange(n), game.ghosts)
+                action, cell = "bust", int(empty[0])  # a miss
+            elif step == 10:
+                action, cell = "bust", int(game.ghosts[game.ghosts >= 0][0])  # a hit
+            else:
+                action, cell = "probe", int(rng.integers(n))
+            if action == "wait":
+                runner.call("elapse", game.wait, latest)
+            elif action == "probe":
+                runner.call("elapse + observe (probe)", lambda c=cell: game.probe(c), latest)
+            else:
+                runner.call("observe (bust)", lambda c=cell: game.bust(c), latest)
+            if game.over:
+                break
+    except _StopScenario:
+        pass
+    except GhostbustersError as exc:
+        report.add(f"bust seed {seed}: {exc}")
+
+
+def _digest(world: World) -> str:
+    """A hash of every table handed to a module (to see that none was changed)."""
+    h = hashlib.sha256()
+    board = world.board
+    for a in (board.walls, board.xy, board.neighbours, board.region, board.index_grid,
+              world.sensor.table(board)):
+        h.update(np.ascontiguousarray(a).tobytes())
+    for model in world.ghost_models:
+        t = model.table(board)
+        for a in (t.succ, t.probs, t.pred, t.pred_probs, t.cdf):
+            h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def check_inference(spec: str | ModuleSpec, seeds: tuple[int, ...] = (0, 1)) -> CheckReport:
+    """Run the module named by ``spec`` through the checks (see the module docstring).
+
+    Raises :class:`~ghostbusters.errors.GhostbustersError` only when ``spec`` names no
+    module; everything the module does wrong is in the report.
+    """
+    parsed = ModuleSpec.parse(spec)
+    report = CheckReport(parsed.text)
+    hunt = World.from_spec(*HUNT_WORLD)
+    bust = World.from_spec(*BUST_WORLD)
+    digests = (_digest(hunt), _digest(bust))
+    for seed in seeds:
+        first = _hunt(report, parsed, hunt, seed)
+        again = _hunt(CheckReport(parsed.text), parsed, hunt, seed)
+        if len(first) != len(again) or any(
+                a.shape != b.shape or not np.array_equal(a, b, equal_nan=True)
+                for a, b in zip(first, again)):
+            report.add(f"hunt seed {seed}: the same seed gave different beliefs (use only "
+                       "the rng given to initialize)")
+        _bust(report, parsed, bust, seed)
+    _impossible(report, parsed, hunt)
+    if (_digest(hunt), _digest(bust)) != digests:
+        report.add("the module changed the board's, the models' or the sensor's tables")
+    return report
