@@ -99,7 +99,7 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
                         "package.module:Class or path/to/file.py:Class (default exact)")
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
-    p.add_argument("--resampling", default=None, choices=list(SCHEMES),
+    p.add_argument("--resampling", default=None, choices=SCHEMES.names(),
                    help="resampling scheme for particle filters (default systematic)")
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error in a plug-in module")

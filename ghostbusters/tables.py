@@ -23,12 +23,15 @@ T = TypeVar("T")
 
 def freeze(array: np.ndarray) -> np.ndarray:
     """A read-only copy of ``array`` backed by immutable memory (see the module docstring)."""
-    a = np.ascontiguousarray(array)
+    a = np.asarray(array)
     if a.size == 0:
         out = np.empty(a.shape, dtype=a.dtype)
         out.flags.writeable = False
         return out
-    return np.frombuffer(a.tobytes(), dtype=a.dtype).reshape(a.shape)
+    # Keep a Fortran-ordered table Fortran-ordered: numpy's sums follow the memory order, so
+    # the same layout gives bit-identical results.
+    order = "F" if a.flags.f_contiguous and not a.flags.c_contiguous else "C"
+    return np.frombuffer(a.tobytes(order=order), dtype=a.dtype).reshape(a.shape, order=order)
 
 
 def is_frozen(array: np.ndarray) -> bool:

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from ghostbusters import Evidence, World, make_inference
-from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.cli import main
+from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.bust import BustGame
 from ghostbusters.inference.check import check_inference
 from ghostbusters.models.ghosts import GHOST_MODELS
@@ -212,3 +212,38 @@ def test_bust_mode_beliefs_agree_across_modules():
         worst = max(float(tv_distance(a, b).max()) for a, b in zip(exact, beliefs))
         assert worst <= tolerance, (spec, worst)
         assert beliefs[2][0, own] > 0 and (beliefs[4][:, missed] == 0).all()
+
+
+@pytest.mark.parametrize("spec", ["exact", "exact-ghost", "particle:200", "particle-ghost:200",
+                                  "joint:300", "exact-joint", f"{BAD}:Honest"])
+def test_every_module_runs_in_every_front_end(spec, tmp_path, capsys):
+    from ghostbusters.experiments.compare import run_comparison
+    from ghostbusters.game.record import read_record
+    from ghostbusters.game.replay import replay
+
+    small = ["--layout", "open:6x5:2", "--seed", "4"]
+    record = tmp_path / "game.json"
+    assert main(["run", *small, "--inference", spec, "--record", str(record)]) == 0
+    world = World.from_spec("open:6x5:2")
+    result = run_comparison(world, [spec], games=1, seed=4)
+    assert {m.spec for m in result.modules} >= {"exact", spec}
+    game_record = read_record(record)
+    sums = replay(game_record, spec).beliefs.sum(axis=2)
+    living = game_record.readings >= 0
+    assert np.allclose(sums[living], 1.0) and not sums[~living].any()
+    game = BustGame(World.from_spec("room", "clockwise", "colour", 2), make_inference(spec), 1)
+    game.probe(3)
+    game.bust(int(np.setdiff1d(np.arange(game.board.n), game.ghosts)[0]))
+    game.wait()
+    assert np.allclose(game.beliefs.sum(axis=1)[game.ghosts >= 0], 1.0)
+
+
+def test_the_graders_reference_modules_keep_the_contract():
+    from ghostbusters.grading.cases import load_questions
+    from ghostbusters.grading.grader import CALIBRATION_MODULES
+
+    specs = {case.reference for q in load_questions().values() for case in q.cases
+             if case.kind == "beliefs"} | set(CALIBRATION_MODULES.values())
+    for spec in sorted(specs):
+        report = check_inference(spec, seeds=(0,))
+        assert report.ok, (spec, report.violations)

@@ -13,7 +13,8 @@ scheme is unbiased, and a zero weight is never drawn. They differ in their varia
 - :func:`systematic` -- one uniform draw shifted across all strata (the default: the lowest
   variance in practice and the cheapest).
 - :func:`residual` -- ``floor(m * w_i)`` copies of each index, the remainder multinomial.
-- :data:`SCHEMES`, :data:`DEFAULT_SCHEME` and :func:`get_scheme` -- the registry by name.
+- :data:`SCHEMES`, :data:`DEFAULT_SCHEME` and :func:`get_scheme` -- the registry by name (the
+  package's one :class:`~ghostbusters.registry.Registry` mechanism).
 - :func:`normalise_log_weights` -- weights from log weights without underflow.
 - :func:`effective_sample_size` -- ``(sum w)^2 / sum w^2``, the usual trigger for resampling.
 """
@@ -24,7 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ghostbusters.errors import GhostbustersError
+from ghostbusters.registry import Registry
 
 Scheme = Callable[[np.ndarray, int, np.random.Generator], np.ndarray]
 
@@ -129,23 +130,17 @@ def residual(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarra
 
 
 #: The schemes by name.
-SCHEMES: dict[str, Scheme] = {
-    "multinomial": multinomial,
-    "systematic": systematic,
-    "stratified": stratified,
-    "residual": residual,
-}
+SCHEMES = Registry("resampling scheme")
+for _scheme in (multinomial, systematic, stratified, residual):
+    SCHEMES.register(_scheme.__name__, _scheme, (_scheme.__doc__ or "").strip().splitlines()[0])
 DEFAULT_SCHEME = "systematic"
 
 
 def get_scheme(name: str) -> Scheme:
     """The scheme called ``name``; :class:`GhostbustersError` naming the choices otherwise."""
-    try:
-        return SCHEMES[name]
-    except (KeyError, TypeError):
-        raise GhostbustersError(
-            f"unknown resampling scheme {name!r}; choose from {', '.join(SCHEMES)}"
-        ) from None
+    if not isinstance(name, str):
+        raise SCHEMES.unknown(repr(name))
+    return SCHEMES.get(name)
 
 
 def normalise_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, float]:
