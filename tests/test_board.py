@@ -112,7 +112,7 @@ def test_distance_caches_stay_within_their_budget(monkeypatch):
     for i in range(0, b.n, 7):
         assert b.manhattan(i)[i] == 0 and b.maze(i)[i] == 0
     for kind in ("manhattan", "maze"):
-        kept = b._cache[("distance-rows", kind)]
+        kept = b._distance_rows[kind]
         assert 16 <= len(kept) <= 20
     # An evicted row is recomputed, equal to the first.
     assert b.manhattan(0).tolist() == np.abs(b.xy - b.xy[0]).sum(axis=1).tolist()

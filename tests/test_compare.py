@@ -10,21 +10,32 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ghostbusters import Hunter, load_layout, make_agent, make_ghost_model, make_sensor, play_game
+from ghostbusters import (
+    Hunter,
+    World,
+    load_layout,
+    make_agent,
+    make_ghost_model,
+    make_sensor,
+    play_game,
+)
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.compare import run_comparison, stream_key
 from ghostbusters.experiments.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.experiments.plots import FILES
-from ghostbusters.inference.base import BUILTIN
+from ghostbusters.inference.base import INFERENCE
 from ghostbusters.inference.exact import ExactInference
 
 
 def particle_spec(n: int, family: str = "particle") -> str:
     """A spec for the ``family`` filter with ``n`` particles (skips while it does not exist)."""
-    if family not in BUILTIN:
+    if family not in INFERENCE:
         pytest.skip(f"no {family} module yet")
-    pytest.importorskip(BUILTIN[family].partition(":")[0])
+    try:
+        INFERENCE.get(family)
+    except GhostbustersError:
+        pytest.skip(f"the {family} module does not load")
     return f"{family}:{n}"
 
 
@@ -32,7 +43,7 @@ def particle_spec(n: int, family: str = "particle") -> str:
 def world():
     board = load_layout("smallHunt")
     model = make_ghost_model("clockwise")
-    return board, [model] * 2, make_sensor("sonar")
+    return World(board, (model,) * 2, make_sensor("sonar"))
 
 
 def summary(c, spec):
@@ -65,8 +76,7 @@ def test_metrics_match_brute_force():
 
 # -- the engine -------------------------------------------------------------------------------
 def test_exact_against_itself_is_zero_and_games_are_unchanged(world):
-    board, models, sensor = world
-    c = run_comparison(board, models, sensor, ["exact", "exact-ghost"], games=3, seed=5)
+    c = run_comparison(world, ["exact", "exact-ghost"], games=3, seed=5)
     assert [m.spec for m in c.modules] == ["exact", "exact-ghost"]
     exact, ghost = summary(c, "exact"), summary(c, "exact-ghost")
     assert exact.tv_mean == 0.0 and exact.tv_p95 == 0.0 and exact.samples > 0
@@ -74,8 +84,7 @@ def test_exact_against_itself_is_zero_and_games_are_unchanged(world):
     assert (ghost.p_true, ghost.argmax_hit) == pytest.approx((exact.p_true, exact.argmax_hit))
     # Watchers change nothing in a game: the reference games are plain exact games.
     for k, game in enumerate(c.games):
-        plain = play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")),
-                          seed=5 + k)
+        plain = play_game(world, Hunter(ExactInference(), make_agent("greedy")), seed=5 + k)
         assert (game["reference"]["won"], game["reference"]["score"],
                 game["reference"]["moves"]) == (plain.won, plain.score, plain.moves)
         assert game["driving"]["exact-ghost"] == game["reference"]
@@ -83,20 +92,18 @@ def test_exact_against_itself_is_zero_and_games_are_unchanged(world):
 
 
 def test_exact_is_always_the_reference(world):
-    board, models, sensor = world
-    c = run_comparison(board, models, sensor, ["exact-ghost"], games=1)
+    c = run_comparison(world, ["exact-ghost"], games=1)
     assert [m.spec for m in c.modules] == ["exact", "exact-ghost"]
-    other = run_comparison(board, models, sensor, ["exact"], games=1, reference="exact-ghost")
+    other = run_comparison(world, ["exact"], games=1, reference="exact-ghost")
     assert [m.spec for m in other.modules] == ["exact-ghost", "exact"]
     assert other.config["reference"] == "exact-ghost" and other.modules[1].tv_p95 < 1e-12
     assert stream_key("particle:300") == stream_key("particle:300") != stream_key("particle:25")
 
 
 def test_a_module_does_not_depend_on_the_others(world):
-    board, models, sensor = world
     few, many = particle_spec(25), particle_spec(200)
-    alone = run_comparison(board, models, sensor, [few], games=2, seed=3)
-    crowd = run_comparison(board, models, sensor, [many, "exact-ghost", few], games=2, seed=3)
+    alone = run_comparison(world, [few], games=2, seed=3)
+    crowd = run_comparison(world, [many, "exact-ghost", few], games=2, seed=3)
     a, b = summary(alone, few), summary(crowd, few)
     assert (a.tv_mean, a.tv_p95, a.p_true, a.argmax_hit, a.win_rate, a.mean_score) == \
         (b.tv_mean, b.tv_p95, b.p_true, b.argmax_hit, b.win_rate, b.mean_score)
@@ -108,9 +115,8 @@ def test_a_module_does_not_depend_on_the_others(world):
 
 @pytest.mark.parametrize("family, n_few, n_many", [("particle", 25, 1000), ("joint", 50, 2000)])
 def test_more_particles_give_smaller_error(world, family, n_few, n_many):
-    board, models, sensor = world
     few, many = particle_spec(n_few, family), particle_spec(n_many, family)
-    c = run_comparison(board, models, sensor, [few, many], games=6, seed=0)
+    c = run_comparison(world, [few, many], games=6, seed=0)
     exact, small, big = summary(c, "exact"), summary(c, few), summary(c, many)
     assert small.particles == n_few and big.particles == n_many
     # Sampling error falls like 1/sqrt(N): 40x the particles is far below half the error
@@ -124,13 +130,12 @@ def test_more_particles_give_smaller_error(world, family, n_few, n_many):
 
 
 def test_workers_give_identical_results(world):
-    board, models, sensor = world
     specs = ["exact", particle_spec(40)]
-    if "joint" in BUILTIN:
+    if "joint" in INFERENCE:
         specs.append(particle_spec(100, "joint"))
-    one = run_comparison(board, models, sensor, specs, games=3, seed=11, workers=1)
+    one = run_comparison(world, specs, games=3, seed=11, workers=1)
     seen = []
-    two = run_comparison(board, models, sensor, specs, games=3, seed=11, workers=2,
+    two = run_comparison(world, specs, games=3, seed=11, workers=2,
                          on_game=lambda r: seen.append(r.seed))
     assert sorted(seen) == [11, 12, 13]
     assert one.to_dict(timing=False) == two.to_dict(timing=False)
@@ -138,11 +143,10 @@ def test_workers_give_identical_results(world):
 
 
 def test_engine_rejects_bad_input(world):
-    board, models, sensor = world
     for specs, kwargs in ((["nope"], {}), (["exact", "exact"], {}), ([""], {}),
                           (["exact"], {"workers": 0}), (["exact"], {"games": 0})):
         with pytest.raises(GhostbustersError):
-            run_comparison(board, models, sensor, specs, **{"games": 1, **kwargs})
+            run_comparison(world, specs, **{"games": 1, **kwargs})
 
 
 def test_module_errors_name_the_module(tmp_path, world):
@@ -150,12 +154,11 @@ def test_module_errors_name_the_module(tmp_path, world):
     bad.write_text(
         "from ghostbusters.inference.exact import ExactInference\n"
         "class Broken(ExactInference):\n"
-        "    def elapse(self, observation):\n"
+        "    def elapse(self, evidence):\n"
         "        raise RuntimeError('boom')\n"
     )
-    board, models, sensor = world
     with pytest.raises(GhostbustersError, match=r"Broken.*elapse raised RuntimeError: boom"):
-        run_comparison(board, models, sensor, [f"{bad}:Broken"], games=1)
+        run_comparison(world, [f"{bad}:Broken"], games=1)
 
 
 # -- the command line -------------------------------------------------------------------------
@@ -220,12 +223,10 @@ def test_cli_bad_input_is_one_line_and_exit_2(args, capsys):
 
 
 def test_exact_joint_agrees_with_exact_for_independent_ghosts(world):
-    board, models, sensor = world
     spec = "exact-joint"
-    if spec not in BUILTIN:
+    if spec not in INFERENCE:
         pytest.skip("no exact-joint module yet")
-    pytest.importorskip(BUILTIN[spec].partition(":")[0])
-    c = run_comparison(board, models, sensor, ["exact"], games=2, reference=spec)
+    c = run_comparison(world, ["exact"], games=2, reference=spec)
     assert [m.spec for m in c.modules] == [spec, "exact"]
     # Clockwise ghosts ignore each other: the joint posterior's marginals are exact's beliefs.
     assert summary(c, "exact").tv_p95 < 1e-9

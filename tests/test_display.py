@@ -13,6 +13,7 @@ from ghostbusters.display.board_view import BoardView, Frame, default_cell_size,
 from ghostbusters.display.window import Match, PlaySetup, PlayWindow, total_variation
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 CELL = 20
 
@@ -26,8 +27,8 @@ pytestmark = pytest.mark.usefixtures("pygame_display")
 
 
 def setup_for(board, specs=("exact",), agent=None, **kw) -> PlaySetup:
-    models = [make_ghost_model("clockwise")] * 2
-    return PlaySetup(board=board, ghost_models=models, sensor=make_sensor("sonar"),
+    models = (make_ghost_model("clockwise"),) * 2
+    return PlaySetup(world=World(board, models, make_sensor("sonar")),
                      specs=list(specs), agent=agent, seed=3, **kw)
 
 
@@ -135,23 +136,23 @@ def post_key(key: int, char: str = "") -> None:
 
 def test_keys_move_pause_ghosts_quit(board):
     w = PlayWindow(setup_for(board))
-    start = w.match.event.observation.pacman
+    start = w.match.event.evidence.pacman
     post_key(pygame.K_RIGHT)
     assert w.process_events()
-    obs = w.match.event.observation
+    obs = w.match.event.evidence
     assert obs.turn == 1 and obs.pacman == board.neighbours[start, 3]
     post_key(pygame.K_UP)  # a wall above: no turn is played
     w.process_events()
-    assert w.match.event.observation.turn == 1
+    assert w.match.event.evidence.turn == 1
     post_key(pygame.K_d)
     w.process_events()
-    assert w.match.event.observation.turn == 2
+    assert w.match.event.evidence.turn == 2
     post_key(pygame.K_p)
     w.process_events()
     assert w.paused
     post_key(pygame.K_RIGHT)  # paused: no move
     w.process_events()
-    assert w.match.event.observation.turn == 2
+    assert w.match.event.evidence.turn == 2
     assert not w.show_ghosts
     post_key(pygame.K_g)
     post_key(pygame.K_b)
@@ -181,7 +182,7 @@ def test_agent_plays_at_fps_and_restart_takes_next_seed(board):
     w.draw()  # the result banner
     post_key(pygame.K_r)
     w.process_events()
-    assert w.seed == 4 and w.match.event.observation.turn == 0
+    assert w.seed == 4 and w.match.event.evidence.turn == 0
 
 
 def test_resize_scales_cells(board):
@@ -198,8 +199,8 @@ def test_compare_panes_see_identical_readings(board):
     assert m.reference == 2
     for _ in range(6):
         m.step()
-    obs = m.event.observation
-    assert all(w.last.observation == obs for w in m.watchers)
+    obs = m.event.evidence
+    assert all(w.last.evidence is obs for w in m.watchers)
     assert all(d < 1e-9 for d in m.distances())  # the same filter, three times
 
 
@@ -207,7 +208,7 @@ def test_compare_adds_a_hidden_exact_reference(board):
     m = Match(setup_for(board, specs=("exact-ghost", "exact-ghost")), 5)
     assert m.reference is not None and not isinstance(m.reference, int)
     m.step(0)
-    assert m.reference.last.observation == m.event.observation
+    assert m.reference.last.evidence is m.event.evidence
     assert len(m.distances()) == 2
     w = PlayWindow(setup_for(board, specs=("exact", "exact-ghost")))
     frames = w.frames()

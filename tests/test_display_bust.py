@@ -1,4 +1,4 @@
-"""Bust mode: the rules without a window, the probe adapter against brute force, clicks."""
+"""Bust mode: the rules without a window, probe evidence against brute force, clicks."""
 
 from __future__ import annotations
 
@@ -13,12 +13,12 @@ from ghostbusters.display.bust import (
     WRONG_BUST_COST,
     BustGame,
     BustWindow,
-    probe_board,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 
 @pytest.fixture(scope="module")
@@ -27,16 +27,8 @@ def board():
 
 
 def game(board, seed=0, ghosts=1, inference="exact") -> BustGame:
-    return BustGame(board, [make_ghost_model("clockwise")] * ghosts, make_sensor("colour"),
-                    make_inference(inference), seed)
-
-
-def test_probe_board_keeps_the_models_on_real_cells(board):
-    pb = probe_board(board)
-    assert pb.n == board.n + 1 and pb.neighbours[board.n].tolist() == [board.n, -1, -1, -1, -1]
-    for spec in ("clockwise", "random"):
-        m = make_ghost_model(spec)
-        assert np.array_equal(m.table(pb).probs[: board.n], m.table(board).probs)
+    world = World(board, (make_ghost_model("clockwise"),) * ghosts, make_sensor("colour"))
+    return BustGame(world, make_inference(inference), seed)
 
 
 def test_reading_costs_a_point_and_a_time_step(board):
@@ -73,7 +65,7 @@ def test_two_ghosts_one_busted_keeps_tracking_the_other(board):
 
 
 def test_beliefs_match_the_forward_algorithm_with_no_cell_ruled_out(board):
-    """The probe adapter: P(X_t | e_1:t) with the sensor read at the probed cell."""
+    """Probe evidence: P(X_t | e_1:t) with the sensor read at the probed cell."""
     g = game(board, seed=7)
     model, sensor = g.ghost_models[0], g.sensor
     trans = model.table(board).matrix()

@@ -26,6 +26,7 @@ from ghostbusters.inference.base import make_inference
 from ghostbusters.inference.stationary import stationary_distribution
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 pytestmark = pytest.mark.usefixtures("pygame_display")
 
@@ -36,7 +37,7 @@ def game_file(tmp_path_factory):
     models = [make_ghost_model("clockwise")] * 2
     path = tmp_path_factory.mktemp("replay") / "game.json"
     hunter = Hunter(make_inference("exact"), make_agent("greedy"))
-    play_game(board, models, make_sensor("sonar"), hunter, seed=4, max_moves=40,
+    play_game(World(board, tuple(models), make_sensor("sonar"), 40), hunter, seed=4,
               listeners=[Recorder(path, seed=4)])
     return path
 
@@ -258,8 +259,8 @@ def test_play_record_writes_pngs_and_a_valid_game_record(tmp_path, capsys):
 
 def test_a_left_game_is_saved_partial_and_a_restart_gets_its_own_file(tmp_path):
     board = load_layout("smallHunt")
-    setup = PlaySetup(board=board, ghost_models=[make_ghost_model("clockwise")] * 2,
-                      sensor=make_sensor("sonar"), seed=5, record=tmp_path)
+    setup = PlaySetup(world=World(board, (make_ghost_model("clockwise"),) * 2,
+                                  make_sensor("sonar")), seed=5, record=tmp_path)
     w = PlayWindow(setup)
     w.match.step(0)
     w.match.step(0)

@@ -21,6 +21,7 @@ from ghostbusters.game.record import Recorder, read_record
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 KINDS = ("play", "compare", "replay", "stationary", "bust")
 
@@ -37,22 +38,23 @@ def hunt():
 def data(hunt, tmp_path_factory):
     path = tmp_path_factory.mktemp("windows") / "game.json"
     hunter = Hunter(make_inference("exact"), make_agent("greedy"))
-    play_game(hunt, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"), hunter, seed=1,
-              max_moves=12, listeners=[Recorder(path, seed=1)])
+    play_game(World(hunt, (make_ghost_model("clockwise"),) * 2, make_sensor("sonar"), 12),
+              hunter, seed=1, listeners=[Recorder(path, seed=1)])
     return ReplayData(read_record(path))
 
 
 def make_window(kind: str, hunt, data):
-    models = [make_ghost_model("clockwise")] * 2
+    models = (make_ghost_model("clockwise"),) * 2
     if kind in ("play", "compare"):
         specs = ("exact", "exact-ghost") if kind == "compare" else ("exact",)
-        return PlayWindow(PlaySetup(hunt, models, make_sensor("sonar"), specs=specs, seed=2))
+        return PlayWindow(PlaySetup(World(hunt, models, make_sensor("sonar")), specs=specs,
+                                    seed=2))
     if kind == "replay":
         return ReplayWindow(data)
     if kind == "stationary":
         return StationaryWindow(hunt, make_ghost_model("clockwise"))
     room = load_layout("room")
-    return BustWindow(lambda s: BustGame(room, models[:1], make_sensor("colour"),
+    return BustWindow(lambda s: BustGame(World(room, models[:1], make_sensor("colour")),
                                          make_inference("exact"), s), 0)
 
 

@@ -8,15 +8,18 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from ghostbusters import registry
 from ghostbusters.board import load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, play_game
-from ghostbusters.inference import base
-from ghostbusters.inference.base import Observation, PerGhost, make_inference
+from ghostbusters.inference.base import INFERENCE, PerGhost, make_inference
 from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.guard import Guarded
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import Sonar
+from ghostbusters.world import World
 
 TINY = "%%%%%\n%P  %\n%  G%\n%%%%%\n"
 
@@ -67,9 +70,10 @@ def test_exact_equals_brute_force_enumeration(ghost):
     pacman_path = [p, east, south, south, east]
     readings = [2, 1, 0, 3, 1]
     module = ExactInference()
-    module.initialize(board, [model], Sonar(), np.random.default_rng(0))
+    sensor = Sonar()
+    module.initialize(World(board, (model,), sensor), np.random.default_rng(0))
     for step in range(len(pacman_path)):
-        obs = Observation(turn=step, pacman=pacman_path[step], readings=(readings[step],))
+        obs = Evidence.hunt(board, sensor, step, pacman_path[step], [readings[step]], [False])
         if step:
             module.elapse(obs)
         module.observe(obs)
@@ -80,13 +84,14 @@ def test_exact_equals_brute_force_enumeration(ghost):
 def test_ghosts_are_filtered_independently():
     board = load_layout("smallHunt")
     model = make_ghost_model("clockwise")
+    sensor = Sonar()
     both = ExactInference()
-    both.initialize(board, [model, model], Sonar(), np.random.default_rng(0))
+    both.initialize(World(board, (model, model), sensor), np.random.default_rng(0))
     one = ExactInference()
-    one.initialize(board, [model], Sonar(), np.random.default_rng(0))
+    one.initialize(World(board, (model,), sensor), np.random.default_rng(0))
     for turn, (a, b) in enumerate([(5, 9), (4, 9), (6, 2)]):
-        obs2 = Observation(turn, board.pacman_start, (a, b))
-        obs1 = Observation(turn, board.pacman_start, (a,))
+        obs2 = Evidence.hunt(board, sensor, turn, board.pacman_start, [a, b], [False, False])
+        obs1 = Evidence.hunt(board, sensor, turn, board.pacman_start, [a], [False])
         for m, o in ((both, obs2), (one, obs1)):
             if turn:
                 m.elapse(o)
@@ -97,14 +102,17 @@ def test_ghosts_are_filtered_independently():
 def test_impossible_evidence_resets_to_uniform_and_is_counted():
     board = load_layout("oneHunt")
     module = make_inference("exact")
-    module.initialize(board, [make_ghost_model("random")], Sonar(), np.random.default_rng(0))
+    sensor = Sonar()
+    module.initialize(World(board, (make_ghost_model("random"),), sensor),
+                      np.random.default_rng(0))
     far = board.manhattan(board.pacman_start).max()
-    module.observe(Observation(0, board.pacman_start, (far + 8,)))  # beyond any cell's reach
+    # beyond any cell's reach
+    module.observe(Evidence.hunt(board, sensor, 0, board.pacman_start, [far + 8], [False]))
     b = module.beliefs[0]
     assert module.resets == 1 and not np.isnan(b).any()
     assert b[board.pacman_start] == 0.0
     assert np.allclose(b[np.arange(board.n) != board.pacman_start], 1 / (board.n - 1))
-    module.observe(Observation(0, board.pacman_start, (10_000,)))
+    module.observe(Evidence.hunt(board, sensor, 0, board.pacman_start, [10_000], [False]))
     assert module.resets == 2 and module.stats() == {"resets": 2}
 
 
@@ -112,9 +120,10 @@ def test_capture_zeroes_the_row_and_the_rest_goes_on():
     board = load_layout("smallHunt")
     model = make_ghost_model("random")
     module = make_inference("exact")
-    module.initialize(board, [model, model], Sonar(), np.random.default_rng(0))
-    module.observe(Observation(0, board.pacman_start, (3, 7)))
-    obs = Observation(1, board.pacman_start, (None, 6))
+    sensor = Sonar()
+    module.initialize(World(board, (model, model), sensor), np.random.default_rng(0))
+    module.observe(Evidence.hunt(board, sensor, 0, board.pacman_start, [3, 7], [False, False]))
+    obs = Evidence.hunt(board, sensor, 1, board.pacman_start, [-1, 6], [True, False])
     module.elapse(obs)
     module.observe(obs)
     assert not module.beliefs[0].any()
@@ -126,12 +135,12 @@ class _CheckBeliefs(Listener):
         self.turns = 0
 
     def on_turn(self, event):
-        living = [g for g, r in enumerate(event.observation.readings) if r is not None]
+        living = [g for g, r in enumerate(event.evidence.reading_list()) if r is not None]
         sums = event.beliefs.sum(axis=1)
         assert np.allclose(sums[living], 1.0, atol=1e-9)
         assert not event.beliefs[[g for g in range(len(sums)) if g not in living]].any()
         assert np.isfinite(event.beliefs).all() and (event.beliefs >= 0).all()
-        assert (event.beliefs[:, event.observation.pacman] == 0).all()
+        assert (event.beliefs[:, event.evidence.pacman] == 0).all()
         self.turns += 1
 
 
@@ -140,7 +149,7 @@ def test_beliefs_stay_normalised_over_a_long_game():
     check = _CheckBeliefs()
     models = [make_ghost_model("clockwise")] * 4
     hunter = Hunter(make_inference("exact"), make_agent("random"))
-    play_game(board, models, Sonar(), hunter, seed=5, max_moves=1500, listeners=[check])
+    play_game(World(board, tuple(models), Sonar(), 1500), hunter, seed=5, listeners=[check])
     assert check.turns > 1000
 
 
@@ -156,7 +165,8 @@ def test_per_ghost_module_equals_the_vectorised_one():
                 record.append(np.array(event.beliefs))
 
         hunter = Hunter(make_inference(spec), make_agent("greedy"))
-        results.append(play_game(board, models, Sonar(), hunter, seed=2, listeners=[Keep()]))
+        results.append(play_game(World(board, tuple(models), Sonar()), hunter, seed=2,
+                                 listeners=[Keep()]))
         if spec == "exact-ghost":
             assert isinstance(hunter.inference, PerGhost)
         results.append(record)
@@ -174,15 +184,21 @@ class Mine(ExactGhostInference):
 
 def test_loading_by_name_module_path_file_and_entry_point(tmp_path, monkeypatch):
     assert type(make_inference("exact")) is ExactInference
-    assert type(make_inference("ghostbusters.inference.exact:ExactInference")) is ExactInference
+    by_path = make_inference("ghostbusters.inference.exact:ExactInference")
+    assert type(getattr(by_path, "inner", by_path)) is ExactInference  # guarded: named by path
     path = tmp_path / "student.py"
     path.write_text(STUDENT)
     module = make_inference(f"{path}:Mine")
-    assert isinstance(module, PerGhost) and module.name == "mine"
+    # A module the package did not write runs behind the run-time guard.
+    assert isinstance(module, Guarded) and isinstance(module.inner, PerGhost)
+    assert module.name == "mine"
 
     fake = SimpleNamespace(name="thirdparty", load=lambda: ExactInference)
-    monkeypatch.setattr(base, "entry_points", lambda group: [fake] if group == base.ENTRY_POINT_GROUP else [])
-    assert type(make_inference("thirdparty")) is ExactInference
+    monkeypatch.setattr(registry, "entry_points",
+                        lambda group: [fake] if group == INFERENCE.group else [])
+    monkeypatch.setattr(INFERENCE, "_plugins", None)  # forget the entry points already read
+    third = make_inference("thirdparty")
+    assert isinstance(third, Guarded) and type(third.inner) is ExactInference
 
 
 @pytest.mark.parametrize(

@@ -6,23 +6,29 @@ import numpy as np
 import pytest
 
 from ghostbusters.board import load_layout, parse_layout
+from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter, Listener, Watcher, play_game
 from ghostbusters.game.rules import CAPTURE_POINTS, Game, streams
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import Sonar
+from ghostbusters.world import World
 
 
 class Tape(Listener):
-    """Keeps every turn's observation and true ghost cells."""
+    """Keeps every turn's evidence and true ghost cells."""
 
     def __init__(self):
         self.turns = []
         self.result = None
 
     def on_turn(self, event):
-        self.turns.append((event.observation, tuple(event.ghosts.tolist()), event.score, event.move))
+        self.turns.append((event.evidence, tuple(event.ghosts.tolist()), event.score, event.move))
+
+    def plain(self):
+        """The turns with each evidence as plain data (comparable between games)."""
+        return [(ev.to_plain(), *rest) for ev, *rest in self.turns]
 
     def on_end(self, result):
         self.result = result
@@ -33,16 +39,17 @@ def _play(seed, layout="smallHunt", ghost="clockwise", agent="greedy", listeners
     board = load_layout(layout)
     models = [make_ghost_model(ghost)] * len(board.ghost_starts)
     hunter = Hunter(make_inference("exact"), make_agent(agent))
-    return play_game(board, models, sensor or Sonar(), hunter, seed=seed, listeners=listeners, **kw)
+    world = World(board, tuple(models), sensor or Sonar(), **kw)
+    return play_game(world, hunter, seed=seed, listeners=listeners)
 
 
 def test_same_seed_same_game_other_seed_other_game():
     tapes = [Tape(), Tape(), Tape()]
     for tape, seed in zip(tapes, (4, 4, 5)):
         _play(seed, agent="random", listeners=[tape], max_moves=60)
-    assert tapes[0].turns == tapes[1].turns
+    assert tapes[0].plain() == tapes[1].plain()
     assert tapes[0].result == tapes[1].result
-    assert tapes[0].turns != tapes[2].turns
+    assert tapes[0].plain() != tapes[2].plain()
 
 
 def test_watchers_do_not_change_the_game():
@@ -50,23 +57,23 @@ def test_watchers_do_not_change_the_game():
     _play(9, listeners=[plain])
     watcher = Watcher(make_inference("exact-ghost"), k=0)
     _play(9, listeners=[watched, watcher])
-    assert plain.turns == watched.turns
-    assert watcher.last is not None and watcher.last.observation == watched.turns[-1][0]
+    assert plain.plain() == watched.plain()
+    assert watcher.last is not None and watcher.last.evidence is watched.turns[-1][0]
 
 
 def test_capture_by_pacmans_move():
     board = parse_layout("%%%%\n%PG%\n%%%%\n")
-    game = Game(board, [make_ghost_model("stationary")], Sonar(), streams(0).world)
-    assert game.observation.readings[0] is not None
+    game = Game(World(board, (make_ghost_model("stationary"),), Sonar()), streams(0).world)
+    assert game.evidence.reading(0) is not None
     caught = game.step(3)  # East, onto the ghost
     assert caught == [0] and game.won and game.over
     assert game.score == CAPTURE_POINTS - 1
-    assert game.observation.readings == (None,)
+    assert game.evidence.reading_list() == [None]
 
 
 def test_capture_by_the_ghosts_move_and_turn_cost():
     board = parse_layout("%%%\n%G%\n% %\n%P%\n%%%\n")
-    game = Game(board, [make_ghost_model("gosouth:p=1")], Sonar(), streams(0).world)
+    game = Game(World(board, (make_ghost_model("gosouth:p=1"),), Sonar()), streams(0).world)
     assert game.step(0) == [] and game.score == -1
     assert game.ghosts[0] == board.index(1, 2)
     assert game.step(0) == [0]
@@ -75,7 +82,8 @@ def test_capture_by_the_ghosts_move_and_turn_cost():
 
 def test_illegal_moves_and_a_finished_game():
     board = parse_layout("%%%%\n%PG%\n%%%%\n")
-    game = Game(board, [make_ghost_model("stationary")], Sonar(), streams(0).world, max_moves=3)
+    game = Game(World(board, (make_ghost_model("stationary"),), Sonar(), max_moves=3),
+                streams(0).world)
     with pytest.raises(ValueError, match="illegal move"):
         game.step(1)  # North is a wall
     with pytest.raises(ValueError, match="illegal move"):
@@ -83,8 +91,8 @@ def test_illegal_moves_and_a_finished_game():
     game.step(3)
     with pytest.raises(ValueError, match="over"):
         game.step(0)
-    with pytest.raises(ValueError, match="ghost starts"):
-        Game(board, [make_ghost_model("random")] * 2, Sonar(), streams(0).world)
+    with pytest.raises(GhostbustersError, match="ghost start"):
+        Game(World(board, (make_ghost_model("random"),) * 2, Sonar()), streams(0).world)
 
 
 def test_max_moves_ends_the_game():
@@ -98,11 +106,11 @@ def test_max_moves_ends_the_game():
 def test_session_steps_with_given_moves():
     board = load_layout("oneHunt")
     hunter = Hunter(make_inference("exact"), make_agent("stop"))
-    session = GameSession(board, [make_ghost_model("random")], Sonar(), hunter, seed=3)
+    session = GameSession(World(board, (make_ghost_model("random"),), Sonar()), hunter, seed=3)
     first = session.start()
-    assert first.observation.turn == 0 and first.move is None
+    assert first.evidence.turn == 0 and first.move is None
     event = session.advance(2)  # South, whatever the agent would do
-    assert event.move == 2 and event.observation.pacman == board.neighbours[board.pacman_start, 2]
+    assert event.move == 2 and event.evidence.pacman == board.neighbours[board.pacman_start, 2]
 
 
 def test_readings_are_taken_after_the_ghosts_move():
@@ -113,7 +121,7 @@ def test_readings_are_taken_after_the_ghosts_move():
           sensor=Sonar(width=0))
     checked = 0
     for obs, ghosts, _, _ in tape.turns:
-        for g, r in enumerate(obs.readings):
+        for g, r in enumerate(obs.reading_list()):
             if r is not None:
                 assert r == board.manhattan(obs.pacman)[ghosts[g]]
                 checked += 1
@@ -145,5 +153,5 @@ def test_greedy_ignores_a_ghost_in_another_region(inference):
     assert board.regions == 2
     models = [make_ghost_model("stationary")] * 2
     hunter = Hunter(make_inference(inference), make_agent("greedy"))
-    result = play_game(board, models, Sonar(), hunter, seed=0, max_moves=60)
+    result = play_game(World(board, tuple(models), Sonar(), max_moves=60), hunter, seed=0)
     assert result.captured == 1 and not result.won and result.moves == 60

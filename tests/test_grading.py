@@ -74,7 +74,7 @@ def test_a_hang_times_out_and_the_rest_is_graded(tmp_path):
         from reference_solution import ExactInference as _E, ParticleFilter  # noqa: F401
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 while True:
                     pass
         """)
@@ -89,11 +89,11 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
         from reference_solution import ExactInference as _E, ParticleFilter as _P
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 sys.exit(3)
 
         class ParticleFilter(_P):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 while True:
                     print("spam " * 100)
         """)
@@ -111,7 +111,7 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
         from reference_solution import ExactInference as _E
 
         class ExactInference(_E):
-            def elapse(self, pacman):
+            def elapse(self, evidence):
                 os._exit(7)
         """, "crash.py")
     report = grade(crash, ["q1", "q2"], timeout=20)
@@ -146,7 +146,7 @@ def test_an_exception_names_the_students_line(tmp_path):
         from reference_solution import ExactInference as _E
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 return 1 / 0
         """)
     report = grade(path, ["q1"], timeout=20)

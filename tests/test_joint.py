@@ -10,23 +10,32 @@ import pytest
 from ghostbusters.board import load_layout
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import NO_READING, Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
-from ghostbusters.inference.base import Observation, make_inference
+from ghostbusters.inference.base import make_inference
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.exact_joint import MAX_STATES, ExactJointInference
 from ghostbusters.inference.joint import JointParticleFilter
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
+
+
+def _hunt(board, sensor, turn, pacman, readings):
+    """A turn of the hunt; ``None`` marks a captured ghost."""
+    return Evidence.hunt(board, sensor, turn, pacman,
+                         [NO_READING if r is None else r for r in readings],
+                         [r is None for r in readings])
 
 
 class Recorder(Listener):
     def __init__(self) -> None:
-        self.observations: list[Observation] = []
+        self.evidences: list[Evidence] = []
         self.beliefs: list[np.ndarray] = []
 
     def on_turn(self, event) -> None:
-        self.observations.append(event.observation)
+        self.evidences.append(event.evidence)
         self.beliefs.append(np.array(event.beliefs))
 
 
@@ -52,12 +61,12 @@ def joint_moves(board, models, state, pacman):
         yield float(np.prod([q for q, _ in combo])), tuple(cell for _, cell in combo)
 
 
-def brute_force(board, models, sensor, observations):
-    """Marginals after each observation, by naive enumeration of joint states (-1 = caught)."""
+def brute_force(board, models, sensor, evidences):
+    """Marginals after each evidence, by naive enumeration of joint states (-1 = caught)."""
     n, g_all = board.n, len(models)
     belief = {s: 1.0 / n**g_all for s in itertools.product(range(n), repeat=g_all)}
     out = []
-    for t, obs in enumerate(observations):
+    for t, obs in enumerate(evidences):
         c = obs.pacman
         if t > 0:
             nxt: dict = {}
@@ -69,20 +78,21 @@ def brute_force(board, models, sensor, observations):
         for s, p in belief.items():
             q = p
             for g in range(g_all):
-                r = obs.readings[g]
+                r = obs.reading(g)
                 if r is None:
                     q *= s[g] == -1
                 elif s[g] == -1:
                     q = 0.0
                 else:
-                    q *= sensor.likelihood(board, r, c)[s[g]]
+                    # The sensor, and no living ghost on Pacman's cell.
+                    q *= sensor.likelihood(board, r, c)[s[g]] * (s[g] != c)
             post[s] = q
         total = sum(post.values())
         belief = {s: q / total for s, q in post.items()}
         marg = np.zeros((g_all, n))
         for s, p in belief.items():
             for g in range(g_all):
-                if s[g] >= 0 and obs.readings[g] is not None:
+                if s[g] >= 0 and obs.reading(g) is not None:
                     marg[g, s[g]] += p
         out.append(marg)
     return out
@@ -94,10 +104,10 @@ def test_exact_joint_equals_brute_force_with_dispersing_ghosts(layout, ghosts, s
     models = [make_ghost_model("dispersing:p=0.8")] * ghosts
     sensor = make_sensor("sonar:width=1")
     rec = Recorder()
-    play_game(board, models, sensor, Hunter(ExactJointInference(), make_agent("greedy")),
-              seed=seed, max_moves=4, listeners=[rec])
-    assert len(rec.observations) >= 3
-    expected = brute_force(board, models, sensor, rec.observations)
+    play_game(World(board, tuple(models), sensor, 4),
+              Hunter(ExactJointInference(), make_agent("greedy")), seed=seed, listeners=[rec])
+    assert len(rec.evidences) >= 3
+    expected = brute_force(board, models, sensor, rec.evidences)
     for got, want in zip(rec.beliefs, expected):
         assert np.abs(got - want).max() <= 1e-12
 
@@ -108,13 +118,14 @@ def test_exact_joint_handles_captures_like_brute_force():
     sensor = make_sensor("sonar:width=1")
     for seed in range(40):
         rec = Recorder()
-        play_game(board, models, sensor, Hunter(ExactJointInference(), make_agent("greedy")),
-                  seed=seed, max_moves=6, listeners=[rec])
-        if any(None in o.readings for o in rec.observations):
+        play_game(World(board, tuple(models), sensor, 6),
+                  Hunter(ExactJointInference(), make_agent("greedy")), seed=seed,
+                  listeners=[rec])
+        if any(None in o.reading_list() for o in rec.evidences):
             break
     else:
         pytest.fail("no game with a capture")
-    expected = brute_force(board, models, sensor, rec.observations)
+    expected = brute_force(board, models, sensor, rec.evidences)
     for got, want in zip(rec.beliefs, expected):
         assert np.abs(got - want).max() <= 1e-12
 
@@ -150,8 +161,9 @@ def test_joint_filter_tracks_exact_joint_and_independent_exact_does_not():
         others = {"joint": Watcher(JointParticleFilter(particles=10_000), 1),
                   "exact": Watcher(ExactInference(), 2)}
         meter = TvMeter(reference, others)
-        play_game(board, models, sensor, Hunter(ExactInference(), make_agent("stop")),
-                  seed=seed, max_moves=25, listeners=[reference, *others.values(), meter])
+        play_game(World(board, tuple(models), sensor, 25),
+                  Hunter(ExactInference(), make_agent("stop")),
+                  seed=seed, listeners=[reference, *others.values(), meter])
         for k in tv:
             tv[k] += meter.tv[k]
     joint, independent = np.mean(tv["joint"]), np.mean(tv["exact"])
@@ -164,18 +176,18 @@ def test_joint_filter_pins_captures_and_keeps_beliefs_valid(proposal):
     board = load_layout("smallHunt")
     models = [make_ghost_model("clockwise")] * 4
     sensor = make_sensor("sonar")
-    result = play_game(board, models, sensor,
+    world = World(board, tuple(models), sensor)
+    result = play_game(world,
                        Hunter(JointParticleFilter(particles=2000, proposal=proposal),
                               make_agent("greedy")), seed=0)
     assert result.captured >= 1
     module = JointParticleFilter(particles=500, proposal=proposal)
     rec = Recorder()
-    play_game(board, models, sensor, Hunter(module, make_agent("greedy")), seed=1,
-              listeners=[rec])
-    for obs, b in zip(rec.observations, rec.beliefs):
-        for g, r in enumerate(obs.readings):
+    play_game(world, Hunter(module, make_agent("greedy")), seed=1, listeners=[rec])
+    for obs, b in zip(rec.evidences, rec.beliefs):
+        for g, r in enumerate(obs.reading_list()):
             assert b[g].sum() == pytest.approx(0.0 if r is None else 1.0)
-    caught = [g for g, r in enumerate(rec.observations[-1].readings) if r is None]
+    caught = [g for g, r in enumerate(rec.evidences[-1].reading_list()) if r is None]
     assert (module.particles[:, caught] == -1).all()
     assert module.particles.shape == (500, 4)
 
@@ -183,8 +195,8 @@ def test_joint_filter_pins_captures_and_keeps_beliefs_valid(proposal):
 def test_exact_joint_refuses_too_many_states():
     board = load_layout("bigHunt")
     with pytest.raises(GhostbustersError, match="limit of 2,000,000"):
-        ExactJointInference().initialize(board, [make_ghost_model("random")] * 3,
-                                         make_sensor("sonar"), np.random.default_rng(0))
+        ExactJointInference().initialize(World(board, (make_ghost_model("random"),) * 3,
+                                               make_sensor("sonar")), np.random.default_rng(0))
     assert board.n**3 > MAX_STATES
 
 
@@ -213,8 +225,9 @@ def test_exact_joint_with_one_ghost_is_exact_inference():
     sensor = make_sensor("sonar")
     joint, ex = Watcher(ExactJointInference(), 0), Watcher(ExactInference(), 1)
     rec = Recorder()
-    play_game(board, models, sensor, Hunter(ExactInference(), make_agent("greedy")), seed=2,
-              max_moves=30, listeners=[joint, ex, rec])
+    play_game(World(board, tuple(models), sensor, 30),
+              Hunter(ExactInference(), make_agent("greedy")), seed=2,
+              listeners=[joint, ex, rec])
     assert np.abs(joint.beliefs - ex.beliefs).max() <= 1e-12
 
 
@@ -225,12 +238,12 @@ def test_impossible_readings_reset_joint_filters_and_are_counted():
     for module in (JointParticleFilter(particles=400, ess=0.5),
                    JointParticleFilter(particles=400, ess=0.5, proposal="optimal"),
                    JointParticleFilter(particles=400, proposal="optimal"), ExactJointInference()):
-        module.initialize(board, models, sensor, np.random.default_rng(0))
+        module.initialize(World(board, tuple(models), sensor), np.random.default_rng(0))
         c = board.pacman_start
-        module.observe(Observation(0, c, (2, 3)))
+        module.observe(_hunt(board, sensor, 0, c, (2, 3)))
         assert module.resets == 0
-        module.elapse(Observation(1, c, (0, 3)))
-        module.observe(Observation(1, c, (0, 3)))
+        module.elapse(_hunt(board, sensor, 1, c, (0, 3)))
+        module.observe(_hunt(board, sensor, 1, c, (0, 3)))
         assert module.resets == 1 and module.stats()["resets"] == 1
         b = module.beliefs
         assert np.allclose(b.sum(axis=1), 1.0) and np.isfinite(b).all()
@@ -240,9 +253,10 @@ def test_impossible_readings_reset_joint_filters_and_are_counted():
 def test_exact_joint_capture_without_a_move_sums_the_ghost_out():
     board = load_layout("open:3x3:2")
     module = ExactJointInference()
-    module.initialize(board, [make_ghost_model("dispersing")] * 2, make_sensor("sonar:width=1"),
+    sensor = make_sensor("sonar:width=1")
+    module.initialize(World(board, (make_ghost_model("dispersing"),) * 2, sensor),
                       np.random.default_rng(0))
-    module.observe(Observation(0, board.pacman_start, (2, None)))
+    module.observe(_hunt(board, sensor, 0, board.pacman_start, (2, None)))
     b = module.beliefs
     assert b[1].sum() == 0.0 and b[0].sum() == pytest.approx(1.0)
     assert module.joint_belief.shape == (board.n,)
@@ -270,23 +284,24 @@ def path_marginals(board, models, pacman_cells):
 
 def test_exact_joint_elapse_only_predicts_like_path_enumeration():
     """Elapse-only calls (the grader's elapse cases) with the game's readings in each
-    Observation: the capture that a reading of None reports is conditioned on by the next
+    Evidence: the capture that a reading of None reports is conditioned on by the next
     observe, not by elapse, so every ghost's row stays a prediction summing to 1 (it used to
     be all zeros from the reported capture on, and the other ghost conditioned on it)."""
     board = load_layout("open:3x3:2")
     models = [make_ghost_model("dispersing:p=0.8")] * 2
     module = ExactJointInference()
-    module.initialize(board, models, make_sensor("sonar:width=1"), np.random.default_rng(0))
+    sensor = make_sensor("sonar:width=1")
+    module.initialize(World(board, tuple(models), sensor), np.random.default_rng(0))
     path = [board.index(1, 1), board.index(1, 2), board.index(2, 2)]
     readings = [(2, 1), (None, 2), (None, 3)]  # ghost 0 reported caught from turn 2 on
     expected = path_marginals(board, models, path)
     for t, (cell, r) in enumerate(zip(path, readings), start=1):
-        module.elapse(Observation(t, cell, r))
+        module.elapse(_hunt(board, sensor, t, cell, r))
         b = module.beliefs
         assert np.allclose(b.sum(axis=1), 1.0, atol=1e-12)
         assert np.abs(b - expected[t - 1]).max() <= 1e-12
     # The next reading takes the capture in: ghost 0's row is zero, ghost 1's sums to 1.
-    module.observe(Observation(3, path[-1], (None, 3)))
+    module.observe(_hunt(board, sensor, 3, path[-1], (None, 3)))
     assert module.beliefs[0].sum() == 0.0 and module.beliefs[1].sum() == pytest.approx(1.0)
     assert module.resets == 0
 
@@ -300,8 +315,9 @@ def _joint_tv(modules: dict, layout: str, ghost: str, sensor: str, seeds) -> dic
         reference = Watcher(ExactJointInference(), 0)
         others = {k: Watcher(make(), i + 1) for i, (k, make) in enumerate(modules.items())}
         meter = TvMeter(reference, others)
-        play_game(board, models, make_sensor(sensor), Hunter(ExactInference(), make_agent("stop")),
-                  seed=seed, max_moves=25, listeners=[reference, *others.values(), meter])
+        play_game(World(board, tuple(models), make_sensor(sensor), 25),
+                  Hunter(ExactInference(), make_agent("stop")),
+                  seed=seed, listeners=[reference, *others.values(), meter])
         for k in tv:
             tv[k] += meter.tv[k]
     return {k: float(np.mean(v)) for k, v in tv.items()}
@@ -326,20 +342,20 @@ def test_optimal_joint_elapse_only_and_observe_only_calls():
     models = [make_ghost_model("dispersing:p=0.8")] * 2
     sensor = make_sensor("sonar:width=1")
     module = JointParticleFilter(particles=50_000, proposal="optimal")
-    module.initialize(board, models, sensor, np.random.default_rng(0))
+    module.initialize(World(board, tuple(models), sensor), np.random.default_rng(0))
     path = [board.index(1, 1), board.index(1, 2), board.index(2, 2)]
     expected = path_marginals(board, models, path)
     for t, cell in enumerate(path, start=1):
-        module.elapse(Observation(t, cell, (2, 1)))
+        module.elapse(_hunt(board, sensor, t, cell, (2, 1)))
         assert np.allclose(module.beliefs.sum(axis=1), 1.0)
         assert _tv(module.beliefs, expected[t - 1]) < 0.02
     stationary = [make_ghost_model("stationary")] * 2
     exact, joint = ExactJointInference(), JointParticleFilter(50_000, proposal="optimal")
     for m in (exact, joint):
-        m.initialize(board, stationary, sensor, np.random.default_rng(1))
+        m.initialize(World(board, tuple(stationary), sensor), np.random.default_rng(1))
     for t, (cell, r) in enumerate([(0, (2, 3)), (4, (1, 1)), (8, (2, 3))]):
         for m in (exact, joint):
-            m.observe(Observation(t, cell, r))
+            m.observe(_hunt(board, sensor, t, cell, r))
         assert _tv(joint.beliefs, exact.beliefs) < 0.02
 
 

@@ -13,7 +13,7 @@ LAYOUTS = ["oneHunt", "smallHunt", "bigHunt", "ring", "maze", "room"]
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
-@pytest.mark.parametrize("name", sorted(GHOST_MODELS))
+@pytest.mark.parametrize("name", sorted(GHOST_MODELS.names()))
 def test_every_row_is_a_distribution_with_no_mass_on_walls(layout, name):
     board = load_layout(layout)
     table = make_ghost_model(name).table(board)
@@ -114,11 +114,11 @@ def test_specs_and_errors():
     assert make_ghost_model("clockwise").spec() == "clockwise:p=0.8"
     with pytest.raises(GhostbustersError, match="unknown ghost model"):
         make_ghost_model("zigzag")
-    with pytest.raises(GhostbustersError, match="p must be in"):
+    with pytest.raises(GhostbustersError, match=r"p must be a number in \[0, 1\], got 1.5"):
         make_ghost_model("clockwise:p=1.5")
-    with pytest.raises(GhostbustersError, match="not a number"):
+    with pytest.raises(GhostbustersError, match="p must be a number in .* got 'x'"):
         make_ghost_model("clockwise:p=x")
-    with pytest.raises(GhostbustersError, match="takes no parameter"):
+    with pytest.raises(GhostbustersError, match="bad options p"):
         make_ghost_model("random:p=0.5")
 
 

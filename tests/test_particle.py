@@ -8,9 +8,10 @@ import pytest
 from ghostbusters.board import load_layout
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import NO_READING, Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
-from ghostbusters.inference.base import Observation, PerGhost, make_inference
+from ghostbusters.inference.base import PerGhost, make_inference
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.joint import JointParticleFilter
 from ghostbusters.inference.particle import (
@@ -22,6 +23,14 @@ from ghostbusters.inference.particle import (
 )
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
+
+
+def _hunt(board, sensor, turn, pacman, readings):
+    """A turn of the hunt; ``None`` marks a captured ghost."""
+    return Evidence.hunt(board, sensor, turn, pacman,
+                         [NO_READING if r is None else r for r in readings],
+                         [r is None for r in readings])
 
 
 def _tv(a: np.ndarray, b: np.ndarray) -> float:
@@ -48,8 +57,9 @@ def mean_tv(layout, models, sensor, modules: dict, seeds, max_moves=40, agent="s
         ref = Watcher(ExactInference(), 0)
         watchers = {k: Watcher(make(), i + 1) for i, (k, make) in enumerate(modules.items())}
         meter = TvMeter(ref, watchers)
-        play_game(board, models, sensor, Hunter(ExactInference(), make_agent(agent)),
-                  seed=seed, max_moves=max_moves, listeners=[ref, *watchers.values(), meter])
+        play_game(World(board, tuple(models), sensor, max_moves),
+                  Hunter(ExactInference(), make_agent(agent)),
+                  seed=seed, listeners=[ref, *watchers.values(), meter])
         for k in tv:
             tv[k] += meter.tv[k]
     return {k: float(np.mean(v)) for k, v in tv.items()}
@@ -97,11 +107,11 @@ def test_weights_are_exact_for_a_stationary_ghost_without_resampling():
     ex = ExactInference()
     rng = np.random.default_rng(0)
     for m in (pf, ex):
-        m.initialize(board, models, sensor, rng)
+        m.initialize(World(board, tuple(models), sensor), rng)
     assert np.allclose(pf.beliefs, 1.0 / board.n)
     path = [board.pacman_start, *board.neighbours[board.pacman_start, 1:3].tolist()]
     for t, cell in enumerate(path):
-        obs = Observation(turn=t, pacman=int(cell), readings=(4,))
+        obs = _hunt(board, sensor, t, int(cell), (4,))
         for m in (pf, ex):
             if t:
                 m.elapse(obs)
@@ -147,34 +157,37 @@ def test_impossible_reading_reinitialises_and_is_counted():
     sensor = make_sensor("sonar:width=0")  # exact distances
     for proposal in ("bootstrap", "optimal"):
         pf = ParticleFilter(particles=500, proposal=proposal)
-        pf.initialize(board, [make_ghost_model("random")], sensor, np.random.default_rng(0))
+        pf.initialize(World(board, (make_ghost_model("random"),), sensor),
+                      np.random.default_rng(0))
         pacman = board.pacman_start
-        pf.observe(Observation(0, pacman, (2,)))
+        pf.observe(_hunt(board, sensor, 0, pacman, (2,)))
         assert pf.resets == 0
         # Distance 0 is Pacman's own cell, where no living ghost can be: impossible.
-        pf.elapse(Observation(1, pacman, (0,)))
-        pf.observe(Observation(1, pacman, (0,)))
+        pf.elapse(_hunt(board, sensor, 1, pacman, (0,)))
+        pf.observe(_hunt(board, sensor, 1, pacman, (0,)))
         assert pf.resets == 1 and pf.stats()["resets"] == 1
         b = pf.beliefs[0]
         assert b.sum() == pytest.approx(1.0) and b[pacman] == 0.0 and np.isfinite(b).all()
         assert (b > 0).sum() == board.n - 1
-        pf.observe(Observation(1, pacman, (10**6,)))  # a reading the sensor never gives
+        pf.observe(_hunt(board, sensor, 1, pacman, (10**6,)))  # a reading the sensor never gives
         assert pf.resets == 2
     ghost = make_inference("particle-ghost:200")
     assert isinstance(ghost, PerGhost)
-    ghost.initialize(board, [make_ghost_model("random")], sensor, np.random.default_rng(1))
-    ghost.observe(Observation(0, board.pacman_start, (0,)))
+    ghost.initialize(World(board, (make_ghost_model("random"),), sensor),
+                     np.random.default_rng(1))
+    ghost.observe(_hunt(board, sensor, 0, board.pacman_start, (0,)))
     assert ghost.resets == 1 and ghost.stats() == {"resets": 1}
 
 
 def test_captured_ghost_row_is_zero():
     board = load_layout("smallHunt")
     pf = ParticleFilter(particles=100)
-    pf.initialize(board, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+    sensor = make_sensor("sonar")
+    pf.initialize(World(board, (make_ghost_model("clockwise"),) * 2, sensor),
                   np.random.default_rng(0))
-    pf.observe(Observation(0, board.pacman_start, (5, 6)))
-    pf.elapse(Observation(1, board.pacman_start, (None, 6)))
-    pf.observe(Observation(1, board.pacman_start, (None, 6)))
+    pf.observe(_hunt(board, sensor, 0, board.pacman_start, (5, 6)))
+    pf.elapse(_hunt(board, sensor, 1, board.pacman_start, (None, 6)))
+    pf.observe(_hunt(board, sensor, 1, board.pacman_start, (None, 6)))
     b = pf.beliefs
     assert b[0].sum() == 0.0 and b[1].sum() == pytest.approx(1.0)
 
@@ -182,8 +195,9 @@ def test_captured_ghost_row_is_zero():
 def test_greedy_with_300_particles_wins_on_small_hunt():
     board = load_layout("smallHunt")
     models = [make_ghost_model("clockwise")] * len(board.ghost_starts)
-    results = [play_game(board, models, make_sensor("sonar"),
-                         Hunter(ParticleFilter(particles=300), make_agent("greedy")), seed=s)
+    world = World(board, tuple(models), make_sensor("sonar"))
+    results = [play_game(world, Hunter(ParticleFilter(particles=300), make_agent("greedy")),
+                         seed=s)
                for s in range(8)]
     assert sum(r.won for r in results) >= 6
     assert np.mean([r.score for r in results]) > 300
@@ -200,7 +214,7 @@ def test_cli_particle_stratified(capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--inference", "particle", "--resampling", "nope"], "unknown resampling scheme 'nope'"),
+    (["--inference", "particle:resampling=nope"], "unknown resampling scheme 'nope'"),
     (["--inference", "particle:0"], "particles must be a whole number 1.."),
     (["--inference", "particle:inf"], "particles must be a whole number 1.."),
     (["--inference", "particle:1e9"], "particles must be a whole number 1.."),
@@ -212,6 +226,15 @@ def test_cli_errors_exit_2(capsys, argv, message):
     assert main(["run", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_unknown_resampling_flag_exits_2(capsys):
+    # --resampling is checked by argparse (its choices): usage, then the one error line.
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--inference", "particle", "--resampling", "nope"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'nope'" in err and "Traceback" not in err
 
 
 def test_cli_zero_particles_flag_exits_2(capsys):
@@ -241,21 +264,22 @@ def test_systematic_resampling_uses_all_particles_after_one_reading(make):
     below the degenerate 0.18."""
     board = load_layout("oneHunt")
     models, sensor = [make_ghost_model("clockwise")], make_sensor("sonar")
-    obs = Observation(0, board.pacman_start, (5,))
+    obs = _hunt(board, sensor, 0, board.pacman_start, (5,))
+    world = World(board, tuple(models), sensor)
     exact = ExactInference()
-    exact.initialize(board, models, sensor, np.random.default_rng(0))
+    exact.initialize(world, np.random.default_rng(0))
     exact.observe(obs)
     module = make(40_000)
-    module.initialize(board, models, sensor, np.random.default_rng(0))
+    module.initialize(world, np.random.default_rng(0))
     module.observe(obs)
     assert getattr(module, "scheme_name", "systematic") == "systematic"
     assert _tv(module.beliefs, exact.beliefs) < 0.03
 
 
 def test_even_prior_is_each_cell_equally_often_in_a_random_order():
-    board = load_layout("oneHunt")
+    board = load_layout("smallHunt")  # two ghosts need two ghost starts
     pf = ParticleFilter(particles=10 * board.n)
-    pf.initialize(board, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+    pf.initialize(World(board, (make_ghost_model("clockwise"),) * 2, make_sensor("sonar")),
                   np.random.default_rng(3))
     for row in pf.particles:
         assert np.bincount(row, minlength=board.n).tolist() == [10] * board.n

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from ghostbusters import Hunter, load_layout, make_agent, make_ghost_model, make_sensor
+from ghostbusters import Hunter, World, load_layout, make_agent, make_ghost_model, make_sensor
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.loop import Listener, play_game
@@ -39,9 +39,9 @@ def record_game(seed=0, layout="smallHunt", ghosts=("clockwise",) * 4, sensor="s
     specs = {s: make_ghost_model(s) for s in ghosts}
     models = [specs[s] for s in ghosts]
     rec, live = Recorder(seed=seed), LiveBeliefs()
-    play_game(board, models, make_sensor(sensor), Hunter(inference or ExactInference(),
-                                                         make_agent(agent)),
-              seed=seed, max_moves=max_moves, listeners=[rec, live])
+    world = World(board, tuple(models), make_sensor(sensor), max_moves)
+    play_game(world, Hunter(inference or ExactInference(), make_agent(agent)),
+              seed=seed, listeners=[rec, live])
     return rec.record, np.stack(live.rows)
 
 
@@ -220,7 +220,7 @@ def test_a_partial_record_can_be_saved_and_read(tmp_path):
 
     board = load_layout("oneHunt")
     rec = Recorder(seed=9)
-    session = GameSession(board, [make_ghost_model("random")], make_sensor("sonar"),
+    session = GameSession(World(board, (make_ghost_model("random"),), make_sensor("sonar")),
                           Hunter(ExactInference(), make_agent("stop")), seed=9,
                           listeners=[rec])
     session.start()

@@ -14,7 +14,7 @@ from ghostbusters.inference.resampling import (
 )
 
 
-@pytest.mark.parametrize("name", sorted(SCHEMES))
+@pytest.mark.parametrize("name", sorted(SCHEMES.names()))
 def test_mean_offspring_counts_are_n_times_w(name):
     """Over R seeded rounds, the mean count of each particle is within 5 standard errors of
     N w_i, using the multinomial variance N w (1 - w) (an upper bound for the other schemes'
@@ -36,7 +36,7 @@ def test_mean_offspring_counts_are_n_times_w(name):
     assert mean[[3, 17, 49]].sum() == 0.0
 
 
-@pytest.mark.parametrize("name", sorted(SCHEMES))
+@pytest.mark.parametrize("name", sorted(SCHEMES.names()))
 def test_schemes_take_unnormalised_weights_and_other_sizes(name):
     rng = np.random.default_rng(1)
     w = np.array([0.0, 3.0, 0.0, 1.0, 0.0])

@@ -7,6 +7,7 @@ import pytest
 
 from ghostbusters.board import load_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.models.sensors import Colour, Sonar, make_sensor
 
 
@@ -46,12 +47,16 @@ def test_likelihood_reads_the_table_and_rules_out_pacman():
     like = sensor.likelihood(board, 4, pacman)
     table = sensor.table(board)
     d = board.manhattan(pacman)
-    assert like[pacman] == 0.0
+    # The sensor's likelihood is the pure table column; Pacman's cell is ruled out by the
+    # hunt's evidence, not by the sensor.
+    assert np.array_equal(like, table[d, 4])
+    evidence = Evidence.hunt(board, sensor, 0, pacman, [4], [False])
+    assert evidence.likelihood(0)[pacman] == 0.0
     others = np.arange(board.n) != pacman
-    assert np.array_equal(like[others], table[d[others], 4])
-    # Summed over every possible reading, each non-Pacman cell gets total probability 1.
+    assert np.array_equal(evidence.likelihood(0)[others], table[d[others], 4])
+    # Summed over every possible reading, each cell gets total probability 1.
     total = sum(sensor.likelihood(board, r, pacman) for r in range(table.shape[1]))
-    assert np.allclose(total[others], 1.0)
+    assert np.allclose(total, 1.0)
     assert np.array_equal(sensor.likelihood(board, -1, pacman), np.zeros(board.n))
     assert np.array_equal(sensor.likelihood(board, 10_000, pacman), np.zeros(board.n))
     many = sensor.likelihoods(board, np.array([4, 0, -3]), pacman)

@@ -8,7 +8,17 @@ import itertools
 import numpy as np
 import pytest
 
-from ghostbusters import Hunter, load_layout, make_agent, make_ghost_model, make_sensor, parse_layout
+from ghostbusters import (
+    Evidence,
+    Hunter,
+    World,
+    load_layout,
+    make_agent,
+    make_ghost_model,
+    make_sensor,
+    parse_layout,
+)
+from ghostbusters.evidence import hunt_sequence
 from ghostbusters.experiments.bench_smoothing import long_game
 from ghostbusters.game.loop import play_game
 from ghostbusters.game.record import Recorder
@@ -29,8 +39,8 @@ def tiny_record(seed: int, model: str = "clockwise", sensor: str = "sonar", move
     board = parse_layout(TINY)
     rec = Recorder(seed=seed)
     models = [make_ghost_model(model)] * 2
-    play_game(board, models, make_sensor(sensor), Hunter(ExactInference(), make_agent(agent)),
-              seed=seed, max_moves=moves, listeners=[rec])
+    world = World(board, tuple(models), make_sensor(sensor), moves)
+    play_game(world, Hunter(ExactInference(), make_agent(agent)), seed=seed, listeners=[rec])
     return rec.record
 
 
@@ -40,12 +50,17 @@ def brute_force(board, model, sensor, pacman, readings):
     n = board.n
     m = model.table(board).matrix()
     paths = np.array(list(itertools.product(range(n), repeat=alive)))
-    w = np.full(len(paths), 1.0 / n) * sensor.likelihood(board, int(readings[0]),
-                                                           int(pacman[0]))[paths[:, 0]]
+    cells = np.arange(n)
+
+    def like_at(t):
+        # The sensor's likelihood, and no living ghost on Pacman's cell.
+        return sensor.likelihood(board, int(readings[t]), int(pacman[t])) * (cells != pacman[t])
+
+    w = np.full(len(paths), 1.0 / n) * like_at(0)[paths[:, 0]]
     for t in range(1, alive):
         prev, cur = paths[:, t - 1], paths[:, t]
         not_caught_before = prev != pacman[t]  # Pacman's move onto the ghost captures it
-        like = sensor.likelihood(board, int(readings[t]), int(pacman[t]))
+        like = like_at(t)
         w = w * not_caught_before * m[prev, cur] * like[cur]
     if alive < len(readings):
         # Captured at turn `alive`: on Pacman's new cell before the move, or moved onto it.
@@ -79,13 +94,13 @@ def test_smoothing_and_viterbi_equal_enumeration(seed, model, sensor):
         readings = record.readings[:, g]
         paths, w, alive = brute_force(board, gm, record.sensor, record.pacman, readings)
         assert w.sum() > 0
-        got = forward_backward(board, gm, record.sensor, record.pacman, readings)
+        got = forward_backward(gm, record.evidences(), g)
         want = marginals(paths, w, record.turns, n)
         assert got.alive == alive
         np.testing.assert_allclose(got.smoothed, want, rtol=0, atol=1e-12)
         assert np.all(got.smoothed[alive:] == 0)
 
-        ex = viterbi(board, gm, record.sensor, record.pacman, readings)
+        ex = viterbi(gm, record.evidences(), g)
         order = np.argsort(-w)
         assert ex.log_prob == pytest.approx(np.log(w[order[0]]), abs=1e-9)
         path_w = w[np.flatnonzero((paths == ex.path[:alive]).all(axis=1))[0]]
@@ -103,8 +118,7 @@ def test_without_capture_evidence_equals_enumeration_that_ignores_it():
     cut = readings[:alive]
     paths, w, _ = brute_force(record.board, record.ghost_models[g], record.sensor,
                               record.pacman[:alive], cut)
-    got = forward_backward(record.board, record.ghost_models[g], record.sensor, record.pacman,
-                           readings, capture=False)
+    got = forward_backward(record.ghost_models[g], record.evidences(), g, capture=False)
     np.testing.assert_allclose(got.smoothed[:alive], marginals(paths, w, alive, record.board.n),
                                atol=1e-12)
     np.testing.assert_allclose(got.smoothed[alive - 1], got.filtered[alive - 1], atol=1e-12)
@@ -114,8 +128,8 @@ def test_filtered_is_the_exact_filter_and_last_smoothed_equals_it():
     board = load_layout("smallHunt")
     for seed in range(3):
         rec = Recorder(seed=seed)
-        play_game(board, [make_ghost_model("clockwise")] * 4, make_sensor("sonar"),
-                  Hunter(ExactInference(), make_agent("random")), seed=seed, max_moves=40,
+        world = World(board, (make_ghost_model("clockwise"),) * 4, make_sensor("sonar"), 40)
+        play_game(world, Hunter(ExactInference(), make_agent("random")), seed=seed,
                   listeners=[rec])
         record = rec.record
         sm = smooth_record(record)
@@ -137,8 +151,8 @@ def test_smoothing_puts_more_belief_on_the_true_cells(capture):
     filtered, smoothed = [], []
     for seed in range(12):
         rec = Recorder(seed=seed)
-        play_game(board, [make_ghost_model("clockwise")] * 4, make_sensor("sonar"),
-                  Hunter(ExactInference(), make_agent("greedy")), seed=seed, max_moves=60,
+        world = World(board, (make_ghost_model("clockwise"),) * 4, make_sensor("sonar"), 60)
+        play_game(world, Hunter(ExactInference(), make_agent("greedy")), seed=seed,
                   listeners=[rec])
         sm = smooth_record(rec.record, capture=capture)
         filtered.append(truth_scores(rec.record, sm.filtered)["mean_p"])
@@ -150,11 +164,12 @@ def test_long_game_does_not_underflow():
     board = load_layout("bigHunt")
     model, sensor = make_ghost_model("clockwise"), make_sensor("sonar")
     pacman, readings, truth = long_game(board, model, sensor, 1000, seed=1)
-    sm = forward_backward(board, model, sensor, pacman, readings)
+    evidences = hunt_sequence(board, sensor, pacman, readings)
+    sm = forward_backward(model, evidences)
     assert sm.resets == 0 and np.isfinite(sm.smoothed).all()
     np.testing.assert_allclose(sm.smoothed.sum(axis=1), 1.0, atol=1e-12)
     np.testing.assert_allclose(sm.smoothed[-1], sm.filtered[-1], atol=1e-12)
-    ex = viterbi(board, model, sensor, pacman, readings)
+    ex = viterbi(model, evidences)
     assert np.isfinite(ex.log_prob) and ex.log_prob < -1000
     assert (ex.path >= 0).all()
     # The path only takes moves of positive probability, never onto Pacman's new cell.
@@ -170,22 +185,22 @@ def test_impossible_evidence_resets_like_exact_and_never_nan():
     pacman = np.array([8, 8, 5, 4, 4, 1])
     readings = np.array([2, 1, 3, 1, 2, 1])  # a stationary ghost cannot give these distances
     exact = ExactInference()
-    exact.initialize(board, [model], sensor, np.random.default_rng(0))
-    from ghostbusters.inference.base import Observation
+    exact.initialize(World(board, (model,), sensor), np.random.default_rng(0))
 
     rows = []
     for t in range(len(pacman)):
-        obs = Observation(turn=t, pacman=int(pacman[t]), readings=(int(readings[t]),))
+        ev = Evidence.hunt(board, sensor, t, int(pacman[t]), [int(readings[t])], [False])
         if t:
-            exact.elapse(obs)
-        exact.observe(obs)
+            exact.elapse(ev)
+        exact.observe(ev)
         rows.append(np.array(exact.beliefs[0]))
-    sm = forward_backward(board, model, sensor, pacman, readings)
+    evidences = hunt_sequence(board, sensor, pacman, readings)
+    sm = forward_backward(model, evidences)
     assert sm.resets == exact.resets >= 1
     np.testing.assert_allclose(sm.filtered, np.array(rows), atol=1e-12)
     assert np.isfinite(sm.smoothed).all()
     np.testing.assert_allclose(sm.smoothed.sum(axis=1), 1.0, atol=1e-12)
-    ex = viterbi(board, model, sensor, pacman, readings)
+    ex = viterbi(model, evidences)
     assert ex.resets >= 1 and ((ex.path >= 0) & (ex.path < board.n)).all()
 
 
@@ -195,29 +210,31 @@ def test_viterbi_ties_go_to_the_lowest_cell():
     sensor = make_sensor("sonar:width=0")
     pacman = np.full(4, centre)
     readings = np.ones(4, dtype=np.int64)  # distance 1 from the centre: four tied cells
-    ex = viterbi(board, make_ghost_model("stationary"), sensor, pacman, readings)
+    evidences = hunt_sequence(board, sensor, pacman, readings)
+    ex = viterbi(make_ghost_model("stationary"), evidences)
     ring = [c for c in range(board.n) if board.manhattan(centre)[c] == 1]
     np.testing.assert_array_equal(ex.path, np.full(4, min(ring)))
-    again = viterbi(board, make_ghost_model("stationary"), sensor, pacman, readings)
+    again = viterbi(make_ghost_model("stationary"), evidences)
     np.testing.assert_array_equal(ex.path, again.path)
 
 
 def test_game_functions_run_each_ghost_on_its_own_readings():
     record = tiny_record(5, moves=6)
-    sm = smooth_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                     record.readings)
-    ex = explain_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                      record.readings)
+    evidences = record.evidences()
+    sm = smooth_game(record.world, evidences)
+    ex = explain_game(record.world, evidences)
     assert sm.smoothed.shape == (record.turns, 2, record.board.n)
     assert ex.paths.shape == (record.turns, 2)
     for g in range(2):
-        one = forward_backward(record.board, record.ghost_models[g], record.sensor,
-                               record.pacman, record.readings[:, g])
+        one = forward_backward(record.ghost_models[g], evidences, g)
         np.testing.assert_array_equal(sm.smoothed[:, g], one.smoothed)
-        path = viterbi(record.board, record.ghost_models[g], record.sensor, record.pacman,
-                       record.readings[:, g]).path
+        # Each ghost on its own readings: the one-ghost evidence of ghost g gives the same.
+        alone = hunt_sequence(record.board, record.sensor, record.pacman, record.readings[:, g])
+        np.testing.assert_array_equal(
+            forward_backward(record.ghost_models[g], alone).smoothed, one.smoothed)
+        path = viterbi(record.ghost_models[g], evidences, g).path
         np.testing.assert_array_equal(ex.paths[:, g], path)
     assert explain_record(record).paths.shape == (record.turns, 2)
     with pytest.raises(ValueError):
-        smooth_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                    record.readings[:, :1])
+        smooth_game(record.world, hunt_sequence(record.board, record.sensor, record.pacman,
+                                                record.readings[:, :1]))

@@ -5,7 +5,7 @@
 - :class:`Frame` -- everything one frame shows. Beliefs are any ``(G, n)`` array (filtered,
   smoothed, a replay's), and ``paths`` overlays one cell path per ghost (a Viterbi path).
 - :class:`BoardView` -- draws frames of one board at one cell size. The walls are drawn once
-  per board and size (kept in ``board._cache``); the belief layer is a ``width x height``
+  per board and size (kept in ``board.tables``); the belief layer is a ``width x height``
   numpy image built with ``pygame.surfarray`` and scaled up, so a frame costs about the same on
   any map.
 - :func:`render_frame` -- a frame on a new off-screen Surface (snapshots, recordings, tests).
@@ -160,10 +160,9 @@ class BoardView:
 
     def _wall_layer(self) -> Any:
         """Walls, grid lines and dead floor over a colour key, once per board and cell size."""
-        key = ("display", "walls", self.cell)
-        cache = self.board._cache
-        if key in cache:
-            return cache[key]
+        return self.board.tables.get(("display", "walls", self.cell), self._draw_wall_layer)
+
+    def _draw_wall_layer(self) -> Any:
         pg, board, c = self.pg, self.board, self.cell
         layer = pg.Surface(self.board_size)
         layer.fill(_COLORKEY)
@@ -193,7 +192,6 @@ class BoardView:
                 layer.fill(pal.WALL_EDGE, pg.Rect(rect.x, rect.y, edge, c))
             if open_at(1, 0):
                 layer.fill(pal.WALL_EDGE, pg.Rect(rect.right - edge, rect.y, edge, c))
-        cache[key] = layer
         return layer
 
     def text(self, s: str, colour: pal.Colour, small: bool = False) -> Any:

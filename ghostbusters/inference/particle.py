@@ -300,9 +300,12 @@ class ParticleFilter(InferenceModule):
         return self.ess is None or effective_sample_size(w) < self.ess * self.num_particles
 
     def elapse(self, evidence: Evidence) -> None:
+        self._elapse(evidence, self._living(evidence))
+
+    def _elapse(self, evidence: Evidence, living: list[int]) -> None:
+        """Move the particles of the ghosts in ``living``."""
         self._beliefs = None
         pending, self._pending = self._pending, None
-        living = self._living(evidence)
         for g in living:
             cells, w = self.particles[g], self.weights[g]
             if pending is not None:  # two elapses in a row: make the deferred move first
@@ -411,7 +414,10 @@ class ParticleGhostInference(GhostInference):
         self._filter.observe(evidence.evidence)
 
     def elapse(self, evidence: GhostEvidence) -> None:
-        self._filter.elapse(evidence.evidence)
+        # Elapse only predicts, as ExactGhostInference does: a capture the evidence reports
+        # is taken in by the next observe (the contract), so the row stays a prediction.
+        f = self._filter
+        f._elapse(evidence.evidence, np.flatnonzero(~f.captured).tolist())
 
     @property
     def belief(self) -> np.ndarray:
