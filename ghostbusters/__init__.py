@@ -24,13 +24,8 @@ from ghostbusters.game import (
     play_game,
     streams,
 )
-from ghostbusters.inference import (
-    GhostInference,
-    InferenceModule,
-    ModuleSpec,
-    check_inference,
-    make_inference,
-)
+from ghostbusters.game.check import check_inference
+from ghostbusters.inference import GhostInference, InferenceModule, ModuleSpec, make_inference
 from ghostbusters.models import GhostModel, Sensor, make_ghost_model, make_sensor
 from ghostbusters.world import World
 

@@ -22,8 +22,8 @@ from ghostbusters.board import load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS, make_agent
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.inference.base import INFERENCE, ModuleSpec
 from ghostbusters.inference.resampling import SCHEMES
+from ghostbusters.inference.spec import INFERENCE, ModuleSpec
 from ghostbusters.models.ghosts import GHOST_MODELS
 from ghostbusters.models.sensors import SENSORS
 from ghostbusters.world import DEFAULT_MAX_MOVES, World
@@ -32,8 +32,8 @@ from ghostbusters.world import DEFAULT_MAX_MOVES, World
 DEFAULT_STEP_TIMEOUT = 60.0
 
 #: Modules whose ``register(subparsers)`` adds more subcommands.
-COMMAND_MODULES: list[str] = ["ghostbusters.experiments.commands", "ghostbusters.display.commands",
-                               "ghostbusters.game.commands", "ghostbusters.grading.commands"]
+COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
+                               "ghostbusters.commands.replay", "ghostbusters.commands.grade"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -180,7 +180,7 @@ def cmd_layouts(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from ghostbusters.inference.check import check_inference
+    from ghostbusters.game.check import check_inference
 
     failed = 0
     for text in args.spec:

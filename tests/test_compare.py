@@ -19,13 +19,13 @@ from ghostbusters import (
     make_sensor,
     play_game,
 )
+from ghostbusters.analysis.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.compare import run_comparison, stream_key
-from ghostbusters.experiments.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.experiments.plots import FILES
-from ghostbusters.inference.base import INFERENCE
 from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.spec import INFERENCE
 
 
 def particle_spec(n: int, family: str = "particle") -> str:

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from ghostbusters import Evidence, World, make_inference
+from ghostbusters.analysis.metrics import tv_distance
 from ghostbusters.cli import main
-from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.bust import BustGame
-from ghostbusters.inference.check import check_inference
+from ghostbusters.game.check import check_inference
 from ghostbusters.models.ghosts import GHOST_MODELS
 from ghostbusters.models.sensors import SENSORS
 from ghostbusters.registry import Registry
@@ -217,9 +217,9 @@ def test_bust_mode_beliefs_agree_across_modules():
 @pytest.mark.parametrize("spec", ["exact", "exact-ghost", "particle:200", "particle-ghost:200",
                                   "joint:300", "exact-joint", f"{BAD}:Honest"])
 def test_every_module_runs_in_every_front_end(spec, tmp_path, capsys):
+    from ghostbusters.analysis.replay import replay
     from ghostbusters.experiments.compare import run_comparison
     from ghostbusters.game.record import read_record
-    from ghostbusters.game.replay import replay
 
     small = ["--layout", "open:6x5:2", "--seed", "4"]
     record = tmp_path / "game.json"

@@ -15,7 +15,7 @@ from ghostbusters.display.bust import (
     BustWindow,
 )
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.world import World

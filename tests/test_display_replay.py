@@ -11,6 +11,7 @@ import numpy as np
 import pygame
 import pytest
 
+from ghostbusters.analysis.stationary import stationary_distribution
 from ghostbusters.board import load_layout
 from ghostbusters.cli import main
 from ghostbusters.display import colours as pal
@@ -22,8 +23,7 @@ from ghostbusters.display.window import PlaySetup, PlayWindow
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.game.record import Recorder, read_record
-from ghostbusters.inference.base import make_inference
-from ghostbusters.inference.stationary import stationary_distribution
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.world import World

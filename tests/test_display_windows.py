@@ -18,7 +18,7 @@ from ghostbusters.display.window_base import MAX_FPS, MIN_CELL, MIN_FPS, fit_cel
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.game.record import Recorder, read_record
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.world import World

@@ -14,9 +14,10 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, play_game
-from ghostbusters.inference.base import INFERENCE, PerGhost, make_inference
+from ghostbusters.inference.base import PerGhost
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.guard import Guarded
+from ghostbusters.inference.spec import INFERENCE, make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import Sonar
 from ghostbusters.world import World

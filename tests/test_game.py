@@ -10,7 +10,7 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter, Listener, Watcher, play_game
 from ghostbusters.game.rules import CAPTURE_POINTS, Game, streams
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import Sonar
 from ghostbusters.world import World

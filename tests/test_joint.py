@@ -13,10 +13,10 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import NO_READING, Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
-from ghostbusters.inference.base import make_inference
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.exact_joint import MAX_STATES, ExactJointInference
 from ghostbusters.inference.joint import JointParticleFilter
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.world import World

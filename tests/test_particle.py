@@ -11,7 +11,7 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import NO_READING, Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, Watcher, play_game
-from ghostbusters.inference.base import PerGhost, make_inference
+from ghostbusters.inference.base import PerGhost
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.joint import JointParticleFilter
 from ghostbusters.inference.particle import (
@@ -21,6 +21,7 @@ from ghostbusters.inference.particle import (
     move_table,
     spread,
 )
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.world import World

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from ghostbusters import Hunter, World, load_layout, make_agent, make_ghost_model, make_sensor
+from ghostbusters.analysis.replay import replay
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.loop import Listener, play_game
@@ -21,7 +22,6 @@ from ghostbusters.game.record import (
     record_to_dict,
     write_record,
 )
-from ghostbusters.game.replay import replay
 from ghostbusters.inference.exact import ExactInference
 
 
@@ -84,7 +84,7 @@ def test_replay_with_exact_reproduces_the_game_beliefs_exactly(seed, tmp_path):
 
 def test_replay_of_a_seeded_particle_filter_reproduces_it_too():
     try:
-        from ghostbusters.inference.base import make_inference
+        from ghostbusters.inference.spec import make_inference
 
         module = make_inference("particle:200")
     except GhostbustersError:

@@ -18,18 +18,18 @@ from ghostbusters import (
     make_sensor,
     parse_layout,
 )
-from ghostbusters.evidence import hunt_sequence
-from ghostbusters.experiments.bench_smoothing import long_game
-from ghostbusters.game.loop import play_game
-from ghostbusters.game.record import Recorder
-from ghostbusters.game.replay import explain_record, replay, smooth_record, truth_scores
-from ghostbusters.inference.exact import ExactInference
-from ghostbusters.inference.smoothing import (
+from ghostbusters.analysis.replay import explain_record, replay, smooth_record, truth_scores
+from ghostbusters.analysis.smoothing import (
     explain_game,
     forward_backward,
     smooth_game,
     viterbi,
 )
+from ghostbusters.evidence import hunt_sequence
+from ghostbusters.experiments.bench_smoothing import long_game
+from ghostbusters.game.loop import play_game
+from ghostbusters.game.record import Recorder
+from ghostbusters.inference.exact import ExactInference
 
 TINY = "%%%%%\n%GG %\n%   %\n%  P%\n%%%%%\n"  # 3x3 open cells, two ghosts
 

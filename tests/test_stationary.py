@@ -7,7 +7,7 @@ import pytest
 
 from ghostbusters import GhostbustersError, load_layout, make_ghost_model, parse_layout
 from ghostbusters.cli import main
-from ghostbusters.inference import stationary as st
+from ghostbusters.analysis import stationary as st
 from ghostbusters.models.ghosts import GhostModel
 
 

@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.analysis.replay import explain_record, replay, smooth_record
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
 from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.game.record import GameRecord
-from ghostbusters.game.replay import explain_record, replay, smooth_record
 from ghostbusters.game.rules import CAPTURE_POINTS, TURN_COST
 
 FILTERED, SMOOTHED = "filtered", "smoothed"
@@ -51,7 +51,7 @@ class ReplayData:
     ----------
     record : the game.
     inference : the spec of the module whose filtered beliefs are shown (default exact).
-    options : defaults for :func:`~ghostbusters.inference.base.make_inference`.
+    options : defaults for :func:`~ghostbusters.inference.spec.make_inference`.
     """
 
     def __init__(self, record: GameRecord, inference: str = "exact",

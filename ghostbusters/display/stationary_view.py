@@ -6,7 +6,7 @@
 - :func:`render_stationary` -- the same on a new off-screen Surface (snapshots, tests).
 - :func:`run_stationary` -- the window's interactive loop.
 
-The distribution comes from :func:`~ghostbusters.inference.stationary.stationary_distribution`,
+The distribution comes from :func:`~ghostbusters.analysis.stationary.stationary_distribution`,
 which refuses context-dependent models (``dispersing``) with a one-line error.
 """
 
@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.analysis.stationary import Stationary, stationary_distribution
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
 from ghostbusters.display.window_base import BoardWindow
-from ghostbusters.inference.stationary import Stationary, stationary_distribution
 from ghostbusters.models.ghosts import GhostModel
 
 

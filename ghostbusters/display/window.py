@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.analysis.metrics import tv_distance
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
@@ -38,11 +39,10 @@ from ghostbusters.display.window_base import MAX_FPS as MAX_FPS  # kept importab
 from ghostbusters.display.window_base import MIN_FPS as MIN_FPS
 from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
 from ghostbusters.game.record import Recorder, record_path
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.models.sensors import Sensor
 from ghostbusters.world import World

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ghostbusters.analysis.smoothing import forward_backward, viterbi
 from ghostbusters.board import Board, load_layout
 from ghostbusters.evidence import Evidence, hunt_sequence
 from ghostbusters.experiments.bench import benchmark, time_call
-from ghostbusters.inference.smoothing import forward_backward, viterbi
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
 

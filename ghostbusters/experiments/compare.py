@@ -42,12 +42,13 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.analysis.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.experiments.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
-from ghostbusters.inference.base import InferenceModule, ModuleSpec, PerGhost
+from ghostbusters.inference.base import InferenceModule, PerGhost
+from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.world import World
 
 REFERENCE = "exact"

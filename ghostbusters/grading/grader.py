@@ -38,21 +38,17 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.analysis.metrics import tv_distance
 from ghostbusters.board import Board, load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
 from ghostbusters.grading.cases import Case, Question, load_questions
 from ghostbusters.grading.runner import StudentRunner
-from ghostbusters.inference.base import (
-    GhostInference,
-    InferenceModule,
-    PerGhost,
-    make_inference,
-)
+from ghostbusters.inference.base import GhostInference, InferenceModule, PerGhost
 from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
 from ghostbusters.world import World

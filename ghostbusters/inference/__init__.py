@@ -1,16 +1,8 @@
-"""Inference modules: the interface, the registry, the guard, the checker, the built-in filters."""
+"""Inference modules: the interface, the registry and specs, the guard, the built-in filters."""
 
-from ghostbusters.inference.base import (
-    ENTRY_POINT_GROUP,
-    INFERENCE,
-    GhostInference,
-    InferenceModule,
-    ModuleSpec,
-    PerGhost,
-    make_inference,
-)
-from ghostbusters.inference.check import check_inference
+from ghostbusters.inference.base import GhostInference, InferenceModule, PerGhost
 from ghostbusters.inference.exact import ExactGhostInference, ExactInference
+from ghostbusters.inference.spec import ENTRY_POINT_GROUP, INFERENCE, ModuleSpec, make_inference
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -21,6 +13,5 @@ __all__ = [
     "InferenceModule",
     "ModuleSpec",
     "PerGhost",
-    "check_inference",
     "make_inference",
 ]

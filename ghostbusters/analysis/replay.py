@@ -3,7 +3,7 @@
 - :func:`replay` -- run an inference module over a record's evidence, in the game loop's
   order (turn 0: observe; then elapse, observe), and collect its beliefs per turn.
 - :func:`smooth_record`, :func:`explain_record` -- forward-backward and Viterbi for every ghost
-  of a record (see :mod:`ghostbusters.inference.smoothing`).
+  of a record (see :mod:`ghostbusters.analysis.smoothing`).
 - :func:`truth_scores` -- how much belief sat on the true cells (records that keep ``truth``).
 
 The module's random stream is the game's own inference stream (``streams(seed).inference``),
@@ -16,15 +16,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ghostbusters.game.record import GameRecord
-from ghostbusters.game.rules import streams
-from ghostbusters.inference.base import InferenceModule, ModuleSpec
-from ghostbusters.inference.smoothing import (
+from ghostbusters.analysis.smoothing import (
     GameExplanation,
     GameSmoothing,
     explain_game,
     smooth_game,
 )
+from ghostbusters.game.record import GameRecord
+from ghostbusters.game.rules import streams
+from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.spec import ModuleSpec
 
 
 @dataclass(frozen=True)

@@ -25,9 +25,10 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.inference.base import InferenceModule, ModuleSpec
+from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.guard import belief_violations
+from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.world import World
 
 #: The worlds of the checks: a hunt small enough for ``exact-joint``, and the bust room.

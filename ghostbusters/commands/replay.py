@@ -43,15 +43,15 @@ def _fmt(score: dict[str, float] | None, key: str) -> str:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ghostbusters.cli import inference_options
-    from ghostbusters.game.record import read_record
-    from ghostbusters.game.replay import (
+    from ghostbusters.analysis.replay import (
         explain_record,
         path_score,
         replay,
         smooth_record,
         truth_scores,
     )
+    from ghostbusters.cli import inference_options
+    from ghostbusters.game.record import read_record
 
     record = read_record(args.record)
     run = replay(record, args.inference, **inference_options(args))
@@ -112,8 +112,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_stationary(args: argparse.Namespace) -> int:
+    from ghostbusters.analysis.stationary import stationary_distribution
     from ghostbusters.board import load_layout
-    from ghostbusters.inference.stationary import stationary_distribution
     from ghostbusters.models.ghosts import make_ghost_model
 
     board = load_layout(args.layout)

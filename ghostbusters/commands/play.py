@@ -27,7 +27,7 @@ from ghostbusters.cli import (
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS
-from ghostbusters.inference.base import ModuleSpec
+from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
