@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import io
+import math
+import os
 import statistics
 import sys
 from collections.abc import Callable, Sequence
@@ -17,12 +20,15 @@ from typing import Any
 
 from tabulate import tabulate
 
+from ghostbusters import __version__, budget
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import Terminated, check_output, terminate_on_sigterm
 from ghostbusters.game.agents import AGENTS, make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.game.rules import DEFAULT_MAX_MOVES
 from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.resampling import SCHEMES
 from ghostbusters.models.ghosts import GHOST_MODELS, GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
 
@@ -31,36 +37,86 @@ COMMAND_MODULES: list[str] = ["ghostbusters.experiments.commands", "ghostbusters
                                "ghostbusters.game.commands", "ghostbusters.grading.commands"]
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default, unless its help already says it or there is none to show."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, True, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action) or text
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line and exit 2, as argparse does, plus a hint
         self.print_usage(sys.stderr)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+#: The largest whole number an option takes (numpy's int64).
+MAX_INT = 2**63 - 1
+
+
 def _number(text: str, cast: type, ok: Callable[[float], bool], need: str) -> Any:
+    kind = "a whole number" if cast is int else "a number"
     try:
         value = cast(text)
-    except ValueError:
-        kind = "a whole number" if cast is int else "a number"
-        raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
+    except (ValueError, OverflowError):  # also an int of more than 4,300 digits
+        shown = text if len(text) <= 40 else text[:37] + "..."
+        raise argparse.ArgumentTypeError(f"{shown!r} is not {kind}") from None
+    if cast is float and not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
     if not ok(value):
         raise argparse.ArgumentTypeError(f"{text!r} must be {need}")
     return value
 
 
+def bounded_int(low: int, high: int = MAX_INT) -> Callable[[str], int]:
+    """An argparse type: a whole number in ``low..high``."""
+    need = f"at least {low:,}" if high == MAX_INT else f"between {low:,} and {high:,}"
+
+    def parse(text: str) -> int:
+        return _number(text, int, lambda v: low <= v <= high, need)
+
+    parse.__name__ = "whole number"
+    return parse
+
+
+def bounded_float(low: float, high: float, low_open: bool = True) -> Callable[[str], float]:
+    """An argparse type: a finite number in ``(low, high]`` (``[low, high]`` if not
+    ``low_open``); infinity, NaN and absurd sizes are refused with one line."""
+    need = f"more than {low:g} and at most {high:g}" if low_open else f"{low:g} to {high:g}"
+
+    def parse(text: str) -> float:
+        return _number(text, float, lambda v: (v > low if low_open else v >= low) and v <= high,
+                       need)
+
+    parse.__name__ = "number"
+    return parse
+
+
 def positive_int(text: str) -> int:
-    """An argparse type: a whole number, at least 1."""
-    return _number(text, int, lambda v: v >= 1, "at least 1")
+    """An argparse type: a whole number, at least 1 (and at most :data:`MAX_INT`)."""
+    return _number(text, int, lambda v: 1 <= v <= MAX_INT, "at least 1 (and fit 64 bits)")
 
 
 def non_negative_int(text: str) -> int:
-    """An argparse type: a whole number, 0 or more."""
-    return _number(text, int, lambda v: v >= 0, "0 or more")
+    """An argparse type: a whole number, 0 or more (and at most :data:`MAX_INT`)."""
+    return _number(text, int, lambda v: 0 <= v <= MAX_INT, "0 or more (and fit 64 bits)")
+
+
+#: The largest value :func:`positive_float` takes: far beyond any sensible speed or scale.
+MAX_FLOAT = 1e6
 
 
 def positive_float(text: str) -> float:
-    """An argparse type: a number above 0."""
-    return _number(text, float, lambda v: v > 0, "more than 0")
+    """An argparse type: a finite number above 0 and at most :data:`MAX_FLOAT`."""
+    return _number(text, float, lambda v: 0 < v <= MAX_FLOAT,
+                   f"more than 0 and at most {MAX_FLOAT:g}")
 
 
 def add_world_arguments(p: argparse.ArgumentParser) -> None:
@@ -103,7 +159,8 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
                         "path/to/file.py:Class (default exact)")
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
-    p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
+    p.add_argument("--resampling", default=None, choices=list(SCHEMES),
+                   help="resampling scheme for particle filters (default systematic)")
 
 
 def inference_options(args: argparse.Namespace) -> dict[str, object]:
@@ -118,16 +175,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         from ghostbusters.display.text import TextDisplay
 
         listeners.append(TextDisplay(show_ghosts=args.show_ghosts))
+    paths = record_paths(args)
     results = []
     for k in range(args.games):
         hunter = Hunter(make_inference(args.inference, **inference_options(args)),
                         make_agent(args.agent))
         extra_listeners = []
-        if args.record:
-            from ghostbusters.game.record import Recorder, record_path
+        if paths:
+            from ghostbusters.game.record import Recorder
 
-            path = args.record if args.games == 1 else record_path(args.record, args.seed + k)
-            extra_listeners.append(Recorder(path, seed=args.seed + k,
+            extra_listeners.append(Recorder(paths[k], seed=args.seed + k, force=args.force,
+                                            make_parents=True,
                                             meta={"agent": args.agent, "inference": args.inference}))
         r = play_game(board, ghost_models, sensor, hunter, seed=args.seed + k,
                       max_moves=args.max_moves, listeners=listeners + extra_listeners)
@@ -158,6 +216,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def record_paths(args: argparse.Namespace) -> list[str]:
+    """``run --record``'s file per game, each checked before any game is played."""
+    if not args.record:
+        return []
+    from ghostbusters.game.record import record_path
+
+    paths = [args.record] if args.games == 1 else [
+        str(record_path(args.record, args.seed + k)) for k in range(args.games)]
+    for path in paths:
+        check_output(path, force=args.force, make_parents=True, what="--record")
+    return paths
+
+
 def cmd_layouts(args: argparse.Namespace) -> int:
     rows = []
     for name, path in shipped_layouts().items():
@@ -182,21 +253,28 @@ def register_core(sub: argparse._SubParsersAction) -> None:
     add_inference_arguments(p)
     p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
                    help="Pacman's agent (default greedy)")
-    p.add_argument("--games", "-n", type=positive_int, default=1, help="games to play")
+    p.add_argument("--games", "-n", type=bounded_int(1, 10**7), default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",
                    help="with --text, also mark the true ghost cells")
     p.add_argument("--record", metavar="PATH", default=None,
                    help="write each game as a JSON record (for 'ghostbusters replay'); with "
                         "--games > 1 one file per game, the seed before the suffix: "
-                        "game.json -> game-0.json, game-1.json, ...")
+                        "game.json -> game-0.json, game-1.json, ... (folders are created)")
+    p.add_argument("--force", action="store_true", help="replace existing --record files")
     p.set_defaults(handler=cmd_run)
 
-    p = sub.add_parser("layouts", help="list the shipped maps")
+    p = sub.add_parser("layouts", help="list the shipped maps",
+                       description="List the maps that ship with ghostbusters: size, cells "
+                                   "(open squares a ghost can reach) and ghost starts.")
     p.set_defaults(handler=cmd_layouts)
 
-    p = sub.add_parser("bench", help="measure update times and games per second here")
-    p.add_argument("--quick", action="store_true", help="fewer repetitions")
+    p = sub.add_parser("bench", help="measure update times and games per second here",
+                       description="Measure, on this machine, the update times of the "
+                                   "inference modules, games per second, display frames, "
+                                   "smoothing and Viterbi, against the project's targets.")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer repetitions: indicative figures, marked '~', not a verdict")
     p.add_argument("--only", default=None, help="run only benchmarks whose name contains this")
     p.set_defaults(handler=cmd_bench)
 
@@ -204,25 +282,88 @@ def register_core(sub: argparse._SubParsersAction) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ghostbusters",
                      description="Pacman hunts ghosts he cannot see, by reasoning over time.")
+    parser.add_argument("--version", action="version", version=f"ghostbusters {__version__}")
+    parser.add_argument("--memory-budget", metavar="SIZE", default=None, help=MEMORY_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
     register_core(sub)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
+    for command in sub.choices.values():  # also after the command: `run ... --memory-budget 4G`
+        command.add_argument("--memory-budget", metavar="SIZE", default=argparse.SUPPRESS,
+                             help=MEMORY_HELP)
     return parser
+
+
+MEMORY_HELP = ("refuse work estimated to need more memory than SIZE, e.g. 4G or 512M "
+               "(default: half the memory available)")
+
+
+class _SafeStdout:
+    """Standard output that a closed pipe (``ghostbusters run ... | head``) cannot stop: after
+    the first broken pipe, further output is dropped and the work (writing files) goes on."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.broken = False
+
+    def write(self, text: str) -> int:
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._break()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._break()
+
+    def _break(self) -> None:
+        self.broken = True
+        try:  # so that the interpreter's own flush at exit finds somewhere to write
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, io.UnsupportedOperation):
+            pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:  # bare `ghostbusters`: the help, as a usage error
+        parser.print_help()
+        return 2
+    terminate_on_sigterm()
+    saved, stdout = sys.stdout, _SafeStdout(sys.stdout)
+    sys.stdout = stdout
     try:
+        if args.memory_budget is not None:
+            budget.set_budget(budget.parse_size(args.memory_budget))
         return int(args.handler(args) or 0)
     except GhostbustersError as exc:
         print(f"ghostbusters: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except MemoryError:
+        print(f"ghostbusters: error: out of memory (the budget is {budget.human(budget.get_budget())}"
+              "; try a smaller map, fewer particles or turns, or --memory-budget)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("ghostbusters: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("ghostbusters: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:
         return 0
+    finally:
+        budget.set_budget(None)
+        if sys.stdout is stdout:
+            sys.stdout = saved

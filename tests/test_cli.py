@@ -85,7 +85,7 @@ def test_bad_arguments_exit_2_with_one_line(capsys, argv, message):
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
-@pytest.mark.parametrize("argv", [["run", "--games", "0"], ["run", "--seed", "-1"], ["fly"], []])
+@pytest.mark.parametrize("argv", [["run", "--games", "0"], ["run", "--seed", "-1"], ["fly"]])
 def test_argparse_errors_exit_2(capsys, argv):
     with pytest.raises(SystemExit) as exc:
         main(argv)

@@ -253,11 +253,11 @@ def test_json_is_never_replaced_unasked(tmp_path, capsys):
     out = tmp_path / "results.json"
     out.write_text("earlier results\n")
     ref = str(FIXTURES / "reference_solution.py")
-    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet"]) == 2
+    assert main(["grade", ref, "--questions", "q1", "--json", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists" in err[0] and "--force" in err[0]
     assert out.read_text() == "earlier results\n"
-    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet", "--force"]) == 0
+    assert main(["grade", ref, "--questions", "q1", "--json", str(out), "--quiet", "--force"]) == 0
     assert json.loads(out.read_text())["score"] == 3
     assert f"wrote {out}" in capsys.readouterr().out
 
@@ -268,7 +268,7 @@ def test_bad_json_path_fails_before_grading_and_creates_nothing(tmp_path, capsys
                                                                 message):
     (tmp_path / "folder").mkdir()
     ref = str(FIXTURES / "reference_solution.py")
-    assert main(["grade", ref, "-q", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
+    assert main(["grade", ref, "--questions", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
     captured = capsys.readouterr()
     assert message in captured.err and captured.out == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder"]
@@ -289,7 +289,7 @@ def test_interrupted_grading_still_writes_the_summary_and_the_json(tmp_path, cap
 
     monkeypatch.setattr(grader, "run_case", interrupt_third)
     out = tmp_path / "results.json"
-    code = main(["grade", str(FIXTURES / "reference_solution.py"), "-q", "q1,q2", "--json",
+    code = main(["grade", str(FIXTURES / "reference_solution.py"), "--questions", "q1,q2", "--json",
                  str(out), "--quiet"])
     text = capsys.readouterr().out
     assert code == 130

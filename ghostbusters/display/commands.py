@@ -17,29 +17,41 @@ from pathlib import Path
 from ghostbusters.cli import (
     add_inference_arguments,
     add_world_arguments,
+    bounded_float,
     build_world,
     inference_options,
     non_negative_int,
-    positive_float,
 )
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import check_output, os_error_message
 from ghostbusters.game.agents import AGENTS
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
+#: The largest --zoom and --fps taken (cells are clipped to a maximum size anyway).
+MAX_ZOOM, MAX_FPS = 100.0, 1000.0
 
 
-def _folder(path: str | None) -> Path | None:
+def _folder(path: str | None, force: bool = False) -> Path | None:
+    """The ``--record`` folder, created; one holding an earlier run's frames or records is
+    refused unless ``force``."""
     if path is None:
         return None
     folder = Path(path)
+    check_output(folder / "game.json", force=True, make_parents=True, what="--record")
+    earlier = sorted(p.name for pattern in ("game*.json", "game*.png", "bust*.png")
+                     for p in folder.glob(pattern)) if folder.is_dir() else []
+    if earlier and not force:
+        shown = ", ".join(earlier[:3]) + (", ..." if len(earlier) > 3 else "")
+        raise GhostbustersError(f"--record {path} already holds an earlier recording ({shown}); "
+                                "add --force to replace it, or choose another folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise GhostbustersError(f"--record {path}: cannot create the folder: {exc.strerror}") \
-            from None
+        raise GhostbustersError(f"--record {path}: cannot create the folder: "
+                                f"{os_error_message(exc)}") from None
     return folder
 
 
@@ -53,7 +65,7 @@ def _setup(args: argparse.Namespace, specs: list[str]):
     return PlaySetup(board=board, ghost_models=ghost_models, sensor=sensor, specs=specs,
                      options=options, agent=args.agent, seed=args.seed,
                      max_moves=args.max_moves, fps=args.fps, zoom=args.zoom,
-                     show_ghosts=args.show_ghosts, record=_folder(args.record))
+                     show_ghosts=args.show_ghosts, record=_folder(args.record, args.force))
 
 
 def _refuse_mixing(args: argparse.Namespace, option: str, others: dict[str, bool]) -> None:
@@ -140,24 +152,22 @@ def _play_bust(args: argparse.Namespace) -> int:
                         seed)
 
     window = BustWindow(make_game, args.seed, zoom=args.zoom, show_ghosts=args.show_ghosts,
-                        title=args.inference, record=_folder(args.record))
+                        title=args.inference, record=_folder(args.record, args.force))
     return run_bust(window)
 
 
-def _png_path(path: str) -> Path:
+def _png_path(path: str, force: bool) -> Path:
     out = Path(path)
     if out.suffix.lower() != ".png":
         raise GhostbustersError(f"{out}: the snapshot is a PNG; name it something.png")
-    return out
+    return check_output(out, force=force, make_parents=True)  # before any work
 
 
-def _save_png(surface, out: Path) -> None:
+def _save_png(surface, out: Path, force: bool) -> None:
     from ghostbusters.display.board_view import load_pygame
+    from ghostbusters.display.window_base import save_png
 
-    try:
-        load_pygame().image.save(surface, str(out))
-    except Exception as exc:  # pygame.error (unwritable path) and OSError alike
-        raise GhostbustersError(f"{out}: cannot write the PNG: {exc}") from None
+    save_png(load_pygame(), surface, out, force=force)
 
 
 def _snapshot_replay(args: argparse.Namespace, out: Path) -> int:
@@ -167,7 +177,7 @@ def _snapshot_replay(args: argparse.Namespace, out: Path) -> int:
     turn = min(args.turn, data.turns - 1)
     surface = render_replay(data, turn, smoothed=args.smoothed, viterbi=args.viterbi,
                             show_ghosts=args.show_ghosts, zoom=args.zoom, numbers=args.numbers)
-    _save_png(surface, out)
+    _save_png(surface, out, args.force)
     ended = f"  (the record ends at turn {turn})" if turn < args.turn else ""
     view = "smoothed" if args.smoothed else f"filtered ({args.inference})"
     w, h = surface.get_size()
@@ -184,7 +194,7 @@ def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
                               zoom=args.zoom)
     window.numbers = args.numbers
     surface = window.draw()
-    _save_png(surface, out)
+    _save_png(surface, out, args.force)
     w, h = surface.get_size()
     print(f"wrote {out}: stationary distribution of {window.model.spec()} on "
           f"{window.board.name}, {w}x{h}: {window.result.message}")
@@ -194,7 +204,7 @@ def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
 def cmd_snapshot(args: argparse.Namespace) -> int:
     from ghostbusters.display.window import PlayWindow
 
-    out = _png_path(args.out)
+    out = _png_path(args.out, args.force)
     if args.replay is not None:
         _refuse_mixing(args, "--replay", {"--stationary": args.stationary})
         return _snapshot_replay(args, out)
@@ -211,7 +221,7 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
         window.match.step()
     window.numbers = args.numbers
     window.show_speed = False
-    _save_png(window.draw(), out)
+    _save_png(window.draw(), out, args.force)
     turn = window.match.event.observation.turn
     ended = "  (the game ended first)" if turn < args.turn else ""
     w, h = window.screen.get_size()
@@ -223,9 +233,11 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
     add_world_arguments(p)
     p.set_defaults(layout=None)  # the mode picks the map: smallHunt to hunt, room to bust
     add_inference_arguments(p)
-    p.add_argument("--zoom", type=positive_float, default=1.0,
-                   help="scale the cells (default 1: fit the screen)")
+    p.add_argument("--zoom", type=bounded_float(0, MAX_ZOOM), default=1.0,
+                   help=f"scale the cells, at most {MAX_ZOOM:g} (default 1: fit the screen)")
     p.add_argument("--show-ghosts", action="store_true", help="draw the true ghosts")
+    p.add_argument("--force", action="store_true",
+                   help="replace existing output files (snapshot PNG, --record folder)")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -238,7 +250,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _display_arguments(p)
     p.add_argument("--agent", "-a", default=None, choices=sorted(AGENTS),
                    help="let an agent play (default: you, at the keys)")
-    p.add_argument("--fps", type=positive_float, default=8.0,
+    p.add_argument("--fps", type=bounded_float(0, MAX_FPS), default=8.0,
                    help="agent turns per second, or replayed turns with --replay (default 8)")
     p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
                    help="panes side by side on the same game, one inference module each, "

@@ -260,7 +260,7 @@ class PlayWindow(BoardWindow):
         if self.setup.record is not None:
             self.recorder = Recorder(self.record_file(seed), seed=seed, meta={
                 "agent": self.setup.agent or "keyboard", "inference": self.setup.specs[0],
-                "source": "ghostbusters play"})
+                "source": "ghostbusters play"}, force=True)  # the folder was checked up front
             listeners.append(self.recorder)
         self.match = Match(self.setup, seed, listeners)
         self._due = 0.0

@@ -3,12 +3,14 @@
 - :class:`BoardWindow` -- the base class: pygame events to ``key``/``resize``, the keys every
   window has (Q/Esc quit, H help), +/- speed, cells refitted to a resized window, a clock
   that turns elapsed seconds into steps at ``fps``, and a text box over the board.
+- :func:`save_png` -- a surface written as a PNG file through the project's one writer.
 - :func:`fit_cell` -- the largest cell size at which panes side by side fit a window.
 - :data:`MIN_FPS`, :data:`MAX_FPS` -- the range the speed keys keep ``fps`` in.
 """
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -16,6 +18,8 @@ from typing import Any
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import load_pygame
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import write_bytes
 
 MIN_FPS, MAX_FPS = 0.5, 240.0
 SPEED_STEP = 1.5
@@ -25,6 +29,17 @@ FASTER_KEYS = ("=", "+", "[+]", "keypad +")
 SLOWER_KEYS = ("-", "[-]", "keypad -")
 #: The smallest cell a resize may shrink to.
 MIN_CELL = 4
+
+
+def save_png(pg: Any, surface: Any, path: Path, force: bool = False) -> None:
+    """``surface`` as a PNG at ``path``: encoded in memory, then written whole or not at all by
+    :func:`ghostbusters.files.write_bytes` (never over a file unless ``force``)."""
+    buffer = io.BytesIO()
+    try:
+        pg.image.save(surface, buffer, "frame.png")
+    except pg.error as exc:
+        raise GhostbustersError(f"{path}: cannot encode the PNG: {exc}") from None
+    write_bytes(path, buffer.getvalue(), force=force, make_parents=True)
 
 
 def fit_cell(board: Board, width: int, height: int, status_height: int, panes: int = 1,
@@ -160,9 +175,10 @@ class BoardWindow:
         self._box([(title, pal.TEXT)] + [(s, pal.DIM_TEXT) for s in lines], border, centred)
 
     def _save_frame(self, path: Path) -> None:
-        """Draw the window and write it to ``path`` as a PNG."""
+        """Draw the window and write it to ``path`` as a PNG (the record folder was checked
+        for earlier files when it was chosen: a frame replaces only this run's own)."""
         self.draw()
-        self.pg.image.save(self.screen, str(path))
+        save_png(self.pg, self.screen, path, force=True)
 
     def draw(self) -> Any:
         raise NotImplementedError

@@ -138,9 +138,14 @@ def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
         else:
             met = value >= b.target if b.higher_is_better else value <= b.target
             sign = ">=" if b.higher_is_better else "<="
+            # Quick figures are too few repetitions to judge a target by: only indicative.
+            verdict = ("~yes" if met else "~no") if quick else ("yes" if met else "NO")
             rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {b.target:,g} {b.unit}",
-                         "yes" if met else "NO"])
+                         verdict])
         print(f"  {b.name}: {value:,.1f} {b.unit}", flush=True)
     print()
     print(tabulate(rows, headers=["benchmark", "measured", "target", "met"]))
+    if quick:
+        print("\n--quick: few repetitions, so '~' marks an indicative verdict, not a measurement "
+              "to judge a target by; run without --quick for that.")
     return 0

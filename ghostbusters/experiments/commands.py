@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -17,19 +18,32 @@ from tabulate import tabulate
 from ghostbusters.cli import add_world_arguments, build_world, positive_int
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.compare import Comparison, run_comparison
+from ghostbusters.files import check_output
 from ghostbusters.game.agents import AGENTS
 
 DEFAULT_SPECS = ["exact", "particle:25", "particle:300", "particle:3000", "joint:3000"]
 
 
-def parse_workers(text: str) -> int:
-    """``--workers``: a whole number >= 1 (checked here so that a bad value is one line)."""
+#: The most worker processes even --force-workers starts.
+MAX_WORKERS = 256
+
+
+def parse_workers(text: str, force: bool = False) -> int:
+    """``--workers``: a whole number >= 1, capped at the CPU count unless ``force`` (more
+    processes than cores only share the cores, and each holds its own copy of the world)."""
     try:
         value = int(text)
     except ValueError:
         raise GhostbustersError(f"--workers {text!r} is not a whole number") from None
     if value < 1:
         raise GhostbustersError(f"--workers {text!r} must be at least 1")
+    cores = os.cpu_count() or 1
+    if value > MAX_WORKERS:
+        raise GhostbustersError(f"--workers {text!r}: at most {MAX_WORKERS}")
+    if value > cores and not force:
+        print(f"ghostbusters: note: --workers {value} capped at {cores}, this machine's CPU "
+              "count (--force-workers to start more)", file=sys.stderr)
+        return cores
     return value
 
 
@@ -48,7 +62,7 @@ def _table(c: Comparison) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    workers = parse_workers(args.workers)
+    workers = parse_workers(args.workers, force=args.force_workers)
     board, ghost_models, sensor = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
@@ -78,14 +92,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
           f"readings of the games {ref} drives.\nwins, score: the same seeds with that module "
           "driving (its own evidence, since Pacman moves differently).")
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        result.write_csv(out / "compare.csv")
-        result.write_json(out / "compare.json")
+        result.write_csv(out / "compare.csv", force=args.force)
+        result.write_json(out / "compare.json", force=args.force)
         written = ["compare.csv", "compare.json"]
         from ghostbusters.experiments.plots import PlotsUnavailableError, write_plots
 
         try:
-            written += [p.name for p in write_plots(result, out)]
+            written += [p.name for p in write_plots(result, out, force=args.force)]
         except PlotsUnavailableError as exc:
             print(f"ghostbusters: warning: {exc}", file=sys.stderr)
         print(f"wrote {', '.join(written)} to {out}")
@@ -98,10 +111,13 @@ def check_out_dir(out: Path, force: bool) -> None:
 
     if out.exists() and not out.is_dir():
         raise GhostbustersError(f"--out {out} exists and is not a directory")
-    earlier = [name for name in ("compare.csv", "compare.json", *FILES) if (out / name).exists()]
+    names = ("compare.csv", "compare.json", *FILES)
+    earlier = [name for name in names if os.path.lexists(out / name)]
     if earlier and not force:
         raise GhostbustersError(f"--out {out} already holds {', '.join(earlier)}; add --force "
                                 "to replace them, or choose another folder")
+    for name in names:  # a link or a folder in the way, an unwritable folder, a full disk
+        check_output(out / name, force=force, make_parents=True, what="--out")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -129,7 +145,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="games (seeds --seed, --seed+1, ...; default 20)")
     p.add_argument("--workers", "-w", default="1",
                    help="local processes to spread the games over (default 1); the results "
-                        "do not depend on it, except the timings")
+                        "do not depend on it, except the timings; at most the CPU count")
+    p.add_argument("--force-workers", action="store_true",
+                   help="allow more --workers than this machine has CPUs")
     p.add_argument("--out", "-o", default=None, metavar="DIR",
                    help="write compare.csv, compare.json and PNG plots (with matplotlib) here")
     p.add_argument("--force", action="store_true",

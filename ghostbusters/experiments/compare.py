@@ -30,6 +30,7 @@ module's figures do not depend on which other modules are compared or in what or
 from __future__ import annotations
 
 import csv
+import io
 import json
 import multiprocessing
 import time
@@ -45,6 +46,7 @@ import numpy as np
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.metrics import argmax_hit, percentile, prob_true, tv_distance
+from ghostbusters.files import write_text
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
 from ghostbusters.game.rules import DEFAULT_MAX_MOVES
@@ -309,15 +311,19 @@ class Comparison:
             out["seconds"] = self.seconds
         return out
 
-    def write_json(self, path: Path) -> None:
-        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+    def write_json(self, path: Path, force: bool = False) -> None:
+        """Write :meth:`to_dict` as JSON (through :func:`ghostbusters.files.write_text`)."""
+        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n", force=force,
+                   make_parents=True, what="--out")
 
-    def write_csv(self, path: Path) -> None:
+    def write_csv(self, path: Path, force: bool = False) -> None:
+        """One CSV row per module (through :func:`ghostbusters.files.write_text`)."""
         rows = [asdict(s) for s in self.modules]
-        with path.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        buffer = io.StringIO(newline="")
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+        write_text(path, buffer.getvalue(), force=force, make_parents=True, what="--out")
 
 
 def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],

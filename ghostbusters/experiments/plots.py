@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import write_with
 
 if TYPE_CHECKING:
     from ghostbusters.experiments.compare import Comparison, ModuleSummary
@@ -53,8 +54,18 @@ def _families(modules: list[ModuleSummary]) -> dict[str, list[ModuleSummary]]:
     return {k: sorted(v, key=lambda s: s.particles or 0) for k, v in out.items()}
 
 
+def _save(plt: Any, fig: Any, path: Path, force: bool) -> None:
+    """The figure as a PNG through the project's writer (whole or not at all), then closed."""
+    try:
+        write_with(path, lambda f: fig.savefig(f, format="png", dpi=100), force=force,
+                   make_parents=True, what="--out")
+    finally:
+        plt.close(fig)
+
+
 def _against_particles(plt: Any, comparison: Comparison, path: Path, title: str,
-                       ylabel: str, series: list[tuple[str, str]], logy: bool) -> None:
+                       ylabel: str, series: list[tuple[str, str]], logy: bool,
+                       force: bool) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     families = _families(comparison.modules)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -82,8 +93,7 @@ def _against_particles(plt: Any, comparison: Comparison, path: Path, title: str,
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(plt, fig, path, force)
 
 
 def _plain_log_labels(axes: list[Any]) -> None:
@@ -96,7 +106,7 @@ def _plain_log_labels(axes: list[Any]) -> None:
         axis.set_minor_formatter(ticker.NullFormatter())
 
 
-def _over_turns(plt: Any, comparison: Comparison, path: Path) -> None:
+def _over_turns(plt: Any, comparison: Comparison, path: Path, force: bool) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     counts = comparison.ghosts_by_turn
     # The last turns of the longest games rest on a ghost or two: stop where samples get thin.
@@ -111,20 +121,21 @@ def _over_turns(plt: Any, comparison: Comparison, path: Path) -> None:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(plt, fig, path, force)
 
 
-def write_plots(comparison: Comparison, out_dir: Path) -> list[Path]:
-    """Write the comparison's PNG plots into ``out_dir``; raises :class:`PlotsUnavailableError`."""
+def write_plots(comparison: Comparison, out_dir: Path, force: bool = False) -> list[Path]:
+    """Write the comparison's PNG plots into ``out_dir`` (existing files only with ``force``);
+    raises :class:`PlotsUnavailableError`."""
     plt = _pyplot()
     out_dir = Path(out_dir)
     paths = [out_dir / name for name in FILES]
     where = f"{comparison.config['layout']}, {comparison.config['games']} games"
     _against_particles(plt, comparison, paths[0], f"Error vs particles ({where})",
                        f"TV distance to {comparison.config['reference']} (per ghost per turn)",
-                       [("tv_mean", "-"), ("tv_p95", "--")], logy=False)
+                       [("tv_mean", "-"), ("tv_p95", "--")], logy=False, force=force)
     _against_particles(plt, comparison, paths[1], f"Time per update vs particles ({where})",
-                       "µs per update (elapse + observe + beliefs)", [("us_per_update", "-")], logy=True)
-    _over_turns(plt, comparison, paths[2])
+                       "µs per update (elapse + observe + beliefs)", [("us_per_update", "-")], logy=True,
+                       force=force)
+    _over_turns(plt, comparison, paths[2], force)
     return paths

@@ -11,31 +11,35 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-from pathlib import Path
+import sys
 from typing import Any
 
 import numpy as np
 from tabulate import tabulate
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import check_output, write_text
 
 _FILE_HELP = "write JSON here ('-' for standard output)"
 
 
-def _write_json(path: str, data: Any) -> None:
+def _write_json(path: str, data: Any, force: bool, what: str) -> None:
+    text = json.dumps(data, separators=(",", ":")) + "\n"
     if path == "-":
-        print(json.dumps(data, separators=(",", ":")))
+        sys.stdout.write(text)
         return
-    target = Path(path)
-    tmp = target.with_name(target.name + ".tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            json.dump(data, f, separators=(",", ":"))
-            f.write("\n")
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise GhostbustersError(f"{path}: cannot write: {exc.strerror}") from None
+    write_text(path, text, force=force, make_parents=True, what=what)
+
+
+def _check_outputs(args: argparse.Namespace, options: dict[str, str | None]) -> None:
+    """Fail before the work on an output that would be refused; at most one JSON to stdout."""
+    to_stdout = [option for option, path in options.items() if path == "-"]
+    if len(to_stdout) > 1:
+        raise GhostbustersError(f"{' and '.join(to_stdout)} cannot both write to standard "
+                                "output ('-'); give one of them a file")
+    for option, path in options.items():
+        if path is not None and path != "-":
+            check_output(path, force=args.force, make_parents=True, what=option)
 
 
 def _fmt(score: dict[str, float] | None, key: str) -> str:
@@ -53,6 +57,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         truth_scores,
     )
 
+    _check_outputs(args, {"--beliefs": args.beliefs, "--out": args.out})
+    # With JSON on standard output, the human-readable report goes to stderr.
+    report = sys.stderr if "-" in (args.beliefs, args.out) else sys.stdout
     record = read_record(args.record)
     run = replay(record, args.inference, **inference_options(args))
     captured = int((record.readings[-1] < 0).sum())
@@ -60,7 +67,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     print(f"{args.record}: {record.board.name}, {record.num_ghosts} ghost(s) "
           f"{'/'.join(sorted({m.spec() for m in record.ghost_models}))}, "
           f"{record.sensor.spec()}, seed {seed}, {record.turns} turns, "
-          f"{captured}/{record.num_ghosts} captured")
+          f"{captured}/{record.num_ghosts} captured", file=report)
 
     rows = [[f"filtered ({run.name})", _fmt(truth_scores(record, run.beliefs), "mean_p"),
              _fmt(truth_scores(record, run.beliefs), "top1"), run.resets]]
@@ -87,27 +94,27 @@ def cmd_replay(args: argparse.Namespace) -> int:
         out["viterbi"] = {"paths": ex.paths.T.tolist(),
                           "log_prob": [float(v) for v in ex.log_probs]}
     print(tabulate(rows, headers=["beliefs", "mean P(true cell)", "true cell on top / on path",
-                                  "resets"]))
+                                  "resets"]), file=report)
     if record.truth is None:
-        print("(this record keeps no true cells, so nothing is scored)")
+        print("(this record keeps no true cells, so nothing is scored)", file=report)
     if args.viterbi:
         for g, lp in enumerate(ex.log_probs):
             alive = int((ex.paths[:, g] >= 0).sum())
             cells = [record.board.cell(int(c)) for c in ex.paths[:alive, g][-5:]]
             print(f"ghost {g + 1}: most likely path over {alive} turns, log P = {lp:.2f}, "
-                  f"ends {' '.join(f'({x},{y})' for x, y in cells)}")
+                  f"ends {' '.join(f'({x},{y})' for x, y in cells)}", file=report)
 
     if args.beliefs:
         _write_json(args.beliefs, {
             "record": str(args.record), "inference": args.inference, "name": run.name,
             "turns": record.turns, "ghosts": record.num_ghosts, "cells": record.board.n,
             "beliefs": run.beliefs.tolist(),
-        })
+        }, args.force, "--beliefs")
         print(f"wrote {args.beliefs}: beliefs per turn per ghost ({record.turns} x "
-              f"{record.num_ghosts} x {record.board.n})")
+              f"{record.num_ghosts} x {record.board.n})", file=report)
     if args.out:
-        _write_json(args.out, out)
-        print(f"wrote {args.out}")
+        _write_json(args.out, out, args.force, "--out")
+        print(f"wrote {args.out}", file=report)
     return 0
 
 
@@ -116,30 +123,33 @@ def cmd_stationary(args: argparse.Namespace) -> int:
     from ghostbusters.inference.stationary import stationary_distribution
     from ghostbusters.models.ghosts import make_ghost_model
 
+    _check_outputs(args, {"--out": args.out})
+    report = sys.stderr if args.out == "-" else sys.stdout
     board = load_layout(args.layout)
     model = make_ghost_model(args.ghosts)
     result = stationary_distribution(model, board)
-    print(f"{board.name}, {model.spec()} ghost: {result.message}")
+    print(f"{board.name}, {model.spec()} ghost: {result.message}", file=report)
     if board.regions > 1:
         for r in result.regions:
             print(f"  region {r.region + 1} ({r.cells.size} cells): {r.status}, "
-                  f"{r.closed} closed class(es)")
+                  f"{r.closed} closed class(es)", file=report)
     vector = result.vector
     top = np.argsort(-vector, kind="stable")[: args.top]
     top = top[vector[top] > 0]
     marks = {int(c): str(k) for k, c in enumerate(top[:10])}
     marks.update({int(c): "+" for c in top[10:]})
-    print()
-    print(board.ascii(marks))
+    print(file=report)
+    print(board.ascii(marks), file=report)
     print("\n0..9: the most likely cells, in order" + ("; +: the rest of the top cells"
-                                                       if top.size > 10 else ""))
+                                                       if top.size > 10 else ""), file=report)
     rows = [[k, f"({x},{y})", f"{vector[c]:.4f}"]
             for k, c in enumerate(top.tolist()) for x, y in [board.cell(c)]]
-    print(tabulate(rows, headers=["rank", "cell", "P"]))
+    print(tabulate(rows, headers=["rank", "cell", "P"]), file=report)
     if args.out:
         _write_json(args.out, {"layout": board.name, "ghosts": model.spec(),
                                "status": result.status, "message": result.message,
-                               "periods": list(result.periods), "vector": vector.tolist()})
+                               "periods": list(result.periods), "vector": vector.tolist()},
+                    args.force, "--out")
     return 0
 
 
@@ -163,6 +173,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--viterbi", action="store_true", help="also find the most likely paths")
     p.add_argument("--out", metavar="FILE", default=None,
                    help=_FILE_HELP + ": the scores, smoothed beliefs and Viterbi paths")
+    p.add_argument("--force", action="store_true", help="replace existing --out/--beliefs files")
     p.set_defaults(handler=cmd_replay)
 
     p = sub.add_parser(
@@ -175,4 +186,5 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="one ghost model, e.g. clockwise:p=0.9 (default clockwise)")
     p.add_argument("--top", type=positive_int, default=10, help="cells to list (default 10)")
     p.add_argument("--out", metavar="FILE", default=None, help=_FILE_HELP)
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
     p.set_defaults(handler=cmd_stationary)

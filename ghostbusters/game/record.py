@@ -54,6 +54,7 @@ import numpy as np
 
 from ghostbusters.board import Board, parse_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import read_capped, write_text
 from ghostbusters.game.loop import GameResult, Listener, TurnEvent
 from ghostbusters.game.rules import Game, Streams
 from ghostbusters.inference.base import Observation
@@ -118,8 +119,12 @@ class Recorder(Listener):
     """
 
     def __init__(self, path: str | os.PathLike[str] | None = None, seed: int | None = None,
-                 meta: dict[str, Any] | None = None) -> None:
+                 meta: dict[str, Any] | None = None, force: bool = False,
+                 make_parents: bool = False) -> None:
         self.path = Path(path) if path is not None else None
+        self.force = force
+        self.make_parents = make_parents
+        self._wrote: Path | None = None  # the file this recorder last wrote
         self.seed = seed
         self.meta = dict(meta or {})
         self._game: Game | None = None
@@ -166,7 +171,11 @@ class Recorder(Listener):
         )
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        write_record(self.record, path)
+        """Write the record so far; a file this recorder wrote before is replaced (a game left
+        early and saved, then ended), any other only with ``force``."""
+        force = self.force or self._wrote == Path(path)
+        write_record(self.record, path, force=force, make_parents=self.make_parents)
+        self._wrote = Path(path)
 
 
 def record_path(path: str | os.PathLike[str], seed: int | None) -> Path:
@@ -201,17 +210,12 @@ def record_to_dict(record: GameRecord) -> dict[str, Any]:
     return data
 
 
-def write_record(record: GameRecord, path: str | os.PathLike[str]) -> None:
-    """Write ``record`` as JSON (via a temporary file, so a crash never leaves half a file)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            json.dump(record_to_dict(record), f, separators=(",", ":"))
-            f.write("\n")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise GhostbustersError(f"{path}: cannot write the record: {exc.strerror}") from None
+def write_record(record: GameRecord, path: str | os.PathLike[str], force: bool = False,
+                 make_parents: bool = False) -> None:
+    """Write ``record`` as JSON through :func:`ghostbusters.files.write_text`: whole or not at
+    all, never over an existing file unless ``force``, never through a symbolic link."""
+    text = json.dumps(record_to_dict(record), separators=(",", ":")) + "\n"
+    write_text(path, text, force=force, make_parents=make_parents)
 
 
 class _Checker:
@@ -413,15 +417,7 @@ def raw_negative(raw: list[list[Any]]) -> np.ndarray:
 def read_record(path: str | os.PathLike[str]) -> GameRecord:
     """Read and validate a record file; a one-line :class:`GhostbustersError` if it is bad."""
     source = str(path)
-    p = Path(path)
-    try:
-        if p.is_dir():
-            raise GhostbustersError(f"{source}: is a directory, not a game record")
-        if p.stat().st_size > MAX_RECORD_BYTES:
-            raise GhostbustersError(f"{source}: larger than {MAX_RECORD_BYTES} bytes")
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise GhostbustersError(f"{source}: cannot read the record: {exc.strerror}") from None
+    raw = read_capped(path, MAX_RECORD_BYTES, what="record")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -429,7 +425,7 @@ def read_record(path: str | os.PathLike[str]) -> GameRecord:
     if not text.strip():
         raise GhostbustersError(f"{source}: the file is empty, not a game record")
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_int=_parse_int, parse_constant=_parse_constant)
     except json.JSONDecodeError as exc:
         if exc.pos >= len(text.rstrip()):
             raise GhostbustersError(
@@ -440,4 +436,28 @@ def read_record(path: str | os.PathLike[str]) -> GameRecord:
         ) from None
     except RecursionError:
         raise GhostbustersError(f"{source}: not a game record (nested too deeply)") from None
+    except _NumberError as exc:
+        raise GhostbustersError(f"{source}: bad game record: {exc}") from None
     return record_from_dict(data, source)
+
+
+#: The most digits a whole number in a record may have (int64 has 19; longer ones that still
+#: parse are clamped, then refused as out of range by the field's own check).
+MAX_INT_DIGITS = 100
+
+
+class _NumberError(ValueError):
+    """A number no record holds (raised from inside the JSON parser)."""
+
+
+def _parse_int(text: str) -> int:
+    # Python refuses to parse more than 4,300 digits with a bare ValueError; no record field
+    # needs more than int64, so anything longer is refused here, before it is converted.
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise _NumberError(f"a whole number with {len(text.lstrip('-')):,} digits "
+                           f"(at most {MAX_INT_DIGITS})")
+    return int(text)
+
+
+def _parse_constant(text: str) -> float:
+    raise _NumberError(f"{text} is not a finite number (nor JSON)")

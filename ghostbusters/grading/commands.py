@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
-from ghostbusters.cli import positive_float
-from ghostbusters.errors import GhostbustersError
+from ghostbusters.cli import bounded_float
+from ghostbusters.files import check_output
+
+#: The longest time limit per case: a day (beyond it a limit means nothing).
+MAX_TIMEOUT = 86400.0
 
 
 def cmd_grade(args: argparse.Namespace) -> int:
@@ -29,29 +31,14 @@ def cmd_grade(args: argparse.Namespace) -> int:
     report = grade(args.path, wanted, timeout=args.timeout, progress=progress)
     print(format_report(report, verbose=args.verbose))
     if args.json:
-        try:
-            write_json(report, args.json)
-        except OSError as exc:
-            raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
+        write_json(report, args.json, force=args.force)
         print(f"wrote {args.json}")
     return 130 if report.interrupted else 0
 
 
 def check_json_path(path: Path, force: bool) -> None:
     """Fail before grading if ``--json`` cannot be written or would replace a file unasked."""
-    if path.is_dir():
-        raise GhostbustersError(f"--json {path}: is a folder")
-    if path.exists():
-        if not force:
-            raise GhostbustersError(f"--json {path} exists; add --force to replace it")
-        if not os.access(path, os.W_OK):
-            raise GhostbustersError(f"--json {path}: not writable")
-        return
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise GhostbustersError(f"--json {path}: no folder {folder}")
-    if not os.access(folder, os.W_OK):
-        raise GhostbustersError(f"--json {path}: cannot write in {folder}")
+    check_output(path, force=force, what="--json")
 
 
 def cmd_starter(args: argparse.Namespace) -> int:
@@ -69,16 +56,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "test cases; every test runs in a separate process with a "
                                    "time limit.")
     p.add_argument("path", help="the student's .py file (see `ghostbusters starter`)")
-    p.add_argument("--questions", "-q", default=None,
+    p.add_argument("--questions", default=None,
                    help="comma-separated questions to grade, e.g. q1,q3 (default all)")
     p.add_argument("--json", default=None, metavar="FILE",
                    help="also write Gradescope's results.json format to FILE")
     p.add_argument("--force", action="store_true", help="replace an existing --json file")
-    p.add_argument("--timeout", type=positive_float, default=20.0, metavar="S",
-                   help="seconds allowed per test case (default 20)")
+    p.add_argument("--timeout", type=bounded_float(0, MAX_TIMEOUT), default=20.0, metavar="S",
+                   help=f"seconds allowed per test case, at most {MAX_TIMEOUT:g} (default 20)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="show details of passed cases too")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
     p.set_defaults(handler=cmd_grade)
 
     p = sub.add_parser("starter", help="write the student template into a folder",

@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from ghostbusters.files import write_text
 from ghostbusters.grading.grader import CaseResult, GradeReport
 
 
@@ -88,9 +89,8 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
     }
 
 
-def write_json(report: GradeReport, path: str | Path) -> None:
-    """Write :func:`gradescope_results` to ``path`` (whole or not at all: via a temporary file)."""
-    path = Path(path)
-    part = path.with_name(path.name + ".part")
-    part.write_text(json.dumps(gradescope_results(report), indent=2) + "\n", encoding="utf-8")
-    part.replace(path)
+def write_json(report: GradeReport, path: str | Path, force: bool = False) -> None:
+    """Write :func:`gradescope_results` to ``path`` through :func:`ghostbusters.files.write_text`
+    (whole or not at all; an existing file only with ``force``)."""
+    write_text(path, json.dumps(gradescope_results(report), indent=2) + "\n", force=force,
+               what="--json")

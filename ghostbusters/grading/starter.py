@@ -6,6 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import write_text
 
 TEMPLATE_NAME = "student_inference.py"
 
@@ -28,12 +29,4 @@ def write_starter(folder: str | Path, force: bool = False) -> Path:
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise GhostbustersError(f"{folder}: exists and is not a folder")
-    target = folder / TEMPLATE_NAME
-    if target.exists() and not force:
-        raise GhostbustersError(f"{target} already exists (use --force to overwrite it)")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        target.write_text(template_text(), encoding="utf-8")
-    except OSError as exc:
-        raise GhostbustersError(f"{target}: cannot write: {exc.strerror}") from None
-    return target
+    return write_text(folder / TEMPLATE_NAME, template_text(), force=force, make_parents=True)

@@ -1,0 +1,237 @@
+"""Every file the project writes goes through here: whole or not at all, never over a file
+unasked, never through a symbolic link. Reading is capped here too.
+
+The map of this module
+----------------------
+- :func:`write_text`, :func:`write_bytes`, :func:`write_with` -- write a file: text, bytes, or
+  whatever a callback writes to a binary file object (matplotlib's ``savefig``). Each refuses
+  an existing destination without ``force`` (one line naming ``--force``), refuses a
+  destination that is a symbolic link or a folder, creates missing parent folders when asked,
+  and writes a temporary file next to the destination (a random name, opened with
+  ``O_CREAT | O_EXCL | O_NOFOLLOW``: a pre-placed file or link there is never written
+  through), flushed and fsynced, then renamed over the destination. The temporary file is
+  removed on every way out: an error, a full disk, Ctrl-C, SIGTERM (the CLI turns it into an
+  exception, :func:`terminate_on_sigterm`), a broken pipe.
+- :func:`check_output` -- the same refusals, up front, before a command does its work: an
+  existing file without ``force``, a symbolic link, a missing folder that cannot be created,
+  a folder that is not writable or whose disk is full.
+- :func:`read_capped` -- at most ``limit`` bytes of any file (a regular file, a FIFO,
+  ``/dev/zero``): one line if there is more.
+- :func:`os_error_message` -- an ``OSError`` as the words a user needs (disk full, ...).
+
+Errors are :class:`~ghostbusters.errors.GhostbustersError`: one line, exit code 2. ``what``
+names the option being served (``"--record"``), so that the line says which file is meant.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import secrets
+import signal
+import stat
+from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
+
+from ghostbusters.errors import GhostbustersError
+
+PathLike = str | os.PathLike[str]
+#: Refuse up front when the folder's disk has less free space than this (and the size of the
+#: data, when it is known).
+MIN_FREE_BYTES = 64 * 1024
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+
+
+class Terminated(SystemExit):
+    """SIGTERM, raised as an exception so that every ``finally`` (temporary files) runs."""
+
+    def __init__(self) -> None:
+        super().__init__(143)
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def terminate_on_sigterm() -> None:
+    """Make SIGTERM raise :class:`Terminated` (main thread only; elsewhere nothing changes)."""
+    try:
+        signal.signal(signal.SIGTERM, _raise_terminated)
+    except (ValueError, OSError):  # not the main thread, or no such signal here
+        pass
+
+
+def os_error_message(exc: OSError) -> str:
+    """What went wrong, in words: ``the disk is full``, ``permission denied``, ..."""
+    words = {
+        errno.ENOSPC: "the disk is full (no space left on the device)",
+        errno.EDQUOT: "the disk quota is exceeded",
+        errno.EROFS: "the file system is read-only",
+        errno.EACCES: "permission denied",
+        errno.EPERM: "permission denied",
+        errno.ELOOP: "it is a symbolic link (refused: nothing is written through a link)",
+        errno.ENAMETOOLONG: "the name is too long",
+    }
+    return words.get(exc.errno or 0, exc.strerror or str(exc) or type(exc).__name__)
+
+
+def _label(path: PathLike, what: str) -> str:
+    return f"{what} {path}" if what else str(path)
+
+
+def _nearest_existing(folder: Path) -> Path:
+    here = folder
+    while not os.path.lexists(here) and here != here.parent:
+        here = here.parent
+    return here
+
+
+def _check_folder(path: Path, folder: Path, what: str, make_parents: bool, need: int) -> None:
+    label = _label(path, what)
+    existing = _nearest_existing(folder)
+    if existing != folder and not make_parents:
+        raise GhostbustersError(f"{label}: there is no folder {folder}")
+    if not existing.is_dir():
+        raise GhostbustersError(f"{label}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise GhostbustersError(f"{label}: cannot write in {existing}: permission denied")
+    try:
+        vfs = os.statvfs(existing)
+    except (OSError, AttributeError):  # no statvfs (Windows): the write will say
+        return
+    free = vfs.f_bavail * vfs.f_frsize
+    if vfs.f_blocks and free < max(need, MIN_FREE_BYTES):
+        raise GhostbustersError(f"{label}: the disk is full ({free:,} bytes free in {existing})")
+
+
+def _check_destination(path: Path, what: str, force: bool) -> None:
+    label = _label(path, what)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    except NotADirectoryError:
+        raise GhostbustersError(f"{label}: a part of the path is a file, not a folder") from None
+    except OSError as exc:
+        raise GhostbustersError(f"{label}: {os_error_message(exc)}") from None
+    if stat.S_ISLNK(st.st_mode):
+        raise GhostbustersError(f"{label} is a symbolic link; refusing to write through it "
+                                "(remove it or choose another name)")
+    if stat.S_ISDIR(st.st_mode):
+        raise GhostbustersError(f"{label} is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise GhostbustersError(f"{label} exists and is not a regular file")
+    if not force:
+        raise GhostbustersError(f"{label} already exists; add --force to replace it")
+
+
+def check_output(path: PathLike, *, force: bool = False, make_parents: bool = False,
+                 what: str = "", need: int = 0) -> Path:
+    """Refuse now what :func:`write_with` would refuse later; returns ``path`` as a Path.
+
+    ``need`` is the number of bytes about to be written, if known (for the free-space check).
+    """
+    target = Path(path)
+    if target.name in ("", ".", ".."):
+        raise GhostbustersError(f"{_label(path, what)}: give a file name")
+    _check_destination(target, what, force)
+    _check_folder(target, target.parent if str(target.parent) else Path("."), what,
+                  make_parents, need)
+    return target
+
+
+def write_with(path: PathLike, write: Callable[[BinaryIO], object], *, force: bool = False,
+               make_parents: bool = False, what: str = "") -> Path:
+    """Write ``path`` with ``write(file)``, whole or not at all (see the module docstring)."""
+    target = check_output(path, force=force, make_parents=make_parents, what=what)
+    label = _label(path, what)
+    folder = target.parent if str(target.parent) else Path(".")
+    if make_parents:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise GhostbustersError(f"{label}: cannot create the folder {folder}: "
+                                    f"{os_error_message(exc)}") from None
+    tmp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC
+    try:
+        fd = os.open(tmp, flags, 0o666)
+    except OSError as exc:
+        raise GhostbustersError(f"{label}: cannot write: {os_error_message(exc)}") from None
+    try:
+        try:
+            with os.fdopen(fd, "wb") as f:
+                write(f)
+                f.flush()
+                os.fsync(f.fileno())
+            _check_destination(target, what, force)  # nothing appeared there meanwhile
+            if force:
+                os.replace(tmp, target)  # a rename: replaces a file, never writes through one
+            else:
+                _link_new(tmp, target, label)
+        except OSError as exc:
+            raise GhostbustersError(f"{label}: cannot write: {os_error_message(exc)}; "
+                                    "nothing was written") from None
+    finally:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+    _sync_folder(folder)
+    return target
+
+
+def _link_new(tmp: Path, target: Path, label: str) -> None:
+    """Put ``tmp`` at ``target`` only if ``target`` still does not exist (atomically)."""
+    try:
+        os.link(tmp, target, follow_symlinks=False)
+    except FileExistsError:
+        raise GhostbustersError(f"{label} already exists; add --force to replace it") from None
+    except OSError as exc:
+        if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+            raise
+        os.replace(tmp, target)  # a file system without hard links: checked just before
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make the rename itself durable (best effort: not every system opens folders)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def write_bytes(path: PathLike, data: bytes, **options: object) -> Path:
+    """Write ``data`` to ``path`` (options as :func:`write_with`)."""
+    return write_with(path, lambda f: f.write(data), **options)  # type: ignore[arg-type]
+
+
+def write_text(path: PathLike, text: str, **options: object) -> Path:
+    """Write ``text`` as UTF-8 to ``path`` (options as :func:`write_with`)."""
+    return write_bytes(path, text.encode("utf-8"), **options)
+
+
+def read_capped(path: PathLike, limit: int, what: str = "file") -> bytes:
+    """The bytes of ``path``, at most ``limit`` of them (any kind of file: never reads more
+    than ``limit + 1`` bytes); a one-line error if it is larger, a folder or unreadable."""
+    source = str(path)
+    try:
+        if os.path.isdir(path):
+            raise GhostbustersError(f"{source}: is a folder, not a {what}")
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as exc:
+        raise GhostbustersError(f"{source}: cannot read the {what}: "
+                                f"{os_error_message(exc)}") from None
+    if len(data) > limit:
+        raise GhostbustersError(f"{source}: larger than {limit:,} bytes, the most a {what} "
+                                "may be (only that much was read)")
+    return data
