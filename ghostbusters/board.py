@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ghostbusters import budget
 from ghostbusters.errors import GhostbustersError, LayoutError
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
@@ -340,6 +341,8 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
             source, 1, 1, f"the map is larger than {MAX_SIDE}x{MAX_SIDE} characters"
         )
     width = len(rows[0])
+    budget.require(budget.board_bytes(width, len(rows)),
+                   f"{source}: a {width}x{len(rows)} map's tables")
     for k, row in enumerate(rows):
         for col, ch in enumerate(row):
             if ch not in OPEN_CHARS and ch not in (WALL, PACMAN, GHOST):
@@ -373,9 +376,13 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
     free = [(r, c) for r in range(1, height + 1) for c in range(1, width + 1)]
     free.remove((height, 1))
     # Top row first, evenly spaced along the reading order of the free cells.
-    picks = np.linspace(0, len(free) - 1, ghosts + 2)[1:-1] if ghosts > 1 else [width - 1]
+    # One ghost: the top row's last cell (in a one-row room Pacman's row is the top row).
+    picks = (np.round(np.linspace(0, len(free) - 1, ghosts + 2)[1:-1]) if ghosts > 1
+             else np.array([free.index((1, width))]))
+    if np.unique(picks).size < ghosts:  # a crowded room: spacing 1 or more, ends included
+        picks = np.round(np.linspace(0, len(free) - 1, ghosts))
     for p in picks:
-        r, c = free[int(round(p))]
+        r, c = free[int(p)]
         grid[r, c] = GHOST
     rows = ["".join(r) for r in grid]
     return _build(spec, rows, spec, list(range(1, len(rows) + 1)))
@@ -437,6 +444,8 @@ def load_layout(spec: str) -> Board:
             raise GhostbustersError(
                 f"bad generated layout {spec!r}: use open:WIDTHxHEIGHT or open:WxH:GHOSTS"
             ) from None
+        if 1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE:
+            budget.require(budget.board_bytes(w + 2, h + 2), f"{spec}: the board's tables")
         return generate_open(w, h, g)
     path = Path(spec)
     if path.is_file():

@@ -11,9 +11,9 @@ The map of this module
   the budget.
 - The estimates, each in bytes and deliberately generous (a refusal should come before the
   machine swaps, not after): :func:`board_bytes` (a board's tables), :func:`inference_bytes`
-  (an inference module's state, by its spec), :func:`record_read_bytes` (parsing a game
-  record's JSON), :func:`analysis_bytes` (a replay's beliefs, smoothing and Viterbi),
-  :func:`comparison_bytes` (a comparison's modules, per worker).
+  (an inference module's state, by its kind), :data:`JSON_BYTES_PER_BYTE` (parsing a game
+  record's JSON: what caps the bytes read), :func:`analysis_bytes` (a replay's beliefs,
+  smoothing and Viterbi). A comparison is its modules' estimates once per worker process.
 
 The estimates read only numbers (cells, ghosts, particles, turns); this module imports
 nothing of the package but its errors, so every layer may use it.
@@ -92,10 +92,11 @@ def require(nbytes: float, what: str) -> None:
     budget = get_budget()
     if nbytes > budget:
         raise GhostbustersError(
-            f"{what} needs about {human(nbytes)} of memory, over the budget of {human(budget)} "
-            "(half the memory available here; --memory-budget SIZE to change it)"
+            f"{what} would need about {human(nbytes)} of memory, over the budget of "
+            f"{human(budget)} (half the memory available here; --memory-budget SIZE to change it)"
             if _budget is None else
-            f"{what} needs about {human(nbytes)} of memory, over --memory-budget {human(budget)}"
+            f"{what} would need about {human(nbytes)} of memory, over --memory-budget "
+            f"{human(budget)}"
         )
 
 
@@ -103,15 +104,20 @@ def require(nbytes: float, what: str) -> None:
 
 #: Bytes per cell of a board's tables (coordinates, neighbours, index grid, regions, and the
 #: ghost models' transition tables built from them), measured on open:1000x1000 and rounded up.
-BOARD_BYTES_PER_CELL = 400
+BOARD_BYTES_PER_CELL = 420
 #: Bytes per cell and ghost of the exact filter (beliefs, a likelihood row, temporaries).
 EXACT_BYTES_PER_CELL_GHOST = 8 * 6
-#: Bytes per particle and ghost of the particle filter (cells, weights, proposal temporaries).
-PARTICLE_BYTES = 64
+#: Bytes per particle and ghost of the particle filter (cells, weights, proposal temporaries;
+#: measured about 31 with 1,000,000 particles on smallHunt).
+PARTICLE_BYTES = 48
+#: Bytes per particle and ghost of the joint filter (the issue measured 5.9 GB for 10,000,000
+#: particles and 4 ghosts: about 147).
+JOINT_BYTES = 150
 #: Bytes per turn, ghost and cell of the filtered beliefs kept for a whole game.
 BELIEF_BYTES = 8
-#: Bytes of parsed JSON per byte of record text (Python lists of small ints).
-JSON_BYTES_PER_BYTE = 16
+#: Bytes of parsed JSON per byte of record text (Python lists of small ints: 21 measured on a
+#: 1,000,000-turn record).
+JSON_BYTES_PER_BYTE = 24
 
 
 def board_bytes(width: int, height: int) -> int:
@@ -127,17 +133,11 @@ def inference_bytes(kind: str, cells: int, ghosts: int, particles: int | None = 
         return PARTICLE_BYTES * n * ghosts + EXACT_BYTES_PER_CELL_GHOST * cells
     if kind == "joint":
         n = particles or 1000
-        # (N, G) cells plus, with the optimal proposal, (N, 5) successor weights per ghost.
-        return (PARTICLE_BYTES + 48) * n * ghosts + EXACT_BYTES_PER_CELL_GHOST * cells
+        return JOINT_BYTES * n * ghosts + EXACT_BYTES_PER_CELL_GHOST * cells
     if kind == "exact-joint":
         states = float(cells) ** ghosts
         return int(min(states, 1e30) * 8 * 6)
     return EXACT_BYTES_PER_CELL_GHOST * cells * ghosts
-
-
-def record_read_bytes(file_bytes: int) -> int:
-    """Parsing a game record's JSON text of ``file_bytes`` bytes."""
-    return JSON_BYTES_PER_BYTE * file_bytes
 
 
 def analysis_bytes(turns: int, ghosts: int, cells: int, smooth: bool, viterbi: bool,
@@ -154,11 +154,3 @@ def analysis_bytes(turns: int, ghosts: int, cells: int, smooth: bool, viterbi: b
     if to_json:
         total += table * 8  # a Python float (24 bytes) and its text (~20) per number
     return int(total)
-
-
-def comparison_bytes(cells: int, ghosts: int, max_moves: int, modules: list[int],
-                     workers: int) -> int:
-    """A comparison: every module's state (``modules`` holds each one's bytes) and each
-    game's per-turn measurements, once per worker process."""
-    per_game = float(max_moves) * ghosts * 8 * 8 * (len(modules) + 1)
-    return int(workers * (sum(modules) + per_game + EXACT_BYTES_PER_CELL_GHOST * cells * ghosts))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import io
 import math
 import os
@@ -167,9 +168,45 @@ def inference_options(args: argparse.Namespace) -> dict[str, object]:
     return {"particles": args.particles, "resampling": args.resampling}
 
 
+#: Registered names -> the kind of state :func:`ghostbusters.budget.inference_bytes` sizes.
+_BUDGET_KINDS = {"particle": "particle", "particle-ghost": "particle", "joint": "joint",
+                 "exact-joint": "exact-joint"}
+
+
+def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, object]) -> int:
+    """The bytes the module ``spec`` is estimated to hold for ``ghosts`` ghosts on ``cells``."""
+    from ghostbusters.inference.base import resolve_inference
+
+    cls, options = resolve_inference(spec)
+    particles = options.get("particles", defaults.get("particles"))
+    if particles is None:
+        try:
+            default = inspect.signature(cls).parameters.get("particles")
+        except (TypeError, ValueError):
+            default = None
+        particles = default.default if default is not None else None
+    count = particles if isinstance(particles, int) and not isinstance(particles, bool) else None
+    kind = _BUDGET_KINDS.get(spec.partition(":")[0], "exact")
+    return budget.inference_bytes(kind, cells, ghosts, count)
+
+
+def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
+                           defaults: dict[str, object], copies: int = 1) -> None:
+    """Refuse, before anything is allocated, modules that would not fit the memory budget
+    (``copies``: how many of them live at once, e.g. one per worker process)."""
+    needs = {spec: inference_need(spec, board.n, ghosts, defaults) for spec in specs}
+    total = copies * sum(needs.values())
+    worst = max(needs, key=needs.__getitem__)
+    where = f" in each of {copies} workers" if copies > 1 else ""
+    most = f" (most of it {worst})" if len(needs) > 1 else ""
+    budget.require(total, f"--inference {' '.join(specs)} with {ghosts} ghost(s) on "
+                          f"{board.name} ({board.n:,} cells){where}{most}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     board, ghost_models, sensor = build_world(args)
     make_inference(args.inference, **inference_options(args))  # fail early on a bad spec
+    check_inference_budget([args.inference], board, len(ghost_models), inference_options(args))
     listeners = []
     if args.text:
         from ghostbusters.display.text import TextDisplay

@@ -219,19 +219,25 @@ def write_text(path: PathLike, text: str, **options: object) -> Path:
     return write_bytes(path, text.encode("utf-8"), **options)
 
 
-def read_capped(path: PathLike, limit: int, what: str = "file") -> bytes:
-    """The bytes of ``path``, at most ``limit`` of them (any kind of file: never reads more
-    than ``limit + 1`` bytes); a one-line error if it is larger, a folder or unreadable."""
+def read_capped(path: PathLike, limit: int, what: str = "file", why: str = "") -> bytes:
+    """The bytes of ``path``, at most ``limit`` of them (any kind of file, a FIFO or
+    ``/dev/zero`` too: never reads more than ``limit + 1`` bytes); a one-line error if it is
+    larger (``why`` says where the limit comes from), a folder or unreadable."""
     source = str(path)
+    reason = why or f"the most a {what} may be"
     try:
         if os.path.isdir(path):
             raise GhostbustersError(f"{source}: is a folder, not a {what}")
         with open(path, "rb") as f:
+            st = os.fstat(f.fileno())
+            if stat.S_ISREG(st.st_mode) and st.st_size > limit:  # refused without reading
+                raise GhostbustersError(f"{source}: {st.st_size:,} bytes, larger than "
+                                        f"{limit:,} bytes, {reason}")
             data = f.read(limit + 1)
     except OSError as exc:
         raise GhostbustersError(f"{source}: cannot read the {what}: "
                                 f"{os_error_message(exc)}") from None
     if len(data) > limit:
-        raise GhostbustersError(f"{source}: larger than {limit:,} bytes, the most a {what} "
-                                "may be (only that much was read)")
+        raise GhostbustersError(f"{source}: larger than {limit:,} bytes (read no further), "
+                                f"{reason}")
     return data

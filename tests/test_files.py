@@ -308,3 +308,23 @@ def test_no_writer_is_left_outside_files_py():
             if needle in text:
                 bad.append(f"{path.name}: {needle}")
     assert bad == []
+
+
+def test_compare_plots_on_a_full_disk_leave_no_png(tmp_path, monkeypatch):
+    from ghostbusters.board import load_layout
+    from ghostbusters.experiments.compare import run_comparison
+    from ghostbusters.experiments.plots import write_plots
+    from ghostbusters.models.ghosts import make_ghost_model
+    from ghostbusters.models.sensors import make_sensor
+
+    board = load_layout("oneHunt")
+    result = run_comparison(board, [make_ghost_model("clockwise")] * len(board.ghost_starts),
+                            make_sensor("sonar"), ["exact", "particle:20"], 1, 0, max_moves=10)
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(files.os, "fsync", full)
+    with pytest.raises(GhostbustersError, match="disk is full"):
+        write_plots(result, tmp_path)
+    assert list(tmp_path.iterdir()) == []

@@ -19,6 +19,8 @@ from ghostbusters.cli import (
     add_world_arguments,
     bounded_float,
     build_world,
+    check_inference_budget,
+    inference_need,
     inference_options,
     non_negative_int,
 )
@@ -62,6 +64,7 @@ def _setup(args: argparse.Namespace, specs: list[str]):
     options = inference_options(args)
     for spec in specs:
         make_inference(spec, **options)  # a bad spec fails before any window opens
+    check_inference_budget(specs, board, len(ghost_models), options)
     return PlaySetup(board=board, ghost_models=ghost_models, sensor=sensor, specs=specs,
                      options=options, agent=args.agent, seed=args.seed,
                      max_moves=args.max_moves, fps=args.fps, zoom=args.zoom,
@@ -84,10 +87,13 @@ def _stationary_model(args: argparse.Namespace) -> GhostModel:
 def _replay_data(args: argparse.Namespace):
     from ghostbusters.display.replay_view import ReplayData
     from ghostbusters.game.record import read_record
+    from ghostbusters.game.replay import check_replay_budget
 
     record = read_record(args.replay)
     options = inference_options(args)
     make_inference(args.inference, **options)  # a bad spec fails with its own message
+    module = inference_need(args.inference, record.board.n, record.num_ghosts, options)
+    check_replay_budget(record, module, smooth=True, viterbi=True)  # the S and V keys
     return ReplayData(record, args.inference, options)
 
 

@@ -15,7 +15,12 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from ghostbusters.cli import add_world_arguments, build_world, positive_int
+from ghostbusters.cli import (
+    add_world_arguments,
+    build_world,
+    check_inference_budget,
+    positive_int,
+)
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.compare import Comparison, run_comparison
 from ghostbusters.files import check_output
@@ -65,6 +70,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     workers = parse_workers(args.workers, force=args.force_workers)
     board, ghost_models, sensor = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
+    specs = list(dict.fromkeys([args.reference, *args.inference]))
+    check_inference_budget(specs, board, len(ghost_models), defaults, copies=workers)
     out = Path(args.out) if args.out else None
     if out is not None:
         check_out_dir(out, force=args.force)

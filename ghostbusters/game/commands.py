@@ -47,9 +47,10 @@ def _fmt(score: dict[str, float] | None, key: str) -> str:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ghostbusters.cli import inference_options
+    from ghostbusters.cli import inference_need, inference_options
     from ghostbusters.game.record import read_record
     from ghostbusters.game.replay import (
+        check_replay_budget,
         explain_record,
         path_score,
         replay,
@@ -61,6 +62,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     # With JSON on standard output, the human-readable report goes to stderr.
     report = sys.stderr if "-" in (args.beliefs, args.out) else sys.stdout
     record = read_record(args.record)
+    module = inference_need(args.inference, record.board.n, record.num_ghosts,
+                            inference_options(args))
+    check_replay_budget(record, module, smooth=args.smooth, viterbi=args.viterbi,
+                        to_json=bool(args.out or args.beliefs))
     run = replay(record, args.inference, **inference_options(args))
     captured = int((record.readings[-1] < 0).sum())
     seed = "unseeded" if record.seed is None else record.seed

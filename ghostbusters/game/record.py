@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters import budget
 from ghostbusters.board import Board, parse_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import read_capped, write_text
@@ -417,7 +418,13 @@ def raw_negative(raw: list[list[Any]]) -> np.ndarray:
 def read_record(path: str | os.PathLike[str]) -> GameRecord:
     """Read and validate a record file; a one-line :class:`GhostbustersError` if it is bad."""
     source = str(path)
-    raw = read_capped(path, MAX_RECORD_BYTES, what="record")
+    # Parsing JSON takes many times the text's size: the budget caps what is read.
+    affordable = budget.get_budget() // budget.JSON_BYTES_PER_BYTE
+    limit = min(MAX_RECORD_BYTES, affordable)
+    why = ("the most a record may be" if limit == MAX_RECORD_BYTES else
+           f"the most the memory budget of {budget.human(budget.get_budget())} lets a record "
+           "be parsed from (--memory-budget SIZE to change it)")
+    raw = read_capped(path, limit, what="record", why=why)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -4,6 +4,8 @@
   order (turn 0: observe; then elapse, observe), and collect its beliefs per turn.
 - :func:`smooth_record`, :func:`explain_record` -- forward-backward and Viterbi for every ghost
   of a record (see :mod:`ghostbusters.inference.smoothing`).
+- :func:`check_replay_budget` -- refuse, before any of it is allocated, an analysis that would
+  not fit the memory budget (:mod:`ghostbusters.budget`).
 - :func:`truth_scores` -- how much belief sat on the true cells (records that keep ``truth``).
 
 The module's random stream is the game's own inference stream (``streams(seed).inference``),
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ghostbusters import budget
 from ghostbusters.game.record import GameRecord
 from ghostbusters.game.rules import streams
 from ghostbusters.inference.base import InferenceModule, make_inference
@@ -25,6 +28,18 @@ from ghostbusters.inference.smoothing import (
     explain_game,
     smooth_game,
 )
+
+
+def check_replay_budget(record: GameRecord, module_bytes: int = 0, smooth: bool = False,
+                        viterbi: bool = False, to_json: bool = False) -> None:
+    """Refuse a replay whose beliefs (``turns x ghosts x cells``), smoothing, Viterbi tables and
+    JSON output, plus the module's own ``module_bytes``, would need more memory than the
+    budget: one line saying how much and why."""
+    g, n = record.num_ghosts, record.board.n
+    need = budget.analysis_bytes(record.turns, g, n, smooth, viterbi, to_json) + module_bytes
+    parts = ["filtering"] + (["smoothing"] if smooth else []) + (["Viterbi"] if viterbi else [])
+    budget.require(need, f"{' + '.join(parts)} of {record.turns:,} turns x {g} ghost(s) x "
+                         f"{n:,} cells" + (" written as JSON" if to_json else ""))
 
 
 @dataclass(frozen=True)

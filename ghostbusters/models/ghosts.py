@@ -17,9 +17,11 @@ The map of this module
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -345,6 +347,22 @@ def parse_spec(spec: str, kind: str) -> tuple[str, dict[str, float]]:
     return name.strip(), params
 
 
+def construct(kind: str, name: str, factory: Callable[..., Any], params: dict[str, float],
+              spec: str) -> Any:
+    """``factory(**params)``; a bare value (``sonar:7``, read as ``p``) goes to the model's first
+    parameter, and an unknown parameter is one line naming the ones it takes."""
+    takes = [k for k, v in inspect.signature(factory).parameters.items()
+             if v.kind in (v.POSITIONAL_OR_KEYWORD, v.KEYWORD_ONLY)]
+    bare = ":" in spec and "=" not in spec.partition(":")[2].split(",")[0]
+    if bare and "p" in params and "p" not in takes and takes:
+        params = {takes[0] if k == "p" else k: v for k, v in params.items()}
+    unknown = [k for k in params if k not in takes]
+    if unknown:
+        offer = f"it takes {', '.join(takes)}" if takes else "it takes no parameters"
+        raise GhostbustersError(f"{kind} {name!r} has no parameter {', '.join(unknown)}: {offer}")
+    return factory(**params)
+
+
 def make_ghost_model(spec: str) -> GhostModel:
     """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``."""
     name, params = parse_spec(spec, "ghost model")
@@ -352,9 +370,4 @@ def make_ghost_model(spec: str) -> GhostModel:
         raise GhostbustersError(
             f"unknown ghost model {name!r}; choose from {', '.join(GHOST_MODELS)}"
         )
-    try:
-        return GHOST_MODELS[name](**params)
-    except TypeError:
-        raise GhostbustersError(
-            f"ghost model {name!r} takes no parameter {', '.join(params)}"
-        ) from None
+    return construct("ghost model", name, GHOST_MODELS[name], params, spec)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.models.ghosts import format_spec, parse_spec
+from ghostbusters.models.ghosts import construct, format_spec, parse_spec
 
 
 def noise_pmf(width: int) -> np.ndarray:
@@ -214,7 +214,4 @@ def make_sensor(spec: str) -> Sensor:
     name, params = parse_spec(spec, "sensor")
     if name not in SENSORS:
         raise GhostbustersError(f"unknown sensor {name!r}; choose from sonar, colour")
-    try:
-        return SENSORS[name](**params)
-    except TypeError:
-        raise GhostbustersError(f"sensor {name!r} takes no parameter {', '.join(params)}") from None
+    return construct("sensor", name, SENSORS[name], params, spec)
