@@ -21,6 +21,7 @@ drawn but are not cells. Moves are indexed ``0..4`` = Stop, North, South, East, 
 
 from __future__ import annotations
 
+import codecs
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -29,6 +30,7 @@ import numpy as np
 
 from ghostbusters import budget
 from ghostbusters.errors import GhostbustersError, LayoutError
+from ghostbusters.files import read_capped
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
 #: ``(dx, dy)`` of each move, in :data:`MOVES` order.
@@ -41,6 +43,7 @@ MAX_SIDE = 2048
 #: The largest map file read, in bytes.
 MAX_BYTES = 8 * 1024 * 1024
 LAYOUT_SUFFIX = ".lay"
+BOM = "\ufeff"
 
 
 def bfs_distances(neighbours: np.ndarray, sources: int | np.ndarray) -> np.ndarray:
@@ -319,13 +322,19 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
     """Parse a map in the CS188 ``.lay`` format.
 
     ``%`` is a wall, ``P`` Pacman's start, ``G`` a ghost start; space, ``.`` and ``o`` are
-    open. Rows must all have the same length; blank lines at the end are ignored.
+    open. Line ends may be LF, CRLF or CR; a leading byte-order mark is ignored; blank lines
+    before and after the map are ignored. Trailing whitespace is stripped from every line (as
+    CS188's loader does): the map is as wide as its longest row without it, every row must
+    reach that width (trailing spaces count), and is padded back with open cells. A tab is an
+    error (a cell is one character).
 
     Raises
     ------
     LayoutError
         With ``source:line:col`` for every problem found in the text.
     """
+    if text.startswith(BOM):
+        text = text[1:]
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     while lines and not lines[-1].strip():
         lines.pop()
@@ -334,27 +343,37 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
     first = 0
     while not lines[first].strip():
         first += 1
-    rows = lines[first:]
-    line_of = [first + k + 1 for k in range(len(rows))]
-    if len(rows) > MAX_SIDE or max(len(r) for r in rows) > MAX_SIDE:
+    raw = lines[first:]
+    line_of = [first + k + 1 for k in range(len(raw))]
+    # Trailing whitespace is dropped, as CS188's loader does (editors add and strip it); the
+    # map is as wide as its longest row without it, and a row that reaches that width is
+    # padded back with open cells. A row shorter than that is ragged.
+    width = max(len(r.rstrip()) for r in raw)
+    if len(raw) > MAX_SIDE or width > MAX_SIDE:
         raise LayoutError(
             source, 1, 1, f"the map is larger than {MAX_SIDE}x{MAX_SIDE} characters"
         )
-    width = len(rows[0])
-    budget.require(budget.board_bytes(width, len(rows)),
-                   f"{source}: a {width}x{len(rows)} map's tables")
-    for k, row in enumerate(rows):
+    budget.require(budget.board_bytes(width, len(raw)),
+                   f"{source}: a {width}x{len(raw)} map's tables")
+    rows = []
+    for k, line in enumerate(raw):
+        row = line.rstrip()
         for col, ch in enumerate(row):
+            if ch == "\t":
+                raise LayoutError(source, line_of[k], col + 1,
+                                  "a tab: maps use one character per cell, so write open "
+                                  "cells as spaces")
             if ch not in OPEN_CHARS and ch not in (WALL, PACMAN, GHOST):
                 raise LayoutError(
                     source, line_of[k], col + 1,
                     f"unknown character {ch!r} (use '%' wall, 'P' Pacman, 'G' ghost, ' ' open)",
                 )
-        if len(row) != width:
+        if len(line) < width:
             raise LayoutError(
-                source, line_of[k], min(len(row), width) + 1,
-                f"ragged row: {len(row)} characters where the first row has {width}",
+                source, line_of[k], len(line) + 1,
+                f"ragged row: {len(line)} characters where the map is {width} wide",
             )
+        rows.append(row.ljust(width))
     return _build(name or source, rows, source, line_of)
 
 
@@ -405,19 +424,27 @@ def shipped_layouts() -> dict[str, Path]:
 
 
 def read_layout_file(path: Path, name: str | None = None) -> Board:
-    """Read and parse a map file; unreadable, binary or oversized files are errors."""
+    """Read and parse a map file: UTF-8 (with or without a byte-order mark) or UTF-16 with a
+    byte-order mark; unreadable, binary or oversized files (at most :data:`MAX_BYTES` are
+    read, whatever the file) are errors."""
     source = str(path)
-    try:
-        if path.stat().st_size > MAX_BYTES:
-            raise LayoutError(source, 1, 1, f"the file is larger than {MAX_BYTES} bytes")
-        data = path.read_bytes()
-    except OSError as exc:
-        raise GhostbustersError(f"{source}: cannot read the map: {exc.strerror}") from None
+    data = read_capped(path, MAX_BYTES, what="map")
+    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)) and \
+            not data.startswith(codecs.BOM_UTF32_LE):
+        try:
+            text = data.decode("utf-16")
+        except UnicodeDecodeError as exc:
+            raise LayoutError(source, 1, 1, f"a UTF-16 file that does not decode: {exc.reason} "
+                                            f"at byte {exc.start}") from None
+        return parse_layout(text, source=source, name=name or path.stem)
     if b"\0" in data:
-        line = data[: data.index(b"\0")].count(b"\n") + 1
-        raise LayoutError(source, line, 1, "this is not a text file (it holds NUL bytes)")
+        at = data.index(b"\0")
+        line = data[:at].count(b"\n") + 1
+        col = at - (data.rfind(b"\n", 0, at) + 1) + 1
+        raise LayoutError(source, line, col, "this is not a text file (it holds NUL bytes; "
+                                             "UTF-16 and UTF-32 need a byte-order mark)")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1

@@ -162,7 +162,7 @@ def test_bad_maps_report_file_line_col(tmp_path, text, where, message):
 def test_binary_and_non_utf8_and_oversize(tmp_path):
     binary = tmp_path / "bin.lay"
     binary.write_bytes(b"%%%\n%P\x00%\n")
-    with pytest.raises(LayoutError, match=r"bin\.lay:2:1: this is not a text file"):
+    with pytest.raises(LayoutError, match=r"bin\.lay:2:3: this is not a text file"):
         read_layout_file(binary)
     latin = tmp_path / "latin.lay"
     latin.write_bytes(b"%%%%\n%P\xe9G%\n%%%%\n")
