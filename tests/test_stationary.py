@@ -140,3 +140,57 @@ def test_stationary_command(capsys):
     assert main(["stationary", "-l", "oneHunt", "-g", "dispersing"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
+
+
+def _high_precision_stationary(t: np.ndarray, digits: int = 50) -> np.ndarray:
+    """``pi T = pi, sum(pi) = 1`` solved in ``digits``-digit arithmetic (mpmath), by sparse
+    Gaussian elimination with partial pivoting on the float64 matrix's exact entries."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = digits
+    n = t.shape[0]
+    rows = []
+    for i in range(n - 1):
+        row = {int(j): mpmath.mpf(float(t[j, i])) for j in np.flatnonzero(t[:, i])}
+        row[i] = row.get(i, mpmath.mpf(0)) - 1
+        rows.append(row)
+    rows.append({j: mpmath.mpf(1) for j in range(n)})
+    rhs = [mpmath.mpf(0)] * (n - 1) + [mpmath.mpf(1)]
+    alive, order = list(range(n)), []
+    for col in range(n):
+        pivot = max((r for r in alive if col in rows[r]), key=lambda r: abs(rows[r][col]))
+        alive.remove(pivot)
+        order.append((col, pivot))
+        top = rows[pivot]
+        for r in alive:
+            if col in rows[r]:
+                f = rows[r].pop(col) / top[col]
+                for j, v in top.items():
+                    if j != col:
+                        rows[r][j] = rows[r].get(j, 0) - f * v
+                rhs[r] -= f * rhs[pivot]
+    x = [mpmath.mpf(0)] * n
+    for col, pivot in reversed(order):
+        row = rows[pivot]
+        x[col] = (rhs[pivot] - sum(v * x[j] for j, v in row.items() if j != col)) / row[col]
+    return np.array([float(v) for v in x])
+
+
+def test_nearly_reducible_chain_matches_a_high_precision_solve():
+    # clockwise:p=0.9 on maze: second eigenvalue 1 - 5e-15. A plain linear solve is off by
+    # 6e-3 here while its residual looks perfect; state reduction is not.
+    board, model = load_layout("maze"), make_ghost_model("clockwise:p=0.9")
+    t = np.asarray(model.table(board).matrix())
+    reference = _high_precision_stationary(t)
+    result = st.stationary_distribution(model, board)
+    assert result.unique
+    assert np.abs(result.vector - reference).max() < 1e-10
+    assert np.abs(st.gth_stationary(t) - reference).max() < 1e-12
+    assert np.abs(st._solve_stationary(t) - reference).max() > 1e-4  # why GTH is needed
+
+
+def test_state_reduction_agrees_with_a_high_precision_solve_on_a_random_chain():
+    rng = np.random.default_rng(7)
+    t = rng.random((30, 30)) * (rng.random((30, 30)) < 0.3)
+    t[np.arange(30), (np.arange(30) + 1) % 30] += 0.1  # a cycle through all: irreducible
+    t /= t.sum(axis=1, keepdims=True)
+    assert np.abs(st.gth_stationary(t) - _high_precision_stationary(t)).max() < 1e-14

@@ -7,11 +7,13 @@ The map of this module
   connected region of the board (:class:`RegionStationary`).
 - :func:`strong_components` -- vectorised strongly connected components of the move graph.
 - :func:`closed_classes`, :func:`class_period` -- the chain's closed classes and their periods.
+- :func:`gth_stationary` -- an irreducible matrix's stationary vector by state reduction.
 
 What the status means
 ---------------------
-A finite chain has a unique stationary distribution that every start converges to exactly when
-it has one closed class and that class is aperiodic (``unique``). With several closed classes
+A finite chain has a unique stationary distribution that every start converges to (in the
+limit; see the mixing time below) exactly when it has one closed class and that class is
+aperiodic (``unique``). With several closed classes
 (``reducible``: several regions of the board, or a ``stationary`` ghost whose every cell is its
 own class) there are many stationary distributions and where a belief ends up depends on where
 it started. With one closed class of period ``d > 1`` (``periodic``) the stationary distribution
@@ -21,10 +23,23 @@ is unique but a belief oscillates and never converges to it. When both hold the 
 The vector is always the one the game's prior leads to: the long-run time average of ``elapse``
 from the uniform prior, with no readings (the plain limit when the chain is aperiodic). It is
 ``sum_C w_C pi_C`` over the closed classes ``C``, where ``pi_C`` solves ``pi = pi T`` on ``C``
-and ``w_C`` is the probability that a ghost started uniformly ends up in ``C``. Up to
-:data:`DENSE_LIMIT` cells both are exact linear solves; on larger boards it is power iteration
-of the lazy chain ``(I + T) / 2`` (same stationary distributions, never periodic) from the
-uniform prior, and :attr:`Stationary.converged` says whether it met the tolerance.
+and ``w_C`` is the probability that a ghost started uniformly ends up in ``C``. For closed
+classes of up to :data:`GTH_LIMIT` cells ``pi_C`` comes from :func:`gth_stationary` (state
+reduction, free of subtractions: accurate to ~1e-14 even on nearly reducible chains such as
+``clockwise:p=0.9`` on ``maze``, whose second eigenvalue is ``1 - 5e-15``); up to
+:data:`DENSE_LIMIT` cells from one dense linear solve (fast, but on a nearly reducible chain
+off by as much as its conditioning says); ``w_C`` is a linear solve of the absorption
+equations. On larger boards it is power iteration of the lazy chain ``(I + T) / 2``
+(same stationary distributions, never periodic) from the uniform prior, and
+:attr:`Stationary.converged` says whether it met the tolerance (on a nearly reducible chain
+it may stop far from the limit: the tolerance bounds the last step, not the distance).
+
+What "converges" means
+----------------------
+The stationary distribution is where a belief ends up with no readings *in the limit*; how
+fast it gets there is the chain's mixing time, about ``1 / (1 - lambda_2)`` steps. On most
+boards that is tens to thousands of steps, but a nearly reducible chain can need ~1e14 steps:
+then a game's beliefs never come close to it, even though it is unique.
 """
 
 from __future__ import annotations
@@ -37,8 +52,11 @@ from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import GhostModel, Transition
 
-#: Boards up to this many cells are solved exactly with dense linear algebra.
+#: Boards up to this many cells are solved directly (state reduction or a dense solve).
 DENSE_LIMIT = 2000
+#: Closed classes up to this many cells use state reduction (accurate on nearly reducible
+#: chains; ~1 s at 1,000 cells, growing as the cube); larger ones one dense solve.
+GTH_LIMIT = 1000
 #: Power iteration (large boards) stops when the L1 change per step is below this...
 TOLERANCE = 1e-12
 #: ...or after this many steps.
@@ -180,7 +198,7 @@ def class_period(cells: np.ndarray, src: np.ndarray, dst: np.ndarray, n: int) ->
 
 
 def _dense_limit(table: Transition, classes: tuple[np.ndarray, ...], n: int) -> np.ndarray:
-    """``sum_C w_C pi_C`` by linear solves (exact up to rounding)."""
+    """``sum_C w_C pi_C``: ``pi_C`` by state reduction, ``w_C`` by a linear solve."""
     t = table.matrix()
     vector = np.zeros(n)
     in_class = np.zeros(n, dtype=bool)
@@ -195,13 +213,47 @@ def _dense_limit(table: Transition, classes: tuple[np.ndarray, ...], n: int) -> 
         h = np.linalg.solve(np.eye(transient.size) - q, r)
         absorbed = h.sum(axis=0)
     for k, c in enumerate(classes):
-        a = t[np.ix_(c, c)].T - np.eye(c.size)
-        a[-1, :] = 1.0  # replace one (redundant) balance equation by sum(pi) = 1
-        rhs = np.zeros(c.size)
-        rhs[-1] = 1.0
-        pi = np.clip(np.linalg.solve(a, rhs), 0.0, None)
-        vector[c] = pi / pi.sum() * (c.size + absorbed[k]) / n
+        block = t[np.ix_(c, c)]
+        pi = gth_stationary(block) if c.size <= GTH_LIMIT else _solve_stationary(block)
+        vector[c] = pi * (c.size + absorbed[k]) / n
     return vector / vector.sum()
+
+
+def _solve_stationary(p: np.ndarray) -> np.ndarray:
+    """``pi (P - I) = 0, sum(pi) = 1`` by one dense solve: fast, but it loses digits on nearly
+    reducible chains (used above :data:`GTH_LIMIT` states only)."""
+    a = p.T - np.eye(p.shape[0])
+    a[-1, :] = 1.0  # replace one (redundant) balance equation by sum(pi) = 1
+    rhs = np.zeros(p.shape[0])
+    rhs[-1] = 1.0
+    pi = np.clip(np.linalg.solve(a, rhs), 0.0, None)
+    return pi / pi.sum()
+
+
+def gth_stationary(p: np.ndarray) -> np.ndarray:
+    """The stationary distribution of an irreducible stochastic matrix ``p`` (rows sum to 1)
+    by Grassmann-Taksar-Heyman state reduction.
+
+    Each step censors the chain to one state fewer: the last state's outflow to the states
+    kept is ``s = sum_j p[k, j]`` (a sum, never ``1 - p[k, k]``), its column is divided by
+    it, and the paths through it are added to the rest. No step subtracts, so the result is
+    accurate to a few ulps however close the chain is to reducible (where a linear solve of
+    ``pi (P - I) = 0`` loses as many digits as the gap ``1 - lambda_2`` has). One
+    vectorised outer-product update per state: ``O(m^3 / 3)`` flops.
+    """
+    a = np.array(p, dtype=np.float64)
+    m = a.shape[0]
+    for k in range(m - 1, 0, -1):
+        out = a[k, :k].sum()
+        if not out > 0:
+            raise GhostbustersError("the chain is not irreducible: a state cannot be left")
+        a[:k, k] /= out
+        a[:k, :k] += np.outer(a[:k, k], a[k, :k])
+    pi = np.zeros(m)
+    pi[0] = 1.0
+    for k in range(1, m):
+        pi[k] = pi[:k] @ a[:k, k]
+    return pi / pi.sum()
 
 
 def _iterative_limit(table: Transition, n: int) -> tuple[np.ndarray, bool]:
@@ -229,7 +281,7 @@ def _message(status: str, classes: tuple[np.ndarray, ...], periods: tuple[int, .
     tail = f"; {transient} transient cell(s) end with no mass" if transient else ""
     if status == UNIQUE:
         return (f"unique: one closed class of {sizes[0]} cell(s), aperiodic; every start "
-                f"converges to it{tail}")
+                f"converges to it in the limit (how fast: the mixing time){tail}")
     if status == PERIODIC:
         return (f"periodic (period {periods[0]}): the stationary distribution is unique but a "
                 f"belief with no readings oscillates instead of converging; shown: its time "
