@@ -68,7 +68,8 @@ def test_tv_to_exact_falls_as_one_over_root_n():
 
 def test_optimal_proposal_is_closer_to_exact_than_bootstrap():
     """Random-walk ghosts and a sharp sensor, where the proposal matters most (measured
-    here: about 0.09 against 0.17 mean TV at N = 300)."""
+    here: 0.086 against 0.128 mean TV at N = 300, a ratio of 0.68; the README quotes it and
+    tests/test_readme_figures.py checks the quote)."""
     tv = mean_tv("smallHunt", [make_ghost_model("random")] * 2, make_sensor("sonar:width=2"),
                  {"bootstrap": lambda: ParticleFilter(particles=300),
                   "optimal": lambda: ParticleFilter(particles=300, proposal="optimal")},
