@@ -160,8 +160,9 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
                         "path/to/file.py:Class (default exact)")
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
-    p.add_argument("--resampling", default=None, choices=list(SCHEMES),
-                   help="resampling scheme for particle filters (default systematic)")
+    p.add_argument("--resampling", default=None, metavar="SCHEME",
+                   help=f"resampling scheme for particle filters: {', '.join(SCHEMES)} "
+                        "(default systematic)")
 
 
 def inference_options(args: argparse.Namespace) -> dict[str, object]:
@@ -187,6 +188,11 @@ def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, objec
         particles = default.default if default is not None else None
     count = particles if isinstance(particles, int) and not isinstance(particles, bool) else None
     kind = _BUDGET_KINDS.get(spec.partition(":")[0], "exact")
+    if kind == "exact-joint":
+        from ghostbusters.inference.exact_joint import MAX_STATES
+
+        if float(cells) ** ghosts > MAX_STATES:
+            return 0  # the module refuses that itself, with its own limit in the message
     return budget.inference_bytes(kind, cells, ghosts, count)
 
 

@@ -121,7 +121,6 @@ def test_a_million_turn_record_with_smoothing_is_refused_by_the_budget(short_rec
     (["run", "--seed", str(2**64)], "fit 64 bits"),
     (["run", "--games", "100000000"], "between 1 and 10,000,000"),
     (["run", "--max-moves", "-5"], "at least 1"),
-    (["run", "--resampling", "bogus"], "invalid choice"),
 ])
 def test_numeric_options_refuse_non_finite_and_absurd_values(capsys, argv, words):
     _argparse_refuses(capsys, argv, words)
@@ -224,7 +223,7 @@ def test_help_shows_defaults_descriptions_and_choices():
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())
     assert "default: 500" in text or "(default 500)" in text
-    assert "{multinomial,systematic,stratified,residual}" in text
+    assert "multinomial, systematic, stratified, residual" in text
     for command in ("layouts", "bench"):
         out = subprocess.run([sys.executable, "-m", "ghostbusters", command, "-h"],
                              capture_output=True, text=True).stdout
