@@ -424,18 +424,19 @@ def shipped_layouts() -> dict[str, Path]:
 
 
 def read_layout_file(path: Path, name: str | None = None) -> Board:
-    """Read and parse a map file: UTF-8 (with or without a byte-order mark) or UTF-16 with a
-    byte-order mark; unreadable, binary or oversized files (at most :data:`MAX_BYTES` are
+    """Read and parse a map file: UTF-8 (with or without a byte-order mark) or UTF-16/UTF-32
+    with a byte-order mark; unreadable, binary or oversized files (at most :data:`MAX_BYTES` are
     read, whatever the file) are errors."""
     source = str(path)
     data = read_capped(path, MAX_BYTES, what="map")
-    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)) and \
-            not data.startswith(codecs.BOM_UTF32_LE):
+    wide = ("utf-32" if data.startswith((codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE)) else
+            "utf-16" if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)) else None)
+    if wide:
         try:
-            text = data.decode("utf-16")
+            text = data.decode(wide)
         except UnicodeDecodeError as exc:
-            raise LayoutError(source, 1, 1, f"a UTF-16 file that does not decode: {exc.reason} "
-                                            f"at byte {exc.start}") from None
+            raise LayoutError(source, 1, 1, f"a {wide.upper()} file that does not decode: "
+                                            f"{exc.reason} at byte {exc.start}") from None
         return parse_layout(text, source=source, name=name or path.stem)
     if b"\0" in data:
         at = data.index(b"\0")

@@ -328,3 +328,33 @@ def test_compare_plots_on_a_full_disk_leave_no_png(tmp_path, monkeypatch):
     with pytest.raises(GhostbustersError, match="disk is full"):
         write_plots(result, tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_kill_9_during_a_write_leaves_no_truncated_destination(tmp_path):
+    script = ("import sys, time\n"
+              "from ghostbusters import files\n"
+              "def slow(f):\n"
+              "    f.write(b'\\x89PNG' * 1000); f.flush(); print('writing', flush=True)\n"
+              "    time.sleep(30)\n"
+              "files.write_with(sys.argv[1], slow)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path / "frame.png")],
+                            stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    proc.kill()
+    proc.wait(timeout=20)
+    assert not (tmp_path / "frame.png").exists()  # whole or absent, never truncated
+    assert all(p.name.startswith(".frame.png.") for p in tmp_path.iterdir())  # only the temp
+
+
+def test_compare_out_never_writes_through_a_link(tmp_path, capsys):
+    out = tmp_path / "results"
+    out.mkdir()
+    victim = tmp_path / "victim.csv"
+    victim.write_text("keep")
+    (out / "compare.csv").symlink_to(victim)
+    argv = ["compare", "-i", "exact", "-n", "1", "--max-moves", "5", "--out", str(out), "-q"]
+    code, _, err = _run(capsys, *argv)
+    assert code == 2 and "--force" in err
+    code, printed, err = _run(capsys, *argv, "--force")
+    assert code == 2 and _one_line(err) and "symbolic link" in err and printed == ""
+    assert victim.read_text() == "keep"

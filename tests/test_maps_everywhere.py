@@ -32,6 +32,7 @@ def _same(a, b) -> bool:
     lambda t: t.replace("\n", "\r\n").encode("utf-16"),             # UTF-16 with its BOM
     lambda t: b"\xff\xfe" + t.encode("utf-16-le"),
     lambda t: b"\xfe\xff" + t.encode("utf-16-be"),
+    lambda t: t.encode("utf-32"),                                   # UTF-32 with its BOM
     lambda t: b"\xef\xbb\xbf" + t.replace("\n", "\r\n").encode() + b"\r\n\r\n",
 ])
 def test_maps_saved_anywhere_read_as_the_same_board(tmp_path, encode):
