@@ -38,7 +38,10 @@ Rules checked on reading: every key above with its type; ``T >= 1`` and every ro
 cells in ``0..n-1``; Pacman moves to a neighbouring cell or stays each turn; readings in the
 sensor's range, never ``null`` at turn 0, and once ``null`` always ``null``; true cells in
 ``-1..n-1`` and ``-1`` exactly where the reading is ``null``. Inference gets only ``turns``;
-``truth`` exists to score it afterwards.
+``truth`` exists to score it afterwards. Before any of that, reading is capped: at most
+:data:`MAX_RECORD_BYTES` and at most what the memory budget can parse are read, whatever the
+file is (``/dev/zero`` too), and a number of more than :data:`MAX_INT_DIGITS` digits, or
+``NaN``/``Infinity``, is refused while parsing.
 """
 
 from __future__ import annotations
