@@ -18,6 +18,7 @@ Every registry entry may carry a one-line description (shown by ``--help``) and 
 from __future__ import annotations
 
 import importlib
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
@@ -200,14 +201,34 @@ def build(registry: Registry, spec: str | Spec, positional: str | None = None,
     cls = registry.get(parsed.name)
     if check is not None:
         check(cls)
-    options = parsed.bind(positional or getattr(cls, "positional", None), registry.kind)
+    takes = _keywords(cls)
+    key = positional or getattr(cls, "positional", None)
+    if parsed.positional is not None and key is None:
+        offer = f"it takes {', '.join(takes)}" if takes else "it takes no parameters"
+        raise GhostbustersError(f"{registry.kind} {parsed.name!r} takes no bare value "
+                                f"({parsed.positional!r}): {offer}")
+    options = parsed.bind(key, registry.kind)
+    unknown = [k for k in options if takes is not None and k not in takes]
+    if unknown:
+        offer = f"it takes {', '.join(takes)}" if takes else "it takes no parameters"
+        raise GhostbustersError(f"{registry.kind} {parsed.name!r} has no parameter "
+                                f"{', '.join(unknown)}: {offer}")
     try:
         return cls(**options)
     except GhostbustersError:
         raise
     except TypeError as exc:
-        accepted = getattr(cls, "parameters", None)
-        takes = f"; it takes {', '.join(accepted)}" if accepted else ""
         raise GhostbustersError(
-            f"{registry.kind} {parsed.name!r}: bad options {', '.join(options) or '(none)'}"
-            f"{takes} ({exc})") from None
+            f"{registry.kind} {parsed.name!r}: bad options {', '.join(options) or '(none)'} "
+            f"({exc})") from None
+
+
+def _keywords(cls: Any) -> list[str] | None:
+    """The keyword parameters ``cls(...)`` takes, or ``None`` if it takes any (or cannot say)."""
+    try:
+        params = inspect.signature(cls).parameters.values()
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
