@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import importlib
 import inspect
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import Any
@@ -191,16 +190,18 @@ def _import(target: str, kind: str) -> Any:
         raise GhostbustersError(f"{kind} {target!r} cannot be loaded: {exc}") from None
 
 
-def build(registry: Registry, spec: str | Spec, positional: str | None = None,
-          check: Callable[[Any], None] | None = None) -> Any:
+def build(registry: Registry, spec: str | Spec, base: type | None = None,
+          positional: str | None = None) -> Any:
     """Make the object a spec names: ``registry.get(name)(**options)``, with one-line errors.
 
-    ``positional`` is the option a bare value sets; by default the class's ``positional``.
+    ``base`` is the class every entry must subclass (a plug-in's entry point may name anything);
+    ``positional`` the option a bare value sets, by default the class's ``positional``.
     """
     parsed = spec if isinstance(spec, Spec) else parse_spec(spec, registry.kind)
     cls = registry.get(parsed.name)
-    if check is not None:
-        check(cls)
+    if base is not None and not (isinstance(cls, type) and issubclass(cls, base)):
+        raise GhostbustersError(f"{registry.kind} {parsed.text!r}: {cls!r} is not a "
+                                f"{base.__name__} class")
     takes = _keywords(cls)
     key = positional or getattr(cls, "positional", None)
     if parsed.positional is not None and key is None:

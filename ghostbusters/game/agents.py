@@ -15,7 +15,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.registry import Registry, build
 from ghostbusters.world import World
@@ -101,8 +100,4 @@ for _agent in (GreedyAgent, StopAgent, RandomAgent):
 def make_agent(spec: str) -> Agent:
     """An agent from its registry name and options (``greedy``, ``name:key=value``)."""
 
-    def check(cls: object) -> None:
-        if not (isinstance(cls, type) and issubclass(cls, Agent)):
-            raise GhostbustersError(f"agent {spec!r}: {cls!r} is not an Agent class")
-
-    return build(AGENTS, spec, check=check)
+    return build(AGENTS, spec, base=Agent)

@@ -342,9 +342,5 @@ for _model in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth):
 def make_ghost_model(spec: str) -> GhostModel:
     """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``."""
 
-    def check(cls: object) -> None:
-        if not (isinstance(cls, type) and issubclass(cls, GhostModel)):
-            raise GhostbustersError(f"ghost model {spec!r}: {cls!r} is not a GhostModel class")
-
-    return build(GHOST_MODELS, spec, check=check)
+    return build(GHOST_MODELS, spec, base=GhostModel)
 

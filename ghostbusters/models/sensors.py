@@ -264,11 +264,7 @@ SENSORS.add(Colour, aliases=("color",))
 def make_sensor(spec: str) -> Sensor:
     """A sensor from its registry name and parameters, e.g. ``sonar`` or ``colour:width=1``."""
 
-    def check(cls: object) -> None:
-        if not (isinstance(cls, type) and issubclass(cls, Sensor)):
-            raise GhostbustersError(f"sensor {spec!r}: {cls!r} is not a Sensor class")
-
-    return build(SENSORS, spec, check=check)
+    return build(SENSORS, spec, base=Sensor)
 
 
 def _scratch(work: Any, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
