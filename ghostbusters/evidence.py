@@ -43,12 +43,6 @@ from ghostbusters.models.sensors import Sensor
 NO_READING = -1
 
 
-def _frozen(values: Any, dtype: type) -> np.ndarray:
-    a = np.array(values, dtype=dtype)
-    a.flags.writeable = False
-    return a
-
-
 class Evidence:
     """One turn's evidence (see the module docstring). Immutable; arrays are read-only.
 
@@ -60,12 +54,13 @@ class Evidence:
     sensed_at : the cell the readings were taken on, ``None`` when none was taken.
     readings : (G,) int64, each ghost's reading, :data:`NO_READING` where it was not read.
     captured : (G,) bool, the ghosts captured so far (the one encoding of a capture).
+    any_captured : ``captured.any()``.
     ruled_out_before : cells no living ghost was on before this turn's move.
     ruled_out : cells no living ghost is on now.
     """
 
     __slots__ = ("board", "sensor", "turn", "pacman", "sensed_at", "readings", "captured",
-                 "ruled_out_before", "ruled_out", "_like", "_uniform")
+                 "ruled_out_before", "ruled_out", "any_captured", "_unread", "_like", "_uniform")
 
     def __init__(self, board: Board, sensor: Sensor, turn: int, readings: Any, captured: Any,
                  *, pacman: int | None = None, sensed_at: int | None = None,
@@ -76,15 +71,27 @@ class Evidence:
         setattr_(self, "turn", int(turn))
         setattr_(self, "pacman", None if pacman is None else int(pacman))
         setattr_(self, "sensed_at", None if sensed_at is None else int(sensed_at))
-        captured = _frozen(captured, np.bool_)
-        readings = np.array(readings, dtype=np.int64)
-        if readings.shape != captured.shape:
-            raise ValueError(f"{readings.shape[0]} readings for {captured.shape[0]} ghosts")
-        if captured.any() or self.sensed_at is None:
+        # Arrays are taken as they are when they already have the right type (the game's
+        # own fresh arrays: no copy per turn) and made read-only.
+        captured = np.asarray(captured, dtype=np.bool_)
+        readings = np.asarray(readings, dtype=np.int64)
+        if readings.shape != captured.shape or readings.ndim != 1:
+            raise ValueError(f"{readings.shape} readings for {captured.shape} ghosts")
+        any_captured = bool(captured.any())
+        if self.sensed_at is None:
+            readings = np.full(readings.shape, NO_READING, dtype=np.int64)
+        elif any_captured and (readings[captured] != NO_READING).any():
+            readings = readings.copy()
             readings[captured] = NO_READING
         readings.flags.writeable = False
+        captured.flags.writeable = False
         setattr_(self, "readings", readings)
         setattr_(self, "captured", captured)
+        setattr_(self, "any_captured", any_captured)
+        # Living ghosts without a reading (none in the hunt, where every living ghost is read).
+        unread = 0 if self.sensed_at is None else (
+            int(np.count_nonzero(readings == NO_READING)) - int(np.count_nonzero(captured)))
+        setattr_(self, "_unread", unread)
         setattr_(self, "ruled_out_before", tuple(int(c) for c in ruled_out_before))
         setattr_(self, "ruled_out", tuple(int(c) for c in ruled_out))
         setattr_(self, "_like", None)
@@ -100,10 +107,29 @@ class Evidence:
     @classmethod
     def hunt(cls, board: Board, sensor: Sensor, turn: int, pacman: int, readings: Any,
              captured: Any) -> Evidence:
-        """A turn of the hunt: readings on Pacman's cell; no living ghost there, before the
-        move (from turn 1 on: there was a move) or now."""
-        return cls(board, sensor, turn, readings, captured, pacman=pacman, sensed_at=pacman,
-                   ruled_out_before=(pacman,) if turn > 0 else (), ruled_out=(pacman,))
+        """A turn of the hunt: readings on Pacman's cell, one per living ghost (a captured
+        ghost's entry is ignored); no living ghost there, before the move (from turn 1 on:
+        there was a move) or now."""
+        captured = np.asarray(captured, dtype=np.bool_)
+        readings = np.asarray(readings, dtype=np.int64)
+        any_captured = bool(captured.any())
+        if readings.shape != captured.shape or readings.ndim != 1:
+            raise ValueError(f"{readings.shape} readings for {captured.shape} ghosts")
+        if any_captured:
+            readings = np.where(captured, NO_READING, readings)
+        # The game's fresh arrays are taken as they are (no copy per turn), made read-only.
+        readings.flags.writeable = False
+        captured.flags.writeable = False
+        pacman = int(pacman)
+        ev = object.__new__(cls)
+        for name, value in (("board", board), ("sensor", sensor), ("turn", int(turn)),
+                            ("pacman", pacman), ("sensed_at", pacman), ("readings", readings),
+                            ("captured", captured), ("any_captured", any_captured),
+                            ("_unread", 0),  # every living ghost is read in the hunt
+                            ("ruled_out_before", (pacman,) if turn > 0 else ()),
+                            ("ruled_out", (pacman,)), ("_like", None), ("_uniform", None)):
+            object.__setattr__(ev, name, value)
+        return ev
 
     @classmethod
     def probe(cls, board: Board, sensor: Sensor, turn: int, cell: int, readings: Any,
@@ -153,17 +179,18 @@ class Evidence:
         """
         if self._like is None:
             board = self.board
-            read = self.read
-            if self.sensed_at is None or not read.any():
+            if self.sensed_at is None:
                 like = np.ones((self.num_ghosts, board.n))
+            elif not (self.any_captured or self._unread):  # the usual turn of the hunt
+                like = self.sensor.likelihoods(board, self.readings, self.sensed_at)
             else:
+                read = self.read
                 like = self.sensor.likelihoods(board, np.where(read, self.readings, 0),
                                                self.sensed_at)
-                if not read.all():
-                    like[~read] = 1.0
+                like[~read] = 1.0
             for c in self.ruled_out:
                 like[:, c] = 0.0
-            if self.captured.any():
+            if self.any_captured:
                 like[self.captured] = 0.0
             like.flags.writeable = False
             object.__setattr__(self, "_like", like)

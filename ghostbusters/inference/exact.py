@@ -72,6 +72,7 @@ class ExactInference(InferenceModule):
         self._beliefs = self._padded[:, : board.n]
         self._beliefs[:] = 1.0 / board.n
         self.captured = np.zeros(g, dtype=bool)
+        self._any_captured = False
         groups: dict[int, tuple[Transition, list[int]]] = {}
         for k, model in enumerate(world.ghost_models):
             groups.setdefault(id(model), (model.table(board), []))[1].append(k)
@@ -79,10 +80,11 @@ class ExactInference(InferenceModule):
 
     def _sync_captures(self, evidence: Evidence) -> np.ndarray | None:
         """Zero the rows of newly captured ghosts; the captured mask (``None``: nobody)."""
-        if not (evidence.captured.any() or self.captured.any()):
+        if not (evidence.any_captured or self._any_captured):
             return None
         self._beliefs[evidence.captured & ~self.captured] = 0.0
         self.captured = evidence.captured | self.captured
+        self._any_captured = True
         return self.captured
 
     def observe(self, evidence: Evidence) -> None:
