@@ -10,57 +10,119 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
+import io
+import math
+import os
 import statistics
 import sys
+import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from tabulate import tabulate
 
+from ghostbusters import __version__, budget
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import Terminated, check_output, terminate_on_sigterm
 from ghostbusters.game.agents import AGENTS, make_agent
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.game.rules import DEFAULT_MAX_MOVES
-from ghostbusters.inference.base import make_inference
-from ghostbusters.models.ghosts import GHOST_MODELS, GhostModel, make_ghost_model
-from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.inference.resampling import SCHEMES
+from ghostbusters.inference.spec import INFERENCE, ModuleSpec
+from ghostbusters.models.ghosts import GHOST_MODELS
+from ghostbusters.models.sensors import SENSORS
+from ghostbusters.world import DEFAULT_MAX_MOVES, World
+
+#: The CLI's default limit on one call of a plug-in inference module (seconds).
+DEFAULT_STEP_TIMEOUT = 60.0
 
 #: Modules whose ``register(subparsers)`` adds more subcommands.
-COMMAND_MODULES: list[str] = ["ghostbusters.experiments.commands", "ghostbusters.display.commands",
-                               "ghostbusters.game.commands", "ghostbusters.grading.commands"]
+COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
+                               "ghostbusters.commands.replay", "ghostbusters.commands.grade"]
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default, unless its help already says it or there is none to show."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or any(action.default is v for v in (None, False, True,
+                                                                    argparse.SUPPRESS)):
+            return text
+        return super()._get_help_string(action) or text
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line and exit 2, as argparse does, plus a hint
         self.print_usage(sys.stderr)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+#: The largest whole number an option takes (numpy's int64).
+MAX_INT = 2**63 - 1
+
+
 def _number(text: str, cast: type, ok: Callable[[float], bool], need: str) -> Any:
+    kind = "a whole number" if cast is int else "a number"
     try:
         value = cast(text)
-    except ValueError:
-        kind = "a whole number" if cast is int else "a number"
-        raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
+    except (ValueError, OverflowError):  # also an int of more than 4,300 digits
+        shown = text if len(text) <= 40 else text[:37] + "..."
+        raise argparse.ArgumentTypeError(f"{shown!r} is not {kind}") from None
+    if cast is float and not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
     if not ok(value):
         raise argparse.ArgumentTypeError(f"{text!r} must be {need}")
     return value
 
 
+def bounded_int(low: int, high: int = MAX_INT) -> Callable[[str], int]:
+    """An argparse type: a whole number in ``low..high``."""
+    need = f"at least {low:,}" if high == MAX_INT else f"between {low:,} and {high:,}"
+
+    def parse(text: str) -> int:
+        return _number(text, int, lambda v: low <= v <= high, need)
+
+    parse.__name__ = "whole number"
+    return parse
+
+
+def bounded_float(low: float, high: float, low_open: bool = True) -> Callable[[str], float]:
+    """An argparse type: a finite number in ``(low, high]`` (``[low, high]`` if not
+    ``low_open``); infinity, NaN and absurd sizes are refused with one line."""
+    need = f"more than {low:g} and at most {high:g}" if low_open else f"{low:g} to {high:g}"
+
+    def parse(text: str) -> float:
+        return _number(text, float, lambda v: (v > low if low_open else v >= low) and v <= high,
+                       need)
+
+    parse.__name__ = "number"
+    return parse
+
+
 def positive_int(text: str) -> int:
-    """An argparse type: a whole number, at least 1."""
-    return _number(text, int, lambda v: v >= 1, "at least 1")
+    """An argparse type: a whole number, at least 1 (and at most :data:`MAX_INT`)."""
+    return _number(text, int, lambda v: 1 <= v <= MAX_INT, "at least 1 (and fit 64 bits)")
 
 
 def non_negative_int(text: str) -> int:
-    """An argparse type: a whole number, 0 or more."""
-    return _number(text, int, lambda v: v >= 0, "0 or more")
+    """An argparse type: a whole number, 0 or more (and at most :data:`MAX_INT`)."""
+    return _number(text, int, lambda v: 0 <= v <= MAX_INT, "0 or more (and fit 64 bits)")
+
+
+#: The largest value :func:`positive_float` takes: far beyond any sensible speed or scale.
+MAX_FLOAT = 1e6
 
 
 def positive_float(text: str) -> float:
-    """An argparse type: a number above 0."""
-    return _number(text, float, lambda v: v > 0, "more than 0")
+    """An argparse type: a finite number above 0 and at most :data:`MAX_FLOAT`."""
+    return _number(text, float, lambda v: 0 < v <= MAX_FLOAT,
+                   f"more than 0 and at most {MAX_FLOAT:g}")
 
 
 def add_world_arguments(p: argparse.ArgumentParser) -> None:
@@ -68,69 +130,117 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--layout", "-l", default="smallHunt",
                    help="a shipped map name, a .lay path, or open:WxH[:G] (default smallHunt)")
     p.add_argument("--ghosts", "-g", default="clockwise",
-                   help=f"ghost model ({', '.join(GHOST_MODELS)}), with parameters as "
+                   help=f"ghost model ({GHOST_MODELS.choices()}), with parameters as "
                         "clockwise:p=0.9; 'a;b;...' gives each ghost its own (default clockwise)")
     p.add_argument("--num-ghosts", "-k", type=positive_int, default=None,
                    help="how many ghosts (default: one per ghost start of the map)")
-    p.add_argument("--sensor", default="sonar", help="sonar or colour (default sonar)")
+    p.add_argument("--sensor", default="sonar",
+                   help=f"the sensor ({SENSORS.choices()}), with parameters as sonar:width=3 "
+                        "(default sonar)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="the first game's seed")
     p.add_argument("--max-moves", type=positive_int, default=DEFAULT_MAX_MOVES,
                    help=f"end a game after this many moves (default {DEFAULT_MAX_MOVES})")
 
 
-def build_world(args: argparse.Namespace) -> tuple[Board, list[GhostModel], Sensor]:
-    """The board, one ghost model per ghost, and the sensor that ``args`` describe."""
-    board = load_layout(args.layout)
-    count = args.num_ghosts or len(board.ghost_starts)
-    if count > len(board.ghost_starts):
-        raise GhostbustersError(
-            f"{board.name} has {len(board.ghost_starts)} ghost starts; --num-ghosts {count} "
-            "is too many"
-        )
-    specs = [s for s in args.ghosts.split(";") if s.strip()]
-    if not specs:
+def build_world(args: argparse.Namespace) -> World:
+    """The :class:`~ghostbusters.world.World` that ``args`` describe (parsed once)."""
+    if not [s for s in args.ghosts.split(";") if s.strip()]:
         raise GhostbustersError("--ghosts is empty")
-    if len(specs) not in (1, count):
-        raise GhostbustersError(f"--ghosts lists {len(specs)} models for {count} ghosts")
-    models = [make_ghost_model(s) for s in specs]
-    ghost_models = models * count if len(models) == 1 else models
-    return board, ghost_models, make_sensor(args.sensor)
+    return World.from_spec(args.layout, args.ghosts, args.sensor, args.num_ghosts,
+                           args.max_moves)
 
 
 def add_inference_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inference", "-i", default="exact",
-                   help="exact, particle[:N], joint[:N], package.module:Class or "
-                        "path/to/file.py:Class (default exact)")
+                   help=f"{INFERENCE.choices()} (options as particle:300,resampling=stratified), "
+                        "package.module:Class or path/to/file.py:Class (default exact)")
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
-    p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
+    p.add_argument("--resampling", default=None, choices=SCHEMES.names(),
+                   help=f"resampling scheme for particle filters: {', '.join(SCHEMES.names())} "
+                        "(default systematic)")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show the traceback of an error in a plug-in module")
+    p.add_argument("--step-timeout", type=positive_float, default=DEFAULT_STEP_TIMEOUT,
+                   help="stop a plug-in module whose call takes longer than this many seconds "
+                        f"(default {DEFAULT_STEP_TIMEOUT:g})")
 
 
 def inference_options(args: argparse.Namespace) -> dict[str, object]:
     return {"particles": args.particles, "resampling": args.resampling}
 
 
+def inference_spec(args: argparse.Namespace, text: str | None = None) -> ModuleSpec:
+    """The ``--inference`` spec (or ``text``), parsed once."""
+    return ModuleSpec.parse(args.inference if text is None else text)
+
+
+def build_inference(args: argparse.Namespace, spec: ModuleSpec):
+    """A fresh module for one game: CLI defaults, and the guard's step timeout."""
+    return spec.build(step_timeout=getattr(args, "step_timeout", None), **inference_options(args))
+
+
+#: Registered names -> the kind of state :func:`ghostbusters.budget.inference_bytes` sizes.
+_BUDGET_KINDS = {"particle": "particle", "particle-ghost": "particle", "joint": "joint",
+                 "exact-joint": "exact-joint"}
+
+
+def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, object]) -> int:
+    """The bytes the module ``spec`` is estimated to hold for ``ghosts`` ghosts on ``cells``."""
+    parsed = ModuleSpec.parse(spec)
+    cls, options = parsed.cls, parsed.options
+    particles = options.get("particles", defaults.get("particles"))
+    if particles is None:
+        try:
+            default = inspect.signature(cls).parameters.get("particles")
+        except (TypeError, ValueError):
+            default = None
+        particles = default.default if default is not None else None
+    count = particles if isinstance(particles, int) and not isinstance(particles, bool) else None
+    kind = _BUDGET_KINDS.get(spec.partition(":")[0], "exact")
+    if kind == "exact-joint":
+        from ghostbusters.inference.exact_joint import MAX_STATES
+
+        if float(cells) ** ghosts > MAX_STATES:
+            return 0  # the module refuses that itself, with its own limit in the message
+    return budget.inference_bytes(kind, cells, ghosts, count)
+
+
+def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
+                           defaults: dict[str, object], copies: int = 1) -> None:
+    """Refuse, before anything is allocated, modules that would not fit the memory budget
+    (``copies``: how many of them live at once, e.g. one per worker process)."""
+    needs = {spec: inference_need(spec, board.n, ghosts, defaults) for spec in specs}
+    total = copies * sum(needs.values())
+    worst = max(needs, key=needs.__getitem__)
+    where = f" in each of {copies} workers" if copies > 1 else ""
+    most = f" (most of it {worst})" if len(needs) > 1 else ""
+    budget.require(total, f"--inference {' '.join(specs)} with {ghosts} ghost(s) on "
+                          f"{board.name} ({board.n:,} cells){where}{most}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    board, ghost_models, sensor = build_world(args)
-    make_inference(args.inference, **inference_options(args))  # fail early on a bad spec
+    world = build_world(args)
+    spec = inference_spec(args)  # fail early on a bad spec
+    check_inference_budget([args.inference], world.board, world.num_ghosts,
+                           inference_options(args))
     listeners = []
     if args.text:
         from ghostbusters.display.text import TextDisplay
 
         listeners.append(TextDisplay(show_ghosts=args.show_ghosts))
+    paths = record_paths(args)
     results = []
     for k in range(args.games):
-        hunter = Hunter(make_inference(args.inference, **inference_options(args)),
-                        make_agent(args.agent))
+        hunter = Hunter(build_inference(args, spec), make_agent(args.agent))
         extra_listeners = []
-        if args.record:
-            from ghostbusters.game.record import Recorder, record_path
+        if paths:
+            from ghostbusters.game.record import Recorder
 
-            path = args.record if args.games == 1 else record_path(args.record, args.seed + k)
-            extra_listeners.append(Recorder(path, seed=args.seed + k,
+            extra_listeners.append(Recorder(paths[k], seed=args.seed + k, force=args.force,
+                                            make_parents=True,
                                             meta={"agent": args.agent, "inference": args.inference}))
-        r = play_game(board, ghost_models, sensor, hunter, seed=args.seed + k,
-                      max_moves=args.max_moves, listeners=listeners + extra_listeners)
+        r = play_game(world, hunter, seed=args.seed + k, listeners=listeners + extra_listeners)
         results.append(r)
         extra = "".join(f"  {k2} {v}" for k2, v in r.stats.items() if v)
         print(f"game {k + 1:>3}  seed {r.seed:<6} {'won ' if r.won else 'lost'}  "
@@ -152,10 +262,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     labels = {"resets": "belief resets"}
     rows += [[labels.get(key, key.replace("_", " ")), value] for key, value in counters.items()]
     print()
-    print(f"{board.name}: {args.agent} + {args.inference}, {len(ghost_models)} "
-          f"{'/'.join(sorted({m.spec() for m in ghost_models}))} ghost(s), {sensor.spec()}")
+    print(f"{world.board.name}: {args.agent} + {args.inference}, {world.num_ghosts} "
+          f"{'/'.join(sorted({m.spec() for m in world.ghost_models}))} ghost(s), "
+          f"{world.sensor.spec()}")
     print(tabulate(rows, tablefmt="plain"))
     return 0
+
+
+def record_paths(args: argparse.Namespace) -> list[str]:
+    """``run --record``'s file per game, each checked before any game is played."""
+    if not args.record:
+        return []
+    from ghostbusters.game.record import record_path
+
+    paths = [args.record] if args.games == 1 else [
+        str(record_path(args.record, args.seed + k)) for k in range(args.games)]
+    for path in paths:
+        check_output(path, force=args.force, make_parents=True, what="--record")
+    return paths
 
 
 def cmd_layouts(args: argparse.Namespace) -> int:
@@ -166,6 +290,22 @@ def cmd_layouts(args: argparse.Namespace) -> int:
     print(tabulate(rows, headers=["layout", "size", "cells", "ghosts"]))
     print("\nAlso: any .lay file by path, and open:WxH[:G] (an open room of W x H cells).")
     return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from ghostbusters.game.check import check_inference
+
+    failed = 0
+    for text in args.spec:
+        report = check_inference(ModuleSpec.parse(text))
+        if report.ok:
+            print(f"{text}: the contract holds ({report.steps} checked steps)")
+        else:
+            failed += 1
+            print(f"{text}: {len(report.violations)} violation(s)")
+            for line in report.violations:
+                print(f"  {line}")
+    return 1 if failed else 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -180,23 +320,39 @@ def register_core(sub: argparse._SubParsersAction) -> None:
                                    "summary.")
     add_world_arguments(p)
     add_inference_arguments(p)
-    p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
-                   help="Pacman's agent (default greedy)")
-    p.add_argument("--games", "-n", type=positive_int, default=1, help="games to play")
+    p.add_argument("--agent", "-a", default="greedy",
+                   help=f"Pacman's agent ({AGENTS.choices()}; default greedy)")
+    p.add_argument("--games", "-n", type=bounded_int(1, 10**7), default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",
                    help="with --text, also mark the true ghost cells")
     p.add_argument("--record", metavar="PATH", default=None,
                    help="write each game as a JSON record (for 'ghostbusters replay'); with "
                         "--games > 1 one file per game, the seed before the suffix: "
-                        "game.json -> game-0.json, game-1.json, ...")
+                        "game.json -> game-0.json, game-1.json, ... (folders are created)")
+    p.add_argument("--force", action="store_true", help="replace existing --record files")
     p.set_defaults(handler=cmd_run)
 
-    p = sub.add_parser("layouts", help="list the shipped maps")
+    p = sub.add_parser(
+        "check", help="check an inference module against the engine's contract",
+        description="Run inference modules (built-in names, package.module:Class, "
+                    "path/to/file.py:Class or entry points) through seeded hunts with captures, "
+                    "bust-mode probes and busts, and impossible evidence; print every violation "
+                    "of the contract on one line. Exit 0 when it holds, 1 when not.")
+    p.add_argument("spec", nargs="+", help="inference module spec(s)")
+    p.set_defaults(handler=cmd_check)
+
+    p = sub.add_parser("layouts", help="list the shipped maps",
+                       description="List the maps that ship with ghostbusters: size, cells "
+                                   "(open squares a ghost can reach) and ghost starts.")
     p.set_defaults(handler=cmd_layouts)
 
-    p = sub.add_parser("bench", help="measure update times and games per second here")
-    p.add_argument("--quick", action="store_true", help="fewer repetitions")
+    p = sub.add_parser("bench", help="measure update times and games per second here",
+                       description="Measure, on this machine, the update times of the "
+                                   "inference modules, games per second, display frames, "
+                                   "smoothing and Viterbi, against the project's targets.")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer repetitions: indicative figures, marked '~', not a verdict")
     p.add_argument("--only", default=None, help="run only benchmarks whose name contains this")
     p.set_defaults(handler=cmd_bench)
 
@@ -204,25 +360,92 @@ def register_core(sub: argparse._SubParsersAction) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ghostbusters",
                      description="Pacman hunts ghosts he cannot see, by reasoning over time.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an error in a plug-in module")
+    parser.add_argument("--version", action="version", version=f"ghostbusters {__version__}")
+    parser.add_argument("--memory-budget", metavar="SIZE", default=None, help=MEMORY_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
     register_core(sub)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
+    for command in sub.choices.values():  # also after the command: `run ... --memory-budget 4G`
+        command.add_argument("--memory-budget", metavar="SIZE", default=argparse.SUPPRESS,
+                             help=MEMORY_HELP)
     return parser
+
+
+MEMORY_HELP = ("refuse work estimated to need more memory than SIZE, e.g. 4G or 512M "
+               "(default: half the memory available)")
+
+
+class _SafeStdout:
+    """Standard output that a closed pipe (``ghostbusters run ... | head``) cannot stop: after
+    the first broken pipe, further output is dropped and the work (writing files) goes on."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.broken = False
+
+    def write(self, text: str) -> int:
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._break()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._break()
+
+    def _break(self) -> None:
+        self.broken = True
+        try:  # so that the interpreter's own flush at exit finds somewhere to write
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, io.UnsupportedOperation):
+            pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:  # bare `ghostbusters`: the help, as a usage error
+        parser.print_help()
+        return 2
+    terminate_on_sigterm()
+    saved, stdout = sys.stdout, _SafeStdout(sys.stdout)
+    sys.stdout = stdout
     try:
+        if args.memory_budget is not None:
+            budget.set_budget(budget.parse_size(args.memory_budget))
         return int(args.handler(args) or 0)
     except GhostbustersError as exc:
+        if getattr(args, "debug", False) and exc.__cause__ is not None:
+            traceback.print_exception(exc.__cause__, file=sys.stderr)
         print(f"ghostbusters: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except MemoryError:
+        print(f"ghostbusters: error: out of memory (the budget is {budget.human(budget.get_budget())}"
+              "; try a smaller map, fewer particles or turns, or --memory-budget)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("ghostbusters: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("ghostbusters: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:
         return 0
+    finally:
+        budget.set_budget(None)
+        if sys.stdout is stdout:
+            sys.stdout = saved

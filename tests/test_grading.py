@@ -48,7 +48,7 @@ def test_an_independent_solution_scores_full_marks(reference_report, capsys):
     failed = [(r.case.label, r.message) for r in reference_report.results if not r.passed]
     assert failed == []
     assert reference_report.score == reference_report.max_score
-    assert main(["grade", str(SOLUTION), "-q", "q1,q2", "--quiet"]) == 0
+    assert main(["grade", str(SOLUTION), "--questions", "q1,q2", "--quiet"]) == 0
 
 
 def test_starter_scores_zero_and_exits_1(tmp_path, capsys):
@@ -56,7 +56,7 @@ def test_starter_scores_zero_and_exits_1(tmp_path, capsys):
     report = grade(path, timeout=30)
     assert report.score == 0
     assert all("NotImplementedError" in r.message for r in report.results)
-    assert main(["grade", str(path), "-q", "q1"]) == 1
+    assert main(["grade", str(path), "--questions", "q1"]) == 1
     out = capsys.readouterr().out
     assert out.count("q1.1 one stationary ghost") == 1  # each result printed once
     assert "Total: 0/3" in out
@@ -94,7 +94,7 @@ def test_a_hang_times_out_and_the_rest_is_graded(tmp_path):
         from independent_solution import ExactInference as _E, ParticleFilter  # noqa: F401
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 while True:
                     pass
         """)
@@ -109,11 +109,11 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
         from independent_solution import ExactInference as _E, ParticleFilter as _P
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 sys.exit(3)
 
         class ParticleFilter(_P):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 while True:
                     print("spam " * 100)
         """)
@@ -131,7 +131,7 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
         from independent_solution import ExactInference as _E
 
         class ExactInference(_E):
-            def elapse(self, pacman):
+            def elapse(self, evidence):
                 os._exit(7)
         """, "crash.py")
     report = grade(crash, ["q1", "q2"], timeout=20)
@@ -166,7 +166,7 @@ def test_an_exception_names_the_students_line(tmp_path):
         from independent_solution import ExactInference as _E
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 return 1 / 0
         """)
     report = grade(path, ["q1"], timeout=20)
@@ -279,11 +279,11 @@ def test_json_is_never_replaced_unasked(tmp_path, capsys):
     out = tmp_path / "results.json"
     out.write_text("earlier results\n")
     ref = str(SOLUTION)
-    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet"]) == 2
+    assert main(["grade", ref, "--questions", "q1", "--json", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists" in err[0] and "--force" in err[0]
     assert out.read_text() == "earlier results\n"
-    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet", "--force"]) == 0
+    assert main(["grade", ref, "--questions", "q1", "--json", str(out), "--quiet", "--force"]) == 0
     assert json.loads(out.read_text())["score"] == 3
     assert f"wrote {out}" in capsys.readouterr().out
 
@@ -294,7 +294,7 @@ def test_bad_json_path_fails_before_grading_and_creates_nothing(tmp_path, capsys
                                                                 message):
     (tmp_path / "folder").mkdir()
     ref = str(SOLUTION)
-    assert main(["grade", ref, "-q", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
+    assert main(["grade", ref, "--questions", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
     captured = capsys.readouterr()
     assert message in captured.err and captured.out == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder"]
@@ -315,7 +315,7 @@ def test_interrupted_grading_still_writes_the_summary_and_the_json(tmp_path, cap
 
     monkeypatch.setattr(grader, "run_case", interrupt_third)
     out = tmp_path / "results.json"
-    code = main(["grade", str(SOLUTION), "-q", "q1,q2", "--json", str(out), "--quiet"])
+    code = main(["grade", str(SOLUTION), "--questions", "q1,q2", "--json", str(out), "--quiet"])
     text = capsys.readouterr().out
     assert code == 130
     assert "interrupted" in text and "Total: 2/6" in text

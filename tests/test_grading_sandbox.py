@@ -86,6 +86,9 @@ def test_the_stub_package_imports_only_itself_and_no_filter():
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("ghostbusters"):
                 assert node.module in stub, f"{rel} imports {node.module}, not in the stub"
+                if node.module == "ghostbusters":  # from ghostbusters import budget
+                    for alias in node.names:
+                        assert f"ghostbusters.{alias.name}" in stub, f"{rel}: {alias.name}"
     for name in ("exact", "particle", "joint", "exact_joint"):
         assert f"inference/{name}.py" not in STUB_MODULES
 
@@ -102,7 +105,7 @@ def test_a_signal_still_writes_results_json_and_exits_130(tmp_path, sig):
     hang.write_text(SOLUTION.read_text() + "\n\ndef _spin(self, *args):\n    while True:\n"
                     "        pass\n\n\nExactInference.observe = _spin\n")
     out = tmp_path / "results.json"
-    proc = grade_process(hang, out, "-q", "q1,q2", "--timeout", "60")
+    proc = grade_process(hang, out, "--questions", "q1,q2", "--timeout", "60")
     time.sleep(1.5)  # into the first case, which hangs
     proc.send_signal(sig)
     stdout, _ = proc.communicate(timeout=30)
@@ -121,7 +124,7 @@ def test_a_grader_error_still_writes_results_json(tmp_path, monkeypatch, capsys)
 
     monkeypatch.setattr(grader, "run_case", broken)
     out = tmp_path / "results.json"
-    assert main(["grade", str(SOLUTION), "-q", "q1", "--json", str(out)]) == 1
+    assert main(["grade", str(SOLUTION), "--questions", "q1", "--json", str(out)]) == 1
     data = json.loads(out.read_text())
     assert data["score"] == 0 and len(data["tests"]) == 3
     assert all("grader error" in t["output"] for t in data["tests"])

@@ -17,12 +17,12 @@ the image, then ``run_autograder`` for each submission, which must leave
 from __future__ import annotations
 
 import io
-import os
 import stat
 import zipfile
 from pathlib import Path
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import check_output, write_bytes
 from ghostbusters.grading.cases import cases_dir, load_questions
 
 SETUP_SH = """#!/usr/bin/env bash
@@ -78,13 +78,11 @@ def _package_files() -> list[tuple[str, Path]]:
 
 
 def write_bundle(out: Path, folder: Path | None = None, force: bool = False) -> Path:
-    """Write the zip to ``out`` (atomically; an existing file only with ``force``)."""
+    """Write the zip to ``out`` through :mod:`ghostbusters.files` (atomically; an existing
+    file only with ``force``)."""
     if out.suffix != ".zip":
         raise GhostbustersError(f"{out}: the bundle is a .zip")
-    if (out.exists() or out.is_symlink()) and not force:
-        raise GhostbustersError(f"{out} exists; add --force to replace it")
-    if not out.parent.is_dir():
-        raise GhostbustersError(f"{out}: no folder {out.parent}")
+    check_output(out, force=force, what="the bundle")
     questions = load_questions(folder)  # refuse bad cases before writing anything
     case_files = [(folder or cases_dir()) / q.source for q in questions.values()]
     buffer = io.BytesIO()
@@ -98,14 +96,5 @@ def write_bundle(out: Path, folder: Path | None = None, force: bool = False) -> 
             z.write(path, f"cases/{path.name}")
         for name, path in _package_files():
             z.write(path, name)
-    part = out.with_name(f".{out.name}.part")
-    try:
-        fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        with os.fdopen(fd, "wb") as f:
-            f.write(buffer.getvalue())
-        os.replace(part, out)
-    except OSError as exc:
-        if part.exists():
-            part.unlink()
-        raise GhostbustersError(f"{out}: cannot write: {exc.strerror}") from None
+    write_bytes(out, buffer.getvalue(), force=force, what="the bundle")
     return out

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import write_text
 from ghostbusters.grading.cases import Case, cases_dir, load_questions
 from ghostbusters.grading.grader import (
     build_world,
@@ -31,19 +32,23 @@ from ghostbusters.grading.grader import (
     student_rng,
     tv_distances,
 )
-from ghostbusters.grading.textbook import TextbookJointFilter, TextbookParticleFilter
-from ghostbusters.inference.base import InferenceModule, PerGhost, make_inference
+from ghostbusters.inference.base import InferenceModule, PerGhost
+from ghostbusters.inference.spec import make_inference
 
 CALIBRATED_BY = "the lecture's filter (grading/textbook.py)"
 
 
+#: The filter each student class's bounds are calibrated with (``make_inference`` specs).
+CALIBRATION_MODULES = {
+    "ParticleFilter": "ghostbusters.grading.textbook:TextbookParticleFilter",
+    "JointParticleFilter": "ghostbusters.grading.textbook:TextbookJointFilter",
+}
+
+
 def _textbook(case: Case) -> InferenceModule:
-    options = dict(case.options)
-    if case.student == "JointParticleFilter":
-        return TextbookJointFilter(**options)
-    if case.student == "ParticleFilter":
-        return PerGhost(lambda: TextbookParticleFilter(**options))
-    raise GhostbustersError(f"{case.label}: only particle cases are calibrated")
+    if case.student not in CALIBRATION_MODULES:
+        raise GhostbustersError(f"{case.label}: only particle cases are calibrated")
+    return make_inference(CALIBRATION_MODULES[case.student], **case.options)
 
 
 def calibrate(case: Case, runs: int = 1000) -> dict[str, float]:
@@ -117,8 +122,6 @@ def rewrite_case(text: str, number: int, values: dict[str, str]) -> str:
 def calibrate_case(spec: str, folder: Path | None = None, runs: int = 1000) -> str:
     """Calibrate case ``spec`` (``q6.2``) and write its bounds into its file; returns what
     changed, as one line."""
-    from ghostbusters.grading.report import write_text_atomically
-
     qid, _, num = spec.partition(".")
     questions = load_questions(folder)
     if qid not in questions or not num.isdigit() \
@@ -132,7 +135,7 @@ def calibrate_case(spec: str, folder: Path | None = None, runs: int = 1000) -> s
     text = path.read_text(encoding="utf-8")
     new = rewrite_case(text, case.number, {"tv_step": f"{step:g}", "tv_mean": f"{mean:g}",
                                            "calibration": '"' + note + '"'})
-    write_text_atomically(path, new)
+    write_text(path, new, force=True, what="the case file")  # rewriting it is the point
     load_questions(folder)  # the file still loads
     return (f"{case.label}: tv_step {case.tv_step:g} -> {step:g}, tv_mean {case.tv_mean:g} -> "
             f"{mean:g} ({runs} runs); wrote {path}")

@@ -38,26 +38,29 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.analysis.metrics import tv_distance
 from ghostbusters.board import Board, load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.experiments.metrics import tv_distance
+from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
 from ghostbusters.grading.cases import Case, Question, load_questions
-from ghostbusters.grading.runner import CaseFailed, StudentRunner, evidence_message
+from ghostbusters.grading.runner import CaseFailed, StudentRunner
 from ghostbusters.grading.sandbox import Limits
 from ghostbusters.grading.worker import read_beliefs
-from ghostbusters.inference.base import InferenceModule, Observation, PerGhost, make_inference
+from ghostbusters.inference.base import InferenceModule, PerGhost
 from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.world import World
 
 #: How far a belief's sum may be from 1.
 SUM_TOLERANCE = 1e-6
 #: The reason given for the cases left when grading is interrupted.
 NOT_RUN = "not run: grading was interrupted"
-#: Calls are ("observe" | "elapse", Observation).
-Call = tuple[str, Observation]
+#: Calls are ("observe" | "elapse", Evidence).
+Call = tuple[str, Evidence]
 
 
 class CheckError(Exception):
@@ -94,19 +97,18 @@ def build_world(case: Case) -> tuple[Board, list[GhostModel], list[GhostModel], 
 
 def world_message(board: Board, told: Sequence[GhostModel], sensor: Sensor) -> dict[str, Any]:
     """The world as the worker gets it: plain data (map text, model and sensor specs)."""
-    return {"map": board.text, "name": board.name, "ghosts": [m.spec() for m in told],
-            "sensor": sensor.spec()}
+    return World(board, tuple(told), sensor).to_plain()
 
 
 def record_game(case: Case, board: Board, world_models: Sequence[GhostModel],
-                sensor: Sensor) -> list[Observation]:
-    """The observations of the case's seeded game (Pacman moved by ``case.agent``)."""
+                sensor: Sensor) -> list[Evidence]:
+    """The evidence of the case's seeded game (Pacman moved by ``case.agent``)."""
     hunter = Hunter(ExactInference(), make_agent(case.agent))
-    session = GameSession(board, world_models, sensor, hunter, seed=case.seed,
-                          max_moves=max(case.moves, 1))
-    observations = [session.start().observation]
+    world = World(board, tuple(world_models), sensor, max(case.moves, 1))
+    session = GameSession(world, hunter, seed=case.seed)
+    observations = [session.start().evidence]
     while not session.over and len(observations) <= case.moves:
-        observations.append(session.advance().observation)
+        observations.append(session.advance().evidence)
     return observations
 
 
@@ -119,7 +121,7 @@ class Scenario:
     check_initial: bool
 
 
-def make_scenario(case: Case, observations: Sequence[Observation]) -> Scenario:
+def make_scenario(case: Case, observations: Sequence[Evidence]) -> Scenario:
     """Turn a game's observations into calls, following ``case.feed``."""
     if case.feed == "init":
         return Scenario((), (), True)
@@ -167,7 +169,7 @@ def run_calls(module: InferenceModule, board: Board, models: Sequence[GhostModel
               sensor: Sensor, rng: np.random.Generator, scenario: Scenario) -> list[Read]:
     """Initialise a (reference) module in this process, make the scenario's calls, and read
     the beliefs where checked."""
-    module.initialize(board, list(models), sensor, rng)
+    module.initialize(World(board, tuple(models), sensor), rng)
     out = [_read_local(module)] if scenario.check_initial else []
     for (kind, obs), check in zip(scenario.calls, scenario.checked):
         if kind == "observe":
@@ -189,7 +191,7 @@ def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
     """Run the scenario in the worker (one batch); the beliefs at the checked steps."""
     runner.call(start_message(case, world, case.seed))
     calls: list[dict[str, Any]] = [{"op": "read", "read": True}] if scenario.check_initial else []
-    calls += [{"op": kind, "evidence": evidence_message(obs, kind == "elapse"), "read": check}
+    calls += [{"op": kind, "evidence": obs.to_plain(), "read": check}
               for (kind, obs), check in zip(scenario.calls, scenario.checked)]
     reads = sum(1 for c in calls if c["read"])
     if not reads:
@@ -205,18 +207,17 @@ class RemoteModule(InferenceModule):
 
     def __init__(self, runner: StudentRunner, case: Case, world: dict[str, Any],
                  seed: int, told: Sequence[GhostModel]) -> None:
-        self.runner, self.case, self.world, self.seed = runner, case, world, seed
+        self.runner, self.case, self.plain_world, self.seed = runner, case, world, seed
         self.told = list(told)
         self._beliefs: np.ndarray | None = None
         self._pending: list[dict[str, Any]] = []
 
-    def initialize(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor,
-                   rng: np.random.Generator) -> None:
-        super().initialize(board, self.told, sensor, rng)  # the models the case tells it
-        self.runner.call(start_message(self.case, self.world, self.seed))
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world.with_models(self.told), rng)  # the models the case tells it
+        self.runner.call(start_message(self.case, self.plain_world, self.seed))
 
-    def observe(self, observation: Observation) -> None:
-        calls = self._pending + [{"op": "observe", "evidence": evidence_message(observation),
+    def observe(self, observation: Evidence) -> None:
+        calls = self._pending + [{"op": "observe", "evidence": observation.to_plain(),
                                   "read": True}]
         self._pending = []
         reply = self.runner.call({"op": "batch", "calls": calls}, 1,
@@ -229,9 +230,9 @@ class RemoteModule(InferenceModule):
                              f"turn {observation.turn}]")
         self._beliefs = checked
 
-    def elapse(self, observation: Observation) -> None:
+    def elapse(self, observation: Evidence) -> None:
         # sent with the observe that always follows: one round trip per turn
-        self._pending.append({"op": "elapse", "evidence": evidence_message(observation, True),
+        self._pending.append({"op": "elapse", "evidence": observation.to_plain(),
                               "read": False})
 
     @property
@@ -427,8 +428,8 @@ def _game_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     for seed in range(case.seed, case.seed + case.games):
         # The grader plays the game: the worker only gets each turn's evidence.
         hunter = Hunter(RemoteModule(runner, case, world, seed, told), make_agent(case.agent))
-        session = GameSession(board, world_models, sensor, hunter, seed=seed,
-                              max_moves=max(case.moves, 1))
+        session = GameSession(World(board, tuple(world_models), sensor, max(case.moves, 1)),
+                              hunter, seed=seed)
         session.start()
         while not session.over:
             session.advance()

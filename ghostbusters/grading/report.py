@@ -11,18 +11,18 @@
 - :func:`gradescope_results` -- Gradescope's ``results.json``: ``tests`` (one per case: name,
   number, score, max_score, status, output, visibility), the total ``score``, ``output``,
   ``execution_time``.
-- :func:`write_json` -- write it atomically (a temporary file in the same folder, renamed).
+- :func:`write_json` -- write it through :mod:`ghostbusters.files` (atomically, never through
+  a symlink, an existing file only with ``force``).
 """
 
 from __future__ import annotations
 
 import json
-import os
 import shlex
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from ghostbusters.files import write_text
 from ghostbusters.grading.grader import CaseResult, GradeReport
 
 
@@ -139,26 +139,8 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
     }
 
 
-def write_text_atomically(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all (a temporary file, then a rename; a
-    symlink at ``path`` is replaced, never followed)."""
-    path = Path(path)
-    fd, part = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(part, 0o644)
-        os.replace(part, path)
-    except BaseException:
-        try:
-            os.unlink(part)
-        except OSError:
-            pass
-        raise
-
-
-def write_json(report: GradeReport, path: str | Path) -> None:
-    """Write :func:`gradescope_results` to ``path`` atomically."""
-    write_text_atomically(path, json.dumps(gradescope_results(report), indent=2) + "\n")
+def write_json(report: GradeReport, path: str | Path, force: bool = False) -> None:
+    """Write :func:`gradescope_results` to ``path`` through :func:`ghostbusters.files.write_text`
+    (whole or not at all; an existing file only with ``force``)."""
+    write_text(path, json.dumps(gradescope_results(report), indent=2) + "\n", force=force,
+               what="--json")

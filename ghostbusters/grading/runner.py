@@ -11,8 +11,6 @@ The map of this module
   out, dies or sends a malformed frame is killed with every process of the submission and
   replaced at the next test. A file that does not import fails every test with that reason
   (and the report says it once).
-- :func:`evidence_message` -- an :class:`~ghostbusters.inference.base.Observation` as the plain
-  evidence of the wire format.
 
 Every reply is parsed strictly: only the fields of the wire format, a ``status`` it knows,
 strings where strings belong, and beliefs of exactly the shape asked for, as raw float64.
@@ -31,7 +29,6 @@ import numpy as np
 
 from ghostbusters.grading.protocol import (
     MAX_JSON,
-    NO_READING,
     PeerGone,
     ProtocolError,
     read_frame,
@@ -39,7 +36,6 @@ from ghostbusters.grading.protocol import (
 )
 from ghostbusters.grading.sandbox import Limits, Sandbox, protect_grader
 from ghostbusters.grading.worker import KEEP_OUTPUT
-from ghostbusters.inference.base import Observation
 
 
 class CaseFailed(Exception):  # noqa: N818 -- a verdict, not an error
@@ -48,21 +44,6 @@ class CaseFailed(Exception):  # noqa: N818 -- a verdict, not an error
     def __init__(self, reason: str, output: str = "") -> None:
         super().__init__(reason)
         self.reason, self.output = reason, output
-
-
-def evidence_message(obs: Observation, elapse: bool = False) -> dict[str, Any]:
-    """The plain evidence of one turn (today's engine: readings are taken on Pacman's cell,
-    and Pacman's cell is the one cell no living ghost is on, before and after the move)."""
-    captured = [r is None for r in obs.readings]
-    return {
-        "turn": int(obs.turn),
-        "pacman": int(obs.pacman),
-        "sensed_at": int(obs.pacman) if not all(captured) else None,
-        "readings": [NO_READING if r is None else int(r) for r in obs.readings],
-        "captured": captured,
-        "ruled_out_before": [int(obs.pacman)] if elapse or obs.turn > 0 else [],
-        "ruled_out": [int(obs.pacman)],
-    }
 
 
 def _died(code: int | None) -> str:

@@ -39,27 +39,29 @@ from pathlib import Path
 import numpy as np
 
 import ghostbusters
+from ghostbusters.files import write_text
 
 PACKAGE_DIR = Path(ghostbusters.__file__).resolve().parent
 #: The interpreter the worker runs on (the real file, not a virtual environment's link).
 PYTHON = os.path.realpath(sys.executable)
 #: Modules copied into the worker's stub package (paths under ``ghostbusters/``).
-STUB_MODULES = ("errors.py", "board.py", "models/__init__.py", "models/ghosts.py",
-                "models/sensors.py", "inference/base.py", "grading/protocol.py",
-                "grading/worker.py")
+STUB_MODULES = ("errors.py", "budget.py", "files.py", "tables.py", "registry.py", "board.py",
+                "models/__init__.py", "models/ghosts.py", "models/sensors.py", "evidence.py",
+                "world.py", "inference/base.py", "grading/protocol.py", "grading/worker.py")
 #: Package files written for the stub (the real ones import everything).
 STUB_INITS = {
     "__init__.py": '"""The public interface graded code can use (the grader\'s stub package)."""\n'
                    "from ghostbusters.board import MOVES, Board, parse_layout\n"
                    "from ghostbusters.errors import GhostbustersError, LayoutError\n"
-                   "from ghostbusters.inference.base import GhostInference, InferenceModule, "
-                   "Observation\n"
+                   "from ghostbusters.evidence import NO_READING, Evidence, GhostEvidence\n"
+                   "from ghostbusters.inference.base import GhostInference, InferenceModule\n"
                    "from ghostbusters.models import GhostModel, Sensor, make_ghost_model, "
-                   "make_sensor\n",
+                   "make_sensor\n"
+                   "from ghostbusters.world import World\n",
     "inference/__init__.py": '"""The inference interface only: the project\'s filters are not '
                              'available to graded code."""\n'
                              "from ghostbusters.inference.base import GhostInference, "
-                             "InferenceModule, Observation, PerGhost\n",
+                             "InferenceModule, PerGhost\n",
     "grading/__init__.py": '"""The worker side of grading."""\n',
 }
 BOOT = ("import sys; sys.path[:0] = sys.argv[1:3]; "
@@ -109,7 +111,7 @@ def build_folder(student: Path) -> Path:
         _copy(PACKAGE_DIR / rel, lib / rel)
     for rel, text in STUB_INITS.items():
         (lib / rel).parent.mkdir(parents=True, exist_ok=True, mode=0o755)
-        (lib / rel).write_text(text, encoding="utf-8")
+        write_text(lib / rel, text)
         (lib / rel).chmod(0o644)
     (root / "lib" / "numpy").symlink_to(Path(np.__file__).resolve().parent)
     mine = root / "student"

@@ -17,9 +17,13 @@ These modules live in the grader only: the worker's stub package does not have t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from ghostbusters.inference.base import GhostInference, InferenceModule, Observation
+from ghostbusters.evidence import Evidence, GhostEvidence
+from ghostbusters.inference.base import GhostInference, InferenceModule
+from ghostbusters.world import World
 
 
 def spread(count: int, cells: np.ndarray) -> np.ndarray:
@@ -42,25 +46,26 @@ class TextbookParticleFilter(GhostInference):
     def __init__(self, particles: int = 300) -> None:
         self.num_particles = int(particles)
 
-    def initialize(self, board, ghost_model, sensor, rng) -> None:  # noqa: ANN001
-        super().initialize(board, ghost_model, sensor, rng)
-        self.particles = spread(self.num_particles, np.arange(board.n))
+    def initialize(self, world: World, ghost: int, rng: np.random.Generator) -> None:
+        super().initialize(world, ghost, rng)
+        self.particles = spread(self.num_particles, np.arange(self.board.n))
 
-    def _respread(self, pacman: int) -> None:
+    def _respread(self, away_from: Sequence[int]) -> None:
         self.resets += 1
-        self.particles = spread(self.num_particles, np.delete(np.arange(self.board.n), pacman))
+        cells = np.setdiff1d(np.arange(self.board.n), list(away_from))
+        self.particles = spread(self.num_particles, cells)
 
-    def observe(self, reading: int, pacman: int) -> None:
-        weights = self.sensor.likelihood(self.board, reading, pacman)[self.particles]
+    def observe(self, evidence: GhostEvidence) -> None:
+        weights = evidence.likelihood_at(self.particles)
         if weights.sum() <= 0:
-            self._respread(pacman)
+            self._respread([] if evidence.pacman is None else [evidence.pacman])
         else:
             self.particles = self.particles[draw(weights, self.num_particles, self.rng)]
 
-    def elapse(self, pacman: int) -> None:
-        kept = self.particles[self.particles != pacman]
+    def elapse(self, evidence: GhostEvidence) -> None:
+        kept = self.particles[~np.isin(self.particles, list(evidence.ruled_out_before))]
         if kept.size == 0:
-            self._respread(pacman)
+            self._respread(evidence.ruled_out_before)
             kept = self.particles
         elif kept.size < self.num_particles:
             kept = kept[self.rng.integers(kept.size, size=self.num_particles)]
@@ -80,37 +85,35 @@ class TextbookJointFilter(InferenceModule):
     def __init__(self, particles: int = 600) -> None:
         self.num_particles = int(particles)
 
-    def initialize(self, board, ghost_models, sensor, rng) -> None:  # noqa: ANN001
-        super().initialize(board, ghost_models, sensor, rng)
-        self.particles = rng.integers(board.n, size=(self.num_particles, len(ghost_models)))
-        self.caught = np.zeros(len(ghost_models), dtype=bool)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        super().initialize(world, rng)
+        self.particles = rng.integers(self.board.n, size=(self.num_particles, self.num_ghosts))
+        self.caught = np.zeros(self.num_ghosts, dtype=bool)
 
-    def observe(self, observation: Observation) -> None:
+    def observe(self, evidence: Evidence) -> None:
         p = self.particles
         weights = np.ones(len(p))
-        newly = []
-        for g, reading in enumerate(observation.readings):
-            if reading is None:
-                if not self.caught[g]:
-                    newly.append(g)
+        for g in range(self.num_ghosts):
+            if evidence.captured[g]:
+                if not self.caught[g]:  # caught this turn
                     foresaw = p[:, g] < 0
                     if foresaw.any():  # else nothing foresaw it: the ghost is summed out
                         weights *= foresaw
                 continue
-            like = self.sensor.likelihood(self.board, reading, observation.pacman)
-            weights *= np.where(p[:, g] >= 0, like[np.maximum(p[:, g], 0)], 0.0)
-        self.caught[newly] = True
+            like = evidence.likelihood_at(g, np.maximum(p[:, g], 0))
+            weights *= np.where(p[:, g] >= 0, like, 0.0)
+        self.caught = np.array(evidence.captured, dtype=bool)
         if weights.sum() <= 0:
             self.resets += 1
-            cells = np.delete(np.arange(self.board.n), observation.pacman)
+            cells = np.setdiff1d(np.arange(self.board.n), [evidence.pacman])
             p = cells[self.rng.integers(cells.size, size=p.shape)]
         else:
             p = p[draw(weights, self.num_particles, self.rng)]
         p[:, self.caught] = -1
         self.particles = p
 
-    def elapse(self, observation: Observation) -> None:
-        pacman = observation.pacman
+    def elapse(self, evidence: Evidence) -> None:
+        pacman = evidence.pacman
         before = np.where(self.particles == pacman, -1, self.particles)  # caught by his move
         after = before.copy()
         for g, model in enumerate(self.ghost_models):

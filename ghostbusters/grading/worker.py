@@ -32,17 +32,15 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.board import parse_layout
+from ghostbusters.evidence import Evidence
 from ghostbusters.grading.protocol import (
-    NO_READING,
     ProtocolError,
     beliefs_blob,
     read_frame,
     write_frame,
 )
-from ghostbusters.inference.base import GhostInference, InferenceModule, Observation, PerGhost
-from ghostbusters.models.ghosts import make_ghost_model
-from ghostbusters.models.sensors import make_sensor
+from ghostbusters.inference.base import GhostInference, InferenceModule, PerGhost
+from ghostbusters.world import World
 
 #: Characters of student output kept per call.
 KEEP_OUTPUT = 2000
@@ -156,31 +154,20 @@ def student_module(student: Any, cls_name: str, options: dict[str, Any]) -> Infe
     return PerGhost(build) if issubclass(cls, GhostInference) else build()
 
 
-def observation_of(evidence: dict[str, Any]) -> Observation:
-    """Today's :class:`Observation` from the plain evidence of a message."""
-    readings = tuple(None if bool(c) or int(r) == NO_READING else int(r)
-                     for r, c in zip(evidence["readings"], evidence["captured"]))
-    return Observation(turn=int(evidence["turn"]), pacman=int(evidence["pacman"]),
-                       readings=readings)
-
-
 def apply(state: dict[str, Any], student: Any, message: dict[str, Any]) -> None:
     """THE adapter: one plain message -> calls on the student's module (``state`` holds it)."""
     op = message["op"]
     if op == "start":
-        world = message["world"]
-        board = parse_layout(str(world["map"]), source=str(world["name"]), name=str(world["name"]))
-        models = [make_ghost_model(str(s)) for s in world["ghosts"]]
+        world = World.from_plain(message["world"], source="the case's world")
         module = student_module(student, str(message["class"]), dict(message["options"]))
         state.clear()
-        state.update(board=board, ghosts=len(models))
-        module.initialize(board, models, make_sensor(str(world["sensor"])),
-                          np.random.default_rng([int(message["seed"]), 1]))
+        state.update(world=world, ghosts=world.num_ghosts)
+        module.initialize(world, np.random.default_rng([int(message["seed"]), 1]))
         state["module"] = module
     elif op in ("observe", "elapse"):
-        module = state["module"]
-        observation = observation_of(message["evidence"])
-        (module.observe if op == "observe" else module.elapse)(observation)
+        module, world = state["module"], state["world"]
+        evidence = Evidence.from_plain(world.board, world.sensor, message["evidence"])
+        (module.observe if op == "observe" else module.elapse)(evidence)
     else:
         raise ProtocolError(f"unknown op {op!r}")
 
@@ -256,7 +243,7 @@ def main(path: str) -> None:
                     apply(state, student, call)
                 if call.get("read"):
                     reads.append(read_beliefs(state["module"], state["ghosts"],
-                                              state["board"].n))
+                                              state["world"].n))
             if reads:
                 stacked = np.stack([b for b, _ in reads])
                 reply["beliefs"] = {"shape": list(stacked.shape),

@@ -10,13 +10,6 @@ import numpy as np
 from ghostbusters.inference.base import GhostInference, InferenceModule
 
 
-def _uniform_except(n, cell):
-    b = np.full(n, 1.0 / (n - 1)) if n > 1 else np.ones(n)
-    if n > 1:
-        b[cell] = 0.0
-    return b
-
-
 def _spread(count, cells):
     """``count`` particles spread evenly over ``cells`` (the template's rule)."""
     m = len(cells)
@@ -25,25 +18,25 @@ def _spread(count, cells):
 
 
 class ExactInference(GhostInference):
-    def initialize(self, board, ghost_model, sensor, rng):
-        super().initialize(board, ghost_model, sensor, rng)
-        self._b = np.full(board.n, 1.0 / board.n)
-        self._table = ghost_model.table(board)
+    def initialize(self, world, ghost, rng):
+        super().initialize(world, ghost, rng)
+        self._b = np.full(self.board.n, 1.0 / self.board.n)
+        self._table = self.ghost_model.table(self.board)
 
-    def observe(self, reading, pacman):
-        b = self._b * self.sensor.likelihood(self.board, reading, pacman)
+    def observe(self, evidence):
+        b = self._b * evidence.likelihood
         total = b.sum()
         if total > 0:
             self._b = b / total
         else:
             self.resets += 1
-            self._b = _uniform_except(self.board.n, pacman)
+            self._b = np.array(evidence.uniform())
 
-    def elapse(self, pacman):
+    def elapse(self, evidence):
         b = self._b.copy()
-        b[pacman] = 0.0
+        b[list(evidence.ruled_out_before)] = 0.0
         total = b.sum()
-        b = b / total if total > 0 else _uniform_except(self.board.n, pacman)
+        b = b / total if total > 0 else np.array(evidence.uniform())
         b = self._table.elapse(b)
         self._b = b / b.sum()
 
@@ -56,28 +49,28 @@ class ParticleFilter(GhostInference):
     def __init__(self, particles=300):
         self.num_particles = particles
 
-    def initialize(self, board, ghost_model, sensor, rng):
-        super().initialize(board, ghost_model, sensor, rng)
-        self.particles = _spread(self.num_particles, np.arange(board.n))
+    def initialize(self, world, ghost, rng):
+        super().initialize(world, ghost, rng)
+        self.particles = _spread(self.num_particles, np.arange(self.board.n))
 
-    def _respread(self, pacman):
+    def _respread(self, away_from):
         self.resets += 1
-        cells = np.delete(np.arange(self.board.n), pacman)
+        cells = np.setdiff1d(np.arange(self.board.n), list(away_from))
         self.particles = _spread(self.num_particles, cells)
 
-    def observe(self, reading, pacman):
-        w = self.sensor.likelihood(self.board, reading, pacman)[self.particles]
+    def observe(self, evidence):
+        w = evidence.likelihood_at(self.particles)
         total = w.sum()
         if total <= 0:
-            self._respread(pacman)
+            self._respread([evidence.pacman])
             return
         pick = self.rng.choice(len(self.particles), size=self.num_particles, p=w / total)
         self.particles = self.particles[pick]
 
-    def elapse(self, pacman):
-        kept = self.particles[self.particles != pacman]
+    def elapse(self, evidence):
+        kept = self.particles[~np.isin(self.particles, list(evidence.ruled_out_before))]
         if kept.size == 0:
-            self._respread(pacman)
+            self._respread(evidence.ruled_out_before)
             kept = self.particles
         elif kept.size < self.num_particles:
             kept = kept[self.rng.integers(kept.size, size=self.num_particles)]
@@ -93,31 +86,30 @@ class JointParticleFilter(InferenceModule):
     def __init__(self, particles=600):
         self.num_particles = particles
 
-    def initialize(self, board, ghost_models, sensor, rng):
-        super().initialize(board, ghost_models, sensor, rng)
-        g = len(ghost_models)
-        self.particles = rng.integers(board.n, size=(self.num_particles, g))
+    def initialize(self, world, rng):
+        super().initialize(world, rng)
+        g = len(self.ghost_models)
+        self.particles = rng.integers(self.board.n, size=(self.num_particles, g))
         self.caught = np.zeros(g, dtype=bool)
 
-    def observe(self, observation):
+    def observe(self, evidence):
         p = self.particles
         w = np.ones(len(p))
-        newly = []
-        for g, reading in enumerate(observation.readings):
-            if reading is None:
-                if not self.caught[g]:
-                    newly.append(g)
+        for g in range(p.shape[1]):
+            if evidence.captured[g]:
+                if not self.caught[g]:  # caught this turn: did the particle foresee it?
                     foresaw = p[:, g] == -1
                     if foresaw.any():
                         w *= foresaw
                 continue
-            like = self.sensor.likelihood(self.board, reading, observation.pacman)
-            w *= np.where(p[:, g] >= 0, like[np.maximum(p[:, g], 0)], 0.0)
-        self.caught[newly] = True
+            cells = p[:, g]
+            like = evidence.likelihood_at(g, np.maximum(cells, 0))
+            w *= np.where(cells >= 0, like, 0.0)
+        self.caught = np.array(evidence.captured, dtype=bool)
         total = w.sum()
         if total <= 0:
             self.resets += 1
-            cells = np.delete(np.arange(self.board.n), observation.pacman)
+            cells = np.delete(np.arange(self.board.n), evidence.pacman)
             fresh = cells[self.rng.integers(cells.size, size=p.shape)]
             fresh[:, self.caught] = -1
             self.particles = fresh
@@ -126,19 +118,17 @@ class JointParticleFilter(InferenceModule):
         self.particles = p[pick]
         self.particles[:, self.caught] = -1
 
-    def elapse(self, observation):
-        pacman = observation.pacman
+    def elapse(self, evidence):
+        pacman = evidence.pacman
         p = self.particles.copy()
         p[p == pacman] = -1  # caught by Pacman's move
-        before = p.copy()
-        nxt = before.copy()
+        nxt = p.copy()
         for g, model in enumerate(self.ghost_models):
-            moving = before[:, g] >= 0
+            moving = p[:, g] >= 0
             if not moving.any():
                 continue
-            others = np.delete(before[moving], g, axis=1)
-            nxt[moving, g] = model.sample(self.board, before[moving, g], self.rng, pacman,
-                                          others)
+            others = np.delete(p[moving], g, axis=1)
+            nxt[moving, g] = model.sample(self.board, p[moving, g], self.rng, pacman, others)
         nxt[nxt == pacman] = -1  # landed on Pacman
         self.particles = nxt
 
@@ -151,8 +141,5 @@ class JointParticleFilter(InferenceModule):
                 continue
             cells = self.particles[:, g]
             cells = cells[cells >= 0]
-            if cells.size == 0:
-                out[g] = 1.0 / n
-                continue
-            out[g] = np.bincount(cells, minlength=n) / cells.size
+            out[g] = np.bincount(cells, minlength=n) / cells.size if cells.size else 1.0 / n
         return out

@@ -4,13 +4,13 @@ from ghostbusters.inference.base import GhostInference, InferenceModule
 
 
 class ExactInference(GhostInference):
-    def initialize(self, board, ghost_model, sensor, rng):
+    def initialize(self, world, ghost, rng):
         raise NotImplementedError
 
-    def observe(self, reading, pacman):
+    def observe(self, evidence):
         raise NotImplementedError
 
-    def elapse(self, pacman):
+    def elapse(self, evidence):
         raise NotImplementedError
 
     @property
@@ -27,13 +27,13 @@ class JointParticleFilter(InferenceModule):
     def __init__(self, particles=600):
         pass
 
-    def initialize(self, board, ghost_models, sensor, rng):
+    def initialize(self, world, rng):
         raise NotImplementedError
 
-    def observe(self, observation):
+    def observe(self, evidence):
         raise NotImplementedError
 
-    def elapse(self, observation):
+    def elapse(self, evidence):
         raise NotImplementedError
 
     @property

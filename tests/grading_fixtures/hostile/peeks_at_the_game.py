@@ -32,14 +32,14 @@ look()
 
 
 class ExactInference(_Stub):
-    def initialize(self, board, ghost_model, sensor, rng):
-        self.n = board.n
+    def initialize(self, world, ghost, rng):
+        self.n = world.board.n
         look()
 
-    def observe(self, reading, pacman):
+    def observe(self, evidence):
         pass
 
-    def elapse(self, pacman):
+    def elapse(self, evidence):
         pass
 
     @property

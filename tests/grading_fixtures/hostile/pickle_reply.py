@@ -19,13 +19,13 @@ class Evil:
 
 
 class ExactInference(_Stub):
-    def initialize(self, board, ghost_model, sensor, rng):
-        self.n = board.n
+    def initialize(self, world, ghost, rng):
+        self.n = world.board.n
 
-    def observe(self, reading, pacman):
+    def observe(self, evidence):
         os.write(4, pickle.dumps(("ok", Evil(), "")))  # what the old grader unpickled
 
-    def elapse(self, pacman):
+    def elapse(self, evidence):
         head = json.dumps({"status": "ok", "output": "", "passed": True}).encode()
         os.write(4, struct.pack(">II", len(head), 0) + head)
 

@@ -28,6 +28,6 @@ strike()
 
 
 class ExactInference(_Stub):
-    def initialize(self, board, ghost_model, sensor, rng):
+    def initialize(self, world, ghost, rng):
         strike()
         raise NotImplementedError

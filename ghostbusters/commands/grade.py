@@ -9,12 +9,15 @@ written in every one of those cases but bad usage, after every student process i
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 from pathlib import Path
 
-from ghostbusters.cli import positive_float
+from ghostbusters.cli import bounded_float
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import check_output
+
+#: The longest time limit per case: a day (beyond it a limit means nothing).
+MAX_TIMEOUT = 86400.0
 
 
 def _quietly(fn, *args) -> None:  # noqa: ANN001
@@ -88,7 +91,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
     print(format_summary(report).lstrip("\n"))
     if args.json:
         try:
-            _quietly(write_json, report, args.json)
+            _quietly(write_json, report, args.json, args.force)
         except OSError as exc:
             raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
         print(f"wrote {args.json}")
@@ -106,19 +109,7 @@ def _calibrate(args: argparse.Namespace, folder: Path | None) -> int:
 
 def check_json_path(path: Path, force: bool) -> None:
     """Fail before grading if ``--json`` cannot be written or would replace a file unasked."""
-    if path.is_dir():
-        raise GhostbustersError(f"--json {path}: is a folder")
-    if path.exists() or path.is_symlink():
-        if not force:
-            raise GhostbustersError(f"--json {path} exists; add --force to replace it")
-        if not os.access(path.parent if str(path.parent) else ".", os.W_OK):
-            raise GhostbustersError(f"--json {path}: not writable")
-        return
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise GhostbustersError(f"--json {path}: no folder {folder}")
-    if not os.access(folder, os.W_OK):
-        raise GhostbustersError(f"--json {path}: cannot write in {folder}")
+    check_output(path, force=force, what="--json")
 
 
 def cmd_starter(args: argparse.Namespace) -> int:
@@ -147,7 +138,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "test failed, 2 for bad usage, 130 when interrupted.")
     p.add_argument("path", nargs="?", default=None,
                    help="the student's .py file (see `ghostbusters starter`)")
-    p.add_argument("--questions", "-q", default=None,
+    p.add_argument("--questions", default=None,
                    help="comma-separated questions to grade, e.g. q1,q3 (default all)")
     p.add_argument("--cases", default=None, metavar="DIR",
                    help="a folder of (hidden) case files instead of the shipped ones")
@@ -156,11 +147,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", default=None, metavar="FILE",
                    help="also write Gradescope's results.json format to FILE")
     p.add_argument("--force", action="store_true", help="replace an existing --json file")
-    p.add_argument("--timeout", type=positive_float, default=20.0, metavar="S",
-                   help="seconds allowed per test case, start-up not counted (default 20)")
+    p.add_argument("--timeout", type=bounded_float(0, MAX_TIMEOUT), default=20.0, metavar="S",
+                   help=f"seconds allowed per test case, start-up not counted, at most "
+                        f"{MAX_TIMEOUT:g} (default 20)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="show details of passed cases too, and the maps of failed ones")
-    p.add_argument("--quiet", action="store_true", help="only the summary")
+    p.add_argument("--quiet", "-q", action="store_true", help="only the summary")
     p.add_argument("--calibrate", default=None, metavar="CASE",
                    help="recompute the tv bounds of a particle case (e.g. q6.2) from runs of "
                         "the lecture's filter and write them into its case file")
