@@ -190,3 +190,24 @@ def test_subclassing_the_reference_filters_scores_0(tmp_path, capsys, name):
     assert code == 1 and data["score"] == 0
     if name == "wraps_reference.py":
         assert "not available to graded code" in data["output"]
+
+
+@pytest.mark.parametrize("name, points", [("orphans.py", 0),
+                                          ("orphan_with_full_solution.py", POINTS["q1"])])
+def test_without_namespaces_the_subreaper_sweep_still_leaves_no_process(tmp_path, name, points):
+    """The fallback where the kernel has no namespaces: the grader is a child subreaper and
+    sweeps /proc for the submission's processes."""
+    from ghostbusters.grading.grader import grade
+
+    since = _ticks_now() - 1
+    results = tmp_path / "results.json"
+    path = hostile(tmp_path, name, results=results)
+    report = grade(path, ["q1"], timeout=10, namespaces=False)
+    time.sleep(0.5)
+    assert submission_processes(since) == []
+    assert report.score == points
+    held, missing = report.sandbox
+    assert any(m.startswith("PID namespace") for m in missing)
+    # FSIZE = 0 still holds: nothing was written into a file (without a mount namespace an
+    # empty file can be created where the worker's user may write; the README says so)
+    assert not results.exists() or results.stat().st_size == 0

@@ -186,6 +186,8 @@ def test_the_gradescope_bundle_grades_a_submission_locally(tmp_path, capsys):
     assert done.returncode == 0, done.stderr.decode()[-2000:]
     data = json.loads((root / "results" / "results.json").read_text())
     assert data["score"] == 3 and [t["status"] for t in data["tests"]] == ["passed"] * 3
+    if "read-only filesystem" in data["output"]:  # a mount namespace: the source is hidden too
+        assert "package source and cases hidden" in data["output"]
     # no submission at all: still a results.json
     (root / "submission" / "student_inference.py").unlink()
     done = subprocess.run(["bash", str(root / "source" / "run_autograder")], env=env,

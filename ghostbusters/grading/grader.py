@@ -189,14 +189,24 @@ def start_message(case: Case, world: dict[str, Any], seed: int) -> dict[str, Any
 def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
                     scenario: Scenario, shape: tuple[int, int]) -> list[Read]:
     """Run the scenario in the worker (one batch); the beliefs at the checked steps."""
-    runner.call(start_message(case, world, case.seed))
+    try:
+        runner.call(start_message(case, world, case.seed))
+    except CaseFailed as exc:
+        raise CaseFailed(f"turn 0, in initialize: {exc.reason}", exc.output) from None
     calls: list[dict[str, Any]] = [{"op": "read", "read": True}] if scenario.check_initial else []
     calls += [{"op": kind, "evidence": obs.to_plain(), "read": check}
               for (kind, obs), check in zip(scenario.calls, scenario.checked)]
     reads = sum(1 for c in calls if c["read"])
     if not reads:
         return []
-    reply = runner.call({"op": "batch", "calls": calls}, reads, shape)
+    try:
+        reply = runner.call({"op": "batch", "calls": calls}, reads, shape)
+    except CaseFailed as exc:  # say which turn and call it was
+        if exc.call is not None and 0 <= exc.call < len(calls) and calls[exc.call]["op"] != "read":
+            c = calls[exc.call]
+            raise CaseFailed(f"turn {c['evidence']['turn']}, in {c['op']}: {exc.reason}",
+                             exc.output) from None
+        raise
     assert reply.beliefs is not None and reply.present is not None
     return list(zip(reply.beliefs, reply.present))
 
@@ -214,14 +224,23 @@ class RemoteModule(InferenceModule):
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world.with_models(self.told), rng)  # the models the case tells it
-        self.runner.call(start_message(self.case, self.plain_world, self.seed))
+        try:
+            self.runner.call(start_message(self.case, self.plain_world, self.seed))
+        except CaseFailed as exc:
+            raise CaseFailed(f"game seed {self.seed}, turn 0, in initialize: {exc.reason}",
+                             exc.output) from None
 
     def observe(self, observation: Evidence) -> None:
         calls = self._pending + [{"op": "observe", "evidence": observation.to_plain(),
                                   "read": True}]
         self._pending = []
-        reply = self.runner.call({"op": "batch", "calls": calls}, 1,
-                                 (self.num_ghosts, self.board.n))
+        try:
+            reply = self.runner.call({"op": "batch", "calls": calls}, 1,
+                                     (self.num_ghosts, self.board.n))
+        except CaseFailed as exc:
+            op = calls[exc.call]["op"] if exc.call is not None and exc.call < len(calls) else ""
+            raise CaseFailed(f"game seed {self.seed}, turn {observation.turn}"
+                             f"{', in ' + op if op else ''}: {exc.reason}", exc.output) from None
         assert reply.beliefs is not None and reply.present is not None
         checked = check_beliefs(reply.beliefs[0], reply.present[0], ~observation.captured,
                                 joint=self.case.student == "JointParticleFilter")
@@ -508,7 +527,8 @@ def _signals_interrupt() -> Iterator[None]:
 def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: float = 20.0,
           folder: Path | None = None,
           progress: Callable[[CaseResult], None] | None = None,
-          memory_mb: int = 4096, hide: tuple[Path, ...] = ()) -> GradeReport:
+          memory_mb: int = 4096, hide: tuple[Path, ...] = (),
+          namespaces: bool = True) -> GradeReport:
     """Grade the student's file on the chosen questions.
 
     Parameters
@@ -520,6 +540,8 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     progress : called with each case's result as it is known.
     memory_mb : the worker's address-space limit.
     hide : more folders the worker must not see.
+    namespaces : isolate the worker in namespaces where the kernel allows it (False tests the
+        fallback).
 
     Returns
     -------
@@ -538,7 +560,8 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     stopped = ""
     with _signals_interrupt():
         runner = StudentRunner(p, timeout=timeout, limits=limits,
-                               hide=((folder,) if folder is not None else ()) + tuple(hide))
+                               hide=((folder,) if folder is not None else ()) + tuple(hide),
+                               namespaces=namespaces)
         try:
             for case in cases:
                 try:

@@ -25,7 +25,8 @@ Messages, grader to worker (``op``):
 
 Worker to grader (``status``): ``ready`` after importing the student's file, or
 ``import-error`` with ``message``; per call ``ok`` (``output``: what the code printed,
-truncated; ``beliefs`` + blob when asked) or ``error`` (``message``, ``output``).
+truncated; ``beliefs`` + blob when asked) or ``error`` (``message``, ``output``, ``call``: the
+position in the batch of the call that failed).
 
 This module uses only the standard library and numpy: it is copied into the worker's sandbox.
 """

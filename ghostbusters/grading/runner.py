@@ -39,11 +39,12 @@ from ghostbusters.grading.worker import KEEP_OUTPUT
 
 
 class CaseFailed(Exception):  # noqa: N818 -- a verdict, not an error
-    """A test failure: a plain reason and the student's output so far."""
+    """A test failure: a plain reason, the student's output so far and, for an error in the
+    student's code, which call of the batch raised it."""
 
-    def __init__(self, reason: str, output: str = "") -> None:
+    def __init__(self, reason: str, output: str = "", call: int | None = None) -> None:
         super().__init__(reason)
-        self.reason, self.output = reason, output
+        self.reason, self.output, self.call = reason, output, call
 
 
 def _died(code: int | None) -> str:
@@ -73,14 +74,18 @@ class StudentRunner:
     timeout : seconds allowed for each test (and, separately, for starting and importing).
     limits : the worker's hard resource limits.
     hide : more folders the worker must not see (hidden case folders).
+    namespaces : use PID, network and mount namespaces where the kernel allows (False: the
+        fallback layers only, for tests of the fallback).
     """
 
     def __init__(self, path: str | os.PathLike[str], timeout: float = 20.0,
-                 limits: Limits | None = None, hide: tuple[Path, ...] = ()) -> None:
+                 limits: Limits | None = None, hide: tuple[Path, ...] = (),
+                 namespaces: bool = True) -> None:
         self.path = Path(path)
         self.timeout = float(timeout)
         self.limits = limits or Limits()
         self.hide = tuple(hide)
+        self.namespaces = namespaces
         self.import_error: str | None = None
         self.import_output = ""
         self.starts = 0
@@ -116,7 +121,7 @@ class StudentRunner:
 
     def _start(self) -> bool:
         """A fresh worker; False (``import_error`` set) if the file does not import."""
-        box = Sandbox(self.path, self.limits, self.hide)
+        box = Sandbox(self.path, self.limits, self.hide, self.namespaces)
         box.start()
         self._box = box
         self.starts += 1
@@ -216,10 +221,10 @@ class StudentRunner:
         self._output.append(output[:KEEP_OUTPUT])
         status = reply.get("status")
         if status == "error":
-            reason = reply.get("message")
-            if not isinstance(reason, str):
+            reason, at = reply.get("message"), reply.get("call", 0)
+            if not isinstance(reason, str) or isinstance(at, bool) or not isinstance(at, int):
                 raise ProtocolError("an error without a message")
-            raise CaseFailed(reason[:2000], "".join(self._output))
+            raise CaseFailed(reason[:2000], "".join(self._output), call=at)
         if status != "ok" or set(reply) - {"status", "output", "beliefs"}:
             raise ProtocolError(f"unexpected reply {sorted(reply)!r}")
         if want is None:

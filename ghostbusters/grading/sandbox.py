@@ -186,7 +186,10 @@ class Sandbox:
                  namespaces: bool = True) -> None:
         self.student = Path(student)
         self.limits = limits
-        self.hide = tuple(dict.fromkeys([PACKAGE_DIR, *(Path(h).resolve() for h in hide)]))
+        wanted = list(dict.fromkeys([PACKAGE_DIR, *(Path(h).resolve() for h in hide)]))
+        # a folder inside another hidden one is hidden with it (and cannot be mounted over)
+        self.hide = tuple(p for p in wanted
+                          if not any(p != q and p.is_relative_to(q) for q in wanted))
         self.namespaces = namespaces
         self.root = build_folder(self.student)
         self.proc: subprocess.Popen[bytes] | None = None
@@ -297,7 +300,12 @@ class Sandbox:
         fields = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
         uid = int(fields.get("Uid", "0").split()[1])
         if os.getuid() == 0:
-            check(uid != 0, f"unprivileged user (uid {uid})", "unprivileged user (runs as root)")
+            why = ("runs as root: the interpreter is not reachable for an unprivileged user "
+                   "without a mount namespace"
+                   if any(str(f).startswith("unprivileged")
+                          for f in self.launch_report.get("failed", []))  # type: ignore[union-attr]
+                   else "runs as root")
+            check(uid != 0, f"unprivileged user (uid {uid})", f"unprivileged user ({why})")
         elif ns["user"]:
             held.append("user namespace")
         check(fields.get("NoNewPrivs", "0").strip() == "1", "no new privileges",

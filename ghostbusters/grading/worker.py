@@ -236,9 +236,12 @@ def main(path: str) -> None:
         sys.stdout = sys.stderr = writer  # type: ignore[assignment]
         reply: dict[str, Any] = {"status": "ok"}
         blob = b""
+        at = 0
         try:
             reads = []
-            for call in message["calls"] if message.get("op") == "batch" else [message]:
+            for k, call in enumerate(message["calls"] if message.get("op") == "batch"
+                                     else [message]):
+                at = k
                 if call["op"] != "read":
                     apply(state, student, call)
                 if call.get("read"):
@@ -250,6 +253,7 @@ def main(path: str) -> None:
                                     "present": [p for _, p in reads]}
                 blob = beliefs_blob(stacked)
         except BaseException as exc:  # student code: every failure becomes a reason
-            reply, blob = {"status": "error", "message": describe_exception(exc, path)}, b""
+            reply, blob = {"status": "error", "message": describe_exception(exc, path),
+                           "call": at}, b""
         reply["output"] = writer.text()
         write_frame(TO_GRADER, reply, blob)
