@@ -72,9 +72,20 @@ def test_the_sandbox_layers_are_reported(reference_report):
     assert any(h.startswith("hard limits") for h in held)
 
 
+@pytest.fixture(scope="module")
+def bug_reports():
+    """Every planted bug graded at once: the workers run side by side (the grader mostly waits
+    for them), each in its own sandbox."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(3) as pool:
+        reports = pool.map(lambda q: grade(FIXTURES / f"bug_{q}.py", timeout=60), QUESTIONS)
+        return dict(zip(QUESTIONS, reports))
+
+
 @pytest.mark.parametrize("question", QUESTIONS)
-def test_each_planted_bug_loses_exactly_its_question(question, reference_report):
-    report = grade(FIXTURES / f"bug_{question}.py", timeout=60)
+def test_each_planted_bug_loses_exactly_its_question(question, reference_report, bug_reports):
+    report = bug_reports[question]
     got, want = scores(report), full(reference_report)
     assert got[question] < want[question]
     assert {q: s for q, s in got.items() if q != question} == \
