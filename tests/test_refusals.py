@@ -89,7 +89,7 @@ def test_integers_of_thousands_of_digits_are_one_line(short_record, tmp_path, ca
     bad = tmp_path / "huge.json"
     bad.write_text(raw)
     code, _, err = _run(capsys, "replay", str(bad))
-    assert code == 2 and _one_line(err) and "5,000 digits" in err
+    assert code == 2 and _one_line(err) and "more than 4,300 digits" in err
 
 
 def test_a_million_turn_record_with_smoothing_is_refused_by_the_budget(short_record, tmp_path,
@@ -238,3 +238,23 @@ def test_q_means_quiet_everywhere():
         for action in command._actions:
             if "-q" in action.option_strings:
                 assert action.dest == "quiet", name
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d["turns"]["readings"][1].__setitem__(0, -1), "turns.readings[1][0] = -1 is not a"),
+    (lambda d: d["turns"]["readings"][1].__setitem__(0, True), "turns.readings[1][0] must be a whole"),
+    (lambda d: d["turns"]["readings"][2].__setitem__(1, 3.0), "turns.readings[2][1] must be a whole"),
+    (lambda d: d["turns"]["readings"].__setitem__(1, [1]), "turns.readings[1] has 1 entries"),
+    (lambda d: d["turns"]["pacman"].__setitem__(2, False), "'turns.pacman' must hold whole numbers"),
+    (lambda d: d["turns"]["pacman"].__setitem__(2, 2**70), "turns.pacman[2] = 4611686018427387904"),
+    (lambda d: d["truth"]["ghosts"][3].__setitem__(0, -5), "truth.ghosts[3][0] = -5 is not a cell"),
+    (lambda d: d["truth"]["ghosts"][3].__setitem__(0, None), "truth.ghosts[3][0] must be a whole"),
+])
+def test_the_vectorised_record_reader_names_the_first_bad_entry(short_record, tmp_path, capsys,
+                                                                 edit, words):
+    data = json.loads(short_record.read_text())
+    edit(data)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    code, _, err = _run(capsys, "replay", str(bad))
+    assert code == 2 and _one_line(err) and words in err, err

@@ -40,8 +40,8 @@ sensor's range, never ``null`` at turn 0, and once ``null`` always ``null``; tru
 ``-1..n-1`` and ``-1`` exactly where the reading is ``null``. Inference gets only ``turns``;
 ``truth`` exists to score it afterwards. Before any of that, reading is capped: at most
 :data:`MAX_RECORD_BYTES` and at most what the memory budget can parse are read, whatever the
-file is (``/dev/zero`` too), and a number of more than :data:`MAX_INT_DIGITS` digits, or
-``NaN``/``Infinity``, is refused while parsing.
+file is (``/dev/zero`` too), and a whole number of more digits than Python reads (4,300), or
+``NaN``/``Infinity``, is refused while parsing; whole numbers beyond int64 are out of range.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -280,9 +281,15 @@ class _Checker:
         return ",".join(f"{k}={float(v)!r}" for k, v in params.items())
 
     def int_table(self, rows: Any, where: str, width: int, nullable: bool) -> np.ndarray:
-        """A (len(rows), width) int array; ``null`` becomes -1 where allowed."""
+        """A (len(rows), width) int array; ``null`` becomes -1 where allowed, and a negative
+        number written where ``null`` is allowed becomes at most -2 (so that range checks
+        refuse it: only ``null`` means captured)."""
         if not isinstance(rows, list):
             raise self.fail(f"{where!r} must be a list")
+        fast = whole_numbers(rows, (len(rows), width), nullable)
+        if fast is not None:
+            return fast
+        # Something is off: find the first offending entry, in order, for the message.
         out = np.empty((len(rows), width), dtype=np.int64)
         for t, row in enumerate(rows):
             if not isinstance(row, list):
@@ -293,7 +300,7 @@ class _Checker:
                 if v is None and nullable:
                     out[t, g] = -1
                 elif self.is_kind(v, int):
-                    out[t, g] = clamp_int64(v)
+                    out[t, g] = min(clamp_int64(v), -2) if nullable and v < 0 else clamp_int64(v)
                 else:
                     raise self.fail(f"{where}[{t}][{g}] must be a whole number"
                                     + (" or null" if nullable else ""))
@@ -363,9 +370,11 @@ def record_from_dict(data: Any, source: str = "<record>") -> GameRecord:
     pacman_list = c.get(turns, "pacman", "turns", list)
     if not pacman_list:
         raise c.fail("'turns.pacman' is empty: a record has at least turn 0")
-    if not all(c.is_kind(v, int) for v in pacman_list):
-        raise c.fail("'turns.pacman' must hold whole numbers")
-    pacman = np.array([clamp_int64(v) for v in pacman_list], dtype=np.int64)
+    pacman = whole_numbers(pacman_list, (len(pacman_list),), nullable=False)
+    if pacman is None:
+        if not all(c.is_kind(v, int) for v in pacman_list):
+            raise c.fail("'turns.pacman' must hold whole numbers")
+        pacman = np.array([clamp_int64(v) for v in pacman_list], dtype=np.int64)
     steps = len(pacman)
     raw = c.get(turns, "readings", "turns", list)
     if len(raw) != steps:
@@ -382,7 +391,7 @@ def record_from_dict(data: Any, source: str = "<record>") -> GameRecord:
         raise c.fail(f"turns.pacman[{t}]: Pacman cannot move from cell {pacman[t - 1]} "
                      f"to {pacman[t]} in one turn")
     limit = sensor.table(board).shape[1]
-    bad_r = np.argwhere((readings < -1) | (readings >= limit) | (raw_negative(raw)))
+    bad_r = np.argwhere((readings < -1) | (readings >= limit))
     if bad_r.size:
         t, g = (int(v) for v in bad_r[0])
         raise c.fail(f"turns.readings[{t}][{g}] = {raw[t][g]} is not a {sensor.name} reading "
@@ -425,10 +434,35 @@ def clamp_int64(value: int) -> int:
     return max(-(2**62), min(2**62, value))
 
 
-def raw_negative(raw: list[list[Any]]) -> np.ndarray:
-    """(T, G) True where a reading was written as a negative number (only null means captured)."""
-    return np.array([[isinstance(v, int) and not isinstance(v, bool) and v < 0 for v in row]
-                     for row in raw], dtype=bool).reshape(len(raw), -1)
+#: The object types of JSON values, for :func:`whole_numbers`' vectorised type check.
+_TYPE_OF = np.frompyfunc(type, 1, 1)
+_INT, _NONE = np.array(int, dtype=object), np.array(type(None), dtype=object)
+
+
+def whole_numbers(values: list[Any], shape: tuple[int, ...], nullable: bool) -> np.ndarray | None:
+    """``values`` (nested lists of JSON ints, and ``null`` where ``nullable``) as an int64 array
+    of ``shape`` in a few vectorised steps; ``None`` if anything does not fit (a ragged row, a
+    bool, a float, a number beyond int64), for the caller's entry-by-entry check to name it.
+    ``null`` becomes -1; a negative number where ``null`` is allowed, at most -2."""
+    try:
+        obj = np.array(values, dtype=object)
+    except ValueError:  # ragged
+        return None
+    if obj.shape != shape:
+        return None
+    kinds = _TYPE_OF(obj)
+    ints = np.asarray(kinds == _INT, dtype=bool)  # exactly int: bool is not a number here
+    nulls = np.asarray(kinds == _NONE, dtype=bool) if nullable else np.zeros(shape, bool)
+    if not (ints | nulls).all():
+        return None
+    out = np.full(shape, -1, dtype=np.int64)
+    try:
+        out[ints] = obj[ints].astype(np.int64)
+    except OverflowError:
+        return None
+    if nullable:
+        np.minimum(out, -2, out=out, where=ints & (out < 0))
+    return out
 
 
 def read_record(path: str | os.PathLike[str]) -> GameRecord:
@@ -448,7 +482,7 @@ def read_record(path: str | os.PathLike[str]) -> GameRecord:
     if not text.strip():
         raise GhostbustersError(f"{source}: the file is empty, not a game record")
     try:
-        data = json.loads(text, parse_int=_parse_int, parse_constant=_parse_constant)
+        data = json.loads(text, parse_constant=_parse_constant)
     except json.JSONDecodeError as exc:
         if exc.pos >= len(text.rstrip()):
             raise GhostbustersError(
@@ -461,25 +495,18 @@ def read_record(path: str | os.PathLike[str]) -> GameRecord:
         raise GhostbustersError(f"{source}: not a game record (nested too deeply)") from None
     except _NumberError as exc:
         raise GhostbustersError(f"{source}: bad game record: {exc}") from None
+    except ValueError:  # Python's limit on the digits of an int (4,300 by default)
+        raise GhostbustersError(f"{source}: bad game record: a whole number too long to read "
+                                f"(more than {_int_digit_limit():,} digits)") from None
     return record_from_dict(data, source)
-
-
-#: The most digits a whole number in a record may have (int64 has 19; longer ones that still
-#: parse are clamped, then refused as out of range by the field's own check).
-MAX_INT_DIGITS = 100
 
 
 class _NumberError(ValueError):
     """A number no record holds (raised from inside the JSON parser)."""
 
 
-def _parse_int(text: str) -> int:
-    # Python refuses to parse more than 4,300 digits with a bare ValueError; no record field
-    # needs more than int64, so anything longer is refused here, before it is converted.
-    if len(text.lstrip("-")) > MAX_INT_DIGITS:
-        raise _NumberError(f"a whole number with {len(text.lstrip('-')):,} digits "
-                           f"(at most {MAX_INT_DIGITS})")
-    return int(text)
+def _int_digit_limit() -> int:
+    return getattr(sys, "get_int_max_str_digits", lambda: 4300)()
 
 
 def _parse_constant(text: str) -> float:
