@@ -114,6 +114,10 @@ def test_bench_runs_and_reports_targets(capsys):
     code, out, _ = run(capsys, "bench", "--quick", "--only", "bigHunt")
     assert code == 0
     assert "exact update, 1 ghost, bigHunt" in out and "target" in out
+    # --quick figures are indicative: a verdict marked '~', never a bare yes/NO
+    verdicts = [line.split()[-1] for line in out.splitlines() if "bigHunt" in line and "<=" in line]
+    assert verdicts and all(v in ("~yes", "~no") for v in verdicts), out
+    assert "indicative" in out
 
 
 def test_bench_with_no_matching_name(capsys):
