@@ -25,7 +25,7 @@ from tabulate import tabulate
 from ghostbusters import __version__, budget
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import Terminated, check_output, terminate_on_sigterm
+from ghostbusters.files import Terminated, check_destination, check_output, terminate_on_sigterm
 from ghostbusters.game.agents import AGENTS, make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.inference.resampling import SCHEMES
@@ -277,8 +277,9 @@ def record_paths(args: argparse.Namespace) -> list[str]:
 
     paths = [args.record] if args.games == 1 else [
         str(record_path(args.record, args.seed + k)) for k in range(args.games)]
-    for path in paths:
-        check_output(path, force=args.force, make_parents=True, what="--record")
+    check_output(paths[0], force=args.force, make_parents=True, what="--record")
+    for path in paths[1:]:  # the same folder: only each file itself is left to check
+        check_destination(path, force=args.force, what="--record")
     return paths
 
 

@@ -12,6 +12,8 @@ The map of this module
   through), flushed and fsynced, then renamed over the destination. The temporary file is
   removed on every way out: an error, a full disk, Ctrl-C, SIGTERM (the CLI turns it into an
   exception, :func:`terminate_on_sigterm`), a broken pipe.
+- :func:`check_destination` -- only the refusals about the destination itself (for many
+  files in one folder, after one :func:`check_output`).
 - :func:`check_output` -- the same refusals, up front, before a command does its work: an
   existing file without ``force``, a symbolic link, a missing folder that cannot be created,
   a folder that is not writable or whose disk is full.
@@ -106,7 +108,9 @@ def _check_folder(path: Path, folder: Path, what: str, make_parents: bool, need:
         raise GhostbustersError(f"{label}: the disk is full ({free:,} bytes free in {existing})")
 
 
-def _check_destination(path: Path, what: str, force: bool) -> None:
+def check_destination(path: Path, what: str, force: bool) -> None:
+    """Refuse a destination that exists (without ``force``), is a link, a folder or not a
+    regular file; the destination's folder is :func:`check_output`'s to check."""
     label = _label(path, what)
     try:
         st = os.lstat(path)
@@ -136,7 +140,7 @@ def check_output(path: PathLike, *, force: bool = False, make_parents: bool = Fa
     target = Path(path)
     if target.name in ("", ".", ".."):
         raise GhostbustersError(f"{_label(path, what)}: give a file name")
-    _check_destination(target, what, force)
+    check_destination(target, what, force)
     _check_folder(target, target.parent if str(target.parent) else Path("."), what,
                   make_parents, need)
     return target
@@ -166,7 +170,7 @@ def write_with(path: PathLike, write: Callable[[BinaryIO], object], *, force: bo
                 write(f)
                 f.flush()
                 os.fsync(f.fileno())
-            _check_destination(target, what, force)  # nothing appeared there meanwhile
+            check_destination(target, what, force)  # nothing appeared there meanwhile
             if force:
                 os.replace(tmp, target)  # a rename: replaces a file, never writes through one
             else:
