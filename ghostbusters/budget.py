@@ -144,13 +144,15 @@ def analysis_bytes(turns: int, ghosts: int, cells: int, smooth: bool, viterbi: b
                    to_json: bool) -> int:
     """A replay of ``turns`` turns: the filtered beliefs, plus forward-backward smoothing
     (forward, backward and smoothed tables), plus Viterbi (scores and back-pointers), plus the
-    JSON text and Python floats of what is written out."""
+    JSON text and Python floats of what is written out. In units of one ``(T, G, n)`` float
+    table, measured on a 100,000-turn smallHunt record (peak minus the interpreter): 2.0
+    filtering, 10.2 with smoothing and Viterbi, 13.3 with ``--out`` too."""
     table = float(turns) * ghosts * cells * BELIEF_BYTES
-    total = table * 2  # the beliefs and the module's own per-turn copies
+    total = table * 2.5  # the beliefs and the module's own per-turn copies
     if smooth:
-        total += table * 4
+        total += table * 5
     if viterbi:
-        total += table * 3
+        total += table * 4
     if to_json:
-        total += table * 8  # a Python float (24 bytes) and its text (~20) per number
+        total += table * 4  # Python floats and their text, for the part written out at once
     return int(total)
