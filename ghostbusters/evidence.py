@@ -251,15 +251,6 @@ class Evidence:
             object.__setattr__(self, "_uniform", out)
         return self._uniform
 
-    def allowed(self, cells: Sequence[int] | np.ndarray, before: bool = False) -> np.ndarray:
-        """Bool mask over ``cells``: True where the cell is not ruled out (now, or
-        ``before`` the move)."""
-        cells = np.asarray(cells)
-        mask = np.ones(cells.shape, dtype=bool)
-        for c in self.ruled_out_before if before else self.ruled_out:
-            mask &= cells != c
-        return mask
-
     def ghost(self, g: int) -> GhostEvidence:
         """The evidence about ghost ``g`` alone."""
         return GhostEvidence(self, g)

@@ -12,7 +12,7 @@ The map of this module
   ``sonar:3``); values are numbers when they read as numbers.
 - :func:`format_spec` -- the inverse for numeric parameters (short but exact).
 
-Every registry entry may carry a one-line description (shown by ``--help``) and aliases.
+An entry may have aliases (``color`` for ``colour``).
 """
 
 from __future__ import annotations
@@ -105,26 +105,20 @@ class Registry:
         self.kind = kind
         self.group = group
         self._targets: dict[str, Any] = {}
-        self._help: dict[str, str] = {}
         self._aliases: dict[str, str] = {}
         self._plugins: dict[str, Any] | None = None
 
-    def register(self, name: str, target: Any, help: str = "",
-                 aliases: tuple[str, ...] = ()) -> None:
+    def register(self, name: str, target: Any, aliases: tuple[str, ...] = ()) -> None:
         """Add ``name``: an object, or ``"module:attr"`` to import when first asked for."""
         self._targets[name] = target
-        self._help[name] = help
         for alias in aliases:
             self._aliases[alias] = name
 
-    def add(self, obj: Any = None, *, help: str | None = None,
-            aliases: tuple[str, ...] = ()) -> Any:
+    def add(self, obj: Any = None, *, aliases: tuple[str, ...] = ()) -> Any:
         """Register a class by its ``name`` attribute (usable as a decorator)."""
 
         def wrap(o: Any) -> Any:
-            doc = (o.__doc__ or "").strip().splitlines()
-            self.register(o.name, o, help if help is not None else (doc[0] if doc else ""),
-                          aliases)
+            self.register(o.name, o, aliases)
             return o
 
         return wrap(obj) if obj is not None else wrap
@@ -176,10 +170,6 @@ class Registry:
     def choices(self) -> str:
         """The names as a comma-separated list (for messages and help)."""
         return ", ".join(self.names())
-
-    def describe(self) -> list[tuple[str, str]]:
-        """``(name, one-line help)`` per entry."""
-        return [(n, self._help.get(n, "")) for n in self.names()]
 
 
 def _import(target: str, kind: str) -> Any:

@@ -34,17 +34,6 @@ def freeze(array: np.ndarray) -> np.ndarray:
     return np.frombuffer(a.tobytes(order=order), dtype=a.dtype).reshape(a.shape, order=order)
 
 
-def is_frozen(array: np.ndarray) -> bool:
-    """True when ``array`` cannot be made writeable again."""
-    if array.flags.writeable:
-        return False
-    try:
-        array.view().setflags(write=True)
-    except ValueError:
-        return True
-    return False
-
-
 class DerivedTables:
     """Tables derived from one board, built on first use and kept (see the module docstring).
 
@@ -66,9 +55,6 @@ class DerivedTables:
 
     def __contains__(self, key: Hashable) -> bool:
         return key in self._tables
-
-    def __len__(self) -> int:
-        return len(self._tables)
 
 
 def _freeze_all(value: Any) -> Any:

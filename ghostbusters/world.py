@@ -96,11 +96,6 @@ class World:
         """The same world with other ghost models (what a filter is told, for example)."""
         return replace(self, ghost_models=tuple(ghost_models))
 
-    def describe(self) -> str:
-        """One line: map, ghosts and sensor."""
-        specs = "/".join(sorted({m.spec() for m in self.ghost_models}))
-        return f"{self.board.name}, {self.num_ghosts} {specs} ghost(s), {self.sensor.spec()}"
-
     def to_plain(self) -> dict[str, Any]:
         """The world as plain JSON data (map text, model specs, sensor spec, length)."""
         return {"layout": {"name": self.board.name, "text": self.board.text},

@@ -132,7 +132,7 @@ def residual(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarra
 #: The schemes by name.
 SCHEMES = Registry("resampling scheme")
 for _scheme in (multinomial, systematic, stratified, residual):
-    SCHEMES.register(_scheme.__name__, _scheme, (_scheme.__doc__ or "").strip().splitlines()[0])
+    SCHEMES.register(_scheme.__name__, _scheme)
 DEFAULT_SCHEME = "systematic"
 
 

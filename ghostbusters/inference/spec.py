@@ -28,21 +28,15 @@ ENTRY_POINT_GROUP = "ghostbusters.inference"
 
 #: The inference modules by name (entry-point group ``ghostbusters.inference``).
 INFERENCE = Registry("inference", ENTRY_POINT_GROUP)
-for _name, _target, _help in (
-    ("exact", "ghostbusters.inference.exact:ExactInference",
-     "the forward algorithm, every ghost at once"),
-    ("exact-ghost", "ghostbusters.inference.exact:ExactGhostInference",
-     "the forward algorithm on the one-ghost (student) interface"),
-    ("particle", "ghostbusters.inference.particle:ParticleFilter",
-     "a particle filter per ghost (particle:N,resampling=...,proposal=...)"),
-    ("particle-ghost", "ghostbusters.inference.particle:ParticleGhostInference",
-     "the particle filter on the one-ghost interface"),
-    ("joint", "ghostbusters.inference.joint:JointParticleFilter",
-     "the DBN particle filter over every ghost jointly (joint:N)"),
-    ("exact-joint", "ghostbusters.inference.exact_joint:ExactJointInference",
-     "exact filtering over the joint state (small boards)"),
+for _name, _target in (
+    ("exact", "ghostbusters.inference.exact:ExactInference"),  # the forward algorithm
+    ("exact-ghost", "ghostbusters.inference.exact:ExactGhostInference"),  # one-ghost interface
+    ("particle", "ghostbusters.inference.particle:ParticleFilter"),  # one filter per ghost
+    ("particle-ghost", "ghostbusters.inference.particle:ParticleGhostInference"),
+    ("joint", "ghostbusters.inference.joint:JointParticleFilter"),  # the DBN particle filter
+    ("exact-joint", "ghostbusters.inference.exact_joint:ExactJointInference"),
 ):
-    INFERENCE.register(_name, _target, _help)
+    INFERENCE.register(_name, _target)
 
 
 def _import_target(target: str) -> Any:
