@@ -182,6 +182,7 @@ def test_an_exception_names_the_students_line(tmp_path):
         """)
     report = grade(path, ["q1"], timeout=20)
     assert "ZeroDivisionError" in report.results[0].message
+    assert report.results[0].message.startswith("turn 0, ghost 1, in observe: ")
     assert "student.py:7 in observe" in report.results[0].message
 
 

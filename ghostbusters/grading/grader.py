@@ -204,8 +204,8 @@ def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
     except CaseFailed as exc:  # say which turn and call it was
         if exc.call is not None and 0 <= exc.call < len(calls) and calls[exc.call]["op"] != "read":
             c = calls[exc.call]
-            raise CaseFailed(f"turn {c['evidence']['turn']}, in {c['op']}: {exc.reason}",
-                             exc.output) from None
+            raise CaseFailed(f"turn {c['evidence']['turn']}{exc.ghost_part}, in {c['op']}: "
+                             f"{exc.reason}", exc.output) from None
         raise
     assert reply.beliefs is not None and reply.present is not None
     return list(zip(reply.beliefs, reply.present))
@@ -239,7 +239,7 @@ class RemoteModule(InferenceModule):
                                      (self.num_ghosts, self.board.n))
         except CaseFailed as exc:
             op = calls[exc.call]["op"] if exc.call is not None and exc.call < len(calls) else ""
-            raise CaseFailed(f"game seed {self.seed}, turn {observation.turn}"
+            raise CaseFailed(f"game seed {self.seed}, turn {observation.turn}{exc.ghost_part}"
                              f"{', in ' + op if op else ''}: {exc.reason}", exc.output) from None
         assert reply.beliefs is not None and reply.present is not None
         checked = check_beliefs(reply.beliefs[0], reply.present[0], ~observation.captured,

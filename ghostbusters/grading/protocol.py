@@ -26,7 +26,8 @@ Messages, grader to worker (``op``):
 Worker to grader (``status``): ``ready`` after importing the student's file, or
 ``import-error`` with ``message``; per call ``ok`` (``output``: what the code printed,
 truncated; ``beliefs`` + blob when asked) or ``error`` (``message``, ``output``, ``call``: the
-position in the batch of the call that failed).
+position in the batch of the call that failed, ``ghost``: which ghost's module, from 1, or
+null).
 
 This module uses only the standard library and numpy: it is copied into the worker's sandbox.
 """

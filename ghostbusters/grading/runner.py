@@ -42,9 +42,15 @@ class CaseFailed(Exception):  # noqa: N818 -- a verdict, not an error
     """A test failure: a plain reason, the student's output so far and, for an error in the
     student's code, which call of the batch raised it."""
 
-    def __init__(self, reason: str, output: str = "", call: int | None = None) -> None:
+    def __init__(self, reason: str, output: str = "", call: int | None = None,
+                 ghost: int | None = None) -> None:
         super().__init__(reason)
-        self.reason, self.output, self.call = reason, output, call
+        self.reason, self.output, self.call, self.ghost = reason, output, call, ghost
+
+    @property
+    def ghost_part(self) -> str:
+        """``, ghost G`` when the error came from one ghost's module."""
+        return "" if self.ghost is None else f", ghost {self.ghost}"
 
 
 def _died(code: int | None) -> str:
@@ -221,10 +227,11 @@ class StudentRunner:
         self._output.append(output[:KEEP_OUTPUT])
         status = reply.get("status")
         if status == "error":
-            reason, at = reply.get("message"), reply.get("call", 0)
-            if not isinstance(reason, str) or isinstance(at, bool) or not isinstance(at, int):
+            reason, at, ghost = reply.get("message"), reply.get("call", 0), reply.get("ghost")
+            if not isinstance(reason, str) or isinstance(at, bool) or not isinstance(at, int) \
+                    or not (ghost is None or (isinstance(ghost, int) and not isinstance(ghost, bool))):
                 raise ProtocolError("an error without a message")
-            raise CaseFailed(reason[:2000], "".join(self._output), call=at)
+            raise CaseFailed(reason[:2000], "".join(self._output), call=at, ghost=ghost)
         if status != "ok" or set(reply) - {"status", "output", "beliefs"}:
             raise ProtocolError(f"unexpected reply {sorted(reply)!r}")
         if want is None:

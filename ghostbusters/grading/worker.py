@@ -154,6 +154,23 @@ def student_module(student: Any, cls_name: str, options: dict[str, Any]) -> Infe
     return PerGhost(build) if issubclass(cls, GhostInference) else build()
 
 
+def _name_the_ghost(module: Any, ghost: int, state: dict[str, Any]) -> None:
+    """Wrap a per-ghost module's calls so that an error in them says which ghost it was."""
+    for name in ("observe", "elapse"):
+        call = getattr(module, name)
+
+        def named(evidence: Any, _call: Any = call, _ghost: int = ghost) -> Any:
+            state["ghost"] = _ghost
+            out = _call(evidence)
+            state["ghost"] = None
+            return out
+
+        try:
+            setattr(module, name, named)
+        except AttributeError:  # __slots__: the error just will not name the ghost
+            pass
+
+
 def apply(state: dict[str, Any], student: Any, message: dict[str, Any]) -> None:
     """THE adapter: one plain message -> calls on the student's module (``state`` holds it)."""
     op = message["op"]
@@ -164,6 +181,9 @@ def apply(state: dict[str, Any], student: Any, message: dict[str, Any]) -> None:
         state.update(world=world, ghosts=world.num_ghosts)
         module.initialize(world, np.random.default_rng([int(message["seed"]), 1]))
         state["module"] = module
+        for g, one in enumerate(getattr(module, "modules", ()) if isinstance(module, PerGhost)
+                                else ()):
+            _name_the_ghost(one, g, state)
     elif op in ("observe", "elapse"):
         module, world = state["module"], state["world"]
         evidence = Evidence.from_plain(world.board, world.sensor, message["evidence"])
@@ -242,6 +262,7 @@ def main(path: str) -> None:
             for k, call in enumerate(message["calls"] if message.get("op") == "batch"
                                      else [message]):
                 at = k
+                state["ghost"] = None
                 if call["op"] != "read":
                     apply(state, student, call)
                 if call.get("read"):
@@ -253,7 +274,8 @@ def main(path: str) -> None:
                                     "present": [p for _, p in reads]}
                 blob = beliefs_blob(stacked)
         except BaseException as exc:  # student code: every failure becomes a reason
+            ghost = state.get("ghost")
             reply, blob = {"status": "error", "message": describe_exception(exc, path),
-                           "call": at}, b""
+                           "call": at, "ghost": None if ghost is None else ghost + 1}, b""
         reply["output"] = writer.text()
         write_frame(TO_GRADER, reply, blob)
