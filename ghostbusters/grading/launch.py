@@ -24,6 +24,9 @@ In order:
 5. When run as root: drop to the unprivileged ``uid``/``gid`` (no supplementary groups);
    ``PR_SET_NO_NEW_PRIVS`` always.
 6. ``chdir`` into the empty work folder and ``exec`` the worker with a sanitised environment.
+
+Off Linux (no ``prctl``, namespaces or ``/proc``) the steps that cannot be done are skipped and
+reported (``failed``); the grader's checks then list those layers as not held.
 """
 
 import ctypes
@@ -52,10 +55,19 @@ LIMITS = {"as": resource.RLIMIT_AS, "cpu": resource.RLIMIT_CPU, "nproc": resourc
 libc = ctypes.CDLL(None, use_errno=True)
 
 
+LINUX = sys.platform.startswith("linux")
+
+
 def _call(fn, *args):
     if fn(*args) != 0:
         err = ctypes.get_errno()
         raise OSError(err, os.strerror(err))
+
+
+def _prctl(*args):
+    """prctl where there is one (Linux); elsewhere the layer is simply missing."""
+    if LINUX:
+        _call(libc.prctl, *args)
 
 
 def _mount(source, target, fstype, flags, data=None):
@@ -163,6 +175,9 @@ def _lock_filesystem(config, names):
 
 
 def _count_processes(uid):
+    """The processes of ``uid`` now (NPROC counts them all); without /proc, None."""
+    if not os.path.isdir("/proc/self"):
+        return None
     count = 0
     for entry in os.listdir("/proc"):
         if entry.isdigit():
@@ -174,12 +189,20 @@ def _count_processes(uid):
     return count
 
 
-def _limit(config, uid):
+def _limit(config, uid, failed):
     limits = dict(config["limits"])
     # NPROC counts every process of the user (threads too): leave room for a few more.
-    limits["nproc"] = _count_processes(uid) + int(limits.get("nproc", 16))
+    count = _count_processes(uid)
+    if count is None:
+        del limits["nproc"]
+        failed.append("limit nproc: cannot count the user's processes")
+    else:
+        limits["nproc"] = count + int(limits.get("nproc", 16))
     for name, value in limits.items():
-        resource.setrlimit(LIMITS[name], (int(value), int(value)))
+        try:
+            resource.setrlimit(LIMITS[name], (int(value), int(value)))
+        except (ValueError, OSError) as exc:  # a limit this system does not take
+            failed.append(f"limit {name}: {exc}")
 
 
 def _wire(read_fd, write_fd):
@@ -196,10 +219,10 @@ def _wire(read_fd, write_fd):
 def main():
     config = json.loads(sys.argv[1])
     _wire(*config["fds"])
-    _call(libc.prctl, PR_SET_PDEATHSIG, 9, 0, 0, 0)
+    _prctl(PR_SET_PDEATHSIG, 9, 0, 0, 0)
     os.setsid()
     root = os.getuid() == 0
-    names = _unshare(want_user=not root) if config.get("namespaces", True) else set()
+    names = _unshare(want_user=not root) if LINUX and config.get("namespaces", True) else set()
     if "pid" in names:
         child = os.fork()
         if child:  # stays outside, waits, passes the status on
@@ -208,7 +231,7 @@ def main():
             _, status = os.waitpid(child, 0)
             os._exit(128 + os.WTERMSIG(status) if os.WIFSIGNALED(status)
                      else os.WEXITSTATUS(status))
-        _call(libc.prctl, PR_SET_PDEATHSIG, 9, 0, 0, 0)
+        _prctl(PR_SET_PDEATHSIG, 9, 0, 0, 0)
     failed = _lock_filesystem(config, names) if "mnt" in names else []
     uid = config["uid"] if root and config.get("uid") is not None else os.getuid()
     gid = config["gid"] if root and config.get("gid") is not None else os.getgid()
@@ -217,12 +240,12 @@ def main():
         # namespace nothing can show it to them: keep the user (the grader says so)
         failed.append("unprivileged user: the interpreter is not reachable for it")
         uid, gid = os.getuid(), os.getgid()
-    _limit(config, uid)
+    _limit(config, uid, failed)
     if root and uid != 0:
         os.setgroups([])
         os.setgid(gid)
         os.setuid(uid)
-    _call(libc.prctl, PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    _prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
     os.chdir(config["cwd"])
     os.umask(0o077)
     report = json.dumps({"namespaces": sorted(names), "failed": failed}).encode()

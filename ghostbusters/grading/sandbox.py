@@ -161,7 +161,10 @@ def _stat_fields(pid: int) -> tuple[int, int] | None:
 
 
 def _pids() -> list[int]:
-    return [int(e) for e in os.listdir("/proc") if e.isdigit()]
+    try:
+        return [int(e) for e in os.listdir("/proc") if e.isdigit()]
+    except OSError:  # no /proc (not Linux): the process group is all there is to go on
+        return []
 
 
 def _ns(pid: int | str, kind: str) -> str | None:
@@ -389,6 +392,10 @@ class Sandbox:
     def close(self) -> None:
         """Kill every process of the submission, close the pipes, remove the folder."""
         if self.proc is not None:
+            try:  # the launcher's session: everything that did not start its own
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except OSError:
+                pass
             for _ in range(100):
                 members = self._members()
                 if not members:
