@@ -106,7 +106,8 @@ def test_a_signal_still_writes_results_json_and_exits_130(tmp_path, sig):
                     "        pass\n\n\nExactInference.observe = _spin\n")
     out = tmp_path / "results.json"
     proc = grade_process(hang, out, "--questions", "q1,q2", "--timeout", "60")
-    time.sleep(1.5)  # into the first case, which hangs
+    assert proc.stdout.readline().startswith(b"Grading")  # it has started
+    time.sleep(0.8)  # into the first case, which hangs
     proc.send_signal(sig)
     stdout, _ = proc.communicate(timeout=30)
     assert proc.returncode == 130
@@ -114,6 +115,17 @@ def test_a_signal_still_writes_results_json_and_exits_130(tmp_path, sig):
     assert data["score"] == 0 and len(data["tests"]) == 6
     assert all("interrupted" in t["output"] for t in data["tests"])
     assert b"interrupted" in stdout
+
+
+def test_a_signal_before_the_first_case_still_writes_results_json(tmp_path):
+    out = tmp_path / "results.json"
+    proc = grade_process(SOLUTION, out, "--questions", "q1", "--timeout", "60")
+    assert proc.stdout.readline().startswith(b"Grading")
+    proc.send_signal(signal.SIGTERM)  # at once: the sandbox may not even have started
+    proc.communicate(timeout=30)
+    data = json.loads(out.read_text())
+    assert len(data["tests"]) == 3
+    assert proc.returncode == 130 or data["score"] == 3  # or it was done before the signal
 
 
 def test_a_grader_error_still_writes_results_json(tmp_path, monkeypatch, capsys):

@@ -9,7 +9,9 @@ written in every one of those cases but bad usage, after every student process i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
+from collections.abc import Iterator
 from pathlib import Path
 
 from ghostbusters.cli import bounded_float
@@ -20,16 +22,17 @@ from ghostbusters.files import check_output
 MAX_TIMEOUT = 86400.0
 
 
-def _quietly(fn, *args) -> None:  # noqa: ANN001
-    """Run ``fn(*args)`` (a file write) with no signal able to cut it short."""
+@contextlib.contextmanager
+def _signals_ignored() -> Iterator[None]:
+    """No signal may cut the block short (main thread only)."""
     signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     try:
         previous = {s: signal.signal(s, signal.SIG_IGN) for s in signals}
     except ValueError:  # not the main thread
-        fn(*args)
+        yield
         return
     try:
-        fn(*args)
+        yield
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -38,10 +41,13 @@ def _quietly(fn, *args) -> None:  # noqa: ANN001
 def cmd_grade(args: argparse.Namespace) -> int:
     from ghostbusters.grading.cases import load_questions
     from ghostbusters.grading.grader import (
+        NOT_RUN,
         CaseResult,
         GradeReport,
+        Interrupted,
         check_student_path,
         grade,
+        interrupt_on_signals,
         select_questions,
     )
     from ghostbusters.grading.report import format_case, format_summary, sandbox_line, write_json
@@ -64,7 +70,6 @@ def cmd_grade(args: argparse.Namespace) -> int:
     shell = GradeReport(path=str(args.path), questions=questions,
                         cases_dir=str(folder) if folder else None)
     seen: set[str] = set()
-    print(f"Grading {args.path}", flush=True)
 
     def progress(result: CaseResult) -> None:  # each case once, as it is known
         if args.quiet:
@@ -76,25 +81,32 @@ def cmd_grade(args: argparse.Namespace) -> int:
         print(format_case(result, shell, args.verbose), flush=True)
 
     try:
-        report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
-                       progress=progress, hide=tuple(Path(h) for h in args.hide or ()))
+        with interrupt_on_signals():  # also before the first case and after the last
+            print(f"Grading {args.path}", flush=True)
+            report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
+                           progress=progress, hide=tuple(Path(h) for h in args.hide or ()))
     except GhostbustersError:
         raise
+    except (KeyboardInterrupt, Interrupted):  # outside grade()'s loop: nothing was graded
+        shell.interrupted = True
+        shell.results = [CaseResult(c, False, NOT_RUN) for q in questions for c in q.cases]
+        report = shell
     except Exception as exc:  # a grader-side failure: still a results file, every case 0
         shell.error = f"grader error: {type(exc).__name__}: {exc}"
         shell.results = [CaseResult(c, False, f"not run: {shell.error}")
                          for q in questions for c in q.cases]
         report = shell
-    print("\n" + sandbox_line(report))
-    if report.import_error:
-        print(f"the module does not import: {report.import_error}")
-    print(format_summary(report).lstrip("\n"))
-    if args.json:
-        try:
-            _quietly(write_json, report, args.json, args.force)
-        except OSError as exc:
-            raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
-        print(f"wrote {args.json}")
+    with _signals_ignored():  # the summary and the results file, whatever arrives now
+        print("\n" + sandbox_line(report))
+        if report.import_error:
+            print(f"the module does not import: {report.import_error}")
+        print(format_summary(report).lstrip("\n"))
+        if args.json:
+            try:
+                write_json(report, args.json, args.force)
+            except OSError as exc:
+                raise GhostbustersError(f"--json {args.json}: {exc.strerror}") from None
+            print(f"wrote {args.json}")
     if report.interrupted:
         return 130
     return 0 if report.full_marks else 1

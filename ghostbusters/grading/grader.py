@@ -507,7 +507,7 @@ class Interrupted(BaseException):  # noqa: N818 -- like KeyboardInterrupt
 
 
 @contextlib.contextmanager
-def _signals_interrupt() -> Iterator[None]:
+def interrupt_on_signals() -> Iterator[None]:
     """SIGTERM and SIGHUP stop grading as Ctrl-C does (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -558,7 +558,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     limits = Limits(memory_mb=memory_mb,
                     cpu_seconds=int(timeout * (len(cases) + 2)) + 10)
     stopped = ""
-    with _signals_interrupt():
+    with interrupt_on_signals():
         runner = StudentRunner(p, timeout=timeout, limits=limits,
                                hide=((folder,) if folder is not None else ()) + tuple(hide),
                                namespaces=namespaces)
