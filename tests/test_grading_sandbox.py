@@ -146,6 +146,7 @@ def test_hidden_cases_from_a_folder(tmp_path, capsys):
     hidden = tmp_path / "hidden"
     hidden.mkdir()
     text = (cases_dir() / "q2.toml").read_text().replace('id = "q2"', 'id = "h1"')
+    text = text.replace("moves = 12", "moves = 150")  # longer than one batch to the worker
     (hidden / "h1.toml").write_text(text)
     out = tmp_path / "r.json"
     assert main(["grade", str(SOLUTION), "--cases", str(hidden), "--json", str(out)]) == 0

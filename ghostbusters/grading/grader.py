@@ -57,6 +57,8 @@ from ghostbusters.world import World
 
 #: How far a belief's sum may be from 1.
 SUM_TOLERANCE = 1e-6
+#: The most calls, and bytes of beliefs, in one round trip to the worker.
+BATCH_CALLS, BATCH_BYTES = 64, 8 << 20
 #: The reason given for the cases left when grading is interrupted.
 NOT_RUN = "not run: grading was interrupted"
 #: Calls are ("observe" | "elapse", Evidence).
@@ -188,7 +190,7 @@ def start_message(case: Case, world: dict[str, Any], seed: int) -> dict[str, Any
 
 def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
                     scenario: Scenario, shape: tuple[int, int]) -> list[Read]:
-    """Run the scenario in the worker (one batch); the beliefs at the checked steps."""
+    """Run the scenario in the worker (in a few batches); the beliefs at the checked steps."""
     try:
         runner.call(start_message(case, world, case.seed))
     except CaseFailed as exc:
@@ -196,19 +198,24 @@ def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
     calls: list[dict[str, Any]] = [{"op": "read", "read": True}] if scenario.check_initial else []
     calls += [{"op": kind, "evidence": obs.to_plain(), "read": check}
               for (kind, obs), check in zip(scenario.calls, scenario.checked)]
-    reads = sum(1 for c in calls if c["read"])
-    if not reads:
-        return []
-    try:
-        reply = runner.call({"op": "batch", "calls": calls}, reads, shape)
-    except CaseFailed as exc:  # say which turn and call it was
-        if exc.call is not None and 0 <= exc.call < len(calls) and calls[exc.call]["op"] != "read":
-            c = calls[exc.call]
-            raise CaseFailed(f"turn {c['evidence']['turn']}{exc.ghost_part}, in {c['op']}: "
-                             f"{exc.reason}", exc.output) from None
-        raise
-    assert reply.beliefs is not None and reply.present is not None
-    return list(zip(reply.beliefs, reply.present))
+    out: list[Read] = []
+    # batches small enough for the wire's caps, whatever the case's length and board
+    per_batch = max(1, min(BATCH_CALLS, BATCH_BYTES // (8 * shape[0] * shape[1])))
+    for start in range(0, len(calls), per_batch):
+        chunk = calls[start:start + per_batch]
+        reads = sum(1 for c in chunk if c["read"])
+        try:
+            reply = runner.call({"op": "batch", "calls": chunk}, reads, shape)
+        except CaseFailed as exc:  # say which turn and call it was
+            c = chunk[exc.call] if exc.call is not None and 0 <= exc.call < len(chunk) else None
+            if c is not None and c["op"] != "read":
+                raise CaseFailed(f"turn {c['evidence']['turn']}{exc.ghost_part}, in {c['op']}: "
+                                 f"{exc.reason}", exc.output) from None
+            raise
+        if reads:
+            assert reply.beliefs is not None and reply.present is not None
+            out += list(zip(reply.beliefs, reply.present))
+    return out
 
 
 class RemoteModule(InferenceModule):

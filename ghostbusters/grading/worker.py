@@ -34,6 +34,7 @@ import numpy as np
 
 from ghostbusters.evidence import Evidence
 from ghostbusters.grading.protocol import (
+    MAX_BLOB,
     ProtocolError,
     beliefs_blob,
     read_frame,
@@ -247,7 +248,7 @@ def main(path: str) -> None:
     state: dict[str, Any] = {}
     while True:
         try:
-            message, _ = read_frame(FROM_GRADER)
+            message, _ = read_frame(FROM_GRADER, max_json=MAX_BLOB)  # the grader is trusted
         except (ProtocolError, OSError):
             return
         if message.get("op") == "quit":
