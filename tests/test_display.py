@@ -47,13 +47,17 @@ def test_intensity_is_log_scaled_and_zero_only_for_zero():
     assert not pal.intensity(np.zeros((1, 3))).any()  # a captured ghost draws nothing
 
 
-def test_blend_mixes_hues_and_keeps_floor_where_no_belief():
-    b = np.array([[1.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+def test_blend_takes_the_strongest_hue_and_outlines_the_runner_up():
+    b = np.array([[1.0, 0.0, 1.0, 1e-4], [0.0, 0.0, 1.0, 1.0]])
     out = pal.blend(b)
     assert tuple(out[0]) == pal.ghost_colour(0)
     assert tuple(out[1]) == pal.FLOOR
-    mixed = (np.array(pal.ghost_colour(0)) + np.array(pal.ghost_colour(1))) / 2
-    assert np.abs(out[2] - mixed).max() <= 1
+    # Overlap: never a mixed shade; the tie goes to ghost 1, ghost 2 gets the outline.
+    assert tuple(out[2]) == pal.ghost_colour(0)
+    assert tuple(out[3]) == pal.ghost_colour(1)
+    assert pal.second_ghost(b).tolist() == [-1, -1, 1, -1]  # cell 3: ghost 1 too faint
+    okabe = pal.blend(b, palette="okabe-ito")
+    assert tuple(okabe[0]) == pal.OKABE_ITO[0] and tuple(okabe[3]) == pal.OKABE_ITO[1]
 
 
 # -- pixels ----------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ from ghostbusters.display.bust import (
     BustWindow,
     probe_board,
 )
+from ghostbusters.display.export import open_recording
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.inference.base import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
@@ -100,13 +101,20 @@ def test_probed_cell_keeps_its_mass(board):
     assert here >= 0
 
 
+def click(w, pos) -> None:
+    """A left click: pressed and released where it was pressed (a drag would pan)."""
+    w.handle(pygame.event.Event(pygame.MOUSEBUTTONDOWN, button=1, pos=pos))
+    w.handle(pygame.event.Event(pygame.MOUSEBUTTONUP, button=1, pos=pos))
+
+
 def test_bust_window_clicks_and_keys(board, tmp_path):
     pygame.display.init()
     try:
-        w = BustWindow(lambda s: game(board, seed=s), 0, record=tmp_path)
+        w = BustWindow(lambda s: game(board, seed=s), 0,
+                       recording=open_recording(tmp_path))
         cell = 10
         pos = w.view.centre(cell)
-        w.handle(pygame.event.Event(pygame.MOUSEBUTTONDOWN, button=1, pos=pos))
+        click(w, pos)
         assert w.game.readings_taken == 1 and w.game.score == -1
         surface = w.draw()
         label = w.game.sensor.labels[w.game.readings[0]]
@@ -116,10 +124,10 @@ def test_bust_window_clicks_and_keys(board, tmp_path):
         truth = int(w.game.ghosts[0])
         w.handle(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_b, unicode="b", mod=0))
         assert w.armed
-        w.handle(pygame.event.Event(pygame.MOUSEBUTTONDOWN, button=1, pos=w.view.centre(truth)))
+        click(w, w.view.centre(truth))
         assert w.game.won and not w.armed
         w.draw()  # the win banner
-        assert len(list(tmp_path.glob("*.png"))) == 2
+        assert len(list(tmp_path.glob("*.png"))) == 3  # the start, the probe, the bust
         w.key("r")
         assert w.game.seed == 1 and not w.game.over
         w.key("q")

@@ -241,7 +241,7 @@ def test_snapshot_replay_writes_the_frame(game_file, data, tmp_path, capsys):
     assert a.shape == b.shape and (a != b).any()
     expected = pygame.surfarray.array3d(render_replay(data, 6, smoothed=True, viterbi=True))
     assert np.array_equal(b, expected)
-    assert main(["snapshot", "--replay", str(game_file), "--turn", "9999", str(plain)]) == 0
+    assert main(["snapshot", "--replay", str(game_file), "--turn", "9999", str(plain), "--force"]) == 0
     assert f"record ends at turn {data.turns - 1}" in capsys.readouterr().out
 
 

@@ -98,7 +98,9 @@ def test_every_resizable_window_refits_its_cells_to_the_new_size(kind, hunt, dat
     w = make_window(kind, hunt, data)
     panes = len(w.views) if kind in ("play", "compare") else 1
     gap = PANE_GAP if panes > 1 else 0
-    status = first_view(w).status_height
+    view = first_view(w)
+    # The status bar of 9-pixel cells (its text and legend follow the cell size).
+    status = type(view)(view.board, 9, view.num_ghosts, view.sensor).status_height
     # Room for exactly 9-pixel cells, one pixel short of 10 in both directions.
     width = panes * hunt.width * 10 + (panes - 1) * gap - 1
     height = hunt.height * 10 + status - 1

@@ -3,15 +3,26 @@
 - :func:`load_pygame` -- pygame, imported on first use, with a clear error if it is missing
   (the rest of the package imports without it).
 - :class:`Frame` -- everything one frame shows. Beliefs are any ``(G, n)`` array (filtered,
-  smoothed, a replay's), and ``paths`` overlays one cell path per ghost (a Viterbi path).
-- :class:`BoardView` -- draws frames of one board at one cell size. The walls are drawn once
-  per board and size (kept in ``board._cache``); the belief layer is a ``width x height``
-  numpy image built with ``pygame.surfarray`` and scaled up, so a frame costs about the same on
-  any map.
-- :func:`render_frame` -- a frame on a new off-screen Surface (snapshots, recordings, tests).
+  smoothed, a replay's), ``paths`` overlays one cell path per ghost (a Viterbi path),
+  ``particles`` one cell array per ghost (drawn as dots).
+- :class:`BoardView` -- draws frames of one board at one cell size, through a camera: a view
+  no larger than ``viewport`` pixels shows the part of a large board under the camera
+  (:meth:`BoardView.pan`, :meth:`BoardView.zoom_by`), and only that part is computed and drawn.
+  The belief layer is a numpy image of the visible cells (walls, floor, jail and beliefs)
+  built with ``pygame.surfarray`` and scaled up; on boards drawn whole at 6+ pixels a cell a
+  wall layer with bright rims and grid lines (kept in ``board._cache``) goes on top.
+- Overlapping ghosts: a cell is drawn in its strongest ghost's hue; a runner-up ghost strong
+  there too gets an outline of its hue (:func:`~ghostbusters.display.colours.second_ghost`).
+- The CS188 jail (open squares no ghost can reach): captured ghosts are drawn there, ghost ``g``
+  in the ``g``-th square; on a map without one, in the status bar.
+- The status bar: title and note, turn and score (and the live settings), each ghost's reading
+  behind its swatch, and the legend -- the strength scale and what the icons and markers mean.
+  Text scales with the cell size (``--zoom``, the window size).
+- :func:`render_frame` -- a frame on a new off-screen Surface (kept for old callers; the frame
+  renderer of every view is :mod:`ghostbusters.display.render`).
 
 Screen coordinates: cell ``(x, y)`` is drawn at column ``x``, row ``height - 1 - y`` (``y = 0``
-at the bottom, as in the map text).
+at the bottom, as in the map text), shifted by the camera.
 """
 
 from __future__ import annotations
@@ -29,8 +40,14 @@ from ghostbusters.display import colours as pal
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.sensors import Sensor
 
-#: Cell sizes (pixels) outside this range are clamped.
+#: Cell sizes (pixels) outside this range are clamped; a large board may go below ``MIN_CELL``
+#: to fit (down to ``MIN_SCALE``) but then draws no pieces' detail.
 MIN_CELL, MAX_CELL = 4, 96
+MIN_SCALE = 0.05
+#: Boards drawn whole at this many pixels a cell or more get wall rims and grid lines.
+DETAIL_CELL = 6
+#: The largest view a camera opens (pixels), unless ``viewport`` says.
+DEFAULT_VIEWPORT = (1280, 760)
 _COLORKEY = (255, 0, 255)
 
 
@@ -55,7 +72,7 @@ class Frame:
     ----------
     beliefs : (G, n) beliefs to colour the cells with (rows of zeros draw nothing).
     pacman : Pacman's cell, or ``None`` (bust mode has no Pacman).
-    readings : the latest reading per ghost (``None`` = captured).
+    readings : the latest reading per ghost (``None``: none, or captured).
     turn, score : shown in the status bar.
     title : the pane's name (the inference module).
     note : extra status text at the right of the title (e.g. the TV distance).
@@ -66,6 +83,10 @@ class Frame:
         ``"all"`` (every cell's total belief in percent, as bust mode shows).
     show_beliefs : colour the cells by belief.
     marks : cell -> colour of a small dot (bust mode's probe readings).
+    captured : which ghosts are caught (drawn in the jail); ``None``: the ghosts whose
+        reading is ``None`` (the hunt's rule; bust mode says it explicitly).
+    particles : one array of cells per ghost (a particle filter's particles), drawn as dots.
+    status : extra text on the turn line (the live settings).
     """
 
     beliefs: np.ndarray
@@ -81,13 +102,57 @@ class Frame:
     numbers: str = "off"
     show_beliefs: bool = True
     marks: dict[int, pal.Colour] = field(default_factory=dict)
+    captured: Sequence[bool] | None = None
+    particles: Sequence[np.ndarray] | None = None
+    status: str = ""
+
+    def caught(self, num_ghosts: int) -> list[bool]:
+        if self.captured is not None:
+            return [bool(c) for c in self.captured][:num_ghosts]
+        return [g < len(self.readings) and self.readings[g] is None for g in range(num_ghosts)]
 
 
 def default_cell_size(board: Board, panes: int = 1, zoom: float = 1.0,
-                      max_size: tuple[int, int] = (1280, 760)) -> int:
-    """A cell size that fits ``panes`` boards side by side in ``max_size``, times ``zoom``."""
+                      max_size: tuple[int, int] = DEFAULT_VIEWPORT) -> int:
+    """A cell size that fits ``panes`` boards side by side in ``max_size``, times ``zoom``
+    (at least :data:`MIN_CELL`: a larger board is shown through the camera)."""
     fit = min(max_size[0] / (panes * board.width), max_size[1] / board.height, 40)
     return int(np.clip(round(fit * zoom), MIN_CELL, MAX_CELL))
+
+
+def fit_scale(board: Board, panes: int = 1, zoom: float = 1.0,
+              max_size: tuple[int, int] = DEFAULT_VIEWPORT) -> float:
+    """Pixels per cell at which the whole board fits ``max_size`` (below 1 on a huge board),
+    times ``zoom``, within :data:`MIN_SCALE`..:data:`MAX_CELL`."""
+    fit = min(max_size[0] / (panes * board.width), max_size[1] / board.height, 40)
+    if fit >= MIN_CELL:
+        return float(default_cell_size(board, panes, zoom, max_size))
+    return float(np.clip(fit * zoom, MIN_SCALE, MAX_CELL))
+
+
+def jail_squares(board: Board) -> np.ndarray:
+    """(k, 2) the ``(x, y)`` of the open squares no ghost can reach, top row first then by x."""
+    key = ("display", "jail")
+    if key not in board._cache:
+        xy = np.argwhere(~board.walls & (board.index_grid < 0))
+        order = np.lexsort((xy[:, 0], -xy[:, 1])) if len(xy) else np.arange(0)
+        board._cache[key] = xy[order]
+    return board._cache[key]
+
+
+#: What each legend entry says.
+LEGEND_LABELS = {
+    "pacman": "Pacman", "ghost": "true ghost (G)", "marker": "most likely cell (N)",
+    "outline": "2nd ghost there too", "dots": "particles (Shift+D)", "jail": "caught",
+    "probe": "reading at a probe", "percent": "belief %", "path": "Viterbi path (V)",
+}
+#: The legend entries of each view (the strength scale always comes first).
+LEGENDS: dict[str, tuple[str, ...]] = {
+    "hunt": ("pacman", "ghost", "marker", "outline", "dots", "jail"),
+    "bust": ("percent", "probe", "outline", "ghost", "jail"),
+    "replay": ("pacman", "ghost", "marker", "outline", "path", "jail"),
+    "stationary": ("marker",),
+}
 
 
 class BoardView:
@@ -96,56 +161,138 @@ class BoardView:
     Parameters
     ----------
     board : the board.
-    cell : cell size in pixels.
+    cell : pixels per cell (a float below :data:`MIN_CELL` for a huge board seen whole).
     num_ghosts : ghosts in the status bar and legend.
     sensor : formats the readings (``None``: shown as numbers).
+    palette : the ghost hues (:data:`~ghostbusters.display.colours.PALETTES`).
+    viewport : the largest board area in pixels; a board larger than that at ``cell`` is seen
+        through the camera (``None``: always the whole board).
+    legend : the legend's entries (:data:`LEGENDS` names a set per view: ``"hunt"``,
+        ``"bust"``, ``"replay"``, ``"stationary"``), or ``()`` for none.
     """
 
-    def __init__(self, board: Board, cell: int, num_ghosts: int,
-                 sensor: Sensor | None = None) -> None:
+    def __init__(self, board: Board, cell: float, num_ghosts: int,
+                 sensor: Sensor | None = None, palette: str = "default",
+                 viewport: tuple[int, int] | None = None,
+                 legend: str | Sequence[str] = "hunt") -> None:
         self.pg = load_pygame()
         self.board = board
-        self.cell = int(np.clip(cell, MIN_CELL, MAX_CELL))
         self.num_ghosts = num_ghosts
         self.sensor = sensor
-        self.board_size = (board.width * self.cell, board.height * self.cell)
-        self.font = self._font(int(np.clip(self.cell * 0.7, 17, 22)))  # legible in compare panes
-        self.small = self._font(int(np.clip(self.cell * 0.55, 14, 18)))
-        self.line = (self.font.get_linesize() if self.font else 16) + 2
-        self.status_height = 4 * self.line + 8
-        self.size = (self.board_size[0], self.board_size[1] + self.status_height)
-        self._texts: dict[tuple, Any] = {}
-        # Screen column/row of every cell, and the belief image's base (floor and dead floor).
+        self.palette = palette
+        self.hues = pal.hues_of(palette)
+        self.legend = tuple(LEGENDS[legend] if isinstance(legend, str) else legend)
+        self.viewport = viewport
+        # Screen column/row of every cell, and the image's base: walls, floor and dead floor.
         self._col = board.xy[:, 0]
         self._row = board.height - 1 - board.xy[:, 1]
         base = np.empty((board.width, board.height, 3), dtype=np.uint8)
         base[:] = pal.DEAD_FLOOR
+        base[board.walls[:, ::-1]] = pal.WALL
         base[self._col, self._row] = pal.FLOOR
         self._base = base
-        self._image = base.copy()
-        self._small_surface = self.pg.Surface((board.width, board.height))
-        self._walls = self._wall_layer()
+        self._texts: dict[tuple, Any] = {}
+        self._jail = jail_squares(board)
+        self.offset = (0.0, 0.0)  # the camera: the cell column/row at the area's top left
+        self._set_scale(cell)
 
     # -- geometry ---------------------------------------------------------------------------
 
+    def _set_scale(self, cell: float) -> None:
+        """Pixels per cell; the sizes, fonts and status bar that follow from it."""
+        board = self.board
+        self.scale = float(np.clip(cell, MIN_SCALE, MAX_CELL))
+        if self.scale >= MIN_CELL:
+            self.scale = float(int(self.scale))
+        self.cell = max(1, int(self.scale))
+        whole = (int(math.ceil(board.width * self.scale)), int(math.ceil(board.height * self.scale)))
+        if self.viewport is not None:
+            self.board_size = (min(whole[0], self.viewport[0]), min(whole[1], self.viewport[1]))
+        else:
+            self.board_size = whole
+        self.whole = self.board_size == whole
+        # Text follows the cells (zoom, window size), never below legible in compare panes.
+        size = int(np.clip(self.scale * 0.62, 17, 46))
+        if not self.whole or self.scale < MIN_CELL:  # huge boards: size text by the view
+            size = int(np.clip(self.board_size[0] / 45, 17, 30))
+        self.font = self._font(size)
+        self.small = self._font(max(14, int(size * 0.8)))
+        self.line = (self.font.get_linesize() if self.font else 16) + 2
+        self._legend_rows = self._legend_layout() if self.legend else []
+        self.status_height = (3 + len(self._legend_rows)) * self.line + 8
+        self.size = (self.board_size[0], self.board_size[1] + self.status_height)
+        self._walls = self._wall_layer() if self.whole and self.scale >= DETAIL_CELL else None
+        self._scale_bar = None
+
+    def pan(self, dx: float, dy: float) -> None:
+        """Move the camera by ``dx``, ``dy`` pixels (clamped to the board)."""
+        self.offset = (self.offset[0] + dx / self.scale, self.offset[1] + dy / self.scale)
+        self._clamp()
+
+    def zoom_by(self, factor: float, at: tuple[int, int] | None = None) -> None:
+        """Scale the cells by ``factor`` keeping the cell under pixel ``at`` (default: the
+        middle) where it is; the view keeps its pixel size."""
+        w, h = self.board_size
+        ax, ay = at if at is not None else (w / 2, h / 2)
+        cx, cy = self.offset[0] + ax / self.scale, self.offset[1] + ay / self.scale
+        size, viewport = self.board_size, self.viewport
+        self.viewport = size  # keep the window's view size
+        # Never out beyond the whole board filling the view.
+        least = min(size[0] / self.board.width, size[1] / self.board.height)
+        self._set_scale(max(self.scale * factor, least))
+        self.viewport = viewport
+        self.offset = (cx - ax / self.scale, cy - ay / self.scale)
+        self._clamp()
+
+    def _clamp(self) -> None:
+        w, h = self.board_size
+        mx = max(0.0, self.board.width - w / self.scale)
+        my = max(0.0, self.board.height - h / self.scale)
+        self.offset = (float(np.clip(self.offset[0], 0, mx)), float(np.clip(self.offset[1], 0, my)))
+
+    def _px(self, col: float, row: float) -> tuple[int, int]:
+        return (int(round((col - self.offset[0]) * self.scale)),
+                int(round((row - self.offset[1]) * self.scale)))
+
     def cell_rect(self, i: int, origin: tuple[int, int] = (0, 0)) -> Any:
         """The pygame ``Rect`` of cell ``i``."""
-        c = self.cell
-        return self.pg.Rect(origin[0] + int(self._col[i]) * c, origin[1] + int(self._row[i]) * c,
-                            c, c)
+        x, y = self._px(self._col[i], self._row[i])
+        x2, y2 = self._px(self._col[i] + 1, self._row[i] + 1)
+        return self.pg.Rect(origin[0] + x, origin[1] + y, max(1, x2 - x), max(1, y2 - y))
 
     def centre(self, i: int, origin: tuple[int, int] = (0, 0)) -> tuple[int, int]:
-        c = self.cell
-        return (origin[0] + int(self._col[i]) * c + c // 2,
-                origin[1] + int(self._row[i]) * c + c // 2)
+        x, y = self._px(self._col[i] + 0.5, self._row[i] + 0.5)
+        return (origin[0] + x, origin[1] + y)
 
     def cell_at(self, pos: tuple[int, int], origin: tuple[int, int] = (0, 0)) -> int:
         """The cell under pixel ``pos``, or -1 (a wall, off the board, the status bar)."""
-        col = (pos[0] - origin[0]) // self.cell
-        row = (pos[1] - origin[1]) // self.cell
+        px, py = pos[0] - origin[0], pos[1] - origin[1]
+        if not (0 <= px < self.board_size[0] and 0 <= py < self.board_size[1]):
+            return -1
+        col = int(math.floor(px / self.scale + self.offset[0]))
+        row = int(math.floor(py / self.scale + self.offset[1]))
         if not (0 <= col < self.board.width and 0 <= row < self.board.height):
             return -1
         return int(self.board.index_grid[col, self.board.height - 1 - row])
+
+    def visible(self) -> tuple[int, int, int, int]:
+        """The columns ``c0..c1`` and rows ``r0..r1`` (half-open) under the camera."""
+        w, h = self.board_size
+        c0, r0 = int(math.floor(self.offset[0])), int(math.floor(self.offset[1]))
+        c1 = min(self.board.width, int(math.ceil(self.offset[0] + w / self.scale)))
+        r1 = min(self.board.height, int(math.ceil(self.offset[1] + h / self.scale)))
+        return c0, c1, r0, r1
+
+    def visible_cells(self) -> np.ndarray:
+        """The cell indices under the camera (all of them when the board is seen whole)."""
+        if self.whole:
+            return np.arange(self.board.n)
+        c0, c1, r0, r1 = self.visible()
+        grid = self.board.index_grid[c0:c1, self.board.height - r1: self.board.height - r0]
+        return grid[grid >= 0]
+
+    def ghost_colour(self, g: int) -> pal.Colour:
+        return self.hues[g % len(self.hues)]
 
     # -- pre-rendered layers ----------------------------------------------------------------
 
@@ -159,7 +306,7 @@ class BoardView:
             return None
 
     def _wall_layer(self) -> Any:
-        """Walls, grid lines and dead floor over a colour key, once per board and cell size."""
+        """Wall rims and grid lines over a colour key, once per board and cell size."""
         key = ("display", "walls", self.cell)
         cache = self.board._cache
         if key in cache:
@@ -170,29 +317,27 @@ class BoardView:
         layer.set_colorkey(_COLORKEY)
         if c >= 10:  # grid lines only where they stay readable
             for i in range(board.n):
-                r = self.cell_rect(i)
-                pg.draw.rect(layer, pal.GRID, r, 1)
+                pg.draw.rect(layer, pal.GRID, self.cell_rect(i), 1)
         walls = board.walls
         w, h = board.width, board.height
         edge = max(1, c // 8)
+        # A bright rim on the sides that face open floor: the maze reads as shapes.
+        padded = np.pad(walls, 1, constant_values=True)
+        open_side = {(0, 1): ~padded[1:-1, 2:], (0, -1): ~padded[1:-1, :-2],
+                     (-1, 0): ~padded[:-2, 1:-1], (1, 0): ~padded[2:, 1:-1]}
         for x, y in np.argwhere(walls).tolist():
             row = h - 1 - y
             rect = pg.Rect(x * c, row * c, c, c)
             layer.fill(pal.WALL, rect)
-
-            def open_at(dx: int, dy: int, x: int = x, y: int = y) -> bool:
-                nx, ny = x + dx, y + dy
-                return 0 <= nx < w and 0 <= ny < h and not walls[nx, ny]
-
-            # A bright rim on the sides that face open floor: the maze reads as shapes.
-            if open_at(0, 1):
+            if open_side[(0, 1)][x, y]:
                 layer.fill(pal.WALL_EDGE, pg.Rect(rect.x, rect.y, c, edge))
-            if open_at(0, -1):
+            if open_side[(0, -1)][x, y]:
                 layer.fill(pal.WALL_EDGE, pg.Rect(rect.x, rect.bottom - edge, c, edge))
-            if open_at(-1, 0):
+            if open_side[(-1, 0)][x, y]:
                 layer.fill(pal.WALL_EDGE, pg.Rect(rect.x, rect.y, edge, c))
-            if open_at(1, 0):
+            if open_side[(1, 0)][x, y]:
                 layer.fill(pal.WALL_EDGE, pg.Rect(rect.right - edge, rect.y, edge, c))
+        del w
         cache[key] = layer
         return layer
 
@@ -212,19 +357,42 @@ class BoardView:
 
     # -- drawing ----------------------------------------------------------------------------
 
+    def _belief_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
+        """The visible columns x rows of the board as an RGB image (walls, floor, beliefs)."""
+        c0, c1, r0, r1 = self.visible()
+        image = self._base[c0:c1, r0:r1].copy()
+        if frame.show_beliefs and beliefs.size:
+            cells = self.visible_cells()
+            if cells.size:
+                image[self._col[cells] - c0, self._row[cells] - r0] = self._colours(beliefs, cells)
+        return image
+
+    def _colours(self, beliefs: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        if cells.size == self.board.n:
+            return pal.blend(beliefs, palette=self.palette)
+        # Strength is relative to each ghost's peak over the whole board, not the visible part.
+        peak = beliefs.max(axis=1, keepdims=True)
+        part = np.concatenate([beliefs[:, cells], peak], axis=1)
+        return pal.blend(part, palette=self.palette)[: cells.size]
+
     def draw(self, target: Any, frame: Frame, origin: tuple[int, int] = (0, 0)) -> None:
         """Draw ``frame`` onto ``target`` with the board's top-left corner at ``origin``."""
         pg = self.pg
-        beliefs = np.asarray(frame.beliefs)
-        image = self._image
-        if frame.show_beliefs and beliefs.size:
-            image[self._col, self._row] = pal.blend(beliefs)
-        else:
-            image[:] = self._base
-        pg.surfarray.blit_array(self._small_surface, image)
+        beliefs = np.asarray(frame.beliefs, dtype=np.float64)
         area = target.subsurface(pg.Rect(origin, self.board_size))
-        pg.transform.scale(self._small_surface, self.board_size, area)
-        area.blit(self._walls, (0, 0))
+        image = self._belief_image(frame, beliefs)
+        small = pg.surfarray.make_surface(image)
+        c0, c1, r0, r1 = self.visible()
+        x, y = self._px(c0, r0)
+        x2, y2 = self._px(c1, r1)
+        area.fill(pal.BACKGROUND)
+        area.blit(pg.transform.scale(small, (max(1, x2 - x), max(1, y2 - y))), (x, y))
+        if self._walls is not None:
+            area.blit(self._walls, (0, 0))
+        if frame.show_beliefs and beliefs.shape[0] > 1 and self.scale >= MIN_CELL:
+            self._draw_outlines(area, beliefs)
+        if frame.particles is not None:
+            self._draw_particles(area, frame.particles)
         if frame.paths:
             self._draw_paths(area, frame.paths)
         for cell, colour in frame.marks.items():
@@ -233,15 +401,65 @@ class BoardView:
                            max(2, self.cell // 6))
         if frame.numbers == "all":
             self._draw_percentages(area, beliefs)
+        caught = frame.caught(self.num_ghosts)
+        self._draw_jail(area, caught)
         if frame.ghosts is not None:
             for g, cell in enumerate(np.asarray(frame.ghosts).tolist()):
                 if cell >= 0:
-                    self._draw_ghost(area, int(cell), pal.ghost_colour(g))
+                    self._draw_ghost(area, self.cell_rect(int(cell)), self.ghost_colour(g))
         if frame.pacman is not None:
             self._draw_pacman(area, frame.pacman, frame.facing)
         if frame.numbers == "argmax":
             self._draw_argmax(area, beliefs)
-        self._draw_status(target, frame, (origin[0], origin[1] + self.board_size[1]))
+        self._draw_status(target, frame, (origin[0], origin[1] + self.board_size[1]), caught)
+
+    def _draw_outlines(self, area: Any, beliefs: np.ndarray) -> None:
+        """The runner-up ghost's hue as an outline where it is strong too (see colours)."""
+        cells = self.visible_cells()
+        second = pal.second_ghost(beliefs[:, cells] if cells.size < self.board.n else beliefs)
+        where = np.flatnonzero(second >= 0)[:4000]  # a few per ghost in practice
+        width = max(2, self.cell // 7)
+        for k in where.tolist():
+            self.pg.draw.rect(area, self.ghost_colour(int(second[k])),
+                              self.cell_rect(int(cells[k])), width)
+
+    def _draw_particles(self, area: Any, particles: Sequence[np.ndarray]) -> None:
+        """Particles as dots: one dot per cell that holds any, its area following the share of
+        that ghost's particles there; ghost ``g``'s dots sit at their own spot in the cell."""
+        pg, n = self.pg, self.board.n
+        spots = ((0.3, 0.3), (0.7, 0.7), (0.7, 0.3), (0.3, 0.7), (0.5, 0.5))
+        visible = None if self.whole else np.zeros(n, dtype=bool)
+        if visible is not None:
+            visible[self.visible_cells()] = True
+        biggest = max(1.5, self.scale * 0.22)
+        for g, cells in enumerate(particles):
+            cells = np.asarray(cells).ravel()
+            cells = cells[(cells >= 0) & (cells < n)]
+            if not cells.size:
+                continue
+            counts = np.bincount(cells, minlength=n)
+            held = np.flatnonzero(counts if visible is None else counts * visible)
+            radius = np.maximum(1.0, biggest * np.sqrt(counts[held] / counts.max()))
+            sx, sy = spots[g % len(spots)]
+            colour = self.ghost_colour(g)
+            for cell, rad in zip(held.tolist(), radius.tolist()):
+                x, y = self._px(self._col[cell] + sx, self._row[cell] + sy)
+                pg.draw.circle(area, colour, (x, y), int(round(rad)))
+                if rad >= 3:
+                    pg.draw.circle(area, (0, 0, 0), (x, y), int(round(rad)), 1)
+
+    def _draw_jail(self, area: Any, caught: Sequence[bool]) -> None:
+        """Captured ghosts in the jail squares (ghost ``g`` in square ``g``)."""
+        jail = self._jail
+        if not len(jail) or not any(caught):
+            return
+        for g, is_caught in enumerate(caught):
+            if not is_caught:
+                continue
+            x, y = jail[min(g, len(jail) - 1)].tolist()
+            px, py = self._px(x, self.board.height - 1 - y)
+            c = self.cell
+            self._draw_ghost(area, self.pg.Rect(px, py, c, c), self.ghost_colour(g))
 
     def _draw_paths(self, area: Any, paths: Sequence[Sequence[int]]) -> None:
         pg = self.pg
@@ -250,15 +468,16 @@ class BoardView:
             pts = [self.centre(int(i)) for i in path if int(i) >= 0]
             if not pts:
                 continue
-            colour = pal.ghost_colour(g)
+            colour = self.ghost_colour(g)
             if len(pts) > 1:
                 pg.draw.lines(area, colour, False, pts, width)
             pg.draw.circle(area, colour, pts[-1], width + 2)
 
-    def _draw_pacman(self, area: Any, cell: int, facing: int | None) -> None:
+    def _draw_pacman(self, area: Any, cell: int, facing: int | None,
+                     at: tuple[int, int] | None = None, size: float | None = None) -> None:
         pg = self.pg
-        cx, cy = self.centre(cell)
-        radius = max(2, int(self.cell * 0.42))
+        cx, cy = at if at is not None else self.centre(cell)
+        radius = max(2, int((size or max(self.scale, 5)) * 0.42))
         # Screen angle of the mouth for Stop, North, South, East, West (y grows downwards).
         angle = {1: -90.0, 2: 90.0, 3: 0.0, 4: 180.0}.get(facing or 3, 0.0)
         mouth = 35.0
@@ -270,10 +489,13 @@ class BoardView:
         pg.draw.polygon(area, pal.PACMAN, pts)
         pg.draw.polygon(area, (90, 70, 0), pts, 1)
 
-    def _draw_ghost(self, area: Any, cell: int, colour: pal.Colour) -> None:
+    def _draw_ghost(self, area: Any, r: Any, colour: pal.Colour) -> None:
+        """A ghost icon filling the rect ``r`` (a cell, a jail square, a legend swatch)."""
         pg = self.pg
-        r = self.cell_rect(cell)
-        pad = max(1, self.cell // 8)
+        if r.width < 5:  # a huge board's tiny cells: a block of the ghost's colour
+            area.fill(colour, r.inflate(4, 4))
+            return
+        pad = max(1, r.width // 8)
         left, right = r.x + pad, r.right - pad
         top, bottom = r.y + pad, r.bottom - pad
         rad = (right - left) / 2
@@ -291,28 +513,59 @@ class BoardView:
             pg.draw.circle(area, (255, 255, 255), (int(ex), int(head)), eye)
             pg.draw.circle(area, (20, 20, 60), (int(ex), int(head)), max(1, eye // 2))
 
+    def _draw_marker(self, area: Any, g: int, centre: tuple[int, int]) -> None:
+        """Ghost ``g``'s number in a black disc: its most likely cell."""
+        label = self.text(str(g + 1), self.ghost_colour(g), small=True)
+        radius = max(4, self.cell // 3, (label.get_height() // 2 + 1) if label else 0)
+        self.pg.draw.circle(area, (0, 0, 0), centre, radius)
+        if label is not None:
+            area.blit(label, label.get_rect(center=centre))
+
     def _draw_argmax(self, area: Any, beliefs: np.ndarray) -> None:
-        pg = self.pg
         for g in np.flatnonzero(beliefs.sum(axis=1) > 0).tolist():
-            cell = int(np.argmax(beliefs[g]))
-            label = self.text(str(g + 1), pal.ghost_colour(g), small=True)
-            cx, cy = self.centre(cell)
-            pg.draw.circle(area, (0, 0, 0), (cx, cy), max(4, self.cell // 3))
-            if label is not None:
-                area.blit(label, label.get_rect(center=(cx, cy)))
+            self._draw_marker(area, g, self.centre(int(np.argmax(beliefs[g]))))
 
     def _draw_percentages(self, area: Any, beliefs: np.ndarray) -> None:
-        if self.small is None or not beliefs.size:
+        if self.small is None or not beliefs.size or self.scale < 16:
             return
         total = np.minimum(beliefs.sum(axis=0), 1.0) * 100
-        for i in range(self.board.n):
+        for i in self.visible_cells().tolist():
             p = total[i]
             s = "0" if p == 0 else ("<1" if p < 1 else f"{p:.0f}")
             colour = pal.TEXT if p >= 1 else pal.DIM_TEXT
             label = self.text(s, colour, small=True)
             area.blit(label, label.get_rect(center=self.centre(i)))
 
-    def _draw_status(self, target: Any, frame: Frame, origin: tuple[int, int]) -> None:
+    # -- the status bar and the legend ------------------------------------------------------
+
+    def _legend_layout(self) -> list[list[tuple[str, str, int]]]:
+        """The legend's items (kind, label, width) flowed into rows that fit the view."""
+        width = self.board_size[0] - 12
+        rows: list[list[tuple[str, str, int]]] = [[("scale", "", self._scale_width())]]
+        x = rows[0][0][2] + 16
+        for kind in self.legend:
+            label = LEGEND_LABELS[kind]
+            text = self.text(label, pal.DIM_TEXT, small=True)
+            w = self.line + 4 + (text.get_width() if text is not None else 0)
+            if x + w > width and rows[-1]:
+                rows.append([])
+                x = 0
+            rows[-1].append((kind, label, w))
+            x += w + 16
+        return rows
+
+    def _scale_width(self) -> int:
+        lo = self.text("strength: 1/1,000", pal.DIM_TEXT, small=True)
+        hi = self.text("peak", pal.DIM_TEXT, small=True)
+        if lo is None or hi is None:
+            return 0
+        return lo.get_width() + hi.get_width() + 12 + self._bar_width()
+
+    def _bar_width(self) -> int:
+        return int(np.clip(self.board_size[0] * 0.18, 40, 200))
+
+    def _draw_status(self, target: Any, frame: Frame, origin: tuple[int, int],
+                     caught: Sequence[bool]) -> None:
         pg = self.pg
         x0, y0 = origin
         width = self.board_size[0]
@@ -331,43 +584,100 @@ class BoardView:
             note = self.text(frame.note, pal.TEXT)
             put(note, x0 + width - pad - note.get_width(), y)
         y += line
-        put(self.text(f"turn {frame.turn}    score {frame.score}", pal.DIM_TEXT), x0 + pad, y)
+        turn = f"turn {frame.turn}    score {frame.score}"
+        put(self.text(turn + (f"    {frame.status}" if frame.status else ""), pal.DIM_TEXT),
+            x0 + pad, y)
         y += line
         # The latest reading of each ghost, in its colour, behind its swatch (the legend).
         x = x0 + pad
         sw = max(8, line - 8)
         for g in range(self.num_ghosts):
-            colour = pal.ghost_colour(g)
+            colour = self.ghost_colour(g)
             reading = frame.readings[g] if g < len(frame.readings) else None
-            text = self._format(reading) if g < len(frame.readings) else "-"
+            if g < len(caught) and caught[g]:
+                text = "caught"
+            elif reading is None:
+                text = "-"  # no reading yet (bust mode before its first probe)
+            else:
+                text = self._format(reading)
             target.fill(colour, pg.Rect(x, y + (line - sw) // 2 - 1, sw, sw))
             x = put(self.text(f" {g + 1}: {text}", colour if reading is not None else pal.DIM_TEXT),
                     x + sw, y) + 14
         y += line
-        self._draw_scale(target, x0 + pad, y, width - 2 * pad)
+        for row in self._legend_rows:
+            x = x0 + pad
+            for kind, label, w in row:
+                self._legend_item(target, kind, label, x, y)
+                x += w + 16
+            y += line
 
-    def _draw_scale(self, target: Any, x: int, y: int, width: int) -> None:
-        """The legend of the colour scale (strength against p / peak, log scale), drawn once."""
+    def _legend_item(self, target: Any, kind: str, label: str, x: int, y: int) -> None:
+        """One legend entry: its icon in a line-high square, then its label."""
+        pg, line = self.pg, self.line
+        if kind == "scale":
+            self._draw_scale(target, x, y)
+            return
+        box = pg.Rect(x, y, line - 2, line - 2)
+        centre = box.center
+        first = self.ghost_colour(0)
+        if kind == "pacman":
+            self._draw_pacman(target, 0, 3, at=centre, size=line * 0.9)
+        elif kind == "ghost":
+            self._draw_ghost(target, box, first)
+        elif kind == "marker":
+            self._draw_marker(target, 0, centre)
+        elif kind == "outline":
+            target.fill(tuple(int(v * 0.6) for v in first), box)
+            pg.draw.rect(target, self.ghost_colour(1), box, max(2, line // 8))
+        elif kind == "dots":
+            for dx, dy, r in ((0.3, 0.35, 0.16), (0.7, 0.6, 0.1), (0.4, 0.75, 0.07)):
+                pg.draw.circle(target, first, (int(box.x + dx * box.w), int(box.y + dy * box.h)),
+                               max(1, int(r * box.w)))
+        elif kind == "probe":
+            for k, colour in enumerate(pal.READING_COLOURS.values()):
+                pg.draw.circle(target, colour, (box.x + 3 + k * (box.w - 6) // 3, centre[1]),
+                               max(2, box.w // 7))
+        elif kind == "percent":
+            target.fill(tuple(int(v * 0.6) for v in first), box)
+            label_pc = self.text("%", pal.TEXT, small=True)
+            if label_pc is not None:
+                target.blit(label_pc, label_pc.get_rect(center=centre))
+        elif kind == "path":
+            pg.draw.line(target, first, (box.x, box.bottom - 3), (box.right, box.y + 3),
+                         max(2, line // 8))
+        elif kind == "jail":
+            target.fill(pal.DEAD_FLOOR, box)
+            pg.draw.rect(target, pal.WALL_EDGE, box, 1)
+            self._draw_ghost(target, box.inflate(-2, -2), first)
+        text = self.text(label, pal.DIM_TEXT, small=True)
+        if text is not None:
+            target.blit(text, (x + line + 4, y + (line - text.get_height()) // 2))
+
+    def _draw_scale(self, target: Any, x: int, y: int) -> None:
+        """The strength scale: p / (that ghost's peak) on a log scale, in a neutral grey
+        (every ghost's hue follows it), drawn once per size."""
         pg = self.pg
-        if getattr(self, "_scale", None) is None or self._scale_width != width:
-            lo = self.text(f"belief: 1/{10 ** int(pal.DECADES):,} of peak", pal.DIM_TEXT, small=True)
+        if self._scale_bar is None:
+            lo = self.text("strength: 1/1,000", pal.DIM_TEXT, small=True)
             hi = self.text("peak", pal.DIM_TEXT, small=True)
-            bar_w = max(20, min(160, width - lo.get_width() - hi.get_width() - 16))
+            bar_w = self._bar_width()
             h = max(6, self.line - 10)
-            strip = pal.blend(np.logspace(-pal.DECADES, 0, bar_w)[None, :])  # ghost 1's hue
+            ramp = pal.intensity(np.logspace(-pal.DECADES, 0, bar_w)[None, :])[0]
+            grey = np.asarray(pal.FLOOR) * (1 - ramp[:, None]) + 235 * ramp[:, None]
+            strip = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
             bar = pg.surfarray.make_surface(np.repeat(strip[:, None, :], h, axis=1))
             scale = pg.Surface((lo.get_width() + hi.get_width() + bar_w + 12, self.line))
             scale.fill(pal.STATUS_BG)
-            scale.blit(lo, (0, 0))
+            scale.blit(lo, (0, (self.line - lo.get_height()) // 2))
             scale.blit(bar, (lo.get_width() + 6, (self.line - h) // 2 - 1))
-            scale.blit(hi, (lo.get_width() + bar_w + 12, 0))
-            self._scale, self._scale_width = scale, width
-        target.blit(self._scale, (x, y))
+            scale.blit(hi, (lo.get_width() + bar_w + 12, (self.line - hi.get_height()) // 2))
+            self._scale_bar = scale
+        target.blit(self._scale_bar, (x, y))
 
     def _format(self, reading: int | None) -> str:
         if self.sensor is not None:
             return self.sensor.format(reading)
-        return "captured" if reading is None else str(reading)
+        return "caught" if reading is None else str(reading)
 
 
 def render_frame(board: Board, frame: Frame, cell: int, sensor: Sensor | None = None,

@@ -7,7 +7,9 @@
   :data:`WRONG_BUST_COST`; ``wait()`` lets a time step pass for free.
 - :class:`ProbeSensor`, :func:`probe_board` -- how bust mode feeds the ordinary inference
   modules (below).
-- :class:`BustWindow`, :func:`run_bust` -- the pygame front end.
+- :class:`BustWindow`, :func:`run_bust` -- the pygame front end (the ``bust`` view), and
+  :meth:`BustWindow.play_script` for scripted probes (``--probe x,y``, ``--probe-script``:
+  :func:`parse_probes`, :func:`read_probe_script`) that re-render a lecture's sequence.
 
 Why an adapter, not the hunt's observations as they are
 --------------------------------------------------------
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,8 +42,10 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
-from ghostbusters.display.window_base import BoardWindow
+from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
+from ghostbusters.display.export import Recording
+from ghostbusters.display.render import Renderer
+from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.rules import streams
 from ghostbusters.inference.base import InferenceModule, Observation
@@ -199,55 +204,70 @@ class BustGame:
         return False
 
 
-BUST_HELP = (
-    "click a cell       take a reading there (1 point; time passes)",
-    "B / Space, click   bust that cell (a miss costs 10)",
-    "T / Enter          let time pass without a reading",
-    "G                  show / hide the ghosts",
-    "R                  new game (next seed)",
-    "H                  this help     Q / Esc  quit",
+#: Bust mode's keyboard (help is generated from it); clicks probe or bust.
+BUST_KEYS: tuple[Key, ...] = (
+    Key((), "click a cell", "take a reading there (1 point; time passes)", "click_at"),
+    Key(("b", "space"), "B / Space, click", "bust that cell (a miss costs 10)", "arm"),
+    Key(("t", "return", "enter"), "T / Enter", "let time pass without a reading", "wait_key"),
+    Key(("g",), "G", "show / hide the ghosts", "toggle_ghosts"),
+    Key(("r",), "R", "new game (next seed)", "restart"),
+    *COMMON_KEYS,
 )
 
 
 class BustWindow(BoardWindow):
-    """Bust mode in a window (or on any Surface): clicks probe or bust, keys as in the help."""
+    """Bust mode in a window (or on any Surface): clicks probe or bust, keys as in the help.
+
+    ``recording`` (``--record``) keeps a frame after every probe, bust and wait (and the first).
+    """
+
+    name = "bust"
+    KEYS = BUST_KEYS
 
     def __init__(self, make_game: Any, seed: int, zoom: float = 1.0, show_ghosts: bool = False,
-                 title: str = "exact", screen: Any = None, record: Path | None = None) -> None:
+                 title: str = "exact", screen: Any = None, recording: Recording | None = None,
+                 palette: str = "default") -> None:
         super().__init__()
         self.make_game = make_game
         self.title = title
         self.show_ghosts = show_ghosts
-        self.record = record
+        self.palette = palette
         self.armed = False
         self.game: BustGame = make_game(seed)
         board = self.game.board
-        self.cell = max(28, default_cell_size(board, 1, zoom))  # room for the percentages
-        self.view = BoardView(board, self.cell, len(self.game.ghost_models), self.game.sensor)
+        self.cell = max(28, fit_scale(board, 1, zoom))  # room for the percentages
+        self._make_views(self.cell)
         self.screen = self._own_screen(screen)
-        self._frames = 0
+        self.recording = recording
+        self.actions = 0  # probes, busts and waits so far: a recording's frame numbers
+        self.capture(0)
 
-    def handle(self, event: Any) -> None:
-        """A left click probes or busts; other events as in every window."""
-        if event.type == self.pg.MOUSEBUTTONDOWN and event.button == 1:
-            self.click(self.view.cell_at(event.pos))
-        else:
-            super().handle(event)
+    def _make_views(self, cell: float) -> None:
+        self.renderer = Renderer(self.game.board, cell, len(self.game.ghost_models),
+                                 self.game.sensor, palette=self.palette, viewport=DEFAULT_VIEWPORT,
+                                 legend="bust")
+        self.view = self.renderer.views[0]
 
     def resize(self, width: int, height: int) -> None:
         """Bust mode keeps its cell size in a resized window (the board stays at the top left)."""
 
-    def on_key(self, name: str, char: str) -> None:
-        if name in ("b", "space"):
-            self.armed = not self.armed and not self.game.over
-        elif name in ("t", "return", "enter") and not self.game.over:
+    def click_at(self, pos: tuple[int, int]) -> None:
+        self.click(self.view.cell_at(pos))
+
+    def arm(self, name: str, char: str) -> None:
+        self.armed = not self.armed and not self.game.over
+
+    def wait_key(self, name: str, char: str) -> None:
+        if not self.game.over:
             self.game.wait()
             self._record()
-        elif name == "g":
-            self.show_ghosts = not self.show_ghosts
-        elif name == "r":
-            self.game = self.make_game((self.game.seed or 0) + 1)
-            self.armed = False
+
+    def toggle_ghosts(self, name: str, char: str) -> None:
+        self.show_ghosts = not self.show_ghosts
+
+    def restart(self, name: str, char: str) -> None:
+        self.game = self.make_game((self.game.seed or 0) + 1)
+        self.armed = False
 
     def click(self, cell: int) -> None:
         if cell < 0 or self.game.over:
@@ -258,6 +278,20 @@ class BustWindow(BoardWindow):
         else:
             self.game.probe(cell)
         self._record()
+
+    def play_script(self, script: Sequence[ScriptStep]) -> None:
+        """Run scripted probes, busts and waits (``--probe``, ``--probe-script``) in order,
+        keeping a frame after each; stops when the game is won."""
+        for step in script:
+            if self.game.over:
+                break
+            if step.action == "wait":
+                self.game.wait()
+            elif step.action == "bust":
+                self.game.bust(step.cell)
+            else:
+                self.game.probe(step.cell)
+            self._record()
 
     def frame(self) -> Frame:
         g = self.game
@@ -273,43 +307,101 @@ class BustWindow(BoardWindow):
         return Frame(beliefs=g.beliefs, pacman=None, readings=g.readings, turn=g.turn,
                      score=g.score, title=f"bust mode  {self.title}  seed {g.seed}", note=note,
                      ghosts=g.ghosts if (self.show_ghosts or g.over) else None,
-                     numbers="all", marks=marks)
+                     numbers="all", marks=marks, captured=g.busted.tolist())
 
     def draw(self) -> Any:
-        self.screen.fill(pal.BACKGROUND)
-        self.view.draw(self.screen, self.frame())
+        self.renderer.draw(self.screen, [self.frame()])
         g = self.game
         if g.over:
             self._box([("BUSTED!", pal.BANNER_WON),
                        (f"score {g.score}: {g.readings_taken} readings, {g.wrong_busts} misses",
                         pal.TEXT), ("R: play again    Q: quit", pal.DIM_TEXT)])
         elif self.help:
-            self._help_box("Bust mode", BUST_HELP, border=None)
+            self._help_box("Bust mode", border=None)
         return self.screen
 
     def _record(self) -> None:
-        if self.record is None:
-            return
-        self._frames += 1
-        self._save_frame(self.record / f"bust{self.game.seed}_{self._frames:04d}.png")
+        self.actions += 1
+        self.capture(self.actions, f"bust{self.game.seed}_{self.actions:04d}")
+
+    def close(self) -> None:
+        written = self.finish_recording()
+        if written:
+            print(f"recorded {written}")
+
+
+@dataclass(frozen=True)
+class ScriptStep:
+    """One scripted bust-mode action: ``probe`` or ``bust`` a cell, or ``wait``."""
+
+    action: str
+    cell: int = -1
+
+
+def parse_cell(board: Board, text: str, where: str) -> int:
+    """``x,y`` as a cell of ``board``; a one-line error naming ``where`` otherwise."""
+    parts = text.replace(" ", "").split(",")
+    try:
+        x, y = (int(v) for v in parts)
+    except ValueError:
+        raise GhostbustersError(f"{where}: {text!r} is not x,y (two whole numbers)") from None
+    inside = 0 <= x < board.width and 0 <= y < board.height
+    cell = int(board.index_grid[x, y]) if inside else -1
+    if cell < 0:
+        raise GhostbustersError(f"{where}: ({x}, {y}) is not an open cell of {board.name} "
+                                f"({board.width}x{board.height}, y = 0 at the bottom)")
+    return cell
+
+
+def parse_probes(board: Board, probes: Sequence[str]) -> list[ScriptStep]:
+    """``--probe x,y`` options as probe steps."""
+    return [ScriptStep("probe", parse_cell(board, p, f"--probe {p}")) for p in probes]
+
+
+def read_probe_script(board: Board, path: str) -> list[ScriptStep]:
+    """A probe script: one action a line -- ``x,y`` or ``probe x,y``, ``bust x,y``, ``wait``;
+    ``#`` starts a comment. Errors name ``file:line:col``."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GhostbustersError(f"{path}: cannot read the probe script: "
+                                f"{getattr(exc, 'strerror', None) or exc}") from None
+    steps = []
+    for number, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("#", 1)[0]
+        body = line.strip()
+        if not body:
+            continue
+        col = len(line) - len(line.lstrip()) + 1
+        word, _, rest = body.partition(" ")
+        if word in ("wait", "bust", "probe"):
+            action, arg = word, rest.strip()
+        else:
+            action, arg = "probe", body
+        if action == "wait":
+            if arg:
+                raise GhostbustersError(f"{path}:{number}:{col}: 'wait' takes no cell")
+            steps.append(ScriptStep("wait"))
+            continue
+        if not arg:
+            raise GhostbustersError(f"{path}:{number}:{col}: '{action}' needs a cell x,y")
+        try:
+            steps.append(ScriptStep(action, parse_cell(board, arg, "")))
+        except GhostbustersError as exc:
+            raise GhostbustersError(f"{path}:{number}:{col}{exc}") from None
+    return steps
 
 
 def run_bust(window: BustWindow) -> int:
     """The interactive loop of bust mode on the display (:class:`NoDisplayError` without one)."""
-    from ghostbusters.display.window import open_screen
+    from ghostbusters.display.window import run_loop
 
-    pg = window.pg
-    window.screen = open_screen(
-        window.view.size,
-        hint="bust mode is played with the mouse, so it needs one; for a headless hunt use "
-             "`ghostbusters run --text` or `ghostbusters play --record DIR --agent greedy`",
-    )
-    try:
-        clock = pg.time.Clock()
-        while window.process_events():
-            window.draw()
-            pg.display.flip()
-            clock.tick(30)
-    finally:
-        pg.display.quit()
-    return 0
+    hint = ("bust mode is played with the mouse, so it needs one; render it headless with "
+            "`ghostbusters snapshot --mode bust --probe x,y out.png` or `ghostbusters play "
+            "--mode bust --probe x,y --record bust.gif`")
+
+    def attach(screen: Any) -> BustWindow:
+        window.screen = screen
+        return window
+
+    return run_loop(attach, window.view.size, hint)

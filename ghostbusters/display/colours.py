@@ -1,10 +1,14 @@
 """The display's colours, and beliefs turned into cell colours (numpy only, no pygame).
 
 - The palette: :data:`BACKGROUND`, :data:`FLOOR`, :data:`WALL`, :data:`PACMAN`, text colours.
-- :func:`ghost_colour` -- one distinct hue per ghost (cycling after :data:`GHOST_HUES`).
+- :data:`PALETTES` -- the ghost hues by palette name: ``default`` and the colour-blind-safe
+  ``okabe-ito`` (Okabe & Ito's eight colours, black swapped for white on the dark board).
+- :func:`ghost_colour` -- one distinct hue per ghost (cycling after the palette's hues).
 - :func:`intensity` -- belief to colour strength on a log scale relative to each ghost's most
   likely cell, so that a cell with a thousandth of the peak is still faintly visible.
-- :func:`blend` -- the ``(n, 3)`` cell colours of several ghosts' beliefs at once.
+- :func:`blend` -- the ``(n, 3)`` cell colours of several ghosts' beliefs at once: each cell
+  in the hue of its strongest ghost (hues never mix into ambiguous shades).
+- :func:`second_ghost` -- per cell, the runner-up ghost strong enough to be outlined there.
 - :data:`READING_COLOURS` -- the colour sensor's readings drawn as their own colours.
 """
 
@@ -40,6 +44,23 @@ GHOST_HUES: tuple[Colour, ...] = (
     (200, 160, 90),    # tan
 )
 
+#: Okabe-Ito: distinguishable under the common colour-vision deficiencies.
+OKABE_ITO: tuple[Colour, ...] = (
+    (230, 159, 0),     # orange
+    (86, 180, 233),    # sky blue
+    (0, 158, 115),     # bluish green
+    (204, 121, 167),   # reddish purple
+    (213, 94, 0),      # vermillion
+    (0, 114, 178),     # blue
+    (240, 228, 66),    # yellow
+    (255, 255, 255),   # white (Okabe-Ito's black, on a dark board)
+)
+
+PALETTES: dict[str, tuple[Colour, ...]] = {"default": GHOST_HUES, "okabe-ito": OKABE_ITO}
+
+#: A runner-up ghost is outlined in a cell where its strength is at least this.
+OUTLINE_STRENGTH = 0.4
+
 #: The colour sensor's readings in their own colours (red, orange, yellow, green).
 READING_COLOURS: dict[str, Colour] = {
     "red": (240, 50, 50),
@@ -54,14 +75,25 @@ DECADES = 3.0
 FLOOR_STRENGTH = 0.10
 
 
-def ghost_colour(g: int) -> Colour:
+def hues_of(palette: str) -> tuple[Colour, ...]:
+    """The ghost hues of ``palette`` (a :data:`PALETTES` name; one-line error otherwise)."""
+    if palette not in PALETTES:
+        from ghostbusters.errors import GhostbustersError
+
+        raise GhostbustersError(f"unknown palette {palette!r}; choose from {', '.join(PALETTES)}")
+    return PALETTES[palette]
+
+
+def ghost_colour(g: int, palette: str = "default") -> Colour:
     """The hue of ghost ``g`` (0-based)."""
-    return GHOST_HUES[g % len(GHOST_HUES)]
+    hues = hues_of(palette)
+    return hues[g % len(hues)]
 
 
-def ghost_hues(count: int) -> np.ndarray:
+def ghost_hues(count: int, palette: str = "default") -> np.ndarray:
     """(count, 3) float hues of ghosts ``0..count-1``."""
-    return np.array([ghost_colour(g) for g in range(count)], dtype=np.float64)
+    return np.array([ghost_colour(g, palette) for g in range(count)],
+                    dtype=np.float64).reshape(count, 3)
 
 
 def intensity(beliefs: np.ndarray) -> np.ndarray:
@@ -81,17 +113,31 @@ def intensity(beliefs: np.ndarray) -> np.ndarray:
     return np.where(rel > 0, strength, 0.0)
 
 
-def blend(beliefs: np.ndarray, floor: Colour = FLOOR) -> np.ndarray:
-    """(n, 3) uint8 colours of the cells for (G, n) beliefs, several ghosts blended.
+def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default") -> np.ndarray:
+    """(n, 3) uint8 colours of the cells for (G, n) beliefs.
 
-    The hue of a cell is the strength-weighted mean of the ghosts' hues; how far it moves
-    from the floor colour towards that hue is the largest strength among the ghosts there,
-    so one confident ghost is as bright alone as it is next to a vague one.
+    A cell takes the hue of its strongest ghost (ties: the lower number), moved from the floor
+    colour towards it by that strength; other ghosts there are drawn as outlines
+    (:func:`second_ghost`), so overlapping beliefs never blend into a colour of no ghost.
     """
     a = intensity(beliefs)  # (G, n)
-    total = a.sum(axis=0)
-    hue = a.T @ ghost_hues(a.shape[0])  # (n, 3), weighted sum
-    hue /= np.where(total > 0, total, 1.0)[:, None]
-    alpha = a.max(axis=0)[:, None] if a.shape[0] else np.zeros((a.shape[1], 1))
+    n = a.shape[1]
+    if not a.shape[0]:
+        return np.tile(np.asarray(floor, dtype=np.uint8), (n, 1))
+    top = np.argmax(a, axis=0)
+    alpha = a[top, np.arange(n)][:, None]
+    hue = ghost_hues(a.shape[0], palette)[top]
     out = np.asarray(floor, dtype=np.float64) * (1.0 - alpha) + hue * alpha
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def second_ghost(beliefs: np.ndarray, minimum: float = OUTLINE_STRENGTH) -> np.ndarray:
+    """(n,) per cell the ghost with the second strongest colour there, if its strength is at
+    least ``minimum``; ``-1`` elsewhere (and everywhere with fewer than two ghosts)."""
+    a = intensity(beliefs)
+    n = a.shape[1]
+    if a.shape[0] < 2:
+        return np.full(n, -1, dtype=np.int64)
+    order = np.argsort(-a, axis=0, kind="stable")
+    second = order[1]
+    return np.where(a[second, np.arange(n)] >= minimum, second, -1)

@@ -1,12 +1,14 @@
 """The display's subcommands: ``ghostbusters play`` (the pygame board) and ``snapshot``.
 
-``play`` opens the window (hunt or bust mode, one pane or ``--compare`` panes); with
-``--record DIR`` it writes a PNG per turn and the game record ``DIR/game.json``, and with
-``--agent A`` and no display it plays off-screen to the end. ``play --replay game.json`` steps
-through a recorded game (filtered or smoothed beliefs, the Viterbi path, the true ghosts);
-``play --stationary`` shows a ghost model's stationary distribution. ``snapshot`` writes one
-frame headless: of a seeded game at a turn, of a record (``--replay``), or of the stationary
-distribution (``--stationary``).
+``play`` opens a view (play, compare, bust, replay, stationary: :mod:`ghostbusters.display.shell`).
+``--record TARGET`` keeps every turn's frame: ``out.gif`` (Pillow), ``out.mp4`` (imageio-ffmpeg)
+or a folder of PNGs, at ``--fps`` frames a second, only ``--turns A:B``; a hunt's game record
+goes beside it (``DIR/game.json`` or ``out.json``). With no display, ``--record`` plays
+off-screen: a hunt with ``--agent A`` to its end, bust mode through its ``--probe x,y`` /
+``--probe-script`` steps, a replay (``--replay game.json --record out.gif``) over its turns.
+``snapshot`` writes one frame headless: of a seeded game at a turn, of bust mode after its
+scripted probes (``--mode bust``), of a record (``--replay``), or of the stationary
+distribution (``--stationary``). Nothing is written over an existing file without ``--force``.
 """
 
 from __future__ import annotations
@@ -31,21 +33,38 @@ from ghostbusters.models.sensors import make_sensor
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
 
 
-def _folder(path: str | None) -> Path | None:
-    if path is None:
+def _record_target(args: argparse.Namespace, game_record: bool) -> Path | None:
+    """``--record``, checked before anything is played: an animation that exists, or a folder
+    that already holds frames or a game record, needs ``--force``."""
+    from ghostbusters.display.export import check_free, is_animation, open_recording
+
+    if getattr(args, "record", None) is None:
         return None
-    folder = Path(path)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise GhostbustersError(f"--record {path}: cannot create the folder: {exc.strerror}") \
-            from None
-    return folder
+    target = Path(args.record)
+    open_recording(target, args.fps, _turns(args), args.force)  # refuses bad targets, extras
+    if is_animation(target):
+        if game_record:
+            check_free(target.with_suffix(".json"), args.force)
+    elif target.is_dir() and not args.force:
+        earlier = sorted(p.name for p in target.iterdir() if p.suffix in (".png", ".json"))
+        if earlier:
+            raise GhostbustersError(f"--record {target} already holds {earlier[0]}"
+                                    f"{f' and {len(earlier) - 1} more' if len(earlier) > 1 else ''}"
+                                    "; add --force to replace them, or choose another folder")
+    return target
+
+
+def _turns(args: argparse.Namespace):
+    from ghostbusters.display.export import TurnRange
+
+    return TurnRange.parse(args.turns) if getattr(args, "turns", None) else TurnRange()
 
 
 def _setup(args: argparse.Namespace, specs: list[str]):
+    from ghostbusters.display.colours import hues_of
     from ghostbusters.display.window import PlaySetup
 
+    hues_of(args.palette)
     board, ghost_models, sensor = build_world(args)
     options = inference_options(args)
     for spec in specs:
@@ -53,7 +72,9 @@ def _setup(args: argparse.Namespace, specs: list[str]):
     return PlaySetup(board=board, ghost_models=ghost_models, sensor=sensor, specs=specs,
                      options=options, agent=args.agent, seed=args.seed,
                      max_moves=args.max_moves, fps=args.fps, zoom=args.zoom,
-                     show_ghosts=args.show_ghosts, record=_folder(args.record))
+                     show_ghosts=args.show_ghosts, record=_record_target(args, True),
+                     record_fps=args.fps, turns=_turns(args), force=args.force,
+                     palette=args.palette)
 
 
 def _refuse_mixing(args: argparse.Namespace, option: str, others: dict[str, bool]) -> None:
@@ -84,13 +105,22 @@ def cmd_play(args: argparse.Namespace) -> int:
         _refuse_mixing(args, "--replay", {"--stationary": args.stationary,
                                           "--compare": bool(args.compare),
                                           "--mode bust": args.mode == "bust",
-                                          "--record": args.record is not None,
                                           "--agent": args.agent is not None})
-        from ghostbusters.display.replay_view import run_replay
+        from ghostbusters.display.replay_view import export_replay, run_replay
 
-        return run_replay(_replay_data(args), fps=args.fps, zoom=args.zoom,
-                          show_ghosts=args.show_ghosts, name=Path(args.replay).name,
-                          record_path=args.replay)
+        data = _replay_data(args)
+        if args.record is not None:
+            from ghostbusters.display.export import open_recording
+
+            recording = open_recording(_record_target(args, False), args.fps, _turns(args),
+                                       args.force)
+            written = export_replay(data, recording, show_ghosts=args.show_ghosts,
+                                    zoom=args.zoom, palette=args.palette)
+            print(f"wrote {written}: {args.replay}, filtered ({args.inference})")
+            return 0
+        return run_replay(data, fps=args.fps, zoom=args.zoom, show_ghosts=args.show_ghosts,
+                          name=Path(args.replay).name, record_path=args.replay,
+                          palette=args.palette)
     if args.stationary:
         _refuse_mixing(args, "--stationary", {"--compare": bool(args.compare),
                                               "--mode bust": args.mode == "bust",
@@ -116,16 +146,19 @@ def cmd_play(args: argparse.Namespace) -> int:
     except NoDisplayError:
         if setup.record is None or setup.agent is None:
             raise
+    print("no display: playing off-screen", flush=True)
     r = run_headless(setup)
-    print(f"no display: played off-screen. {'won' if r.won else 'lost'}  score {r.score}  "
-          f"moves {r.moves}  captured {r.captured}/{r.ghosts}; frames and the game record "
-          f"{setup.record / 'game.json'} in {setup.record}")
+    print(f"{'won' if r.won else 'lost'}  score {r.score}  moves {r.moves}  captured "
+          f"{r.captured}/{r.ghosts}; game record {setup.game_record_path()}")
     return 0
 
 
-def _play_bust(args: argparse.Namespace) -> int:
-    from ghostbusters.display.bust import BustGame, BustWindow, run_bust
+def _bust_window(args: argparse.Namespace, recording=None):
+    """The bust view and its script (``--probe``, ``--probe-script``), nothing played yet."""
+    from ghostbusters.display.bust import BustGame, BustWindow, parse_probes, read_probe_script
+    from ghostbusters.display.colours import hues_of
 
+    hues_of(args.palette)
     args.layout = args.layout or BUST_LAYOUT
     if args.num_ghosts is None:
         args.num_ghosts = 1  # the lecture's HMM: one ghost
@@ -134,30 +167,64 @@ def _play_bust(args: argparse.Namespace) -> int:
         sensor = make_sensor("colour")
     options = inference_options(args)
     make_inference(args.inference, **options)
+    script = parse_probes(board, args.probe or [])
+    if args.probe_script:
+        script += read_probe_script(board, args.probe_script)
 
     def make_game(seed: int) -> BustGame:
         return BustGame(board, ghost_models, sensor, make_inference(args.inference, **options),
                         seed)
 
     window = BustWindow(make_game, args.seed, zoom=args.zoom, show_ghosts=args.show_ghosts,
-                        title=args.inference, record=_folder(args.record))
-    return run_bust(window)
+                        title=args.inference, recording=recording, palette=args.palette)
+    return window, script
 
 
-def _png_path(path: str) -> Path:
-    out = Path(path)
+def _play_bust(args: argparse.Namespace) -> int:
+    from ghostbusters.display.bust import run_bust
+    from ghostbusters.display.export import open_recording
+    from ghostbusters.display.window import NoDisplayError
+
+    target = _record_target(args, False)
+    recording = open_recording(target, args.fps, _turns(args), args.force) if target else None
+    window, script = _bust_window(args, recording)
+    window.play_script(script)
+    try:
+        return run_bust(window)
+    except NoDisplayError:
+        if recording is None or not script:
+            raise
+    window.close()
+    return 0
+
+
+def _png_path(args: argparse.Namespace) -> Path:
+    from ghostbusters.display.export import check_free
+
+    out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise GhostbustersError(f"{out}: the snapshot is a PNG; name it something.png")
+    check_free(out, args.force)
     return out
 
 
-def _save_png(surface, out: Path) -> None:
-    from ghostbusters.display.board_view import load_pygame
+def _save_png(surface, out: Path, force: bool = True) -> None:
+    from ghostbusters.display.export import encode_png, write_output
+    from ghostbusters.display.render import surface_rgb
 
-    try:
-        load_pygame().image.save(surface, str(out))
-    except Exception as exc:  # pygame.error (unwritable path) and OSError alike
-        raise GhostbustersError(f"{out}: cannot write the PNG: {exc}") from None
+    write_output(out, encode_png(surface_rgb(surface)), force)
+
+
+def _snapshot_bust(args: argparse.Namespace, out: Path) -> int:
+    window, script = _bust_window(args)
+    window.play_script(script)
+    surface = window.draw()
+    _save_png(surface, out, args.force)
+    g = window.game
+    w, h = surface.get_size()
+    print(f"wrote {out}: bust mode on {g.board.name}, {g.readings_taken} reading(s), time "
+          f"step {g.turn}, score {g.score}{', all busted' if g.won else ''}, {w}x{h}")
+    return 0
 
 
 def _snapshot_replay(args: argparse.Namespace, out: Path) -> int:
@@ -166,8 +233,9 @@ def _snapshot_replay(args: argparse.Namespace, out: Path) -> int:
     data = _replay_data(args)
     turn = min(args.turn, data.turns - 1)
     surface = render_replay(data, turn, smoothed=args.smoothed, viterbi=args.viterbi,
-                            show_ghosts=args.show_ghosts, zoom=args.zoom, numbers=args.numbers)
-    _save_png(surface, out)
+                            show_ghosts=args.show_ghosts, zoom=args.zoom, numbers=args.numbers,
+                            palette=args.palette)
+    _save_png(surface, out, args.force)
     ended = f"  (the record ends at turn {turn})" if turn < args.turn else ""
     view = "smoothed" if args.smoothed else f"filtered ({args.inference})"
     w, h = surface.get_size()
@@ -181,10 +249,10 @@ def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
     from ghostbusters.display.stationary_view import StationaryWindow
 
     window = StationaryWindow(load_layout(args.layout or HUNT_LAYOUT), _stationary_model(args),
-                              zoom=args.zoom)
+                              zoom=args.zoom, palette=args.palette)
     window.numbers = args.numbers
     surface = window.draw()
-    _save_png(surface, out)
+    _save_png(surface, out, args.force)
     w, h = surface.get_size()
     print(f"wrote {out}: stationary distribution of {window.model.spec()} on "
           f"{window.board.name}, {w}x{h}: {window.result.message}")
@@ -194,14 +262,21 @@ def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
 def cmd_snapshot(args: argparse.Namespace) -> int:
     from ghostbusters.display.window import PlayWindow
 
-    out = _png_path(args.out)
+    out = _png_path(args)
+    bust = args.mode == "bust"
+    if not bust:
+        _refuse_mixing(args, "--probe/--probe-script", {"without --mode bust": bool(
+            args.probe or args.probe_script)})
     if args.replay is not None:
-        _refuse_mixing(args, "--replay", {"--stationary": args.stationary})
+        _refuse_mixing(args, "--replay", {"--stationary": args.stationary, "--mode bust": bust})
         return _snapshot_replay(args, out)
     _refuse_mixing(args, "without --replay, the snapshot option",
                    {"--smoothed": args.smoothed, "--viterbi": args.viterbi})
     if args.stationary:
+        _refuse_mixing(args, "--stationary", {"--mode bust": bust})
         return _snapshot_stationary(args, out)
+    if bust:
+        return _snapshot_bust(args, out)
     args.layout = args.layout or HUNT_LAYOUT
     args.record = None
     args.fps = 1.0
@@ -211,7 +286,7 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
         window.match.step()
     window.numbers = args.numbers
     window.show_speed = False
-    _save_png(window.draw(), out)
+    _save_png(window.draw(), out, args.force)
     turn = window.match.event.observation.turn
     ended = "  (the game ended first)" if turn < args.turn else ""
     w, h = window.screen.get_size()
@@ -226,6 +301,15 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zoom", type=positive_float, default=1.0,
                    help="scale the cells (default 1: fit the screen)")
     p.add_argument("--show-ghosts", action="store_true", help="draw the true ghosts")
+    p.add_argument("--palette", default="default", choices=("default", "okabe-ito"),
+                   help="the ghosts' hues: default, or okabe-ito (colour-blind safe)")
+    p.add_argument("--force", action="store_true",
+                   help="replace output files (--record, the snapshot) that already exist")
+    p.add_argument("--probe", action="append", metavar="X,Y", default=None,
+                   help="bust mode: probe cell X,Y (y = 0 at the bottom); repeat for a sequence")
+    p.add_argument("--probe-script", metavar="FILE", default=None,
+                   help="bust mode: a file of steps, one a line: 'X,Y' or 'probe X,Y', "
+                        "'bust X,Y', 'wait' (# comments); after any --probe")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -239,16 +323,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--agent", "-a", default=None, choices=sorted(AGENTS),
                    help="let an agent play (default: you, at the keys)")
     p.add_argument("--fps", type=positive_float, default=8.0,
-                   help="agent turns per second, or replayed turns with --replay (default 8)")
+                   help="agent turns per second, replayed turns with --replay, and the "
+                        "frame rate of a --record animation (default 8)")
     p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
                    help="panes side by side on the same game, one inference module each, "
                         "e.g. --compare exact particle:300 particle:25")
     p.add_argument("--mode", choices=("hunt", "bust"), default="hunt",
                    help="hunt (Pacman) or bust (the lecture's click-to-sense HMM)")
-    p.add_argument("--record", metavar="DIR", default=None,
-                   help="write a PNG per turn to DIR and the game record DIR/game.json (for "
-                        "'ghostbusters replay' and --replay; games after R: "
-                        "DIR/game-SEED.json); with --agent, runs without a display")
+    p.add_argument("--record", metavar="OUT", default=None,
+                   help="keep every turn's frame: OUT.gif (needs Pillow: the anim extra), "
+                        "OUT.mp4 (imageio-ffmpeg: the video extra) or a folder DIR of PNGs; "
+                        "a hunt's game record goes to OUT.json or DIR/game.json (games after "
+                        "R: game-SEED.json). With no display it plays off-screen: a hunt "
+                        "with --agent, bust mode with --probe, --replay over its turns")
+    p.add_argument("--turns", metavar="A:B", default=None,
+                   help="with --record: only turns A to B (inclusive; A: or :B open-ended)")
     p.add_argument("--replay", metavar="GAME.json", default=None,
                    help="step through a recorded game (from --record or 'run --record'), "
                         "beliefs filtered by --inference (default exact); keys S smoothed, "
@@ -259,7 +348,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("snapshot", help="play headless to a turn and write that frame as PNG",
                        description="Play a seeded game headless to turn T and write the frame; "
-                                   "or render turn T of a recorded game (--replay), or the "
+                                   "or bust mode after scripted probes (--mode bust --probe "
+                                   "X,Y ...), turn T of a recorded game (--replay), or the "
                                    "stationary distribution (--stationary).")
     _display_arguments(p)
     p.add_argument("--turn", "-t", type=non_negative_int, default=10,
@@ -267,6 +357,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
                    help="Pacman's agent (default greedy)")
     p.add_argument("--numbers", action="store_true", help="mark each ghost's most likely cell")
+    p.add_argument("--mode", choices=("hunt", "bust"), default="hunt",
+                   help="hunt (a game at --turn) or bust (bust mode after its --probe steps)")
     p.add_argument("--replay", metavar="GAME.json", default=None,
                    help="render turn T of this game record instead of playing a game")
     p.add_argument("--smoothed", action="store_true",

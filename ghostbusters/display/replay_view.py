@@ -19,28 +19,29 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
-from ghostbusters.display.window_base import BoardWindow
+from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
+from ghostbusters.display.export import Recording
+from ghostbusters.display.render import Renderer
+from ghostbusters.display.window_base import COMMON_KEYS, SPEED_KEYS, BoardWindow, Key
 from ghostbusters.game.record import GameRecord
 from ghostbusters.game.replay import explain_record, replay, smooth_record
 from ghostbusters.game.rules import CAPTURE_POINTS, TURN_COST
 
 FILTERED, SMOOTHED = "filtered", "smoothed"
 
-HELP_LINES = (
-    "Right / .       next turn",
-    "Left / ,        previous turn",
-    "Home / End      first / last turn",
-    "Space / P       play / pause",
-    "+ / -           playing speed",
-    "S               filtered / smoothed beliefs",
-    "V               Viterbi path (most likely path so far)",
-    "G               recorded true ghosts",
-    "B               beliefs on / off",
-    "N               each ghost's most likely cell",
-    "H               this help",
-    "Q / Esc         quit",
+#: The replay view's keyboard (help is generated from it).
+REPLAY_KEYS: tuple[Key, ...] = (
+    Key(("right", "."), "Right / .", "next turn", "step_key", (".",)),
+    Key(("left", ","), "Left / ,", "previous turn", "step_key", (",",)),
+    Key(("home", "end"), "Home / End", "first / last turn", "jump"),
+    Key(("space", "p"), "Space / P", "play / pause", "toggle_play"),
+    *SPEED_KEYS,
+    Key(("s",), "S", "filtered / smoothed beliefs", "toggle_smoothed"),
+    Key(("v",), "V", "Viterbi path (most likely path so far)", "toggle_viterbi"),
+    Key(("g",), "G", "recorded true ghosts", "toggle_ghosts"),
+    Key(("b",), "B", "beliefs on / off", "toggle_beliefs"),
+    Key(("n",), "N", "each ghost's most likely cell", "toggle_numbers"),
+    *COMMON_KEYS,
 )
 
 
@@ -117,11 +118,15 @@ class ReplayWindow(BoardWindow):
     name : the record's name in the status bar (e.g. its file name).
     """
 
+    name = "replay"
+    KEYS = REPLAY_KEYS
+
     def __init__(self, data: ReplayData, screen: Any = None, fps: float = 8.0, zoom: float = 1.0,
-                 show_ghosts: bool = False, name: str = "") -> None:
+                 show_ghosts: bool = False, name: str = "", palette: str = "default") -> None:
         super().__init__()
         self.data = data
-        self.name = name
+        self.record_name = name
+        self.palette = palette
         self.turn = 0
         self.smoothed = False
         self.viterbi = False
@@ -132,7 +137,7 @@ class ReplayWindow(BoardWindow):
         self.fps = float(fps)
         self.message = ""  # a passing note in the status bar (e.g. "no true cells recorded")
         rec = data.record
-        self.cell = default_cell_size(rec.board, 1, zoom)
+        self.cell = fit_scale(rec.board, 1, zoom)
         self._make_views(self.cell)
         self.screen = self._own_screen(screen)
 
@@ -147,44 +152,46 @@ class ReplayWindow(BoardWindow):
         self.turn = int(np.clip(t, 0, self.last))
         self.message = ""
 
-    def _make_views(self, cell: int) -> None:
+    def _make_views(self, cell: float) -> None:
         rec = self.data.record
-        self.view = BoardView(rec.board, cell, rec.num_ghosts, rec.sensor)
+        self.renderer = Renderer(rec.board, cell, rec.num_ghosts, rec.sensor,
+                                 palette=self.palette, viewport=DEFAULT_VIEWPORT,
+                                 legend="replay")
+        self.view = self.renderer.views[0]
 
     # -- input ------------------------------------------------------------------------------
 
-    def on_key(self, name: str, char: str) -> None:
-        """Stepping, playing, speed and the toggles (by pygame key name: ``"right"``, ``"s"``)."""
-        if self._speed_key(name, char):
-            return
-        if name in ("right", ".") or char == ".":
-            self.playing = False
-            self.seek(self.turn + 1)
-        elif name in ("left", ",") or char == ",":
-            self.playing = False
-            self.seek(self.turn - 1)
-        elif name == "home":
-            self.seek(0)
-        elif name == "end":
-            self.seek(self.last)
-        elif name in ("space", "p"):
-            self.playing = not self.playing
-            self._due = 0.0
-            if self.playing and self.turn >= self.last:
-                self.seek(0)  # play again from the start
-        elif name == "s":
-            self.smoothed = not self.smoothed
-        elif name == "v":
-            self.viterbi = not self.viterbi
-        elif name == "g":
-            if self.data.record.truth is None:
-                self.message = "this record keeps no true ghost cells"
-            else:
-                self.show_ghosts = not self.show_ghosts
-        elif name == "b":
-            self.show_beliefs = not self.show_beliefs
-        elif name == "n":
-            self.numbers = not self.numbers
+    def step_key(self, name: str, char: str) -> None:
+        self.playing = False
+        forward = name in ("right", ".") or char == "."
+        self.seek(self.turn + (1 if forward else -1))
+
+    def jump(self, name: str, char: str) -> None:
+        self.seek(0 if name == "home" else self.last)
+
+    def toggle_play(self, name: str, char: str) -> None:
+        self.playing = not self.playing
+        self._due = 0.0
+        if self.playing and self.turn >= self.last:
+            self.seek(0)  # play again from the start
+
+    def toggle_smoothed(self, name: str, char: str) -> None:
+        self.smoothed = not self.smoothed
+
+    def toggle_viterbi(self, name: str, char: str) -> None:
+        self.viterbi = not self.viterbi
+
+    def toggle_ghosts(self, name: str, char: str) -> None:
+        if self.data.record.truth is None:
+            self.message = "this record keeps no true ghost cells"
+        else:
+            self.show_ghosts = not self.show_ghosts
+
+    def toggle_beliefs(self, name: str, char: str) -> None:
+        self.show_beliefs = not self.show_beliefs
+
+    def toggle_numbers(self, name: str, char: str) -> None:
+        self.numbers = not self.numbers
 
     def tick(self, seconds: float) -> int:
         """Let ``seconds`` pass while playing; returns the turns stepped (stops at the end)."""
@@ -214,8 +221,8 @@ class ReplayWindow(BoardWindow):
             notes.append("true ghosts")
         if self.playing:
             notes.append(f"playing {self.fps:g}/s")
-        elif self.name:
-            notes.append(self.name)
+        elif self.record_name:
+            notes.append(self.record_name)
         return Frame(
             beliefs=d.beliefs(t, self.smoothed), pacman=obs.pacman, readings=obs.readings,
             turn=t, score=int(d.scores[t]), title=title, note="  ".join(notes),
@@ -226,33 +233,47 @@ class ReplayWindow(BoardWindow):
 
     def draw(self) -> Any:
         """Draw the current frame (and the help on top); returns the Surface."""
-        screen = self.screen
-        screen.fill(pal.BACKGROUND)
-        if self.view.size[0] <= screen.get_width() and self.view.size[1] <= screen.get_height():
-            self.view.draw(screen, self.frame())
+        self.renderer.draw(self.screen, [self.frame()])
         if self.help:
-            self._help_box("Replay keys", HELP_LINES, centred=False)
-        return screen
+            self._help_box("Replay keys")
+        return self.screen
 
 
 def render_replay(data: ReplayData, turn: int, smoothed: bool = False, viterbi: bool = False,
-                  show_ghosts: bool = False, zoom: float = 1.0, numbers: bool = False) -> Any:
+                  show_ghosts: bool = False, zoom: float = 1.0, numbers: bool = False,
+                  palette: str = "default") -> Any:
     """Turn ``turn`` (clamped to the record) of a replay drawn on a new off-screen Surface."""
-    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts)
+    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts, palette=palette)
     window.seek(turn)
     window.smoothed, window.viterbi, window.numbers = smoothed, viterbi, numbers
     return window.draw()
 
 
+def export_replay(data: ReplayData, recording: Recording, smoothed: bool = False,
+                  viterbi: bool = False, show_ghosts: bool = False, zoom: float = 1.0,
+                  numbers: bool = False, palette: str = "default") -> str:
+    """Every turn of the record in ``recording``'s range as frames, off-screen; returns what
+    was written."""
+    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts, palette=palette)
+    window.smoothed, window.viterbi, window.numbers = smoothed, viterbi, numbers
+    window.recording = recording
+    for t in range(data.turns):
+        if recording.turns.past(t):
+            break
+        window.seek(t)
+        window.capture(t)
+    return window.finish_recording() or ""
+
+
 def run_replay(data: ReplayData, fps: float = 8.0, zoom: float = 1.0, show_ghosts: bool = False,
-               name: str = "", record_path: str = "game.json") -> int:
+               name: str = "", record_path: str = "game.json", palette: str = "default") -> int:
     """Open the replay window until the user quits; ``NoDisplayError`` without a display."""
     from ghostbusters.display.window import run_loop
 
-    board = data.record.board
-    cell = default_cell_size(board, 1, zoom)
-    size = BoardView(board, cell, data.record.num_ghosts, data.record.sensor).size
+    size = ReplayWindow(data, zoom=zoom, palette=palette).size
     hint = (f"render a turn with `ghostbusters snapshot --replay {record_path} --turn T "
-            "out.png` (add --smoothed / --viterbi)")
+            "out.png` (add --smoothed / --viterbi), or every turn with `ghostbusters play "
+            f"--replay {record_path} --record replay.gif`")
     return run_loop(lambda screen: ReplayWindow(data, screen, fps=fps, zoom=zoom,
-                                                show_ghosts=show_ghosts, name=name), size, hint)
+                                                show_ghosts=show_ghosts, name=name,
+                                                palette=palette), size, hint)

@@ -19,10 +19,17 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size
-from ghostbusters.display.window_base import BoardWindow
+from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
+from ghostbusters.display.render import Renderer
+from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
 from ghostbusters.inference.stationary import Stationary, stationary_distribution
 from ghostbusters.models.ghosts import GhostModel
+
+#: The stationary view's keyboard (help is generated from it).
+STATIONARY_KEYS: tuple[Key, ...] = (
+    Key(("n",), "N", "the most likely cell", "toggle_numbers"),
+    *COMMON_KEYS,
+)
 
 
 class StationaryWindow(BoardWindow):
@@ -31,20 +38,28 @@ class StationaryWindow(BoardWindow):
     Raises :class:`~ghostbusters.errors.GhostbustersError` for a model with no one-ghost chain.
     """
 
+    name = "stationary"
+    KEYS = STATIONARY_KEYS
+
     def __init__(self, board: Board, model: GhostModel, screen: Any = None,
-                 zoom: float = 1.0, result: Stationary | None = None) -> None:
+                 zoom: float = 1.0, result: Stationary | None = None,
+                 palette: str = "default") -> None:
         super().__init__()
+        self.palette = palette
         self.board = board
         self.model = model
         self.result: Stationary = result if result is not None else \
             stationary_distribution(model, board)
         self.numbers = False
-        self.cell = default_cell_size(board, 1, zoom)
+        self.cell = fit_scale(board, 1, zoom)
         self._make_views(self.cell)
         self.screen = self._own_screen(screen)
 
-    def _make_views(self, cell: int) -> None:
-        self.view = BoardView(self.board, cell, 1)
+    def _make_views(self, cell: float) -> None:
+        self.renderer = Renderer(self.board, cell, 1, palette=self.palette,
+                                 viewport=DEFAULT_VIEWPORT,
+                                 legend="stationary")
+        self.view = self.renderer.views[0]
 
     def frame(self) -> Frame:
         r = self.result
@@ -52,20 +67,17 @@ class StationaryWindow(BoardWindow):
         return Frame(beliefs=r.vector[None, :], title=f"stationary: {self.model.spec()} ghost",
                      note=note, numbers="argmax" if self.numbers else "off")
 
-    def on_key(self, name: str, char: str) -> None:
-        if name == "n":
-            self.numbers = not self.numbers
+    def toggle_numbers(self, name: str, char: str) -> None:
+        self.numbers = not self.numbers
 
     def draw(self) -> Any:
         """The board, then the explanation over the status bar's turn and reading lines."""
         screen, view = self.screen, self.view
-        screen.fill(pal.BACKGROUND)
         if view.size[0] > screen.get_width() or view.size[1] > screen.get_height():
+            screen.fill(pal.BACKGROUND)
             return screen
-        view.draw(screen, self.frame())
+        self.renderer.draw(screen, [self.frame()])
         lines = self._message_lines()
-        if self.help:
-            lines = ["N: the most likely cell    H: help    Q / Esc: quit"]
         # The turn/score and reading lines mean nothing here: the message takes their place.
         top = view.board_size[1] + 4 + view.line
         screen.fill(pal.STATUS_BG, self.pg.Rect(0, top, view.board_size[0], 2 * view.line))
@@ -73,6 +85,8 @@ class StationaryWindow(BoardWindow):
             surf = view.text(line, pal.DIM_TEXT, small=True)
             if surf is not None:
                 screen.blit(surf, (6, top + k * view.line + 2))
+        if self.help:
+            self._help_box("Stationary view keys")
         return screen
 
     def _message_lines(self) -> list[str]:
@@ -110,6 +124,6 @@ def run_stationary(board: Board, model: GhostModel, zoom: float = 1.0,
     from ghostbusters.display.window import run_loop
 
     result = stationary_distribution(model, board)  # refuse a model without a chain first
-    size = BoardView(board, default_cell_size(board, 1, zoom), 1).size
+    size = StationaryWindow(board, model, zoom=zoom, result=result).size
     return run_loop(lambda screen: StationaryWindow(board, model, screen, zoom, result), size,
                     hint)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,36 +33,33 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.display.board_view import (
+    DEFAULT_VIEWPORT,
+    BoardView,
+    Frame,
+    fit_scale,
+    load_pygame,
+)
+from ghostbusters.display.export import DEFAULT_FPS, TurnRange, is_animation, open_recording
+from ghostbusters.display.live import Tuning, install_models
+from ghostbusters.display.render import PANE_GAP, Renderer
+from ghostbusters.display.window_base import COMMON_KEYS, SPEED_KEYS, BoardWindow, Key
 from ghostbusters.display.window_base import MAX_FPS as MAX_FPS  # kept importable from here
 from ghostbusters.display.window_base import MIN_FPS as MIN_FPS
-from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.metrics import tv_distance
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
 from ghostbusters.game.record import Recorder, record_path
 from ghostbusters.game.rules import DEFAULT_MAX_MOVES
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.base import Observation, make_inference
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.models.sensors import Sensor
 
 #: SDL drivers that draw nowhere a person can see.
 HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
-PANE_GAP = 8
 FRAME_RATE = 60
 
-HELP_LINES = (
-    "arrows / WASD   move (one turn per press), Space: stay",
-    "P               pause / resume the agent",
-    "+ / -           agent speed",
-    "G               show / hide the true ghosts",
-    "B               beliefs on / off",
-    "N               each ghost's most likely cell",
-    "R               restart with the next seed",
-    "H               this help",
-    "Q / Esc         quit",
-)
 
 
 class NoDisplayError(GhostbustersError):
@@ -91,7 +88,12 @@ def _is_exact(spec: str) -> bool:
 
 @dataclass
 class PlaySetup:
-    """The world and the players of ``ghostbusters play``."""
+    """The world and the players of ``ghostbusters play``.
+
+    ``record`` is the ``--record`` target (a folder, ``.gif`` or ``.mp4``), written at
+    ``record_fps`` frames a second, only the turns in ``turns``; ``force`` replaces earlier
+    output. ``palette`` names the ghost hues.
+    """
 
     board: Board
     ghost_models: Sequence[GhostModel]
@@ -105,6 +107,30 @@ class PlaySetup:
     zoom: float = 1.0
     show_ghosts: bool = False
     record: Path | None = None
+    record_fps: float | None = None
+    turns: TurnRange = field(default_factory=TurnRange)
+    force: bool = False
+    palette: str = "default"
+
+    def game_record_path(self) -> Path | None:
+        """Where the game record goes: ``DIR/game.json``, or ``out.json`` beside ``out.gif``."""
+        if self.record is None:
+            return None
+        target = Path(self.record)
+        return target.with_suffix(".json") if is_animation(target) else target / "game.json"
+
+
+class _History(Listener):
+    """The observations of the game so far (to re-run rebuilt modules on)."""
+
+    def __init__(self) -> None:
+        self.observations: list[Observation] = []
+
+    def on_start(self, game: Any, streams: Any) -> None:
+        self.observations = []
+
+    def on_turn(self, event: TurnEvent) -> None:
+        self.observations.append(event.observation)
 
 
 class Match:
@@ -129,7 +155,8 @@ class Match:
                 self.reference = exact[0]
             else:
                 self.reference = Watcher(make_inference("exact"), len(specs))
-        heard: list = list(self.watchers)
+        self.history = _History()
+        heard: list = [self.history, *self.watchers]
         if isinstance(self.reference, Watcher):
             heard.append(self.reference)
         heard += list(listeners)
@@ -148,6 +175,9 @@ class Match:
     def pane_beliefs(self) -> list[np.ndarray]:
         """(G, n) beliefs of each pane, the driving module first."""
         return [self.event.beliefs] + [w.beliefs for w in self.watchers]
+
+    def pane_modules(self) -> list[Any]:
+        return [self.hunter.inference] + [w.inference for w in self.watchers]
 
     def distances(self) -> list[float | None]:
         """Each pane's total-variation distance to the exact reference (``None``: no compare)."""
@@ -169,13 +199,43 @@ class Match:
         self.event = self.session.advance(move)
         return self.event
 
+    def retune(self, ghost_models: Sequence[GhostModel], sensor: Sensor, specs: Sequence[str],
+               change: int) -> None:
+        """Play on with new models and inference specs (see :mod:`~ghostbusters.display.live`):
+        the world samples from the new models; every module is rebuilt, seeded from the game's
+        extra stream ``1000 * change + pane``, and re-run on the readings so far."""
+        game = self.session.game
+        install_models(game, ghost_models, sensor)
+        self.specs = list(specs)
+        streams = self.session.streams
+        watchers: list[Watcher] = list(self.watchers)
+        if isinstance(self.reference, Watcher):
+            watchers.append(self.reference)
+        holders: list[Any] = [self.hunter, *watchers]
+        new_specs = self.specs + (["exact"] if isinstance(self.reference, Watcher) else [])
+        for k, (holder, spec) in enumerate(zip(holders, new_specs)):
+            module = make_inference(spec, **self.setup.options)
+            module.initialize(game.board, game.ghost_models, game.sensor,
+                              streams.extra(1000 * change + k))
+            for obs in self.history.observations:
+                if obs.turn > 0:
+                    module.elapse(obs)
+                module.observe(obs)
+            holder.inference = module
+        self.event = replace(self.event, beliefs=self.hunter.inference.beliefs)
 
-def pane_views(setup: PlaySetup, cell: int) -> tuple[list[BoardView], tuple[int, int]]:
-    """One view per pane at ``cell`` pixels, and the size of all panes side by side."""
-    views = [BoardView(setup.board, cell, len(setup.ghost_models), setup.sensor)
-             for _ in setup.specs]
-    w, h = views[0].size
-    return views, (len(views) * w + (len(views) - 1) * PANE_GAP, h)
+
+def particles_of(module: Any, num_ghosts: int) -> list[np.ndarray] | None:
+    """Each ghost's particle cells, if ``module`` keeps particles: ``(G, N)`` per-ghost filters,
+    ``(N, G)`` joint ones (those keep ``log_weights``); ``None`` otherwise."""
+    particles = getattr(module, "particles", None)
+    if not isinstance(particles, np.ndarray) or particles.ndim != 2:
+        return None
+    if hasattr(module, "log_weights"):
+        particles = particles.T
+    if particles.shape[0] != num_ghosts:
+        return None
+    return list(particles)
 
 
 def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
@@ -201,6 +261,32 @@ def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
     return screen
 
 
+MOVE_KEYS = {
+    "up": 1, "w": 1, "down": 2, "s": 2, "right": 3, "d": 3, "left": 4, "a": 4,
+    "space": 0, ".": 0,
+}
+
+#: The play view's keyboard (help is generated from it).
+PLAY_KEYS: tuple[Key, ...] = (
+    Key(tuple(MOVE_KEYS), "arrows / WASD", "move (one turn a press); Space stays", "move_key"),
+    Key(("p",), "P", "pause / resume the agent", "toggle_pause"),
+    *SPEED_KEYS,
+    Key(("g",), "G", "show / hide the true ghosts", "toggle_ghosts"),
+    Key(("b",), "B", "beliefs on / off", "toggle_beliefs"),
+    Key(("n",), "N", "each ghost's most likely cell", "toggle_numbers"),
+    Key((), "Shift+D", "particles as dots (particle filters)", "toggle_particles", ("D",)),
+    Key(("[",), "[ / ]", "sensor noise down / up", "tune", ("[",)),
+    Key(("]",), "", "", "tune", ("]",)),
+    Key((), "{ / }", "particles halved / doubled", "tune", ("{", "}")),
+    Key((), "< / >", "ghosts' p down / up", "tune", ("<", ">")),
+    Key(("r",), "R", "restart with the next seed", "restart"),
+    *COMMON_KEYS,
+)
+#: What each tuning key changes, and which way.
+TUNE_CHARS = {"[": ("width", False), "]": ("width", True), "{": ("particles", False),
+              "}": ("particles", True), "<": ("p", False), ">": ("p", True)}
+
+
 class PlayWindow(BoardWindow):
     """A match drawn as panes side by side, with the keyboard and the agent's clock.
 
@@ -211,11 +297,9 @@ class PlayWindow(BoardWindow):
         off-screen Surface of the right size.
     """
 
-    MOVE_KEYS = {
-        "up": 1, "w": 1, "down": 2, "s": 2, "right": 3, "d": 3, "left": 4, "a": 4,
-        "space": 0, ".": 0,
-    }
-
+    name = "play"
+    KEYS = PLAY_KEYS
+    MOVE_KEYS = MOVE_KEYS
     pane_gap = PANE_GAP
 
     def __init__(self, setup: PlaySetup, screen: Any = None) -> None:
@@ -227,12 +311,17 @@ class PlayWindow(BoardWindow):
         self.show_ghosts = setup.show_ghosts
         self.show_beliefs = True
         self.numbers = False
+        self.show_particles = False
         self.show_speed = True  # the agent's speed in the status bar (not in snapshots)
-        self.cell = default_cell_size(setup.board, len(setup.specs), setup.zoom)
+        self.message = ""
+        self.cell = fit_scale(setup.board, len(setup.specs), setup.zoom)
         self._make_views(self.cell)
         self.screen = self._own_screen(screen)
         self.recorder: Recorder | None = None
         self.first_seed = setup.seed
+        if setup.record is not None:
+            self.recording = open_recording(setup.record, setup.record_fps or DEFAULT_FPS,
+                                            setup.turns, setup.force)
         self.new_game(self.seed)
 
     # -- state ------------------------------------------------------------------------------
@@ -248,30 +337,36 @@ class PlayWindow(BoardWindow):
 
     @property
     def size(self) -> tuple[int, int]:
-        return self._size
+        return self.renderer.size
 
-    def _make_views(self, cell: int) -> None:
-        self.views, self._size = pane_views(self.setup, cell)
+    def _make_views(self, cell: float) -> None:
+        s = self.setup
+        self.renderer = Renderer(s.board, cell, len(s.ghost_models), s.sensor, len(s.specs),
+                                 s.palette, viewport=_pane_viewport(len(s.specs)))
+        self.views = self.renderer.views
 
     def new_game(self, seed: int) -> None:
         self.save_record()  # the game being left, if it has not ended (and so saved) yet
         self.seed = seed
+        s = self.setup
+        self.ghost_models, self.sensor, self.specs = list(s.ghost_models), s.sensor, list(s.specs)
+        self.tuning = Tuning.of(s.sensor, s.ghost_models, s.specs,
+                                s.options.get("particles"))  # type: ignore[arg-type]
         listeners = []
-        if self.setup.record is not None:
+        if s.record is not None:
             self.recorder = Recorder(self.record_file(seed), seed=seed, meta={
-                "agent": self.setup.agent or "keyboard", "inference": self.setup.specs[0],
+                "agent": s.agent or "keyboard", "inference": s.specs[0],
                 "source": "ghostbusters play"})
             listeners.append(self.recorder)
-        self.match = Match(self.setup, seed, listeners)
+        self.match = Match(s, seed, listeners)
         self._due = 0.0
         self._record()
 
     def record_file(self, seed: int) -> Path | None:
         """The game record of the game with ``seed`` under ``--record`` (``None`` without)."""
-        folder = self.setup.record
-        if folder is None:
+        path = self.setup.game_record_path()
+        if path is None:
             return None
-        path = folder / "game.json"
         return path if seed == self.first_seed else record_path(path, seed)
 
     def save_record(self) -> None:
@@ -280,28 +375,62 @@ class PlayWindow(BoardWindow):
             self.recorder.save(self.recorder.path)
 
     def close(self) -> None:
-        """The window is closing: keep the record of an unfinished game."""
+        """The window is closing: keep the record of an unfinished game, write the animation."""
         self.save_record()
+        written = self.finish_recording()
+        if written:
+            print(f"recorded {written}")
 
     # -- input ------------------------------------------------------------------------------
 
-    def on_key(self, name: str, char: str) -> None:
-        """Moves, pause, toggles, restart and speed (by pygame key name: ``"up"``, ``"p"``)."""
-        if self._speed_key(name, char):
-            return
-        if name == "p":
-            self.paused = not self.paused
-        elif name == "g":
-            self.show_ghosts = not self.show_ghosts
-        elif name == "b":
-            self.show_beliefs = not self.show_beliefs
-        elif name == "n":
-            self.numbers = not self.numbers
-        elif name == "r":
-            self.new_game(self.seed + 1)
-        elif name in self.MOVE_KEYS and self.setup.agent is None and not self.paused:
+    def move_key(self, name: str, char: str) -> None:
+        if self.setup.agent is None and not self.paused:
             if self.match.step(self.MOVE_KEYS[name]) is not None:
                 self._record()
+
+    def toggle_pause(self, name: str, char: str) -> None:
+        self.paused = not self.paused
+
+    def toggle_ghosts(self, name: str, char: str) -> None:
+        self.show_ghosts = not self.show_ghosts
+
+    def toggle_beliefs(self, name: str, char: str) -> None:
+        self.show_beliefs = not self.show_beliefs
+
+    def toggle_numbers(self, name: str, char: str) -> None:
+        self.numbers = not self.numbers
+
+    def toggle_particles(self, name: str, char: str) -> None:
+        self.show_particles = not self.show_particles
+
+    def restart(self, name: str, char: str) -> None:
+        self.new_game(self.seed + 1)
+
+    def tune(self, name: str, char: str) -> None:
+        """A live setting one step up or down (see :mod:`~ghostbusters.display.live`)."""
+        what, up = TUNE_CHARS.get(char) or TUNE_CHARS.get(name) or ("", False)
+        if self.match.over:
+            return
+        new = self.tuning.step(what, up)
+        if new is None:
+            self.message = {"width": "this sensor has no noise width",
+                            "p": "these ghosts have no p",
+                            "particles": "no particle filter here"}.get(what, "") \
+                if self.tuning.step(what, not up) is None else "at its limit"
+            return
+        self.tuning = new
+        self.ghost_models = new.ghost_models(self.ghost_models)
+        self.sensor = new.sensor(self.sensor)
+        self.specs = new.specs(self.specs)
+        self.match.retune(self.ghost_models, self.sensor, self.specs, new.changes)
+        for view in self.views:
+            view.sensor = self.sensor
+        self.message = ""
+        turn = self.match.event.observation.turn
+        if self.recorder is not None:
+            self.recorder.meta.setdefault("changes", []).append(
+                {**new.as_meta(turn), "sensor": self.sensor.spec(),
+                 "ghosts": [m.spec() for m in self.ghost_models], "inference": self.specs})
 
     def tick(self, seconds: float) -> int:
         """Let ``seconds`` pass on the agent's clock; returns the turns played."""
@@ -321,7 +450,9 @@ class PlayWindow(BoardWindow):
         obs = ev.observation
         tv = m.distances()
         agent = self.setup.agent or "keyboard"
+        status = self.message or self.tuning.describe(self.sensor.name)
         frames = []
+        modules = m.pane_modules()
         for k, (spec, beliefs) in enumerate(zip(m.specs, m.pane_beliefs())):
             if tv[k] is not None:
                 note = f"TV {tv[k]:.3f}" + ("  (exact)" if tv[k] == 0 and _is_exact(spec) else "")
@@ -331,28 +462,25 @@ class PlayWindow(BoardWindow):
                 note = "paused  " + note
             title = spec + ("  drives" if k == 0 and len(m.specs) > 1 else "") + \
                 f"   seed {m.seed}"
+            particles = particles_of(modules[k], len(self.ghost_models)) \
+                if self.show_particles else None
             frames.append(Frame(
                 beliefs=beliefs, pacman=obs.pacman, readings=obs.readings, turn=obs.turn,
                 score=ev.score, title=title, note=note,
                 ghosts=ev.ghosts if self.show_ghosts else None, facing=ev.move,
                 numbers="argmax" if self.numbers else "off", show_beliefs=self.show_beliefs,
+                particles=particles, status=status if k == 0 else "",
             ))
         return frames
 
     def draw(self) -> Any:
         """Draw the panes, then the banner or the help on top; returns the Surface."""
-        screen = self.screen
-        screen.fill(pal.BACKGROUND)
-        x = 0
-        for view, frame in zip(self.views, self.frames()):
-            if x + view.size[0] <= screen.get_width() and view.size[1] <= screen.get_height():
-                view.draw(screen, frame, (x, 0))
-            x += view.size[0] + PANE_GAP
+        self.renderer.draw(self.screen, self.frames())
         if self.match.over and self.match.result is not None:
             self._banner(self.match.result)
         if self.help:
-            self._help_box("Keys", HELP_LINES)
-        return screen
+            self._help_box("Keys" if len(self.views) == 1 else "Compare keys")
+        return self.screen
 
     def _banner(self, r: GameResult) -> None:
         colour = pal.BANNER_WON if r.won else pal.BANNER_LOST
@@ -362,12 +490,26 @@ class PlayWindow(BoardWindow):
                    ("R: play again (next seed)    Q: quit", pal.DIM_TEXT)], colour)
 
     def _record(self) -> None:
-        """With ``--record``, write this turn's frame as a PNG."""
-        folder = self.setup.record
-        if folder is None:
-            return
+        """With ``--record``, keep this turn's frame."""
         turn = self.match.event.observation.turn
-        self._save_frame(folder / f"game{self.seed}_turn{turn:04d}.png")
+        self.capture(turn, f"game{self.seed}_turn{turn:04d}")
+
+
+class CompareWindow(PlayWindow):
+    """The compare view: one pane per inference module on the same game (``play --compare``)."""
+
+    name = "compare"
+
+
+def make_play_window(setup: PlaySetup, screen: Any = None) -> PlayWindow:
+    """The play view, or the compare view for several specs."""
+    cls = CompareWindow if len(setup.specs) > 1 else PlayWindow
+    return cls(setup, screen)
+
+
+def _pane_viewport(panes: int) -> tuple[int, int]:
+    w, h = DEFAULT_VIEWPORT
+    return (max(200, (w - (panes - 1) * PANE_GAP) // panes), h)
 
 
 def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -> int:
@@ -398,17 +540,20 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
 
 def run_window(setup: PlaySetup) -> int:
     """Open the window and play until the player quits; :class:`NoDisplayError` without one."""
-    _, size = pane_views(setup, default_cell_size(setup.board, len(setup.specs), setup.zoom))
-    return run_loop(lambda screen: PlayWindow(setup, screen), size)
+    size = Renderer(setup.board, fit_scale(setup.board, len(setup.specs), setup.zoom),
+                    len(setup.ghost_models), setup.sensor, len(setup.specs), setup.palette,
+                    viewport=_pane_viewport(len(setup.specs))).size
+    return run_loop(lambda screen: make_play_window(setup, screen), size)
 
 
 def run_headless(setup: PlaySetup) -> GameResult:
     """Play one game off-screen to its end under the agent, recording every turn."""
     if setup.agent is None:
         raise GhostbustersError("an off-screen game needs --agent (nobody is at the keys)")
-    window = PlayWindow(setup)
+    window = make_play_window(setup)
     while not window.match.over:
         window.match.step()
         window._record()
+    window.close()
     assert window.match.result is not None
     return window.match.result

@@ -1,8 +1,14 @@
-"""What the pygame windows (play, replay, stationary, bust) share.
+"""The pygame shell: what every view (play, compare, bust, replay, stationary) shares.
 
-- :class:`BoardWindow` -- the base class: pygame events to ``key``/``resize``, the keys every
-  window has (Q/Esc quit, H help), +/- speed, cells refitted to a resized window, a clock
-  that turns elapsed seconds into steps at ``fps``, and a text box over the board.
+- :class:`Key` -- one row of a view's key table: the keys, how the help writes them, what
+  they do, and the method they call. A view's ``KEYS`` is its whole keyboard: presses are
+  dispatched from it and the help overlay (H) is generated from it, in aligned columns.
+- :class:`BoardWindow` -- the base class: pygame events to ``key``/``resize``/clicks, the keys
+  every view has (H help, Q/Esc quit), +/- speed, cells refitted to a resized window, a
+  camera on large boards (Shift+arrows or a mouse drag pan, the wheel zooms), a clock that
+  turns elapsed seconds into steps at ``fps``, a text box over the board, and ``--record``
+  (:meth:`BoardWindow.capture` keeps the drawn screen as a frame of a
+  :class:`~ghostbusters.display.export.Recording`).
 - :func:`fit_cell` -- the largest cell size at which panes side by side fit a window.
 - :data:`MIN_FPS`, :data:`MAX_FPS` -- the range the speed keys keep ``fps`` in.
 """
@@ -10,12 +16,14 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import load_pygame
+from ghostbusters.display.export import Recording
+from ghostbusters.display.render import surface_rgb
 
 MIN_FPS, MAX_FPS = 0.5, 240.0
 SPEED_STEP = 1.5
@@ -25,6 +33,34 @@ FASTER_KEYS = ("=", "+", "[+]", "keypad +")
 SLOWER_KEYS = ("-", "[-]", "keypad -")
 #: The smallest cell a resize may shrink to.
 MIN_CELL = 4
+#: Pixels a Shift+arrow press pans the camera; the zoom factor of one wheel notch.
+PAN_STEP, WHEEL_ZOOM = 80, 1.25
+
+
+@dataclass(frozen=True)
+class Key:
+    """One row of a key table: pygame key ``names`` (and typed ``chars``) call ``method``."""
+
+    names: tuple[str, ...]
+    label: str
+    action: str
+    method: str
+    chars: tuple[str, ...] = ()
+
+    def matches(self, name: str, char: str) -> bool:
+        return name in self.names or (bool(char) and char in self.chars)
+
+
+#: The keys every view has, after its own.
+COMMON_KEYS: tuple[Key, ...] = (
+    Key(("h",), "H", "this help", "toggle_help"),
+    Key(("q", "escape"), "Q / Esc", "quit", "quit"),
+)
+SPEED_KEYS: tuple[Key, ...] = (
+    Key(FASTER_KEYS, "+ / -", "speed up / slow down", "speed", ("+",)),
+    Key(SLOWER_KEYS, "", "", "speed", ("-",)),
+)
+CAMERA_HELP = ("Shift+arrows, drag", "pan (large boards)"), ("wheel", "zoom in / out")
 
 
 def fit_cell(board: Board, width: int, height: int, status_height: int, panes: int = 1,
@@ -41,9 +77,13 @@ class BoardWindow:
 
     A subclass calls ``super().__init__()`` first, then sets ``cell``, ``view`` (its first
     :class:`~ghostbusters.display.board_view.BoardView`) and ``screen``, and defines
-    ``_make_views(cell)`` (its views at a new cell size, for :meth:`resize`), ``on_key(name,
-    char)`` (its own keys) and ``draw()``; ``tick`` is its own if anything moves by itself.
+    ``KEYS`` (its key table, :data:`COMMON_KEYS` last), ``_make_views(cell)`` (its views at a
+    new cell size, for :meth:`resize`) and ``draw()``; ``tick`` is its own if anything moves
+    by itself. ``name`` is the view's name in the registry (:data:`~ghostbusters.display.shell.VIEWS`).
     """
+
+    name = ""
+    KEYS: tuple[Key, ...] = COMMON_KEYS
 
     #: Panes side by side and the pixels between them (for :meth:`resize`).
     panes = 1
@@ -55,6 +95,8 @@ class BoardWindow:
         self.running = True
         self.fps = 0.0
         self._due = 0.0  # steps owed by the clock, in fractions of a step
+        self.recording: Recording | None = None
+        self._drag: tuple[int, int] | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -74,7 +116,27 @@ class BoardWindow:
         elif event.type == pg.VIDEORESIZE:
             self.resize(event.w, event.h)
         elif event.type == pg.KEYDOWN:
-            self.key(pg.key.name(event.key), getattr(event, "unicode", ""))
+            shift = bool(getattr(event, "mod", 0) & pg.KMOD_SHIFT)
+            name = pg.key.name(event.key)
+            if shift and name in ("left", "right", "up", "down"):
+                self.pan_key(name)
+            else:
+                self.key(name, getattr(event, "unicode", ""))
+        elif event.type == pg.MOUSEWHEEL:
+            self.zoom(WHEEL_ZOOM ** event.y, pg.mouse.get_pos())
+        elif event.type == pg.MOUSEBUTTONDOWN and event.button in (1, 2, 3):
+            self._drag = event.pos
+            self._dragged = False
+        elif event.type == pg.MOUSEMOTION and self._drag is not None and any(event.buttons):
+            dx, dy = event.pos[0] - self._drag[0], event.pos[1] - self._drag[1]
+            if abs(dx) + abs(dy) >= 3:
+                self.pan(-dx, -dy)
+                self._drag = event.pos
+                self._dragged = True
+        elif event.type == pg.MOUSEBUTTONUP and self._drag is not None:
+            if not self._dragged and event.button == 1:
+                self.click_at(event.pos)
+            self._drag = None
 
     def process_events(self) -> bool:
         """Handle the queued events; False once the user has quit."""
@@ -83,34 +145,84 @@ class BoardWindow:
         return self.running
 
     def key(self, name: str, char: str = "") -> None:
-        """A key press, by pygame key name (``"q"``, ``"right"``, ...) and the character typed."""
-        if name in QUIT_KEYS:
-            self.running = False
-        elif name == "h":
-            self.help = not self.help
-        else:
-            self.on_key(name, char)
+        """A key press, by pygame key name (``"q"``, ``"right"``, ...) and the character typed,
+        dispatched through the view's key table: the typed character first (Shift+D is
+        ``"D"``, Shift+[ is ``"{"``), then the key's name."""
+        for binding in self.KEYS:
+            if char and char in binding.chars:
+                getattr(self, binding.method)(name, char)
+                return
+        for binding in self.KEYS:
+            if name in binding.names:
+                getattr(self, binding.method)(name, char)
+                return
 
-    def on_key(self, name: str, char: str) -> None:
-        """The window's own keys (all but quit and help)."""
+    def help_rows(self) -> list[tuple[str, str]]:
+        """The help overlay's (keys, what they do) rows, from :attr:`KEYS`."""
+        rows = [(k.label, k.action) for k in self.KEYS if k.label]
+        if self.panning:
+            rows[-2:-2] = list(CAMERA_HELP)
+        return rows
 
-    def _speed_key(self, name: str, char: str) -> bool:
-        """+/- scale ``fps`` within :data:`MIN_FPS`..:data:`MAX_FPS`; True if it was one."""
+    def toggle_help(self, name: str = "", char: str = "") -> None:
+        self.help = not self.help
+
+    def quit(self, name: str = "", char: str = "") -> None:
+        self.running = False
+
+    def speed(self, name: str, char: str) -> None:
+        """+/- scale ``fps`` within :data:`MIN_FPS`..:data:`MAX_FPS`."""
         if name in FASTER_KEYS or char == "+":
             self.fps = min(MAX_FPS, self.fps * SPEED_STEP)
-        elif name in SLOWER_KEYS or char == "-":
-            self.fps = max(MIN_FPS, self.fps / SPEED_STEP)
         else:
-            return False
-        return True
+            self.fps = max(MIN_FPS, self.fps / SPEED_STEP)
+
+    # -- the camera (large boards) ----------------------------------------------------------
+
+    def all_views(self) -> list[Any]:
+        return list(getattr(self, "views", None) or [self.view])
+
+    @property
+    def panning(self) -> bool:
+        """True when the board is larger than the view (the camera moves)."""
+        return not self.view.whole
+
+    def pan_key(self, name: str) -> None:
+        dx, dy = {"left": (-PAN_STEP, 0), "right": (PAN_STEP, 0), "up": (0, -PAN_STEP),
+                  "down": (0, PAN_STEP)}[name]
+        self.pan(dx, dy)
+
+    def pan(self, dx: float, dy: float) -> None:
+        """Move every pane's camera by ``dx``, ``dy`` pixels."""
+        for view in self.all_views():
+            view.pan(dx, dy)
+
+    def zoom(self, factor: float, at: tuple[int, int] | None = None) -> None:
+        """Zoom every pane's camera by ``factor`` about pixel ``at`` (only on large boards:
+        a small board refits to the window instead)."""
+        w = self.view.size[0] + self.pane_gap
+        local = (at[0] % w, at[1]) if at is not None else None
+        for view in self.all_views():
+            view.zoom_by(factor, local)
+        self.cell = self.view.cell
+
+    def click_at(self, pos: tuple[int, int]) -> None:
+        """A left click that was not a drag (bust mode probes with it)."""
 
     def resize(self, width: int, height: int) -> None:
         """Fit the cells to a window of ``width`` x ``height`` (the status bar keeps its lines)."""
         cell = fit_cell(self.view.board, width, height, self.view.status_height, self.panes,
                         self.pane_gap)
-        if cell != self.cell:
+        if cell == self.cell:
+            return
+        # The status bar's height follows the cell size (text scales, the legend rewraps):
+        # shrink until the whole fits.
+        while True:
             self.cell = cell
             self._make_views(cell)
+            if cell <= MIN_CELL or (self.size[0] <= width and self.size[1] <= height):
+                break
+            cell -= 1
 
     def _make_views(self, cell: int) -> None:
         raise NotImplementedError
@@ -134,6 +246,19 @@ class BoardWindow:
 
     # -- drawing ----------------------------------------------------------------------------
 
+    def capture(self, turn: int, name: str | None = None) -> None:
+        """With ``--record``: draw the screen and keep it as the frame of ``turn``."""
+        if self.recording is not None and self.recording.wants(turn):
+            self.recording.add(turn, surface_rgb(self.draw()), name)
+
+    def finish_recording(self) -> str | None:
+        """Write the recording (once); what was written, for the user, or ``None``."""
+        rec, self.recording = self.recording, None
+        if rec is None:
+            return None
+        rec.close()
+        return rec.describe()
+
     def _box(self, lines: Sequence[tuple[str, pal.Colour]], border: pal.Colour | None = None,
              centred: bool = True) -> None:
         """Coloured text lines in a dark box over the middle of the board (no font: nothing)."""
@@ -154,15 +279,32 @@ class BoardWindow:
         sw = self.screen.get_width()
         self.screen.blit(box, ((sw - w) // 2, max(0, (self.view.board_size[1] - h) // 2)))
 
-    def _help_box(self, title: str, lines: Sequence[str], border: pal.Colour | None = pal.WALL_EDGE,
-                  centred: bool = True) -> None:
-        """The key help: ``title`` over dimmer ``lines``, in a :meth:`_box`."""
-        self._box([(title, pal.TEXT)] + [(s, pal.DIM_TEXT) for s in lines], border, centred)
-
-    def _save_frame(self, path: Path) -> None:
-        """Draw the window and write it to ``path`` as a PNG."""
-        self.draw()
-        self.pg.image.save(self.screen, str(path))
+    def _help_box(self, title: str, border: pal.Colour | None = pal.WALL_EDGE) -> None:
+        """The key help from :meth:`help_rows`: ``title`` over two aligned columns (the keys,
+        then what they do), each column drawn at its own x so proportional text lines up."""
+        pg, view = self.pg, self.view
+        font = view.font
+        if font is None:
+            return
+        rows = self.help_rows()
+        head = font.render(title, True, pal.TEXT)
+        keys = [font.render(k, True, pal.TEXT) for k, _ in rows]
+        acts = [font.render(a, True, pal.DIM_TEXT) for _, a in rows]
+        key_w = max(s.get_width() for s in keys)
+        gap, pad, step = 24, 16, view.line + 2
+        w = max(head.get_width(), key_w + gap + max(s.get_width() for s in acts)) + 2 * pad
+        h = step * (len(rows) + 1) + 2 * pad
+        box = pg.Surface((w, h), pg.SRCALPHA)
+        box.fill((0, 0, 0, 225))
+        if border is not None:
+            pg.draw.rect(box, border, box.get_rect(), 2)
+        box.blit(head, (pad, pad))
+        for k, (ks, acts_s) in enumerate(zip(keys, acts)):
+            y = pad + step * (k + 1)
+            box.blit(ks, (pad, y))
+            box.blit(acts_s, (pad + key_w + gap, y))
+        sw, sh = self.screen.get_size()
+        self.screen.blit(box, (max(0, (sw - w) // 2), max(0, (min(sh, view.size[1]) - h) // 2)))
 
     def draw(self) -> Any:
         raise NotImplementedError

@@ -1,0 +1,152 @@
+"""Live teaching controls: sensor noise, the ghosts' p and the particle count, changed mid-game.
+
+- :class:`Tuning` -- the three settings of a game (from its sensor, ghost models and the
+  inference specs), one step up or down (:meth:`Tuning.step`), and the models they make
+  (rebuilt through :func:`~ghostbusters.models.ghosts.make_ghost_model` /
+  :func:`~ghostbusters.models.sensors.make_sensor`: one model, two uses, never a copy).
+- :func:`with_particles` -- an inference spec with its particle count replaced.
+- :func:`takes_particles` -- whether a spec's module has a particle count.
+- :func:`install_models` -- hand new ghost models and sensor to a running game.
+
+Keys (the play view's table): ``[`` / ``]`` sensor noise (its ``width``) down / up, ``{`` /
+``}`` particles halved / doubled, ``<`` / ``>`` the ghosts' ``p`` down / up by 0.1.
+
+From the change on, the world samples from the new models; every inference module is rebuilt
+with the new models and count and re-run on the game's readings so far (its own seeded stream
+per change), so the panes show what that module believes now, and a game with the same seed
+and the same changes at the same turns is the same game.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ghostbusters.game.rules import Game
+from ghostbusters.inference.base import resolve_inference
+from ghostbusters.models.ghosts import GhostModel, format_spec, make_ghost_model
+from ghostbusters.models.sensors import Sensor, make_sensor
+
+MIN_WIDTH, MAX_WIDTH = 0, 15
+MIN_PARTICLES, MAX_PARTICLES = 10, 1_000_000
+P_STEP = 0.1
+
+
+def takes_particles(spec: str) -> bool:
+    """True if ``spec``'s module class has a ``particles`` parameter."""
+    cls, _ = resolve_inference(spec)
+    try:
+        return "particles" in inspect.signature(cls).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def with_particles(spec: str, count: int) -> str:
+    """``spec`` with ``particles=count`` (a bare number or ``particles=``/``n=`` replaced)."""
+    head, _, rest = spec.partition(":")
+    items = [s for s in rest.split(",") if s.strip()]
+    keep = [s for s in items if not (s.strip().isdigit()
+                                     or s.split("=")[0].strip() in ("particles", "n"))]
+    return f"{head}:" + ",".join([f"particles={count}", *keep])
+
+
+def _particles_of(spec: str) -> int | None:
+    if not takes_particles(spec):
+        return None
+    _, options = resolve_inference(spec)
+    cls, _ = resolve_inference(spec)
+    value = options.get("particles", options.get("n"))
+    if value is None:
+        value = inspect.signature(cls).parameters["particles"].default
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The live settings; ``None`` where the game has no such setting."""
+
+    width: int | None
+    p: float | None
+    particles: int | None
+    changes: int = 0  # how many changes so far (keys each rebuilt module's random stream)
+
+    @classmethod
+    def of(cls, sensor: Sensor, ghost_models: Sequence[GhostModel], specs: Sequence[str],
+           particles: int | None = None) -> Tuning:
+        width = sensor.params().get("width")
+        ps = [m.params()["p"] for m in ghost_models if "p" in m.params()]
+        counts = [c for c in (_particles_of(s) for s in specs) if c is not None]
+        count = particles if particles is not None and counts else (counts[0] if counts else None)
+        return cls(None if width is None else int(width), float(ps[0]) if ps else None, count)
+
+    def step(self, what: str, up: bool) -> Tuning | None:
+        """One step of ``what`` (``"width"``, ``"p"``, ``"particles"``); ``None`` if the game has
+        no such setting or it is at its limit."""
+        if what == "width" and self.width is not None:
+            value = int(np.clip(self.width + (1 if up else -1), MIN_WIDTH, MAX_WIDTH))
+            new = replace(self, width=value) if value != self.width else None
+        elif what == "p" and self.p is not None:
+            value = round(float(np.clip(self.p + (P_STEP if up else -P_STEP), 0.0, 1.0)), 2)
+            new = replace(self, p=value) if value != self.p else None
+        elif what == "particles" and self.particles is not None:
+            value = int(np.clip(self.particles * 2 if up else self.particles // 2,
+                                MIN_PARTICLES, MAX_PARTICLES))
+            new = replace(self, particles=value) if value != self.particles else None
+        else:
+            return None
+        return None if new is None else replace(new, changes=self.changes + 1)
+
+    def sensor(self, sensor: Sensor) -> Sensor:
+        if self.width is None:
+            return sensor
+        return make_sensor(format_spec(sensor.name, {**sensor.params(), "width": self.width}))
+
+    def ghost_models(self, models: Sequence[GhostModel]) -> list[GhostModel]:
+        """The models with ``p`` replaced (models without a ``p`` stay as they are); ghosts that
+        shared a model share the new one."""
+        made: dict[int, GhostModel] = {}
+        out = []
+        for m in models:
+            if id(m) not in made:
+                params = m.params()
+                made[id(m)] = make_ghost_model(format_spec(m.name, {**params, "p": self.p})) \
+                    if "p" in params and self.p is not None else m
+            out.append(made[id(m)])
+        return out
+
+    def specs(self, specs: Sequence[str]) -> list[str]:
+        if self.particles is None:
+            return list(specs)
+        return [with_particles(s, self.particles) if takes_particles(s) else s for s in specs]
+
+    def describe(self, sensor_name: str) -> str:
+        parts = []
+        if self.width is not None:
+            parts.append(f"{sensor_name} width {self.width}")
+        if self.p is not None:
+            parts.append(f"ghosts' p {self.p:g}")
+        if self.particles is not None:
+            parts.append(f"particles {self.particles:,}")
+        return "   ".join(parts)
+
+    def as_meta(self, turn: int) -> dict[str, object]:
+        return {"turn": int(turn), "sensor_width": self.width, "ghost_p": self.p,
+                "particles": self.particles}
+
+
+def install_models(game: Game, ghost_models: Sequence[GhostModel], sensor: Sensor) -> None:
+    """From now on ``game`` moves its ghosts by ``ghost_models`` and reads by ``sensor``.
+
+    The game groups ghosts that share a model at its start; this rebuilds those groups the same
+    way (the one place the display reaches into the game's state; the game layer's
+    World/Evidence refactor gives it a public setter).
+    """
+    game.ghost_models = tuple(ghost_models)
+    game.sensor = sensor
+    groups: dict[int, tuple[GhostModel, list[int]]] = {}
+    for g, model in enumerate(game.ghost_models):
+        groups.setdefault(id(model), (model, []))[1].append(g)
+    game._groups = [(m, np.array(rows)) for m, rows in groups.values()]
