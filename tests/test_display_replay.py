@@ -14,7 +14,7 @@ import pytest
 from ghostbusters.board import load_layout
 from ghostbusters.cli import main
 from ghostbusters.display import colours as pal
-from ghostbusters.display import window as window_mod
+from ghostbusters.display import shell as shell_mod
 from ghostbusters.display.board_view import BoardView, default_cell_size
 from ghostbusters.display.replay_view import ReplayData, ReplayWindow, render_replay, run_replay
 from ghostbusters.display.stationary_view import StationaryWindow, render_stationary
@@ -187,7 +187,7 @@ def test_render_replay_and_the_interactive_loop(data, monkeypatch):
     surf = render_replay(data, 10_000, smoothed=True, viterbi=True, show_ghosts=True)
     board = data.record.board
     assert surf.get_size() == BoardView(board, default_cell_size(board), 2).size
-    monkeypatch.setattr(window_mod, "open_screen", lambda size, hint=None:
+    monkeypatch.setattr(shell_mod, "open_screen", lambda size, hint=None:
                         pygame.display.set_mode(size))
     pygame.event.post(pygame.event.Event(pygame.QUIT))
     assert run_replay(data) == 0

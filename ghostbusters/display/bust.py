@@ -45,6 +45,7 @@ from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import Renderer
+from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.rules import streams
@@ -215,6 +216,7 @@ BUST_KEYS: tuple[Key, ...] = (
 )
 
 
+@register_view
 class BustWindow(BoardWindow):
     """Bust mode in a window (or on any Surface): clicks probe or bust, keys as in the help.
 
@@ -394,7 +396,7 @@ def read_probe_script(board: Board, path: str) -> list[ScriptStep]:
 
 def run_bust(window: BustWindow) -> int:
     """The interactive loop of bust mode on the display (:class:`NoDisplayError` without one)."""
-    from ghostbusters.display.window import run_loop
+    from ghostbusters.display.shell import run_loop
 
     hint = ("bust mode is played with the mouse, so it needs one; render it headless with "
             "`ghostbusters snapshot --mode bust --probe x,y out.png` or `ghostbusters play "

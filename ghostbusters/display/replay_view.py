@@ -22,6 +22,7 @@ import numpy as np
 from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import Renderer
+from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, SPEED_KEYS, BoardWindow, Key
 from ghostbusters.game.record import GameRecord
 from ghostbusters.game.replay import explain_record, replay, smooth_record
@@ -105,6 +106,7 @@ class ReplayData:
         return [row[row >= 0].tolist() for row in upto]
 
 
+@register_view
 class ReplayWindow(BoardWindow):
     """A record drawn at one turn, with the keys of the module docstring.
 
@@ -268,7 +270,7 @@ def export_replay(data: ReplayData, recording: Recording, smoothed: bool = False
 def run_replay(data: ReplayData, fps: float = 8.0, zoom: float = 1.0, show_ghosts: bool = False,
                name: str = "", record_path: str = "game.json", palette: str = "default") -> int:
     """Open the replay window until the user quits; ``NoDisplayError`` without a display."""
-    from ghostbusters.display.window import run_loop
+    from ghostbusters.display.shell import run_loop
 
     size = ReplayWindow(data, zoom=zoom, palette=palette).size
     hint = (f"render a turn with `ghostbusters snapshot --replay {record_path} --turn T "

@@ -21,6 +21,7 @@ from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
 from ghostbusters.display.render import Renderer
+from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
 from ghostbusters.inference.stationary import Stationary, stationary_distribution
 from ghostbusters.models.ghosts import GhostModel
@@ -32,6 +33,7 @@ STATIONARY_KEYS: tuple[Key, ...] = (
 )
 
 
+@register_view
 class StationaryWindow(BoardWindow):
     """The stationary distribution of ``model`` on ``board``, drawn on ``screen`` (or off-screen).
 
@@ -121,7 +123,7 @@ def run_stationary(board: Board, model: GhostModel, zoom: float = 1.0,
                    hint: str | None = None) -> int:
     """Open the window until the user quits; ``GhostbustersError`` for a dispersing model or
     no display (checked in that order; ``hint`` says what to do without a display)."""
-    from ghostbusters.display.window import run_loop
+    from ghostbusters.display.shell import run_loop
 
     result = stationary_distribution(model, board)  # refuse a model without a chain first
     size = StationaryWindow(board, model, zoom=zoom, result=result).size

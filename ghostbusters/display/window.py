@@ -10,8 +10,7 @@
   H help, Q/Esc quit (the keys, resizing and the clock shared by every window are in
   :class:`~ghostbusters.display.window_base.BoardWindow`). It draws on any Surface, so tests
   and recordings run off-screen.
-- :func:`open_screen` -- the display window, or :class:`NoDisplayError` (one line, exit 2).
-- :func:`run_loop` -- the interactive loop for any window object (play, replay, stationary).
+- :class:`CompareWindow` -- the same with one pane per module (the ``compare`` view).
 - :func:`run_window`, :func:`run_headless` -- the play window's loop, and a recorded game played
   off-screen to its end.
 
@@ -22,8 +21,6 @@ restart ``DIR/game-SEED.json``; a game left before its end is saved as a partial
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -38,11 +35,14 @@ from ghostbusters.display.board_view import (
     BoardView,
     Frame,
     fit_scale,
-    load_pygame,
 )
 from ghostbusters.display.export import DEFAULT_FPS, TurnRange, is_animation, open_recording
 from ghostbusters.display.live import Tuning, install_models
 from ghostbusters.display.render import PANE_GAP, Renderer
+from ghostbusters.display.shell import HEADLESS_DRIVERS as HEADLESS_DRIVERS  # kept importable
+from ghostbusters.display.shell import NoDisplayError as NoDisplayError
+from ghostbusters.display.shell import open_screen as open_screen
+from ghostbusters.display.shell import register_view, run_loop
 from ghostbusters.display.window_base import COMMON_KEYS, SPEED_KEYS, BoardWindow, Key
 from ghostbusters.display.window_base import MAX_FPS as MAX_FPS  # kept importable from here
 from ghostbusters.display.window_base import MIN_FPS as MIN_FPS
@@ -55,23 +55,6 @@ from ghostbusters.game.rules import DEFAULT_MAX_MOVES
 from ghostbusters.inference.base import Observation, make_inference
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.models.sensors import Sensor
-
-#: SDL drivers that draw nowhere a person can see.
-HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
-FRAME_RATE = 60
-
-
-
-class NoDisplayError(GhostbustersError):
-    """No display to open a window on."""
-
-    def __init__(self, reason: str, hint: str | None = None) -> None:
-        self.reason = reason
-        super().__init__(
-            f"no display available ({reason}); " + (hint or (
-                "use `ghostbusters run --text`, or "
-                "`ghostbusters play --record DIR --agent greedy` to write PNG frames"))
-        )
 
 
 def total_variation(beliefs: np.ndarray, reference: np.ndarray) -> float:
@@ -238,29 +221,6 @@ def particles_of(module: Any, num_ghosts: int) -> list[np.ndarray] | None:
     return list(particles)
 
 
-def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
-    """A resizable window of ``size``; :class:`NoDisplayError` (with ``hint`` for what to do
-    instead) if no display can be opened."""
-    pg = load_pygame()
-    if (sys.platform.startswith("linux") and "SDL_VIDEODRIVER" not in os.environ
-            and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")):
-        # Asking SDL here only adds its own complaints on stderr to the same answer.
-        raise NoDisplayError("neither DISPLAY nor WAYLAND_DISPLAY is set", hint)
-    try:
-        pg.display.init()
-        driver = pg.display.get_driver()
-        if driver in HEADLESS_DRIVERS:
-            pg.display.quit()
-            raise NoDisplayError(f"SDL video driver is {driver!r}", hint)
-        screen = pg.display.set_mode(size, pg.RESIZABLE)
-    except pg.error as exc:
-        pg.display.quit()
-        raise NoDisplayError(str(exc).splitlines()[0] if str(exc) else "SDL could not open a window",
-                             hint) from None
-    pg.display.set_caption("ghostbusters")
-    return screen
-
-
 MOVE_KEYS = {
     "up": 1, "w": 1, "down": 2, "s": 2, "right": 3, "d": 3, "left": 4, "a": 4,
     "space": 0, ".": 0,
@@ -287,6 +247,7 @@ TUNE_CHARS = {"[": ("width", False), "]": ("width", True), "{": ("particles", Fa
               "}": ("particles", True), "<": ("p", False), ">": ("p", True)}
 
 
+@register_view
 class PlayWindow(BoardWindow):
     """A match drawn as panes side by side, with the keyboard and the agent's clock.
 
@@ -495,6 +456,7 @@ class PlayWindow(BoardWindow):
         self.capture(turn, f"game{self.seed}_turn{turn:04d}")
 
 
+@register_view
 class CompareWindow(PlayWindow):
     """The compare view: one pane per inference module on the same game (``play --compare``)."""
 
@@ -508,34 +470,8 @@ def make_play_window(setup: PlaySetup, screen: Any = None) -> PlayWindow:
 
 
 def _pane_viewport(panes: int) -> tuple[int, int]:
-    w, h = DEFAULT_VIEWPORT
-    return (max(200, (w - (panes - 1) * PANE_GAP) // panes), h)
-
-
-def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -> int:
-    """Open a window of ``size``, build ``make_window(screen)`` and run it until the user quits.
-
-    The window object needs ``process_events() -> bool``, ``tick(seconds)``, ``draw()``, a
-    ``screen`` attribute and optionally ``close()`` (called however the loop ends).
-    :class:`NoDisplayError` (with ``hint``) if there is no display.
-    """
-    pg = load_pygame()
-    screen = open_screen(size, hint)
-    window = None
-    try:
-        window = make_window(screen)
-        clock = pg.time.Clock()
-        while window.process_events():
-            window.screen = pg.display.get_surface()
-            window.tick(clock.get_time() / 1000.0)
-            window.draw()
-            pg.display.flip()
-            clock.tick(FRAME_RATE)
-    finally:
-        if window is not None and hasattr(window, "close"):
-            window.close()
-        pg.display.quit()
-    return 0
+    w, h = DEFAULT_VIEWPORT  # fit_scale shares this width among the panes
+    return (max(200, w // panes), h)
 
 
 def run_window(setup: PlaySetup) -> int:

@@ -279,30 +279,37 @@ class BoardWindow:
         sw = self.screen.get_width()
         self.screen.blit(box, ((sw - w) // 2, max(0, (self.view.board_size[1] - h) // 2)))
 
-    def _help_box(self, title: str, border: pal.Colour | None = pal.WALL_EDGE) -> None:
-        """The key help from :meth:`help_rows`: ``title`` over two aligned columns (the keys,
-        then what they do), each column drawn at its own x so proportional text lines up."""
-        pg, view = self.pg, self.view
-        font = view.font
-        if font is None:
-            return
+    def help_layout(self, title: str) -> list[tuple[Any, tuple[int, int]]]:
+        """The help overlay's text surfaces and their positions inside the box: the title,
+        then per row its keys at the left margin and what they do in a second column, all at
+        one x past the widest keys (proportional text lines up only if placed, not padded)."""
+        font = self.view.font
         rows = self.help_rows()
-        head = font.render(title, True, pal.TEXT)
         keys = [font.render(k, True, pal.TEXT) for k, _ in rows]
         acts = [font.render(a, True, pal.DIM_TEXT) for _, a in rows]
         key_w = max(s.get_width() for s in keys)
-        gap, pad, step = 24, 16, view.line + 2
-        w = max(head.get_width(), key_w + gap + max(s.get_width() for s in acts)) + 2 * pad
-        h = step * (len(rows) + 1) + 2 * pad
+        gap, pad, step = 24, 16, self.view.line + 2
+        placed = [(font.render(title, True, pal.TEXT), (pad, pad))]
+        for k, (ks, act) in enumerate(zip(keys, acts)):
+            y = pad + step * (k + 1)
+            placed += [(ks, (pad, y)), (act, (pad + key_w + gap, y))]
+        return placed
+
+    def _help_box(self, title: str, border: pal.Colour | None = pal.WALL_EDGE) -> None:
+        """The key help (:meth:`help_layout`) in a dark box over the board."""
+        pg = self.pg
+        if self.view.font is None:
+            return
+        placed = self.help_layout(title)
+        w = max(x + s.get_width() for s, (x, _) in placed) + 16
+        h = max(y + s.get_height() for s, (_, y) in placed) + 16
         box = pg.Surface((w, h), pg.SRCALPHA)
         box.fill((0, 0, 0, 225))
         if border is not None:
             pg.draw.rect(box, border, box.get_rect(), 2)
-        box.blit(head, (pad, pad))
-        for k, (ks, acts_s) in enumerate(zip(keys, acts)):
-            y = pad + step * (k + 1)
-            box.blit(ks, (pad, y))
-            box.blit(acts_s, (pad + key_w + gap, y))
+        for surf, at in placed:
+            box.blit(surf, at)
+        view = self.view
         sw, sh = self.screen.get_size()
         self.screen.blit(box, (max(0, (sw - w) // 2), max(0, (min(sh, view.size[1]) - h) // 2)))
 

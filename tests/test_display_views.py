@@ -1,0 +1,263 @@
+"""The registered views and their key tables, the live controls, and the board's drawing:
+the jail, overlapping ghosts, particles, the legend, text that scales, large boards.
+
+Everything is drawn off-screen on the dummy driver and checked by its pixels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pygame
+import pytest
+
+from ghostbusters.board import load_layout
+from ghostbusters.display import colours as pal
+from ghostbusters.display.board_view import BoardView, Frame, jail_squares
+from ghostbusters.display.bust import BustGame, BustWindow
+from ghostbusters.display.render import FrameSpec, render_frame
+from ghostbusters.display.replay_view import ReplayData, ReplayWindow
+from ghostbusters.display.shell import key_table, views
+from ghostbusters.display.stationary_view import StationaryWindow
+from ghostbusters.display.window import PlaySetup, make_play_window
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import Hunter, play_game
+from ghostbusters.game.record import Recorder, read_record
+from ghostbusters.inference.base import make_inference
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+
+pytestmark = pytest.mark.usefixtures("pygame_display")
+KINDS = ("play", "compare", "bust", "replay", "stationary")
+
+
+@pytest.fixture(scope="module")
+def hunt():
+    return load_layout("smallHunt")
+
+
+@pytest.fixture(scope="module")
+def data(hunt, tmp_path_factory):
+    path = tmp_path_factory.mktemp("views") / "game.json"
+    hunter = Hunter(make_inference("exact"), make_agent("greedy"))
+    play_game(hunt, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"), hunter, seed=1,
+              max_moves=12, listeners=[Recorder(path, seed=1)])
+    return ReplayData(read_record(path))
+
+
+def setup_for(board, specs=("exact",), agent=None, **kw) -> PlaySetup:
+    return PlaySetup(board, [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+                     specs=list(specs), agent=agent, seed=2, **kw)
+
+
+def make_window(kind, hunt, data):
+    if kind in ("play", "compare"):
+        specs = ("exact", "particle:200") if kind == "compare" else ("exact",)
+        return make_play_window(setup_for(hunt, specs))
+    if kind == "replay":
+        return ReplayWindow(data)
+    if kind == "stationary":
+        return StationaryWindow(hunt, make_ghost_model("clockwise"))
+    room = load_layout("room")
+    return BustWindow(lambda s: BustGame(room, [make_ghost_model("clockwise")],
+                                         make_sensor("colour"), make_inference("exact"), s), 0)
+
+
+# -- the views and their key tables -----------------------------------------------------------
+
+def test_every_view_is_registered():
+    assert set(views()) == set(KINDS)
+    assert all(views()[k].name == k for k in KINDS)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_each_views_key_table_drives_it_and_generates_its_help(kind, hunt, data):
+    w = make_window(kind, hunt, data)
+    assert type(w).name == kind
+    for binding in w.KEYS:
+        assert callable(getattr(w, binding.method)), binding
+    rows = key_table(kind)
+    assert rows == w.help_rows() or w.panning
+    assert ("H", "this help") in rows and rows[-1] == ("Q / Esc", "quit")
+    # Every key of the table does something without failing (quit last).
+    for binding in w.KEYS:
+        if binding.method == "quit":
+            continue
+        for name in binding.names[:1] or ("",):
+            w.key(name, binding.chars[0] if binding.chars else "")
+        w.draw()
+    w.help = True
+    plain_help = w.draw().copy()
+    placed = w.help_layout("Keys")
+    # Two aligned columns: every action starts at one x, right of the widest keys.
+    keys, acts = placed[1::2], placed[2::2]
+    assert len(keys) == len(rows) == len(acts)
+    assert len({x for _, (x, _) in acts}) == 1
+    assert acts[0][1][0] > max(x + s.get_width() for s, (x, _) in keys)
+    w.help = False
+    assert (pygame.surfarray.array3d(plain_help) != pygame.surfarray.array3d(w.draw())).any()
+    w.key("q")
+    assert not w.running
+
+
+def test_shift_d_draws_particles_as_dots(hunt):
+    w = make_play_window(setup_for(hunt, ("particle:400",)))
+    module = w.match.hunter.inference
+    before = pygame.surfarray.array3d(w.draw()).copy()
+    w.key("d", "D")  # Shift+D (a plain d moves East)
+    assert w.show_particles and w.match.event.observation.turn == 0
+    after = pygame.surfarray.array3d(w.draw())
+    view = w.view
+    cells = np.unique(module.particles[0])
+    hits = 0
+    for cell in cells[:20].tolist():
+        x, y = view._px(view._col[cell] + 0.3, view._row[cell] + 0.3)  # ghost 1's spot
+        hits += tuple(after[x, y]) == view.ghost_colour(0)
+    assert hits >= 15
+    assert (before != after).any()
+
+
+# -- live controls ---------------------------------------------------------------------------
+
+def test_live_controls_change_the_models_and_are_recorded(hunt, tmp_path):
+    w = make_play_window(setup_for(hunt, ("particle:300",), record=tmp_path / "rec"))
+    game = w.match.session.game
+    for _ in range(3):
+        w.key("right")
+    w.key("]", "]")
+    assert game.sensor.spec() == "sonar:width=8" and w.sensor is game.sensor
+    w.key(".", ">")
+    assert [m.spec() for m in game.ghost_models] == ["clockwise:p=0.9"] * 2
+    assert game.ghost_models[0] is game.ghost_models[1]  # one model, shared as before
+    w.key("]", "}")
+    module = w.match.hunter.inference
+    assert module.particles.shape == (2, 600) and w.specs == ["particle:particles=600"]
+    assert np.allclose(module.beliefs.sum(axis=1), 1.0)
+    w.draw()
+    status = {key[0] for key in w.view._texts}
+    assert any("sonar width 8" in s and "p 0.9" in s and "particles 600" in s for s in status)
+    for _ in range(2):
+        w.key("left")
+    w.close()
+    record = read_record(tmp_path / "rec" / "game.json")
+    changes = record.meta["changes"]
+    assert [c["turn"] for c in changes] == [3, 3, 3]
+    assert changes[-1]["sensor"] == "sonar:width=8" and changes[-1]["particles"] == 600
+    assert changes[1]["ghosts"] == ["clockwise:p=0.9"] * 2
+
+
+def test_live_changes_are_deterministic(hunt):
+    def played():
+        w = make_play_window(setup_for(hunt, ("particle:200", "exact"), agent="greedy"))
+        for k in range(12):
+            w.match.step()
+            if k == 3:
+                w.key("[", "[")
+            if k == 6:
+                w.key("[", "{")
+        return [b.copy() for b in w.match.pane_beliefs()], w.match.session.game.ghosts.copy()
+
+    (a, ga), (b, gb) = played(), played()
+    assert all(np.array_equal(x, y) for x, y in zip(a, b)) and np.array_equal(ga, gb)
+
+
+def test_a_setting_the_game_lacks_says_so(hunt):
+    w = make_play_window(setup_for(hunt, ("exact",)))
+    w.key("]", "}")
+    assert w.message == "no particle filter here"
+    assert w.specs == ["exact"]
+
+
+# -- the board -------------------------------------------------------------------------------
+
+def test_captured_ghosts_sit_in_the_jail(hunt):
+    view = BoardView(hunt, 20, 4)
+    jail = jail_squares(hunt)
+    assert len(jail) >= 4  # the CS188 jail strip
+
+    def jail_colours(surface, k):
+        x, y = jail[k].tolist()
+        row = hunt.height - 1 - y
+        block = pygame.surfarray.array3d(surface)[x * 20: x * 20 + 20, row * 20: row * 20 + 20]
+        return {tuple(c) for c in block.reshape(-1, 3)}
+
+    beliefs = np.full((4, hunt.n), 1.0 / hunt.n)
+    surface = pygame.Surface(view.size)
+    view.draw(surface, Frame(beliefs=beliefs, pacman=0, readings=(3, 4, 5, 6)))
+    assert all(view.ghost_colour(g) not in jail_colours(surface, g) for g in range(4))
+    beliefs[2] = 0.0
+    view.draw(surface, Frame(beliefs=beliefs, pacman=0, readings=(3, 4, None, 6)))
+    assert view.ghost_colour(2) in jail_colours(surface, 2)  # ghost 3 caught: in box 3
+    assert all(view.ghost_colour(g) not in jail_colours(surface, g) for g in (0, 1, 3))
+
+
+def test_overlapping_ghosts_keep_their_own_hues(hunt):
+    cell = hunt.index(5, 4)
+    beliefs = np.zeros((2, hunt.n))
+    beliefs[:, cell] = 0.6
+    beliefs[0, 0] = beliefs[1, 1] = 0.4
+    view = BoardView(hunt, 24, 2)
+    surface = pygame.Surface(view.size)
+    view.draw(surface, Frame(beliefs=beliefs))
+    r = view.cell_rect(cell)
+    assert tuple(surface.get_at(r.center))[:3] == view.ghost_colour(0)
+    assert tuple(surface.get_at((r.x + 1, r.centery)))[:3] == view.ghost_colour(1)  # outline
+    # Where only ghost 1 is, no outline.
+    r0 = view.cell_rect(0)
+    assert tuple(surface.get_at((r0.x + 1, r0.centery)))[:3] != view.ghost_colour(1)
+    okabe = BoardView(hunt, 24, 2, palette="okabe-ito")
+    okabe.draw(surface, Frame(beliefs=beliefs))
+    assert tuple(surface.get_at(r.center))[:3] == pal.OKABE_ITO[0]
+    assert tuple(surface.get_at((r.x + 1, r.centery)))[:3] == pal.OKABE_ITO[1]
+
+
+def status_pixels(surface, view) -> np.ndarray:
+    return pygame.surfarray.array3d(surface)[:, view.board_size[1]:]
+
+
+def test_the_legend_explains_icons_and_markers(hunt):
+    beliefs = np.full((2, hunt.n), 1.0 / hunt.n)
+    frame = Frame(beliefs=beliefs, pacman=0, readings=(3, 4))
+    with_legend, without = BoardView(hunt, 24, 2), BoardView(hunt, 24, 2, legend=())
+    a, b = pygame.Surface(with_legend.size), pygame.Surface(without.size)
+    with_legend.draw(a, frame)
+    without.draw(b, frame)
+    assert with_legend.status_height > without.status_height
+    legend = status_pixels(a, with_legend)
+    assert np.all(legend == pal.PACMAN, axis=2).sum() > 20  # the Pacman icon
+    assert not np.all(status_pixels(b, without) == pal.PACMAN, axis=2).any()
+    labels = {key[0] for key in with_legend._texts}
+    assert {"true ghost (G)", "most likely cell (N)", "caught", "peak"} <= labels
+    # The strength scale is neutral grey (every ghost's hue follows it), not ghost 1's red.
+    px = legend.astype(int)
+    greyish = (np.abs(px[:, :, 0] - px[:, :, 1]) <= 12) & (np.abs(px[:, :, 1] - px[:, :, 2]) <= 12)
+    assert (greyish & (px[:, :, 0] > 120)).sum() > 100
+
+
+def text_height(view, frame) -> int:
+    surface = pygame.Surface(view.size)
+    view.draw(surface, frame)
+    top = view.board_size[1] + 4 + view.line  # the turn/score line
+    band = pygame.surfarray.array3d(surface)[:, top: top + view.line]
+    rows = np.flatnonzero(np.all(band == pal.DIM_TEXT, axis=2).any(axis=0))
+    return int(rows.max() - rows.min() + 1)
+
+
+def test_status_text_scales_with_the_cells(hunt):
+    frame = Frame(beliefs=np.zeros((1, hunt.n)), turn=12, score=-12, title="exact")
+    small, big = BoardView(hunt, 20, 1), BoardView(hunt, 60, 1)
+    assert big.font.get_height() >= 2 * small.font.get_height() - 4
+    assert text_height(big, frame) >= 1.6 * text_height(small, frame)
+
+
+def test_render_frame_returns_rgb_of_the_window(hunt):
+    beliefs = np.full((2, hunt.n), 1.0 / hunt.n)
+    frame = Frame(beliefs=beliefs, pacman=hunt.pacman_start, readings=(3, 4))
+    rgb = render_frame(FrameSpec(hunt, frame, cell=20))
+    view = BoardView(hunt, 20, 2)
+    assert rgb.shape == (view.size[1], view.size[0], 3) and rgb.dtype == np.uint8
+    surface = pygame.Surface(view.size)
+    surface.fill(pal.BACKGROUND)
+    view.draw(surface, frame)
+    assert np.array_equal(rgb, np.swapaxes(pygame.surfarray.array3d(surface), 0, 1))
+    two = render_frame(FrameSpec(hunt, [frame, frame], cell=20))
+    assert two.shape[1] > 2 * rgb.shape[1]
