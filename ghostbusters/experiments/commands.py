@@ -53,7 +53,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
     if out is not None:
-        check_out_dir(out, force=args.force)
+        check_out_dir(out, force=args.force, fmt=args.format)
 
     from tqdm import tqdm
 
@@ -85,20 +85,21 @@ def cmd_compare(args: argparse.Namespace) -> int:
         from ghostbusters.experiments.plots import PlotsUnavailableError, write_plots
 
         try:
-            written += [p.name for p in write_plots(result, out)]
+            written += [p.name for p in write_plots(result, out, args.format, args.force)]
         except PlotsUnavailableError as exc:
             print(f"ghostbusters: warning: {exc}", file=sys.stderr)
         print(f"wrote {', '.join(written)} to {out}")
     return 0
 
 
-def check_out_dir(out: Path, force: bool) -> None:
+def check_out_dir(out: Path, force: bool, fmt: str = "png") -> None:
     """Fail before running if ``--out`` is a file or holds an earlier run's results unasked."""
-    from ghostbusters.experiments.plots import FILES
+    from ghostbusters.experiments.plots import plot_files
 
     if out.exists() and not out.is_dir():
         raise GhostbustersError(f"--out {out} exists and is not a directory")
-    earlier = [name for name in ("compare.csv", "compare.json", *FILES) if (out / name).exists()]
+    names = ("compare.csv", "compare.json", *plot_files(fmt))
+    earlier = [name for name in names if (out / name).exists()]
     if earlier and not force:
         raise GhostbustersError(f"--out {out} already holds {', '.join(earlier)}; add --force "
                                 "to replace them, or choose another folder")
@@ -132,6 +133,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "do not depend on it, except the timings")
     p.add_argument("--out", "-o", default=None, metavar="DIR",
                    help="write compare.csv, compare.json and PNG plots (with matplotlib) here")
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png",
+                   help="the plots' file format (default png; svg and pdf for slides)")
     p.add_argument("--force", action="store_true",
                    help="replace the results of an earlier run in --out")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")

@@ -294,6 +294,8 @@ class Comparison:
     ghosts_by_turn: list[int]  # living-ghost samples behind each turn's mean
     games: list[dict[str, Any]]  # per seed: the reference game and each module's driving game
     seconds: float = 0.0
+    # spec -> each game's mean TV (per living ghost per turn): the plots' error bars
+    tv_by_game: dict[str, list[float]] = field(default_factory=dict)
 
     def to_dict(self, timing: bool = True) -> dict[str, Any]:
         """A JSON-ready dict; ``timing=False`` leaves out machine-dependent figures."""
@@ -326,9 +328,10 @@ def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
     counts = np.zeros(turns, dtype=np.int64)
     for r in records:
         counts[: r.turn_count.size] += r.turn_count
-    summaries, curves = [], {}
+    summaries, curves, by_game = [], {}, {}
     for m, spec in enumerate(plan.specs):
         rows = [r.modules[m] for r in records]
+        by_game[spec] = [float(x.tv.mean()) for x in rows if x.tv.size]
         tv = np.concatenate([x.tv for x in rows])
         p_true = np.concatenate([x.p_true for x in rows])
         hit = np.concatenate([x.hit for x in rows])
@@ -357,7 +360,8 @@ def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
                     for spec, x in zip(plan.specs, r.modules)},
     } for r in records]
     return Comparison(config=config, modules=summaries, error_by_turn=curves,
-                      ghosts_by_turn=counts.tolist(), games=games, seconds=seconds)
+                      ghosts_by_turn=counts.tolist(), games=games, seconds=seconds,
+                      tv_by_game=by_game)
 
 
 def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None,
