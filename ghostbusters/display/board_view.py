@@ -46,6 +46,9 @@ MIN_CELL, MAX_CELL = 4, 96
 MIN_SCALE = 0.05
 #: Boards drawn whole at this many pixels a cell or more get wall rims and grid lines.
 DETAIL_CELL = 6
+#: Outlines of a second ghost are drawn on cells of this many pixels or more, at most
+#: ``MAX_OUTLINES`` of them (they mark where two beliefs meet, a few cells in play).
+OUTLINE_CELL, MAX_OUTLINES = 8, 600
 #: The largest view a camera opens (pixels), unless ``viewport`` says.
 DEFAULT_VIEWPORT = (1280, 760)
 _COLORKEY = (255, 0, 255)
@@ -186,11 +189,18 @@ class BoardView:
         # Screen column/row of every cell, and the image's base: walls, floor and dead floor.
         self._col = board.xy[:, 0]
         self._row = board.height - 1 - board.xy[:, 1]
-        base = np.empty((board.width, board.height, 3), dtype=np.uint8)
-        base[:] = pal.DEAD_FLOOR
-        base[board.walls[:, ::-1]] = pal.WALL
-        base[self._col, self._row] = pal.FLOOR
-        self._base = base
+        key = ("display", "base")
+        if key not in board._cache:
+            base = np.empty((board.width, board.height, 3), dtype=np.uint8)
+            base[:] = pal.DEAD_FLOOR
+            base[board.walls[:, ::-1]] = pal.WALL
+            base[self._col, self._row] = pal.FLOOR
+            base.flags.writeable = False
+            board._cache[key] = base
+        self._base = board._cache[key]
+        self._image: np.ndarray | None = None
+        self._image_key: tuple | None = None
+        self._small: Any = None
         self._texts: dict[tuple, Any] = {}
         self._jail = jail_squares(board)
         self.offset = (0.0, 0.0)  # the camera: the cell column/row at the area's top left
@@ -223,6 +233,7 @@ class BoardView:
         self.size = (self.board_size[0], self.board_size[1] + self.status_height)
         self._walls = self._wall_layer() if self.whole and self.scale >= DETAIL_CELL else None
         self._scale_bar = None
+        self._legend: Any = None
 
     def pan(self, dx: float, dy: float) -> None:
         """Move the camera by ``dx``, ``dy`` pixels (clamped to the board)."""
@@ -259,6 +270,15 @@ class BoardView:
         x, y = self._px(self._col[i], self._row[i])
         x2, y2 = self._px(self._col[i] + 1, self._row[i] + 1)
         return self.pg.Rect(origin[0] + x, origin[1] + y, max(1, x2 - x), max(1, y2 - y))
+
+    def cell_rects(self, cells: np.ndarray) -> np.ndarray:
+        """(k, 4) ``x, y, w, h`` of many cells at once (what :meth:`cell_rect` gives one)."""
+        cells = np.asarray(cells, dtype=np.int64)
+        x = np.rint((self._col[cells] - self.offset[0]) * self.scale).astype(np.int64)
+        y = np.rint((self._row[cells] - self.offset[1]) * self.scale).astype(np.int64)
+        x2 = np.rint((self._col[cells] + 1 - self.offset[0]) * self.scale).astype(np.int64)
+        y2 = np.rint((self._row[cells] + 1 - self.offset[1]) * self.scale).astype(np.int64)
+        return np.stack([x, y, np.maximum(1, x2 - x), np.maximum(1, y2 - y)], axis=1)
 
     def centre(self, i: int, origin: tuple[int, int] = (0, 0)) -> tuple[int, int]:
         x, y = self._px(self._col[i] + 0.5, self._row[i] + 0.5)
@@ -357,23 +377,32 @@ class BoardView:
 
     # -- drawing ----------------------------------------------------------------------------
 
-    def _belief_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
-        """The visible columns x rows of the board as an RGB image (walls, floor, beliefs)."""
-        c0, c1, r0, r1 = self.visible()
-        image = self._base[c0:c1, r0:r1].copy()
-        if frame.show_beliefs and beliefs.size:
-            cells = self.visible_cells()
-            if cells.size:
-                image[self._col[cells] - c0, self._row[cells] - r0] = self._colours(beliefs, cells)
-        return image
+    def _board_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
+        """The whole board as a ``width x height`` RGB image (walls, floor, beliefs), kept
+        until the beliefs change: panning and zooming a large board recolour nothing."""
+        n = self.board.n
+        key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
+               float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
+        if self._image_key != key:
+            image = self._base.copy()
+            if frame.show_beliefs and beliefs.size:
+                image[self._col, self._row] = pal.blend(beliefs, palette=self.palette)
+            self._image, self._image_key = image, key
+        return self._image
 
-    def _colours(self, beliefs: np.ndarray, cells: np.ndarray) -> np.ndarray:
-        if cells.size == self.board.n:
-            return pal.blend(beliefs, palette=self.palette)
-        # Strength is relative to each ghost's peak over the whole board, not the visible part.
-        peak = beliefs.max(axis=1, keepdims=True)
-        part = np.concatenate([beliefs[:, cells], peak], axis=1)
-        return pal.blend(part, palette=self.palette)[: cells.size]
+    def _belief_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
+        """The part of :meth:`_board_image` under the camera; with fewer than one pixel a cell
+        (a huge board seen whole) the cells under the view's pixels, one per pixel."""
+        image = self._board_image(frame, beliefs)
+        if self.scale < 1.0:
+            w, h = self.board_size
+            cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale).astype(int),
+                              self.board.width - 1)
+            rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale).astype(int),
+                              self.board.height - 1)
+            return image[cols[:, None], rows[None, :]]
+        c0, c1, r0, r1 = self.visible()
+        return image[c0:c1, r0:r1]
 
     def draw(self, target: Any, frame: Frame, origin: tuple[int, int] = (0, 0)) -> None:
         """Draw ``frame`` onto ``target`` with the board's top-left corner at ``origin``."""
@@ -381,15 +410,23 @@ class BoardView:
         beliefs = np.asarray(frame.beliefs, dtype=np.float64)
         area = target.subsurface(pg.Rect(origin, self.board_size))
         image = self._belief_image(frame, beliefs)
-        small = pg.surfarray.make_surface(image)
-        c0, c1, r0, r1 = self.visible()
-        x, y = self._px(c0, r0)
-        x2, y2 = self._px(c1, r1)
-        area.fill(pal.BACKGROUND)
-        area.blit(pg.transform.scale(small, (max(1, x2 - x), max(1, y2 - y))), (x, y))
+        if self._small is None or self._small.get_size() != image.shape[:2]:
+            self._small = pg.Surface(image.shape[:2])
+        small = self._small
+        pg.surfarray.blit_array(small, image)
+        if self.scale < 1.0:  # already one pixel per pixel
+            area.blit(small, (0, 0))
+        elif self.whole:  # straight into the target: no new Surface, no blit
+            pg.transform.scale(small, self.board_size, area)
+        else:
+            area.fill(pal.BACKGROUND)
+            c0, c1, r0, r1 = self.visible()
+            x, y = self._px(c0, r0)
+            x2, y2 = self._px(c1, r1)
+            area.blit(pg.transform.scale(small, (max(1, x2 - x), max(1, y2 - y))), (x, y))
         if self._walls is not None:
             area.blit(self._walls, (0, 0))
-        if frame.show_beliefs and beliefs.shape[0] > 1 and self.scale >= MIN_CELL:
+        if frame.show_beliefs and beliefs.shape[0] > 1 and self.scale >= OUTLINE_CELL:
             self._draw_outlines(area, beliefs)
         if frame.particles is not None:
             self._draw_particles(area, frame.particles)
@@ -417,11 +454,11 @@ class BoardView:
         """The runner-up ghost's hue as an outline where it is strong too (see colours)."""
         cells = self.visible_cells()
         second = pal.second_ghost(beliefs[:, cells] if cells.size < self.board.n else beliefs)
-        where = np.flatnonzero(second >= 0)[:4000]  # a few per ghost in practice
+        where = np.flatnonzero(second >= 0)[:MAX_OUTLINES]
         width = max(2, self.cell // 7)
-        for k in where.tolist():
-            self.pg.draw.rect(area, self.ghost_colour(int(second[k])),
-                              self.cell_rect(int(cells[k])), width)
+        rects = self.cell_rects(cells[where]).tolist()
+        for g, rect in zip(second[where].tolist(), rects):
+            self.pg.draw.rect(area, self.ghost_colour(g), rect, width)
 
     def _draw_particles(self, area: Any, particles: Sequence[np.ndarray]) -> None:
         """Particles as dots: one dot per cell that holds any, its area following the share of
@@ -604,12 +641,22 @@ class BoardView:
             x = put(self.text(f" {g + 1}: {text}", colour if reading is not None else pal.DIM_TEXT),
                     x + sw, y) + 14
         y += line
-        for row in self._legend_rows:
-            x = x0 + pad
-            for kind, label, w in row:
-                self._legend_item(target, kind, label, x, y)
-                x += w + 16
-            y += line
+        if self._legend_rows:
+            target.blit(self._legend_surface(), (x0, y))
+
+    def _legend_surface(self) -> Any:
+        """The legend's rows, drawn once per size (they never change)."""
+        if self._legend is None:
+            pg, line = self.pg, self.line
+            surface = pg.Surface((self.board_size[0], line * len(self._legend_rows)))
+            surface.fill(pal.STATUS_BG)
+            for k, row in enumerate(self._legend_rows):
+                x = 6
+                for kind, label, w in row:
+                    self._legend_item(surface, kind, label, x, k * line)
+                    x += w + 16
+            self._legend = surface
+        return self._legend
 
     def _legend_item(self, target: Any, kind: str, label: str, x: int, y: int) -> None:
         """One legend entry: its icon in a line-high square, then its label."""

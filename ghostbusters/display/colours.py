@@ -58,8 +58,9 @@ OKABE_ITO: tuple[Colour, ...] = (
 
 PALETTES: dict[str, tuple[Colour, ...]] = {"default": GHOST_HUES, "okabe-ito": OKABE_ITO}
 
-#: A runner-up ghost is outlined in a cell where its strength is at least this.
-OUTLINE_STRENGTH = 0.4
+#: A runner-up ghost is outlined in a cell where its strength is at least this (0.7: at
+#: least a tenth of its own peak belief).
+OUTLINE_STRENGTH = 0.7
 
 #: The colour sensor's readings in their own colours (red, orange, yellow, green).
 READING_COLOURS: dict[str, Colour] = {
@@ -113,22 +114,39 @@ def intensity(beliefs: np.ndarray) -> np.ndarray:
     return np.where(rel > 0, strength, 0.0)
 
 
-def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default") -> np.ndarray:
+def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
+          peak: np.ndarray | None = None) -> np.ndarray:
     """(n, 3) uint8 colours of the cells for (G, n) beliefs.
 
-    A cell takes the hue of its strongest ghost (ties: the lower number), moved from the floor
-    colour towards it by that strength; other ghosts there are drawn as outlines
-    (:func:`second_ghost`), so overlapping beliefs never blend into a colour of no ghost.
+    A cell takes the hue of its strongest ghost -- the one with the largest belief relative
+    to its own peak (ties: the lower number) -- moved from the floor colour towards it by that
+    ghost's :func:`intensity`; other ghosts there are drawn as outlines (:func:`second_ghost`),
+    so overlapping beliefs never blend into a colour of no ghost. ``peak`` (G,) gives each
+    ghost's peak when ``beliefs`` holds only some of the cells (a large board's visible part).
+    Only the strongest ghost's strength is computed per cell: a frame of a million cells costs
+    one logarithm per cell, not one per ghost and cell.
     """
-    a = intensity(beliefs)  # (G, n)
-    n = a.shape[1]
-    if not a.shape[0]:
+    b = np.asarray(beliefs)
+    g, n = b.shape
+    if not g:
         return np.tile(np.asarray(floor, dtype=np.uint8), (n, 1))
-    top = np.argmax(a, axis=0)
-    alpha = a[top, np.arange(n)][:, None]
-    hue = ghost_hues(a.shape[0], palette)[top]
+    top_peak = (b.max(axis=1) if peak is None else np.asarray(peak, dtype=np.float64))
+    scale = np.where(top_peak > 0, 1.0 / np.where(top_peak > 0, top_peak, 1.0), 0.0)
+    rel = b * scale[:, None]
+    top = np.argmax(rel, axis=0)
+    r = rel[top, np.arange(n)]
+    alpha = intensity_of_ratio(r)[:, None]
+    hue = ghost_hues(g, palette)[top]
     out = np.asarray(floor, dtype=np.float64) * (1.0 - alpha) + hue * alpha
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def intensity_of_ratio(rel: np.ndarray) -> np.ndarray:
+    """:func:`intensity` of beliefs already divided by their peak (values in ``[0, 1]``)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        level = 1.0 + np.log10(np.where(rel > 0, rel, 1.0)) / DECADES
+    strength = FLOOR_STRENGTH + (1.0 - FLOOR_STRENGTH) * np.clip(level, 0.0, 1.0)
+    return np.where(rel > 0, strength, 0.0)
 
 
 def second_ghost(beliefs: np.ndarray, minimum: float = OUTLINE_STRENGTH) -> np.ndarray:

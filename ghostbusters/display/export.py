@@ -71,7 +71,16 @@ def _umask() -> int:
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
-    """An ``(H, W, 3)`` uint8 image as PNG bytes."""
+    """An ``(H, W, 3)`` uint8 image as PNG bytes (Pillow's fast compression if it is there,
+    else pygame's)."""
+    try:
+        from PIL import Image
+    except ImportError:
+        pass
+    else:
+        buffer = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(rgb)).save(buffer, format="PNG", compress_level=3)
+        return buffer.getvalue()
     from ghostbusters.display.board_view import load_pygame
 
     pg = load_pygame()
