@@ -261,3 +261,35 @@ def test_render_frame_returns_rgb_of_the_window(hunt):
     assert np.array_equal(rgb, np.swapaxes(pygame.surfarray.array3d(surface), 0, 1))
     two = render_frame(FrameSpec(hunt, [frame, frame], cell=20))
     assert two.shape[1] > 2 * rgb.shape[1]
+
+
+# -- large boards ----------------------------------------------------------------------------
+
+def test_a_large_board_opens_fitted_and_pans_and_zooms():
+    board = load_layout("open:300x300")
+    w = make_play_window(PlaySetup(board, [make_ghost_model("clockwise")], make_sensor("sonar"),
+                                   seed=0))
+    view = w.view
+    assert view.whole and view.scale < 4 and max(view.board_size) <= 760  # fits the screen
+    assert not w.panning
+    w.handle(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=4))
+    assert w.panning and view.scale > 5 and view.board_size == (view.board_size[0], 760)
+    assert view.board_size[0] <= 760
+    w.handle(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_LEFT, mod=pygame.KMOD_SHIFT,
+                                unicode=""))
+    assert w.match.event.observation.turn == 0  # Shift+arrow pans, it is not a move
+    before = view.offset
+    w.pan(200, 100)
+    assert view.offset[0] > before[0] and view.offset[1] > before[1]
+    # A drag pans the other way; a click without a drag is not a pan.
+    start = view.offset
+    w.handle(pygame.event.Event(pygame.MOUSEBUTTONDOWN, button=1, pos=(300, 300)))
+    w.handle(pygame.event.Event(pygame.MOUSEMOTION, pos=(400, 350), buttons=(1, 0, 0)))
+    w.handle(pygame.event.Event(pygame.MOUSEBUTTONUP, button=1, pos=(400, 350)))
+    assert view.offset[0] < start[0] and view.offset[1] < start[1]
+    # Only the visible cells are drawn, and the cell under a pixel follows the camera.
+    c0, c1, r0, r1 = view.visible()
+    assert (c1 - c0) * (r1 - r0) < board.n / 4
+    cell = view.cell_at((10, 10))
+    assert cell >= 0 and view.cell_rect(cell).collidepoint(10, 10)
+    w.draw()

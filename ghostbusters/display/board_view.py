@@ -46,6 +46,8 @@ MIN_CELL, MAX_CELL = 4, 96
 MIN_SCALE = 0.05
 #: Boards drawn whole at this many pixels a cell or more get wall rims and grid lines.
 DETAIL_CELL = 6
+#: Pieces (Pacman, ghosts) are drawn at least this many pixels wide.
+MIN_PIECE = 14
 #: Outlines of a second ghost are drawn on cells of this many pixels or more, at most
 #: ``MAX_OUTLINES`` of them (they mark where two beliefs meet, a few cells in play).
 OUTLINE_CELL, MAX_OUTLINES = 8, 600
@@ -184,7 +186,10 @@ class BoardView:
         self.sensor = sensor
         self.palette = palette
         self.hues = pal.hues_of(palette)
-        self.legend = tuple(LEGENDS[legend] if isinstance(legend, str) else legend)
+        entries = LEGENDS[legend] if isinstance(legend, str) else legend
+        # Only what this board can show: no runner-up with one ghost, no jail without one.
+        self.legend = tuple(e for e in entries if not (e == "outline" and num_ghosts < 2)
+                            and not (e == "jail" and not len(jail_squares(board))))
         self.viewport = viewport
         # Screen column/row of every cell, and the image's base: walls, floor and dead floor.
         self._col = board.xy[:, 0]
@@ -279,6 +284,16 @@ class BoardView:
         x2 = np.rint((self._col[cells] + 1 - self.offset[0]) * self.scale).astype(np.int64)
         y2 = np.rint((self._row[cells] + 1 - self.offset[1]) * self.scale).astype(np.int64)
         return np.stack([x, y, np.maximum(1, x2 - x), np.maximum(1, y2 - y)], axis=1)
+
+    def piece_rect(self, i: int) -> Any:
+        """Where a piece (a ghost) on cell ``i`` is drawn: the cell, or on a huge board's tiny
+        cells a square of :data:`MIN_PIECE` pixels around it, so it can be found."""
+        r = self.cell_rect(i)
+        if r.width >= MIN_PIECE:
+            return r
+        piece = self.pg.Rect(0, 0, MIN_PIECE, MIN_PIECE).move(r.centerx - MIN_PIECE // 2,
+                                                                r.centery - MIN_PIECE // 2)
+        return piece.clamp(self.pg.Rect((0, 0), self.board_size))  # whole, even in a corner
 
     def centre(self, i: int, origin: tuple[int, int] = (0, 0)) -> tuple[int, int]:
         x, y = self._px(self._col[i] + 0.5, self._row[i] + 0.5)
@@ -443,9 +458,10 @@ class BoardView:
         if frame.ghosts is not None:
             for g, cell in enumerate(np.asarray(frame.ghosts).tolist()):
                 if cell >= 0:
-                    self._draw_ghost(area, self.cell_rect(int(cell)), self.ghost_colour(g))
+                    self._draw_ghost(area, self.piece_rect(int(cell)), self.ghost_colour(g))
         if frame.pacman is not None:
-            self._draw_pacman(area, frame.pacman, frame.facing)
+            self._draw_pacman(area, frame.pacman, frame.facing,
+                              at=self.piece_rect(frame.pacman).center)
         if frame.numbers == "argmax":
             self._draw_argmax(area, beliefs)
         self._draw_status(target, frame, (origin[0], origin[1] + self.board_size[1]), caught)
@@ -481,9 +497,10 @@ class BoardView:
             colour = self.ghost_colour(g)
             for cell, rad in zip(held.tolist(), radius.tolist()):
                 x, y = self._px(self._col[cell] + sx, self._row[cell] + sy)
-                pg.draw.circle(area, colour, (x, y), int(round(rad)))
-                if rad >= 3:
-                    pg.draw.circle(area, (0, 0, 0), (x, y), int(round(rad)), 1)
+                r = int(round(rad))
+                # A dark rim: a dot stays visible on a cell of its own ghost's hue.
+                pg.draw.circle(area, (0, 0, 0), (x, y), r + 1)
+                pg.draw.circle(area, colour, (x, y), r)
 
     def _draw_jail(self, area: Any, caught: Sequence[bool]) -> None:
         """Captured ghosts in the jail squares (ghost ``g`` in square ``g``)."""
@@ -514,7 +531,7 @@ class BoardView:
                      at: tuple[int, int] | None = None, size: float | None = None) -> None:
         pg = self.pg
         cx, cy = at if at is not None else self.centre(cell)
-        radius = max(2, int((size or max(self.scale, 5)) * 0.42))
+        radius = max(2, int((size or max(self.scale, MIN_PIECE)) * 0.42))
         # Screen angle of the mouth for Stop, North, South, East, West (y grows downwards).
         angle = {1: -90.0, 2: 90.0, 3: 0.0, 4: 180.0}.get(facing or 3, 0.0)
         mouth = 35.0
@@ -529,9 +546,6 @@ class BoardView:
     def _draw_ghost(self, area: Any, r: Any, colour: pal.Colour) -> None:
         """A ghost icon filling the rect ``r`` (a cell, a jail square, a legend swatch)."""
         pg = self.pg
-        if r.width < 5:  # a huge board's tiny cells: a block of the ghost's colour
-            area.fill(colour, r.inflate(4, 4))
-            return
         pad = max(1, r.width // 8)
         left, right = r.x + pad, r.right - pad
         top, bottom = r.y + pad, r.bottom - pad

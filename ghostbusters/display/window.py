@@ -425,6 +425,8 @@ class PlayWindow(BoardWindow):
                 f"   seed {m.seed}"
             particles = particles_of(modules[k], len(self.ghost_models)) \
                 if self.show_particles else None
+            if particles is not None:  # a caught ghost's particles are pinned, not shown
+                particles = [p if r is not None else p[:0] for p, r in zip(particles, obs.readings)]
             frames.append(Frame(
                 beliefs=beliefs, pacman=obs.pacman, readings=obs.readings, turn=obs.turn,
                 score=ev.score, title=title, note=note,

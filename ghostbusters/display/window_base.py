@@ -282,13 +282,17 @@ class BoardWindow:
     def help_layout(self, title: str) -> list[tuple[Any, tuple[int, int]]]:
         """The help overlay's text surfaces and their positions inside the box: the title,
         then per row its keys at the left margin and what they do in a second column, all at
-        one x past the widest keys (proportional text lines up only if placed, not padded)."""
-        font = self.view.font
+        one x past the widest keys (proportional text lines up only if placed, not padded).
+        The smaller font is used if the normal one makes the box wider than the screen."""
         rows = self.help_rows()
-        keys = [font.render(k, True, pal.TEXT) for k, _ in rows]
-        acts = [font.render(a, True, pal.DIM_TEXT) for _, a in rows]
-        key_w = max(s.get_width() for s in keys)
-        gap, pad, step = 24, 16, self.view.line + 2
+        width = self.screen.get_width() if getattr(self, "screen", None) is not None else 1 << 30
+        for font in (self.view.font, self.view.small):
+            keys = [font.render(k, True, pal.TEXT) for k, _ in rows]
+            acts = [font.render(a, True, pal.DIM_TEXT) for _, a in rows]
+            key_w = max(s.get_width() for s in keys)
+            gap, pad, step = 24, 16, font.get_linesize() + 4
+            if 2 * pad + key_w + gap + max(s.get_width() for s in acts) <= width:
+                break
         placed = [(font.render(title, True, pal.TEXT), (pad, pad))]
         for k, (ks, act) in enumerate(zip(keys, acts)):
             y = pad + step * (k + 1)
