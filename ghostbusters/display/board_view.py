@@ -46,6 +46,8 @@ MIN_CELL, MAX_CELL = 4, 96
 MIN_SCALE = 0.05
 #: Boards drawn whole at this many pixels a cell or more get wall rims and grid lines.
 DETAIL_CELL = 6
+#: Cells coloured per block (bounds the colouring's temporary memory on huge boards).
+BLEND_BLOCK = 1 << 18
 #: Pieces (Pacman, ghosts) are drawn at least this many pixels wide.
 MIN_PIECE = 14
 #: Outlines of a second ghost are drawn on cells of this many pixels or more, at most
@@ -206,6 +208,8 @@ class BoardView:
         self._image: np.ndarray | None = None
         self._image_key: tuple | None = None
         self._small: Any = None
+        self._sampled: np.ndarray | None = None
+        self._sampled_key: tuple | None = None
         self._texts: dict[tuple, Any] = {}
         self._jail = jail_squares(board)
         self.offset = (0.0, 0.0)  # the camera: the cell column/row at the area's top left
@@ -401,7 +405,12 @@ class BoardView:
         if self._image_key != key:
             image = self._base.copy()
             if frame.show_beliefs and beliefs.size:
-                image[self._col, self._row] = pal.blend(beliefs, palette=self.palette)
+                # In blocks of cells: a million cells' float temporaries never exist at once.
+                peak = beliefs.max(axis=1)
+                for a in range(0, n, BLEND_BLOCK):
+                    b = min(n, a + BLEND_BLOCK)
+                    image[self._col[a:b], self._row[a:b]] = pal.blend(
+                        beliefs[:, a:b], palette=self.palette, peak=peak)
             self._image, self._image_key = image, key
         return self._image
 
@@ -410,12 +419,16 @@ class BoardView:
         (a huge board seen whole) the cells under the view's pixels, one per pixel."""
         image = self._board_image(frame, beliefs)
         if self.scale < 1.0:
+            key = (self._image_key, self.offset, self.scale, self.board_size)
+            if self._sampled_key == key:
+                return self._sampled
             w, h = self.board_size
             cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale).astype(int),
                               self.board.width - 1)
             rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale).astype(int),
                               self.board.height - 1)
-            return image[cols[:, None], rows[None, :]]
+            self._sampled, self._sampled_key = image[cols[:, None], rows[None, :]], key
+            return self._sampled
         c0, c1, r0, r1 = self.visible()
         return image[c0:c1, r0:r1]
 
