@@ -42,7 +42,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
+from ghostbusters.display.board_view import Frame, fit_scale
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
@@ -246,7 +246,7 @@ class BustWindow(BoardWindow):
 
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.game.board, cell, len(self.game.ghost_models),
-                                 self.game.sensor, palette=self.palette, viewport=DEFAULT_VIEWPORT,
+                                 self.game.sensor, palette=self.palette, viewport=self.pane_viewport(),
                                  legend="bust")
         self.view = self.renderer.views[0]
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
+from ghostbusters.display.board_view import Frame, fit_scale
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
@@ -157,7 +157,7 @@ class ReplayWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         rec = self.data.record
         self.renderer = Renderer(rec.board, cell, rec.num_ghosts, rec.sensor,
-                                 palette=self.palette, viewport=DEFAULT_VIEWPORT,
+                                 palette=self.palette, viewport=self.pane_viewport(),
                                  legend="replay")
         self.view = self.renderer.views[0]
 

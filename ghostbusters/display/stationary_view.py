@@ -19,7 +19,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import DEFAULT_VIEWPORT, Frame, fit_scale
+from ghostbusters.display.board_view import Frame, fit_scale
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
@@ -59,7 +59,7 @@ class StationaryWindow(BoardWindow):
 
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.board, cell, 1, palette=self.palette,
-                                 viewport=DEFAULT_VIEWPORT,
+                                 viewport=self.pane_viewport(),
                                  legend="stationary")
         self.view = self.renderer.views[0]
 

@@ -303,7 +303,7 @@ class PlayWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         s = self.setup
         self.renderer = Renderer(s.board, cell, len(s.ghost_models), s.sensor, len(s.specs),
-                                 s.palette, viewport=_pane_viewport(len(s.specs)))
+                                 s.palette, viewport=self.pane_viewport(len(s.specs)))
         self.views = self.renderer.views
 
     def new_game(self, seed: int) -> None:

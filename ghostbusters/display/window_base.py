@@ -21,7 +21,7 @@ from typing import Any
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import load_pygame
+from ghostbusters.display.board_view import DEFAULT_VIEWPORT, load_pygame
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import surface_rgb
 
@@ -96,6 +96,7 @@ class BoardWindow:
         self.fps = 0.0
         self._due = 0.0  # steps owed by the clock, in fractions of a step
         self.recording: Recording | None = None
+        self.window_size: tuple[int, int] | None = None  # once the window has been resized
         self._drag: tuple[int, int] | None = None
 
     @property
@@ -210,19 +211,37 @@ class BoardWindow:
         """A left click that was not a drag (bust mode probes with it)."""
 
     def resize(self, width: int, height: int) -> None:
-        """Fit the cells to a window of ``width`` x ``height`` (the status bar keeps its lines)."""
+        """Fit the cells to a window of ``width`` x ``height``: the largest cells at which the
+        whole board and its status bar fit (whose text and legend follow the cell size), or on
+        a board too large for the default window even at :data:`MIN_CELL`, the fitted view of
+        its camera."""
+        self.window_size = (width, height)
         cell = fit_cell(self.view.board, width, height, self.view.status_height, self.panes,
                         self.pane_gap)
-        if cell == self.cell:
-            return
-        # The status bar's height follows the cell size (text scales, the legend rewraps):
-        # shrink until the whole fits.
         while True:
             self.cell = cell
             self._make_views(cell)
-            if cell <= MIN_CELL or (self.size[0] <= width and self.size[1] <= height):
+            fits = self.view.whole and self.size[0] <= width and self.size[1] <= height
+            if fits or cell <= MIN_CELL:
                 break
             cell -= 1
+        board = self.view.board
+        huge = (board.width * MIN_CELL * self.panes > DEFAULT_VIEWPORT[0]
+                or board.height * MIN_CELL > DEFAULT_VIEWPORT[1])
+        if not fits and huge:  # a small board keeps MIN_CELL (and the camera) in a tiny window
+            w, h = self.pane_viewport(self.panes)
+            self.cell = min(w / board.width, h / board.height)
+            self._make_views(self.cell)
+
+    def pane_viewport(self, panes: int = 1) -> tuple[int, int]:
+        """The largest board area of one pane: the window's (less the status bar) once it has
+        been resized, else :data:`~ghostbusters.display.board_view.DEFAULT_VIEWPORT` shared."""
+        if self.window_size is None:
+            w, h = DEFAULT_VIEWPORT
+            return (max(200, w // panes), h)
+        w, h = self.window_size
+        status = self.view.status_height if getattr(self, "view", None) is not None else 120
+        return (max(40, (w - (panes - 1) * self.pane_gap) // panes), max(40, h - status))
 
     def _make_views(self, cell: int) -> None:
         raise NotImplementedError
