@@ -293,3 +293,16 @@ def test_a_large_board_opens_fitted_and_pans_and_zooms():
     cell = view.cell_at((10, 10))
     assert cell >= 0 and view.cell_rect(cell).collidepoint(10, 10)
     w.draw()
+
+
+def test_resizing_refits_small_and_huge_boards(hunt):
+    w = make_play_window(setup_for(hunt))
+    w.resize(1500, 1000)
+    assert w.view.whole and w.size[0] <= 1500 and w.size[1] <= 1000
+    assert w.view.cell > 40 and w.view._walls is not None  # rims and grid at the larger cells
+    board = load_layout("open:300x300")
+    big = make_play_window(PlaySetup(board, [make_ghost_model("clockwise")],
+                                     make_sensor("sonar"), seed=0))
+    big.resize(500, 500)
+    assert big.view.whole and big.size[0] <= 500 and big.size[1] <= 500
+    assert big.view.scale < 2
