@@ -306,3 +306,13 @@ def test_resizing_refits_small_and_huge_boards(hunt):
     big.resize(500, 500)
     assert big.view.whole and big.size[0] <= 500 and big.size[1] <= 500
     assert big.view.scale < 2
+
+
+def test_particle_keys_keep_the_panes_counts_apart(hunt):
+    w = make_play_window(setup_for(hunt, ("exact", "particle:300", "particle:25,ess=0.5")))
+    w.key("]", "}")
+    assert w.specs == ["exact", "particle:particles=600", "particle:particles=50,ess=0.5"]
+    assert [m.particles.shape[1] for m in w.match.pane_modules()[1:]] == [600, 50]
+    w.key("[", "{")
+    w.key("[", "{")
+    assert w.specs[1:] == ["particle:particles=150", "particle:particles=12,ess=0.5"]

@@ -53,12 +53,12 @@ def with_particles(spec: str, count: int) -> str:
     return f"{head}:" + ",".join([f"particles={count}", *keep])
 
 
-def _particles_of(spec: str) -> int | None:
+def particles_of_spec(spec: str, default: int | None = None) -> int | None:
+    """The particle count ``spec`` makes (its own, else ``default``, else the class's)."""
     if not takes_particles(spec):
         return None
-    _, options = resolve_inference(spec)
-    cls, _ = resolve_inference(spec)
-    value = options.get("particles", options.get("n"))
+    cls, options = resolve_inference(spec)
+    value = options.get("particles", options.get("n", default))
     if value is None:
         value = inspect.signature(cls).parameters["particles"].default
     return int(value)
@@ -70,17 +70,20 @@ class Tuning:
 
     width: int | None
     p: float | None
-    particles: int | None
+    particles: int | None  # the first particle filter's count; the others keep their ratio
     changes: int = 0  # how many changes so far (keys each rebuilt module's random stream)
+    base: int | None = None  # the first particle filter's count at the start
+    default: int | None = None  # ``--particles``, for specs that do not say
 
     @classmethod
     def of(cls, sensor: Sensor, ghost_models: Sequence[GhostModel], specs: Sequence[str],
            particles: int | None = None) -> Tuning:
         width = sensor.params().get("width")
         ps = [m.params()["p"] for m in ghost_models if "p" in m.params()]
-        counts = [c for c in (_particles_of(s) for s in specs) if c is not None]
-        count = particles if particles is not None and counts else (counts[0] if counts else None)
-        return cls(None if width is None else int(width), float(ps[0]) if ps else None, count)
+        counts = [c for c in (particles_of_spec(s, particles) for s in specs) if c is not None]
+        count = counts[0] if counts else None
+        return cls(None if width is None else int(width), float(ps[0]) if ps else None, count,
+                   base=count, default=particles)
 
     def step(self, what: str, up: bool) -> Tuning | None:
         """One step of ``what`` (``"width"``, ``"p"``, ``"particles"``); ``None`` if the game has
@@ -118,9 +121,19 @@ class Tuning:
         return out
 
     def specs(self, specs: Sequence[str]) -> list[str]:
-        if self.particles is None:
+        """``specs`` (the game's first ones) with every particle count scaled as the first's
+        has been, so panes of 300 and 25 particles stay 8 times apart in a comparison."""
+        if self.particles is None or not self.base:
             return list(specs)
-        return [with_particles(s, self.particles) if takes_particles(s) else s for s in specs]
+        out = []
+        for s in specs:
+            count = particles_of_spec(s, self.default)
+            if count is None:
+                out.append(s)
+            else:
+                scaled = int(np.clip(round(count * self.particles / self.base), 1, MAX_PARTICLES))
+                out.append(with_particles(s, scaled))
+        return out
 
     def describe(self, sensor_name: str) -> str:
         parts = []

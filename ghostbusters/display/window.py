@@ -382,7 +382,7 @@ class PlayWindow(BoardWindow):
         self.tuning = new
         self.ghost_models = new.ghost_models(self.ghost_models)
         self.sensor = new.sensor(self.sensor)
-        self.specs = new.specs(self.specs)
+        self.specs = new.specs(self.setup.specs)
         self.match.retune(self.ghost_models, self.sensor, self.specs, new.changes)
         for view in self.views:
             view.sensor = self.sensor
