@@ -1,22 +1,28 @@
-"""The interactive pygame window: keyboard or agent play, compare panes, banner, help.
+"""The play and compare views: keyboard or agent play, compare panes, banner, help.
 
-- :class:`PlaySetup` -- what ``ghostbusters play`` asked for (world, inference specs, agent).
+- :class:`PlaySetup` -- what ``ghostbusters play`` asked for (world, inference specs, agent,
+  ``--record``, palette).
 - :class:`Match` -- one game and its panes, with no pygame: the first inference spec is
   Pacman's (it drives the agent, or just shows beliefs for a person at the keys), the others
   are :class:`~ghostbusters.game.loop.Watcher` s on the same session, and every pane's
   total-variation distance to an exact pane (added unseen if none is shown) is kept live.
-- :class:`PlayWindow` -- draws a match's panes side by side and handles the keys: arrows/WASD
-  move (one turn a press), P pause, +/- speed, G ghosts, B beliefs, N numbers, R next seed,
-  H help, Q/Esc quit (the keys, resizing and the clock shared by every window are in
+  :meth:`Match.retune` plays on with new models and modules (the live controls).
+- :class:`PlayWindow` -- the ``play`` view: draws a match's panes side by side through the
+  frame renderer and handles its key table (:data:`PLAY_KEYS`: moves, pause, speed, toggles,
+  Shift+D particles, the live ``[ ] { } < >`` of :mod:`~ghostbusters.display.live`, restart;
+  help, quit, resizing, the camera and the clock are the shell's, in
   :class:`~ghostbusters.display.window_base.BoardWindow`). It draws on any Surface, so tests
   and recordings run off-screen.
 - :class:`CompareWindow` -- the same with one pane per module (the ``compare`` view).
-- :func:`run_window`, :func:`run_headless` -- the play window's loop, and a recorded game played
-  off-screen to its end.
+- :func:`particles_of` -- a module's particles per ghost, for the dots.
+- :func:`run_window`, :func:`run_headless` -- the view's loop, and a game played off-screen to
+  its end under the agent.
 
-With ``--record DIR`` every turn's frame is a PNG in ``DIR`` and every game is a JSON game record
-(:class:`~ghostbusters.game.record.Recorder`): the first game ``DIR/game.json``, games after a
-restart ``DIR/game-SEED.json``; a game left before its end is saved as a partial record.
+With ``--record`` every turn's frame goes to the recording (:mod:`~ghostbusters.display.export`:
+a GIF, an MP4 or PNGs in a folder) and every game to a JSON game record
+(:class:`~ghostbusters.game.record.Recorder`): the first game ``DIR/game.json`` (or ``out.json``
+beside ``out.gif``), games after a restart ``game-SEED.json``; a game left before its end is
+saved as a partial record; live changes are listed in its ``meta["changes"]``.
 """
 
 from __future__ import annotations
