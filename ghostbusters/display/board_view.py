@@ -577,10 +577,12 @@ class BoardView:
             pg.draw.circle(area, (255, 255, 255), (int(ex), int(head)), eye)
             pg.draw.circle(area, (20, 20, 60), (int(ex), int(head)), max(1, eye // 2))
 
-    def _draw_marker(self, area: Any, g: int, centre: tuple[int, int]) -> None:
+    def _draw_marker(self, area: Any, g: int, centre: tuple[int, int],
+                     radius: int | None = None) -> None:
         """Ghost ``g``'s number in a black disc: its most likely cell."""
         label = self.text(str(g + 1), self.ghost_colour(g), small=True)
-        radius = max(4, self.cell // 3, (label.get_height() // 2 + 1) if label else 0)
+        if radius is None:
+            radius = max(4, self.cell // 3, (label.get_height() // 2 + 1) if label else 0)
         self.pg.draw.circle(area, (0, 0, 0), centre, radius)
         if label is not None:
             area.blit(label, label.get_rect(center=centre))
@@ -699,7 +701,7 @@ class BoardView:
         elif kind == "ghost":
             self._draw_ghost(target, box, first)
         elif kind == "marker":
-            self._draw_marker(target, 0, centre)
+            self._draw_marker(target, 0, centre, radius=box.w // 2)
         elif kind == "outline":
             target.fill(tuple(int(v * 0.6) for v in first), box)
             pg.draw.rect(target, self.ghost_colour(1), box, max(2, line // 8))

@@ -229,7 +229,7 @@ class BustWindow(BoardWindow):
     def __init__(self, make_game: Any, seed: int, zoom: float = 1.0, show_ghosts: bool = False,
                  title: str = "exact", screen: Any = None, recording: Recording | None = None,
                  palette: str = "default") -> None:
-        super().__init__()
+        super().__init__(screen)
         self.make_game = make_game
         self.title = title
         self.show_ghosts = show_ghosts

@@ -125,7 +125,7 @@ class ReplayWindow(BoardWindow):
 
     def __init__(self, data: ReplayData, screen: Any = None, fps: float = 8.0, zoom: float = 1.0,
                  show_ghosts: bool = False, name: str = "", palette: str = "default") -> None:
-        super().__init__()
+        super().__init__(screen)
         self.data = data
         self.record_name = name
         self.palette = palette

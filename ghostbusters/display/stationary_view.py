@@ -46,7 +46,7 @@ class StationaryWindow(BoardWindow):
     def __init__(self, board: Board, model: GhostModel, screen: Any = None,
                  zoom: float = 1.0, result: Stationary | None = None,
                  palette: str = "default") -> None:
-        super().__init__()
+        super().__init__(screen)
         self.palette = palette
         self.board = board
         self.model = model

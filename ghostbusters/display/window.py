@@ -270,7 +270,7 @@ class PlayWindow(BoardWindow):
     pane_gap = PANE_GAP
 
     def __init__(self, setup: PlaySetup, screen: Any = None) -> None:
-        super().__init__()
+        super().__init__(screen)
         self.setup = setup
         self.seed = setup.seed
         self.fps = float(setup.fps)

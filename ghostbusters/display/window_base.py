@@ -75,8 +75,10 @@ def fit_cell(board: Board, width: int, height: int, status_height: int, panes: i
 class BoardWindow:
     """The base of the pygame windows; a subclass keeps only its own state, keys and drawing.
 
-    A subclass calls ``super().__init__()`` first, then sets ``cell``, ``view`` (its first
-    :class:`~ghostbusters.display.board_view.BoardView`) and ``screen``, and defines
+    A subclass calls ``super().__init__(screen)`` first (``None``: drawn off-screen, for a
+    snapshot or a recording: the whole board however large, no window to fit), then sets
+    ``cell``, ``view`` (its first :class:`~ghostbusters.display.board_view.BoardView`) and
+    ``screen``, and defines
     ``KEYS`` (its key table, :data:`COMMON_KEYS` last), ``_make_views(cell)`` (its views at a
     new cell size, for :meth:`resize`) and ``draw()``; ``tick`` is its own if anything moves
     by itself. ``name`` is the view's name in the registry (:data:`~ghostbusters.display.shell.VIEWS`).
@@ -89,8 +91,9 @@ class BoardWindow:
     panes = 1
     pane_gap = 0
 
-    def __init__(self) -> None:
+    def __init__(self, screen: Any = None) -> None:
         self.pg = load_pygame()
+        self.offscreen = screen is None
         self.help = False
         self.running = True
         self.fps = 0.0
@@ -229,13 +232,16 @@ class BoardWindow:
         huge = (board.width * MIN_CELL * self.panes > DEFAULT_VIEWPORT[0]
                 or board.height * MIN_CELL > DEFAULT_VIEWPORT[1])
         if not fits and huge:  # a small board keeps MIN_CELL (and the camera) in a tiny window
-            w, h = self.pane_viewport(self.panes)
+            w, h = self.pane_viewport(self.panes) or DEFAULT_VIEWPORT
             self.cell = min(w / board.width, h / board.height)
             self._make_views(self.cell)
 
-    def pane_viewport(self, panes: int = 1) -> tuple[int, int]:
+    def pane_viewport(self, panes: int = 1) -> tuple[int, int] | None:
         """The largest board area of one pane: the window's (less the status bar) once it has
-        been resized, else :data:`~ghostbusters.display.board_view.DEFAULT_VIEWPORT` shared."""
+        been resized, else :data:`~ghostbusters.display.board_view.DEFAULT_VIEWPORT` shared;
+        off-screen, none (a snapshot shows the whole board at any zoom)."""
+        if self.offscreen and self.window_size is None:
+            return None
         if self.window_size is None:
             w, h = DEFAULT_VIEWPORT
             return (max(200, w // panes), h)
