@@ -316,9 +316,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "play", help="the pygame board: play with the keys, watch an agent, compare, bust",
         description="Open the pygame board. Arrows/WASD move; P pause, +/- speed, G ghosts, "
-                    "B beliefs, N numbers, R next seed, H help, Q quit. With --replay "
-                    "game.json: Right/Left (or . and ,) step, Home/End jump, Space/P play, "
-                    "S filtered/smoothed, V Viterbi path, G recorded true ghosts.")
+                    "B beliefs, N numbers, Shift+D particles, [ ] sensor noise, { } "
+                    "particles, < > the ghosts' p, R next seed, H help (every view's keys), "
+                    "Q quit; on a large board Shift+arrows or a drag pan, the wheel zooms. "
+                    "With --replay game.json: Right/Left (or . and ,) step, Home/End jump, "
+                    "Space/P play, S filtered/smoothed, V Viterbi path, G recorded true "
+                    "ghosts. --record OUT.gif / OUT.mp4 / DIR keeps every frame.")
     _display_arguments(p)
     p.add_argument("--agent", "-a", default=None, choices=sorted(AGENTS),
                    help="let an agent play (default: you, at the keys)")
