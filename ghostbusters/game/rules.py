@@ -79,12 +79,27 @@ class Game:
         self.ghosts = np.array(self.board.ghost_starts[: world.num_ghosts], dtype=np.int64)
         self.score = 0
         self.turn = 0
+        self._groups = self._group_models()
+        self._living = world.num_ghosts
+        self.evidence = self._sense()
+
+    def _group_models(self) -> list[tuple[GhostModel, np.ndarray]]:
+        """The ghosts that share a model object, moved together."""
         groups: dict[int, tuple[GhostModel, list[int]]] = {}
         for g, model in enumerate(self.ghost_models):
             groups.setdefault(id(model), (model, []))[1].append(g)
-        self._groups = [(m, np.array(rows)) for m, rows in groups.values()]
-        self._living = world.num_ghosts
-        self.evidence = self._sense()
+        return [(m, np.array(rows)) for m, rows in groups.values()]
+
+    def change_world(self, world: World) -> None:
+        """From the next turn on, play in ``world`` (the same board and ghosts): the ghosts move
+        by its models and are read by its sensor (the display's live teaching controls)."""
+        if world.board is not self.board or world.num_ghosts != self.num_ghosts:
+            raise ValueError("change_world keeps the board and the number of ghosts")
+        self.world = world
+        self.ghost_models = world.ghost_models
+        self.sensor = world.sensor
+        self.max_moves = world.max_moves
+        self._groups = self._group_models()
 
     @property
     def num_ghosts(self) -> int:
