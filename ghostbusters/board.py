@@ -233,10 +233,17 @@ class Board:
         return "\n".join("".join(r) for r in rows)
 
 
-def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board:
-    """Make a :class:`Board` from rectangular rows of known characters."""
+def _build(name: str, rows: list[str], source: str, line_of: list[int],
+           one_region: bool = False) -> Board:
+    """Make a :class:`Board` from rectangular rows of known characters.
+
+    ``one_region``: the caller knows every open square is connected (a generated room), so
+    the breadth-first searches for the ghosts' component and its regions are skipped.
+    """
     height = len(rows)
-    chars = np.array([list(r) for r in rows], dtype="<U1")[::-1].T  # [x, y], y = 0 at bottom
+    # One fixed-width string per row, viewed as characters: no Python list per square.
+    chars = np.array(rows, dtype=f"<U{len(rows[0])}").view("<U1").reshape(height, -1)
+    chars = chars[::-1].T  # [x, y], y = 0 at bottom
     walls = chars == WALL
     pacmen = np.argwhere(chars == PACMAN)
     ghosts = np.argwhere(chars == GHOST)
@@ -268,19 +275,22 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board
             raise LayoutError(
                 source, *where(gx, gy), "this ghost start is walled in: no open cell next to it"
             )
-    ghost_ids = np.array([all_index[gx, gy] for gx, gy in ghosts])
-    reach = bfs_distances(all_nbrs, ghost_ids) >= 0
     px, py = pacmen[0]
-    if not reach[all_index[px, py]]:
-        raise LayoutError(
-            source, *where(px, py), "Pacman's start is not connected to any ghost start"
-        )
-
-    xy = open_xy[reach]
-    index_grid = np.full(walls.shape, -1, dtype=np.int64)
-    index_grid[xy[:, 0], xy[:, 1]] = np.arange(len(xy))
-    neighbours = _neighbour_table(xy, index_grid)
-    region = _label_regions(neighbours)
+    if one_region:
+        xy, index_grid, neighbours = open_xy, all_index, all_nbrs
+        region = np.zeros(len(xy), dtype=np.int64)
+    else:
+        ghost_ids = np.array([all_index[gx, gy] for gx, gy in ghosts])
+        reach = bfs_distances(all_nbrs, ghost_ids) >= 0
+        if not reach[all_index[px, py]]:
+            raise LayoutError(
+                source, *where(px, py), "Pacman's start is not connected to any ghost start"
+            )
+        xy = open_xy[reach]
+        index_grid = np.full(walls.shape, -1, dtype=np.int64)
+        index_grid[xy[:, 0], xy[:, 1]] = np.arange(len(xy))
+        neighbours = _neighbour_table(xy, index_grid)
+        region = _label_regions(neighbours)
     return Board(
         name=name,
         text="\n".join(rows),
@@ -391,19 +401,22 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
     grid = np.full((height + 2, width + 2), " ", dtype="<U1")
     grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = WALL
     grid[height, 1] = PACMAN
-    free = [(r, c) for r in range(1, height + 1) for c in range(1, width + 1)]
-    free.remove((height, 1))
+    # The free squares in reading order are the interior's, less Pacman's (the first square of
+    # the bottom row, number ``pacman`` in reading order): square k of them is at position
+    # k (before Pacman's) or k + 1 (after it).
+    free, pacman = width * height - 1, (height - 1) * width
     # Top row first, evenly spaced along the reading order of the free cells.
     # One ghost: the top row's last cell (in a one-row room Pacman's row is the top row).
-    picks = (np.round(np.linspace(0, len(free) - 1, ghosts + 2)[1:-1]) if ghosts > 1
-             else np.array([free.index((1, width))]))
+    last_of_top = width - 1 if width - 1 < pacman else width - 2
+    picks = (np.round(np.linspace(0, free - 1, ghosts + 2)[1:-1]) if ghosts > 1
+             else np.array([last_of_top]))
     if np.unique(picks).size < ghosts:  # a crowded room: spacing 1 or more, ends included
-        picks = np.round(np.linspace(0, len(free) - 1, ghosts))
-    for p in picks:
-        r, c = free[int(p)]
-        grid[r, c] = GHOST
+        picks = np.round(np.linspace(0, free - 1, ghosts))
+    position = picks.astype(np.int64)
+    position += position >= pacman
+    grid[1 + position // width, 1 + position % width] = GHOST
     rows = ["".join(r) for r in grid]
-    return _build(spec, rows, spec, list(range(1, len(rows) + 1)))
+    return _build(spec, rows, spec, list(range(1, len(rows) + 1)), one_region=True)
 
 
 def _layouts_dir() -> Path:
