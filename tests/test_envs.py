@@ -133,3 +133,101 @@ def test_render_modes():
     text = env.render()
     assert "P" in text and "score 0" in text
 
+
+
+# -- wrappers -------------------------------------------------------------------------------
+
+from ghostbusters.envs.wrappers import (  # noqa: E402
+    BeliefObservation,
+    FullyObservable,
+    VectorBeliefObservation,
+    belief_image,
+)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: BeliefObservation(HuntEnv()),
+    lambda: BeliefObservation(HuntEnv(layout="maze"), inference="particle:50"),
+    lambda: BeliefObservation(HuntEnv(), image=True),
+    lambda: FullyObservable(HuntEnv()),
+    lambda: FullyObservable(BeliefObservation(HuntEnv(layout="oneHunt"))),
+])
+@pytest.mark.filterwarnings("ignore:.*different from the unwrapped")
+def test_check_env_passes_for_the_wrappers(make):
+    check_env(make(), skip_render_check=True)
+
+
+class BeliefTape(Listener):
+    def __init__(self):
+        self.moves, self.beliefs = [], []
+
+    def on_turn(self, event):
+        self.moves.append(event.move)
+        self.beliefs.append(np.array(event.beliefs))
+
+
+@pytest.mark.parametrize("inference", ["exact", "particle:200"])
+def test_belief_observation_is_the_hunters_belief(inference):
+    board = load_layout("smallHunt")
+    tape = BeliefTape()
+    play_game(board, [make_ghost_model("clockwise")] * 4, make_sensor("sonar"),
+              Hunter(make_inference(inference), make_agent("greedy")), seed=4, listeners=[tape])
+    env = BeliefObservation(gym.make("ghostbusters/Hunt-v0"), inference=inference)
+    obs, _ = env.reset(seed=4)
+    for move, beliefs in zip(tape.moves, tape.beliefs):
+        if move is not None:
+            obs, *_ = env.step(move)
+        np.testing.assert_array_equal(obs["beliefs"], beliefs)
+    assert obs["beliefs"].sum() == 0  # greedy won: every ghost captured, every row zero
+
+
+def test_belief_image_puts_each_cell_on_its_square():
+    board = load_layout("smallHunt")
+    beliefs = np.zeros((1, board.n))
+    beliefs[0, board.pacman_start] = 1.0
+    image = belief_image(board, beliefs)
+    x, y = board.cell(board.pacman_start)
+    assert image.shape == (1, board.height, board.width)
+    assert image[0, board.height - 1 - y, x] == 1.0 and image.sum() == 1.0
+
+
+def test_fully_observable_shows_the_true_ghosts():
+    env = FullyObservable(HuntEnv())
+    obs, _ = env.reset(seed=0)
+    board = env.unwrapped.board
+    assert [tuple(g) for g in obs["ghosts"]] == [board.cell(c) for c in board.ghost_starts]
+    env.unwrapped.game.ghosts[1] = -1
+    assert tuple(env.observation(obs)["ghosts"][1]) == (board.width, board.height)
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"max_moves": 40},
+    {"layout": "oneHunt", "ghosts": "random"},
+    {"ghosts": "clockwise;random;gosouth;clockwise", "sensor": "colour", "max_moves": 50},
+])
+def test_vector_beliefs_equal_the_single_envs_exact_beliefs(kwargs):
+    native = VectorBeliefObservation(gym.make_vec(
+        "ghostbusters/Hunt-v0", num_envs=5, vectorization_mode="vector_entry_point", **kwargs))
+    sync = gym.make_vec("ghostbusters/Hunt-v0", num_envs=5, vectorization_mode="sync",
+                        wrappers=[BeliefObservation], **kwargs)
+    obs_n, _ = native.reset(seed=3)
+    obs_s, _ = sync.reset(seed=3)
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(150):
+        np.testing.assert_array_equal(obs_n["beliefs"], obs_s["beliefs"])
+        actions = rng.integers(5, size=5)
+        obs_n, _, term, trunc, _ = native.step(actions)
+        obs_s, *_ = sync.step(actions)
+        ended += int(term.sum() + trunc.sum())
+    assert ended >= 5
+    assert native.observation_space.contains(obs_n)
+
+
+def test_wrappers_refuse_other_envs():
+    with pytest.raises(GhostbustersError, match="wraps"):
+        BeliefObservation(gym.make("CartPole-v1"))
+    with pytest.raises(GhostbustersError, match="native"):
+        VectorBeliefObservation(gym.make_vec("CartPole-v1", num_envs=2))
+    with pytest.raises(GhostbustersError, match="inference"):
+        BeliefObservation(HuntEnv(), inference="nonsense")
