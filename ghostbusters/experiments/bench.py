@@ -12,6 +12,7 @@ import importlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from tabulate import tabulate
@@ -28,7 +29,8 @@ from ghostbusters.models.sensors import make_sensor
 #: Modules that register more benchmarks when imported.
 BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
                            "ghostbusters.experiments.bench_smoothing",
-                           "ghostbusters.experiments.bench_particles"]
+                           "ghostbusters.experiments.bench_particles",
+                           "ghostbusters.experiments.bench_envs"]
 
 
 @dataclass(frozen=True)
@@ -37,16 +39,20 @@ class Benchmark:
     unit: str
     target: float | None
     higher_is_better: bool
-    measure: Callable[[bool], float]
+    measure: Callable[[bool], float | tuple[float, str]]  # a value, or a value and a note
 
 
 BENCHMARKS: list[Benchmark] = []
 
 
 def benchmark(name: str, unit: str, target: float | None, higher_is_better: bool = False):
-    """Register ``measure(quick) -> value`` as a benchmark with its target (``None``: none)."""
+    """Register ``measure(quick) -> value`` as a benchmark with its target (``None``: none).
 
-    def wrap(fn: Callable[[bool], float]) -> Callable[[bool], float]:
+    ``measure`` may also return ``(value, note)``: the note (e.g. the figure it compares
+    with) is printed beside the value.
+    """
+
+    def wrap(fn: Callable[[bool], Any]) -> Callable[[bool], Any]:
         BENCHMARKS.append(Benchmark(name, unit, target, higher_is_better, fn))
         return fn
 
@@ -132,15 +138,22 @@ def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
         )
     rows = []
     for b in chosen:
-        value = b.measure(quick)
+        result = b.measure(quick)
+        value, note = result if isinstance(result, tuple) else (result, "")
         if b.target is None:
-            rows.append([b.name, f"{value:,.1f} {b.unit}", "-", "-"])
+            rows.append([b.name, f"{value:,.1f} {b.unit}", "-", "-", note])
         else:
             met = value >= b.target if b.higher_is_better else value <= b.target
             sign = ">=" if b.higher_is_better else "<="
-            rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {b.target:,g} {b.unit}",
-                         "yes" if met else "NO"])
-        print(f"  {b.name}: {value:,.1f} {b.unit}", flush=True)
+            target = f"{b.target:,.0f}" if float(b.target).is_integer() else f"{b.target:,g}"
+            rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {target} {b.unit}",
+                         "yes" if met else "NO", note])
+        print(f"  {b.name}: {value:,.1f} {b.unit}" + (f"  ({note})" if note else ""), flush=True)
     print()
-    print(tabulate(rows, headers=["benchmark", "measured", "target", "met"]))
+    headers = ["benchmark", "measured", "target", "met"]
+    if any(row[-1] for row in rows):
+        headers.append("beside")
+    else:
+        rows = [row[:-1] for row in rows]
+    print(tabulate(rows, headers=headers))
     return 0
