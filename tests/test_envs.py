@@ -231,3 +231,74 @@ def test_wrappers_refuse_other_envs():
         VectorBeliefObservation(gym.make_vec("CartPole-v1", num_envs=2))
     with pytest.raises(GhostbustersError, match="inference"):
         BeliefObservation(HuntEnv(), inference="nonsense")
+
+
+# -- Bust-v0 --------------------------------------------------------------------------------
+
+from ghostbusters.display.bust import BustGame  # noqa: E402
+from ghostbusters.envs.bust import BustEnv  # noqa: E402
+
+
+def test_check_env_passes_for_bust():
+    check_env(gym.make("ghostbusters/Bust-v0").unwrapped, skip_render_check=False)
+    check_env(BustEnv(layout="ring", num_ghosts=2, inference="particle:100"))
+
+
+def test_bust_env_plays_the_bust_game_of_the_same_seed():
+    board = load_layout("room")
+    env = BustEnv()
+    n = board.n
+    obs, _ = env.reset(seed=5)
+    game = BustGame(board, [make_ghost_model("clockwise")], make_sensor("colour"),
+                    make_inference("exact"), seed=5)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        cell = int(rng.integers(n))
+        kind = rng.choice(["probe", "probe", "wait", "bust"])
+        before = game.score
+        if kind == "probe":
+            readings = game.probe(cell)
+            obs, reward, terminated, truncated, info = env.step(1 + cell)
+            assert obs["readings"].tolist() == [4 if r is None else r for r in readings]
+            assert tuple(obs["probe"]) == board.cell(cell)
+        elif kind == "wait":
+            game.wait()
+            obs, reward, terminated, truncated, info = env.step(0)
+            assert obs["readings"].tolist() == [4]
+        else:
+            game.bust(cell)
+            obs, reward, terminated, truncated, info = env.step(1 + n + cell)
+        assert reward == game.score - before and info["score"] == game.score
+        np.testing.assert_array_equal(env.game.ghosts, game.ghosts)
+        assert terminated == game.won
+        if terminated:
+            break
+
+
+def test_bust_rewards_and_end():
+    env = BustEnv(ghosts="stationary")
+    env.reset(seed=0)
+    n = env.board.n
+    ghost = int(env.game.ghosts[0])
+    _, reward, terminated, *_ = env.step(1 + ghost)  # probe: a point
+    assert reward == -1 and not terminated
+    _, reward, terminated, *_ = env.step(1 + n + (ghost + 1) % n)  # a miss
+    assert reward == -10 and not terminated
+    obs, reward, terminated, *_ = env.step(1 + n + ghost)
+    assert reward == 0 and terminated and obs["busted"].tolist() == [1]
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(0)
+    env.reset(seed=0)
+    with pytest.raises(GhostbustersError, match="not 0.."):
+        env.step(10**6)
+
+
+def test_bust_renders():
+    env = BustEnv(render_mode="rgb_array", cell_size=12)
+    env.reset(seed=0)
+    env.step(1)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape[1] == env.board.width * 12
+    env = BustEnv(render_mode="ansi")
+    env.reset(seed=0)
+    assert "score 0" in env.render()
