@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.board import Board
 from ghostbusters.envs.hunt import (
     MAX_MOVES,
@@ -87,7 +88,7 @@ class UniformBuffer:
     def restart(self, b: int, rng: np.random.Generator) -> None:
         """Game ``b`` reads ``rng`` from now on."""
         self.generators[b] = rng
-        self.buffer[b] = rng.random(self.block)
+        rng.random(out=self.buffer[b])
         self.cursor[b] = 0
 
     def take(self, mask: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
@@ -135,6 +136,7 @@ class RowSampler:
 
     def __init__(self, cdf: np.ndarray) -> None:
         cdf = np.asarray(cdf, dtype=np.float64)
+        self.cdf = np.ascontiguousarray(cdf)
         positive = cdf > 0
         self.lo = np.where(positive.any(axis=1), np.argmax(positive, axis=1), 0)
         hi = np.argmax(cdf >= cdf[:, -1:], axis=1)
@@ -148,6 +150,11 @@ class RowSampler:
 
     def draw(self, rows: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The drawn column of each of ``rows`` (any shape) for uniforms ``u`` (same shape)."""
+        if kernels.ENABLED:
+            out = np.empty(rows.size, dtype=np.int64)
+            kernels.first_above(self.cdf, np.ascontiguousarray(rows).reshape(-1),
+                                np.ascontiguousarray(u, dtype=np.float64).reshape(-1), out)
+            return out.reshape(rows.shape)
         total = self.total[rows]
         x = u * total
         base = rows * self.pad - 1
@@ -211,7 +218,12 @@ class HuntVectorEnv(gym.vector.VectorEnv):
         self._movers = {id(m): (RowSampler(m.table(board).cdf), m.table(board).succ.reshape(-1))
                         for m, _ in self._groups if not m.uses_context}
 
-        self.uniforms = UniformBuffer(b, g, block or 512 * g)
+        self.uniforms = UniformBuffer(b, 2 * g, block or 512 * g)
+        self._compiled = None
+        if kernels.ENABLED and len(self._groups) == 1 and not models[0].uses_context:
+            table = models[0].table(board)
+            self._compiled = (np.ascontiguousarray(table.cdf), np.ascontiguousarray(table.succ),
+                              self._sensor.cdf)
         self.pacman = np.full(b, board.pacman_start, dtype=np.int64)
         self.ghosts = np.tile(self._starts, (b, 1))
         self.turn = np.zeros(b, dtype=np.int64)
@@ -247,16 +259,19 @@ class HuntVectorEnv(gym.vector.VectorEnv):
         if ((actions < 0) | (actions > 4)).any():
             raise GhostbustersError("actions must be moves 0..4")
         restart = self._needs_reset
-        # Pacman moves (a move into a wall is Stop), and catches a ghost on his new cell.
-        target = self._neighbours[self.pacman, actions]
-        self.pacman = np.where(target >= 0, target, self.pacman)
         self.turn += 1
-        caught = self._capture()
-        # Every living ghost moves, then Pacman catches those that came to him.
-        self._move_ghosts()
-        caught += self._capture()
+        if self._compiled is not None:
+            caught = self._compiled_turn(actions)
+        else:
+            # Pacman moves (a move into a wall is Stop), and catches a ghost on his new cell.
+            target = self._neighbours[self.pacman, actions]
+            self.pacman = np.where(target >= 0, target, self.pacman)
+            caught = self._capture()
+            # Every living ghost moves, then Pacman catches those that came to him.
+            self._move_ghosts()
+            caught += self._capture()
+            self._sense()
         living = (self.ghosts >= 0).sum(axis=1)
-        self._sense()
         rewards = (CAPTURE_POINTS * caught - TURN_COST).astype(np.float64)
         terminated = living == 0
         truncated = (self.turn >= self.max_moves) & ~terminated
@@ -288,6 +303,18 @@ class HuntVectorEnv(gym.vector.VectorEnv):
         self.pacman[b] = self.board.pacman_start
         self.ghosts[b] = self._starts
         self.turn[b] = 0
+
+    def _compiled_turn(self, actions: np.ndarray) -> np.ndarray:
+        """The same turn by :func:`kernels.hunt_step` (one cell-only model): one pass per game."""
+        buf = self.uniforms
+        if buf.cursor.max() > buf.block - 2 * self.num_ghosts:  # the turn reads up to 2 G each
+            buf._refill(np.flatnonzero(buf.cursor > buf.block - 2 * self.num_ghosts))
+        move_cdf, succ, sensor_cdf = self._compiled
+        caught = np.empty(self.num_envs, dtype=np.int64)
+        kernels.hunt_step(self.pacman, self.ghosts, actions, self._neighbours, buf.buffer,
+                          buf.cursor, move_cdf, succ, sensor_cdf, self._sensor.lo, self._xy,
+                          self.captured_code, self.readings, caught)
+        return caught
 
     def _capture(self) -> np.ndarray:
         """Catch the ghosts on Pacman's cell; (B,) how many each game caught."""

@@ -112,7 +112,7 @@ def _bench_exact_60(quick: bool) -> float:
     return _exact_update_us("open:60x60", quick)
 
 
-@benchmark("exact update, 1 ghost, open:1000x1000", "µs", 30_000)
+@benchmark("exact update, 1 ghost, open:1000x1000", "µs", 5_000)
 def _bench_exact_1e6(quick: bool) -> float:
     return _exact_update_us("open:1000x1000", quick)
 

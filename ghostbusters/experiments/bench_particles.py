@@ -59,7 +59,7 @@ def _bench_particle_open(quick: bool) -> float:
     return _update_seconds(ParticleFilter(5000), "open:1000x1000", "clockwise", 1, quick) * 1e6
 
 
-@benchmark("particle update, 1,000,000 particles, bigHunt", "ms", 30)
+@benchmark("particle update, 1,000,000 particles, bigHunt", "ms", 8)
 def _bench_particle_million(quick: bool) -> float:
     return _update_seconds(ParticleFilter(1_000_000), "bigHunt", "clockwise", 1, quick) * 1e3
 

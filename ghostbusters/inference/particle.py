@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.inference.base import GhostInference, InferenceModule, Observation
@@ -179,6 +180,12 @@ def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Genera
     work = work or Workspace()
     shape = cells.shape
     v = rng.random(shape, out=work.get("v", shape, np.float64))
+    if kernels.ENABLED and cells.flags.c_contiguous and (out is None or out.flags.c_contiguous):
+        # The same arithmetic as below, fused into one pass over the particles.
+        result = np.empty(shape, dtype=table.pairs.dtype) if out is None else out
+        kernels.alias_successors(cells.reshape(-1), v.reshape(-1), table.cut, table.pairs,
+                                 result.reshape(-1))
+        return result
     # Generator.random() is k / 2**53 with k < 2**53, and 5 k / 2**53 rounds to below 5, so
     # the slot never spills into the next cell.
     v *= 5.0
@@ -231,6 +238,15 @@ def particle_likelihood(board: Board, sensor: Sensor, cells: np.ndarray,
     table = likelihood_table(board, sensor)
     x, y = coordinates(board)
     px, py = board.xy[pacman]
+    r = np.asarray(readings)
+    r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
+    if (kernels.ENABLED and cells.ndim == r.ndim + 1 and cells.flags.c_contiguous
+            and (out is None or out.flags.c_contiguous)):
+        # The same table entries as below, read in one pass over the particles.
+        result = np.empty(cells.shape) if out is None else out
+        kernels.distance_likelihood(cells.reshape(-1, cells.shape[-1]), x, y, int(px), int(py),
+                                    table, r.reshape(-1), result.reshape(-1, cells.shape[-1]))
+        return result
     work = work or Workspace()
     d = np.take(x, cells, out=work.get("dx", cells.shape, np.int32))
     d -= px
@@ -239,8 +255,6 @@ def particle_likelihood(board: Board, sensor: Sensor, cells: np.ndarray,
     dy -= py
     np.abs(dy, out=dy)
     d += dy
-    r = np.asarray(readings)
-    r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
     if r.ndim == 0:
         return np.take(table[int(r)], d, out=out)
     d += (r * table.shape[1])[:, None]

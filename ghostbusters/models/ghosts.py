@@ -19,12 +19,17 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.board import DELTAS, Board
 from ghostbusters.errors import GhostbustersError
+
+#: Boards from this many cells step by the raster stencil when their cells allow it.
+STENCIL_CELLS = 4096
 
 #: The move that undoes each move (Stop, North, South, East, West).
 REVERSE = np.array([0, 2, 1, 4, 3])
@@ -74,14 +79,37 @@ class Transition:
         return self.elapse_padded(padded)
 
     def elapse_padded(self, padded: np.ndarray) -> np.ndarray:
-        """:meth:`elapse` of ``(..., n + 1)`` beliefs whose last entry is 0 (no copy made)."""
+        """:meth:`elapse` of ``(..., n + 1)`` beliefs whose last entry is 0 (no copy made).
+
+        With the compiled kernels (:mod:`ghostbusters.kernels`) the sum is one pass over the
+        cells -- on a large board whose cells fill a rectangle, a 5-point stencil -- with
+        exactly the same result as the numpy gather below.
+        """
         rows = padded.reshape(-1, padded.shape[-1])
+        if kernels.ENABLED and rows.dtype == np.float64:
+            out = np.empty((rows.shape[0], rows.shape[1] - 1))
+            stencil = self._stencil
+            if stencil is not None:
+                kernels.stencil_elapse(rows, *stencil, out)
+            else:
+                kernels.gather_elapse(rows, self.pred, self.pred_probs, out)
+            return out.reshape(padded.shape[:-1] + (-1,))
         if rows.shape[1] > 4096:
             # On large boards a 1-D gather per row is much faster than one 2-D gather.
             out = np.stack([np.einsum("jk,jk->j", r[self.pred], self.pred_probs) for r in rows])
         else:
             out = np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
         return out.reshape(padded.shape[:-1] + (-1,))
+
+    @cached_property
+    def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The runs of :func:`kernels.stencil_elapse`, or None (small boards, cells that are
+        not a raster, short runs)."""
+        if self.pred.shape[0] < STENCIL_CELLS:
+            return None
+        runs = kernels.stencil_runs(self.pred, self.pred_probs)
+        # Runs pay off when they are long (rooms), not when every cell differs (mazes).
+        return runs if runs is not None and runs[0].size * 8 < self.pred.shape[0] else None
 
     def matrix(self) -> np.ndarray:
         """The dense ``(n, n)`` matrix ``T[i, j] = P(j | i)`` (for tests and small boards)."""

@@ -1,0 +1,199 @@
+"""Compiled loops for the hot paths (numba, the optional ``[fast]`` extra), each exact.
+
+Every kernel here computes the same numbers as the numpy code it replaces, bit for bit: the
+same products summed in the same order (numba, without ``fastmath``, neither reorders nor
+fuses floating-point operations), the same comparisons, the same integer arithmetic. Tests
+hold each kernel to its numpy reference. Without numba (or with ``GHOSTBUSTERS_NUMBA=0`` in
+the environment) :data:`ENABLED` is False and the callers keep their numpy paths.
+
+- :func:`gather_elapse` -- ``out[r, j] = sum_k pred_probs[j, k] * rows[r, pred[j, k]]``, the
+  forward step of :meth:`~ghostbusters.models.ghosts.Transition.elapse_padded`, summed over
+  ``k = 0..4`` in order as ``einsum`` does.
+- :func:`stencil_elapse` -- the same step on a board whose cells fill a rectangle in raster
+  order: each predecessor is a fixed offset away, and runs of consecutive cells share their
+  probabilities (:func:`stencil_runs`), so a step reads 8 bytes per cell instead of 88 and
+  each run is a 5-point stencil with constant weights (what makes ``open:1000x1000`` fast).
+- :func:`alias_successors`, :func:`distance_likelihood` -- the particle filter's move and
+  likelihood, fused into one pass over the particles each.
+- :func:`first_above` -- the samplers' draw (the first entry of a cumulative row above
+  ``u`` times its total; 0 if none) for many rows.
+- :func:`hunt_step` -- one turn of ``B`` hunts with one cell-only ghost model (the native
+  vector env's hot path).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+try:  # the optional [fast] extra
+    import numba
+except ImportError:  # pragma: no cover - depends on the installation
+    numba = None
+
+#: True when the compiled kernels are used.
+ENABLED = numba is not None and os.environ.get("GHOSTBUSTERS_NUMBA", "1") != "0"
+
+
+def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+    if numba is None:
+        return fn  # the pure-Python loop: correct, only for tests of the kernels themselves
+    return numba.njit(cache=True, nogil=True)(fn)
+
+
+@_jit
+def gather_elapse(rows: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
+                  out: np.ndarray) -> None:  # pragma: no cover - compiled
+    n = pred.shape[0]
+    for r in range(rows.shape[0]):
+        for j in range(n):
+            acc = 0.0
+            for k in range(5):
+                acc += pred_probs[j, k] * rows[r, pred[j, k]]
+            out[r, j] = acc
+
+
+@_jit
+def stencil_elapse(rows: np.ndarray, starts: np.ndarray, coeffs: np.ndarray, offsets: np.ndarray,
+                   out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for r in range(rows.shape[0]):
+        src = rows[r]
+        dst = out[r]
+        for q in range(starts.shape[0] - 1):
+            # One run of cells with the same probabilities: constants, contiguous loads.
+            p0, p1, p2, p3, p4 = coeffs[q, 0], coeffs[q, 1], coeffs[q, 2], coeffs[q, 3], coeffs[q, 4]
+            o0, o1, o2, o3, o4 = (offsets[q, 0], offsets[q, 1], offsets[q, 2], offsets[q, 3],
+                                  offsets[q, 4])
+            for j in range(starts[q], starts[q + 1]):
+                dst[j] = (p0 * src[j + o0] + p1 * src[j + o1] + p2 * src[j + o2]
+                          + p3 * src[j + o3] + p4 * src[j + o4])
+
+
+@_jit
+def alias_successors(cells: np.ndarray, v: np.ndarray, cut: np.ndarray, pairs: np.ndarray,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for i in range(cells.shape[0]):
+        x = v[i] * 5.0
+        slot = cells[i] * 5 + np.intp(x)
+        keep = 1 if x < cut[slot] else 0
+        out[i] = pairs[2 * slot + keep]
+
+
+@_jit
+def distance_likelihood(cells: np.ndarray, x: np.ndarray, y: np.ndarray, px: int, py: int,
+                        table: np.ndarray, rows: np.ndarray,
+                        out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for g in range(cells.shape[0]):
+        row = rows[g]
+        for i in range(cells.shape[1]):
+            c = cells[g, i]
+            out[g, i] = table[row, abs(x[c] - px) + abs(y[c] - py)]
+
+
+@_jit
+def first_above(cdf: np.ndarray, rows: np.ndarray, u: np.ndarray,
+                out: np.ndarray) -> None:  # pragma: no cover - compiled
+    m = cdf.shape[1]
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        x = u[i] * cdf[r, m - 1]
+        k = 0
+        while k < m and not cdf[r, k] > x:
+            k += 1
+        out[i] = 0 if k == m else k
+
+
+@_jit
+def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
+              neighbours: np.ndarray,
+              buffer: np.ndarray, cursor: np.ndarray, move_cdf: np.ndarray, succ: np.ndarray,
+              sensor_cdf: np.ndarray, sensor_lo: np.ndarray, xy: np.ndarray, code: int,
+              readings: np.ndarray, caught: np.ndarray) -> None:  # pragma: no cover - compiled
+    """One turn of every game, as ``Game.step``: Pacman moves (a wall is Stop) and catches,
+    every living ghost moves (one uniform each, in ghost order), Pacman catches again, and
+    every living ghost is read (one uniform each). ``cursor`` must leave ``2 G`` numbers.
+    The search for a reading starts at ``sensor_lo[d]``, the row's first positive entry:
+    the entries before it are 0 and never exceed the drawn value."""
+    num_ghosts = ghosts.shape[1]
+    m = move_cdf.shape[1]
+    r_max = sensor_cdf.shape[1]
+    for b in range(pacman.shape[0]):
+        target = neighbours[pacman[b], actions[b]]
+        p = target if target >= 0 else pacman[b]
+        pacman[b] = p
+        got = 0
+        for g in range(num_ghosts):
+            if ghosts[b, g] == p:
+                ghosts[b, g] = -1
+                got += 1
+        at = cursor[b]
+        for g in range(num_ghosts):
+            c = ghosts[b, g]
+            if c < 0:
+                continue
+            x = buffer[b, at] * move_cdf[c, m - 1]
+            at += 1
+            k = 0
+            while k < m and not move_cdf[c, k] > x:
+                k += 1
+            if k == m:
+                k = 0
+            ghosts[b, g] = succ[c, k]
+        for g in range(num_ghosts):
+            if ghosts[b, g] == p:
+                ghosts[b, g] = -1
+                got += 1
+        for g in range(num_ghosts):
+            c = ghosts[b, g]
+            if c < 0:
+                readings[b, g] = code
+                continue
+            d = abs(xy[c, 0] - xy[p, 0]) + abs(xy[c, 1] - xy[p, 1])
+            x = buffer[b, at] * sensor_cdf[d, r_max - 1]
+            at += 1
+            k = sensor_lo[d]
+            while k < r_max and not sensor_cdf[d, k] > x:
+                k += 1
+            readings[b, g] = 0 if k == r_max else k
+        cursor[b] = at
+        caught[b] = got
+
+
+def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:
+    """The fixed offset ``pred[j, k] - j`` of each move when every used predecessor is one
+    (a board whose cells fill a rectangle in raster order), else None."""
+    n = pred.shape[0]
+    j = np.arange(n)
+    offsets = np.zeros(5, dtype=np.int64)
+    for k in range(5):
+        used = pred_probs[:, k] != 0
+        if not used.any():
+            continue
+        delta = pred[used, k] - j[used]
+        if (pred[used, k] >= n).any() or (delta != delta[0]).any():
+            return None
+        offsets[k] = delta[0]
+    return offsets
+
+
+def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The tables of :func:`stencil_elapse`, or None when the cells are not a raster.
+
+    Cells are cut into runs of consecutive indices with the same row of ``pred_probs``:
+    ``starts`` (runs + 1,), and per run the five probabilities and the five predecessor
+    offsets. A move of probability 0 gets offset 0 (the cell itself), so its term is
+    ``0 * belief``, exactly the 0 the gather adds for it.
+    """
+    offsets = raster_offsets(pred, pred_probs)
+    if offsets is None:
+        return None
+    n = pred.shape[0]
+    change = np.flatnonzero((pred_probs[1:] != pred_probs[:-1]).any(axis=1)) + 1
+    starts = np.concatenate([[0], change, [n]]).astype(np.int64)
+    coeffs = np.ascontiguousarray(pred_probs[starts[:-1]])
+    offs = np.where(coeffs != 0, offsets[None, :], 0).astype(np.int64)
+    return starts, coeffs, offs
