@@ -46,7 +46,13 @@ def _side_by_side(num_envs, steps, seed, **kwargs):
      "max_moves": 50},                                               # several model groups
     {"layout": "open:6x6:2", "ghosts": "dispersing:p=0.9", "max_moves": 30},  # context model
 ])
-def test_native_vector_games_equal_single_env_games(kwargs):
+@pytest.mark.parametrize("compiled", [True, False])
+def test_native_vector_games_equal_single_env_games(monkeypatch, kwargs, compiled):
+    from ghostbusters import kernels
+
+    if compiled and not kernels.ENABLED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(kernels, "ENABLED", compiled)
     assert _side_by_side(6, 250, 10, **kwargs) > 6
 
 
