@@ -162,6 +162,128 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
         caught[b] = got
 
 
+@_jit
+def _block_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """numpy's sum of at most 128 doubles: in order below 8, else 8 running sums."""
+    if n < 8:
+        res = 0.0
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[start + i]
+        r1 += a[start + i + 1]
+        r2 += a[start + i + 2]
+        r3 += a[start + i + 3]
+        r4 += a[start + i + 4]
+        r5 += a[start + i + 5]
+        r6 += a[start + i + 6]
+        r7 += a[start + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@_jit
+def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """``a[start:start + n].sum()`` exactly as numpy adds doubles: blocks of up to 128
+    (:func:`_block_sum`), halves (rounded to multiples of 8) added pairwise. numpy recurses;
+    this walks the same tree with a stack (numba's cache cannot keep recursive functions)."""
+    if n <= 128:
+        return _block_sum(a, start, n)
+    starts = np.empty(64, dtype=np.int64)
+    sizes = np.empty(64, dtype=np.int64)
+    stage = np.zeros(64, dtype=np.int64)
+    values = np.empty(64)
+    top, count = 0, 0
+    starts[0], sizes[0] = start, n
+    while top >= 0:
+        s, m = starts[top], sizes[top]
+        if m <= 128:
+            values[count] = _block_sum(a, s, m)
+            count += 1
+            top -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if stage[top] == 0:  # the left half first
+            stage[top] = 1
+            top += 1
+            starts[top], sizes[top], stage[top] = s, half, 0
+        elif stage[top] == 1:  # then the right half
+            stage[top] = 2
+            top += 1
+            starts[top], sizes[top], stage[top] = s + half, m - half, 0
+        else:  # then left + right
+            values[count - 2] = values[count - 2] + values[count - 1]
+            count -= 1
+            top -= 1
+    return values[0]
+
+
+@_jit
+def _normalise_row(row: np.ndarray, n: int, pacman: int) -> int:  # pragma: no cover - compiled
+    """``exact.normalise`` of one living ghost's row; 1 if it was reset to uniform."""
+    total = pairwise_sum(row, 0, n)
+    if total > 0:
+        for j in range(n):
+            row[j] /= total
+        return 0
+    value = 1.0 / (n - 1) if n > 1 else 1.0
+    for j in range(n):
+        row[j] = value
+    if n > 1:
+        row[pacman] = 0.0
+    return 1
+
+
+@_jit
+def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
+                 fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
+                 sensor_table: np.ndarray, xy: np.ndarray) -> int:  # pragma: no cover - compiled
+    """One turn of ``ExactInference`` for every game (one ghost model): a fresh game starts
+    from the uniform prior and observes; the others elapse (Pacman's new cell ruled out
+    first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Returns the resets."""
+    num_games, num_ghosts = readings.shape
+    n = pred.shape[0]
+    moved = np.empty(n)
+    resets = 0
+    for b in range(num_games):
+        p = pacman[b]
+        px, py = xy[p, 0], xy[p, 1]
+        for g in range(num_ghosts):
+            row = padded[b, g]
+            if readings[b, g] == code:
+                for j in range(n):
+                    row[j] = 0.0
+                continue
+            if fresh[b]:
+                for j in range(n):
+                    row[j] = 1.0 / n
+            else:
+                row[p] = 0.0
+                for j in range(n):
+                    acc = 0.0
+                    for k in range(5):
+                        acc += pred_probs[j, k] * row[pred[j, k]]
+                    moved[j] = acc
+                for j in range(n):
+                    row[j] = moved[j]
+                resets += _normalise_row(row, n, p)
+            r = readings[b, g]
+            for j in range(n):
+                row[j] *= sensor_table[abs(xy[j, 0] - px) + abs(xy[j, 1] - py), r]
+            row[p] *= 0.0
+            resets += _normalise_row(row, n, p)
+    return resets
+
+
 def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:
     """The fixed offset ``pred[j, k] - j`` of each move when every used predecessor is one
     (a board whose cells fill a rectangle in raster order), else None."""

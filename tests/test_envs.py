@@ -205,7 +205,13 @@ def test_fully_observable_shows_the_true_ghosts():
     {"layout": "oneHunt", "ghosts": "random"},
     {"ghosts": "clockwise;random;gosouth;clockwise", "sensor": "colour", "max_moves": 50},
 ])
-def test_vector_beliefs_equal_the_single_envs_exact_beliefs(kwargs):
+@pytest.mark.parametrize("compiled", [True, False])
+def test_vector_beliefs_equal_the_single_envs_exact_beliefs(monkeypatch, kwargs, compiled):
+    from ghostbusters import kernels
+
+    if compiled and not kernels.ENABLED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(kernels, "ENABLED", compiled)
     native = VectorBeliefObservation(gym.make_vec(
         "ghostbusters/Hunt-v0", num_envs=5, vectorization_mode="vector_entry_point", **kwargs))
     sync = gym.make_vec("ghostbusters/Hunt-v0", num_envs=5, vectorization_mode="sync",
@@ -222,6 +228,32 @@ def test_vector_beliefs_equal_the_single_envs_exact_beliefs(kwargs):
         ended += int(term.sum() + trunc.sum())
     assert ended >= 5
     assert native.observation_space.contains(obs_n)
+
+
+def test_batched_exact_resets_impossible_evidence_like_exact(monkeypatch):
+    """A reading no cell can give resets the row to uniform off Pacman's cell, counted, on
+    both the compiled and the numpy path."""
+    from ghostbusters import kernels
+    from ghostbusters.envs.wrappers import BatchedExact
+
+    results = []
+    for compiled in ([True, False] if kernels.ENABLED else [False]):
+        monkeypatch.setattr(kernels, "ENABLED", compiled)
+        env = gym.make_vec("ghostbusters/Hunt-v0", num_envs=3,
+                           vectorization_mode="vector_entry_point").unwrapped
+        env.reset(seed=0)
+        f = BatchedExact(env)
+        readings = env.readings.copy()
+        f.update(env.pacman, readings, np.ones(3, dtype=bool))
+        readings[1, 2] = env.captured_code - 1  # the largest reading: too far for smallHunt
+        f.update(env.pacman, readings, np.zeros(3, dtype=bool))
+        results.append((f.beliefs.copy(), f.resets))
+    for beliefs, resets in results:
+        assert resets == 1  # the elapse is fine; the impossible reading resets the row
+        row = beliefs[1, 2]
+        assert row[env.pacman[1]] == 0 and np.allclose(row[row > 0], 1 / (env.board.n - 1))
+    if len(results) == 2:
+        np.testing.assert_array_equal(results[0][0], results[1][0])
 
 
 def test_wrappers_refuse_other_envs():

@@ -145,3 +145,12 @@ def test_first_above_is_argmax_of_the_comparison():
     out = np.empty(5000, dtype=np.int64)
     kernels.first_above(cdf, rows, u, out)
     np.testing.assert_array_equal(out, np.argmax(cdf[rows] > (u * cdf[rows, -1])[:, None], axis=1))
+
+
+def test_pairwise_sum_adds_as_numpy_does():
+    rng = np.random.default_rng(5)
+    for n in [*range(1, 300), 1000, 4097, 100_003]:
+        a = rng.random(n) * rng.choice([1e-300, 1.0, 1e10], n)
+        assert kernels.pairwise_sum(a, 0, n) == a.sum()
+        rows = rng.random((2, n + 1))  # a padded row, as the beliefs are kept
+        assert kernels.pairwise_sum(rows[1], 0, n) == rows[:, :n].sum(axis=-1)[1]

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.envs.hunt import HuntEnv, gym, spaces
 from ghostbusters.envs.vector import HuntVectorEnv
 from ghostbusters.errors import GhostbustersError
@@ -136,6 +137,24 @@ class BatchedExact:
         self.resets = 0
         self._games = np.arange(self.num_envs)
 
+    def update(self, pacman: np.ndarray, readings: np.ndarray, fresh: np.ndarray) -> None:
+        """One turn of every game: games marked ``fresh`` start from the prior and observe,
+        the others elapse and observe (one compiled pass when :mod:`kernels` is on)."""
+        if kernels.ENABLED and len(self.groups) == 1:
+            table = self.groups[0][0]
+            self.resets += kernels.exact_update(self.padded, pacman, readings, self.code, fresh,
+                                                table.pred, table.pred_probs, self.sensor_table,
+                                                self.xy)
+            return
+        if fresh.all():
+            self.restart(self._games)
+        elif fresh.any():
+            self.elapse(pacman, readings, np.flatnonzero(~fresh))
+            self.restart(np.flatnonzero(fresh))
+        else:
+            self.elapse(pacman, readings)
+        self.observe(pacman, readings)
+
     def restart(self, rows: np.ndarray) -> None:
         """Uniform priors for the games ``rows``."""
         self.beliefs[rows] = 1.0 / self.n
@@ -215,20 +234,13 @@ class VectorBeliefObservation(gym.vector.VectorWrapper):
     def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
         obs, info = self.env.reset(seed=seed, options=options)
         hunt = self.hunt
-        self.filter.restart(self.filter._games)
-        self.filter.observe(hunt.pacman, hunt.readings)
+        self.filter.update(hunt.pacman, hunt.readings, np.ones(hunt.num_envs, dtype=bool))
         return self._add(obs), info
 
     def step(self, actions: Any) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray, dict]:
         obs, rewards, terminated, truncated, info = self.env.step(actions)
-        hunt, f = self.hunt, self.filter
-        restarted = hunt.restarted
-        if restarted.any():
-            f.elapse(hunt.pacman, hunt.readings, np.flatnonzero(~restarted))
-            f.restart(np.flatnonzero(restarted))
-        else:
-            f.elapse(hunt.pacman, hunt.readings)
-        f.observe(hunt.pacman, hunt.readings)
+        hunt = self.hunt
+        self.filter.update(hunt.pacman, hunt.readings, hunt.restarted)
         return self._add(obs), rewards, terminated, truncated, info
 
     def _add(self, obs: dict) -> dict:
