@@ -246,8 +246,7 @@ class HuntVectorEnv(gym.vector.VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise GhostbustersError(f"{len(seeds)} seeds for {self.num_envs} envs")
-        for b, s in enumerate(seeds):
-            self._start_game(b, s)
+        self._start_games(np.arange(self.num_envs), seeds)
         self._sense()
         self._needs_reset[:] = False
         self.restarted = np.ones(self.num_envs, dtype=bool)
@@ -256,7 +255,7 @@ class HuntVectorEnv(gym.vector.VectorEnv):
     def step(self, actions: Any) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray,
                                           np.ndarray, dict]:
         actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
-        if ((actions < 0) | (actions > 4)).any():
+        if actions.min() < 0 or actions.max() > 4:
             raise GhostbustersError("actions must be moves 0..4")
         restart = self._needs_reset
         self.turn += 1
@@ -277,8 +276,7 @@ class HuntVectorEnv(gym.vector.VectorEnv):
         truncated = (self.turn >= self.max_moves) & ~terminated
         if restart.any():  # Gymnasium's next-step autoreset: these games start again
             rows = np.flatnonzero(restart)
-            for b in rows.tolist():
-                self._start_game(b, None)
+            self._start_games(rows, [None] * rows.size)
             self._sense(rows)
             rewards[rows] = 0.0
             terminated[rows] = False
@@ -289,20 +287,23 @@ class HuntVectorEnv(gym.vector.VectorEnv):
 
     # -- one turn's parts, for all games ------------------------------------------------------
 
-    def _start_game(self, b: int, seed: int | None) -> None:
-        seeder = self._seeders[b]
-        if seed is not None:
-            self._seeders[b] = gym.utils.seeding.np_random(int(seed))[0]
-            game_seed = int(seed)
-        else:
-            if seeder is None:
-                seeder = self._seeders[b] = gym.utils.seeding.np_random(None)[0]
-            game_seed = next_game_seed(seeder)
-        self.game_seeds[b] = game_seed
-        self.uniforms.restart(b, world_stream(game_seed))
-        self.pacman[b] = self.board.pacman_start
-        self.ghosts[b] = self._starts
-        self.turn[b] = 0
+    def _start_games(self, rows: np.ndarray, seeds: Sequence[int | None]) -> None:
+        """New games in ``rows``: seed ``s`` plays game ``s``; None draws the next game's seed
+        from that env's seeding generator, as ``HuntEnv.reset()`` does."""
+        for b, seed in zip(rows.tolist(), seeds):
+            if seed is not None:
+                self._seeders[b] = gym.utils.seeding.np_random(int(seed))[0]
+                game_seed = int(seed)
+            else:
+                seeder = self._seeders[b]
+                if seeder is None:
+                    seeder = self._seeders[b] = gym.utils.seeding.np_random(None)[0]
+                game_seed = next_game_seed(seeder)
+            self.game_seeds[b] = game_seed
+            self.uniforms.restart(b, world_stream(game_seed))
+        self.pacman[rows] = self.board.pacman_start
+        self.ghosts[rows] = self._starts
+        self.turn[rows] = 0
 
     def _compiled_turn(self, actions: np.ndarray) -> np.ndarray:
         """The same turn by :func:`kernels.hunt_step` (one cell-only model): one pass per game."""
