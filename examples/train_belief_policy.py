@@ -30,7 +30,7 @@ from ghostbusters.envs.hunt import gym
 from ghostbusters.envs.wrappers import VectorBeliefObservation
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 
 FEATURES = ("progress", "catch", "still")
 
@@ -105,9 +105,8 @@ def evaluate(theta: np.ndarray, games: int, layout: str, max_moves: int) -> tupl
         scores[alive] += reward[alive]
         alive &= ~(terminated | truncated)
     hunt = env.unwrapped
-    greedy = [play_game(hunt.board, hunt.ghost_models, hunt.sensor,
-                        Hunter(make_inference("exact"), make_agent("greedy")), seed=s,
-                        max_moves=max_moves).score for s in range(games)]
+    greedy = [play_game(hunt.world, Hunter(make_inference("exact"), make_agent("greedy")),
+                        seed=s).score for s in range(games)]
     return float(scores.mean()), float(np.mean(greedy))
 
 

@@ -4,7 +4,8 @@ Every kernel here computes the same numbers as the numpy code it replaces, bit f
 same products summed in the same order (numba, without ``fastmath``, neither reorders nor
 fuses floating-point operations), the same comparisons, the same integer arithmetic. Tests
 hold each kernel to its numpy reference. Without numba (or with ``GHOSTBUSTERS_NUMBA=0`` in
-the environment) :data:`ENABLED` is False and the callers keep their numpy paths.
+the environment) :data:`ENABLED` is False and the callers keep their numpy paths. numba is
+imported on the first call of a kernel, not with the package.
 
 - :func:`gather_elapse` -- ``out[r, j] = sum_k pred_probs[j, k] * rows[r, pred[j, k]]``, the
   forward step of :meth:`~ghostbusters.models.ghosts.Transition.elapse_padded`, summed over
@@ -23,25 +24,57 @@ the environment) :data:`ENABLED` is False and the callers keep their numpy paths
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-try:  # the optional [fast] extra
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
+#: True when the compiled kernels are used: numba is installed (the optional ``[fast]``
+#: extra) and ``GHOSTBUSTERS_NUMBA`` is not ``0``. numba itself is imported, and the kernels
+#: compiled (or loaded from numba's cache), on the first call of a kernel, so importing the
+#: package stays fast.
+ENABLED = (importlib.util.find_spec("numba") is not None
+           and os.environ.get("GHOSTBUSTERS_NUMBA", "1") != "0")
 
-#: True when the compiled kernels are used.
-ENABLED = numba is not None and os.environ.get("GHOSTBUSTERS_NUMBA", "1") != "0"
+#: The smallest array (elements) the package's filters hand to a kernel: below it numpy is
+#: fast enough, and small games (the grader's, ``run`` on small maps) never load numba.
+MIN_SIZE = 65_536
+
+
+def worth(size: int) -> bool:
+    """True when a filter should hand an array of ``size`` elements to a kernel."""
+    return ENABLED and size >= MIN_SIZE
+
+
+_PYTHON: dict[str, Callable[..., Any]] = {}  # the kernels' Python source, in definition order
+_loaded = False
+
+
+def _load() -> None:
+    """Replace every kernel's module-level name by its numba dispatcher (once), so kernels
+    that call kernels resolve to compiled code."""
+    global _loaded
+    if not _loaded:
+        import numba
+
+        for name, fn in _PYTHON.items():
+            globals()[name] = numba.njit(cache=True, nogil=True)(fn)
+        _loaded = True
 
 
 def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
-    if numba is None:
-        return fn  # the pure-Python loop: correct, only for tests of the kernels themselves
-    return numba.njit(cache=True, nogil=True)(fn)
+    """A kernel: compiled on its first call (see :func:`_load`)."""
+    name = fn.__name__
+    _PYTHON[name] = fn
+
+    def call(*args: Any) -> Any:
+        _load()
+        return globals()[name](*args)
+
+    call.__name__, call.__doc__, call.__wrapped__ = name, fn.__doc__, fn  # type: ignore[attr-defined]
+    return call
 
 
 @_jit

@@ -15,9 +15,8 @@ from ghostbusters.envs.hunt import HuntEnv  # noqa: E402
 from ghostbusters.errors import GhostbustersError  # noqa: E402
 from ghostbusters.game.agents import make_agent  # noqa: E402
 from ghostbusters.game.loop import Hunter, Listener, play_game  # noqa: E402
-from ghostbusters.inference.base import make_inference  # noqa: E402
-from ghostbusters.models.ghosts import make_ghost_model  # noqa: E402
-from ghostbusters.models.sensors import make_sensor  # noqa: E402
+from ghostbusters.inference.spec import make_inference  # noqa: E402
+from ghostbusters.world import World  # noqa: E402
 
 
 class Tape(Listener):
@@ -28,20 +27,19 @@ class Tape(Listener):
         self.result = None
 
     def on_turn(self, event):
-        obs = event.observation
-        self.turns.append((event.move, obs.pacman, obs.readings, event.score))
+        ev = event.evidence
+        self.turns.append((event.move, ev.pacman, ev.reading_list(), event.score))
 
     def on_end(self, result):
         self.result = result
 
 
 def _run_game(seed, layout="smallHunt", ghosts="clockwise", sensor="sonar", max_moves=500):
-    board = load_layout(layout)
-    models = [make_ghost_model(ghosts)] * len(board.ghost_starts)
+    world = World.from_spec(layout=layout, ghosts=ghosts, sensor=sensor, max_moves=max_moves)
     tape = Tape()
-    play_game(board, models, make_sensor(sensor), Hunter(make_inference("exact"),
-              make_agent("greedy")), seed=seed, max_moves=max_moves, listeners=[tape])
-    return board, tape
+    play_game(world, Hunter(make_inference("exact"), make_agent("greedy")), seed=seed,
+              listeners=[tape])
+    return world.board, tape
 
 
 def test_check_env_passes_for_hunt():
@@ -168,10 +166,9 @@ class BeliefTape(Listener):
 
 @pytest.mark.parametrize("inference", ["exact", "particle:200"])
 def test_belief_observation_is_the_hunters_belief(inference):
-    board = load_layout("smallHunt")
     tape = BeliefTape()
-    play_game(board, [make_ghost_model("clockwise")] * 4, make_sensor("sonar"),
-              Hunter(make_inference(inference), make_agent("greedy")), seed=4, listeners=[tape])
+    play_game(World.from_spec(), Hunter(make_inference(inference), make_agent("greedy")), seed=4,
+              listeners=[tape])
     env = BeliefObservation(gym.make("ghostbusters/Hunt-v0"), inference=inference)
     obs, _ = env.reset(seed=4)
     for move, beliefs in zip(tape.moves, tape.beliefs):
@@ -267,8 +264,8 @@ def test_wrappers_refuse_other_envs():
 
 # -- Bust-v0 --------------------------------------------------------------------------------
 
-from ghostbusters.display.bust import BustGame  # noqa: E402
 from ghostbusters.envs.bust import BustEnv  # noqa: E402
+from ghostbusters.game.bust import BustGame  # noqa: E402
 
 
 def test_check_env_passes_for_bust():
@@ -281,8 +278,8 @@ def test_bust_env_plays_the_bust_game_of_the_same_seed():
     env = BustEnv()
     n = board.n
     obs, _ = env.reset(seed=5)
-    game = BustGame(board, [make_ghost_model("clockwise")], make_sensor("colour"),
-                    make_inference("exact"), seed=5)
+    world = World.from_spec(layout="room", sensor="colour", num_ghosts=1)
+    game = BustGame(world, make_inference("exact"), seed=5)
     rng = np.random.default_rng(1)
     for _ in range(60):
         cell = int(rng.integers(n))

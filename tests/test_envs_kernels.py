@@ -9,20 +9,22 @@ pytest.importorskip("numba")
 
 from ghostbusters import kernels  # noqa: E402
 from ghostbusters.board import load_layout  # noqa: E402
-from ghostbusters.inference.base import Observation  # noqa: E402
+from ghostbusters.evidence import Evidence  # noqa: E402
 from ghostbusters.inference.exact import ExactInference  # noqa: E402
-from ghostbusters.inference.particle import (  # noqa: E402
-    ParticleFilter,
-    move_table,
-    particle_likelihood,
-    sample_successors,
-)
+from ghostbusters.inference.particle import ParticleFilter, move_table, sample_successors  # noqa: E402
 from ghostbusters.models.ghosts import make_ghost_model  # noqa: E402
 from ghostbusters.models.sensors import make_sensor  # noqa: E402
+from ghostbusters.world import World  # noqa: E402
+
+
+def _hunt_evidence(world, turn, pacman, readings):
+    readings = np.asarray(readings, dtype=np.int64)
+    return Evidence.hunt(world.board, world.sensor, turn, pacman, readings, readings < 0)
 
 
 def _both(monkeypatch, fn):
-    """``fn()`` with the kernels, then with the numpy paths."""
+    """``fn()`` with the kernels (for any size), then with the numpy paths."""
+    monkeypatch.setattr(kernels, "MIN_SIZE", 0)
     monkeypatch.setattr(kernels, "ENABLED", True)
     fast = fn()
     monkeypatch.setattr(kernels, "ENABLED", False)
@@ -68,18 +70,17 @@ def test_stencil_runs_refuse_boards_that_are_not_rasters():
 
 
 def test_exact_filter_is_unchanged_on_a_large_room(monkeypatch):
-    board = load_layout("open:150x150")
-    sensor = make_sensor("sonar")
+    world = World.from_spec(layout="open:150x150:2")
+    board = world.board
 
     def run():
         module = ExactInference()
-        module.initialize(board, [make_ghost_model("clockwise")] * 2, sensor,
-                          np.random.default_rng(0))
+        module.initialize(world, np.random.default_rng(0))
         for turn, reading in enumerate([(40, 90), (41, 88), (43, 85), (44, 84)]):
-            obs = Observation(turn=turn, pacman=board.pacman_start + turn, readings=reading)
+            ev = _hunt_evidence(world, turn, board.pacman_start + turn, reading)
             if turn:
-                module.elapse(obs)
-            module.observe(obs)
+                module.elapse(ev)
+            module.observe(ev)
         return np.array(module.beliefs)
 
     fast, reference = _both(monkeypatch, run)
@@ -105,31 +106,30 @@ def test_particle_likelihoods_equal_the_numpy_path(monkeypatch):
     sensor = make_sensor("sonar")
     cells = np.random.default_rng(2).integers(board.n, size=(4, 5000)).astype(np.int32)
     readings = np.array([0, 9, -1, 500])  # -1 and 500: never given, likelihood 0
-    fast, reference = _both(monkeypatch, lambda: particle_likelihood(
-        board, sensor, cells, readings, board.pacman_start))
-    np.testing.assert_array_equal(fast, reference)
-    assert not fast[2:].any()
-    fast, reference = _both(monkeypatch, lambda: particle_likelihood(
-        board, sensor, cells[0], 7, board.pacman_start))
-    np.testing.assert_array_equal(fast, reference)
+    for zero_at in (True, False):
+        fast, reference = _both(monkeypatch, lambda z=zero_at: sensor.cell_likelihood(
+            board, cells, readings, board.pacman_start, z))
+        np.testing.assert_array_equal(fast, reference)
+        assert not fast[2:].any()
+        fast, reference = _both(monkeypatch, lambda z=zero_at: sensor.cell_likelihood(
+            board, cells[0], 7, board.pacman_start, z))
+        np.testing.assert_array_equal(fast, reference)
 
 
 @pytest.mark.parametrize("proposal", ["bootstrap", "optimal"])
 def test_particle_filter_runs_are_identical_with_and_without_kernels(monkeypatch, proposal):
     """Same seed, same particles: the kernels change no draw, so the filter's output is equal
     (a stronger statement than statistical equivalence)."""
-    board = load_layout("smallHunt")
-    sensor = make_sensor("sonar")
+    world = World.from_spec(num_ghosts=2)
 
     def run():
         module = ParticleFilter(3000, proposal=proposal)
-        module.initialize(board, [make_ghost_model("clockwise")] * 2, sensor,
-                          np.random.default_rng(3))
+        module.initialize(world, np.random.default_rng(3))
         for turn in range(6):
-            obs = Observation(turn=turn, pacman=board.pacman_start, readings=(6 + turn % 2, 9))
+            ev = _hunt_evidence(world, turn, world.board.pacman_start, (6 + turn % 2, 9))
             if turn:
-                module.elapse(obs)
-            module.observe(obs)
+                module.elapse(ev)
+            module.observe(ev)
         return np.array(module.beliefs)
 
     fast, reference = _both(monkeypatch, run)
@@ -154,3 +154,10 @@ def test_pairwise_sum_adds_as_numpy_does():
         assert kernels.pairwise_sum(a, 0, n) == a.sum()
         rows = rng.random((2, n + 1))  # a padded row, as the beliefs are kept
         assert kernels.pairwise_sum(rows[1], 0, n) == rows[:, :n].sum(axis=-1)[1]
+
+
+def test_small_arrays_stay_on_numpy(monkeypatch):
+    monkeypatch.setattr(kernels, "ENABLED", True)
+    assert not kernels.worth(kernels.MIN_SIZE - 1) and kernels.worth(kernels.MIN_SIZE)
+    monkeypatch.setattr(kernels, "ENABLED", False)
+    assert not kernels.worth(10**9)

@@ -17,11 +17,11 @@ miss costs 10) or waits (a time step, free). ``reset(seed=s)`` is the game of ``
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
-from ghostbusters.display.bust import BustGame  # moving to ghostbusters.game.bust: this line
 from ghostbusters.envs.hunt import (
     MAX_MOVES,
     _draw_rgb,
@@ -32,7 +32,8 @@ from ghostbusters.envs.hunt import (
     spaces,
 )
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import make_inference
+from ghostbusters.game.bust import BustGame
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.sensors import make_sensor
 
 
@@ -59,15 +60,15 @@ class BustEnv(gym.Env):
             raise GhostbustersError(
                 f"render_mode {render_mode!r}: choose from {', '.join(self.metadata['render_modes'])}"
             )
-        if max_moves < 1:
-            raise GhostbustersError(f"max_moves must be at least 1, got {max_moves}")
-        self.board, self.ghost_models, self.sensor = make_world(layout, ghosts, sensor, num_ghosts)
-        if not self.sensor.labels:
-            self.sensor = make_sensor("colour")
+        world = make_world(layout, ghosts, sensor, num_ghosts, max_moves)
+        if not world.sensor.labels:  # a probe reads colours
+            world = dataclasses.replace(world, sensor=make_sensor("colour"))
+        self.world = world
+        self.board, self.ghost_models, self.sensor = world.board, world.ghost_models, world.sensor
         make_inference(inference)  # a bad spec fails here
         self.inference = inference
         self.num_ghosts = len(self.ghost_models)
-        self.max_moves = int(max_moves)
+        self.max_moves = world.max_moves
         self.render_mode = render_mode
         self.cell_size = int(cell_size)
         board, g = self.board, self.num_ghosts
@@ -89,8 +90,7 @@ class BustEnv(gym.Env):
               options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict]:
         super().reset(seed=seed)
         self.game_seed = int(seed) if seed is not None else next_game_seed(self.np_random)
-        self.game = BustGame(self.board, self.ghost_models, self.sensor,
-                             make_inference(self.inference), self.game_seed)
+        self.game = BustGame(self.world, make_inference(self.inference), self.game_seed)
         self.steps = 0
         self._probe = None
         if self.render_mode == "human":

@@ -1,8 +1,8 @@
 """``ghostbusters/Hunt-v0``: the hunt of ``ghostbusters run`` as a Gymnasium environment.
 
 - :func:`load_gymnasium` -- Gymnasium, or a one-line error naming the ``[gym]`` extra.
-- :func:`make_world` -- board, ghost models and sensor from the CLI's specs (``layout=``,
-  ``ghosts=``, ``sensor=``, ``num_ghosts=``), exactly as ``ghostbusters run`` builds them.
+- :func:`make_world` -- the :class:`~ghostbusters.world.World` of the CLI's specs (``layout=``,
+  ``ghosts=``, ``sensor=``, ``num_ghosts=``, ``max_moves=``), as ``ghostbusters run`` builds it.
 - :func:`hunt_observation_space`, :func:`encode_readings` -- the observation: Pacman's
   ``(x, y)`` and one reading per ghost, :func:`captured_code` for a captured ghost.
 - :func:`next_game_seed` -- the seed of the next game when ``reset()`` is given none.
@@ -24,8 +24,6 @@ legal moves. The reward is the change of the score (-1 a turn, +200 a capture).
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -33,8 +31,8 @@ import numpy as np
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.rules import DEFAULT_MAX_MOVES, Game, streams
-from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import World
 
 MAX_MOVES = DEFAULT_MAX_MOVES
 
@@ -55,12 +53,11 @@ spaces = gym.spaces
 
 
 def make_world(layout: str = "smallHunt", ghosts: str = "clockwise", sensor: str = "sonar",
-               num_ghosts: int | None = None) -> tuple[Board, list[GhostModel], Sensor]:
-    """The world of ``ghostbusters run --layout L --ghosts M --sensor S --num-ghosts K``."""
-    from ghostbusters.cli import build_world
-
-    return build_world(argparse.Namespace(layout=layout, ghosts=ghosts, sensor=sensor,
-                                          num_ghosts=num_ghosts))
+               num_ghosts: int | None = None, max_moves: int = MAX_MOVES) -> World:
+    """The world of ``ghostbusters run --layout L --ghosts M --sensor S --num-ghosts K
+    --max-moves T``."""
+    return World.from_spec(layout=layout, ghosts=ghosts, sensor=sensor, num_ghosts=num_ghosts,
+                           max_moves=int(max_moves))
 
 
 def captured_code(board: Board, sensor: Sensor) -> int:
@@ -76,9 +73,9 @@ def hunt_observation_space(board: Board, num_ghosts: int, sensor: Sensor) -> Any
     })
 
 
-def encode_readings(readings: Sequence[int | None], code: int) -> np.ndarray:
-    """(G,) int64 readings with ``code`` for a captured ghost (``None``)."""
-    return np.array([code if r is None else r for r in readings], dtype=np.int64)
+def encode_readings(readings: np.ndarray, code: int) -> np.ndarray:
+    """(G,) int64 readings with ``code`` where a ghost gave none (``NO_READING``: captured)."""
+    return np.where(readings < 0, code, readings).astype(np.int64)
 
 
 def next_game_seed(rng: np.random.Generator) -> int:
@@ -107,11 +104,11 @@ class HuntEnv(gym.Env):
             raise GhostbustersError(
                 f"render_mode {render_mode!r}: choose from {', '.join(self.metadata['render_modes'])}"
             )
-        if max_moves < 1:
-            raise GhostbustersError(f"max_moves must be at least 1, got {max_moves}")
-        self.board, self.ghost_models, self.sensor = make_world(layout, ghosts, sensor, num_ghosts)
-        self.num_ghosts = len(self.ghost_models)
-        self.max_moves = int(max_moves)
+        self.world = make_world(layout, ghosts, sensor, num_ghosts, max_moves)
+        self.board, self.ghost_models, self.sensor = (self.world.board, self.world.ghost_models,
+                                                      self.world.sensor)
+        self.num_ghosts = self.world.num_ghosts
+        self.max_moves = self.world.max_moves
         self.render_mode = render_mode
         self.cell_size = int(cell_size)
         self.captured_code = captured_code(self.board, self.sensor)
@@ -132,8 +129,7 @@ class HuntEnv(gym.Env):
         super().reset(seed=seed)
         self.game_seed = int(seed) if seed is not None else next_game_seed(self.np_random)
         self.streams = streams(self.game_seed)
-        self.game = Game(self.board, self.ghost_models, self.sensor, self.streams.world,
-                         max_moves=self.max_moves)
+        self.game = Game(self.world, self.streams.world)
         self.shown_beliefs = None
         if self.render_mode == "human":
             self.render()
@@ -185,7 +181,7 @@ class HuntEnv(gym.Env):
         assert game is not None
         return {
             "pacman": self.board.xy[game.pacman].astype(np.int64),
-            "readings": encode_readings(game.observation.readings, self.captured_code),
+            "readings": encode_readings(game.evidence.readings, self.captured_code),
         }
 
     def _info(self) -> dict[str, Any]:
@@ -204,7 +200,7 @@ class HuntEnv(gym.Env):
         game = self.game
         assert game is not None
         return Frame(beliefs=self._beliefs_to_show(), pacman=game.pacman,
-                     readings=game.observation.readings, turn=game.turn, score=game.score,
+                     readings=game.evidence.reading_list(), turn=game.turn, score=game.score,
                      title=f"{self.board.name} (seed {self.game_seed})",
                      ghosts=game.ghosts.copy() if self.show_ghosts else None)
 
@@ -215,7 +211,7 @@ class HuntEnv(gym.Env):
         assert game is not None
         board = render_text(self.board, game.pacman, self._beliefs_to_show(),
                             game.ghosts if self.show_ghosts else None)
-        readings = " ".join(self.sensor.format(r) for r in game.observation.readings)
+        readings = " ".join(self.sensor.format(r) for r in game.evidence.reading_list())
         return f"{board}\nturn {game.turn}  score {game.score}  readings {readings}\n"
 
 

@@ -183,16 +183,15 @@ class HuntVectorEnv(gym.vector.VectorEnv):
             raise GhostbustersError(f"num_envs must be at least 1, got {num_envs}")
         if render_mode is not None:
             raise GhostbustersError("the vector env does not render; render a single Hunt-v0")
-        board, models, sensor_model = make_world(layout, ghosts, sensor, num_ghosts)
+        limit = max_moves if max_episode_steps is None else min(max_moves, max_episode_steps)
+        self.world = make_world(layout, ghosts, sensor, num_ghosts, limit)
+        board, models, sensor_model = self.world.board, self.world.ghost_models, self.world.sensor
         self.board: Board = board
         self.ghost_models: tuple[GhostModel, ...] = tuple(models)
         self.sensor: Sensor = sensor_model
         self.num_envs = b = int(num_envs)
         self.num_ghosts = g = len(models)
-        limit = max_moves if max_episode_steps is None else min(max_moves, max_episode_steps)
-        if limit < 1:
-            raise GhostbustersError(f"max_moves must be at least 1, got {limit}")
-        self.max_moves = int(limit)
+        self.max_moves = self.world.max_moves
         self.render_mode = None
         self.captured_code = captured_code(board, sensor_model)
         self.single_observation_space = hunt_observation_space(board, g, sensor_model)

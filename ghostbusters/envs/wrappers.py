@@ -24,7 +24,7 @@ from ghostbusters import kernels
 from ghostbusters.envs.hunt import HuntEnv, gym, spaces
 from ghostbusters.envs.vector import HuntVectorEnv
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 
 
 def _belief_space(env: Any, image: bool) -> Any:
@@ -69,16 +69,16 @@ class BeliefObservation(gym.Wrapper):
         hunt = self.env.unwrapped
         game = hunt.game
         self.module = make_inference(self.spec_string)
-        # As Hunter.start: the game's world and the game's inference stream.
-        self.module.initialize(game.board, game.ghost_models, game.sensor, hunt.streams.inference)
-        self.module.observe(game.observation)
+        # As Hunter.start and Hunter.update: the game's world, its inference stream, its evidence.
+        self.module.initialize(game.world, hunt.streams.inference)
+        self.module.observe(game.evidence)
         return self._add(obs), info
 
     def step(self, action: int) -> tuple[dict, float, bool, bool, dict]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        observation = self.env.unwrapped.game.observation  # what Hunter.update gets
-        self.module.elapse(observation)
-        self.module.observe(observation)
+        evidence = self.env.unwrapped.game.evidence  # what Hunter.update gets
+        self.module.elapse(evidence)
+        self.module.observe(evidence)
         return self._add(obs), reward, terminated, truncated, info
 
     def _add(self, obs: dict) -> dict:
