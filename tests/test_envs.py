@@ -132,6 +132,18 @@ def test_render_modes():
     assert "P" in text and "score 0" in text
 
 
+def test_human_mode_shows_the_frame_in_a_window(pygame_display):
+    import pygame
+
+    env = HuntEnv(render_mode="human", cell_size=10)
+    env.reset(seed=0)  # human mode draws on reset and step
+    env.step(3)
+    window = pygame.surfarray.array3d(pygame.display.get_surface()).transpose(1, 0, 2)
+    env.render_mode = "rgb_array"
+    np.testing.assert_array_equal(window, env.render())
+    env.close()
+
+
 
 # -- wrappers -------------------------------------------------------------------------------
 
@@ -225,6 +237,16 @@ def test_vector_beliefs_equal_the_single_envs_exact_beliefs(monkeypatch, kwargs,
         ended += int(term.sum() + trunc.sum())
     assert ended >= 5
     assert native.observation_space.contains(obs_n)
+
+
+def test_vector_belief_images():
+    env = VectorBeliefObservation(gym.make_vec(
+        "ghostbusters/Hunt-v0", num_envs=3, vectorization_mode="vector_entry_point"), image=True)
+    obs, _ = env.reset(seed=0)
+    board = env.unwrapped.board
+    assert obs["beliefs"].shape == (3, 4, board.height, board.width)
+    np.testing.assert_allclose(obs["beliefs"].sum(axis=(2, 3)), 1.0, rtol=1e-12)
+    assert env.observation_space.contains(obs)
 
 
 def test_batched_exact_resets_impossible_evidence_like_exact(monkeypatch):
