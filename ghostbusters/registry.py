@@ -18,7 +18,7 @@ Every registry entry may carry a one-line description (shown by ``--help``) and 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+import inspect
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import Any
@@ -190,24 +190,46 @@ def _import(target: str, kind: str) -> Any:
         raise GhostbustersError(f"{kind} {target!r} cannot be loaded: {exc}") from None
 
 
-def build(registry: Registry, spec: str | Spec, positional: str | None = None,
-          check: Callable[[Any], None] | None = None) -> Any:
+def build(registry: Registry, spec: str | Spec, base: type | None = None,
+          positional: str | None = None) -> Any:
     """Make the object a spec names: ``registry.get(name)(**options)``, with one-line errors.
 
-    ``positional`` is the option a bare value sets; by default the class's ``positional``.
+    ``base`` is the class every entry must subclass (a plug-in's entry point may name anything);
+    ``positional`` the option a bare value sets, by default the class's ``positional``.
     """
     parsed = spec if isinstance(spec, Spec) else parse_spec(spec, registry.kind)
     cls = registry.get(parsed.name)
-    if check is not None:
-        check(cls)
-    options = parsed.bind(positional or getattr(cls, "positional", None), registry.kind)
+    if base is not None and not (isinstance(cls, type) and issubclass(cls, base)):
+        raise GhostbustersError(f"{registry.kind} {parsed.text!r}: {cls!r} is not a "
+                                f"{base.__name__} class")
+    takes = _keywords(cls)
+    key = positional or getattr(cls, "positional", None)
+    if parsed.positional is not None and key is None:
+        offer = f"it takes {', '.join(takes)}" if takes else "it takes no parameters"
+        raise GhostbustersError(f"{registry.kind} {parsed.name!r} takes no bare value "
+                                f"({parsed.positional!r}): {offer}")
+    options = parsed.bind(key, registry.kind)
+    unknown = [k for k in options if takes is not None and k not in takes]
+    if unknown:
+        offer = f"it takes {', '.join(takes)}" if takes else "it takes no parameters"
+        raise GhostbustersError(f"{registry.kind} {parsed.name!r} has no parameter "
+                                f"{', '.join(unknown)}: {offer}")
     try:
         return cls(**options)
     except GhostbustersError:
         raise
     except TypeError as exc:
-        accepted = getattr(cls, "parameters", None)
-        takes = f"; it takes {', '.join(accepted)}" if accepted else ""
         raise GhostbustersError(
-            f"{registry.kind} {parsed.name!r}: bad options {', '.join(options) or '(none)'}"
-            f"{takes} ({exc})") from None
+            f"{registry.kind} {parsed.name!r}: bad options {', '.join(options) or '(none)'} "
+            f"({exc})") from None
+
+
+def _keywords(cls: Any) -> list[str] | None:
+    """The keyword parameters ``cls(...)`` takes, or ``None`` if it takes any (or cannot say)."""
+    try:
+        params = inspect.signature(cls).parameters.values()
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]

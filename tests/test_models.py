@@ -118,7 +118,7 @@ def test_specs_and_errors():
         make_ghost_model("clockwise:p=1.5")
     with pytest.raises(GhostbustersError, match="p must be a number in .* got 'x'"):
         make_ghost_model("clockwise:p=x")
-    with pytest.raises(GhostbustersError, match="bad options p"):
+    with pytest.raises(GhostbustersError, match="has no parameter p: it takes no parameters"):
         make_ghost_model("random:p=0.5")
 
 

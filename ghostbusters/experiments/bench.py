@@ -141,8 +141,10 @@ def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
             met = value >= b.target if b.higher_is_better else value <= b.target
             sign = ">=" if b.higher_is_better else "<="
             target = f"{b.target:,.0f}" if float(b.target).is_integer() else f"{b.target:,g}"
+            # Quick figures are too few repetitions to judge a target by: only indicative.
+            verdict = ("~yes" if met else "~no") if quick else ("yes" if met else "NO")
             rows.append([b.name, f"{value:,.1f} {b.unit}", f"{sign} {target} {b.unit}",
-                         "yes" if met else "NO", note])
+                         verdict, note])
         print(f"  {b.name}: {value:,.1f} {b.unit}" + (f"  ({note})" if note else ""), flush=True)
     print()
     headers = ["benchmark", "measured", "target", "met"]
@@ -151,4 +153,7 @@ def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
     else:
         rows = [row[:-1] for row in rows]
     print(tabulate(rows, headers=headers))
+    if quick:
+        print("\n--quick: few repetitions, so '~' marks an indicative verdict, not a measurement "
+              "to judge a target by; run without --quick for that.")
     return 0
