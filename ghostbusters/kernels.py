@@ -144,10 +144,13 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
               neighbours: np.ndarray,
               buffer: np.ndarray, cursor: np.ndarray, move_cdf: np.ndarray, succ: np.ndarray,
               sensor_cdf: np.ndarray, sensor_lo: np.ndarray, xy: np.ndarray, code: int,
-              readings: np.ndarray, caught: np.ndarray) -> None:  # pragma: no cover - compiled
+              readings: np.ndarray, turn: np.ndarray, max_moves: int, rewards: np.ndarray,
+              terminated: np.ndarray, truncated: np.ndarray,
+              capture_points: int, turn_cost: int) -> None:  # pragma: no cover - compiled
     """One turn of every game, as ``Game.step``: Pacman moves (a wall is Stop) and catches,
     every living ghost moves (one uniform each, in ghost order), Pacman catches again, and
-    every living ghost is read (one uniform each). ``cursor`` must leave ``2 G`` numbers.
+    every living ghost is read (one uniform each); then the turn's reward and end flags.
+    ``cursor`` must leave ``2 G`` numbers.
     The search for a reading starts at ``sensor_lo[d]``, the row's first positive entry:
     the entries before it are 0 and never exceed the drawn value."""
     num_ghosts = ghosts.shape[1]
@@ -192,7 +195,14 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
                 k += 1
             readings[b, g] = 0 if k == r_max else k
         cursor[b] = at
-        caught[b] = got
+        living = 0
+        for g in range(num_ghosts):
+            if ghosts[b, g] >= 0:
+                living += 1
+        turn[b] += 1
+        rewards[b] = capture_points * got - turn_cost
+        terminated[b] = living == 0
+        truncated[b] = living > 0 and turn[b] >= max_moves
 
 
 @_jit

@@ -257,10 +257,10 @@ class HuntVectorEnv(gym.vector.VectorEnv):
         if actions.min() < 0 or actions.max() > 4:
             raise GhostbustersError("actions must be moves 0..4")
         restart = self._needs_reset
-        self.turn += 1
         if self._compiled is not None:
-            caught = self._compiled_turn(actions)
+            rewards, terminated, truncated = self._compiled_turn(actions)
         else:
+            self.turn += 1
             # Pacman moves (a move into a wall is Stop), and catches a ghost on his new cell.
             target = self._neighbours[self.pacman, actions]
             self.pacman = np.where(target >= 0, target, self.pacman)
@@ -269,10 +269,10 @@ class HuntVectorEnv(gym.vector.VectorEnv):
             self._move_ghosts()
             caught += self._capture()
             self._sense()
-        living = (self.ghosts >= 0).sum(axis=1)
-        rewards = (CAPTURE_POINTS * caught - TURN_COST).astype(np.float64)
-        terminated = living == 0
-        truncated = (self.turn >= self.max_moves) & ~terminated
+            living = (self.ghosts >= 0).sum(axis=1)
+            rewards = (CAPTURE_POINTS * caught - TURN_COST).astype(np.float64)
+            terminated = living == 0
+            truncated = (self.turn >= self.max_moves) & ~terminated
         if restart.any():  # Gymnasium's next-step autoreset: these games start again
             rows = np.flatnonzero(restart)
             self._start_games(rows, [None] * rows.size)
@@ -304,17 +304,22 @@ class HuntVectorEnv(gym.vector.VectorEnv):
         self.ghosts[rows] = self._starts
         self.turn[rows] = 0
 
-    def _compiled_turn(self, actions: np.ndarray) -> np.ndarray:
-        """The same turn by :func:`kernels.hunt_step` (one cell-only model): one pass per game."""
+    def _compiled_turn(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The same turn by :func:`kernels.hunt_step` (one cell-only model): one pass per game;
+        returns the rewards, ``terminated`` and ``truncated``."""
         buf = self.uniforms
         if buf.cursor.max() > buf.block - 2 * self.num_ghosts:  # the turn reads up to 2 G each
             buf._refill(np.flatnonzero(buf.cursor > buf.block - 2 * self.num_ghosts))
         move_cdf, succ, sensor_cdf = self._compiled
-        caught = np.empty(self.num_envs, dtype=np.int64)
+        b = self.num_envs
+        rewards = np.empty(b)
+        terminated = np.empty(b, dtype=bool)
+        truncated = np.empty(b, dtype=bool)
         kernels.hunt_step(self.pacman, self.ghosts, actions, self._neighbours, buf.buffer,
                           buf.cursor, move_cdf, succ, sensor_cdf, self._sensor.lo, self._xy,
-                          self.captured_code, self.readings, caught)
-        return caught
+                          self.captured_code, self.readings, self.turn, self.max_moves, rewards,
+                          terminated, truncated, CAPTURE_POINTS, TURN_COST)
+        return rewards, terminated, truncated
 
     def _capture(self) -> np.ndarray:
         """Catch the ghosts on Pacman's cell; (B,) how many each game caught."""
