@@ -2,7 +2,9 @@
 
 Every kernel here computes the same numbers as the numpy code it replaces, bit for bit: the
 same products summed in the same order (numba, without ``fastmath``, neither reorders nor
-fuses floating-point operations), the same comparisons, the same integer arithmetic. Tests
+fuses floating-point operations), the same comparisons, the same integer arithmetic; terms a
+kernel skips or adds differently are exact zeros (``x + 0.0 == x`` for the non-negative
+beliefs). Tests
 hold each kernel to its numpy reference. Without numba (or with ``GHOSTBUSTERS_NUMBA=0`` in
 the environment) :data:`ENABLED` is False and the callers keep their numpy paths. numba is
 imported on the first call of a kernel, not with the package.
@@ -20,6 +22,9 @@ imported on the first call of a kernel, not with the package.
   ``u`` times its total; 0 if none) for many rows.
 - :func:`hunt_step` -- one turn of ``B`` hunts with one cell-only ghost model (the native
   vector env's hot path).
+- :func:`exact_update` -- one turn of the exact filter for ``B`` games (the vector env's
+  beliefs), with :func:`pairwise_sum`, numpy's own summation order for the normalisation.
+- :func:`worth` -- whether an array is large enough to hand to a kernel (:data:`MIN_SIZE`).
 """
 
 from __future__ import annotations
