@@ -353,3 +353,13 @@ def test_bust_renders():
     env = BustEnv(render_mode="ansi")
     env.reset(seed=0)
     assert "score 0" in env.render()
+
+
+def test_without_gymnasium_the_error_names_the_extra(monkeypatch):
+    import sys
+
+    from ghostbusters.envs.hunt import load_gymnasium
+
+    monkeypatch.setitem(sys.modules, "gymnasium", None)  # import gymnasium now fails
+    with pytest.raises(GhostbustersError, match=r"pip install 'ghostbusters\[gym\]'"):
+        load_gymnasium()
