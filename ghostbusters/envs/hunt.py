@@ -75,7 +75,7 @@ def hunt_observation_space(board: Board, num_ghosts: int, sensor: Sensor) -> Any
 
 def encode_readings(readings: np.ndarray, code: int) -> np.ndarray:
     """(G,) int64 readings with ``code`` where a ghost gave none (``NO_READING``: captured)."""
-    return np.where(readings < 0, code, readings).astype(np.int64)
+    return np.where(readings < 0, np.int64(code), readings)  # int64 already: no astype
 
 
 def next_game_seed(rng: np.random.Generator) -> int:
