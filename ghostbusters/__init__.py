@@ -29,6 +29,15 @@ from ghostbusters.inference import GhostInference, InferenceModule, ModuleSpec, 
 from ghostbusters.models import GhostModel, Sensor, make_ghost_model, make_sensor
 from ghostbusters.world import World
 
+
+def show(session: GameSession, **options: object) -> object:
+    """A session's current turn as an image a notebook displays
+    (:func:`ghostbusters.display.notebook.show`; needs pygame and Pillow)."""
+    from ghostbusters.display.notebook import show as _show
+
+    return _show(session, **options)
+
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -62,5 +71,6 @@ __all__ = [
     "make_sensor",
     "parse_layout",
     "play_game",
+    "show",
     "streams",
 ]

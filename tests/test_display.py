@@ -284,3 +284,20 @@ def test_bust_mode_without_a_display_says_it_needs_one(capsys):
     assert main(["play", "--mode", "bust"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no display" in err[0] and "bust mode is played with the mouse" in err[0]
+
+
+def test_a_session_shows_in_a_notebook():
+    import ghostbusters
+    from ghostbusters.display.notebook import frame
+
+    session = ghostbusters.GameSession(ghostbusters.World.from_spec("smallHunt"),
+                                       ghostbusters.Hunter(ghostbusters.make_inference("exact"),
+                                                           ghostbusters.make_agent("greedy")),
+                                       seed=2)
+    session.start()
+    first = frame(session)
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    session.advance()
+    image = ghostbusters.show(session, show_ghosts=True)
+    assert image.size == (first.shape[1], first.shape[0])
+    assert not np.array_equal(np.asarray(image), first)  # a new turn, the ghosts drawn
