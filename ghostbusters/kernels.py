@@ -1,0 +1,369 @@
+"""Compiled loops for the hot paths (numba, the optional ``[fast]`` extra), each exact.
+
+Every kernel here computes the same numbers as the numpy code it replaces, bit for bit: the
+same products summed in the same order (numba, without ``fastmath``, neither reorders nor
+fuses floating-point operations), the same comparisons, the same integer arithmetic; terms a
+kernel skips or adds differently are exact zeros (``x + 0.0 == x`` for the non-negative
+beliefs). Tests
+hold each kernel to its numpy reference. Without numba (or with ``GHOSTBUSTERS_NUMBA=0`` in
+the environment) :data:`ENABLED` is False and the callers keep their numpy paths. numba is
+imported on the first call of a kernel, not with the package.
+
+- :func:`gather_elapse` -- ``out[r, j] = sum_k pred_probs[j, k] * rows[r, pred[j, k]]``, the
+  forward step of :meth:`~ghostbusters.models.ghosts.Transition.elapse_padded`, summed over
+  ``k = 0..4`` in order as ``einsum`` does.
+- :func:`stencil_elapse` -- the same step on a board whose cells fill a rectangle in raster
+  order: each predecessor is a fixed offset away, and runs of consecutive cells share their
+  probabilities (:func:`stencil_runs`), so a step reads 8 bytes per cell instead of 88 and
+  each run is a 5-point stencil with constant weights (what makes ``open:1000x1000`` fast).
+- :func:`alias_successors`, :func:`distance_likelihood` -- the particle filter's move and
+  likelihood, fused into one pass over the particles each.
+- :func:`first_above` -- the samplers' draw (the first entry of a cumulative row above
+  ``u`` times its total; 0 if none) for many rows.
+- :func:`hunt_step` -- one turn of ``B`` hunts with one cell-only ghost model (the native
+  vector env's hot path).
+- :func:`exact_update` -- one turn of the exact filter for ``B`` games (the vector env's
+  beliefs), with :func:`pairwise_sum`, numpy's own summation order for the normalisation.
+- :func:`worth` -- whether an array is large enough to hand to a kernel (:data:`MIN_SIZE`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+#: True when the compiled kernels are used: numba is installed (the optional ``[fast]``
+#: extra) and ``GHOSTBUSTERS_NUMBA`` is not ``0``. numba itself is imported, and the kernels
+#: compiled (or loaded from numba's cache), on the first call of a kernel, so importing the
+#: package stays fast.
+ENABLED = (importlib.util.find_spec("numba") is not None
+           and os.environ.get("GHOSTBUSTERS_NUMBA", "1") != "0")
+
+#: The smallest array (elements) the package's filters hand to a kernel: below it numpy is
+#: fast enough, and small games (the grader's, ``run`` on small maps) never load numba.
+MIN_SIZE = 65_536
+
+
+def worth(size: int) -> bool:
+    """True when a filter should hand an array of ``size`` elements to a kernel."""
+    return ENABLED and size >= MIN_SIZE
+
+
+_PYTHON: dict[str, Callable[..., Any]] = {}  # the kernels' Python source, in definition order
+_loaded = False
+
+
+def _load() -> None:
+    """Replace every kernel's module-level name by its numba dispatcher (once), so kernels
+    that call kernels resolve to compiled code."""
+    global _loaded
+    if not _loaded:
+        import numba
+
+        for name, fn in _PYTHON.items():
+            globals()[name] = numba.njit(cache=True, nogil=True)(fn)
+        _loaded = True
+
+
+def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """A kernel: compiled on its first call (see :func:`_load`)."""
+    name = fn.__name__
+    _PYTHON[name] = fn
+
+    def call(*args: Any) -> Any:
+        _load()
+        return globals()[name](*args)
+
+    call.__name__, call.__doc__, call.__wrapped__ = name, fn.__doc__, fn  # type: ignore[attr-defined]
+    return call
+
+
+@_jit
+def gather_elapse(rows: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
+                  out: np.ndarray) -> None:  # pragma: no cover - compiled
+    n = pred.shape[0]
+    for r in range(rows.shape[0]):
+        for j in range(n):
+            acc = 0.0
+            for k in range(5):
+                acc += pred_probs[j, k] * rows[r, pred[j, k]]
+            out[r, j] = acc
+
+
+@_jit
+def stencil_elapse(rows: np.ndarray, starts: np.ndarray, coeffs: np.ndarray, offsets: np.ndarray,
+                   out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for r in range(rows.shape[0]):
+        src = rows[r]
+        dst = out[r]
+        for q in range(starts.shape[0] - 1):
+            # One run of cells with the same probabilities: constants, contiguous loads.
+            p0, p1, p2, p3, p4 = coeffs[q, 0], coeffs[q, 1], coeffs[q, 2], coeffs[q, 3], coeffs[q, 4]
+            o0, o1, o2, o3, o4 = (offsets[q, 0], offsets[q, 1], offsets[q, 2], offsets[q, 3],
+                                  offsets[q, 4])
+            for j in range(starts[q], starts[q + 1]):
+                dst[j] = (p0 * src[j + o0] + p1 * src[j + o1] + p2 * src[j + o2]
+                          + p3 * src[j + o3] + p4 * src[j + o4])
+
+
+@_jit
+def alias_successors(cells: np.ndarray, v: np.ndarray, cut: np.ndarray, pairs: np.ndarray,
+                     out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for i in range(cells.shape[0]):
+        x = v[i] * 5.0
+        slot = cells[i] * 5 + np.intp(x)
+        keep = 1 if x < cut[slot] else 0
+        out[i] = pairs[2 * slot + keep]
+
+
+@_jit
+def distance_likelihood(cells: np.ndarray, x: np.ndarray, y: np.ndarray, px: int, py: int,
+                        table: np.ndarray, rows: np.ndarray,
+                        out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for g in range(cells.shape[0]):
+        row = rows[g]
+        for i in range(cells.shape[1]):
+            c = cells[g, i]
+            out[g, i] = table[row, abs(x[c] - px) + abs(y[c] - py)]
+
+
+@_jit
+def first_above(cdf: np.ndarray, rows: np.ndarray, u: np.ndarray,
+                out: np.ndarray) -> None:  # pragma: no cover - compiled
+    m = cdf.shape[1]
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        x = u[i] * cdf[r, m - 1]
+        k = 0
+        while k < m and not cdf[r, k] > x:
+            k += 1
+        out[i] = 0 if k == m else k
+
+
+@_jit
+def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
+              neighbours: np.ndarray,
+              buffer: np.ndarray, cursor: np.ndarray, move_cdf: np.ndarray, succ: np.ndarray,
+              sensor_cdf: np.ndarray, sensor_lo: np.ndarray, xy: np.ndarray, code: int,
+              readings: np.ndarray, turn: np.ndarray, max_moves: int, rewards: np.ndarray,
+              terminated: np.ndarray, truncated: np.ndarray,
+              capture_points: int, turn_cost: int) -> None:  # pragma: no cover - compiled
+    """One turn of every game, as ``Game.step``: Pacman moves (a wall is Stop) and catches,
+    every living ghost moves (one uniform each, in ghost order), Pacman catches again, and
+    every living ghost is read (one uniform each); then the turn's reward and end flags.
+    ``cursor`` must leave ``2 G`` numbers.
+    The search for a reading starts at ``sensor_lo[d]``, the row's first positive entry:
+    the entries before it are 0 and never exceed the drawn value."""
+    num_ghosts = ghosts.shape[1]
+    m = move_cdf.shape[1]
+    r_max = sensor_cdf.shape[1]
+    for b in range(pacman.shape[0]):
+        target = neighbours[pacman[b], actions[b]]
+        p = target if target >= 0 else pacman[b]
+        pacman[b] = p
+        got = 0
+        for g in range(num_ghosts):
+            if ghosts[b, g] == p:
+                ghosts[b, g] = -1
+                got += 1
+        at = cursor[b]
+        for g in range(num_ghosts):
+            c = ghosts[b, g]
+            if c < 0:
+                continue
+            x = buffer[b, at] * move_cdf[c, m - 1]
+            at += 1
+            k = 0
+            while k < m and not move_cdf[c, k] > x:
+                k += 1
+            if k == m:
+                k = 0
+            ghosts[b, g] = succ[c, k]
+        for g in range(num_ghosts):
+            if ghosts[b, g] == p:
+                ghosts[b, g] = -1
+                got += 1
+        for g in range(num_ghosts):
+            c = ghosts[b, g]
+            if c < 0:
+                readings[b, g] = code
+                continue
+            d = abs(xy[c, 0] - xy[p, 0]) + abs(xy[c, 1] - xy[p, 1])
+            x = buffer[b, at] * sensor_cdf[d, r_max - 1]
+            at += 1
+            k = sensor_lo[d]
+            while k < r_max and not sensor_cdf[d, k] > x:
+                k += 1
+            readings[b, g] = 0 if k == r_max else k
+        cursor[b] = at
+        living = 0
+        for g in range(num_ghosts):
+            if ghosts[b, g] >= 0:
+                living += 1
+        turn[b] += 1
+        rewards[b] = capture_points * got - turn_cost
+        terminated[b] = living == 0
+        truncated[b] = living > 0 and turn[b] >= max_moves
+
+
+@_jit
+def _block_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """numpy's sum of at most 128 doubles: in order below 8, else 8 running sums."""
+    if n < 8:
+        res = 0.0
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[start + i]
+        r1 += a[start + i + 1]
+        r2 += a[start + i + 2]
+        r3 += a[start + i + 3]
+        r4 += a[start + i + 4]
+        r5 += a[start + i + 5]
+        r6 += a[start + i + 6]
+        r7 += a[start + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@_jit
+def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """``a[start:start + n].sum()`` exactly as numpy adds doubles: blocks of up to 128
+    (:func:`_block_sum`), halves (rounded to multiples of 8) added pairwise. numpy recurses;
+    this walks the same tree with a stack (numba's cache cannot keep recursive functions)."""
+    if n <= 128:
+        return _block_sum(a, start, n)
+    starts = np.empty(64, dtype=np.int64)
+    sizes = np.empty(64, dtype=np.int64)
+    stage = np.zeros(64, dtype=np.int64)
+    values = np.empty(64)
+    top, count = 0, 0
+    starts[0], sizes[0] = start, n
+    while top >= 0:
+        s, m = starts[top], sizes[top]
+        if m <= 128:
+            values[count] = _block_sum(a, s, m)
+            count += 1
+            top -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if stage[top] == 0:  # the left half first
+            stage[top] = 1
+            top += 1
+            starts[top], sizes[top], stage[top] = s, half, 0
+        elif stage[top] == 1:  # then the right half
+            stage[top] = 2
+            top += 1
+            starts[top], sizes[top], stage[top] = s + half, m - half, 0
+        else:  # then left + right
+            values[count - 2] = values[count - 2] + values[count - 1]
+            count -= 1
+            top -= 1
+    return values[0]
+
+
+@_jit
+def _normalise_row(row: np.ndarray, n: int, pacman: int) -> int:  # pragma: no cover - compiled
+    """``exact.normalise`` of one living ghost's row; 1 if it was reset to uniform."""
+    total = pairwise_sum(row, 0, n)
+    if total > 0:
+        for j in range(n):
+            row[j] /= total
+        return 0
+    value = 1.0 / (n - 1) if n > 1 else 1.0
+    for j in range(n):
+        row[j] = value
+    if n > 1:
+        row[pacman] = 0.0
+    return 1
+
+
+@_jit
+def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
+                 fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
+                 sensor_table: np.ndarray, xy: np.ndarray) -> int:  # pragma: no cover - compiled
+    """One turn of ``ExactInference`` for every game (one ghost model): a fresh game starts
+    from the uniform prior and observes; the others elapse (Pacman's new cell ruled out
+    first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Returns the resets."""
+    num_games, num_ghosts = readings.shape
+    n = pred.shape[0]
+    moved = np.empty(n)
+    resets = 0
+    for b in range(num_games):
+        p = pacman[b]
+        px, py = xy[p, 0], xy[p, 1]
+        for g in range(num_ghosts):
+            row = padded[b, g]
+            if readings[b, g] == code:
+                for j in range(n):
+                    row[j] = 0.0
+                continue
+            if fresh[b]:
+                for j in range(n):
+                    row[j] = 1.0 / n
+            else:
+                row[p] = 0.0
+                for j in range(n):
+                    acc = 0.0
+                    for k in range(5):
+                        acc += pred_probs[j, k] * row[pred[j, k]]
+                    moved[j] = acc
+                for j in range(n):
+                    row[j] = moved[j]
+                resets += _normalise_row(row, n, p)
+            r = readings[b, g]
+            for j in range(n):
+                row[j] *= sensor_table[abs(xy[j, 0] - px) + abs(xy[j, 1] - py), r]
+            row[p] *= 0.0
+            resets += _normalise_row(row, n, p)
+    return resets
+
+
+def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:
+    """The fixed offset ``pred[j, k] - j`` of each move when every used predecessor is one
+    (a board whose cells fill a rectangle in raster order), else None."""
+    n = pred.shape[0]
+    j = np.arange(n)
+    offsets = np.zeros(5, dtype=np.int64)
+    for k in range(5):
+        used = pred_probs[:, k] != 0
+        if not used.any():
+            continue
+        delta = pred[used, k] - j[used]
+        if (pred[used, k] >= n).any() or (delta != delta[0]).any():
+            return None
+        offsets[k] = delta[0]
+    return offsets
+
+
+def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The tables of :func:`stencil_elapse`, or None when the cells are not a raster.
+
+    Cells are cut into runs of consecutive indices with the same row of ``pred_probs``:
+    ``starts`` (runs + 1,), and per run the five probabilities and the five predecessor
+    offsets. A move of probability 0 gets offset 0 (the cell itself), so its term is
+    ``0 * belief``, exactly the 0 the gather adds for it.
+    """
+    offsets = raster_offsets(pred, pred_probs)
+    if offsets is None:
+        return None
+    n = pred.shape[0]
+    change = np.flatnonzero((pred_probs[1:] != pred_probs[:-1]).any(axis=1)) + 1
+    starts = np.concatenate([[0], change, [n]]).astype(np.int64)
+    coeffs = np.ascontiguousarray(pred_probs[starts[:-1]])
+    offs = np.where(coeffs != 0, offsets[None, :], 0).astype(np.int64)
+    return starts, coeffs, offs
