@@ -56,6 +56,10 @@ class DerivedTables:
     def __contains__(self, key: Hashable) -> bool:
         return key in self._tables
 
+    def forget(self, key: Hashable) -> None:
+        """Drop the table under ``key`` (the next ``get`` builds it again: benchmarks)."""
+        self._tables.pop(key, None)
+
 
 def _freeze_all(value: Any) -> Any:
     if isinstance(value, np.ndarray):
