@@ -106,16 +106,18 @@ class Evidence:
     # -- the rules -------------------------------------------------------------------------
     @classmethod
     def hunt(cls, board: Board, sensor: Sensor, turn: int, pacman: int, readings: Any,
-             captured: Any) -> Evidence:
+             captured: Any, any_captured: bool | None = None) -> Evidence:
         """A turn of the hunt: readings on Pacman's cell, one per living ghost (a captured
         ghost's entry is ignored); no living ghost there, before the move (from turn 1 on:
-        there was a move) or now."""
+        there was a move) or now. ``any_captured`` may say ``captured.any()`` (the game
+        knows it)."""
         captured = np.asarray(captured, dtype=np.bool_)
         readings = np.asarray(readings, dtype=np.int64)
-        any_captured = bool(captured.any())
+        if any_captured is None:
+            any_captured = bool(captured.any())
         if readings.shape != captured.shape or readings.ndim != 1:
             raise ValueError(f"{readings.shape} readings for {captured.shape} ghosts")
-        if any_captured:
+        if any_captured and (readings[captured] != NO_READING).any():
             readings = np.where(captured, NO_READING, readings)
         # The game's fresh arrays are taken as they are (no copy per turn), made read-only.
         readings.flags.writeable = False
@@ -181,8 +183,9 @@ class Evidence:
             board = self.board
             if self.sensed_at is None:
                 like = np.ones((self.num_ghosts, board.n))
-            elif not (self.any_captured or self._unread):  # the usual turn of the hunt
-                like = self.sensor.likelihoods(board, self.readings, self.sensed_at)
+            elif not self._unread:  # every living ghost read: the hunt (captured rows: below)
+                readings = np.maximum(self.readings, 0) if self.any_captured else self.readings
+                like = self.sensor.likelihoods(board, readings, self.sensed_at)
             else:
                 read = self.read
                 like = self.sensor.likelihoods(board, np.where(read, self.readings, 0),

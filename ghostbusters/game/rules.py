@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ghostbusters.evidence import Evidence
+from ghostbusters.evidence import NO_READING, Evidence
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.world import DEFAULT_MAX_MOVES, World
 
@@ -81,6 +81,7 @@ class Game:
         self.turn = 0
         self._groups = self._group_models()
         self._living = world.num_ghosts
+        self._nobody = np.zeros(world.num_ghosts, dtype=bool)  # read-only once evidence has it
         self.evidence = self._sense()
 
     def _group_models(self) -> list[tuple[GhostModel, np.ndarray]]:
@@ -119,14 +120,17 @@ class Game:
 
     def _sense(self) -> Evidence:
         """The readings at the start of a turn, and what they are evidence of."""
-        captured = self.ghosts < 0
-        readings = np.full(len(self.ghosts), -1, dtype=np.int64)
-        living = ~captured
-        if self._living:
+        if self._living == len(self.ghosts):  # nobody caught yet: the common turn, no masks
+            readings = self.sensor.sample(self.board, self.ghosts, self.pacman, self.rng)
+            return Evidence.hunt(self.board, self.sensor, self.turn, self.pacman, readings,
+                                 self._nobody, any_captured=False)
+        readings = np.full(len(self.ghosts), NO_READING, dtype=np.int64)
+        living = self._living_index
+        if living.size:
             readings[living] = self.sensor.sample(self.board, self.ghosts[living], self.pacman,
                                                   self.rng)
         return Evidence.hunt(self.board, self.sensor, self.turn, self.pacman, readings,
-                             captured)
+                             self._captured, any_captured=True)
 
     def _capture(self) -> list[int]:
         hit = self.ghosts == self.pacman
@@ -136,6 +140,9 @@ class Game:
         self.ghosts[caught] = -1
         self._living -= caught.size
         self.score += CAPTURE_POINTS * int(caught.size)
+        # Kept between captures: the captured mask and the living ghosts' indices.
+        self._captured = self.ghosts < 0
+        self._living_index = np.flatnonzero(~self._captured)
         return caught.tolist()
 
     def _move_ghosts(self) -> None:
