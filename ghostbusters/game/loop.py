@@ -4,7 +4,8 @@
   captures, the score, Pacman's beliefs, and (for evaluation only) the ghosts' true cells.
 - :class:`Listener` -- ``on_start`` / ``on_turn`` / ``on_end`` hooks; displays, recorders and
   comparisons are listeners, so the loop knows none of them.
-- :class:`Hunter` -- Pacman: an inference module feeding an agent.
+- :class:`Hunter` -- Pacman: an inference module feeding an agent (and, for the clairvoyant
+  bound only, the true ghost cells through a separate argument).
 - :class:`GameSession` -- one game stepped turn by turn (interactive front ends drive it).
 - :class:`GameResult` and :func:`play_game` -- run one seeded game to its end.
 - :class:`Watcher` -- a listener that runs another inference module on the same evidence.
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ghostbusters.board import Board
+from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import Agent
 from ghostbusters.game.rules import DEFAULT_MAX_MOVES, Game, Streams, streams
 from ghostbusters.inference.base import InferenceModule, Observation
@@ -73,14 +75,19 @@ class Hunter:
 
     def start(self, game: Game, rng: Streams) -> None:
         self.inference.initialize(game.board, game.ghost_models, game.sensor, rng.inference)
-        self.agent.reset(game.board, rng.agent)
+        self.agent.reset(game.board, rng.agent, game.ghost_models, game.sensor)
 
     def update(self, observation: Observation) -> None:
         if observation.turn > 0:
             self.inference.elapse(observation)
         self.inference.observe(observation)
 
-    def act(self, observation: Observation) -> int:
+    def act(self, observation: Observation, ghosts: np.ndarray | None = None) -> int:
+        """The agent's move; ``ghosts`` (the true cells) reach only a ``sees_truth`` agent."""
+        if self.agent.sees_truth:
+            if ghosts is None:
+                raise GhostbustersError(f"agent {self.agent.name!r} needs the true ghost cells")
+            return self.agent.act_with_truth(observation, self.inference.beliefs, ghosts)
         return self.agent.act(observation, self.inference.beliefs)
 
 
@@ -138,7 +145,9 @@ class GameSession:
     def advance(self, move: int | None = None) -> TurnEvent:
         """Play one turn; ``move`` defaults to the agent's choice. Raises if the game is over."""
         if move is None:
-            move = self.hunter.act(self.game.observation)
+            # The truth is a separate channel, used only by an evaluation-bound agent.
+            truth = self.game.ghosts.copy() if self.hunter.agent.sees_truth else None
+            move = self.hunter.act(self.game.observation, truth)
         caught = self.game.step(move)
         return self._report(move, caught)
 

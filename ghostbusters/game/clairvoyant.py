@@ -1,0 +1,43 @@
+"""The clairvoyant hunter: the bound no agent that only sees readings can beat on average.
+
+- :class:`ClairvoyantAgent` (``clairvoyant``) -- told the true ghost cells each turn, it plays
+  the solved one-ghost pursuit game (:mod:`ghostbusters.game.pursuit`): it intercepts where
+  the ghost's model will take it instead of walking to where it is, and it chooses the ghost
+  to chase by the best order of catching them all (``tour=1``, on by default here). It is the
+  ``planner`` agent given perfect beliefs (a point mass on each true cell).
+
+It has ``sees_truth = True``: the game loop hands it the truth through ``act_with_truth``
+(never through the observation), ``make_agent`` refuses it unless ``allow_truth=True``, and
+the grader never allows it. On boards too big for the pursuit table it chases the true cells
+pushed ahead by the motion model, as ``lookahead`` does with beliefs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.game.planners import PlannerAgent
+from ghostbusters.inference.base import Observation
+
+
+class ClairvoyantAgent(PlannerAgent):
+    """Sees the true ghost cells (an evaluation bound; see the module docstring)."""
+
+    name = "clairvoyant"
+    sees_truth = True
+
+    def __init__(self, tour: float = 1, horizon: float = 2) -> None:
+        super().__init__(tour, horizon)
+
+    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+        raise GhostbustersError("agent 'clairvoyant' must be told the true ghost cells "
+                                "(the game loop calls act_with_truth)")
+
+    def act_with_truth(self, observation: Observation, beliefs: np.ndarray,
+                       ghosts: np.ndarray) -> int:
+        ghosts = np.asarray(ghosts)
+        living = np.flatnonzero(ghosts >= 0)
+        point = np.zeros((ghosts.size, self.board.n))
+        point[living, ghosts[living]] = 1.0
+        return self.plan(observation.pacman, point)
