@@ -113,6 +113,7 @@ def inference_options(args: argparse.Namespace) -> dict[str, object]:
 def cmd_run(args: argparse.Namespace) -> int:
     board, ghost_models, sensor = build_world(args)
     make_inference(args.inference, **inference_options(args))  # fail early on a bad spec
+    make_agent(args.agent, allow_truth=True)
     listeners = []
     if args.text:
         from ghostbusters.display.text import TextDisplay
@@ -121,7 +122,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     results = []
     for k in range(args.games):
         hunter = Hunter(make_inference(args.inference, **inference_options(args)),
-                        make_agent(args.agent))
+                        make_agent(args.agent, allow_truth=True))
         extra_listeners = []
         if args.record:
             from ghostbusters.game.record import Recorder, record_path
@@ -180,8 +181,10 @@ def register_core(sub: argparse._SubParsersAction) -> None:
                                    "summary.")
     add_world_arguments(p)
     add_inference_arguments(p)
-    p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
-                   help="Pacman's agent (default greedy)")
+    p.add_argument("--agent", "-a", default="greedy",
+                   help=f"Pacman's agent: {', '.join(AGENTS)}, with options as "
+                        "lookahead:horizon=3 (default greedy; clairvoyant sees the true ghosts, "
+                        "an evaluation bound)")
     p.add_argument("--games", "-n", type=positive_int, default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",

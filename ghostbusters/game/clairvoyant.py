@@ -27,8 +27,8 @@ class ClairvoyantAgent(PlannerAgent):
     name = "clairvoyant"
     sees_truth = True
 
-    def __init__(self, tour: float = 1, horizon: float = 2) -> None:
-        super().__init__(tour, horizon)
+    def __init__(self, tour: float = 1, horizon: float = 2, stick: float = 0) -> None:
+        super().__init__(tour, horizon, info=0, stick=stick)  # it knows the cells: a reading tells nothing
 
     def act(self, observation: Observation, beliefs: np.ndarray) -> int:
         raise GhostbustersError("agent 'clairvoyant' must be told the true ghost cells "

@@ -29,7 +29,7 @@ import numpy as np
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import Agent
-from ghostbusters.game.pursuit import UNREACHABLE, Pursuit, candidate_cells, pursuit
+from ghostbusters.game.pursuit import PURSUIT_LIMIT, UNREACHABLE, Pursuit, candidate_cells, pursuit
 from ghostbusters.inference.base import Observation
 from ghostbusters.models.ghosts import GhostModel, Transition
 from ghostbusters.models.sensors import Sensor
@@ -156,32 +156,40 @@ def _whole(value: float, what: str, low: int, high: int) -> int:
 
 
 class PlannerAgent(Agent):
-    """``planner``: QMDP over the pursuit game.
+    """``planner``: QMDP over the pursuit game, plus the value of what the next reading tells.
 
     For each of Pacman's moves and each living ghost, the expected number of moves to catch
     that ghost, averaging the exact one-ghost pursuit values over the ghost's belief (it leads
-    a ghost the way its model moves it: the pursuit game intercepts rather than follows);
-    Pacman chases the ghost he can catch soonest, ties broken towards the others. Like every
-    QMDP plan it values a move as if the ghosts' cells were revealed right after it, so it
-    never moves only to learn. With ``tour=1`` the ghost to chase is the first of the best
-    order of catching them all (:func:`tour_costs`): that helps ``clairvoyant``, whose
-    predictions are sharp, but not a hunter with beliefs (measured: it costs ~6 points on
-    bigHunt), so it is off by default here. On boards too big for the ``n x n`` pursuit table
-    it plans as :class:`LookaheadAgent` does.
+    a ghost the way its model moves it: the pursuit game intercepts rather than follows).
+    QMDP alone values a move as if the ghosts' cells were revealed right after it, so it never
+    moves to learn; each move's cost is therefore lowered by ``info`` moves per nat of
+    information its next reading is expected to give about the living ghosts
+    (:func:`information_gain`; ``info=5`` measured best of 0.5-50 on smallHunt and bigHunt).
+    Pacman then chases the ghost he can catch soonest, ties broken towards the others.
+
+    With ``tour=1`` the ghost to chase is the first of the best order of catching them all
+    (:func:`tour_costs`): that helps ``clairvoyant``, whose predictions are sharp, but not a
+    hunter with beliefs (measured: it costs ~6 points on bigHunt), so it is off here. On
+    boards too big for the ``n x n`` pursuit table it plans as :class:`LookaheadAgent` does
+    (without the information term).
     """
 
     name = "planner"
     #: Plan with the pursuit table (False: always by the look-ahead distance).
     uses_pursuit = True
 
-    def __init__(self, tour: float = 0, horizon: float = 2, info: float = 0) -> None:
+    def __init__(self, tour: float = 0, horizon: float = 2, info: float = 5, stick: float = 0) -> None:
         self.tour = bool(_whole(tour, "planner: tour", 0, 1))
-        self.info = float(info)
         self.horizon = _whole(horizon, "planner: horizon (of the big-board fallback)", 0, 50)
+        if not 0 <= info <= 1000:  # NaN fails too
+            raise GhostbustersError(f"planner: info must be a number 0..1000, got {info:g}")
+        self.info = float(info)
+        self.stick = float(stick)
 
     def reset(self, board: Board, rng: np.random.Generator,
               ghost_models: Sequence[GhostModel] = (), sensor: Sensor | None = None) -> None:
         super().reset(board, rng, ghost_models, sensor)
+        self._target: int | None = None
         if not self.ghost_models:
             raise GhostbustersError(f"agent {self.name!r} needs the ghosts' motion models")
         groups = model_groups(self.ghost_models)
@@ -190,15 +198,11 @@ class PlannerAgent(Agent):
             raise GhostbustersError(f"agent {self.name!r} with info needs the sensor")
         self._sensor_table = sensor.table(board) if sensor is not None else None
         self._pursuit: list[tuple[Pursuit, np.ndarray]] = []
-        self._values: list[np.ndarray] = []
-        if self.uses_pursuit:
-            solved = [(pursuit(board, model), rows) for model, rows in groups]
-            if all(t is not None for t, _ in solved):
-                self._pursuit = solved  # type: ignore[assignment]
-                self._values = [solved[0][0].value] * len(self.ghost_models)  # type: ignore[union-attr]
-                for table, rows in self._pursuit:
-                    for g in rows.tolist():
-                        self._values[g] = table.value
+        self._values: list[np.ndarray] = []  # each ghost's pursuit values, for tours
+        if self.uses_pursuit and board.n <= PURSUIT_LIMIT:
+            self._pursuit = [(pursuit(board, model), rows) for model, rows in groups]
+            by_ghost = {g: t.value for t, rows in self._pursuit for g in rows.tolist()}
+            self._values = [by_ghost[g] for g in range(len(self.ghost_models))]
 
     def costs(self, pacman: int, beliefs: np.ndarray) -> np.ndarray:
         """(G, 5) the expected moves to catch each ghost after each move."""
@@ -212,7 +216,7 @@ class PlannerAgent(Agent):
         living = beliefs.any(axis=1)
         legal = self.board.neighbours[pacman] >= 0
         first = self.costs(pacman, beliefs)
-        if self.info:
+        if self.info and self._pursuit:  # small boards: the (5, n, readings) table fits
             cells = candidate_cells(self.board, pacman)
             ahead = predict(self._motion, beliefs, 1)[1]
             gain = information_gain(self.board, self._sensor_table, cells, ahead)
@@ -223,6 +227,10 @@ class PlannerAgent(Agent):
         quickest = np.where(legal[None, :], first, np.inf).min(axis=1)
         tours = tour_costs(quickest, living, predicted, self._values)
         target = int(np.argmin(tours))
+        kept = self._target
+        if kept is not None and living[kept] and tours[kept] <= tours[target] + self.stick:
+            target = kept  # keep chasing the same ghost unless another order is clearly better
+        self._target = target
         # the target's best move; ties towards the other ghosts
         score = first[target] + TIE_BREAK * first[living].sum(axis=0)
         return int(np.argmin(np.where(legal, score, np.inf)))
@@ -244,4 +252,5 @@ class LookaheadAgent(PlannerAgent):
 
     def __init__(self, horizon: float = 2) -> None:
         self.tour = False
+        self.info = 0.0
         self.horizon = _whole(horizon, "lookahead: horizon", 0, 50)

@@ -117,7 +117,7 @@ def world_of(case: Case, board: Board, told: Sequence[GhostModel], sensor: Senso
 def record_game(case: Case, board: Board, world_models: Sequence[GhostModel],
                 sensor: Sensor) -> list[Observation]:
     """The observations of the case's seeded game (Pacman moved by ``case.agent``)."""
-    hunter = Hunter(ExactInference(), make_agent(case.agent))
+    hunter = Hunter(ExactInference(), make_agent(case.agent, allow_truth=False))  # no bounds
     session = GameSession(board, world_models, sensor, hunter, seed=case.seed,
                           max_moves=max(case.moves, 1))
     observations = [session.start().observation]
@@ -240,7 +240,7 @@ def student_games(student: Any, cls_name: str, options: dict[str, Any], world: W
     for seed in seeds:
         module = _student_module(student, cls_name, options)
         # The filter is told ``models``; the world moves ghosts by ``real`` (the same here).
-        hunter = Hunter(_Told(module, models), make_agent(agent))
+        hunter = Hunter(_Told(module, models), make_agent(agent, allow_truth=False))
         session = GameSession(board, real, sensor, hunter, seed=seed, max_moves=max_moves)
         event = session.start()
         while True:
