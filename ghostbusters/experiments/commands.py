@@ -1,9 +1,11 @@
 """``ghostbusters compare``: the command line of :mod:`ghostbusters.experiments.compare`.
 
 - :func:`register` -- adds the ``compare`` subcommand.
-- :func:`cmd_compare` -- parses the world, runs the comparison with a progress bar (stderr,
-  only on a terminal), prints the table, and writes CSV, JSON and PNG plots to ``--out``
-  (refusing to replace an earlier run's files without ``--force``: :func:`check_out_dir`).
+- :func:`cmd_compare` -- with ``--agents``, hands over to
+  :func:`ghostbusters.experiments.agent_commands.cmd_compare_agents`; otherwise parses the
+  world, runs the comparison with a progress bar (stderr, only on a terminal), prints the
+  table, and writes CSV, JSON and PNG plots to ``--out`` (refusing to replace an earlier
+  run's files without ``--force``: :func:`check_out_dir`).
 """
 
 from __future__ import annotations
@@ -48,6 +50,10 @@ def _table(c: Comparison) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    if args.agents:
+        from ghostbusters.experiments.agent_commands import cmd_compare_agents
+
+        return cmd_compare_agents(args, inference_given=args.inference is not DEFAULT_SPECS)
     workers = parse_workers(args.workers)
     board, ghost_models, sensor = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
@@ -92,13 +98,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def check_out_dir(out: Path, force: bool) -> None:
-    """Fail before running if ``--out`` is a file or holds an earlier run's results unasked."""
+def check_out_dir(out: Path, force: bool, files: tuple[str, ...] | None = None) -> None:
+    """Fail before running if ``--out`` is a file or holds an earlier run's results unasked
+    (``files``: the names this run writes; default the module comparison's)."""
     from ghostbusters.experiments.plots import FILES
 
     if out.exists() and not out.is_dir():
         raise GhostbustersError(f"--out {out} exists and is not a directory")
-    earlier = [name for name in ("compare.csv", "compare.json", *FILES) if (out / name).exists()]
+    files = ("compare.csv", "compare.json", *FILES) if files is None else files
+    earlier = [name for name in files if (out / name).exists()]
     if earlier and not force:
         raise GhostbustersError(f"--out {out} already holds {', '.join(earlier)}; add --force "
                                 "to replace them, or choose another folder")
@@ -125,6 +133,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
     p.add_argument("--agent", "-a", default="greedy", choices=sorted(AGENTS),
                    help="the agent each module drives (default greedy)")
+    p.add_argument("--agents", nargs="+", default=None, metavar="SPEC",
+                   help="compare agents instead of modules, on the same seeds with one "
+                        "--inference module (default exact): e.g. greedy planner clairvoyant")
     p.add_argument("--games", "-n", type=positive_int, default=20,
                    help="games (seeds --seed, --seed+1, ...; default 20)")
     p.add_argument("--workers", "-w", default="1",

@@ -4,6 +4,8 @@ The map of this module
 ----------------------
 - :func:`run_comparison` -- the engine: plays ``games`` seeded games, in this process or over a
   pool of local processes, and returns a :class:`Comparison`.
+- :func:`map_seeds` -- the worker pool: one function of the seed over many seeds, in seed
+  order (the agents comparison uses it too).
 - :func:`play_compared` -- one seed's work (a function of the seed alone): the reference game
   with every module watching, then one game per module with that module driving.
 - :class:`Timed` -- wraps a module: times its updates and turns its exceptions into one-line
@@ -252,17 +254,52 @@ def play_compared(plan: Plan, seed: int) -> GameRecord:
                       modules=records, reference=reference)
 
 
-_PLAN: Plan | None = None
+_JOB: tuple[Callable[[Any, int], Any], Any] | None = None
 
 
-def _init_worker(plan: Plan) -> None:
-    global _PLAN
-    _PLAN = plan
+def _init_worker(job: Callable[[Any, int], Any], plan: Any) -> None:
+    global _JOB
+    _JOB = (job, plan)
 
 
-def _work(seed: int) -> GameRecord:
-    assert _PLAN is not None, "worker not initialised"
-    return play_compared(_PLAN, seed)
+def _work(seed: int) -> tuple[int, Any]:
+    assert _JOB is not None, "worker not initialised"
+    job, plan = _JOB
+    return seed, job(plan, seed)
+
+
+def map_seeds(job: Callable[[Any, int], Any], plan: Any, seeds: Sequence[int], workers: int = 1,
+              on_game: Callable[[Any], None] | None = None) -> list[Any]:
+    """``job(plan, seed)`` for every seed, in seed order, here or over ``workers`` processes.
+
+    ``job`` must be a module-level function and ``plan`` picklable (sent once per worker);
+    ``on_game`` is called in this process as each seed finishes (progress bars). Each result
+    is a function of its seed, so the list does not depend on ``workers``.
+    """
+    if workers == 1:
+        results = []
+        for s in seeds:
+            results.append(job(plan, s))
+            if on_game:
+                on_game(results[-1])
+        return results
+    by_seed: dict[int, Any] = {}
+    # spawn: a clean interpreter per worker, safe whatever threads this process runs
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(min(workers, len(seeds)), mp_context=context,
+                             initializer=_init_worker, initargs=(job, plan)) as pool:
+        futures = [pool.submit(_work, s) for s in seeds]
+        try:
+            for future in as_completed(futures):
+                s, result = future.result()
+                by_seed[s] = result
+                if on_game:
+                    on_game(result)
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    return [by_seed[s] for s in seeds]
 
 
 @dataclass(frozen=True)
@@ -423,30 +460,7 @@ def run_comparison(
                 defaults, agent, max_moves, reference)
     seeds = list(range(seed, seed + games))
     start = time.perf_counter()
-    if workers == 1:
-        records = []
-        for s in seeds:
-            records.append(play_compared(plan, s))
-            if on_game:
-                on_game(records[-1])
-    else:
-        by_seed: dict[int, GameRecord] = {}
-        # spawn: a clean interpreter per worker, safe whatever threads this process runs
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, games), mp_context=context,
-                                 initializer=_init_worker, initargs=(plan,)) as pool:
-            futures = [pool.submit(_work, s) for s in seeds]
-            try:
-                for future in as_completed(futures):
-                    record = future.result()
-                    by_seed[record.seed] = record
-                    if on_game:
-                        on_game(record)
-            except BaseException:
-                for f in futures:
-                    f.cancel()
-                raise
-        records = [by_seed[s] for s in seeds]
+    records = map_seeds(play_compared, plan, seeds, workers, on_game)
     config = {
         "layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
         "sensor": sensor.spec(), "agent": agent, "games": games, "seed": seed,

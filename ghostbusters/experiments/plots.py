@@ -32,7 +32,8 @@ class PlotsUnavailableError(GhostbustersError):
     """matplotlib is not installed."""
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib's pyplot on the Agg backend, or :class:`PlotsUnavailableError`."""
     try:
         import matplotlib
     except ImportError:
@@ -117,7 +118,7 @@ def _over_turns(plt: Any, comparison: Comparison, path: Path) -> None:
 
 def write_plots(comparison: Comparison, out_dir: Path) -> list[Path]:
     """Write the comparison's PNG plots into ``out_dir``; raises :class:`PlotsUnavailableError`."""
-    plt = _pyplot()
+    plt = pyplot()
     out_dir = Path(out_dir)
     paths = [out_dir / name for name in FILES]
     where = f"{comparison.config['layout']}, {comparison.config['games']} games"

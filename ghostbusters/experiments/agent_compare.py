@@ -1,0 +1,305 @@
+"""Agents compared on the same seeded games, against greedy and the clairvoyant bound.
+
+The map of this module
+----------------------
+- :func:`run_agent_comparison` -- plays ``games`` seeds with every agent (the same seed gives
+  every agent the same world: ghost starts, the ghosts' and the sensor's random streams), in
+  this process or over the worker pool of :func:`ghostbusters.experiments.compare.map_seeds`,
+  and returns an :class:`AgentComparison`.
+- :func:`play_agents` -- one seed's work: one game per agent (a function of the seed alone).
+- :class:`TimedAgent` -- wraps an agent and times its moves.
+- :class:`AgentSummary`, :class:`AgentComparison` -- the table, CSV/JSON writers and the
+  figures behind the plot (:func:`write_score_plot`: the score distributions).
+
+The statistics
+--------------
+Per agent: the mean score with a 95% confidence interval (normal, ``1.96 sd / sqrt(games)``),
+the win rate, mean moves and milliseconds per move (the agent's ``act`` alone; the machine's
+figure, left out of identity checks). Against the **baseline** (``greedy`` when compared):
+the mean paired difference per seed and its 95% interval. Against the **bound** (the best
+agent that sees the true ghosts, e.g. ``clairvoyant``): the share of the baseline -> bound gap
+an agent closes, ``(mean - baseline) / (bound - baseline)``, and whether that gap is wider
+than the two confidence intervals together (when it is not, "closing the gap" means nothing).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.board import Board
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.compare import map_seeds
+from ghostbusters.game.agents import Agent, make_agent
+from ghostbusters.game.loop import Hunter, play_game
+from ghostbusters.game.rules import DEFAULT_MAX_MOVES
+from ghostbusters.inference.base import Observation, make_inference
+from ghostbusters.models.ghosts import GhostModel
+from ghostbusters.models.sensors import Sensor
+
+#: The agent others are measured against, when it is among those compared.
+BASELINE = "greedy"
+#: Summary fields that measure this machine, not the agents.
+TIMING_FIELDS = ("ms_per_move",)
+#: The files ``--out`` gets.
+FILES = ("agents.csv", "agents.json", "agent_scores.png")
+Z95 = 1.959963984540054
+
+
+class TimedAgent(Agent):
+    """An agent whose moves are timed (``seconds`` over ``moves`` calls of ``act``)."""
+
+    def __init__(self, inner: Agent) -> None:
+        self.inner = inner
+        self.name = inner.name  # type: ignore[misc]
+        self.sees_truth = inner.sees_truth  # type: ignore[misc]
+        self.seconds = 0.0
+        self.moves = 0
+
+    def reset(self, board: Board, rng: np.random.Generator,
+              ghost_models: Sequence[GhostModel] = (), sensor: Sensor | None = None) -> None:
+        self.inner.reset(board, rng, ghost_models, sensor)
+
+    def _timed(self, call: Callable[[], int]) -> int:
+        start = time.perf_counter()
+        move = call()
+        self.seconds += time.perf_counter() - start
+        self.moves += 1
+        return move
+
+    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+        return self._timed(lambda: self.inner.act(observation, beliefs))
+
+    def act_with_truth(self, observation: Observation, beliefs: np.ndarray,
+                       ghosts: np.ndarray) -> int:
+        return self._timed(lambda: self.inner.act_with_truth(observation, beliefs, ghosts))
+
+
+@dataclass(frozen=True)
+class AgentPlan:
+    """What every game needs (picklable, sent once to each worker)."""
+
+    board: Board
+    ghost_models: tuple[GhostModel, ...]
+    sensor: Sensor
+    agents: tuple[str, ...]
+    inference: str = "exact"
+    defaults: dict[str, Any] = field(default_factory=dict)
+    max_moves: int = DEFAULT_MAX_MOVES
+
+
+@dataclass(frozen=True)
+class AgentGame:
+    """One seed: per agent ``(won, score, moves, seconds in act, act calls)``."""
+
+    seed: int
+    results: tuple[tuple[bool, int, int, float, int], ...]
+
+
+def play_agents(plan: AgentPlan, seed: int) -> AgentGame:
+    """Game ``seed`` once per agent, each with its own fresh inference module."""
+    results = []
+    for spec in plan.agents:
+        agent = TimedAgent(make_agent(spec, allow_truth=True))
+        hunter = Hunter(make_inference(plan.inference, **plan.defaults), agent)
+        r = play_game(plan.board, plan.ghost_models, plan.sensor, hunter, seed=seed,
+                      max_moves=plan.max_moves)
+        results.append((r.won, r.score, r.moves, agent.seconds, agent.moves))
+    return AgentGame(seed=seed, results=tuple(results))
+
+
+@dataclass(frozen=True)
+class AgentSummary:
+    """One agent over every game (one row of the table)."""
+
+    spec: str
+    sees_truth: bool
+    games: int
+    mean_score: float
+    ci95: float  # half-width of the 95% interval of the mean score
+    sd: float
+    win_rate: float
+    mean_moves: float
+    ms_per_move: float
+    vs_baseline: float | None  # mean paired score difference from the baseline
+    vs_baseline_ci95: float | None
+    gap_closed: float | None  # share of the baseline -> bound gap
+
+
+def mean_ci(values: np.ndarray) -> tuple[float, float, float]:
+    """Mean, half-width of its normal 95% interval, and the sample sd of ``values``."""
+    values = np.asarray(values, dtype=np.float64)
+    sd = float(values.std(ddof=1)) if values.size > 1 else 0.0
+    return float(values.mean()), Z95 * sd / math.sqrt(values.size), sd
+
+
+@dataclass
+class AgentComparison:
+    """The result of :func:`run_agent_comparison`."""
+
+    config: dict[str, Any]
+    agents: list[AgentSummary]
+    scores: dict[str, list[int]]  # spec -> score per seed, in seed order
+    baseline: str | None
+    bound: str | None
+    gap_resolved: bool | None  # the baseline -> bound gap is wider than both intervals
+    seconds: float = 0.0
+
+    def to_dict(self, timing: bool = True) -> dict[str, Any]:
+        """A JSON-ready dict; ``timing=False`` leaves out machine-dependent figures."""
+        rows = [asdict(a) for a in self.agents]
+        if not timing:
+            for row in rows:
+                for key in TIMING_FIELDS:
+                    row.pop(key)
+        out: dict[str, Any] = {"config": self.config, "agents": rows, "baseline": self.baseline,
+                               "bound": self.bound, "gap_resolved": self.gap_resolved,
+                               "scores": self.scores}
+        if timing:
+            out["seconds"] = self.seconds
+        return out
+
+    def write_json(self, path: Path) -> None:
+        _write_atomic(path, json.dumps(self.to_dict(), indent=2) + "\n")
+
+    def write_csv(self, path: Path) -> None:
+        rows = [asdict(a) for a in self.agents]
+        tmp = path.with_name(path.name + ".tmp")
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        os.replace(tmp, path)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummary],
+                                                                 str | None, str | None,
+                                                                 bool | None]:
+    """The rows, the baseline and bound specs, and whether the gap between them is resolved."""
+    table = np.array([[r[1] for r in g.results] for g in games], dtype=np.float64)  # (games, A)
+    stats = [mean_ci(table[:, a]) for a in range(len(plan.agents))]
+    truth = [make_agent(s, allow_truth=True).sees_truth for s in plan.agents]
+    base = next((a for a, s in enumerate(plan.agents) if s == BASELINE), None)
+    bounds = [a for a in range(len(plan.agents)) if truth[a]]
+    bound = max(bounds, key=lambda a: stats[a][0]) if bounds else None
+    gap = resolved = None
+    if base is not None and bound is not None:
+        gap = stats[bound][0] - stats[base][0]
+        resolved = bool(gap > stats[bound][1] + stats[base][1])
+    rows = []
+    for a, spec in enumerate(plan.agents):
+        mean, ci, sd = stats[a]
+        seconds = sum(g.results[a][3] for g in games)
+        calls = sum(g.results[a][4] for g in games)
+        diff = diff_ci = closed = None
+        if base is not None:
+            diff, diff_ci, _ = mean_ci(table[:, a] - table[:, base])
+        if gap is not None and gap > 0:
+            closed = (mean - stats[base][0]) / gap  # type: ignore[index]
+        rows.append(AgentSummary(
+            spec=spec, sees_truth=truth[a], games=len(games), mean_score=mean, ci95=ci, sd=sd,
+            win_rate=float(np.mean([g.results[a][0] for g in games])),
+            mean_moves=float(np.mean([g.results[a][2] for g in games])),
+            ms_per_move=seconds / max(calls, 1) * 1e3,
+            vs_baseline=diff, vs_baseline_ci95=diff_ci, gap_closed=closed,
+        ))
+    return (rows, None if base is None else plan.agents[base],
+            None if bound is None else plan.agents[bound], resolved)
+
+
+def check_agents(specs: Sequence[str]) -> tuple[str, ...]:
+    """The agent specs, checked now (not in a worker); repeated or empty ones are errors."""
+    out = [s.strip() for s in specs]
+    seen: set[str] = set()
+    for spec in out:
+        if not spec:
+            raise GhostbustersError("an empty --agents spec")
+        if spec in seen:
+            raise GhostbustersError(f"--agents lists {spec!r} twice")
+        seen.add(spec)
+        make_agent(spec, allow_truth=True)
+    return tuple(out)
+
+
+def run_agent_comparison(
+    board: Board,
+    ghost_models: Sequence[GhostModel],
+    sensor: Sensor,
+    agents: Sequence[str],
+    games: int,
+    seed: int = 0,
+    *,
+    inference: str = "exact",
+    defaults: dict[str, Any] | None = None,
+    max_moves: int = DEFAULT_MAX_MOVES,
+    workers: int = 1,
+    on_game: Callable[[AgentGame], None] | None = None,
+) -> AgentComparison:
+    """Compare agents on ``games`` seeded games (seeds ``seed .. seed+games-1``).
+
+    Every figure but ``ms_per_move`` and ``seconds`` is a function of the arguments alone
+    (not of ``workers``).
+    """
+    if games < 1:
+        raise GhostbustersError(f"games must be at least 1 (got {games})")
+    if workers < 1:
+        raise GhostbustersError(f"workers must be at least 1 (got {workers})")
+    defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
+    make_inference(inference, **defaults)  # fail now, not in a worker
+    plan = AgentPlan(board, tuple(ghost_models), sensor, check_agents(agents), inference,
+                     defaults, max_moves)
+    start = time.perf_counter()
+    records = map_seeds(play_agents, plan, list(range(seed, seed + games)), workers, on_game)
+    rows, baseline, bound, resolved = summarise(plan, records)
+    config = {
+        "layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
+        "sensor": sensor.spec(), "inference": inference, "defaults": defaults, "games": games,
+        "seed": seed, "max_moves": max_moves, "agents": list(plan.agents),
+    }
+    scores = {spec: [g.results[a][1] for g in records] for a, spec in enumerate(plan.agents)}
+    return AgentComparison(config=config, agents=rows, scores=scores, baseline=baseline,
+                           bound=bound, gap_resolved=resolved,
+                           seconds=time.perf_counter() - start)
+
+
+def write_score_plot(result: AgentComparison, path: Path) -> Path:
+    """The score distribution of each agent (a box plot with its mean and 95% interval)."""
+    from ghostbusters.experiments.plots import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(result.agents), 4.5))
+    specs = [a.spec for a in result.agents]
+    ax.boxplot([result.scores[s] for s in specs], showfliers=True, widths=0.5,
+               flierprops={"markersize": 2, "alpha": 0.4})
+    ax.set_xticks(range(1, len(specs) + 1), specs, rotation=20, ha="right", fontsize="small")
+    for i, a in enumerate(result.agents, start=1):
+        ax.errorbar([i], [a.mean_score], yerr=[a.ci95], fmt="o", color="tab:red", capsize=4,
+                    markersize=4, label="mean, 95% CI" if i == 1 else None)
+    cfg = result.config
+    ax.set_ylabel("score")
+    ax.set_title(f"Scores of {cfg['games']} games ({cfg['layout']}, {len(cfg['ghosts'])} "
+                 f"{'/'.join(sorted(set(cfg['ghosts'])))} ghosts, {cfg['inference']})",
+                 fontsize="medium")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize="small", loc="lower right")
+    fig.tight_layout()
+    tmp = path.with_name(path.name + ".tmp.png")
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
