@@ -28,7 +28,8 @@ from ghostbusters.models.sensors import make_sensor
 #: Modules that register more benchmarks when imported.
 BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
                            "ghostbusters.experiments.bench_smoothing",
-                           "ghostbusters.experiments.bench_particles"]
+                           "ghostbusters.experiments.bench_particles",
+                           "ghostbusters.experiments.bench_agents"]
 
 
 @dataclass(frozen=True)

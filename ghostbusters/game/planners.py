@@ -136,17 +136,22 @@ def tour_costs(first: np.ndarray, living: np.ndarray, predicted: np.ndarray,
     return best
 
 
-def information_gain(board: Board, sensor_table: np.ndarray, cells: np.ndarray,
-                     beliefs: np.ndarray) -> np.ndarray:
-    """(G, 5) the mutual information (nats) between ghost ``g``'s cell and the reading Pacman
-    gets next turn on ``cells[m]``, with the beliefs ``(G, n)`` as they will be then."""
-    dist = np.stack([board.manhattan(int(c)) for c in cells.tolist()])  # (5, n)
-    like = sensor_table[dist]  # (5, n, R): P(r | ghost cell, Pacman on cells[m])
+def reading_entropy(sensor_table: np.ndarray) -> np.ndarray:
+    """(D + 1,) ``H(reading | d)`` in nats for each distance ``d`` of a sensor table."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        plogp = np.where(like > 0, like * np.log(like), 0.0).sum(axis=2)  # (5, n): -H(R | x)
-        reading = np.einsum("gx,mxr->gmr", beliefs, like)  # (G, 5, R): P(r)
+        return -np.where(sensor_table > 0, sensor_table * np.log(sensor_table), 0.0).sum(axis=1)
+
+
+def information_gain(board: Board, sensor_table: np.ndarray, entropy_by_distance: np.ndarray,
+                     cells: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+    """(G, 5) the mutual information (nats) between ghost ``g``'s cell and the reading Pacman
+    gets next turn on ``cells[m]``, with the beliefs ``(G, n)`` as they will be then:
+    ``H(reading) - sum_x b(x) H(reading | d(cells[m], x))``."""
+    dist = np.stack([board.manhattan(int(c)) for c in cells.tolist()])  # (5, n)
+    reading = beliefs[None, :, :] @ sensor_table[dist]  # (5, G, R): P(reading)
+    with np.errstate(divide="ignore", invalid="ignore"):
         h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=2)
-    return h_reading + beliefs @ plogp.T
+    return h_reading.T - beliefs @ entropy_by_distance[dist].T
 
 
 def _whole(value: float, what: str, low: int, high: int) -> int:
@@ -197,6 +202,8 @@ class PlannerAgent(Agent):
         if self.info and sensor is None:
             raise GhostbustersError(f"agent {self.name!r} with info needs the sensor")
         self._sensor_table = sensor.table(board) if sensor is not None else None
+        if self._sensor_table is not None:
+            self._entropy = reading_entropy(self._sensor_table)
         self._pursuit: list[tuple[Pursuit, np.ndarray]] = []
         self._values: list[np.ndarray] = []  # each ghost's pursuit values, for tours
         if self.uses_pursuit and board.n <= PURSUIT_LIMIT:
@@ -219,7 +226,7 @@ class PlannerAgent(Agent):
         if self.info and self._pursuit:  # small boards: the (5, n, readings) table fits
             cells = candidate_cells(self.board, pacman)
             ahead = predict(self._motion, beliefs, 1)[1]
-            gain = information_gain(self.board, self._sensor_table, cells, ahead)
+            gain = information_gain(self.board, self._sensor_table, self._entropy, cells, ahead)
             first = first - self.info * gain[living].sum(axis=0)[None, :]
         if not (self.tour and self._pursuit and living.sum() > 1):
             return choose_move(first, living, legal)

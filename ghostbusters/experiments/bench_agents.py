@@ -1,0 +1,54 @@
+"""Benchmarks of the planning agents: time per move, and the pursuit table they plan with.
+
+- ``planner`` / ``clairvoyant`` move on bigHunt with 4 clockwise ghosts: the mean time of the
+  agent's ``act`` over seeded games (exact beliefs), the issue's budget being 20 ms.
+- The pursuit table of bigHunt (value iteration, once per board and ghost model).
+
+Registered with :mod:`ghostbusters.experiments.bench`.
+"""
+
+from __future__ import annotations
+
+import time
+
+from ghostbusters.board import load_layout
+from ghostbusters.experiments.agent_compare import TimedAgent
+from ghostbusters.experiments.bench import benchmark
+from ghostbusters.game.agents import make_agent
+from ghostbusters.game.loop import Hunter, play_game
+from ghostbusters.game.pursuit import solve
+from ghostbusters.inference.exact import ExactInference
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+
+
+def ms_per_move(spec: str, layout: str, games: int) -> float:
+    """Mean milliseconds per ``act`` of agent ``spec`` over ``games`` seeded games."""
+    board = load_layout(layout)
+    models = [make_ghost_model("clockwise")] * len(board.ghost_starts)
+    sensor = make_sensor("sonar")
+    seconds, moves = 0.0, 0
+    for seed in range(games + 1):
+        agent = TimedAgent(make_agent(spec, allow_truth=True))
+        play_game(board, models, sensor, Hunter(ExactInference(), agent), seed=seed)
+        if seed:  # game 0 warms the caches (the pursuit table is built once per board)
+            seconds, moves = seconds + agent.seconds, moves + agent.moves
+    return seconds / max(moves, 1) * 1e3
+
+
+@benchmark("planner move, bigHunt, 4 clockwise ghosts", "ms", 20)
+def _bench_planner(quick: bool) -> float:
+    return ms_per_move("planner", "bigHunt", 3 if quick else 20)
+
+
+@benchmark("clairvoyant move, bigHunt, 4 clockwise ghosts", "ms", None)
+def _bench_clairvoyant(quick: bool) -> float:
+    return ms_per_move("clairvoyant", "bigHunt", 3 if quick else 20)
+
+
+@benchmark("pursuit table, bigHunt, clockwise (once per board)", "ms", None)
+def _bench_pursuit(quick: bool) -> float:
+    board, model = load_layout("bigHunt"), make_ghost_model("clockwise")
+    start = time.perf_counter()
+    solve(board, model)
+    return (time.perf_counter() - start) * 1e3
