@@ -1,0 +1,96 @@
+"""``compare --agents``: the statistics, determinism over workers, the files, the CLI's errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ghostbusters.board import load_layout
+from ghostbusters.cli import main
+from ghostbusters.experiments.agent_compare import FILES, run_agent_comparison
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import Sonar
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _compare(workers=1, agents=("greedy", "planner", "clairvoyant"), games=6):
+    board = load_layout("smallHunt")
+    models = [make_ghost_model("clockwise")] * 4
+    return run_agent_comparison(board, models, Sonar(), agents, games, seed=5, workers=workers)
+
+
+def test_the_figures_follow_from_the_scores():
+    result = _compare()
+    rows = {a.spec: a for a in result.agents}
+    greedy = np.array(result.scores["greedy"], dtype=float)
+    assert result.baseline == "greedy" and result.bound == "clairvoyant"
+    for spec, row in rows.items():
+        scores = np.array(result.scores[spec], dtype=float)
+        assert len(scores) == row.games == 6
+        assert row.mean_score == pytest.approx(scores.mean())
+        assert row.ci95 == pytest.approx(1.96 * scores.std(ddof=1) / np.sqrt(6), rel=1e-3)
+        assert row.vs_baseline == pytest.approx((scores - greedy).mean())
+    gap = rows["clairvoyant"].mean_score - rows["greedy"].mean_score
+    assert rows["planner"].gap_closed == pytest.approx(
+        (rows["planner"].mean_score - rows["greedy"].mean_score) / gap)
+    assert rows["greedy"].gap_closed == 0 and rows["clairvoyant"].gap_closed == 1
+    assert rows["clairvoyant"].sees_truth and not rows["planner"].sees_truth
+
+
+def test_workers_change_nothing_but_the_timings():
+    one, two = _compare(workers=1), _compare(workers=2)
+    assert one.to_dict(timing=False) == two.to_dict(timing=False)
+    assert _compare(agents=("planner", "greedy")).scores["planner"] == one.scores["planner"]
+
+
+def test_no_baseline_or_bound_no_gap():
+    result = _compare(agents=("planner", "lookahead"), games=3)
+    assert result.baseline is None and result.bound is None
+    assert all(a.gap_closed is None and a.vs_baseline is None for a in result.agents)
+
+
+def test_cli_prints_the_table_and_writes_the_files(capsys, tmp_path):
+    out_dir = tmp_path / "agents"
+    argv = ["compare", "--agents", "greedy", "planner", "clairvoyant", "--layout", "smallHunt",
+            "--games", "4", "--quiet", "--out", str(out_dir)]
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    for word in ("greedy", "planner", "clairvoyant", "score (95% CI)", "gap closed",
+                 "ms/move", "exact beliefs"):
+        assert word in out
+    assert sorted(p.name for p in out_dir.iterdir()) == sorted(FILES)
+    data = json.loads((out_dir / "agents.json").read_text())
+    assert [a["spec"] for a in data["agents"]] == ["greedy", "planner", "clairvoyant"]
+    assert len(data["scores"]["planner"]) == 4
+    code, _, err = run(capsys, *argv)  # an earlier run's files are kept without --force
+    assert code == 2 and "--force" in err and err.count("\n") == 1
+    assert run(capsys, *argv, "--force")[0] == 0
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--agents", "greedy", "greedy"], "twice"),
+    (["--agents", "nosuch"], "unknown agent"),
+    (["--agents", "planner:bogus=1"], "no parameter"),
+    (["--agents", "greedy", "--inference", "exact", "particle"], "one --inference"),
+    (["--agents", "greedy", "--workers", "0"], "at least 1"),
+    (["--agent", "clairvoyant", "--inference", "exact"], "sees the true ghost cells"),
+])
+def test_cli_errors_are_one_line(capsys, argv, message):
+    code, _, err = run(capsys, "compare", "--layout", "oneHunt", "--games", "2", "--quiet", *argv)
+    assert code == 2 and message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_run_plays_planners_and_the_clairvoyant(capsys):
+    for spec in ("planner:info=2", "lookahead", "clairvoyant"):
+        code, out, err = run(capsys, "run", "-l", "smallHunt", "-n", "2", "--agent", spec)
+        assert code == 0, err
+        assert f"smallHunt: {spec} + exact" in out
+    code, _, err = run(capsys, "run", "-l", "smallHunt", "--agent", "planner:tour=2")
+    assert code == 2 and "tour must be" in err and err.count("\n") == 1
