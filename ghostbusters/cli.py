@@ -58,6 +58,11 @@ def non_negative_int(text: str) -> int:
     return _number(text, int, lambda v: v >= 0, "0 or more")
 
 
+def probability(text: str) -> float:
+    """An argparse type: a number above 0, at most 1."""
+    return _number(text, float, lambda v: 0 < v <= 1, "above 0 and at most 1")
+
+
 def positive_float(text: str) -> float:
     """An argparse type: a number above 0."""
     return _number(text, float, lambda v: v > 0, "more than 0")

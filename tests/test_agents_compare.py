@@ -79,6 +79,8 @@ def test_cli_prints_the_table_and_writes_the_files(capsys, tmp_path):
     (["--agents", "nosuch"], "unknown agent"),
     (["--agents", "planner:bogus=1"], "no parameter"),
     (["--agents", "greedy", "--inference", "exact", "particle"], "one --inference"),
+    (["--bust", "--inference", "exact", "particle"], "one --inference"),
+    (["--bust", "--agents", "greedy"], "two different"),
     (["--agents", "greedy", "--workers", "0"], "at least 1"),
     (["--agent", "clairvoyant", "--inference", "exact"], "sees the true ghost cells"),
 ])
@@ -94,3 +96,10 @@ def test_run_plays_planners_and_the_clairvoyant(capsys):
         assert f"smallHunt: {spec} + exact" in out
     code, _, err = run(capsys, "run", "-l", "smallHunt", "--agent", "planner:tour=2")
     assert code == 2 and "tour must be" in err and err.count("\n") == 1
+
+
+def test_a_bad_bust_threshold_is_an_argument_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["compare", "--bust", "--layout", "room", "--bust-at", "0"])
+    assert exit_info.value.code == 2
+    assert "--bust-at: '0' must be above 0 and at most 1" in capsys.readouterr().err

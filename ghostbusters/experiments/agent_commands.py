@@ -1,9 +1,11 @@
-"""``ghostbusters compare --agents``: the command line of :mod:`~ghostbusters.experiments.agent_compare`.
+"""``ghostbusters compare --agents`` and ``compare --bust``: agents, and bust-mode advisors.
 
 - :func:`cmd_compare_agents` -- the world and options of ``compare``, one inference module,
-  the agents; the same progress bar, ``--workers`` and ``--out`` rules as the module
-  comparison; prints the table and writes ``agents.csv``, ``agents.json`` and
-  ``agent_scores.png``.
+  the agents (:mod:`~ghostbusters.experiments.agent_compare`); the same progress bar,
+  ``--workers`` and ``--out`` rules as the module comparison; prints the table and writes
+  ``agents.csv``, ``agents.json`` and ``agent_scores.png``.
+- :func:`cmd_compare_bust` -- the sensing advisor against probing the most likely cell
+  (:mod:`~ghostbusters.experiments.bust_compare`); writes ``bust.csv`` and ``bust.json``.
 """
 
 from __future__ import annotations
@@ -17,7 +19,9 @@ from tabulate import tabulate
 from ghostbusters.cli import build_world
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import FILES, AgentComparison, run_agent_comparison
+from ghostbusters.experiments.bust_compare import BustComparison, run_bust_comparison
 from ghostbusters.experiments.commands import check_out_dir, parse_workers
+from ghostbusters.models.sensors import make_sensor
 
 
 def agent_table(result: AgentComparison) -> str:
@@ -36,10 +40,7 @@ def agent_table(result: AgentComparison) -> str:
 
 def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
     workers = parse_workers(args.workers)
-    if inference_given and len(args.inference) != 1:
-        raise GhostbustersError("with --agents, give one --inference module (the agents' "
-                                f"beliefs), not {len(args.inference)}")
-    inference = args.inference[0] if inference_given else "exact"
+    inference = _one_inference(args, inference_given, "--agents")
     board, ghost_models, sensor = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
@@ -80,4 +81,59 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
         except PlotsUnavailableError as exc:
             print(f"ghostbusters: warning: {exc}", file=sys.stderr)
         print(f"wrote {', '.join(written)} to {out}")
+    return 0
+
+
+def bust_table(result: BustComparison) -> str:
+    """The bust comparison as a text table."""
+    rows = [[r.probe, f"{r.bust_at:g}", f"{r.mean_probes:.2f} ± {r.probes_ci95:.2f}",
+             "" if r.probes_saved is None else f"{r.probes_saved:.1%}", f"{r.mean_misses:.2f}",
+             f"{r.mean_score:.1f}", f"{r.finished:.1%}", f"{r.ms_per_action:.2f}"]
+            for r in result.rows]
+    headers = ["probe", "bust at", "probes (95% CI)", "probes saved vs likely", "misses",
+               "score", "finished", "ms/action"]
+    return tabulate(rows, headers=headers, disable_numparse=True,
+                    colalign=("left",) + ("right",) * 7)
+
+
+def _one_inference(args: argparse.Namespace, inference_given: bool, what: str) -> str:
+    if inference_given and len(args.inference) != 1:
+        raise GhostbustersError(f"with {what}, give one --inference module (the beliefs), "
+                                f"not {len(args.inference)}")
+    return args.inference[0] if inference_given else "exact"
+
+
+def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
+    workers = parse_workers(args.workers)
+    inference = _one_inference(args, inference_given, "--bust")
+    board, ghost_models, sensor = build_world(args)
+    if not sensor.labels:  # a probe reads colours (as in `play --mode bust`)
+        sensor = make_sensor("colour")
+    out = Path(args.out) if args.out else None
+    files = ("bust.csv", "bust.json")
+    if out is not None:
+        check_out_dir(out, force=args.force, files=files)
+
+    from tqdm import tqdm
+
+    show = not args.quiet and sys.stderr.isatty()
+    with tqdm(total=args.games, desc="compare bust", unit="game", file=sys.stderr,
+              disable=not show, leave=False) as bar:
+        result = run_bust_comparison(board, ghost_models, sensor, args.games, args.seed,
+                                     bust_at=args.bust_at, inference=inference, workers=workers,
+                                     on_game=lambda _game: bar.update(1))
+    cfg = result.config
+    print(f"bust mode on {cfg['layout']} ({cfg['cells']} cells), {len(cfg['ghosts'])} "
+          f"{'/'.join(sorted(set(cfg['ghosts'])))} ghost(s), {cfg['sensor']}, {inference} "
+          f"beliefs, {cfg['games']} games from seed {cfg['seed']}, {result.seconds:.1f} s with "
+          f"{workers} worker(s)")
+    print(bust_table(result))
+    print(f"probes: readings taken until every ghost is busted (a game unfinished after "
+          f"{cfg['max_actions']} actions counts what it took); info: the most informative cell, "
+          "likely: the most likely cell.")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        result.write_csv(out / files[0])
+        result.write_json(out / files[1])
+        print(f"wrote {', '.join(files)} to {out}")
     return 0

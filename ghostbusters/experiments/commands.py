@@ -1,8 +1,8 @@
 """``ghostbusters compare``: the command line of :mod:`ghostbusters.experiments.compare`.
 
 - :func:`register` -- adds the ``compare`` subcommand.
-- :func:`cmd_compare` -- with ``--agents``, hands over to
-  :func:`ghostbusters.experiments.agent_commands.cmd_compare_agents`; otherwise parses the
+- :func:`cmd_compare` -- with ``--agents`` or ``--bust``, hands over to
+  :mod:`ghostbusters.experiments.agent_commands`; otherwise parses the
   world, runs the comparison with a progress bar (stderr, only on a terminal), prints the
   table, and writes CSV, JSON and PNG plots to ``--out`` (refusing to replace an earlier
   run's files without ``--force``: :func:`check_out_dir`).
@@ -16,7 +16,7 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from ghostbusters.cli import add_world_arguments, build_world, positive_int
+from ghostbusters.cli import add_world_arguments, build_world, positive_int, probability
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.compare import Comparison, run_comparison
 from ghostbusters.game.agents import AGENTS
@@ -50,10 +50,13 @@ def _table(c: Comparison) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    if args.agents:
-        from ghostbusters.experiments.agent_commands import cmd_compare_agents
+    if args.agents or args.bust:
+        from ghostbusters.experiments.agent_commands import cmd_compare_agents, cmd_compare_bust
 
-        return cmd_compare_agents(args, inference_given=args.inference is not DEFAULT_SPECS)
+        if args.agents and args.bust:
+            raise GhostbustersError("--agents and --bust are two different comparisons")
+        command = cmd_compare_agents if args.agents else cmd_compare_bust
+        return command(args, inference_given=args.inference is not DEFAULT_SPECS)
     workers = parse_workers(args.workers)
     board, ghost_models, sensor = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
@@ -136,6 +139,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--agents", nargs="+", default=None, metavar="SPEC",
                    help="compare agents instead of modules, on the same seeds with one "
                         "--inference module (default exact): e.g. greedy planner clairvoyant")
+    p.add_argument("--bust", action="store_true",
+                   help="bust mode: the sensing advisor against probing the most likely cell, "
+                        "on the same seeds (e.g. --layout room; colour readings)")
+    p.add_argument("--bust-at", nargs="+", type=probability, default=[0.5], metavar="P",
+                   help="with --bust: bust once a cell holds a ghost with this probability "
+                        "(several: one comparison each; default 0.5)")
     p.add_argument("--games", "-n", type=positive_int, default=20,
                    help="games (seeds --seed, --seed+1, ...; default 20)")
     p.add_argument("--workers", "-w", default="1",
