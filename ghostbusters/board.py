@@ -21,13 +21,17 @@ drawn but are not cells. Moves are indexed ``0..4`` = Stop, North, South, East, 
 
 from __future__ import annotations
 
+import codecs
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from ghostbusters import budget
 from ghostbusters.errors import GhostbustersError, LayoutError
+from ghostbusters.files import read_capped
+from ghostbusters.tables import DerivedTables, freeze
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
 #: ``(dx, dy)`` of each move, in :data:`MOVES` order.
@@ -40,6 +44,7 @@ MAX_SIDE = 2048
 #: The largest map file read, in bytes.
 MAX_BYTES = 8 * 1024 * 1024
 LAYOUT_SUFFIX = ".lay"
+BOM = "\ufeff"
 
 
 def bfs_distances(neighbours: np.ndarray, sources: int | np.ndarray) -> np.ndarray:
@@ -115,7 +120,9 @@ class Board:
     region : (n,) int, the connected component of each cell (``0..regions-1``).
     index_grid : (width, height) int, the cell at each ``[x, y]``, ``-1`` where none.
 
-    Every array is read-only; tables derived from the board are cached in ``_cache``.
+    Every array is frozen (:func:`~ghostbusters.tables.freeze`: it cannot be made writeable
+    again); tables derived from the board (transition, sensor and distance tables) are built
+    once in :attr:`tables`.
     """
 
     name: str
@@ -127,7 +134,12 @@ class Board:
     ghost_starts: tuple[int, ...]
     region: np.ndarray
     index_grid: np.ndarray = field(repr=False)
-    _cache: dict = field(default_factory=dict, repr=False)
+    tables: DerivedTables = field(default_factory=DerivedTables, repr=False, compare=False)
+    _distance_rows: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __reduce__(self) -> tuple:
+        # Rebuilt from its text in another process, so its arrays are frozen there too.
+        return (parse_layout, (self.text, self.name, self.name))
 
     @property
     def n(self) -> int:
@@ -185,10 +197,7 @@ class Board:
 
     def _rows(self, kind: str) -> dict[int, np.ndarray]:
         """The cache of per-source distance vectors of one kind."""
-        store = self._cache.get(("distance-rows", kind))
-        if store is None:
-            store = self._cache[("distance-rows", kind)] = {}
-        return store
+        return self._distance_rows.setdefault(kind, {})
 
     def _keep(self, store: dict[int, np.ndarray], i: int, row: np.ndarray) -> np.ndarray:
         """Cache ``row`` under source ``i``, dropping the oldest rows beyond the byte budget.
@@ -198,16 +207,12 @@ class Board:
         """
         if len(store) >= max(16, DISTANCE_CACHE_BYTES // max(row.nbytes, 1)):
             del store[next(iter(store))]  # dicts keep insertion order: the oldest goes
-        row.flags.writeable = False
+        row = freeze(row)
         store[int(i)] = row
         return row
 
     def _all_pairs(self) -> np.ndarray:
-        if "maze-all" not in self._cache:
-            table = all_pairs_distances(self.neighbours)
-            table.flags.writeable = False
-            self._cache["maze-all"] = table
-        return self._cache["maze-all"]
+        return self.tables.get(("board", "maze-all"), lambda: all_pairs_distances(self.neighbours))
 
     def maze_rows(self, cells: np.ndarray) -> np.ndarray:
         """(k, n) int: :meth:`maze` for several source cells at once.
@@ -276,18 +281,16 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int]) -> Board
     index_grid[xy[:, 0], xy[:, 1]] = np.arange(len(xy))
     neighbours = _neighbour_table(xy, index_grid)
     region = _label_regions(neighbours)
-    for a in (walls, xy, neighbours, region, index_grid):
-        a.flags.writeable = False
     return Board(
         name=name,
         text="\n".join(rows),
-        walls=walls,
-        xy=xy,
-        neighbours=neighbours,
+        walls=freeze(walls),
+        xy=freeze(xy),
+        neighbours=freeze(neighbours),
         pacman_start=int(index_grid[px, py]),
         ghost_starts=tuple(int(index_grid[gx, gy]) for gx, gy in ghosts),
-        region=region,
-        index_grid=index_grid,
+        region=freeze(region),
+        index_grid=freeze(index_grid),
     )
 
 
@@ -318,13 +321,19 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
     """Parse a map in the CS188 ``.lay`` format.
 
     ``%`` is a wall, ``P`` Pacman's start, ``G`` a ghost start; space, ``.`` and ``o`` are
-    open. Rows must all have the same length; blank lines at the end are ignored.
+    open. Line ends may be LF, CRLF or CR; a leading byte-order mark is ignored; blank lines
+    before and after the map are ignored. Trailing whitespace is stripped from every line (as
+    CS188's loader does): the map is as wide as its longest row without it, every row must
+    reach that width (trailing spaces count), and is padded back with open cells. A tab is an
+    error (a cell is one character).
 
     Raises
     ------
     LayoutError
         With ``source:line:col`` for every problem found in the text.
     """
+    if text.startswith(BOM):
+        text = text[1:]
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     while lines and not lines[-1].strip():
         lines.pop()
@@ -333,25 +342,37 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
     first = 0
     while not lines[first].strip():
         first += 1
-    rows = lines[first:]
-    line_of = [first + k + 1 for k in range(len(rows))]
-    if len(rows) > MAX_SIDE or max(len(r) for r in rows) > MAX_SIDE:
+    raw = lines[first:]
+    line_of = [first + k + 1 for k in range(len(raw))]
+    # Trailing whitespace is dropped, as CS188's loader does (editors add and strip it); the
+    # map is as wide as its longest row without it, and a row that reaches that width is
+    # padded back with open cells. A row shorter than that is ragged.
+    width = max(len(r.rstrip()) for r in raw)
+    if len(raw) > MAX_SIDE or width > MAX_SIDE:
         raise LayoutError(
             source, 1, 1, f"the map is larger than {MAX_SIDE}x{MAX_SIDE} characters"
         )
-    width = len(rows[0])
-    for k, row in enumerate(rows):
+    budget.require(budget.board_bytes(width, len(raw)),
+                   f"{source}: a {width}x{len(raw)} map's tables")
+    rows = []
+    for k, line in enumerate(raw):
+        row = line.rstrip()
         for col, ch in enumerate(row):
+            if ch == "\t":
+                raise LayoutError(source, line_of[k], col + 1,
+                                  "a tab: maps use one character per cell, so write open "
+                                  "cells as spaces")
             if ch not in OPEN_CHARS and ch not in (WALL, PACMAN, GHOST):
                 raise LayoutError(
                     source, line_of[k], col + 1,
                     f"unknown character {ch!r} (use '%' wall, 'P' Pacman, 'G' ghost, ' ' open)",
                 )
-        if len(row) != width:
+        if len(line) < width:
             raise LayoutError(
-                source, line_of[k], min(len(row), width) + 1,
-                f"ragged row: {len(row)} characters where the first row has {width}",
+                source, line_of[k], len(line) + 1,
+                f"ragged row: {len(line)} characters where the map is {width} wide",
             )
+        rows.append(row.ljust(width))
     return _build(name or source, rows, source, line_of)
 
 
@@ -373,9 +394,13 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
     free = [(r, c) for r in range(1, height + 1) for c in range(1, width + 1)]
     free.remove((height, 1))
     # Top row first, evenly spaced along the reading order of the free cells.
-    picks = np.linspace(0, len(free) - 1, ghosts + 2)[1:-1] if ghosts > 1 else [width - 1]
+    # One ghost: the top row's last cell (in a one-row room Pacman's row is the top row).
+    picks = (np.round(np.linspace(0, len(free) - 1, ghosts + 2)[1:-1]) if ghosts > 1
+             else np.array([free.index((1, width))]))
+    if np.unique(picks).size < ghosts:  # a crowded room: spacing 1 or more, ends included
+        picks = np.round(np.linspace(0, len(free) - 1, ghosts))
     for p in picks:
-        r, c = free[int(round(p))]
+        r, c = free[int(p)]
         grid[r, c] = GHOST
     rows = ["".join(r) for r in grid]
     return _build(spec, rows, spec, list(range(1, len(rows) + 1)))
@@ -398,19 +423,28 @@ def shipped_layouts() -> dict[str, Path]:
 
 
 def read_layout_file(path: Path, name: str | None = None) -> Board:
-    """Read and parse a map file; unreadable, binary or oversized files are errors."""
+    """Read and parse a map file: UTF-8 (with or without a byte-order mark) or UTF-16/UTF-32
+    with a byte-order mark; unreadable, binary or oversized files (at most :data:`MAX_BYTES` are
+    read, whatever the file) are errors."""
     source = str(path)
-    try:
-        if path.stat().st_size > MAX_BYTES:
-            raise LayoutError(source, 1, 1, f"the file is larger than {MAX_BYTES} bytes")
-        data = path.read_bytes()
-    except OSError as exc:
-        raise GhostbustersError(f"{source}: cannot read the map: {exc.strerror}") from None
+    data = read_capped(path, MAX_BYTES, what="map")
+    wide = ("utf-32" if data.startswith((codecs.BOM_UTF32_LE, codecs.BOM_UTF32_BE)) else
+            "utf-16" if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)) else None)
+    if wide:
+        try:
+            text = data.decode(wide)
+        except UnicodeDecodeError as exc:
+            raise LayoutError(source, 1, 1, f"a {wide.upper()} file that does not decode: "
+                                            f"{exc.reason} at byte {exc.start}") from None
+        return parse_layout(text, source=source, name=name or path.stem)
     if b"\0" in data:
-        line = data[: data.index(b"\0")].count(b"\n") + 1
-        raise LayoutError(source, line, 1, "this is not a text file (it holds NUL bytes)")
+        at = data.index(b"\0")
+        line = data[:at].count(b"\n") + 1
+        col = at - (data.rfind(b"\n", 0, at) + 1) + 1
+        raise LayoutError(source, line, col, "this is not a text file (it holds NUL bytes; "
+                                             "UTF-16 and UTF-32 need a byte-order mark)")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
@@ -437,6 +471,8 @@ def load_layout(spec: str) -> Board:
             raise GhostbustersError(
                 f"bad generated layout {spec!r}: use open:WIDTHxHEIGHT or open:WxH:GHOSTS"
             ) from None
+        if 1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE:
+            budget.require(budget.board_bytes(w + 2, h + 2), f"{spec}: the board's tables")
         return generate_open(w, h, g)
     path = Path(spec)
     if path.is_file():

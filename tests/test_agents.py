@@ -13,18 +13,19 @@ from ghostbusters.board import load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS, Agent, make_agent
 from ghostbusters.game.clairvoyant import ClairvoyantAgent
-from ghostbusters.game.loop import Hunter, Listener, play_game
+from ghostbusters.game.loop import GameSession, Hunter, Listener, play_game
 from ghostbusters.game.planners import PlannerAgent, information_gain, reading_entropy
 from ghostbusters.game.pursuit import UNREACHABLE, solve
-from ghostbusters.inference.base import Observation, make_inference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
-from ghostbusters.models.sensors import Sonar, make_sensor
+from ghostbusters.models.sensors import Sonar
+from ghostbusters.world import World
 
 TWO_ROOMS = "%%%%%%%%\n%P G%G %\n%   %  %\n%%%%%%%%\n"
 
 
-def _models(board, spec="clockwise", count=None):
-    return [make_ghost_model(spec)] * (count or len(board.ghost_starts))
+def _world(board, ghosts="clockwise", max_moves=500):
+    return World.from_spec(board, ghosts, "sonar", max_moves=max_moves)
 
 
 class Moves(Listener):
@@ -34,14 +35,13 @@ class Moves(Listener):
         self.turns = []
 
     def on_turn(self, event):
-        self.turns.append((event.observation.pacman, event.move, tuple(event.ghosts.tolist())))
+        self.turns.append((event.evidence.pacman, event.move, tuple(event.ghosts.tolist())))
 
 
 def _play(board, spec, seed, ghosts="clockwise", max_moves=500, inference="exact"):
     tape = Moves()
     hunter = Hunter(make_inference(inference), make_agent(spec, allow_truth=True))
-    result = play_game(board, _models(board, ghosts), Sonar(), hunter, seed=seed,
-                       max_moves=max_moves, listeners=[tape])
+    result = play_game(_world(board, ghosts, max_moves), hunter, seed=seed, listeners=[tape])
     return result, tape.turns
 
 
@@ -123,7 +123,7 @@ def test_information_gain_is_the_mutual_information():
 
 # -- every agent: legal moves, the same game from the same seed ---------------------------
 
-@pytest.mark.parametrize("spec", sorted(AGENTS) + ["planner:tour=1", "lookahead:horizon=4",
+@pytest.mark.parametrize("spec", AGENTS.names(False) + ["planner:tour=1", "lookahead:horizon=4",
                                                   "clairvoyant:tour=0"])
 @pytest.mark.parametrize("layout,ghosts,seed", [("smallHunt", "clockwise", 3),
                                                 ("maze", "random", 8),
@@ -139,7 +139,7 @@ def test_agents_move_legally_and_deterministically(spec, layout, ghosts, seed):
 
 
 def test_planners_hunt_on_boards_too_big_for_the_pursuit_table():
-    board = load_layout("open:40x40:2")  # 1,600 cells: the look-ahead fallback
+    board = load_layout("open:40x40:2")  # 1,600 cells: the look-ahead fallback (no table)
     for spec in ("planner", "clairvoyant"):
         result, turns = _play(board, spec, seed=1, ghosts="random", max_moves=150)
         assert result.captured >= 1, spec
@@ -152,16 +152,17 @@ def test_make_agent_refuses_the_clairvoyant_unless_asked():
     with pytest.raises(GhostbustersError, match="sees the true ghost cells"):
         make_agent("clairvoyant")
     assert isinstance(make_agent("clairvoyant", allow_truth=True), ClairvoyantAgent)
-    assert [n for n, cls in AGENTS.items() if cls.sees_truth] == ["clairvoyant"]
+    assert [n for n in AGENTS.names(False) if AGENTS.get(n).sees_truth] == ["clairvoyant"]
 
 
 def test_the_clairvoyant_never_acts_without_the_truth():
-    board = load_layout("smallHunt")
+    world = _world(load_layout("smallHunt"))
     agent = make_agent("clairvoyant", allow_truth=True)
-    agent.reset(board, np.random.default_rng(0), _models(board), Sonar())
-    obs = Observation(turn=0, pacman=board.pacman_start, readings=(3, 4, 5, 6))
+    session = GameSession(world, Hunter(make_inference("exact"), agent), seed=0)
+    event = session.start()
     with pytest.raises(GhostbustersError, match="true ghost cells"):
-        agent.act(obs, np.full((4, board.n), 1 / board.n))
+        agent.act(event.evidence, event.beliefs)
+    assert 0 <= session.advance().move < 5  # the game itself tells it the truth
 
 
 class TruthSpy(Agent):
@@ -173,23 +174,22 @@ class TruthSpy(Agent):
     def __init__(self):
         self.told = []
 
-    def act(self, observation, beliefs):
+    def act(self, evidence, beliefs):
         raise AssertionError("a sees_truth agent must be asked through act_with_truth")
 
-    def act_with_truth(self, observation, beliefs, ghosts):
-        self.told.append((observation, ghosts.copy()))
+    def act_with_truth(self, evidence, beliefs, ghosts):
+        self.told.append((evidence, ghosts.copy()))
         return 0
 
 
 def test_the_truth_goes_through_its_own_channel_and_is_the_game_truth():
-    board = load_layout("smallHunt")
     spy, tape = TruthSpy(), Moves()
-    play_game(board, _models(board), Sonar(), Hunter(make_inference("exact"), spy), seed=2,
-              max_moves=6, listeners=[tape])
+    play_game(_world(load_layout("smallHunt"), max_moves=6),
+              Hunter(make_inference("exact"), spy), seed=2, listeners=[tape])
     assert len(spy.told) == 6
-    for (obs, ghosts), (pacman, _, truth) in zip(spy.told, tape.turns):
-        assert obs.pacman == pacman and tuple(ghosts.tolist()) == truth
-        assert not hasattr(obs, "ghosts")  # the observation itself carries no truth
+    for (evidence, ghosts), (pacman, _, truth) in zip(spy.told, tape.turns):
+        assert evidence.pacman == pacman and tuple(ghosts.tolist()) == truth
+        assert not hasattr(evidence, "ghosts")  # the evidence itself carries no truth
 
 
 def test_the_grader_refuses_truth_seeing_agents():
@@ -211,25 +211,19 @@ def test_agent_specs():
     assert make_agent("lookahead:horizon=4").horizon == 4
     for bad, message in [("nosuch", "unknown agent"), ("planner:bogus=1", "no parameter"),
                          ("lookahead:horizon=2.5", "whole number"),
-                         ("planner:info=nan", "info must be"), ("planner:tour=x", "not a number"),
-                         ("greedy:p=1", "no parameter")]:
+                         ("planner:info=nan", "info must be"), ("planner:tour=x", "bad options"),
+                         ("greedy:p=1", "no parameter"), ("planner:2", "no bare value")]:
         with pytest.raises(GhostbustersError, match=message):
             make_agent(bad)
-
-
-def test_planners_need_the_models():
-    with pytest.raises(GhostbustersError, match="motion models"):
-        make_agent("planner").reset(load_layout("smallHunt"), np.random.default_rng(0))
 
 
 # -- small seeded versions of the targets -------------------------------------------------
 
 def _scores(layout, spec, seeds, ghosts="clockwise"):
-    board = load_layout(layout)
-    models, sensor = _models(board, ghosts), make_sensor("sonar")
-    return np.array([play_game(board, models, sensor,
-                               Hunter(make_inference("exact"), make_agent(spec, allow_truth=True)),
-                               seed=s).score for s in seeds], dtype=float)
+    world = World.from_spec(layout, ghosts)
+    return np.array([play_game(world, Hunter(make_inference("exact"),
+                                             make_agent(spec, allow_truth=True)), seed=s).score
+                     for s in seeds], dtype=float)
 
 
 def test_planner_beats_greedy_on_small_hunt():

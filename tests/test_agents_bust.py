@@ -1,5 +1,5 @@
 """Bust mode's sensing advisor: its probabilities against brute force, its bust rule and
-memory of misses, determinism, the seeded version of its target, and ``compare --bust``."""
+misses not repeated, determinism, the seeded version of its target, and ``compare --bust``."""
 
 from __future__ import annotations
 
@@ -12,13 +12,14 @@ import pytest
 
 from ghostbusters.board import load_layout
 from ghostbusters.cli import main
-from ghostbusters.display.bust import BustGame
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.game.bust import BustGame
 from ghostbusters.game.bust_advisor import BustAdvisor, distances, ghost_here, probe_information
 from ghostbusters.game.planners import reading_entropy
-from ghostbusters.inference.base import make_inference
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import Colour
+from ghostbusters.world import World
 
 
 def _random_beliefs(rng, ghosts, n):
@@ -56,20 +57,39 @@ def _fake_game(beliefs, board):
                            sensor=Colour(), beliefs=beliefs, turn=1, wrong_busts=0, over=False)
 
 
-def test_the_advisor_busts_when_sure_and_never_twice_on_an_empty_cell_in_one_step():
+def test_the_advisor_busts_when_sure_and_probes_when_not():
     board = load_layout("room")
     beliefs = np.zeros((2, board.n))
     beliefs[0, [5, 6]] = [0.6, 0.4]
-    game = _fake_game(beliefs, board)
+    beliefs[1, 20] = 1.0
     advisor = BustAdvisor("info", bust_at=0.5)
-    assert advisor.suggest(game) == ("bust", 5)
-    game.wrong_busts = 1  # the bust missed: no ghost on 5 now
-    assert advisor.suggest(game) == ("bust", 6)
-    game.turn = 2  # time passed: 5 may hold the ghost again
-    assert advisor.suggest(game) == ("bust", 5)
+    assert advisor.suggest(_fake_game(beliefs, board)) == ("bust", 20)
+    beliefs[1, 20] = 0.3
+    beliefs[1, 21] = 0.7
+    assert advisor.suggest(_fake_game(beliefs, board)) == ("bust", 21)
     unsure = np.full((2, board.n), 1 / board.n)
     action, cell = advisor.suggest(_fake_game(unsure, board))
     assert action == "probe" and 0 <= cell < board.n
+
+
+def test_a_missed_bust_is_not_repeated():
+    # The game feeds a miss to the module ("no ghost on that cell"), so the advice moves on.
+    game = _bust_game(2)
+    advisor = BustAdvisor("info", bust_at=0.05)  # bust on the slightest hint
+    busted_in_vain = []
+    for _ in range(30):
+        action, cell = advisor.suggest(game)
+        if action == "bust":
+            turn, misses = game.turn, game.wrong_busts
+            game.bust(cell)
+            if game.wrong_busts > misses:
+                assert (turn, cell) not in busted_in_vain
+                busted_in_vain.append((turn, cell))
+        else:
+            game.probe(cell)
+        if game.over:
+            break
+    assert busted_in_vain  # the rule was exercised
 
 
 def test_likely_probes_the_most_likely_cell():
@@ -81,9 +101,7 @@ def test_likely_probes_the_most_likely_cell():
 
 
 def _bust_game(seed, layout="room"):
-    board = load_layout(layout)
-    models = [make_ghost_model("clockwise")] * len(board.ghost_starts)
-    return BustGame(board, models, Colour(), make_inference("exact"), seed)
+    return BustGame(World.from_spec(layout, "clockwise", "colour"), make_inference("exact"), seed)
 
 
 def test_following_the_advice_busts_every_ghost_deterministically():

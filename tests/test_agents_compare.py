@@ -7,11 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from ghostbusters.board import load_layout
 from ghostbusters.cli import main
 from ghostbusters.experiments.agent_compare import FILES, run_agent_comparison
-from ghostbusters.models.ghosts import make_ghost_model
-from ghostbusters.models.sensors import Sonar
+from ghostbusters.world import World
 
 
 def run(capsys, *argv):
@@ -21,9 +19,8 @@ def run(capsys, *argv):
 
 
 def _compare(workers=1, agents=("greedy", "planner", "clairvoyant"), games=6):
-    board = load_layout("smallHunt")
-    models = [make_ghost_model("clockwise")] * 4
-    return run_agent_comparison(board, models, Sonar(), agents, games, seed=5, workers=workers)
+    world = World.from_spec("smallHunt", "clockwise")
+    return run_agent_comparison(world, agents, games, seed=5, workers=workers)
 
 
 def test_the_figures_follow_from_the_scores():

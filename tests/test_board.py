@@ -112,7 +112,7 @@ def test_distance_caches_stay_within_their_budget(monkeypatch):
     for i in range(0, b.n, 7):
         assert b.manhattan(i)[i] == 0 and b.maze(i)[i] == 0
     for kind in ("manhattan", "maze"):
-        kept = b._cache[("distance-rows", kind)]
+        kept = b._distance_rows[kind]
         assert 16 <= len(kept) <= 20
     # An evicted row is recomputed, equal to the first.
     assert b.manhattan(0).tolist() == np.abs(b.xy - b.xy[0]).sum(axis=1).tolist()
@@ -162,7 +162,7 @@ def test_bad_maps_report_file_line_col(tmp_path, text, where, message):
 def test_binary_and_non_utf8_and_oversize(tmp_path):
     binary = tmp_path / "bin.lay"
     binary.write_bytes(b"%%%\n%P\x00%\n")
-    with pytest.raises(LayoutError, match=r"bin\.lay:2:1: this is not a text file"):
+    with pytest.raises(LayoutError, match=r"bin\.lay:2:3: this is not a text file"):
         read_layout_file(binary)
     latin = tmp_path / "latin.lay"
     latin.write_bytes(b"%%%%\n%P\xe9G%\n%%%%\n")

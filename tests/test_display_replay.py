@@ -11,6 +11,7 @@ import numpy as np
 import pygame
 import pytest
 
+from ghostbusters.analysis.stationary import stationary_distribution
 from ghostbusters.board import load_layout
 from ghostbusters.cli import main
 from ghostbusters.display import colours as pal
@@ -22,10 +23,10 @@ from ghostbusters.display.window import PlaySetup, PlayWindow
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.game.record import Recorder, read_record
-from ghostbusters.inference.base import make_inference
-from ghostbusters.inference.stationary import stationary_distribution
+from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 pytestmark = pytest.mark.usefixtures("pygame_display")
 
@@ -36,7 +37,7 @@ def game_file(tmp_path_factory):
     models = [make_ghost_model("clockwise")] * 2
     path = tmp_path_factory.mktemp("replay") / "game.json"
     hunter = Hunter(make_inference("exact"), make_agent("greedy"))
-    play_game(board, models, make_sensor("sonar"), hunter, seed=4, max_moves=40,
+    play_game(World(board, tuple(models), make_sensor("sonar"), 40), hunter, seed=4,
               listeners=[Recorder(path, seed=4)])
     return path
 
@@ -241,7 +242,7 @@ def test_snapshot_replay_writes_the_frame(game_file, data, tmp_path, capsys):
     assert a.shape == b.shape and (a != b).any()
     expected = pygame.surfarray.array3d(render_replay(data, 6, smoothed=True, viterbi=True))
     assert np.array_equal(b, expected)
-    assert main(["snapshot", "--replay", str(game_file), "--turn", "9999", str(plain)]) == 0
+    assert main(["snapshot", "--replay", str(game_file), "--turn", "9999", str(plain), "--force"]) == 0
     assert f"record ends at turn {data.turns - 1}" in capsys.readouterr().out
 
 
@@ -258,8 +259,8 @@ def test_play_record_writes_pngs_and_a_valid_game_record(tmp_path, capsys):
 
 def test_a_left_game_is_saved_partial_and_a_restart_gets_its_own_file(tmp_path):
     board = load_layout("smallHunt")
-    setup = PlaySetup(board=board, ghost_models=[make_ghost_model("clockwise")] * 2,
-                      sensor=make_sensor("sonar"), seed=5, record=tmp_path)
+    setup = PlaySetup(world=World(board, (make_ghost_model("clockwise"),) * 2,
+                                  make_sensor("sonar")), seed=5, record=tmp_path)
     w = PlayWindow(setup)
     w.match.step(0)
     w.match.step(0)

@@ -74,7 +74,7 @@ def test_a_hang_times_out_and_the_rest_is_graded(tmp_path):
         from reference_solution import ExactInference as _E, ParticleFilter  # noqa: F401
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 while True:
                     pass
         """)
@@ -89,11 +89,11 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
         from reference_solution import ExactInference as _E, ParticleFilter as _P
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 sys.exit(3)
 
         class ParticleFilter(_P):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 while True:
                     print("spam " * 100)
         """)
@@ -111,7 +111,7 @@ def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):
         from reference_solution import ExactInference as _E
 
         class ExactInference(_E):
-            def elapse(self, pacman):
+            def elapse(self, evidence):
                 os._exit(7)
         """, "crash.py")
     report = grade(crash, ["q1", "q2"], timeout=20)
@@ -146,7 +146,7 @@ def test_an_exception_names_the_students_line(tmp_path):
         from reference_solution import ExactInference as _E
 
         class ExactInference(_E):
-            def observe(self, reading, pacman):
+            def observe(self, evidence):
                 return 1 / 0
         """)
     report = grade(path, ["q1"], timeout=20)
@@ -253,11 +253,11 @@ def test_json_is_never_replaced_unasked(tmp_path, capsys):
     out = tmp_path / "results.json"
     out.write_text("earlier results\n")
     ref = str(FIXTURES / "reference_solution.py")
-    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet"]) == 2
+    assert main(["grade", ref, "--questions", "q1", "--json", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists" in err[0] and "--force" in err[0]
     assert out.read_text() == "earlier results\n"
-    assert main(["grade", ref, "-q", "q1", "--json", str(out), "--quiet", "--force"]) == 0
+    assert main(["grade", ref, "--questions", "q1", "--json", str(out), "--quiet", "--force"]) == 0
     assert json.loads(out.read_text())["score"] == 3
     assert f"wrote {out}" in capsys.readouterr().out
 
@@ -268,7 +268,7 @@ def test_bad_json_path_fails_before_grading_and_creates_nothing(tmp_path, capsys
                                                                 message):
     (tmp_path / "folder").mkdir()
     ref = str(FIXTURES / "reference_solution.py")
-    assert main(["grade", ref, "-q", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
+    assert main(["grade", ref, "--questions", "q1", "--json", str(tmp_path / where), "--quiet"]) == 2
     captured = capsys.readouterr()
     assert message in captured.err and captured.out == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder"]
@@ -289,7 +289,7 @@ def test_interrupted_grading_still_writes_the_summary_and_the_json(tmp_path, cap
 
     monkeypatch.setattr(grader, "run_case", interrupt_third)
     out = tmp_path / "results.json"
-    code = main(["grade", str(FIXTURES / "reference_solution.py"), "-q", "q1,q2", "--json",
+    code = main(["grade", str(FIXTURES / "reference_solution.py"), "--questions", "q1,q2", "--json",
                  str(out), "--quiet"])
     text = capsys.readouterr().out
     assert code == 130

@@ -25,9 +25,9 @@ than the two confidence intervals together (when it is not, "closing the gap" me
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -36,15 +36,14 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.experiments.compare import map_seeds
+from ghostbusters.files import write_text
 from ghostbusters.game.agents import Agent, make_agent
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.game.rules import DEFAULT_MAX_MOVES
-from ghostbusters.inference.base import Observation, make_inference
-from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.inference.spec import make_inference
+from ghostbusters.world import World
 
 #: The agent others are measured against, when it is among those compared.
 BASELINE = "greedy"
@@ -65,9 +64,8 @@ class TimedAgent(Agent):
         self.seconds = 0.0
         self.moves = 0
 
-    def reset(self, board: Board, rng: np.random.Generator,
-              ghost_models: Sequence[GhostModel] = (), sensor: Sensor | None = None) -> None:
-        self.inner.reset(board, rng, ghost_models, sensor)
+    def reset(self, world: World, rng: np.random.Generator) -> None:
+        self.inner.reset(world, rng)
 
     def _timed(self, call: Callable[[], int]) -> int:
         start = time.perf_counter()
@@ -76,25 +74,22 @@ class TimedAgent(Agent):
         self.moves += 1
         return move
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        return self._timed(lambda: self.inner.act(observation, beliefs))
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        return self._timed(lambda: self.inner.act(evidence, beliefs))
 
-    def act_with_truth(self, observation: Observation, beliefs: np.ndarray,
+    def act_with_truth(self, evidence: Evidence, beliefs: np.ndarray,
                        ghosts: np.ndarray) -> int:
-        return self._timed(lambda: self.inner.act_with_truth(observation, beliefs, ghosts))
+        return self._timed(lambda: self.inner.act_with_truth(evidence, beliefs, ghosts))
 
 
 @dataclass(frozen=True)
 class AgentPlan:
     """What every game needs (picklable, sent once to each worker)."""
 
-    board: Board
-    ghost_models: tuple[GhostModel, ...]
-    sensor: Sensor
+    world: World
     agents: tuple[str, ...]
     inference: str = "exact"
     defaults: dict[str, Any] = field(default_factory=dict)
-    max_moves: int = DEFAULT_MAX_MOVES
 
 
 @dataclass(frozen=True)
@@ -111,8 +106,7 @@ def play_agents(plan: AgentPlan, seed: int) -> AgentGame:
     for spec in plan.agents:
         agent = TimedAgent(make_agent(spec, allow_truth=True))
         hunter = Hunter(make_inference(plan.inference, **plan.defaults), agent)
-        r = play_game(plan.board, plan.ghost_models, plan.sensor, hunter, seed=seed,
-                      max_moves=plan.max_moves)
+        r = play_game(plan.world, hunter, seed=seed)
         results.append((r.won, r.score, r.moves, agent.seconds, agent.moves))
     return AgentGame(seed=seed, results=tuple(results))
 
@@ -168,23 +162,19 @@ class AgentComparison:
             out["seconds"] = self.seconds
         return out
 
-    def write_json(self, path: Path) -> None:
-        _write_atomic(path, json.dumps(self.to_dict(), indent=2) + "\n")
+    def write_json(self, path: Path, force: bool = False) -> None:
+        """Write :meth:`to_dict` as JSON (through :func:`ghostbusters.files.write_text`)."""
+        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n", force=force,
+                   make_parents=True, what="--out")
 
-    def write_csv(self, path: Path) -> None:
+    def write_csv(self, path: Path, force: bool = False) -> None:
+        """One CSV row per agent (through :func:`ghostbusters.files.write_text`)."""
         rows = [asdict(a) for a in self.agents]
-        tmp = path.with_name(path.name + ".tmp")
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-        os.replace(tmp, path)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+        write_text(path, buffer.getvalue(), force=force, make_parents=True, what="--out")
 
 
 def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummary],
@@ -237,16 +227,13 @@ def check_agents(specs: Sequence[str]) -> tuple[str, ...]:
 
 
 def run_agent_comparison(
-    board: Board,
-    ghost_models: Sequence[GhostModel],
-    sensor: Sensor,
+    world: World,
     agents: Sequence[str],
     games: int,
     seed: int = 0,
     *,
     inference: str = "exact",
     defaults: dict[str, Any] | None = None,
-    max_moves: int = DEFAULT_MAX_MOVES,
     workers: int = 1,
     on_game: Callable[[AgentGame], None] | None = None,
 ) -> AgentComparison:
@@ -261,15 +248,15 @@ def run_agent_comparison(
         raise GhostbustersError(f"workers must be at least 1 (got {workers})")
     defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
     make_inference(inference, **defaults)  # fail now, not in a worker
-    plan = AgentPlan(board, tuple(ghost_models), sensor, check_agents(agents), inference,
-                     defaults, max_moves)
+    plan = AgentPlan(world, check_agents(agents), inference, defaults)
     start = time.perf_counter()
     records = map_seeds(play_agents, plan, list(range(seed, seed + games)), workers, on_game)
     rows, baseline, bound, resolved = summarise(plan, records)
     config = {
-        "layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
-        "sensor": sensor.spec(), "inference": inference, "defaults": defaults, "games": games,
-        "seed": seed, "max_moves": max_moves, "agents": list(plan.agents),
+        "layout": world.board.name, "cells": world.n,
+        "ghosts": [m.spec() for m in world.ghost_models], "sensor": world.sensor.spec(),
+        "inference": inference, "defaults": defaults, "games": games, "seed": seed,
+        "max_moves": world.max_moves, "agents": list(plan.agents),
     }
     scores = {spec: [g.results[a][1] for g in records] for a, spec in enumerate(plan.agents)}
     return AgentComparison(config=config, agents=rows, scores=scores, baseline=baseline,
@@ -277,11 +264,11 @@ def run_agent_comparison(
                            seconds=time.perf_counter() - start)
 
 
-def write_score_plot(result: AgentComparison, path: Path) -> Path:
+def write_score_plot(result: AgentComparison, path: Path, force: bool = False) -> Path:
     """The score distribution of each agent (a box plot with its mean and 95% interval)."""
-    from ghostbusters.experiments.plots import pyplot
+    from ghostbusters.experiments.plots import _pyplot, _save
 
-    plt = pyplot()
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(result.agents), 4.5))
     specs = [a.spec for a in result.agents]
     ax.boxplot([result.scores[s] for s in specs], showfliers=True, widths=0.5,
@@ -298,8 +285,5 @@ def write_score_plot(result: AgentComparison, path: Path) -> Path:
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize="small", loc="lower right")
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, path)
+    _save(plt, fig, path, force)
     return path

@@ -19,18 +19,16 @@ from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.game.pursuit import solve
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.models.ghosts import make_ghost_model
-from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 
 def ms_per_move(spec: str, layout: str, games: int) -> float:
     """Mean milliseconds per ``act`` of agent ``spec`` over ``games`` seeded games."""
-    board = load_layout(layout)
-    models = [make_ghost_model("clockwise")] * len(board.ghost_starts)
-    sensor = make_sensor("sonar")
+    world = World.from_spec(layout, "clockwise")
     seconds, moves = 0.0, 0
     for seed in range(games + 1):
         agent = TimedAgent(make_agent(spec, allow_truth=True))
-        play_game(board, models, sensor, Hunter(ExactInference(), agent), seed=seed)
+        play_game(world, Hunter(ExactInference(), agent), seed=seed)
         if seed:  # game 0 warms the caches (the pursuit table is built once per board)
             seconds, moves = seconds + agent.seconds, moves + agent.moves
     return seconds / max(moves, 1) * 1e3

@@ -14,8 +14,8 @@ The map of this module
 from __future__ import annotations
 
 import csv
+import io
 import json
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
 from ghostbusters.experiments.compare import map_seeds
+from ghostbusters.files import write_text
+from ghostbusters.game.bust import BustGame
 from ghostbusters.game.bust_advisor import PROBES, BustAdvisor
-from ghostbusters.inference.base import make_inference
-from ghostbusters.models.ghosts import GhostModel
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.inference.spec import make_inference
+from ghostbusters.world import World
 
 FILES = ("bust.csv", "bust.json")
 #: Actions (probes and busts) after which a game counts as unfinished.
@@ -40,9 +40,7 @@ MAX_ACTIONS = 1000
 
 @dataclass(frozen=True)
 class BustPlan:
-    board: Board
-    ghost_models: tuple[GhostModel, ...]
-    sensor: Sensor
+    world: World
     runs: tuple[tuple[str, float], ...]  # (probe rule, bust threshold)
     inference: str = "exact"
     max_actions: int = MAX_ACTIONS
@@ -51,12 +49,9 @@ class BustPlan:
 def play_bust(plan: BustPlan, seed: int) -> list[tuple[bool, int, int, int, float, int]]:
     """Per run: ``(finished, probes, misses, score, seconds, actions)`` (the seconds are the
     advice and the game's own updates together)."""
-    from ghostbusters.display.bust import BustGame  # the lead moves it to game/bust.py
-
     out = []
     for probe, bust_at in plan.runs:
-        game = BustGame(plan.board, plan.ghost_models, plan.sensor,
-                        make_inference(plan.inference), seed)
+        game = BustGame(plan.world, make_inference(plan.inference), seed)
         start = time.perf_counter()
         finished = BustAdvisor(probe, bust_at).play(game, plan.max_actions)
         seconds = time.perf_counter() - start
@@ -95,24 +90,20 @@ class BustComparison:
             out["seconds"] = self.seconds
         return out
 
-    def write_json(self, path: Path) -> None:
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
+    def write_json(self, path: Path, force: bool = False) -> None:
+        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n", force=force,
+                   make_parents=True, what="--out")
 
-    def write_csv(self, path: Path) -> None:
-        tmp = path.with_name(path.name + ".tmp")
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(asdict(self.rows[0])))
-            writer.writeheader()
-            writer.writerows(asdict(r) for r in self.rows)
-        os.replace(tmp, path)
+    def write_csv(self, path: Path, force: bool = False) -> None:
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=list(asdict(self.rows[0])))
+        writer.writeheader()
+        writer.writerows(asdict(r) for r in self.rows)
+        write_text(path, buffer.getvalue(), force=force, make_parents=True, what="--out")
 
 
 def run_bust_comparison(
-    board: Board,
-    ghost_models: Sequence[GhostModel],
-    sensor: Sensor,
+    world: World,
     games: int,
     seed: int = 0,
     *,
@@ -126,14 +117,14 @@ def run_bust_comparison(
     """Every probe rule at every bust threshold on seeds ``seed .. seed+games-1``."""
     if games < 1:
         raise GhostbustersError(f"games must be at least 1 (got {games})")
-    if not sensor.labels:
-        raise GhostbustersError(f"bust mode reads colours; sensor {sensor.spec()} has none")
+    if not world.sensor.labels:
+        raise GhostbustersError(f"bust mode reads colours; sensor {world.sensor.spec()} has none")
     for p in probes:
         for t in bust_at:
             BustAdvisor(p, t)  # fail now, not in a worker
     make_inference(inference)
     runs = tuple((p, float(t)) for t in bust_at for p in probes)
-    plan = BustPlan(board, tuple(ghost_models), sensor, runs, inference, max_actions)
+    plan = BustPlan(world, runs, inference, max_actions)
     start = time.perf_counter()
     records = map_seeds(play_bust, plan, list(range(seed, seed + games)), workers, on_game)
     table = np.array([[r[:4] for r in rec] for rec in records], dtype=np.float64)  # (games, runs, 4)
@@ -151,7 +142,8 @@ def run_bust_comparison(
             probes_saved=None if not base else float(1 - probes_mean / base),
             ms_per_action=seconds / max(actions, 1) * 1e3,
         ))
-    config = {"layout": board.name, "cells": board.n, "ghosts": [m.spec() for m in ghost_models],
-              "sensor": sensor.spec(), "inference": inference, "games": games, "seed": seed,
+    config = {"layout": world.board.name, "cells": world.n,
+              "ghosts": [m.spec() for m in world.ghost_models], "sensor": world.sensor.spec(),
+              "inference": inference, "games": games, "seed": seed,
               "max_actions": max_actions}
     return BustComparison(config=config, rows=rows, seconds=time.perf_counter() - start)

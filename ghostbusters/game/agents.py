@@ -1,54 +1,52 @@
-"""Pacman's agents: they see Pacman's cell, the readings and the beliefs, never the ghosts.
+"""Pacman's agents: they see Pacman's cell, the evidence and the beliefs, never the ghosts.
 
-- :class:`Agent` -- the interface: ``reset`` per game, ``act`` per turn. An agent whose class
-  says ``sees_truth = True`` (only ``clairvoyant``, an evaluation bound) is asked through
-  ``act_with_truth`` instead, with the true ghost cells in a separate argument; the game loop
-  is the only caller that has them, and :func:`make_agent` refuses such agents unless asked
-  (``allow_truth=True``), so the grader never gets one.
+- :class:`Agent` -- the interface: ``reset(world, rng)`` per game, ``act(evidence, beliefs)``
+  per turn. An agent whose class says ``sees_truth = True`` (only ``clairvoyant``, an
+  evaluation bound) is asked through ``act_with_truth`` instead, with the true ghost cells in
+  a separate argument; the game loop is the only caller that has them, and
+  :func:`make_agent` refuses such agents unless asked (``allow_truth=True``), so the grader
+  never gets one.
 - :class:`GreedyAgent` -- the P4 hunter: chase the nearest most-likely ghost cell.
 - :class:`StopAgent`, :class:`RandomAgent` -- for tests and baselines.
-- The planners live in their own modules: :mod:`ghostbusters.game.planners` (``planner``,
-  ``lookahead``) and :mod:`ghostbusters.game.clairvoyant`.
-- :data:`AGENTS` and :func:`make_agent` -- the registry, with options as
-  ``name:key=value,...`` (``planner:horizon=2``).
+- The planners live in their own modules, registered here by name:
+  :mod:`ghostbusters.game.planners` (``planner``, ``lookahead``) and
+  :mod:`ghostbusters.game.clairvoyant` (``clairvoyant``).
+- :data:`AGENTS` and :func:`make_agent` -- the registry (entry-point group
+  ``ghostbusters.agents``), with options as ``name:key=value``.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
-from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.inference.base import Observation
-from ghostbusters.models.ghosts import GhostModel, parse_spec
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.evidence import Evidence
+from ghostbusters.registry import Registry, build
+from ghostbusters.world import World
 
 
 class Agent(ABC):
     """Chooses Pacman's move (an index into :data:`ghostbusters.board.MOVES`)."""
 
     name: ClassVar[str]
-    #: True only for evaluation bounds that are told the true ghost cells (``act_with_truth``).
+    #: True only for evaluation bounds that are shown the true ghost cells
+    #: (``act_with_truth``); the grader refuses them.
     sees_truth: ClassVar[bool] = False
 
-    def reset(self, board: Board, rng: np.random.Generator,
-              ghost_models: Sequence[GhostModel] = (), sensor: Sensor | None = None) -> None:
-        """Start a new game on ``board`` with ghosts that move by ``ghost_models``, read by
-        ``sensor`` (the world's models, which planners use; simple agents ignore them)."""
-        self.board = board
+    def reset(self, world: World, rng: np.random.Generator) -> None:
+        """Start a new game in ``world``."""
+        self.world = world
+        self.board = world.board
         self.rng = rng
-        self.ghost_models = tuple(ghost_models)
-        self.sensor = sensor
 
     @abstractmethod
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        """The move for this turn, given what Pacman knows: his cell, readings, beliefs."""
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        """The move for this turn, given what Pacman knows: the evidence and the beliefs."""
 
-    def act_with_truth(self, observation: Observation, beliefs: np.ndarray,
+    def act_with_truth(self, evidence: Evidence, beliefs: np.ndarray,
                        ghosts: np.ndarray) -> int:
         """The move of an agent with ``sees_truth``: ``ghosts`` (G,) are the true cells (-1:
         captured). Only the game loop calls this, and only for such agents."""
@@ -60,7 +58,7 @@ class StopAgent(Agent):
 
     name = "stop"
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
         return 0
 
 
@@ -69,8 +67,8 @@ class RandomAgent(Agent):
 
     name = "random"
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        legal = np.flatnonzero(self.board.neighbours[observation.pacman] >= 0)
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        legal = np.flatnonzero(self.board.neighbours[evidence.pacman] >= 0)
         return int(legal[self.rng.integers(legal.size)])
 
 
@@ -88,8 +86,8 @@ class GreedyAgent(Agent):
 
     name = "greedy"
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        board, here = self.board, observation.pacman
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        board, here = self.board, evidence.pacman
         living = beliefs.any(axis=1)
         if not living.any():
             return 0
@@ -107,31 +105,29 @@ class GreedyAgent(Agent):
         return int(np.argmin(to_target))
 
 
-# The planners subclass Agent, so they are imported once it exists.
-from ghostbusters.game.clairvoyant import ClairvoyantAgent  # noqa: E402
-from ghostbusters.game.planners import LookaheadAgent, PlannerAgent  # noqa: E402
-
-AGENTS: dict[str, type[Agent]] = {a.name: a for a in (
-    GreedyAgent, PlannerAgent, LookaheadAgent, ClairvoyantAgent, StopAgent, RandomAgent)}
+#: The agents by name (entry-point group ``ghostbusters.agents``).
+AGENTS = Registry("agent", "ghostbusters.agents")
+AGENTS.add(GreedyAgent)
+# The planners subclass Agent: registered by import path, loaded when first asked for.
+AGENTS.register("planner", "ghostbusters.game.planners:PlannerAgent",
+                "plans in belief space: expected moves to capture, plus what a reading tells")
+AGENTS.register("lookahead", "ghostbusters.game.planners:LookaheadAgent",
+                "the expected maze distance to each ghost's belief pushed a few steps ahead")
+AGENTS.register("clairvoyant", "ghostbusters.game.clairvoyant:ClairvoyantAgent",
+                "sees the true ghost cells: an evaluation bound, never for grading")
+for _agent in (StopAgent, RandomAgent):
+    AGENTS.add(_agent)
 
 
 def make_agent(spec: str, *, allow_truth: bool = False) -> Agent:
-    """An agent from ``name`` or ``name:key=value,...`` (e.g. ``lookahead:horizon=3``).
+    """An agent from its registry name and options (``greedy``, ``name:key=value``).
 
     Agents that see the true ghost cells (``clairvoyant``) are refused unless
-    ``allow_truth``: they are bounds for experiments, never players to grade or to compare
-    inference with.
+    ``allow_truth``: they are bounds for experiments, never players to grade.
     """
-    name, params = parse_spec(spec, "agent")
-    if name not in AGENTS:
-        raise GhostbustersError(f"unknown agent {name!r}; choose from {', '.join(AGENTS)}")
-    cls = AGENTS[name]
-    if cls.sees_truth and not allow_truth:
-        raise GhostbustersError(f"agent {name!r} sees the true ghost cells: it is an evaluation "
-                                "bound for 'ghostbusters run' and 'compare --agents', not "
-                                "allowed here")
-    try:
-        return cls(**params)
-    except TypeError:
-        raise GhostbustersError(f"agent {name!r} takes no parameter "
-                                f"{', '.join(params)}") from None
+    agent = build(AGENTS, spec, base=Agent)
+    if agent.sees_truth and not allow_truth:
+        raise GhostbustersError(f"agent {agent.name!r} sees the true ghost cells: it is an "
+                                "evaluation bound for 'ghostbusters run' and 'compare --agents', "
+                                "not allowed here")
+    return agent

@@ -3,7 +3,7 @@
 The map of this module
 ----------------------
 - :class:`BustAdvisor` -- ``suggest(game) -> ("probe" | "bust", cell)`` for a
-  :class:`~ghostbusters.display.bust.BustGame`. ``probe="info"`` (the sensing advisor)
+  :class:`~ghostbusters.game.bust.BustGame`. ``probe="info"`` (the sensing advisor)
   probes where the colour reading is expected to tell the most about the ghosts;
   ``probe="likely"`` (the baseline) probes the most likely ghost cell. Both bust the most
   likely cell once some ghost is there with probability at least ``bust_at``.
@@ -12,14 +12,13 @@ The map of this module
 
 What the advisor knows
 ----------------------
-Only what the player sees: ``game.beliefs`` (the module's beliefs, busted ghosts' rows zero),
-the board, the ghosts' models and the sensor. A probe lets one time step pass and then reads
-every living ghost's colour at the probed cell, so its information is computed on the beliefs
-pushed one step through each ghost's model (:meth:`~ghostbusters.models.ghosts.Transition.elapse`),
-reading the sensor's own table ``P(colour | distance)``, with nothing ruled out (the ghost may
-be on the probed cell). A missed bust says no ghost is on that cell now; the game does not
-feed that to its module, so the advisor conditions its own copy of the beliefs on the misses
-of the current time step (it never suggests the same empty cell twice).
+Only what the player sees: ``game.beliefs`` (the module's beliefs, which take in every probe
+and every bust, a miss included; busted ghosts' rows are zero), the board, the ghosts' models
+and the sensor. A probe lets one time step pass and then reads every living ghost's colour at
+the probed cell, so its information is computed on the beliefs pushed one step through each
+ghost's model (:meth:`~ghostbusters.models.ghosts.Transition.elapse`), reading the sensor's
+own table ``P(colour | distance)``, with nothing ruled out (the ghost may be on the probed
+cell).
 """
 
 from __future__ import annotations
@@ -33,7 +32,7 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.planners import model_groups, predict, reading_entropy
 
 if TYPE_CHECKING:
-    from ghostbusters.display.bust import BustGame  # the lead moves it to game/bust.py
+    from ghostbusters.game.bust import BustGame
 
 Action = tuple[Literal["probe", "bust"], int]
 PROBES = ("info", "likely")
@@ -82,9 +81,6 @@ class BustAdvisor:
         self.probe = probe
         self.bust_at = float(bust_at)
         self._game: BustGame | None = None
-        self._misses: set[int] = set()  # cells busted in vain at time step _miss_turn
-        self._miss_turn = -1
-        self._pending: tuple[int, int, int] | None = None  # (turn, cell, misses) of a bust
 
     def _start(self, game: BustGame) -> None:
         """Tables for a new game: the ghosts' motion, the colour table, its entropies."""
@@ -92,36 +88,17 @@ class BustAdvisor:
         self._motion = [(m.table(game.board), rows) for m, rows in model_groups(game.ghost_models)]
         self._table = game.sensor.table(game.board)
         self._entropy = reading_entropy(self._table)
-        self._misses, self._pending, self._miss_turn = set(), None, game.turn
-
-    def beliefs(self, game: BustGame) -> np.ndarray:
-        """(G, n) the game's beliefs, conditioned on this time step's missed busts."""
-        if game is not self._game:
-            self._start(game)
-        if self._pending is not None:
-            turn, cell, misses = self._pending
-            if game.turn == turn and game.wrong_busts > misses:
-                self._misses.add(cell)
-            self._pending = None
-        if game.turn != self._miss_turn:  # the ghosts have moved since: the misses are stale
-            self._misses, self._miss_turn = set(), game.turn
-        b = game.beliefs
-        if self._misses:
-            b = b.copy()
-            b[:, sorted(self._misses)] = 0.0
-            total = b.sum(axis=1, keepdims=True)
-            b = np.divide(b, total, out=np.zeros_like(b), where=total > 0)
-        return b
 
     def suggest(self, game: BustGame) -> Action:
         """``("bust", cell)`` when some ghost is likely enough there, else ``("probe", cell)``."""
         if game.over:
             raise GhostbustersError("the game is over: nothing to suggest")
-        beliefs = self.beliefs(game)
+        if game is not self._game:
+            self._start(game)
+        beliefs = game.beliefs
         here = ghost_here(beliefs)
         best = int(np.argmax(here))
         if here[best] >= self.bust_at:
-            self._pending = (game.turn, best, game.wrong_busts)
             return "bust", best
         if self.probe == "likely":
             return "probe", best

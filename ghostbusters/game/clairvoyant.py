@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.game.planners import PlannerAgent
-from ghostbusters.inference.base import Observation
 
 
 class ClairvoyantAgent(PlannerAgent):
@@ -27,17 +27,17 @@ class ClairvoyantAgent(PlannerAgent):
     name = "clairvoyant"
     sees_truth = True
 
-    def __init__(self, tour: float = 1, horizon: float = 2, stick: float = 0) -> None:
-        super().__init__(tour, horizon, info=0, stick=stick)  # it knows the cells: a reading tells nothing
+    def __init__(self, tour: float = 1, horizon: float = 2) -> None:
+        super().__init__(tour, horizon, info=0)  # it knows the cells: a reading tells nothing
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
         raise GhostbustersError("agent 'clairvoyant' must be told the true ghost cells "
                                 "(the game loop calls act_with_truth)")
 
-    def act_with_truth(self, observation: Observation, beliefs: np.ndarray,
+    def act_with_truth(self, evidence: Evidence, beliefs: np.ndarray,
                        ghosts: np.ndarray) -> int:
         ghosts = np.asarray(ghosts)
         living = np.flatnonzero(ghosts >= 0)
         point = np.zeros((ghosts.size, self.board.n))
         point[living, ghosts[living]] = 1.0
-        return self.plan(observation.pacman, point)
+        return self.plan(int(evidence.pacman), point)

@@ -28,11 +28,11 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import Agent
 from ghostbusters.game.pursuit import PURSUIT_LIMIT, UNREACHABLE, Pursuit, candidate_cells, pursuit
-from ghostbusters.inference.base import Observation
 from ghostbusters.models.ghosts import GhostModel, Transition
-from ghostbusters.models.sensors import Sensor
+from ghostbusters.world import World
 
 #: How far ahead the beliefs are pushed to cost the later legs of a tour (moves).
 PREDICTION_HORIZON = 48
@@ -183,27 +183,22 @@ class PlannerAgent(Agent):
     #: Plan with the pursuit table (False: always by the look-ahead distance).
     uses_pursuit = True
 
-    def __init__(self, tour: float = 0, horizon: float = 2, info: float = 5, stick: float = 0) -> None:
+    def __init__(self, tour: float = 0, horizon: float = 2, info: float = 5) -> None:
         self.tour = bool(_whole(tour, "planner: tour", 0, 1))
         self.horizon = _whole(horizon, "planner: horizon (of the big-board fallback)", 0, 50)
         if not 0 <= info <= 1000:  # NaN fails too
             raise GhostbustersError(f"planner: info must be a number 0..1000, got {info:g}")
         self.info = float(info)
-        self.stick = float(stick)
 
-    def reset(self, board: Board, rng: np.random.Generator,
-              ghost_models: Sequence[GhostModel] = (), sensor: Sensor | None = None) -> None:
-        super().reset(board, rng, ghost_models, sensor)
+    def reset(self, world: World, rng: np.random.Generator) -> None:
+        super().reset(world, rng)
+        board = self.board
+        self.ghost_models = world.ghost_models
         self._target: int | None = None
-        if not self.ghost_models:
-            raise GhostbustersError(f"agent {self.name!r} needs the ghosts' motion models")
         groups = model_groups(self.ghost_models)
         self._motion = [(model.table(board), rows) for model, rows in groups]
-        if self.info and sensor is None:
-            raise GhostbustersError(f"agent {self.name!r} with info needs the sensor")
-        self._sensor_table = sensor.table(board) if sensor is not None else None
-        if self._sensor_table is not None:
-            self._entropy = reading_entropy(self._sensor_table)
+        self._sensor_table = world.sensor.table(board)
+        self._entropy = reading_entropy(self._sensor_table)
         self._pursuit: list[tuple[Pursuit, np.ndarray]] = []
         self._values: list[np.ndarray] = []  # each ghost's pursuit values, for tours
         if self.uses_pursuit and board.n <= PURSUIT_LIMIT:
@@ -235,15 +230,15 @@ class PlannerAgent(Agent):
         tours = tour_costs(quickest, living, predicted, self._values)
         target = int(np.argmin(tours))
         kept = self._target
-        if kept is not None and living[kept] and tours[kept] <= tours[target] + self.stick:
-            target = kept  # keep chasing the same ghost unless another order is clearly better
+        if kept is not None and living[kept] and tours[kept] <= tours[target]:
+            target = kept  # a tie goes to the ghost already being chased
         self._target = target
         # the target's best move; ties towards the other ghosts
         score = first[target] + TIE_BREAK * first[living].sum(axis=0)
         return int(np.argmin(np.where(legal, score, np.inf)))
 
-    def act(self, observation: Observation, beliefs: np.ndarray) -> int:
-        return self.plan(observation.pacman, np.asarray(beliefs, dtype=np.float64))
+    def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
+        return self.plan(int(evidence.pacman), np.asarray(beliefs, dtype=np.float64))
 
 
 class LookaheadAgent(PlannerAgent):

@@ -6,7 +6,7 @@ The map of this module
   until Pacman on ``p``, playing optimally and seeing the ghost, catches a ghost on ``x`` that
   moves by the model; and ``after_move[q, x]``, the expected moves still to come once Pacman
   has stepped onto ``q`` with the ghost on ``x`` (about to move). Built once per
-  ``(board, model)`` and cached on the board.
+  ``(board, model)`` and kept in the board's tables.
 - :func:`pursuit` -- the cached table, or ``None`` when the board is too big for ``n x n``.
 - :func:`candidate_cells` -- the cells Pacman's five moves lead to (a wall: he stays).
 
@@ -34,6 +34,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.models.ghosts import GhostModel
+from ghostbusters.tables import freeze
 
 #: The cost, in moves, of a ghost Pacman can never reach (another region of the board).
 UNREACHABLE = 1e6
@@ -93,17 +94,13 @@ def solve(board: Board, model: GhostModel) -> Pursuit:
             break
     value[~reach] = UNREACHABLE
     after[~reach] = UNREACHABLE
-    for a in (value, after):
-        a.flags.writeable = False
-    return Pursuit(value=value, after_move=after, sweeps=sweeps, converged=converged)
+    return Pursuit(value=freeze(value), after_move=freeze(after), sweeps=sweeps,
+                   converged=converged)
 
 
 def pursuit(board: Board, model: GhostModel) -> Pursuit | None:
-    """The :func:`solve`-d pursuit of ``model`` on ``board``, cached on the board; ``None`` on
-    boards of more than :data:`PURSUIT_LIMIT` cells."""
+    """The :func:`solve`-d pursuit of ``model`` on ``board``, kept in the board's tables;
+    ``None`` on boards of more than :data:`PURSUIT_LIMIT` cells."""
     if board.n > PURSUIT_LIMIT:
         return None
-    key = ("pursuit", model.name, tuple(model.params().items()))
-    if key not in board._cache:
-        board._cache[key] = solve(board, model)
-    return board._cache[key]
+    return board.tables.get(model.table_key("pursuit"), lambda: solve(board, model))

@@ -2,8 +2,8 @@
 
 The map of this module
 ----------------------
-- :class:`GameRecord` -- a game's world (board, ghost models, sensor, seed) and its evidence
-  per turn, with the true ghost cells kept apart (for evaluation only).
+- :class:`GameRecord` -- a game's :class:`~ghostbusters.world.World`, its seed and its
+  evidence per turn, with the true ghost cells kept apart (for evaluation only).
 - :class:`Recorder` -- a :class:`~ghostbusters.game.loop.Listener` that builds the record as
   the game is played and writes it when the game ends (or on :meth:`Recorder.save`).
 - :func:`write_record`, :func:`read_record` -- to and from a file; :func:`record_to_dict`,
@@ -38,7 +38,10 @@ Rules checked on reading: every key above with its type; ``T >= 1`` and every ro
 cells in ``0..n-1``; Pacman moves to a neighbouring cell or stays each turn; readings in the
 sensor's range, never ``null`` at turn 0, and once ``null`` always ``null``; true cells in
 ``-1..n-1`` and ``-1`` exactly where the reading is ``null``. Inference gets only ``turns``;
-``truth`` exists to score it afterwards.
+``truth`` exists to score it afterwards. Before any of that, reading is capped: at most
+:data:`MAX_RECORD_BYTES` and at most what the memory budget can parse are read, whatever the
+file is (``/dev/zero`` too), and a number of more than :data:`MAX_INT_DIGITS` digits, or
+``NaN``/``Infinity``, is refused while parsing.
 """
 
 from __future__ import annotations
@@ -52,13 +55,16 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters import budget
 from ghostbusters.board import Board, parse_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.evidence import Evidence, hunt_sequence
+from ghostbusters.files import read_capped, write_text
 from ghostbusters.game.loop import GameResult, Listener, TurnEvent
 from ghostbusters.game.rules import Game, Streams
-from ghostbusters.inference.base import Observation
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.world import World
 
 FORMAT = "ghostbusters-record"
 VERSION = 1
@@ -72,9 +78,9 @@ class GameRecord:
 
     Attributes
     ----------
-    board, ghost_models, sensor : the world (equal specs share one model object).
+    world : the world (board, ghost models -- equal specs share one object --, sensor,
+        move limit).
     seed : the game's seed (``None`` if unseeded).
-    max_moves : the game's move limit.
     pacman : (T,) Pacman's cell at each turn.
     readings : (T, G) each ghost's reading, ``-1`` once captured.
     truth : (T, G) the true ghost cells, ``-1`` once captured; ``None`` if not recorded.
@@ -82,16 +88,29 @@ class GameRecord:
     meta : free-form notes (agent, inference, ...).
     """
 
-    board: Board
-    ghost_models: tuple[GhostModel, ...]
-    sensor: Sensor
+    world: World
     seed: int | None
-    max_moves: int
     pacman: np.ndarray
     readings: np.ndarray
     truth: np.ndarray | None = None
     result: dict[str, Any] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def board(self) -> Board:
+        return self.world.board
+
+    @property
+    def ghost_models(self) -> tuple[GhostModel, ...]:
+        return self.world.ghost_models
+
+    @property
+    def sensor(self) -> Sensor:
+        return self.world.sensor
+
+    @property
+    def max_moves(self) -> int:
+        return self.world.max_moves
 
     @property
     def turns(self) -> int:
@@ -101,13 +120,15 @@ class GameRecord:
     def num_ghosts(self) -> int:
         return len(self.ghost_models)
 
-    def observation(self, t: int) -> Observation:
+    def evidence(self, t: int) -> Evidence:
         """What Pacman knew at turn ``t`` (exactly what the game gave him)."""
-        readings = tuple(None if r < 0 else int(r) for r in self.readings[t].tolist())
-        return Observation(turn=t, pacman=int(self.pacman[t]), readings=readings)
+        readings = self.readings[t]
+        return Evidence.hunt(self.board, self.sensor, t, int(self.pacman[t]), readings,
+                             readings < 0)
 
-    def observations(self) -> list[Observation]:
-        return [self.observation(t) for t in range(self.turns)]
+    def evidences(self) -> list[Evidence]:
+        """The evidence of every turn, in order."""
+        return hunt_sequence(self.board, self.sensor, self.pacman, self.readings)
 
 
 class Recorder(Listener):
@@ -118,8 +139,12 @@ class Recorder(Listener):
     """
 
     def __init__(self, path: str | os.PathLike[str] | None = None, seed: int | None = None,
-                 meta: dict[str, Any] | None = None) -> None:
+                 meta: dict[str, Any] | None = None, force: bool = False,
+                 make_parents: bool = False) -> None:
         self.path = Path(path) if path is not None else None
+        self.force = force
+        self.make_parents = make_parents
+        self._wrote: Path | None = None  # the file this recorder last wrote
         self.seed = seed
         self.meta = dict(meta or {})
         self._game: Game | None = None
@@ -133,9 +158,9 @@ class Recorder(Listener):
         self._pacman, self._readings, self._truth, self._result = [], [], [], None
 
     def on_turn(self, event: TurnEvent) -> None:
-        obs = event.observation
-        self._pacman.append(int(obs.pacman))
-        self._readings.append([-1 if r is None else int(r) for r in obs.readings])
+        ev = event.evidence
+        self._pacman.append(int(ev.pacman))
+        self._readings.append(ev.readings.tolist())
         self._truth.append([int(c) for c in event.ghosts.tolist()])
 
     def on_end(self, result: GameResult) -> None:
@@ -153,11 +178,8 @@ class Recorder(Listener):
             raise GhostbustersError("nothing recorded yet: the game has not started")
         game = self._game
         return GameRecord(
-            board=game.board,
-            ghost_models=game.ghost_models,
-            sensor=game.sensor,
+            world=game.world,
             seed=self.seed,
-            max_moves=game.max_moves,
             pacman=np.array(self._pacman, dtype=np.int64),
             readings=np.array(self._readings, dtype=np.int64).reshape(len(self._pacman), -1),
             truth=np.array(self._truth, dtype=np.int64).reshape(len(self._pacman), -1),
@@ -166,7 +188,11 @@ class Recorder(Listener):
         )
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        write_record(self.record, path)
+        """Write the record so far; a file this recorder wrote before is replaced (a game left
+        early and saved, then ended), any other only with ``force``."""
+        force = self.force or self._wrote == Path(path)
+        write_record(self.record, path, force=force, make_parents=self.make_parents)
+        self._wrote = Path(path)
 
 
 def record_path(path: str | os.PathLike[str], seed: int | None) -> Path:
@@ -201,17 +227,12 @@ def record_to_dict(record: GameRecord) -> dict[str, Any]:
     return data
 
 
-def write_record(record: GameRecord, path: str | os.PathLike[str]) -> None:
-    """Write ``record`` as JSON (via a temporary file, so a crash never leaves half a file)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            json.dump(record_to_dict(record), f, separators=(",", ":"))
-            f.write("\n")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise GhostbustersError(f"{path}: cannot write the record: {exc.strerror}") from None
+def write_record(record: GameRecord, path: str | os.PathLike[str], force: bool = False,
+                 make_parents: bool = False) -> None:
+    """Write ``record`` as JSON through :func:`ghostbusters.files.write_text`: whole or not at
+    all, never over an existing file unless ``force``, never through a symbolic link."""
+    text = json.dumps(record_to_dict(record), separators=(",", ":")) + "\n"
+    write_text(path, text, force=force, make_parents=make_parents)
 
 
 class _Checker:
@@ -394,8 +415,8 @@ def record_from_dict(data: Any, source: str = "<record>") -> GameRecord:
     meta = c.get(data, "meta", "", dict, optional=True) or {}
     for a in (pacman, readings) + ((truth,) if truth is not None else ()):
         a.flags.writeable = False
-    return GameRecord(board=board, ghost_models=tuple(ghost_models), sensor=sensor, seed=seed,
-                      max_moves=max_moves, pacman=pacman, readings=readings, truth=truth,
+    world = World(board, tuple(ghost_models), sensor, max_moves)
+    return GameRecord(world=world, seed=seed, pacman=pacman, readings=readings, truth=truth,
                       result=result, meta=meta)
 
 
@@ -413,15 +434,13 @@ def raw_negative(raw: list[list[Any]]) -> np.ndarray:
 def read_record(path: str | os.PathLike[str]) -> GameRecord:
     """Read and validate a record file; a one-line :class:`GhostbustersError` if it is bad."""
     source = str(path)
-    p = Path(path)
-    try:
-        if p.is_dir():
-            raise GhostbustersError(f"{source}: is a directory, not a game record")
-        if p.stat().st_size > MAX_RECORD_BYTES:
-            raise GhostbustersError(f"{source}: larger than {MAX_RECORD_BYTES} bytes")
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise GhostbustersError(f"{source}: cannot read the record: {exc.strerror}") from None
+    # Parsing JSON takes many times the text's size: the budget caps what is read.
+    affordable = budget.get_budget() // budget.JSON_BYTES_PER_BYTE
+    limit = min(MAX_RECORD_BYTES, affordable)
+    why = ("the most a record may be" if limit == MAX_RECORD_BYTES else
+           f"the most the memory budget of {budget.human(budget.get_budget())} lets a record "
+           "be parsed from (--memory-budget SIZE to change it)")
+    raw = read_capped(path, limit, what="record", why=why)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -429,7 +448,7 @@ def read_record(path: str | os.PathLike[str]) -> GameRecord:
     if not text.strip():
         raise GhostbustersError(f"{source}: the file is empty, not a game record")
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_int=_parse_int, parse_constant=_parse_constant)
     except json.JSONDecodeError as exc:
         if exc.pos >= len(text.rstrip()):
             raise GhostbustersError(
@@ -440,4 +459,28 @@ def read_record(path: str | os.PathLike[str]) -> GameRecord:
         ) from None
     except RecursionError:
         raise GhostbustersError(f"{source}: not a game record (nested too deeply)") from None
+    except _NumberError as exc:
+        raise GhostbustersError(f"{source}: bad game record: {exc}") from None
     return record_from_dict(data, source)
+
+
+#: The most digits a whole number in a record may have (int64 has 19; longer ones that still
+#: parse are clamped, then refused as out of range by the field's own check).
+MAX_INT_DIGITS = 100
+
+
+class _NumberError(ValueError):
+    """A number no record holds (raised from inside the JSON parser)."""
+
+
+def _parse_int(text: str) -> int:
+    # Python refuses to parse more than 4,300 digits with a bare ValueError; no record field
+    # needs more than int64, so anything longer is refused here, before it is converted.
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise _NumberError(f"a whole number with {len(text.lstrip('-')):,} digits "
+                           f"(at most {MAX_INT_DIGITS})")
+    return int(text)
+
+
+def _parse_constant(text: str) -> float:
+    raise _NumberError(f"{text} is not a finite number (nor JSON)")

@@ -1,26 +1,17 @@
-"""Inference modules: the interface, the registry, and the built-in filters."""
+"""Inference modules: the interface, the registry and specs, the guard, the built-in filters."""
 
-from ghostbusters.inference.base import (
-    BUILTIN,
-    ENTRY_POINT_GROUP,
-    GhostInference,
-    InferenceModule,
-    Observation,
-    PerGhost,
-    make_inference,
-    resolve_inference,
-)
+from ghostbusters.inference.base import GhostInference, InferenceModule, PerGhost
 from ghostbusters.inference.exact import ExactGhostInference, ExactInference
+from ghostbusters.inference.spec import ENTRY_POINT_GROUP, INFERENCE, ModuleSpec, make_inference
 
 __all__ = [
-    "BUILTIN",
     "ENTRY_POINT_GROUP",
+    "INFERENCE",
     "ExactGhostInference",
     "ExactInference",
     "GhostInference",
     "InferenceModule",
-    "Observation",
+    "ModuleSpec",
     "PerGhost",
     "make_inference",
-    "resolve_inference",
 ]

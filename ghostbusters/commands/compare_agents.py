@@ -11,16 +11,17 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
 from tabulate import tabulate
 
 from ghostbusters.cli import build_world
+from ghostbusters.commands.compare import check_out_dir, parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import FILES, AgentComparison, run_agent_comparison
 from ghostbusters.experiments.bust_compare import BustComparison, run_bust_comparison
-from ghostbusters.experiments.commands import check_out_dir, parse_workers
 from ghostbusters.models.sensors import make_sensor
 
 
@@ -39,9 +40,9 @@ def agent_table(result: AgentComparison) -> str:
 
 
 def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
-    workers = parse_workers(args.workers)
+    workers = parse_workers(args.workers, force=args.force_workers)
     inference = _one_inference(args, inference_given, "--agents")
-    board, ghost_models, sensor = build_world(args)
+    world = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
     if out is not None:
@@ -53,9 +54,8 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
     with tqdm(total=args.games, desc="compare agents", unit="game", file=sys.stderr,
               disable=not show, leave=False) as bar:
         result = run_agent_comparison(
-            board, ghost_models, sensor, args.agents, args.games, args.seed,
-            inference=inference, defaults=defaults, max_moves=args.max_moves, workers=workers,
-            on_game=lambda _game: bar.update(1),
+            world, args.agents, args.games, args.seed, inference=inference, defaults=defaults,
+            workers=workers, on_game=lambda _game: bar.update(1),
         )
     cfg = result.config
     print(f"{cfg['layout']} ({cfg['cells']} cells), {len(cfg['ghosts'])} "
@@ -69,15 +69,14 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
         print(f"gap closed: share of the {result.baseline} -> {result.bound} gap in mean score; "
               f"that gap is {state} the two 95% intervals together.")
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        result.write_csv(out / FILES[0])
-        result.write_json(out / FILES[1])
+        result.write_csv(out / FILES[0], force=args.force)
+        result.write_json(out / FILES[1], force=args.force)
         written = list(FILES[:2])
         from ghostbusters.experiments.agent_compare import write_score_plot
         from ghostbusters.experiments.plots import PlotsUnavailableError
 
         try:
-            written.append(write_score_plot(result, out / FILES[2]).name)
+            written.append(write_score_plot(result, out / FILES[2], force=args.force).name)
         except PlotsUnavailableError as exc:
             print(f"ghostbusters: warning: {exc}", file=sys.stderr)
         print(f"wrote {', '.join(written)} to {out}")
@@ -104,11 +103,11 @@ def _one_inference(args: argparse.Namespace, inference_given: bool, what: str) -
 
 
 def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
-    workers = parse_workers(args.workers)
+    workers = parse_workers(args.workers, force=args.force_workers)
     inference = _one_inference(args, inference_given, "--bust")
-    board, ghost_models, sensor = build_world(args)
-    if not sensor.labels:  # a probe reads colours (as in `play --mode bust`)
-        sensor = make_sensor("colour")
+    world = build_world(args)
+    if not world.sensor.labels:  # a probe reads colours (as in `play --mode bust`)
+        world = dataclasses.replace(world, sensor=make_sensor("colour"))
     out = Path(args.out) if args.out else None
     files = ("bust.csv", "bust.json")
     if out is not None:
@@ -119,7 +118,7 @@ def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
     show = not args.quiet and sys.stderr.isatty()
     with tqdm(total=args.games, desc="compare bust", unit="game", file=sys.stderr,
               disable=not show, leave=False) as bar:
-        result = run_bust_comparison(board, ghost_models, sensor, args.games, args.seed,
+        result = run_bust_comparison(world, args.games, args.seed,
                                      bust_at=args.bust_at, inference=inference, workers=workers,
                                      on_game=lambda _game: bar.update(1))
     cfg = result.config
@@ -132,8 +131,7 @@ def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
           f"{cfg['max_actions']} actions counts what it took); info: the most informative cell, "
           "likely: the most likely cell.")
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        result.write_csv(out / files[0])
-        result.write_json(out / files[1])
+        result.write_csv(out / files[0], force=args.force)
+        result.write_json(out / files[1], force=args.force)
         print(f"wrote {', '.join(files)} to {out}")
     return 0

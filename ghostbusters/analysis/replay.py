@@ -1,9 +1,11 @@
 """Replaying a game record: any inference module, smoothing and Viterbi on its exact evidence.
 
-- :func:`replay` -- run an inference module over a record's observations, in the game loop's
+- :func:`replay` -- run an inference module over a record's evidence, in the game loop's
   order (turn 0: observe; then elapse, observe), and collect its beliefs per turn.
 - :func:`smooth_record`, :func:`explain_record` -- forward-backward and Viterbi for every ghost
-  of a record (see :mod:`ghostbusters.inference.smoothing`).
+  of a record (see :mod:`ghostbusters.analysis.smoothing`).
+- :func:`check_replay_budget` -- refuse, before any of it is allocated, an analysis that would
+  not fit the memory budget (:mod:`ghostbusters.budget`).
 - :func:`truth_scores` -- how much belief sat on the true cells (records that keep ``truth``).
 
 The module's random stream is the game's own inference stream (``streams(seed).inference``),
@@ -16,15 +18,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ghostbusters.game.record import GameRecord
-from ghostbusters.game.rules import streams
-from ghostbusters.inference.base import InferenceModule, make_inference
-from ghostbusters.inference.smoothing import (
+from ghostbusters import budget
+from ghostbusters.analysis.smoothing import (
     GameExplanation,
     GameSmoothing,
     explain_game,
     smooth_game,
 )
+from ghostbusters.game.record import GameRecord
+from ghostbusters.game.rules import streams
+from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.spec import ModuleSpec
+
+
+def check_replay_budget(record: GameRecord, module_bytes: int = 0, smooth: bool = False,
+                        viterbi: bool = False, to_json: bool = False) -> None:
+    """Refuse a replay whose beliefs (``turns x ghosts x cells``), smoothing, Viterbi tables and
+    JSON output, plus the module's own ``module_bytes``, would need more memory than the
+    budget: one line saying how much and why."""
+    g, n = record.num_ghosts, record.board.n
+    need = budget.analysis_bytes(record.turns, g, n, smooth, viterbi, to_json) + module_bytes
+    parts = ["filtering"] + (["smoothing"] if smooth else []) + (["Viterbi"] if viterbi else [])
+    budget.require(need, f"{' + '.join(parts)} of {record.turns:,} turns x {g} ghost(s) x "
+                         f"{n:,} cells" + (" written as JSON" if to_json else ""))
 
 
 @dataclass(frozen=True)
@@ -45,11 +61,11 @@ class Replay:
 
 def replay(
     record: GameRecord,
-    inference: InferenceModule | str = "exact",
+    inference: InferenceModule | ModuleSpec | str = "exact",
     rng: np.random.Generator | None = None,
     **options: object,
 ) -> Replay:
-    """Run ``inference`` (a module or a spec for :func:`make_inference`) on ``record``.
+    """Run ``inference`` (a module, or a spec to build one) on ``record``.
 
     Parameters
     ----------
@@ -57,15 +73,18 @@ def replay(
         unseeded record).
     options : defaults for :func:`make_inference` (e.g. ``particles=300``).
     """
-    module = make_inference(inference, **options) if isinstance(inference, str) else inference
+    if isinstance(inference, str | ModuleSpec):
+        module = ModuleSpec.parse(inference).build(**options)
+    else:
+        module = inference
     if rng is None:
         rng = streams(record.seed if record.seed is not None else 0).inference
-    module.initialize(record.board, record.ghost_models, record.sensor, rng)
+    module.initialize(record.world, rng)
     beliefs = np.empty((record.turns, record.num_ghosts, record.board.n))
-    for t, obs in enumerate(record.observations()):
+    for t, ev in enumerate(record.evidences()):
         if t:
-            module.elapse(obs)
-        module.observe(obs)
+            module.elapse(ev)
+        module.observe(ev)
         beliefs[t] = module.beliefs
     stats = module.stats() if hasattr(module, "stats") else {}
     return Replay(name=getattr(module, "name", type(module).__name__), beliefs=beliefs,
@@ -74,14 +93,12 @@ def replay(
 
 def smooth_record(record: GameRecord, capture: bool = True) -> GameSmoothing:
     """Filtered and smoothed beliefs, ``(T, G, n)`` each, every ghost on its own readings."""
-    return smooth_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                       record.readings, capture)
+    return smooth_game(record.world, record.evidences(), capture)
 
 
 def explain_record(record: GameRecord, capture: bool = True) -> GameExplanation:
     """The most likely path of every ghost: ``paths`` ``(T, G)``, ``-1`` once captured."""
-    return explain_game(record.board, record.ghost_models, record.sensor, record.pacman,
-                        record.readings, capture)
+    return explain_game(record.world, record.evidences(), capture)
 
 
 def truth_scores(record: GameRecord, beliefs: np.ndarray) -> dict[str, float] | None:
