@@ -1,13 +1,15 @@
-"""The clairvoyant hunter: the bound no agent that only sees readings can beat on average.
+"""The clairvoyant hunter: an evaluation bound, because it sees what no hunter with readings can.
 
 - :class:`ClairvoyantAgent` (``clairvoyant``) -- told the true ghost cells each turn, it plays
   the solved one-ghost pursuit game (:mod:`ghostbusters.game.pursuit`): it intercepts where
   the ghost's model will take it instead of walking to where it is, and it chooses the ghost
   to chase by the best order of catching them all (``tour=1``, on by default here). It is the
-  ``planner`` agent given perfect beliefs (a point mass on each true cell).
+  ``planner`` agent given perfect beliefs (a point mass on each true cell). With one ghost
+  its play is optimal; with several the order heuristic is not, so comparisons take the
+  better of ``clairvoyant`` and ``clairvoyant:tour=0`` as the bound.
 
 It has ``sees_truth = True``: the game loop hands it the truth through ``act_with_truth``
-(never through the observation), ``make_agent`` refuses it unless ``allow_truth=True``, and
+(never through the evidence), ``make_agent`` refuses it unless ``allow_truth=True``, and
 the grader never allows it. On boards too big for the pursuit table it chases the true cells
 pushed ahead by the motion model, as ``lookahead`` does with beliefs.
 """

@@ -9,14 +9,19 @@ The map of this module
 - :func:`lookahead_costs` -- ``(G, 5)``: the expected maze distance from each move's cell to
   the ghost, under its belief pushed ``horizon`` steps ahead through the ghost's motion model
   (:meth:`~ghostbusters.models.ghosts.Transition.elapse`); works on boards of any size.
+- :func:`information_gain` -- ``(G, 5)``: what the next reading on each move's cell is
+  expected to tell about each ghost (mutual information, nats).
+- :func:`predict`, :func:`tour_costs` -- beliefs pushed ahead, and the cost of catching every
+  ghost in the best order (used by ``tour=1``).
 - :func:`choose_move` -- one move from such a table: chase the ghost that is quickest to
   catch, and break ties towards the others.
 - :class:`PlannerAgent` (``planner``, the default planner) and :class:`LookaheadAgent`
   (``lookahead``).
 
 Both planners read the ghosts' motion from the same model objects the game samples from
-(``GhostModel.table(board)``) and distances from the board; neither has its own dynamics. A
-turn costs a matrix product of the five candidate cells' rows with the ``(G, n)`` beliefs.
+(``GhostModel.table(board)``), the sensor's own table, and distances from the board; neither
+has dynamics of its own. A turn costs a few matrix products of the five candidate cells' rows
+with the ``(G, n)`` beliefs (0.3 ms on bigHunt).
 """
 
 from __future__ import annotations
@@ -169,14 +174,15 @@ class PlannerAgent(Agent):
     QMDP alone values a move as if the ghosts' cells were revealed right after it, so it never
     moves to learn; each move's cost is therefore lowered by ``info`` moves per nat of
     information its next reading is expected to give about the living ghosts
-    (:func:`information_gain`; ``info=5`` measured best of 0.5-50 on smallHunt and bigHunt).
+    (:func:`information_gain`; ``info=5`` measured best of 0.5-50 on smallHunt and bigHunt
+    with random ghosts; on openHunt with clockwise ghosts ``info=0`` does better).
     Pacman then chases the ghost he can catch soonest, ties broken towards the others.
 
     With ``tour=1`` the ghost to chase is the first of the best order of catching them all
-    (:func:`tour_costs`): that helps ``clairvoyant``, whose predictions are sharp, but not a
-    hunter with beliefs (measured: it costs ~6 points on bigHunt), so it is off here. On
-    boards too big for the ``n x n`` pursuit table it plans as :class:`LookaheadAgent` does
-    (without the information term).
+    (:func:`tour_costs`): that helps ``clairvoyant`` on bigHunt, whose predictions are sharp,
+    but cost a hunter with beliefs ~6 points there (without the information term, 200 games),
+    so it is off here. On boards too big for the ``n x n`` pursuit table it plans as
+    :class:`LookaheadAgent` does (without the information term).
     """
 
     name = "planner"
