@@ -48,13 +48,17 @@ def test_intensity_is_log_scaled_and_zero_only_for_zero():
     assert not pal.intensity(np.zeros((1, 3))).any()  # a captured ghost draws nothing
 
 
-def test_blend_mixes_hues_and_keeps_floor_where_no_belief():
-    b = np.array([[1.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+def test_blend_takes_the_strongest_hue_and_outlines_the_runner_up():
+    b = np.array([[1.0, 0.0, 1.0, 1e-4], [0.0, 0.0, 1.0, 1.0]])
     out = pal.blend(b)
     assert tuple(out[0]) == pal.ghost_colour(0)
     assert tuple(out[1]) == pal.FLOOR
-    mixed = (np.array(pal.ghost_colour(0)) + np.array(pal.ghost_colour(1))) / 2
-    assert np.abs(out[2] - mixed).max() <= 1
+    # Overlap: never a mixed shade; the tie goes to ghost 1, ghost 2 gets the outline.
+    assert tuple(out[2]) == pal.ghost_colour(0)
+    assert tuple(out[3]) == pal.ghost_colour(1)
+    assert pal.second_ghost(b).tolist() == [-1, -1, 1, -1]  # cell 3: ghost 1 too faint
+    okabe = pal.blend(b, palette="okabe-ito")
+    assert tuple(okabe[0]) == pal.OKABE_ITO[0] and tuple(okabe[3]) == pal.OKABE_ITO[1]
 
 
 # -- pixels ----------------------------------------------------------------------------------
@@ -280,3 +284,20 @@ def test_bust_mode_without_a_display_says_it_needs_one(capsys):
     assert main(["play", "--mode", "bust"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no display" in err[0] and "bust mode is played with the mouse" in err[0]
+
+
+def test_a_session_shows_in_a_notebook():
+    import ghostbusters
+    from ghostbusters.display.notebook import frame
+
+    session = ghostbusters.GameSession(ghostbusters.World.from_spec("smallHunt"),
+                                       ghostbusters.Hunter(ghostbusters.make_inference("exact"),
+                                                           ghostbusters.make_agent("greedy")),
+                                       seed=2)
+    session.start()
+    first = frame(session)
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    session.advance()
+    image = ghostbusters.show(session, show_ghosts=True)
+    assert image.size == (first.shape[1], first.shape[0])
+    assert not np.array_equal(np.asarray(image), first)  # a new turn, the ghosts drawn

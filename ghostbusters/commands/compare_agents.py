@@ -3,7 +3,7 @@
 - :func:`cmd_compare_agents` -- the world and options of ``compare``, one inference module,
   the agents (:mod:`~ghostbusters.experiments.agent_compare`); the same progress bar,
   ``--workers`` and ``--out`` rules as the module comparison; prints the table and writes
-  ``agents.csv``, ``agents.json`` and ``agent_scores.png``.
+  ``agents.csv``, ``agents.json`` and ``agent_scores.png`` (or ``--format`` svg, pdf).
 - :func:`cmd_compare_bust` -- the sensing advisor against probing the most likely cell
   (:mod:`~ghostbusters.experiments.bust_compare`); writes ``bust.csv`` and ``bust.json``.
 """
@@ -20,7 +20,11 @@ from tabulate import tabulate
 from ghostbusters.cli import build_world
 from ghostbusters.commands.compare import check_out_dir, parse_workers
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.experiments.agent_compare import FILES, AgentComparison, run_agent_comparison
+from ghostbusters.experiments.agent_compare import (
+    AgentComparison,
+    agent_files,
+    run_agent_comparison,
+)
 from ghostbusters.experiments.bust_compare import BustComparison, run_bust_comparison
 from ghostbusters.models.sensors import make_sensor
 
@@ -45,8 +49,9 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
     world = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
+    files = agent_files(args.format)
     if out is not None:
-        check_out_dir(out, force=args.force, files=FILES)
+        check_out_dir(out, force=args.force, files=files)
 
     from tqdm import tqdm
 
@@ -69,14 +74,15 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
         print(f"gap closed: share of the {result.baseline} -> {result.bound} gap in mean score; "
               f"that gap is {state} the two 95% intervals together.")
     if out is not None:
-        result.write_csv(out / FILES[0], force=args.force)
-        result.write_json(out / FILES[1], force=args.force)
-        written = list(FILES[:2])
+        result.write_csv(out / files[0], force=args.force)
+        result.write_json(out / files[1], force=args.force)
+        written = list(files[:2])
         from ghostbusters.experiments.agent_compare import write_score_plot
         from ghostbusters.experiments.plots import PlotsUnavailableError
 
         try:
-            written.append(write_score_plot(result, out / FILES[2], force=args.force).name)
+            written.append(write_score_plot(result, out / files[2], args.format,
+                                            args.force).name)
         except PlotsUnavailableError as exc:
             print(f"ghostbusters: warning: {exc}", file=sys.stderr)
         print(f"wrote {', '.join(written)} to {out}")

@@ -49,8 +49,13 @@ from ghostbusters.world import World
 BASELINE = "greedy"
 #: Summary fields that measure this machine, not the agents.
 TIMING_FIELDS = ("ms_per_move",)
-#: The files ``--out`` gets.
+#: The files ``--out`` gets (the plot as ``--format``: png, svg or pdf).
 FILES = ("agents.csv", "agents.json", "agent_scores.png")
+
+
+def agent_files(fmt: str = "png") -> tuple[str, ...]:
+    """The files ``--out`` gets with the plot in format ``fmt``."""
+    return (*FILES[:2], f"agent_scores.{fmt}")
 Z95 = 1.959963984540054
 
 
@@ -264,7 +269,8 @@ def run_agent_comparison(
                            seconds=time.perf_counter() - start)
 
 
-def write_score_plot(result: AgentComparison, path: Path, force: bool = False) -> Path:
+def write_score_plot(result: AgentComparison, path: Path, fmt: str = "png",
+                     force: bool = False) -> Path:
     """The score distribution of each agent (a box plot with its mean and 95% interval)."""
     from ghostbusters.experiments.plots import _pyplot, _save
 
@@ -285,5 +291,4 @@ def write_score_plot(result: AgentComparison, path: Path, force: bool = False) -
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize="small", loc="lower right")
     fig.tight_layout()
-    _save(plt, fig, path, force)
-    return path
+    return _save(plt, fig, path, fmt, force)

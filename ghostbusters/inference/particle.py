@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence, GhostEvidence
@@ -197,6 +198,13 @@ def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Genera
     work = work or Workspace()
     shape = cells.shape
     v = rng.random(shape, out=work.get("v", shape, np.float64))
+    if (kernels.worth(cells.size) and cells.flags.c_contiguous
+            and (out is None or out.flags.c_contiguous)):
+        # The same arithmetic as below, fused into one pass over the particles.
+        result = np.empty(shape, dtype=table.pairs.dtype) if out is None else out
+        kernels.alias_successors(cells.reshape(-1), v.reshape(-1), table.cut, table.pairs,
+                                 result.reshape(-1))
+        return result
     # Generator.random() is k / 2**53 with k < 2**53, and 5 k / 2**53 rounds to below 5, so
     # the slot never spills into the next cell.
     v *= 5.0

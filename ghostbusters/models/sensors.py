@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import draw_from_cdf
@@ -132,6 +133,15 @@ class Sensor(ABC):
         table = self._likelihood_by_reading(board, zero_at)
         x, y = self._coordinates(board)
         px, py = (int(v) for v in board.xy[at])
+        r = np.asarray(readings)
+        r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
+        if (kernels.worth(cells.size) and cells.ndim == r.ndim + 1 and cells.flags.c_contiguous
+                and (out is None or out.flags.c_contiguous)):
+            # The same table entries as below, read in one pass over the cells.
+            result = np.empty(cells.shape) if out is None else out
+            kernels.distance_likelihood(cells.reshape(-1, cells.shape[-1]), x, y, px, py, table,
+                                        r.reshape(-1), result.reshape(-1, cells.shape[-1]))
+            return result
         d = _scratch(work, "dx", cells.shape, np.int32)
         np.take(x, cells, out=d)
         d -= px
@@ -141,8 +151,6 @@ class Sensor(ABC):
         dy -= py
         np.abs(dy, out=dy)
         d += dy
-        r = np.asarray(readings)
-        r = np.where((r >= 0) & (r < table.shape[0] - 1), r, table.shape[0] - 1)
         if r.ndim == 0:
             return np.take(table[int(r)], d, out=out)
         d += (r * table.shape[1])[:, None]
