@@ -13,8 +13,6 @@ The map of this module
   expected to tell about each ghost (mutual information, nats).
 - :func:`predict`, :func:`tour_costs` -- beliefs pushed ahead, and the cost of catching every
   ghost in the best order (used by ``tour=1``).
-- :func:`choose_move` -- one move from such a table: chase the ghost that is quickest to
-  catch, and break ties towards the others.
 - :class:`PlannerAgent` (``planner``, the default planner) and :class:`LookaheadAgent`
   (``lookahead``).
 
@@ -74,16 +72,6 @@ def lookahead_costs(board: Board, tables: Sequence[tuple[Transition, np.ndarray]
     maze = board.maze_rows(cells).astype(np.float64)  # (5, n), -1 across regions
     maze[maze < 0] = UNREACHABLE
     return ahead @ maze.T
-
-
-def choose_move(costs: np.ndarray, living: np.ndarray, legal: np.ndarray) -> int:
-    """The move for a ``(G, 5)`` cost table: the best move for the living ghost with the lowest
-    cost, ties broken by the summed cost of every living ghost (then by move order)."""
-    if not living.any():
-        return 0
-    costs = np.where(legal[None, :], costs[living], np.inf)
-    target = int(np.argmin(costs.min(axis=1)))
-    return int(np.argmin(costs[target] + TIE_BREAK * costs.sum(axis=0)))
 
 
 def predict(tables: Sequence[tuple[Transition, np.ndarray]], beliefs: np.ndarray,
@@ -171,12 +159,11 @@ class PlannerAgent(Agent):
     For each of Pacman's moves and each living ghost, the expected number of moves to catch
     that ghost, averaging the exact one-ghost pursuit values over the ghost's belief (it leads
     a ghost the way its model moves it: the pursuit game intercepts rather than follows).
-    QMDP alone values a move as if the ghosts' cells were revealed right after it, so it never
-    moves to learn; each move's cost is therefore lowered by ``info`` moves per nat of
-    information its next reading is expected to give about the living ghosts
-    (:func:`information_gain`; ``info=5`` measured best of 0.5-50 on smallHunt and bigHunt
-    with random ghosts; on openHunt with clockwise ghosts ``info=0`` does better).
-    Pacman then chases the ghost he can catch soonest, ties broken towards the others.
+    Pacman chases the ghost he can catch soonest. QMDP alone values a move as if the ghost's
+    cell were revealed right after it, so it never moves to learn; each move's cost is
+    therefore lowered by ``info`` moves per nat of information its next reading is expected
+    to give about that ghost (:func:`information_gain`; ``info=5``, measured best of 0.5-50
+    on smallHunt and bigHunt). Ties go towards the other ghosts.
 
     With ``tour=1`` the ghost to chase is the first of the best order of catching them all
     (:func:`tour_costs`): that helps ``clairvoyant`` on bigHunt, whose predictions are sharp,
@@ -222,25 +209,27 @@ class PlannerAgent(Agent):
     def plan(self, pacman: int, beliefs: np.ndarray) -> int:
         """The move from ``pacman`` for ``beliefs`` (G, n), zero rows for captured ghosts."""
         living = beliefs.any(axis=1)
+        if not living.any():
+            return 0
         legal = self.board.neighbours[pacman] >= 0
         first = self.costs(pacman, beliefs)
+        quickest = np.where(legal[None, :] & living[:, None], first, np.inf).min(axis=1)
+        if self.tour and self._pursuit and living.sum() > 1:
+            predicted = predict(self._motion, beliefs, PREDICTION_HORIZON)
+            tours = tour_costs(quickest, living, predicted, self._values)
+            target = int(np.argmin(tours))
+            kept = self._target
+            if kept is not None and living[kept] and tours[kept] <= tours[target]:
+                target = kept  # a tie goes to the ghost already being chased
+            self._target = target
+        else:
+            target = int(np.argmin(quickest))
+        score = first[target] + TIE_BREAK * first[living].sum(axis=0)  # ties: towards the others
         if self.info and self._pursuit:  # small boards: the (5, n, readings) table fits
             cells = candidate_cells(self.board, pacman)
-            ahead = predict(self._motion, beliefs, 1)[1]
-            gain = information_gain(self.board, self._sensor_table, self._entropy, cells, ahead)
-            first = first - self.info * gain[living].sum(axis=0)[None, :]
-        if not (self.tour and self._pursuit and living.sum() > 1):
-            return choose_move(first, living, legal)
-        predicted = predict(self._motion, beliefs, PREDICTION_HORIZON)
-        quickest = np.where(legal[None, :], first, np.inf).min(axis=1)
-        tours = tour_costs(quickest, living, predicted, self._values)
-        target = int(np.argmin(tours))
-        kept = self._target
-        if kept is not None and living[kept] and tours[kept] <= tours[target]:
-            target = kept  # a tie goes to the ghost already being chased
-        self._target = target
-        # the target's best move; ties towards the other ghosts
-        score = first[target] + TIE_BREAK * first[living].sum(axis=0)
+            ahead = predict(self._motion, beliefs, 1)[1, [target]]  # when the reading is taken
+            score = score - self.info * information_gain(
+                self.board, self._sensor_table, self._entropy, cells, ahead)[0]
         return int(np.argmin(np.where(legal, score, np.inf)))
 
     def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
