@@ -228,7 +228,7 @@ def _scores(layout, spec, seeds, ghosts="clockwise"):
 
 def test_planner_beats_greedy_on_small_hunt():
     # Full target: non-overlapping 95% CIs over 1,000 games. Here 30 seeds, paired: the mean
-    # difference must exceed its own 95% interval (measured +10 +- 7 on 40 seeds).
+    # difference must exceed its own 95% interval (measured +12.9 +- 9.2 on these seeds).
     seeds = range(30)
     diff = _scores("smallHunt", "planner", seeds) - _scores("smallHunt", "greedy", seeds)
     assert diff.mean() - 1.96 * diff.std(ddof=1) / np.sqrt(diff.size) > 0
@@ -237,7 +237,7 @@ def test_planner_beats_greedy_on_small_hunt():
 def test_planner_closes_the_gap_to_the_clairvoyant_on_big_hunt():
     # Full target: >= 50% of the greedy -> clairvoyant gap, 1,000 games, bigHunt, 4 clockwise
     # ghosts. Here 12 seeds; the tolerance for the small sample is a third of the gap
-    # (measured: 65% on these 12 seeds, 58% on 20).
+    # (measured: 65% on these 12 seeds).
     seeds = range(12)
     greedy, planner, bound = (_scores("bigHunt", s, seeds).mean()
                               for s in ("greedy", "planner", "clairvoyant"))
