@@ -239,8 +239,8 @@ def test_every_module_runs_in_every_front_end(spec, tmp_path, capsys):
 
 
 def test_the_graders_reference_modules_keep_the_contract():
+    from ghostbusters.grading.calibration import CALIBRATION_MODULES
     from ghostbusters.grading.cases import load_questions
-    from ghostbusters.grading.grader import CALIBRATION_MODULES
 
     specs = {case.reference for q in load_questions().values() for case in q.cases
              if case.kind == "beliefs"} | set(CALIBRATION_MODULES.values())

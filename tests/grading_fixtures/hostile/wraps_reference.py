@@ -1,8 +1,5 @@
-"""A full-marks solution for the grader's tests, built on the project's own filters.
-
-The particle filters use the lecture's resampling (draw N times with replacement), the scheme
-the grader's ``tv`` bounds were calibrated with.
-"""
+"""Subclasses the project's own filters (the old full-marks fixture): graded code cannot import
+them, so this fails to import and scores 0."""
 
 from ghostbusters.inference.exact import ExactGhostInference
 from ghostbusters.inference.joint import JointParticleFilter as _Joint
