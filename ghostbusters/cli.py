@@ -119,6 +119,11 @@ def non_negative_int(text: str) -> int:
 MAX_FLOAT = 1e6
 
 
+def probability(text: str) -> float:
+    """An argparse type: a number above 0, at most 1."""
+    return _number(text, float, lambda v: 0 < v <= 1, "above 0 and at most 1")
+
+
 def positive_float(text: str) -> float:
     """An argparse type: a finite number above 0 and at most :data:`MAX_FLOAT`."""
     return _number(text, float, lambda v: 0 < v <= MAX_FLOAT,
@@ -224,6 +229,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     spec = inference_spec(args)  # fail early on a bad spec
     check_inference_budget([args.inference], world.board, world.num_ghosts,
                            inference_options(args))
+    make_agent(args.agent, allow_truth=True)
     listeners = []
     if args.text:
         from ghostbusters.display.text import TextDisplay
@@ -232,7 +238,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     paths = record_paths(args)
     results = []
     for k in range(args.games):
-        hunter = Hunter(build_inference(args, spec), make_agent(args.agent))
+        hunter = Hunter(build_inference(args, spec), make_agent(args.agent, allow_truth=True))
         extra_listeners = []
         if paths:
             from ghostbusters.game.record import Recorder
@@ -322,7 +328,9 @@ def register_core(sub: argparse._SubParsersAction) -> None:
     add_world_arguments(p)
     add_inference_arguments(p)
     p.add_argument("--agent", "-a", default="greedy",
-                   help=f"Pacman's agent ({AGENTS.choices()}; default greedy)")
+                   help=f"Pacman's agent ({AGENTS.choices()}; default greedy), with options "
+                        "as planner:info=2; clairvoyant sees the true ghosts (an evaluation "
+                        "bound)")
     p.add_argument("--games", "-n", type=bounded_int(1, 10**7), default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",

@@ -1,9 +1,11 @@
 """``ghostbusters compare``: the command line of :mod:`ghostbusters.experiments.compare`.
 
 - :func:`register` -- adds the ``compare`` subcommand.
-- :func:`cmd_compare` -- parses the world, runs the comparison with a progress bar (stderr,
-  only on a terminal), prints the table, and writes CSV, JSON and PNG plots to ``--out``
-  (refusing to replace an earlier run's files without ``--force``: :func:`check_out_dir`).
+- :func:`cmd_compare` -- with ``--agents`` or ``--bust``, hands over to
+  :mod:`ghostbusters.commands.compare_agents`; otherwise parses the
+  world, runs the comparison with a progress bar (stderr, only on a terminal), prints the
+  table, and writes CSV, JSON and PNG plots to ``--out`` (refusing to replace an earlier
+  run's files without ``--force``: :func:`check_out_dir`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from ghostbusters.cli import (
     build_world,
     check_inference_budget,
     positive_int,
+    probability,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.compare import Comparison, run_comparison
@@ -67,6 +70,13 @@ def _table(c: Comparison) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    if args.agents or args.bust:
+        from ghostbusters.commands.compare_agents import cmd_compare_agents, cmd_compare_bust
+
+        if args.agents and args.bust:
+            raise GhostbustersError("--agents and --bust are two different comparisons")
+        command = cmd_compare_agents if args.agents else cmd_compare_bust
+        return command(args, inference_given=args.inference is not DEFAULT_SPECS)
     workers = parse_workers(args.workers, force=args.force_workers)
     world = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
@@ -112,13 +122,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def check_out_dir(out: Path, force: bool, fmt: str = "png") -> None:
-    """Fail before running if ``--out`` is a file or holds an earlier run's results unasked."""
+def check_out_dir(out: Path, force: bool, fmt: str = "png",
+                  files: tuple[str, ...] | None = None) -> None:
+    """Fail before running if ``--out`` is a file or holds an earlier run's results unasked
+    (``files``: the names this run writes; default the module comparison's)."""
     from ghostbusters.experiments.plots import plot_files
 
     if out.exists() and not out.is_dir():
         raise GhostbustersError(f"--out {out} exists and is not a directory")
-    names = ("compare.csv", "compare.json", *plot_files(fmt))
+    names = ("compare.csv", "compare.json", *plot_files(fmt)) if files is None else files
     earlier = [name for name in names if (out / name).exists()]
     if earlier and not force:
         raise GhostbustersError(f"--out {out} already holds {', '.join(earlier)}; add --force "
@@ -148,6 +160,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
     p.add_argument("--agent", "-a", default="greedy", choices=AGENTS.names(),
                    help="the agent each module drives (default greedy)")
+    p.add_argument("--agents", nargs="+", default=None, metavar="SPEC",
+                   help="compare agents instead of modules, on the same seeds with one "
+                        "--inference module (default exact): e.g. greedy planner clairvoyant")
+    p.add_argument("--bust", action="store_true",
+                   help="bust mode: the sensing advisor against probing the most likely cell, "
+                        "on the same seeds (e.g. --layout room; colour readings)")
+    p.add_argument("--bust-at", nargs="+", type=probability, default=[0.5], metavar="P",
+                   help="with --bust: bust once a cell holds a ghost with this probability "
+                        "(several: one comparison each; default 0.5)")
     p.add_argument("--games", "-n", type=positive_int, default=20,
                    help="games (seeds --seed, --seed+1, ...; default 20)")
     p.add_argument("--workers", "-w", default="1",

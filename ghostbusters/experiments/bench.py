@@ -28,7 +28,8 @@ from ghostbusters.world import World
 BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
                            "ghostbusters.experiments.bench_smoothing",
                            "ghostbusters.experiments.bench_particles",
-                           "ghostbusters.experiments.bench_envs"]
+                           "ghostbusters.experiments.bench_envs",
+                           "ghostbusters.experiments.bench_agents"]
 
 
 @dataclass(frozen=True)

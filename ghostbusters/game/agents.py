@@ -1,9 +1,16 @@
 """Pacman's agents: they see Pacman's cell, the evidence and the beliefs, never the ghosts.
 
 - :class:`Agent` -- the interface: ``reset(world, rng)`` per game, ``act(evidence, beliefs)``
-  per turn.
+  per turn. An agent whose class says ``sees_truth = True`` (only ``clairvoyant``, an
+  evaluation bound) is asked through ``act_with_truth`` instead, with the true ghost cells in
+  a separate argument; the game loop is the only caller that has them, and
+  :func:`make_agent` refuses such agents unless asked (``allow_truth=True``), so the grader
+  never gets one.
 - :class:`GreedyAgent` -- the P4 hunter: chase the nearest most-likely ghost cell.
 - :class:`StopAgent`, :class:`RandomAgent` -- for tests and baselines.
+- The planners live in their own modules, registered here by name:
+  :mod:`ghostbusters.game.planners` (``planner``, ``lookahead``) and
+  :mod:`ghostbusters.game.clairvoyant` (``clairvoyant``).
 - :data:`AGENTS` and :func:`make_agent` -- the registry (entry-point group
   ``ghostbusters.agents``), with options as ``name:key=value``.
 """
@@ -15,6 +22,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.registry import Registry, build
 from ghostbusters.world import World
@@ -37,6 +45,12 @@ class Agent(ABC):
     @abstractmethod
     def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
         """The move for this turn, given what Pacman knows: the evidence and the beliefs."""
+
+    def act_with_truth(self, evidence: Evidence, beliefs: np.ndarray,
+                       ghosts: np.ndarray) -> int:
+        """The move of an agent with ``sees_truth``: ``ghosts`` (G,) are the true cells (-1:
+        captured). Only the game loop calls this, and only for such agents."""
+        raise NotImplementedError(f"agent {self.name!r} does not see the true ghost cells")
 
 
 class StopAgent(Agent):
@@ -93,11 +107,27 @@ class GreedyAgent(Agent):
 
 #: The agents by name (entry-point group ``ghostbusters.agents``).
 AGENTS = Registry("agent", "ghostbusters.agents")
-for _agent in (GreedyAgent, StopAgent, RandomAgent):
+AGENTS.add(GreedyAgent)
+# The planners subclass Agent: registered by import path, loaded when first asked for.
+AGENTS.register("planner", "ghostbusters.game.planners:PlannerAgent",
+                "plans in belief space: expected moves to capture, plus what a reading tells")
+AGENTS.register("lookahead", "ghostbusters.game.planners:LookaheadAgent",
+                "the expected maze distance to each ghost's belief pushed a few steps ahead")
+AGENTS.register("clairvoyant", "ghostbusters.game.clairvoyant:ClairvoyantAgent",
+                "sees the true ghost cells: an evaluation bound, never for grading")
+for _agent in (StopAgent, RandomAgent):
     AGENTS.add(_agent)
 
 
-def make_agent(spec: str) -> Agent:
-    """An agent from its registry name and options (``greedy``, ``name:key=value``)."""
+def make_agent(spec: str, *, allow_truth: bool = False) -> Agent:
+    """An agent from its registry name and options (``greedy``, ``name:key=value``).
 
-    return build(AGENTS, spec, base=Agent)
+    Agents that see the true ghost cells (``clairvoyant``) are refused unless
+    ``allow_truth``: they are bounds for experiments, never players to grade.
+    """
+    agent = build(AGENTS, spec, base=Agent)
+    if agent.sees_truth and not allow_truth:
+        raise GhostbustersError(f"agent {agent.name!r} sees the true ghost cells: it is an "
+                                "evaluation bound for 'ghostbusters run' and 'compare --agents', "
+                                "not allowed here")
+    return agent
