@@ -59,18 +59,15 @@ class Evidence:
     ruled_out : cells no living ghost is on now.
     """
 
-    __slots__ = ("board", "sensor", "turn", "pacman", "sensed_at", "readings", "captured",
-                 "ruled_out_before", "ruled_out", "any_captured", "_unread", "_like", "_uniform")
+    # The fields live in one tuple (read through properties, defined after the class): making
+    # an evidence is then three slot stores, which the game does every turn.
+    __slots__ = ("_f", "_like", "_uniform")
 
     def __init__(self, board: Board, sensor: Sensor, turn: int, readings: Any, captured: Any,
                  *, pacman: int | None = None, sensed_at: int | None = None,
                  ruled_out_before: Sequence[int] = (), ruled_out: Sequence[int] = ()) -> None:
-        setattr_ = object.__setattr__
-        setattr_(self, "board", board)
-        setattr_(self, "sensor", sensor)
-        setattr_(self, "turn", int(turn))
-        setattr_(self, "pacman", None if pacman is None else int(pacman))
-        setattr_(self, "sensed_at", None if sensed_at is None else int(sensed_at))
+        pacman = None if pacman is None else int(pacman)
+        sensed_at = None if sensed_at is None else int(sensed_at)
         # Arrays are taken as they are when they already have the right type (the game's
         # own fresh arrays: no copy per turn) and made read-only.
         captured = np.asarray(captured, dtype=np.bool_)
@@ -78,24 +75,25 @@ class Evidence:
         if readings.shape != captured.shape or readings.ndim != 1:
             raise ValueError(f"{readings.shape} readings for {captured.shape} ghosts")
         any_captured = bool(captured.any())
-        if self.sensed_at is None:
+        if sensed_at is None:
             readings = np.full(readings.shape, NO_READING, dtype=np.int64)
         elif any_captured and (readings[captured] != NO_READING).any():
             readings = readings.copy()
             readings[captured] = NO_READING
         readings.flags.writeable = False
         captured.flags.writeable = False
-        setattr_(self, "readings", readings)
-        setattr_(self, "captured", captured)
-        setattr_(self, "any_captured", any_captured)
         # Living ghosts without a reading (none in the hunt, where every living ghost is read).
-        unread = 0 if self.sensed_at is None else (
+        unread = 0 if sensed_at is None else (
             int(np.count_nonzero(readings == NO_READING)) - int(np.count_nonzero(captured)))
-        setattr_(self, "_unread", unread)
-        setattr_(self, "ruled_out_before", tuple(int(c) for c in ruled_out_before))
-        setattr_(self, "ruled_out", tuple(int(c) for c in ruled_out))
-        setattr_(self, "_like", None)
-        setattr_(self, "_uniform", None)
+        self._set((board, sensor, int(turn), pacman, sensed_at, readings, captured,
+                   tuple(int(c) for c in ruled_out_before), tuple(int(c) for c in ruled_out),
+                   any_captured, unread))
+
+    def _set(self, fields: tuple) -> None:
+        store = object.__setattr__
+        store(self, "_f", fields)
+        store(self, "_like", None)
+        store(self, "_uniform", None)
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("Evidence is immutable")
@@ -124,13 +122,9 @@ class Evidence:
         captured.flags.writeable = False
         pacman = int(pacman)
         ev = object.__new__(cls)
-        for name, value in (("board", board), ("sensor", sensor), ("turn", int(turn)),
-                            ("pacman", pacman), ("sensed_at", pacman), ("readings", readings),
-                            ("captured", captured), ("any_captured", any_captured),
-                            ("_unread", 0),  # every living ghost is read in the hunt
-                            ("ruled_out_before", (pacman,) if turn > 0 else ()),
-                            ("ruled_out", (pacman,)), ("_like", None), ("_uniform", None)):
-            object.__setattr__(ev, name, value)
+        ev._set((board, sensor, int(turn), pacman, pacman, readings, captured,
+                 (pacman,) if turn > 0 else (), (pacman,),
+                 any_captured, 0))  # every living ghost is read in the hunt
         return ev
 
     @classmethod
@@ -286,6 +280,12 @@ class Evidence:
                    pacman=cell(data.get("pacman")), sensed_at=cell(data.get("sensed_at")),
                    ruled_out_before=[cell(c) for c in data.get("ruled_out_before", ())],
                    ruled_out=[cell(c) for c in data.get("ruled_out", ())])
+
+
+for _k, _name in enumerate(("board", "sensor", "turn", "pacman", "sensed_at", "readings",
+                            "captured", "ruled_out_before", "ruled_out", "any_captured",
+                            "_unread")):
+    setattr(Evidence, _name, property(lambda self, _k=_k: self._f[_k]))
 
 
 def _fill(out: np.ndarray, value: float) -> np.ndarray:

@@ -17,10 +17,10 @@ An entry may have aliases (``color`` for ``colour``).
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 from dataclasses import dataclass, field
-from importlib.metadata import entry_points
 from typing import Any
 
 from ghostbusters.errors import GhostbustersError
@@ -125,6 +125,9 @@ class Registry:
 
     def _entry_points(self) -> dict[str, Any]:
         if self._plugins is None:
+            # Imported here: reading the installed packages' metadata costs time at start-up.
+            from importlib.metadata import entry_points
+
             self._plugins = ({ep.name: ep for ep in entry_points(group=self.group)}
                              if self.group else {})
         return self._plugins
@@ -214,12 +217,15 @@ def build(registry: Registry, spec: str | Spec, base: type | None = None,
             f"({exc})") from None
 
 
-def _keywords(cls: Any) -> list[str] | None:
-    """The keyword parameters ``cls(...)`` takes, or ``None`` if it takes any (or cannot say)."""
+@functools.lru_cache(maxsize=256)
+def _keywords(cls: Any) -> tuple[str, ...] | None:
+    """The keyword parameters ``cls(...)`` takes, or ``None`` if it takes any (or cannot say).
+
+    Cached per class: agents and modules are built once per game."""
     try:
         params = inspect.signature(cls).parameters.values()
     except (TypeError, ValueError):
         return None
     if any(p.kind is p.VAR_KEYWORD for p in params):
         return None
-    return [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    return tuple(p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))

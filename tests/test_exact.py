@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import itertools
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from ghostbusters import registry
 from ghostbusters.board import load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
@@ -195,7 +195,7 @@ def test_loading_by_name_module_path_file_and_entry_point(tmp_path, monkeypatch)
     assert module.name == "mine"
 
     fake = SimpleNamespace(name="thirdparty", load=lambda: ExactInference)
-    monkeypatch.setattr(registry, "entry_points",
+    monkeypatch.setattr(importlib.metadata, "entry_points",
                         lambda group: [fake] if group == INFERENCE.group else [])
     monkeypatch.setattr(INFERENCE, "_plugins", None)  # forget the entry points already read
     third = make_inference("thirdparty")

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 import inspect
@@ -168,15 +169,18 @@ class ModuleSpec:
         return module
 
 
-def _accepted(cls: type) -> set[str] | None:
-    """The keyword options a class's constructor takes; ``None`` if it takes any."""
+@functools.lru_cache(maxsize=256)
+def _accepted(cls: type) -> frozenset[str] | None:
+    """The keyword options a class's constructor takes; ``None`` if it takes any (cached per
+    class: a module is built for every game)."""
     try:
         params = inspect.signature(cls).parameters
     except (TypeError, ValueError):
-        return set()
+        return frozenset()
     if any(p.kind is p.VAR_KEYWORD for p in params.values()):
         return None
-    return {k for k, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    return frozenset(k for k, p in params.items()
+                     if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
 
 
 def make_inference(spec: str | ModuleSpec, **defaults: Any) -> InferenceModule:
