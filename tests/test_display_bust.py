@@ -126,3 +126,21 @@ def test_bust_window_clicks_and_keys(board, tmp_path):
         assert not w.running
     finally:
         pygame.display.quit()
+
+
+def test_key_a_shows_the_advisors_suggestion_on_the_board(board):
+    from ghostbusters.display import colours as pal
+    from ghostbusters.game.bust_advisor import BustAdvisor
+
+    w = BustWindow(lambda s: game(board, seed=s), 3)
+    assert w.frame().marks == {} and "advice" not in w.frame().note
+    w.key("a", "a")
+    action, cell = BustAdvisor().suggest(w.game)
+    frame = w.frame()
+    assert frame.marks.get(cell) == pal.ADVICE
+    x, y = board.cell(cell)
+    assert f"advice: {'BUST' if action == 'bust' else 'probe'} ({x},{y})" in frame.note
+    w.draw()
+    w.key("a", "a")
+    assert "advice" not in w.frame().note
+    assert any(k.label == "A" and "advisor" in k.action for k in w.KEYS)

@@ -24,6 +24,7 @@ from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.bust import READING_COST, WRONG_BUST_COST, BustGame
+from ghostbusters.game.bust_advisor import BustAdvisor
 
 __all__ = ["BUST_KEYS", "READING_COST", "WRONG_BUST_COST", "BustGame", "BustWindow",
            "ScriptStep", "parse_cell", "parse_probes", "read_probe_script", "run_bust"]
@@ -36,6 +37,7 @@ BUST_KEYS: tuple[Key, ...] = (
     Key((), "click a cell", "take a reading there (1 point; time passes)", "click_at"),
     Key(("b", "space"), "B / Space, click", "bust that cell (a miss costs 10)", "arm"),
     Key(("t", "return", "enter"), "T / Enter", "let time pass without a reading", "wait_key"),
+    Key(("a",), "A", "show / hide the advisor's suggestion (probe or bust where)", "toggle_advice"),
     Key(("g",), "G", "show / hide the ghosts", "toggle_ghosts"),
     Key(("r",), "R", "new game (next seed)", "restart"),
     *COMMON_KEYS,
@@ -61,6 +63,8 @@ class BustWindow(BoardWindow):
         self.show_ghosts = show_ghosts
         self.palette = palette
         self.armed = False
+        self.advice = False
+        self.advisor = BustAdvisor()
         self.game: BustGame = make_game(seed)
         board = self.game.board
         self.cell = max(28, fit_scale(board, 1, zoom))  # room for the percentages
@@ -92,6 +96,16 @@ class BustWindow(BoardWindow):
 
     def toggle_ghosts(self, name: str, char: str) -> None:
         self.show_ghosts = not self.show_ghosts
+
+    def toggle_advice(self, name: str, char: str) -> None:
+        self.advice = not self.advice
+
+    def suggestion(self) -> tuple[str, int] | None:
+        """The advisor's next action (:class:`~ghostbusters.game.bust_advisor.BustAdvisor`),
+        or ``None`` when it is not shown or the game is over."""
+        if not self.advice or self.game.over:
+            return None
+        return self.advisor.suggest(self.game)
 
     def restart(self, name: str, char: str) -> None:
         self.game = self.make_game((self.game.seed or 0) + 1)
@@ -132,6 +146,12 @@ class BustWindow(BoardWindow):
         note = "BUST: click a cell" if self.armed else f"readings {g.readings_taken}"
         if g.wrong_busts:
             note += f"  misses {g.wrong_busts}"
+        advice = self.suggestion()
+        if advice is not None:
+            action, cell = advice
+            x, y = g.board.cell(cell)
+            marks[cell] = pal.ADVICE
+            note += f"  advice: {'BUST' if action == 'bust' else 'probe'} ({x},{y})"
         return Frame(beliefs=g.beliefs, pacman=None, readings=g.readings, turn=g.turn,
                      score=g.score, title=f"bust mode  {self.title}  seed {g.seed}", note=note,
                      ghosts=g.ghosts if (self.show_ghosts or g.over) else None,

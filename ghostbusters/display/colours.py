@@ -27,6 +27,8 @@ WALL: Colour = (24, 36, 112)
 WALL_EDGE: Colour = (80, 115, 235)
 PACMAN: Colour = (255, 222, 40)
 TEXT: Colour = (225, 228, 236)
+#: The bust advisor's suggested cell (key A in bust mode): white, unlike any reading colour.
+ADVICE: Colour = (255, 255, 255)
 DIM_TEXT: Colour = (140, 146, 160)
 STATUS_BG: Colour = (8, 8, 14)
 BANNER_WON: Colour = (70, 200, 110)
