@@ -18,6 +18,8 @@ imported on the first call of a kernel, not with the package.
   each run is a 5-point stencil with constant weights (what makes ``open:1000x1000`` fast).
 - :func:`alias_successors`, :func:`distance_likelihood` -- the particle filter's move and
   likelihood, fused into one pass over the particles each.
+- :func:`systematic_parents` -- systematic resampling's parents in two passes over the weights
+  (the running sum as ``np.cumsum`` makes it, then the counts), for large particle sets.
 - :func:`first_above` -- the samplers' draw (the first entry of a cumulative row above
   ``u`` times its total; 0 if none) for many rows.
 - :func:`hunt_step` -- one turn of ``B`` hunts with one cell-only ghost model (the native
@@ -129,6 +131,34 @@ def distance_likelihood(cells: np.ndarray, x: np.ndarray, y: np.ndarray, px: int
         for i in range(cells.shape[1]):
             c = cells[g, i]
             out[g, i] = table[row, abs(x[c] - px) + abs(y[c] - py)]
+
+
+@_jit
+def systematic_parents(weights: np.ndarray, m: int, u: float,
+                       out: np.ndarray) -> float:  # pragma: no cover - compiled
+    """:func:`~ghostbusters.inference.resampling.systematic`'s parents into ``out`` (``(m,)``
+    int64); returns the weights' total, and writes nothing unless it is positive and finite."""
+    n = weights.shape[0]
+    total = 0.0
+    last = -1
+    for i in range(n):  # np.cumsum's running sum: the same additions in the same order
+        total += weights[i]
+        if weights[i] > 0:
+            last = i
+    if not (total > 0 and total < np.inf):
+        return total
+    scale = m / total
+    counts = np.zeros(m + 1, dtype=np.int64)
+    running = 0.0
+    for i in range(n):
+        running += weights[i]
+        scaled = float(m) if i >= last else running * scale
+        counts[np.int64(np.ceil(scaled - u))] += 1  # points below this particle's weight
+    below = 0
+    for k in range(m):  # point k's parent: the particles with at most k points below them
+        below += counts[k]
+        out[k] = below
+    return total
 
 
 @_jit

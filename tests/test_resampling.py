@@ -77,3 +77,24 @@ def test_log_weights_and_ess():
     assert effective_sample_size(np.full(10, 0.1)) == pytest.approx(10)
     assert effective_sample_size(np.array([1.0, 0, 0])) == pytest.approx(1)
     assert effective_sample_size(np.zeros(3)) == 0.0
+
+
+@pytest.mark.skipif(not __import__("ghostbusters.kernels").kernels.ENABLED,
+                    reason="numba (the [fast] extra) is not installed")
+@pytest.mark.parametrize("n, m", [(5, 7), (1000, 1000), (70_000, 70_000), (100_000, 40_000)])
+def test_the_compiled_systematic_resampler_is_the_numpy_one(n, m):
+    from ghostbusters import kernels
+    from ghostbusters.inference.resampling import _systematic_parents
+
+    rng = np.random.default_rng(n + m)
+    for zeros_at in (None, "ends") if n > 10 else (None,):
+        w = rng.random(n) ** 3
+        if zeros_at == "ends":
+            w[:3] = 0.0
+            w[-5:] = 0.0
+        u = float(rng.random())
+        out = np.empty(m, dtype=np.int64)
+        kernels.systematic_parents(w, m, u, out)
+        assert np.array_equal(out, _systematic_parents(w, m, u))
+    out = np.zeros(m, dtype=np.int64)
+    assert kernels.systematic_parents(np.zeros(n), m, 0.5, out) == 0.0 and not out.any()

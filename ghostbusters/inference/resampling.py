@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.registry import Registry
 
 Scheme = Callable[[np.ndarray, int, np.random.Generator], np.ndarray]
@@ -108,7 +109,15 @@ def stratified(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndar
 
 def systematic(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
     """The points ``(k + u) / m`` for one uniform ``u``: a single random number per call."""
-    return _systematic_parents(weights, m, float(rng.random()))
+    u = float(rng.random())
+    w = np.asarray(weights)
+    if w.ndim == 1 and w.dtype == np.float64 and kernels.worth(w.size + m):
+        out = np.empty(m, dtype=np.int64)
+        total = kernels.systematic_parents(np.ascontiguousarray(w), m, u, out)
+        if not 0 < total < np.inf:
+            raise ValueError("weights must have a positive, finite sum")
+        return out  # the numpy path's parents, bit for bit (tests/test_resampling.py)
+    return _systematic_parents(weights, m, u)
 
 
 def residual(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
