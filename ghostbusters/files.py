@@ -4,7 +4,8 @@ unasked, never through a symbolic link. Reading is capped here too.
 The map of this module
 ----------------------
 - :func:`write_text`, :func:`write_bytes`, :func:`write_with` -- write a file: text, bytes, or
-  whatever a callback writes to a binary file object (matplotlib's ``savefig``). Each refuses
+  whatever a callback writes to a binary file object (matplotlib's ``savefig``);
+  :func:`write_json` and :func:`write_csv` for results. Each refuses
   an existing destination without ``force`` (one line naming ``--force``), refuses a
   destination that is a symbolic link or a folder, creates missing parent folders when asked,
   and writes a temporary file next to the destination (a random name, opened with
@@ -27,14 +28,17 @@ names the option being served (``"--record"``), so that the line says which file
 
 from __future__ import annotations
 
+import csv
 import errno
+import io
+import json
 import os
 import secrets
 import signal
 import stat
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 from ghostbusters.errors import GhostbustersError
 
@@ -221,6 +225,20 @@ def write_bytes(path: PathLike, data: bytes, **options: object) -> Path:
 def write_text(path: PathLike, text: str, **options: object) -> Path:
     """Write ``text`` as UTF-8 to ``path`` (options as :func:`write_with`)."""
     return write_bytes(path, text.encode("utf-8"), **options)
+
+
+def write_json(path: PathLike, data: Any, **options: object) -> Path:
+    """Write ``data`` as indented JSON (options as :func:`write_with`)."""
+    return write_text(path, json.dumps(data, indent=2) + "\n", **options)
+
+
+def write_csv(path: PathLike, rows: Sequence[dict[str, Any]], **options: object) -> Path:
+    """Write ``rows`` (dicts with the same keys, at least one) as CSV with a header row."""
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    return write_text(path, buffer.getvalue(), **options)
 
 
 def read_capped(path: PathLike, limit: int, what: str = "file", why: str = "") -> bytes:

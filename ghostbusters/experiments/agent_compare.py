@@ -24,9 +24,6 @@ than the two confidence intervals together (when it is not, "closing the gap" me
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -39,7 +36,7 @@ import numpy as np
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.experiments.compare import map_seeds
-from ghostbusters.files import write_text
+from ghostbusters.files import write_csv, write_json
 from ghostbusters.game.agents import Agent, make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.inference.spec import make_inference
@@ -168,18 +165,13 @@ class AgentComparison:
         return out
 
     def write_json(self, path: Path, force: bool = False) -> None:
-        """Write :meth:`to_dict` as JSON (through :func:`ghostbusters.files.write_text`)."""
-        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n", force=force,
-                   make_parents=True, what="--out")
+        """Write :meth:`to_dict` as JSON (through the project's writer)."""
+        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
 
     def write_csv(self, path: Path, force: bool = False) -> None:
-        """One CSV row per agent (through :func:`ghostbusters.files.write_text`)."""
-        rows = [asdict(a) for a in self.agents]
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-        write_text(path, buffer.getvalue(), force=force, make_parents=True, what="--out")
+        """One CSV row per agent (through the project's writer)."""
+        write_csv(path, [asdict(r) for r in self.agents], force=force, make_parents=True,
+                  what="--out")
 
 
 def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummary],

@@ -13,9 +13,6 @@ The map of this module
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -27,7 +24,7 @@ import numpy as np
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
 from ghostbusters.experiments.compare import map_seeds
-from ghostbusters.files import write_text
+from ghostbusters.files import write_csv, write_json
 from ghostbusters.game.bust import BustGame
 from ghostbusters.game.bust_advisor import PROBES, BustAdvisor
 from ghostbusters.inference.spec import make_inference
@@ -91,15 +88,13 @@ class BustComparison:
         return out
 
     def write_json(self, path: Path, force: bool = False) -> None:
-        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n", force=force,
-                   make_parents=True, what="--out")
+        """Write :meth:`to_dict` as JSON (through the project's writer)."""
+        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
 
     def write_csv(self, path: Path, force: bool = False) -> None:
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=list(asdict(self.rows[0])))
-        writer.writeheader()
-        writer.writerows(asdict(r) for r in self.rows)
-        write_text(path, buffer.getvalue(), force=force, make_parents=True, what="--out")
+        """One CSV row per row (through the project's writer)."""
+        write_csv(path, [asdict(r) for r in self.rows], force=force, make_parents=True,
+                  what="--out")
 
 
 def run_bust_comparison(

@@ -31,9 +31,6 @@ module's figures do not depend on which other modules are compared or in what or
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import multiprocessing
 import time
 import zlib
@@ -48,7 +45,7 @@ import numpy as np
 from ghostbusters.analysis.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.files import write_text
+from ghostbusters.files import write_csv, write_json
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
 from ghostbusters.inference.base import InferenceModule, PerGhost
@@ -324,18 +321,13 @@ class Comparison:
         return out
 
     def write_json(self, path: Path, force: bool = False) -> None:
-        """Write :meth:`to_dict` as JSON (through :func:`ghostbusters.files.write_text`)."""
-        write_text(path, json.dumps(self.to_dict(), indent=2) + "\n", force=force,
-                   make_parents=True, what="--out")
+        """Write :meth:`to_dict` as JSON (through the project's writer)."""
+        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
 
     def write_csv(self, path: Path, force: bool = False) -> None:
-        """One CSV row per module (through :func:`ghostbusters.files.write_text`)."""
-        rows = [asdict(s) for s in self.modules]
-        buffer = io.StringIO(newline="")
-        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-        write_text(path, buffer.getvalue(), force=force, make_parents=True, what="--out")
+        """One CSV row per module (through the project's writer)."""
+        write_csv(path, [asdict(r) for r in self.modules], force=force, make_parents=True,
+                  what="--out")
 
 
 def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
