@@ -24,11 +24,10 @@ import numpy as np
 
 from ghostbusters.envs.hunt import (
     MAX_MOVES,
-    _draw_rgb,
-    _show_window,
     gym,
     make_world,
     next_game_seed,
+    render_pixels,
     spaces,
 )
 from ghostbusters.errors import GhostbustersError
@@ -158,12 +157,7 @@ class BustEnv(gym.Env):
             text = self.board.ascii(marks)
             readings = " ".join(self.sensor.format(r) for r in game.readings)
             return f"{text}\ntime {game.turn}  score {game.score}  readings {readings}\n"
-        rgb = _draw_rgb(self._render_state, self.board, self.sensor, self.num_ghosts,
-                        self.cell_size, self._frame())
-        if self.render_mode == "rgb_array":
-            return rgb
-        _show_window(self, rgb)
-        return None
+        return render_pixels(self)
 
     def _frame(self) -> Any:
         from ghostbusters.display import colours as pal

@@ -161,12 +161,7 @@ class HuntEnv(gym.Env):
             raise gym.error.ResetNeeded("call reset() before render()")
         if self.render_mode == "ansi":
             return self._ansi()
-        rgb = _draw_rgb(self._render_state, self.board, self.sensor, self.num_ghosts,
-                        self.cell_size, self._frame())
-        if self.render_mode == "rgb_array":
-            return rgb
-        _show_window(self, rgb)
-        return None
+        return render_pixels(self)
 
     def close(self) -> None:
         if self._render_state.get("window") is not None:
@@ -215,15 +210,18 @@ class HuntEnv(gym.Env):
         return f"{board}\nturn {game.turn}  score {game.score}  readings {readings}\n"
 
 
-def _draw_rgb(state: dict[str, Any], board: Board, sensor: Sensor, num_ghosts: int,
-              cell_size: int, frame: Any) -> np.ndarray:
-    """``frame`` (a display ``Frame``) as an ``(H, W, 3)`` uint8 image, drawn off-screen by the
-    display's one frame renderer (:func:`ghostbusters.display.render.render_frame`, which keeps
-    its renderer between frames; ``state`` is the window's, for ``human``)."""
+def render_pixels(env: Any) -> np.ndarray | None:
+    """``render_mode`` ``rgb_array`` (the ``(H, W, 3)`` uint8 frame) or ``human`` (shown in a
+    window, ``None``) of an env with a display ``_frame()``: drawn off-screen by the display's
+    one frame renderer (:func:`ghostbusters.display.render.render_frame`)."""
     from ghostbusters.display.render import FrameSpec, render_frame
 
-    return render_frame(FrameSpec(board, frame, sensor=sensor, num_ghosts=num_ghosts,
-                                  cell=cell_size))
+    rgb = render_frame(FrameSpec(env.board, env._frame(), sensor=env.sensor,
+                                 num_ghosts=env.num_ghosts, cell=env.cell_size))
+    if env.render_mode == "rgb_array":
+        return rgb
+    _show_window(env, rgb)
+    return None
 
 
 def _show_window(env: Any, rgb: np.ndarray) -> None:

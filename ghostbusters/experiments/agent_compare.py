@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,8 +35,7 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.experiments.compare import map_seeds
-from ghostbusters.files import write_csv, write_json
+from ghostbusters.experiments.compare import ResultFiles, map_seeds
 from ghostbusters.game.agents import Agent, make_agent
 from ghostbusters.game.loop import Hunter, play_game
 from ghostbusters.inference.spec import make_inference
@@ -139,8 +138,11 @@ def mean_ci(values: np.ndarray) -> tuple[float, float, float]:
 
 
 @dataclass
-class AgentComparison:
+class AgentComparison(ResultFiles):
     """The result of :func:`run_agent_comparison`."""
+
+    TABLE = "agents"
+    TIMING = TIMING_FIELDS
 
     config: dict[str, Any]
     agents: list[AgentSummary]
@@ -152,11 +154,7 @@ class AgentComparison:
 
     def to_dict(self, timing: bool = True) -> dict[str, Any]:
         """A JSON-ready dict; ``timing=False`` leaves out machine-dependent figures."""
-        rows = [asdict(a) for a in self.agents]
-        if not timing:
-            for row in rows:
-                for key in TIMING_FIELDS:
-                    row.pop(key)
+        rows = self.table(timing)
         out: dict[str, Any] = {"config": self.config, "agents": rows, "baseline": self.baseline,
                                "bound": self.bound, "gap_resolved": self.gap_resolved,
                                "scores": self.scores}
@@ -164,14 +162,6 @@ class AgentComparison:
             out["seconds"] = self.seconds
         return out
 
-    def write_json(self, path: Path, force: bool = False) -> None:
-        """Write :meth:`to_dict` as JSON (through the project's writer)."""
-        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
-
-    def write_csv(self, path: Path, force: bool = False) -> None:
-        """One CSV row per agent (through the project's writer)."""
-        write_csv(path, [asdict(r) for r in self.agents], force=force, make_parents=True,
-                  what="--out")
 
 
 def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummary],

@@ -15,16 +15,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
-from ghostbusters.experiments.compare import map_seeds
-from ghostbusters.files import write_csv, write_json
+from ghostbusters.experiments.compare import ResultFiles, map_seeds
 from ghostbusters.game.bust import BustGame
 from ghostbusters.game.bust_advisor import PROBES, BustAdvisor
 from ghostbusters.inference.spec import make_inference
@@ -72,29 +70,23 @@ class BustSummary:
 
 
 @dataclass
-class BustComparison:
+class BustComparison(ResultFiles):
+    """The result of a bust-mode comparison: one row per probe rule and threshold."""
+
+    TABLE = "rows"
+    TIMING = ("ms_per_action",)
+
     config: dict[str, Any]
     rows: list[BustSummary]
     seconds: float = 0.0
 
     def to_dict(self, timing: bool = True) -> dict[str, Any]:
-        rows = [asdict(r) for r in self.rows]
-        if not timing:
-            for r in rows:
-                r.pop("ms_per_action")
+        rows = self.table(timing)
         out: dict[str, Any] = {"config": self.config, "rows": rows}
         if timing:
             out["seconds"] = self.seconds
         return out
 
-    def write_json(self, path: Path, force: bool = False) -> None:
-        """Write :meth:`to_dict` as JSON (through the project's writer)."""
-        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
-
-    def write_csv(self, path: Path, force: bool = False) -> None:
-        """One CSV row per row (through the project's writer)."""
-        write_csv(path, [asdict(r) for r in self.rows], force=force, make_parents=True,
-                  what="--out")
 
 
 def run_bust_comparison(

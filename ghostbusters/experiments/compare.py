@@ -293,9 +293,40 @@ class ModuleSummary:
     samples: int  # living-ghost turns measured
 
 
+class ResultFiles:
+    """What every comparison's result shares: a table of dataclass rows (``TABLE`` names the
+    attribute, ``TIMING`` the fields that measure the machine), the JSON and the CSV."""
+
+    TABLE: str
+    TIMING: tuple[str, ...] = ()
+
+    def table(self, timing: bool = True) -> list[dict[str, Any]]:
+        """The rows as dicts; ``timing=False`` leaves out the machine's figures."""
+        rows = [asdict(r) for r in getattr(self, self.TABLE)]
+        if not timing:
+            for row in rows:
+                for key in self.TIMING:
+                    row.pop(key)
+        return rows
+
+    def to_dict(self, timing: bool = True) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def write_json(self, path: Path, force: bool = False) -> None:
+        """Write :meth:`to_dict` as JSON (through the project's writer)."""
+        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
+
+    def write_csv(self, path: Path, force: bool = False) -> None:
+        """One CSV row per row of the table (through the project's writer)."""
+        write_csv(path, self.table(), force=force, make_parents=True, what="--out")
+
+
 @dataclass
-class Comparison:
+class Comparison(ResultFiles):
     """The result of :func:`run_comparison`."""
+
+    TABLE = "modules"
+    TIMING = TIMING_FIELDS
 
     config: dict[str, Any]
     modules: list[ModuleSummary]
@@ -308,26 +339,13 @@ class Comparison:
 
     def to_dict(self, timing: bool = True) -> dict[str, Any]:
         """A JSON-ready dict; ``timing=False`` leaves out machine-dependent figures."""
-        modules = [asdict(s) for s in self.modules]
-        if not timing:
-            for row in modules:
-                for key in TIMING_FIELDS:
-                    row.pop(key)
-        out: dict[str, Any] = {"config": self.config, "modules": modules,
+        out: dict[str, Any] = {"config": self.config, "modules": self.table(timing),
                                "error_by_turn": self.error_by_turn,
                                "ghosts_by_turn": self.ghosts_by_turn, "games": self.games}
         if timing:
             out["seconds"] = self.seconds
         return out
 
-    def write_json(self, path: Path, force: bool = False) -> None:
-        """Write :meth:`to_dict` as JSON (through the project's writer)."""
-        write_json(path, self.to_dict(), force=force, make_parents=True, what="--out")
-
-    def write_csv(self, path: Path, force: bool = False) -> None:
-        """One CSV row per module (through the project's writer)."""
-        write_csv(path, [asdict(r) for r in self.modules], force=force, make_parents=True,
-                  what="--out")
 
 
 def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
