@@ -18,8 +18,9 @@ imported on the first call of a kernel, not with the package.
   each run is a 5-point stencil with constant weights (what makes ``open:1000x1000`` fast).
 - :func:`alias_successors`, :func:`distance_likelihood` -- the particle filter's move and
   likelihood, fused into one pass over the particles each.
-- :func:`systematic_parents` -- systematic resampling's parents in two passes over the weights
-  (the running sum as ``np.cumsum`` makes it, then the counts), for large particle sets.
+- :func:`weigh`, :func:`systematic_comb` -- the bootstrap filter's reweighting (with the
+  running total and last positive weight) and systematic resampling merged into one pass that
+  writes the children's cells; :func:`systematic_parents` -- the same comb's parent indices.
 - :func:`first_above` -- the samplers' draw (the first entry of a cumulative row above
   ``u`` times its total; 0 if none) for many rows.
 - :func:`hunt_step` -- one turn of ``B`` hunts with one cell-only ghost model (the native
@@ -134,30 +135,71 @@ def distance_likelihood(cells: np.ndarray, x: np.ndarray, y: np.ndarray, px: int
 
 
 @_jit
+def weigh(weights: np.ndarray, like: np.ndarray) -> tuple[float, int]:  # pragma: no cover
+    """``weights *= like`` in place; returns the weights' running total (``np.cumsum``'s last
+    entry: the same additions in the same order) and the index of the last positive weight
+    (-1 if none)."""
+    total = 0.0
+    last = -1
+    for i in range(weights.shape[0]):
+        w = weights[i] * like[i]
+        weights[i] = w
+        total += w
+        if w > 0:
+            last = i
+    return total, last
+
+
+@_jit
+def systematic_comb(weights: np.ndarray, m: int, u: float, total: float, last: int,
+                    cells: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Systematic resampling's children, merged in one pass: particle ``i`` has the points
+    ``k < ceil(s_i - u)`` not taken by the particles before it, where ``s_i`` is its scaled
+    running weight (``m`` from ``last`` on): the numpy path's parents exactly. ``out[k]`` is
+    that parent's entry of ``cells``. ``total`` and ``last`` as :func:`weigh` returns them
+    (``total`` positive).
+
+    Each particle writes four slots from the next free one whatever its count (most have 0-2
+    children, and the next particle overwrites the spare slots): a loop whose length follows
+    the weights would cost a mispredicted branch per particle, 4x the time."""
+    scale = m / total
+    running = 0.0
+    k = 0
+    for i in range(weights.shape[0]):
+        running += weights[i]
+        scaled = float(m) if i >= last else running * scale
+        c = min(np.int64(np.ceil(scaled - u)), m)
+        value = cells[i]
+        if k + 4 <= m:
+            out[k] = value
+            out[k + 1] = value
+            out[k + 2] = value
+            out[k + 3] = value
+            if c > k + 4:
+                for j in range(k + 4, c):
+                    out[j] = value
+        else:
+            for j in range(k, c):
+                out[j] = value
+        if c > k:  # (a select, not a branch: keep the exit test outside it)
+            k = c
+        if k == m:
+            break
+
+
+@_jit
 def systematic_parents(weights: np.ndarray, m: int, u: float,
                        out: np.ndarray) -> float:  # pragma: no cover - compiled
     """:func:`~ghostbusters.inference.resampling.systematic`'s parents into ``out`` (``(m,)``
     int64); returns the weights' total, and writes nothing unless it is positive and finite."""
-    n = weights.shape[0]
     total = 0.0
     last = -1
-    for i in range(n):  # np.cumsum's running sum: the same additions in the same order
+    for i in range(weights.shape[0]):  # np.cumsum's running sum: the same additions in order
         total += weights[i]
         if weights[i] > 0:
             last = i
-    if not (total > 0 and total < np.inf):
-        return total
-    scale = m / total
-    counts = np.zeros(m + 1, dtype=np.int64)
-    running = 0.0
-    for i in range(n):
-        running += weights[i]
-        scaled = float(m) if i >= last else running * scale
-        counts[np.int64(np.ceil(scaled - u))] += 1  # points below this particle's weight
-    below = 0
-    for k in range(m):  # point k's parent: the particles with at most k points below them
-        below += counts[k]
-        out[k] = below
+    if total > 0 and total < np.inf:
+        systematic_comb(weights, m, u, total, last, np.arange(weights.shape[0]), out)
     return total
 
 

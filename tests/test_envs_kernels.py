@@ -119,21 +119,28 @@ def test_particle_likelihoods_equal_the_numpy_path(monkeypatch):
 @pytest.mark.parametrize("proposal", ["bootstrap", "optimal"])
 def test_particle_filter_runs_are_identical_with_and_without_kernels(monkeypatch, proposal):
     """Same seed, same particles: the kernels change no draw, so the filter's output is equal
-    (a stronger statement than statistical equivalence)."""
+    (a stronger statement than statistical equivalence). The bootstrap filter's observe runs
+    the fused weigh-and-comb path here; turn 4's reading of 40 is farther than any cell of
+    smallHunt (20 x 8), so ghost 0 also resets."""
     world = World.from_spec(num_ghosts=2)
 
     def run():
         module = ParticleFilter(3000, proposal=proposal)
         module.initialize(world, np.random.default_rng(3))
+        assert module._comb == (proposal == "bootstrap" and kernels.ENABLED)
         for turn in range(6):
-            ev = _hunt_evidence(world, turn, world.board.pacman_start, (6 + turn % 2, 9))
+            first = 40 if turn == 4 else 6 + turn % 2
+            ev = _hunt_evidence(world, turn, world.board.pacman_start, (first, 9))
             if turn:
                 module.elapse(ev)
             module.observe(ev)
-        return np.array(module.beliefs)
+        assert module.resets == 1
+        return np.array(module.beliefs), module.particles.copy(), module.weights.copy(), \
+            module.rng.random()
 
     fast, reference = _both(monkeypatch, run)
-    np.testing.assert_array_equal(fast, reference)
+    for a, b in zip(fast, reference):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_first_above_is_argmax_of_the_comparison():

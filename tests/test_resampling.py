@@ -98,3 +98,40 @@ def test_the_compiled_systematic_resampler_is_the_numpy_one(n, m):
         assert np.array_equal(out, _systematic_parents(w, m, u))
     out = np.zeros(m, dtype=np.int64)
     assert kernels.systematic_parents(np.zeros(n), m, 0.5, out) == 0.0 and not out.any()
+
+
+@pytest.mark.skipif(not __import__("ghostbusters.kernels").kernels.ENABLED,
+                    reason="numba (the [fast] extra) is not installed")
+@pytest.mark.parametrize("n, m", [(1, 4), (5, 7), (1000, 300), (70_000, 70_000)])
+def test_the_fused_weigh_and_comb_give_the_numpy_weights_and_children(n, m):
+    """``weigh`` is ``w *= like`` with cumsum's total and the last positive weight;
+    ``systematic_comb`` writes ``cells[parents]`` for the numpy path's parents."""
+    from ghostbusters import kernels
+    from ghostbusters.inference.resampling import _systematic_parents
+
+    rng = np.random.default_rng(n * 7 + m)
+    for zeros in ("none", "ends", "all but one"):
+        w = rng.random(n)
+        like = rng.random(n) ** 2
+        if zeros == "ends" and n > 10:
+            like[:4] = 0.0
+            like[-6:] = 0.0
+        if zeros == "all but one":
+            like[:] = 0.0
+            like[n // 2] = 0.25
+        expected = w * like
+        total, last = kernels.weigh(w, like)
+        assert np.array_equal(w, expected)
+        assert total == np.cumsum(expected)[-1]
+        assert last == np.flatnonzero(expected > 0)[-1]
+        cells = rng.integers(0, 1000, n).astype(np.int32)
+        u = float(rng.random())
+        children = np.empty(m, dtype=np.int32)
+        kernels.systematic_comb(w, m, u, total, last, cells, children)
+        assert np.array_equal(children, cells[_systematic_parents(w, m, u)])
+    assert kernels.weigh(np.ones(3), np.zeros(3)) == (0.0, -1)
+    # Equal weights and u = 0 put points exactly on the running sums: each goes to the next.
+    w = np.ones(4)
+    children = np.empty(4, dtype=np.int32)
+    kernels.systematic_comb(w, 4, 0.0, 4.0, 3, np.arange(10, 14, dtype=np.int32), children)
+    assert children.tolist() == (10 + _systematic_parents(w, 4, 0.0)).tolist() == [10, 11, 12, 13]

@@ -58,7 +58,12 @@ from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence, GhostEvidence
 from ghostbusters.inference.base import GhostInference, InferenceModule
-from ghostbusters.inference.resampling import DEFAULT_SCHEME, effective_sample_size, get_scheme
+from ghostbusters.inference.resampling import (
+    DEFAULT_SCHEME,
+    effective_sample_size,
+    get_scheme,
+    systematic,
+)
 from ghostbusters.models.ghosts import GhostModel, Transition, draw_from_cdf
 from ghostbusters.tables import freeze
 from ghostbusters.world import World
@@ -285,6 +290,9 @@ class ParticleFilter(InferenceModule):
         self._pending: int | None = None  # optimal proposal: Pacman's cell of a deferred move
         self._beliefs: np.ndarray | None = None
         self._tables = [move_table(board, model) for model in ghost_models]
+        # Large sets resampled by the systematic comb after every reading take the fused path.
+        self._comb = (kernels.worth(m) and self.scheme is systematic and self.ess is None
+                      and self.proposal == "bootstrap")
         # The evidence's ghost of each row (a one-ghost filter tracks some ghost g).
         self.ghost_ids = list(range(g))
 
@@ -339,8 +347,12 @@ class ParticleFilter(InferenceModule):
                 self._observe_optimal(g, ghost, evidence)
                 continue
             w, m = self.weights[g], self.num_particles
-            w *= evidence.likelihood_at(ghost, self.particles[g],
-                                        self._work.get("like", (m,), np.float64), self._work)
+            like = evidence.likelihood_at(ghost, self.particles[g],
+                                          self._work.get("like", (m,), np.float64), self._work)
+            if self._comb:
+                self._weigh_and_comb(g, evidence, like)
+                continue
+            w *= like
             total = w.sum()
             if not total > 0:
                 self._reinitialise(g, evidence)
@@ -352,6 +364,22 @@ class ParticleFilter(InferenceModule):
                 self.resamples += 1
             else:
                 w /= total  # long games never underflow
+
+    def _weigh_and_comb(self, g: int, evidence: Evidence, like: np.ndarray) -> None:
+        """The bootstrap observe with systematic resampling after every reading, as two
+        compiled passes over the particles: the same weights, random number and children
+        as the steps above, bit for bit, with no parent array."""
+        w, m = self.weights[g], self.num_particles
+        total, last = kernels.weigh(w, like)
+        if not total > 0:
+            self._reinitialise(g, evidence)
+            return
+        children = self._work.get("cells", (m,), np.int32)
+        kernels.systematic_comb(w, m, float(self.rng.random()), total, last, self.particles[g],
+                                children)
+        self.particles[g] = children
+        w.fill(1.0 / m)
+        self.resamples += 1
 
     def _observe_optimal(self, g: int, ghost: int, evidence: Evidence) -> None:
         """Weight by the predictive likelihood, resample, then move by the adapted proposal."""
