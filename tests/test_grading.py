@@ -6,6 +6,7 @@ rest are graded. Hostile submissions: tests/test_grading_hostile.py."""
 from __future__ import annotations
 
 import json
+import re
 import textwrap
 from pathlib import Path
 
@@ -112,6 +113,30 @@ def test_a_hang_times_out_and_the_rest_is_graded(tmp_path):
     report = grade(path, ["q1", "q4"], timeout=1.0)
     assert scores(report) == {"q1": 0, "q4": report.questions[1].points}
     assert all("timed out after 1 s" in r.message for r in report.results[:3])
+    # The worker stops the loop in the call that overran, so the message names it.
+    assert all(re.search(r"turn \d+, ghost 1, in observe: timed out after 1 s", r.message)
+               for r in report.results[:3]), [r.message for r in report.results[:3]]
+
+
+def test_a_hang_that_swallows_the_workers_alarm_still_times_out(tmp_path):
+    """Code that catches every exception (the worker's OutOfTime too) is stopped by the
+    grader's own deadline: the test fails, the worker is killed, the rest is graded."""
+    path = student(tmp_path, """
+        from independent_solution import ExactInference as _E, ParticleFilter  # noqa: F401
+
+        class ExactInference(_E):
+            def elapse(self, evidence):
+                while True:
+                    try:
+                        while True:
+                            pass
+                    except BaseException:
+                        pass
+        """)
+    report = grade(path, ["q2", "q4"], timeout=1.0)
+    assert scores(report) == {"q2": 0, "q4": report.questions[1].points}
+    assert all("timed out after 1 s" in r.message for r in report.results
+               if r.case.question == "q2")
 
 
 def test_sys_exit_print_flood_and_os_exit_fail_only_their_tests(tmp_path):

@@ -192,6 +192,10 @@ class StudentRunner:
         box = self._box
         assert box is not None and self._deadline is not None
         want = (reads, *shape) if reads and shape is not None else None
+        # The worker stops the code a little before the deadline, in the call that overran,
+        # and says which call it was; the deadline itself still holds.
+        left = self._deadline - time.monotonic()
+        message = {**message, "time_left": round(max(left - min(1.0, 0.1 * self._limit), 0.01), 3)}
         try:
             write_frame(box.to_worker, message)
             max_blob = int(np.prod(want)) * 8 if want is not None else 0
@@ -231,6 +235,8 @@ class StudentRunner:
             if not isinstance(reason, str) or isinstance(at, bool) or not isinstance(at, int) \
                     or not (ghost is None or (isinstance(ghost, int) and not isinstance(ghost, bool))):
                 raise ProtocolError("an error without a message")
+            if reply.get("timeout") is True:
+                reason = f"timed out after {self._limit:g} s (an endless loop?)"
             raise CaseFailed(reason[:2000], "".join(self._output), call=at, ghost=ghost)
         if status != "ok" or set(reply) - {"status", "output", "beliefs"}:
             raise ProtocolError(f"unexpected reply {sorted(reply)!r}")

@@ -15,6 +15,8 @@ The map of this module
 - :func:`read_beliefs` -- a module's beliefs as ``(G, n)`` float64 plus which rows are
   present (the grader uses it on its reference modules too, so both are read alike).
 - :func:`describe_exception` -- an exception as one line, with the student's file:line.
+- :class:`Clock` -- the time the grader gives a message, as an interval timer that stops the
+  student's code in the call that overran, so the grader can name the turn.
 
 The student's ``print`` goes to a bounded buffer (a flood fails the call); descriptors 0-2
 are ``/dev/null``.
@@ -25,6 +27,7 @@ from __future__ import annotations
 import importlib.util
 import io
 import os
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -52,6 +55,37 @@ FROM_GRADER, TO_GRADER = 3, 4
 
 class OutputFlood(BaseException):  # noqa: N818 -- BaseException so student "except Exception" won't hide it
     """Raised inside the worker when the student's code prints too much."""
+
+
+class OutOfTime(BaseException):  # noqa: N818 -- BaseException, as OutputFlood
+    """Raised inside the student's code when the time the grader gave a message is up."""
+
+
+class Clock:
+    """The grader's time for one message (``time_left``, seconds), as ``SIGALRM``.
+
+    The grader's own deadline, a little later, still holds: code that catches
+    :class:`OutOfTime`, ignores the signal or never returns from C is killed there, only
+    without the turn named. The signal does nothing while the worker itself runs.
+    """
+
+    def __init__(self) -> None:
+        self.armed = False
+        signal.signal(signal.SIGALRM, self._ring)
+
+    def _ring(self, signum: int, frame: Any) -> None:
+        if self.armed:
+            self.armed = False
+            raise OutOfTime
+
+    def start(self, seconds: Any) -> None:
+        if isinstance(seconds, (int, float)) and not isinstance(seconds, bool) and seconds > 0:
+            self.armed = True
+            signal.setitimer(signal.ITIMER_REAL, float(seconds))
+
+    def stop(self) -> None:
+        self.armed = False
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
 
 
 class BadBeliefsError(Exception):
@@ -99,6 +133,8 @@ def describe_exception(exc: BaseException, student_file: str | None = None) -> s
         return f"the code called sys.exit({exc.code!r})"
     if isinstance(exc, OutputFlood):
         return f"output flood: the code {exc}"
+    if isinstance(exc, OutOfTime):
+        return "timed out"
     if isinstance(exc, MemoryError):
         return "MemoryError: the code ran out of memory"
     if isinstance(exc, ModuleNotFoundError) and (exc.name or "").startswith("ghostbusters."):
@@ -246,6 +282,7 @@ def main(path: str) -> None:
         return
     write_frame(TO_GRADER, {"status": "ready", "output": writer.text()})
     state: dict[str, Any] = {}
+    clock = Clock()
     while True:
         try:
             message, _ = read_frame(FROM_GRADER, max_json=MAX_BLOB)  # the grader is trusted
@@ -259,6 +296,7 @@ def main(path: str) -> None:
         blob = b""
         at = 0
         try:
+            clock.start(message.get("time_left"))
             reads = []
             for k, call in enumerate(message["calls"] if message.get("op") == "batch"
                                      else [message]):
@@ -274,9 +312,13 @@ def main(path: str) -> None:
                 reply["beliefs"] = {"shape": list(stacked.shape),
                                     "present": [p for _, p in reads]}
                 blob = beliefs_blob(stacked)
+            clock.stop()
         except BaseException as exc:  # student code: every failure becomes a reason
+            clock.stop()
             ghost = state.get("ghost")
             reply, blob = {"status": "error", "message": describe_exception(exc, path),
                            "call": at, "ghost": None if ghost is None else ghost + 1}, b""
+            if isinstance(exc, OutOfTime):
+                reply["timeout"] = True
         reply["output"] = writer.text()
         write_frame(TO_GRADER, reply, blob)
