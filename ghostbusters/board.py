@@ -59,15 +59,22 @@ def bfs_distances(neighbours: np.ndarray, sources: int | np.ndarray) -> np.ndarr
     -------
     (m,) int32 array of distances, ``-1`` where unreachable.
     """
-    dist = np.full(neighbours.shape[0], -1, dtype=np.int32)
+    m = neighbours.shape[0]
+    dist = np.full(m, -1, dtype=np.int32)
     frontier = np.unique(np.atleast_1d(np.asarray(sources, dtype=np.int64)))
     dist[frontier] = 0
+    # A layer's duplicates are dropped in O(k), without a sort: each cell keeps the one entry
+    # whose write to ``slot`` stood (whichever it was; distances do not depend on the order).
+    slot = np.empty(m, dtype=np.int64)
     step = 0
     while frontier.size:
         step += 1
         reached = neighbours[frontier, 1:].ravel()
         reached = reached[reached >= 0]
-        reached = np.unique(reached[dist[reached] < 0])
+        reached = reached[dist[reached] < 0]
+        order = np.arange(reached.size)
+        slot[reached] = order
+        reached = reached[slot[reached] == order]
         dist[reached] = step
         frontier = reached
     return dist
@@ -185,15 +192,28 @@ class Board:
     def maze(self, i: int) -> np.ndarray:
         """(n,) int32: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.
 
-        Computed by breadth-first search and cached per source cell.
+        Computed by breadth-first search and cached per source cell; on a board whose cells
+        fill a rectangle (an ``open:WxH`` room) every shortest path is a Manhattan one, so it
+        is :meth:`manhattan` (the same numbers, without a search).
         """
         if self.n <= ALL_PAIRS_LIMIT:
             return self._all_pairs()[int(i)]
+        if self.fills_rectangle:
+            return self.manhattan(i)
         store = self._rows("maze")
         row = store.get(i)
         if row is None:
             row = self._keep(store, i, bfs_distances(self.neighbours, int(i)))
         return row
+
+    @property
+    def fills_rectangle(self) -> bool:
+        """True when the cells are every square of their bounding box (no inner walls)."""
+        def fills() -> bool:
+            span = self.xy.max(axis=0) - self.xy.min(axis=0) + 1
+            return self.n == int(span[0]) * int(span[1])
+
+        return self.tables.get(("board", "fills-rectangle"), fills)
 
     def _rows(self, kind: str) -> dict[int, np.ndarray]:
         """The cache of per-source distance vectors of one kind."""
@@ -262,10 +282,9 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
         raise LayoutError(source, 1, 1, "no ghost start ('G') in the map")
 
     # Every open position of the grid, then the ghosts' component(s) of it.
-    open_grid = ~walls
     all_index = np.full(walls.shape, -1, dtype=np.int64)
-    open_xy = np.argwhere(open_grid)
-    open_xy = open_xy[np.lexsort((open_xy[:, 0], open_xy[:, 1]))]
+    # argwhere over [y, x] lists the open squares by y then x, the cells' order (no sort).
+    open_xy = np.ascontiguousarray(np.argwhere(~walls.T)[:, ::-1])
     all_index[open_xy[:, 0], open_xy[:, 1]] = np.arange(len(open_xy))
     all_nbrs = _neighbour_table(open_xy, all_index)
 
@@ -305,17 +324,21 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
 
 
 def _neighbour_table(xy: np.ndarray, index_grid: np.ndarray) -> np.ndarray:
+    """(n, 5) the cell each move leads to from each cell of ``xy``, -1 for a wall.
+
+    One gather per move from the index grid with a border of -1 around it (laid out
+    ``[y, x]``, the cells' own order, so the gathers run along memory), without (n, 5, 2)
+    temporaries: a room of a million cells builds in a few passes over 40 MB.
+    """
     width, height = index_grid.shape
-    target = xy[:, None, :] + DELTAS[None, :, :]
-    inside = (
-        (target[..., 0] >= 0)
-        & (target[..., 0] < width)
-        & (target[..., 1] >= 0)
-        & (target[..., 1] < height)
-    )
-    tx = np.clip(target[..., 0], 0, width - 1)
-    ty = np.clip(target[..., 1], 0, height - 1)
-    return np.where(inside, index_grid[tx, ty], -1)
+    padded = np.full((height + 2, width + 2), -1, dtype=index_grid.dtype)
+    padded[1:-1, 1:-1] = index_grid.T
+    flat = padded.ravel()
+    at = (xy[:, 1] + 1) * (width + 2) + (xy[:, 0] + 1)
+    table = np.empty((xy.shape[0], len(DELTAS)), dtype=index_grid.dtype)
+    for k, (dx, dy) in enumerate(DELTAS.tolist()):
+        np.take(flat, at + (dy * (width + 2) + dx), out=table[:, k])
+    return table
 
 
 def _label_regions(neighbours: np.ndarray) -> np.ndarray:
@@ -398,9 +421,10 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
         )
     if not 1 <= ghosts <= width * height - 1:
         raise GhostbustersError(f"{spec}: between 1 and {width * height - 1} ghosts fit")
-    grid = np.full((height + 2, width + 2), " ", dtype="<U1")
-    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = WALL
-    grid[height, 1] = PACMAN
+    # The map as bytes, one row of the array per text row (no Python loop over squares).
+    grid = np.full((height + 2, width + 2), ord(" "), dtype=np.uint8)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = ord(WALL)
+    grid[height, 1] = ord(PACMAN)
     # The free squares in reading order are the interior's, less Pacman's (the first square of
     # the bottom row, number ``pacman`` in reading order): square k of them is at position
     # k (before Pacman's) or k + 1 (after it).
@@ -414,8 +438,10 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
         picks = np.round(np.linspace(0, free - 1, ghosts))
     position = picks.astype(np.int64)
     position += position >= pacman
-    grid[1 + position // width, 1 + position % width] = GHOST
-    rows = ["".join(r) for r in grid]
+    grid[1 + position // width, 1 + position % width] = ord(GHOST)
+    text = grid.tobytes().decode("ascii")
+    side = width + 2
+    rows = [text[r * side:(r + 1) * side] for r in range(height + 2)]
     return _build(spec, rows, spec, list(range(1, len(rows) + 1)), one_region=True)
 
 

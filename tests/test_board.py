@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ghostbusters.board import (
+    ALL_PAIRS_LIMIT,
     MAX_SIDE,
     all_pairs_distances,
     bfs_distances,
@@ -106,7 +107,13 @@ def test_manhattan_vector():
 def test_distance_caches_stay_within_their_budget(monkeypatch):
     from ghostbusters import board as board_module
 
-    b = load_layout("open:40x40")  # more cells than ALL_PAIRS_LIMIT: maze rows cached lazily
+    # More cells than ALL_PAIRS_LIMIT, and an inner wall (so not a rectangle of cells): maze
+    # rows are searched and cached lazily.
+    rows = ["%" * 42] + ["%" + " " * 40 + "%"] * 40 + ["%" * 42]
+    rows[1] = "%P" + " " * 38 + "G%"
+    rows[20] = "%" + "%" * 30 + " " * 10 + "%"
+    b = parse_layout("\n".join(rows))
+    assert not b.fills_rectangle and b.n > board_module.ALL_PAIRS_LIMIT
     row_bytes = 4 * b.n
     monkeypatch.setattr(board_module, "DISTANCE_CACHE_BYTES", 20 * row_bytes)
     for i in range(0, b.n, 7):
@@ -116,6 +123,17 @@ def test_distance_caches_stay_within_their_budget(monkeypatch):
         assert 16 <= len(kept) <= 20
     # An evicted row is recomputed, equal to the first.
     assert b.manhattan(0).tolist() == np.abs(b.xy - b.xy[0]).sum(axis=1).tolist()
+
+
+def test_maze_distances_of_a_room_are_manhattan_ones():
+    # A board whose cells fill a rectangle skips the search: the same numbers as the search.
+    b = load_layout("open:50x30")
+    assert b.fills_rectangle and b.n > ALL_PAIRS_LIMIT
+    for src in (0, 777, b.n - 1):
+        assert b.maze(src).dtype == np.int32
+        assert (b.maze(src) == bfs_distances(b.neighbours, src)).all()
+    assert (b.maze_rows(np.array([3, 5])) == np.stack([bfs_distances(b.neighbours, 3),
+                                                        bfs_distances(b.neighbours, 5)])).all()
 
 
 def test_generated_open_room():
