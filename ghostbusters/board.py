@@ -186,8 +186,19 @@ class Board:
         store = self._rows("manhattan")
         row = store.get(i)
         if row is None:
-            row = self._keep(store, i, np.abs(self.xy - self.xy[i]).sum(axis=1).astype(np.int32))
+            x, y = (int(v) for v in self.xy[i])
+            # A column at a time: no (n, 2) temporaries on a large board.
+            dx = self.xy[:, 0] - x
+            np.abs(dx, out=dx)
+            dy = self.xy[:, 1] - y
+            np.abs(dy, out=dy)
+            dx += dy
+            row = self._keep(store, i, dx.astype(np.int32))
         return row
+
+    def manhattan_to(self, i: int, cells: np.ndarray) -> np.ndarray:
+        """The Manhattan distances from cell ``i`` to ``cells`` only (no row over the board)."""
+        return np.abs(self.xy[cells] - self.xy[i]).sum(axis=-1)
 
     def maze(self, i: int) -> np.ndarray:
         """(n,) int32: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.

@@ -46,33 +46,62 @@ class Transition:
 
     Attributes
     ----------
-    succ : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks).
     probs : (n, 5) float, ``P(move | cell)``; zero on walls; every row sums to 1.
-    pred : (n, 5) int, for each cell ``j`` the cell that enters ``j`` by move ``k`` (its
+    pred : (n, 5) int32 (Fortran order), for each cell ``j`` the cell that enters ``j`` by move ``k`` (its
         neighbour in the reverse direction), or ``n`` (a padding index) where a wall is.
-    pred_probs : (n, 5) float, the probability of that predecessor's move into ``j``.
-    cdf : (n, 5) float, the running sum of ``probs`` along the moves (for sampling).
+    pred_probs : (n, 5) float (Fortran order), the probability of that predecessor's move into ``j``.
+    neighbours : the board's ``(n, 5)`` neighbour table (shared, not copied).
+    succ : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks);
+        built on first use.
+    cdf : (n, 5) float, the running sum of ``probs`` along the moves; built on first use
+        (:meth:`draw` samples a few cells without it).
+
+    What a command never reads is never built: a snapshot of a million cells needs only
+    ``probs``, ``pred`` and ``pred_probs``.
     """
 
-    succ: np.ndarray
     probs: np.ndarray
     pred: np.ndarray
     pred_probs: np.ndarray
-    cdf: np.ndarray
+    neighbours: np.ndarray
 
     @classmethod
     def build(cls, board: Board, probs: np.ndarray) -> Transition:
         nbrs = board.neighbours
         n = board.n
-        succ = np.where(nbrs >= 0, nbrs, np.arange(n)[:, None])
         # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
-        # the reverse direction; this turns a step into a gather (no scatter-add).
-        entering = nbrs[:, REVERSE]
-        pred = np.where(entering >= 0, entering, n)
-        pred_probs = np.where(entering >= 0, probs[np.minimum(pred, n - 1), np.arange(5)], 0.0)
-        cdf = np.cumsum(probs, axis=1)
-        return cls(succ=freeze(succ), probs=freeze(probs), pred=freeze(pred),
-                   pred_probs=freeze(pred_probs), cdf=freeze(cdf))
+        # the reverse direction; this turns a step into a gather (no scatter-add). Built a
+        # column at a time (Fortran order, as the tables have always been laid out: einsum's
+        # sums follow the layout), without (n, 5) temporaries. Cells fit int32 (n < 2**31).
+        pred = np.empty((n, 5), dtype=np.int32, order="F")
+        pred_probs = np.empty((n, 5), order="F")
+        for k in range(5):
+            entering = nbrs[:, REVERSE[k]]
+            wall = entering < 0
+            pred[:, k] = np.where(wall, n, entering)
+            pred_probs[:, k] = np.where(wall, 0.0, probs[:, k].take(np.where(wall, 0, entering)))
+        return cls(probs=freeze(probs), pred=freeze(pred), pred_probs=freeze(pred_probs),
+                   neighbours=nbrs)
+
+    @cached_property
+    def succ(self) -> np.ndarray:
+        nbrs = self.neighbours
+        return freeze(np.where(nbrs >= 0, nbrs, np.arange(nbrs.shape[0])[:, None]))
+
+    @cached_property
+    def cdf(self) -> np.ndarray:
+        return freeze(np.cumsum(self.probs, axis=1))
+
+    def draw(self, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(m,) the next cell of a ghost on each of ``cells``, drawn from its row of ``probs``.
+
+        The same draw as ``succ[cells, draw_from_cdf(cdf[cells], rng)]`` (a running sum along
+        a row is the same numbers whether or not other rows are summed with it), without
+        building ``cdf`` and ``succ`` for every cell.
+        """
+        moves = sample_moves(self.probs[cells], rng)
+        nxt = self.neighbours[cells, moves]
+        return np.where(nxt >= 0, nxt, cells)
 
     def elapse(self, belief: np.ndarray) -> np.ndarray:
         """One step of the forward algorithm: ``B'(j) = sum_i P(j | i) B(i)``.
@@ -215,8 +244,7 @@ class GhostModel(ABC):
             moves = sample_moves(self.move_probs(board, cells, pacman, others), rng)
             nxt = board.neighbours[cells, moves]
             return np.where(nxt >= 0, nxt, cells)
-        table = self.table(board)
-        return table.succ[cells, draw_from_cdf(table.cdf[cells], rng)]
+        return self.table(board).draw(cells, rng)
 
 
 def _legal(board: Board) -> np.ndarray:

@@ -110,13 +110,14 @@ class Sensor(ABC):
 
     def likelihoods(self, board: Board, readings: np.ndarray, at: int) -> np.ndarray:
         """(k, n): :meth:`likelihood` for ``k`` readings at once (a new, writeable array)."""
-        by_reading = self._by_reading(board)
+        table = self.table(board)
         readings = np.asarray(readings)
-        valid = (readings >= 0) & (readings < by_reading.shape[0])
-        if valid.all():
-            return by_reading[readings].take(board.manhattan(at), axis=1)
-        like = by_reading[np.where(valid, readings, 0)].take(board.manhattan(at), axis=1)
-        like[~valid] = 0.0
+        valid = (readings >= 0) & (readings < table.shape[1])
+        # The readings' columns as rows (k small arrays: no transposed copy of the table).
+        by_reading = np.ascontiguousarray(table.T[np.where(valid, readings, 0)])
+        like = by_reading.take(board.manhattan(at), axis=1)
+        if not valid.all():
+            like[~valid] = 0.0
         return like
 
     def cell_likelihood(self, board: Board, cells: np.ndarray, readings: np.ndarray | int,
@@ -177,20 +178,20 @@ class Sensor(ABC):
             np.ascontiguousarray(board.xy[:, 0], dtype=np.int32),
             np.ascontiguousarray(board.xy[:, 1], dtype=np.int32)))
 
-    def _by_reading(self, board: Board) -> np.ndarray:
-        """The table transposed, ``(R, D + 1)``: one contiguous row per reading."""
-        return board.tables.get(self._key("sensor-by-reading"),
-                                lambda: np.ascontiguousarray(self.table(board).T))
-
     def _cdf(self, board: Board) -> np.ndarray:
+        """The running sums of every row of the table (the native vector env's sampler)."""
         return board.tables.get(self._key("sensor-cdf"),
                                 lambda: np.cumsum(self.table(board), axis=1))
 
     def sample(
         self, board: Board, ghosts: np.ndarray, at: int, rng: np.random.Generator
     ) -> np.ndarray:
-        """(k,) readings taken at cell ``at`` of ghosts on ``ghosts``, each drawn from its row."""
-        return draw_from_cdf(self._cdf(board)[board.manhattan(at)[np.asarray(ghosts)]], rng)
+        """(k,) readings taken at cell ``at`` of ghosts on ``ghosts``, each drawn from its row.
+
+        Only the ghosts' rows are summed: the same numbers as those rows of :meth:`_cdf`.
+        """
+        d = board.manhattan_to(at, np.asarray(ghosts))
+        return draw_from_cdf(np.cumsum(self.table(board)[d], axis=1), rng)
 
     def format(self, reading: int | None) -> str:
         """A reading as a person reads it."""
