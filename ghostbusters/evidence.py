@@ -95,6 +95,13 @@ class Evidence:
         store(self, "_like", None)
         store(self, "_uniform", None)
 
+    def lean(self) -> Evidence:
+        """The same evidence without what it has computed and cached (its likelihoods, its
+        reset belief): what a history of many turns keeps, ``(G, n)`` smaller each turn."""
+        ev = object.__new__(type(self))
+        ev._set(self._f)
+        return ev
+
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("Evidence is immutable")
 

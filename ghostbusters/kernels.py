@@ -27,13 +27,16 @@ imported on the first call of a kernel, not with the package.
 - :func:`exact_update` -- one turn of the exact filter for ``B`` games (the vector env's
   beliefs), with :func:`pairwise_sum`, numpy's own summation order for the normalisation.
 - :func:`worth` -- whether an array is large enough to hand to a kernel (:data:`MIN_SIZE`).
+- :func:`only_if_worth` -- a block of little work runs the numpy paths rather than load numba
+  (:data:`LOAD_WORTH`).
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -50,9 +53,31 @@ ENABLED = (importlib.util.find_spec("numba") is not None
 MIN_SIZE = 65_536
 
 
+#: About how many elements of work (cells or particles through a filter step, summed over the
+#: steps) pay for loading numba and the kernels' machine code (~0.6 s and 50 MB here): a
+#: compiled exact step of a million cells saves about 20 ms, so some 30 of them.
+LOAD_WORTH = 30_000_000
+
+
 def worth(size: int) -> bool:
     """True when a filter should hand an array of ``size`` elements to a kernel."""
     return ENABLED and size >= MIN_SIZE
+
+
+@contextmanager
+def only_if_worth(work: float) -> Iterator[None]:
+    """Within this block the kernels run only if numba is loaded already or ``work`` (the
+    elements the block will put through the filters, about) pays for loading it
+    (:data:`LOAD_WORTH`); otherwise the numpy paths run, with the same numbers. For commands
+    that do a few steps and stop (a snapshot at turn 5 of a million cells)."""
+    global ENABLED
+    saved = ENABLED
+    if not _loaded and work < LOAD_WORTH:
+        ENABLED = False
+    try:
+        yield
+    finally:
+        ENABLED = saved
 
 
 _PYTHON: dict[str, Callable[..., Any]] = {}  # the kernels' Python source, in definition order

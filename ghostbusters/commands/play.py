@@ -17,6 +17,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+from ghostbusters import kernels
 from ghostbusters.cli import (
     add_inference_arguments,
     add_world_arguments,
@@ -269,6 +270,15 @@ def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
+def _filter_work(args: argparse.Namespace, world) -> int:
+    """About how many elements a snapshot's game puts through its filter: a step per turn,
+    each over every ghost's cells (or particles, if more)."""
+    particles = ModuleSpec.parse(args.inference).options.get(
+        "particles", inference_options(args).get("particles"))
+    per_ghost = max(world.n, particles if isinstance(particles, int) else 0)
+    return args.turn * world.num_ghosts * per_ghost
+
+
 def cmd_snapshot(args: argparse.Namespace) -> int:
     from ghostbusters.display.window import PlayWindow
 
@@ -291,9 +301,11 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
     args.record = None
     args.fps = 1.0
     setup = _setup(args, [args.inference])
-    window = PlayWindow(setup)
-    while window.match.event.evidence.turn < args.turn and not window.match.over:
-        window.match.step()
+    # A few turns do not pay for loading the compiled kernels (the same numbers either way).
+    with kernels.only_if_worth(_filter_work(args, setup.world)):
+        window = PlayWindow(setup)
+        while window.match.event.evidence.turn < args.turn and not window.match.over:
+            window.match.step()
     window.numbers = args.numbers
     window.show_speed = False
     _save_png(window.draw(), out, args.force)

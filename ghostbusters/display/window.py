@@ -129,7 +129,8 @@ class _History(Listener):
         self.evidences = []
 
     def on_turn(self, event: TurnEvent) -> None:
-        self.evidences.append(event.evidence)
+        # Without its cached likelihoods: on a million cells those are 8 MB a ghost a turn.
+        self.evidences.append(event.evidence.lean())
 
 
 class Match:

@@ -47,41 +47,52 @@ class Transition:
     Attributes
     ----------
     probs : (n, 5) float, ``P(move | cell)``; zero on walls; every row sums to 1.
-    pred : (n, 5) int32 (Fortran order), for each cell ``j`` the cell that enters ``j`` by move ``k`` (its
-        neighbour in the reverse direction), or ``n`` (a padding index) where a wall is.
-    pred_probs : (n, 5) float (Fortran order), the probability of that predecessor's move into ``j``.
     neighbours : the board's ``(n, 5)`` neighbour table (shared, not copied).
-    succ : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks);
-        built on first use.
-    cdf : (n, 5) float, the running sum of ``probs`` along the moves; built on first use
-        (:meth:`draw` samples a few cells without it).
 
-    What a command never reads is never built: a snapshot of a million cells needs only
-    ``probs``, ``pred`` and ``pred_probs``.
+    Derived from those two on first use (a command builds only what it reads: a snapshot of
+    a million cells at turn 0 needs ``probs`` alone), then kept:
+
+    - ``pred`` : (n, 5) int32, for each cell ``j`` the cell that enters ``j`` by move ``k``
+      (its neighbour in the reverse direction), or ``n`` (a padding index) where a wall is.
+    - ``pred_probs`` : (n, 5) float, the probability of that predecessor's move into ``j``.
+    - ``succ`` : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks).
+    - ``cdf`` : (n, 5) float, the running sum of ``probs`` along the moves (:meth:`draw`
+      samples a few cells without it).
+
+    ``pred`` and ``pred_probs`` are laid out in Fortran order, as they always have been
+    (einsum's sums follow the layout, and results stay bit for bit the same).
     """
 
     probs: np.ndarray
-    pred: np.ndarray
-    pred_probs: np.ndarray
     neighbours: np.ndarray
 
     @classmethod
     def build(cls, board: Board, probs: np.ndarray) -> Transition:
-        nbrs = board.neighbours
-        n = board.n
+        return cls(probs=freeze(probs), neighbours=board.neighbours)
+
+    @cached_property
+    def pred(self) -> np.ndarray:
         # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
-        # the reverse direction; this turns a step into a gather (no scatter-add). Built a
-        # column at a time (Fortran order, as the tables have always been laid out: einsum's
-        # sums follow the layout), without (n, 5) temporaries. Cells fit int32 (n < 2**31).
+        # the reverse direction; this turns a step into a gather (no scatter-add). A column
+        # at a time, without (n, 5) temporaries; cell indices fit int32 (n < 2**31).
+        nbrs = self.neighbours
+        n = nbrs.shape[0]
         pred = np.empty((n, 5), dtype=np.int32, order="F")
-        pred_probs = np.empty((n, 5), order="F")
         for k in range(5):
             entering = nbrs[:, REVERSE[k]]
-            wall = entering < 0
-            pred[:, k] = np.where(wall, n, entering)
-            pred_probs[:, k] = np.where(wall, 0.0, probs[:, k].take(np.where(wall, 0, entering)))
-        return cls(probs=freeze(probs), pred=freeze(pred), pred_probs=freeze(pred_probs),
-                   neighbours=nbrs)
+            pred[:, k] = np.where(entering < 0, n, entering)
+        return freeze(pred)
+
+    @cached_property
+    def pred_probs(self) -> np.ndarray:
+        pred = self.pred
+        n = pred.shape[0]
+        out = np.empty((n, 5), order="F")
+        for k in range(5):
+            entering = pred[:, k]
+            wall = entering == n
+            out[:, k] = np.where(wall, 0.0, self.probs[:, k].take(np.where(wall, 0, entering)))
+        return freeze(out)
 
     @cached_property
     def succ(self) -> np.ndarray:
@@ -128,8 +139,16 @@ class Transition:
                 kernels.gather_elapse(rows, self.pred, self.pred_probs, out)
             return out.reshape(padded.shape[:-1] + (-1,))
         if rows.shape[1] > 4096:
-            # On large boards a 1-D gather per row is much faster than one 2-D gather.
-            out = np.stack([np.einsum("jk,jk->j", r[self.pred], self.pred_probs) for r in rows])
+            # On large boards, a move at a time: five 1-D gathers per row, summed in the order
+            # of k as einsum sums them (and the kernels do), with no (n, 5) temporary.
+            pred, pred_probs = self.pred, self.pred_probs
+            out = np.empty((rows.shape[0], rows.shape[1] - 1))
+            term = np.empty(rows.shape[1] - 1)
+            for r, acc in zip(rows, out):
+                np.multiply(pred_probs[:, 0], r.take(pred[:, 0]), out=acc)
+                for k in range(1, 5):
+                    np.multiply(pred_probs[:, k], r.take(pred[:, k]), out=term)
+                    acc += term
         else:
             out = np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
         return out.reshape(padded.shape[:-1] + (-1,))
@@ -251,15 +270,42 @@ def _legal(board: Board) -> np.ndarray:
     return board.neighbours >= 0
 
 
+#: Cells whose move probabilities are computed at once: a million cells' (n, 5) float
+#: temporaries never exist together, and each block's stay in the cache.
+BLOCK = 16_384
+
+
+def _blocks(n: int) -> list[slice]:
+    return [slice(a, min(n, a + BLOCK)) for a in range(0, n, BLOCK)]
+
+
+def _row_count(mask: np.ndarray) -> np.ndarray:
+    """(m, 1) int64, the True entries of each row (a column at a time: exact, and faster
+    than a reduction along five entries)."""
+    count = mask[:, 0].astype(np.int64)
+    for k in range(1, mask.shape[1]):
+        count += mask[:, k]
+    return count[:, None]
+
+
+def _row_max(a: np.ndarray) -> np.ndarray:
+    """(m, 1) the largest entry of each row (a column at a time; a maximum is exact)."""
+    top = a[:, 0].copy()
+    for k in range(1, a.shape[1]):
+        np.maximum(top, a[:, k], out=top)
+    return top[:, None]
+
+
 def _uniform(legal: np.ndarray) -> np.ndarray:
-    return legal / legal.sum(axis=1, keepdims=True)
+    return legal / _row_count(legal)
 
 
 def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
     """Equal shares among the legal moves of highest score (ties split evenly)."""
     s = np.where(legal, score, -np.inf)
-    best = np.isclose(s, s.max(axis=1, keepdims=True), rtol=0, atol=1e-9) & legal
-    return best / best.sum(axis=1, keepdims=True)
+    # Within 1e-9 of the row's best: np.isclose(s, top, rtol=0, atol=1e-9), written out.
+    best = (np.abs(s - _row_max(s)) <= 1e-9) & legal
+    return best / _row_count(best)
 
 
 class BiasedModel(GhostModel):
@@ -318,24 +364,34 @@ class Clockwise(BiasedModel):
     name = "clockwise"
     default_p = 0.8
 
-    def tangent(self, board: Board) -> np.ndarray:
-        """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring)."""
-        xy = board.xy.astype(np.float64)
-        counts = np.bincount(board.region)
-        centre = np.stack(
-            [np.bincount(board.region, weights=xy[:, d]) / counts for d in (0, 1)], axis=1
-        )
-        r = xy - centre[board.region]
+    def tangent(self, board: Board, cells: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring), or at
+        ``cells`` only."""
+        r = board.xy[cells].astype(np.float64) - self._centres(board)[board.region[cells]]
         return np.stack([r[:, 1], -r[:, 0]], axis=1)
+
+    @staticmethod
+    def _centres(board: Board) -> np.ndarray:
+        """(regions, 2) the mean ``(x, y)`` of each region's cells (once per board)."""
+        def make() -> np.ndarray:
+            counts = np.bincount(board.region)
+            return np.stack([np.bincount(board.region, weights=board.xy[:, d]) / counts
+                             for d in (0, 1)], axis=1)
+
+        return board.tables.get(("board", "region-centres"), make)
 
     def cell_probs(self, board: Board) -> np.ndarray:
         legal = _legal(board)
-        score = self.tangent(board) @ DELTAS.T.astype(np.float64)
-        moving = legal.copy()
-        moving[:, 0] = False
-        stuck = ~moving.any(axis=1)
-        moving[stuck, 0] = True
-        return self.p * _best_share(score, moving) + (1 - self.p) * _uniform(legal)
+        moves = DELTAS.T.astype(np.float64)
+        probs = np.empty((board.n, 5))
+        for cells in _blocks(board.n):  # row by row arithmetic: the same numbers in blocks
+            moving = legal[cells].copy()
+            moving[:, 0] = False
+            stuck = ~moving.any(axis=1)
+            moving[stuck, 0] = True
+            probs[cells] = (self.p * _best_share(self.tangent(board, cells) @ moves, moving)
+                            + (1 - self.p) * _uniform(legal[cells]))
+        return probs
 
 
 class GoSouth(BiasedModel):
