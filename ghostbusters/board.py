@@ -181,8 +181,9 @@ class Board:
         """The moves (indices into :data:`MOVES`) that do not hit a wall, Stop included."""
         return [k for k in range(5) if self.neighbours[i, k] >= 0]
 
-    def manhattan(self, i: int) -> np.ndarray:
-        """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell)."""
+    def manhattan(self, i: int, keep: bool = True) -> np.ndarray:
+        """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell;
+        ``keep=False``: a row used once, such as a reading's, is not cached)."""
         store = self._rows("manhattan")
         row = store.get(i)
         if row is None:
@@ -193,7 +194,11 @@ class Board:
             dy = self.xy[:, 1] - y
             np.abs(dy, out=dy)
             dx += dy
-            row = self._keep(store, i, dx.astype(np.int32))
+            row = dx.astype(np.int32)
+            if not keep:
+                row.flags.writeable = False
+                return row
+            row = self._keep(store, i, row)
         return row
 
     def manhattan_to(self, i: int, cells: np.ndarray) -> np.ndarray:
@@ -244,6 +249,15 @@ class Board:
 
     def _all_pairs(self) -> np.ndarray:
         return self.tables.get(("board", "maze-all"), lambda: all_pairs_distances(self.neighbours))
+
+    def maze_between(self, sources: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """(k, m) int32: the maze distances from each of ``sources`` to each of ``cells``
+        (``maze_rows(sources)[:, cells]``; on a large room without a row over the board)."""
+        sources, cells = np.asarray(sources), np.asarray(cells)
+        if self.n > ALL_PAIRS_LIMIT and self.fills_rectangle:
+            d = np.abs(self.xy[sources][:, None, :] - self.xy[cells][None, :, :]).sum(axis=-1)
+            return d.astype(np.int32)
+        return self.maze_rows(sources)[:, cells]
 
     def maze_rows(self, cells: np.ndarray) -> np.ndarray:
         """(k, n) int: :meth:`maze` for several source cells at once.
@@ -337,19 +351,16 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
 def _neighbour_table(xy: np.ndarray, index_grid: np.ndarray) -> np.ndarray:
     """(n, 5) the cell each move leads to from each cell of ``xy``, -1 for a wall.
 
-    One gather per move from the index grid with a border of -1 around it (laid out
-    ``[y, x]``, the cells' own order, so the gathers run along memory), without (n, 5, 2)
-    temporaries: a room of a million cells builds in a few passes over 40 MB.
+    One gather from the index grid with a border of -1 around it (laid out ``[y, x]``, the
+    cells' own order, so the gathers run along memory): a move is a fixed step in it, and
+    there are no (n, 5, 2) temporaries.
     """
     width, height = index_grid.shape
     padded = np.full((height + 2, width + 2), -1, dtype=index_grid.dtype)
     padded[1:-1, 1:-1] = index_grid.T
-    flat = padded.ravel()
     at = (xy[:, 1] + 1) * (width + 2) + (xy[:, 0] + 1)
-    table = np.empty((xy.shape[0], len(DELTAS)), dtype=index_grid.dtype)
-    for k, (dx, dy) in enumerate(DELTAS.tolist()):
-        np.take(flat, at + (dy * (width + 2) + dx), out=table[:, k])
-    return table
+    steps = DELTAS[:, 1] * (width + 2) + DELTAS[:, 0]
+    return padded.ravel().take(at[:, None] + steps)
 
 
 def _label_regions(neighbours: np.ndarray) -> np.ndarray:

@@ -394,14 +394,23 @@ def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | Non
     j = np.arange(n)
     offsets = np.zeros(5, dtype=np.int64)
     for k in range(5):
-        used = pred_probs[:, k] != 0
-        if not used.any():
-            continue
-        delta = pred[used, k] - j[used]
-        if (pred[used, k] >= n).any() or (delta != delta[0]).any():
+        offset = _offset(pred[:, k], pred_probs[:, k], j)
+        if offset is None:
             return None
-        offsets[k] = delta[0]
+        offsets[k] = offset
     return offsets
+
+
+def _offset(pred: np.ndarray, probs: np.ndarray, j: np.ndarray) -> int | None:
+    """One move's fixed offset (0 if it is never used), None if it has none."""
+    used = probs != 0
+    if not used.any():
+        return 0
+    delta = pred - j
+    first = int(delta[np.argmax(used)])
+    if ((pred >= j.size) & used).any() or ((delta != first) & used).any():
+        return None
+    return first
 
 
 def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
@@ -413,12 +422,28 @@ def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
     offsets. A move of probability 0 gets offset 0 (the cell itself), so its term is
     ``0 * belief``, exactly the 0 the gather adds for it.
     """
-    offsets = raster_offsets(pred, pred_probs)
-    if offsets is None:
-        return None
-    n = pred.shape[0]
-    change = np.flatnonzero((pred_probs[1:] != pred_probs[:-1]).any(axis=1)) + 1
-    starts = np.concatenate([[0], change, [n]]).astype(np.int64)
-    coeffs = np.ascontiguousarray(pred_probs[starts[:-1]])
+    return stencil_runs_of(lambda k, cells=slice(None): (pred[cells, k], pred_probs[cells, k]),
+                           pred.shape[0])
+
+
+def stencil_runs_of(column: Callable[..., tuple[np.ndarray, np.ndarray]], n: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`stencil_runs` with ``column(k)`` giving move ``k``'s columns of ``pred`` and
+    ``pred_probs`` (``column(k, cells)``: at those cells only). The columns are made one at a
+    time, so the ``(n, 5)`` tables never need to exist."""
+    j = np.arange(n)
+    offsets = np.zeros(5, dtype=np.int64)
+    change = np.zeros(max(n - 1, 0), dtype=bool)
+    for k in range(5):
+        pred, probs = column(k)
+        offset = _offset(pred, probs, j)
+        if offset is None:
+            return None
+        offsets[k] = offset
+        change |= probs[1:] != probs[:-1]
+    starts = np.concatenate([[0], np.flatnonzero(change) + 1, [n]]).astype(np.int64)
+    coeffs = np.empty((starts.size - 1, 5))
+    for k in range(5):
+        coeffs[:, k] = column(k, starts[:-1])[1]
     offs = np.where(coeffs != 0, offsets[None, :], 0).astype(np.int64)
     return starts, coeffs, offs

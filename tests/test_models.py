@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ghostbusters import kernels
 from ghostbusters.board import load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import GHOST_MODELS, Clockwise, make_ghost_model
@@ -135,3 +136,27 @@ def test_nearby_parameters_do_not_share_cached_tables():
     a, b = make_ghost_model("clockwise:p=0.8"), make_ghost_model("clockwise:p=0.8000001")
     assert a.spec() != b.spec()
     assert not np.array_equal(a.table(board).probs, b.table(board).probs)
+
+
+@pytest.mark.parametrize("layout,ghost", [
+    ("open:120x90", "clockwise:p=0.9"), ("open:100x70", "gosouth"), ("open:80x80", "stationary"),
+    ("open:2000x3", "random"),
+])
+def test_numpy_stencil_equals_the_gather_bit_for_bit(monkeypatch, layout, ghost):
+    # Without numba a room steps by slices of the beliefs, not gathers: the same numbers as
+    # the einsum over the predecessor tables, which it never builds.
+    monkeypatch.setattr(kernels, "ENABLED", False)
+    board = load_layout(layout)
+    table = make_ghost_model(ghost).table(board)
+    padded = np.zeros((2, board.n + 1))
+    padded[:, :-1] = np.random.default_rng(0).random((2, board.n)) ** 4
+    padded[:, 3] = 0.0
+    padded[:, :-1] /= padded[:, :-1].sum(axis=1, keepdims=True)
+    for _ in range(3):
+        got = table.elapse_padded(padded)
+        assert "pred" not in table.__dict__ and "pred_probs" not in table.__dict__
+        want = np.einsum("gjk,jk->gj", padded.take(table.pred, axis=1), table.pred_probs)
+        del table.__dict__["pred"], table.__dict__["pred_probs"]
+        np.testing.assert_array_equal(got, want)
+        padded[:, :-1] = got
+    assert table._stencil is not None

@@ -47,7 +47,7 @@ MIN_SCALE = 0.05
 #: Boards drawn whole at this many pixels a cell or more get wall rims and grid lines.
 DETAIL_CELL = 6
 #: Cells coloured per block (bounds the colouring's temporary memory on huge boards).
-BLEND_BLOCK = 1 << 18
+BLEND_BLOCK = 1 << 16
 #: Pieces (Pacman, ghosts) are drawn at least this many pixels wide.
 MIN_PIECE = 14
 #: Outlines of a second ghost are drawn on cells of this many pixels or more, at most
@@ -195,7 +195,7 @@ class BoardView:
         self.viewport = viewport
         # Screen column/row of every cell, and the image's base: walls, floor and dead floor.
         self._col = board.xy[:, 0]
-        self._row = board.height - 1 - board.xy[:, 1]
+        self._row = (board.height - 1 - board.xy[:, 1]).astype(np.int32)
         self._base = board.tables.get(("display", "base"), self._draw_base)
         self._image: np.ndarray | None = None
         self._image_key: tuple | None = None

@@ -91,17 +91,18 @@ class GreedyAgent(Agent):
         living = beliefs.any(axis=1)
         if not living.any():
             return 0
-        maze = board.maze_rows(np.argmax(beliefs[living], axis=1))  # (k, n)
-        away = maze[:, here]
+        nbrs = board.neighbours[here]
+        # From each target to Pacman's cell (column 0) and to where each move leads.
+        maze = board.maze_between(np.argmax(beliefs[living], axis=1),
+                                  np.concatenate([[here], np.maximum(nbrs, 0)]))  # (k, 6)
+        away = maze[:, 0]
         nearest = int(np.argmin(away))
         if away[nearest] < 0:  # a target in another region of the board: distance -1
             reachable = away >= 0
             if not reachable.any():
                 return 0
             nearest = int(np.argmin(np.where(reachable, away, _FAR)))
-        row = maze[nearest]
-        nbrs = board.neighbours[here]
-        to_target = np.where(nbrs >= 0, row[nbrs], _FAR)
+        to_target = np.where(nbrs >= 0, maze[nearest, 1:], _FAR)
         return int(np.argmin(to_target))
 
 

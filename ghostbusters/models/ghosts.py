@@ -70,28 +70,34 @@ class Transition:
     def build(cls, board: Board, probs: np.ndarray) -> Transition:
         return cls(probs=freeze(probs), neighbours=board.neighbours)
 
+    def _column(self, k: int, cells: slice | np.ndarray = slice(None)
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Move ``k``'s columns of ``pred`` and ``pred_probs``, at ``cells`` (made now unless
+        the tables are built)."""
+        if "pred_probs" in self.__dict__:
+            return self.pred[cells, k], self.pred_probs[cells, k]
+        entering = np.ascontiguousarray(self.neighbours[cells, REVERSE[k]])
+        n = self.probs.shape[0]
+        wall = entering < 0
+        # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
+        # the reverse direction; this turns a step into a gather (no scatter-add).
+        pred = np.where(wall, n, entering)
+        probs = self.probs.ravel().take(np.where(wall, 0, entering) * 5 + k)
+        probs[wall] = 0.0
+        return pred, probs
+
     @cached_property
     def pred(self) -> np.ndarray:
-        # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
-        # the reverse direction; this turns a step into a gather (no scatter-add). A column
-        # at a time, without (n, 5) temporaries; cell indices fit int32 (n < 2**31).
-        nbrs = self.neighbours
-        n = nbrs.shape[0]
-        pred = np.empty((n, 5), dtype=np.int32, order="F")
-        for k in range(5):
-            entering = nbrs[:, REVERSE[k]]
-            pred[:, k] = np.where(entering < 0, n, entering)
+        pred = np.empty((self.probs.shape[0], 5), dtype=np.int32, order="F")
+        for k in range(5):  # a column at a time: no (n, 5) temporaries; cells fit int32
+            pred[:, k] = self._column(k)[0]
         return freeze(pred)
 
     @cached_property
     def pred_probs(self) -> np.ndarray:
-        pred = self.pred
-        n = pred.shape[0]
-        out = np.empty((n, 5), order="F")
+        out = np.empty((self.probs.shape[0], 5), order="F")
         for k in range(5):
-            entering = pred[:, k]
-            wall = entering == n
-            out[:, k] = np.where(wall, 0.0, self.probs[:, k].take(np.where(wall, 0, entering)))
+            out[:, k] = self._column(k)[1]
         return freeze(out)
 
     @cached_property
@@ -138,6 +144,8 @@ class Transition:
             else:
                 kernels.gather_elapse(rows, self.pred, self.pred_probs, out)
             return out.reshape(padded.shape[:-1] + (-1,))
+        if rows.shape[1] > 4096 and self._stencil is not None:
+            return self._stencil_elapse(rows).reshape(padded.shape[:-1] + (-1,))
         if rows.shape[1] > 4096:
             # On large boards, a move at a time: five 1-D gathers per row, summed in the order
             # of k as einsum sums them (and the kernels do), with no (n, 5) temporary.
@@ -156,12 +164,34 @@ class Transition:
     @cached_property
     def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The runs of :func:`kernels.stencil_elapse`, or None (small boards, cells that are
-        not a raster, short runs)."""
-        if self.pred.shape[0] < STENCIL_CELLS:
+        not a raster, short runs). Made a move at a time: a room's step needs neither
+        ``pred`` nor ``pred_probs`` (60 MB on a million cells)."""
+        n = self.probs.shape[0]
+        if n < STENCIL_CELLS:
             return None
-        runs = kernels.stencil_runs(self.pred, self.pred_probs)
+        runs = kernels.stencil_runs_of(self._column, n)
         # Runs pay off when they are long (rooms), not when every cell differs (mazes).
-        return runs if runs is not None and runs[0].size * 8 < self.pred.shape[0] else None
+        return runs if runs is not None and runs[0].size * 8 < n else None
+
+    def _stencil_elapse(self, rows: np.ndarray) -> np.ndarray:
+        """The raster stencil in numpy: per move, the run probabilities laid out per cell times
+        the beliefs one fixed offset away (a slice, no gather), added in the order of k. Where
+        a move has probability 0 its term is ``0 * belief``, the 0 the gather adds; cells
+        whose predecessor would fall off the board have probability 0 for that move."""
+        starts, coeffs, offs = self._stencil
+        n = rows.shape[1] - 1
+        lengths = np.diff(starts)
+        out = np.zeros((rows.shape[0], n))
+        for k in range(5):
+            used = coeffs[:, k] != 0
+            if not used.any():
+                continue
+            o = int(offs[used, k][0])
+            lo, hi = max(0, -o), min(n, n - o)
+            coef = np.repeat(coeffs[:, k], lengths)[lo:hi]
+            for r, acc in zip(rows, out):
+                acc[lo:hi] += coef * r[lo + o:hi + o]
+        return out
 
     def matrix(self) -> np.ndarray:
         """The dense ``(n, n)`` matrix ``T[i, j] = P(j | i)`` (for tests and small boards)."""

@@ -115,7 +115,7 @@ class Sensor(ABC):
         valid = (readings >= 0) & (readings < table.shape[1])
         # The readings' columns as rows (k small arrays: no transposed copy of the table).
         by_reading = np.ascontiguousarray(table.T[np.where(valid, readings, 0)])
-        like = by_reading.take(board.manhattan(at), axis=1)
+        like = by_reading.take(board.manhattan(at, keep=False), axis=1)
         if not valid.all():
             like[~valid] = 0.0
         return like
