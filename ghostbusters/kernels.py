@@ -394,23 +394,25 @@ def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | Non
     j = np.arange(n)
     offsets = np.zeros(5, dtype=np.int64)
     for k in range(5):
-        offset = _offset(pred[:, k], pred_probs[:, k], j)
-        if offset is None:
+        fixed, offset = _offset(pred[:, k], pred_probs[:, k], j, n)
+        if not fixed:
             return None
-        offsets[k] = offset
+        offsets[k] = offset or 0
     return offsets
 
 
-def _offset(pred: np.ndarray, probs: np.ndarray, j: np.ndarray) -> int | None:
-    """One move's fixed offset (0 if it is never used), None if it has none."""
+def _offset(pred: np.ndarray, probs: np.ndarray, j: np.ndarray, n: int
+            ) -> tuple[bool, int | None]:
+    """Whether a move's used predecessors over cells ``j`` sit at one fixed offset
+    ``pred - j``, and that offset (None when the move has probability 0 on all of them)."""
     used = probs != 0
     if not used.any():
-        return 0
+        return True, None
+    if ((pred >= n) & used).any():
+        return False, None
     delta = pred - j
     first = int(delta[np.argmax(used)])
-    if ((pred >= j.size) & used).any() or ((delta != first) & used).any():
-        return None
-    return first
+    return not ((delta != first) & used).any(), first
 
 
 def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
@@ -426,21 +428,31 @@ def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
                            pred.shape[0])
 
 
-def stencil_runs_of(column: Callable[..., tuple[np.ndarray, np.ndarray]], n: int
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """:func:`stencil_runs` with ``column(k)`` giving move ``k``'s columns of ``pred`` and
-    ``pred_probs`` (``column(k, cells)``: at those cells only). The columns are made one at a
-    time, so the ``(n, 5)`` tables never need to exist."""
-    j = np.arange(n)
+def stencil_runs_of(column: Callable[..., tuple[np.ndarray, np.ndarray]], n: int,
+                    block: int = 1 << 16) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`stencil_runs` with ``column(k, cells)`` giving move ``k``'s columns of ``pred``
+    and ``pred_probs`` at ``cells`` (a slice). The columns are made ``block`` cells at a time,
+    so neither the ``(n, 5)`` tables nor a whole column's temporaries ever exist."""
     offsets = np.zeros(5, dtype=np.int64)
+    known = np.zeros(5, dtype=bool)  # an offset seen for the move
     change = np.zeros(max(n - 1, 0), dtype=bool)
-    for k in range(5):
-        pred, probs = column(k)
-        offset = _offset(pred, probs, j)
-        if offset is None:
-            return None
-        offsets[k] = offset
-        change |= probs[1:] != probs[:-1]
+    last: list[float] = []
+    for a in range(0, n, block):
+        cells = slice(a, min(n, a + block))
+        j = np.arange(cells.start, cells.stop)
+        for k in range(5):
+            pred, probs = column(k, cells)
+            fixed, offset = _offset(pred, probs, j, n)
+            if not fixed or (offset is not None and known[k] and offset != offsets[k]):
+                return None
+            if offset is not None:
+                offsets[k], known[k] = offset, True
+            change[a:cells.stop - 1] |= probs[1:] != probs[:-1]
+            if a:
+                change[a - 1] |= probs[0] != last[k]
+                last[k] = probs[-1]
+            else:
+                last.append(probs[-1])
     starts = np.concatenate([[0], np.flatnonzero(change) + 1, [n]]).astype(np.int64)
     coeffs = np.empty((starts.size - 1, 5))
     for k in range(5):

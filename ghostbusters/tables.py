@@ -3,6 +3,8 @@
 - :func:`freeze` -- a read-only copy of an array whose memory is an immutable ``bytes``
   object, so ``a.flags.writeable = True`` (or ``setflags(write=True)``) raises instead of
   handing a plug-in the game's own tables to rewrite. Views of it are read-only too.
+- :func:`frozen_rows` -- the same, written block by block (no whole unfrozen copy first);
+  :func:`is_frozen` says whether an array already is one.
 - :class:`DerivedTables` -- the one cache of tables derived from a board (transition tables,
   sensor tables, alias tables, distances), keyed by ``(owner, what, parameters)``: built once,
   frozen, shared by the simulator and every inference module.
@@ -13,7 +15,8 @@ lets the owner of the memory set the flag back. An array over ``bytes`` owns not
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable
+import io
+from collections.abc import Callable, Hashable, Iterable
 from typing import Any, TypeVar
 
 import numpy as np
@@ -22,8 +25,11 @@ T = TypeVar("T")
 
 
 def freeze(array: np.ndarray) -> np.ndarray:
-    """A read-only copy of ``array`` backed by immutable memory (see the module docstring)."""
+    """A read-only copy of ``array`` backed by immutable memory (see the module docstring);
+    an array that already is one is returned as it is."""
     a = np.asarray(array)
+    if is_frozen(a):
+        return a
     if a.size == 0:
         out = np.empty(a.shape, dtype=a.dtype)
         out.flags.writeable = False
@@ -32,6 +38,31 @@ def freeze(array: np.ndarray) -> np.ndarray:
     # the same layout gives bit-identical results.
     order = "F" if a.flags.f_contiguous and not a.flags.c_contiguous else "C"
     return np.frombuffer(a.tobytes(order=order), dtype=a.dtype).reshape(a.shape, order=order)
+
+
+def is_frozen(a: np.ndarray) -> bool:
+    """True when ``a`` is read-only over an immutable ``bytes`` object (nothing can make it
+    writeable again)."""
+    base = a
+    while isinstance(base, np.ndarray):
+        base = base.base
+    return not a.flags.writeable and isinstance(base, bytes)
+
+
+def frozen_rows(shape: tuple[int, ...], dtype: type, blocks: Iterable[np.ndarray]) -> np.ndarray:
+    """A frozen C-ordered array of ``shape`` from its rows, given as consecutive blocks, each
+    written once into immutable memory: no whole unfrozen copy ever exists (a million cells'
+    ``(n, 5)`` table costs its own 40 MB, not twice that). The blocks go into an
+    ``io.BytesIO``, whose ``getvalue()`` hands over its buffer as a ``bytes`` object."""
+    buffer = io.BytesIO()
+    for block in blocks:
+        buffer.write(np.ascontiguousarray(block, dtype=dtype).data)
+    data = buffer.getvalue()
+    del buffer
+    need = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    if len(data) != need:
+        raise ValueError(f"frozen_rows: {len(data)} bytes of blocks for a {shape} table")
+    return np.frombuffer(data, dtype=dtype).reshape(shape)
 
 
 class DerivedTables:

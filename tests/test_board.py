@@ -209,3 +209,23 @@ def test_board_is_read_only():
     with pytest.raises(ValueError):
         b.maze(0)[0] = 5
     assert np.all(b.manhattan(0) >= 0)
+
+
+def test_frozen_rows_are_frozen_and_written_once():
+    import tracemalloc
+
+    from ghostbusters.tables import freeze, frozen_rows, is_frozen
+
+    blocks = [np.full((1000, 5), float(i)) for i in range(8)]
+    tracemalloc.start()
+    table = frozen_rows((8000, 5), np.float64, iter(blocks))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 1.5 * table.nbytes  # no whole unfrozen copy beside it
+    assert (table == np.concatenate(blocks)).all() and table.flags.c_contiguous
+    assert is_frozen(table) and freeze(table) is table
+    with pytest.raises(ValueError):
+        table.flags.writeable = True
+    assert not is_frozen(np.zeros(3)) and is_frozen(freeze(np.zeros(3)))
+    with pytest.raises(ValueError):
+        frozen_rows((9000, 5), np.float64, iter(blocks))

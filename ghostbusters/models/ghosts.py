@@ -21,6 +21,7 @@ The map of this module
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from typing import ClassVar
@@ -31,7 +32,7 @@ from ghostbusters import kernels
 from ghostbusters.board import DELTAS, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.registry import Registry, build, format_spec
-from ghostbusters.tables import freeze
+from ghostbusters.tables import freeze, frozen_rows
 
 #: Boards from this many cells step by the raster stencil when their cells allow it.
 STENCIL_CELLS = 4096
@@ -271,8 +272,12 @@ class GhostModel(ABC):
         key = self.__dict__.get("_table_key")
         if key is None:
             key = self._table_key = self.table_key("transition")
-        return board.tables.get(key, lambda: Transition.build(
-            board, np.asarray(self.cell_probs(board), dtype=np.float64)))
+        return board.tables.get(key, lambda: Transition.build(board, self._probs_table(board)))
+
+    def _probs_table(self, board: Board) -> np.ndarray:
+        """:meth:`cell_probs` as the float64 table of :meth:`table` (a model that computes
+        it in blocks writes it straight into frozen memory)."""
+        return np.asarray(self.cell_probs(board), dtype=np.float64)
 
     def table_key(self, what: str) -> tuple:
         """The key of a table derived from this model in a board's tables."""
@@ -411,17 +416,28 @@ class Clockwise(BiasedModel):
         return board.tables.get(("board", "region-centres"), make)
 
     def cell_probs(self, board: Board) -> np.ndarray:
+        probs = np.empty((board.n, 5))
+        for cells, block in zip(_blocks(board.n), self._prob_blocks(board)):
+            probs[cells] = block
+        return probs
+
+    def _prob_blocks(self, board: Board) -> Iterator[np.ndarray]:
+        """:meth:`cell_probs` a block of cells at a time (row by row arithmetic: the same
+        numbers in blocks)."""
         legal = _legal(board)
         moves = DELTAS.T.astype(np.float64)
-        probs = np.empty((board.n, 5))
-        for cells in _blocks(board.n):  # row by row arithmetic: the same numbers in blocks
+        for cells in _blocks(board.n):
             moving = legal[cells].copy()
             moving[:, 0] = False
             stuck = ~moving.any(axis=1)
             moving[stuck, 0] = True
-            probs[cells] = (self.p * _best_share(self.tangent(board, cells) @ moves, moving)
-                            + (1 - self.p) * _uniform(legal[cells]))
-        return probs
+            yield (self.p * _best_share(self.tangent(board, cells) @ moves, moving)
+                   + (1 - self.p) * _uniform(legal[cells]))
+
+    def _probs_table(self, board: Board) -> np.ndarray:
+        if type(self).cell_probs is not Clockwise.cell_probs:  # a subclass's own numbers
+            return super()._probs_table(board)
+        return frozen_rows((board.n, 5), np.float64, self._prob_blocks(board))
 
 
 class GoSouth(BiasedModel):
