@@ -11,6 +11,7 @@ from ghostbusters.cli import main
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, render_frame
 from ghostbusters.display.window import Match, PlaySetup, PlayWindow, total_variation
+from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.world import World
@@ -245,6 +246,22 @@ def test_play_record_writes_a_png_per_turn(tmp_path, capsys):
     frames = sorted(folder.glob("*.png"))
     assert 2 <= len(frames) <= 6 and frames[0].name == "game0_turn0000.png"
     assert "off-screen" in capsys.readouterr().out
+
+
+def test_the_clairvoyant_plays_in_play_and_snapshot(tmp_path, board, capsys):
+    # The board shows the true ghosts when asked, so the display's commands allow the bound.
+    out = tmp_path / "c.png"
+    assert main(["snapshot", "--layout", "smallHunt", "--agent", "clairvoyant", "--turn", "6",
+                 str(out)]) == 0
+    assert out.is_file() and "turn 6" in capsys.readouterr().out
+    folder = tmp_path / "rec"
+    assert main(["play", "--layout", "smallHunt", "--agent", "clairvoyant", "--record",
+                 str(folder), "--max-moves", "4"]) == 0
+    assert '"agent":"clairvoyant"' in (folder / "game.json").read_text()
+    # Elsewhere a play setup still refuses it unless told.
+    with pytest.raises(GhostbustersError, match="sees the true ghost cells"):
+        Match(setup_for(board, agent="clairvoyant"), seed=0)
+    Match(setup_for(board, agent="clairvoyant", allow_truth=True), seed=0).step()
 
 
 def test_no_display_is_one_line_and_exit_2(monkeypatch, capsys):

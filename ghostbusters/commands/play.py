@@ -82,7 +82,7 @@ def _setup(args: argparse.Namespace, specs: list[str]):
                      seed=args.seed, fps=args.fps, zoom=args.zoom,
                      show_ghosts=args.show_ghosts, record=_record_target(args, True),
                      record_fps=args.fps, turns=_turns(args), force=args.force,
-                     palette=args.palette)
+                     palette=args.palette, allow_truth=True)  # the board shows truth anyway
 
 
 def _refuse_mixing(args: argparse.Namespace, option: str, others: dict[str, bool]) -> None:

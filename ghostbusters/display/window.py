@@ -82,7 +82,10 @@ class PlaySetup:
 
     ``record`` is the ``--record`` target (a folder, ``.gif`` or ``.mp4``), written at
     ``record_fps`` frames a second, only the turns in ``turns``; ``force`` replaces earlier
-    output. ``palette`` names the ghost hues.
+    output. ``palette`` names the ghost hues. ``allow_truth`` lets ``agent`` be one that sees
+    the true ghost cells (``clairvoyant``, an evaluation bound): the ``play`` and ``snapshot``
+    commands allow it, since the board shows the true ghosts anyway when asked; by default
+    it is refused, as everywhere the truth must not reach Pacman.
     """
 
     world: World
@@ -98,6 +101,7 @@ class PlaySetup:
     turns: TurnRange = field(default_factory=TurnRange)
     force: bool = False
     palette: str = "default"
+    allow_truth: bool = False
 
     @property
     def board(self) -> Board:
@@ -146,7 +150,8 @@ class Match:
         self.specs = specs
         modules = [make_inference(s, **setup.options) for s in specs]
         # A person at the keys still gets beliefs: the Hunter's module runs, the agent idles.
-        self.hunter = Hunter(modules[0], make_agent(setup.agent or "stop"))
+        self.hunter = Hunter(modules[0], make_agent(setup.agent or "stop",
+                                                    allow_truth=setup.allow_truth))
         self.watchers = [Watcher(m, k) for k, m in enumerate(modules[1:])]
         self.reference: int | Watcher | None = None
         if len(specs) > 1:

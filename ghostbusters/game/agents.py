@@ -129,6 +129,6 @@ def make_agent(spec: str, *, allow_truth: bool = False) -> Agent:
     agent = build(AGENTS, spec, base=Agent)
     if agent.sees_truth and not allow_truth:
         raise GhostbustersError(f"agent {agent.name!r} sees the true ghost cells: it is an "
-                                "evaluation bound for 'ghostbusters run' and 'compare --agents', "
-                                "not allowed here")
+                                "evaluation bound for 'ghostbusters run', 'compare --agents', "
+                                "'play' and 'snapshot', not allowed here")
     return agent
