@@ -26,6 +26,7 @@ from ghostbusters.world import World
 
 #: Modules that register more benchmarks when imported.
 BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
+                           "ghostbusters.experiments.bench_snapshot",
                            "ghostbusters.experiments.bench_smoothing",
                            "ghostbusters.experiments.bench_particles",
                            "ghostbusters.experiments.bench_envs",

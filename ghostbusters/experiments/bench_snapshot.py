@@ -1,0 +1,88 @@
+"""The whole ``ghostbusters snapshot`` of a million-cell board, as someone runs it.
+
+Registered with ``ghostbusters bench`` (listed in ``BENCH_MODULES``), beside the display's own
+part of it (``bench_display``): ``snapshot --layout open:1000x1000 --turn T`` in a child
+process -- a fresh interpreter: the imports, the board, its tables, the game played to turn T
+(the exact filter, the greedy hunter), the frame and its PNG -- at turn 0 and turn 5:
+
+- its wall time (median of 3 runs; 1 with ``--quick``), target 1 s (issue 14);
+- its peak resident memory (the child's own ``ru_maxrss``, from ``os.wait4``: everything the
+  process held, the interpreter and its libraries included), target 300 MB.
+
+On a system without ``os.wait4`` the memory figure is not measured (NaN).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.bench import benchmark
+
+HUGE = "open:1000x1000"
+
+
+def command_figures(turn: int, repeats: int = 3, layout: str = HUGE) -> tuple[float, float]:
+    """(median ms, peak MB) of ``ghostbusters snapshot --layout layout --turn turn`` run as a
+    child process ``repeats`` times."""
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
+    times, peaks = [], []
+    with tempfile.TemporaryDirectory(prefix="ghostbusters-bench-") as folder:
+        out = Path(folder) / "snapshot.png"
+        argv = [sys.executable, "-m", "ghostbusters", "snapshot", "--layout", layout,
+                "--turn", str(turn), "--force", str(out)]
+        for _ in range(repeats):
+            start = time.perf_counter()
+            child = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.PIPE)
+            if hasattr(os, "wait4"):
+                _, status, usage = os.wait4(child.pid, 0)
+                child.returncode = os.waitstatus_to_exitcode(status)
+                # Linux counts kilobytes, macOS bytes.
+                peaks.append(usage.ru_maxrss * (1 if sys.platform == "darwin" else 1024))
+            else:
+                child.wait()
+            times.append(time.perf_counter() - start)
+            error = child.stderr.read().decode(errors="replace").strip() if child.stderr else ""
+            if child.stderr:
+                child.stderr.close()
+            if child.returncode != 0:
+                raise GhostbustersError(f"bench: {' '.join(argv[1:])} failed: {error}")
+    peak = max(peaks) / 1e6 if peaks else float("nan")
+    return float(np.median(times) * 1e3), peak
+
+
+_figures: dict[tuple[int, bool], tuple[float, float]] = {}
+
+
+def _once(turn: int, quick: bool) -> tuple[float, float]:
+    if (turn, quick) not in _figures:
+        _figures[turn, quick] = command_figures(turn, repeats=1 if quick else 3)
+    return _figures[turn, quick]
+
+
+@benchmark("snapshot command, open:1000x1000, turn 0 (whole process)", "ms", 1000)
+def _bench_turn0_time(quick: bool) -> float:
+    return _once(0, quick)[0]
+
+
+@benchmark("snapshot command memory, open:1000x1000, turn 0 (max RSS)", "MB", 300)
+def _bench_turn0_memory(quick: bool) -> float:
+    return _once(0, quick)[1]
+
+
+@benchmark("snapshot command, open:1000x1000, turn 5 (whole process)", "ms", 1000)
+def _bench_turn5_time(quick: bool) -> float:
+    return _once(5, quick)[0]
+
+
+@benchmark("snapshot command memory, open:1000x1000, turn 5 (max RSS)", "MB", 300)
+def _bench_turn5_memory(quick: bool) -> float:
+    return _once(5, quick)[1]
