@@ -187,19 +187,26 @@ class Board:
         store = self._rows("manhattan")
         row = store.get(i)
         if row is None:
+            xs, ys = self.columns()
             x, y = (int(v) for v in self.xy[i])
-            # A column at a time: no (n, 2) temporaries on a large board.
-            dx = self.xy[:, 0] - x
-            np.abs(dx, out=dx)
-            dy = self.xy[:, 1] - y
+            # A column at a time in int32: no (n, 2) temporaries on a large board.
+            row = xs - np.int32(x)
+            np.abs(row, out=row)
+            dy = ys - np.int32(y)
             np.abs(dy, out=dy)
-            dx += dy
-            row = dx.astype(np.int32)
+            row += dy
             if not keep:
                 row.flags.writeable = False
                 return row
             row = self._keep(store, i, row)
         return row
+
+    def columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) x and (n,) y of the cells as separate int32 arrays (built once: gathers and
+        distance rows over them are cheaper than over ``xy``)."""
+        return self.tables.get(("board", "xy-int32"), lambda: (
+            np.ascontiguousarray(self.xy[:, 0], dtype=np.int32),
+            np.ascontiguousarray(self.xy[:, 1], dtype=np.int32)))
 
     def manhattan_to(self, i: int, cells: np.ndarray) -> np.ndarray:
         """The Manhattan distances from cell ``i`` to ``cells`` only (no row over the board)."""
@@ -226,8 +233,9 @@ class Board:
     def fills_rectangle(self) -> bool:
         """True when the cells are every square of their bounding box (no inner walls)."""
         def fills() -> bool:
-            span = self.xy.max(axis=0) - self.xy.min(axis=0) + 1
-            return self.n == int(span[0]) * int(span[1])
+            x, y = self.xy[:, 0], self.xy[:, 1]  # cells run by y then x: y's ends are its range
+            width = int(x.max()) - int(x.min()) + 1
+            return self.n == width * (int(y[-1]) - int(y[0]) + 1)
 
         return self.tables.get(("board", "fills-rectangle"), fills)
 

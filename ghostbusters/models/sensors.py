@@ -174,9 +174,7 @@ class Sensor(ABC):
     @staticmethod
     def _coordinates(board: Board) -> tuple[np.ndarray, np.ndarray]:
         """(n,) x and (n,) y of the cells as separate int32 arrays (gathers are cheaper)."""
-        return board.tables.get(("board", "xy-int32"), lambda: (
-            np.ascontiguousarray(board.xy[:, 0], dtype=np.int32),
-            np.ascontiguousarray(board.xy[:, 1], dtype=np.int32)))
+        return board.columns()
 
     def _cdf(self, board: Board) -> np.ndarray:
         """The running sums of every row of the table (the native vector env's sampler)."""
