@@ -342,7 +342,7 @@ class BoardView:
         base = np.empty((board.width, board.height, 3), dtype=np.uint8)
         base[:] = pal.DEAD_FLOOR
         base[board.walls[:, ::-1]] = pal.WALL
-        base[self._col, self._row] = pal.FLOOR
+        base[(board.index_grid >= 0)[:, ::-1]] = pal.FLOOR  # every cell: a mask, no gather
         return base
 
     def _wall_layer(self) -> Any:
