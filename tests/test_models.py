@@ -160,3 +160,18 @@ def test_numpy_stencil_equals_the_gather_bit_for_bit(monkeypatch, layout, ghost)
         np.testing.assert_array_equal(got, want)
         padded[:, :-1] = got
     assert table._stencil is not None
+
+
+def test_a_little_work_does_not_load_the_kernels(monkeypatch):
+    # A snapshot of a few turns runs the numpy paths (the same numbers) rather than pay for
+    # loading numba; once loaded, or for enough work, the kernels stay on.
+    monkeypatch.setattr(kernels, "ENABLED", True)
+    monkeypatch.setattr(kernels, "_loaded", False)
+    with kernels.only_if_worth(kernels.LOAD_WORTH - 1):
+        assert not kernels.worth(10**9)
+    assert kernels.ENABLED
+    with kernels.only_if_worth(kernels.LOAD_WORTH):
+        assert kernels.worth(10**9)
+    monkeypatch.setattr(kernels, "_loaded", True)
+    with kernels.only_if_worth(0):
+        assert kernels.worth(10**9)
