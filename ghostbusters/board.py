@@ -107,6 +107,10 @@ def all_pairs_distances(neighbours: np.ndarray) -> np.ndarray:
 
 #: Boards up to this many cells keep all maze distances in one matrix.
 ALL_PAIRS_LIMIT = 1024
+#: Boards from this many cells keep only the tables a command reads: a row it reads once (a
+#: reading's distances) is not cached, and a few cells' numbers are computed, not gathered
+#: from a table over every cell. Smaller boards keep everything (cheaper to look up).
+LARGE_BOARD = 65_536
 #: The memory each kind of cached per-source distance vector (Manhattan, maze) may take.
 DISTANCE_CACHE_BYTES = 64 * 1024 * 1024
 
@@ -183,7 +187,8 @@ class Board:
 
     def manhattan(self, i: int, keep: bool = True) -> np.ndarray:
         """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell;
-        ``keep=False``: a row used once, such as a reading's, is not cached)."""
+        ``keep=False``: a row used once, such as a reading's, is not cached on a board of
+        :data:`LARGE_BOARD` cells or more)."""
         store = self._rows("manhattan")
         row = store.get(i)
         if row is None:
@@ -195,7 +200,7 @@ class Board:
             dy = ys - np.int32(y)
             np.abs(dy, out=dy)
             row += dy
-            if not keep:
+            if not keep and self.n >= LARGE_BOARD:
                 row.flags.writeable = False
                 return row
             row = self._keep(store, i, row)
@@ -209,7 +214,10 @@ class Board:
             np.ascontiguousarray(self.xy[:, 1], dtype=np.int32)))
 
     def manhattan_to(self, i: int, cells: np.ndarray) -> np.ndarray:
-        """The Manhattan distances from cell ``i`` to ``cells`` only (no row over the board)."""
+        """The Manhattan distances from cell ``i`` to ``cells`` (on a large board without a
+        row over the board)."""
+        if self.n < LARGE_BOARD:
+            return self.manhattan(i)[cells]
         return np.abs(self.xy[cells] - self.xy[i]).sum(axis=-1)
 
     def maze(self, i: int) -> np.ndarray:
@@ -262,7 +270,9 @@ class Board:
         """(k, m) int32: the maze distances from each of ``sources`` to each of ``cells``
         (``maze_rows(sources)[:, cells]``; on a large room without a row over the board)."""
         sources, cells = np.asarray(sources), np.asarray(cells)
-        if self.n > ALL_PAIRS_LIMIT and self.fills_rectangle:
+        if self.n <= ALL_PAIRS_LIMIT:
+            return self._all_pairs()[sources[:, None], cells]
+        if self.fills_rectangle:
             d = np.abs(self.xy[sources][:, None, :] - self.xy[cells][None, :, :]).sum(axis=-1)
             return d.astype(np.int32)
         return self.maze_rows(sources)[:, cells]

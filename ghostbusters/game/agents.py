@@ -91,10 +91,10 @@ class GreedyAgent(Agent):
         living = beliefs.any(axis=1)
         if not living.any():
             return 0
-        nbrs = board.neighbours[here]
-        # From each target to Pacman's cell (column 0) and to where each move leads.
-        maze = board.maze_between(np.argmax(beliefs[living], axis=1),
-                                  np.concatenate([[here], np.maximum(nbrs, 0)]))  # (k, 6)
+        nbrs = board.neighbours[here]  # nbrs[0] is Pacman's own cell (Stop)
+        # From each target to where each move leads (column 0: Pacman's cell; a wall's -1
+        # reads some cell, masked below).
+        maze = board.maze_between(np.argmax(beliefs[living], axis=1), nbrs)
         away = maze[:, 0]
         nearest = int(np.argmin(away))
         if away[nearest] < 0:  # a target in another region of the board: distance -1
@@ -102,7 +102,7 @@ class GreedyAgent(Agent):
             if not reachable.any():
                 return 0
             nearest = int(np.argmin(np.where(reachable, away, _FAR)))
-        to_target = np.where(nbrs >= 0, maze[nearest, 1:], _FAR)
+        to_target = np.where(nbrs >= 0, maze[nearest], _FAR)
         return int(np.argmin(to_target))
 
 

@@ -29,7 +29,7 @@ from typing import ClassVar
 import numpy as np
 
 from ghostbusters import kernels
-from ghostbusters.board import DELTAS, Board
+from ghostbusters.board import DELTAS, LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.registry import Registry, build, format_spec
 from ghostbusters.tables import freeze, frozen_rows
@@ -114,9 +114,11 @@ class Transition:
         """(m,) the next cell of a ghost on each of ``cells``, drawn from its row of ``probs``.
 
         The same draw as ``succ[cells, draw_from_cdf(cdf[cells], rng)]`` (a running sum along
-        a row is the same numbers whether or not other rows are summed with it), without
-        building ``cdf`` and ``succ`` for every cell.
+        a row is the same numbers whether or not other rows are summed with it), on a large
+        board without building ``cdf`` and ``succ`` for every cell.
         """
+        if self.probs.shape[0] < LARGE_BOARD:  # small tables: cheaper to gather from
+            return self.succ[cells, draw_from_cdf(self.cdf[cells], rng)]
         moves = sample_moves(self.probs[cells], rng)
         nxt = self.neighbours[cells, moves]
         return np.where(nxt >= 0, nxt, cells)

@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ghostbusters import kernels
-from ghostbusters.board import Board
+from ghostbusters.board import LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import draw_from_cdf
 from ghostbusters.registry import Registry, build, format_spec
@@ -113,11 +113,12 @@ class Sensor(ABC):
         table = self.table(board)
         readings = np.asarray(readings)
         valid = (readings >= 0) & (readings < table.shape[1])
+        distances = board.manhattan(at, keep=False)
         # The readings' columns as rows (k small arrays: no transposed copy of the table).
-        by_reading = np.ascontiguousarray(table.T[np.where(valid, readings, 0)])
-        like = by_reading.take(board.manhattan(at, keep=False), axis=1)
-        if not valid.all():
-            like[~valid] = 0.0
+        if valid.all():
+            return table.T[readings].take(distances, axis=1)
+        like = table.T[np.where(valid, readings, 0)].take(distances, axis=1)
+        like[~valid] = 0.0
         return like
 
     def cell_likelihood(self, board: Board, cells: np.ndarray, readings: np.ndarray | int,
@@ -186,9 +187,13 @@ class Sensor(ABC):
     ) -> np.ndarray:
         """(k,) readings taken at cell ``at`` of ghosts on ``ghosts``, each drawn from its row.
 
-        Only the ghosts' rows are summed: the same numbers as those rows of :meth:`_cdf`.
+        On a large board only the ghosts' rows are summed: the same numbers as those rows of
+        :meth:`_cdf`.
         """
-        d = board.manhattan_to(at, np.asarray(ghosts))
+        ghosts = np.asarray(ghosts)
+        if board.n < LARGE_BOARD:  # small tables: cheaper to gather from
+            return draw_from_cdf(self._cdf(board)[board.manhattan(at)[ghosts]], rng)
+        d = board.manhattan_to(at, ghosts)
         return draw_from_cdf(np.cumsum(self.table(board)[d], axis=1), rng)
 
     def format(self, reading: int | None) -> str:
