@@ -35,6 +35,7 @@ from ghostbusters.game.agents import AGENTS
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
 #: The largest --zoom and --fps taken (cells are clipped to a maximum size anyway).
@@ -270,7 +271,7 @@ def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
-def _filter_work(args: argparse.Namespace, world) -> int:
+def _filter_work(args: argparse.Namespace, world: World) -> int:
     """About how many elements a snapshot's game puts through its filter: a step per turn,
     each over every ghost's cells (or particles, if more)."""
     particles = ModuleSpec.parse(args.inference).options.get(
