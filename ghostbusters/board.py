@@ -22,6 +22,7 @@ drawn but are not cells. Moves are indexed ``0..4`` = Stop, North, South, East, 
 from __future__ import annotations
 
 import codecs
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 from ghostbusters import budget
 from ghostbusters.errors import GhostbustersError, LayoutError
 from ghostbusters.files import read_capped
-from ghostbusters.tables import DerivedTables, freeze
+from ghostbusters.tables import DerivedTables, freeze, frozen_rows
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
 #: ``(dx, dy)`` of each move, in :data:`MOVES` order.
@@ -111,6 +112,8 @@ ALL_PAIRS_LIMIT = 1024
 #: reading's distances) is not cached, and a few cells' numbers are computed, not gathered
 #: from a table over every cell. Smaller boards keep everything (cheaper to look up).
 LARGE_BOARD = 65_536
+#: Cells of a distance row computed at once.
+ROW_BLOCK = 1 << 16
 #: The memory each kind of cached per-source distance vector (Manhattan, maze) may take.
 DISTANCE_CACHE_BYTES = 64 * 1024 * 1024
 
@@ -187,24 +190,37 @@ class Board:
 
     def manhattan(self, i: int, keep: bool = True) -> np.ndarray:
         """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell;
-        ``keep=False``: a row used once, such as a reading's, is not cached on a board of
-        :data:`LARGE_BOARD` cells or more)."""
+        ``keep=False``: a row used once, such as a reading's -- on a board of
+        :data:`LARGE_BOARD` cells or more only the latest such row is kept)."""
         store = self._rows("manhattan")
         row = store.get(i)
-        if row is None:
-            xs, ys = self.columns()
-            x, y = (int(v) for v in self.xy[i])
-            # A column at a time in int32: no (n, 2) temporaries on a large board.
-            row = xs - np.int32(x)
-            np.abs(row, out=row)
-            dy = ys - np.int32(y)
-            np.abs(dy, out=dy)
-            row += dy
-            if not keep and self.n >= LARGE_BOARD:
-                row.flags.writeable = False
-                return row
-            row = self._keep(store, i, row)
-        return row
+        if row is not None:
+            return row
+        once = self._rows("manhattan-once")
+        if not keep and self.n >= LARGE_BOARD:
+            row = once.get(i)
+            if row is None:  # a new reading's cell: the last one's row goes
+                once.clear()
+                row = once[int(i)] = freeze(self._manhattan_row(i))
+            return row
+        return self._keep(store, i, once.pop(i, None)
+                          if i in once else self._manhattan_row(i))
+
+    def _manhattan_row(self, i: int) -> np.ndarray:
+        """Cell ``i``'s row, frozen: in int32 blocks written straight into frozen memory."""
+        xs, ys = self.columns()
+        x, y = np.int32(self.xy[i, 0]), np.int32(self.xy[i, 1])
+
+        def blocks() -> Iterator[np.ndarray]:
+            for a in range(0, self.n, ROW_BLOCK):
+                row = xs[a:a + ROW_BLOCK] - x
+                np.abs(row, out=row)
+                dy = ys[a:a + ROW_BLOCK] - y
+                np.abs(dy, out=dy)
+                row += dy
+                yield row
+
+        return frozen_rows((self.n,), np.int32, blocks())
 
     def columns(self) -> tuple[np.ndarray, np.ndarray]:
         """(n,) x and (n,) y of the cells as separate int32 arrays (built once: gathers and
