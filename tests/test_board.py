@@ -229,3 +229,20 @@ def test_frozen_rows_are_frozen_and_written_once():
     assert not is_frozen(np.zeros(3)) and is_frozen(freeze(np.zeros(3)))
     with pytest.raises(ValueError):
         frozen_rows((9000, 5), np.float64, iter(blocks))
+
+
+def test_a_large_boards_reading_rows_keep_only_the_latest():
+    from ghostbusters.board import LARGE_BOARD
+
+    big = load_layout("open:300x300")
+    assert big.n >= LARGE_BOARD
+    first = big.manhattan(5, keep=False)
+    assert big.manhattan(5, keep=False) is first  # the same reading cell again: kept
+    assert (first == np.abs(big.xy - big.xy[5]).sum(axis=1)).all() and first.dtype == np.int32
+    big.manhattan(7, keep=False)
+    assert list(big._distance_rows["manhattan-once"]) == [7]
+    assert 5 not in big._distance_rows.get("manhattan", {})
+    with pytest.raises(ValueError):
+        first.flags.writeable = True
+    small = load_layout("smallHunt")  # a small board caches every row
+    assert small.manhattan(3, keep=False) is small.manhattan(3)
