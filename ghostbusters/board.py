@@ -22,6 +22,7 @@ drawn but are not cells. Moves are indexed ``0..4`` = Stop, North, South, East, 
 from __future__ import annotations
 
 import codecs
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 from ghostbusters import budget
 from ghostbusters.errors import GhostbustersError, LayoutError
 from ghostbusters.files import read_capped
-from ghostbusters.tables import DerivedTables, freeze
+from ghostbusters.tables import DerivedTables, freeze, frozen_rows
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
 #: ``(dx, dy)`` of each move, in :data:`MOVES` order.
@@ -59,15 +60,22 @@ def bfs_distances(neighbours: np.ndarray, sources: int | np.ndarray) -> np.ndarr
     -------
     (m,) int32 array of distances, ``-1`` where unreachable.
     """
-    dist = np.full(neighbours.shape[0], -1, dtype=np.int32)
+    m = neighbours.shape[0]
+    dist = np.full(m, -1, dtype=np.int32)
     frontier = np.unique(np.atleast_1d(np.asarray(sources, dtype=np.int64)))
     dist[frontier] = 0
+    # A layer's duplicates are dropped in O(k), without a sort: each cell keeps the one entry
+    # whose write to ``slot`` stood (whichever it was; distances do not depend on the order).
+    slot = np.empty(m, dtype=np.int64)
     step = 0
     while frontier.size:
         step += 1
         reached = neighbours[frontier, 1:].ravel()
         reached = reached[reached >= 0]
-        reached = np.unique(reached[dist[reached] < 0])
+        reached = reached[dist[reached] < 0]
+        order = np.arange(reached.size)
+        slot[reached] = order
+        reached = reached[slot[reached] == order]
         dist[reached] = step
         frontier = reached
     return dist
@@ -100,6 +108,12 @@ def all_pairs_distances(neighbours: np.ndarray) -> np.ndarray:
 
 #: Boards up to this many cells keep all maze distances in one matrix.
 ALL_PAIRS_LIMIT = 1024
+#: Boards from this many cells keep only the tables a command reads: a row it reads once (a
+#: reading's distances) is not cached, and a few cells' numbers are computed, not gathered
+#: from a table over every cell. Smaller boards keep everything (cheaper to look up).
+LARGE_BOARD = 65_536
+#: Cells of a distance row computed at once.
+ROW_BLOCK = 1 << 16
 #: The memory each kind of cached per-source distance vector (Manhattan, maze) may take.
 DISTANCE_CACHE_BYTES = 64 * 1024 * 1024
 
@@ -174,26 +188,80 @@ class Board:
         """The moves (indices into :data:`MOVES`) that do not hit a wall, Stop included."""
         return [k for k in range(5) if self.neighbours[i, k] >= 0]
 
-    def manhattan(self, i: int) -> np.ndarray:
-        """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell)."""
+    def manhattan(self, i: int, keep: bool = True) -> np.ndarray:
+        """(n,) int32: Manhattan distance from cell ``i`` to every cell (cached per cell;
+        ``keep=False``: a row used once, such as a reading's -- on a board of
+        :data:`LARGE_BOARD` cells or more only the latest such row is kept)."""
         store = self._rows("manhattan")
         row = store.get(i)
-        if row is None:
-            row = self._keep(store, i, np.abs(self.xy - self.xy[i]).sum(axis=1).astype(np.int32))
-        return row
+        if row is not None:
+            return row
+        once = self._rows("manhattan-once")
+        if not keep and self.n >= LARGE_BOARD:
+            row = once.get(i)
+            if row is None:  # a new reading's cell: the last one's row goes
+                once.clear()
+                row = once[int(i)] = freeze(self._manhattan_row(i))
+            return row
+        return self._keep(store, i, once.pop(i, None)
+                          if i in once else self._manhattan_row(i))
+
+    def _manhattan_row(self, i: int) -> np.ndarray:
+        """Cell ``i``'s row, frozen: in int32 blocks written straight into frozen memory."""
+        xs, ys = self.columns()
+        x, y = np.int32(self.xy[i, 0]), np.int32(self.xy[i, 1])
+
+        def blocks() -> Iterator[np.ndarray]:
+            for a in range(0, self.n, ROW_BLOCK):
+                row = xs[a:a + ROW_BLOCK] - x
+                np.abs(row, out=row)
+                dy = ys[a:a + ROW_BLOCK] - y
+                np.abs(dy, out=dy)
+                row += dy
+                yield row
+
+        return frozen_rows((self.n,), np.int32, blocks())
+
+    def columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) x and (n,) y of the cells as separate int32 arrays (built once: gathers and
+        distance rows over them are cheaper than over ``xy``)."""
+        return self.tables.get(("board", "xy-int32"), lambda: (
+            np.ascontiguousarray(self.xy[:, 0], dtype=np.int32),
+            np.ascontiguousarray(self.xy[:, 1], dtype=np.int32)))
+
+    def manhattan_to(self, i: int, cells: np.ndarray) -> np.ndarray:
+        """The Manhattan distances from cell ``i`` to ``cells`` (on a large board without a
+        row over the board)."""
+        if self.n < LARGE_BOARD:
+            return self.manhattan(i)[cells]
+        return np.abs(self.xy[cells] - self.xy[i]).sum(axis=-1)
 
     def maze(self, i: int) -> np.ndarray:
         """(n,) int32: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.
 
-        Computed by breadth-first search and cached per source cell.
+        Computed by breadth-first search and cached per source cell; on a board whose cells
+        fill a rectangle (an ``open:WxH`` room) every shortest path is a Manhattan one, so it
+        is :meth:`manhattan` (the same numbers, without a search).
         """
         if self.n <= ALL_PAIRS_LIMIT:
             return self._all_pairs()[int(i)]
+        if self.fills_rectangle:
+            return self.manhattan(i)
         store = self._rows("maze")
         row = store.get(i)
         if row is None:
             row = self._keep(store, i, bfs_distances(self.neighbours, int(i)))
         return row
+
+    @property
+    def fills_rectangle(self) -> bool:
+        """True when the cells are every square of their bounding box (no inner walls)."""
+        def fills() -> bool:
+            x, y = self.xy[:, 0], self.xy[:, 1]  # cells run by y then x: y's ends are its range
+            width = int(x.max()) - int(x.min()) + 1
+            return self.n == width * (int(y[-1]) - int(y[0]) + 1)
+
+        return self.tables.get(("board", "fills-rectangle"), fills)
 
     def _rows(self, kind: str) -> dict[int, np.ndarray]:
         """The cache of per-source distance vectors of one kind."""
@@ -213,6 +281,17 @@ class Board:
 
     def _all_pairs(self) -> np.ndarray:
         return self.tables.get(("board", "maze-all"), lambda: all_pairs_distances(self.neighbours))
+
+    def maze_between(self, sources: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """(k, m) int32: the maze distances from each of ``sources`` to each of ``cells``
+        (``maze_rows(sources)[:, cells]``; on a large room without a row over the board)."""
+        sources, cells = np.asarray(sources), np.asarray(cells)
+        if self.n <= ALL_PAIRS_LIMIT:
+            return self._all_pairs()[sources[:, None], cells]
+        if self.fills_rectangle:
+            d = np.abs(self.xy[sources][:, None, :] - self.xy[cells][None, :, :]).sum(axis=-1)
+            return d.astype(np.int32)
+        return self.maze_rows(sources)[:, cells]
 
     def maze_rows(self, cells: np.ndarray) -> np.ndarray:
         """(k, n) int: :meth:`maze` for several source cells at once.
@@ -262,10 +341,9 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
         raise LayoutError(source, 1, 1, "no ghost start ('G') in the map")
 
     # Every open position of the grid, then the ghosts' component(s) of it.
-    open_grid = ~walls
     all_index = np.full(walls.shape, -1, dtype=np.int64)
-    open_xy = np.argwhere(open_grid)
-    open_xy = open_xy[np.lexsort((open_xy[:, 0], open_xy[:, 1]))]
+    # argwhere over [y, x] lists the open squares by y then x, the cells' order (no sort).
+    open_xy = np.ascontiguousarray(np.argwhere(~walls.T)[:, ::-1])
     all_index[open_xy[:, 0], open_xy[:, 1]] = np.arange(len(open_xy))
     all_nbrs = _neighbour_table(open_xy, all_index)
 
@@ -305,17 +383,18 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
 
 
 def _neighbour_table(xy: np.ndarray, index_grid: np.ndarray) -> np.ndarray:
+    """(n, 5) the cell each move leads to from each cell of ``xy``, -1 for a wall.
+
+    One gather from the index grid with a border of -1 around it (laid out ``[y, x]``, the
+    cells' own order, so the gathers run along memory): a move is a fixed step in it, and
+    there are no (n, 5, 2) temporaries.
+    """
     width, height = index_grid.shape
-    target = xy[:, None, :] + DELTAS[None, :, :]
-    inside = (
-        (target[..., 0] >= 0)
-        & (target[..., 0] < width)
-        & (target[..., 1] >= 0)
-        & (target[..., 1] < height)
-    )
-    tx = np.clip(target[..., 0], 0, width - 1)
-    ty = np.clip(target[..., 1], 0, height - 1)
-    return np.where(inside, index_grid[tx, ty], -1)
+    padded = np.full((height + 2, width + 2), -1, dtype=index_grid.dtype)
+    padded[1:-1, 1:-1] = index_grid.T
+    at = (xy[:, 1] + 1) * (width + 2) + (xy[:, 0] + 1)
+    steps = DELTAS[:, 1] * (width + 2) + DELTAS[:, 0]
+    return padded.ravel().take(at[:, None] + steps)
 
 
 def _label_regions(neighbours: np.ndarray) -> np.ndarray:
@@ -398,9 +477,10 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
         )
     if not 1 <= ghosts <= width * height - 1:
         raise GhostbustersError(f"{spec}: between 1 and {width * height - 1} ghosts fit")
-    grid = np.full((height + 2, width + 2), " ", dtype="<U1")
-    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = WALL
-    grid[height, 1] = PACMAN
+    # The map as bytes, one row of the array per text row (no Python loop over squares).
+    grid = np.full((height + 2, width + 2), ord(" "), dtype=np.uint8)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = ord(WALL)
+    grid[height, 1] = ord(PACMAN)
     # The free squares in reading order are the interior's, less Pacman's (the first square of
     # the bottom row, number ``pacman`` in reading order): square k of them is at position
     # k (before Pacman's) or k + 1 (after it).
@@ -414,8 +494,10 @@ def generate_open(width: int, height: int, ghosts: int = 1) -> Board:
         picks = np.round(np.linspace(0, free - 1, ghosts))
     position = picks.astype(np.int64)
     position += position >= pacman
-    grid[1 + position // width, 1 + position % width] = GHOST
-    rows = ["".join(r) for r in grid]
+    grid[1 + position // width, 1 + position % width] = ord(GHOST)
+    text = grid.tobytes().decode("ascii")
+    side = width + 2
+    rows = [text[r * side:(r + 1) * side] for r in range(height + 2)]
     return _build(spec, rows, spec, list(range(1, len(rows) + 1)), one_region=True)
 
 

@@ -28,13 +28,16 @@ imported on the first call of a kernel, not with the package.
 - :func:`exact_update` -- one turn of the exact filter for ``B`` games (the vector env's
   beliefs), with :func:`pairwise_sum`, numpy's own summation order for the normalisation.
 - :func:`worth` -- whether an array is large enough to hand to a kernel (:data:`MIN_SIZE`).
+- :func:`only_if_worth` -- a block of little work runs the numpy paths rather than load numba
+  (:data:`LOAD_WORTH`).
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -51,9 +54,31 @@ ENABLED = (importlib.util.find_spec("numba") is not None
 MIN_SIZE = 65_536
 
 
+#: About how many elements of work (cells or particles through a filter step, summed over the
+#: steps) pay for loading numba and the kernels' machine code (~0.6 s and 50 MB here): a
+#: compiled exact step of a million cells saves about 20 ms, so some 30 of them.
+LOAD_WORTH = 30_000_000
+
+
 def worth(size: int) -> bool:
     """True when a filter should hand an array of ``size`` elements to a kernel."""
     return ENABLED and size >= MIN_SIZE
+
+
+@contextmanager
+def only_if_worth(work: float) -> Iterator[None]:
+    """Within this block the kernels run only if numba is loaded already or ``work`` (the
+    elements the block will put through the filters, about) pays for loading it
+    (:data:`LOAD_WORTH`); otherwise the numpy paths run, with the same numbers. For commands
+    that do a few steps and stop (a snapshot at turn 5 of a million cells)."""
+    global ENABLED
+    saved = ENABLED
+    if not _loaded and work < LOAD_WORTH:
+        ENABLED = False
+    try:
+        yield
+    finally:
+        ENABLED = saved
 
 
 _PYTHON: dict[str, Callable[..., Any]] = {}  # the kernels' Python source, in definition order
@@ -411,14 +436,25 @@ def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | Non
     j = np.arange(n)
     offsets = np.zeros(5, dtype=np.int64)
     for k in range(5):
-        used = pred_probs[:, k] != 0
-        if not used.any():
-            continue
-        delta = pred[used, k] - j[used]
-        if (pred[used, k] >= n).any() or (delta != delta[0]).any():
+        fixed, offset = _offset(pred[:, k], pred_probs[:, k], j, n)
+        if not fixed:
             return None
-        offsets[k] = delta[0]
+        offsets[k] = offset or 0
     return offsets
+
+
+def _offset(pred: np.ndarray, probs: np.ndarray, j: np.ndarray, n: int
+            ) -> tuple[bool, int | None]:
+    """Whether a move's used predecessors over cells ``j`` sit at one fixed offset
+    ``pred - j``, and that offset (None when the move has probability 0 on all of them)."""
+    used = probs != 0
+    if not used.any():
+        return True, None
+    if ((pred >= n) & used).any():
+        return False, None
+    delta = pred - j
+    first = int(delta[np.argmax(used)])
+    return not ((delta != first) & used).any(), first
 
 
 def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
@@ -430,12 +466,38 @@ def stencil_runs(pred: np.ndarray, pred_probs: np.ndarray
     offsets. A move of probability 0 gets offset 0 (the cell itself), so its term is
     ``0 * belief``, exactly the 0 the gather adds for it.
     """
-    offsets = raster_offsets(pred, pred_probs)
-    if offsets is None:
-        return None
-    n = pred.shape[0]
-    change = np.flatnonzero((pred_probs[1:] != pred_probs[:-1]).any(axis=1)) + 1
-    starts = np.concatenate([[0], change, [n]]).astype(np.int64)
-    coeffs = np.ascontiguousarray(pred_probs[starts[:-1]])
+    return stencil_runs_of(lambda k, cells=slice(None): (pred[cells, k], pred_probs[cells, k]),
+                           pred.shape[0])
+
+
+def stencil_runs_of(column: Callable[..., tuple[np.ndarray, np.ndarray]], n: int,
+                    block: int = 1 << 16) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`stencil_runs` with ``column(k, cells)`` giving move ``k``'s columns of ``pred``
+    and ``pred_probs`` at ``cells`` (a slice). The columns are made ``block`` cells at a time,
+    so neither the ``(n, 5)`` tables nor a whole column's temporaries ever exist."""
+    offsets = np.zeros(5, dtype=np.int64)
+    known = np.zeros(5, dtype=bool)  # an offset seen for the move
+    change = np.zeros(max(n - 1, 0), dtype=bool)
+    last: list[float] = []
+    for a in range(0, n, block):
+        cells = slice(a, min(n, a + block))
+        j = np.arange(cells.start, cells.stop)
+        for k in range(5):
+            pred, probs = column(k, cells)
+            fixed, offset = _offset(pred, probs, j, n)
+            if not fixed or (offset is not None and known[k] and offset != offsets[k]):
+                return None
+            if offset is not None:
+                offsets[k], known[k] = offset, True
+            change[a:cells.stop - 1] |= probs[1:] != probs[:-1]
+            if a:
+                change[a - 1] |= probs[0] != last[k]
+                last[k] = probs[-1]
+            else:
+                last.append(probs[-1])
+    starts = np.concatenate([[0], np.flatnonzero(change) + 1, [n]]).astype(np.int64)
+    coeffs = np.empty((starts.size - 1, 5))
+    for k in range(5):
+        coeffs[:, k] = column(k, starts[:-1])[1]
     offs = np.where(coeffs != 0, offsets[None, :], 0).astype(np.int64)
     return starts, coeffs, offs

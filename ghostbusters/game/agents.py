@@ -91,17 +91,18 @@ class GreedyAgent(Agent):
         living = beliefs.any(axis=1)
         if not living.any():
             return 0
-        maze = board.maze_rows(np.argmax(beliefs[living], axis=1))  # (k, n)
-        away = maze[:, here]
+        nbrs = board.neighbours[here]  # nbrs[0] is Pacman's own cell (Stop)
+        # From each target to where each move leads (column 0: Pacman's cell; a wall's -1
+        # reads some cell, masked below).
+        maze = board.maze_between(np.argmax(beliefs[living], axis=1), nbrs)
+        away = maze[:, 0]
         nearest = int(np.argmin(away))
         if away[nearest] < 0:  # a target in another region of the board: distance -1
             reachable = away >= 0
             if not reachable.any():
                 return 0
             nearest = int(np.argmin(np.where(reachable, away, _FAR)))
-        row = maze[nearest]
-        nbrs = board.neighbours[here]
-        to_target = np.where(nbrs >= 0, row[nbrs], _FAR)
+        to_target = np.where(nbrs >= 0, maze[nearest], _FAR)
         return int(np.argmin(to_target))
 
 
@@ -128,6 +129,6 @@ def make_agent(spec: str, *, allow_truth: bool = False) -> Agent:
     agent = build(AGENTS, spec, base=Agent)
     if agent.sees_truth and not allow_truth:
         raise GhostbustersError(f"agent {agent.name!r} sees the true ghost cells: it is an "
-                                "evaluation bound for 'ghostbusters run' and 'compare --agents', "
-                                "not allowed here")
+                                "evaluation bound for 'ghostbusters run', 'compare --agents', "
+                                "'play' and 'snapshot', not allowed here")
     return agent

@@ -21,6 +21,7 @@ The map of this module
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from typing import ClassVar
@@ -28,10 +29,10 @@ from typing import ClassVar
 import numpy as np
 
 from ghostbusters import kernels
-from ghostbusters.board import DELTAS, Board
+from ghostbusters.board import DELTAS, LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.registry import Registry, build, format_spec
-from ghostbusters.tables import freeze
+from ghostbusters.tables import freeze, frozen_rows
 
 #: Boards from this many cells step by the raster stencil when their cells allow it.
 STENCIL_CELLS = 4096
@@ -46,33 +47,81 @@ class Transition:
 
     Attributes
     ----------
-    succ : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks).
     probs : (n, 5) float, ``P(move | cell)``; zero on walls; every row sums to 1.
-    pred : (n, 5) int, for each cell ``j`` the cell that enters ``j`` by move ``k`` (its
-        neighbour in the reverse direction), or ``n`` (a padding index) where a wall is.
-    pred_probs : (n, 5) float, the probability of that predecessor's move into ``j``.
-    cdf : (n, 5) float, the running sum of ``probs`` along the moves (for sampling).
+    neighbours : the board's ``(n, 5)`` neighbour table (shared, not copied).
+
+    Derived from those two on first use (a command builds only what it reads: a snapshot of
+    a million cells at turn 0 needs ``probs`` alone), then kept:
+
+    - ``pred`` : (n, 5) int32, for each cell ``j`` the cell that enters ``j`` by move ``k``
+      (its neighbour in the reverse direction), or ``n`` (a padding index) where a wall is.
+    - ``pred_probs`` : (n, 5) float, the probability of that predecessor's move into ``j``.
+    - ``succ`` : (n, 5) int, the cell each move leads to (the cell itself where a wall blocks).
+    - ``cdf`` : (n, 5) float, the running sum of ``probs`` along the moves (:meth:`draw`
+      samples a few cells without it).
+
+    ``pred`` and ``pred_probs`` are laid out in Fortran order, as they always have been
+    (einsum's sums follow the layout, and results stay bit for bit the same).
     """
 
-    succ: np.ndarray
     probs: np.ndarray
-    pred: np.ndarray
-    pred_probs: np.ndarray
-    cdf: np.ndarray
+    neighbours: np.ndarray
 
     @classmethod
     def build(cls, board: Board, probs: np.ndarray) -> Transition:
-        nbrs = board.neighbours
-        n = board.n
-        succ = np.where(nbrs >= 0, nbrs, np.arange(n)[:, None])
+        return cls(probs=freeze(probs), neighbours=board.neighbours)
+
+    def _column(self, k: int, cells: slice | np.ndarray = slice(None)
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Move ``k``'s columns of ``pred`` and ``pred_probs``, at ``cells`` (made now unless
+        the tables are built)."""
+        if "pred_probs" in self.__dict__:
+            return self.pred[cells, k], self.pred_probs[cells, k]
+        entering = np.ascontiguousarray(self.neighbours[cells, REVERSE[k]])
+        n = self.probs.shape[0]
+        wall = entering < 0
         # Grid moves are reversible, so the cell that enters j by move k is j's neighbour in
         # the reverse direction; this turns a step into a gather (no scatter-add).
-        entering = nbrs[:, REVERSE]
-        pred = np.where(entering >= 0, entering, n)
-        pred_probs = np.where(entering >= 0, probs[np.minimum(pred, n - 1), np.arange(5)], 0.0)
-        cdf = np.cumsum(probs, axis=1)
-        return cls(succ=freeze(succ), probs=freeze(probs), pred=freeze(pred),
-                   pred_probs=freeze(pred_probs), cdf=freeze(cdf))
+        pred = np.where(wall, n, entering)
+        probs = self.probs.ravel().take(np.where(wall, 0, entering) * 5 + k)
+        probs[wall] = 0.0
+        return pred, probs
+
+    @cached_property
+    def pred(self) -> np.ndarray:
+        pred = np.empty((self.probs.shape[0], 5), dtype=np.int32, order="F")
+        for k in range(5):  # a column at a time: no (n, 5) temporaries; cells fit int32
+            pred[:, k] = self._column(k)[0]
+        return freeze(pred)
+
+    @cached_property
+    def pred_probs(self) -> np.ndarray:
+        out = np.empty((self.probs.shape[0], 5), order="F")
+        for k in range(5):
+            out[:, k] = self._column(k)[1]
+        return freeze(out)
+
+    @cached_property
+    def succ(self) -> np.ndarray:
+        nbrs = self.neighbours
+        return freeze(np.where(nbrs >= 0, nbrs, np.arange(nbrs.shape[0])[:, None]))
+
+    @cached_property
+    def cdf(self) -> np.ndarray:
+        return freeze(np.cumsum(self.probs, axis=1))
+
+    def draw(self, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(m,) the next cell of a ghost on each of ``cells``, drawn from its row of ``probs``.
+
+        The same draw as ``succ[cells, draw_from_cdf(cdf[cells], rng)]`` (a running sum along
+        a row is the same numbers whether or not other rows are summed with it), on a large
+        board without building ``cdf`` and ``succ`` for every cell.
+        """
+        if self.probs.shape[0] < LARGE_BOARD:  # small tables: cheaper to gather from
+            return self.succ[cells, draw_from_cdf(self.cdf[cells], rng)]
+        moves = sample_moves(self.probs[cells], rng)
+        nxt = self.neighbours[cells, moves]
+        return np.where(nxt >= 0, nxt, cells)
 
     def elapse(self, belief: np.ndarray) -> np.ndarray:
         """One step of the forward algorithm: ``B'(j) = sum_i P(j | i) B(i)``.
@@ -98,9 +147,19 @@ class Transition:
             else:
                 kernels.gather_elapse(rows, self.pred, self.pred_probs, out)
             return out.reshape(padded.shape[:-1] + (-1,))
+        if rows.shape[1] > 4096 and self._stencil is not None:
+            return self._stencil_elapse(rows).reshape(padded.shape[:-1] + (-1,))
         if rows.shape[1] > 4096:
-            # On large boards a 1-D gather per row is much faster than one 2-D gather.
-            out = np.stack([np.einsum("jk,jk->j", r[self.pred], self.pred_probs) for r in rows])
+            # On large boards, a move at a time: five 1-D gathers per row, summed in the order
+            # of k as einsum sums them (and the kernels do), with no (n, 5) temporary.
+            pred, pred_probs = self.pred, self.pred_probs
+            out = np.empty((rows.shape[0], rows.shape[1] - 1))
+            term = np.empty(rows.shape[1] - 1)
+            for r, acc in zip(rows, out):
+                np.multiply(pred_probs[:, 0], r.take(pred[:, 0]), out=acc)
+                for k in range(1, 5):
+                    np.multiply(pred_probs[:, k], r.take(pred[:, k]), out=term)
+                    acc += term
         else:
             out = np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
         return out.reshape(padded.shape[:-1] + (-1,))
@@ -108,12 +167,34 @@ class Transition:
     @cached_property
     def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The runs of :func:`kernels.stencil_elapse`, or None (small boards, cells that are
-        not a raster, short runs)."""
-        if self.pred.shape[0] < STENCIL_CELLS:
+        not a raster, short runs). Made a move at a time: a room's step needs neither
+        ``pred`` nor ``pred_probs`` (60 MB on a million cells)."""
+        n = self.probs.shape[0]
+        if n < STENCIL_CELLS:
             return None
-        runs = kernels.stencil_runs(self.pred, self.pred_probs)
+        runs = kernels.stencil_runs_of(self._column, n)
         # Runs pay off when they are long (rooms), not when every cell differs (mazes).
-        return runs if runs is not None and runs[0].size * 8 < self.pred.shape[0] else None
+        return runs if runs is not None and runs[0].size * 8 < n else None
+
+    def _stencil_elapse(self, rows: np.ndarray) -> np.ndarray:
+        """The raster stencil in numpy: per move, the run probabilities laid out per cell times
+        the beliefs one fixed offset away (a slice, no gather), added in the order of k. Where
+        a move has probability 0 its term is ``0 * belief``, the 0 the gather adds; cells
+        whose predecessor would fall off the board have probability 0 for that move."""
+        starts, coeffs, offs = self._stencil
+        n = rows.shape[1] - 1
+        lengths = np.diff(starts)
+        out = np.zeros((rows.shape[0], n))
+        for k in range(5):
+            used = coeffs[:, k] != 0
+            if not used.any():
+                continue
+            o = int(offs[used, k][0])
+            lo, hi = max(0, -o), min(n, n - o)
+            coef = np.repeat(coeffs[:, k], lengths)[lo:hi]
+            for r, acc in zip(rows, out):
+                acc[lo:hi] += coef * r[lo + o:hi + o]
+        return out
 
     def matrix(self) -> np.ndarray:
         """The dense ``(n, n)`` matrix ``T[i, j] = P(j | i)`` (for tests and small boards)."""
@@ -193,8 +274,12 @@ class GhostModel(ABC):
         key = self.__dict__.get("_table_key")
         if key is None:
             key = self._table_key = self.table_key("transition")
-        return board.tables.get(key, lambda: Transition.build(
-            board, np.asarray(self.cell_probs(board), dtype=np.float64)))
+        return board.tables.get(key, lambda: Transition.build(board, self._probs_table(board)))
+
+    def _probs_table(self, board: Board) -> np.ndarray:
+        """:meth:`cell_probs` as the float64 table of :meth:`table` (a model that computes
+        it in blocks writes it straight into frozen memory)."""
+        return np.asarray(self.cell_probs(board), dtype=np.float64)
 
     def table_key(self, what: str) -> tuple:
         """The key of a table derived from this model in a board's tables."""
@@ -215,23 +300,49 @@ class GhostModel(ABC):
             moves = sample_moves(self.move_probs(board, cells, pacman, others), rng)
             nxt = board.neighbours[cells, moves]
             return np.where(nxt >= 0, nxt, cells)
-        table = self.table(board)
-        return table.succ[cells, draw_from_cdf(table.cdf[cells], rng)]
+        return self.table(board).draw(cells, rng)
 
 
 def _legal(board: Board) -> np.ndarray:
     return board.neighbours >= 0
 
 
+#: Cells whose move probabilities are computed at once: a million cells' (n, 5) float
+#: temporaries never exist together, and each block's stay in the cache.
+BLOCK = 16_384
+
+
+def _blocks(n: int) -> list[slice]:
+    return [slice(a, min(n, a + BLOCK)) for a in range(0, n, BLOCK)]
+
+
+def _row_count(mask: np.ndarray) -> np.ndarray:
+    """(m, 1) int64, the True entries of each row (a column at a time: exact, and faster
+    than a reduction along five entries)."""
+    count = mask[:, 0].astype(np.int64)
+    for k in range(1, mask.shape[1]):
+        count += mask[:, k]
+    return count[:, None]
+
+
+def _row_max(a: np.ndarray) -> np.ndarray:
+    """(m, 1) the largest entry of each row (a column at a time; a maximum is exact)."""
+    top = a[:, 0].copy()
+    for k in range(1, a.shape[1]):
+        np.maximum(top, a[:, k], out=top)
+    return top[:, None]
+
+
 def _uniform(legal: np.ndarray) -> np.ndarray:
-    return legal / legal.sum(axis=1, keepdims=True)
+    return legal / _row_count(legal)
 
 
 def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
     """Equal shares among the legal moves of highest score (ties split evenly)."""
     s = np.where(legal, score, -np.inf)
-    best = np.isclose(s, s.max(axis=1, keepdims=True), rtol=0, atol=1e-9) & legal
-    return best / best.sum(axis=1, keepdims=True)
+    # Within 1e-9 of the row's best: np.isclose(s, top, rtol=0, atol=1e-9), written out.
+    best = (np.abs(s - _row_max(s)) <= 1e-9) & legal
+    return best / _row_count(best)
 
 
 class BiasedModel(GhostModel):
@@ -290,24 +401,45 @@ class Clockwise(BiasedModel):
     name = "clockwise"
     default_p = 0.8
 
-    def tangent(self, board: Board) -> np.ndarray:
-        """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring)."""
-        xy = board.xy.astype(np.float64)
-        counts = np.bincount(board.region)
-        centre = np.stack(
-            [np.bincount(board.region, weights=xy[:, d]) / counts for d in (0, 1)], axis=1
-        )
-        r = xy - centre[board.region]
+    def tangent(self, board: Board, cells: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring), or at
+        ``cells`` only."""
+        r = board.xy[cells].astype(np.float64) - self._centres(board)[board.region[cells]]
         return np.stack([r[:, 1], -r[:, 0]], axis=1)
 
+    @staticmethod
+    def _centres(board: Board) -> np.ndarray:
+        """(regions, 2) the mean ``(x, y)`` of each region's cells (once per board)."""
+        def make() -> np.ndarray:
+            counts = np.bincount(board.region)
+            return np.stack([np.bincount(board.region, weights=board.xy[:, d]) / counts
+                             for d in (0, 1)], axis=1)
+
+        return board.tables.get(("board", "region-centres"), make)
+
     def cell_probs(self, board: Board) -> np.ndarray:
+        probs = np.empty((board.n, 5))
+        for cells, block in zip(_blocks(board.n), self._prob_blocks(board)):
+            probs[cells] = block
+        return probs
+
+    def _prob_blocks(self, board: Board) -> Iterator[np.ndarray]:
+        """:meth:`cell_probs` a block of cells at a time (row by row arithmetic: the same
+        numbers in blocks)."""
         legal = _legal(board)
-        score = self.tangent(board) @ DELTAS.T.astype(np.float64)
-        moving = legal.copy()
-        moving[:, 0] = False
-        stuck = ~moving.any(axis=1)
-        moving[stuck, 0] = True
-        return self.p * _best_share(score, moving) + (1 - self.p) * _uniform(legal)
+        moves = DELTAS.T.astype(np.float64)
+        for cells in _blocks(board.n):
+            moving = legal[cells].copy()
+            moving[:, 0] = False
+            stuck = ~moving.any(axis=1)
+            moving[stuck, 0] = True
+            yield (self.p * _best_share(self.tangent(board, cells) @ moves, moving)
+                   + (1 - self.p) * _uniform(legal[cells]))
+
+    def _probs_table(self, board: Board) -> np.ndarray:
+        if type(self).cell_probs is not Clockwise.cell_probs:  # a subclass's own numbers
+            return super()._probs_table(board)
+        return frozen_rows((board.n, 5), np.float64, self._prob_blocks(board))
 
 
 class GoSouth(BiasedModel):

@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ghostbusters import kernels
-from ghostbusters.board import Board
+from ghostbusters.board import LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import draw_from_cdf
 from ghostbusters.registry import Registry, build, format_spec
@@ -110,12 +110,14 @@ class Sensor(ABC):
 
     def likelihoods(self, board: Board, readings: np.ndarray, at: int) -> np.ndarray:
         """(k, n): :meth:`likelihood` for ``k`` readings at once (a new, writeable array)."""
-        by_reading = self._by_reading(board)
+        table = self.table(board)
         readings = np.asarray(readings)
-        valid = (readings >= 0) & (readings < by_reading.shape[0])
+        valid = (readings >= 0) & (readings < table.shape[1])
+        distances = board.manhattan(at, keep=False)
+        # The readings' columns as rows (k small arrays: no transposed copy of the table).
         if valid.all():
-            return by_reading[readings].take(board.manhattan(at), axis=1)
-        like = by_reading[np.where(valid, readings, 0)].take(board.manhattan(at), axis=1)
+            return table.T[readings].take(distances, axis=1)
+        like = table.T[np.where(valid, readings, 0)].take(distances, axis=1)
         like[~valid] = 0.0
         return like
 
@@ -173,24 +175,26 @@ class Sensor(ABC):
     @staticmethod
     def _coordinates(board: Board) -> tuple[np.ndarray, np.ndarray]:
         """(n,) x and (n,) y of the cells as separate int32 arrays (gathers are cheaper)."""
-        return board.tables.get(("board", "xy-int32"), lambda: (
-            np.ascontiguousarray(board.xy[:, 0], dtype=np.int32),
-            np.ascontiguousarray(board.xy[:, 1], dtype=np.int32)))
-
-    def _by_reading(self, board: Board) -> np.ndarray:
-        """The table transposed, ``(R, D + 1)``: one contiguous row per reading."""
-        return board.tables.get(self._key("sensor-by-reading"),
-                                lambda: np.ascontiguousarray(self.table(board).T))
+        return board.columns()
 
     def _cdf(self, board: Board) -> np.ndarray:
+        """The running sums of every row of the table (the native vector env's sampler)."""
         return board.tables.get(self._key("sensor-cdf"),
                                 lambda: np.cumsum(self.table(board), axis=1))
 
     def sample(
         self, board: Board, ghosts: np.ndarray, at: int, rng: np.random.Generator
     ) -> np.ndarray:
-        """(k,) readings taken at cell ``at`` of ghosts on ``ghosts``, each drawn from its row."""
-        return draw_from_cdf(self._cdf(board)[board.manhattan(at)[np.asarray(ghosts)]], rng)
+        """(k,) readings taken at cell ``at`` of ghosts on ``ghosts``, each drawn from its row.
+
+        On a large board only the ghosts' rows are summed: the same numbers as those rows of
+        :meth:`_cdf`.
+        """
+        ghosts = np.asarray(ghosts)
+        if board.n < LARGE_BOARD:  # small tables: cheaper to gather from
+            return draw_from_cdf(self._cdf(board)[board.manhattan(at)[ghosts]], rng)
+        d = board.manhattan_to(at, ghosts)
+        return draw_from_cdf(np.cumsum(self.table(board)[d], axis=1), rng)
 
     def format(self, reading: int | None) -> str:
         """A reading as a person reads it."""
