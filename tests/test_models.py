@@ -175,3 +175,26 @@ def test_a_little_work_does_not_load_the_kernels(monkeypatch):
     monkeypatch.setattr(kernels, "_loaded", True)
     with kernels.only_if_worth(0):
         assert kernels.worth(10**9)
+
+
+@pytest.mark.parametrize("layout", ["smallHunt", "bigHunt", "maze", "ring", "open:5x1",
+                                    "open:37x23", "open:300x200"])
+@pytest.mark.parametrize("p", [0.0, 0.3, 0.8, 1.0])
+def test_clockwise_table_is_the_formula_bit_for_bit(layout, p):
+    """The clockwise rows, read from the table of every legal/best combination block by
+    block, are exactly the class docstring's formula computed on the whole (n, 5) board."""
+    from ghostbusters.board import DELTAS
+    from ghostbusters.models.ghosts import _best_share, _legal, _uniform
+
+    board = load_layout(layout)
+    model = make_ghost_model(f"clockwise:p={p}")
+    legal = _legal(board)
+    moving = legal.copy()
+    moving[:, 0] = False
+    stuck = ~moving.any(axis=1)
+    moving[stuck, 0] = True
+    formula = (p * _best_share(model.tangent(board) @ DELTAS.T.astype(np.float64), moving)
+               + (1 - p) * _uniform(legal))
+    table = model.table(board).probs
+    assert table.tobytes() == formula.tobytes()
+    assert np.array_equal(model.cell_probs(board), formula)

@@ -424,17 +424,44 @@ class Clockwise(BiasedModel):
         return probs
 
     def _prob_blocks(self, board: Board) -> Iterator[np.ndarray]:
-        """:meth:`cell_probs` a block of cells at a time (row by row arithmetic: the same
-        numbers in blocks)."""
+        """:meth:`cell_probs` a block of cells at a time.
+
+        A cell's row depends only on which moves are legal and which of them are closest to
+        the tangent, ten bits: each block finds those bits a move at a time, on ``(m,)``
+        arrays, and reads its rows from the table of every combination (:meth:`_rows`), the
+        same arithmetic on the same booleans. The scores are those of ``tangent @ DELTAS.T``:
+        each is one coordinate of the tangent times 1 or -1 (the other term is 0).
+        """
         legal = _legal(board)
-        moves = DELTAS.T.astype(np.float64)
+        table = self._rows()
+        centres = self._centres(board)
         for cells in _blocks(board.n):
-            moving = legal[cells].copy()
-            moving[:, 0] = False
-            stuck = ~moving.any(axis=1)
-            moving[stuck, 0] = True
-            yield (self.p * _best_share(self.tangent(board, cells) @ moves, moving)
-                   + (1 - self.p) * _uniform(legal[cells]))
+            lg = legal[cells]
+            region = board.region[cells]
+            rx = board.xy[cells, 0].astype(np.float64) - centres[region, 0]
+            ry = board.xy[cells, 1].astype(np.float64) - centres[region, 1]
+            tx, ty = ry, -rx  # the tangent
+            stuck = ~(lg[:, 1] | lg[:, 2] | lg[:, 3] | lg[:, 4])
+            scores = [np.where(stuck, 0.0, -np.inf)]  # Stop counts only when stuck
+            for k in range(1, 5):
+                dx, dy = (float(d) for d in DELTAS[k])
+                scores.append(np.where(lg[:, k], tx * dx + ty * dy, -np.inf))
+            top = scores[0].copy()
+            for k in range(1, 5):
+                np.maximum(top, scores[k], out=top)
+            code = np.zeros(lg.shape[0], dtype=np.intp)
+            for k in range(5):
+                best = np.abs(scores[k] - top) <= 1e-9  # np.isclose(atol=1e-9), as _best_share
+                code |= (lg[:, k].astype(np.intp) << k) | (best.astype(np.intp) << (5 + k))
+            yield table[code]
+
+    def _rows(self) -> np.ndarray:
+        """(1024, 5) the row of every combination: code ``sum_k legal_k 2^k + best_k 2^(5+k)``
+        (codes no cell has hold junk)."""
+        bits = (np.arange(1024)[:, None] >> np.arange(10)[None, :]) & 1
+        legal, best = bits[:, :5].astype(bool), bits[:, 5:].astype(bool) & bits[:, :5].astype(bool)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.p * (best / _row_count(best)) + (1 - self.p) * _uniform(legal)
 
     def _probs_table(self, board: Board) -> np.ndarray:
         if type(self).cell_probs is not Clockwise.cell_probs:  # a subclass's own numbers
