@@ -159,7 +159,10 @@ def test_numpy_stencil_equals_the_gather_bit_for_bit(monkeypatch, layout, ghost)
         del table.__dict__["pred"], table.__dict__["pred_probs"]
         np.testing.assert_array_equal(got, want)
         padded[:, :-1] = got
-    assert table._stencil is not None
+    assert table._stencil is not None and table._raster is not None
+    # The raster's runs are the general ones, made from pred and pred_probs.
+    for got, want in zip(table._stencil, kernels.stencil_runs(table.pred, table.pred_probs)):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_a_little_work_does_not_load_the_kernels(monkeypatch):

@@ -167,14 +167,60 @@ class Transition:
     @cached_property
     def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The runs of :func:`kernels.stencil_elapse`, or None (small boards, cells that are
-        not a raster, short runs). Made a move at a time: a room's step needs neither
-        ``pred`` nor ``pred_probs`` (60 MB on a million cells)."""
+        not a raster, short runs). Made a move at a time, without ``pred`` or ``pred_probs``
+        (60 MB on a million cells)."""
         n = self.probs.shape[0]
         if n < STENCIL_CELLS:
             return None
-        runs = kernels.stencil_runs_of(self._column, n)
+        runs = (self._raster_runs() if self._raster is not None
+                else kernels.stencil_runs_of(self._column, n))
         # Runs pay off when they are long (rooms), not when every cell differs (mazes).
         return runs if runs is not None and runs[0].size * 8 < n else None
+
+    @cached_property
+    def _raster(self) -> tuple[tuple[int, np.ndarray], ...] | None:
+        """For a board whose cells fill a rectangle in raster order: per move ``k``, the fixed
+        offset ``o`` of the cell that enters ``j`` by it (``j + o``) and which cells have one;
+        None on small boards and boards that are not a raster (found from the neighbour
+        table alone)."""
+        n = self.probs.shape[0]
+        if n < STENCIL_CELLS:
+            return None
+        j = np.arange(n)
+        moves = []
+        for k in range(5):
+            entering = self.neighbours[:, REVERSE[k]]
+            valid = entering >= 0
+            offset = 0
+            if valid.any():
+                delta = entering - j
+                offset = int(delta[np.argmax(valid)])
+                if ((delta != offset) & valid).any():
+                    return None
+            moves.append((offset, valid))
+        return tuple(moves)
+
+    def _raster_runs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`kernels.stencil_runs` on a raster board (:attr:`_raster`), a move at a time:
+        ``pred_probs``'s column of move ``k`` is ``probs``'s one offset away (0 where no cell
+        enters), so no gather is needed."""
+        n = self.probs.shape[0]
+        change = np.zeros(max(n - 1, 0), dtype=bool)
+        column = np.zeros(n)  # one column at a time: no (n, 5) table
+        for k, (o, valid) in enumerate(self._raster):
+            lo, hi = max(0, -o), min(n, n - o)
+            column.fill(0.0)
+            np.copyto(column[lo:hi], self.probs[lo + o:hi + o, k], where=valid[lo:hi])
+            change |= column[1:] != column[:-1]
+        starts = np.concatenate([[0], np.flatnonzero(change) + 1, [n]]).astype(np.int64)
+        first = starts[:-1]
+        coeffs = np.zeros((first.size, 5))
+        offsets = np.zeros(5, dtype=np.int64)
+        for k, (o, valid) in enumerate(self._raster):
+            has = valid[first]
+            coeffs[has, k] = self.probs[first[has] + o, k]
+            offsets[k] = o
+        return starts, coeffs, np.where(coeffs != 0, offsets[None, :], 0).astype(np.int64)
 
     def _stencil_elapse(self, rows: np.ndarray) -> np.ndarray:
         """The raster stencil in numpy: per move, the run probabilities laid out per cell times
