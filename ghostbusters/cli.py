@@ -20,8 +20,6 @@ import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from tabulate import tabulate
-
 from ghostbusters import __version__, budget
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
@@ -267,6 +265,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     ]
     labels = {"resets": "belief resets"}
     rows += [[labels.get(key, key.replace("_", " ")), value] for key, value in counters.items()]
+    from tabulate import tabulate  # loaded by the commands that print tables
+
     print()
     print(f"{world.board.name}: {args.agent} + {args.inference}, {world.num_ghosts} "
           f"{'/'.join(sorted({m.spec() for m in world.ghost_models}))} ghost(s), "
@@ -290,6 +290,8 @@ def record_paths(args: argparse.Namespace) -> list[str]:
 
 
 def cmd_layouts(args: argparse.Namespace) -> int:
+    from tabulate import tabulate
+
     rows = []
     for name, path in shipped_layouts().items():
         b = load_layout(str(path))

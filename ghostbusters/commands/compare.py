@@ -14,8 +14,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
-
-from tabulate import tabulate
+from typing import TYPE_CHECKING
 
 from ghostbusters.cli import (
     add_world_arguments,
@@ -25,9 +24,11 @@ from ghostbusters.cli import (
     probability,
 )
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.experiments.compare import Comparison, run_comparison
 from ghostbusters.files import check_output
 from ghostbusters.game.agents import AGENTS
+
+if TYPE_CHECKING:  # the command modules load what their handler runs only when it runs
+    from ghostbusters.experiments.compare import Comparison
 
 DEFAULT_SPECS = ["exact", "particle:25", "particle:300", "particle:3000", "joint:3000"]
 
@@ -56,6 +57,8 @@ def parse_workers(text: str, force: bool = False) -> int:
 
 
 def _table(c: Comparison) -> str:
+    from tabulate import tabulate
+
     rows = []
     for m in c.modules:
         rows.append([
@@ -87,6 +90,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         check_out_dir(out, force=args.force, fmt=args.format)
 
     from tqdm import tqdm
+
+    from ghostbusters.experiments.compare import run_comparison
 
     show = not args.quiet and sys.stderr.isatty()
     with tqdm(total=args.games, desc="compare", unit="game", file=sys.stderr,

@@ -15,7 +15,6 @@ import sys
 from typing import Any
 
 import numpy as np
-from tabulate import tabulate
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_output, write_text
@@ -47,6 +46,8 @@ def _fmt(score: dict[str, float] | None, key: str) -> str:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from tabulate import tabulate
+
     from ghostbusters.analysis.replay import (
         check_replay_budget,
         explain_record,
@@ -124,6 +125,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_stationary(args: argparse.Namespace) -> int:
+    from tabulate import tabulate
+
     from ghostbusters.analysis.stationary import stationary_distribution
     from ghostbusters.board import load_layout
     from ghostbusters.models.ghosts import make_ghost_model
