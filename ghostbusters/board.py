@@ -383,18 +383,29 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
 
 
 def _neighbour_table(xy: np.ndarray, index_grid: np.ndarray) -> np.ndarray:
-    """(n, 5) the cell each move leads to from each cell of ``xy``, -1 for a wall.
+    """(n, 5) the cell each move leads to from each cell of ``xy``, -1 for a wall (frozen).
 
-    One gather from the index grid with a border of -1 around it (laid out ``[y, x]``, the
-    cells' own order, so the gathers run along memory): a move is a fixed step in it, and
-    there are no (n, 5, 2) temporaries.
+    Gathers from the index grid with a border of -1 around it (laid out ``[y, x]``, the
+    cells' own order, so the gathers run along memory): a move is a fixed step in it. Made
+    a block of cells at a time straight into frozen memory: no (n, 5) temporaries, no copy.
     """
     width, height = index_grid.shape
     padded = np.full((height + 2, width + 2), -1, dtype=index_grid.dtype)
     padded[1:-1, 1:-1] = index_grid.T
-    at = (xy[:, 1] + 1) * (width + 2) + (xy[:, 0] + 1)
+    flat = padded.ravel()
     steps = DELTAS[:, 1] * (width + 2) + DELTAS[:, 0]
-    return padded.ravel().take(at[:, None] + steps)
+
+    def blocks() -> Iterator[np.ndarray]:
+        for a in range(0, len(xy), NEIGHBOUR_BLOCK):
+            part = xy[a:a + NEIGHBOUR_BLOCK]
+            at = (part[:, 1] + 1) * (width + 2) + (part[:, 0] + 1)
+            yield flat.take(at[:, None] + steps)
+
+    return frozen_rows((len(xy), 5), index_grid.dtype.type, blocks())
+
+
+#: Cells whose neighbours :func:`_neighbour_table` gathers at once.
+NEIGHBOUR_BLOCK = 1 << 16
 
 
 def _label_regions(neighbours: np.ndarray) -> np.ndarray:
