@@ -40,11 +40,36 @@ COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.com
                                "ghostbusters.commands.replay", "ghostbusters.commands.grade"]
 
 
+class RegistryChoices:
+    """A registry's names as an option's ``choices``, read only when argparse checks or shows
+    them: a built-in name passes without reading the installed packages' metadata (where
+    plug-ins are found), which would cost every command's start-up."""
+
+    def __init__(self, registry: Any) -> None:
+        self.registry = registry
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and name in self.registry
+
+    def __iter__(self) -> Any:
+        return iter(self.registry.names())
+
+
+def registry_help(action: argparse.Action, registry: Any) -> argparse.Action:
+    """Let ``action``'s help say ``{names}`` for ``registry``'s names, filled in when the help
+    is shown (see :class:`RegistryChoices`)."""
+    action.registry = registry  # type: ignore[attr-defined]
+    return action
+
+
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Shows an option's default, unless its help already says it or there is none to show."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
+        registry = getattr(action, "registry", None)
+        if registry is not None:
+            text = text.replace("{names}", registry.choices())
         if "default" in text or any(action.default is v for v in (None, False, True,
                                                                     argparse.SUPPRESS)):
             return text
@@ -132,14 +157,15 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
     """The options that define a game world: map, ghosts, sensor, seed, length."""
     p.add_argument("--layout", "-l", default="smallHunt",
                    help="a shipped map name, a .lay path, or open:WxH[:G] (default smallHunt)")
-    p.add_argument("--ghosts", "-g", default="clockwise",
-                   help=f"ghost model ({GHOST_MODELS.choices()}), with parameters as "
-                        "clockwise:p=0.9; 'a;b;...' gives each ghost its own (default clockwise)")
+    registry_help(p.add_argument(
+        "--ghosts", "-g", default="clockwise",
+        help="ghost model ({names}), with parameters as clockwise:p=0.9; 'a;b;...' gives each "
+             "ghost its own (default clockwise)"), GHOST_MODELS)
     p.add_argument("--num-ghosts", "-k", type=positive_int, default=None,
                    help="how many ghosts (default: one per ghost start of the map)")
-    p.add_argument("--sensor", default="sonar",
-                   help=f"the sensor ({SENSORS.choices()}), with parameters as sonar:width=3 "
-                        "(default sonar)")
+    registry_help(p.add_argument(
+        "--sensor", default="sonar",
+        help="the sensor ({names}), with parameters as sonar:width=3 (default sonar)"), SENSORS)
     p.add_argument("--seed", type=non_negative_int, default=0, help="the first game's seed")
     p.add_argument("--max-moves", type=positive_int, default=DEFAULT_MAX_MOVES,
                    help=f"end a game after this many moves (default {DEFAULT_MAX_MOVES})")
@@ -154,14 +180,15 @@ def build_world(args: argparse.Namespace) -> World:
 
 
 def add_inference_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--inference", "-i", default="exact",
-                   help=f"{INFERENCE.choices()} (options as particle:300,resampling=stratified), "
-                        "package.module:Class or path/to/file.py:Class (default exact)")
+    registry_help(p.add_argument(
+        "--inference", "-i", default="exact",
+        help="{names} (options as particle:300,resampling=stratified), package.module:Class "
+             "or path/to/file.py:Class (default exact)"), INFERENCE)
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
-    p.add_argument("--resampling", default=None, choices=SCHEMES.names(),
-                   help=f"resampling scheme for particle filters: {', '.join(SCHEMES.names())} "
-                        "(default systematic)")
+    registry_help(p.add_argument(
+        "--resampling", default=None, choices=RegistryChoices(SCHEMES), metavar="SCHEME",
+        help="resampling scheme for particle filters: {names} (default systematic)"), SCHEMES)
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error in a plug-in module")
     p.add_argument("--step-timeout", type=positive_float, default=DEFAULT_STEP_TIMEOUT,
@@ -329,10 +356,10 @@ def register_core(sub: argparse._SubParsersAction) -> None:
                                    "summary.")
     add_world_arguments(p)
     add_inference_arguments(p)
-    p.add_argument("--agent", "-a", default="greedy",
-                   help=f"Pacman's agent ({AGENTS.choices()}; default greedy), with options "
-                        "as planner:info=2; clairvoyant sees the true ghosts (an evaluation "
-                        "bound)")
+    registry_help(p.add_argument(
+        "--agent", "-a", default="greedy",
+        help="Pacman's agent ({names}; default greedy), with options as planner:info=2; "
+             "clairvoyant sees the true ghosts (an evaluation bound)"), AGENTS)
     p.add_argument("--games", "-n", type=bounded_int(1, 10**7), default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",

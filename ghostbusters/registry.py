@@ -125,11 +125,13 @@ class Registry:
 
     def _entry_points(self) -> dict[str, Any]:
         if self._plugins is None:
+            if not self.group:
+                self._plugins = {}
+                return self._plugins
             # Imported here: reading the installed packages' metadata costs time at start-up.
             from importlib.metadata import entry_points
 
-            self._plugins = ({ep.name: ep for ep in entry_points(group=self.group)}
-                             if self.group else {})
+            self._plugins = {ep.name: ep for ep in entry_points(group=self.group)}
         return self._plugins
 
     def canonical(self, name: str) -> str:

@@ -123,3 +123,23 @@ def test_bench_runs_and_reports_targets(capsys):
 def test_bench_with_no_matching_name(capsys):
     code, _, err = run(capsys, "bench", "--only", "no-such-benchmark")
     assert code == 2 and "no benchmark name contains 'no-such-benchmark'" in err
+
+
+def test_built_in_names_parse_without_reading_the_plug_ins():
+    # The registries' entry points (installed packages' metadata) are read only when a name
+    # is not built in or the help lists them: not at every command's start-up.
+    code = ("from ghostbusters.cli import build_parser\n"
+            "from ghostbusters.game.agents import AGENTS\n"
+            "from ghostbusters.models.ghosts import GHOST_MODELS\n"
+            "build_parser().parse_args(['run', '--agent', 'greedy', '--resampling', 'stratified',"
+            " '-g', 'random'])\n"
+            "print(AGENTS._plugins is None, GHOST_MODELS._plugins is None)\n"
+            "p = build_parser()\n"
+            "try:\n"
+            "    p.parse_args(['play', '--agent', 'nobody'])\n"
+            "except SystemExit:\n"
+            "    pass\n"
+            "print(AGENTS._plugins is None)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.split() == ["True", "True", "False"], out.stderr
+    assert "invalid choice: 'nobody' (choose from 'greedy'," in out.stderr

@@ -17,11 +17,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ghostbusters.cli import (
+    RegistryChoices,
     add_world_arguments,
     build_world,
     check_inference_budget,
     positive_int,
     probability,
+    registry_help,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_output
@@ -163,8 +165,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for modules whose spec does not say")
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
-    p.add_argument("--agent", "-a", default="greedy", choices=AGENTS.names(),
-                   help="the agent each module drives (default greedy)")
+    registry_help(p.add_argument(
+        "--agent", "-a", default="greedy", choices=RegistryChoices(AGENTS), metavar="AGENT",
+        help="the agent each module drives: {names} (default greedy)"), AGENTS)
     p.add_argument("--agents", nargs="+", default=None, metavar="SPEC",
                    help="compare agents instead of modules, on the same seeds with one "
                         "--inference module (default exact): e.g. greedy planner clairvoyant")

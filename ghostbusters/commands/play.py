@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ghostbusters import kernels
 from ghostbusters.cli import (
+    RegistryChoices,
     add_inference_arguments,
     add_world_arguments,
     bounded_float,
@@ -29,6 +30,7 @@ from ghostbusters.cli import (
     inference_options,
     inference_spec,
     non_negative_int,
+    registry_help,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS
@@ -346,8 +348,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "Space/P play, S filtered/smoothed, V Viterbi path, G recorded true "
                     "ghosts. --record OUT.gif / OUT.mp4 / DIR keeps every frame.")
     _display_arguments(p)
-    p.add_argument("--agent", "-a", default=None, choices=AGENTS.names(),
-                   help="let an agent play (default: you, at the keys)")
+    registry_help(p.add_argument(
+        "--agent", "-a", default=None, choices=RegistryChoices(AGENTS), metavar="AGENT",
+        help="let an agent play: {names} (default: you, at the keys)"), AGENTS)
     p.add_argument("--fps", type=bounded_float(0, MAX_FPS), default=8.0,
                    help="agent turns per second, replayed turns with --replay, and the "
                         "frame rate of a --record animation (default 8)")
@@ -380,8 +383,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     _display_arguments(p)
     p.add_argument("--turn", "-t", type=non_negative_int, default=10,
                    help="the turn to show (default 10)")
-    p.add_argument("--agent", "-a", default="greedy", choices=AGENTS.names(),
-                   help="Pacman's agent (default greedy)")
+    registry_help(p.add_argument(
+        "--agent", "-a", default="greedy", choices=RegistryChoices(AGENTS), metavar="AGENT",
+        help="Pacman's agent: {names} (default greedy)"), AGENTS)
     p.add_argument("--numbers", action="store_true", help="mark each ghost's most likely cell")
     p.add_argument("--mode", choices=("hunt", "bust"), default="hunt",
                    help="hunt (a game at --turn) or bust (bust mode after its --probe steps)")
