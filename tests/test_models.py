@@ -201,3 +201,19 @@ def test_clockwise_table_is_the_formula_bit_for_bit(layout, p):
     table = model.table(board).probs
     assert table.tobytes() == formula.tobytes()
     assert np.array_equal(model.cell_probs(board), formula)
+
+
+def test_a_large_board_with_inner_walls_is_no_raster_and_steps_by_the_gather(monkeypatch):
+    # Cells of a board with walls inside are not at fixed offsets from their neighbours:
+    # no raster, no stencil; the numpy step gathers, with the einsum's numbers.
+    monkeypatch.setattr(kernels, "ENABLED", False)
+    rows = ["%" * 102] + ["%" + " " * 100 + "%"] * 60 + ["%" * 102]
+    rows[30] = "%" + " " * 40 + "%" * 20 + " " * 40 + "%"
+    rows[1] = "%P" + " " * 98 + "G%"
+    board = parse_layout("\n".join(rows), "walls.lay")
+    table = make_ghost_model("clockwise").table(board)
+    assert board.n > 4096 and table._raster is None and table._stencil is None
+    padded = np.zeros((1, board.n + 1))
+    padded[0, :-1] = np.random.default_rng(1).random(board.n)
+    want = np.einsum("gjk,jk->gj", padded.take(table.pred, axis=1), table.pred_probs)
+    np.testing.assert_array_equal(table.elapse_padded(padded), want)

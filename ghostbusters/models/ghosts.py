@@ -36,6 +36,8 @@ from ghostbusters.tables import freeze, frozen_rows
 
 #: Boards from this many cells step by the raster stencil when their cells allow it.
 STENCIL_CELLS = 4096
+#: Cells whose neighbours :attr:`Transition._raster` checks at once.
+RASTER_BLOCK = 1 << 15
 
 #: The move that undoes each move (Stop, North, South, East, West).
 REVERSE = np.array([0, 2, 1, 4, 3])
@@ -186,19 +188,23 @@ class Transition:
         n = self.probs.shape[0]
         if n < STENCIL_CELLS:
             return None
-        j = np.arange(n)
-        moves = []
-        for k in range(5):
-            entering = self.neighbours[:, REVERSE[k]]
-            valid = entering >= 0
-            offset = 0
-            if valid.any():
-                delta = entering - j
-                offset = int(delta[np.argmax(valid)])
-                if ((delta != offset) & valid).any():
-                    return None
-            moves.append((offset, valid))
-        return tuple(moves)
+        valid = np.empty((5, n), dtype=bool)
+        offsets: list[int | None] = [None] * 5
+        # A block of rows at a time, so that the five columns are read from the cache.
+        for a in range(0, n, RASTER_BLOCK):
+            rows = self.neighbours[a:a + RASTER_BLOCK]
+            j = np.arange(a, a + rows.shape[0])
+            for k in range(5):
+                entering = rows[:, REVERSE[k]]
+                has = valid[k, a:a + rows.shape[0]]
+                np.greater_equal(entering, 0, out=has)
+                if has.any():
+                    delta = entering - j
+                    if offsets[k] is None:
+                        offsets[k] = int(delta[np.argmax(has)])
+                    if ((delta != offsets[k]) & has).any():
+                        return None
+        return tuple((o or 0, valid[k]) for k, o in enumerate(offsets))
 
     def _raster_runs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`kernels.stencil_runs` on a raster board (:attr:`_raster`), a move at a time:
