@@ -3,13 +3,16 @@
 Registered with ``ghostbusters bench`` (listed in ``BENCH_MODULES``), beside the display's own
 part of it (``bench_display``): ``snapshot --layout open:1000x1000 --turn T`` in a child
 process -- a fresh interpreter: the imports, the board, its tables, the game played to turn T
-(the exact filter, the greedy hunter), the frame and its PNG -- at turn 0 and turn 5:
+(the exact filter, the greedy hunter), the frame and its PNG -- at turn 0 and at the
+command's default turn (10):
 
 - its wall time (median of 3 runs; 1 with ``--quick``), target 1 s (issue 14);
 - its peak resident memory (the child's own ``ru_maxrss``, from ``os.wait4``: everything the
   process held, the interpreter and its libraries included), target 300 MB.
 
-On a system without ``os.wait4`` the memory figure is not measured (NaN).
+On a system without ``os.wait4`` the memory figure is not measured (NaN). The child runs
+with the package's bytecode cached, as an installed package has it (one run first, not
+counted; ``PYTHONDONTWRITEBYTECODE`` is dropped from its environment).
 """
 
 from __future__ import annotations
@@ -33,12 +36,13 @@ def command_figures(turn: int, repeats: int = 3, layout: str = HUGE) -> tuple[fl
     """(median ms, peak MB) of ``ghostbusters snapshot --layout layout --turn turn`` run as a
     child process ``repeats`` times."""
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     times, peaks = [], []
     with tempfile.TemporaryDirectory(prefix="ghostbusters-bench-") as folder:
         out = Path(folder) / "snapshot.png"
         argv = [sys.executable, "-m", "ghostbusters", "snapshot", "--layout", layout,
                 "--turn", str(turn), "--force", str(out)]
-        for _ in range(repeats):
+        for run in range(repeats + 1):
             start = time.perf_counter()
             child = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE)
@@ -46,10 +50,12 @@ def command_figures(turn: int, repeats: int = 3, layout: str = HUGE) -> tuple[fl
                 _, status, usage = os.wait4(child.pid, 0)
                 child.returncode = os.waitstatus_to_exitcode(status)
                 # Linux counts kilobytes, macOS bytes.
-                peaks.append(usage.ru_maxrss * (1 if sys.platform == "darwin" else 1024))
+                if run:
+                    peaks.append(usage.ru_maxrss * (1 if sys.platform == "darwin" else 1024))
             else:
                 child.wait()
-            times.append(time.perf_counter() - start)
+            if run:  # the first run writes the bytecode caches
+                times.append(time.perf_counter() - start)
             error = child.stderr.read().decode(errors="replace").strip() if child.stderr else ""
             if child.stderr:
                 child.stderr.close()
@@ -78,11 +84,11 @@ def _bench_turn0_memory(quick: bool) -> float:
     return _once(0, quick)[1]
 
 
-@benchmark("snapshot command, open:1000x1000, turn 5 (whole process)", "ms", 1000)
-def _bench_turn5_time(quick: bool) -> float:
-    return _once(5, quick)[0]
+@benchmark("snapshot command, open:1000x1000, turn 10, the default (whole process)", "ms", 1000)
+def _bench_default_time(quick: bool) -> float:
+    return _once(10, quick)[0]
 
 
-@benchmark("snapshot command memory, open:1000x1000, turn 5 (max RSS)", "MB", 300)
-def _bench_turn5_memory(quick: bool) -> float:
-    return _once(5, quick)[1]
+@benchmark("snapshot command memory, open:1000x1000, turn 10 (max RSS)", "MB", 300)
+def _bench_default_memory(quick: bool) -> float:
+    return _once(10, quick)[1]
