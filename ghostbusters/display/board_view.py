@@ -205,15 +205,13 @@ class BoardView:
         self.legend = tuple(e for e in entries if not (e == "outline" and num_ghosts < 2)
                             and not (e == "jail" and not len(jail_squares(board))))
         self.viewport = viewport
-        # Screen column/row of every cell, and the image's base: walls, floor and dead floor.
+        # Screen column/row of every cell, and what each square of the board is.
         self._col = board.xy[:, 0]
         self._row = (board.height - 1 - board.xy[:, 1]).astype(np.int32)
-        self._base = board.tables.get(("display", "base"), self._draw_base)
+        self._paint = board.tables.get(("display", "paint"), self._draw_paint)
         self._image: np.ndarray | None = None
         self._image_key: tuple | None = None
         self._small: Any = None
-        self._sampled: np.ndarray | None = None
-        self._sampled_key: tuple | None = None
         self._texts: dict[tuple, Any] = {}
         self._jail = jail_squares(board)
         self.offset = (0.0, 0.0)  # the camera: the cell column/row at the area's top left
@@ -348,14 +346,14 @@ class BoardView:
         except Exception:  # no font support: the frame is drawn without text
             return None
 
-    def _draw_base(self) -> np.ndarray:
-        """The image's base, walls, floor and dead floor, once per board."""
+    def _draw_paint(self) -> np.ndarray:
+        """(width, height) in screen rows, what each square is: its cell's index, ``n`` for
+        dead floor, ``n + 1`` for a wall (a cell wins over a wall); once per board."""
         board = self.board
-        base = np.empty((board.width, board.height, 3), dtype=np.uint8)
-        base[:] = pal.DEAD_FLOOR
-        base[board.walls[:, ::-1]] = pal.WALL
-        base[(board.index_grid >= 0)[:, ::-1]] = pal.FLOOR  # every cell: a mask, no gather
-        return base
+        n = board.n
+        kind = np.where(board.walls, np.int32(n + 1), np.int32(n))
+        paint = np.where(board.index_grid >= 0, board.index_grid.astype(np.int32), kind)
+        return np.ascontiguousarray(paint[:, ::-1])
 
     def _wall_layer(self) -> Any:
         """Wall rims and grid lines over a colour key, once per board and cell size."""
@@ -407,41 +405,50 @@ class BoardView:
 
     # -- drawing ----------------------------------------------------------------------------
 
-    def _board_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
-        """The whole board as a ``width x height`` RGB image (walls, floor, beliefs), kept
-        until the beliefs change: panning and zooming a large board recolour nothing."""
+    def _belief_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
+        """The board under the camera as a ``(columns, rows, 3)`` RGB image (walls, floor,
+        beliefs): the visible cells, one pixel each; with fewer than one pixel a cell (a huge
+        board seen whole) the cells under the view's pixels, one per pixel. Only those cells
+        are coloured (per-pixel work, not per-cell: a million-cell board seen whole colours
+        the view's pixels); the image is kept until the beliefs or the camera change."""
         n = self.board.n
         key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
-               float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
-        if self._image_key != key:
-            image = self._base.copy()
-            if frame.show_beliefs and beliefs.size:
-                # In blocks of cells: a million cells' float temporaries never exist at once.
-                peak = beliefs.max(axis=1)
-                for a in range(0, n, BLEND_BLOCK):
-                    b = min(n, a + BLEND_BLOCK)
-                    image[self._col[a:b], self._row[a:b]] = pal.blend(
-                        beliefs[:, a:b], palette=self.palette, peak=peak)
-            self._image, self._image_key = image, key
-        return self._image
-
-    def _belief_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
-        """The part of :meth:`_board_image` under the camera; with fewer than one pixel a cell
-        (a huge board seen whole) the cells under the view's pixels, one per pixel."""
-        image = self._board_image(frame, beliefs)
+               float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0,
+               self.offset, self.scale, self.board_size)
+        if self._image_key == key:
+            return self._image
+        paint = self._paint
         if self.scale < 1.0:
-            key = (self._image_key, self.offset, self.scale, self.board_size)
-            if self._sampled_key == key:
-                return self._sampled
             w, h = self.board_size
             cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale).astype(int),
                               self.board.width - 1)
             rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale).astype(int),
                               self.board.height - 1)
-            self._sampled, self._sampled_key = image[cols[:, None], rows[None, :]], key
-            return self._sampled
-        c0, c1, r0, r1 = self.visible()
-        return image[c0:c1, r0:r1]
+            region = paint[cols[:, None], rows[None, :]]
+        else:
+            c0, c1, r0, r1 = self.visible()
+            region = paint[c0:c1, r0:r1]
+        flat = region.ravel()
+        is_cell = flat < n
+        cells = flat[is_cell]
+        # One colour per drawn cell, then the dead floor and the wall: every pixel is a
+        # lookup into that table (no per-pixel float work outside the cells' colours).
+        colours = np.empty((cells.size + 2, 3), dtype=np.uint8)
+        colours[cells.size] = pal.DEAD_FLOOR
+        colours[cells.size + 1] = pal.WALL
+        if frame.show_beliefs and beliefs.size:
+            # In blocks of cells: a million cells' float temporaries never exist at once.
+            peak = beliefs.max(axis=1)
+            for a in range(0, cells.size, BLEND_BLOCK):
+                b = min(cells.size, a + BLEND_BLOCK)
+                colours[a:b] = pal.blend(beliefs[:, cells[a:b]], palette=self.palette, peak=peak)
+        else:
+            colours[:cells.size] = pal.FLOOR
+        slot = np.cumsum(is_cell, dtype=np.int32) - 1
+        slot[~is_cell] = cells.size + flat[~is_cell] - n
+        self._image = colours[slot].reshape(*region.shape, 3)
+        self._image_key = key
+        return self._image
 
     def draw(self, target: Any, frame: Frame, origin: tuple[int, int] = (0, 0)) -> None:
         """Draw ``frame`` onto ``target`` with the board's top-left corner at ``origin``."""

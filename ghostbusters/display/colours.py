@@ -135,20 +135,43 @@ def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
     top_peak = (b.max(axis=1) if peak is None else np.asarray(peak, dtype=np.float64))
     scale = np.where(top_peak > 0, 1.0 / np.where(top_peak > 0, top_peak, 1.0), 0.0)
     rel = b * scale[:, None]
-    top = np.argmax(rel, axis=0)
-    r = rel[top, np.arange(n)]
-    alpha = intensity_of_ratio(r)[:, None]
-    hue = ghost_hues(g, palette)[top]
-    out = np.asarray(floor, dtype=np.float64) * (1.0 - alpha) + hue * alpha
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    if g == 1:
+        top, r = None, rel[0]
+    else:
+        top = np.argmax(rel, axis=0)
+        r = np.take_along_axis(rel, top[None, :], axis=0)[0]
+    alpha = intensity_of_ratio(r)
+    hues = ghost_hues(g, palette)
+    # Channel by channel, the same float operations as floor * (1 - alpha) + hue * alpha on
+    # (n, 3) arrays (the same bits), with a third of the temporary memory.
+    rest = 1.0 - alpha
+    out = np.empty((n, 3), dtype=np.uint8)
+    channel = np.empty(n)
+    toward = np.empty(n)
+    for c in range(3):
+        np.multiply(float(floor[c]), rest, out=channel)
+        hue = hues[0, c] if top is None else np.take(hues[:, c], top)
+        np.multiply(hue, alpha, out=toward)
+        channel += toward
+        np.rint(channel, out=channel)
+        np.clip(channel, 0, 255, out=channel)
+        out[:, c] = channel
+    return out
 
 
 def intensity_of_ratio(rel: np.ndarray) -> np.ndarray:
     """:func:`intensity` of beliefs already divided by their peak (values in ``[0, 1]``)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        level = 1.0 + np.log10(np.where(rel > 0, rel, 1.0)) / DECADES
-    strength = FLOOR_STRENGTH + (1.0 - FLOOR_STRENGTH) * np.clip(level, 0.0, 1.0)
-    return np.where(rel > 0, strength, 0.0)
+    positive = rel > 0
+    level = np.where(positive, rel, 1.0)
+    # In place, in the order of 1 + log10(rel) / DECADES, clipped, scaled from the floor.
+    np.log10(level, out=level)
+    level /= DECADES
+    level += 1.0
+    np.clip(level, 0.0, 1.0, out=level)
+    level *= 1.0 - FLOOR_STRENGTH
+    level += FLOOR_STRENGTH
+    level[~positive] = 0.0
+    return level
 
 
 def second_ghost(beliefs: np.ndarray, minimum: float = OUTLINE_STRENGTH) -> np.ndarray:
