@@ -191,3 +191,20 @@ def test_write_output_is_atomic_and_refuses_symlinks(tmp_path):
         write_output(link, b"x", force=True)
     assert not (tmp_path / "elsewhere.bin").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin", "link.bin"]  # no temp left
+
+
+def test_png_encoder_round_trips_every_pixel(tmp_path):
+    """The zlib-only PNG writer: Pillow and pygame both read back the very same pixels."""
+    from ghostbusters.display.png import encode_rgb
+
+    rng = np.random.default_rng(0)
+    for h, w in ((1, 1), (7, 13), (64, 3)):
+        rgb = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        path = tmp_path / f"f{h}x{w}.png"
+        path.write_bytes(encode_rgb(rgb))
+        with Image.open(path) as im:
+            assert im.mode == "RGB" and np.array_equal(np.asarray(im), rgb)
+        back = pygame.surfarray.array3d(pygame.image.load(str(path))).swapaxes(0, 1)
+        assert np.array_equal(back, rgb)
+    with pytest.raises(ValueError):
+        encode_rgb(np.zeros((2, 2), dtype=np.uint8))

@@ -424,7 +424,7 @@ class BoardView:
                               self.board.width - 1)
             rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale).astype(int),
                               self.board.height - 1)
-            region = paint[cols[:, None], rows[None, :]]
+            region = paint[cols][:, rows]  # whole columns first: two plain gathers
         else:
             c0, c1, r0, r1 = self.visible()
             region = paint[c0:c1, r0:r1]
@@ -446,7 +446,7 @@ class BoardView:
             colours[:cells.size] = pal.FLOOR
         slot = np.cumsum(is_cell, dtype=np.int32) - 1
         slot[~is_cell] = cells.size + flat[~is_cell] - n
-        self._image = colours[slot].reshape(*region.shape, 3)
+        self._image = np.take(colours, slot, axis=0).reshape(*region.shape, 3)
         self._image_key = key
         return self._image
 

@@ -4,7 +4,7 @@
   project's writer (:mod:`ghostbusters.files`: atomic, never through a symlink, never over an
   existing file unless ``force``).
 - :func:`check_free` -- the same refusal, asked before a game starts rather than at its end.
-- :func:`encode_png` -- an ``(H, W, 3)`` uint8 frame as PNG bytes (pygame; no Pillow needed).
+- :func:`encode_png` -- an ``(H, W, 3)`` uint8 frame as PNG bytes (zlib; no Pillow needed).
 - :func:`open_recording` -- a :class:`Recording` for ``--record TARGET``: ``out.gif`` (Pillow,
   the ``anim`` extra), ``out.mp4`` (imageio-ffmpeg, the ``video`` extra) or a folder ``DIR``
   (one PNG per frame). Each takes ``add(turn, rgb)``, keeps only the turns in ``turns``, and
@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ghostbusters.display.png import encode_rgb
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_output, write_bytes
 
@@ -46,23 +47,8 @@ def write_output(path: str | os.PathLike[str], data: bytes, force: bool = False)
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
-    """An ``(H, W, 3)`` uint8 image as PNG bytes (Pillow's fast compression if it is there,
-    else pygame's)."""
-    try:
-        from PIL import Image
-    except ImportError:
-        pass
-    else:
-        buffer = io.BytesIO()
-        Image.fromarray(np.ascontiguousarray(rgb)).save(buffer, format="PNG", compress_level=3)
-        return buffer.getvalue()
-    from ghostbusters.display.board_view import load_pygame
-
-    pg = load_pygame()
-    surface = pg.surfarray.make_surface(np.ascontiguousarray(np.swapaxes(rgb, 0, 1)))
-    buffer = io.BytesIO()
-    pg.image.save(surface, buffer, "frame.png")
-    return buffer.getvalue()
+    """An ``(H, W, 3)`` uint8 image as PNG bytes (:mod:`ghostbusters.display.png`: zlib only)."""
+    return encode_rgb(rgb)
 
 
 @dataclass(frozen=True)

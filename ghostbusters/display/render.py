@@ -103,7 +103,9 @@ class Renderer:
 def surface_rgb(surface: Any) -> np.ndarray:
     """``surface`` as a new ``(H, W, 3)`` uint8 array."""
     pg = load_pygame()
-    return np.ascontiguousarray(np.swapaxes(pg.surfarray.array3d(surface), 0, 1))
+    # The surface's own row-major RGB bytes: one copy, no transposition of a (W, H) array.
+    w, h = surface.get_size()
+    return np.frombuffer(bytearray(pg.image.tobytes(surface, "RGB")), dtype=np.uint8).reshape(h, w, 3)
 
 
 _renderers: OrderedDict[tuple, Renderer] = OrderedDict()
