@@ -211,6 +211,8 @@ class BoardView:
         self._paint = board.tables.get(("display", "paint"), self._draw_paint)
         self._image: np.ndarray | None = None
         self._image_key: tuple | None = None
+        self._peak: np.ndarray | None = None
+        self._peak_key: tuple | None = None
         self._small: Any = None
         self._texts: dict[tuple, Any] = {}
         self._jail = jail_squares(board)
@@ -412,9 +414,9 @@ class BoardView:
         are coloured (per-pixel work, not per-cell: a million-cell board seen whole colours
         the view's pixels); the image is kept until the beliefs or the camera change."""
         n = self.board.n
-        key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
-               float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0,
-               self.offset, self.scale, self.board_size)
+        beliefs_key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
+                       float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
+        key = (beliefs_key, self.offset, self.scale, self.board_size)
         if self._image_key == key:
             return self._image
         paint = self._paint
@@ -438,7 +440,10 @@ class BoardView:
         colours[cells.size + 1] = pal.WALL
         if frame.show_beliefs and beliefs.size:
             # In blocks of cells: a million cells' float temporaries never exist at once.
-            peak = beliefs.max(axis=1)
+            # Each ghost's peak over the whole board, kept while the beliefs are (panning).
+            if self._peak_key != beliefs_key:
+                self._peak, self._peak_key = beliefs.max(axis=1), beliefs_key
+            peak = self._peak
             for a in range(0, cells.size, BLEND_BLOCK):
                 b = min(cells.size, a + BLEND_BLOCK)
                 colours[a:b] = pal.blend(beliefs[:, cells[a:b]], palette=self.palette, peak=peak)

@@ -135,11 +135,15 @@ def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
     top_peak = (b.max(axis=1) if peak is None else np.asarray(peak, dtype=np.float64))
     scale = np.where(top_peak > 0, 1.0 / np.where(top_peak > 0, top_peak, 1.0), 0.0)
     rel = b * scale[:, None]
-    if g == 1:
-        top, r = None, rel[0]
-    else:
-        top = np.argmax(rel, axis=0)
-        r = np.take_along_axis(rel, top[None, :], axis=0)[0]
+    # The strongest ghost per cell and its ratio, one ghost at a time (an argmax down the
+    # few rows is a strided pass per cell); a strict ">" keeps the lower number on ties.
+    top, r = None, rel[0]
+    for k in range(1, g):
+        stronger = rel[k] > r
+        if top is None:
+            top, r = np.zeros(n, dtype=np.intp), r.copy()
+        top[stronger] = k
+        np.maximum(r, rel[k], out=r)
     alpha = intensity_of_ratio(r)
     hues = ghost_hues(g, palette)
     # Channel by channel, the same float operations as floor * (1 - alpha) + hue * alpha on

@@ -5,7 +5,7 @@
 
 A frame the display draws is flat colour over large areas, so plain rows compress about as well
 as filtered ones, and the encoder costs one row-framed copy of the pixels and one ``zlib``
-pass (a 760x824 frame: a few milliseconds, against 10 ms for importing Pillow alone).
+pass (a 760x824 frame: 5 ms, 30 ms if every pixel differs; importing Pillow alone is 10 ms).
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ import zlib
 import numpy as np
 
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
-#: zlib's level: its default, a third smaller files than level 3 for a few milliseconds more.
-LEVEL = 6
+#: zlib's fastest level: as small as Pillow's level-3 files on a frame of flat colour (20 KB
+#: for a 760x824 frame), smaller on a noisy one, and 4x faster than zlib's default there.
+LEVEL = 1
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:

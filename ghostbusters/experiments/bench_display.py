@@ -75,7 +75,8 @@ def snapshot_figures(layout: str = HUGE, ghosts: int = 4, repeats: int = 3) -> t
     for _ in range(repeats):
         tracemalloc.start()
         start = time.perf_counter()
-        board.tables.forget(("display", "base"))  # nothing kept from the last snapshot
+        for table in ("paint", "jail"):  # nothing kept from the last snapshot
+            board.tables.forget(("display", table))
         renderer = Renderer(board, fit_scale(board), ghosts, make_sensor("sonar"),
                             viewport=(1280, 760))
         encode_png(renderer.render([frame]))
