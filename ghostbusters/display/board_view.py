@@ -152,7 +152,10 @@ def fit_scale(board: Board, panes: int = 1, zoom: float = 1.0,
 def jail_squares(board: Board) -> np.ndarray:
     """(k, 2) the ``(x, y)`` of the open squares no ghost can reach, top row first then by x."""
     def make() -> np.ndarray:
-        xy = np.argwhere(~board.walls & (board.index_grid < 0))
+        # The squares that are no cell, then the open ones among them (few, on a huge board).
+        holes = np.flatnonzero(board.index_grid < 0)
+        xy = np.stack(np.unravel_index(holes, board.index_grid.shape), axis=1)
+        xy = xy[~board.walls[xy[:, 0], xy[:, 1]]]
         order = np.lexsort((xy[:, 0], -xy[:, 1])) if len(xy) else np.arange(0)
         return xy[order]
 
@@ -352,10 +355,12 @@ class BoardView:
         """(width, height) in screen rows, what each square is: its cell's index, ``n`` for
         dead floor, ``n + 1`` for a wall (a cell wins over a wall); once per board."""
         board = self.board
-        n = board.n
-        kind = np.where(board.walls, np.int32(n + 1), np.int32(n))
-        paint = np.where(board.index_grid >= 0, board.index_grid.astype(np.int32), kind)
-        return np.ascontiguousarray(paint[:, ::-1])
+        n, h = board.n, board.height
+        paint = board.index_grid[:, ::-1].astype(np.int32, order="C")  # a new copy
+        holes = np.flatnonzero(paint < 0)  # only the squares that are no cell are looked at
+        x, row = np.unravel_index(holes, paint.shape)
+        paint.ravel()[holes] = np.where(board.walls[x, h - 1 - row], n + 1, n)
+        return paint
 
     def _wall_layer(self) -> Any:
         """Wall rims and grid lines over a colour key, once per board and cell size."""
