@@ -8,9 +8,12 @@
 - :class:`BoardView` -- draws frames of one board at one cell size, through a camera: a view
   no larger than ``viewport`` pixels shows the part of a large board under the camera
   (:meth:`BoardView.pan`, :meth:`BoardView.zoom_by`), and only that part is computed and drawn.
-  The belief layer is a numpy image of the visible cells (walls, floor, jail and beliefs)
-  built with ``pygame.surfarray`` and scaled up; on boards drawn whole at 6+ pixels a cell a
-  wall layer with bright rims and grid lines (kept in ``board.tables``) goes on top.
+  The belief layer is a numpy image of the visible cells (walls, floor, jail and beliefs),
+  one pixel a cell, or on a board seen at under a pixel a cell the cells under the view's
+  pixels: only those cells are coloured (a lookup into their colours, the dead floor's and
+  the wall's), put on a Surface with ``pygame.surfarray`` and scaled up; on boards drawn
+  whole at 6+ pixels a cell a wall layer with bright rims and grid lines (kept in
+  ``board.tables``) goes on top.
 - Overlapping ghosts: a cell is drawn in its strongest ghost's hue; a runner-up ghost strong
   there too gets an outline of its hue (:func:`~ghostbusters.display.colours.second_ghost`).
 - The CS188 jail (open squares no ghost can reach): captured ghosts are drawn there, ghost ``g``

@@ -9,7 +9,8 @@ off-screen Surfaces, so the figures need no display:
   time and the peak memory it allocates (``tracemalloc``: numpy's buffers included). Building
   the board and playing to the turn are the board's and the game's costs, not measured here;
 - a frame of ``open:1000x1000`` zoomed in and panned every frame (beliefs unchanged, as
-  between turns): the interactive frame rate's cost, target 50 ms (20 frames a second).
+  between turns): the interactive frame rate's cost, target 50 ms (20 frames a second);
+- the same view with new beliefs every frame (a turn of play): the visible cells recoloured.
 """
 
 from __future__ import annotations
@@ -109,6 +110,27 @@ def pan_frame_ms(layout: str = HUGE, ghosts: int = 4, quick: bool = False) -> fl
     return time_call(draw, 0.1 if quick else 0.5) * 1e3
 
 
+def turn_frame_ms(layout: str = HUGE, ghosts: int = 4, quick: bool = False) -> float:
+    """Median ms of a frame of ``layout`` at 4 pixels a cell whose beliefs are new every frame
+    (a turn of play): the visible cells are coloured again, the rest of the board never."""
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    from ghostbusters.display.board_view import BoardView, Frame
+
+    board = load_layout(layout)
+    view = BoardView(board, 4, ghosts, make_sensor("sonar"), viewport=(1280, 760))
+    surface = view.pg.Surface(view.size)
+    beliefs = (_beliefs(board, ghosts), np.roll(_beliefs(board, ghosts), 7, axis=1))
+    turn = [0]
+
+    def draw() -> None:
+        turn[0] += 1
+        view.draw(surface, Frame(beliefs=beliefs[turn[0] % 2], pacman=board.pacman_start,
+                                 readings=(3,) * ghosts, turn=turn[0], score=-turn[0],
+                                 title="exact", ghosts=np.array(board.ghost_starts[:ghosts])))
+
+    return time_call(draw, 0.1 if quick else 0.5) * 1e3
+
+
 _snapshot: dict[bool, tuple[float, float]] = {}
 
 
@@ -136,3 +158,8 @@ def _bench_snapshot_memory(quick: bool) -> float:
 @benchmark("display frame, open:1000x1000 zoomed in, panning", "ms", 50)
 def _bench_pan(quick: bool) -> float:
     return pan_frame_ms(HUGE, 4, quick)
+
+
+@benchmark("display frame, open:1000x1000 zoomed in, new beliefs each turn", "ms", 50)
+def _bench_turn(quick: bool) -> float:
+    return turn_frame_ms(HUGE, 4, quick)
