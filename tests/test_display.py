@@ -318,3 +318,38 @@ def test_a_session_shows_in_a_notebook():
     image = ghostbusters.show(session, show_ghosts=True)
     assert image.size == (first.shape[1], first.shape[0])
     assert not np.array_equal(np.asarray(image), first)  # a new turn, the ghosts drawn
+
+
+def test_a_camera_colours_only_the_cells_it_shows(monkeypatch):
+    """A zoomed-in view of a large board colours its visible cells, each as the whole board's
+    colours say (peaks over every cell), and a board seen at under a pixel a cell the cells
+    under its pixels, never the rest."""
+    big = load_layout("open:300x200")
+    rng = np.random.default_rng(2)
+    beliefs = rng.random((3, big.n)) ** 6
+    beliefs /= beliefs.sum(axis=1, keepdims=True)
+    whole = pal.blend(beliefs)
+    coloured = []
+    blend = pal.blend
+
+    def counting(b, **kw):
+        coloured.append(b.shape[1])
+        return blend(b, **kw)
+
+    monkeypatch.setattr(pal, "blend", counting)
+    view = BoardView(big, 8, 3, viewport=(400, 240))
+    view.pan(900, 500)
+    surface = pygame.Surface(view.size)
+    view.draw(surface, Frame(beliefs=beliefs))
+    shown = view.visible_cells()
+    assert sum(coloured) == shown.size < big.n // 10
+    w, h = view.board_size
+    inside = [c for c in shown.tolist()
+              if 0 <= view.centre(c)[0] < w and 0 <= view.centre(c)[1] < h]  # not cut off
+    assert len(inside) > shown.size // 2
+    for cell in inside[:: max(1, len(inside) // 50)]:
+        assert pixel(surface, view, cell) == tuple(whole[cell])
+    coloured.clear()
+    tiny = BoardView(big, 0.5, 3)  # 150x100 pixels for 60,000 cells
+    tiny.draw(pygame.Surface(tiny.size), Frame(beliefs=beliefs))
+    assert sum(coloured) == 150 * 100
