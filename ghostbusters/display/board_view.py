@@ -217,6 +217,7 @@ class BoardView:
         self._paint = board.tables.get(("display", "paint"), self._draw_paint)
         self._image: np.ndarray | None = None
         self._image_key: tuple | None = None
+        self._held: tuple | None = None
         self._peak: np.ndarray | None = None
         self._peak_key: tuple | None = None
         self._small: Any = None
@@ -420,48 +421,64 @@ class BoardView:
         beliefs): the visible cells, one pixel each; with fewer than one pixel a cell (a huge
         board seen whole) the cells under the view's pixels, one per pixel. Only those cells
         are coloured (per-pixel work, not per-cell: a million-cell board seen whole colours
-        the view's pixels); the image is kept until the beliefs or the camera change."""
+        the view's pixels, a turn of play the visible cells). A pan or zoom between turns
+        colours a margin of half a view around what it shows once, then only slices it."""
         n = self.board.n
         beliefs_key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
                        float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
-        key = (beliefs_key, self.offset, self.scale, self.board_size)
-        if self._image_key == key:
-            return self._image
         paint = self._paint
         if self.scale < 1.0:
-            w, h = self.board_size
-            cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale).astype(int),
-                              self.board.width - 1)
-            rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale).astype(int),
-                              self.board.height - 1)
-            region = paint[cols][:, rows]  # whole columns first: two plain gathers
-        else:
-            c0, c1, r0, r1 = self.visible()
-            region = paint[c0:c1, r0:r1]
+            key = (beliefs_key, self.offset, self.scale, self.board_size)
+            if self._image_key != key:
+                w, h = self.board_size
+                cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale)
+                                  .astype(int), self.board.width - 1)
+                rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale)
+                                  .astype(int), self.board.height - 1)
+                region = paint[cols][:, rows]  # whole columns first: two plain gathers
+                self._image = self._colour(region, frame, beliefs, beliefs_key)
+                self._image_key, self._held = key, None
+            return self._image
+        c0, c1, r0, r1 = self.visible()
+        held = self._held  # the beliefs and the cells (a0, a1, b0, b1) of self._image
+        if held is None or held[0] != beliefs_key or not (
+                held[1][0] <= c0 and c1 <= held[1][1] and held[1][2] <= r0 and r1 <= held[1][3]):
+            bounds = (c0, c1, r0, r1)
+            if held is not None and held[0] == beliefs_key:  # the camera moved between turns
+                mc, mr = (c1 - c0) // 2, (r1 - r0) // 2
+                bounds = (max(0, c0 - mc), min(self.board.width, c1 + mc),
+                          max(0, r0 - mr), min(self.board.height, r1 + mr))
+            a0, a1, b0, b1 = bounds
+            self._image = self._colour(paint[a0:a1, b0:b1], frame, beliefs, beliefs_key)
+            self._held, self._image_key = (beliefs_key, bounds), None
+        a0, _, b0, _ = self._held[1]
+        return self._image[c0 - a0:c1 - a0, r0 - b0:r1 - b0]
+
+    def _colour(self, region: np.ndarray, frame: Frame, beliefs: np.ndarray,
+                beliefs_key: tuple) -> np.ndarray:
+        """``region`` (squares of :meth:`_draw_paint`) as RGB: its cells' colours, then the
+        dead floor and the wall, every square one lookup into that table."""
+        n = self.board.n
         flat = region.ravel()
         is_cell = flat < n
         cells = flat[is_cell]
-        # One colour per drawn cell, then the dead floor and the wall: every pixel is a
-        # lookup into that table (no per-pixel float work outside the cells' colours).
         colours = np.empty((cells.size + 2, 3), dtype=np.uint8)
         colours[cells.size] = pal.DEAD_FLOOR
         colours[cells.size + 1] = pal.WALL
         if frame.show_beliefs and beliefs.size:
-            # In blocks of cells: a million cells' float temporaries never exist at once.
             # Each ghost's peak over the whole board, kept while the beliefs are (panning).
             if self._peak_key != beliefs_key:
                 self._peak, self._peak_key = beliefs.max(axis=1), beliefs_key
-            peak = self._peak
+            # In blocks of cells: a million cells' float temporaries never exist at once.
             for a in range(0, cells.size, BLEND_BLOCK):
                 b = min(cells.size, a + BLEND_BLOCK)
-                colours[a:b] = pal.blend(beliefs[:, cells[a:b]], palette=self.palette, peak=peak)
+                colours[a:b] = pal.blend(beliefs[:, cells[a:b]], palette=self.palette,
+                                         peak=self._peak)
         else:
             colours[:cells.size] = pal.FLOOR
         slot = np.cumsum(is_cell, dtype=np.int32) - 1
         slot[~is_cell] = cells.size + flat[~is_cell] - n
-        self._image = np.take(colours, slot, axis=0).reshape(*region.shape, 3)
-        self._image_key = key
-        return self._image
+        return np.take(colours, slot, axis=0).reshape(*region.shape, 3)
 
     def draw(self, target: Any, frame: Frame, origin: tuple[int, int] = (0, 0)) -> None:
         """Draw ``frame`` onto ``target`` with the board's top-left corner at ``origin``."""
