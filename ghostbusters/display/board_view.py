@@ -8,9 +8,12 @@
 - :class:`BoardView` -- draws frames of one board at one cell size, through a camera: a view
   no larger than ``viewport`` pixels shows the part of a large board under the camera
   (:meth:`BoardView.pan`, :meth:`BoardView.zoom_by`), and only that part is computed and drawn.
-  The belief layer is a numpy image of the visible cells (walls, floor, jail and beliefs)
-  built with ``pygame.surfarray`` and scaled up; on boards drawn whole at 6+ pixels a cell a
-  wall layer with bright rims and grid lines (kept in ``board.tables``) goes on top.
+  The belief layer is a numpy image of the visible cells (walls, floor, jail and beliefs),
+  one pixel a cell, or on a board seen at under a pixel a cell the cells under the view's
+  pixels: only those cells are coloured (a lookup into their colours, the dead floor's and
+  the wall's), put on a Surface with ``pygame.surfarray`` and scaled up; on boards drawn
+  whole at 6+ pixels a cell a wall layer with bright rims and grid lines (kept in
+  ``board.tables``) goes on top.
 - Overlapping ghosts: a cell is drawn in its strongest ghost's hue; a runner-up ghost strong
   there too gets an outline of its hue (:func:`~ghostbusters.display.colours.second_ghost`).
 - The CS188 jail (open squares no ghost can reach): captured ghosts are drawn there, ghost ``g``
@@ -152,7 +155,10 @@ def fit_scale(board: Board, panes: int = 1, zoom: float = 1.0,
 def jail_squares(board: Board) -> np.ndarray:
     """(k, 2) the ``(x, y)`` of the open squares no ghost can reach, top row first then by x."""
     def make() -> np.ndarray:
-        xy = np.argwhere(~board.walls & (board.index_grid < 0))
+        # The squares that are no cell, then the open ones among them (few, on a huge board).
+        holes = np.flatnonzero(board.index_grid < 0)
+        xy = np.stack(np.unravel_index(holes, board.index_grid.shape), axis=1)
+        xy = xy[~board.walls[xy[:, 0], xy[:, 1]]]
         order = np.lexsort((xy[:, 0], -xy[:, 1])) if len(xy) else np.arange(0)
         return xy[order]
 
@@ -205,15 +211,16 @@ class BoardView:
         self.legend = tuple(e for e in entries if not (e == "outline" and num_ghosts < 2)
                             and not (e == "jail" and not len(jail_squares(board))))
         self.viewport = viewport
-        # Screen column/row of every cell, and the image's base: walls, floor and dead floor.
+        # Screen column/row of every cell, and what each square of the board is.
         self._col = board.xy[:, 0]
         self._row = (board.height - 1 - board.xy[:, 1]).astype(np.int32)
-        self._base = board.tables.get(("display", "base"), self._draw_base)
+        self._paint = board.tables.get(("display", "paint"), self._draw_paint)
         self._image: np.ndarray | None = None
         self._image_key: tuple | None = None
+        self._held: tuple | None = None
+        self._peak: np.ndarray | None = None
+        self._peak_key: tuple | None = None
         self._small: Any = None
-        self._sampled: np.ndarray | None = None
-        self._sampled_key: tuple | None = None
         self._texts: dict[tuple, Any] = {}
         self._jail = jail_squares(board)
         self.offset = (0.0, 0.0)  # the camera: the cell column/row at the area's top left
@@ -348,14 +355,16 @@ class BoardView:
         except Exception:  # no font support: the frame is drawn without text
             return None
 
-    def _draw_base(self) -> np.ndarray:
-        """The image's base, walls, floor and dead floor, once per board."""
+    def _draw_paint(self) -> np.ndarray:
+        """(width, height) in screen rows, what each square is: its cell's index, ``n`` for
+        dead floor, ``n + 1`` for a wall (a cell wins over a wall); once per board."""
         board = self.board
-        base = np.empty((board.width, board.height, 3), dtype=np.uint8)
-        base[:] = pal.DEAD_FLOOR
-        base[board.walls[:, ::-1]] = pal.WALL
-        base[(board.index_grid >= 0)[:, ::-1]] = pal.FLOOR  # every cell: a mask, no gather
-        return base
+        n, h = board.n, board.height
+        paint = board.index_grid[:, ::-1].astype(np.int32, order="C")  # a new copy
+        holes = np.flatnonzero(paint < 0)  # only the squares that are no cell are looked at
+        x, row = np.unravel_index(holes, paint.shape)
+        paint.ravel()[holes] = np.where(board.walls[x, h - 1 - row], n + 1, n)
+        return paint
 
     def _wall_layer(self) -> Any:
         """Wall rims and grid lines over a colour key, once per board and cell size."""
@@ -407,41 +416,69 @@ class BoardView:
 
     # -- drawing ----------------------------------------------------------------------------
 
-    def _board_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
-        """The whole board as a ``width x height`` RGB image (walls, floor, beliefs), kept
-        until the beliefs change: panning and zooming a large board recolour nothing."""
-        n = self.board.n
-        key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
-               float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
-        if self._image_key != key:
-            image = self._base.copy()
-            if frame.show_beliefs and beliefs.size:
-                # In blocks of cells: a million cells' float temporaries never exist at once.
-                peak = beliefs.max(axis=1)
-                for a in range(0, n, BLEND_BLOCK):
-                    b = min(n, a + BLEND_BLOCK)
-                    image[self._col[a:b], self._row[a:b]] = pal.blend(
-                        beliefs[:, a:b], palette=self.palette, peak=peak)
-            self._image, self._image_key = image, key
-        return self._image
-
     def _belief_image(self, frame: Frame, beliefs: np.ndarray) -> np.ndarray:
-        """The part of :meth:`_board_image` under the camera; with fewer than one pixel a cell
-        (a huge board seen whole) the cells under the view's pixels, one per pixel."""
-        image = self._board_image(frame, beliefs)
+        """The board under the camera as a ``(columns, rows, 3)`` RGB image (walls, floor,
+        beliefs): the visible cells, one pixel each; with fewer than one pixel a cell (a huge
+        board seen whole) the cells under the view's pixels, one per pixel. Only those cells
+        are coloured (per-pixel work, not per-cell: a million-cell board seen whole colours
+        the view's pixels, a turn of play the visible cells). A pan or zoom between turns
+        colours a margin of half a view around what it shows once, then only slices it."""
+        n = self.board.n
+        beliefs_key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
+                       float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
+        paint = self._paint
         if self.scale < 1.0:
-            key = (self._image_key, self.offset, self.scale, self.board_size)
-            if self._sampled_key == key:
-                return self._sampled
-            w, h = self.board_size
-            cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale).astype(int),
-                              self.board.width - 1)
-            rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale).astype(int),
-                              self.board.height - 1)
-            self._sampled, self._sampled_key = image[cols[:, None], rows[None, :]], key
-            return self._sampled
+            key = (beliefs_key, self.offset, self.scale, self.board_size)
+            if self._image_key != key:
+                w, h = self.board_size
+                cols = np.minimum((self.offset[0] + (np.arange(w) + 0.5) / self.scale)
+                                  .astype(int), self.board.width - 1)
+                rows = np.minimum((self.offset[1] + (np.arange(h) + 0.5) / self.scale)
+                                  .astype(int), self.board.height - 1)
+                region = paint[cols][:, rows]  # whole columns first: two plain gathers
+                self._image = self._colour(region, frame, beliefs, beliefs_key)
+                self._image_key, self._held = key, None
+            return self._image
         c0, c1, r0, r1 = self.visible()
-        return image[c0:c1, r0:r1]
+        held = self._held  # the beliefs and the cells (a0, a1, b0, b1) of self._image
+        if held is None or held[0] != beliefs_key or not (
+                held[1][0] <= c0 and c1 <= held[1][1] and held[1][2] <= r0 and r1 <= held[1][3]):
+            bounds = (c0, c1, r0, r1)
+            if held is not None and held[0] == beliefs_key:  # the camera moved between turns
+                mc, mr = (c1 - c0) // 2, (r1 - r0) // 2
+                bounds = (max(0, c0 - mc), min(self.board.width, c1 + mc),
+                          max(0, r0 - mr), min(self.board.height, r1 + mr))
+            a0, a1, b0, b1 = bounds
+            self._image = self._colour(paint[a0:a1, b0:b1], frame, beliefs, beliefs_key)
+            self._held, self._image_key = (beliefs_key, bounds), None
+        a0, _, b0, _ = self._held[1]
+        return self._image[c0 - a0:c1 - a0, r0 - b0:r1 - b0]
+
+    def _colour(self, region: np.ndarray, frame: Frame, beliefs: np.ndarray,
+                beliefs_key: tuple) -> np.ndarray:
+        """``region`` (squares of :meth:`_draw_paint`) as RGB: its cells' colours, then the
+        dead floor and the wall, every square one lookup into that table."""
+        n = self.board.n
+        flat = region.ravel()
+        is_cell = flat < n
+        cells = flat[is_cell]
+        colours = np.empty((cells.size + 2, 3), dtype=np.uint8)
+        colours[cells.size] = pal.DEAD_FLOOR
+        colours[cells.size + 1] = pal.WALL
+        if frame.show_beliefs and beliefs.size:
+            # Each ghost's peak over the whole board, kept while the beliefs are (panning).
+            if self._peak_key != beliefs_key:
+                self._peak, self._peak_key = beliefs.max(axis=1), beliefs_key
+            # In blocks of cells: a million cells' float temporaries never exist at once.
+            for a in range(0, cells.size, BLEND_BLOCK):
+                b = min(cells.size, a + BLEND_BLOCK)
+                colours[a:b] = pal.blend(beliefs[:, cells[a:b]], palette=self.palette,
+                                         peak=self._peak)
+        else:
+            colours[:cells.size] = pal.FLOOR
+        slot = np.cumsum(is_cell, dtype=np.int32) - 1
+        slot[~is_cell] = cells.size + flat[~is_cell] - n
+        return np.take(colours, slot, axis=0).reshape(*region.shape, 3)
 
     def draw(self, target: Any, frame: Frame, origin: tuple[int, int] = (0, 0)) -> None:
         """Draw ``frame`` onto ``target`` with the board's top-left corner at ``origin``."""
