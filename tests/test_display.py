@@ -353,3 +353,17 @@ def test_a_camera_colours_only_the_cells_it_shows(monkeypatch):
     tiny = BoardView(big, 0.5, 3)  # 150x100 pixels for 60,000 cells
     tiny.draw(pygame.Surface(tiny.size), Frame(beliefs=beliefs))
     assert sum(coloured) == 150 * 100
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/proc/self/status"),
+                    reason="the child's own high-water mark is read from /proc")
+def test_the_snapshot_bench_measures_the_child_not_the_bench():
+    # Linux carries a parent's memory high-water mark across fork and exec, so wait4's
+    # ru_maxrss of the child would be at least this test's 400 MB; the bench reads the
+    # child's own mark instead.
+    from ghostbusters.experiments.bench_snapshot import command_figures
+
+    held = np.ones(50_000_000)  # 400 MB, touched
+    ms, peak_mb = command_figures(0, repeats=1, layout="smallHunt")
+    assert held[-1] == 1.0
+    assert ms > 0 and 20 < peak_mb < 300

@@ -7,10 +7,12 @@ process -- a fresh interpreter: the imports, the board, its tables, the game pla
 command's default turn (10):
 
 - its wall time (median of 3 runs; 1 with ``--quick``), target 1 s (issue 14);
-- its peak resident memory (the child's own ``ru_maxrss``, from ``os.wait4``: everything the
-  process held, the interpreter and its libraries included), target 300 MB.
-
-On a system without ``os.wait4`` the memory figure is not measured (NaN). The child runs
+- its peak resident memory, target 300 MB: everything the process held, the interpreter and
+  its libraries included. On Linux that is the child's own high-water mark (``VmHWM`` in
+  ``/proc/self/status``, which the child prints as it exits): the ``ru_maxrss`` that
+  ``wait4`` reports would count the bench's own memory too, as Linux carries a parent's
+  high-water mark across ``fork`` and ``exec``. Elsewhere it is ``wait4``'s ``ru_maxrss``
+  (NaN without ``os.wait4``). The child runs
 with the package's bytecode cached, as an installed package has it (one run first, not
 counted; ``PYTHONDONTWRITEBYTECODE`` is dropped from its environment).
 """
@@ -30,6 +32,24 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.bench import benchmark
 
 HUGE = "open:1000x1000"
+PEAK_MARK = "ghostbusters-bench-peak-kB:"
+#: Runs the command line, then prints the process's own memory high-water mark (Linux).
+_RUN_AND_REPORT = f"""
+import atexit, runpy, sys
+
+def report():
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    print("{PEAK_MARK}", line.split()[1], file=sys.stderr)
+    except OSError:
+        pass
+
+atexit.register(report)
+sys.argv[0] = "ghostbusters"
+runpy.run_module("ghostbusters", run_name="__main__")
+"""
 
 
 def command_figures(turn: int, repeats: int = 3, layout: str = HUGE) -> tuple[float, float]:
@@ -40,27 +60,34 @@ def command_figures(turn: int, repeats: int = 3, layout: str = HUGE) -> tuple[fl
     times, peaks = [], []
     with tempfile.TemporaryDirectory(prefix="ghostbusters-bench-") as folder:
         out = Path(folder) / "snapshot.png"
-        argv = [sys.executable, "-m", "ghostbusters", "snapshot", "--layout", layout,
+        argv = [sys.executable, "-c", _RUN_AND_REPORT, "snapshot", "--layout", layout,
                 "--turn", str(turn), "--force", str(out)]
         for run in range(repeats + 1):
             start = time.perf_counter()
             child = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE)
+            error = child.stderr.read().decode(errors="replace") if child.stderr else ""
+            maxrss = None
             if hasattr(os, "wait4"):
                 _, status, usage = os.wait4(child.pid, 0)
                 child.returncode = os.waitstatus_to_exitcode(status)
                 # Linux counts kilobytes, macOS bytes.
-                if run:
-                    peaks.append(usage.ru_maxrss * (1 if sys.platform == "darwin" else 1024))
+                maxrss = usage.ru_maxrss * (1 if sys.platform == "darwin" else 1024)
             else:
                 child.wait()
-            if run:  # the first run writes the bytecode caches
-                times.append(time.perf_counter() - start)
-            error = child.stderr.read().decode(errors="replace").strip() if child.stderr else ""
+            elapsed = time.perf_counter() - start
             if child.stderr:
                 child.stderr.close()
             if child.returncode != 0:
-                raise GhostbustersError(f"bench: {' '.join(argv[1:])} failed: {error}")
+                raise GhostbustersError(f"bench: snapshot {' '.join(argv[3:])} failed: "
+                                        f"{error.strip()}")
+            own = [line.split()[-1] for line in error.splitlines() if line.startswith(PEAK_MARK)]
+            if run:  # the first run writes the bytecode caches
+                times.append(elapsed)
+                if own:
+                    peaks.append(int(own[-1]) * 1024)
+                elif maxrss is not None:
+                    peaks.append(maxrss)
     peak = max(peaks) / 1e6 if peaks else float("nan")
     return float(np.median(times) * 1e3), peak
 
