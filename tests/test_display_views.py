@@ -12,7 +12,7 @@ import pytest
 
 from ghostbusters.board import load_layout
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, jail_squares
+from ghostbusters.display.board_view import BoardView, Frame, fit_scale, jail_squares
 from ghostbusters.display.bust import BustGame, BustWindow
 from ghostbusters.display.render import FrameSpec, render_frame
 from ghostbusters.display.replay_view import ReplayData, ReplayWindow
@@ -317,3 +317,19 @@ def test_particle_keys_keep_the_panes_counts_apart(hunt):
     w.key("[", "{")
     w.key("[", "{")
     assert w.specs[1:] == ["particle:particles=150", "particle:particles=12,ess=0.5"]
+
+
+def test_a_zoomed_in_view_draws_no_piece_whose_cell_it_does_not_show():
+    # On a huge board pieces are drawn larger than their cells, kept whole inside the view on
+    # a corner cell; zoomed in elsewhere, Pacman's corner is out of view and so is he.
+    board = load_layout("open:1000x1000")
+    view = BoardView(board, fit_scale(board), 1, viewport=(760, 760))
+    area = pygame.Rect((0, 0), view.board_size)
+    corner = board.pacman_start  # the bottom-left cell
+    assert view.whole and area.contains(view.piece_rect(corner))
+    w, h = view.board_size
+    view.zoom_by(4.0, at=(w - 1, 0))  # towards the top-right corner
+    assert not area.colliderect(view.cell_rect(corner))
+    assert not area.colliderect(view.piece_rect(corner))
+    shown = view.cell_at((w // 2, h // 2))
+    assert area.contains(view.piece_rect(shown))

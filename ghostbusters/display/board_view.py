@@ -308,7 +308,10 @@ class BoardView:
             return r
         piece = self.pg.Rect(0, 0, MIN_PIECE, MIN_PIECE).move(r.centerx - MIN_PIECE // 2,
                                                                 r.centery - MIN_PIECE // 2)
-        return piece.clamp(self.pg.Rect((0, 0), self.board_size))  # whole, even in a corner
+        view = self.pg.Rect((0, 0), self.board_size)
+        # Whole, even on a corner cell; but a cell the camera does not show keeps its piece
+        # out of view too (clamped, it would be drawn at the edge as if it were there).
+        return piece.clamp(view) if view.colliderect(r) else piece
 
     def centre(self, i: int, origin: tuple[int, int] = (0, 0)) -> tuple[int, int]:
         x, y = self._px(self._col[i] + 0.5, self._row[i] + 0.5)
