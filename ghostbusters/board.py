@@ -283,15 +283,20 @@ class Board:
         return self.tables.get(("board", "maze-all"), lambda: all_pairs_distances(self.neighbours))
 
     def maze_between(self, sources: np.ndarray, cells: np.ndarray) -> np.ndarray:
-        """(k, m) int32: the maze distances from each of ``sources`` to each of ``cells``
+        """(..., k, m) int32: the maze distances from each of ``sources`` (..., k) to each of
+        ``cells`` (..., m), for every leading index (a batch of games) alike
         (``maze_rows(sources)[:, cells]``; on a large room without a row over the board)."""
         sources, cells = np.asarray(sources), np.asarray(cells)
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[sources[:, None], cells]
+            return self._all_pairs()[sources[..., :, None], cells[..., None, :]]
         if self.fills_rectangle:
-            d = np.abs(self.xy[sources][:, None, :] - self.xy[cells][None, :, :]).sum(axis=-1)
-            return d.astype(np.int32)
-        return self.maze_rows(sources)[:, cells]
+            d = np.abs(self.xy[sources][..., :, None, :] - self.xy[cells][..., None, :, :])
+            return d.sum(axis=-1).astype(np.int32)
+        if sources.ndim == 1 and cells.ndim == 1:
+            return self.maze_rows(sources)[:, cells]
+        rows = self.maze_rows(sources.reshape(-1)).reshape(sources.shape + (self.n,))
+        return np.take_along_axis(rows, np.broadcast_to(
+            cells[..., None, :], sources.shape + cells.shape[-1:]), axis=-1)
 
     def maze_rows(self, cells: np.ndarray) -> np.ndarray:
         """(k, n) int: :meth:`maze` for several source cells at once.

@@ -16,8 +16,9 @@ import math
 import os
 import statistics
 import sys
+import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from ghostbusters import __version__, budget
@@ -25,7 +26,7 @@ from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import Terminated, check_destination, check_output, terminate_on_sigterm
 from ghostbusters.game.agents import AGENTS, make_agent
-from ghostbusters.game.loop import Hunter, play_game
+from ghostbusters.game.loop import GameResult, Hunter, play_game
 from ghostbusters.inference.resampling import SCHEMES
 from ghostbusters.inference.spec import INFERENCE, ModuleSpec
 from ghostbusters.models.ghosts import GHOST_MODELS
@@ -262,16 +263,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         listeners.append(TextDisplay(show_ghosts=args.show_ghosts))
     paths = record_paths(args)
     results = []
-    for k in range(args.games):
-        hunter = Hunter(build_inference(args, spec), make_agent(args.agent, allow_truth=True))
-        extra_listeners = []
-        if paths:
-            from ghostbusters.game.record import Recorder
-
-            extra_listeners.append(Recorder(paths[k], seed=args.seed + k, force=args.force,
-                                            make_parents=True,
-                                            meta={"agent": args.agent, "inference": args.inference}))
-        r = play_game(world, hunter, seed=args.seed + k, listeners=listeners + extra_listeners)
+    clock = time.perf_counter()
+    for k, r in enumerate(run_games(args, world, spec, listeners, paths)):
         results.append(r)
         extra = "".join(f"  {k2} {v}" for k2, v in r.stats.items() if v)
         print(f"game {k + 1:>3}  seed {r.seed:<6} {'won ' if r.won else 'lost'}  "
@@ -288,7 +281,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         ["score", f"mean {statistics.fmean(scores):.1f}  sd "
                   f"{statistics.pstdev(scores):.1f}  min {min(scores)}  max {max(scores)}"],
         ["moves", f"mean {statistics.fmean(moves):.1f}"],
-        ["time per game", f"{statistics.fmean(r.seconds for r in results) * 1000:.2f} ms"],
+        # Games share a batch: the wall-clock time of all of them, per game.
+        ["time per game", f"{(time.perf_counter() - clock) / len(results) * 1000:.2f} ms"],
     ]
     labels = {"resets": "belief resets"}
     rows += [[labels.get(key, key.replace("_", " ")), value] for key, value in counters.items()]
@@ -300,6 +294,33 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"{world.sensor.spec()}")
     print(tabulate(rows, tablefmt="plain"))
     return 0
+
+
+def run_games(args: argparse.Namespace, world: World, spec: ModuleSpec, listeners: list,
+              paths: list[str]) -> Iterator[GameResult]:
+    """``run``'s games in the order of their seeds: many at once through the batched core,
+    or one at a time where a listener watches every turn (``--text``, ``--record``)."""
+    seeds = [args.seed + k for k in range(args.games)]
+    if not (listeners or paths):
+        from ghostbusters import kernels
+        from ghostbusters.game.batch import play_games
+
+        # Numba pays for itself only over enough filter work (cells x ghosts x turns).
+        work = args.games * world.num_ghosts * world.board.n * min(world.max_moves, 100)
+        with kernels.only_if_worth(work):
+            yield from play_games(world, lambda: build_inference(args, spec),
+                                  lambda: make_agent(args.agent, allow_truth=True), seeds)
+        return
+    for k, seed in enumerate(seeds):
+        hunter = Hunter(build_inference(args, spec), make_agent(args.agent, allow_truth=True))
+        extra_listeners = []
+        if paths:
+            from ghostbusters.game.record import Recorder
+
+            extra_listeners.append(Recorder(paths[k], seed=seed, force=args.force,
+                                            make_parents=True,
+                                            meta={"agent": args.agent, "inference": args.inference}))
+        yield play_game(world, hunter, seed=seed, listeners=listeners + extra_listeners)
 
 
 def record_paths(args: argparse.Namespace) -> list[str]:

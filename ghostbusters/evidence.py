@@ -8,6 +8,12 @@ The map of this module
 - :class:`GhostEvidence` -- the same evidence seen by a filter of one ghost (the student
   interface): its reading, its likelihood, the ruled-out cells.
 - :data:`NO_READING` -- the reading of a ghost that was not read (captured, or no probe).
+- :class:`HuntTurns` -- one turn of ``B`` hunts at once, as arrays: the batch form of
+  :meth:`Evidence.hunt`, read by the batched exact filter (``run`` of many games, the vector
+  env's beliefs); its row ``b`` is game ``b``'s :class:`Evidence`.
+- :func:`reset_belief`, :func:`rule_out` -- the two rules every form of evidence applies: the
+  reset belief (uniform over the cells not ruled out) and "a ruled-out cell, a captured
+  ghost: likelihood 0".
 - :func:`hunt_sequence` -- a hunt's evidence from arrays (Pacman's cells, readings).
 
 The rules, in one place
@@ -41,6 +47,8 @@ from ghostbusters.models.sensors import Sensor
 
 #: The reading of a ghost that was not read this turn (captured, or no reading taken).
 NO_READING = -1
+#: Boards up to this many cells keep every pair's Manhattan distance for batches (int32).
+ALL_DISTANCES_CELLS = 2048
 
 
 class Evidence:
@@ -192,10 +200,8 @@ class Evidence:
                 like = self.sensor.likelihoods(board, np.where(read, self.readings, 0),
                                                self.sensed_at)
                 like[~read] = 1.0
-            for c in self.ruled_out:
-                like[:, c] = 0.0
-            if self.any_captured:
-                like[self.captured] = 0.0
+            rule_out(like[None], np.array([self.ruled_out], dtype=np.int64).reshape(1, -1),
+                     self.captured[None] if self.any_captured else None)
             like.flags.writeable = False
             object.__setattr__(self, "_like", like)
         return self._like
@@ -245,12 +251,7 @@ class Evidence:
         """(n,) the reset belief for impossible evidence: uniform over the cells not ruled out
         (read-only)."""
         if self._uniform is None:
-            n = self.board.n
-            out = np.ones(n)
-            if len(set(self.ruled_out)) < n:
-                for c in self.ruled_out:
-                    out[c] = 0.0
-            out /= out.sum()
+            out = reset_belief(self.board.n, np.array([self.ruled_out], dtype=np.int64))[0]
             out.flags.writeable = False
             object.__setattr__(self, "_uniform", out)
         return self._uniform
@@ -293,6 +294,85 @@ for _k, _name in enumerate(("board", "sensor", "turn", "pacman", "sensed_at", "r
                             "captured", "ruled_out_before", "ruled_out", "any_captured",
                             "_unread")):
     setattr(Evidence, _name, property(lambda self, _k=_k: self._f[_k]))
+
+
+def reset_belief(n: int, ruled_out: np.ndarray) -> np.ndarray:
+    """(m, n) the belief a filter resets to after impossible evidence, one row per row of
+    ``ruled_out`` ((m, k) cells, ``n`` for none): uniform over the cells not ruled out
+    (over every cell if every cell is)."""
+    out = np.ones((ruled_out.shape[0], n + 1))
+    out[np.arange(ruled_out.shape[0])[:, None], ruled_out] = 0.0
+    out = out[:, :n]
+    out[~out.any(axis=1)] = 1.0
+    return out / out.sum(axis=1, keepdims=True)
+
+
+def rule_out(like: np.ndarray, cells: np.ndarray, captured: np.ndarray | None) -> np.ndarray:
+    """In place: likelihood 0 on the ruled-out ``cells`` ((B, k), ``n`` for none) of every
+    ghost of ``like`` ((B, G, n)), and on every cell of a ``captured`` ghost ((B, G))."""
+    n = like.shape[-1]
+    if cells.size:
+        b, k = np.nonzero(cells < n)
+        like[b, :, cells[b, k]] = 0.0
+    if captured is not None:
+        like[captured] = 0.0
+    return like
+
+
+class HuntTurns:
+    """One turn of ``B`` hunts at once (the batch form of :meth:`Evidence.hunt`).
+
+    Attributes
+    ----------
+    board, sensor : where and how the readings were taken.
+    pacman : (B,) Pacman's cell in each game (the readings are taken there).
+    readings : (B, G) each ghost's reading, :data:`NO_READING` for a captured ghost.
+    captured : (B, G) the ghosts captured so far.
+    turn : (B,) each game's turn (0: no move made, so nothing was ruled out before).
+    """
+
+    __slots__ = ("board", "captured", "pacman", "readings", "sensor", "turn")
+
+    def __init__(self, board: Board, sensor: Sensor, pacman: np.ndarray, readings: np.ndarray,
+                 captured: np.ndarray, turn: np.ndarray) -> None:
+        self.board, self.sensor = board, sensor
+        self.pacman, self.readings, self.captured, self.turn = pacman, readings, captured, turn
+
+    def ruled_out(self) -> np.ndarray:
+        """(B, 1) the cell no living ghost is on now: Pacman's (a ghost there is caught)."""
+        return self.pacman[:, None]
+
+    def ruled_out_before(self) -> np.ndarray:
+        """(B, 1) the cell no living ghost was on before the move: Pacman's new cell (his move
+        would have caught it); none at turn 0."""
+        return np.where(self.turn > 0, self.pacman, self.board.n)[:, None]
+
+    def reset_rows(self, games: np.ndarray) -> np.ndarray:
+        """(m, n) the reset belief of each of ``games``."""
+        return reset_belief(self.board.n, self.ruled_out()[games])
+
+    def likelihoods(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """(B, G, n) ``P(this turn's evidence | ghost on cell)`` (or those of the games
+        ``rows``): the sensor's likelihood of each reading, 0 on the ruled-out cells, a zero
+        row for a captured ghost."""
+        board = self.board
+        pacman = self.pacman if rows is None else self.pacman[rows]
+        captured = self.captured if rows is None else self.captured[rows]
+        readings = self.readings if rows is None else self.readings[rows]
+        if board.n <= ALL_DISTANCES_CELLS:
+            dist = board.tables.get(("board", "manhattan-all"), lambda: np.abs(
+                board.xy[:, None, :] - board.xy[None, :, :]).sum(axis=-1).astype(np.int32)
+            )[pacman]
+        else:
+            dist = np.stack([board.manhattan(int(c), keep=False) for c in pacman.tolist()])
+        table = self.sensor.table(board)
+        like = table[dist[:, None, :], np.where(captured, 0, readings)[:, :, None]]
+        return rule_out(like, pacman[:, None], captured)
+
+    def game(self, b: int) -> Evidence:
+        """Game ``b``'s evidence (fresh arrays: the evidence freezes them)."""
+        return Evidence.hunt(self.board, self.sensor, int(self.turn[b]), int(self.pacman[b]),
+                             self.readings[b].copy(), self.captured[b].copy())
 
 
 def _fill(out: np.ndarray, value: float) -> np.ndarray:

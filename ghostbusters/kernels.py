@@ -242,16 +242,16 @@ def first_above(cdf: np.ndarray, rows: np.ndarray, u: np.ndarray,
 
 
 @_jit
-def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
+def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, moves: np.ndarray,
               neighbours: np.ndarray,
               buffer: np.ndarray, cursor: np.ndarray, move_cdf: np.ndarray, succ: np.ndarray,
               sensor_cdf: np.ndarray, sensor_lo: np.ndarray, xy: np.ndarray, code: int,
-              readings: np.ndarray, turn: np.ndarray, max_moves: int, rewards: np.ndarray,
-              terminated: np.ndarray, truncated: np.ndarray,
+              readings: np.ndarray, turn: np.ndarray, score: np.ndarray,
+              caught_by_pacman: np.ndarray, caught_by_ghosts: np.ndarray,
               capture_points: int, turn_cost: int) -> None:  # pragma: no cover - compiled
-    """One turn of every game, as ``Game.step``: Pacman moves (a wall is Stop) and catches,
-    every living ghost moves (one uniform each, in ghost order), Pacman catches again, and
-    every living ghost is read (one uniform each); then the turn's reward and end flags.
+    """``Hunts.step`` for every game (one cell-only model): Pacman moves (a wall is Stop) and
+    catches, every living ghost moves (one uniform each, in ghost order), Pacman catches
+    again, and every living ghost is read (one uniform each; ``code`` for a captured one).
     ``cursor`` must leave ``2 G`` numbers.
     The search for a reading starts at ``sensor_lo[d]``, the row's first positive entry:
     the entries before it are 0 and never exceed the drawn value."""
@@ -259,12 +259,14 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
     m = move_cdf.shape[1]
     r_max = sensor_cdf.shape[1]
     for b in range(pacman.shape[0]):
-        target = neighbours[pacman[b], actions[b]]
+        target = neighbours[pacman[b], moves[b]]
         p = target if target >= 0 else pacman[b]
         pacman[b] = p
         got = 0
         for g in range(num_ghosts):
-            if ghosts[b, g] == p:
+            hit = ghosts[b, g] == p
+            caught_by_pacman[b, g] = hit
+            if hit:
                 ghosts[b, g] = -1
                 got += 1
         at = cursor[b]
@@ -281,7 +283,9 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
                 k = 0
             ghosts[b, g] = succ[c, k]
         for g in range(num_ghosts):
-            if ghosts[b, g] == p:
+            hit = ghosts[b, g] == p
+            caught_by_ghosts[b, g] = hit
+            if hit:
                 ghosts[b, g] = -1
                 got += 1
         for g in range(num_ghosts):
@@ -297,14 +301,8 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, actions: np.ndarray,
                 k += 1
             readings[b, g] = 0 if k == r_max else k
         cursor[b] = at
-        living = 0
-        for g in range(num_ghosts):
-            if ghosts[b, g] >= 0:
-                living += 1
         turn[b] += 1
-        rewards[b] = capture_points * got - turn_cost
-        terminated[b] = living == 0
-        truncated[b] = living > 0 and turn[b] >= max_moves
+        score[b] += capture_points * got - turn_cost
 
 
 @_jit
@@ -391,17 +389,21 @@ def _normalise_row(row: np.ndarray, n: int, pacman: int) -> int:  # pragma: no c
 @_jit
 def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
                  fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
-                 sensor_table: np.ndarray, xy: np.ndarray) -> int:  # pragma: no cover - compiled
-    """One turn of ``ExactInference`` for every game (one ghost model): a fresh game starts
+                 sensor_table: np.ndarray, xy: np.ndarray,
+                 resets: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``ExactFilter.update_hunt`` for every game (one ghost model): a fresh game starts
     from the uniform prior and observes; the others elapse (Pacman's new cell ruled out
-    first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Returns the resets."""
+    first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Each game's
+    resets are added to ``resets[b]``."""
     num_games, num_ghosts = readings.shape
     n = pred.shape[0]
     moved = np.empty(n)
-    resets = 0
+    dist = np.empty(n, dtype=np.int64)
     for b in range(num_games):
         p = pacman[b]
         px, py = xy[p, 0], xy[p, 1]
+        for j in range(n):  # the readings' distances, once for the game's ghosts
+            dist[j] = abs(xy[j, 0] - px) + abs(xy[j, 1] - py)
         for g in range(num_ghosts):
             row = padded[b, g]
             if readings[b, g] == code:
@@ -420,13 +422,12 @@ def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, c
                     moved[j] = acc
                 for j in range(n):
                     row[j] = moved[j]
-                resets += _normalise_row(row, n, p)
+                resets[b] += _normalise_row(row, n, p)
             r = readings[b, g]
             for j in range(n):
-                row[j] *= sensor_table[abs(xy[j, 0] - px) + abs(xy[j, 1] - py), r]
+                row[j] *= sensor_table[dist[j], r]
             row[p] *= 0.0
-            resets += _normalise_row(row, n, p)
-    return resets
+            resets[b] += _normalise_row(row, n, p)
 
 
 def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:

@@ -250,10 +250,11 @@ def test_vector_belief_images():
 
 
 def test_batched_exact_resets_impossible_evidence_like_exact(monkeypatch):
-    """A reading no cell can give resets the row to uniform off Pacman's cell, counted, on
-    both the compiled and the numpy path."""
+    """A reading no cell can give resets the row to uniform off Pacman's cell, counted in its
+    game, on both the compiled and the numpy path."""
     from ghostbusters import kernels
-    from ghostbusters.envs.wrappers import BatchedExact
+    from ghostbusters.evidence import HuntTurns
+    from ghostbusters.inference.exact import ExactFilter
 
     results = []
     for compiled in ([True, False] if kernels.ENABLED else [False]):
@@ -261,14 +262,19 @@ def test_batched_exact_resets_impossible_evidence_like_exact(monkeypatch):
         env = gym.make_vec("ghostbusters/Hunt-v0", num_envs=3,
                            vectorization_mode="vector_entry_point").unwrapped
         env.reset(seed=0)
-        f = BatchedExact(env)
+        f = ExactFilter(env.world, 3)
+        assert f.compiled == compiled
         readings = env.readings.copy()
-        f.update(env.pacman, readings, np.ones(3, dtype=bool))
+        nobody = np.zeros(readings.shape, dtype=bool)
+        f.update_hunt(HuntTurns(env.board, env.sensor, env.pacman, readings, nobody,
+                                np.zeros(3, dtype=np.int64)), np.ones(3, dtype=bool))
         readings[1, 2] = env.captured_code - 1  # the largest reading: too far for smallHunt
-        f.update(env.pacman, readings, np.zeros(3, dtype=bool))
-        results.append((f.beliefs.copy(), f.resets))
+        f.update_hunt(HuntTurns(env.board, env.sensor, env.pacman, readings, nobody,
+                                np.ones(3, dtype=np.int64)), np.zeros(3, dtype=bool))
+        results.append((f.beliefs.copy(), f.resets.copy()))
     for beliefs, resets in results:
-        assert resets == 1  # the elapse is fine; the impossible reading resets the row
+        # The elapse is fine; the impossible reading resets the row, in game 1 only.
+        assert resets.tolist() == [0, 1, 0]
         row = beliefs[1, 2]
         assert row[env.pacman[1]] == 0 and np.allclose(row[row > 0], 1 / (env.board.n - 1))
     if len(results) == 2:

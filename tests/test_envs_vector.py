@@ -8,9 +8,10 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 import ghostbusters.envs  # noqa: E402,F401  (registers the ids)
-from ghostbusters.envs.vector import HuntVectorEnv, RowSampler, UniformBuffer, world_stream  # noqa: E402
+from ghostbusters.envs.vector import HuntVectorEnv  # noqa: E402
 from ghostbusters.errors import GhostbustersError  # noqa: E402
-from ghostbusters.game.rules import streams  # noqa: E402
+from ghostbusters.game.draws import RowSampler, UniformBuffer  # noqa: E402
+from ghostbusters.game.rules import streams, world_stream  # noqa: E402
 
 
 def _side_by_side(num_envs, steps, seed, **kwargs):

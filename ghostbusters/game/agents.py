@@ -87,23 +87,25 @@ class GreedyAgent(Agent):
     name = "greedy"
 
     def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
-        board, here = self.board, evidence.pacman
-        living = beliefs.any(axis=1)
-        if not living.any():
-            return 0
-        nbrs = board.neighbours[here]  # nbrs[0] is Pacman's own cell (Stop)
+        return int(self.act_batch(np.array([evidence.pacman]), beliefs[None])[0])
+
+    def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+        """(B,) the moves of ``B`` games at once: Pacman on ``pacman`` (B,), beliefs
+        (B, G, n). Game ``b``'s move is :meth:`act`'s for its row (the agent keeps no state)."""
+        board = self.board
+        living = beliefs.any(axis=-1)  # (B, G)
+        nbrs = board.neighbours[pacman]  # (B, 5); column 0 is Pacman's own cell (Stop)
         # From each target to where each move leads (column 0: Pacman's cell; a wall's -1
         # reads some cell, masked below).
-        maze = board.maze_between(np.argmax(beliefs[living], axis=1), nbrs)
-        away = maze[:, 0]
-        nearest = int(np.argmin(away))
-        if away[nearest] < 0:  # a target in another region of the board: distance -1
-            reachable = away >= 0
-            if not reachable.any():
-                return 0
-            nearest = int(np.argmin(np.where(reachable, away, _FAR)))
-        to_target = np.where(nbrs >= 0, maze[nearest], _FAR)
-        return int(np.argmin(to_target))
+        maze = board.maze_between(np.argmax(beliefs, axis=-1), nbrs)  # (B, G, 5)
+        away = maze[..., 0]
+        # The nearest target Pacman can reach (-1: in another region of the board), the
+        # first such ghost on a tie; none: Stop.
+        away = np.where(living & (away >= 0), away, _FAR)
+        nearest = np.argmin(away, axis=1)
+        games = np.arange(pacman.shape[0])
+        to_target = np.where(nbrs >= 0, maze[games, nearest], _FAR)
+        return np.where(away[games, nearest] < _FAR, np.argmin(to_target, axis=1), 0)
 
 
 #: The agents by name (entry-point group ``ghostbusters.agents``).

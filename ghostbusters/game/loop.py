@@ -70,22 +70,19 @@ class Hunter:
         self.inference = inference
         self.agent = agent
 
-    def start(self, game: Game, rng: Streams) -> None:
-        self.inference.initialize(game.world, rng.inference)
-        self.agent.reset(game.world, rng.agent)
+    def start(self, world: World, rng: Streams) -> None:
+        self.inference.initialize(world, rng.inference)
+        self.agent.reset(world, rng.agent)
 
     def update(self, evidence: Evidence) -> None:
-        if evidence.turn > 0:
-            self.inference.elapse(evidence)
-        self.inference.observe(evidence)
+        self.inference.update(evidence)
 
-    def act(self, game: Game) -> int:
+    def act(self, evidence: Evidence, ghosts: np.ndarray) -> int:
         """The agent's move; only an agent that ``sees_truth`` (an evaluation bound) is also
-        shown the true ghost cells."""
+        shown the true ghost cells ``ghosts``."""
         if getattr(self.agent, "sees_truth", False):
-            return self.agent.act_with_truth(game.evidence, self.inference.beliefs,
-                                             game.ghosts.copy())
-        return self.agent.act(game.evidence, self.inference.beliefs)
+            return self.agent.act_with_truth(evidence, self.inference.beliefs, ghosts.copy())
+        return self.agent.act(evidence, self.inference.beliefs)
 
 
 @dataclass(frozen=True)
@@ -123,7 +120,7 @@ class GameSession:
 
     def start(self) -> TurnEvent:
         self._clock = time.perf_counter()
-        self.hunter.start(self.game, self.streams)
+        self.hunter.start(self.world, self.streams)
         for listener in self.listeners:
             listener.on_start(self.game, self.streams)
         return self._report(None, [])
@@ -135,7 +132,7 @@ class GameSession:
     def advance(self, move: int | None = None) -> TurnEvent:
         """Play one turn; ``move`` defaults to the agent's choice. Raises if the game is over."""
         if move is None:
-            move = self.hunter.act(self.game)
+            move = self.hunter.act(self.game.evidence, self.game.ghosts)
         caught = self.game.step(move)
         return self._report(move, caught)
 
@@ -200,9 +197,7 @@ class Watcher(Listener):
         self.inference.initialize(game.world, streams.extra(self.k))
 
     def on_turn(self, event: TurnEvent) -> None:
-        if event.evidence.turn > 0:
-            self.inference.elapse(event.evidence)
-        self.inference.observe(event.evidence)
+        self.inference.update(event.evidence)
         self.last = event
 
     @property

@@ -1,4 +1,5 @@
-"""The rules of the hunt: the state of one game and what happens in one turn.
+"""The rules of the hunt, written once, for a batch of games: ``B`` games at once, one game
+being the batch of one.
 
 Each turn Pacman moves (Stop, North, South, East or West; never into a wall), then every living
 ghost moves by its model, all at once, given where every ghost was. A ghost that shares
@@ -6,11 +7,26 @@ Pacman's cell after either move is captured: +200 points, and it leaves the boar
 costs 1 point. Pacman wins when every ghost is captured; after ``max_moves`` turns the game
 ends. At the start of every turn (and of the game) Pacman gets one reading per ghost from the
 sensor (none for a captured ghost); what that tells him is the turn's
-:class:`~ghostbusters.evidence.Evidence`, built by :meth:`Evidence.hunt
-<ghostbusters.evidence.Evidence.hunt>` (the rules of evidence live there).
+:class:`~ghostbusters.evidence.Evidence` (the rules of evidence live there).
 
-:func:`streams` makes the game's random streams from one seed, so a game is a function of its
-seed, and the ghosts' moves do not depend on how much randomness an inference module uses.
+- :class:`Hunts` -- the state of ``B`` games as arrays and the one turn function over them
+  (:meth:`Hunts.step`): the engine of :class:`Game`, of ``ghostbusters run`` and ``compare``
+  (many games per call), of ``Hunt-v0`` and of its native vector env.
+- :class:`Game` -- one game: the batch of one, with its evidence.
+- :func:`streams` -- a game's random streams from one seed, so a game is a function of its
+  seed, and the ghosts' moves do not depend on how much randomness an inference module uses.
+
+How a turn is drawn
+-------------------
+Game ``b`` draws from its own world stream: per turn one uniform per living ghost for its move
+(model group by model group, in ghost order), then one per living ghost for its reading. A
+uniform becomes a move or a reading through the model's own draw (``GhostModel.sample_with``,
+``Sensor.sample_with``: the same draw their ``sample`` makes); a batch of many games may use
+instead the back ends made for it once, when the batch is made -- the models' cumulative
+tables searched by :class:`~ghostbusters.game.draws.RowSampler`, or the whole turn in one
+compiled pass (:func:`ghostbusters.kernels.hunt_step`) -- each held bit for bit to the
+models' draw by a test. Where the numbers come from (straight from each generator, or read
+ahead into a block) is chosen once too (:mod:`ghostbusters.game.draws`).
 """
 
 from __future__ import annotations
@@ -19,13 +35,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.evidence import NO_READING, Evidence
+from ghostbusters.game.draws import GameUniforms, RowSampler, UniformBuffer
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.world import DEFAULT_MAX_MOVES, World
 
 CAPTURE_POINTS = 200
 TURN_COST = 1
-__all__ = ["CAPTURE_POINTS", "DEFAULT_MAX_MOVES", "TURN_COST", "Game", "Streams", "streams"]
+__all__ = ["CAPTURE_POINTS", "DEFAULT_MAX_MOVES", "TURN_COST", "Game", "Hunts", "Streams", "streams",
+           "world_stream"]
+#: Boards up to this many cells keep every pair's Manhattan distance for a batch (int32, 16 MiB).
+MANHATTAN_TABLE_CELLS = 2048
 
 
 @dataclass(frozen=True)
@@ -56,8 +77,217 @@ def streams(seed: int | None) -> Streams:
     )
 
 
+def world_stream(seed: int) -> np.random.Generator:
+    """``streams(seed).world`` without making the game's other streams (a test holds them equal).
+
+    :func:`streams` spawns the seed's ``SeedSequence`` into world, agent, inference and extras;
+    child ``k`` is ``SeedSequence(seed, spawn_key=(k,))``.
+    """
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0,)))
+
+
+Uniforms = GameUniforms | UniformBuffer
+
+
+class Hunts:
+    """``B`` games of the hunt: their state as arrays, and the turn rules over them.
+
+    Parameters
+    ----------
+    world : the world every game is played in.
+    size : ``B``, the number of games.
+    uniforms : where each game's numbers come from (default: straight from each game's
+        generator, :class:`~ghostbusters.game.draws.GameUniforms`). A
+        :class:`~ghostbusters.game.draws.UniformBuffer` (many games) also chooses the batch
+        back ends: the models' cumulative tables searched for many games at once, and with
+        the compiled kernels and one cell-only model the whole turn in one compiled pass.
+    no_reading : the reading stored for a captured ghost (the evidence's ``NO_READING``;
+        the vector env's observation code).
+
+    Attributes (row ``b`` is game ``b``)
+    ----------
+    pacman : (B,) Pacman's cell.
+    ghosts : (B, G) each ghost's true cell, ``-1`` once captured. Never shown to the agent.
+    score, turn : (B,) the score so far and the number of moves made.
+    readings : (B, G) the latest readings.
+    caught_by_pacman, caught_by_ghosts : (B, G) bool, the ghosts captured in the last turn by
+        Pacman's move and by the ghosts' own move.
+    """
+
+    def __init__(self, world: World, size: int = 1, uniforms: Uniforms | None = None,
+                 no_reading: int = NO_READING) -> None:
+        b, g = int(size), world.num_ghosts
+        self.size = b
+        self.uniforms: Uniforms = GameUniforms(b) if uniforms is None else uniforms
+        self.no_reading = int(no_reading)
+        self.board = board = world.board
+        self._neighbours = board.neighbours
+        self._starts = np.array(board.ghost_starts[:g], dtype=np.int64)
+        self.pacman = np.full(b, board.pacman_start, dtype=np.int64)
+        self.ghosts = np.tile(self._starts, (b, 1))
+        self.score = np.zeros(b, dtype=np.int64)
+        self.turn = np.zeros(b, dtype=np.int64)
+        self.readings = np.full((b, g), self.no_reading, dtype=np.int64)
+        self.caught_by_pacman = np.zeros((b, g), dtype=bool)
+        self.caught_by_ghosts = np.zeros((b, g), dtype=bool)
+        self.use(world)
+
+    @property
+    def num_ghosts(self) -> int:
+        return int(self.ghosts.shape[1])
+
+    def use(self, world: World) -> None:
+        """Play in ``world`` (the same board and ghosts) from the next turn on: the models,
+        the sensor and their tables, and the back ends chosen for them."""
+        if world.board is not self.board or world.num_ghosts != self.ghosts.shape[1]:
+            raise ValueError("a batch keeps its board and its number of ghosts")
+        self.world = world
+        self.max_moves = world.max_moves
+        groups: dict[int, tuple[GhostModel, list[int]]] = {}
+        for k, model in enumerate(world.ghost_models):
+            groups.setdefault(id(model), (model, []))[1].append(k)
+        # The ghosts' moves are drawn model group by model group: the order of the uniforms.
+        self._groups = [(model, np.array(rows)) for model, rows in groups.values()]
+        self._draw_order = np.concatenate([rows for _, rows in self._groups])
+        self._one_group = len(self._groups) == 1
+        board, sensor = self.board, world.sensor
+        self._batched = isinstance(self.uniforms, UniformBuffer)
+        self._movers: dict[int, tuple[RowSampler, np.ndarray]] = {}
+        self._readers: RowSampler | None = None
+        self._compiled: tuple[np.ndarray, ...] | None = None
+        if not self._batched:
+            return
+        # Batch back ends of the models' draws, built once (bit for bit their draws, tested).
+        self._xy = board.xy.astype(np.int64)
+        self._manhattan = None
+        if board.n <= MANHATTAN_TABLE_CELLS:
+            self._manhattan = (np.abs(self._xy[:, None, :] - self._xy[None, :, :]).sum(axis=-1)
+                               .astype(np.int32).reshape(-1))
+        self._readers = RowSampler(sensor._cdf(board))
+        self._movers = {id(m): (RowSampler(m.table(board).cdf), m.table(board).succ.reshape(-1))
+                        for m, _ in self._groups if not m.uses_context}
+        model = self._groups[0][0]
+        if kernels.ENABLED and self._one_group and not model.uses_context:
+            table = model.table(board)
+            self._compiled = (np.ascontiguousarray(table.cdf), np.ascontiguousarray(table.succ),
+                              self._readers.cdf)
+
+    # -- starting games ----------------------------------------------------------------------
+
+    def start(self, rows: np.ndarray, generators: list[np.random.Generator]) -> None:
+        """New games in ``rows``, each drawing from its generator (its world stream); their
+        first readings are taken."""
+        for b, rng in zip(rows.tolist(), generators):
+            self.uniforms.restart(b, rng)
+        self.pacman[rows] = self.board.pacman_start
+        self.ghosts[rows] = self._starts
+        self.turn[rows] = 0
+        self.score[rows] = 0
+        self.caught_by_pacman[rows] = False
+        self.caught_by_ghosts[rows] = False
+        self._sense(rows)
+
+    # -- the turn ----------------------------------------------------------------------------
+
+    def step(self, moves: np.ndarray) -> None:
+        """One turn of every game with Pacman's ``moves`` (B,) (a move into a wall is Stop)."""
+        if self._compiled is not None:
+            self._compiled_turn(moves)
+            return
+        target = self._neighbours[self.pacman, moves]
+        self.pacman = np.where(target >= 0, target, self.pacman)
+        self.turn += 1
+        self.score -= TURN_COST
+        self.caught_by_pacman = self._capture()
+        self._move_ghosts()
+        self.caught_by_ghosts = self._capture()
+        self._sense()
+
+    @property
+    def won(self) -> np.ndarray:
+        """(B,) every ghost captured."""
+        return (self.ghosts < 0).all(axis=1)
+
+    @property
+    def over(self) -> np.ndarray:
+        """(B,) won, or out of moves."""
+        return self.won | (self.turn >= self.max_moves)
+
+    def _capture(self) -> np.ndarray:
+        """Catch the ghosts on Pacman's cell (a captured ghost, -1, is never hit)."""
+        hit = self.ghosts == self.pacman[:, None]
+        if hit.any():
+            self.ghosts[hit] = -1
+            self.score += CAPTURE_POINTS * hit.sum(axis=1)
+        return hit
+
+    def _move_ghosts(self) -> None:
+        before = self.ghosts.copy()
+        alive = before >= 0
+        if self._one_group:
+            u = self.uniforms.take(alive)
+        else:
+            u = np.empty(alive.shape)
+            u[:, self._draw_order] = self.uniforms.take(alive[:, self._draw_order])
+        for model, rows in self._groups:
+            mover = self._movers.get(id(model))
+            if mover is not None:  # a batch back end: every game at once
+                sampler, succ = mover
+                living = alive if self._one_group else alive[:, rows]
+                cells = np.maximum(before if self._one_group else before[:, rows], 0)
+                moves = sampler.draw(cells, u if self._one_group else u[:, rows])
+                self.ghosts[:, rows] = np.where(living, succ[cells * 5 + moves], -1)
+                continue
+            for b in np.flatnonzero(alive[:, rows].any(axis=1)).tolist():
+                living = rows[alive[b, rows]]
+                others = None
+                if model.uses_context:
+                    # Each ghost sees where every other ghost was before this move.
+                    others = np.stack([np.delete(before[b], k) for k in living])
+                self.ghosts[b, living] = model.sample_with(
+                    self.board, before[b, living], u[b, living], int(self.pacman[b]), others)
+
+    def _sense(self, rows: np.ndarray | None = None) -> None:
+        """New readings of the living ghosts of the games ``rows`` (default all), taken on
+        Pacman's cell; a captured ghost gets ``no_reading``."""
+        ghosts = self.ghosts if rows is None else self.ghosts[rows]
+        pacman = self.pacman if rows is None else self.pacman[rows]
+        alive = ghosts >= 0
+        u = self.uniforms.take(alive, rows)
+        if self._readers is not None:  # a batch back end: every game at once
+            cells = np.maximum(ghosts, 0)
+            if self._manhattan is not None:
+                dist = self._manhattan[(pacman * self.board.n)[:, None] + cells]
+            else:
+                dist = np.abs(self._xy[cells] - self._xy[pacman][:, None, :]).sum(axis=-1)
+            readings = np.where(alive, self._readers.draw(dist, u), self.no_reading)
+        else:
+            readings = np.full(ghosts.shape, self.no_reading, dtype=np.int64)
+            sensor = self.world.sensor
+            for i in np.flatnonzero(alive.any(axis=1)).tolist():
+                living = alive[i]
+                readings[i, living] = sensor.sample_with(self.board, ghosts[i, living],
+                                                         int(pacman[i]), u[i, living])
+        if rows is None:
+            self.readings = readings
+        else:
+            self.readings[rows] = readings
+
+    def _compiled_turn(self, moves: np.ndarray) -> None:
+        """The same turn by :func:`kernels.hunt_step` (one cell-only model): one pass per game."""
+        buf = self.uniforms
+        assert isinstance(buf, UniformBuffer) and self._readers is not None
+        buf.ensure(2 * self.num_ghosts)  # the turn reads up to 2 G numbers a game
+        move_cdf, succ, sensor_cdf = self._compiled
+        kernels.hunt_step(self.pacman, self.ghosts, np.ascontiguousarray(moves, dtype=np.int64),
+                          self._neighbours, buf.buffer, buf.cursor, move_cdf, succ, sensor_cdf,
+                          self._readers.lo, self._xy, self.no_reading, self.readings, self.turn,
+                          self.score, self.caught_by_pacman, self.caught_by_ghosts,
+                          CAPTURE_POINTS, TURN_COST)
+
+
 class Game:
-    """One game's state and rules.
+    """One game: the batch of one (:class:`Hunts`), with its evidence.
 
     Attributes
     ----------
@@ -69,42 +299,34 @@ class Game:
     """
 
     def __init__(self, world: World, rng: np.random.Generator) -> None:
-        self.world = world
-        self.board = world.board
-        self.ghost_models = world.ghost_models
-        self.sensor = world.sensor
         self.rng = rng
-        self.max_moves = world.max_moves
-        self.pacman = self.board.pacman_start
-        self.ghosts = np.array(self.board.ghost_starts[: world.num_ghosts], dtype=np.int64)
-        self.score = 0
-        self.turn = 0
-        self._groups = self._group_models()
-        self._living = world.num_ghosts
+        self.hunts = Hunts(world, 1)
+        self.hunts.start(np.zeros(1, dtype=np.int64), [rng])
         self._nobody = np.zeros(world.num_ghosts, dtype=bool)  # read-only once evidence has it
-        self.evidence = self._sense()
-
-    def _group_models(self) -> list[tuple[GhostModel, np.ndarray]]:
-        """The ghosts that share a model object, moved together."""
-        groups: dict[int, tuple[GhostModel, list[int]]] = {}
-        for g, model in enumerate(self.ghost_models):
-            groups.setdefault(id(model), (model, []))[1].append(g)
-        return [(m, np.array(rows)) for m, rows in groups.values()]
+        self._captured = self._nobody
+        self.evidence = self._evidence()
 
     def change_world(self, world: World) -> None:
         """From the next turn on, play in ``world`` (the same board and ghosts): the ghosts move
         by its models and are read by its sensor (the display's live teaching controls)."""
-        if world.board is not self.board or world.num_ghosts != self.num_ghosts:
-            raise ValueError("change_world keeps the board and the number of ghosts")
-        self.world = world
-        self.ghost_models = world.ghost_models
-        self.sensor = world.sensor
-        self.max_moves = world.max_moves
-        self._groups = self._group_models()
+        try:
+            self.hunts.use(world)
+        except ValueError:
+            raise ValueError("change_world keeps the board and the number of ghosts") from None
+
+    world = property(lambda self: self.hunts.world)
+    board = property(lambda self: self.hunts.board)
+    ghost_models = property(lambda self: self.hunts.world.ghost_models)
+    sensor = property(lambda self: self.hunts.world.sensor)
+    max_moves = property(lambda self: self.hunts.max_moves)
+    pacman = property(lambda self: int(self.hunts.pacman[0]))
+    ghosts = property(lambda self: self.hunts.ghosts[0])
+    score = property(lambda self: int(self.hunts.score[0]))
+    turn = property(lambda self: int(self.hunts.turn[0]))
 
     @property
     def num_ghosts(self) -> int:
-        return len(self.ghost_models)
+        return self.hunts.num_ghosts
 
     @property
     def captured(self) -> np.ndarray:
@@ -112,51 +334,18 @@ class Game:
 
     @property
     def won(self) -> bool:
-        return self._living == 0
+        return bool(self._captured.all())
 
     @property
     def over(self) -> bool:
-        return self._living == 0 or self.turn >= self.max_moves
+        return self.won or self.turn >= self.max_moves
 
-    def _sense(self) -> Evidence:
-        """The readings at the start of a turn, and what they are evidence of."""
-        if self._living == len(self.ghosts):  # nobody caught yet: the common turn, no masks
-            readings = self.sensor.sample(self.board, self.ghosts, self.pacman, self.rng)
-            return Evidence.hunt(self.board, self.sensor, self.turn, self.pacman, readings,
-                                 self._nobody, any_captured=False)
-        readings = np.full(len(self.ghosts), NO_READING, dtype=np.int64)
-        living = self._living_index
-        if living.size:
-            readings[living] = self.sensor.sample(self.board, self.ghosts[living], self.pacman,
-                                                  self.rng)
-        return Evidence.hunt(self.board, self.sensor, self.turn, self.pacman, readings,
-                             self._captured, any_captured=True)
-
-    def _capture(self) -> list[int]:
-        hit = self.ghosts == self.pacman
-        if not hit.any():
-            return []
-        caught = np.flatnonzero(hit)
-        self.ghosts[caught] = -1
-        self._living -= caught.size
-        self.score += CAPTURE_POINTS * int(caught.size)
-        # Kept between captures: the captured mask and the living ghosts' indices.
-        self._captured = self.ghosts < 0
-        self._living_index = np.flatnonzero(~self._captured)
-        return caught.tolist()
-
-    def _move_ghosts(self) -> None:
-        before = self.ghosts.copy()
-        for model, rows in self._groups:
-            if self._living < len(before):
-                rows = rows[before[rows] >= 0]
-            if not rows.size:
-                continue
-            others = None
-            if model.uses_context:
-                # Each ghost sees where every other ghost was before this move.
-                others = np.stack([np.delete(before, g) for g in rows])
-            self.ghosts[rows] = model.sample(self.board, before[rows], self.rng, self.pacman, others)
+    def _evidence(self) -> Evidence:
+        """The turn's evidence, from the batch's arrays (fresh arrays: evidence freezes them)."""
+        h = self.hunts
+        any_captured = self._captured is not self._nobody
+        return Evidence.hunt(self.board, h.world.sensor, self.turn, self.pacman,
+                             h.readings[0].copy(), self._captured, any_captured=any_captured)
 
     def step(self, move: int) -> list[int]:
         """Play one turn with Pacman's ``move``; returns the ghosts captured in it.
@@ -165,14 +354,13 @@ class Game:
         """
         if self.over:
             raise ValueError("the game is over")
-        target = int(self.board.neighbours[self.pacman, move]) if 0 <= move < 5 else -1
-        if target < 0:
+        if not (0 <= move < 5 and self.board.neighbours[self.pacman, move] >= 0):
             raise ValueError(f"illegal move {move} from cell {self.pacman}")
-        self.pacman = target
-        self.turn += 1
-        self.score -= TURN_COST
-        caught = self._capture()
-        self._move_ghosts()
-        caught += self._capture()
-        self.evidence = self._sense()
+        h = self.hunts
+        h.step(np.array([move]))
+        first, second = h.caught_by_pacman[0], h.caught_by_ghosts[0]
+        caught = np.flatnonzero(first).tolist() + np.flatnonzero(second).tolist()
+        if caught:  # kept between captures: the captured mask the evidence shares
+            self._captured = h.ghosts[0] < 0
+        self.evidence = self._evidence()
         return caught

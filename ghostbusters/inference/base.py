@@ -60,6 +60,14 @@ class InferenceModule(ABC):
     def num_ghosts(self) -> int:
         return len(self.ghost_models)
 
+    def update(self, evidence: Evidence) -> None:
+        """Take in one turn's evidence: the protocol every caller uses. The ghosts moved
+        since the last evidence (:meth:`elapse`) unless this is the first, then it is
+        observed (:meth:`observe`)."""
+        if evidence.turn > 0:
+            self.elapse(evidence)
+        self.observe(evidence)
+
     @abstractmethod
     def observe(self, evidence: Evidence) -> None:
         """Condition on this turn's evidence."""

@@ -1,5 +1,10 @@
-"""Exact filtering: the forward algorithm, one belief vector per ghost, all ghosts at once.
+"""Exact filtering: the forward algorithm, written once, for a batch of games.
 
+- :class:`ExactFilter` -- the forward algorithm of ``B`` games x ``G`` ghosts at once,
+  ``(B, G, n)`` beliefs: the one exact filter. ``exact`` is its batch of one; ``run`` and
+  ``compare`` of many games and the vector env's beliefs are batches of many. The compiled
+  turn (:func:`ghostbusters.kernels.exact_update`) is a back end of its hunt update, chosen
+  once, when the filter is made, and held bit for bit to the numpy path by a test.
 - :func:`uniform` -- the prior: uniform over the ghosts' state space.
 - :func:`normalise` -- rows to sum 1; rows with no mass reset (to the evidence's reset
   belief) and are counted.
@@ -8,18 +13,25 @@
 - :class:`ExactInference` -- the ``exact`` module (a ``(G, n)`` array, one row per ghost).
 - :class:`ExactGhostInference` -- the same filter for one ghost, on the student interface.
 
-What is ruled out and what a reading says come from the
-:class:`~ghostbusters.evidence.Evidence`; this module multiplies, propagates and normalises.
+What is ruled out, what a reading says and what a reset is come from the evidence
+(:class:`~ghostbusters.evidence.Evidence`, or :class:`~ghostbusters.evidence.HuntTurns` for a
+batch); this module multiplies, propagates and normalises.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from ghostbusters.evidence import Evidence, GhostEvidence
+from ghostbusters import kernels
+from ghostbusters.evidence import Evidence, GhostEvidence, HuntTurns
 from ghostbusters.inference.base import GhostInference, InferenceModule
 from ghostbusters.models.ghosts import Transition
 from ghostbusters.world import World
+
+#: The reset belief of the given games ((m,) indices into the batch): ``(m, n)``.
+Resets = Callable[[np.ndarray], np.ndarray]
 
 
 def uniform(n: int, rows: int) -> np.ndarray:
@@ -32,18 +44,28 @@ def normalise(beliefs: np.ndarray, evidence: Evidence | GhostEvidence,
     """Normalise the rows of ``beliefs`` (``(G, n)``) in place; rows with no mass become
     ``evidence.uniform()``. Rows marked in ``skip`` (captured ghosts) stay as they are.
     Returns the number of resets."""
-    total = beliefs.sum(axis=1)
+    counts = normalise_batch(beliefs[None], lambda games: evidence.uniform()[None],
+                             None if skip is None else skip[None])
+    return int(counts[0]) if counts is not None else 0
+
+
+def normalise_batch(beliefs: np.ndarray, reset: Resets,
+                    skip: np.ndarray | None = None) -> np.ndarray | None:
+    """Normalise the rows of ``beliefs`` (``(B, G, n)``) in place; a row with no mass becomes
+    its game's reset belief. Rows marked in ``skip`` ((B, G): captured ghosts) stay as they
+    are. Returns the resets of each game, ``None`` when there were none."""
+    total = beliefs.sum(axis=-1)
     if skip is not None:
         total[skip] = 1.0
     if total.min() > 0:  # the usual case; NaN compares False and takes the slow path
-        beliefs /= total[:, None]
-        return 0
+        beliefs /= total[..., None]
+        return None
     dead = ~(total > 0)
-    if dead.any():
-        beliefs[dead] = evidence.uniform()
-        total[dead] = 1.0
-    beliefs /= total[:, None]
-    return int(dead.sum())
+    games, ghosts = np.nonzero(dead)
+    beliefs[games, ghosts] = reset(games)
+    total[dead] = 1.0
+    beliefs /= total[..., None]
+    return dead.sum(axis=1)
 
 
 def forward_step(table: Transition, padded: np.ndarray, ruled_out: tuple[int, ...]) -> np.ndarray:
@@ -54,59 +76,148 @@ def forward_step(table: Transition, padded: np.ndarray, ruled_out: tuple[int, ..
     return table.elapse_padded(padded)
 
 
-class ExactInference(InferenceModule):
-    """The forward algorithm for each ghost, vectorised over ghosts.
+class ExactFilter:
+    """The forward algorithm of ``B`` games x ``G`` ghosts, ``(B, G, n)`` beliefs.
 
-    Ghosts are filtered independently with their model's :class:`Transition` table (a
-    context-dependent model, such as ``dispersing``, contributes its one-ghost approximation;
-    tracking that exactly is ``exact-joint``'s job).
+    Each ghost is filtered with its model's :class:`Transition` table (a context-dependent
+    model, such as ``dispersing``, contributes its one-ghost approximation; tracking that
+    exactly is ``exact-joint``'s job). Rows start uniform; :meth:`elapse` gives the cells
+    ruled out before the move probability 0, moves the belief and normalises; :meth:`observe`
+    multiplies by the likelihoods and normalises. A row with no mass left becomes its game's
+    reset belief and counts in ``resets[b]``; a captured ghost's row is 0.
+
+    ``compiled`` (default: whenever the kernels are on and the ghosts share one model) makes
+    :meth:`update_hunt` one compiled pass per turn, with the same numbers.
     """
+
+    def __init__(self, world: World, size: int = 1, compiled: bool | None = None) -> None:
+        board = world.board
+        self.n = n = board.n
+        self.size, g = int(size), world.num_ghosts
+        # A zero column after the cells lets the predecessor table pad with index n.
+        self.padded = np.zeros((self.size, g, n + 1))
+        self.beliefs = self.padded[..., :n]
+        self.beliefs[:] = 1.0 / n
+        self.captured = np.zeros((self.size, g), dtype=bool)
+        self.resets = np.zeros(self.size, dtype=np.int64)
+        groups: dict[int, tuple[Transition, list[int]]] = {}
+        for k, model in enumerate(world.ghost_models):
+            groups.setdefault(id(model), (model.table(board), []))[1].append(k)
+        self.groups = [(table, np.array(rows)) for table, rows in groups.values()]
+        if compiled is None:
+            compiled = kernels.ENABLED and len(self.groups) == 1
+        self.compiled = bool(compiled) and len(self.groups) == 1
+        self._xy = board.xy.astype(np.int64)
+
+    def restart(self, rows: np.ndarray) -> None:
+        """The uniform prior for the games ``rows``."""
+        self.beliefs[rows] = 1.0 / self.n
+        self.captured[rows] = False
+
+    def _captures(self, captured: np.ndarray, rows: np.ndarray | None) -> np.ndarray | None:
+        """Zero the rows of newly captured ghosts; the captured mask of ``rows`` (``None``:
+        nobody in them is captured)."""
+        if rows is None:
+            if captured.any():
+                self.captured |= captured
+                self.beliefs[captured] = 0.0
+            return self.captured if self.captured.any() else None
+        seen = self.captured[rows] | captured
+        self.captured[rows] = seen
+        return seen if seen.any() else None
+
+    def elapse(self, ruled_out_before: np.ndarray, captured: np.ndarray, reset: Resets,
+               rows: np.ndarray | None = None) -> None:
+        """One time step of the games ``rows`` (all when None): the ``ruled_out_before``
+        cells ((b, k), ``n`` for none) get probability 0, then every row moves by its ghost's
+        table and is normalised."""
+        padded = self.padded if rows is None else self.padded[rows]
+        seen = self._captures(captured, rows)
+        beliefs = padded[..., : self.n]
+        if rows is not None and seen is not None:
+            beliefs[seen] = 0.0
+        if ruled_out_before.size:
+            b, k = np.nonzero(ruled_out_before < self.n)
+            padded[b, :, ruled_out_before[b, k]] = 0.0
+        if len(self.groups) == 1:
+            beliefs[:] = self.groups[0][0].elapse_padded(padded)
+        else:
+            for table, ghost_rows in self.groups:
+                beliefs[:, ghost_rows] = table.elapse_padded(padded[:, ghost_rows])
+        self._count(normalise_batch(beliefs, reset, seen), rows)
+        if rows is not None:
+            self.padded[rows] = padded
+
+    def observe(self, likelihoods: np.ndarray, captured: np.ndarray, reset: Resets,
+                rows: np.ndarray | None = None) -> None:
+        """The evidence of the games ``rows`` (all when None): multiply by ``likelihoods``
+        ((b, G, n), a zero row for a captured ghost) and normalise."""
+        seen = self._captures(captured, rows)
+        if rows is None:
+            self.beliefs *= likelihoods
+            self._count(normalise_batch(self.beliefs, reset, seen), None)
+            return
+        beliefs = self.beliefs[rows]
+        beliefs *= likelihoods
+        self._count(normalise_batch(beliefs, reset, seen), rows)
+        self.beliefs[rows] = beliefs
+
+    def _count(self, resets: np.ndarray | None, rows: np.ndarray | None) -> None:
+        if resets is not None:
+            if rows is None:
+                self.resets += resets
+            else:
+                self.resets[rows] += resets
+
+    def update_hunt(self, turns: HuntTurns, fresh: np.ndarray) -> None:
+        """One turn of every game of a hunt: games marked ``fresh`` start from the prior and
+        observe, the others elapse and observe."""
+        if self.compiled:
+            code = -1  # the captured ghosts' reading in ``turns``
+            table = self.groups[0][0]
+            kernels.exact_update(self.padded, turns.pacman, turns.readings, code, fresh,
+                                 table.pred, table.pred_probs, turns.sensor.table(turns.board),
+                                 self._xy, self.resets)
+            self.captured = turns.captured.copy()
+            return
+        if fresh.all():
+            self.restart(np.arange(self.size))
+        elif fresh.any():
+            moving = np.flatnonzero(~fresh)
+            self.elapse(turns.ruled_out_before()[moving], turns.captured[moving],
+                        lambda games: turns.reset_rows(moving[games]), moving)
+            self.restart(np.flatnonzero(fresh))
+        else:
+            self.elapse(turns.ruled_out_before(), turns.captured, turns.reset_rows)
+        self.observe(turns.likelihoods(), turns.captured, turns.reset_rows)
+
+
+class ExactInference(InferenceModule):
+    """The ``exact`` module: :class:`ExactFilter`'s batch of one, on any evidence."""
 
     name = "exact"
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world, rng)
-        board, g = world.board, world.num_ghosts
-        # A zero column after the cells lets the predecessor table pad with index n.
-        self._padded = np.zeros((g, board.n + 1))
-        self._beliefs = self._padded[:, : board.n]
-        self._beliefs[:] = 1.0 / board.n
-        self.captured = np.zeros(g, dtype=bool)
-        self._any_captured = False
-        groups: dict[int, tuple[Transition, list[int]]] = {}
-        for k, model in enumerate(world.ghost_models):
-            groups.setdefault(id(model), (model.table(board), []))[1].append(k)
-        self._groups = [(table, np.array(rows)) for table, rows in groups.values()]
-
-    def _sync_captures(self, evidence: Evidence) -> np.ndarray | None:
-        """Zero the rows of newly captured ghosts; the captured mask (``None``: nobody)."""
-        if not (evidence.any_captured or self._any_captured):
-            return None
-        self._beliefs[evidence.captured & ~self.captured] = 0.0
-        self.captured = evidence.captured | self.captured
-        self._any_captured = True
-        return self.captured
+        self.filter = ExactFilter(world, 1, compiled=False)
 
     def observe(self, evidence: Evidence) -> None:
-        captured = self._sync_captures(evidence)
-        self._beliefs *= evidence.likelihoods()
-        self.resets += normalise(self._beliefs, evidence, captured)
+        f = self.filter
+        before = int(f.resets[0])
+        f.observe(evidence.likelihoods()[None], evidence.captured[None],
+                  lambda games: evidence.uniform()[None])
+        self.resets += int(f.resets[0]) - before
 
     def elapse(self, evidence: Evidence) -> None:
-        captured = self._sync_captures(evidence)
-        if len(self._groups) == 1:
-            self._beliefs[:] = forward_step(self._groups[0][0], self._padded,
-                                            evidence.ruled_out_before)
-        else:
-            for c in evidence.ruled_out_before:
-                self._beliefs[:, c] = 0.0
-            for table, rows in self._groups:
-                self._beliefs[rows] = table.elapse_padded(self._padded[rows])
-        self.resets += normalise(self._beliefs, evidence, captured)
+        f = self.filter
+        before = int(f.resets[0])
+        cells = np.array(evidence.ruled_out_before, dtype=np.int64).reshape(1, -1)
+        f.elapse(cells, evidence.captured[None], lambda games: evidence.uniform()[None])
+        self.resets += int(f.resets[0]) - before
 
     @property
     def beliefs(self) -> np.ndarray:
-        view = self._beliefs.view()
+        view = self.filter.beliefs[0].view()
         view.flags.writeable = False
         return view
 

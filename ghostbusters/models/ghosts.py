@@ -21,7 +21,7 @@ The map of this module
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from typing import ClassVar
@@ -113,15 +113,20 @@ class Transition:
         return freeze(np.cumsum(self.probs, axis=1))
 
     def draw(self, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """(m,) the next cell of a ghost on each of ``cells``, drawn from its row of ``probs``.
+        """(m,) the next cell of a ghost on each of ``cells``, drawn from its row of ``probs``
+        with the next ``m`` uniforms of ``rng`` (:meth:`draw_with`)."""
+        return self.draw_with(cells, rng.random(np.shape(cells)[0]))
 
-        The same draw as ``succ[cells, draw_from_cdf(cdf[cells], rng)]`` (a running sum along
-        a row is the same numbers whether or not other rows are summed with it), on a large
-        board without building ``cdf`` and ``succ`` for every cell.
+    def draw_with(self, cells: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """:meth:`draw` with the uniforms ``u`` (one per cell) given.
+
+        The same draw as ``succ[cells, pick(cdf[cells], u)]`` (a running sum along a row is
+        the same numbers whether or not other rows are summed with it), on a large board
+        without building ``cdf`` and ``succ`` for every cell.
         """
         if self.probs.shape[0] < LARGE_BOARD:  # small tables: cheaper to gather from
-            return self.succ[cells, draw_from_cdf(self.cdf[cells], rng)]
-        moves = sample_moves(self.probs[cells], rng)
+            return self.succ[cells, pick(self.cdf[cells], u)]
+        moves = pick(np.cumsum(self.probs[cells], axis=1), u)
         nxt = self.neighbours[cells, moves]
         return np.where(nxt >= 0, nxt, cells)
 
@@ -136,35 +141,60 @@ class Transition:
     def elapse_padded(self, padded: np.ndarray) -> np.ndarray:
         """:meth:`elapse` of ``(..., n + 1)`` beliefs whose last entry is 0 (no copy made).
 
-        With the compiled kernels (:mod:`ghostbusters.kernels`) the sum is one pass over the
-        cells -- on a large board whose cells fill a rectangle, a 5-point stencil -- with
-        exactly the same result as the numpy gather below.
+        The sum runs on one of the table's two back ends, each chosen once for the board
+        (:meth:`_numpy_step`, :meth:`_compiled_step`): the compiled one whenever the kernels
+        are loaded and the work is worth it (:func:`kernels.worth`), with exactly the same
+        numbers as numpy's.
         """
         rows = padded.reshape(-1, padded.shape[-1])
         if kernels.worth(rows.size) and rows.dtype == np.float64:
+            step = self._compiled_step
+        else:
+            step = self._numpy_step
+        return step(rows).reshape(padded.shape[:-1] + (-1,))
+
+    @cached_property
+    def _numpy_step(self) -> Callable[[np.ndarray], np.ndarray]:
+        """numpy's back end for this board: one einsum over the predecessor table on boards
+        of fewer than 4,096 cells; beyond, the raster stencil of slices where the cells fill a
+        rectangle, else five 1-D gathers a row."""
+        if self.probs.shape[0] < 4096:
+            return self._einsum_step
+        if self._stencil is not None:
+            return self._stencil_elapse
+        return self._gather_step
+
+    @cached_property
+    def _compiled_step(self) -> Callable[[np.ndarray], np.ndarray]:
+        """The compiled back end: a 5-point stencil on a large board whose cells fill a
+        rectangle, else one gather pass over the cells."""
+        stencil = self._stencil
+
+        def step(rows: np.ndarray) -> np.ndarray:
             out = np.empty((rows.shape[0], rows.shape[1] - 1))
-            stencil = self._stencil
             if stencil is not None:
                 kernels.stencil_elapse(rows, *stencil, out)
             else:
                 kernels.gather_elapse(rows, self.pred, self.pred_probs, out)
-            return out.reshape(padded.shape[:-1] + (-1,))
-        if rows.shape[1] > 4096 and self._stencil is not None:
-            return self._stencil_elapse(rows).reshape(padded.shape[:-1] + (-1,))
-        if rows.shape[1] > 4096:
-            # On large boards, a move at a time: five 1-D gathers per row, summed in the order
-            # of k as einsum sums them (and the kernels do), with no (n, 5) temporary.
-            pred, pred_probs = self.pred, self.pred_probs
-            out = np.empty((rows.shape[0], rows.shape[1] - 1))
-            term = np.empty(rows.shape[1] - 1)
-            for r, acc in zip(rows, out):
-                np.multiply(pred_probs[:, 0], r.take(pred[:, 0]), out=acc)
-                for k in range(1, 5):
-                    np.multiply(pred_probs[:, k], r.take(pred[:, k]), out=term)
-                    acc += term
-        else:
-            out = np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
-        return out.reshape(padded.shape[:-1] + (-1,))
+            return out
+
+        return step
+
+    def _einsum_step(self, rows: np.ndarray) -> np.ndarray:
+        return np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
+
+    def _gather_step(self, rows: np.ndarray) -> np.ndarray:
+        """A move at a time: five 1-D gathers per row, summed in the order of k as einsum
+        sums them (and the kernels do), with no (n, 5) temporary."""
+        pred, pred_probs = self.pred, self.pred_probs
+        out = np.empty((rows.shape[0], rows.shape[1] - 1))
+        term = np.empty(rows.shape[1] - 1)
+        for r, acc in zip(rows, out):
+            np.multiply(pred_probs[:, 0], r.take(pred[:, 0]), out=acc)
+            for k in range(1, 5):
+                np.multiply(pred_probs[:, k], r.take(pred[:, k]), out=term)
+                acc += term
+        return out
 
     @cached_property
     def _stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -267,9 +297,15 @@ def draw_from_cdf(cdf: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     The one categorical sampler of the package: one uniform draw per row, scaled by the row's
     total (rows need not be normalised, only have a positive total).
     """
-    u = rng.random(cdf.shape[0]) * cdf[:, -1]
-    # The first entry whose cumulative sum exceeds u always has positive probability.
-    return np.argmax(cdf > u[:, None], axis=1)
+    return pick(cdf, rng.random(cdf.shape[0]))
+
+
+def pick(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """:func:`draw_from_cdf` with the uniforms ``u`` (one per row) given: the first entry of
+    each row above ``u`` times the row's total (0 in the one case where none is, ``u * total``
+    rounding up to the total). Every draw of a move or a reading is this."""
+    # The first entry whose cumulative sum exceeds u * total always has positive probability.
+    return np.argmax(cdf > (u * cdf[..., -1])[..., None], axis=-1)
 
 
 class GhostModel(ABC):
@@ -346,13 +382,26 @@ class GhostModel(ABC):
         pacman: int | None = None,
         others: np.ndarray | None = None,
     ) -> np.ndarray:
-        """(m,) next cells, each drawn from :meth:`move_probs` for its row."""
+        """(m,) next cells, each drawn from :meth:`move_probs` for its row with the next ``m``
+        uniforms of ``rng`` (:meth:`sample_with`)."""
+        cells = np.asarray(cells)
+        return self.sample_with(board, cells, rng.random(cells.shape[0]), pacman, others)
+
+    def sample_with(
+        self,
+        board: Board,
+        cells: np.ndarray,
+        u: np.ndarray,
+        pacman: int | None = None,
+        others: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`sample` with the uniforms ``u`` (one per cell) given: the game's draw."""
         cells = np.asarray(cells)
         if self.uses_context:
-            moves = sample_moves(self.move_probs(board, cells, pacman, others), rng)
+            moves = pick(np.cumsum(self.move_probs(board, cells, pacman, others), axis=1), u)
             nxt = board.neighbours[cells, moves]
             return np.where(nxt >= 0, nxt, cells)
-        return self.table(board).draw(cells, rng)
+        return self.table(board).draw_with(cells, u)
 
 
 def _legal(board: Board) -> np.ndarray:

@@ -26,7 +26,7 @@ import numpy as np
 from ghostbusters import kernels
 from ghostbusters.board import LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.models.ghosts import draw_from_cdf
+from ghostbusters.models.ghosts import pick
 from ghostbusters.registry import Registry, build, format_spec
 
 
@@ -191,10 +191,14 @@ class Sensor(ABC):
         :meth:`_cdf`.
         """
         ghosts = np.asarray(ghosts)
+        return self.sample_with(board, ghosts, at, rng.random(ghosts.shape[0]))
+
+    def sample_with(self, board: Board, ghosts: np.ndarray, at: int, u: np.ndarray) -> np.ndarray:
+        """:meth:`sample` with the uniforms ``u`` (one per ghost) given: the game's draw."""
         if board.n < LARGE_BOARD:  # small tables: cheaper to gather from
-            return draw_from_cdf(self._cdf(board)[board.manhattan(at)[ghosts]], rng)
+            return pick(self._cdf(board)[board.manhattan(at)[ghosts]], u)
         d = board.manhattan_to(at, ghosts)
-        return draw_from_cdf(np.cumsum(self.table(board)[d], axis=1), rng)
+        return pick(np.cumsum(self.table(board)[d], axis=1), u)
 
     def format(self, reading: int | None) -> str:
         """A reading as a person reads it."""

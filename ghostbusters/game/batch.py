@@ -1,0 +1,225 @@
+"""Many games per call: ``B`` hunters playing through one :class:`~ghostbusters.game.rules.Hunts`.
+
+- :func:`play_games` -- play the games of ``seeds`` to their ends, ``B`` at a time, and yield
+  each game's :class:`~ghostbusters.game.loop.GameResult` in the order of ``seeds``.
+- :class:`ExactSeats`, :class:`ModuleSeats` -- the inference side of a batch: the one exact
+  filter over every game at once, or one inference module per game.
+- :class:`BatchAgent`, :class:`AgentSeats` -- the agent side: an agent that acts on the whole
+  batch (``act_batch``), or one agent per game.
+
+Why the results do not depend on the batch
+------------------------------------------
+Game ``k`` is the game :func:`~ghostbusters.game.loop.play_game` plays for ``seeds[k]``: it
+draws from the same streams (:func:`~ghostbusters.game.rules.streams`: its world stream
+moves its ghosts and takes its readings, its agent and inference streams go to its own agent
+and module), its rules are the same :class:`Hunts` turn, and each batched part is the
+per-game part over rows (the exact filter, the greedy agent), so neither the batch size nor
+which games share a batch changes a number. When a game ends its slot takes the next seed.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+
+from ghostbusters.evidence import HuntTurns
+from ghostbusters.game.agents import Agent
+from ghostbusters.game.draws import UniformBuffer
+from ghostbusters.game.loop import GameResult
+from ghostbusters.game.rules import Hunts, Streams, streams, world_stream
+from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.exact import ExactFilter, ExactInference
+from ghostbusters.world import World
+
+#: Games played at once by default: enough to amortise numpy's per-call cost, few enough
+#: that the batch's beliefs stay in cache on the shipped maps.
+DEFAULT_BATCH = 256
+
+
+class ExactSeats:
+    """The ``exact`` module of every game of the batch: one :class:`ExactFilter`."""
+
+    def __init__(self, world: World, size: int) -> None:
+        self.filter = ExactFilter(world, size)
+
+    def begin(self, rows: np.ndarray, games: list[Streams], turns: HuntTurns) -> None:
+        f = self.filter
+        f.restart(rows)
+        f.resets[rows] = 0
+        f.observe(turns.likelihoods(rows), turns.captured[rows],
+                  lambda games: turns.reset_rows(rows[games]), rows)
+
+    def update(self, turns: HuntTurns, active: np.ndarray) -> None:
+        self.filter.update_hunt(turns, np.zeros(turns.pacman.shape[0], dtype=bool))
+
+    def beliefs(self) -> np.ndarray:
+        return self.filter.beliefs
+
+    def stats(self, b: int) -> dict[str, int]:
+        return {"resets": int(self.filter.resets[b])}
+
+
+class ModuleSeats:
+    """One inference module per game, each fed its game's evidence."""
+
+    def __init__(self, world: World, size: int, make: Callable[[], InferenceModule]) -> None:
+        self.world, self.make = world, make
+        self.modules: list[InferenceModule | None] = [None] * size
+        self._beliefs: np.ndarray | None = None
+
+    def begin(self, rows: np.ndarray, games: list[Streams], turns: HuntTurns) -> None:
+        for b, rng in zip(rows.tolist(), games):
+            module = self.modules[b] = self.make()
+            module.initialize(self.world, rng.inference)
+            module.update(turns.game(b))
+
+    def update(self, turns: HuntTurns, active: np.ndarray) -> None:
+        for b in np.flatnonzero(active).tolist():
+            module = self.modules[b]
+            assert module is not None
+            module.update(turns.game(b))
+
+    def beliefs(self) -> np.ndarray:
+        idle = np.zeros((self.world.num_ghosts, self.world.board.n))
+        return np.stack([idle if m is None else m.beliefs for m in self.modules])
+
+    def module_beliefs(self, b: int) -> np.ndarray:
+        module = self.modules[b]
+        assert module is not None
+        return module.beliefs
+
+    def stats(self, b: int) -> dict[str, int]:
+        module = self.modules[b]
+        assert module is not None
+        return module.stats()
+
+
+class BatchAgent:
+    """An agent that acts on every game of the batch at once (``act_batch``); it keeps no
+    per-game state, so one object serves every game."""
+
+    def __init__(self, agent: Agent, world: World) -> None:
+        self.agent = agent
+        agent.reset(world, np.random.default_rng(0))  # its stream is never read
+
+    def begin(self, rows: np.ndarray, games: list[Streams]) -> None:
+        """Nothing to start: the agent keeps no state between turns."""
+
+    def act(self, hunts: Hunts, turns: HuntTurns, beliefs: Callable[[int], np.ndarray],
+            stacked: Callable[[], np.ndarray], active: np.ndarray) -> np.ndarray:
+        return self.agent.act_batch(hunts.pacman, stacked())  # type: ignore[attr-defined]
+
+
+class AgentSeats:
+    """One agent per game, each reset with its game's agent stream."""
+
+    def __init__(self, world: World, size: int, make: Callable[[], Agent]) -> None:
+        self.world, self.make = world, make
+        self.agents: list[Agent | None] = [None] * size
+
+    def begin(self, rows: np.ndarray, games: list[Streams]) -> None:
+        for b, rng in zip(rows.tolist(), games):
+            agent = self.agents[b] = self.make()
+            agent.reset(self.world, rng.agent)
+
+    def act(self, hunts: Hunts, turns: HuntTurns, beliefs: Callable[[int], np.ndarray],
+            stacked: Callable[[], np.ndarray], active: np.ndarray) -> np.ndarray:
+        moves = np.zeros(hunts.size, dtype=np.int64)
+        for b in np.flatnonzero(active).tolist():
+            agent = self.agents[b]
+            assert agent is not None
+            evidence = turns.game(b)
+            if agent.sees_truth:
+                moves[b] = agent.act_with_truth(evidence, beliefs(b), hunts.ghosts[b].copy())
+            else:
+                moves[b] = agent.act(evidence, beliefs(b))
+        return moves
+
+
+def batchable_agent(agent: Agent) -> bool:
+    """True for an agent that acts on a whole batch with no per-game state (``greedy``)."""
+    return callable(getattr(agent, "act_batch", None)) and not agent.sees_truth
+
+
+def play_games(world: World, make_inference: Callable[[], InferenceModule],
+               make_agent: Callable[[], Agent], seeds: Sequence[int],
+               batch: int = DEFAULT_BATCH) -> Iterator[GameResult]:
+    """Play the game of each of ``seeds`` to its end, ``batch`` at a time; yield the results
+    in the order of ``seeds``, each as soon as it and those before it are done."""
+    seeds = list(seeds)
+    if not seeds:
+        return
+    size = max(1, min(int(batch), len(seeds)))
+    g = world.num_ghosts
+    hunts = Hunts(world, size, UniformBuffer(size, 2 * g, 512 * g))
+    probe = make_inference()
+    inference: ExactSeats | ModuleSeats
+    if type(probe) is ExactInference:
+        inference = ExactSeats(world, size)
+    else:
+        inference = ModuleSeats(world, size, make_inference)
+    agent_probe = make_agent()
+    agents: BatchAgent | AgentSeats
+    agents = (BatchAgent(agent_probe, world) if batchable_agent(agent_probe)
+              else AgentSeats(world, size, make_agent))
+
+    per_game = isinstance(inference, ModuleSeats) or isinstance(agents, AgentSeats)
+    board, sensor = world.board, world.sensor
+    slot_game = np.full(size, -1, dtype=np.int64)  # which game each slot plays (-1: none)
+    clocks = np.zeros(size)
+    done: dict[int, GameResult] = {}
+    next_game = 0
+    reported = 0
+
+    def turns() -> HuntTurns:
+        return HuntTurns(board, sensor, hunts.pacman, hunts.readings, hunts.ghosts < 0,
+                         hunts.turn)
+
+    def begin(rows: np.ndarray) -> None:
+        nonlocal next_game
+        count = min(rows.size, len(seeds) - next_game)
+        rows = rows[:count]
+        if not count:
+            return
+        chosen = seeds[next_game:next_game + count]
+        slot_game[rows] = np.arange(next_game, next_game + count)
+        next_game += count
+        # Only a game's own modules and agents read its other streams.
+        games = [streams(seed) for seed in chosen] if per_game else []
+        hunts.start(rows, [s.world for s in games] if per_game
+                    else [world_stream(seed) for seed in chosen])
+        now = turns()
+        inference.begin(rows, games, now)
+        agents.begin(rows, games)
+        clocks[rows] = time.perf_counter()
+
+    def beliefs_of(b: int) -> np.ndarray:
+        if isinstance(inference, ModuleSeats):
+            return inference.module_beliefs(b)
+        return inference.beliefs()[b]
+
+    begin(np.arange(size))
+    while True:
+        active = slot_game >= 0
+        ended = np.flatnonzero(active & hunts.over)
+        if ended.size:
+            stamp = time.perf_counter()
+            for b in ended.tolist():
+                k = int(slot_game[b])
+                done[k] = GameResult(
+                    seed=seeds[k], won=bool(hunts.won[b]), score=int(hunts.score[b]),
+                    moves=int(hunts.turn[b]), captured=int((hunts.ghosts[b] < 0).sum()),
+                    ghosts=g, seconds=stamp - clocks[b], stats=inference.stats(b))
+            slot_game[ended] = -1
+            while reported in done:
+                yield done.pop(reported)
+                reported += 1
+            if reported == len(seeds):
+                return
+            begin(ended)
+            continue  # a new game may be over at once (no moves allowed)
+        moves = agents.act(hunts, turns(), beliefs_of, inference.beliefs, active)
+        hunts.step(moves)
+        inference.update(turns(), active)
