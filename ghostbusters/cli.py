@@ -37,7 +37,8 @@ DEFAULT_STEP_TIMEOUT = 60.0
 
 #: Modules whose ``register(subparsers)`` adds more subcommands.
 COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
-                               "ghostbusters.commands.replay", "ghostbusters.commands.grade"]
+                               "ghostbusters.commands.replay", "ghostbusters.commands.grade",
+                               "ghostbusters.commands.fingerprint"]
 
 
 class RegistryChoices:
