@@ -38,6 +38,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ghostbusters.errors import GhostbustersError
@@ -122,22 +123,24 @@ def _check_tree(tree: Path) -> None:
 
 
 def fingerprint(tree: Path = HERE, quick: bool = False, only: Sequence[str] | None = None,
-                extra_args: dict[str, Sequence[str]] | None = None,
+                extra_args: dict[str, Sequence[str]] | None = None, jobs: int = 2,
                 progress: Callable[[str], None] | None = None) -> dict[str, str]:
     """Run the workloads with the package of ``tree``; ``{output file: sha256}`` (the file's
     path in the workloads' folder, which names its workload).
 
     ``quick`` keeps the reduced set, ``only`` the named workloads; ``extra_args`` appends
-    arguments to named CLI workloads (for tests: a deliberate change). A workload that fails
+    arguments to named CLI workloads (for tests: a deliberate change); ``jobs`` children run
+    at a time. A workload that fails
     gets one entry ``"failed: exit N: <its last line on stderr>"``.
     """
     _check_tree(tree)
     chosen = [w for w in WORKLOADS if (not quick or w.quick) and (only is None or w.name in only)]
     extra_args = extra_args or {}
-    hashes: dict[str, str] = {}
+    results: dict[str, dict[str, str]] = {}
     with tempfile.TemporaryDirectory(prefix="ghostbusters-fingerprint-") as tmp:
         folder = Path(tmp)
-        for work in chosen:
+
+        def one(work: Workload) -> None:
             start = time.perf_counter()
             command = _command(work, folder) + list(extra_args.get(work.name, ()))
             done = subprocess.run(command, cwd=folder, env=_child_env(tree, work.env),
@@ -145,13 +148,22 @@ def fingerprint(tree: Path = HERE, quick: bool = False, only: Sequence[str] | No
             found = [sorted(folder.glob(pattern)) for pattern in work.outputs]
             if done.returncode != 0 or not all(found):
                 last = (done.stderr.strip().splitlines() or ["an output file is missing"])[-1]
-                hashes[work.name] = f"{FAILED}: exit {done.returncode}: {last}"
+                results[work.name] = {work.name: f"{FAILED}: exit {done.returncode}: {last}"}
             else:
-                for path in (p for paths in found for p in paths):
-                    hashes[path.relative_to(folder).as_posix()] = hashlib.sha256(
-                        normalised(path)).hexdigest()
+                results[work.name] = {
+                    path.relative_to(folder).as_posix(): hashlib.sha256(normalised(path)).hexdigest()
+                    for paths in found for path in paths}
             if progress:
                 progress(f"{work.name}: {time.perf_counter() - start:.1f} s")
+
+        # Two children at a time (each its own process and files: the order cannot matter);
+        # the workloads that read another's files wait for the first round.
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            for round_ in ([w for w in chosen if not w.reads], [w for w in chosen if w.reads]):
+                list(pool.map(one, round_))
+    hashes: dict[str, str] = {}
+    for work in chosen:
+        hashes.update(results[work.name])
     return hashes
 
 
@@ -170,10 +182,11 @@ def commit_of(tree: Path) -> str | None:
         return None
 
 
-def against(rev: str, repo: Path = HERE, quick: bool = False,
+def against(rev: str, repo: Path = HERE, quick: bool = False, only: Sequence[str] | None = None,
             progress: Callable[[str], None] | None = None) -> tuple[dict[str, str], dict[str, str]]:
     """The fingerprints of ``rev`` (in a temporary detached worktree of ``repo``) and of
-    ``repo`` as it is; the worktree is removed even when a workload or git fails."""
+    ``repo`` as it is (``quick`` and ``only`` as :func:`fingerprint`); the worktree is removed
+    even when a workload or git fails."""
     try:
         _git("rev-parse", "--is-inside-work-tree", cwd=repo)
     except (GhostbustersError, OSError):
@@ -188,14 +201,14 @@ def against(rev: str, repo: Path = HERE, quick: bool = False,
         try:
             if progress:
                 progress(f"{rev} ({commit[:12]}) in {tree}")
-            theirs = fingerprint(tree, quick=quick, progress=progress)
+            theirs = fingerprint(tree, quick=quick, only=only, progress=progress)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=repo,
                            capture_output=True)
             subprocess.run(["git", "worktree", "prune"], cwd=repo, capture_output=True)
     if progress:
         progress(f"this checkout ({repo})")
-    return theirs, fingerprint(repo, quick=quick, progress=progress)
+    return theirs, fingerprint(repo, quick=quick, only=only, progress=progress)
 
 
 def differences(a: dict[str, str], b: dict[str, str]) -> list[tuple[str, str]]:

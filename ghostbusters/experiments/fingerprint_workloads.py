@@ -6,8 +6,8 @@ only the standard library at import time and only the package's public surface (
 ``gymnasium`` with ``ghostbusters.envs``) in its functions: whatever it imports is the other
 checkout's code.
 
-- :data:`WORKLOADS` -- every workload, in order (a later one may read an earlier one's files,
-  as ``replay`` reads a record); ``quick`` marks the reduced set of ``--quick``.
+- :data:`WORKLOADS` -- every workload (one may read another's files, as ``replay`` reads a
+  record: ``reads``); ``quick`` marks the reduced set of ``--quick``.
 - :func:`vector_steps`, :func:`single_steps` -- 300 seeded random-action steps of the native
   vector env under ``VectorBeliefObservation``, and of one ``Hunt-v0`` under
   ``BeliefObservation``; each writes one SHA-256 line per step (observations with beliefs,
@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 class Workload:
     """One workload: ``python -m ghostbusters *cli`` or one of this file's functions with
     ``call`` (name, then string arguments; the output file is appended), run in a fresh
-    folder shared by all; ``outputs`` are the globs of the files it writes, relative to it."""
+    folder shared by all; ``outputs`` are the globs of the files it writes, relative to it,
+    and ``reads`` names the workload whose files it reads (it runs after that one)."""
 
     name: str
     outputs: tuple[str, ...]
@@ -32,6 +33,7 @@ class Workload:
     call: tuple[str, ...] = ()
     env: dict[str, str] = field(default_factory=dict)
     quick: bool = False
+    reads: str = ""
 
 
 def _run(name: str, *args: str, quick: bool = False, env: dict[str, str] | None = None) -> Workload:
@@ -69,7 +71,7 @@ WORKLOADS: tuple[Workload, ...] = (
     Workload("compare-modules", ("compare-modules/compare.json", "compare-modules/compare.csv",
                                  "compare-modules/error_*.png"),
              cli=("compare", "-l", "smallHunt", "-n", "3", "-i", "exact", "particle:100",
-                  "joint:500", "--out", "compare-modules", "-q"), quick=True),
+                  "joint:500", "--out", "compare-modules", "-q")),
     Workload("compare-modules-workers", ("compare-modules-workers/compare.json",),
              cli=("compare", "-l", "smallHunt", "-n", "3", "-i", "exact", "particle:100",
                   "joint:500", "-w", "2", "--force-workers", "--out", "compare-modules-workers",
@@ -84,15 +86,16 @@ WORKLOADS: tuple[Workload, ...] = (
                   "lookahead", "clairvoyant", "--out", "compare-agents", "-q")),
     Workload("compare-bust", ("compare-bust/bust.json", "compare-bust/bust.csv"),
              cli=("compare", "--bust", "-l", "room", "--sensor", "colour", "-n", "3",
-                  "--bust-at", "0.5", "0.8", "--out", "compare-bust", "-q")),
+                  "--bust-at", "0.5", "0.8", "--out", "compare-bust", "-q"), quick=True),
     # replay --out/--beliefs: smoothing and Viterbi of the records above.
     Workload("replay-exact", ("replay-exact.json", "replay-exact-beliefs.json"),
              cli=("replay", "runs/run-exact-small/game-0.json", "--smooth", "--viterbi",
                   "--out", "replay-exact.json", "--beliefs", "replay-exact-beliefs.json"),
-             quick=True),
+             quick=True, reads="run-exact-small"),
     Workload("replay-particle", ("replay-particle.json",),
              cli=("replay", "runs/run-particle-small-random/game-21.json", "-i", "particle:200",
-                  "--smooth", "--viterbi", "--out", "replay-particle.json")),
+                  "--smooth", "--viterbi", "--out", "replay-particle.json"),
+             reads="run-particle-small-random"),
     # snapshot PNGs: a hunt, an open room, bust mode, the stationary view, a replayed record.
     Workload("snapshot-big", ("snapshot-big.png",),
              cli=("snapshot", "-l", "bigHunt", "--turn", "15", "--numbers", "--show-ghosts",
@@ -108,7 +111,8 @@ WORKLOADS: tuple[Workload, ...] = (
                   "snapshot-stationary.png")),
     Workload("snapshot-replay", ("snapshot-replay.png",),
              cli=("snapshot", "--replay", "runs/run-exact-small/game-0.json", "--smoothed",
-                  "--viterbi", "--turn", "10", "snapshot-replay.png")),
+                  "--viterbi", "--turn", "10", "snapshot-replay.png"),
+             reads="run-exact-small"),
     # The Gymnasium API: 300 steps with beliefs.
     Workload("vector-small", ("vector-small.steps",),
              call=("vector_steps", "smallHunt", "clockwise", "8", "300", "0"), quick=True),
