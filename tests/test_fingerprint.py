@@ -98,6 +98,8 @@ def test_timings_are_left_out_and_nothing_else(tmp_path):
     # A file without timings is hashed byte for byte: its formatting counts too.
     (tmp_path / "r.json").write_text('{"seed": 1}')
     assert fp.normalised(tmp_path / "r.json") == b'{"seed": 1}'
+    (tmp_path / "broken.json").write_text('{"seconds": 1')
+    assert fp.normalised(tmp_path / "broken.json") == b'{"seconds": 1'
 
 
 def test_every_workload_writes_its_outputs_under_its_own_name():

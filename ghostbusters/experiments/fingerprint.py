@@ -84,7 +84,10 @@ def normalised(path: Path) -> bytes:
     """The bytes of ``path`` that are hashed: its timings removed (see the module docstring)."""
     data = path.read_bytes()
     if path.suffix == ".json":
-        stripped, hit = _strip(json.loads(data))
+        try:
+            stripped, hit = _strip(json.loads(data))
+        except ValueError:  # not JSON after all: its bytes are the output
+            return data
         if hit:
             return json.dumps(stripped, indent=2).encode()
     elif path.suffix == ".csv":
@@ -130,8 +133,8 @@ def fingerprint(tree: Path = HERE, quick: bool = False, only: Sequence[str] | No
 
     ``quick`` keeps the reduced set, ``only`` the named workloads; ``extra_args`` appends
     arguments to named CLI workloads (for tests: a deliberate change); ``jobs`` children run
-    at a time. A workload that fails
-    gets one entry ``"failed: exit N: <its last line on stderr>"``.
+    at a time. A workload that fails gets one entry ``"failed: exit N: <its last line on
+    stderr>"``.
     """
     _check_tree(tree)
     chosen = [w for w in WORKLOADS if (not quick or w.quick) and (only is None or w.name in only)]
