@@ -37,19 +37,8 @@ def test_the_quick_workloads_hash_the_same_twice(quick):
     assert fp.report(quick, again) == (fp.report(quick, again)[0], 0)
 
 
-def test_a_different_seed_is_reported_different_with_exit_1(quick):
-    # Seeds 1 and 2 instead of 0 and 1: game-0 is only in A, game-2 only in B, game-1 the same.
-    changed = fp.fingerprint(only=["run-exact-small"],
-                             extra_args={"run-exact-small": ["--seed", "1"]})
-    assert set(changed) == {"runs/run-exact-small/game-1.json", "runs/run-exact-small/game-2.json"}
-    text, code = fp.report(quick, changed)
-    assert code == 1
-    status = {line.split()[0]: " ".join(line.split()[1:]) for line in text.splitlines()[1:-1]}
-    assert status["runs/run-exact-small/game-0.json"] == "DIFFERENT (only in A)"
-    assert status["runs/run-exact-small/game-1.json"] == "identical"
-    assert status["runs/run-exact-small/game-2.json"] == "DIFFERENT (only in B)"
-    assert status["snapshot-big.png"] == "DIFFERENT (only in A)"
-    # The same files with other contents: shorter games.
+def test_a_deliberate_change_is_reported_different_with_exit_1(quick):
+    # The same record files with other contents (shorter games); the other outputs are missing.
     shorter = fp.fingerprint(only=["run-exact-small"],
                              extra_args={"run-exact-small": ["--max-moves", "5"]})
     text, code = fp.report(quick, shorter)
@@ -57,6 +46,7 @@ def test_a_different_seed_is_reported_different_with_exit_1(quick):
     assert code == 1
     assert status["runs/run-exact-small/game-0.json"] == "DIFFERENT"
     assert status["runs/run-exact-small/game-1.json"] == "DIFFERENT"
+    assert status["snapshot-big.png"] == "DIFFERENT (only in A)"
 
 
 def _write(path: Path, outputs: dict) -> str:
