@@ -200,7 +200,7 @@ class Evidence:
                 like = self.sensor.likelihoods(board, np.where(read, self.readings, 0),
                                                self.sensed_at)
                 like[~read] = 1.0
-            rule_out(like[None], np.array([self.ruled_out], dtype=np.int64).reshape(1, -1),
+            rule_out(like[None], (self.ruled_out,),
                      self.captured[None] if self.any_captured else None)
             like.flags.writeable = False
             object.__setattr__(self, "_like", like)
@@ -307,13 +307,21 @@ def reset_belief(n: int, ruled_out: np.ndarray) -> np.ndarray:
     return out / out.sum(axis=1, keepdims=True)
 
 
-def rule_out(like: np.ndarray, cells: np.ndarray, captured: np.ndarray | None) -> np.ndarray:
+def rule_out(like: np.ndarray, cells: np.ndarray | Sequence[Sequence[int]],
+             captured: np.ndarray | None) -> np.ndarray:
     """In place: likelihood 0 on the ruled-out ``cells`` ((B, k), ``n`` for none) of every
     ghost of ``like`` ((B, G, n)), and on every cell of a ``captured`` ghost ((B, G))."""
     n = like.shape[-1]
-    if cells.size:
-        b, k = np.nonzero(cells < n)
-        like[b, :, cells[b, k]] = 0.0
+    if len(cells) == 1:  # one game (the common call): a cell or two, no index arrays
+        for c in (cells[0].tolist() if isinstance(cells, np.ndarray) else cells[0]):
+            if c < n:
+                like[0, :, c] = 0.0
+    else:
+        cells = np.asarray(cells)
+        games = np.arange(cells.shape[0])
+        for column in cells.T:  # a cell or two per game
+            keep = column < n
+            like[games[keep], :, column[keep]] = 0.0
     if captured is not None:
         like[captured] = 0.0
     return like

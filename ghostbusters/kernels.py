@@ -335,17 +335,24 @@ def _block_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cover 
 
 @_jit
 def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """``a[start:start + n].sum()`` exactly as numpy adds doubles (:func:`pairwise_sum_with`,
+    with scratch of its own)."""
+    return pairwise_sum_with(a, start, n, np.empty((3, 64), dtype=np.int64), np.empty(64))
+
+
+@_jit
+def pairwise_sum_with(a: np.ndarray, start: int, n: int, stack: np.ndarray,
+                      values: np.ndarray) -> float:  # pragma: no cover - compiled
     """``a[start:start + n].sum()`` exactly as numpy adds doubles: blocks of up to 128
     (:func:`_block_sum`), halves (rounded to multiples of 8) added pairwise. numpy recurses;
-    this walks the same tree with a stack (numba's cache cannot keep recursive functions)."""
+    this walks the same tree with a stack (numba's cache cannot keep recursive functions),
+    in ``stack`` ((3, 64) int64) and ``values`` ((64,) float) lent by the caller, so a hot
+    loop allocates nothing."""
     if n <= 128:
         return _block_sum(a, start, n)
-    starts = np.empty(64, dtype=np.int64)
-    sizes = np.empty(64, dtype=np.int64)
-    stage = np.zeros(64, dtype=np.int64)
-    values = np.empty(64)
+    starts, sizes, stage = stack[0], stack[1], stack[2]
     top, count = 0, 0
-    starts[0], sizes[0] = start, n
+    starts[0], sizes[0], stage[0] = start, n, 0
     while top >= 0:
         s, m = starts[top], sizes[top]
         if m <= 128:
@@ -371,9 +378,10 @@ def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:  # pragma: no cove
 
 
 @_jit
-def _normalise_row(row: np.ndarray, n: int, pacman: int) -> int:  # pragma: no cover - compiled
+def _normalise_row(row: np.ndarray, n: int, pacman: int, stack: np.ndarray,
+                   values: np.ndarray) -> int:  # pragma: no cover - compiled
     """``exact.normalise`` of one living ghost's row; 1 if it was reset to uniform."""
-    total = pairwise_sum(row, 0, n)
+    total = pairwise_sum_with(row, 0, n, stack, values)
     if total > 0:
         for j in range(n):
             row[j] /= total
@@ -399,6 +407,7 @@ def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, c
     n = pred.shape[0]
     moved = np.empty(n)
     dist = np.empty(n, dtype=np.int64)
+    stack, values = np.empty((3, 64), dtype=np.int64), np.empty(64)
     for b in range(num_games):
         p = pacman[b]
         px, py = xy[p, 0], xy[p, 1]
@@ -422,12 +431,12 @@ def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, c
                     moved[j] = acc
                 for j in range(n):
                     row[j] = moved[j]
-                resets[b] += _normalise_row(row, n, p)
+                resets[b] += _normalise_row(row, n, p, stack, values)
             r = readings[b, g]
             for j in range(n):
                 row[j] *= sensor_table[dist[j], r]
             row[p] *= 0.0
-            resets[b] += _normalise_row(row, n, p)
+            resets[b] += _normalise_row(row, n, p, stack, values)
 
 
 def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:

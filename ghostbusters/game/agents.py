@@ -93,19 +93,17 @@ class GreedyAgent(Agent):
         """(B,) the moves of ``B`` games at once: Pacman on ``pacman`` (B,), beliefs
         (B, G, n). Game ``b``'s move is :meth:`act`'s for its row (the agent keeps no state)."""
         board = self.board
-        living = beliefs.any(axis=-1)  # (B, G)
         nbrs = board.neighbours[pacman]  # (B, 5); column 0 is Pacman's own cell (Stop)
         # From each target to where each move leads (column 0: Pacman's cell; a wall's -1
         # reads some cell, masked below).
         maze = board.maze_between(np.argmax(beliefs, axis=-1), nbrs)  # (B, G, 5)
-        away = maze[..., 0]
-        # The nearest target Pacman can reach (-1: in another region of the board), the
-        # first such ghost on a tie; none: Stop.
-        away = np.where(living & (away >= 0), away, _FAR)
+        # The nearest target Pacman can reach (-1: in another region of the board) of a
+        # living ghost, the first such ghost on a tie; none: Stop.
+        away = np.where(beliefs.any(axis=-1) & (maze[..., 0] >= 0), maze[..., 0], _FAR)
         nearest = np.argmin(away, axis=1)
-        games = np.arange(pacman.shape[0])
-        to_target = np.where(nbrs >= 0, maze[games, nearest], _FAR)
-        return np.where(away[games, nearest] < _FAR, np.argmin(to_target, axis=1), 0)
+        games = np.arange(nearest.shape[0])
+        moves = np.argmin(np.where(nbrs >= 0, maze[games, nearest], _FAR), axis=1)
+        return np.where(away[games, nearest] < _FAR, moves, 0)
 
 
 #: The agents by name (entry-point group ``ghostbusters.agents``).

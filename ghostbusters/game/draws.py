@@ -4,7 +4,7 @@
   running sums, the first entry above ``u`` times the row's total. Every sampler (ghost
   moves, readings) is this; the models own it.
 - :class:`GameUniforms` -- each game's numbers straight from its own ``Generator``, as many
-  as it needs each call (one game, or a few: nothing is read ahead).
+  as it needs each call (one game, or a few: nothing is read ahead), game by game.
 - :class:`UniformBuffer` -- each game's ``Generator`` read ahead into a ``(B, K)`` block, so a
   batch of many games takes its next numbers with one gather.
 - :class:`RowSampler` -- :func:`pick` for many rows of one cumulative table at once, by a
@@ -39,17 +39,11 @@ class GameUniforms:
         """Game ``b`` reads ``rng`` from now on."""
         self.generators[b] = rng
 
-    def take(self, mask: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """(b, k) uniforms at the True entries of ``mask`` (junk elsewhere), game by game,
-        for the games ``rows`` (default: every game, in order)."""
-        out = np.empty(mask.shape)
-        games = range(mask.shape[0]) if rows is None else rows.tolist()
-        for i, b in enumerate(games):
-            need = mask[i]
-            gen = self.generators[b]
-            assert gen is not None
-            out[i, need] = gen.random(int(np.count_nonzero(need)))
-        return out
+    def next(self, b: int, count: int) -> np.ndarray:
+        """Game ``b``'s next ``count`` numbers."""
+        gen = self.generators[b]
+        assert gen is not None
+        return gen.random(count)
 
 
 class UniformBuffer:

@@ -111,7 +111,7 @@ class Hunts:
     score, turn : (B,) the score so far and the number of moves made.
     readings : (B, G) the latest readings.
     caught_by_pacman, caught_by_ghosts : (B, G) bool, the ghosts captured in the last turn by
-        Pacman's move and by the ghosts' own move.
+        Pacman's move and by the ghosts' own move; ``any_caught`` whether there was any.
     """
 
     def __init__(self, world: World, size: int = 1, uniforms: Uniforms | None = None,
@@ -122,6 +122,9 @@ class Hunts:
         self.no_reading = int(no_reading)
         self.board = board = world.board
         self._neighbours = board.neighbours
+        # Where each move takes Pacman: a move into a wall leaves him where he is.
+        self._stays = board.tables.get(("board", "moves-or-stay"), lambda: np.where(
+            board.neighbours >= 0, board.neighbours, np.arange(board.n)[:, None]))
         self._starts = np.array(board.ghost_starts[:g], dtype=np.int64)
         self.pacman = np.full(b, board.pacman_start, dtype=np.int64)
         self.ghosts = np.tile(self._starts, (b, 1))
@@ -130,6 +133,9 @@ class Hunts:
         self.readings = np.full((b, g), self.no_reading, dtype=np.int64)
         self.caught_by_pacman = np.zeros((b, g), dtype=bool)
         self.caught_by_ghosts = np.zeros((b, g), dtype=bool)
+        self.any_caught = False  # any capture in the last turn
+        self._living_groups: list[list[tuple[GhostModel, np.ndarray]]] | None = None
+        self._living_ghosts: list[np.ndarray] = []
         self.use(world)
 
     @property
@@ -150,6 +156,7 @@ class Hunts:
         self._groups = [(model, np.array(rows)) for model, rows in groups.values()]
         self._draw_order = np.concatenate([rows for _, rows in self._groups])
         self._one_group = len(self._groups) == 1
+        self._living_groups = None
         board, sensor = self.board, world.sensor
         self._batched = isinstance(self.uniforms, UniformBuffer)
         self._movers: dict[int, tuple[RowSampler, np.ndarray]] = {}
@@ -183,6 +190,7 @@ class Hunts:
         self.ghosts[rows] = self._starts
         self.turn[rows] = 0
         self.score[rows] = 0
+        self._living_groups = None
         self.caught_by_pacman[rows] = False
         self.caught_by_ghosts[rows] = False
         self._sense(rows)
@@ -194,10 +202,10 @@ class Hunts:
         if self._compiled is not None:
             self._compiled_turn(moves)
             return
-        target = self._neighbours[self.pacman, moves]
-        self.pacman = np.where(target >= 0, target, self.pacman)
+        self.pacman = self._stays[self.pacman, moves]
         self.turn += 1
         self.score -= TURN_COST
+        self.any_caught = False
         self.caught_by_pacman = self._capture()
         self._move_ghosts()
         self.caught_by_ghosts = self._capture()
@@ -216,13 +224,18 @@ class Hunts:
     def _capture(self) -> np.ndarray:
         """Catch the ghosts on Pacman's cell (a captured ghost, -1, is never hit)."""
         hit = self.ghosts == self.pacman[:, None]
-        if hit.any():
+        if np.count_nonzero(hit):
             self.ghosts[hit] = -1
             self.score += CAPTURE_POINTS * hit.sum(axis=1)
+            self.any_caught = True
+            self._living_groups = None
         return hit
 
     def _move_ghosts(self) -> None:
         before = self.ghosts.copy()
+        if not self._batched:
+            self._move_game_by_game(before)
+            return
         alive = before >= 0
         if self._one_group:
             u = self.uniforms.take(alive)
@@ -231,43 +244,73 @@ class Hunts:
             u[:, self._draw_order] = self.uniforms.take(alive[:, self._draw_order])
         for model, rows in self._groups:
             mover = self._movers.get(id(model))
-            if mover is not None:  # a batch back end: every game at once
-                sampler, succ = mover
-                living = alive if self._one_group else alive[:, rows]
-                cells = np.maximum(before if self._one_group else before[:, rows], 0)
-                moves = sampler.draw(cells, u if self._one_group else u[:, rows])
-                self.ghosts[:, rows] = np.where(living, succ[cells * 5 + moves], -1)
+            if mover is None:  # a context-dependent model: its own draw, game by game
+                for b in np.flatnonzero(alive[:, rows].any(axis=1)).tolist():
+                    living = rows[alive[b, rows]]
+                    self.ghosts[b, living] = self._draw_moves(model, before[b], living,
+                                                              u[b, living], b)
                 continue
-            for b in np.flatnonzero(alive[:, rows].any(axis=1)).tolist():
-                living = rows[alive[b, rows]]
-                others = None
-                if model.uses_context:
-                    # Each ghost sees where every other ghost was before this move.
-                    others = np.stack([np.delete(before[b], k) for k in living])
-                self.ghosts[b, living] = model.sample_with(
-                    self.board, before[b, living], u[b, living], int(self.pacman[b]), others)
+            sampler, succ = mover  # the batch back end: every game at once
+            living = alive if self._one_group else alive[:, rows]
+            cells = np.maximum(before if self._one_group else before[:, rows], 0)
+            moves = sampler.draw(cells, u if self._one_group else u[:, rows])
+            self.ghosts[:, rows] = np.where(living, succ[cells * 5 + moves], -1)
+
+    def _move_game_by_game(self, before: np.ndarray) -> None:
+        """The models' own draws, a game at a time, numbers straight from its generator."""
+        uniforms = self.uniforms
+        assert isinstance(uniforms, GameUniforms)
+        for b, groups in enumerate(self._living()):
+            for model, living in groups:
+                self.ghosts[b, living] = self._draw_moves(model, before[b], living,
+                                                          uniforms.next(b, living.size), b)
+
+    def _living(self) -> list[list[tuple[GhostModel, np.ndarray]]]:
+        """Per game, per model group, the living ghosts (kept until the next capture)."""
+        if self._living_groups is None:
+            alive = self.ghosts >= 0
+            self._living_groups = [
+                [(model, rows[alive[b, rows]]) for model, rows in self._groups
+                 if alive[b, rows].any()] for b in range(self.size)]
+            self._living_ghosts = [np.flatnonzero(alive[b]) for b in range(self.size)]
+        return self._living_groups
+
+    def _draw_moves(self, model: GhostModel, before: np.ndarray, living: np.ndarray,
+                    u: np.ndarray, b: int) -> np.ndarray:
+        """Game ``b``'s ``living`` ghosts of one model moved by its draw, from ``before``."""
+        others = None
+        if model.uses_context:
+            # Each ghost sees where every other ghost was before this move.
+            others = np.stack([np.delete(before, k) for k in living])
+        return model.sample_with(self.board, before[living], u, int(self.pacman[b]), others)
 
     def _sense(self, rows: np.ndarray | None = None) -> None:
         """New readings of the living ghosts of the games ``rows`` (default all), taken on
         Pacman's cell; a captured ghost gets ``no_reading``."""
         ghosts = self.ghosts if rows is None else self.ghosts[rows]
         pacman = self.pacman if rows is None else self.pacman[rows]
-        alive = ghosts >= 0
-        u = self.uniforms.take(alive, rows)
-        if self._readers is not None:  # a batch back end: every game at once
+        if self._readers is not None:  # the batch back end: every game at once
+            alive = ghosts >= 0
+            u = self.uniforms.take(alive, rows)
             cells = np.maximum(ghosts, 0)
             if self._manhattan is not None:
                 dist = self._manhattan[(pacman * self.board.n)[:, None] + cells]
             else:
                 dist = np.abs(self._xy[cells] - self._xy[pacman][:, None, :]).sum(axis=-1)
             readings = np.where(alive, self._readers.draw(dist, u), self.no_reading)
-        else:
+        else:  # the sensor's own draw, a game at a time
+            uniforms = self.uniforms
+            assert isinstance(uniforms, GameUniforms)
             readings = np.full(ghosts.shape, self.no_reading, dtype=np.int64)
             sensor = self.world.sensor
-            for i in np.flatnonzero(alive.any(axis=1)).tolist():
-                living = alive[i]
-                readings[i, living] = sensor.sample_with(self.board, ghosts[i, living],
-                                                         int(pacman[i]), u[i, living])
+            self._living()
+            games = range(ghosts.shape[0]) if rows is None else rows.tolist()
+            for i, b in enumerate(games):
+                living = self._living_ghosts[b]
+                if living.size:
+                    readings[i, living] = sensor.sample_with(
+                        self.board, ghosts[i, living], int(pacman[i]),
+                        uniforms.next(b, living.size))
         if rows is None:
             self.readings = readings
         else:
@@ -284,6 +327,7 @@ class Hunts:
                           self._readers.lo, self._xy, self.no_reading, self.readings, self.turn,
                           self.score, self.caught_by_pacman, self.caught_by_ghosts,
                           CAPTURE_POINTS, TURN_COST)
+        self.any_caught = bool(self.caught_by_pacman.any() or self.caught_by_ghosts.any())
 
 
 class Game:
@@ -304,6 +348,7 @@ class Game:
         self.hunts.start(np.zeros(1, dtype=np.int64), [rng])
         self._nobody = np.zeros(world.num_ghosts, dtype=bool)  # read-only once evidence has it
         self._captured = self._nobody
+        self._living = world.num_ghosts
         self.evidence = self._evidence()
 
     def change_world(self, world: World) -> None:
@@ -334,11 +379,11 @@ class Game:
 
     @property
     def won(self) -> bool:
-        return bool(self._captured.all())
+        return self._living == 0
 
     @property
     def over(self) -> bool:
-        return self.won or self.turn >= self.max_moves
+        return self._living == 0 or self.turn >= self.max_moves
 
     def _evidence(self) -> Evidence:
         """The turn's evidence, from the batch's arrays (fresh arrays: evidence freezes them)."""
@@ -358,9 +403,11 @@ class Game:
             raise ValueError(f"illegal move {move} from cell {self.pacman}")
         h = self.hunts
         h.step(np.array([move]))
-        first, second = h.caught_by_pacman[0], h.caught_by_ghosts[0]
-        caught = np.flatnonzero(first).tolist() + np.flatnonzero(second).tolist()
-        if caught:  # kept between captures: the captured mask the evidence shares
+        caught: list[int] = []
+        if h.any_caught:  # kept between captures: the captured mask the evidence shares
+            caught = (np.flatnonzero(h.caught_by_pacman[0]).tolist()
+                      + np.flatnonzero(h.caught_by_ghosts[0]).tolist())
             self._captured = h.ghosts[0] < 0
+            self._living -= len(caught)
         self.evidence = self._evidence()
         return caught

@@ -20,12 +20,12 @@ batch); this module multiplies, propagates and normalises.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ghostbusters import kernels
-from ghostbusters.evidence import Evidence, GhostEvidence, HuntTurns
+from ghostbusters.evidence import Evidence, GhostEvidence, HuntTurns, rule_out
 from ghostbusters.inference.base import GhostInference, InferenceModule
 from ghostbusters.models.ghosts import Transition
 from ghostbusters.world import World
@@ -99,6 +99,7 @@ class ExactFilter:
         self.beliefs = self.padded[..., :n]
         self.beliefs[:] = 1.0 / n
         self.captured = np.zeros((self.size, g), dtype=bool)
+        self._any_captured = False
         self.resets = np.zeros(self.size, dtype=np.int64)
         groups: dict[int, tuple[Transition, list[int]]] = {}
         for k, model in enumerate(world.ghost_models):
@@ -113,61 +114,67 @@ class ExactFilter:
         """The uniform prior for the games ``rows``."""
         self.beliefs[rows] = 1.0 / self.n
         self.captured[rows] = False
+        self._any_captured = bool(self.captured.any())
 
-    def _captures(self, captured: np.ndarray, rows: np.ndarray | None) -> np.ndarray | None:
-        """Zero the rows of newly captured ghosts; the captured mask of ``rows`` (``None``:
-        nobody in them is captured)."""
-        if rows is None:
-            if captured.any():
+    def _captures(self, captured: np.ndarray | None, rows: np.ndarray | None
+                  ) -> np.ndarray | None:
+        """Zero the rows of newly ``captured`` ghosts (``None``: nobody new); the captured
+        mask of ``rows`` (``None``: nobody in them is captured)."""
+        if captured is not None:
+            if rows is None:
                 self.captured |= captured
                 self.beliefs[captured] = 0.0
-            return self.captured if self.captured.any() else None
-        seen = self.captured[rows] | captured
-        self.captured[rows] = seen
-        return seen if seen.any() else None
+            else:
+                self.captured[rows] |= captured
+            self._any_captured = True
+        if not self._any_captured:
+            return None
+        return self.captured if rows is None else self.captured[rows]
 
-    def elapse(self, ruled_out_before: np.ndarray, captured: np.ndarray, reset: Resets,
-               rows: np.ndarray | None = None) -> None:
+    def elapse(self, ruled_out_before: np.ndarray | Sequence[Sequence[int]],
+               captured: np.ndarray | None, reset: Resets,
+               rows: np.ndarray | None = None) -> int:
         """One time step of the games ``rows`` (all when None): the ``ruled_out_before``
         cells ((b, k), ``n`` for none) get probability 0, then every row moves by its ghost's
-        table and is normalised."""
+        table and is normalised. Returns the resets."""
         padded = self.padded if rows is None else self.padded[rows]
         seen = self._captures(captured, rows)
         beliefs = padded[..., : self.n]
         if rows is not None and seen is not None:
             beliefs[seen] = 0.0
-        if ruled_out_before.size:
-            b, k = np.nonzero(ruled_out_before < self.n)
-            padded[b, :, ruled_out_before[b, k]] = 0.0
+        rule_out(padded, ruled_out_before, None)
         if len(self.groups) == 1:
             beliefs[:] = self.groups[0][0].elapse_padded(padded)
         else:
             for table, ghost_rows in self.groups:
                 beliefs[:, ghost_rows] = table.elapse_padded(padded[:, ghost_rows])
-        self._count(normalise_batch(beliefs, reset, seen), rows)
+        resets = self._count(normalise_batch(beliefs, reset, seen), rows)
         if rows is not None:
             self.padded[rows] = padded
+        return resets
 
-    def observe(self, likelihoods: np.ndarray, captured: np.ndarray, reset: Resets,
-                rows: np.ndarray | None = None) -> None:
+    def observe(self, likelihoods: np.ndarray, captured: np.ndarray | None, reset: Resets,
+                rows: np.ndarray | None = None) -> int:
         """The evidence of the games ``rows`` (all when None): multiply by ``likelihoods``
-        ((b, G, n), a zero row for a captured ghost) and normalise."""
+        ((b, G, n), a zero row for a captured ghost) and normalise. Returns the resets."""
         seen = self._captures(captured, rows)
         if rows is None:
             self.beliefs *= likelihoods
-            self._count(normalise_batch(self.beliefs, reset, seen), None)
-            return
+            return self._count(normalise_batch(self.beliefs, reset, seen), None)
         beliefs = self.beliefs[rows]
         beliefs *= likelihoods
-        self._count(normalise_batch(beliefs, reset, seen), rows)
+        resets = self._count(normalise_batch(beliefs, reset, seen), rows)
         self.beliefs[rows] = beliefs
+        return resets
 
-    def _count(self, resets: np.ndarray | None, rows: np.ndarray | None) -> None:
-        if resets is not None:
-            if rows is None:
-                self.resets += resets
-            else:
-                self.resets[rows] += resets
+    def _count(self, resets: np.ndarray | None, rows: np.ndarray | None) -> int:
+        if resets is None:
+            return 0
+        if rows is None:
+            self.resets += resets
+        else:
+            self.resets[rows] += resets
+        return int(resets.sum())
 
     def update_hunt(self, turns: HuntTurns, fresh: np.ndarray) -> None:
         """One turn of every game of a hunt: games marked ``fresh`` start from the prior and
@@ -179,6 +186,7 @@ class ExactFilter:
                                  table.pred, table.pred_probs, turns.sensor.table(turns.board),
                                  self._xy, self.resets)
             self.captured = turns.captured.copy()
+            self._any_captured = True  # (the mask is exact; a reader checks it)
             return
         if fresh.all():
             self.restart(np.arange(self.size))
@@ -202,18 +210,14 @@ class ExactInference(InferenceModule):
         self.filter = ExactFilter(world, 1, compiled=False)
 
     def observe(self, evidence: Evidence) -> None:
-        f = self.filter
-        before = int(f.resets[0])
-        f.observe(evidence.likelihoods()[None], evidence.captured[None],
-                  lambda games: evidence.uniform()[None])
-        self.resets += int(f.resets[0]) - before
+        self.resets += self.filter.observe(
+            evidence.likelihoods()[None], evidence.captured[None] if evidence.any_captured
+            else None, lambda games: evidence.uniform()[None])
 
     def elapse(self, evidence: Evidence) -> None:
-        f = self.filter
-        before = int(f.resets[0])
-        cells = np.array(evidence.ruled_out_before, dtype=np.int64).reshape(1, -1)
-        f.elapse(cells, evidence.captured[None], lambda games: evidence.uniform()[None])
-        self.resets += int(f.resets[0]) - before
+        self.resets += self.filter.elapse(
+            (evidence.ruled_out_before,), evidence.captured[None] if evidence.any_captured
+            else None, lambda games: evidence.uniform()[None])
 
     @property
     def beliefs(self) -> np.ndarray:
