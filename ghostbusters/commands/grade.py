@@ -20,6 +20,9 @@ from ghostbusters.files import check_output
 
 #: The longest time limit per case: a day (beyond it a limit means nothing).
 MAX_TIMEOUT = 86400.0
+#: The whole run's default budget: Gradescope kills an autograder after 10 minutes by default,
+#: with no results; 8 leave 2 for the image's start, the grader's own and the results file.
+TOTAL_TIMEOUT = 480.0
 
 
 @contextlib.contextmanager
@@ -84,7 +87,8 @@ def cmd_grade(args: argparse.Namespace) -> int:
         with interrupt_on_signals():  # also before the first case and after the last
             print(f"Grading {args.path}", flush=True)
             report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
-                           progress=progress, hide=tuple(Path(h) for h in args.hide or ()))
+                           progress=progress, hide=tuple(Path(h) for h in args.hide or ()),
+                           total_timeout=args.total_timeout)
     except GhostbustersError:
         raise
     except (KeyboardInterrupt, Interrupted):  # outside grade()'s loop: nothing was graded
@@ -162,6 +166,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout", type=bounded_float(0, MAX_TIMEOUT), default=20.0, metavar="S",
                    help=f"seconds allowed per test case, start-up not counted, at most "
                         f"{MAX_TIMEOUT:g} (default 20)")
+    p.add_argument("--total-timeout", type=bounded_float(0, MAX_TIMEOUT), default=TOTAL_TIMEOUT,
+                   metavar="S",
+                   help=f"seconds for the whole run; the tests left then fail with that reason and "
+                        f"the results are still written (default {TOTAL_TIMEOUT:g}: Gradescope's "
+                        f"default limit is 10 minutes)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="show details of passed cases too, and the maps of failed ones")
     p.add_argument("--quiet", "-q", action="store_true", help="only the summary")

@@ -535,7 +535,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
           folder: Path | None = None,
           progress: Callable[[CaseResult], None] | None = None,
           memory_mb: int = 4096, hide: tuple[Path, ...] = (),
-          namespaces: bool = True) -> GradeReport:
+          namespaces: bool = True, total_timeout: float | None = None) -> GradeReport:
     """Grade the student's file on the chosen questions.
 
     Parameters
@@ -545,10 +545,12 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     timeout : seconds per case (the worker's start-up and the file's import not counted).
     folder : a folder of case files instead of the shipped ones (hidden from the worker).
     progress : called with each case's result as it is known.
-    memory_mb : the worker's address-space limit.
+    memory_mb : the memory of the whole submission, every process together.
     hide : more folders the worker must not see.
     namespaces : isolate the worker in namespaces where the kernel allows it (False tests the
         fallback).
+    total_timeout : seconds for the whole run (None: no budget); the cases left when it is
+        used up fail with that reason.
 
     Returns
     -------
@@ -568,7 +570,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     with interrupt_on_signals():
         runner = StudentRunner(p, timeout=timeout, limits=limits,
                                hide=((folder,) if folder is not None else ()) + tuple(hide),
-                               namespaces=namespaces)
+                               namespaces=namespaces, total_timeout=total_timeout)
         try:
             for case in cases:
                 try:

@@ -10,19 +10,28 @@ word for it.
 
 In order:
 
-1. ``PR_SET_PDEATHSIG``: the launcher dies with the grader; a new session.
+1. ``PR_SET_PDEATHSIG``: the launcher dies with the grader; a new session; into the
+   submission's cgroup (``memory.max`` for all its processes) when the grader made one.
 2. ``unshare`` a PID, network and mount namespace (with a user namespace when not root), if
    the kernel allows it. With a PID namespace the launcher forks: the child is PID 1 of the
    namespace, so when it dies the kernel kills every process of the submission; the parent
    waits for it and exits with its status (``128 + signal`` if it was killed).
-3. In the mount namespace: the interpreter made reachable for the unprivileged user if a folder
-   on its way is closed to others (:func:`_expose`), a fresh ``/proc`` (only the namespace's
-   processes), an empty read-only ``tmpfs`` over every path in ``hide`` (the installed package
-   with its reference filters, the case files), then every mount read-only.
+3. In the mount namespace: an empty tmpfs over the shared folders (``private``: ``/tmp``,
+   ``/run``, ``/var/tmp``, ``/dev/shm``), so no other sandbox's folder and no host UNIX socket
+   is there, with what the worker needs under them bound back (``keep``: its own folder, numpy
+   in a virtual environment under ``/tmp``); the interpreter made reachable for the
+   unprivileged user if a folder on its way is closed to others (:func:`_expose`), a fresh
+   ``/proc`` (only the namespace's processes), an empty read-only ``tmpfs`` over every path
+   in ``hide`` (the installed package with its reference filters, the case files), then every
+   mount read-only.
 4. Hard resource limits (soft = hard, so they cannot be raised): ``RLIMIT_AS``, ``CPU``,
-   ``NPROC``, ``NOFILE``, ``FSIZE`` = 0, ``CORE`` = 0.
-5. When run as root: drop to the unprivileged ``uid``/``gid`` (no supplementary groups);
-   ``PR_SET_NO_NEW_PRIVS`` always.
+   ``NPROC``, ``NOFILE``, ``FSIZE`` = 0, ``CORE`` = 0. The address space is the memory
+   budget's share per process (``AS`` x ``NPROC`` = the budget), the whole budget only once in
+   the cgroup.
+5. When run as root: drop to the sandbox's own ``uid``/``gid`` (no supplementary groups);
+   ``PR_SET_NO_NEW_PRIVS`` always; then a seccomp filter refusing ``socket(AF_UNIX)`` (no
+   host socket reachable by its path, wherever it is) and ``io_uring_setup`` (which could make
+   one past the filter), and every system call of a foreign architecture.
 6. ``chdir`` into the empty work folder and ``exec`` the worker with a sanitised environment.
 
 Off Linux (no ``prctl``, namespaces or ``/proc``) the steps that cannot be done are skipped and
@@ -51,6 +60,13 @@ KEPT_FLAGS = {"nosuid": MS_NOSUID, "nodev": MS_NODEV, "noexec": MS_NOEXEC,
 LIMITS = {"as": resource.RLIMIT_AS, "cpu": resource.RLIMIT_CPU, "nproc": resource.RLIMIT_NPROC,
           "nofile": resource.RLIMIT_NOFILE, "fsize": resource.RLIMIT_FSIZE,
           "core": resource.RLIMIT_CORE}
+
+PR_SET_SECCOMP, SECCOMP_MODE_FILTER = 22, 2
+AF_UNIX, EPERM = 1, 1
+#: machine -> (audit architecture, system call numbers refused for AF_UNIX: socket; and
+#: refused outright: io_uring_setup). x86_64 also has the x32 numbers (bit 30 set).
+SECCOMP_ARCH = {"x86_64": (0xC000003E, (41, 0x40000000 | 41), (425, 0x40000000 | 425)),
+                "aarch64": (0xC00000B7, (198,), (425,))}
 
 libc = ctypes.CDLL(None, use_errno=True)
 
@@ -146,11 +162,52 @@ def _expose(paths, stage):
             _mount(stage, ancestor, None, MS_MOVE)
 
 
+def _inside(path, folder):
+    return path == folder or path.startswith(folder.rstrip("/") + "/")
+
+
+def _private_dirs(config, failed):
+    """An empty tmpfs over each of ``config["private"]``; the ``keep`` paths under them bound
+    back at the same place (from descriptors opened before they were covered)."""
+    keep = [k for k in config["keep"] if os.path.exists(k)]
+    keep = [k for k in keep if not any(k != q and _inside(k, q) for q in keep)]
+    held = {k: os.open(k, os.O_PATH | os.O_CLOEXEC) for k in keep}
+    covered = []
+    try:
+        for folder in config["private"]:
+            if folder in keep or any(_inside(folder, c) for c in covered):
+                continue
+            try:
+                _mount("tmpfs", folder, "tmpfs", MS_NOSUID | MS_NODEV | MS_NOEXEC,
+                       "size=64k,mode=755")
+                covered.append(folder)
+            except OSError as exc:
+                failed.append(f"private {folder}: {exc.strerror}")
+        for k in keep:
+            if not any(_inside(k, c) for c in covered):
+                continue
+            source = f"/proc/self/fd/{held[k]}"
+            if os.path.isdir(source):
+                os.makedirs(k, 0o755, exist_ok=True)
+            else:
+                os.makedirs(os.path.dirname(k), 0o755, exist_ok=True)
+                open(k, "w").close()
+            _mount(source, k, None, MS_BIND | MS_REC)
+    finally:
+        for fd in held.values():
+            os.close(fd)
+
+
 def _lock_filesystem(config, names):
-    """Fresh /proc, hidden paths, everything read-only; returns what failed (strings)."""
+    """Private shared folders, fresh /proc, hidden paths, everything read-only; returns what
+    failed (strings)."""
     failed = []
     hide = config["hide"]
     _mount(None, "/", None, MS_REC | MS_PRIVATE)
+    try:
+        _private_dirs(config, failed)
+    except OSError as exc:
+        failed.append(f"private folders: {exc.strerror}")
     try:
         _expose(config["expose"], config["stage"])
     except OSError as exc:
@@ -161,6 +218,8 @@ def _lock_filesystem(config, names):
         except OSError as exc:
             failed.append(f"/proc: {exc.strerror}")
     for path in hide:
+        if not os.path.isdir(path):  # under a private folder: gone already
+            continue
         try:
             _mount("none", path, "tmpfs", MS_RDONLY | MS_NOSUID | MS_NODEV | MS_NOEXEC,
                    "size=4k,mode=555")
@@ -189,8 +248,68 @@ def _count_processes(uid):
     return count
 
 
-def _limit(config, uid, failed):
+def _join_cgroup(config, failed):
+    """Into the grader's cgroup for the submission; True if in it."""
+    if not config.get("cgroup"):
+        return False
+    try:
+        with open(os.path.join(config["cgroup"], "cgroup.procs"), "w") as f:
+            f.write(str(os.getpid()))
+        return True
+    except OSError as exc:
+        failed.append(f"cgroup: {exc.strerror}")
+        return False
+
+
+def _seccomp(failed):
+    """The filter (see the module docstring); where it cannot be set, a line in ``failed``."""
+    import platform
+
+    arch = SECCOMP_ARCH.get(platform.machine())
+    if not LINUX or arch is None:
+        failed.append(f"seccomp: not on {platform.machine()}")
+        return
+    audit, socket_calls, refused = arch
+
+    class Filter(ctypes.Structure):
+        _fields_ = [("code", ctypes.c_ushort), ("jt", ctypes.c_ubyte), ("jf", ctypes.c_ubyte),
+                    ("k", ctypes.c_uint32)]
+
+    class Program(ctypes.Structure):
+        _fields_ = [("len", ctypes.c_ushort), ("filter", ctypes.POINTER(Filter))]
+
+    load, jump_eq, ret = 0x20, 0x15, 0x06  # BPF_LD|W|ABS, BPF_JMP|JEQ|K, BPF_RET|K
+    allow, deny = 0x7FFF0000, 0x00050000 | EPERM
+    # seccomp_data: nr at 0, arch at 4, args[0] at 16 (its low half, little-endian)
+    code = [(load, 0, 0, 4), ("arch",), (load, 0, 0, 0)]
+    code += [("refuse", nr) for nr in refused] + [("socket", nr) for nr in socket_calls]
+    code += [(ret, 0, 0, allow), (load, 0, 0, 16), (jump_eq, 1, 0, AF_UNIX), (ret, 0, 0, allow),
+             (ret, 0, 0, deny)]
+    end = len(code) - 1  # the deny
+    at_allow, at_args = end - 4, end - 3  # the allow after the system call tests; args[0]
+    program = []
+    for i, op in enumerate(code):
+        if op[0] == "arch":
+            op = (jump_eq, 0, end - i - 1, audit)
+        elif op[0] == "refuse":
+            op = (jump_eq, end - i - 1, 0, op[1])
+        elif op[0] == "socket":
+            op = (jump_eq, at_args - i - 1, 0, op[1])
+        program.append(op)
+    assert program[at_allow][3] == allow
+    filters = (Filter * len(program))(*[Filter(*op) for op in program])
+    prog = Program(len(program), filters)
+    try:
+        _call(libc.prctl, PR_SET_SECCOMP, SECCOMP_MODE_FILTER, ctypes.byref(prog),
+              ctypes.c_ulong(0), ctypes.c_ulong(0))
+    except OSError as exc:
+        failed.append(f"seccomp: {exc.strerror}")
+
+
+def _limit(config, uid, failed, in_cgroup=False):
     limits = dict(config["limits"])
+    if in_cgroup:  # the cgroup holds the whole submission: each process may use it all
+        limits["as"] = config["cgroup_as"]
     # NPROC counts every process of the user (threads too): leave room for a few more.
     count = _count_processes(uid)
     if count is None:
@@ -221,6 +340,8 @@ def main():
     _wire(*config["fds"])
     _prctl(PR_SET_PDEATHSIG, 9, 0, 0, 0)
     os.setsid()
+    failed = []
+    in_cgroup = _join_cgroup(config, failed)
     root = os.getuid() == 0
     names = _unshare(want_user=not root) if LINUX and config.get("namespaces", True) else set()
     if "pid" in names:
@@ -232,7 +353,7 @@ def main():
             os._exit(128 + os.WTERMSIG(status) if os.WIFSIGNALED(status)
                      else os.WEXITSTATUS(status))
         _prctl(PR_SET_PDEATHSIG, 9, 0, 0, 0)
-    failed = _lock_filesystem(config, names) if "mnt" in names else []
+    failed += _lock_filesystem(config, names) if "mnt" in names else []
     uid = config["uid"] if root and config.get("uid") is not None else os.getuid()
     gid = config["gid"] if root and config.get("gid") is not None else os.getgid()
     if uid != os.getuid() and "mnt" not in names and any(_blocking(p) for p in config["expose"]):
@@ -240,12 +361,13 @@ def main():
         # namespace nothing can show it to them: keep the user (the grader says so)
         failed.append("unprivileged user: the interpreter is not reachable for it")
         uid, gid = os.getuid(), os.getgid()
-    _limit(config, uid, failed)
+    _limit(config, uid, failed, in_cgroup)
     if root and uid != 0:
         os.setgroups([])
         os.setgid(gid)
         os.setuid(uid)
     _prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    _seccomp(failed)
     os.chdir(config["cwd"])
     os.umask(0o077)
     report = json.dumps({"namespaces": sorted(names), "failed": failed}).encode()

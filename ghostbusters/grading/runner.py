@@ -12,6 +12,10 @@ The map of this module
   replaced at the next test. A file that does not import fails every test with that reason
   (and the report says it once).
 
+The whole run has a time budget (``total_timeout``, ``--total-timeout``): each test's deadline is
+cut to it, and once it is used up every test left fails at once with that reason, so the
+results are written before a platform (Gradescope) kills the run without any.
+
 Every reply is parsed strictly: only the fields of the wire format, a ``status`` it knows,
 strings where strings belong, and beliefs of exactly the shape asked for, as raw float64.
 """
@@ -34,7 +38,13 @@ from ghostbusters.grading.protocol import (
     read_frame,
     write_frame,
 )
-from ghostbusters.grading.sandbox import Limits, Sandbox, protect_grader
+from ghostbusters.grading.sandbox import (
+    Limits,
+    NotRegularFileError,
+    Sandbox,
+    protect_grader,
+    sandbox_ids,
+)
 from ghostbusters.grading.worker import KEEP_OUTPUT
 
 
@@ -82,13 +92,21 @@ class StudentRunner:
     hide : more folders the worker must not see (hidden case folders).
     namespaces : use PID, network and mount namespaces where the kernel allows (False: the
         fallback layers only, for tests of the fallback).
+    total_timeout : seconds for the whole run, from now (None: no budget).
     """
 
     def __init__(self, path: str | os.PathLike[str], timeout: float = 20.0,
                  limits: Limits | None = None, hide: tuple[Path, ...] = (),
-                 namespaces: bool = True) -> None:
+                 namespaces: bool = True, total_timeout: float | None = None) -> None:
         self.path = Path(path)
         self.timeout = float(timeout)
+        self.total_timeout = total_timeout
+        self._run_deadline = (None if total_timeout is None
+                              else time.monotonic() + float(total_timeout))
+        #: one user and group for every worker of this run (a root grader)
+        self.ids = sandbox_ids()
+        #: files of the student's folder not copied into the sandbox ("name (why)")
+        self.skipped: list[str] = []
         self.limits = limits or Limits()
         self.hide = tuple(hide)
         self.namespaces = namespaces
@@ -99,6 +117,7 @@ class StudentRunner:
         self._box: Sandbox | None = None
         self._deadline: float | None = None
         self._limit = self.timeout
+        self._cut = False  # this test's deadline is the run's
         self._output: list[str] = []
         protect_grader()
 
@@ -127,18 +146,29 @@ class StudentRunner:
 
     def _start(self) -> bool:
         """A fresh worker; False (``import_error`` set) if the file does not import."""
-        box = Sandbox(self.path, self.limits, self.hide, self.namespaces)
+        try:
+            box = Sandbox(self.path, self.limits, self.hide, self.namespaces, ids=self.ids)
+        except NotRegularFileError as exc:
+            self.import_error = str(exc)
+            return False
+        self.skipped = box.skipped
         box.start()
         self._box = box
         self.starts += 1
         if self.layers is None:
-            self.layers = box.layers()
+            held, missing = box.layers()
+            if self.total_timeout is not None:
+                held = [*held, f"whole-run time budget {self.total_timeout:g} s"]
+            self.layers = held, missing
+        deadline = time.monotonic() + self.timeout
+        cut = self._run_deadline is not None and self._run_deadline < deadline
         try:
-            message, _ = read_frame(box.from_worker, time.monotonic() + self.timeout,
+            message, _ = read_frame(box.from_worker, min(deadline, self._run_deadline or deadline),
                                     alive=box.alive)
         except TimeoutError:
             self._kill()
-            self.import_error = f"importing the file took longer than {self.timeout:g} s"
+            self.import_error = (self._budget_reason("while the file was imported") if cut
+                                 else f"importing the file took longer than {self.timeout:g} s")
             return False
         except ProtocolError:
             code = self._wait_and_kill(box)
@@ -152,14 +182,28 @@ class StudentRunner:
         detail = message.get("message")
         self.import_error = (detail[:2000] if status == "import-error" and isinstance(detail, str)
                              else "the worker did not start properly")
+        if self.skipped:  # a helper it imports may be one of them
+            self.import_error += f" (not copied into the sandbox: {'; '.join(self.skipped)})"
         return False
+
+    def _budget_reason(self, when: str) -> str:
+        return (f"the whole run's time budget ({self.total_timeout:g} s, --total-timeout) ran "
+                f"out {when}")
+
+    def out_of_time(self) -> bool:
+        """Whether the whole run's time budget is used up."""
+        return self._run_deadline is not None and time.monotonic() >= self._run_deadline
 
     # -- one test ------------------------------------------------------------------------
     def begin_case(self, timeout: float | None = None) -> None:
         """Get a worker ready, clear up after the last test, start this test's clock.
 
-        Raises :class:`CaseFailed` when the file does not import.
+        Raises :class:`CaseFailed` when the whole run's time budget is used up, or the file does
+        not import.
         """
+        if self.out_of_time():
+            raise CaseFailed(f"not run: the whole run's time budget ({self.total_timeout:g} s, "
+                             f"--total-timeout) was used up")
         if self.import_error is None and (self._box is None or not self._box.alive()):
             self._kill()
             self._start()
@@ -171,6 +215,9 @@ class StudentRunner:
         self._box.sweep()
         self._limit = self.timeout if timeout is None else float(timeout)
         self._deadline = time.monotonic() + self._limit
+        self._cut = self._run_deadline is not None and self._run_deadline < self._deadline
+        if self._cut:
+            self._deadline = self._run_deadline
         self._output = []
 
     def end_case(self) -> str:
@@ -204,8 +251,7 @@ class StudentRunner:
             return self._validate(reply, blob, want)
         except TimeoutError:
             self._kill()
-            raise CaseFailed(f"timed out after {self._limit:g} s (an endless loop?)",
-                             "".join(self._output)) from None
+            raise CaseFailed(self._timed_out(), "".join(self._output)) from None
         except (PeerGone, BrokenPipeError):
             code = self._wait_and_kill(box)
             raise CaseFailed(_died(code), "".join(self._output)) from None
@@ -213,6 +259,11 @@ class StudentRunner:
             self._kill()
             raise CaseFailed(f"the worker sent a malformed reply ({exc})",
                              "".join(self._output)) from None
+
+    def _timed_out(self) -> str:
+        if self._cut:
+            return self._budget_reason("during this test")
+        return f"timed out after {self._limit:g} s (an endless loop?)"
 
     def _wait_and_kill(self, box: Sandbox) -> int | None:
         """The exit status of a worker that went away (waiting briefly for it)."""
@@ -236,7 +287,7 @@ class StudentRunner:
                     or not (ghost is None or (isinstance(ghost, int) and not isinstance(ghost, bool))):
                 raise ProtocolError("an error without a message")
             if reply.get("timeout") is True:
-                reason = f"timed out after {self._limit:g} s (an endless loop?)"
+                reason = self._timed_out()
             raise CaseFailed(reason[:2000], "".join(self._output), call=at, ghost=ghost)
         if status != "ok" or set(reply) - {"status", "output", "beliefs"}:
             raise ProtocolError(f"unexpected reply {sorted(reply)!r}")

@@ -164,14 +164,19 @@ def describe_exception(exc: BaseException, student_file: str | None = None) -> s
     return head
 
 
+#: The name the student's file is imported under: its own file name could be a module the
+#: worker or numpy needs (``json.py``, ``random.py``, ``queue.py``).
+STUDENT_MODULE = "_ghostbusters_submission"
+
+
 def load_student(path: str) -> Any:
-    """Import the file at ``path`` as a module."""
-    name = "student_" + Path(path).stem.replace("-", "_")
-    spec = importlib.util.spec_from_file_location(name, path)
+    """Import the file at ``path`` as the module :data:`STUDENT_MODULE` (its folder is on
+    ``sys.path`` after the standard library, for its helper files)."""
+    spec = importlib.util.spec_from_file_location(STUDENT_MODULE, path)
     if spec is None or spec.loader is None:
         raise ImportError(f"cannot load {path} as a Python module")
     module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
+    sys.modules[STUDENT_MODULE] = module
     spec.loader.exec_module(module)
     return module
 
