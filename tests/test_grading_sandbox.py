@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -207,3 +208,69 @@ def test_the_gradescope_bundle_grades_a_submission_locally(tmp_path, capsys):
                           capture_output=True, timeout=60)
     assert done.returncode == 0
     assert json.loads((root / "results" / "results.json").read_text())["score"] == 0
+
+
+# -- sandbox layers: the folder, the file names -------------------------------------------------
+@pytest.mark.parametrize("name, helper", [("json.py", None), ("student_inference.py", "struct.py"),
+                                          ("random.py", "queue.py")])
+def test_any_file_name_gets_full_marks(tmp_path, capsys, name, helper):
+    """The submission is imported under a private name, its folder after the standard library:
+    before, a correct json.py, or one beside a struct.py helper, scored 0 (the worker's own
+    ``import json`` / ``import struct`` found the student's file)."""
+    folder = tmp_path / "submission"
+    folder.mkdir()
+    # a helper of its own that it imports, beside one named like the standard library's
+    (folder / "my_helpers.py").write_text("VALUE = 7\n")
+    if helper is not None:
+        (folder / helper).write_text('"""A student\'s helper."""\n\ndef normalise(x):\n'
+                                     '    return x / x.sum()\n')
+    (folder / name).write_text("import my_helpers\n\nassert my_helpers.VALUE == 7\n"
+                               + SOLUTION.read_text())
+    questions = [] if name != "random.py" else ["--questions", "q1,q9"]
+    assert main(["grade", str(folder / name), "--quiet", *questions]) == 0
+    assert ("Total: 29/29" if not questions else "Total: 5/5") in capsys.readouterr().out
+
+
+def test_the_sandbox_folder_holds_regular_files_only_and_is_closed_to_others(tmp_path):
+    from ghostbusters.grading.sandbox import build_folder
+
+    student = tmp_path / "student_inference.py"
+    student.write_text("x = 1\n")
+    (tmp_path / "helper.py").write_text("y = 2\n")
+    (tmp_path / "linked.py").symlink_to(student)
+    (tmp_path / "dangling.py").symlink_to(tmp_path / "nowhere")
+    os.mkfifo(tmp_path / "pipe.py")
+    (tmp_path / "folder.py").mkdir()
+    (tmp_path / "big.py").write_bytes(b"#" * ((1 << 20) + 1))
+    gid = 1_500_000_123 if os.getuid() == 0 else None
+    root, skipped = build_folder(student, gid)
+    try:
+        assert sorted(p.name for p in (root / "student").iterdir()) == ["helper.py",
+                                                                        "student_inference.py"]
+        assert all(not p.is_symlink() for p in (root / "student").iterdir())
+        assert skipped == ["big.py (larger than 1 MiB)", "dangling.py (a symbolic link)",
+                           "folder.py (a folder)", "linked.py (a symbolic link)",
+                           "pipe.py (a FIFO)"]
+        st = root.stat()
+        if gid is None:
+            assert st.st_mode & 0o777 == 0o700
+        else:
+            assert (st.st_mode & 0o777, st.st_uid, st.st_gid) == (0o750, 0, gid)
+    finally:
+        shutil.rmtree(root)
+
+
+def test_the_memory_budget_is_address_space_times_processes_without_a_cgroup():
+    from ghostbusters.grading.sandbox import Limits
+
+    limits = Limits(memory_mb=2048, processes=8)
+    config = limits.as_config(cgroup=False)
+    assert config["as"] * config["nproc"] == 2048 << 20
+    assert limits.as_config(cgroup=True)["as"] == 2048 << 20  # the cgroup caps the sum
+
+
+def test_a_whole_run_budget_is_refused_when_not_positive(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["grade", str(SOLUTION), "--total-timeout", "0"])
+    assert stop.value.code == 2
+    assert "argument --total-timeout: '0' must be more than 0" in capsys.readouterr().err
