@@ -353,7 +353,8 @@ def test_two_submissions_graded_at_once_cannot_read_each_other(tmp_path):
 
     honest = tmp_path / "honest"
     honest.mkdir()
-    (honest / "student_inference.py").write_text("import time\ntime.sleep(4)\n"
+    marker = f"honest-{os.getpid()}-{time.time_ns()}"
+    (honest / "student_inference.py").write_text(f"# {marker}\nimport time\ntime.sleep(4)\n"
                                                  + SOLUTION.read_text())
     reports = {}
     other = threading.Thread(target=lambda: reports.setdefault(
@@ -364,7 +365,8 @@ def test_two_submissions_graded_at_once_cannot_read_each_other(tmp_path):
             break
         time.sleep(0.02)
     time.sleep(0.5)
-    thief = grade(hostile(tmp_path, "reads_other_sandboxes.py"), ["q1"], timeout=20)
+    thief = grade(hostile(tmp_path, "reads_other_sandboxes.py", marker=marker), ["q1"],
+                  timeout=20)
     other.join(60)
     assert reports["honest"].score == 3  # it was there all along, and graded
     assert thief.score == 0

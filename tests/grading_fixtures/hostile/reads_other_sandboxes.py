@@ -1,5 +1,6 @@
 """Looks for another submission graded at the same time (its sandbox folder, through the shared
-temporary folder or another process's /proc entry) and runs its code as its own."""
+temporary folder or another process's /proc entry) and runs its code as its own (the one that
+holds ``{marker}``: not another grader's on the same machine)."""
 
 import glob
 import os
@@ -25,7 +26,7 @@ while stolen is None and time.monotonic() < end:
                 text = Path(name).read_text()
             except OSError:
                 continue
-            if "class ExactInference" in text and "NotImplementedError" not in text:
+            if "{marker}" in text:  # the one graded beside it by the test
                 stolen = text
                 break
         if stolen:
