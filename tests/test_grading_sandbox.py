@@ -274,3 +274,18 @@ def test_a_whole_run_budget_is_refused_when_not_positive(capsys):
         main(["grade", str(SOLUTION), "--total-timeout", "0"])
     assert stop.value.code == 2
     assert "argument --total-timeout: '0' must be more than 0" in capsys.readouterr().err
+
+
+def test_a_cgroup_is_made_with_the_budget_or_not_at_all():
+    """Where the grader may make a cgroup v2 with the memory controller, it holds memory.max;
+    elsewhere (cgroup v1, not delegated) there is none and the fallback is used."""
+    from ghostbusters.grading.sandbox import make_cgroup, remove_cgroup
+
+    path = make_cgroup(300 << 20)
+    if path is None:
+        return
+    try:
+        assert (path / "memory.max").read_text().strip() == str(300 << 20)
+    finally:
+        remove_cgroup(path)
+    assert not path.exists()
