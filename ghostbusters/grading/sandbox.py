@@ -259,6 +259,16 @@ def _cgroup2_home() -> Path | None:
     return None
 
 
+def _control(path: Path, text: str) -> None:
+    """Write a cgroup control file (a kernel interface, not a file of the project's: written
+    in place, in one write, as the kernel wants)."""
+    fd = os.open(path, os.O_WRONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+    try:
+        os.write(fd, text.encode())
+    finally:
+        os.close(fd)
+
+
 def make_cgroup(limit_bytes: int) -> Path | None:
     """A fresh cgroup v2 below the grader's own, with ``memory.max`` = ``limit_bytes`` and no
     swap, or None where the grader may not make one (no cgroup v2, no memory controller, not
@@ -272,11 +282,11 @@ def make_cgroup(limit_bytes: int) -> Path | None:
             return None
         control = home / "cgroup.subtree_control"
         if "memory" not in control.read_text().split():
-            control.write_text("+memory")
+            _control(control, "+memory")
         made = Path(tempfile.mkdtemp(prefix="ghostbusters-grade-", dir=home))
-        (made / "memory.max").write_text(str(int(limit_bytes)))
+        _control(made / "memory.max", str(int(limit_bytes)))
         if (made / "memory.swap.max").exists():
-            (made / "memory.swap.max").write_text("0")
+            _control(made / "memory.swap.max", "0")
         return made
     except OSError:
         if made is not None:
@@ -287,7 +297,7 @@ def make_cgroup(limit_bytes: int) -> Path | None:
 def remove_cgroup(path: Path) -> None:
     """Kill whatever is left in the cgroup and remove it (best effort)."""
     try:
-        (path / "cgroup.kill").write_text("1")
+        _control(path / "cgroup.kill", "1")
     except OSError:
         pass
     for _ in range(50):
