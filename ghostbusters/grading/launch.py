@@ -29,9 +29,10 @@ In order:
    budget's share per process (``AS`` x ``NPROC`` = the budget), the whole budget only once in
    the cgroup.
 5. When run as root: drop to the sandbox's own ``uid``/``gid`` (no supplementary groups);
-   ``PR_SET_NO_NEW_PRIVS`` always; then a seccomp filter refusing ``socket(AF_UNIX)`` (no
-   host socket reachable by its path, wherever it is) and ``io_uring_setup`` (which could make
-   one past the filter), and every system call of a foreign architecture.
+   ``PR_SET_NO_NEW_PRIVS`` always; then a seccomp filter refusing ``socket`` and
+   ``socketpair`` for ``AF_UNIX`` (no host socket reachable by its path, wherever it is),
+   ``io_uring_setup`` (which could make one past the filter), and every system call of a
+   foreign architecture.
 6. ``chdir`` into the empty work folder and ``exec`` the worker with a sanitised environment.
 
 Off Linux (no ``prctl``, namespaces or ``/proc``) the steps that cannot be done are skipped and
@@ -63,10 +64,12 @@ LIMITS = {"as": resource.RLIMIT_AS, "cpu": resource.RLIMIT_CPU, "nproc": resourc
 
 PR_SET_SECCOMP, SECCOMP_MODE_FILTER = 22, 2
 AF_UNIX, EPERM = 1, 1
-#: machine -> (audit architecture, system call numbers refused for AF_UNIX: socket; and
-#: refused outright: io_uring_setup). x86_64 also has the x32 numbers (bit 30 set).
-SECCOMP_ARCH = {"x86_64": (0xC000003E, (41, 0x40000000 | 41), (425, 0x40000000 | 425)),
-                "aarch64": (0xC00000B7, (198,), (425,))}
+#: machine -> (audit architecture, system call numbers refused for AF_UNIX: socket and
+#: socketpair (a datagram pair can still ``sendto`` a path); and refused outright:
+#: io_uring_setup). x86_64 also has the x32 numbers (bit 30 set).
+X32 = 0x40000000
+SECCOMP_ARCH = {"x86_64": (0xC000003E, (41, 53, X32 | 41, X32 | 53), (425, X32 | 425)),
+                "aarch64": (0xC00000B7, (198, 199), (425,))}
 
 libc = ctypes.CDLL(None, use_errno=True)
 

@@ -534,7 +534,7 @@ class Sandbox:
         check(fields.get("NoNewPrivs", "0").strip() == "1", "no new privileges",
               "no-new-privileges")
         check(fields.get("Seccomp", "0").strip() == "2",
-              "no UNIX sockets (seccomp refuses socket(AF_UNIX) and io_uring)",
+              "no UNIX sockets (seccomp refuses AF_UNIX sockets and io_uring)",
               "seccomp (a host UNIX socket the worker can see is reachable)")
         mode = self.root.stat().st_mode & 0o777
         check(mode & 0o007 == 0 and (mode & 0o070 == 0 or self._gid is not None),
