@@ -28,6 +28,8 @@ Pacman sees after each reading.
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import secrets
 import signal
 import threading
 import time
@@ -153,9 +155,23 @@ def living_per_check(scenario: Scenario, num_ghosts: int) -> list[np.ndarray]:
     return out
 
 
+def stream_key() -> bytes:
+    """A fresh secret for one grading run: the key of every student stream (never sent)."""
+    return secrets.token_bytes(32)
+
+
+def student_seed(key: bytes, seed: int) -> int:
+    """The seed of the student's stream for the case (or game) seed ``seed``: a keyed hash
+    (BLAKE2b, 128 bits), so nothing the student's code holds (its generator's
+    ``seed_seq.entropy``) tells it the game's seed, from which the world's own streams -- the
+    ghosts' moves and the readings -- are drawn."""
+    digest = hashlib.blake2b(str(int(seed)).encode(), key=key, digest_size=16).digest()
+    return int.from_bytes(digest, "big")
+
+
 def student_rng(seed: int) -> np.random.Generator:
-    """The student's randomness for a case (fixed, so a grade is reproducible); the worker
-    makes the same one from the seed."""
+    """The student's randomness from its seed (:func:`student_seed`); the worker makes the
+    same one from the seed it is sent, and the reference runs on it too."""
     return np.random.default_rng([seed, 1])
 
 
@@ -184,15 +200,17 @@ def run_calls(module: InferenceModule, board: Board, models: Sequence[GhostModel
 
 
 def start_message(case: Case, world: dict[str, Any], seed: int) -> dict[str, Any]:
+    """``start``: ``seed`` is the student's stream's (:func:`student_seed`), not the game's."""
     return {"op": "start", "class": case.student, "options": dict(case.options),
             "world": world, "seed": int(seed)}
 
 
 def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
-                    scenario: Scenario, shape: tuple[int, int]) -> list[Read]:
-    """Run the scenario in the worker (in a few batches); the beliefs at the checked steps."""
+                    scenario: Scenario, shape: tuple[int, int], seed: int) -> list[Read]:
+    """Run the scenario in the worker (in a few batches), the student's stream from ``seed``;
+    the beliefs at the checked steps."""
     try:
-        runner.call(start_message(case, world, case.seed))
+        runner.call(start_message(case, world, seed))
     except CaseFailed as exc:
         raise CaseFailed(f"turn 0, in initialize: {exc.reason}", exc.output) from None
     calls: list[dict[str, Any]] = [{"op": "read", "read": True}] if scenario.check_initial else []
@@ -223,8 +241,9 @@ class RemoteModule(InferenceModule):
     beliefs come back checked. The game, the agent and the true ghosts stay in the grader."""
 
     def __init__(self, runner: StudentRunner, case: Case, world: dict[str, Any],
-                 seed: int, told: Sequence[GhostModel]) -> None:
+                 seed: int, told: Sequence[GhostModel], key: bytes) -> None:
         self.runner, self.case, self.plain_world, self.seed = runner, case, world, seed
+        self.stream_seed = student_seed(key, seed)
         self.told = list(told)
         self._beliefs: np.ndarray | None = None
         self._pending: list[dict[str, Any]] = []
@@ -232,7 +251,7 @@ class RemoteModule(InferenceModule):
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world.with_models(self.told), rng)  # the models the case tells it
         try:
-            self.runner.call(start_message(self.case, self.plain_world, self.seed))
+            self.runner.call(start_message(self.case, self.plain_world, self.stream_seed))
         except CaseFailed as exc:
             raise CaseFailed(f"game seed {self.seed}, turn 0, in initialize: {exc.reason}",
                              exc.output) from None
@@ -411,15 +430,16 @@ def _reference(case: Case) -> InferenceModule:
         raise CheckError(f"cannot grade: reference {case.reference!r} unavailable ({exc})") from None
 
 
-def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
+def _beliefs_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, str]:
     board, told, world_models, sensor = build_world(case)
     scenario = make_scenario(case, record_game(case, board, world_models, sensor))
     alive = living_per_check(scenario, len(told))
     joint = case.student == "JointParticleFilter"
     ref_module = _reference(case)
+    seed = student_seed(key, case.seed)
     reference = [check_beliefs(b, p, a, joint=not isinstance(ref_module, PerGhost))
                  for (b, p), a in zip(run_calls(ref_module, board, told, sensor,
-                                                student_rng(case.seed), scenario), alive)]
+                                                student_rng(seed), scenario), alive)]
     problems = [r for r in reference if isinstance(r, str)]
     if problems:  # the project's own module misbehaved: never the student's fault
         raise CheckError(f"cannot grade: the reference {case.reference} gave bad beliefs "
@@ -427,7 +447,7 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     runner.begin_case()  # the student's clock starts here
     student = []
     for k, (b, p) in enumerate(student_beliefs(runner, case, world_message(board, told, sensor),
-                                               scenario, (len(told), board.n))):
+                                               scenario, (len(told), board.n), seed)):
         checked = check_beliefs(b, p, alive[k], joint)
         if isinstance(checked, str):
             raise CaseFailed(f"{_step_name(scenario, k)}: {checked}")
@@ -446,14 +466,15 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     return miss is None, miss or detail
 
 
-def _game_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
+def _game_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, str]:
     board, told, world_models, sensor = build_world(case)
     world = world_message(board, told, sensor)
     runner.begin_case()
     results = []
     for seed in range(case.seed, case.seed + case.games):
         # The grader plays the game: the worker only gets each turn's evidence.
-        hunter = Hunter(RemoteModule(runner, case, world, seed, told), make_agent(case.agent))
+        hunter = Hunter(RemoteModule(runner, case, world, seed, told, key),
+                        make_agent(case.agent))
         session = GameSession(World(board, tuple(world_models), sensor, max(case.moves, 1)),
                               hunter, seed=seed)
         session.start()
@@ -468,14 +489,17 @@ def _game_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     return wins >= case.min_wins and mean >= case.min_mean_score, detail
 
 
-def run_case(case: Case, runner: StudentRunner) -> CaseResult:
-    """Grade one case with the student's worker (a failure of the student's code is a failed
-    case; an error of the grader's own propagates)."""
+def run_case(case: Case, runner: StudentRunner, key: bytes | None = None) -> CaseResult:
+    """Grade one case with the student's worker, its streams keyed with ``key`` (the run's
+    :func:`stream_key`; a fresh one when None). A failure of the student's code is a failed
+    case; an error of the grader's own propagates."""
+    key = stream_key() if key is None else key
     clock = time.perf_counter()
     where = f"map {map_name(case)}, seed {case.seed}"
     output = ""
     try:
-        passed, message = (_beliefs_case if case.kind == "beliefs" else _game_case)(case, runner)
+        passed, message = (_beliefs_case if case.kind == "beliefs" else _game_case)(case, runner,
+                                                                                     key)
     except (CheckError, CaseFailed) as exc:
         passed, message = False, str(exc)
         output = getattr(exc, "output", "")
@@ -565,6 +589,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     limits = Limits(memory_mb=memory_mb,
                     cpu_seconds=int(timeout * (len(cases) + 2)) + 10)
     stopped = ""
+    key = stream_key()  # one secret per run, never sent to the worker
     with interrupt_on_signals():
         runner = StudentRunner(p, timeout=timeout, limits=limits,
                                hide=((folder,) if folder is not None else ()) + tuple(hide),
@@ -572,7 +597,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
         try:
             for case in cases:
                 try:
-                    result = run_case(case, runner)
+                    result = run_case(case, runner, key)
                 except RuntimeError as exc:  # the sandbox could not start
                     raise _StopError(f"grader error: {exc}") from None
                 except Exception as exc:  # a grader-side bug: this case fails, grading goes on
