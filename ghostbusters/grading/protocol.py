@@ -5,14 +5,17 @@ then the blob. The blob is empty except when a reply carries beliefs: then the J
 ``"beliefs": {"shape": [K, G, n], "present": [[bool] * G] * K}`` (the beliefs after each of
 the ``K`` calls that asked for them) and the blob is exactly ``K * G * n`` little-endian
 float64 values, row-major. Both sides refuse a frame over their size caps, JSON
-that is not one object, and ``NaN``/``Infinity`` literals in JSON (beliefs travel in the blob,
-where the grader checks them).
+that is not one object, JSON nested deeper than :data:`MAX_DEPTH` (no message needs more;
+deeper would exhaust the parser's recursion), and ``NaN``/``Infinity`` literals in JSON
+(beliefs travel in the blob, where the grader checks them). A refused reply is the
+submission's fault: its test fails, the grader goes on.
 
 Messages, grader to worker (``op``):
 
 - ``start`` -- ``class`` (``ExactInference`` ...), ``options`` (constructor keywords),
   ``world`` (``map`` text, ``name``, ``ghosts``: one model spec per ghost, ``sensor``: spec),
-  ``seed`` (the student's random stream), ``read`` (reply with beliefs). A new module replaces
+  ``seed`` (of the student's random stream: a keyed hash of the case's seed, never the
+  game's), ``read`` (reply with beliefs). A new module replaces
   the previous one.
 - ``observe`` / ``elapse`` -- ``evidence``: ``turn``, ``pacman`` (Pacman's cell, where ghosts
   get caught), ``sensed_at`` (the cell the readings were taken at, or null), ``readings`` (one
@@ -50,6 +53,9 @@ NO_READING = -1
 MAX_JSON = 1 << 16
 #: Largest blob either side accepts (bytes): 64 MiB of float64.
 MAX_BLOB = 1 << 26
+#: The deepest nesting of JSON arrays and objects either side accepts (the deepest message,
+#: a batch's evidence's readings, nests 5).
+MAX_DEPTH = 8
 
 
 class ProtocolError(Exception):
@@ -70,14 +76,31 @@ def encode(message: dict[str, Any], blob: bytes = b"") -> bytes:
     return HEADER.pack(len(data), len(blob)) + data + blob
 
 
+def _depth(value: Any) -> int:
+    """How deep ``value`` nests lists and dicts (level by level, without recursion; counting
+    stops one past :data:`MAX_DEPTH`)."""
+    depth, level = 0, [value]
+    while depth <= MAX_DEPTH:
+        containers = [x for x in level if isinstance(x, (list, dict))]
+        if not containers:
+            break
+        depth += 1
+        level = [v for x in containers for v in (x.values() if isinstance(x, dict) else x)]
+    return depth
+
+
 def decode_json(data: bytes) -> dict[str, Any]:
     """The JSON object of a frame, strictly."""
     try:
         value = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
+    except RecursionError:
+        raise ProtocolError(f"JSON nested deeper than {MAX_DEPTH}") from None
     except (UnicodeDecodeError, ValueError) as exc:
         raise ProtocolError(f"not a JSON message ({exc})") from None
     if not isinstance(value, dict):
         raise ProtocolError("a message must be a JSON object")
+    if _depth(value) > MAX_DEPTH:
+        raise ProtocolError(f"JSON nested deeper than {MAX_DEPTH}")
     return value
 
 
