@@ -151,8 +151,9 @@ def check_output(path: PathLike, *, force: bool = False, make_parents: bool = Fa
 
 
 def write_with(path: PathLike, write: Callable[[BinaryIO], object], *, force: bool = False,
-               make_parents: bool = False, what: str = "") -> Path:
-    """Write ``path`` with ``write(file)``, whole or not at all (see the module docstring)."""
+               make_parents: bool = False, what: str = "", mode: int = 0o666) -> Path:
+    """Write ``path`` with ``write(file)``, whole or not at all (see the module docstring);
+    ``mode`` the new file's permissions (less the umask), from its creation on."""
     target = check_output(path, force=force, make_parents=make_parents, what=what)
     label = _label(path, what)
     folder = target.parent if str(target.parent) else Path(".")
@@ -165,7 +166,7 @@ def write_with(path: PathLike, write: Callable[[BinaryIO], object], *, force: bo
     tmp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC
     try:
-        fd = os.open(tmp, flags, 0o666)
+        fd = os.open(tmp, flags, mode)
     except OSError as exc:
         raise GhostbustersError(f"{label}: cannot write: {os_error_message(exc)}") from None
     try:

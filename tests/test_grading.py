@@ -14,7 +14,7 @@ import pytest
 
 from ghostbusters.cli import main
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.grading.cases import load_file, load_questions
+from ghostbusters.grading.cases import cases_dir, load_file, load_questions
 from ghostbusters.grading.grader import grade
 from ghostbusters.grading.report import gradescope_results
 from ghostbusters.grading.starter import write_starter
@@ -344,11 +344,11 @@ def test_interrupted_grading_still_writes_the_summary_and_the_json(tmp_path, cap
     real = grader.run_case
     calls = []
 
-    def interrupt_third(case, runner):  # Ctrl-C while the third case runs
+    def interrupt_third(case, runner, *key):  # Ctrl-C while the third case runs
         calls.append(case)
         if len(calls) == 3:
             raise KeyboardInterrupt
-        return real(case, runner)
+        return real(case, runner, *key)
 
     monkeypatch.setattr(grader, "run_case", interrupt_third)
     out = tmp_path / "results.json"
@@ -368,3 +368,108 @@ def test_a_syntax_error_names_the_students_line(tmp_path):
     path.write_text("x = 1\ndef f(:\n    pass\n")
     report = grade(path, ["q1"], timeout=20)
     assert report.import_error == "SyntaxError: invalid syntax (at student.py:2: def f(:)"
+
+
+# -- report, streams and wire (issue 20) ----------------------------------------------------
+def test_student_streams_are_a_keyed_hash_of_the_seed():
+    from ghostbusters.grading.grader import stream_key, student_rng, student_seed
+
+    key = stream_key()
+    assert len(key) == 32 and key != stream_key()
+    seed = student_seed(key, 18)
+    assert seed == student_seed(key, 18) != student_seed(key, 19)
+    assert seed != student_seed(stream_key(), 18) and seed >= 2 ** 64  # 128 bits, not 18
+    assert 18 not in student_rng(seed).bit_generator.seed_seq.entropy
+
+
+def test_shown_spells_out_control_characters():
+    from ghostbusters.grading.report import printed_lines, shown
+
+    assert shown("plain text: 1/2") == "plain text: 1/2"
+    assert shown("a\rb\x1b[2Kc\u202ed\x00\ne\tf") == "a\\rb\\x1b[2Kc\\u202ed\\x00\\ne\tf"
+    assert shown("one\ntwo\r", lines=True) == "one\ntwo\\r"
+    assert printed_lines("\nx\n\x1b[1Ay\n", 1) == ["x"]
+
+
+def test_gradescope_output_reproduces_with_the_students_file_name_and_no_server_path(
+        tmp_path, capsys):
+    """What the student reads (results.json) names their own file and the public question;
+    the sandbox line and the server's paths are in the terminal (the run's stdout, which
+    Gradescope shows instructors only); --quiet prints no sandbox line either."""
+    server = tmp_path / "autograder"
+    (server / "submission").mkdir(parents=True)
+    (server / "source" / "cases").mkdir(parents=True)
+    submission = server / "submission" / "student_inference.py"
+    submission.write_text((FIXTURES / "bug_q3.py").read_text())
+    for helper in (SOLUTION, FIXTURES / "_bugs.py"):
+        (server / "submission" / helper.name).write_text(helper.read_text())
+    cases = server / "source" / "cases"
+    (cases / "q3.toml").write_text((cases_dir() / "q3.toml").read_text())
+    out = tmp_path / "results.json"
+    assert main(["grade", str(submission), "--cases", str(cases), "--json", str(out)]) == 1
+    terminal = capsys.readouterr().out
+    data = json.loads(out.read_text())
+    student_view = json.dumps({k: v for k, v in data.items() if k != "extra_data"})
+    assert str(tmp_path) not in student_view and "sandbox:" not in student_view
+    failed = [t["output"] for t in data["tests"] if t["status"] == "failed"]
+    assert failed and all("reproduce: ghostbusters grade student_inference.py --questions q3 "
+                          "--verbose" in f for f in failed)
+    assert data["stdout_visibility"] == "hidden"
+    assert data["extra_data"]["sandbox"].startswith("sandbox: ")
+    # the instructor's view: the sandbox line and the command with the server's paths
+    assert "\nsandbox: " in terminal
+    assert f"reproduce: ghostbusters grade {submission} --questions q3 --verbose --cases {cases}" \
+        in terminal
+    assert main(["grade", str(submission), "--cases", str(cases), "--quiet"]) == 1
+    assert "sandbox" not in capsys.readouterr().out
+
+
+def test_calibrate_without_cases_refuses_and_leaves_the_package_alone(capsys):
+    before = {p.name: p.read_bytes() for p in cases_dir().glob("*.toml")}
+    assert main(["grade", "--calibrate", "q6.1", "--runs", "10"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--cases DIR" in err[0]
+    assert main(["grade", "--calibrate", "q6.1", "--cases", str(cases_dir()), "--runs", "10"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "installed package's own cases" in err[0]
+    assert {p.name: p.read_bytes() for p in cases_dir().glob("*.toml")} == before
+
+
+def test_the_bundle_is_private_and_setup_installs_into_a_virtual_environment(tmp_path, capsys):
+    """setup.sh makes a virtual environment and installs with its pip (a PEP 668 image refuses
+    the system pip); run here with a stand-in python3 that records what it is asked."""
+    import os
+    import stat
+    import subprocess
+    import zipfile
+
+    bundle = tmp_path / "autograder.zip"
+    assert main(["gradescope-bundle", str(bundle)]) == 0
+    assert stat.S_IMODE(bundle.stat().st_mode) == 0o600
+    with zipfile.ZipFile(bundle) as z:
+        setup = z.read("setup.sh").decode()
+        run = z.read("run_autograder").decode()
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    log = tmp_path / "log"
+    (fake / "python3").write_text(textwrap.dedent(f"""\
+        #!/bin/sh
+        echo "python3 $*" >> {log}
+        if [ "$1" = "-m" ] && [ "$2" = "venv" ]; then
+            mkdir -p "$3/bin"
+            printf '#!/bin/sh\\necho "venv-python $*" >> {log}\\n' > "$3/bin/python"
+            chmod +x "$3/bin/python"
+        fi
+        """))
+    (fake / "python3").chmod(0o755)
+    venv = tmp_path / "venv"
+    env = dict(os.environ, PATH=f"{fake}:/usr/bin:/bin", GHOSTBUSTERS_VENV=str(venv))
+    (tmp_path / "setup.sh").write_text(setup)
+    done = subprocess.run(["bash", str(tmp_path / "setup.sh")], env=env, capture_output=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr.decode()
+    calls = log.read_text().splitlines()
+    assert f"python3 -m venv {venv}" in calls
+    installs = [c for c in calls if " pip install " in f" {c} "]
+    assert installs and all(c.startswith("venv-python -m pip install") for c in installs)
+    assert '${GHOSTBUSTERS_VENV:-/opt/ghostbusters-venv}/bin/python' in run

@@ -6,7 +6,9 @@ The attacks (tests/grading_fixtures/hostile/): a pickle reply and a forged frame
 the grader and numpy, looking for the game through gc and /proc and the case files, orphaned
 and detached grandchildren (one rewriting results.json), writing files (into the installed
 package too), lifting limits and becoming root, the network, signals to the parent, and
-subclassing the project's reference filters (imported, or loaded from their file).
+subclassing the project's reference filters (imported, or loaded from their file). And (the
+last block): reading the game's seed back from the generator, forging the report with
+carriage returns and terminal escapes, a reply nested deep enough to exhaust a parser.
 """
 
 from __future__ import annotations
@@ -211,3 +213,47 @@ def test_without_namespaces_the_subreaper_sweep_still_leaves_no_process(tmp_path
     # FSIZE = 0 still holds: nothing was written into a file (without a mount namespace an
     # empty file can be created where the worker's user may write; the README says so)
     assert not results.exists() or results.stat().st_size == 0
+
+
+# -- report, streams and wire --------------------------------------------------------------
+def _strings(value: object) -> list[str]:
+    """Every string in a JSON value."""
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, dict):
+        return [s for k, v in value.items() for s in _strings(k) + _strings(v)]
+    if isinstance(value, list):
+        return [s for v in value for s in _strings(v)]
+    return []
+
+
+def test_reading_the_generators_seed_finds_no_ghost(tmp_path, capsys):
+    """The student's generator is seeded with a keyed hash of the case's seed: replaying the
+    game from its ``seed_seq.entropy`` finds wrong cells. (With the game's own seed in it, this
+    submission won the two game cases, 4 points, with no inference at all.)"""
+    code, data, _ = run(tmp_path, hostile(tmp_path, "reads_the_seed.py"), "q3,q7")
+    assert code == 1 and data["score"] == 0
+
+
+def test_printed_escapes_and_carriage_returns_cannot_forge_the_total(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "forges_the_report.py"), "q1")
+    out = capsys.readouterr().out
+    assert code == 1 and data["score"] == 0
+    for text in [out, *_strings(data)]:
+        assert "\x1b" not in text and "\r" not in text and "\u202e" not in text
+    # the forgery is shown, spelled out, on lines of the report's own
+    assert "\\r\\x1b[2K\\x1b[1ATotal: 29/29" in out
+    assert [line for line in out.splitlines() if line.lstrip().startswith("Total:")] == \
+        [line for line in out.splitlines() if line.startswith("Total: 0/3")]
+    assert not any(line.lstrip().startswith("Total:") for s in _strings(data)
+                   for line in s.splitlines())
+
+
+def test_a_deeply_nested_reply_fails_only_its_test(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "nests_deeply.py"), "q1,q5")
+    assert code == 1
+    status = {t["number"]: t["status"] for t in data["tests"]}
+    assert status == {"1.1": "passed", "1.2": "passed", "1.3": "passed", "5.1": "failed",
+                      "5.2": "passed"}
+    failed = data["tests"][3]["output"]
+    assert "malformed reply (JSON nested deeper than 8)" in failed and "grader error" not in failed

@@ -50,12 +50,22 @@ def cmd_grade(args: argparse.Namespace) -> int:
         interrupt_on_signals,
         select_questions,
     )
-    from ghostbusters.grading.report import format_case, format_summary, sandbox_line, write_json
+    from ghostbusters.grading.report import (
+        format_case,
+        format_summary,
+        sandbox_line,
+        shown,
+        write_json,
+    )
 
     folder = Path(args.cases) if args.cases else None
     if folder is not None and not folder.is_dir():
         raise GhostbustersError(f"--cases {folder}: no such folder")
     if args.calibrate:
+        if folder is None:  # never the installed package's own case files
+            raise GhostbustersError("--calibrate writes into the case files of a --cases "
+                                    "folder: give --cases DIR (copy the shipped cases there "
+                                    "first)")
         return _calibrate(args, folder)
     if args.path is None:
         raise GhostbustersError("grade: give the student's .py file (or --calibrate CASE)")
@@ -82,7 +92,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
 
     try:
         with interrupt_on_signals():  # also before the first case and after the last
-            print(f"Grading {args.path}", flush=True)
+            print(f"Grading {shown(args.path)}", flush=True)
             report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
                            progress=progress, hide=tuple(Path(h) for h in args.hide or ()))
     except GhostbustersError:
@@ -97,9 +107,10 @@ def cmd_grade(args: argparse.Namespace) -> int:
                          for q in questions for c in q.cases]
         report = shell
     with _signals_ignored():  # the summary and the results file, whatever arrives now
-        print("\n" + sandbox_line(report))
+        if not args.quiet:  # the layers are the instructor's business, not the summary's
+            print("\n" + sandbox_line(report))
         if report.import_error:
-            print(f"the module does not import: {report.import_error}")
+            print(f"the module does not import: {shown(report.import_error)}")
         print(format_summary(report).lstrip("\n"))
         if args.json:
             try:
@@ -112,7 +123,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
     return 0 if report.full_marks else 1
 
 
-def _calibrate(args: argparse.Namespace, folder: Path | None) -> int:
+def _calibrate(args: argparse.Namespace, folder: Path) -> int:
     from ghostbusters.grading.calibration import calibrate_case
 
     print(calibrate_case(args.calibrate, folder, runs=args.runs))
@@ -164,10 +175,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"{MAX_TIMEOUT:g} (default 20)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="show details of passed cases too, and the maps of failed ones")
-    p.add_argument("--quiet", "-q", action="store_true", help="only the summary")
+    p.add_argument("--quiet", "-q", action="store_true",
+                   help="only the summary (no case lines, no sandbox line)")
     p.add_argument("--calibrate", default=None, metavar="CASE",
                    help="recompute the tv bounds of a particle case (e.g. q6.2) from runs of "
-                        "the lecture's filter and write them into its case file")
+                        "the lecture's filter and write them into its case file in --cases DIR "
+                        "(required)")
     p.add_argument("--runs", type=int, default=1000, help="runs for --calibrate (default 1000)")
     p.set_defaults(handler=cmd_grade)
 

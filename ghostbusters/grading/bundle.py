@@ -4,12 +4,16 @@ Gradescope unpacks the zip into ``/autograder/source``, runs ``setup.sh`` once w
 the image, then ``run_autograder`` for each submission, which must leave
 ``/autograder/results/results.json``. The zip holds:
 
-- ``setup.sh`` -- installs Python and the grader's dependencies (numpy, tabulate, tqdm).
+- ``setup.sh`` -- installs Python if needed and makes a virtual environment
+  (``GHOSTBUSTERS_VENV``, default ``/opt/ghostbusters-venv``) with the grader's dependencies
+  (numpy, tabulate, tqdm): PEP 668 images refuse the system ``pip``.
 - ``run_autograder`` -- finds the student's ``.py`` in ``/autograder/submission`` and runs
   ``ghostbusters grade`` on it with the bundled cases (hidden from the student's process with
   the bundled package source), ``--json`` into the results folder. If the grader itself cannot
-  run, it still writes a results.json (score 0, the reason). ``GHOSTBUSTERS_AUTOGRADER_ROOT``
-  replaces ``/autograder`` and ``GHOSTBUSTERS_PYTHON`` the interpreter (for testing it locally).
+  run, it still writes a results.json (score 0, the reason). It runs the environment's
+  Python; ``GHOSTBUSTERS_AUTOGRADER_ROOT`` replaces ``/autograder`` and ``GHOSTBUSTERS_PYTHON``
+  the interpreter (for testing it locally). Its terminal report (the sandbox line, server
+  paths) is the run's stdout, which Gradescope shows instructors only.
 - ``ghostbusters/`` -- this package (with the shipped maps), run from the source folder.
 - ``cases/`` -- the case files (``--cases DIR``, default the shipped ones).
 """
@@ -26,20 +30,25 @@ from ghostbusters.files import check_output, write_bytes
 from ghostbusters.grading.cases import cases_dir, load_questions
 
 SETUP_SH = """#!/usr/bin/env bash
-# Gradescope runs this once, as root, when it builds the autograder image.
+# Gradescope runs this once, as root, when it builds the autograder image. The grader's
+# dependencies go into a virtual environment of their own: images that follow PEP 668 refuse
+# installs into the system Python.
 set -euo pipefail
-if ! command -v python3 >/dev/null 2>&1; then
-    apt-get update && apt-get install -y python3 python3-pip
+VENV="${GHOSTBUSTERS_VENV:-/opt/ghostbusters-venv}"
+if ! command -v python3 >/dev/null 2>&1 || ! python3 -c 'import ensurepip, venv' 2>/dev/null; then
+    apt-get update && apt-get install -y python3 python3-venv
 fi
-python3 -m pip install --upgrade 'numpy>=1.24' 'tabulate>=0.9' 'tqdm>=4.64' \\
+python3 -m venv "$VENV"
+"$VENV/bin/python" -m pip install --upgrade 'numpy>=1.24' 'tabulate>=0.9' 'tqdm>=4.64' \\
     "tomli>=1.1; python_version < '3.11'"
+chmod -R a+rX "$VENV"  # the submission's unprivileged user runs this Python too
 """
 
 RUN_AUTOGRADER = """#!/usr/bin/env bash
 # Gradescope runs this for every submission; it must leave results/results.json.
 set -u
 ROOT="${GHOSTBUSTERS_AUTOGRADER_ROOT:-/autograder}"
-PY="${GHOSTBUSTERS_PYTHON:-python3}"
+PY="${GHOSTBUSTERS_PYTHON:-${GHOSTBUSTERS_VENV:-/opt/ghostbusters-venv}/bin/python}"
 RESULTS="$ROOT/results/results.json"
 mkdir -p "$ROOT/results"
 fail() {  # a results.json that says why grading could not run
@@ -78,8 +87,8 @@ def _package_files() -> list[tuple[str, Path]]:
 
 
 def write_bundle(out: Path, folder: Path | None = None, force: bool = False) -> Path:
-    """Write the zip to ``out`` through :mod:`ghostbusters.files` (atomically; an existing
-    file only with ``force``)."""
+    """Write the zip to ``out`` through :mod:`ghostbusters.files` (atomically, readable by its
+    owner only -- it holds the hidden cases; an existing file only with ``force``)."""
     if out.suffix != ".zip":
         raise GhostbustersError(f"{out}: the bundle is a .zip")
     check_output(out, force=force, what="the bundle")
@@ -96,5 +105,5 @@ def write_bundle(out: Path, folder: Path | None = None, force: bool = False) -> 
             z.write(path, f"cases/{path.name}")
         for name, path in _package_files():
             z.write(path, name)
-    write_bytes(out, buffer.getvalue(), force=force, what="the bundle")
+    write_bytes(out, buffer.getvalue(), force=force, what="the bundle", mode=0o600)
     return out

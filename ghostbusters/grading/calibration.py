@@ -8,7 +8,8 @@ filter, written back into its case file.
   filter exceeds it with probability well below 1/1000.
 - :func:`rewrite_case` -- the case file's text with that case's ``tv_step``, ``tv_mean`` and
   ``calibration`` lines replaced (or added) and every other byte kept.
-- :func:`calibrate_case` -- all three, the file written atomically.
+- :func:`calibrate_case` -- all three, the file written atomically, only in a folder of
+  case files given with ``--cases`` (never the installed package's).
 """
 
 from __future__ import annotations
@@ -119,9 +120,13 @@ def rewrite_case(text: str, number: int, values: dict[str, str]) -> str:
     return "".join(lines)
 
 
-def calibrate_case(spec: str, folder: Path | None = None, runs: int = 1000) -> str:
-    """Calibrate case ``spec`` (``q6.2``) and write its bounds into its file; returns what
-    changed, as one line."""
+def calibrate_case(spec: str, folder: Path, runs: int = 1000) -> str:
+    """Calibrate case ``spec`` (``q6.2``) of the case files in ``folder`` and write its bounds
+    into its file; returns what changed, as one line. The installed package's own cases are
+    refused: they are rewritten in a copy (``--cases``), never in place."""
+    if folder.resolve() == cases_dir().resolve():
+        raise GhostbustersError(f"--cases {folder}: the installed package's own cases are not "
+                                f"rewritten; copy them to a folder of your own first")
     qid, _, num = spec.partition(".")
     questions = load_questions(folder)
     if qid not in questions or not num.isdigit() \
@@ -131,7 +136,7 @@ def calibrate_case(spec: str, folder: Path | None = None, runs: int = 1000) -> s
         raise GhostbustersError("--runs must be at least 10")
     case = questions[qid].cases[int(num) - 1]
     step, mean, note = bounds(calibrate(case, runs))
-    path = (folder or cases_dir()) / questions[qid].source
+    path = folder / questions[qid].source
     text = path.read_text(encoding="utf-8")
     new = rewrite_case(text, case.number, {"tv_step": f"{step:g}", "tv_mean": f"{mean:g}",
                                            "calibration": '"' + note + '"'})

@@ -1,8 +1,15 @@
 """The grade as people and Gradescope read it.
 
+- :func:`shown` -- text from the submission (what it printed, its exceptions, names, its file's
+  name) as it may reach a report or a terminal: every control or invisible character (escape
+  sequences, carriage returns, bidirectional overrides) spelled out as in ``repr`` (``\\x1b``,
+  ``\\r``), so nothing the code prints can move the cursor, recolour or overwrite a line, and
+  each line of it is prefixed, so none can pass for a line of the report.
 - :func:`sandbox_line` -- ``sandbox: ...``: the layers that held on this machine, and those
-  that did not.
-- :func:`reproduce_line` -- the command that re-runs one question verbosely.
+  that did not (the terminal's, i.e. the instructor's, view; never the student's results).
+- :func:`reproduce_line` -- the command that re-runs one question verbosely: in the terminal
+  with the file's path and ``--cases``; for the student (results.json) with the file's own
+  name and the public question, a command they can run on their machine.
 - :func:`format_case` -- one case: PASS/FAIL, its points, and after a failure the reason,
   where (map, seed; the reason names the turn and the ghost) and how to reproduce it.
 - :func:`format_header` / :func:`format_summary` / :func:`format_report` -- the terminal
@@ -10,7 +17,9 @@
   per question and the total.
 - :func:`gradescope_results` -- Gradescope's ``results.json``: ``tests`` (one per case: name,
   number, score, max_score, status, output, visibility), the total ``score``, ``output``,
-  ``execution_time``.
+  ``execution_time``; all of it student-facing, so no server path and no sandbox line (those
+  are in the run's stdout, ``stdout_visibility`` hidden: the instructor's view, and in
+  ``extra_data``).
 - :func:`write_json` -- write it through :mod:`ghostbusters.files` (atomically, never through
   a symlink, an existing file only with ``force``).
 """
@@ -30,6 +39,28 @@ def _points(x: float) -> str:
     return f"{x:g}"
 
 
+def _escape(ch: str) -> str:
+    return ch if ch.isprintable() or ch == "\t" else repr(ch)[1:-1]
+
+
+def shown(text: str, lines: bool = False) -> str:
+    """``text`` with every control or invisible character spelled out (``\\x1b``, ``\\r``,
+    ``\\u202e``); with ``lines`` the newlines are kept, otherwise they are spelled out too (a
+    one-line reason stays one line)."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    if lines:
+        return "\n".join(shown(line) for line in text.split("\n"))
+    return "".join(_escape(ch) for ch in text)
+
+
+def printed_lines(output: str, limit: int | None = None) -> list[str]:
+    """What the code printed, line by line, each :func:`shown` (at most ``limit`` lines)."""
+    rows = shown(output.strip("\n"), lines=True).split("\n")
+    return rows if limit is None else rows[:limit]
+
+
 def sandbox_line(report: GradeReport) -> str:
     """One line: what isolated the student's code on this machine."""
     if report.sandbox is None:
@@ -39,12 +70,17 @@ def sandbox_line(report: GradeReport) -> str:
     return line + (f" -- NOT held here: {'; '.join(missing)}" if missing else "")
 
 
-def reproduce_line(report: GradeReport, question: str) -> str:
-    """The command that re-runs ``question`` with every detail."""
+def reproduce_line(report: GradeReport, question: str, student: bool = False) -> str:
+    """The command that re-runs ``question`` with every detail: the grader's (the file's path,
+    ``--cases``), or with ``student`` the one the student runs at home (their file's own name
+    and the public cases: no path of the machine that graded it)."""
+    if student:
+        return shown(shlex.join(["ghostbusters", "grade", Path(report.path).name,
+                                 "--questions", question, "--verbose"]))
     cmd = ["ghostbusters", "grade", report.path, "--questions", question, "--verbose"]
     if report.cases_dir:
         cmd += ["--cases", report.cases_dir]
-    return shlex.join(cmd)
+    return shown(shlex.join(cmd))
 
 
 def format_case(result: CaseResult, report: GradeReport | None = None,
@@ -52,10 +88,10 @@ def format_case(result: CaseResult, report: GradeReport | None = None,
     """A case's line; after a failure (or with ``verbose``) the reason, where, how to rerun."""
     mark = "PASS" if result.passed else "FAIL"
     c = result.case
-    lines = [f"  {mark}  {c.question}.{c.number} {c.name} "
+    lines = [f"  {mark}  {c.question}.{c.number} {shown(c.name)} "
              f"({_points(result.score)}/{_points(c.points)})"]
     if not result.passed or verbose:
-        lines.append(f"        {result.message}")
+        lines.append(f"        {shown(result.message)}")
     if not result.passed and result.where and not result.message.startswith("not "):
         lines.append(f"        {result.where}")
         if report is not None:
@@ -63,15 +99,15 @@ def format_case(result: CaseResult, report: GradeReport | None = None,
     if verbose and not result.passed and c.map is not None:
         lines += [f"        | {row}" for row in c.map.strip("\n").splitlines()]
     if result.output and (verbose or not result.passed):
-        first = result.output.strip().splitlines()[: 20 if verbose else 3]
-        lines += [f"        printed: {x[:100]}" for x in first]
+        lines += [f"        printed: {x[:100]}"
+                  for x in printed_lines(result.output, 20 if verbose else 3)]
     return "\n".join(lines)
 
 
 def format_header(report: GradeReport) -> str:
-    lines = [f"Grading {report.path}", sandbox_line(report)]
+    lines = [f"Grading {shown(report.path)}", sandbox_line(report)]
     if report.import_error:
-        lines.append(f"the module does not import: {report.import_error}")
+        lines.append(f"the module does not import: {shown(report.import_error)}")
     return "\n".join(lines)
 
 
@@ -81,7 +117,7 @@ def format_summary(report: GradeReport) -> str:
     if report.interrupted:
         lines.append("interrupted: the cases not graded score 0")
     if report.error:
-        lines.append(f"grading stopped: {report.error}")
+        lines.append(f"grading stopped: {shown(report.error)}")
     for q in report.questions:
         lines.append(f"{q.id}  {q.title}: {_points(report.question_score(q.id))}"
                      f"/{_points(q.points)}")
@@ -105,11 +141,13 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
     tests = []
     for r in report.results:
         c = r.case
-        output = ("passed: " if r.passed else "failed: ") + r.message
+        output = ("passed: " if r.passed else "failed: ") + shown(r.message)
         if not r.passed and r.where and not r.message.startswith("not "):
-            output += f"\n{r.where}\nreproduce: {reproduce_line(report, c.question)}"
+            output += (f"\n{r.where}\n"
+                       f"reproduce: {reproduce_line(report, c.question, student=True)}")
         if r.output:
-            output += "\n\nyour code printed:\n" + r.output
+            output += "\n\nyour code printed:\n" + "\n".join(f"| {x}"
+                                                              for x in printed_lines(r.output))
         tests.append({
             "name": f"{c.question} {c.name}",
             "number": f"{c.question[1:] if c.question[1:].isdigit() else c.question}.{c.number}",
@@ -122,19 +160,22 @@ def gradescope_results(report: GradeReport) -> dict[str, Any]:
         })
     summary = [f"{q.id} {q.title}: {_points(report.question_score(q.id))}/{_points(q.points)}"
                for q in report.questions]
-    head = [sandbox_line(report)]
+    head = []
     if report.import_error:
-        head.append(f"The module does not import: {report.import_error}")
+        head.append(f"The module does not import: {shown(report.import_error)}")
     if report.interrupted:
         head.append("Grading was interrupted: the cases not graded score 0.")
     if report.error:
-        head.append(f"Grading stopped: {report.error}")
+        head.append(f"Grading stopped: {shown(report.error)}")
     return {
         "score": report.score,
         "output": "\n".join(head + summary),
         "execution_time": round(report.seconds, 3),
         "visibility": "visible",
+        # the run's stdout (the terminal report: sandbox line, server paths) is the
+        # instructor's view
         "stdout_visibility": "hidden",
+        "extra_data": {"sandbox": sandbox_line(report)},
         "tests": tests,
     }
 
