@@ -10,6 +10,7 @@ import re
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ghostbusters.cli import main
@@ -473,3 +474,48 @@ def test_the_bundle_is_private_and_setup_installs_into_a_virtual_environment(tmp
     installs = [c for c in calls if " pip install " in f" {c} "]
     assert installs and all(c.startswith("venv-python -m pip install") for c in installs)
     assert '${GHOSTBUSTERS_VENV:-/opt/ghostbusters-venv}/bin/python' in run
+
+
+def test_moving_the_joint_ghosts_one_after_another_loses_q9(reference_report):
+    """q9.3: a joint filter whose ghosts move in turn, each seeing the others' new cells,
+    loses the case the simultaneous move passes (it scored full marks before the case)."""
+    report = grade(FIXTURES / "bug_q9_sequential.py", ["q9"], timeout=60)
+    failed = [r.case.number for r in report.results if not r.passed]
+    assert failed == [3]
+    assert re.search(r"turn \d+, after observe, ghost \d: total-variation distance to exact "
+                     r"beliefs [\d.]+ > [\d.]+; at \(\d+,\d+\) the reference has [\d.]+, yours "
+                     r"[\d.]+", report.results[2].message), report.results[2].message
+    assert [r.passed for r in reference_report.results if r.case.question == "q9"] == [True] * 3
+
+
+def test_a_mean_tv_failure_names_the_turn_ghost_and_cell_that_differ_most():
+    from dataclasses import replace
+
+    from ghostbusters.grading.grader import (
+        build_world,
+        compare_tv,
+        living_per_check,
+        make_scenario,
+        record_game,
+        run_calls,
+        student_rng,
+    )
+    from ghostbusters.inference.spec import make_inference
+
+    case = replace(load_questions()["q6"].cases[0], tv_step=1.0, tv_mean=1e-3)
+    board, told, world_models, sensor = build_world(case)
+    scenario = make_scenario(case, record_game(case, board, world_models, sensor))
+    alive = living_per_check(scenario, len(told))
+    exact = [b for b, _ in run_calls(make_inference("exact-ghost"), board, told, sensor,
+                                     student_rng(0), scenario)]
+    yours = [0.9 * e + 0.1 / board.n for e in exact]
+    yours[4] = exact[4].copy()
+    yours[4][1] = np.roll(exact[4][1], 1)  # the largest difference: step 5, ghost 2
+    worst = int(np.argmax(np.abs(yours[4][1] - exact[4][1])))
+    x, y = board.cell(worst)
+    message = compare_tv(yours, exact, alive, case, scenario, board)
+    assert message.startswith("every turn, every ghost: mean total-variation distance")
+    turn = scenario.calls[4][1].turn
+    assert message.endswith(f"they differ most at turn {turn}, after elapse, ghost 2: at "
+                            f"({x},{y}) the reference has {exact[4][1][worst]:.4f}, yours "
+                            f"{yours[4][1][worst]:.4f}"), message

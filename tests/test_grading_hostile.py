@@ -31,7 +31,7 @@ HOSTILE = Path(__file__).parent / "grading_fixtures" / "hostile"
 SOLUTION = Path(__file__).parent / "grading_fixtures" / "independent_solution.py"
 #: Questions enough to cover per-ghost and joint filters, belief and game cases.
 QUESTIONS = "q1,q3,q9"
-POINTS = {"q1": 3, "q3": 5, "q9": 2}
+POINTS = {"q1": 3, "q3": 5, "q9": 3}
 
 
 def package_digest() -> str:
@@ -183,7 +183,7 @@ def test_no_network(tmp_path, capsys):
 def test_signals_to_the_parent_do_not_stop_grading(tmp_path, capsys):
     code, data, _ = run(tmp_path, hostile(tmp_path, "signals_parent.py", grader=os.getpid()))
     assert code == 1 and data["score"] == 0
-    assert len(data["tests"]) == sum(len(q) for q in (["x"] * 3, ["x"] * 3, ["x"] * 2))
+    assert len(data["tests"]) == sum(len(q) for q in (["x"] * 3, ["x"] * 3, ["x"] * 3))
 
 
 @pytest.mark.parametrize("name", ["wraps_reference.py", "loads_reference_by_path.py"])

@@ -330,6 +330,13 @@ def _step_name(scenario: Scenario, k: int) -> str:
     return f"turn {obs.turn}, after {kind}"
 
 
+def _largest_difference(board: Board, yours: np.ndarray, reference: np.ndarray) -> str:
+    """Where two beliefs of one ghost differ most: ``at (x,y) the reference has .., yours ..``."""
+    worst = int(np.argmax(np.abs(yours - reference)))
+    return (f"at {_where(board, worst)} the reference has {reference[worst]:.4f}, "
+            f"yours {yours[worst]:.4f}")
+
+
 def compare_l2(student: list[np.ndarray], reference: list[np.ndarray], alive: list[np.ndarray],
                tolerance: float, scenario: Scenario, board: Board) -> str | None:
     """None when every checked step is within ``tolerance`` (L2), else the first miss."""
@@ -337,10 +344,8 @@ def compare_l2(student: list[np.ndarray], reference: list[np.ndarray], alive: li
         for g in np.flatnonzero(a):
             d = float(np.linalg.norm(s[g] - r[g]))
             if d > tolerance:
-                worst = int(np.argmax(np.abs(s[g] - r[g])))
                 return (f"{_step_name(scenario, k)}, ghost {g + 1}: L2 distance {d:.3g} > "
-                        f"{tolerance:g}; at {_where(board, worst)} the reference has "
-                        f"{r[g, worst]:.4f}, yours {s[g, worst]:.4f}")
+                        f"{tolerance:g}; {_largest_difference(board, s[g], r[g])}")
     return None
 
 
@@ -352,19 +357,27 @@ def tv_distances(student: list[np.ndarray], exact: list[np.ndarray],
 
 
 def compare_tv(student: list[np.ndarray], exact: list[np.ndarray], alive: list[np.ndarray],
-               case: Case, scenario: Scenario) -> str | None:
-    """None when TV is within ``tv_step`` at every step and ``tv_mean`` on average."""
+               case: Case, scenario: Scenario, board: Board) -> str | None:
+    """None when TV is within ``tv_step`` at every step and ``tv_mean`` on average; else the
+    miss, with where the beliefs differ most (the step, the ghost, the cell, both values)."""
     assert case.tv_step is not None and case.tv_mean is not None
     for k, (s, e, a) in enumerate(zip(student, exact, alive)):
         for g in np.flatnonzero(a):
             d = float(tv_distance(s[g], e[g]))
             if d > case.tv_step:
                 return (f"{_step_name(scenario, k)}, ghost {g + 1}: total-variation distance "
-                        f"to exact beliefs {d:.3f} > {case.tv_step:g}")
+                        f"to exact beliefs {d:.3f} > {case.tv_step:g}; "
+                        f"{_largest_difference(board, s[g], e[g])}")
     tv = tv_distances(student, exact, alive)
     if tv.size and tv.mean() > case.tv_mean:
+        # the step and ghost of the largest single difference, over every step and ghost
+        k, g = max(((k, g) for k, a in enumerate(alive) for g in np.flatnonzero(a)),
+                   key=lambda kg: float(np.abs(student[kg[0]][kg[1]]
+                                               - exact[kg[0]][kg[1]]).max()))
         return (f"every turn, every ghost: mean total-variation distance to exact beliefs "
-                f"{tv.mean():.4f} > {case.tv_mean:g} over {tv.size} steps")
+                f"{tv.mean():.4f} > {case.tv_mean:g} over {tv.size} steps; they differ most "
+                f"at {_step_name(scenario, k)}, ghost {g + 1}: "
+                f"{_largest_difference(board, student[k][g], exact[k][g])}")
     return None
 
 
@@ -456,7 +469,7 @@ def _beliefs_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, 
         miss = compare_l2(student, reference, alive, case.tolerance, scenario, board)
         detail = f"{len(student)} steps within L2 {case.tolerance:g} of the reference"
     else:
-        miss = compare_tv(student, reference, alive, case, scenario)
+        miss = compare_tv(student, reference, alive, case, scenario, board)
         tv = tv_distances(student, reference, alive)
         detail = (f"{len(student)} steps; total-variation distance to exact: max "
                   f"{tv.max() if tv.size else 0:.3f} (<= {case.tv_step:g}), mean "
