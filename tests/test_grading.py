@@ -519,3 +519,24 @@ def test_a_mean_tv_failure_names_the_turn_ghost_and_cell_that_differ_most():
     assert message.endswith(f"they differ most at turn {turn}, after elapse, ghost 2: at "
                             f"({x},{y}) the reference has {exact[4][1][worst]:.4f}, yours "
                             f"{yours[4][1][worst]:.4f}"), message
+
+
+def test_the_template_answers_what_the_grader_checks():
+    """The template states the grader's own tolerances, the reset counter, the order of
+    ``others``, the simultaneous move and that the shipped maps are not in the sandbox."""
+    from ghostbusters.grading.grader import NEGATIVE_TOLERANCE, SUM_TOLERANCE
+    from ghostbusters.grading.starter import template_text
+
+    text = " ".join(template_text().split())
+
+    def plain(x):  # 1e-06 as a person writes it: 1e-6
+        return f"{x:.0e}".replace("e-0", "e-")
+
+    assert f"sums to 1 within {plain(SUM_TOLERANCE)}" in text
+    assert f"no entry below -{plain(NEGATIVE_TOLERANCE)}" in text
+    assert text.count("self.resets += 1") >= 3 and "ghostbusters check" in text
+    assert "np.delete(particles, g, axis=1)" in text
+    assert "never the cells they move to in this step" in text
+    assert 'load_layout("oneHunt")`` fails there' in text
+    assert "none of all N particles" in text and "each decided on its own" in text
+    assert "at random (``self.rng``)" in text and "uniform, ``1 / n`` on every cell" in text

@@ -57,8 +57,10 @@ from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
 from ghostbusters.world import World
 
-#: How far a belief's sum may be from 1.
+#: How far a belief's sum may be from 1 (the student template states it).
 SUM_TOLERANCE = 1e-6
+#: How far below 0 a belief's entry may be (rounding; the student template states it).
+NEGATIVE_TOLERANCE = 1e-12
 #: The most calls, and bytes of beliefs, in one round trip to the worker.
 BATCH_CALLS, BATCH_BYTES = 64, 8 << 20
 #: The reason given for the cases left when grading is interrupted.
@@ -300,7 +302,7 @@ def check_beliefs(beliefs: np.ndarray, present: np.ndarray, alive: np.ndarray,
         b = beliefs[g]
         if not np.isfinite(b).all():
             return f"{who}: belief holds NaN or infinity"
-        if (b < -1e-12).any():
+        if (b < -NEGATIVE_TOLERANCE).any():
             return f"{who}: belief has a negative entry ({b.min():.3g})"
         total = float(b.sum())
         if alive[g] and abs(total - 1.0) > SUM_TOLERANCE:

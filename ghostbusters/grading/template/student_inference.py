@@ -18,9 +18,12 @@ files to write, limited memory, CPU time and processes, and a time limit per tes
 import numpy, the standard library and the public part of the package --
 ``ghostbusters.inference.base`` (``GhostInference``, ``InferenceModule``),
 ``ghostbusters.evidence``, ``ghostbusters.world``, ``ghostbusters.board`` and
-``ghostbusters.models`` -- not the project's own filters. The grader plays the games; your
-code gets, each turn, only what Pacman knows (never where the ghosts are) and answers with
-beliefs, which the grader checks.
+``ghostbusters.models`` -- not the project's own filters. The shipped maps are not in the
+sandbox either (``load_layout("oneHunt")`` fails there): use the ``self.board`` you are given.
+The grader plays the games; your code gets, each turn, only what Pacman knows (never where the
+ghosts are) and answers with beliefs, which the grader checks. Your ``self.rng`` is seeded
+afresh for every grading run, so particle results vary a little from run to run (within the
+bounds).
 
 The game, exactly
 -----------------
@@ -53,9 +56,13 @@ The joint filter gets the whole ``Evidence``: ``.turn``, ``.pacman``, ``.reading
 far), ``.likelihood_at(g, cells)``. See :class:`JointParticleFilter` for what a capture means.
 
 Impossible evidence (every cell, or every particle, gets probability 0) resets the belief to
-``evidence.uniform()`` (uniform over every cell except Pacman's). A belief is a float array of
-shape ``(n,)`` summing to 1, with no NaN or negative entry. All randomness comes from
-``self.rng``.
+``evidence.uniform()`` (uniform over every cell except Pacman's). Every reset -- this one, and
+the particle filters' "spread them evenly again" / "start again" below -- adds 1 to
+``self.resets`` (set to 0 by ``super().initialize``; the grader does not score it, but
+``ghostbusters check`` checks that impossible evidence is counted). A belief is a float array
+of shape ``(n,)`` (the joint filter: ``(G, n)``) in which each living ghost's row sums to 1
+within 1e-6, with no NaN or infinity and no entry below -1e-12 (a caught ghost's row in the
+joint filter is exactly 0). All randomness comes from ``self.rng``.
 
 The models you are given
 ------------------------
@@ -65,7 +72,9 @@ The models you are given
   cells, rng)`` moves many particles at once; ``move_probs(board, cells, pacman, others)``
   gives ``(m, 5)`` probabilities that depend on the other ghosts (``others``: ``(m, G-1)``
   their cells, ``-1`` for a caught ghost; the ``dispersing`` model), and
-  ``sample(board, cells, rng, pacman, others)`` draws from them.
+  ``sample(board, cells, rng, pacman, others)`` draws from them. For ghost ``g`` the columns
+  of ``others`` are the other ghosts in their own order, ghost ``g`` left out:
+  ``np.delete(particles, g, axis=1)``.
 - Cells are flat indices ``0..n-1`` (``self.board.n``); ``self.board.cell(i)`` is ``(x, y)``.
 """
 
@@ -126,7 +135,12 @@ class ParticleFilter(GhostInference):
         particles (q5).
 
         If every weight is 0, spread the particles evenly again over every cell but
-        ``evidence.pacman`` (as in initialize, with the remaining n - 1 cells) (q7).
+        ``evidence.pacman`` (as in initialize, with the remaining n - 1 cells) (q7); that is a
+        reset (``self.resets += 1``).
+
+        If you keep weights rather than dropping particles in ``elapse``, multiply them by the
+        likelihood here (a particle ``elapse`` gave weight 0 stays at 0) before resampling;
+        after resampling every particle has the same weight again.
         """
         raise NotImplementedError("ParticleFilter.observe")
 
@@ -134,7 +148,8 @@ class ParticleFilter(GhostInference):
         """Drop (or give weight 0 to) particles on the ``evidence.ruled_out_before`` cells --
         the ghost was not there -- then move every particle by sampling the ghost model, all
         at once (q6). If every particle was on those cells, spread them evenly over the other
-        cells first."""
+        cells first (as in initialize, without the ``ruled_out_before`` cells) and move them
+        as usual; that is a reset (``self.resets += 1``)."""
         raise NotImplementedError("ParticleFilter.elapse")
 
     @property
@@ -175,12 +190,15 @@ class JointParticleFilter(InferenceModule):
         - a ghost reported caught for the first time: 1 if the particle has it caught (its
           elapse foresaw the capture), else 0. If *no* particle foresaw it (say, an
           observe-only test, where nothing moves), leave this factor out: the ghost is
-          summed out;
+          summed out. "No particle" means none of all N particles (as the last resampling
+          left them, all of equal weight), whatever their other factors. Two ghosts caught
+          in the same turn are two such factors, each decided on its own;
         - a ghost caught earlier: 1.
 
         Then every particle has the caught ghosts at ``-1``; their rows of beliefs are zeros
-        from then on. If every weight is 0, start again: each living ghost's cell uniform over
-        every cell but ``evidence.pacman``.
+        from then on. If every weight is 0, start again (a reset: ``self.resets += 1``): draw
+        each living ghost's cell in each particle at random (``self.rng``), independently and
+        uniformly over every cell but ``evidence.pacman``; the caught ghosts stay ``-1``.
         """
         raise NotImplementedError("JointParticleFilter.observe")
 
@@ -192,7 +210,9 @@ class JointParticleFilter(InferenceModule):
         1. a ghost on Pacman's cell is caught by his move: set it to ``-1``;
         2. every other living ghost moves by its model given the whole particle:
            ``ghost_models[g].sample(board, cells, rng, pacman, others)`` with ``others`` the
-           other ghosts' cells in the same particle *after step 1* (``-1`` for caught ones);
+           other ghosts' cells in the same particle *after step 1* (``-1`` for caught ones):
+           all at once, each seeing where the others were, never the cells they move to in
+           this step (move them from a copy; q9 checks it);
         3. a ghost that lands on Pacman's cell is caught: set it to ``-1``.
         """
         raise NotImplementedError("JointParticleFilter.elapse")
@@ -200,5 +220,8 @@ class JointParticleFilter(InferenceModule):
     @property
     def beliefs(self) -> np.ndarray:
         """(G, n) each ghost's marginal belief: the histogram of its cell over the particles
-        in which it is not caught, summing to 1; zero rows for ghosts reported caught."""
+        in which it is not caught, summing to 1; zero rows for ghosts reported caught (by an
+        ``observe``). A ghost that every particle has caught while no ``observe`` has yet
+        reported it (after ``elapse``, in elapse-only tests) is still living: its row is
+        uniform, ``1 / n`` on every cell."""
         raise NotImplementedError("JointParticleFilter.beliefs")
