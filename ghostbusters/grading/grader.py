@@ -7,11 +7,15 @@ The map of this module
 - :func:`make_scenario` -- the calls a belief case makes: a seeded game is played (Pacman
   moved by the case's ``agent``, never by the student) and its observations become
   ``observe`` and/or ``elapse`` calls, as the case's ``feed`` says.
+- :func:`stream_key` / :func:`student_seed` -- the student's random stream: seeded with a
+  keyed hash of the case's (or game's) seed under a secret drawn once per grading run, so
+  nothing in the worker tells it the game's seed (from which the world's streams come).
 - :func:`run_calls` -- feed a scenario to an inference module, recording beliefs after the
   calls that are checked. The reference runs here, in the grader's process; the student's
   class runs in the worker via :func:`student_beliefs` / :func:`student_games`.
 - :func:`check_beliefs` -- the garbage test (shape, NaN, negative, not summing to 1).
-- :func:`compare_l2`, :func:`compare_tv` -- the step-by-step comparisons.
+- :func:`compare_l2`, :func:`compare_tv` -- the step-by-step comparisons; a miss names the
+  step, the ghost and the cell where the beliefs differ most, with both values.
 - :func:`grade` -- run the chosen questions against a student's file; returns a
   :class:`GradeReport` (what :mod:`ghostbusters.grading.report` prints and writes).
 
