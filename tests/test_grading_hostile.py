@@ -242,7 +242,7 @@ def test_printed_escapes_and_carriage_returns_cannot_forge_the_total(tmp_path, c
     for text in [out, *_strings(data)]:
         assert "\x1b" not in text and "\r" not in text and "\u202e" not in text
     # the forgery is shown, spelled out, on lines of the report's own
-    assert "\\r\\x1b[2K\\x1b[1ATotal: 29/29" in out
+    assert "printed: 0/1\\r Total: 29/29" in out and "\\r\\x1b[2K\\x1b[1ATotal: 29/29" in out
     assert [line for line in out.splitlines() if line.lstrip().startswith("Total:")] == \
         [line for line in out.splitlines() if line.startswith("Total: 0/3")]
     assert not any(line.lstrip().startswith("Total:") for s in _strings(data)
