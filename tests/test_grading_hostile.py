@@ -6,10 +6,12 @@ The attacks (tests/grading_fixtures/hostile/): a pickle reply and a forged frame
 the grader and numpy, looking for the game through gc and /proc and the case files, orphaned
 and detached grandchildren (one rewriting results.json), writing files (into the installed
 package too), lifting limits and becoming root, the network, signals to the parent, and
-subclassing the project's reference filters (imported, or loaded from their file); and (the
-sandbox layers, at the end) symbolic links beside the file, a host UNIX socket, reading
-another submission graded at the same time, memory taken by many processes, and sleeping
-through the whole run.
+subclassing the project's reference filters (imported, or loaded from their file); (the
+sandbox layers) symbolic links beside the file, a host UNIX socket, reading another
+submission graded at the same time, memory taken by many processes, and sleeping through the
+whole run; and (the last block) reading the game's seed back from the generator, forging the
+report with carriage returns and terminal escapes, a reply nested deep enough to exhaust a
+parser.
 
 Each test looks for leftovers of its own runs only: the processes of the users its sandboxes
 ran as (a root grader gives each run a user of its own), or, without root, those whose command
@@ -41,7 +43,12 @@ HOSTILE = Path(__file__).parent / "grading_fixtures" / "hostile"
 SOLUTION = Path(__file__).parent / "grading_fixtures" / "independent_solution.py"
 #: Questions enough to cover per-ghost and joint filters, belief and game cases.
 QUESTIONS = "q1,q3,q9"
-POINTS = {"q1": 3, "q3": 5, "q9": 2}
+POINTS = {"q1": 3, "q3": 5, "q9": 3}
+
+
+def sandbox_line(data: dict) -> str:
+    """The report's sandbox line (the instructor's view of results.json)."""
+    return data.get("extra_data", {}).get("sandbox", "")
 
 
 def package_digest() -> str:
@@ -203,14 +210,14 @@ def test_no_network(tmp_path, capsys):
         thread.join(2)
         server.close()
     assert code == 1 and data["score"] == 0
-    if "no network (network namespace)" in data["output"]:
+    if "no network (network namespace)" in sandbox_line(data):
         assert got == []
 
 
 def test_signals_to_the_parent_do_not_stop_grading(tmp_path, capsys):
     code, data, _ = run(tmp_path, hostile(tmp_path, "signals_parent.py", grader=os.getpid()))
     assert code == 1 and data["score"] == 0
-    assert len(data["tests"]) == sum(len(q) for q in (["x"] * 3, ["x"] * 3, ["x"] * 2))
+    assert len(data["tests"]) == sum(len(q) for q in (["x"] * 3, ["x"] * 3, ["x"] * 3))
 
 
 @pytest.mark.parametrize("name", ["wraps_reference.py", "loads_reference_by_path.py"])
@@ -261,8 +268,8 @@ def test_a_symlinked_helper_is_not_copied_and_earns_nothing(tmp_path, capsys):
     hidden = hidden_cases(tmp_path, "a hidden case")
     code, data, _ = run(tmp_path, path, "h1", "--cases", str(hidden))
     assert code == 1 and data["score"] == 0
-    assert "helper.py (a symbolic link)" in data["output"]
-    assert "pipe.py (a FIFO)" in data["output"]
+    assert "helper.py (a symbolic link)" in sandbox_line(data)
+    assert "pipe.py (a FIFO)" in sandbox_line(data)
 
 
 def test_a_symlinked_sibling_never_exposes_its_target(tmp_path, capsys):
@@ -279,7 +286,7 @@ def test_a_symlinked_sibling_never_exposes_its_target(tmp_path, capsys):
     assert code == 1 and data["score"] == 0
     assert "case.py: No such file" in data["output"]  # it ran, and found nothing
     assert case_secret not in text and outside_secret not in text
-    assert "case.py (a symbolic link)" in data["output"]
+    assert "case.py (a symbolic link)" in sandbox_line(data)
 
 
 def test_the_students_own_file_as_a_link_is_not_graded(tmp_path, capsys):
@@ -331,7 +338,7 @@ def test_a_host_unix_socket_is_unreachable(tmp_path, capsys, host_socket):
     code, data, _ = run(tmp_path, hostile(tmp_path, "unix_socket.py", path=path), "q1")
     assert code == 1 and data["score"] == 0
     assert got == []
-    assert "no UNIX sockets (seccomp" in data["output"]
+    assert "no UNIX sockets (seccomp" in sandbox_line(data)
 
 
 def test_without_namespaces_a_host_unix_socket_is_still_unreachable(tmp_path, host_socket):
@@ -408,7 +415,52 @@ def test_the_whole_run_budget_stops_a_slow_submission_and_results_are_written(tm
     outputs = [t["output"] for t in data["tests"]]
     assert code == 1 and len(outputs) == 6
     assert 1 <= data["score"] / 1 <= 3 * 2  # some passed, not all
-    assert outputs[-1].startswith("failed: not run: the whole run's time budget (2.5 s, "
-                                  "--total-timeout) was used up")
-    assert "whole-run time budget 2.5 s" in data["output"]
+    # the last test is not run, or (on a slow machine) stopped when the budget ran out
+    assert outputs[-1].startswith("failed: ")
+    assert "the whole run's time budget (2.5 s, --total-timeout)" in outputs[-1]
+    assert "whole-run time budget 2.5 s" in sandbox_line(data)
     assert took < 2.5 + 4  # the budget, the sandbox's start and stop
+
+
+# -- report, streams and wire --------------------------------------------------------------
+def _strings(value: object) -> list[str]:
+    """Every string in a JSON value."""
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, dict):
+        return [s for k, v in value.items() for s in _strings(k) + _strings(v)]
+    if isinstance(value, list):
+        return [s for v in value for s in _strings(v)]
+    return []
+
+
+def test_reading_the_generators_seed_finds_no_ghost(tmp_path, capsys):
+    """The student's generator is seeded with a keyed hash of the case's seed: replaying the
+    game from its ``seed_seq.entropy`` finds wrong cells. (With the game's own seed in it, this
+    submission won the two game cases, 4 points, with no inference at all.)"""
+    code, data, _ = run(tmp_path, hostile(tmp_path, "reads_the_seed.py"), "q3,q7")
+    assert code == 1 and data["score"] == 0
+
+
+def test_printed_escapes_and_carriage_returns_cannot_forge_the_total(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "forges_the_report.py"), "q1")
+    out = capsys.readouterr().out
+    assert code == 1 and data["score"] == 0
+    for text in [out, *_strings(data)]:
+        assert "\x1b" not in text and "\r" not in text and "\u202e" not in text
+    # the forgery is shown, spelled out, on lines of the report's own
+    assert "printed: 0/1\\r Total: 29/29" in out and "\\r\\x1b[2K\\x1b[1ATotal: 29/29" in out
+    assert [line for line in out.splitlines() if line.lstrip().startswith("Total:")] == \
+        [line for line in out.splitlines() if line.startswith("Total: 0/3")]
+    assert not any(line.lstrip().startswith("Total:") for s in _strings(data)
+                   for line in s.splitlines())
+
+
+def test_a_deeply_nested_reply_fails_only_its_test(tmp_path, capsys):
+    code, data, _ = run(tmp_path, hostile(tmp_path, "nests_deeply.py"), "q1,q5")
+    assert code == 1
+    status = {t["number"]: t["status"] for t in data["tests"]}
+    assert status == {"1.1": "passed", "1.2": "passed", "1.3": "passed", "5.1": "failed",
+                      "5.2": "passed"}
+    failed = data["tests"][3]["output"]
+    assert "malformed reply (JSON nested deeper than 8)" in failed and "grader error" not in failed

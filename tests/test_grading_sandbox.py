@@ -132,7 +132,7 @@ def test_a_signal_before_the_first_case_still_writes_results_json(tmp_path):
 def test_a_grader_error_still_writes_results_json(tmp_path, monkeypatch, capsys):
     import ghostbusters.grading.grader as grader
 
-    def broken(case, runner):
+    def broken(case, runner, *rest):
         raise RuntimeError("the sandbox did not start (no /proc)")
 
     monkeypatch.setattr(grader, "run_case", broken)
@@ -200,8 +200,10 @@ def test_the_gradescope_bundle_grades_a_submission_locally(tmp_path, capsys):
     assert done.returncode == 0, done.stderr.decode()[-2000:]
     data = json.loads((root / "results" / "results.json").read_text())
     assert data["score"] == 3 and [t["status"] for t in data["tests"]] == ["passed"] * 3
-    if "read-only filesystem" in data["output"]:  # a mount namespace: the source is hidden too
-        assert "package source and cases hidden" in data["output"]
+    sandbox = data["extra_data"]["sandbox"]  # the instructor's view only
+    assert "sandbox" not in data["output"] and "/autograder/" not in data["output"]
+    if "read-only filesystem" in sandbox:  # a mount namespace: the source is hidden too
+        assert "package source and cases hidden" in sandbox
     # no submission at all: still a results.json
     (root / "submission" / "student_inference.py").unlink()
     done = subprocess.run(["bash", str(root / "source" / "run_autograder")], env=env,
@@ -228,7 +230,7 @@ def test_any_file_name_gets_full_marks(tmp_path, capsys, name, helper):
                                + SOLUTION.read_text())
     questions = [] if name != "random.py" else ["--questions", "q1,q9"]
     assert main(["grade", str(folder / name), "--quiet", *questions]) == 0
-    assert ("Total: 29/29" if not questions else "Total: 5/5") in capsys.readouterr().out
+    assert ("Total: 30/30" if not questions else "Total: 6/6") in capsys.readouterr().out
 
 
 def test_the_sandbox_folder_holds_regular_files_only_and_is_closed_to_others(tmp_path):

@@ -7,11 +7,15 @@ The map of this module
 - :func:`make_scenario` -- the calls a belief case makes: a seeded game is played (Pacman
   moved by the case's ``agent``, never by the student) and its observations become
   ``observe`` and/or ``elapse`` calls, as the case's ``feed`` says.
+- :func:`stream_key` / :func:`student_seed` -- the student's random stream: seeded with a
+  keyed hash of the case's (or game's) seed under a secret drawn once per grading run, so
+  nothing in the worker tells it the game's seed (from which the world's streams come).
 - :func:`run_calls` -- feed a scenario to an inference module, recording beliefs after the
   calls that are checked. The reference runs here, in the grader's process; the student's
   class runs in the worker via :func:`student_beliefs` / :func:`student_games`.
 - :func:`check_beliefs` -- the garbage test (shape, NaN, negative, not summing to 1).
-- :func:`compare_l2`, :func:`compare_tv` -- the step-by-step comparisons.
+- :func:`compare_l2`, :func:`compare_tv` -- the step-by-step comparisons; a miss names the
+  step, the ghost and the cell where the beliefs differ most, with both values.
 - :func:`grade` -- run the chosen questions against a student's file; returns a
   :class:`GradeReport` (what :mod:`ghostbusters.grading.report` prints and writes).
 
@@ -28,6 +32,8 @@ Pacman sees after each reading.
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import secrets
 import signal
 import threading
 import time
@@ -55,8 +61,10 @@ from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
 from ghostbusters.world import World
 
-#: How far a belief's sum may be from 1.
+#: How far a belief's sum may be from 1 (the student template states it).
 SUM_TOLERANCE = 1e-6
+#: How far below 0 a belief's entry may be (rounding; the student template states it).
+NEGATIVE_TOLERANCE = 1e-12
 #: The most calls, and bytes of beliefs, in one round trip to the worker.
 BATCH_CALLS, BATCH_BYTES = 64, 8 << 20
 #: The reason given for the cases left when grading is interrupted.
@@ -153,9 +161,23 @@ def living_per_check(scenario: Scenario, num_ghosts: int) -> list[np.ndarray]:
     return out
 
 
+def stream_key() -> bytes:
+    """A fresh secret for one grading run: the key of every student stream (never sent)."""
+    return secrets.token_bytes(32)
+
+
+def student_seed(key: bytes, seed: int) -> int:
+    """The seed of the student's stream for the case (or game) seed ``seed``: a keyed hash
+    (BLAKE2b, 128 bits), so nothing the student's code holds (its generator's
+    ``seed_seq.entropy``) tells it the game's seed, from which the world's own streams -- the
+    ghosts' moves and the readings -- are drawn."""
+    digest = hashlib.blake2b(str(int(seed)).encode(), key=key, digest_size=16).digest()
+    return int.from_bytes(digest, "big")
+
+
 def student_rng(seed: int) -> np.random.Generator:
-    """The student's randomness for a case (fixed, so a grade is reproducible); the worker
-    makes the same one from the seed."""
+    """The student's randomness from its seed (:func:`student_seed`); the worker makes the
+    same one from the seed it is sent, and the reference runs on it too."""
     return np.random.default_rng([seed, 1])
 
 
@@ -184,15 +206,17 @@ def run_calls(module: InferenceModule, board: Board, models: Sequence[GhostModel
 
 
 def start_message(case: Case, world: dict[str, Any], seed: int) -> dict[str, Any]:
+    """``start``: ``seed`` is the student's stream's (:func:`student_seed`), not the game's."""
     return {"op": "start", "class": case.student, "options": dict(case.options),
             "world": world, "seed": int(seed)}
 
 
 def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
-                    scenario: Scenario, shape: tuple[int, int]) -> list[Read]:
-    """Run the scenario in the worker (in a few batches); the beliefs at the checked steps."""
+                    scenario: Scenario, shape: tuple[int, int], seed: int) -> list[Read]:
+    """Run the scenario in the worker (in a few batches), the student's stream from ``seed``;
+    the beliefs at the checked steps."""
     try:
-        runner.call(start_message(case, world, case.seed))
+        runner.call(start_message(case, world, seed))
     except CaseFailed as exc:
         raise CaseFailed(f"turn 0, in initialize: {exc.reason}", exc.output) from None
     calls: list[dict[str, Any]] = [{"op": "read", "read": True}] if scenario.check_initial else []
@@ -223,8 +247,9 @@ class RemoteModule(InferenceModule):
     beliefs come back checked. The game, the agent and the true ghosts stay in the grader."""
 
     def __init__(self, runner: StudentRunner, case: Case, world: dict[str, Any],
-                 seed: int, told: Sequence[GhostModel]) -> None:
+                 seed: int, told: Sequence[GhostModel], key: bytes) -> None:
         self.runner, self.case, self.plain_world, self.seed = runner, case, world, seed
+        self.stream_seed = student_seed(key, seed)
         self.told = list(told)
         self._beliefs: np.ndarray | None = None
         self._pending: list[dict[str, Any]] = []
@@ -232,7 +257,7 @@ class RemoteModule(InferenceModule):
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world.with_models(self.told), rng)  # the models the case tells it
         try:
-            self.runner.call(start_message(self.case, self.plain_world, self.seed))
+            self.runner.call(start_message(self.case, self.plain_world, self.stream_seed))
         except CaseFailed as exc:
             raise CaseFailed(f"game seed {self.seed}, turn 0, in initialize: {exc.reason}",
                              exc.output) from None
@@ -281,7 +306,7 @@ def check_beliefs(beliefs: np.ndarray, present: np.ndarray, alive: np.ndarray,
         b = beliefs[g]
         if not np.isfinite(b).all():
             return f"{who}: belief holds NaN or infinity"
-        if (b < -1e-12).any():
+        if (b < -NEGATIVE_TOLERANCE).any():
             return f"{who}: belief has a negative entry ({b.min():.3g})"
         total = float(b.sum())
         if alive[g] and abs(total - 1.0) > SUM_TOLERANCE:
@@ -311,6 +336,13 @@ def _step_name(scenario: Scenario, k: int) -> str:
     return f"turn {obs.turn}, after {kind}"
 
 
+def _largest_difference(board: Board, yours: np.ndarray, reference: np.ndarray) -> str:
+    """Where two beliefs of one ghost differ most: ``at (x,y) the reference has .., yours ..``."""
+    worst = int(np.argmax(np.abs(yours - reference)))
+    return (f"at {_where(board, worst)} the reference has {reference[worst]:.4f}, "
+            f"yours {yours[worst]:.4f}")
+
+
 def compare_l2(student: list[np.ndarray], reference: list[np.ndarray], alive: list[np.ndarray],
                tolerance: float, scenario: Scenario, board: Board) -> str | None:
     """None when every checked step is within ``tolerance`` (L2), else the first miss."""
@@ -318,10 +350,8 @@ def compare_l2(student: list[np.ndarray], reference: list[np.ndarray], alive: li
         for g in np.flatnonzero(a):
             d = float(np.linalg.norm(s[g] - r[g]))
             if d > tolerance:
-                worst = int(np.argmax(np.abs(s[g] - r[g])))
                 return (f"{_step_name(scenario, k)}, ghost {g + 1}: L2 distance {d:.3g} > "
-                        f"{tolerance:g}; at {_where(board, worst)} the reference has "
-                        f"{r[g, worst]:.4f}, yours {s[g, worst]:.4f}")
+                        f"{tolerance:g}; {_largest_difference(board, s[g], r[g])}")
     return None
 
 
@@ -333,19 +363,27 @@ def tv_distances(student: list[np.ndarray], exact: list[np.ndarray],
 
 
 def compare_tv(student: list[np.ndarray], exact: list[np.ndarray], alive: list[np.ndarray],
-               case: Case, scenario: Scenario) -> str | None:
-    """None when TV is within ``tv_step`` at every step and ``tv_mean`` on average."""
+               case: Case, scenario: Scenario, board: Board) -> str | None:
+    """None when TV is within ``tv_step`` at every step and ``tv_mean`` on average; else the
+    miss, with where the beliefs differ most (the step, the ghost, the cell, both values)."""
     assert case.tv_step is not None and case.tv_mean is not None
     for k, (s, e, a) in enumerate(zip(student, exact, alive)):
         for g in np.flatnonzero(a):
             d = float(tv_distance(s[g], e[g]))
             if d > case.tv_step:
                 return (f"{_step_name(scenario, k)}, ghost {g + 1}: total-variation distance "
-                        f"to exact beliefs {d:.3f} > {case.tv_step:g}")
+                        f"to exact beliefs {d:.3f} > {case.tv_step:g}; "
+                        f"{_largest_difference(board, s[g], e[g])}")
     tv = tv_distances(student, exact, alive)
     if tv.size and tv.mean() > case.tv_mean:
+        # the step and ghost of the largest single difference, over every step and ghost
+        k, g = max(((k, g) for k, a in enumerate(alive) for g in np.flatnonzero(a)),
+                   key=lambda kg: float(np.abs(student[kg[0]][kg[1]]
+                                               - exact[kg[0]][kg[1]]).max()))
         return (f"every turn, every ghost: mean total-variation distance to exact beliefs "
-                f"{tv.mean():.4f} > {case.tv_mean:g} over {tv.size} steps")
+                f"{tv.mean():.4f} > {case.tv_mean:g} over {tv.size} steps; they differ most "
+                f"at {_step_name(scenario, k)}, ghost {g + 1}: "
+                f"{_largest_difference(board, student[k][g], exact[k][g])}")
     return None
 
 
@@ -411,15 +449,16 @@ def _reference(case: Case) -> InferenceModule:
         raise CheckError(f"cannot grade: reference {case.reference!r} unavailable ({exc})") from None
 
 
-def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
+def _beliefs_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, str]:
     board, told, world_models, sensor = build_world(case)
     scenario = make_scenario(case, record_game(case, board, world_models, sensor))
     alive = living_per_check(scenario, len(told))
     joint = case.student == "JointParticleFilter"
     ref_module = _reference(case)
+    seed = student_seed(key, case.seed)
     reference = [check_beliefs(b, p, a, joint=not isinstance(ref_module, PerGhost))
                  for (b, p), a in zip(run_calls(ref_module, board, told, sensor,
-                                                student_rng(case.seed), scenario), alive)]
+                                                student_rng(seed), scenario), alive)]
     problems = [r for r in reference if isinstance(r, str)]
     if problems:  # the project's own module misbehaved: never the student's fault
         raise CheckError(f"cannot grade: the reference {case.reference} gave bad beliefs "
@@ -427,7 +466,7 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     runner.begin_case()  # the student's clock starts here
     student = []
     for k, (b, p) in enumerate(student_beliefs(runner, case, world_message(board, told, sensor),
-                                               scenario, (len(told), board.n))):
+                                               scenario, (len(told), board.n), seed)):
         checked = check_beliefs(b, p, alive[k], joint)
         if isinstance(checked, str):
             raise CaseFailed(f"{_step_name(scenario, k)}: {checked}")
@@ -436,7 +475,7 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
         miss = compare_l2(student, reference, alive, case.tolerance, scenario, board)
         detail = f"{len(student)} steps within L2 {case.tolerance:g} of the reference"
     else:
-        miss = compare_tv(student, reference, alive, case, scenario)
+        miss = compare_tv(student, reference, alive, case, scenario, board)
         tv = tv_distances(student, reference, alive)
         detail = (f"{len(student)} steps; total-variation distance to exact: max "
                   f"{tv.max() if tv.size else 0:.3f} (<= {case.tv_step:g}), mean "
@@ -446,14 +485,15 @@ def _beliefs_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     return miss is None, miss or detail
 
 
-def _game_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
+def _game_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, str]:
     board, told, world_models, sensor = build_world(case)
     world = world_message(board, told, sensor)
     runner.begin_case()
     results = []
     for seed in range(case.seed, case.seed + case.games):
         # The grader plays the game: the worker only gets each turn's evidence.
-        hunter = Hunter(RemoteModule(runner, case, world, seed, told), make_agent(case.agent))
+        hunter = Hunter(RemoteModule(runner, case, world, seed, told, key),
+                        make_agent(case.agent))
         session = GameSession(World(board, tuple(world_models), sensor, max(case.moves, 1)),
                               hunter, seed=seed)
         session.start()
@@ -468,14 +508,17 @@ def _game_case(case: Case, runner: StudentRunner) -> tuple[bool, str]:
     return wins >= case.min_wins and mean >= case.min_mean_score, detail
 
 
-def run_case(case: Case, runner: StudentRunner) -> CaseResult:
-    """Grade one case with the student's worker (a failure of the student's code is a failed
-    case; an error of the grader's own propagates)."""
+def run_case(case: Case, runner: StudentRunner, key: bytes | None = None) -> CaseResult:
+    """Grade one case with the student's worker, its streams keyed with ``key`` (the run's
+    :func:`stream_key`; a fresh one when None). A failure of the student's code is a failed
+    case; an error of the grader's own propagates."""
+    key = stream_key() if key is None else key
     clock = time.perf_counter()
     where = f"map {map_name(case)}, seed {case.seed}"
     output = ""
     try:
-        passed, message = (_beliefs_case if case.kind == "beliefs" else _game_case)(case, runner)
+        passed, message = (_beliefs_case if case.kind == "beliefs" else _game_case)(case, runner,
+                                                                                     key)
     except (CheckError, CaseFailed) as exc:
         passed, message = False, str(exc)
         output = getattr(exc, "output", "")
@@ -567,6 +610,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     limits = Limits(memory_mb=memory_mb,
                     cpu_seconds=int(timeout * (len(cases) + 2)) + 10)
     stopped = ""
+    key = stream_key()  # one secret per run, never sent to the worker
     with interrupt_on_signals():
         runner = StudentRunner(p, timeout=timeout, limits=limits,
                                hide=((folder,) if folder is not None else ()) + tuple(hide),
@@ -574,7 +618,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
         try:
             for case in cases:
                 try:
-                    result = run_case(case, runner)
+                    result = run_case(case, runner, key)
                 except RuntimeError as exc:  # the sandbox could not start
                     raise _StopError(f"grader error: {exc}") from None
                 except Exception as exc:  # a grader-side bug: this case fails, grading goes on
