@@ -210,11 +210,6 @@ def build_inference(args: argparse.Namespace, spec: ModuleSpec):
     return spec.build(step_timeout=getattr(args, "step_timeout", None), **inference_options(args))
 
 
-#: Registered names -> the kind of state :func:`ghostbusters.budget.inference_bytes` sizes.
-_BUDGET_KINDS = {"particle": "particle", "particle-ghost": "particle", "joint": "joint",
-                 "exact-joint": "exact-joint"}
-
-
 def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, object]) -> int:
     """The bytes the module ``spec`` is estimated to hold for ``ghosts`` ghosts on ``cells``."""
     parsed = ModuleSpec.parse(spec)
@@ -227,7 +222,7 @@ def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, objec
             default = None
         particles = default.default if default is not None else None
     count = particles if isinstance(particles, int) and not isinstance(particles, bool) else None
-    kind = _BUDGET_KINDS.get(spec.partition(":")[0], "exact")
+    kind = parsed.entry.memory or "exact"  # the registry's entry says what to size
     if kind == "exact-joint":
         from ghostbusters.inference.exact_joint import MAX_STATES
 

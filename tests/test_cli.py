@@ -73,7 +73,7 @@ def test_layouts_lists_the_maps(capsys):
         (["run", "--sensor", "colour:width=inf"], "width must be a whole number 0..64"),
         (["run", "--sensor", "sonar:width=2.5"], "width must be a whole number 0..64"),
         (["run", "--inference", ":Class"], "unknown inference ':Class'"),
-        (["run", "--inference", "exact:3"], "3 needs a name, as key=value"),
+        (["run", "--inference", "exact:3"], "inference 'exact' takes no bare value (3): it takes no parameters"),
         (["run", "--inference", "student.py"], "name the class, as student.py:ClassName"),
         (["run", "--layout", "open:3x3:0"], "between 1 and 8 ghosts fit"),
         (["run", "--layout", "open:axb"], "bad generated layout"),

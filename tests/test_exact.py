@@ -206,7 +206,7 @@ def test_loading_by_name_module_path_file_and_entry_point(tmp_path, monkeypatch)
     "spec, message",
     [
         ("nosuch", "unknown inference 'nosuch'"),
-        ("exact:particles=3", "no option particles"),
+        ("exact:particles=3", "exact. has no parameter particles: it takes no parameters"),
         ("ghostbusters.board:Board", "is not an InferenceModule"),
         ("ghostbusters.nothere:X", "cannot import"),
         ("ghostbusters.inference.exact:Nope", "has no Nope"),

@@ -12,7 +12,8 @@
   :mod:`ghostbusters.game.planners` (``planner``, ``lookahead``) and
   :mod:`ghostbusters.game.clairvoyant` (``clairvoyant``).
 - :data:`AGENTS` and :func:`make_agent` -- the registry (entry-point group
-  ``ghostbusters.agents``), with options as ``name:key=value``.
+  ``ghostbusters.agents``; an entry's ``sees_truth`` is its class's, checked by the tests),
+  with options as ``name:key=value``.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.registry import Registry, build
+from ghostbusters.registry import Registry
 from ghostbusters.world import World
 
 
@@ -107,28 +108,32 @@ class GreedyAgent(Agent):
 
 
 #: The agents by name (entry-point group ``ghostbusters.agents``).
-AGENTS = Registry("agent", "ghostbusters.agents")
+AGENTS = Registry("agent", "ghostbusters.agents", base=Agent)
 AGENTS.add(GreedyAgent)
 # The planners subclass Agent: registered by import path, loaded when first asked for.
 AGENTS.register("planner", "ghostbusters.game.planners:PlannerAgent",
-                "plans in belief space: expected moves to capture, plus what a reading tells")
+                help="plans in belief space: expected moves to capture, plus what a reading tells")
 AGENTS.register("lookahead", "ghostbusters.game.planners:LookaheadAgent",
-                "the expected maze distance to each ghost's belief pushed a few steps ahead")
+                help="the expected maze distance to each ghost's belief pushed a few steps ahead")
 AGENTS.register("clairvoyant", "ghostbusters.game.clairvoyant:ClairvoyantAgent",
-                "sees the true ghost cells: an evaluation bound, never for grading")
+                help="sees the true ghost cells: an evaluation bound, never for grading",
+                sees_truth=True)
 for _agent in (StopAgent, RandomAgent):
     AGENTS.add(_agent)
 
 
 def make_agent(spec: str, *, allow_truth: bool = False) -> Agent:
-    """An agent from its registry name and options (``greedy``, ``name:key=value``).
+    """An agent from its registry name and options (``greedy``, ``name:key=value``), or from
+    ``path/to/file.py:Class[:options]`` / ``package.module:Class[:options]``.
 
     Agents that see the true ghost cells (``clairvoyant``) are refused unless
     ``allow_truth``: they are bounds for experiments, never players to grade.
     """
-    agent = build(AGENTS, spec, base=Agent)
-    if agent.sees_truth and not allow_truth:
-        raise GhostbustersError(f"agent {agent.name!r} sees the true ghost cells: it is an "
+    plugin = AGENTS.resolve(spec)
+    # The entry says it (for help and choices, before anything is loaded); the class is what
+    # the game loop reads: either is enough to refuse.
+    if (plugin.entry.sees_truth or plugin.obj.sees_truth) and not allow_truth:
+        raise GhostbustersError(f"agent {plugin.name!r} sees the true ghost cells: it is an "
                                 "evaluation bound for 'ghostbusters run', 'compare --agents', "
                                 "'play' and 'snapshot', not allowed here")
-    return agent
+    return plugin.make()

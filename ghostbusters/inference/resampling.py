@@ -139,9 +139,9 @@ def residual(weights: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarra
 
 
 #: The schemes by name.
-SCHEMES = Registry("resampling scheme")
+SCHEMES = Registry("resampling scheme", "ghostbusters.resampling")
 for _scheme in (multinomial, systematic, stratified, residual):
-    SCHEMES.register(_scheme.__name__, _scheme)
+    SCHEMES.add(_scheme)
 DEFAULT_SCHEME = "systematic"
 
 

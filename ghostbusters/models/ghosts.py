@@ -24,14 +24,14 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ghostbusters import kernels
 from ghostbusters.board import DELTAS, LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.registry import Registry, build, format_spec
+from ghostbusters.registry import Registry, build, format_spec, parameters_of, table_key
 from ghostbusters.tables import freeze, frozen_rows
 
 #: Boards from this many cells step by the raster stencil when their cells allow it.
@@ -272,11 +272,19 @@ def draw_from_cdf(cdf: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.argmax(cdf > u[:, None], axis=1)
 
 
+@dataclass(frozen=True)
 class GhostModel(ABC):
     """How a ghost moves: ``P(next cell | cell, Pacman's cell, the other ghosts' cells)``.
 
     The five moves are those of :data:`ghostbusters.board.MOVES` and of the board's neighbour
     table; a move into a wall always has probability 0 and every row sums to 1.
+
+    A model is a frozen dataclass whose fields are its parameters (``p: float = 0.8``):
+    :meth:`params`, :meth:`spec`, the keys of its tables in a board's cache, game records and
+    the grader's wire are all derived from them, so two models with different parameters
+    never share a table. A subclass that takes parameters declares them as fields (it is
+    decorated ``@dataclass(frozen=True)``); one that keeps them in attributes of its own is
+    refused (:meth:`params`).
     """
 
     #: The registry name.
@@ -285,12 +293,10 @@ class GhostModel(ABC):
     uses_context: ClassVar[bool] = False
     #: The option a bare value in a spec sets (``clockwise:0.9``), if any.
     positional: ClassVar[str | None] = None
-    #: The options the model takes (for messages).
-    parameters: ClassVar[tuple[str, ...]] = ()
 
-    def params(self) -> dict[str, float]:
-        """The model's parameters (for records and reports)."""
-        return {}
+    def params(self) -> dict[str, Any]:
+        """The model's parameters: its fields (for records, reports and cache keys)."""
+        return parameters_of(self, "ghost model")
 
     def spec(self) -> str:
         """A string that :func:`make_ghost_model` turns back into this model."""
@@ -323,10 +329,12 @@ class GhostModel(ABC):
 
     def table(self, board: Board) -> Transition:
         """The :class:`Transition` table of :meth:`cell_probs`, built once per board."""
-        key = self.__dict__.get("_table_key")
-        if key is None:
-            key = self._table_key = self.table_key("transition")
-        return board.tables.get(key, lambda: Transition.build(board, self._probs_table(board)))
+        return board.tables.get(self._transition_key,
+                                lambda: Transition.build(board, self._probs_table(board)))
+
+    @cached_property
+    def _transition_key(self) -> tuple:
+        return self.table_key("transition")
 
     def _probs_table(self, board: Board) -> np.ndarray:
         """:meth:`cell_probs` as the float64 table of :meth:`table` (a model that computes
@@ -334,9 +342,9 @@ class GhostModel(ABC):
         return np.asarray(self.cell_probs(board), dtype=np.float64)
 
     def table_key(self, what: str) -> tuple:
-        """The key of a table derived from this model in a board's tables."""
-        return (what, type(self).__module__, type(self).__qualname__, self.name,
-                tuple(self.params().items()))
+        """The key of a table derived from this model in a board's tables (its class and
+        its parameters: :func:`parameters_of`)."""
+        return table_key(self, what)
 
     def sample(
         self,
@@ -397,24 +405,22 @@ def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
     return best / _row_count(best)
 
 
+@dataclass(frozen=True)
 class BiasedModel(GhostModel):
     """A model that follows a bias with probability ``p`` and moves at random otherwise."""
 
-    default_p: ClassVar[float]
+    p: float = 0.8
     positional = "p"
-    parameters = ("p",)
 
-    def __init__(self, p: float | None = None) -> None:
-        p = self.default_p if p is None else p
+    def __post_init__(self) -> None:
+        p = self.p
         if isinstance(p, bool) or not isinstance(p, int | float) or not 0.0 <= p <= 1.0:
             raise GhostbustersError(f"ghost model {self.name}: p must be a number in [0, 1], "
                                     f"got {p!r}")
-        self.p = float(p)
-
-    def params(self) -> dict[str, float]:
-        return {"p": self.p}
+        object.__setattr__(self, "p", float(p))
 
 
+@dataclass(frozen=True)
 class RandomWalk(GhostModel):
     """Uniform over the legal moves, Stop included."""
 
@@ -424,6 +430,7 @@ class RandomWalk(GhostModel):
         return _uniform(_legal(board))
 
 
+@dataclass(frozen=True)
 class Stationary(GhostModel):
     """Never moves."""
 
@@ -435,6 +442,7 @@ class Stationary(GhostModel):
         return probs
 
 
+@dataclass(frozen=True)
 class Clockwise(BiasedModel):
     """The lecture's Ghostbusters HMM: usually move clockwise, sometimes at random.
 
@@ -451,7 +459,6 @@ class Clockwise(BiasedModel):
     """
 
     name = "clockwise"
-    default_p = 0.8
 
     def tangent(self, board: Board, cells: slice | np.ndarray = slice(None)) -> np.ndarray:
         """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring), or at
@@ -521,11 +528,11 @@ class Clockwise(BiasedModel):
         return frozen_rows((board.n, 5), np.float64, self._prob_blocks(board))
 
 
+@dataclass(frozen=True)
 class GoSouth(BiasedModel):
     """A test model: with probability ``p`` move South when it can, otherwise at random."""
 
     name = "gosouth"
-    default_p = 0.8
 
     def cell_probs(self, board: Board) -> np.ndarray:
         legal = _legal(board)
@@ -535,6 +542,7 @@ class GoSouth(BiasedModel):
         return self.p * south + (1 - self.p) * _uniform(legal)
 
 
+@dataclass(frozen=True)
 class Dispersing(BiasedModel):
     """Moves away from the other ghosts.
 
@@ -545,8 +553,8 @@ class Dispersing(BiasedModel):
     of one ghost must assume, is the random walk.
     """
 
+    p: float = 0.5
     name = "dispersing"
-    default_p = 0.5
     uses_context = True
 
     def cell_probs(self, board: Board) -> np.ndarray:
@@ -573,13 +581,13 @@ class Dispersing(BiasedModel):
 
 
 #: The ghost models by name (entry-point group ``ghostbusters.ghosts``).
-GHOST_MODELS = Registry("ghost model", "ghostbusters.ghosts")
+GHOST_MODELS = Registry("ghost model", "ghostbusters.ghosts", base=GhostModel)
 for _model in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth):
     GHOST_MODELS.add(_model)
 
 
 def make_ghost_model(spec: str) -> GhostModel:
-    """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``."""
+    """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``, or from
+    ``path/to/file.py:Class[:options]`` / ``package.module:Class[:options]``."""
 
-    return build(GHOST_MODELS, spec, base=GhostModel)
-
+    return build(GHOST_MODELS, spec)

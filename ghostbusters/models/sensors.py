@@ -19,6 +19,7 @@ multiplies them into these likelihoods.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -27,7 +28,7 @@ from ghostbusters import kernels
 from ghostbusters.board import LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import draw_from_cdf
-from ghostbusters.registry import Registry, build, format_spec
+from ghostbusters.registry import Registry, build, format_spec, parameters_of, table_key
 
 
 def noise_pmf(width: int) -> np.ndarray:
@@ -59,26 +60,30 @@ def noise_width(sensor: str, width: float) -> int:
     return int(width)
 
 
+@dataclass(frozen=True)
 class Sensor(ABC):
-    """A noisy reading of one ghost, as a function of its Manhattan distance from Pacman."""
+    """A noisy reading of one ghost, as a function of its Manhattan distance from Pacman.
+
+    A sensor is a frozen dataclass whose fields are its parameters (``width: int = 7``):
+    :meth:`params`, :meth:`spec`, its tables' keys in a board's cache, game records and the
+    grader's wire are derived from them (see :class:`~ghostbusters.models.ghosts.GhostModel`).
+    """
 
     name: ClassVar[str]
     #: Names of the readings for categorical sensors; ``None`` for numeric readings.
     labels: ClassVar[tuple[str, ...] | None] = None
-    #: The option a bare value in a spec sets (``sonar:3``), and the options taken.
+    #: The option a bare value in a spec sets (``sonar:3``).
     positional: ClassVar[str | None] = "width"
-    parameters: ClassVar[tuple[str, ...]] = ("width",)
 
-    def params(self) -> dict[str, float]:
-        """The sensor's parameters (for records and reports)."""
-        return {}
+    def params(self) -> dict[str, Any]:
+        """The sensor's parameters: its fields (for records, reports and cache keys)."""
+        return parameters_of(self, "sensor")
 
     def _key(self, what: str) -> tuple:
         """The key of this sensor's tables in a board's tables (parameters fixed at creation)."""
         keys = self.__dict__.setdefault("_keys", {})
         if what not in keys:
-            keys[what] = (what, type(self).__module__, type(self).__qualname__, self.name,
-                          tuple(self.params().items()))
+            keys[what] = table_key(self, what)
         return keys[what]
 
     def spec(self) -> str:
@@ -211,6 +216,7 @@ class Sensor(ABC):
         return int(text)
 
 
+@dataclass(frozen=True)
 class Sonar(Sensor):
     """The P4 noisy distance: ``max(0, d + e)`` with ``P(e)`` proportional to ``2 ** (w - |e|)``.
 
@@ -221,16 +227,16 @@ class Sonar(Sensor):
 
     name = "sonar"
 
-    def __init__(self, width: float = 7) -> None:
-        self.width = noise_width("sonar", width)
+    width: int = 7
 
-    def params(self) -> dict[str, float]:
-        return {"width": self.width}
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "width", noise_width("sonar", self.width))
 
     def distance_table(self, max_distance: int) -> np.ndarray:
         return noisy_distance_table(max_distance, self.width)
 
 
+@dataclass(frozen=True)
 class Colour(Sensor):
     """The lecture's colour sensor: red means close, green far.
 
@@ -252,11 +258,10 @@ class Colour(Sensor):
     #: The smallest noisy distance of each band after red.
     BANDS = (2, 4, 6)
 
-    def __init__(self, width: float = 2) -> None:
-        self.width = noise_width("colour", width)
+    width: int = 2
 
-    def params(self) -> dict[str, float]:
-        return {"width": self.width}
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "width", noise_width("colour", self.width))
 
     def distance_table(self, max_distance: int) -> np.ndarray:
         noisy = noisy_distance_table(max_distance, self.width)
@@ -268,15 +273,16 @@ class Colour(Sensor):
 
 
 #: The sensors by name (entry-point group ``ghostbusters.sensors``).
-SENSORS = Registry("sensor", "ghostbusters.sensors")
+SENSORS = Registry("sensor", "ghostbusters.sensors", base=Sensor)
 SENSORS.add(Sonar)
 SENSORS.add(Colour, aliases=("color",))
 
 
 def make_sensor(spec: str) -> Sensor:
-    """A sensor from its registry name and parameters, e.g. ``sonar`` or ``colour:width=1``."""
+    """A sensor from its registry name and parameters, e.g. ``sonar`` or ``colour:width=1``,
+    or from ``path/to/file.py:Class[:options]`` / ``package.module:Class[:options]``."""
 
-    return build(SENSORS, spec, base=Sensor)
+    return build(SENSORS, spec)
 
 
 def _scratch(work: Any, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
