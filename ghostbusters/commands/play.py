@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 from ghostbusters import kernels
 from ghostbusters.cli import (
@@ -32,11 +33,13 @@ from ghostbusters.cli import (
     non_negative_int,
     registry_help,
 )
+from ghostbusters.display.shell import VIEWS
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.agents import AGENTS
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.registry import Plugin
 from ghostbusters.world import World
 
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
@@ -71,7 +74,7 @@ def _turns(args: argparse.Namespace):
     return TurnRange.parse(args.turns) if getattr(args, "turns", None) else TurnRange()
 
 
-def _setup(args: argparse.Namespace, specs: list[str]):
+def _setup(args: argparse.Namespace, specs: list[str], window: Any = None):
     from ghostbusters.display.colours import hues_of
     from ghostbusters.display.window import PlaySetup
 
@@ -85,7 +88,8 @@ def _setup(args: argparse.Namespace, specs: list[str]):
                      seed=args.seed, fps=args.fps, zoom=args.zoom,
                      show_ghosts=args.show_ghosts, record=_record_target(args, True),
                      record_fps=args.fps, turns=_turns(args), force=args.force,
-                     palette=args.palette, allow_truth=True)  # the board shows truth anyway
+                     palette=args.palette, allow_truth=True,  # the board shows truth anyway
+                     window=window)
 
 
 def _refuse_mixing(args: argparse.Namespace, option: str, others: dict[str, bool]) -> None:
@@ -114,47 +118,91 @@ def _replay_data(args: argparse.Namespace):
     return ReplayData(record, args.inference, options)
 
 
+def _view(args: argparse.Namespace) -> tuple[Plugin, Any]:
+    """The view ``args`` ask for, resolved through :data:`VIEWS`: ``--view NAME`` (or
+    ``path/to/file.py:Class``), else the one ``--replay``, ``--stationary``, ``--mode bust``
+    or ``--compare`` imply (in that order), else ``play``; and the view class when ``--view``
+    named a plug-in (the play view's launcher opens that class)."""
+    implied = [name for name, given in (("replay", args.replay is not None),
+                                         ("stationary", args.stationary),
+                                         ("bust", args.mode == "bust")) if given]
+    if args.view is None:
+        name = implied[0] if implied else "compare" if getattr(args, "compare", None) else "play"
+        return VIEWS.resolve(name), None
+    plugin = VIEWS.resolve(args.view)
+    if implied and plugin.entry.name != implied[0]:
+        flag = {"replay": "--replay", "stationary": "--stationary", "bust": "--mode bust"}
+        raise GhostbustersError(f"--view {args.view} cannot be combined with {flag[implied[0]]}")
+    return plugin, None if plugin.builtin else plugin.obj
+
+
+def _runner(plugin: Plugin, what: str, command: str) -> Any:
+    run = plugin.entry.resolve(what, "view")
+    if run is None:
+        raise GhostbustersError(f"view {plugin.text!r} cannot be shown by 'ghostbusters {command}'"
+                                f" (its registry entry gives no {what}=)")
+    return run
+
+
 def cmd_play(args: argparse.Namespace) -> int:
-    if args.replay is not None:
-        _refuse_mixing(args, "--replay", {"--stationary": args.stationary,
-                                          "--compare": bool(args.compare),
+    plugin, cls = _view(args)
+    return int(_runner(plugin, "launch", "play")(args, cls) or 0)
+
+
+def launch_replay(args: argparse.Namespace, view: Any = None) -> int:
+    """The replay view from ``play``'s arguments."""
+    _refuse_mixing(args, "--replay", {"--stationary": args.stationary,
+                                      "--compare": bool(args.compare),
+                                      "--mode bust": args.mode == "bust",
+                                      "--agent": args.agent is not None})
+    from ghostbusters.display.replay_view import export_replay, run_replay
+
+    if args.replay is None:
+        raise GhostbustersError("the replay view needs --replay GAME.json")
+    data = _replay_data(args)
+    if args.record is not None:
+        from ghostbusters.display.export import open_recording
+
+        recording = open_recording(_record_target(args, False), args.fps, _turns(args),
+                                   args.force)
+        written = export_replay(data, recording, show_ghosts=args.show_ghosts,
+                                zoom=args.zoom, palette=args.palette)
+        print(f"wrote {written}: {args.replay}, filtered ({args.inference})")
+        return 0
+    return run_replay(data, fps=args.fps, zoom=args.zoom, show_ghosts=args.show_ghosts,
+                      name=Path(args.replay).name, record_path=args.replay,
+                      palette=args.palette)
+
+
+def launch_stationary(args: argparse.Namespace, view: Any = None) -> int:
+    """The stationary view from ``play``'s arguments."""
+    _refuse_mixing(args, "--stationary", {"--compare": bool(args.compare),
                                           "--mode bust": args.mode == "bust",
+                                          "--record": args.record is not None,
                                           "--agent": args.agent is not None})
-        from ghostbusters.display.replay_view import export_replay, run_replay
+    from ghostbusters.board import load_layout
+    from ghostbusters.display.stationary_view import run_stationary
 
-        data = _replay_data(args)
-        if args.record is not None:
-            from ghostbusters.display.export import open_recording
+    layout = args.layout or HUNT_LAYOUT
+    model = _stationary_model(args)
+    hint = (f"render it with `ghostbusters snapshot --stationary --layout {layout} "
+            f"--ghosts {model.spec()} out.png`, or print it with `ghostbusters stationary`")
+    return run_stationary(load_layout(layout), model, zoom=args.zoom, hint=hint)
 
-            recording = open_recording(_record_target(args, False), args.fps, _turns(args),
-                                       args.force)
-            written = export_replay(data, recording, show_ghosts=args.show_ghosts,
-                                    zoom=args.zoom, palette=args.palette)
-            print(f"wrote {written}: {args.replay}, filtered ({args.inference})")
-            return 0
-        return run_replay(data, fps=args.fps, zoom=args.zoom, show_ghosts=args.show_ghosts,
-                          name=Path(args.replay).name, record_path=args.replay,
-                          palette=args.palette)
-    if args.stationary:
-        _refuse_mixing(args, "--stationary", {"--compare": bool(args.compare),
-                                              "--mode bust": args.mode == "bust",
-                                              "--record": args.record is not None,
-                                              "--agent": args.agent is not None})
-        from ghostbusters.board import load_layout
-        from ghostbusters.display.stationary_view import run_stationary
 
-        layout = args.layout or HUNT_LAYOUT
-        model = _stationary_model(args)
-        hint = (f"render it with `ghostbusters snapshot --stationary --layout {layout} "
-                f"--ghosts {model.spec()} out.png`, or print it with `ghostbusters stationary`")
-        return run_stationary(load_layout(layout), model, zoom=args.zoom, hint=hint)
-    if args.mode == "bust":
-        return _play_bust(args)
+def launch_bust(args: argparse.Namespace, view: Any = None) -> int:
+    """Bust mode from ``play``'s arguments."""
+    return _play_bust(args)
+
+
+def launch_play(args: argparse.Namespace, view: Any = None) -> int:
+    """A hunt in the play view (the compare view with several ``--compare`` specs, or
+    ``view``, a play-view class a plug-in registered)."""
     args.layout = args.layout or HUNT_LAYOUT
     from ghostbusters.display.window import NoDisplayError, run_headless, run_window
 
     specs = list(args.compare) if args.compare else [args.inference]
-    setup = _setup(args, specs)
+    setup = _setup(args, specs, view)
     try:
         return run_window(setup)
     except NoDisplayError:
@@ -229,7 +277,7 @@ def _save_png(surface, out: Path, force: bool = True) -> None:
     write_output(out, encode_png(surface_rgb(surface)), force)
 
 
-def _snapshot_bust(args: argparse.Namespace, out: Path) -> int:
+def snapshot_bust(args: argparse.Namespace, out: Path, view: Any = None) -> int:
     window, script = _bust_window(args)
     window.play_script(script)
     surface = window.draw()
@@ -241,7 +289,7 @@ def _snapshot_bust(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
-def _snapshot_replay(args: argparse.Namespace, out: Path) -> int:
+def snapshot_replay(args: argparse.Namespace, out: Path, view: Any = None) -> int:
     from ghostbusters.display.replay_view import render_replay
 
     data = _replay_data(args)
@@ -258,7 +306,7 @@ def _snapshot_replay(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
-def _snapshot_stationary(args: argparse.Namespace, out: Path) -> int:
+def snapshot_stationary(args: argparse.Namespace, out: Path, view: Any = None) -> int:
     from ghostbusters.board import load_layout
     from ghostbusters.display.stationary_view import StationaryWindow
 
@@ -283,8 +331,6 @@ def _filter_work(args: argparse.Namespace, world: World) -> int:
 
 
 def cmd_snapshot(args: argparse.Namespace) -> int:
-    from ghostbusters.display.window import PlayWindow
-
     out = _png_path(args)
     bust = args.mode == "bust"
     if not bust:
@@ -292,21 +338,27 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
             args.probe or args.probe_script)})
     if args.replay is not None:
         _refuse_mixing(args, "--replay", {"--stationary": args.stationary, "--mode bust": bust})
-        return _snapshot_replay(args, out)
-    _refuse_mixing(args, "without --replay, the snapshot option",
-                   {"--smoothed": args.smoothed, "--viterbi": args.viterbi})
+    else:
+        _refuse_mixing(args, "without --replay, the snapshot option",
+                       {"--smoothed": args.smoothed, "--viterbi": args.viterbi})
     if args.stationary:
         _refuse_mixing(args, "--stationary", {"--mode bust": bust})
-        return _snapshot_stationary(args, out)
-    if bust:
-        return _snapshot_bust(args, out)
+    plugin, cls = _view(args)
+    return int(_runner(plugin, "snapshot", "snapshot")(args, out, cls) or 0)
+
+
+def snapshot_play(args: argparse.Namespace, out: Path, view: Any = None) -> int:
+    """Turn ``--turn`` of a seeded hunt in the play view (or ``view``, a play-view class)."""
+    from ghostbusters.display.window import make_play_window
+
     args.layout = args.layout or HUNT_LAYOUT
     args.record = None
     args.fps = 1.0
-    setup = _setup(args, [args.inference])
+    args.compare = None
+    setup = _setup(args, [args.inference], view)
     # A few turns do not pay for loading the compiled kernels (the same numbers either way).
     with kernels.only_if_worth(_filter_work(args, setup.world)):
-        window = PlayWindow(setup)
+        window = make_play_window(setup)
         while window.match.event.evidence.turn < args.turn and not window.match.over:
             window.match.step()
     window.numbers = args.numbers
@@ -335,6 +387,13 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--probe-script", metavar="FILE", default=None,
                    help="bust mode: a file of steps, one a line: 'X,Y' or 'probe X,Y', "
                         "'bust X,Y', 'wait' (# comments); after any --probe")
+
+
+def _view_argument(p: argparse.ArgumentParser) -> None:
+    registry_help(p.add_argument(
+        "--view", default=None, metavar="VIEW",
+        help="the view ({names}) or path/to/file.py:Class; default: the one --replay, "
+             "--stationary, --mode bust or --compare implies, else play"), VIEWS)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -373,6 +432,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "V Viterbi path, G true ghosts")
     p.add_argument("--stationary", action="store_true",
                    help="show the stationary distribution of the --ghosts model on --layout")
+    _view_argument(p)
     p.set_defaults(handler=cmd_play)
 
     p = sub.add_parser("snapshot", help="play headless to a turn and write that frame as PNG",
@@ -397,5 +457,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with --replay: overlay each ghost's most likely path up to turn T")
     p.add_argument("--stationary", action="store_true",
                    help="render the stationary distribution of the --ghosts model")
+    _view_argument(p)
     p.add_argument("out", help="the PNG to write")
     p.set_defaults(handler=cmd_snapshot)

@@ -1,7 +1,8 @@
 """The pygame shell: the registered views and the one interactive loop that runs them.
 
-- :data:`VIEWS`, :func:`register_view`, :func:`views` -- the views by name: ``play``,
-  ``compare``, ``bust``, ``replay``, ``stationary``. Each is a
+- :data:`VIEWS`, :func:`register_view`, :func:`views` -- the views' registry entries:
+  ``play``, ``compare``, ``bust``, ``replay``, ``stationary`` (and plug-ins); ``ghostbusters
+  play`` and ``snapshot`` dispatch through each entry's ``launch`` and ``snapshot``. Each is a
   :class:`~ghostbusters.display.window_base.BoardWindow` with its own key table (``KEYS``:
   dispatch and the H help come from it), drawing through the one frame renderer
   (:mod:`ghostbusters.display.render`), so what a window shows is what ``--record`` and
@@ -18,8 +19,8 @@ import os
 import sys
 from typing import Any
 
-from ghostbusters.display.board_view import load_pygame
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.registry import Registry
 
 #: SDL drivers that draw nowhere a person can see.
 HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
@@ -41,6 +42,8 @@ class NoDisplayError(GhostbustersError):
 def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
     """A resizable window of ``size``; :class:`NoDisplayError` (with ``hint`` for what to do
     instead) if no display can be opened."""
+    from ghostbusters.display.board_view import load_pygame  # the CLI reads VIEWS without it
+
     pg = load_pygame()
     if (sys.platform.startswith("linux") and "SDL_VIDEODRIVER" not in os.environ
             and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")):
@@ -68,6 +71,8 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
     ``screen`` attribute and optionally ``close()`` (called however the loop ends).
     :class:`NoDisplayError` (with ``hint``) if there is no display.
     """
+    from ghostbusters.display.board_view import load_pygame
+
     pg = load_pygame()
     screen = open_screen(size, hint)
     window = None
@@ -87,25 +92,38 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
     return 0
 
 
-#: The registered views, by name (each view module registers its class on import).
-VIEWS: dict[str, type] = {}
-VIEW_MODULES = ("ghostbusters.display.window", "ghostbusters.display.bust",
-                "ghostbusters.display.replay_view", "ghostbusters.display.stationary_view")
+#: The views by name (entry-point group ``ghostbusters.views``): each entry's target is its
+#: window class, ``launch`` what ``ghostbusters play`` runs with the parsed arguments and
+#: ``snapshot`` what ``ghostbusters snapshot`` runs (command-line code, named lazily).
+VIEWS = Registry("view", "ghostbusters.views")
+for _name, _target, _help, _snapshot in (
+    ("play", "ghostbusters.display.window:PlayWindow",
+     "a hunt at the keys or under an agent, one pane", True),
+    ("compare", "ghostbusters.display.window:CompareWindow",
+     "one pane per inference module on the same game (--compare)", False),
+    ("bust", "ghostbusters.display.bust:BustWindow",
+     "the lecture's click-to-sense HMM (--mode bust)", True),
+    ("replay", "ghostbusters.display.replay_view:ReplayWindow",
+     "step through a game record: filtered, smoothed, Viterbi (--replay)", True),
+    ("stationary", "ghostbusters.display.stationary_view:StationaryWindow",
+     "a ghost model's stationary distribution on a map (--stationary)", True),
+):
+    _launcher = "play" if _name == "compare" else _name
+    VIEWS.register(_name, _target, help=_help,
+                   launch=f"ghostbusters.commands.play:launch_{_launcher}",
+                   snapshot=f"ghostbusters.commands.play:snapshot_{_name}" if _snapshot else None)
 
 
-def register_view(cls: type) -> type:
-    """A class decorator: ``cls`` is the view named ``cls.name``."""
-    VIEWS[cls.name] = cls
-    return cls
+def register_view(cls: Any = None, **capabilities: Any) -> Any:
+    """A class decorator: ``cls`` is the view named ``cls.name`` (``launch=`` and ``snapshot=``
+    as in :class:`~ghostbusters.registry.Entry`); ``@register_view`` or
+    ``@register_view(launch=...)``."""
+    return VIEWS.add(cls, **capabilities)
 
 
 def views() -> dict[str, type]:
-    """Every view, its module imported."""
-    import importlib
-
-    for name in VIEW_MODULES:
-        importlib.import_module(name)
-    return VIEWS
+    """Every registered view's class, by name (their modules imported)."""
+    return {entry.name: VIEWS.get(entry.name) for entry in VIEWS.entries()}
 
 
 def key_table(view: str) -> list[tuple[str, str]]:

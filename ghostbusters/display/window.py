@@ -85,7 +85,9 @@ class PlaySetup:
     output. ``palette`` names the ghost hues. ``allow_truth`` lets ``agent`` be one that sees
     the true ghost cells (``clairvoyant``, an evaluation bound): the ``play`` and ``snapshot``
     commands allow it, since the board shows the true ghosts anyway when asked; by default
-    it is refused, as everywhere the truth must not reach Pacman.
+    it is refused, as everywhere the truth must not reach Pacman. ``window`` is the view
+    class to open (a plug-in's subclass of :class:`PlayWindow`); ``None``: the play view, or
+    the compare view for several specs.
     """
 
     world: World
@@ -102,6 +104,7 @@ class PlaySetup:
     force: bool = False
     palette: str = "default"
     allow_truth: bool = False
+    window: type[PlayWindow] | None = None
 
     @property
     def board(self) -> Board:
@@ -486,8 +489,8 @@ class CompareWindow(PlayWindow):
 
 
 def make_play_window(setup: PlaySetup, screen: Any = None) -> PlayWindow:
-    """The play view, or the compare view for several specs."""
-    cls = CompareWindow if len(setup.specs) > 1 else PlayWindow
+    """``setup.window``, else the play view, or the compare view for several specs."""
+    cls = setup.window or (CompareWindow if len(setup.specs) > 1 else PlayWindow)
     return cls(setup, screen)
 
 
