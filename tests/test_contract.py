@@ -114,10 +114,11 @@ def test_help_is_generated_from_the_registries(capsys):
 
 
 # -- the checker ----------------------------------------------------------------------------
-@pytest.mark.parametrize("spec", ["exact", "exact-ghost", "particle:300", "particle-ghost",
-                                  "joint:1000", "exact-joint", "particle:200,proposal=optimal",
+# Every registered module by its name is checked by tests/test_plugins.py (which iterates the
+# registry); these are the options that take other paths, and a module loaded by path.
+@pytest.mark.parametrize("spec", ["particle:300", "joint:1000", "particle:200,proposal=optimal",
                                   "joint:500,proposal=optimal", f"{BAD}:Honest"])
-def test_every_registered_module_keeps_the_contract(spec):
+def test_modules_with_options_and_by_path_keep_the_contract(spec):
     report = check_inference(spec)
     assert report.ok, report.violations
     assert report.steps > 100

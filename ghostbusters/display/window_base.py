@@ -27,7 +27,6 @@ from ghostbusters.display.render import surface_rgb
 
 MIN_FPS, MAX_FPS = 0.5, 240.0
 SPEED_STEP = 1.5
-QUIT_KEYS = ("q", "escape")
 # Key names differ by keyboard and keypad; the typed character settles the rest.
 FASTER_KEYS = ("=", "+", "[+]", "keypad +")
 SLOWER_KEYS = ("-", "[-]", "keypad -")
@@ -46,9 +45,6 @@ class Key:
     action: str
     method: str
     chars: tuple[str, ...] = ()
-
-    def matches(self, name: str, char: str) -> bool:
-        return name in self.names or (bool(char) and char in self.chars)
 
 
 #: The keys every view has, after its own.
