@@ -37,7 +37,8 @@ DEFAULT_STEP_TIMEOUT = 60.0
 
 #: Modules whose ``register(subparsers)`` adds more subcommands.
 COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
-                               "ghostbusters.commands.replay", "ghostbusters.commands.grade"]
+                               "ghostbusters.commands.replay", "ghostbusters.commands.grade",
+                               "ghostbusters.commands.plugins"]
 
 
 class RegistryChoices:
@@ -69,7 +70,8 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         text = action.help or ""
         registry = getattr(action, "registry", None)
         if registry is not None:
-            text = text.replace("{names}", registry.choices())
+            text = text.replace("{names}", registry.choices()).replace(
+                "{truth}", ", ".join(e.name for e in registry.entries() if e.sees_truth))
         if "default" in text or any(action.default is v for v in (None, False, True,
                                                                     argparse.SUPPRESS)):
             return text
@@ -354,7 +356,7 @@ def register_core(sub: argparse._SubParsersAction) -> None:
     registry_help(p.add_argument(
         "--agent", "-a", default="greedy",
         help="Pacman's agent ({names}; default greedy), with options as planner:info=2; "
-             "clairvoyant sees the true ghosts (an evaluation bound)"), AGENTS)
+             "{truth} see(s) the true ghosts (an evaluation bound)"), AGENTS)
     p.add_argument("--games", "-n", type=bounded_int(1, 10**7), default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",

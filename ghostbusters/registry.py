@@ -177,7 +177,7 @@ class Entry:
         """An entry for ``obj`` from what it says of itself: ``name``, the first line of its
         docstring as help, ``sees_truth``."""
         doc = inspect.getdoc(obj) if inspect.isclass(obj) or callable(obj) else None
-        capabilities.setdefault("help", (doc or "").strip().split("\n")[0])
+        capabilities.setdefault("help", (doc or "").strip().split("\n")[0].replace("``", ""))
         capabilities.setdefault("sees_truth", bool(getattr(obj, "sees_truth", False)))
         return cls(name or _name_of(obj), obj, **capabilities)
 

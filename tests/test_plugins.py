@@ -20,21 +20,19 @@ import pytest
 from ghostbusters import budget
 from ghostbusters.board import load_layout
 from ghostbusters.cli import inference_need, main
-from ghostbusters.display.shell import VIEWS
+from ghostbusters.commands.plugins import registries
 from ghostbusters.display.window_base import BoardWindow
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.game.agents import AGENTS, make_agent
+from ghostbusters.game.agents import make_agent
 from ghostbusters.game.check import check_inference
 from ghostbusters.game.loop import Hunter, play_game
-from ghostbusters.inference.resampling import SCHEMES
 from ghostbusters.inference.spec import INFERENCE, make_inference
 from ghostbusters.models.ghosts import GHOST_MODELS, GhostModel, make_ghost_model
-from ghostbusters.models.sensors import SENSORS, Sensor, make_sensor
+from ghostbusters.models.sensors import Sensor, make_sensor
 from ghostbusters.registry import Entry, Registry
 from ghostbusters.world import World
 
-REGISTRIES: dict[str, Registry] = {r.kind: r for r in (GHOST_MODELS, SENSORS, AGENTS, INFERENCE,
-                                                       SCHEMES, VIEWS)}
+REGISTRIES: dict[str, Registry] = {r.kind: r for r in registries()}  # every kind there is
 BOARDS = ("oneHunt", "smallHunt", "room")
 MEMORY_KINDS = (None, "exact", "particle", "joint", "exact-joint")
 
@@ -328,6 +326,22 @@ def test_agents_and_models_load_by_path_and_module(tmp_path):
 
 
 # -- views ----------------------------------------------------------------------------------
+
+def test_the_plugins_command_lists_every_entry_with_its_help(capsys):
+    assert main(["plugins"]) == 0
+    out = capsys.readouterr().out
+    for registry in registries():
+        assert registry.kind in out
+        for entry in registry.entries():
+            assert entry.name in out and entry.help in out
+    assert "memory: exact-joint" in out and "sees the true ghosts" in out
+
+
+def test_the_agent_help_names_the_agents_that_see_the_truth(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "-h"])
+    assert "clairvoyant see(s) the true ghosts" in " ".join(capsys.readouterr().out.split())
+
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["play", "--view", "nosuch"], "unknown view 'nosuch'"),
