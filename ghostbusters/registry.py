@@ -37,7 +37,7 @@ import importlib
 import importlib.util
 import inspect
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -151,9 +151,10 @@ class Entry:
         sizes (``exact``, ``particle``, ``joint``, ``exact-joint``); ``None``: the exact
         filter's size, a floor.
     sees_truth : agents: shown the true ghost cells (an evaluation bound, never graded).
-    launch, snapshot : views: ``f(args) -> exit code`` run by ``ghostbusters play``, and
-        ``f(args, out) -> exit code`` by ``ghostbusters snapshot`` (objects or
-        ``"module:attr"``; ``None``: the view has none).
+    launch, snapshot : views: ``f(args, view) -> exit code`` run by ``ghostbusters play``,
+        and ``f(args, out, view) -> exit code`` by ``ghostbusters snapshot``, with the parsed
+        arguments and the view class when a plug-in's (``None`` for the package's own);
+        objects or ``"module:attr"``; ``None``: the view has none.
     """
 
     name: str
@@ -176,7 +177,7 @@ class Entry:
     def of(cls, obj: Any, name: str | None = None, **capabilities: Any) -> Entry:
         """An entry for ``obj`` from what it says of itself: ``name``, the first line of its
         docstring as help, ``sees_truth``."""
-        doc = inspect.getdoc(obj) if inspect.isclass(obj) or callable(obj) else None
+        doc = inspect.getdoc(obj) if callable(obj) else None
         capabilities.setdefault("help", (doc or "").strip().split("\n")[0].replace("``", ""))
         capabilities.setdefault("sees_truth", bool(getattr(obj, "sees_truth", False)))
         return cls(name or _name_of(obj), obj, **capabilities)
@@ -201,7 +202,7 @@ def _same_target(a: Any, b: Any) -> bool:
     return False
 
 
-def in_package(obj: Any) -> bool:
+def _in_package(obj: Any) -> bool:
     """True for an object the package itself defines (it runs without the run-time guard)."""
     return str(getattr(obj, "__module__", "")).partition(".")[0] == "ghostbusters"
 
@@ -301,16 +302,13 @@ class Registry:
         """Every entry registered in this process (the package's, and any a module added)."""
         return list(self._entries.values())
 
-    def __iter__(self) -> Iterator[Entry]:
-        return iter(self.entries())
-
     def builtin(self, name: str) -> bool:
         """True for a name the package itself registered, for an object it defines."""
         key = self.canonical(name)
         entry = self._entries.get(key)
         if entry is None:
             return False
-        return isinstance(entry.target, str) or in_package(entry.target)
+        return isinstance(entry.target, str) or _in_package(entry.target)
 
     def __contains__(self, name: object) -> bool:
         if not isinstance(name, str):

@@ -16,7 +16,7 @@ from ghostbusters.display.board_view import BoardView, Frame, fit_scale, jail_sq
 from ghostbusters.display.bust import BustGame, BustWindow
 from ghostbusters.display.render import FrameSpec, render_frame
 from ghostbusters.display.replay_view import ReplayData, ReplayWindow
-from ghostbusters.display.shell import key_table, views
+from ghostbusters.display.shell import VIEWS, key_table, views
 from ghostbusters.display.stationary_view import StationaryWindow
 from ghostbusters.display.window import PlaySetup, make_play_window
 from ghostbusters.game.agents import make_agent
@@ -66,7 +66,7 @@ def make_window(kind, hunt, data):
 # -- the views and their key tables -----------------------------------------------------------
 
 def test_every_view_is_registered():
-    assert set(views()) == set(KINDS)
+    assert {k for k in views() if VIEWS.builtin(k)} == set(KINDS)  # and plug-ins, if loaded
     assert all(views()[k].name == k for k in KINDS)
 
 

@@ -12,7 +12,9 @@ parameters from their fields, and ``--debug`` shows why a plug-in failed to load
 from __future__ import annotations
 
 import dataclasses
+import runpy
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -50,6 +52,12 @@ class Throwaway(GhostModel):
         stay = np.zeros_like(legal)
         stay[:, 0] = 1.0
         return self.q * stay + (1 - self.q) * legal / legal.sum(axis=1, keepdims=True)
+
+
+# The worked examples register themselves when their file runs: checked here like any entry.
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "plugins"
+for _example in sorted(EXAMPLES.glob("*.py")):
+    runpy.run_path(str(_example))
 
 
 # -- the contract of each kind --------------------------------------------------------------
@@ -172,6 +180,8 @@ def test_entries_registered_after_collection_are_checked_too():
 
 def test_a_plugin_registered_in_a_test_module_is_checked_without_a_list():
     assert ("ghost model", "throwaway-test") in COLLECTED  # registered above, never listed
+    assert {("ghost model", "sticky"), ("sensor", "nearfar"), ("inference", "dense"),
+            ("agent", "surest"), ("view", "entropy")} <= set(COLLECTED)  # the examples'
 
     @dataclass(frozen=True)
     class Leaky(GhostModel):  # rows that do not sum to 1: the contract must catch it
@@ -356,3 +366,14 @@ def test_views_dispatch_through_the_registry(argv, message, capsys, tmp_path, mo
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("flags", [["--mode", "bust", "--probe", "2,2"], ["--stationary"]])
+def test_naming_a_view_is_the_same_as_the_flag_that_implies_it(flags, tmp_path, capsys):
+    view = {"--mode": "bust", "--stationary": "stationary"}[flags[0]]
+    named = ["--view", view, *flags[2:]]
+    assert main(["snapshot", *flags, str(tmp_path / "a.png")]) == 0
+    assert main(["snapshot", *named, str(tmp_path / "b.png")]) == 0
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].replace("a.png", "b.png") == out[1]

@@ -133,7 +133,11 @@ def _view(args: argparse.Namespace) -> tuple[Plugin, Any]:
     if implied and plugin.entry.name != implied[0]:
         flag = {"replay": "--replay", "stationary": "--stationary", "bust": "--mode bust"}
         raise GhostbustersError(f"--view {args.view} cannot be combined with {flag[implied[0]]}")
-    return plugin, None if plugin.builtin else plugin.obj
+    if plugin.builtin:  # --view bust is --mode bust, --view stationary is --stationary
+        args.mode = "bust" if plugin.entry.name == "bust" else args.mode
+        args.stationary = args.stationary or plugin.entry.name == "stationary"
+        return plugin, None
+    return plugin, plugin.obj
 
 
 def _runner(plugin: Plugin, what: str, command: str) -> Any:
@@ -332,6 +336,7 @@ def _filter_work(args: argparse.Namespace, world: World) -> int:
 
 def cmd_snapshot(args: argparse.Namespace) -> int:
     out = _png_path(args)
+    plugin, cls = _view(args)
     bust = args.mode == "bust"
     if not bust:
         _refuse_mixing(args, "--probe/--probe-script", {"without --mode bust": bool(
@@ -343,7 +348,6 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
                        {"--smoothed": args.smoothed, "--viterbi": args.viterbi})
     if args.stationary:
         _refuse_mixing(args, "--stationary", {"--mode bust": bust})
-    plugin, cls = _view(args)
     return int(_runner(plugin, "snapshot", "snapshot")(args, out, cls) or 0)
 
 
