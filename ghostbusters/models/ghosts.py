@@ -2,10 +2,11 @@
 
 The map of this module
 ----------------------
-- :class:`GhostModel` -- the shared interface. ``move_probs`` gives ``P(move | cell, context)``
-  over the five moves of the board's neighbour table for many cells at once; ``sample`` draws
-  from exactly those probabilities; cell-only models also give a :class:`Transition` table
-  built once per board.
+- :class:`GhostModel` -- the shared interface, a frozen dataclass whose fields are the
+  model's parameters (its ``spec()``, table keys and records come from them). ``move_probs``
+  gives ``P(move | cell, context)`` over the five moves of the board's neighbour table for
+  many cells at once; ``sample`` draws from exactly those probabilities; cell-only models
+  also give a :class:`Transition` table built once per board.
 - :class:`Transition` -- the sparse table of a cell-only model: successors and probabilities
   per cell (every row sums to 1), plus the predecessor form that makes one filtering step a
   gather and a sum.
@@ -15,7 +16,7 @@ The map of this module
   used by the ghosts, the sensors and the particle filters.
 - :data:`GHOST_MODELS` and :func:`make_ghost_model` -- the registry (entry-point group
   ``ghostbusters.ghosts``), by name, with parameters as ``name:key=value,...`` (e.g.
-  ``clockwise:p=0.9``, or ``clockwise:0.9``).
+  ``clockwise:p=0.9``, or ``clockwise:0.9``), or ``path/to/file.py:Class[:options]``.
 """
 
 from __future__ import annotations

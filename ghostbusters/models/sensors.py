@@ -2,10 +2,12 @@
 
 The map of this module
 ----------------------
-- :class:`Sensor` -- the shared interface. Every sensor is a table ``P(reading | d)`` over the
-  Manhattan distance ``d`` from Pacman to the ghost, built once per board; ``sample`` draws
-  from its rows and ``likelihood`` reads its columns, so the likelihood is exactly the
-  distribution the sampler draws from, and each row sums to 1 over the readings.
+- :class:`Sensor` -- the shared interface, a frozen dataclass whose fields are the sensor's
+  parameters (its ``spec()``, table keys and records come from them). Every sensor is a
+  table ``P(reading | d)`` over the Manhattan distance ``d`` from Pacman to the ghost, built
+  once per board; ``sample`` draws from its rows and ``likelihood`` reads its columns, so the
+  likelihood is exactly the distribution the sampler draws from, and each row sums to 1 over
+  the readings.
 - :class:`Sonar` -- the P4 noisy distance (the default).
 - :class:`Colour` -- the lecture's red / orange / yellow / green sensor.
 - :data:`SENSORS` and :func:`make_sensor` -- the registry (entry-point group
