@@ -377,3 +377,19 @@ def test_naming_a_view_is_the_same_as_the_flag_that_implies_it(flags, tmp_path, 
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
     out = capsys.readouterr().out.splitlines()
     assert out[0].replace("a.png", "b.png") == out[1]
+
+
+def test_an_entry_point_keeps_the_capabilities_its_class_was_registered_with(monkeypatch):
+    import importlib.metadata
+    from types import SimpleNamespace
+
+    from ghostbusters.inference.particle import ParticleFilter
+
+    fake = SimpleNamespace(name="particles-ep", load=lambda: ParticleFilter)
+    monkeypatch.setattr(importlib.metadata, "entry_points",
+                        lambda group: [fake] if group == INFERENCE.group else [])
+    monkeypatch.setattr(INFERENCE, "_plugins", None)  # forget the entry points already read
+    entry = INFERENCE.entry("particles-ep")
+    assert (entry.name, entry.memory) == ("particles-ep", "particle")
+    assert not INFERENCE.builtin("particles-ep")  # named by a package: behind the guard
+    assert "particles-ep" in INFERENCE.names() and "particles-ep" not in INFERENCE._entries
