@@ -39,7 +39,7 @@ DEFAULT_STEP_TIMEOUT = 60.0
 #: Modules whose ``register(subparsers)`` adds more subcommands.
 COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
                                "ghostbusters.commands.replay", "ghostbusters.commands.grade",
-                               "ghostbusters.commands.fingerprint"]
+                               "ghostbusters.commands.fingerprint", "ghostbusters.commands.plugins"]
 
 
 class RegistryChoices:
@@ -71,7 +71,8 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         text = action.help or ""
         registry = getattr(action, "registry", None)
         if registry is not None:
-            text = text.replace("{names}", registry.choices())
+            text = text.replace("{names}", registry.choices()).replace(
+                "{truth}", ", ".join(e.name for e in registry.entries() if e.sees_truth))
         if "default" in text or any(action.default is v for v in (None, False, True,
                                                                     argparse.SUPPRESS)):
             return text
@@ -212,11 +213,6 @@ def build_inference(args: argparse.Namespace, spec: ModuleSpec):
     return spec.build(step_timeout=getattr(args, "step_timeout", None), **inference_options(args))
 
 
-#: Registered names -> the kind of state :func:`ghostbusters.budget.inference_bytes` sizes.
-_BUDGET_KINDS = {"particle": "particle", "particle-ghost": "particle", "joint": "joint",
-                 "exact-joint": "exact-joint"}
-
-
 def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, object]) -> int:
     """The bytes the module ``spec`` is estimated to hold for ``ghosts`` ghosts on ``cells``."""
     parsed = ModuleSpec.parse(spec)
@@ -229,7 +225,7 @@ def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, objec
             default = None
         particles = default.default if default is not None else None
     count = particles if isinstance(particles, int) and not isinstance(particles, bool) else None
-    kind = _BUDGET_KINDS.get(spec.partition(":")[0], "exact")
+    kind = parsed.entry.memory or "exact"  # the registry's entry says what to size
     if kind == "exact-joint":
         from ghostbusters.inference.exact_joint import MAX_STATES
 
@@ -381,7 +377,7 @@ def register_core(sub: argparse._SubParsersAction) -> None:
     registry_help(p.add_argument(
         "--agent", "-a", default="greedy",
         help="Pacman's agent ({names}; default greedy), with options as planner:info=2; "
-             "clairvoyant sees the true ghosts (an evaluation bound)"), AGENTS)
+             "{truth} see(s) the true ghosts (an evaluation bound)"), AGENTS)
     p.add_argument("--games", "-n", type=bounded_int(1, 10**7), default=1, help="games to play")
     p.add_argument("--text", action="store_true", help="print the board every turn")
     p.add_argument("--show-ghosts", action="store_true",

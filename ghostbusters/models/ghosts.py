@@ -2,10 +2,11 @@
 
 The map of this module
 ----------------------
-- :class:`GhostModel` -- the shared interface. ``move_probs`` gives ``P(move | cell, context)``
-  over the five moves of the board's neighbour table for many cells at once; ``sample`` draws
-  from exactly those probabilities; cell-only models also give a :class:`Transition` table
-  built once per board.
+- :class:`GhostModel` -- the shared interface, a frozen dataclass whose fields are the
+  model's parameters (its ``spec()``, table keys and records come from them). ``move_probs``
+  gives ``P(move | cell, context)`` over the five moves of the board's neighbour table for
+  many cells at once; ``sample`` draws from exactly those probabilities; cell-only models
+  also give a :class:`Transition` table built once per board.
 - :class:`Transition` -- the sparse table of a cell-only model: successors and probabilities
   per cell (every row sums to 1), plus the predecessor form that makes one filtering step a
   gather and a sum.
@@ -15,7 +16,7 @@ The map of this module
   used by the ghosts, the sensors and the particle filters.
 - :data:`GHOST_MODELS` and :func:`make_ghost_model` -- the registry (entry-point group
   ``ghostbusters.ghosts``), by name, with parameters as ``name:key=value,...`` (e.g.
-  ``clockwise:p=0.9``, or ``clockwise:0.9``).
+  ``clockwise:p=0.9``, or ``clockwise:0.9``), or ``path/to/file.py:Class[:options]``.
 """
 
 from __future__ import annotations
@@ -24,14 +25,14 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ghostbusters import kernels
 from ghostbusters.board import DELTAS, LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.registry import Registry, build, format_spec
+from ghostbusters.registry import Registry, build, format_spec, parameters_of, table_key
 from ghostbusters.tables import freeze, frozen_rows
 
 #: Boards from this many cells step by the raster stencil when their cells allow it.
@@ -308,11 +309,19 @@ def pick(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.argmax(cdf > (u * cdf[..., -1])[..., None], axis=-1)
 
 
+@dataclass(frozen=True)
 class GhostModel(ABC):
     """How a ghost moves: ``P(next cell | cell, Pacman's cell, the other ghosts' cells)``.
 
     The five moves are those of :data:`ghostbusters.board.MOVES` and of the board's neighbour
     table; a move into a wall always has probability 0 and every row sums to 1.
+
+    A model is a frozen dataclass whose fields are its parameters (``p: float = 0.8``):
+    :meth:`params`, :meth:`spec`, the keys of its tables in a board's cache, game records and
+    the grader's wire are all derived from them, so two models with different parameters
+    never share a table. A subclass that takes parameters declares them as fields (it is
+    decorated ``@dataclass(frozen=True)``); one that keeps them in attributes of its own is
+    refused (:meth:`params`).
     """
 
     #: The registry name.
@@ -321,12 +330,10 @@ class GhostModel(ABC):
     uses_context: ClassVar[bool] = False
     #: The option a bare value in a spec sets (``clockwise:0.9``), if any.
     positional: ClassVar[str | None] = None
-    #: The options the model takes (for messages).
-    parameters: ClassVar[tuple[str, ...]] = ()
 
-    def params(self) -> dict[str, float]:
-        """The model's parameters (for records and reports)."""
-        return {}
+    def params(self) -> dict[str, Any]:
+        """The model's parameters: its fields (for records, reports and cache keys)."""
+        return parameters_of(self, "ghost model")
 
     def spec(self) -> str:
         """A string that :func:`make_ghost_model` turns back into this model."""
@@ -359,10 +366,12 @@ class GhostModel(ABC):
 
     def table(self, board: Board) -> Transition:
         """The :class:`Transition` table of :meth:`cell_probs`, built once per board."""
-        key = self.__dict__.get("_table_key")
-        if key is None:
-            key = self._table_key = self.table_key("transition")
-        return board.tables.get(key, lambda: Transition.build(board, self._probs_table(board)))
+        return board.tables.get(self._transition_key,
+                                lambda: Transition.build(board, self._probs_table(board)))
+
+    @cached_property
+    def _transition_key(self) -> tuple:
+        return self.table_key("transition")
 
     def _probs_table(self, board: Board) -> np.ndarray:
         """:meth:`cell_probs` as the float64 table of :meth:`table` (a model that computes
@@ -370,9 +379,9 @@ class GhostModel(ABC):
         return np.asarray(self.cell_probs(board), dtype=np.float64)
 
     def table_key(self, what: str) -> tuple:
-        """The key of a table derived from this model in a board's tables."""
-        return (what, type(self).__module__, type(self).__qualname__, self.name,
-                tuple(self.params().items()))
+        """The key of a table derived from this model in a board's tables (its class and
+        its parameters: :func:`parameters_of`)."""
+        return table_key(self, what)
 
     def sample(
         self,
@@ -446,24 +455,22 @@ def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
     return best / _row_count(best)
 
 
+@dataclass(frozen=True)
 class BiasedModel(GhostModel):
     """A model that follows a bias with probability ``p`` and moves at random otherwise."""
 
-    default_p: ClassVar[float]
+    p: float = 0.8
     positional = "p"
-    parameters = ("p",)
 
-    def __init__(self, p: float | None = None) -> None:
-        p = self.default_p if p is None else p
+    def __post_init__(self) -> None:
+        p = self.p
         if isinstance(p, bool) or not isinstance(p, int | float) or not 0.0 <= p <= 1.0:
             raise GhostbustersError(f"ghost model {self.name}: p must be a number in [0, 1], "
                                     f"got {p!r}")
-        self.p = float(p)
-
-    def params(self) -> dict[str, float]:
-        return {"p": self.p}
+        object.__setattr__(self, "p", float(p))
 
 
+@dataclass(frozen=True)
 class RandomWalk(GhostModel):
     """Uniform over the legal moves, Stop included."""
 
@@ -473,6 +480,7 @@ class RandomWalk(GhostModel):
         return _uniform(_legal(board))
 
 
+@dataclass(frozen=True)
 class Stationary(GhostModel):
     """Never moves."""
 
@@ -484,6 +492,7 @@ class Stationary(GhostModel):
         return probs
 
 
+@dataclass(frozen=True)
 class Clockwise(BiasedModel):
     """The lecture's Ghostbusters HMM: usually move clockwise, sometimes at random.
 
@@ -500,7 +509,6 @@ class Clockwise(BiasedModel):
     """
 
     name = "clockwise"
-    default_p = 0.8
 
     def tangent(self, board: Board, cells: slice | np.ndarray = slice(None)) -> np.ndarray:
         """(n, 2) the clockwise tangent ``t`` at every cell (see the class docstring), or at
@@ -570,11 +578,11 @@ class Clockwise(BiasedModel):
         return frozen_rows((board.n, 5), np.float64, self._prob_blocks(board))
 
 
+@dataclass(frozen=True)
 class GoSouth(BiasedModel):
     """A test model: with probability ``p`` move South when it can, otherwise at random."""
 
     name = "gosouth"
-    default_p = 0.8
 
     def cell_probs(self, board: Board) -> np.ndarray:
         legal = _legal(board)
@@ -584,6 +592,7 @@ class GoSouth(BiasedModel):
         return self.p * south + (1 - self.p) * _uniform(legal)
 
 
+@dataclass(frozen=True)
 class Dispersing(BiasedModel):
     """Moves away from the other ghosts.
 
@@ -594,8 +603,8 @@ class Dispersing(BiasedModel):
     of one ghost must assume, is the random walk.
     """
 
+    p: float = 0.5
     name = "dispersing"
-    default_p = 0.5
     uses_context = True
 
     def cell_probs(self, board: Board) -> np.ndarray:
@@ -622,13 +631,13 @@ class Dispersing(BiasedModel):
 
 
 #: The ghost models by name (entry-point group ``ghostbusters.ghosts``).
-GHOST_MODELS = Registry("ghost model", "ghostbusters.ghosts")
+GHOST_MODELS = Registry("ghost model", "ghostbusters.ghosts", base=GhostModel)
 for _model in (Clockwise, RandomWalk, Stationary, Dispersing, GoSouth):
     GHOST_MODELS.add(_model)
 
 
 def make_ghost_model(spec: str) -> GhostModel:
-    """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``."""
+    """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``, or from
+    ``path/to/file.py:Class[:options]`` / ``package.module:Class[:options]``."""
 
-    return build(GHOST_MODELS, spec, base=GhostModel)
-
+    return build(GHOST_MODELS, spec)
