@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -149,9 +150,9 @@ class Board:
     region: np.ndarray
     index_grid: np.ndarray = field(repr=False)
     tables: DerivedTables = field(default_factory=DerivedTables, repr=False, compare=False)
-    _distance_rows: dict = field(default_factory=dict, repr=False, compare=False)
+    _distance_rows: dict[str, dict[int, np.ndarray]] = field(default_factory=dict, repr=False, compare=False)
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> tuple[Any, ...]:
         # Rebuilt from its text in another process, so its arrays are frozen there too.
         return (parse_layout, (self.text, self.name, self.name))
 
@@ -203,8 +204,7 @@ class Board:
                 once.clear()
                 row = once[int(i)] = freeze(self._manhattan_row(i))
             return row
-        return self._keep(store, i, once.pop(i, None)
-                          if i in once else self._manhattan_row(i))
+        return self._keep(store, i, once.pop(i) if i in once else self._manhattan_row(i))
 
     def _manhattan_row(self, i: int) -> np.ndarray:
         """Cell ``i``'s row, frozen: in int32 blocks written straight into frozen memory."""
@@ -233,8 +233,10 @@ class Board:
         """The Manhattan distances from cell ``i`` to ``cells`` (on a large board without a
         row over the board)."""
         if self.n < LARGE_BOARD:
-            return self.manhattan(i)[cells]
-        return np.abs(self.xy[cells] - self.xy[i]).sum(axis=-1)
+            dist: np.ndarray = self.manhattan(i)[cells]
+            return dist
+        far: np.ndarray = np.abs(self.xy[cells] - self.xy[i]).sum(axis=-1)
+        return far
 
     def maze(self, i: int) -> np.ndarray:
         """(n,) int32: maze (shortest-path) distance from cell ``i``, ``-1`` if unreachable.
@@ -244,7 +246,8 @@ class Board:
         is :meth:`manhattan` (the same numbers, without a search).
         """
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[int(i)]
+            dist: np.ndarray = self._all_pairs()[int(i)]
+            return dist
         if self.fills_rectangle:
             return self.manhattan(i)
         store = self._rows("maze")
@@ -288,10 +291,12 @@ class Board:
         (``maze_rows(sources)[:, cells]``; on a large room without a row over the board)."""
         sources, cells = np.asarray(sources), np.asarray(cells)
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[sources[..., :, None], cells[..., None, :]]
+            dist: np.ndarray = self._all_pairs()[sources[..., :, None], cells[..., None, :]]
+            return dist
         if self.fills_rectangle:
             d = np.abs(self.xy[sources][..., :, None, :] - self.xy[cells][..., None, :, :])
-            return d.sum(axis=-1).astype(np.int32)
+            room: np.ndarray = d.sum(axis=-1).astype(np.int32)
+            return room
         if sources.ndim == 1 and cells.ndim == 1:
             return self.maze_rows(sources)[:, cells]
         rows = self.maze_rows(sources.reshape(-1)).reshape(sources.shape + (self.n,))
@@ -305,7 +310,8 @@ class Board:
         breadth-first sweep from all sources; larger boards search from each source lazily.
         """
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[cells]
+            rows: np.ndarray = self._all_pairs()[cells]
+            return rows
         return np.stack([self.maze(c) for c in np.asarray(cells).tolist()])
 
     def ascii(self, marks: dict[int, str] | None = None) -> str:
@@ -352,8 +358,8 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
     all_index[open_xy[:, 0], open_xy[:, 1]] = np.arange(len(open_xy))
     all_nbrs = _neighbour_table(open_xy, all_index)
 
-    ghosts = sorted(ghosts.tolist(), key=lambda p: (-p[1], p[0]))
-    for gx, gy in ghosts:
+    ghost_xy: list[list[int]] = sorted(ghosts.tolist(), key=lambda p: (-p[1], p[0]))
+    for gx, gy in ghost_xy:
         if (all_nbrs[all_index[gx, gy], 1:] < 0).all():
             raise LayoutError(
                 source, *where(gx, gy), "this ghost start is walled in: no open cell next to it"
@@ -363,7 +369,7 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
         xy, index_grid, neighbours = open_xy, all_index, all_nbrs
         region = np.zeros(len(xy), dtype=np.int64)
     else:
-        ghost_ids = np.array([all_index[gx, gy] for gx, gy in ghosts])
+        ghost_ids = np.array([all_index[gx, gy] for gx, gy in ghost_xy])
         reach = bfs_distances(all_nbrs, ghost_ids) >= 0
         if not reach[all_index[px, py]]:
             raise LayoutError(
@@ -381,7 +387,7 @@ def _build(name: str, rows: list[str], source: str, line_of: list[int],
         xy=freeze(xy),
         neighbours=freeze(neighbours),
         pacman_start=int(index_grid[px, py]),
-        ghost_starts=tuple(int(index_grid[gx, gy]) for gx, gy in ghosts),
+        ghost_starts=tuple(int(index_grid[gx, gy]) for gx, gy in ghost_xy),
         region=freeze(region),
         index_grid=freeze(index_grid),
     )

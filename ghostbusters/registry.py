@@ -129,7 +129,7 @@ def parameters_of(obj: Any, kind: str) -> dict[str, Any]:
     return {k: getattr(obj, k) for k in names}
 
 
-def table_key(obj: Any, what: str) -> tuple:
+def table_key(obj: Any, what: str) -> tuple[Any, ...]:
     """The key of a table derived from ``obj`` in a board's tables: ``what``, its class and
     its parameters (``obj.params()``)."""
     cls = type(obj)
@@ -372,10 +372,10 @@ class Registry:
             parsed = parse_spec(spec, self.kind)
             builtin = self.builtin(head)
         elif sep and _is_path(head):
-            attr, _, options = rest.partition(":")
+            attr, _, option_text = rest.partition(":")
             obj = load(f"{head}:{attr}", self.kind)
             entry = self.entry_for(obj)
-            parsed = replace(parse_spec(spec, self.kind, rest=options), name=spec)
+            parsed = replace(parse_spec(spec, self.kind, rest=option_text), name=spec)
             builtin = False
         elif head.endswith(".py"):
             raise GhostbustersError(f"{self.kind} {spec!r}: name the class, as {head}:ClassName")

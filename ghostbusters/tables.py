@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Callable, Hashable, Iterable
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -36,14 +36,14 @@ def freeze(array: np.ndarray) -> np.ndarray:
         return out
     # Keep a Fortran-ordered table Fortran-ordered: numpy's sums follow the memory order, so
     # the same layout gives bit-identical results.
-    order = "F" if a.flags.f_contiguous and not a.flags.c_contiguous else "C"
+    order: Literal["F", "C"] = "F" if a.flags.f_contiguous and not a.flags.c_contiguous else "C"
     return np.frombuffer(a.tobytes(order=order), dtype=a.dtype).reshape(a.shape, order=order)
 
 
 def is_frozen(a: np.ndarray) -> bool:
     """True when ``a`` is read-only over an immutable ``bytes`` object (nothing can make it
     writeable again)."""
-    base = a
+    base: object = a
     while isinstance(base, np.ndarray):
         base = base.base
     return not a.flags.writeable and isinstance(base, bytes)
@@ -78,11 +78,11 @@ class DerivedTables:
     def get(self, key: Hashable, build: Callable[[], T]) -> T:
         """The table under ``key``, built by ``build()`` the first time."""
         try:
-            return self._tables[key]
+            table: T = self._tables[key]
         except KeyError:
-            value = _freeze_all(build())
-            self._tables[key] = value
-            return value
+            table = _freeze_all(build())
+            self._tables[key] = table
+        return table
 
     def __contains__(self, key: Hashable) -> bool:
         return key in self._tables

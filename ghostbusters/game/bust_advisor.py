@@ -44,7 +44,8 @@ CANDIDATES = 512
 
 def ghost_here(beliefs: np.ndarray) -> np.ndarray:
     """(n,) ``1 - prod_g (1 - b_g(c))``: the chance that some ghost is on each cell."""
-    return 1.0 - np.prod(1.0 - beliefs, axis=0)
+    hit: np.ndarray = 1.0 - np.prod(1.0 - beliefs, axis=0)
+    return hit
 
 
 def distances(board: Board, cells: np.ndarray) -> np.ndarray:
@@ -60,7 +61,8 @@ def probe_information(sensor_table: np.ndarray, entropy_by_distance: np.ndarray,
     reading = beliefs[None, :, :] @ sensor_table[dist]  # (k, G, R): P(colour of ghost g)
     with np.errstate(divide="ignore", invalid="ignore"):
         h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=(1, 2))
-    return h_reading - (beliefs @ entropy_by_distance[dist].T).sum(axis=0)
+    gain: np.ndarray = h_reading - (beliefs @ entropy_by_distance[dist].T).sum(axis=0)
+    return gain
 
 
 class BustAdvisor:

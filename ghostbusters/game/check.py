@@ -16,6 +16,7 @@ handed. Exceptions are violations too (with the method and the turn).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from collections.abc import Callable, Iterator
@@ -193,9 +194,9 @@ def _bust(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> Non
             if action == "wait":
                 runner.call("elapse", game.wait, latest)
             elif action == "probe":
-                runner.call("elapse + observe (probe)", lambda c=cell: game.probe(c), latest)
+                runner.call("elapse + observe (probe)", functools.partial(game.probe, cell), latest)
             else:
-                runner.call("observe (bust)", lambda c=cell: game.bust(c), latest)
+                runner.call("observe (bust)", functools.partial(game.bust, cell), latest)
             if game.over:
                 break
     except _StopScenario:

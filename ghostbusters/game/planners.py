@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterable, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -71,7 +72,8 @@ def lookahead_costs(board: Board, tables: Sequence[tuple[Transition, np.ndarray]
             ahead[rows] = table.elapse(ahead[rows])
     maze = board.maze_rows(cells).astype(np.float64)  # (5, n), -1 across regions
     maze[maze < 0] = UNREACHABLE
-    return ahead @ maze.T
+    costs: np.ndarray = ahead @ maze.T
+    return costs
 
 
 def predict(tables: Sequence[tuple[Transition, np.ndarray]], beliefs: np.ndarray,
@@ -132,7 +134,9 @@ def tour_costs(first: np.ndarray, living: np.ndarray, predicted: np.ndarray,
 def reading_entropy(sensor_table: np.ndarray) -> np.ndarray:
     """(D + 1,) ``H(reading | d)`` in nats for each distance ``d`` of a sensor table."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        return -np.where(sensor_table > 0, sensor_table * np.log(sensor_table), 0.0).sum(axis=1)
+        entropy: np.ndarray = -np.where(sensor_table > 0, sensor_table * np.log(sensor_table),
+                                        0.0).sum(axis=1)
+        return entropy
 
 
 def information_gain(board: Board, sensor_table: np.ndarray, entropy_by_distance: np.ndarray,
@@ -144,7 +148,8 @@ def information_gain(board: Board, sensor_table: np.ndarray, entropy_by_distance
     reading = beliefs[None, :, :] @ sensor_table[dist]  # (5, G, R): P(reading)
     with np.errstate(divide="ignore", invalid="ignore"):
         h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=2)
-    return h_reading.T - beliefs @ entropy_by_distance[dist].T
+    gain: np.ndarray = h_reading.T - beliefs @ entropy_by_distance[dist].T
+    return gain
 
 
 def _whole(value: float, what: str, low: int, high: int) -> int:
@@ -195,7 +200,8 @@ class PlannerAgent(Agent):
         self._pursuit: list[tuple[Pursuit, np.ndarray]] = []
         self._values: list[np.ndarray] = []  # each ghost's pursuit values, for tours
         if self.uses_pursuit and board.n <= PURSUIT_LIMIT:
-            self._pursuit = [(pursuit(board, model), rows) for model, rows in groups]
+            # Not None: the board is within PURSUIT_LIMIT.
+            self._pursuit = [(cast(Pursuit, pursuit(board, model)), rows) for model, rows in groups]
             by_ghost = {g: t.value for t, rows in self._pursuit for g in rows.tolist()}
             self._values = [by_ghost[g] for g in range(len(self.ghost_models))]
 
@@ -208,7 +214,8 @@ class PlannerAgent(Agent):
 
     def plan(self, pacman: int, beliefs: np.ndarray) -> int:
         """The move from ``pacman`` for ``beliefs`` (G, n), zero rows for captured ghosts."""
-        living = beliefs.any(axis=1)
+        # numpy's stubs allow a scalar for any(axis=...); it is an array here.
+        living = cast(np.ndarray, beliefs.any(axis=1))
         if not living.any():
             return 0
         legal = self.board.neighbours[pacman] >= 0

@@ -129,7 +129,9 @@ class GameRecord:
 
     def evidences(self) -> list[Evidence]:
         """The evidence of every turn, in order."""
-        return hunt_sequence(self.board, self.sensor, self.pacman, self.readings)
+        evidences: list[Evidence] = hunt_sequence(self.board, self.sensor, self.pacman,
+                                                  self.readings)
+        return evidences
 
 
 class Recorder(Listener):

@@ -44,8 +44,8 @@ class InferenceModule(ABC):
     ``world``, ``board``, ``ghost_models``, ``sensor``, ``rng`` and ``resets``.
     """
 
-    #: The registry name (also shown by the display and in reports).
-    name: ClassVar[str] = "custom"
+    #: The registry name (also shown by the display and in reports); a wrapper sets its own.
+    name: str = "custom"
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         """Start tracking the world's ghosts from the uniform prior."""
@@ -161,7 +161,7 @@ class PerGhost(InferenceModule):
         return out
 
     @property
-    def resets(self) -> int:  # type: ignore[override]
+    def resets(self) -> int:
         return sum(int(getattr(m, "resets", 0)) for m in self.modules)
 
     @resets.setter

@@ -90,7 +90,8 @@ def _move_probs(board: Board, models: Sequence[GhostModel], living: Sequence[int
     model = models[g]
     cells = coords[:, j] if cells is None else cells
     if not model.uses_context:
-        return model.table(board).probs[cells]
+        probs: np.ndarray = model.table(board).probs[cells]
+        return probs
     return model.move_probs(board, cells, pacman, _context(coords, living, g, len(models)))
 
 

@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -87,7 +87,7 @@ def belief_violations(beliefs: Any, evidence: Evidence | None, num_ghosts: int, 
 
 
 @contextmanager
-def time_limit(seconds: float | None):
+def time_limit(seconds: float | None) -> Iterator[None]:
     """Raise :class:`StepTimeout` in the body after ``seconds`` (main thread, POSIX only)."""
     usable = (seconds is not None and hasattr(signal, "setitimer")
               and threading.current_thread() is threading.main_thread())
@@ -99,7 +99,7 @@ def time_limit(seconds: float | None):
         raise StepTimeout()
 
     old = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, float(seconds))
+    signal.setitimer(signal.ITIMER_REAL, float(cast(float, seconds)))  # usable: not None
     try:
         yield
     finally:
@@ -125,7 +125,7 @@ class Guarded(InferenceModule):
         self.name = getattr(inner, "name", spec)
         self._evidence: Evidence | None = None
         self._observed = False
-        self._checked: Any = None
+        self._checked: np.ndarray | None = None
 
     def _call(self, method: str, fn: Callable[[], T]) -> T:
         turn = "" if self._evidence is None else f" at turn {self._evidence.turn}"

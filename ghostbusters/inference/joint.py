@@ -47,6 +47,7 @@ from ghostbusters.evidence import Evidence
 from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.particle import (
     MoveTable,
+    ParticleOptions,
     configure,
     even_cells,
     move_table,
@@ -94,7 +95,7 @@ def padded_moves(board: Board, model: GhostModel) -> tuple[np.ndarray, np.ndarra
     return board.tables.get(model.table_key("joint-moves"), make)
 
 
-class JointParticleFilter(InferenceModule):
+class JointParticleFilter(InferenceModule, ParticleOptions):
     """Particles over the ghosts' joint state, ``(N, G)`` cells (``-1`` = captured).
 
     Parameters
@@ -214,7 +215,7 @@ class JointParticleFilter(InferenceModule):
 
     def _move(self, deferred: _Deferred) -> np.ndarray:
         """(N, G) the particles after the deferred move, drawn from the model alone."""
-        after = deferred.before.copy()
+        after: np.ndarray = deferred.before.copy()
         rows = np.arange(self.num_particles)
         for g, p in deferred.probs.items():
             after[:, g] = deferred.succ[g][rows, sample_moves(p, self.rng)]
@@ -227,7 +228,8 @@ class JointParticleFilter(InferenceModule):
         elsewhere; a living ghost has likelihood 0 for the captured state.
         """
         if evidence.captured[g]:
-            return (cells == CAPTURED).astype(np.float64)
+            like: np.ndarray = (cells == CAPTURED).astype(np.float64)
+            return like
         # CAPTURED (-1) gathers the last cell's coordinates; its likelihood is zeroed below.
         like = evidence.likelihood_at(g, cells)
         like[cells < 0] = 0.0

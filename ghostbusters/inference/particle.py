@@ -60,6 +60,7 @@ from ghostbusters.evidence import Evidence, GhostEvidence
 from ghostbusters.inference.base import GhostInference, InferenceModule
 from ghostbusters.inference.resampling import (
     DEFAULT_SCHEME,
+    Scheme,
     effective_sample_size,
     get_scheme,
     systematic,
@@ -220,7 +221,8 @@ def sample_successors(table: MoveTable, cells: np.ndarray, rng: np.random.Genera
     slot <<= 1  # pairs[2 s] is the alias's successor, pairs[2 s + 1] the slot's own
     slot += keep
     if out is None:
-        return table.pairs[slot]
+        pair: np.ndarray = table.pairs[slot]
+        return pair
     return np.take(table.pairs, slot, out=out)
 
 
@@ -244,7 +246,20 @@ def draw_rows(terms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return draw_from_cdf(np.cumsum(terms, axis=1), rng)
 
 
-class ParticleFilter(InferenceModule):
+class ParticleOptions:
+    """The options every particle filter takes, as :func:`configure` sets them (declared for
+    the type checker: the one-ghost and the joint layouts share them)."""
+
+    num_particles: int
+    scheme_name: str
+    scheme: Scheme
+    ess: float | None
+    init: str
+    proposal: str
+    resamples: int
+
+
+class ParticleFilter(InferenceModule, ParticleOptions):
     """A particle filter per ghost: ``particles`` are ``(G, N)`` int32 cells, ``weights``
     ``(G, N)``. Each ghost's row is updated in a handful of array operations over its ``N``
     particles; no step touches all ``n`` cells (only reading :attr:`beliefs` does).
@@ -299,7 +314,8 @@ class ParticleFilter(InferenceModule):
     # -- steps (one row per ghost, each vectorised over its particles) --------------------
     def _living(self, evidence: Evidence) -> list[int]:
         self.captured |= evidence.captured[self.ghost_ids]
-        return np.flatnonzero(~self.captured).tolist()
+        living: list[int] = np.flatnonzero(~self.captured).tolist()
+        return living
 
     def _reinitialise(self, g: int, evidence: Evidence) -> None:
         """The lecture's rule for impossible evidence: spread the particles again (counted)
@@ -457,15 +473,17 @@ class ParticleGhostInference(GhostInference):
 
     @property
     def belief(self) -> np.ndarray:
-        return self._filter.beliefs[0].copy()
+        belief: np.ndarray = self._filter.beliefs[0].copy()
+        return belief
 
     @property
     def particles(self) -> np.ndarray:
         """(N,) the particles' cells."""
-        return self._filter.particles[0]
+        cells: np.ndarray = self._filter.particles[0]
+        return cells
 
     @property
-    def resets(self) -> int:  # type: ignore[override]
+    def resets(self) -> int:
         return self._filter.resets if hasattr(self, "_filter") else 0
 
     @resets.setter
@@ -473,7 +491,7 @@ class ParticleGhostInference(GhostInference):
         pass  # the count lives in the wrapped filter
 
 
-def configure(module: Any, particles: Any, resampling: Any, ess: Any, init: Any,
+def configure(module: ParticleOptions, particles: Any, resampling: Any, ess: Any, init: Any,
               proposal: Any) -> None:
     """Check the options every particle filter takes and set them on ``module``."""
     module.num_particles = check_particles(particles)

@@ -149,7 +149,8 @@ def get_scheme(name: str) -> Scheme:
     """The scheme called ``name``; :class:`GhostbustersError` naming the choices otherwise."""
     if not isinstance(name, str):
         raise SCHEMES.unknown(repr(name))
-    return SCHEMES.get(name)
+    scheme: Scheme = SCHEMES.get(name)
+    return scheme
 
 
 def normalise_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, float]:

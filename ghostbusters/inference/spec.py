@@ -14,7 +14,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from ghostbusters.inference.base import GhostInference, InferenceModule, PerGhost
 from ghostbusters.inference.guard import Guarded
@@ -65,7 +65,7 @@ class ModuleSpec:
 
     @property
     def cls(self) -> type:
-        return self.plugin.obj
+        return cast(type, self.plugin.obj)  # the registry checked it is a class
 
     @property
     def options(self) -> dict[str, Any]:

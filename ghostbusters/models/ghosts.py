@@ -25,7 +25,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -116,7 +116,7 @@ class Transition:
     def draw(self, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(m,) the next cell of a ghost on each of ``cells``, drawn from its row of ``probs``
         with the next ``m`` uniforms of ``rng`` (:meth:`draw_with`)."""
-        return self.draw_with(cells, rng.random(np.shape(cells)[0]))
+        return self.draw_with(cells, rng.random(len(cells)))
 
     def draw_with(self, cells: np.ndarray, u: np.ndarray) -> np.ndarray:
         """:meth:`draw` with the uniforms ``u`` (one per cell) given.
@@ -126,7 +126,8 @@ class Transition:
         without building ``cdf`` and ``succ`` for every cell.
         """
         if self.probs.shape[0] < LARGE_BOARD:  # small tables: cheaper to gather from
-            return self.succ[cells, pick(self.cdf[cells], u)]
+            nxt: np.ndarray = self.succ[cells, pick(self.cdf[cells], u)]
+            return nxt
         moves = pick(np.cumsum(self.probs[cells], axis=1), u)
         nxt = self.neighbours[cells, moves]
         return np.where(nxt >= 0, nxt, cells)
@@ -182,7 +183,8 @@ class Transition:
         return step
 
     def _einsum_step(self, rows: np.ndarray) -> np.ndarray:
-        return np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
+        out: np.ndarray = np.einsum("gjk,jk->gj", rows.take(self.pred, axis=1), self.pred_probs)
+        return out
 
     def _gather_step(self, rows: np.ndarray) -> np.ndarray:
         """A move at a time: five 1-D gathers per row, summed in the order of k as einsum
@@ -205,7 +207,8 @@ class Transition:
         n = self.probs.shape[0]
         if n < STENCIL_CELLS:
             return None
-        runs = (self._raster_runs() if self._raster is not None
+        raster = self._raster
+        runs = (self._raster_runs(raster) if raster is not None
                 else kernels.stencil_runs_of(self._column, n))
         # Runs pay off when they are long (rooms), not when every cell differs (mazes).
         return runs if runs is not None and runs[0].size * 8 < n else None
@@ -237,14 +240,15 @@ class Transition:
                         return None
         return tuple((o or 0, valid[k]) for k, o in enumerate(offsets))
 
-    def _raster_runs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _raster_runs(self, raster: tuple[tuple[int, np.ndarray], ...]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`kernels.stencil_runs` on a raster board (:attr:`_raster`), a move at a time:
         ``pred_probs``'s column of move ``k`` is ``probs``'s one offset away (0 where no cell
         enters), so no gather is needed."""
         n = self.probs.shape[0]
         change = np.zeros(max(n - 1, 0), dtype=bool)
         column = np.zeros(n)  # one column at a time: no (n, 5) table
-        for k, (o, valid) in enumerate(self._raster):
+        for k, (o, valid) in enumerate(raster):
             lo, hi = max(0, -o), min(n, n - o)
             column.fill(0.0)
             np.copyto(column[lo:hi], self.probs[lo + o:hi + o, k], where=valid[lo:hi])
@@ -253,7 +257,7 @@ class Transition:
         first = starts[:-1]
         coeffs = np.zeros((first.size, 5))
         offsets = np.zeros(5, dtype=np.int64)
-        for k, (o, valid) in enumerate(self._raster):
+        for k, (o, valid) in enumerate(raster):
             has = valid[first]
             coeffs[has, k] = self.probs[first[has] + o, k]
             offsets[k] = o
@@ -264,7 +268,8 @@ class Transition:
         the beliefs one fixed offset away (a slice, no gather), added in the order of k. Where
         a move has probability 0 its term is ``0 * belief``, the 0 the gather adds; cells
         whose predecessor would fall off the board have probability 0 for that move."""
-        starts, coeffs, offs = self._stencil
+        # Chosen by elapse only when there is a stencil.
+        starts, coeffs, offs = cast("tuple[np.ndarray, np.ndarray, np.ndarray]", self._stencil)
         n = rows.shape[1] - 1
         lengths = np.diff(starts)
         out = np.zeros((rows.shape[0], n))
@@ -298,7 +303,7 @@ def draw_from_cdf(cdf: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     The one categorical sampler of the package: one uniform draw per row, scaled by the row's
     total (rows need not be normalised, only have a positive total).
     """
-    return pick(cdf, rng.random(cdf.shape[0]))
+    return pick(cdf, rng.random(len(cdf)))
 
 
 def pick(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -306,7 +311,8 @@ def pick(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
     each row above ``u`` times the row's total (0 in the one case where none is, ``u * total``
     rounding up to the total). Every draw of a move or a reading is this."""
     # The first entry whose cumulative sum exceeds u * total always has positive probability.
-    return np.argmax(cdf > (u * cdf[..., -1])[..., None], axis=-1)
+    picked: np.ndarray = np.argmax(cdf > (u * cdf[..., -1])[..., None], axis=-1)
+    return picked
 
 
 @dataclass(frozen=True)
@@ -362,7 +368,8 @@ class GhostModel(ABC):
         pacman : Pacman's cell when the ghosts move.
         others : (m, k) the other ghosts' cells for each row, ``-1`` for a captured ghost.
         """
-        return self.table(board).probs[cells]
+        probs: np.ndarray = self.table(board).probs[cells]
+        return probs
 
     def table(self, board: Board) -> Transition:
         """The :class:`Transition` table of :meth:`cell_probs`, built once per board."""
@@ -370,7 +377,7 @@ class GhostModel(ABC):
                                 lambda: Transition.build(board, self._probs_table(board)))
 
     @cached_property
-    def _transition_key(self) -> tuple:
+    def _transition_key(self) -> tuple[Any, ...]:
         return self.table_key("transition")
 
     def _probs_table(self, board: Board) -> np.ndarray:
@@ -378,7 +385,7 @@ class GhostModel(ABC):
         it in blocks writes it straight into frozen memory)."""
         return np.asarray(self.cell_probs(board), dtype=np.float64)
 
-    def table_key(self, what: str) -> tuple:
+    def table_key(self, what: str) -> tuple[Any, ...]:
         """The key of a table derived from this model in a board's tables (its class and
         its parameters: :func:`parameters_of`)."""
         return table_key(self, what)
@@ -394,7 +401,7 @@ class GhostModel(ABC):
         """(m,) next cells, each drawn from :meth:`move_probs` for its row with the next ``m``
         uniforms of ``rng`` (:meth:`sample_with`)."""
         cells = np.asarray(cells)
-        return self.sample_with(board, cells, rng.random(cells.shape[0]), pacman, others)
+        return self.sample_with(board, cells, rng.random(len(cells)), pacman, others)
 
     def sample_with(
         self,
@@ -440,11 +447,13 @@ def _row_max(a: np.ndarray) -> np.ndarray:
     top = a[:, 0].copy()
     for k in range(1, a.shape[1]):
         np.maximum(top, a[:, k], out=top)
-    return top[:, None]
+    probs: np.ndarray = top[:, None]
+    return probs
 
 
 def _uniform(legal: np.ndarray) -> np.ndarray:
-    return legal / _row_count(legal)
+    probs: np.ndarray = legal / _row_count(legal)
+    return probs
 
 
 def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
@@ -452,7 +461,8 @@ def _best_share(score: np.ndarray, legal: np.ndarray) -> np.ndarray:
     s = np.where(legal, score, -np.inf)
     # Within 1e-9 of the row's best: np.isclose(s, top, rtol=0, atol=1e-9), written out.
     best = (np.abs(s - _row_max(s)) <= 1e-9) & legal
-    return best / _row_count(best)
+    probs: np.ndarray = best / _row_count(best)
+    return probs
 
 
 @dataclass(frozen=True)
@@ -570,7 +580,8 @@ class Clockwise(BiasedModel):
         bits = (np.arange(1024)[:, None] >> np.arange(10)[None, :]) & 1
         legal, best = bits[:, :5].astype(bool), bits[:, 5:].astype(bool) & bits[:, :5].astype(bool)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return self.p * (best / _row_count(best)) + (1 - self.p) * _uniform(legal)
+            probs: np.ndarray = self.p * (best / _row_count(best)) + (1 - self.p) * _uniform(legal)
+            return probs
 
     def _probs_table(self, board: Board) -> np.ndarray:
         if type(self).cell_probs is not Clockwise.cell_probs:  # a subclass's own numbers
@@ -589,7 +600,8 @@ class GoSouth(BiasedModel):
         south = np.zeros_like(legal)
         south[:, 2] = legal[:, 2]
         south[~legal[:, 2], 0] = True  # blocked: the biased part stays put
-        return self.p * south + (1 - self.p) * _uniform(legal)
+        probs: np.ndarray = self.p * south + (1 - self.p) * _uniform(legal)
+        return probs
 
 
 @dataclass(frozen=True)
@@ -627,7 +639,8 @@ class Dispersing(BiasedModel):
         oxy = board.xy[np.maximum(others, 0)]  # (m, k, 2)
         dist = np.abs(board.xy[nxt][:, :, None, :] - oxy[:, None, :, :]).sum(axis=-1)
         score = (dist * alive[:, None, :]).sum(axis=-1).astype(np.float64)
-        return self.p * _best_share(score, legal) + (1 - self.p) * uniform
+        probs: np.ndarray = self.p * _best_share(score, legal) + (1 - self.p) * uniform
+        return probs
 
 
 #: The ghost models by name (entry-point group ``ghostbusters.ghosts``).
@@ -640,4 +653,4 @@ def make_ghost_model(spec: str) -> GhostModel:
     """A ghost model from its registry name and parameters, e.g. ``clockwise:p=0.9``, or from
     ``path/to/file.py:Class[:options]`` / ``package.module:Class[:options]``."""
 
-    return build(GHOST_MODELS, spec)
+    return cast(GhostModel, build(GHOST_MODELS, spec))  # the registry checks the class

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -37,7 +37,8 @@ def noise_pmf(width: int) -> np.ndarray:
     """``P(e)`` for ``e = -width..width``, proportional to ``2 ** (width - |e|)``."""
     e = np.arange(-width, width + 1)
     w = 2.0 ** (width - np.abs(e))
-    return w / w.sum()
+    probs: np.ndarray = w / w.sum()
+    return probs
 
 
 def noisy_distance_table(max_distance: int, width: int) -> np.ndarray:
@@ -81,9 +82,9 @@ class Sensor(ABC):
         """The sensor's parameters: its fields (for records, reports and cache keys)."""
         return parameters_of(self, "sensor")
 
-    def _key(self, what: str) -> tuple:
+    def _key(self, what: str) -> tuple[Any, ...]:
         """The key of this sensor's tables in a board's tables (parameters fixed at creation)."""
-        keys = self.__dict__.setdefault("_keys", {})
+        keys: dict[str, tuple[Any, ...]] = self.__dict__.setdefault("_keys", {})
         if what not in keys:
             keys[what] = table_key(self, what)
         return keys[what]
@@ -113,7 +114,8 @@ class Sensor(ABC):
         table = self.table(board)
         if not 0 <= reading < table.shape[1]:
             return np.zeros(board.n)
-        return table[board.manhattan(at), reading]
+        like: np.ndarray = table[board.manhattan(at), reading]
+        return like
 
     def likelihoods(self, board: Board, readings: np.ndarray, at: int) -> np.ndarray:
         """(k, n): :meth:`likelihood` for ``k`` readings at once (a new, writeable array)."""
@@ -123,8 +125,9 @@ class Sensor(ABC):
         distances = board.manhattan(at, keep=False)
         # The readings' columns as rows (k small arrays: no transposed copy of the table).
         if valid.all():
-            return table.T[readings].take(distances, axis=1)
-        like = table.T[np.where(valid, readings, 0)].take(distances, axis=1)
+            rows: np.ndarray = table.T[readings].take(distances, axis=1)
+            return rows
+        like: np.ndarray = table.T[np.where(valid, readings, 0)].take(distances, axis=1)
         like[~valid] = 0.0
         return like
 
@@ -198,7 +201,7 @@ class Sensor(ABC):
         :meth:`_cdf`.
         """
         ghosts = np.asarray(ghosts)
-        return self.sample_with(board, ghosts, at, rng.random(ghosts.shape[0]))
+        return self.sample_with(board, ghosts, at, rng.random(len(ghosts)))
 
     def sample_with(self, board: Board, ghosts: np.ndarray, at: int, u: np.ndarray) -> np.ndarray:
         """:meth:`sample` with the uniforms ``u`` (one per ghost) given: the game's draw."""
@@ -288,7 +291,7 @@ def make_sensor(spec: str) -> Sensor:
     """A sensor from its registry name and parameters, e.g. ``sonar`` or ``colour:width=1``,
     or from ``path/to/file.py:Class[:options]`` / ``package.module:Class[:options]``."""
 
-    return build(SENSORS, spec)
+    return cast(Sensor, build(SENSORS, spec))  # the registry checks the class
 
 
 def _scratch(work: Any, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
