@@ -19,7 +19,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from ghostbusters import __version__, budget
 from ghostbusters.board import Board, load_layout, shipped_layouts
@@ -84,7 +84,7 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> None:  # one line and exit 2, as argparse does, plus a hint
+    def error(self, message: str) -> NoReturn:  # one line and exit 2, as argparse does, plus a hint
         self.print_usage(sys.stderr)
         self.exit(2, f"{self.prog}: error: {message}\n")
 
@@ -199,7 +199,7 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
                         f"(default {DEFAULT_STEP_TIMEOUT:g})")
 
 
-def inference_options(args: argparse.Namespace) -> dict[str, object]:
+def inference_options(args: argparse.Namespace) -> dict[str, Any]:
     return {"particles": args.particles, "resampling": args.resampling}
 
 
@@ -272,7 +272,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     wins = sum(r.won for r in results)
     counters = {key: sum(r.stats.get(key, 0) for r in results)
                 for key in dict.fromkeys(k for r in results for k in r.stats)}
-    rows = [
+    rows: list[list[Any]] = [
         ["games", len(results)],
         ["wins", f"{wins} ({wins / len(results):.0%})"],
         ["score", f"mean {statistics.fmean(scores):.1f}  sd "

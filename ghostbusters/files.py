@@ -112,7 +112,7 @@ def _check_folder(path: Path, folder: Path, what: str, make_parents: bool, need:
         raise GhostbustersError(f"{label}: the disk is full ({free:,} bytes free in {existing})")
 
 
-def check_destination(path: Path, what: str, force: bool) -> None:
+def check_destination(path: PathLike, what: str, force: bool) -> None:
     """Refuse a destination that exists (without ``force``), is a link, a folder or not a
     regular file; the destination's folder is :func:`check_output`'s to check."""
     label = _label(path, what)

@@ -15,6 +15,7 @@ so replaying the hunter's module reproduces the game's beliefs exactly, particle
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +64,7 @@ def replay(
     record: GameRecord,
     inference: InferenceModule | ModuleSpec | str = "exact",
     rng: np.random.Generator | None = None,
-    **options: object,
+    **options: Any,
 ) -> Replay:
     """Run ``inference`` (a module, or a spec to build one) on ``record``.
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from ghostbusters import kernels
 from ghostbusters.cli import (
@@ -167,8 +167,8 @@ def launch_replay(args: argparse.Namespace, view: Any = None) -> int:
     if args.record is not None:
         from ghostbusters.display.export import open_recording
 
-        recording = open_recording(_record_target(args, False), args.fps, _turns(args),
-                                   args.force)
+        target = cast(Path, _record_target(args, False))  # --record given: a Path
+        recording = open_recording(target, args.fps, _turns(args), args.force)
         written = export_replay(data, recording, show_ghosts=args.show_ghosts,
                                 zoom=args.zoom, palette=args.palette)
         print(f"wrote {written}: {args.replay}, filtered ({args.inference})")

@@ -35,7 +35,7 @@ import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -441,7 +441,7 @@ class BoardView:
                 region = paint[cols][:, rows]  # whole columns first: two plain gathers
                 self._image = self._colour(region, frame, beliefs, beliefs_key)
                 self._image_key, self._held = key, None
-            return self._image
+            return cast(np.ndarray, self._image)  # made above, or kept from the last frame
         c0, c1, r0, r1 = self.visible()
         held = self._held  # the beliefs and the cells (a0, a1, b0, b1) of self._image
         if held is None or held[0] != beliefs_key or not (
@@ -454,8 +454,9 @@ class BoardView:
             a0, a1, b0, b1 = bounds
             self._image = self._colour(paint[a0:a1, b0:b1], frame, beliefs, beliefs_key)
             self._held, self._image_key = (beliefs_key, bounds), None
-        a0, _, b0, _ = self._held[1]
-        return self._image[c0 - a0:c1 - a0, r0 - b0:r1 - b0]
+        # Both set: just made, or kept with the bounds that cover the view.
+        a0, _, b0, _ = cast(tuple, self._held)[1]
+        return cast(np.ndarray, self._image)[c0 - a0:c1 - a0, r0 - b0:r1 - b0]
 
     def _colour(self, region: np.ndarray, frame: Frame, beliefs: np.ndarray,
                 beliefs_key: tuple) -> np.ndarray:
@@ -600,7 +601,7 @@ class BoardView:
         angle = {1: -90.0, 2: 90.0, 3: 0.0, 4: 180.0}.get(facing or 3, 0.0)
         mouth = 35.0
         steps = 24
-        pts = [(cx, cy)]
+        pts: list[tuple[float, float]] = [(cx, cy)]
         for k in range(steps + 1):
             a = math.radians(angle + mouth + (360 - 2 * mouth) * k / steps)
             pts.append((cx + radius * math.cos(a), cy + radius * math.sin(a)))

@@ -27,8 +27,9 @@ import numpy as np
 
 from ghostbusters.game.rules import Game
 from ghostbusters.inference.spec import ModuleSpec
-from ghostbusters.models.ghosts import GhostModel, format_spec, make_ghost_model
+from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.registry import format_spec
 
 MIN_WIDTH, MAX_WIDTH = 0, 15
 MIN_PARTICLES, MAX_PARTICLES = 10, 1_000_000
@@ -93,8 +94,8 @@ class Tuning:
             value = int(np.clip(self.width + (1 if up else -1), MIN_WIDTH, MAX_WIDTH))
             new = replace(self, width=value) if value != self.width else None
         elif what == "p" and self.p is not None:
-            value = round(float(np.clip(self.p + (P_STEP if up else -P_STEP), 0.0, 1.0)), 2)
-            new = replace(self, p=value) if value != self.p else None
+            p = round(float(np.clip(self.p + (P_STEP if up else -P_STEP), 0.0, 1.0)), 2)
+            new = replace(self, p=p) if p != self.p else None
         elif what == "particles" and self.particles is not None:
             value = int(np.clip(self.particles * 2 if up else self.particles // 2,
                                 MIN_PARTICLES, MAX_PARTICLES))

@@ -67,7 +67,7 @@ class FrameSpec:
 class Renderer:
     """``panes`` views of one board side by side, :data:`PANE_GAP` apart."""
 
-    def __init__(self, board: Board, cell: int, num_ghosts: int, sensor: Sensor | None = None,
+    def __init__(self, board: Board, cell: float, num_ghosts: int, sensor: Sensor | None = None,
                  panes: int = 1, palette: str = "default", **view_options: Any) -> None:
         self.pg = load_pygame()
         self.board = board

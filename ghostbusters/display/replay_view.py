@@ -57,7 +57,7 @@ class ReplayData:
     """
 
     def __init__(self, record: GameRecord, inference: str = "exact",
-                 options: dict[str, object] | None = None) -> None:
+                 options: dict[str, Any] | None = None) -> None:
         self.record = record
         self.inference = inference
         self.options = dict(options or {})

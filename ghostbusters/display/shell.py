@@ -121,7 +121,7 @@ def register_view(cls: Any = None, **capabilities: Any) -> Any:
     return VIEWS.add(cls, **capabilities)
 
 
-def views() -> dict[str, type]:
+def views() -> dict[str, Any]:
     """Every registered view's class, by name (their modules imported)."""
     return {entry.name: VIEWS.get(entry.name) for entry in VIEWS.entries()}
 

@@ -315,7 +315,7 @@ class PlayWindow(BoardWindow):
         return len(self.views)
 
     @property
-    def view(self) -> BoardView:
+    def view(self) -> BoardView:  # type: ignore[override]  # read-only here: the first pane's
         """The first pane's view (all panes share its sizes)."""
         return self.views[0]
 

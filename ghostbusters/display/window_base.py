@@ -21,7 +21,7 @@ from typing import Any
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import DEFAULT_VIEWPORT, load_pygame
+from ghostbusters.display.board_view import DEFAULT_VIEWPORT, BoardView, load_pygame
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import surface_rgb
 
@@ -82,6 +82,10 @@ class BoardWindow:
 
     name = ""
     KEYS: tuple[Key, ...] = COMMON_KEYS
+    #: Set by the subclass (see above); ``cell`` is pixels per cell (below 1 on a huge board).
+    cell: float
+    view: BoardView
+    screen: Any
 
     #: Panes side by side and the pixels between them (for :meth:`resize`).
     panes = 1
@@ -245,7 +249,7 @@ class BoardWindow:
         status = self.view.status_height if getattr(self, "view", None) is not None else 120
         return (max(40, (w - (panes - 1) * self.pane_gap) // panes), max(40, h - status))
 
-    def _make_views(self, cell: int) -> None:
+    def _make_views(self, cell: float) -> None:
         raise NotImplementedError
 
     # -- time -------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ miss costs 10) or waits (a time step, free). ``reset(seed=s)`` is the game of ``
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -49,7 +49,7 @@ class BustEnv(gym.Env):
     render_mode : ``"human"``, ``"rgb_array"`` or ``"ansi"``.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array", "ansi"], "render_fps": 4}
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array", "ansi"], "render_fps": 4}
 
     def __init__(self, layout: str = "room", ghosts: str = "clockwise", sensor: str = "colour",
                  num_ghosts: int | None = 1, inference: str = "exact",
@@ -71,7 +71,7 @@ class BustEnv(gym.Env):
         self.render_mode = render_mode
         self.cell_size = int(cell_size)
         board, g = self.board, self.num_ghosts
-        self.no_reading = len(self.sensor.labels)
+        self.no_reading = len(cast(tuple, self.sensor.labels))  # a colour sensor: labelled
         self.action_space = spaces.Discrete(1 + 2 * board.n)
         self.observation_space = spaces.Dict({
             "readings": spaces.MultiDiscrete([self.no_reading + 1] * g),

@@ -83,7 +83,7 @@ def next_game_seed(rng: np.random.Generator) -> int:
     return int(rng.integers(2**63 - 1))
 
 
-class HuntEnv(gym.Env):
+class HuntEnv(gym.Env):  # type: ignore[name-defined]  # gym: loaded, untyped here
     """One hunt (see the module docstring).
 
     Parameters
@@ -94,7 +94,7 @@ class HuntEnv(gym.Env):
     cell_size : pixels per cell of the rendered board.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array", "ansi"], "render_fps": 8}
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array", "ansi"], "render_fps": 8}
 
     def __init__(self, layout: str = "smallHunt", ghosts: str = "clockwise",
                  sensor: str = "sonar", num_ghosts: int | None = None,

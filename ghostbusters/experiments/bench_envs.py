@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import time
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -59,7 +59,8 @@ def _minigrid(quick: bool) -> float | None:
         import minigrid  # noqa: F401  (registers its ids)
 
         env = gym.make("MiniGrid-Empty-8x8-v0")
-        _measured["minigrid"] = _single_env_rate(env, int(env.action_space.n), quick)
+        moves = cast(gym.spaces.Discrete, env.action_space).n  # MiniGrid's actions
+        _measured["minigrid"] = _single_env_rate(env, int(moves), quick)
     return _measured["minigrid"]
 
 

@@ -40,7 +40,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -463,8 +463,9 @@ def _beliefs_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, 
     if problems:  # the project's own module misbehaved: never the student's fault
         raise CheckError(f"cannot grade: the reference {case.reference} gave bad beliefs "
                          f"({problems[0]})")
+    expected = cast("list[np.ndarray]", reference)  # every entry an array: no problems
     runner.begin_case()  # the student's clock starts here
-    student = []
+    student: list[np.ndarray] = []
     for k, (b, p) in enumerate(student_beliefs(runner, case, world_message(board, told, sensor),
                                                scenario, (len(told), board.n), seed)):
         checked = check_beliefs(b, p, alive[k], joint)
@@ -472,11 +473,11 @@ def _beliefs_case(case: Case, runner: StudentRunner, key: bytes) -> tuple[bool, 
             raise CaseFailed(f"{_step_name(scenario, k)}: {checked}")
         student.append(checked)
     if case.compare == "l2":
-        miss = compare_l2(student, reference, alive, case.tolerance, scenario, board)
+        miss = compare_l2(student, expected, alive, case.tolerance, scenario, board)
         detail = f"{len(student)} steps within L2 {case.tolerance:g} of the reference"
     else:
-        miss = compare_tv(student, reference, alive, case, scenario, board)
-        tv = tv_distances(student, reference, alive)
+        miss = compare_tv(student, expected, alive, case, scenario, board)
+        tv = tv_distances(student, expected, alive)
         detail = (f"{len(student)} steps; total-variation distance to exact: max "
                   f"{tv.max() if tv.size else 0:.3f} (<= {case.tv_step:g}), mean "
                   f"{tv.mean() if tv.size else 0:.4f} (<= {case.tv_mean:g})")

@@ -145,7 +145,7 @@ def _expose(paths, stage):
     is covered, in this mount namespace only, by an empty tmpfs holding just the needed
     entries, bound from the real folder. Paths stay the same."""
     for _ in range(8):
-        todo = {}
+        todo: dict[str, set[str]] = {}
         for path in paths:
             where = _blocking(path)
             if where:
@@ -175,7 +175,7 @@ def _private_dirs(config, failed):
     keep = [k for k in config["keep"] if os.path.exists(k)]
     keep = [k for k in keep if not any(k != q and _inside(k, q) for q in keep)]
     held = {k: os.open(k, os.O_PATH | os.O_CLOEXEC) for k in keep}
-    covered = []
+    covered: list[str] = []
     try:
         for folder in config["private"]:
             if folder in keep or any(_inside(folder, c) for c in covered):
@@ -204,7 +204,7 @@ def _private_dirs(config, failed):
 def _lock_filesystem(config, names):
     """Private shared folders, fresh /proc, hidden paths, everything read-only; returns what
     failed (strings)."""
-    failed = []
+    failed: list[str] = []
     hide = config["hide"]
     _mount(None, "/", None, MS_REC | MS_PRIVATE)
     try:
@@ -343,7 +343,7 @@ def main():
     _wire(*config["fds"])
     _prctl(PR_SET_PDEATHSIG, 9, 0, 0, 0)
     os.setsid()
-    failed = []
+    failed: list[str] = []
     in_cgroup = _join_cgroup(config, failed)
     root = os.getuid() == 0
     names = _unshare(want_user=not root) if LINUX and config.get("namespaces", True) else set()

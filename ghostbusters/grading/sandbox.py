@@ -46,6 +46,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -398,9 +399,11 @@ class Sandbox:
         self.proc: subprocess.Popen[bytes] | None = None
         self.worker_pid: int | None = None
         self.to_worker = self.from_worker = -1
-        self.launch_report: dict[str, object] = {}
+        self.launch_report: dict[str, Any] = {}
         self._subreaper = False
         #: the sandbox's own user and group (a root grader; see :func:`sandbox_ids`)
+        self._uid: int | None
+        self._gid: int | None
         self._uid, self._gid = ids if ids is not None and os.getuid() == 0 else (None, None)
         self.root, self.skipped = build_folder(self.student, self._gid)
         self.cgroup: Path | None = None
@@ -427,7 +430,7 @@ class Sandbox:
         grader_read, worker_write = os.pipe()
         worker_read, grader_write = os.pipe()
         student_copy = self.root / "student" / self.student.name
-        config = {
+        config: dict[str, Any] = {
             "python": PYTHON,
             "argv": [PYTHON, "-I", "-S", "-B", "-c", BOOT, str(self.root / "lib"),
                      str(self.root / "student"), str(student_copy)],
@@ -474,12 +477,12 @@ class Sandbox:
             self.close()
             raise RuntimeError(f"the sandbox did not start ({exc})") from None
         self.worker_pid = self._find_worker()
-        if "pid" not in self.launch_report.get("namespaces", []):  # type: ignore[operator]
+        if "pid" not in self.launch_report.get("namespaces", []):
             self._subreaper = _prctl(PR_SET_CHILD_SUBREAPER, 1)
 
     def _find_worker(self) -> int:
         assert self.proc is not None
-        if "pid" not in self.launch_report.get("namespaces", []):  # type: ignore[operator]
+        if "pid" not in self.launch_report.get("namespaces", []):
             return self.proc.pid
         for _ in range(200):
             for pid in _pids():
@@ -499,7 +502,8 @@ class Sandbox:
     # -- what held -----------------------------------------------------------------------
     def layers(self) -> tuple[list[str], list[str]]:
         """(layers that hold, layers that do not), checked from ``/proc/<worker>``."""
-        held, missing = [], []
+        held: list[str] = []
+        missing: list[str] = []
         pid = self.worker_pid
         if pid is None:
             return held, ["no worker"]
@@ -524,7 +528,7 @@ class Sandbox:
             why = ("runs as root: the interpreter is not reachable for an unprivileged user "
                    "without a mount namespace"
                    if any(str(f).startswith("unprivileged")
-                          for f in self.launch_report.get("failed", []))  # type: ignore[union-attr]
+                          for f in self.launch_report.get("failed", []))
                    else "runs as root")
             check(uid != 0 and uid == self._uid,
                   f"unprivileged user of its own (uid {uid}, no other process has it)",

@@ -278,7 +278,7 @@ def main(path: str) -> None:
     them stacked ``(K, G, n)``)."""
     _quiet_descriptors()
     writer = _BoundedWriter(OUTPUT_LIMIT)
-    sys.stdout = sys.stderr = writer  # type: ignore[assignment]
+    sys.stdout = sys.stderr = writer
     try:
         student = load_student(path)
     except BaseException as exc:  # the student's import: report whatever it was
@@ -296,7 +296,7 @@ def main(path: str) -> None:
         if message.get("op") == "quit":
             return
         writer.reset()
-        sys.stdout = sys.stderr = writer  # type: ignore[assignment]
+        sys.stdout = sys.stderr = writer
         reply: dict[str, Any] = {"status": "ok"}
         blob = b""
         at = 0
