@@ -244,7 +244,7 @@ class Board:
         is :meth:`manhattan` (the same numbers, without a search).
         """
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[int(i)]
+            return self.all_pairs()[int(i)]
         if self.fills_rectangle:
             return self.manhattan(i)
         store = self._rows("maze")
@@ -279,8 +279,11 @@ class Board:
         store[int(i)] = row
         return row
 
-    def _all_pairs(self) -> np.ndarray:
+    def all_pairs(self) -> np.ndarray:
+        """(n, n) int32 maze distances between every pair of cells (-1: unreachable), built
+        once; for boards of up to :data:`ALL_PAIRS_LIMIT` cells."""
         return self.tables.get(("board", "maze-all"), lambda: all_pairs_distances(self.neighbours))
+
 
     def maze_between(self, sources: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """(..., k, m) int32: the maze distances from each of ``sources`` (..., k) to each of
@@ -288,7 +291,7 @@ class Board:
         (``maze_rows(sources)[:, cells]``; on a large room without a row over the board)."""
         sources, cells = np.asarray(sources), np.asarray(cells)
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[sources[..., :, None], cells[..., None, :]]
+            return self.all_pairs()[sources[..., :, None], cells[..., None, :]]
         if self.fills_rectangle:
             d = np.abs(self.xy[sources][..., :, None, :] - self.xy[cells][..., None, :, :])
             return d.sum(axis=-1).astype(np.int32)
@@ -305,7 +308,7 @@ class Board:
         breadth-first sweep from all sources; larger boards search from each source lazily.
         """
         if self.n <= ALL_PAIRS_LIMIT:
-            return self._all_pairs()[cells]
+            return self.all_pairs()[cells]
         return np.stack([self.maze(c) for c in np.asarray(cells).tolist()])
 
     def ascii(self, marks: dict[int, str] | None = None) -> str:

@@ -25,8 +25,10 @@ imported on the first call of a kernel, not with the package.
   ``u`` times its total; 0 if none) for many rows.
 - :func:`hunt_step` -- one turn of ``B`` hunts with one cell-only ghost model (the native
   vector env's hot path).
-- :func:`exact_update` -- one turn of the exact filter for ``B`` games (the vector env's
-  beliefs), with :func:`pairwise_sum`, numpy's own summation order for the normalisation.
+- :func:`exact_update` -- one turn of the exact filter for ``B`` games (``run``'s batches,
+  the vector env's beliefs), with :func:`pairwise_sum`, numpy's own summation order for the
+  normalisation; the games are shared out over numba's threads.
+- :func:`greedy_moves` -- the greedy agent's move for ``B`` games.
 - :func:`worth` -- whether an array is large enough to hand to a kernel (:data:`MIN_SIZE`).
 - :func:`only_if_worth` -- a block of little work runs the numpy paths rather than load numba
   (:data:`LOAD_WORTH`).
@@ -82,6 +84,7 @@ def only_if_worth(work: float) -> Iterator[None]:
 
 
 _PYTHON: dict[str, Callable[..., Any]] = {}  # the kernels' Python source, in definition order
+_PARALLEL: set[str] = set()  # the kernels compiled with numba's parallel loops
 _loaded = False
 
 
@@ -92,8 +95,9 @@ def _load() -> None:
     if not _loaded:
         import numba
 
+        globals()["_prange"] = numba.prange
         for name, fn in _PYTHON.items():
-            globals()[name] = numba.njit(cache=True, nogil=True)(fn)
+            globals()[name] = numba.njit(cache=True, nogil=True, parallel=name in _PARALLEL)(fn)
         _loaded = True
 
 
@@ -101,6 +105,19 @@ def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
     """A kernel: compiled on its first call (see :func:`_load`)."""
     name = fn.__name__
     _PYTHON[name] = fn
+    return _caller(name, fn)
+
+
+def _jit_parallel(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """A kernel whose outer loop (:func:`_prange`) numba shares out over its threads."""
+    _PARALLEL.add(fn.__name__)
+    return _jit(fn)
+
+
+_prange = range  # numba.prange inside compiled kernels
+
+
+def _caller(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
 
     def call(*args: Any) -> Any:
         _load()
@@ -395,20 +412,17 @@ def _normalise_row(row: np.ndarray, n: int, pacman: int, stack: np.ndarray,
 
 
 @_jit
-def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
+def _exact_games(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
                  fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
-                 sensor_table: np.ndarray, xy: np.ndarray,
-                 resets: np.ndarray) -> None:  # pragma: no cover - compiled
-    """``ExactFilter.update_hunt`` for every game (one ghost model): a fresh game starts
-    from the uniform prior and observes; the others elapse (Pacman's new cell ruled out
-    first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Each game's
-    resets are added to ``resets[b]``."""
-    num_games, num_ghosts = readings.shape
+                 sensor_table: np.ndarray, xy: np.ndarray, resets: np.ndarray,
+                 lo: int, hi: int) -> None:  # pragma: no cover - compiled
+    """:func:`exact_update` of the games ``lo`` to ``hi`` (with scratch of their own)."""
+    num_ghosts = readings.shape[1]
     n = pred.shape[0]
     moved = np.empty(n)
     dist = np.empty(n, dtype=np.int64)
     stack, values = np.empty((3, 64), dtype=np.int64), np.empty(64)
-    for b in range(num_games):
+    for b in range(lo, hi):
         p = pacman[b]
         px, py = xy[p, 0], xy[p, 1]
         for j in range(n):  # the readings' distances, once for the game's ghosts
@@ -437,6 +451,67 @@ def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, c
                 row[j] *= sensor_table[dist[j], r]
             row[p] *= 0.0
             resets[b] += _normalise_row(row, n, p, stack, values)
+
+
+@_jit_parallel
+def _exact_blocks(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
+                  fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
+                  sensor_table: np.ndarray, xy: np.ndarray, resets: np.ndarray,
+                  blocks: int) -> None:  # pragma: no cover - compiled
+    num_games = readings.shape[0]
+    for c in _prange(blocks):
+        _exact_games(padded, pacman, readings, code, fresh, pred, pred_probs, sensor_table,
+                     xy, resets, c * num_games // blocks, (c + 1) * num_games // blocks)
+
+
+def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
+                 fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
+                 sensor_table: np.ndarray, xy: np.ndarray, resets: np.ndarray) -> None:
+    """``ExactFilter.update_hunt`` for every game (one ghost model): a fresh game starts
+    from the uniform prior and observes; the others elapse (Pacman's new cell ruled out
+    first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Each game's
+    resets are added to ``resets[b]``. The games are shared out over numba's threads, a
+    block of games each; a game's numbers do not depend on which thread computes them."""
+    _load()
+    import numba
+
+    blocks = max(1, min(readings.shape[0], 4 * numba.get_num_threads()))
+    _exact_blocks(padded, pacman, readings, code, fresh, pred, pred_probs, sensor_table, xy,
+                  resets, blocks)
+
+
+@_jit
+def greedy_moves(beliefs: np.ndarray, pacman: np.ndarray, neighbours: np.ndarray,
+                 maze: np.ndarray, far: int, out: np.ndarray) -> None:  # pragma: no cover
+    """``GreedyAgent.act`` for every game: of each living ghost's most likely cell (its
+    first maximum), the one nearest to Pacman by maze distance (``maze``, every pair; -1:
+    unreachable; the first ghost on a tie), then the legal move closest to it (the first on
+    a tie); Stop where no target is reachable."""
+    num_games, num_ghosts, n = beliefs.shape
+    for b in range(num_games):
+        here = pacman[b]
+        best, target = far, -1
+        for g in range(num_ghosts):
+            top, arg, living = -1.0, 0, False
+            for j in range(n):
+                v = beliefs[b, g, j]
+                if v != 0.0:
+                    living = True
+                if v > top:
+                    top, arg = v, j
+            if living:
+                d = maze[arg, here]
+                if 0 <= d < best:
+                    best, target = d, arg
+        move = 0
+        if target >= 0:
+            closest = far + 1
+            for k in range(5):
+                c = neighbours[here, k]
+                d = maze[target, c] if c >= 0 else far
+                if d < closest:
+                    closest, move = d, k
+        out[b] = move
 
 
 def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:

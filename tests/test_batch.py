@@ -65,10 +65,15 @@ def test_no_seeds_play_no_games():
     assert batched(world, "exact", "greedy", [], batch=8) == []
 
 
-def test_the_greedy_batch_is_greedy_game_by_game():
-    """act_batch on random beliefs (some ghosts captured, some targets unreachable) gives each
-    game act's move."""
-    world = World.from_spec(layout="bigHunt")
+@pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("layout", ["bigHunt", "open:40x30:4"])
+def test_the_greedy_batch_is_greedy_game_by_game(monkeypatch, compiled, layout):
+    """act_batch on random beliefs (some ghosts captured, some targets unreachable, ties)
+    gives each game act's move, on the numpy and the compiled back end."""
+    if compiled and not kernels.ENABLED:
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(kernels, "ENABLED", compiled)
+    world = World.from_spec(layout=layout)
     board = world.board
     rng = np.random.default_rng(3)
     agent = GreedyAgent()
@@ -76,6 +81,7 @@ def test_the_greedy_batch_is_greedy_game_by_game():
     b, g = 200, world.num_ghosts
     beliefs = rng.random((b, g, board.n)) ** 8
     beliefs[rng.random((b, g)) < 0.3] = 0.0  # captured ghosts
+    beliefs[:20] = np.round(beliefs[:20], 1)  # ties between cells
     pacman = rng.integers(board.n, size=b)
     moves = agent.act_batch(pacman, beliefs)
     for k in range(b):

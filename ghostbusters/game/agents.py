@@ -23,6 +23,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ghostbusters import kernels
+from ghostbusters.board import ALL_PAIRS_LIMIT
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.registry import Registry
@@ -88,12 +90,36 @@ class GreedyAgent(Agent):
     name = "greedy"
 
     def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
-        return int(self.act_batch(np.array([evidence.pacman]), beliefs[None])[0])
+        board, here = self.board, evidence.pacman
+        living = beliefs.any(axis=1)
+        if not living.any():
+            return 0
+        nbrs = board.neighbours[here]  # nbrs[0] is Pacman's own cell (Stop)
+        # From each target to where each move leads (column 0: Pacman's cell; a wall's -1
+        # reads some cell, masked below).
+        maze = board.maze_between(np.argmax(beliefs[living], axis=1), nbrs)
+        away = maze[:, 0]
+        nearest = int(np.argmin(away))
+        if away[nearest] < 0:  # a target in another region of the board: distance -1
+            reachable = away >= 0
+            if not reachable.any():
+                return 0
+            nearest = int(np.argmin(np.where(reachable, away, _FAR)))
+        to_target = np.where(nbrs >= 0, maze[nearest], _FAR)
+        return int(np.argmin(to_target))
 
     def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
         """(B,) the moves of ``B`` games at once: Pacman on ``pacman`` (B,), beliefs
-        (B, G, n). Game ``b``'s move is :meth:`act`'s for its row (the agent keeps no state)."""
+        (B, G, n) -- the batch back end of :meth:`act`: game ``b``'s move is ``act``'s for its
+        row, held there by a test (the agent keeps no state between turns). With the
+        compiled kernels, on a board that keeps every pair's maze distance, one compiled
+        pass (:func:`kernels.greedy_moves`)."""
         board = self.board
+        if kernels.ENABLED and board.n <= ALL_PAIRS_LIMIT:
+            moves = np.empty(pacman.shape[0], dtype=np.int64)
+            kernels.greedy_moves(beliefs, np.ascontiguousarray(pacman), board.neighbours,
+                                 board.all_pairs(), int(_FAR), moves)
+            return moves
         nbrs = board.neighbours[pacman]  # (B, 5); column 0 is Pacman's own cell (Stop)
         # From each target to where each move leads (column 0: Pacman's cell; a wall's -1
         # reads some cell, masked below).
