@@ -27,7 +27,7 @@ imported on the first call of a kernel, not with the package.
   vector env's hot path).
 - :func:`exact_update` -- one turn of the exact filter for ``B`` games (``run``'s batches,
   the vector env's beliefs), with :func:`pairwise_sum`, numpy's own summation order for the
-  normalisation; the games are shared out over numba's threads.
+  normalisation.
 - :func:`greedy_moves` -- the greedy agent's move for ``B`` games.
 - :func:`worth` -- whether an array is large enough to hand to a kernel (:data:`MIN_SIZE`).
 - :func:`only_if_worth` -- a block of little work runs the numpy paths rather than load numba
@@ -84,7 +84,6 @@ def only_if_worth(work: float) -> Iterator[None]:
 
 
 _PYTHON: dict[str, Callable[..., Any]] = {}  # the kernels' Python source, in definition order
-_PARALLEL: set[str] = set()  # the kernels compiled with numba's parallel loops
 _loaded = False
 
 
@@ -95,9 +94,8 @@ def _load() -> None:
     if not _loaded:
         import numba
 
-        globals()["_prange"] = numba.prange
         for name, fn in _PYTHON.items():
-            globals()[name] = numba.njit(cache=True, nogil=True, parallel=name in _PARALLEL)(fn)
+            globals()[name] = numba.njit(cache=True, nogil=True)(fn)
         _loaded = True
 
 
@@ -106,15 +104,6 @@ def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
     name = fn.__name__
     _PYTHON[name] = fn
     return _caller(name, fn)
-
-
-def _jit_parallel(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """A kernel whose outer loop (:func:`_prange`) numba shares out over its threads."""
-    _PARALLEL.add(fn.__name__)
-    return _jit(fn)
-
-
-_prange = range  # numba.prange inside compiled kernels
 
 
 def _caller(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -453,31 +442,15 @@ def _exact_games(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, c
             resets[b] += _normalise_row(row, n, p, stack, values)
 
 
-@_jit_parallel
-def _exact_blocks(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
-                  fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
-                  sensor_table: np.ndarray, xy: np.ndarray, resets: np.ndarray,
-                  blocks: int) -> None:  # pragma: no cover - compiled
-    num_games = readings.shape[0]
-    for c in _prange(blocks):
-        _exact_games(padded, pacman, readings, code, fresh, pred, pred_probs, sensor_table,
-                     xy, resets, c * num_games // blocks, (c + 1) * num_games // blocks)
-
-
 def exact_update(padded: np.ndarray, pacman: np.ndarray, readings: np.ndarray, code: int,
                  fresh: np.ndarray, pred: np.ndarray, pred_probs: np.ndarray,
                  sensor_table: np.ndarray, xy: np.ndarray, resets: np.ndarray) -> None:
     """``ExactFilter.update_hunt`` for every game (one ghost model): a fresh game starts
     from the uniform prior and observes; the others elapse (Pacman's new cell ruled out
     first), renormalise, observe, renormalise. Captured ghosts' rows are 0. Each game's
-    resets are added to ``resets[b]``. The games are shared out over numba's threads, a
-    block of games each; a game's numbers do not depend on which thread computes them."""
-    _load()
-    import numba
-
-    blocks = max(1, min(readings.shape[0], 4 * numba.get_num_threads()))
-    _exact_blocks(padded, pacman, readings, code, fresh, pred, pred_probs, sensor_table, xy,
-                  resets, blocks)
+    resets are added to ``resets[b]``."""
+    _exact_games(padded, pacman, readings, code, fresh, pred, pred_probs, sensor_table, xy,
+                 resets, 0, readings.shape[0])
 
 
 @_jit
