@@ -3,11 +3,12 @@
 The map of this module
 ----------------------
 - :func:`stationary_distribution` -- ``(model, board)`` -> :class:`Stationary`: the vector, a
-  status (``unique``, ``reducible`` or ``periodic``), a one-line explanation, and the same per
-  connected region of the board (:class:`RegionStationary`).
-- :func:`strong_components` -- vectorised strongly connected components of the move graph.
-- :func:`closed_classes`, :func:`class_period` -- the chain's closed classes and their periods.
-- :func:`gth_stationary` -- an irreducible matrix's stationary vector by state reduction.
+  status (``unique``, ``reducible`` or ``periodic``), a one-line explanation, how it was
+  computed, and the same per connected region of the board (:class:`RegionStationary`).
+- :func:`strong_components`, :func:`closed_classes`, :func:`class_period` -- the chain's
+  communicating classes, which are closed, and their periods (:mod:`.classes`).
+- :func:`gth_stationary` -- one dense irreducible matrix's stationary vector by state
+  reduction (:mod:`.reduction`, which also does the sparse case).
 
 What the status means
 ---------------------
@@ -20,19 +21,30 @@ it started. With one closed class of period ``d > 1`` (``periodic``) the station
 is unique but a belief oscillates and never converges to it. When both hold the status is
 ``reducible`` and :attr:`Stationary.periodic` is also true.
 
-The vector is always the one the game's prior leads to: the long-run time average of ``elapse``
-from the uniform prior, with no readings (the plain limit when the chain is aperiodic). It is
-``sum_C w_C pi_C`` over the closed classes ``C``, where ``pi_C`` solves ``pi = pi T`` on ``C``
-and ``w_C`` is the probability that a ghost started uniformly ends up in ``C``. For closed
-classes of up to :data:`GTH_LIMIT` cells ``pi_C`` comes from :func:`gth_stationary` (state
-reduction, free of subtractions: accurate to ~1e-14 even on nearly reducible chains such as
-``clockwise:p=0.9`` on ``maze``, whose second eigenvalue is ``1 - 5e-15``); up to
-:data:`DENSE_LIMIT` cells from one dense linear solve (fast, but on a nearly reducible chain
-off by as much as its conditioning says); ``w_C`` is a linear solve of the absorption
-equations. On larger boards it is power iteration of the lazy chain ``(I + T) / 2``
-(same stationary distributions, never periodic) from the uniform prior, and
-:attr:`Stationary.converged` says whether it met the tolerance (on a nearly reducible chain
-it may stop far from the limit: the tolerance bounds the last step, not the distance).
+How it is computed, exactly at any size
+---------------------------------------
+The vector is always the one the game's prior leads to: the long-run time average of
+``elapse`` from the uniform prior, with no readings (the plain limit when the chain is
+aperiodic). It is ``sum_C w_C pi_C`` over the closed classes ``C``, where ``pi_C`` solves
+``pi = pi T`` on ``C`` and ``w_C`` is the probability that a ghost started uniformly ends up
+in ``C``. By structure, never by board size:
+
+1. The classes, closed or not, in time linear in the moves (:mod:`.classes`); each closed
+   class's period from breadth-first levels (1 at once where a ghost can stay put).
+2. Each closed class's ``pi_C`` by state reduction (Grassmann-Taksar-Heyman), which never
+   subtracts: accurate to rounding however nearly reducible the chain (``clockwise:p=0.9``
+   on ``maze`` has a second eigenvalue of ``1 - 5e-15``; a linear solve of
+   ``pi (T - I) = 0`` is off by 6e-3 there, and by 0.5 in total variation on a maze of
+   1,883 cells, with a residual of 1e-16). Small classes are one dense front; large ones are
+   cut along grid lines (nested dissection, :mod:`.reduction`): ``O(n^1.5)`` work and
+   ``O(n log n)`` memory on a room of ``n`` cells, less on a maze.
+3. ``w_C`` by the same elimination with the closed classes as sinks: each transient cell's
+   mass leaves along its row of the censored chain, and no subtraction makes the result
+   depend on how small a leak out of a nearly closed set is.
+
+Before any work the elimination's memory and time are estimated from its fronts: over the
+memory budget (:mod:`ghostbusters.budget`) or :data:`MAX_SECONDS` it is refused with both
+numbers, never run for hours nor answered approximately without saying so.
 
 What "converges" means
 ----------------------
@@ -44,23 +56,21 @@ then a game's beliefs never come close to it, even though it is unique.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from ghostbusters import budget
+from ghostbusters.analysis import classes as cls
+from ghostbusters.analysis import reduction
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import GhostModel, Transition
 
-#: Boards up to this many cells are solved directly (state reduction or a dense solve).
-DENSE_LIMIT = 2000
-#: Closed classes up to this many cells use state reduction (accurate on nearly reducible
-#: chains; ~1 s at 1,000 cells, growing as the cube); larger ones one dense solve.
-GTH_LIMIT = 1000
-#: Power iteration (large boards) stops when the L1 change per step is below this...
-TOLERANCE = 1e-12
-#: ...or after this many steps.
-MAX_ITERATIONS = 200_000
+#: Eliminations estimated to take longer than this many seconds are refused (with the
+#: estimate) rather than run unguarded.
+MAX_SECONDS = 1800.0
 
 UNIQUE, REDUCIBLE, PERIODIC = "unique", "reducible", "periodic"
 
@@ -100,7 +110,8 @@ class Stationary:
     periods : the period of each closed class.
     transient : (n,) bool, the cells outside every closed class (they end with 0 mass).
     regions : the same analysis per connected region.
-    converged : False only if power iteration (large boards) hit its step limit.
+    converged : always True: the vector is exact to rounding (kept for callers that ask).
+    method : how the vector was computed, and how long that took.
     """
 
     vector: np.ndarray
@@ -111,6 +122,7 @@ class Stationary:
     transient: np.ndarray
     regions: tuple[RegionStationary, ...]
     converged: bool = True
+    method: str = ""
 
     @property
     def unique(self) -> bool:
@@ -125,148 +137,104 @@ class Stationary:
         return any(p > 1 for p in self.periods)
 
 
-def _edges(table: Transition) -> tuple[np.ndarray, np.ndarray]:
-    """The moves with positive probability, as (source, target) cell arrays."""
-    n = table.succ.shape[0]
+def _edges(table: Transition) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The moves with positive probability, as (source, target, probability) arrays."""
+    n = table.probs.shape[0]
     keep = table.probs > 0
     src = np.broadcast_to(np.arange(n)[:, None], keep.shape)[keep]
-    return src, table.succ[keep]
+    return src, table.succ[keep], table.probs[keep]
 
 
 def strong_components(n: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    """(n,) a component label per node of the directed graph ``src -> dst``.
+    """(n,) a component label per node of the directed graph ``src -> dst`` (linear time,
+    vectorised: :func:`ghostbusters.analysis.classes.strong_components`)."""
+    return cls.strong_components(n, src, dst)
 
-    The colouring method, vectorised: each node takes the largest node index that reaches it;
-    a node whose colour is its own index is a root, and its component is the nodes of its
-    colour that reach it back. Repeat on what is left.
-    """
-    comp = np.full(n, -1, dtype=np.int64)
-    remaining = np.ones(n, dtype=bool)
-    index = np.arange(n)
-    while remaining.any():
-        keep = remaining[src] & remaining[dst]
-        s, d = src[keep], dst[keep]
-        colour = np.where(remaining, index, -1)
-        while True:
-            new = colour.copy()
-            np.maximum.at(new, d, colour[s])
-            if np.array_equal(new, colour):
-                break
-            colour = new
-        found = remaining & (colour == index)
-        same = colour[s] == colour[d]
-        s, d = s[same], d[same]
-        while True:
-            grow = found[d] & ~found[s]
-            if not grow.any():
-                break
-            found[s[grow]] = True
-        comp[found] = colour[found]
-        remaining &= ~found
-    return comp
+
+def _class_labels(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, int]:
+    """(n,) each state's closed class, numbered by lowest state, or -1 (transient); and the
+    number of closed classes."""
+    comp = cls.strong_components(n, src, dst)
+    closed = cls.closed_components(comp, src, dst)
+    first = np.full(n, n, dtype=np.int64)
+    np.minimum.at(first, comp[closed], np.flatnonzero(closed))
+    firsts = np.unique(first[comp[closed]])
+    rank = np.full(n + 1, -1, dtype=np.int64)
+    rank[firsts] = np.arange(firsts.size)
+    label = np.full(n, -1, dtype=np.int64)
+    label[closed] = rank[first[comp[closed]]]
+    return label, int(firsts.size)
+
+
+def _split(label: np.ndarray, count: int) -> tuple[np.ndarray, ...]:
+    """The cells of each class, lowest first."""
+    order = np.argsort(label, kind="stable")
+    order = order[label[order] >= 0]
+    sizes = np.bincount(label[order], minlength=count)
+    return tuple(np.split(order, np.cumsum(sizes)[:-1])) if count else ()
 
 
 def closed_classes(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, ...]:
     """The closed communicating classes (no edge leaves them), ordered by lowest cell."""
-    comp = strong_components(n, src, dst)
-    leaving = np.unique(comp[src][comp[src] != comp[dst]])
-    closed = np.setdiff1d(np.unique(comp), leaving)
-    classes = [np.flatnonzero(comp == c) for c in closed]
-    return tuple(sorted(classes, key=lambda c: int(c[0])))
+    return _split(*_class_labels(n, np.asarray(src), np.asarray(dst)))
 
 
 def class_period(cells: np.ndarray, src: np.ndarray, dst: np.ndarray, n: int) -> int:
-    """The period of a communicating class: the gcd of ``level(u) + 1 - level(v)`` over its
-    edges, with levels the breadth-first distances from one of its cells."""
-    inside = np.zeros(n, dtype=bool)
-    inside[cells] = True
-    keep = inside[src] & inside[dst]
-    s, d = src[keep], dst[keep]
-    level = np.full(n, -1, dtype=np.int64)
-    level[cells[0]] = 0
-    frontier = np.array([cells[0]])
-    step = 0
-    while frontier.size:
-        step += 1
-        on = np.zeros(n, dtype=bool)
-        on[frontier] = True
-        reached = np.unique(d[on[s]])
-        reached = reached[level[reached] < 0]
-        level[reached] = step
-        frontier = reached
-    return int(np.gcd.reduce(np.abs(level[s] + 1 - level[d])))
-
-
-def _dense_limit(table: Transition, classes: tuple[np.ndarray, ...], n: int) -> np.ndarray:
-    """``sum_C w_C pi_C``: ``pi_C`` by state reduction, ``w_C`` by a linear solve."""
-    t = table.matrix()
-    vector = np.zeros(n)
-    in_class = np.zeros(n, dtype=bool)
-    for c in classes:
-        in_class[c] = True
-    transient = np.flatnonzero(~in_class)
-    absorbed = np.zeros(len(classes))
-    if transient.size:
-        # Absorption probabilities h (transient x classes): (I - Q) h = R.
-        q = t[np.ix_(transient, transient)]
-        r = np.stack([t[np.ix_(transient, c)].sum(axis=1) for c in classes], axis=1)
-        h = np.linalg.solve(np.eye(transient.size) - q, r)
-        absorbed = h.sum(axis=0)
-    for k, c in enumerate(classes):
-        block = t[np.ix_(c, c)]
-        pi = gth_stationary(block) if c.size <= GTH_LIMIT else _solve_stationary(block)
-        vector[c] = pi * (c.size + absorbed[k]) / n
-    return vector / vector.sum()
-
-
-def _solve_stationary(p: np.ndarray) -> np.ndarray:
-    """``pi (P - I) = 0, sum(pi) = 1`` by one dense solve: fast, but it loses digits on nearly
-    reducible chains (used above :data:`GTH_LIMIT` states only)."""
-    a = p.T - np.eye(p.shape[0])
-    a[-1, :] = 1.0  # replace one (redundant) balance equation by sum(pi) = 1
-    rhs = np.zeros(p.shape[0])
-    rhs[-1] = 1.0
-    pi = np.clip(np.linalg.solve(a, rhs), 0.0, None)
-    return pi / pi.sum()
+    """The period of a closed communicating class: the gcd of ``level(u) + 1 - level(v)``
+    over its edges, with levels the breadth-first distances from one of its cells."""
+    label = np.full(n, -1, dtype=np.int64)
+    label[cells] = 0
+    return int(cls.periods(label, np.asarray(src), np.asarray(dst), 1)[0])
 
 
 def gth_stationary(p: np.ndarray) -> np.ndarray:
     """The stationary distribution of an irreducible stochastic matrix ``p`` (rows sum to 1)
-    by Grassmann-Taksar-Heyman state reduction.
-
-    Each step censors the chain to one state fewer: the last state's outflow to the states
-    kept is ``s = sum_j p[k, j]`` (a sum, never ``1 - p[k, k]``), its column is divided by
-    it, and the paths through it are added to the rest. No step subtracts, so the result is
-    accurate to a few ulps however close the chain is to reducible (where a linear solve of
-    ``pi (P - I) = 0`` loses as many digits as the gap ``1 - lambda_2`` has). One
-    vectorised outer-product update per state: ``O(m^3 / 3)`` flops.
-    """
-    a = np.array(p, dtype=np.float64)
-    m = a.shape[0]
-    for k in range(m - 1, 0, -1):
-        out = a[k, :k].sum()
-        if not out > 0:
-            raise GhostbustersError("the chain is not irreducible: a state cannot be left")
-        a[:k, k] /= out
-        a[:k, :k] += np.outer(a[:k, k], a[k, :k])
-    pi = np.zeros(m)
-    pi[0] = 1.0
-    for k in range(1, m):
-        pi[k] = pi[:k] @ a[:k, k]
-    return pi / pi.sum()
+    by Grassmann-Taksar-Heyman state reduction (dense; see :mod:`.reduction` for why it is
+    accurate to a few ulps however close the chain is to reducible). ``O(m^3)`` flops."""
+    return reduction.dense_stationary(p)
 
 
-def _iterative_limit(table: Transition, n: int) -> tuple[np.ndarray, bool]:
-    """Power iteration of the lazy chain from the uniform prior."""
-    b = np.full(n, 1.0 / n)
-    for _ in range(MAX_ITERATIONS):
-        nxt = 0.5 * (b + table.elapse(b))
-        nxt /= nxt.sum()
-        change = np.abs(nxt - b).sum()
-        b = nxt
-        if change < TOLERANCE:
-            return b, True
-    return b, False
+def _guard(plans: list[reduction.Plan], what: str) -> None:
+    """Refuse eliminations over the memory budget or :data:`MAX_SECONDS`."""
+    need = max((p.bytes for p in plans), default=0.0)
+    budget.require(need, f"the exact stationary distribution of {what}")
+    seconds = sum(p.seconds for p in plans)
+    if seconds > MAX_SECONDS:
+        raise GhostbustersError(
+            f"the exact stationary distribution of {what} would take about {seconds / 60:,.0f} "
+            f"minutes (state reduction, {need / 1024**3:,.1f} GiB); refused: no method here "
+            f"gives a bounded answer faster")
+
+
+def _class_vectors(board: Board, label: np.ndarray, count: int, src: np.ndarray,
+                   dst: np.ndarray, prob: np.ndarray, what: str
+                   ) -> tuple[np.ndarray, np.ndarray, list[reduction.Plan]]:
+    """(n,) each closed class's stationary vector (summing to 1 on the class, 0 elsewhere),
+    and the mass a uniform start (one unit per cell) leaves in each class."""
+    n = board.n
+    inside = label[src] >= 0
+    last = np.full(count, -1, dtype=np.int64)
+    np.maximum.at(last, label[label >= 0], np.flatnonzero(label >= 0))
+    cells = np.flatnonzero(label >= 0)
+    cells = cells[cells != last[label[cells]]]
+    plans = [reduction.plan(cells, label[cells], board.xy, src[inside], dst[inside], n)]
+    transient = np.flatnonzero(label < 0)
+    if transient.size:
+        out = label[src] < 0
+        sink = np.where(label[dst[out]] >= 0, n + label[dst[out]], dst[out])
+        _, group = np.unique(board.region[transient], return_inverse=True)
+        plans.append(reduction.plan(transient, group, board.xy, src[out], sink, n + count))
+    _guard(plans, what)
+    pi = reduction.stationary_vectors(plans[0], src[inside], dst[inside], prob[inside], last)
+    pi[label < 0] = 0.0
+    total = np.bincount(label[label >= 0], weights=pi[label >= 0], minlength=count)
+    pi[label >= 0] /= total[label[label >= 0]]
+    mass = np.bincount(label[label >= 0], minlength=count).astype(np.float64)
+    if transient.size:
+        start = np.zeros(n + count)
+        start[transient] = 1.0
+        mass += reduction.absorbed_mass(plans[1], src[out], sink, prob[out], start)[n:]
+    return pi, mass, plans
 
 
 def _status(periods: list[int]) -> str:
@@ -299,41 +267,52 @@ def stationary_distribution(model: GhostModel, board: Board) -> Stationary:
     Raises
     ------
     GhostbustersError
-        For a model whose motion depends on the other ghosts (it has no one-ghost chain).
+        For a model whose motion depends on the other ghosts (it has no one-ghost chain), or
+        an elimination over the memory budget or :data:`MAX_SECONDS` (with the estimate).
     """
     if model.uses_context:
         raise GhostbustersError(
             f"ghost model {model.spec()} depends on the other ghosts: a single ghost's moves "
             "are not a Markov chain on the cells, so it has no stationary distribution here"
         )
+    began = time.perf_counter()
     n = board.n
-    table = model.table(board)
-    src, dst = _edges(table)
-    classes = closed_classes(n, src, dst)
-    periods = tuple(class_period(c, src, dst, n) for c in classes)
-    if n <= DENSE_LIMIT:
-        vector, converged = _dense_limit(table, classes, n), True
-    else:
-        vector, converged = _iterative_limit(table, n)
-    transient = np.ones(n, dtype=bool)
-    for c in classes:
-        transient[c] = False
-    vector[transient] = 0.0 if converged else vector[transient]
-    vector = vector / vector.sum()
+    src, dst, prob = _edges(model.table(board))
+    label, count = _class_labels(n, src, dst)
+    period = cls.periods(label, src, dst, count)
+    moves = src != dst  # state reduction never reads a move that stays put
+    src, dst, prob = src[moves], dst[moves], prob[moves]
+    what = f"{model.spec()} on {board.name}"
+    pi, mass, plans = _class_vectors(board, label, count, src, dst, prob, what)
+    in_class = label >= 0
+    vector = np.zeros(n)
+    vector[in_class] = pi[in_class] * mass[label[in_class]] / n
+    vector /= vector.sum()
+    transient = ~in_class
 
+    first = np.full(count, n, dtype=np.int64)
+    np.minimum.at(first, label[in_class], np.flatnonzero(in_class))
+    class_region = board.region[first]
+    closed = np.bincount(class_region, minlength=board.regions)
+    top = np.ones(board.regions, dtype=np.int64)
+    np.maximum.at(top, class_region, period)
     regions = []
     for r in range(board.regions):
         cells = np.flatnonzero(board.region == r)
-        mine = [k for k, c in enumerate(classes) if board.region[c[0]] == r]
         sub = np.where(board.region == r, vector, 0.0)
-        regions.append(RegionStationary(
-            region=r, cells=cells, status=_status([periods[k] for k in mine]), closed=len(mine),
-            period=max((periods[k] for k in mine), default=1), vector=sub / sub.sum(),
-        ))
+        status = REDUCIBLE if closed[r] > 1 else PERIODIC if top[r] > 1 else UNIQUE
+        regions.append(RegionStationary(region=r, cells=cells, status=status,
+                                        closed=int(closed[r]), period=int(top[r]),
+                                        vector=sub / sub.sum()))
+    classes = _split(label, count)
+    periods = tuple(int(p) for p in period)
     status = _status(list(periods))
     message = _message(status, classes, periods, int(transient.sum()), board.regions)
-    if not converged:
-        message += f" (power iteration stopped after {MAX_ITERATIONS} steps)"
+    fronts = sum(p.parent.size for p in plans)
+    method = (f"exact: state reduction (GTH, no subtractions) over {fronts:,} front(s) of "
+              f"{count:,} closed class(es)" + (f" and {int(transient.sum()):,} transient cell(s)"
+                                               if transient.any() else "")
+              + f", {time.perf_counter() - began:.1f} s")
     return Stationary(vector=vector, status=status, message=message, classes=classes,
                       periods=periods, transient=transient, regions=tuple(regions),
-                      converged=converged)
+                      converged=True, method=method)
