@@ -175,6 +175,9 @@ def _memberships(node_of: np.ndarray, parent: np.ndarray, depth: np.ndarray,
         x, high, other, high_depth = x[going], high[going], other[going], high_depth[going]
         if not x.size:
             break
+        # many edges lead from one part to one state: climb with each pair once
+        _, first = np.unique(x * node_of.size + other, return_index=True)
+        x, high, other, high_depth = x[first], high[first], other[first], high_depth[first]
         if np.any(depth[x] <= high_depth):
             return None  # at the later end's depth without meeting it
         out_node.append(x)

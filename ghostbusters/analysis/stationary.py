@@ -56,7 +56,6 @@ then a game's beliefs never come close to it, even though it is unique.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,7 +110,7 @@ class Stationary:
     transient : (n,) bool, the cells outside every closed class (they end with 0 mass).
     regions : the same analysis per connected region.
     converged : always True: the vector is exact to rounding (kept for callers that ask).
-    method : how the vector was computed, and how long that took.
+    method : how the vector was computed (one line).
     """
 
     vector: np.ndarray
@@ -275,7 +274,6 @@ def stationary_distribution(model: GhostModel, board: Board) -> Stationary:
             f"ghost model {model.spec()} depends on the other ghosts: a single ghost's moves "
             "are not a Markov chain on the cells, so it has no stationary distribution here"
         )
-    began = time.perf_counter()
     n = board.n
     src, dst, prob = _edges(model.table(board))
     label, count = _class_labels(n, src, dst)
@@ -309,10 +307,9 @@ def stationary_distribution(model: GhostModel, board: Board) -> Stationary:
     status = _status(list(periods))
     message = _message(status, classes, periods, int(transient.sum()), board.regions)
     fronts = sum(p.parent.size for p in plans)
-    method = (f"exact: state reduction (GTH, no subtractions) over {fronts:,} front(s) of "
+    method = (f"exact state reduction (GTH, no subtractions): {fronts:,} front(s) for "
               f"{count:,} closed class(es)" + (f" and {int(transient.sum()):,} transient cell(s)"
-                                               if transient.any() else "")
-              + f", {time.perf_counter() - began:.1f} s")
+                                               if transient.any() else ""))
     return Stationary(vector=vector, status=status, message=message, classes=classes,
                       periods=periods, transient=transient, regions=tuple(regions),
                       converged=True, method=method)

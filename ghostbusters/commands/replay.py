@@ -137,6 +137,7 @@ def cmd_stationary(args: argparse.Namespace) -> int:
     model = make_ghost_model(args.ghosts)
     result = stationary_distribution(model, board)
     print(f"{board.name}, {model.spec()} ghost: {result.message}", file=report)
+    print(f"method: {result.method}", file=report)
     if board.regions > 1:
         for r in result.regions:
             print(f"  region {r.region + 1} ({r.cells.size} cells): {r.status}, "
@@ -156,6 +157,7 @@ def cmd_stationary(args: argparse.Namespace) -> int:
     if args.out:
         _write_json(args.out, {"layout": board.name, "ghosts": model.spec(),
                                "status": result.status, "message": result.message,
+                               "method": result.method,
                                "periods": list(result.periods), "vector": vector.tolist()},
                     args.force, "--out")
     return 0
