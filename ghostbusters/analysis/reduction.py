@@ -353,21 +353,20 @@ def _run(p: Plan, src: np.ndarray, dst: np.ndarray, prob: np.ndarray,
     edge_batch = p.node_batch[low]
     order = np.argsort(edge_batch, kind="stable")
     bounds = np.searchsorted(edge_batch[order], np.arange(len(p.batches) + 1))
-    pending: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+    pending: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
     kept: list[np.ndarray] = []
     for bi, batch in enumerate(p.batches):
         n, f = batch.labels.shape
         m = batch.m
         e = order[bounds[bi]:bounds[bi + 1]]
         nodes = low[e]
-        local = p.node_local[nodes]
-        flat = [(local * f + p.position(nodes, src[e])) * f + p.position(nodes, dst[e])]
-        weight = [prob[e]]
-        for fl, w in pending.pop(bi, []):
-            flat.append(fl)
-            weight.append(w)
-        a = np.bincount(np.concatenate(flat), weights=np.concatenate(weight),
-                        minlength=n * f * f).reshape(n, f, f)
+        flat = (p.node_local[nodes] * f + p.position(nodes, src[e])) * f + p.position(nodes, dst[e])
+        # One slot past the end of each front takes the padding of the children's flows.
+        full = np.zeros((n, f + 1, f + 1))
+        full[:, :f, :f] = np.bincount(flat, weights=prob[e], minlength=n * f * f).reshape(n, f, f)
+        for local, where, flow in pending.pop(bi, []):
+            _extend_add(full, local, where, flow)
+        a = full[:, :f, :f]
         outs = eliminate(a, m)
         real = batch.labels[:, :m] >= 0
         if np.any(real & ~(outs > 0)):
@@ -386,28 +385,39 @@ def _run(p: Plan, src: np.ndarray, dst: np.ndarray, prob: np.ndarray,
     return kept
 
 
+def _extend_add(full: np.ndarray, local: np.ndarray, where: np.ndarray, flow: np.ndarray
+                ) -> None:
+    """Add each child's flow (k, b, b) into its parent's front at ``local`` (k,), rows and
+    columns ``where`` (k, b). A parent's two children go in separate passes, so that no
+    fancy-indexed addition meets the same entry twice."""
+    todo = np.arange(local.size)
+    while todo.size:
+        _, first = np.unique(local[todo], return_index=True)
+        now = todo[first]
+        w = where[now]
+        full[local[now][:, None, None], w[:, :, None], w[:, None, :]] += flow[now]
+        todo = np.setdiff1d(todo, now, assume_unique=True)
+
+
 def _send_up(p: Plan, batch: _Batch, a: np.ndarray,
-             pending: dict[int, list[tuple[np.ndarray, np.ndarray]]]) -> None:
-    """Each front's censored flow among its kept states, as (flat index, value) pairs for
-    its parent's batch (a root's is dropped: its kept states are never eliminated)."""
+             pending: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]) -> None:
+    """Each front's censored flow among its kept states, with where it goes in its parent's
+    front (padding: to the slot past the end), for its parent's batch (a root's is
+    dropped: its kept states are never eliminated)."""
     m = batch.m
     lab = batch.labels[:, m:]
     parents = p.parent[batch.nodes]
-    ok = (lab >= 0) & (parents >= 0)[:, None]
-    if not ok.any():
-        return
-    i, r = np.nonzero(ok)
-    where = np.full(lab.shape, -1, dtype=np.int64)
-    where[i, r] = p.position(parents[i], lab[i, r])
     target = p.node_batch[np.maximum(parents, 0)]
     for tb in np.unique(target[parents >= 0]):
         sel = np.flatnonzero((parents >= 0) & (target == tb))
         f_t = p.batches[tb].labels.shape[1]
-        pair = ok[sel, :, None] & ok[sel, None, :]
-        k, r, c = np.nonzero(pair)
-        row = sel[k]
-        flat = (p.node_local[parents[row]] * f_t + where[row, r]) * f_t + where[row, c]
-        pending.setdefault(int(tb), []).append((flat, a[row, m + r, m + c]))
+        mine = lab[sel]
+        ok = mine >= 0
+        where = np.full(mine.shape, f_t, dtype=np.int64)
+        i, r = np.nonzero(ok)
+        where[i, r] = p.position(parents[sel][i], mine[i, r])
+        pending.setdefault(int(tb), []).append(
+            (p.node_local[parents[sel]], where, np.ascontiguousarray(a[sel, m:, m:])))
 
 
 def stationary_vectors(p: Plan, src: np.ndarray, dst: np.ndarray, prob: np.ndarray,
