@@ -102,16 +102,24 @@ def _colour(k: int, src: np.ndarray, dst: np.ndarray, comp: np.ndarray,
         remaining &= ~found
 
 
-def strong_components(n: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+def strong_components(n: int, src: np.ndarray, dst: np.ndarray,
+                      paired: np.ndarray | None = None) -> np.ndarray:
     """(n,) a component label per node of the directed graph ``src -> dst`` (labels are node
-    indices; two nodes share one exactly when each reaches the other)."""
+    indices; two nodes share one exactly when each reaches the other).
+
+    ``paired`` (optional, per edge): True where the reverse edge is there too, when the
+    caller knows it without a search (a board's moves: the reverse of a move is a move).
+    """
     src = np.asarray(src, dtype=np.int64)
     dst = np.asarray(dst, dtype=np.int64)
     off = src != dst
     src, dst = src[off], dst[off]
-    key = np.unique(src * n + dst)
-    src, dst = key // n, key % n
-    paired = np.isin(dst * n + src, key, assume_unique=True)
+    if paired is None:
+        key = np.unique(src * n + dst)
+        src, dst = key // n, key % n
+        paired = np.isin(dst * n + src, key, assume_unique=True)
+    else:
+        paired = np.asarray(paired, dtype=bool)[off]
     root = connected_components(n, src[paired], dst[paired])
     # The graph of those components and the one-way edges between them.
     roots, comp_of = np.unique(root, return_inverse=True)

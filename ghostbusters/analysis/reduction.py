@@ -56,6 +56,10 @@ PRODUCT_LOOP = 20_000
 BATCH_BYTES = 48 * 1024**2
 #: A batch's fronts differ in size by at most this factor (padding wastes the rest).
 BATCH_SPREAD = 1.3
+#: Bytes per state of the arrays beside the fronts (the moves, in several forms, and the
+#: plan's tables; measured about 400 on open:1000x1000, whose whole solve peaked at 1.2 GB
+#: beside the board).
+BYTES_PER_LABEL = 600
 #: Floating-point operations per second a plan's time estimate assumes (a fraction of what
 #: two shared cores do; the estimate is for refusing hours of work, not a promise).
 FLOPS = 1e9
@@ -264,7 +268,7 @@ def plan(cells: np.ndarray, group: np.ndarray, xy: np.ndarray, src: np.ndarray,
     sort = np.argsort(keys, kind="stable")
     return Plan(batches=tuple(batches), parent=parent, depth=depth, node_of=node_of,
                 node_batch=node_batch, node_local=node_local, keys=keys[sort], pos=pos[sort],
-                labels=labels, bytes=stored + peak + 200.0 * labels, flops=flops)
+                labels=labels, bytes=stored + peak + BYTES_PER_LABEL * labels, flops=flops)
 
 
 def eliminate(a: np.ndarray, m: int) -> np.ndarray:

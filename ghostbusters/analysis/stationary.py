@@ -65,7 +65,7 @@ from ghostbusters.analysis import classes as cls
 from ghostbusters.analysis import reduction
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.models.ghosts import GhostModel, Transition
+from ghostbusters.models.ghosts import REVERSE, GhostModel, Transition
 
 #: Eliminations estimated to take longer than this many seconds are refused (with the
 #: estimate) rather than run unguarded.
@@ -136,12 +136,15 @@ class Stationary:
         return any(p > 1 for p in self.periods)
 
 
-def _edges(table: Transition) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The moves with positive probability, as (source, target, probability) arrays."""
+def _edges(table: Transition) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The moves with positive probability, as (source, target, probability) arrays, and
+    whether the move back has positive probability too (the reverse of a move is a move)."""
     n = table.probs.shape[0]
     keep = table.probs > 0
     src = np.broadcast_to(np.arange(n)[:, None], keep.shape)[keep]
-    return src, table.succ[keep], table.probs[keep]
+    dst = table.succ[keep]
+    back = REVERSE[np.broadcast_to(np.arange(5), keep.shape)[keep]]
+    return src, dst, table.probs[keep], table.probs[dst, back] > 0
 
 
 def strong_components(n: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -150,10 +153,11 @@ def strong_components(n: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     return cls.strong_components(n, src, dst)
 
 
-def _class_labels(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, int]:
+def _class_labels(n: int, src: np.ndarray, dst: np.ndarray, paired: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, int]:
     """(n,) each state's closed class, numbered by lowest state, or -1 (transient); and the
     number of closed classes."""
-    comp = cls.strong_components(n, src, dst)
+    comp = cls.strong_components(n, src, dst, paired)
     closed = cls.closed_components(comp, src, dst)
     first = np.full(n, n, dtype=np.int64)
     np.minimum.at(first, comp[closed], np.flatnonzero(closed))
@@ -200,9 +204,13 @@ def _guard(plans: list[reduction.Plan], what: str) -> None:
     seconds = sum(p.seconds for p in plans)
     if seconds > MAX_SECONDS:
         raise GhostbustersError(
-            f"the exact stationary distribution of {what} would take about {seconds / 60:,.0f} "
-            f"minutes (state reduction, {need / 1024**3:,.1f} GiB); refused: no method here "
-            f"gives a bounded answer faster")
+            f"the exact stationary distribution of {what} would take about "
+            f"{_duration(seconds)} (state reduction, {budget.human(need)}), over the limit of "
+            f"{_duration(MAX_SECONDS)}; refused: no method here gives a bounded answer faster")
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:,.0f} s" if seconds < 120 else f"{seconds / 60:,.0f} minutes"
 
 
 def _class_vectors(board: Board, label: np.ndarray, count: int, src: np.ndarray,
@@ -275,8 +283,8 @@ def stationary_distribution(model: GhostModel, board: Board) -> Stationary:
             "are not a Markov chain on the cells, so it has no stationary distribution here"
         )
     n = board.n
-    src, dst, prob = _edges(model.table(board))
-    label, count = _class_labels(n, src, dst)
+    src, dst, prob, paired = _edges(model.table(board))
+    label, count = _class_labels(n, src, dst, paired)
     period = cls.periods(label, src, dst, count)
     moves = src != dst  # state reduction never reads a move that stays put
     src, dst, prob = src[moves], dst[moves], prob[moves]
