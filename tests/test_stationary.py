@@ -11,8 +11,9 @@ total variation on: every shipped map x every shipped ghost model, generated maz
 1,883, 5,000 and 20,000 cells (the 1,883-cell maze under ``clockwise`` p = 0.8 and p = 0.9 is
 the case the dense solve used to get wrong by TV 1.0), 20 disjoint copies of ``maze``,
 periodic chains, and chains whose transient cells leak into two closed rooms with leaks down
-to 1e-14 (where a float linear solve lost 7e-4). Where the package cannot be exact (over the
-memory budget or its time limit) it must refuse with a one-line reason.
+to 1e-14 (the issue measured a float linear solve off by 7e-4 at 1e-14 on such chains).
+Where the package cannot be exact (over the memory budget or its time limit) it must refuse
+with a one-line reason.
 """
 
 from __future__ import annotations

@@ -33,9 +33,12 @@ each part recursively and the separators last: the flow between parts is a dense
 over a separator and the lines around it (a front), and no state is ever joined to one far
 away. On a ``k x k`` room that is ``O(k^3) = O(n^1.5)`` operations and ``O(n log n)`` memory
 (dense: ``O(n^3)`` and ``O(n^2)``); on a maze, whose separators are sparser, less. The
-fronts of one depth are eliminated together, in batches of similar size, so Python loops
-over the states of one front (``BLOCK`` at a time), never over the cells. Parts whose cells
-are not a grid's (an edge between squares that are not neighbours) are one dense front.
+fronts of one depth are eliminated together, in batches of similar size: Python steps
+through the states of a batch's largest front, each step one array operation over all its
+fronts, and most of the arithmetic is in matrix products (recursive blocking). Parts whose
+cells are not a grid's (an edge between squares that are not neighbours) are one dense front.
+Measured on two shared cores: ``open:1000x1000`` in about 60 s and 1.6 GB (54,815 fronts,
+the largest 1,501 states), a maze of 100,000 cells in about 5 s.
 """
 
 from __future__ import annotations
