@@ -37,8 +37,8 @@ fronts of one depth are eliminated together, in batches of similar size: Python 
 through the states of a batch's largest front, each step one array operation over all its
 fronts, and most of the arithmetic is in matrix products (recursive blocking). Parts whose
 cells are not a grid's (an edge between squares that are not neighbours) are one dense front.
-Measured on two shared cores: ``open:1000x1000`` in about 60 s and 1.6 GB (54,815 fronts,
-the largest 1,501 states), a maze of 100,000 cells in about 5 s.
+Measured on two cores: ``open:1000x1000`` in 27 s and 1.6 GB (54,815 fronts, the largest
+1,501 states; about 60 s with the cores shared), a maze of 100,000 cells in 2 s.
 """
 
 from __future__ import annotations
