@@ -219,6 +219,9 @@ def _class_vectors(board: Board, label: np.ndarray, count: int, src: np.ndarray,
     """(n,) each closed class's stationary vector (summing to 1 on the class, 0 elsewhere),
     and the mass a uniform start (one unit per cell) leaves in each class."""
     n = board.n
+    # Planning itself holds the moves in several forms: refuse before it if even that is over.
+    budget.require(reduction.BYTES_PER_LABEL * (n + count), f"the exact stationary distribution "
+                   f"of {what} (planning its state reduction)")
     inside = label[src] >= 0
     last = np.full(count, -1, dtype=np.int64)
     np.maximum.at(last, label[label >= 0], np.flatnonzero(label >= 0))
