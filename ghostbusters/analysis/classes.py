@@ -5,6 +5,7 @@ The map of this module
 - :func:`strong_components` -- a component label per state of a directed graph.
 - :func:`closed_components` -- which components no edge leaves (the closed classes).
 - :func:`periods` -- the period of each closed class, from breadth-first levels.
+- :func:`unique` -- ``np.unique`` by a sort (fast on large integer keys).
 
 How, without a loop over the states
 -----------------------------------
@@ -22,6 +23,13 @@ that reaches it, and a label's component is the states of its colour that reach 
 from __future__ import annotations
 
 import numpy as np
+
+
+def unique(values: np.ndarray) -> np.ndarray:
+    """``np.unique(values)`` by a sort: numpy's hashing ``unique`` takes seconds on a few
+    million large integers (keys such as ``src * n + dst``) that a sort orders in 50 ms."""
+    s = np.sort(values)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])] if s.size else s
 
 
 def _csr(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -72,7 +80,7 @@ def _peel(k: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
             nxt = _gather(start, target, frontier)
             nxt = nxt[~gone[nxt]]
             np.subtract.at(indeg, nxt, 1)
-            frontier = np.unique(nxt[indeg[nxt] == 0])
+            frontier = unique(nxt[indeg[nxt] == 0])
     return gone
 
 
@@ -115,7 +123,7 @@ def strong_components(n: int, src: np.ndarray, dst: np.ndarray,
     off = src != dst
     src, dst = src[off], dst[off]
     if paired is None:
-        key = np.unique(src * n + dst)
+        key = unique(src * n + dst)
         src, dst = key // n, key % n
         paired = np.isin(dst * n + src, key, assume_unique=True)
     else:
@@ -126,7 +134,7 @@ def strong_components(n: int, src: np.ndarray, dst: np.ndarray,
     k = roots.size
     cs, cd = comp_of[src[~paired]], comp_of[dst[~paired]]
     between = cs != cd
-    ckey = np.unique(cs[between] * k + cd[between])
+    ckey = unique(cs[between] * k + cd[between])
     cs, cd = ckey // k, ckey % k
     label = np.arange(k)
     if cs.size:
@@ -168,7 +176,7 @@ def periods(label: np.ndarray, src: np.ndarray, dst: np.ndarray, classes: int) -
     step = 0
     while frontier.size:
         step += 1
-        nxt = np.unique(_gather(start, target, frontier))
+        nxt = unique(_gather(start, target, frontier))
         nxt = nxt[level[nxt] < 0]
         level[nxt] = step
         frontier = nxt

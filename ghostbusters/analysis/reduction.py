@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ghostbusters.analysis.classes import unique
 from ghostbusters.errors import GhostbustersError
 
 #: A part of at most this many cells is not split further (eliminated as one dense front).
@@ -215,7 +216,7 @@ def plan(cells: np.ndarray, group: np.ndarray, xy: np.ndarray, src: np.ndarray,
         node_of[cells] = node
         member = _memberships(node_of, parent, depth, src, dst)
     nodes = parent.size
-    pair = np.unique(member[0] * labels + member[1])
+    pair = unique(member[0] * labels + member[1])
     kept_node, kept_label = pair // labels, pair % labels
     s_count = np.bincount(node, minlength=nodes)
     b_count = np.bincount(kept_node, minlength=nodes)

@@ -161,7 +161,7 @@ def _class_labels(n: int, src: np.ndarray, dst: np.ndarray, paired: np.ndarray |
     closed = cls.closed_components(comp, src, dst)
     first = np.full(n, n, dtype=np.int64)
     np.minimum.at(first, comp[closed], np.flatnonzero(closed))
-    firsts = np.unique(first[comp[closed]])
+    firsts = cls.unique(first[comp[closed]])
     rank = np.full(n + 1, -1, dtype=np.int64)
     rank[firsts] = np.arange(firsts.size)
     label = np.full(n, -1, dtype=np.int64)
