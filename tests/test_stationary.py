@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -264,6 +265,7 @@ class Swap(GhostModel):
         return probs
 
 
+@dataclass(frozen=True)
 class Leak(GhostModel):
     """Three rooms side by side in one open board: the outer two closed (a random walk that
     never leaves), the middle one transient -- a random walk that leaks ``west`` out of its
@@ -271,9 +273,9 @@ class Leak(GhostModel):
     ratio of the leaks, not on how small they are."""
 
     name = "leak-test"
-
-    def __init__(self, west: float, east: float, width: int = 3):
-        self.west, self.east, self.width = west, east, width
+    west: float = 0.0
+    east: float = 0.0
+    width: int = 3
 
     def cell_probs(self, board):
         x = board.xy[:, 0] - board.xy[:, 0].min()
