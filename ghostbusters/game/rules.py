@@ -197,7 +197,7 @@ class Hunts:
 
     # -- the turn ----------------------------------------------------------------------------
 
-    def step(self, moves: np.ndarray) -> None:
+    def step(self, moves: np.ndarray | int) -> None:
         """One turn of every game with Pacman's ``moves`` (B,) (a move into a wall is Stop)."""
         if self._compiled is not None:
             self._compiled_turn(moves)
@@ -301,12 +301,14 @@ class Hunts:
         else:  # the sensor's own draw, a game at a time
             uniforms = self.uniforms
             assert isinstance(uniforms, GameUniforms)
-            readings = np.full(ghosts.shape, self.no_reading, dtype=np.int64)
+            readings = np.empty(ghosts.shape, dtype=np.int64)
             sensor = self.world.sensor
             self._living()
             games = range(ghosts.shape[0]) if rows is None else rows.tolist()
             for i, b in enumerate(games):
                 living = self._living_ghosts[b]
+                if living.size < ghosts.shape[1]:
+                    readings[i] = self.no_reading
                 if living.size:
                     readings[i, living] = sensor.sample_with(
                         self.board, ghosts[i, living], int(pacman[i]),
@@ -322,7 +324,8 @@ class Hunts:
         assert isinstance(buf, UniformBuffer) and self._readers is not None
         buf.ensure(2 * self.num_ghosts)  # the turn reads up to 2 G numbers a game
         move_cdf, succ, sensor_cdf = self._compiled
-        kernels.hunt_step(self.pacman, self.ghosts, np.ascontiguousarray(moves, dtype=np.int64),
+        moves = np.ascontiguousarray(np.broadcast_to(moves, self.pacman.shape), dtype=np.int64)
+        kernels.hunt_step(self.pacman, self.ghosts, moves,
                           self._neighbours, buf.buffer, buf.cursor, move_cdf, succ, sensor_cdf,
                           self._readers.lo, self._xy, self.no_reading, self.readings, self.turn,
                           self.score, self.caught_by_pacman, self.caught_by_ghosts,
@@ -402,7 +405,7 @@ class Game:
         if not (0 <= move < 5 and self.board.neighbours[self.pacman, move] >= 0):
             raise ValueError(f"illegal move {move} from cell {self.pacman}")
         h = self.hunts
-        h.step(np.array([move]))
+        h.step(move)  # one game: the move broadcasts over the batch of one
         caught: list[int] = []
         if h.any_caught:  # kept between captures: the captured mask the evidence shares
             caught = (np.flatnonzero(h.caught_by_pacman[0]).tolist()
