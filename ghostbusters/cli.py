@@ -33,6 +33,8 @@ from ghostbusters.models.ghosts import GHOST_MODELS
 from ghostbusters.models.sensors import SENSORS
 from ghostbusters.world import DEFAULT_MAX_MOVES, World
 
+#: How much inference state ``run``'s games may hold at once (they play in one batch).
+RUN_BATCH_BYTES = 64 << 20
 #: The CLI's default limit on one call of a plug-in inference module (seconds).
 DEFAULT_STEP_TIMEOUT = 60.0
 
@@ -300,13 +302,18 @@ def run_games(args: argparse.Namespace, world: World, spec: ModuleSpec, listener
     seeds = [args.seed + k for k in range(args.games)]
     if not (listeners or paths):
         from ghostbusters import kernels
-        from ghostbusters.game.batch import play_games
+        from ghostbusters.game.batch import DEFAULT_BATCH, play_games
 
         # Numba pays for itself only over enough filter work (cells x ghosts x turns).
         work = args.games * world.num_ghosts * world.board.n * min(world.max_moves, 100)
+        # The games share memory: as many at once as fit RUN_BATCH_BYTES of inference state.
+        need = inference_need(args.inference, world.board.n, world.num_ghosts,
+                              inference_options(args))
+        batch = max(1, min(DEFAULT_BATCH, RUN_BATCH_BYTES // max(need, 1)))
         with kernels.only_if_worth(work):
             yield from play_games(world, lambda: build_inference(args, spec),
-                                  lambda: make_agent(args.agent, allow_truth=True), seeds)
+                                  lambda: make_agent(args.agent, allow_truth=True), seeds,
+                                  batch=batch)
         return
     for k, seed in enumerate(seeds):
         hunter = Hunter(build_inference(args, spec), make_agent(args.agent, allow_truth=True))
