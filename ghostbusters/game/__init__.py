@@ -1,6 +1,8 @@
-"""The game: its rules, its loop and listeners, and Pacman's agents."""
+"""The game: its rules (for a batch of games; one game is the batch of one), its loop and
+listeners, many games per call, and Pacman's agents."""
 
 from ghostbusters.game.agents import AGENTS, Agent, GreedyAgent, RandomAgent, StopAgent, make_agent
+from ghostbusters.game.batch import play_games
 from ghostbusters.game.loop import (
     GameResult,
     GameSession,
@@ -10,7 +12,7 @@ from ghostbusters.game.loop import (
     Watcher,
     play_game,
 )
-from ghostbusters.game.rules import Game, Streams, streams
+from ghostbusters.game.rules import Game, Hunts, Streams, streams
 
 __all__ = [
     "AGENTS",
@@ -20,6 +22,7 @@ __all__ = [
     "GameSession",
     "GreedyAgent",
     "Hunter",
+    "Hunts",
     "Listener",
     "RandomAgent",
     "StopAgent",
@@ -28,5 +31,6 @@ __all__ = [
     "Watcher",
     "make_agent",
     "play_game",
+    "play_games",
     "streams",
 ]
