@@ -70,6 +70,9 @@ class Evidence:
     # The fields live in one tuple (read through properties, defined after the class): making
     # an evidence is then three slot stores, which the game does every turn.
     __slots__ = ("_f", "_like", "_uniform")
+    _f: tuple[Any, ...]
+    _like: np.ndarray | None
+    _uniform: np.ndarray | None
 
     def __init__(self, board: Board, sensor: Sensor, turn: int, readings: Any, captured: Any,
                  *, pacman: int | None = None, sensed_at: int | None = None,
@@ -115,6 +118,51 @@ class Evidence:
 
     def __reduce__(self) -> tuple:
         return (Evidence.from_plain, (self.board, self.sensor, self.to_plain()))
+
+    # -- the fields (one tuple: see ``__slots__``) --------------------------------------------
+    @property
+    def board(self) -> Board:
+        return self._f[0]  # type: ignore[no-any-return]
+
+    @property
+    def sensor(self) -> Sensor:
+        return self._f[1]  # type: ignore[no-any-return]
+
+    @property
+    def turn(self) -> int:
+        return self._f[2]  # type: ignore[no-any-return]
+
+    @property
+    def pacman(self) -> int | None:
+        return self._f[3]  # type: ignore[no-any-return]
+
+    @property
+    def sensed_at(self) -> int | None:
+        return self._f[4]  # type: ignore[no-any-return]
+
+    @property
+    def readings(self) -> np.ndarray:
+        return self._f[5]  # type: ignore[no-any-return]
+
+    @property
+    def captured(self) -> np.ndarray:
+        return self._f[6]  # type: ignore[no-any-return]
+
+    @property
+    def ruled_out_before(self) -> tuple[int, ...]:
+        return self._f[7]  # type: ignore[no-any-return]
+
+    @property
+    def ruled_out(self) -> tuple[int, ...]:
+        return self._f[8]  # type: ignore[no-any-return]
+
+    @property
+    def any_captured(self) -> bool:
+        return self._f[9]  # type: ignore[no-any-return]
+
+    @property
+    def _unread(self) -> int:
+        return self._f[10]  # type: ignore[no-any-return]
 
     # -- the rules -------------------------------------------------------------------------
     @classmethod
@@ -288,12 +336,6 @@ class Evidence:
                    pacman=cell(data.get("pacman")), sensed_at=cell(data.get("sensed_at")),
                    ruled_out_before=[cell(c) for c in data.get("ruled_out_before", ())],
                    ruled_out=[cell(c) for c in data.get("ruled_out", ())])
-
-
-for _k, _name in enumerate(("board", "sensor", "turn", "pacman", "sensed_at", "readings",
-                            "captured", "ruled_out_before", "ruled_out", "any_captured",
-                            "_unread")):
-    setattr(Evidence, _name, property(lambda self, _k=_k: self._f[_k]))
 
 
 def reset_belief(n: int, ruled_out: np.ndarray) -> np.ndarray:

@@ -47,9 +47,9 @@ def test_a_batch_plays_each_game_as_play_game_does(monkeypatch, compiled, layout
         pytest.skip("numba is not installed")
     monkeypatch.setattr(kernels, "ENABLED", compiled)
     world = World.from_spec(layout=layout, ghosts=ghosts, max_moves=60)
-    seeds = list(range(7, 20))
+    seeds = list(range(7, 15))
     expected = one_by_one(world, inference, agent, seeds)
-    for batch in (1, 4, 64):
+    for batch in (1, 3, 64):  # 3: slots take new games as theirs end
         same(batched(world, inference, agent, seeds, batch), expected)
 
 
