@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import TextIO
+from typing import TextIO, cast
 
 import numpy as np
 
@@ -52,5 +52,6 @@ class TextDisplay(Listener):
         print(f"turn {obs.turn}  move {move}  score {event.score}  readings {readings}{caught}",
               file=self.out)
         ghosts = event.ghosts if self.show_ghosts else None
-        print(render_text(self.board, obs.pacman, event.beliefs, ghosts), file=self.out)
+        print(render_text(self.board, cast(int, obs.pacman), event.beliefs, ghosts),  # a hunt's
+              file=self.out)
         print(file=self.out)

@@ -21,6 +21,7 @@ import hashlib
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -151,7 +152,7 @@ def _impossible(report: CheckReport, spec: ModuleSpec, world: World) -> None:
         first = next(_hunt_evidence(world, 0, 0))
         runner.observe(first)
         before = int(runner.module.stats().get("resets", 0))
-        bad = Evidence.hunt(board, sensor, 1, first.pacman,
+        bad = Evidence.hunt(board, sensor, 1, cast(int, first.pacman),  # a hunt's: his cell
                             np.full(g, sensor.readings_on(board)), np.zeros(g, dtype=bool))
         runner.elapse(bad)
         runner.observe(bad)

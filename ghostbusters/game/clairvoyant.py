@@ -16,6 +16,8 @@ pushed ahead by the motion model, as ``lookahead`` does with beliefs.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError
@@ -42,4 +44,4 @@ class ClairvoyantAgent(PlannerAgent):
         living = np.flatnonzero(ghosts >= 0)
         point = np.zeros((ghosts.size, self.board.n))
         point[living, ghosts[living]] = 1.0
-        return self.plan(int(evidence.pacman), point)
+        return self.plan(cast(int, evidence.pacman), point)  # a hunt's: Pacman's cell, an int

@@ -240,7 +240,8 @@ class PlannerAgent(Agent):
         return int(np.argmin(np.where(legal, score, np.inf)))
 
     def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
-        return self.plan(int(evidence.pacman), np.asarray(beliefs, dtype=np.float64))
+        # A hunt's evidence: Pacman's cell, an int.
+        return self.plan(cast(int, evidence.pacman), np.asarray(beliefs, dtype=np.float64))
 
 
 class LookaheadAgent(PlannerAgent):

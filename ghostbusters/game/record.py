@@ -52,7 +52,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -162,7 +162,7 @@ class Recorder(Listener):
 
     def on_turn(self, event: TurnEvent) -> None:
         ev = event.evidence
-        self._pacman.append(int(ev.pacman))
+        self._pacman.append(cast(int, ev.pacman))  # a hunt's evidence: his cell, an int
         self._readings.append(ev.readings.tolist())
         self._truth.append([int(c) for c in event.ghosts.tolist()])
 
