@@ -16,6 +16,9 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments import fingerprint as fp
 from ghostbusters.experiments.fingerprint_workloads import WORKLOADS
 
+#: This checkout (the package may be installed elsewhere: CI installs it).
+ROOT = Path(__file__).resolve().parents[1]
+
 SHA = re.compile(r"[0-9a-f]{64}")
 
 
@@ -116,9 +119,9 @@ def _repository(tmp_path: Path) -> Path:
     """A throw-away git repository holding a copy of this checkout's package."""
     repo = tmp_path / "repo"
     repo.mkdir()
-    shutil.copytree(fp.HERE / "ghostbusters", repo / "ghostbusters",
+    shutil.copytree(ROOT / "ghostbusters", repo / "ghostbusters",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(fp.HERE / "layouts", repo / "layouts")
+    shutil.copytree(ROOT / "layouts", repo / "layouts")
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@example.org"]
     subprocess.run([*git, "init", "-q"], cwd=repo, check=True)
     subprocess.run([*git, "add", "-A"], cwd=repo, check=True)

@@ -52,8 +52,21 @@ from ghostbusters.experiments.fingerprint_workloads import WORKLOADS, Workload
 TIMING_KEYS = frozenset({"seconds", *Comparison.TIMING, *AgentComparison.TIMING,
                          *BustComparison.TIMING})
 
-#: This checkout: the folder that holds the ``ghostbusters`` package.
-HERE = Path(__file__).resolve().parents[2]
+#: The folder that holds this ``ghostbusters`` package (a checkout, for an editable install).
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+
+
+def checkout() -> Path:
+    """This checkout: the package's own folder when it is a git checkout (an editable
+    install), else the git checkout the command runs in (a package installed from it, as
+    CI installs it), else the package's folder."""
+    if (PACKAGE_ROOT / ".git").exists():
+        return PACKAGE_ROOT
+    try:
+        top = Path(_git("rev-parse", "--show-toplevel", cwd=Path.cwd()))
+    except (GhostbustersError, OSError):
+        return PACKAGE_ROOT
+    return top if (top / "ghostbusters" / "__init__.py").is_file() else PACKAGE_ROOT
 
 FORMAT = 1
 FAILED = "failed"  # the start of an output's entry when its workload did not run
@@ -125,7 +138,7 @@ def _check_tree(tree: Path) -> None:
                                 f"process imports (it got {where.stdout.strip() or 'none'})")
 
 
-def fingerprint(tree: Path = HERE, quick: bool = False, only: Sequence[str] | None = None,
+def fingerprint(tree: Path | None = None, quick: bool = False, only: Sequence[str] | None = None,
                 extra_args: dict[str, Sequence[str]] | None = None, jobs: int = 2,
                 progress: Callable[[str], None] | None = None) -> dict[str, str]:
     """Run the workloads with the package of ``tree``; ``{output file: sha256}`` (the file's
@@ -136,6 +149,7 @@ def fingerprint(tree: Path = HERE, quick: bool = False, only: Sequence[str] | No
     at a time. A workload that fails gets one entry ``"failed: exit N: <its last line on
     stderr>"``.
     """
+    tree = checkout() if tree is None else tree
     _check_tree(tree)
     chosen = [w for w in WORKLOADS if (not quick or w.quick) and (only is None or w.name in only)]
     extra_args = extra_args or {}
@@ -185,11 +199,12 @@ def commit_of(tree: Path) -> str | None:
         return None
 
 
-def against(rev: str, repo: Path = HERE, quick: bool = False, only: Sequence[str] | None = None,
+def against(rev: str, repo: Path | None = None, quick: bool = False, only: Sequence[str] | None = None,
             progress: Callable[[str], None] | None = None) -> tuple[dict[str, str], dict[str, str]]:
     """The fingerprints of ``rev`` (in a temporary detached worktree of ``repo``) and of
     ``repo`` as it is (``quick`` and ``only`` as :func:`fingerprint`); the worktree is removed
     even when a workload or git fails."""
+    repo = checkout() if repo is None else repo
     try:
         _git("rev-parse", "--is-inside-work-tree", cwd=repo)
     except (GhostbustersError, OSError):
@@ -241,8 +256,9 @@ def report(a: dict[str, str], b: dict[str, str], label_a: str = "A",
     return "\n".join(lines), 1 if changed or not rows else 0
 
 
-def to_json(hashes: dict[str, str], quick: bool, tree: Path = HERE) -> dict:
+def to_json(hashes: dict[str, str], quick: bool, tree: Path | None = None) -> dict:
     """A fingerprint file's content."""
+    tree = checkout() if tree is None else tree
     return {"format": FORMAT, "commit": commit_of(tree), "quick": quick,
             "python": sys.version.split()[0], "outputs": hashes}
 
@@ -264,4 +280,4 @@ def load(path: str) -> dict[str, str]:
 if __name__ == "__main__":  # the same command as `ghostbusters fingerprint`, from the CLI's parser
     sys.exit(subprocess.call([sys.executable, "-m", "ghostbusters", "fingerprint", *sys.argv[1:]],
                              env={**os.environ, "PYTHONPATH": os.pathsep.join(
-                                 [str(HERE), *filter(None, [os.environ.get("PYTHONPATH")])])}))
+                                 [str(checkout()), *filter(None, [os.environ.get("PYTHONPATH")])])}))
