@@ -100,7 +100,7 @@ class Evidence:
                    tuple(int(c) for c in ruled_out_before), tuple(int(c) for c in ruled_out),
                    any_captured, unread))
 
-    def _set(self, fields: tuple) -> None:
+    def _set(self, fields: tuple[Any, ...]) -> None:
         store = object.__setattr__
         store(self, "_f", fields)
         store(self, "_like", None)
@@ -116,7 +116,7 @@ class Evidence:
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("Evidence is immutable")
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> tuple[Any, ...]:
         return (Evidence.from_plain, (self.board, self.sensor, self.to_plain()))
 
     # -- the fields (one tuple: see ``__slots__``) --------------------------------------------
@@ -219,7 +219,8 @@ class Evidence:
     @property
     def read(self) -> np.ndarray:
         """(G,) bool: the ghosts with a reading this turn."""
-        return self.readings != NO_READING
+        read: np.ndarray = self.readings != NO_READING
+        return read
 
     def reading(self, g: int) -> int | None:
         """Ghost ``g``'s reading, ``None`` when it was not read."""
@@ -252,11 +253,13 @@ class Evidence:
                      self.captured[None] if self.any_captured else None)
             like.flags.writeable = False
             object.__setattr__(self, "_like", like)
+            return like
         return self._like
 
     def likelihood(self, g: int) -> np.ndarray:
         """(n,) ghost ``g``'s row of :meth:`likelihoods`."""
-        return self.likelihoods()[g]
+        row: np.ndarray = self.likelihoods()[g]
+        return row
 
     def likelihood_at(self, g: int | np.ndarray, cells: np.ndarray,
                       out: np.ndarray | None = None, work: Any = None) -> np.ndarray:
@@ -299,9 +302,11 @@ class Evidence:
         """(n,) the reset belief for impossible evidence: uniform over the cells not ruled out
         (read-only)."""
         if self._uniform is None:
-            out = reset_belief(self.board.n, np.array([self.ruled_out], dtype=np.int64))[0]
+            out: np.ndarray = reset_belief(self.board.n,
+                                           np.array([self.ruled_out], dtype=np.int64))[0]
             out.flags.writeable = False
             object.__setattr__(self, "_uniform", out)
+            return out
         return self._uniform
 
     def ghost(self, g: int) -> GhostEvidence:
@@ -325,15 +330,17 @@ class Evidence:
         """The inverse of :meth:`to_plain` (cells checked against the board)."""
         n = board.n
 
-        def cell(v: Any) -> int | None:
-            if v is None:
-                return None
+        def cell(v: Any) -> int:
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < n:
                 raise ValueError(f"{v!r} is not a cell (0..{n - 1})")
             return v
 
+        def maybe_cell(v: Any) -> int | None:
+            return None if v is None else cell(v)
+
         return cls(board, sensor, int(data["turn"]), data["readings"], data["captured"],
-                   pacman=cell(data.get("pacman")), sensed_at=cell(data.get("sensed_at")),
+                   pacman=maybe_cell(data.get("pacman")),
+                   sensed_at=maybe_cell(data.get("sensed_at")),
                    ruled_out_before=[cell(c) for c in data.get("ruled_out_before", ())],
                    ruled_out=[cell(c) for c in data.get("ruled_out", ())])
 
@@ -346,7 +353,8 @@ def reset_belief(n: int, ruled_out: np.ndarray) -> np.ndarray:
     out[np.arange(ruled_out.shape[0])[:, None], ruled_out] = 0.0
     out = out[:, :n]
     out[~out.any(axis=1)] = 1.0
-    return out / out.sum(axis=1, keepdims=True)
+    belief: np.ndarray = out / out.sum(axis=1, keepdims=True)
+    return belief
 
 
 def rule_out(like: np.ndarray, cells: np.ndarray | Sequence[Sequence[int]],

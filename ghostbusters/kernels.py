@@ -199,7 +199,7 @@ def systematic_comb(weights: np.ndarray, m: int, u: float, total: float, last: i
     for i in range(weights.shape[0]):
         running += weights[i]
         scaled = float(m) if i >= last else running * scale
-        c = min(np.int64(np.ceil(scaled - u)), m)
+        c = min(int(np.ceil(scaled - u)), m)
         value = cells[i]
         if k + 4 <= m:
             out[k] = value

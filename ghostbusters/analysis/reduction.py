@@ -215,6 +215,7 @@ def plan(cells: np.ndarray, group: np.ndarray, xy: np.ndarray, src: np.ndarray,
         depth = np.zeros(groups, dtype=np.int64)
         node_of[cells] = node
         member = _memberships(node_of, parent, depth, src, dst)
+        assert member is not None  # one front per group holds every edge inside the group
     nodes = parent.size
     pair = unique(member[0] * labels + member[1])
     kept_node, kept_label = pair // labels, pair % labels

@@ -162,4 +162,5 @@ def make_agent(spec: str, *, allow_truth: bool = False) -> Agent:
         raise GhostbustersError(f"agent {plugin.name!r} sees the true ghost cells: it is an "
                                 "evaluation bound for 'ghostbusters run', 'compare --agents', "
                                 "'play' and 'snapshot', not allowed here")
-    return plugin.make()
+    agent: Agent = plugin.make()
+    return agent

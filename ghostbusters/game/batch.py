@@ -109,7 +109,9 @@ class BatchAgent:
 
     def act(self, hunts: Hunts, turns: HuntTurns, beliefs: Callable[[int], np.ndarray],
             stacked: Callable[[], np.ndarray], active: np.ndarray) -> np.ndarray:
-        return self.agent.act_batch(hunts.pacman, stacked())  # type: ignore[attr-defined]
+        moves: np.ndarray = self.agent.act_batch(  # type: ignore[attr-defined]
+            hunts.pacman, stacked())
+        return moves
 
 
 class AgentSeats:
@@ -198,7 +200,8 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
     def beliefs_of(b: int) -> np.ndarray:
         if isinstance(inference, ModuleSeats):
             return inference.module_beliefs(b)
-        return inference.beliefs()[b]
+        row: np.ndarray = inference.beliefs()[b]
+        return row
 
     begin(np.arange(size))
     while True:

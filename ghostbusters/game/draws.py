@@ -82,7 +82,7 @@ class UniformBuffer:
             running += mask[:, k]
             rank[:, k] = running
         start = self._row_start if rows is None else self._row_start[rows]
-        u = self._flat[(start + cursor - 1)[:, None] + rank]
+        u: np.ndarray = self._flat[(start + cursor - 1)[:, None] + rank]
         if rows is None:
             self.cursor += running
         else:

@@ -200,7 +200,7 @@ class Hunts:
     def step(self, moves: np.ndarray | int) -> None:
         """One turn of every game with Pacman's ``moves`` (B,) (a move into a wall is Stop)."""
         if self._compiled is not None:
-            self._compiled_turn(moves)
+            self._compiled_turn(np.asarray(moves))
             return
         self.pacman = self._stays[self.pacman, moves]
         self.turn += 1
@@ -214,16 +214,18 @@ class Hunts:
     @property
     def won(self) -> np.ndarray:
         """(B,) every ghost captured."""
-        return (self.ghosts < 0).all(axis=1)
+        won: np.ndarray = np.count_nonzero(self.ghosts >= 0, axis=1) == 0
+        return won
 
     @property
     def over(self) -> np.ndarray:
         """(B,) won, or out of moves."""
-        return self.won | (self.turn >= self.max_moves)
+        over: np.ndarray = self.won | (self.turn >= self.max_moves)
+        return over
 
     def _capture(self) -> np.ndarray:
         """Catch the ghosts on Pacman's cell (a captured ghost, -1, is never hit)."""
-        hit = self.ghosts == self.pacman[:, None]
+        hit: np.ndarray = self.ghosts == self.pacman[:, None]
         if np.count_nonzero(hit):
             self.ghosts[hit] = -1
             self.score += CAPTURE_POINTS * hit.sum(axis=1)
@@ -237,11 +239,13 @@ class Hunts:
             self._move_game_by_game(before)
             return
         alive = before >= 0
+        buffer = self.uniforms
+        assert isinstance(buffer, UniformBuffer)  # the batch back ends read ahead
         if self._one_group:
-            u = self.uniforms.take(alive)
+            u = buffer.take(alive)
         else:
             u = np.empty(alive.shape)
-            u[:, self._draw_order] = self.uniforms.take(alive[:, self._draw_order])
+            u[:, self._draw_order] = buffer.take(alive[:, self._draw_order])
         for model, rows in self._groups:
             mover = self._movers.get(id(model))
             if mover is None:  # a context-dependent model: its own draw, game by game
@@ -291,7 +295,9 @@ class Hunts:
         pacman = self.pacman if rows is None else self.pacman[rows]
         if self._readers is not None:  # the batch back end: every game at once
             alive = ghosts >= 0
-            u = self.uniforms.take(alive, rows)
+            buffer = self.uniforms
+            assert isinstance(buffer, UniformBuffer)  # the batch back ends read ahead
+            u = buffer.take(alive, rows)
             cells = np.maximum(ghosts, 0)
             if self._manhattan is not None:
                 dist = self._manhattan[(pacman * self.board.n)[:, None] + cells]
@@ -318,10 +324,11 @@ class Hunts:
         else:
             self.readings[rows] = readings
 
-    def _compiled_turn(self, moves: np.ndarray) -> None:
+    def _compiled_turn(self, moves: np.ndarray) -> None:  # moves: (B,), or () for all games
         """The same turn by :func:`kernels.hunt_step` (one cell-only model): one pass per game."""
         buf = self.uniforms
         assert isinstance(buf, UniformBuffer) and self._readers is not None
+        assert self._compiled is not None
         buf.ensure(2 * self.num_ghosts)  # the turn reads up to 2 G numbers a game
         move_cdf, succ, sensor_cdf = self._compiled
         moves = np.ascontiguousarray(np.broadcast_to(moves, self.pacman.shape), dtype=np.int64)
@@ -378,7 +385,8 @@ class Game:
 
     @property
     def captured(self) -> np.ndarray:
-        return self.ghosts < 0
+        captured: np.ndarray = self.ghosts < 0
+        return captured
 
     @property
     def won(self) -> bool:

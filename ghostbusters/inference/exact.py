@@ -65,7 +65,8 @@ def normalise_batch(beliefs: np.ndarray, reset: Resets,
     beliefs[games, ghosts] = reset(games)
     total[dead] = 1.0
     beliefs /= total[..., None]
-    return dead.sum(axis=1)
+    counts: np.ndarray = dead.sum(axis=1)
+    return counts
 
 
 def forward_step(table: Transition, padded: np.ndarray, ruled_out: tuple[int, ...]) -> np.ndarray:
@@ -221,7 +222,7 @@ class ExactInference(InferenceModule):
 
     @property
     def beliefs(self) -> np.ndarray:
-        view = self.filter.beliefs[0].view()
+        view: np.ndarray = self.filter.beliefs[0].view()
         view.flags.writeable = False
         return view
 
