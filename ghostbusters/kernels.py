@@ -386,7 +386,7 @@ def pairwise_sum_with(a: np.ndarray, start: int, n: int, stack: np.ndarray,
 @_jit
 def _normalise_row(row: np.ndarray, n: int, pacman: int, stack: np.ndarray,
                    values: np.ndarray) -> int:  # pragma: no cover - compiled
-    """``exact.normalise`` of one living ghost's row; 1 if it was reset to uniform."""
+    """``exact.normalise_batch`` of one living ghost's row; 1 if it was reset to uniform."""
     total = pairwise_sum_with(row, 0, n, stack, values)
     if total > 0:
         for j in range(n):

@@ -5,13 +5,13 @@
   ``compare`` of many games and the vector env's beliefs are batches of many. The compiled
   turn (:func:`ghostbusters.kernels.exact_update`) is a back end of its hunt update, chosen
   once, when the filter is made, and held bit for bit to the numpy path by a test.
-- :func:`uniform` -- the prior: uniform over the ghosts' state space.
-- :func:`normalise` -- rows to sum 1; rows with no mass reset (to the evidence's reset
+- :func:`normalise_batch` -- rows to sum 1; rows with no mass reset (to the evidence's reset
   belief) and are counted.
 - :func:`forward_step` -- the forward kernel: rule out cells, then one sparse
   matrix-vector product per row (shared with smoothing).
 - :class:`ExactInference` -- the ``exact`` module (a ``(G, n)`` array, one row per ghost).
-- :class:`ExactGhostInference` -- the same filter for one ghost, on the student interface.
+- :class:`ExactGhostInference` -- the same filter (one game, one ghost) on the student
+  interface.
 
 What is ruled out, what a reading says and what a reset is come from the evidence
 (:class:`~ghostbusters.evidence.Evidence`, or :class:`~ghostbusters.evidence.HuntTurns` for a
@@ -25,28 +25,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ghostbusters import kernels
+from ghostbusters.board import Board
 from ghostbusters.evidence import Evidence, GhostEvidence, HuntTurns, rule_out
 from ghostbusters.inference.base import GhostInference, InferenceModule
-from ghostbusters.models.ghosts import Transition
+from ghostbusters.models.ghosts import GhostModel, Transition
 from ghostbusters.world import World
 
 #: The reset belief of the given games ((m,) indices into the batch): ``(m, n)``.
 Resets = Callable[[np.ndarray], np.ndarray]
-
-
-def uniform(n: int, rows: int) -> np.ndarray:
-    """(rows, n) uniform beliefs."""
-    return np.full((rows, n), 1.0 / n)
-
-
-def normalise(beliefs: np.ndarray, evidence: Evidence | GhostEvidence,
-              skip: np.ndarray | None = None) -> int:
-    """Normalise the rows of ``beliefs`` (``(G, n)``) in place; rows with no mass become
-    ``evidence.uniform()``. Rows marked in ``skip`` (captured ghosts) stay as they are.
-    Returns the number of resets."""
-    counts = normalise_batch(beliefs[None], lambda games: evidence.uniform()[None],
-                             None if skip is None else skip[None])
-    return int(counts[0]) if counts is not None else 0
 
 
 def normalise_batch(beliefs: np.ndarray, reset: Resets,
@@ -92,9 +78,20 @@ class ExactFilter:
     """
 
     def __init__(self, world: World, size: int = 1, compiled: bool | None = None) -> None:
-        board = world.board
+        self._build(world.board, world.ghost_models, size, compiled)
+
+    @classmethod
+    def of(cls, board: Board, ghost_models: Sequence[GhostModel], size: int = 1,
+           compiled: bool | None = None) -> ExactFilter:
+        """The filter of ``ghost_models`` on ``board`` (without a world: one ghost's filter)."""
+        f = cls.__new__(cls)
+        f._build(board, ghost_models, size, compiled)
+        return f
+
+    def _build(self, board: Board, ghost_models: Sequence[GhostModel], size: int,
+               compiled: bool | None) -> None:
         self.n = n = board.n
-        self.size, g = int(size), world.num_ghosts
+        self.size, g = int(size), len(ghost_models)
         # A zero column after the cells lets the predecessor table pad with index n.
         self.padded = np.zeros((self.size, g, n + 1))
         self.beliefs = self.padded[..., :n]
@@ -103,7 +100,7 @@ class ExactFilter:
         self._any_captured = False
         self.resets = np.zeros(self.size, dtype=np.int64)
         groups: dict[int, tuple[Transition, list[int]]] = {}
-        for k, model in enumerate(world.ghost_models):
+        for k, model in enumerate(ghost_models):
             groups.setdefault(id(model), (model.table(board), []))[1].append(k)
         self.groups = [(table, np.array(rows)) for table, rows in groups.values()]
         if compiled is None:
@@ -228,26 +225,24 @@ class ExactInference(InferenceModule):
 
 
 class ExactGhostInference(GhostInference):
-    """The forward algorithm for one ghost, on the :class:`GhostInference` interface."""
+    """The forward algorithm for one ghost, on the :class:`GhostInference` interface: an
+    :class:`ExactFilter` of one game and one ghost."""
 
     name = "exact"
 
     def initialize(self, world: World, ghost: int, rng: np.random.Generator) -> None:
         super().initialize(world, ghost, rng)
-        self._padded = np.zeros((1, self.board.n + 1))
-        self._padded[0, : self.board.n] = 1.0 / self.board.n
-        self._table = self.ghost_model.table(self.board)
+        self.filter = ExactFilter.of(self.board, (self.ghost_model,), 1, compiled=False)
 
     def observe(self, evidence: GhostEvidence) -> None:
-        belief = self._padded[:, : self.board.n]
-        belief *= evidence.likelihood
-        self.resets += normalise(belief, evidence)
+        self.resets += self.filter.observe(evidence.likelihood[None, None], None,
+                                           lambda games: evidence.uniform()[None])
 
     def elapse(self, evidence: GhostEvidence) -> None:
-        belief = self._padded[:, : self.board.n]
-        belief[:] = forward_step(self._table, self._padded, evidence.ruled_out_before)
-        self.resets += normalise(belief, evidence)
+        self.resets += self.filter.elapse((evidence.ruled_out_before,), None,
+                                          lambda games: evidence.uniform()[None])
 
     @property
     def belief(self) -> np.ndarray:
-        return self._padded[0, : self.board.n].copy()
+        belief: np.ndarray = self.filter.beliefs[0, 0].copy()
+        return belief
