@@ -83,6 +83,8 @@ def human(nbytes: float) -> str:
     """``1.9 GiB``, ``640 MiB``, ``12 KiB``."""
     for unit, size in (("TiB", 1024**4), ("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
         if nbytes >= size:
+            if nbytes >= 1024 * 1024**5:  # beyond any machine: a float of it may not exist
+                return "over 1,024 PiB"
             return f"{nbytes / size:,.1f} {unit}"
     return f"{int(nbytes)} bytes"
 

@@ -12,7 +12,6 @@ import argparse
 import importlib
 import inspect
 import io
-import math
 import os
 import statistics
 import sys
@@ -21,7 +20,7 @@ import traceback
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-from ghostbusters import __version__, budget
+from ghostbusters import __version__, budget, values
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import Terminated, check_destination, check_output, terminate_on_sigterm
@@ -84,9 +83,8 @@ class _Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> None:  # one line and exit 2, as argparse does, plus a hint
-        self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    def error(self, message: str) -> None:  # one line and exit 2, with a hint, not the usage
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} -h')\n")
 
 
 #: The largest whole number an option takes (numpy's int64).
@@ -94,17 +92,10 @@ MAX_INT = 2**63 - 1
 
 
 def _number(text: str, cast: type, ok: Callable[[float], bool], need: str) -> Any:
-    kind = "a whole number" if cast is int else "a number"
-    try:
-        value = cast(text)
-    except (ValueError, OverflowError):  # also an int of more than 4,300 digits
-        shown = text if len(text) <= 40 else text[:37] + "..."
-        raise argparse.ArgumentTypeError(f"{shown!r} is not {kind}") from None
-    if cast is float and not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
-    if not ok(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be {need}")
-    return value
+    try:  # the one reader of numbers (also of spec values and records)
+        return values.number(text, whole=cast is int, ok=ok, need=need)
+    except GhostbustersError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def bounded_int(low: int, high: int = MAX_INT) -> Callable[[str], int]:
@@ -121,7 +112,7 @@ def bounded_int(low: int, high: int = MAX_INT) -> Callable[[str], int]:
 def bounded_float(low: float, high: float, low_open: bool = True) -> Callable[[str], float]:
     """An argparse type: a finite number in ``(low, high]`` (``[low, high]`` if not
     ``low_open``); infinity, NaN and absurd sizes are refused with one line."""
-    need = f"more than {low:g} and at most {high:g}" if low_open else f"{low:g} to {high:g}"
+    need = f"{'more than' if low_open else 'at least'} {low:g} and at most {high:g}"
 
     def parse(text: str) -> float:
         return _number(text, float, lambda v: (v > low if low_open else v >= low) and v <= high,

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.values import elide, spec_value
 
 
 @dataclass(frozen=True)
@@ -67,37 +68,34 @@ class Spec:
         options = dict(self.options)
         if self.positional is not None:
             if key is None:
-                raise GhostbustersError(
-                    f"{kind} {self.text!r}: {self.positional!r} needs a name, as key=value")
+                raise GhostbustersError(f"{kind} {elide(self.text)!r}: "
+                                        f"{elide(self.positional)!r} needs a name, as key=value")
             if key in options:
-                raise GhostbustersError(f"{kind} {self.text!r}: {key} is given twice")
+                raise GhostbustersError(f"{kind} {elide(self.text)!r}: {key} is given twice")
             options = {key: self.positional, **options}
         return options
 
 
-def _value(text: str) -> Any:
-    text = text.strip()
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            continue
-    return text
-
-
 def parse_spec(text: str, kind: str, rest: str | None = None) -> Spec:
-    """Split ``name:key=value,...``; ``rest`` overrides the option text (for ``path:Class:opts``)."""
+    """Split ``name:key=value,...``; ``rest`` overrides the option text (for ``path:Class:opts``).
+
+    Each value is read by :func:`ghostbusters.values.spec_value` (``nan``, ``inf`` and numbers
+    no program reads are refused); a key given twice is refused."""
     name, _, tail = text.partition(":")
     options: dict[str, Any] = {}
     positional = None
+    where = f"{kind} {elide(text)!r}"
     for k, item in enumerate(filter(None, (tail if rest is None else rest).split(","))):
         key, eq, value = item.partition("=")
         if not eq:
             if k or positional is not None:
-                raise GhostbustersError(f"{kind} option {item!r}: write it as key=value")
-            positional = _value(key)
+                raise GhostbustersError(f"{kind} option {elide(item)!r}: write it as key=value")
+            positional = spec_value(key, where)
             continue
-        options[key.strip()] = _value(value)
+        key = key.strip()
+        if key in options:
+            raise GhostbustersError(f"{where}: {elide(key)} is given twice")
+        options[key] = spec_value(value, f"{where}: {elide(key)}")
     return Spec(text=text, name=name.strip(), options=options, positional=positional)
 
 
@@ -330,7 +328,7 @@ class Registry:
             try:
                 obj = plugins[key].load()
             except (Exception, SystemExit) as exc:
-                raise GhostbustersError(f"{self.kind} {name!r}: its entry point failed to load: "
+                raise GhostbustersError(f"{self.kind} {elide(name)!r}: its entry point failed to load: "
                                         f"{type(exc).__name__}: {exc}") from exc
             return self.entry_for(obj, key), obj
         raise self.unknown(name)
@@ -352,7 +350,7 @@ class Registry:
         return Entry.of(obj, name)
 
     def unknown(self, name: str) -> GhostbustersError:
-        return GhostbustersError(f"unknown {self.kind} {name!r}; choose from {self.choices()}")
+        return GhostbustersError(f"unknown {self.kind} {elide(name)!r}; choose from {self.choices()}")
 
     def choices(self) -> str:
         """The names as a comma-separated list (for messages and help)."""
@@ -364,7 +362,7 @@ class Registry:
         if isinstance(spec, Plugin):
             return spec
         if not isinstance(spec, str):
-            raise GhostbustersError(f"{self.kind} {spec!r}: give a name or module:Class")
+            raise GhostbustersError(f"{self.kind} {elide(spec)!r}: give a name or module:Class")
         head, sep, rest = spec.partition(":")
         head = head.strip()
         if head in self:
@@ -378,13 +376,13 @@ class Registry:
             parsed = replace(parse_spec(spec, self.kind, rest=options), name=spec)
             builtin = False
         elif head.endswith(".py"):
-            raise GhostbustersError(f"{self.kind} {spec!r}: name the class, as {head}:ClassName")
+            raise GhostbustersError(f"{self.kind} {elide(spec)!r}: name the class, as {head}:ClassName")
         else:
-            raise GhostbustersError(f"unknown {self.kind} {spec!r}; choose from {self.choices()}, "
+            raise GhostbustersError(f"unknown {self.kind} {elide(spec)!r}; choose from {self.choices()}, "
                                     "or name a class as package.module:Class or "
                                     "path/to/file.py:Class")
         if self.base is not None and not (inspect.isclass(obj) and issubclass(obj, self.base)):
-            raise GhostbustersError(f"{self.kind} {spec!r}: {obj!r} is not "
+            raise GhostbustersError(f"{self.kind} {elide(spec)!r}: {obj!r} is not "
                                     f"{_article(self.base)} class")
         key = positional or getattr(obj, "positional", None)
         takes = _keywords(obj)
@@ -447,7 +445,7 @@ class Plugin:
             _signature(self.obj).bind(**kwargs)
         except TypeError as exc:
             raise GhostbustersError(
-                f"{self.kind} {self.text!r}: bad options {', '.join(kwargs) or '(none)'} "
+                f"{self.kind} {elide(self.text)!r}: bad options {', '.join(kwargs) or '(none)'} "
                 f"({exc})") from exc
         except ValueError:  # no signature to check against: the call will say
             pass
@@ -456,7 +454,7 @@ class Plugin:
         except GhostbustersError:
             raise
         except Exception as exc:  # a plug-in's constructor: report, never a traceback
-            raise GhostbustersError(f"{self.kind} {self.text!r}: creating {self.name} raised "
+            raise GhostbustersError(f"{self.kind} {elide(self.text)!r}: creating {self.name} raised "
                                     f"{type(exc).__name__}: {exc}") from exc
 
 
@@ -473,29 +471,29 @@ def load(target: Any, kind: str) -> Any:
         return target
     module_name, _, attr = target.partition(":")
     if not attr:
-        raise GhostbustersError(f"{kind} {target!r}: name the class, as {module_name}:ClassName")
+        raise GhostbustersError(f"{kind} {elide(target)!r}: name the class, as {module_name}:ClassName")
     if module_name.endswith(".py"):
         module = _run_file(Path(module_name), target, kind)
     else:
         try:
             module = importlib.import_module(module_name)
         except (Exception, SystemExit) as exc:
-            raise GhostbustersError(f"{kind} {target!r}: cannot import {module_name}: "
+            raise GhostbustersError(f"{kind} {elide(target)!r}: cannot import {module_name}: "
                                     f"{type(exc).__name__}: {exc}") from exc
     try:
         return getattr(module, attr)
     except AttributeError as exc:
-        raise GhostbustersError(f"{kind} {target!r}: {module_name} has no {attr}") from exc
+        raise GhostbustersError(f"{kind} {elide(target)!r}: {module_name} has no {attr}") from exc
 
 
 def _run_file(path: Path, target: str, kind: str) -> Any:
     """``path`` run as a new module (each time: a file edited between runs is read again)."""
     if not path.is_file():
-        raise GhostbustersError(f"{kind} {target!r}: no file {path}")
+        raise GhostbustersError(f"{kind} {elide(target)!r}: no file {path}")
     unique = f"ghostbusters_user_{abs(hash(path.resolve()))}"
     spec = importlib.util.spec_from_file_location(unique, path)
     if spec is None or spec.loader is None:
-        raise GhostbustersError(f"{kind} {target!r}: cannot load {path}")
+        raise GhostbustersError(f"{kind} {elide(target)!r}: cannot load {path}")
     module = importlib.util.module_from_spec(spec)
     sys.modules[unique] = module
     try:
@@ -503,7 +501,7 @@ def _run_file(path: Path, target: str, kind: str) -> Any:
     except (Exception, SystemExit) as exc:  # the user's code: report, never a traceback
         sys.modules.pop(unique, None)
         raise GhostbustersError(
-            f"{kind} {target!r}: loading {path} raised {type(exc).__name__}: {exc}") from exc
+            f"{kind} {elide(target)!r}: loading {path} raised {type(exc).__name__}: {exc}") from exc
     return module
 
 

@@ -45,6 +45,8 @@ from ghostbusters.world import World
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
 #: The largest --zoom and --fps taken (cells are clipped to a maximum size anyway).
 MAX_ZOOM, MAX_FPS = 100.0, 1000.0
+#: The fewest frames a second: a GIF frame lasts at most 655.35 s (16 bits of 1/100 s).
+MIN_FPS = 0.01
 
 
 def _record_target(args: argparse.Namespace, game_record: bool) -> Path | None:
@@ -414,7 +416,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     registry_help(p.add_argument(
         "--agent", "-a", default=None, choices=RegistryChoices(AGENTS), metavar="AGENT",
         help="let an agent play: {names} (default: you, at the keys)"), AGENTS)
-    p.add_argument("--fps", type=bounded_float(0, MAX_FPS), default=8.0,
+    p.add_argument("--fps", type=bounded_float(MIN_FPS, MAX_FPS, low_open=False), default=8.0,
                    help="agent turns per second, replayed turns with --replay, and the "
                         "frame rate of a --record animation (default 8)")
     p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,

@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ghostbusters.game.rules import Game
+from ghostbusters.inference.particle import check_particles
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, format_spec, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
@@ -62,7 +63,7 @@ def particles_of_spec(spec: str, default: int | None = None) -> int | None:
     value = options.get("particles", options.get("n", default))
     if value is None:
         value = inspect.signature(cls).parameters["particles"].default
-    return int(value)
+    return check_particles(value)  # the filter's own check: refused as `run` refuses it
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,6 @@ file is (``/dev/zero`` too), and a whole number of more digits than Python reads
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 from dataclasses import dataclass, field
@@ -65,6 +64,7 @@ from ghostbusters.game.loop import GameResult, Listener, TurnEvent
 from ghostbusters.game.rules import Game, Streams
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
 from ghostbusters.models.sensors import Sensor, make_sensor
+from ghostbusters.values import elide, is_finite
 from ghostbusters.world import World
 
 FORMAT = "ghostbusters-record"
@@ -276,8 +276,8 @@ class _Checker:
     def params(self, obj: dict[str, Any], where: str) -> str:
         params = self.get(obj, "params", where, dict)
         for k, v in params.items():
-            if not self.is_kind(v, (int, float)) or not math.isfinite(v):
-                raise self.fail(f"{where}.params.{k} must be a finite number")
+            if not is_finite(v):  # 10**400 too: no float holds it
+                raise self.fail(f"{where}.params.{elide(k)} = {elide(v)} must be a finite number")
         return ",".join(f"{k}={float(v)!r}" for k, v in params.items())
 
     def int_table(self, rows: Any, where: str, width: int, nullable: bool) -> np.ndarray:

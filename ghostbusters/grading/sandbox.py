@@ -56,7 +56,7 @@ PACKAGE_DIR = Path(ghostbusters.__file__).resolve().parent
 #: The interpreter the worker runs on (the real file, not a virtual environment's link).
 PYTHON = os.path.realpath(sys.executable)
 #: Modules copied into the worker's stub package (paths under ``ghostbusters/``).
-STUB_MODULES = ("errors.py", "budget.py", "files.py", "tables.py", "kernels.py", "registry.py",
+STUB_MODULES = ("errors.py", "values.py", "budget.py", "files.py", "tables.py", "kernels.py", "registry.py",
                 "board.py", "models/__init__.py", "models/ghosts.py", "models/sensors.py",
                 "evidence.py", "world.py", "inference/base.py", "grading/protocol.py",
                 "grading/worker.py")
