@@ -31,8 +31,9 @@ import numpy as np
 
 from ghostbusters import budget
 from ghostbusters.errors import GhostbustersError, LayoutError
-from ghostbusters.files import read_capped
+from ghostbusters.files import path_kind, read_capped
 from ghostbusters.tables import DerivedTables, freeze, frozen_rows
+from ghostbusters.values import elide_path
 
 MOVES: tuple[str, ...] = ("Stop", "North", "South", "East", "West")
 #: ``(dx, dy)`` of each move, in :data:`MOVES` order.
@@ -472,6 +473,11 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
                     source, line_of[k], col + 1,
                     f"unknown character {ch!r} (use '%' wall, 'P' Pacman, 'G' ghost, ' ' open)",
                 )
+        trailing = line.find("\t", len(row))  # stripped whitespace holds no tab either
+        if trailing >= 0:
+            raise LayoutError(source, line_of[k], trailing + 1,
+                              "a tab: maps use one character per cell, so write open "
+                              "cells as spaces")
         if len(line) < width:
             raise LayoutError(
                 source, line_of[k], len(line) + 1,
@@ -580,21 +586,24 @@ def load_layout(spec: str) -> Board:
                 raise ValueError
         except ValueError:
             raise GhostbustersError(
-                f"bad generated layout {spec!r}: use open:WIDTHxHEIGHT or open:WxH:GHOSTS"
+                f"bad generated layout {elide_path(spec)!r}: use open:WIDTHxHEIGHT or "
+                "open:WxH:GHOSTS"
             ) from None
         if 1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE:
             budget.require(budget.board_bytes(w + 2, h + 2), f"{spec}: the board's tables")
         return generate_open(w, h, g)
     path = Path(spec)
-    if path.is_file():
+    found = path_kind(spec, "--layout")  # one line for a name too long, never a traceback
+    if found == "file":
         return read_layout_file(path)
     shipped = shipped_layouts()
     key = spec[: -len(LAYOUT_SUFFIX)] if spec.endswith(LAYOUT_SUFFIX) else spec
     if key in shipped:
         return read_layout_file(shipped[key], name=key)
-    if path.exists():
-        raise GhostbustersError(f"{spec}: not a file")
+    if found is not None:
+        raise GhostbustersError(f"{elide_path(spec)}: not a file (it is a {found})")
     names = ", ".join(shipped) or "none found"
     raise GhostbustersError(
-        f"no layout {spec!r}: not a file, and not a shipped map ({names}), nor open:WxH"
+        f"no layout {elide_path(spec)!r}: not a file, and not a shipped map ({names}), "
+        "nor open:WxH"
     )

@@ -461,6 +461,17 @@ class _SafeStdout:
         return getattr(self._stream, name)
 
 
+def _refuse_empty(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """An option given as ``""`` (``--record ""``) is refused, never taken as left out."""
+    command = next(a for a in parser._actions if a.dest == "command").choices[args.command]
+    for action in [*parser._actions, *command._actions]:
+        value = getattr(args, action.dest, None)
+        given = value if isinstance(value, list) else [value]
+        if any(isinstance(v, str) and not v.strip() for v in given):
+            name = "/".join(action.option_strings) or action.metavar or action.dest
+            command.error(f"argument {name}: an empty value; give one or leave the option out")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = build_parser()
@@ -468,6 +479,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:  # bare `ghostbusters`: the help, as a usage error
         parser.print_help()
         return 2
+    _refuse_empty(parser, args)
     terminate_on_sigterm()
     saved, stdout = sys.stdout, _SafeStdout(sys.stdout)
     sys.stdout = stdout

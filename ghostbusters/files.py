@@ -1,5 +1,5 @@
 """Every file the project writes goes through here: whole or not at all, never over a file
-unasked, never through a symbolic link. Reading is capped here too.
+unasked, never through a symbolic link. Every file it reads too: capped, regular files only.
 
 The map of this module
 ----------------------
@@ -18,8 +18,12 @@ The map of this module
 - :func:`check_output` -- the same refusals, up front, before a command does its work: an
   existing file without ``force``, a symbolic link, a missing folder that cannot be created,
   a folder that is not writable or whose disk is full.
-- :func:`read_capped` -- at most ``limit`` bytes of any file (a regular file, a FIFO,
-  ``/dev/zero``): one line if there is more.
+- :func:`read_capped` and :func:`read_text` -- the one reader of every input file (maps,
+  records, probe scripts, case files): at most ``limit`` bytes of a regular file, one line if
+  there is more; a FIFO or a device (``/dev/zero``) is opened without blocking and refused by
+  its type before anything is read.
+- :func:`check_input` and :func:`path_kind` -- the one check of a path argument (empty, a
+  name too long, missing, the wrong kind), one line and never a traceback.
 - :func:`os_error_message` -- an ``OSError`` as the words a user needs (disk full, ...).
 
 Errors are :class:`~ghostbusters.errors.GhostbustersError`: one line, exit code 2. ``what``
@@ -40,7 +44,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
 
-from ghostbusters.errors import GhostbustersError
+from ghostbusters.errors import GhostbustersError, LayoutError
+from ghostbusters.values import elide_path
 
 PathLike = str | os.PathLike[str]
 #: Refuse up front when the folder's disk has less free space than this (and the size of the
@@ -84,7 +89,8 @@ def os_error_message(exc: OSError) -> str:
 
 
 def _label(path: PathLike, what: str) -> str:
-    return f"{what} {path}" if what else str(path)
+    shown = elide_path(path)  # a 300-character name is not echoed whole
+    return f"{what} {shown}" if what else shown
 
 
 def _nearest_existing(folder: Path) -> Path:
@@ -98,18 +104,20 @@ def _check_folder(path: Path, folder: Path, what: str, make_parents: bool, need:
     label = _label(path, what)
     existing = _nearest_existing(folder)
     if existing != folder and not make_parents:
-        raise GhostbustersError(f"{label}: there is no folder {folder}")
-    if not existing.is_dir():
-        raise GhostbustersError(f"{label}: {existing} is not a folder")
+        raise GhostbustersError(f"{label}: there is no folder {elide_path(folder)}")
+    if path_kind(existing, what) != "folder":
+        raise GhostbustersError(f"{label}: {elide_path(existing)} is not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
-        raise GhostbustersError(f"{label}: cannot write in {existing}: permission denied")
+        raise GhostbustersError(f"{label}: cannot write in {elide_path(existing)}: "
+                                "permission denied")
     try:
         vfs = os.statvfs(existing)
     except (OSError, AttributeError):  # no statvfs (Windows): the write will say
         return
     free = vfs.f_bavail * vfs.f_frsize
     if vfs.f_blocks and free < max(need, MIN_FREE_BYTES):
-        raise GhostbustersError(f"{label}: the disk is full ({free:,} bytes free in {existing})")
+        raise GhostbustersError(f"{label}: the disk is full ({free:,} bytes free in "
+                                f"{elide_path(existing)})")
 
 
 def check_destination(path: Path, what: str, force: bool) -> None:
@@ -161,8 +169,8 @@ def write_with(path: PathLike, write: Callable[[BinaryIO], object], *, force: bo
         try:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise GhostbustersError(f"{label}: cannot create the folder {folder}: "
-                                    f"{os_error_message(exc)}") from None
+            raise GhostbustersError(f"{label}: cannot create the folder "
+                                    f"{elide_path(folder)}: {os_error_message(exc)}") from None
     tmp = folder / f".{target.name}.{secrets.token_hex(6)}.tmp"
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC
     try:
@@ -242,18 +250,81 @@ def write_csv(path: PathLike, rows: Sequence[dict[str, Any]], **options: object)
     return write_text(path, buffer.getvalue(), **options)
 
 
+#: The most a small text input (a probe script, a case file) may be.
+MAX_TEXT_BYTES = 1024 * 1024
+
+
+def _kind_of(mode: int) -> str:
+    """A file's kind in words, as refusals say it."""
+    if stat.S_ISREG(mode):
+        return "file"
+    if stat.S_ISDIR(mode):
+        return "folder"
+    if stat.S_ISFIFO(mode):
+        return "named pipe (FIFO)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "device"
+    if stat.S_ISSOCK(mode):
+        return "socket"
+    return "special file"
+
+
+def path_kind(path: PathLike, what: str = "") -> str | None:
+    """What ``path`` is, following links: ``"file"``, ``"folder"``, another kind in words
+    (``"device"``, ``"named pipe (FIFO)"``, ...), or ``None`` if nothing is there. Never
+    blocks and never raises but a one-line error: an empty path, a name too long for the
+    system, a NUL character, a folder that cannot be searched."""
+    text = os.fspath(path)
+    label = _label(text, what)
+    if not str(text).strip():
+        raise GhostbustersError(f"{what or 'a path'}: empty; give a path")
+    try:
+        return _kind_of(os.stat(text).st_mode)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except ValueError:  # an embedded NUL
+        raise GhostbustersError(f"{label}: a path cannot hold a NUL character") from None
+    except OSError as exc:
+        raise GhostbustersError(f"{label}: {os_error_message(exc)}") from None
+
+
+def check_input(path: PathLike, what: str = "", kind: str = "file") -> Path:
+    """The one check of a path the program reads (``kind`` ``"file"`` or ``"folder"``): it
+    exists and is that kind (a FIFO or a device is refused: nothing blocks on it or reads it
+    without end); one line otherwise (see :func:`path_kind`). Returns it as a Path."""
+    found = path_kind(path, what)
+    label = _label(path, what)
+    if found is None:
+        raise GhostbustersError(f"{label}: no such {kind}")
+    if found != kind:
+        an = "an" if found[0] in "aeiou" else "a"
+        raise GhostbustersError(f"{label}: is {an} {found}, not a {kind}")
+    return Path(path)
+
+
 def read_capped(path: PathLike, limit: int, what: str = "file", why: str = "") -> bytes:
-    """The bytes of ``path``, at most ``limit`` of them (any kind of file, a FIFO or
-    ``/dev/zero`` too: never reads more than ``limit + 1`` bytes); a one-line error if it is
-    larger (``why`` says where the limit comes from), a folder or unreadable."""
-    source = str(path)
+    """The bytes of the regular file ``path``, at most ``limit`` of them (never more than
+    ``limit + 1`` read, whatever the file grows to); a one-line error if it is larger (``why``
+    says where the limit comes from), missing, a folder, a FIFO or a device (opened without
+    blocking, refused by its type before any read) or unreadable."""
+    source = elide_path(path)
     reason = why or f"the most a {what} may be"
     try:
-        if os.path.isdir(path):
-            raise GhostbustersError(f"{source}: is a folder, not a {what}")
-        with open(path, "rb") as f:
-            st = os.fstat(f.fileno())
-            if stat.S_ISREG(st.st_mode) and st.st_size > limit:  # refused without reading
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | _CLOEXEC)
+    except ValueError:  # an embedded NUL
+        raise GhostbustersError(f"{source}: a path cannot hold a NUL character") from None
+    except OSError as exc:
+        raise GhostbustersError(f"{source}: cannot read the {what}: "
+                                f"{os_error_message(exc)}") from None
+    try:
+        with os.fdopen(fd, "rb") as f:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                kind = _kind_of(st.st_mode)
+                an = "an" if kind[0] in "aeiou" else "a"
+                raise GhostbustersError(f"{source}: the {what} is {an} {kind}, not a regular "
+                                        "file (refused unread)")
+            if st.st_size > limit:  # refused without reading
                 raise GhostbustersError(f"{source}: {st.st_size:,} bytes, larger than "
                                         f"{limit:,} bytes, {reason}")
             data = f.read(limit + 1)
@@ -264,3 +335,16 @@ def read_capped(path: PathLike, limit: int, what: str = "file", why: str = "") -
         raise GhostbustersError(f"{source}: larger than {limit:,} bytes (read no further), "
                                 f"{reason}")
     return data
+
+
+def read_text(path: PathLike, what: str, limit: int = MAX_TEXT_BYTES, why: str = "") -> str:
+    """:func:`read_capped` decoded as UTF-8 (a byte-order mark allowed); text that does not
+    decode is one line naming ``file:line:col``."""
+    data = read_capped(path, limit, what=what, why=why)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise LayoutError(elide_path(path), line, col,
+                          f"this {what} is not UTF-8 text") from None

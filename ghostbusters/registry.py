@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import path_kind
 from ghostbusters.values import elide, spec_value
 
 
@@ -488,8 +489,8 @@ def load(target: Any, kind: str) -> Any:
 
 def _run_file(path: Path, target: str, kind: str) -> Any:
     """``path`` run as a new module (each time: a file edited between runs is read again)."""
-    if not path.is_file():
-        raise GhostbustersError(f"{kind} {elide(target)!r}: no file {path}")
+    if path_kind(path, f"{kind} {elide(target)!r}:") != "file":  # a FIFO would block the import
+        raise GhostbustersError(f"{kind} {elide(target)!r}: no file {elide(path)}")
     unique = f"ghostbusters_user_{abs(hash(path.resolve()))}"
     spec = importlib.util.spec_from_file_location(unique, path)
     if spec is None or spec.loader is None:

@@ -4,6 +4,7 @@ The map of this module
 ----------------------
 - :func:`elide` -- a value as a message shows it: whole if short, else its first and last
   characters and its length (a 5,000-digit value is never echoed in full).
+- :func:`elide_path` -- the same for a path, whole up to 200 characters.
 - :func:`number` -- text to a whole number or a finite number in a range, or one line
   (:class:`~ghostbusters.errors.GhostbustersError`) saying what was wanted.
 - :func:`spec_value` -- one value of a ``name:key=value`` spec: a whole number, a finite
@@ -15,22 +16,29 @@ The map of this module
 from __future__ import annotations
 
 import math
+import os
 import sys
 from collections.abc import Callable
 from typing import Any
 
 from ghostbusters.errors import GhostbustersError
 
-#: Values up to this many characters are shown whole in messages.
-MAX_SHOWN = 40
+#: Values up to this many characters are shown whole in messages; paths up to PATH_SHOWN.
+MAX_SHOWN, PATH_SHOWN = 40, 200
 
 
-def elide(text: object) -> str:
-    """``text`` whole if short, else ``1234567890…7890 (5,000 characters)``."""
+def elide(text: object, limit: int = MAX_SHOWN) -> str:
+    """``text`` whole if at most ``limit`` characters, else ``123456789012...34567890 (5,000
+    characters)``."""
     text = str(text)
-    if len(text) <= MAX_SHOWN:
+    if len(text) <= limit:
         return text
     return f"{text[:12]}...{text[-8:]} ({len(text):,} characters)"
+
+
+def elide_path(path: object) -> str:
+    """A path as a message shows it: whole up to :data:`PATH_SHOWN` characters."""
+    return elide(os.fspath(path) if isinstance(path, os.PathLike) else path, PATH_SHOWN)
 
 
 def _digit_limit() -> int:

@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -150,10 +149,10 @@ def test_sigterm_during_a_write_leaves_no_temporary_file(tmp_path):
 
 
 def test_read_capped_never_reads_past_the_cap():
-    start = time.perf_counter()
-    with pytest.raises(GhostbustersError, match="larger than 1,000 bytes"):
-        files.read_capped("/dev/zero", 1000, what="record")
-    assert time.perf_counter() - start < 5
+    # /proc/self/maps is a regular file whose size says 0: only the cap stops the read.
+    assert os.stat("/proc/self/maps").st_size == 0
+    with pytest.raises(GhostbustersError, match=r"larger than 100 bytes \(read no further\)"):
+        files.read_capped("/proc/self/maps", 100, what="record")
 
 
 # -- every command that writes ------------------------------------------------------------------

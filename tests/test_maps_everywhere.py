@@ -28,7 +28,6 @@ def _same(a, b) -> bool:
     lambda t: b"\xef\xbb\xbf" + t.encode("utf-8"),                  # UTF-8 with a BOM (Notepad)
     lambda t: t.replace("\n", "\r\n").encode("utf-8"),              # CRLF
     lambda t: "\n".join(r + "   " for r in t.split("\n")).encode(),  # trailing spaces
-    lambda t: "\n".join(r + " \t" for r in t.split("\n")).encode(),  # trailing tab and space
     lambda t: t.replace("\n", "\r\n").encode("utf-16"),             # UTF-16 with its BOM
     lambda t: b"\xff\xfe" + t.encode("utf-16-le"),
     lambda t: b"\xfe\xff" + t.encode("utf-16-be"),
@@ -60,6 +59,19 @@ def test_a_tab_is_an_error_at_its_position(tmp_path):
     path.write_text("%%%%%\n%P\tG%\n%%%%%\n")
     with pytest.raises(LayoutError, match=r"t\.lay:2:3: a tab"):
         read_layout_file(path)
+
+
+@pytest.mark.parametrize("row, col", [("%P G%\t", 6), ("%P G% \t ", 7), ("%P G%\t\t", 6)])
+def test_a_trailing_tab_is_an_error_too_not_stripped(capsys, tmp_path, row, col):
+    """Issue 22: trailing whitespace was stripped with its tabs; the README refuses a tab."""
+    from ghostbusters.cli import main
+
+    path = tmp_path / "t.lay"
+    path.write_text(f"%%%%%\n{row}\n%%%%%\n")
+    assert main(["run", "--layout", str(path), "--max-moves", "3"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"ghostbusters: error: {path}:2:{col}: a tab: maps use one character per "
+                   "cell, so write open cells as spaces\n")
 
 
 def test_a_short_row_is_still_ragged():

@@ -58,10 +58,11 @@ def test_crowded_rooms_get_every_ghost_they_ask_for():
 @pytest.mark.parametrize("command", [["replay", "/dev/zero"],
                                      ["play", "--replay", "/dev/zero"],
                                      ["snapshot", "--replay", "/dev/zero", "x.png"]])
-def test_dev_zero_is_read_only_up_to_the_cap(capsys, command, tmp_path, monkeypatch):
+def test_dev_zero_is_refused_unread(capsys, command, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code, _, err = _run(capsys, *command, "--memory-budget", "32M")
-    assert code == 2 and _one_line(err) and "larger than" in err and "read no further" in err
+    assert code == 2 and _one_line(err)
+    assert "/dev/zero: the record is a device, not a regular file (refused unread)" in err
     assert list(tmp_path.iterdir()) == []
 
 

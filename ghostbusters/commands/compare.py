@@ -26,7 +26,7 @@ from ghostbusters.cli import (
     registry_help,
 )
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import check_output
+from ghostbusters.files import check_output, path_kind
 from ghostbusters.game.agents import AGENTS
 
 if TYPE_CHECKING:  # the command modules load what their handler runs only when it runs
@@ -135,10 +135,10 @@ def check_out_dir(out: Path, force: bool, fmt: str = "png",
     (``files``: the names this run writes; default the module comparison's)."""
     from ghostbusters.experiments.plots import plot_files
 
-    if out.exists() and not out.is_dir():
+    if path_kind(out, "--out") not in (None, "folder"):
         raise GhostbustersError(f"--out {out} exists and is not a directory")
     names = ("compare.csv", "compare.json", *plot_files(fmt)) if files is None else files
-    earlier = [name for name in names if (out / name).exists()]
+    earlier = [name for name in names if path_kind(out / name, "--out") is not None]
     if earlier and not force:
         raise GhostbustersError(f"--out {out} already holds {', '.join(earlier)}; add --force "
                                 "to replace them, or choose another folder")

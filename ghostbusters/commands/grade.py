@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ghostbusters.cli import bounded_float
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import check_output
+from ghostbusters.files import check_input, check_output
 
 #: The longest time limit per case: a day (beyond it a limit means nothing).
 MAX_TIMEOUT = 86400.0
@@ -61,9 +61,8 @@ def cmd_grade(args: argparse.Namespace) -> int:
         write_json,
     )
 
-    folder = Path(args.cases) if args.cases else None
-    if folder is not None and not folder.is_dir():
-        raise GhostbustersError(f"--cases {folder}: no such folder")
+    folder = check_input(args.cases, "--cases", "folder") if args.cases is not None else None
+    hide = tuple(check_input(h, "--hide", "folder") for h in args.hide or ())
     if args.calibrate:
         if folder is None:  # never the installed package's own case files
             raise GhostbustersError("--calibrate writes into the case files of a --cases "
@@ -97,7 +96,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
         with interrupt_on_signals():  # also before the first case and after the last
             print(f"Grading {shown(args.path)}", flush=True)
             report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
-                           progress=progress, hide=tuple(Path(h) for h in args.hide or ()),
+                           progress=progress, hide=hide,
                            total_timeout=args.total_timeout)
     except GhostbustersError:
         raise

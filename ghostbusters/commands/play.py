@@ -35,6 +35,7 @@ from ghostbusters.cli import (
 )
 from ghostbusters.display.shell import VIEWS
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import path_kind
 from ghostbusters.game.agents import AGENTS
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
@@ -61,7 +62,7 @@ def _record_target(args: argparse.Namespace, game_record: bool) -> Path | None:
     if is_animation(target):
         if game_record:
             check_free(target.with_suffix(".json"), args.force)
-    elif target.is_dir() and not args.force:
+    elif path_kind(target, "--record") == "folder" and not args.force:
         earlier = sorted(p.name for p in target.iterdir() if p.suffix in (".png", ".json"))
         if earlier:
             raise GhostbustersError(f"--record {target} already holds {earlier[0]}"

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from ghostbusters.board import Board
@@ -23,6 +22,7 @@ from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import read_text
 from ghostbusters.game.bust import READING_COST, WRONG_BUST_COST, BustGame
 from ghostbusters.game.bust_advisor import BustAdvisor
 
@@ -209,11 +209,7 @@ def parse_probes(board: Board, probes: Sequence[str]) -> list[ScriptStep]:
 def read_probe_script(board: Board, path: str) -> list[ScriptStep]:
     """A probe script: one action a line -- ``x,y`` or ``probe x,y``, ``bust x,y``, ``wait``;
     ``#`` starts a comment. Errors name ``file:line:col``."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GhostbustersError(f"{path}: cannot read the probe script: "
-                                f"{getattr(exc, 'strerror', None) or exc}") from None
+    text = read_text(path, "probe script")  # capped; a FIFO or /dev/zero refused unread
     steps = []
     for number, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0]

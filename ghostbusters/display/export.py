@@ -28,7 +28,7 @@ import numpy as np
 
 from ghostbusters.display.png import encode_rgb
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import check_output, write_bytes
+from ghostbusters.files import check_output, path_kind, write_bytes
 
 ANIMATIONS = (".gif", ".mp4")
 #: Frames per second of an animation unless ``--fps`` says otherwise.
@@ -205,8 +205,8 @@ def open_recording(target: str | os.PathLike[str], fps: float = DEFAULT_FPS,
         return cls(path, fps, turns, force)
     if path.suffix.lower() in (".png", ".jpg", ".jpeg", ".webm", ".avi", ".mov"):
         raise GhostbustersError(f"--record {path}: record a .gif, an .mp4 or a folder of PNGs")
-    if path.exists() and not path.is_dir():
+    if path_kind(path, "--record") not in (None, "folder"):
         raise GhostbustersError(f"--record {path}: exists and is not a folder")
-    if path.is_symlink():
+    if os.path.islink(path):
         raise GhostbustersError(f"--record {path}: is a symbolic link; not writing through it")
     return FolderRecording(path, fps, turns, force)

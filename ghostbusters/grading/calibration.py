@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import write_text
+from ghostbusters.files import read_text, write_text
 from ghostbusters.grading.cases import Case, cases_dir, load_questions
 from ghostbusters.grading.grader import (
     build_world,
@@ -137,7 +137,7 @@ def calibrate_case(spec: str, folder: Path, runs: int = 1000) -> str:
     case = questions[qid].cases[int(num) - 1]
     step, mean, note = bounds(calibrate(case, runs))
     path = folder / questions[qid].source
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path, "case file")
     new = rewrite_case(text, case.number, {"tv_step": f"{step:g}", "tv_mean": f"{mean:g}",
                                            "calibration": '"' + note + '"'})
     write_text(path, new, force=True, what="the case file")  # rewriting it is the point

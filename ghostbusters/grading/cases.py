@@ -43,6 +43,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import read_text
 
 KINDS = ("beliefs", "game")
 FEEDS = ("init", "observe", "elapse", "both")
@@ -185,11 +186,10 @@ def _case(raw: Any, question: str, number: int, source: str) -> Case:
 def load_file(path: Path) -> Question:
     """The :class:`Question` of one case file."""
     source = path.name
+    text = read_text(path, "case file")  # capped; a link to /dev/zero refused unread
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GhostbustersError(f"{source}: cannot read: {exc.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise GhostbustersError(f"{source}: not valid TOML: {exc}") from None
     unknown = set(data) - {"question", "case"}
     if unknown:

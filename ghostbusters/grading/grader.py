@@ -48,6 +48,7 @@ from ghostbusters.analysis.metrics import tv_distance
 from ghostbusters.board import Board, load_layout, parse_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
+from ghostbusters.files import check_input
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
 from ghostbusters.grading.cases import Case, Question, load_questions
@@ -542,11 +543,7 @@ def select_questions(questions: dict[str, Question], wanted: Iterable[str] | Non
 
 def check_student_path(path: str | Path) -> Path:
     """The student's file as a Path, or a one-line error."""
-    p = Path(path)
-    if not p.exists():
-        raise GhostbustersError(f"{p}: no such file")
-    if not p.is_file():
-        raise GhostbustersError(f"{p}: not a file")
+    p = check_input(path)
     if p.suffix != ".py":
         raise GhostbustersError(f"{p}: not a Python file (.py)")
     return p

@@ -6,7 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import write_text
+from ghostbusters.files import path_kind, write_text
 
 TEMPLATE_NAME = "student_inference.py"
 
@@ -27,6 +27,6 @@ def write_starter(folder: str | Path, force: bool = False) -> Path:
         ``force``).
     """
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
+    if path_kind(folder) not in (None, "folder"):
         raise GhostbustersError(f"{folder}: exists and is not a folder")
     return write_text(folder / TEMPLATE_NAME, template_text(), force=force, make_parents=True)
