@@ -490,7 +490,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GhostbustersError as exc:
         if getattr(args, "debug", False) and exc.__cause__ is not None:
             traceback.print_exception(exc.__cause__, file=sys.stderr)
-        print(f"ghostbusters: error: {exc}", file=sys.stderr)
+        print(f"ghostbusters: error: {values.elide_words(str(exc))}", file=sys.stderr)
         return exc.exit_code
     except MemoryError:
         print(f"ghostbusters: error: out of memory (the budget is {budget.human(budget.get_budget())}"

@@ -4,7 +4,8 @@ The map of this module
 ----------------------
 - :func:`elide` -- a value as a message shows it: whole if short, else its first and last
   characters and its length (a 5,000-digit value is never echoed in full).
-- :func:`elide_path` -- the same for a path, whole up to 200 characters.
+- :func:`elide_path` -- the same for a path, whole up to 200 characters; :func:`elide_words`
+  every word of a message longer than that (the CLI's last guard before printing).
 - :func:`number` -- text to a whole number or a finite number in a range, or one line
   (:class:`~ghostbusters.errors.GhostbustersError`) saying what was wanted.
 - :func:`spec_value` -- one value of a ``name:key=value`` spec: a whole number, a finite
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -24,7 +26,7 @@ from typing import Any
 from ghostbusters.errors import GhostbustersError
 
 #: Values up to this many characters are shown whole in messages; paths up to PATH_SHOWN.
-MAX_SHOWN, PATH_SHOWN = 40, 200
+MAX_SHOWN, PATH_SHOWN = 60, 200
 
 
 def elide(text: object, limit: int = MAX_SHOWN) -> str:
@@ -34,6 +36,15 @@ def elide(text: object, limit: int = MAX_SHOWN) -> str:
     if len(text) <= limit:
         return text
     return f"{text[:12]}...{text[-8:]} ({len(text):,} characters)"
+
+
+def elide_words(message: str) -> str:
+    """``message`` with every word longer than :data:`PATH_SHOWN` characters elided: the last
+    guard before a refusal is printed (a module's own message may quote a value whole)."""
+    if len(message) <= PATH_SHOWN:
+        return message
+    long_word = re.compile(rf"\S{{{PATH_SHOWN + 1},}}")
+    return long_word.sub(lambda m: elide(m.group(), PATH_SHOWN), message)
 
 
 def elide_path(path: object) -> str:

@@ -259,3 +259,97 @@ def test_the_vectorised_record_reader_names_the_first_bad_entry(short_record, tm
     bad.write_text(json.dumps(data))
     code, _, err = _run(capsys, "replay", str(bad))
     assert code == 2 and _one_line(err) and words in err, err
+
+
+# -- issue 22: one reader of every number and spec value ----------------------------------------
+
+def _commands(tmp_path, short_record, spec: str) -> dict[str, list[str]]:
+    """Every command that takes --inference, each headless, each with its own outputs."""
+    return {"run": ["run", "-i", spec, "--max-moves", "3"],
+            "snapshot": ["snapshot", "-i", spec, str(tmp_path / "x.png")],
+            "play": ["play", "-i", spec, "--agent", "greedy", "--max-moves", "3",
+                     "--record", str(tmp_path / "o.gif")],
+            "compare": ["compare", "-i", spec, "-n", "1", "-w", "1"],
+            "replay": ["replay", str(short_record), "-i", spec]}
+
+
+@pytest.mark.parametrize("value, words", [
+    ("nan", "inference 'particle:nan': 'nan' must be a finite number"),
+    ("inf", "inference 'particle:inf': 'inf' must be a finite number"),
+    ("true", "particles must be a whole number 1..10,000,000, got 'true'"),
+    ("9" * 36, f"inference 'particle:{'9' * 36}': '{'9' * 36}' does not fit 64 bits"),
+])
+def test_a_bad_particle_count_is_refused_the_same_by_every_command(capsys, tmp_path, short_record,
+                                                                  value, words):
+    """snapshot and play once raised ValueError from int() (display/live.py)."""
+    for name, argv in _commands(tmp_path, short_record, f"particle:{value}").items():
+        code, _, err = _run(capsys, *argv)
+        assert (code, err) == (2, f"ghostbusters: error: {words}\n"), name
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("option, spec, key", [
+    ("--ghosts", "clockwise:p=0.5,p=0.6", "p"),
+    ("--sensor", "sonar:width=3,width=5", "width"),
+    ("--inference", "particle:particles=5,particles=6", "particles"),
+    ("--inference", "particle:300,particles=5", "particles"),
+])
+def test_a_key_given_twice_is_refused_in_every_spec(capsys, option, spec, key):
+    code, out, err = _run(capsys, "run", option, spec, "--max-moves", "3")
+    assert code == 2 and _one_line(err) and out == ""
+    assert err.endswith(f"'{spec}': {key} is given twice\n")
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "-i", "particle:" + "9" * 5000],
+    ["run", "-i", "particle:particles=" + "9" * 5000],
+    ["run", "--ghosts", "clockwise:p=0." + "5" * 5000 + "x"],
+    ["run", "--sensor", "sonar:" + "7" * 5000],
+    ["run", "--layout", "open:" + "9" * 5000 + "x3"],
+])
+def test_long_values_are_elided_in_refusals(capsys, argv):
+    code, _, err = _run(capsys, *argv)
+    assert code == 2 and _one_line(err) and len(err) < 400
+    assert "characters)" in err and "9" * 100 not in err and "5" * 100 not in err
+
+
+def test_a_long_option_value_is_elided_too(capsys):
+    _argparse_refuses(capsys, ["run", "--seed", "1" * 5000],
+                      "'111111111111...11111111 (5,000 characters)' is not a whole number")
+
+
+def test_a_spec_value_past_the_digit_limit_is_not_read_as_infinity(capsys):
+    code, _, err = _run(capsys, "run", "-i", "particle:" + "9" * 5000)
+    assert code == 2 and "more than 4,300 digits" in err and "got inf" not in err
+
+
+@pytest.mark.parametrize("command", [["replay"], ["snapshot", "--replay"], ["play", "--replay"]])
+def test_a_record_parameter_beyond_any_float_is_one_line(short_record, tmp_path, capsys, command):
+    """10**400 passed the type check and raised OverflowError in math.isfinite."""
+    data = json.loads(short_record.read_text())
+    data["ghosts"][0]["params"]["p"] = 0
+    bad = tmp_path / "huge.json"
+    bad.write_text(json.dumps(data).replace('"p": 0}', '"p": 1' + "0" * 400 + "}", 1))
+    argv = [*command, str(bad)] + ([str(tmp_path / "x.png")] if command[0] == "snapshot" else [])
+    code, _, err = _run(capsys, *argv)
+    assert (code, err) == (2, f"ghostbusters: error: {bad}: bad game record: ghosts[0].params.p = "
+                              "100000000000...00000000 (401 characters) must be a finite number\n")
+
+
+@pytest.mark.parametrize("fps, words", [("1e-320", "too small to compute with"),
+                                        ("0.001", "at least 0.01 and at most 1000"),
+                                        ("0", "at least 0.01")])
+def test_fps_too_small_for_a_gif_is_refused(capsys, tmp_path, fps, words):
+    """--fps 1e-320 made 1000 / fps infinite: an OverflowError and no GIF."""
+    _argparse_refuses(capsys, ["play", "--agent", "greedy", "--fps", fps,
+                               "--record", str(tmp_path / "o.gif")], words)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_argparse_error_is_one_line_with_a_hint_not_the_usage(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--seed", "x"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert err == ("ghostbusters run: error: argument --seed: 'x' is not a whole number "
+                   "(see 'ghostbusters run -h')\n")

@@ -47,6 +47,7 @@ from ghostbusters.experiments.agent_compare import AgentComparison
 from ghostbusters.experiments.bust_compare import BustComparison
 from ghostbusters.experiments.compare import Comparison
 from ghostbusters.experiments.fingerprint_workloads import WORKLOADS, Workload
+from ghostbusters.files import read_text
 
 #: The keys (JSON) and columns (CSV) that measure the machine, not the program.
 TIMING_KEYS = frozenset({"seconds", *Comparison.TIMING, *AgentComparison.TIMING,
@@ -249,13 +250,12 @@ def to_json(hashes: dict[str, str], quick: bool, tree: Path = HERE) -> dict:
 
 def load(path: str) -> dict[str, str]:
     """The outputs of a fingerprint file (one-line errors for a missing or foreign file)."""
+    text = read_text(path, "fingerprint file")  # capped; a FIFO or a device refused unread
     try:
-        data = json.loads(Path(path).read_text())
+        data = json.loads(text)
         outputs = data["outputs"]
         if data.get("format") != FORMAT or not isinstance(outputs, dict):
             raise ValueError
-    except OSError as exc:
-        raise GhostbustersError(f"cannot read {path}: {exc.strerror or exc}") from None
     except (ValueError, KeyError, TypeError, AttributeError):
         raise GhostbustersError(f"{path} is not a fingerprint file (format {FORMAT})") from None
     return {str(k): str(v) for k, v in outputs.items()}

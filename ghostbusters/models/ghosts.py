@@ -34,6 +34,7 @@ from ghostbusters.board import DELTAS, LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.registry import Registry, build, format_spec, parameters_of, table_key
 from ghostbusters.tables import freeze, frozen_rows
+from ghostbusters.values import elide
 
 #: Boards from this many cells step by the raster stencil when their cells allow it.
 STENCIL_CELLS = 4096
@@ -466,7 +467,7 @@ class BiasedModel(GhostModel):
         p = self.p
         if isinstance(p, bool) or not isinstance(p, int | float) or not 0.0 <= p <= 1.0:
             raise GhostbustersError(f"ghost model {self.name}: p must be a number in [0, 1], "
-                                    f"got {p!r}")
+                                    f"got {elide(repr(p))}")
         object.__setattr__(self, "p", float(p))
 
 

@@ -31,6 +31,7 @@ from ghostbusters.board import LARGE_BOARD, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.models.ghosts import pick
 from ghostbusters.registry import Registry, build, format_spec, parameters_of, table_key
+from ghostbusters.values import elide
 
 
 def noise_pmf(width: int) -> np.ndarray:
@@ -54,7 +55,7 @@ def noise_width(sensor: str, width: float) -> int:
     """``width`` as a whole number ``0..64``, or :class:`GhostbustersError` (NaN and inf too)."""
     if isinstance(width, bool) or not isinstance(width, int | float):
         raise GhostbustersError(f"sensor {sensor}: width must be a whole number 0..64, "
-                                f"got {width!r}")
+                                f"got {elide(repr(width))}")
     if not (0 <= width <= 64 and width == int(width)):  # NaN fails the first test
         raise GhostbustersError(
             f"sensor {sensor}: width must be a whole number 0..64, got {width:g}"
