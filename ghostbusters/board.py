@@ -431,7 +431,7 @@ def parse_layout(text: str, source: str = "<string>", name: str | None = None) -
     before and after the map are ignored. Trailing whitespace is stripped from every line (as
     CS188's loader does): the map is as wide as its longest row without it, every row must
     reach that width (trailing spaces count), and is padded back with open cells. A tab is an
-    error (a cell is one character).
+    error (a cell is one character), a trailing one too.
 
     Raises
     ------

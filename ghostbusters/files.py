@@ -317,20 +317,22 @@ def read_capped(path: PathLike, limit: int, what: str = "file", why: str = "") -
         raise GhostbustersError(f"{source}: cannot read the {what}: "
                                 f"{os_error_message(exc)}") from None
     try:
-        with os.fdopen(fd, "rb") as f:
-            st = os.fstat(fd)
-            if not stat.S_ISREG(st.st_mode):
-                kind = _kind_of(st.st_mode)
-                an = "an" if kind[0] in "aeiou" else "a"
-                raise GhostbustersError(f"{source}: the {what} is {an} {kind}, not a regular "
-                                        "file (refused unread)")
-            if st.st_size > limit:  # refused without reading
-                raise GhostbustersError(f"{source}: {st.st_size:,} bytes, larger than "
-                                        f"{limit:,} bytes, {reason}")
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):  # by its type: a FIFO or a device is never read
+            kind = _kind_of(st.st_mode)
+            an = "an" if kind[0] in "aeiou" else "a"
+            raise GhostbustersError(f"{source}: the {what} is {an} {kind}, not a regular "
+                                    "file (refused unread)")
+        if st.st_size > limit:  # refused without reading
+            raise GhostbustersError(f"{source}: {st.st_size:,} bytes, larger than "
+                                    f"{limit:,} bytes, {reason}")
+        with os.fdopen(fd, "rb", closefd=False) as f:
             data = f.read(limit + 1)
     except OSError as exc:
         raise GhostbustersError(f"{source}: cannot read the {what}: "
                                 f"{os_error_message(exc)}") from None
+    finally:
+        os.close(fd)
     if len(data) > limit:
         raise GhostbustersError(f"{source}: larger than {limit:,} bytes (read no further), "
                                 f"{reason}")

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -359,3 +360,141 @@ def test_compare_out_never_writes_through_a_link(tmp_path, capsys):
     code, printed, err = _run(capsys, *argv, "--force")
     assert code == 2 and _one_line(err) and "symbolic link" in err and printed == ""
     assert victim.read_text() == "keep"
+
+
+# -- issue 22: one reader for every input file, one check for every path --------------------------
+
+def _cli(argv: list[str], cwd: Path, timeout: float = 60) -> subprocess.CompletedProcess:
+    """The command in its own process, at most 1 GiB of address space: reading a FIFO or
+    /dev/zero (as the old code did) fails the test instead of hanging or eating memory."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+    return subprocess.run([sys.executable, "-m", "ghostbusters", *argv], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout, preexec_fn=limit)
+
+
+def _refused(proc: subprocess.CompletedProcess, line: str) -> None:
+    assert (proc.returncode, proc.stdout, proc.stderr) == (2, "", f"ghostbusters: error: {line}\n")
+
+
+@pytest.mark.parametrize("command", [["play", "--mode", "bust", "--record", "o.gif"],
+                                     ["snapshot", "--mode", "bust", "x.png"]])
+def test_a_probe_script_that_is_a_device_is_refused_unread(tmp_path, command):
+    """--probe-script /dev/zero once read 2.7 GB in 15 s."""
+    start = time.perf_counter()
+    proc = _cli([*command, "--probe-script", "/dev/zero"], tmp_path)
+    _refused(proc, "/dev/zero: the probe script is a device, not a regular file (refused unread)")
+    assert time.perf_counter() - start < 30 and list(tmp_path.iterdir()) == []
+
+
+def test_a_case_file_linked_to_dev_zero_is_refused_unread(tmp_path):
+    from ghostbusters.grading.starter import write_starter
+
+    student = write_starter(tmp_path / "hw")
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    (cases / "q1.toml").symlink_to("/dev/zero")
+    proc = _cli(["grade", str(student), "--cases", str(cases)], tmp_path)
+    _refused(proc, f"{cases / 'q1.toml'}: the case file is a device, not a regular file "
+                   "(refused unread)")
+
+
+@pytest.mark.parametrize("command", [["replay"], ["play", "--replay"],
+                                     ["snapshot", "--replay", "{fifo}", "x.png"]])
+def test_a_record_fifo_with_no_writer_is_refused_without_blocking(tmp_path, command):
+    """open() of a FIFO with no writer blocked forever; it is opened non-blocking now."""
+    fifo = tmp_path / "game.json"
+    os.mkfifo(fifo)
+    argv = [a.replace("{fifo}", str(fifo)) for a in command]
+    if "{fifo}" not in command:
+        argv.append(str(fifo))
+    proc = _cli(argv, tmp_path, timeout=30)
+    _refused(proc, f"{fifo}: the record is a named pipe (FIFO), not a regular file "
+                   "(refused unread)")
+
+
+def test_read_capped_refuses_a_folder_by_type(tmp_path):
+    with pytest.raises(GhostbustersError, match="the map is a folder, not a regular file"):
+        files.read_capped(tmp_path, 100, what="map")
+
+
+LONG = "n" * 300
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["run", "-l", LONG], "--layout "),
+    (["run", "-l", LONG + ".lay"], "--layout "),
+    (["run", "--record", LONG], "--record "),
+    (["compare", "--out", LONG, "-n", "1"], "--out "),
+    (["starter", LONG], ""),
+    (["grade", LONG], ""),
+    (["grade", "x.py", "--cases", LONG], "--cases "),
+    (["grade", "x.py", "--hide", LONG], "--hide "),
+    (["play", "--agent", "greedy", "--record", LONG], "--record "),
+    (["play", "--agent", "greedy", "--record", LONG + ".gif"], ""),
+    (["replay", LONG], ""),
+    (["run", "-i", LONG + ".py:Module"], "inference "),
+])
+def test_a_name_too_long_is_one_line_anywhere_a_path_goes(capsys, tmp_path, monkeypatch, argv,
+                                                          what):
+    """pathlib's exists/is_file raised ENAMETOOLONG (a traceback) in each of these."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _run(capsys, *argv)
+    assert code == 2 and _one_line(err) and out == ""
+    assert err.startswith(f"ghostbusters: error: {what}")
+    assert "the name is too long" in err and "characters)" in err and LONG not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda p: None, "no such folder"),
+    (lambda p: p.write_text("x"), "is a file, not a folder"),
+])
+def test_grade_hide_must_be_an_existing_folder(capsys, tmp_path, make, words):
+    """grade --hide FILE (or a missing path) was accepted, and nothing was hidden."""
+    from ghostbusters.grading.starter import write_starter
+
+    student = write_starter(tmp_path / "hw")
+    hidden = tmp_path / "secret"
+    make(hidden)
+    code, out, err = _run(capsys, "grade", str(student), "--hide", str(hidden))
+    assert (code, out) == (2, "") and err == f"ghostbusters: error: --hide {hidden}: {words}\n"
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["run", "--record", ""], "--record"),
+    (["compare", "--out", "", "-n", "1"], "--out/-o"),
+    (["grade", "x.py", "--cases", ""], "--cases"),
+    (["grade", "x.py", "--hide", " "], "--hide"),
+    (["run", "--layout", ""], "--layout/-l"),
+    (["replay", ""], "record"),
+])
+def test_an_empty_value_is_refused_not_ignored(capsys, tmp_path, monkeypatch, argv, option):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and out == ""
+    assert err == (f"ghostbusters {argv[0]}: error: argument {option}: an empty value; give one "
+                   f"or leave the option out (see 'ghostbusters {argv[0]} -h')\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_no_reader_is_left_outside_files_py():
+    """Every input file goes through ghostbusters.files (greps the source): files the package
+    writes itself (a temporary MP4) and /proc are the only other reads."""
+    root = Path(__file__).resolve().parent.parent / "ghostbusters"
+    allowed = {"sandbox.py", "launch.py", "export.py", "starter.py", "fingerprint.py",
+               "files.py", "budget.py", "bundle.py"}  # /proc, its own outputs, its own files
+    bad = []
+    for path in root.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        for needle in (".read_text(", ".read_bytes(", ".is_file()", ".exists()", "open(path",
+                       "tomllib.load("):
+            if needle in text and path.name not in allowed:
+                bad.append(f"{path.name}: {needle}")
+    assert bad == []
