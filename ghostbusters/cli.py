@@ -84,6 +84,7 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # one line and exit 2, with a hint, not the usage
+        message = values.elide_words(message)  # argparse quotes values whole
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} -h')\n")
 
 

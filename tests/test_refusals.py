@@ -346,6 +346,11 @@ def test_fps_too_small_for_a_gif_is_refused(capsys, tmp_path, fps, words):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_argparse_errors_elide_long_values(capsys):
+    _argparse_refuses(capsys, ["run", "--plots", "p" * 5000],
+                      "unrecognized arguments: --plots pppppppppppp...pppppppp (5,000 characters)")
+
+
 def test_an_argparse_error_is_one_line_with_a_hint_not_the_usage(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["run", "--seed", "x"])
