@@ -122,6 +122,8 @@ def test_a_million_turn_record_with_smoothing_is_refused_by_the_budget(short_rec
     (["run", "--seed", str(2**64)], "fit 64 bits"),
     (["run", "--games", "100000000"], "between 1 and 10,000,000"),
     (["run", "--max-moves", "-5"], "at least 1"),
+    (["grade", "--calibrate", "q4:1", "--runs", "1" + "0" * 30], "between 10 and 1,000,000"),
+    (["grade", "--calibrate", "q4:1", "--runs", "nan"], "not a whole number"),
 ])
 def test_numeric_options_refuse_non_finite_and_absurd_values(capsys, argv, words):
     _argparse_refuses(capsys, argv, words)

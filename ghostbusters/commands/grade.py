@@ -14,7 +14,7 @@ import signal
 from collections.abc import Iterator
 from pathlib import Path
 
-from ghostbusters.cli import bounded_float
+from ghostbusters.cli import bounded_float, bounded_int
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_input, check_output
 
@@ -23,6 +23,8 @@ MAX_TIMEOUT = 86400.0
 #: The whole run's default budget: Gradescope kills an autograder after 10 minutes by default,
 #: with no results; 8 leave 2 for the image's start, the grader's own and the results file.
 TOTAL_TIMEOUT = 480.0
+#: The most runs --calibrate takes (1,000 take about a minute; a million, most of a day).
+MAX_RUNS = 1_000_000
 
 
 @contextlib.contextmanager
@@ -189,7 +191,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="recompute the tv bounds of a particle case (e.g. q6.2) from runs of "
                         "the lecture's filter and write them into its case file in --cases DIR "
                         "(required)")
-    p.add_argument("--runs", type=int, default=1000, help="runs for --calibrate (default 1000)")
+    p.add_argument("--runs", type=bounded_int(10, MAX_RUNS), default=1000,
+                   help=f"runs for --calibrate, 10 to {MAX_RUNS:,} (default 1000)")
     p.set_defaults(handler=cmd_grade)
 
     p = sub.add_parser("starter", help="write the student template into a folder",
