@@ -211,7 +211,7 @@ def test_agent_specs():
     assert make_agent("lookahead:horizon=4").horizon == 4
     for bad, message in [("nosuch", "unknown agent"), ("planner:bogus=1", "no parameter"),
                          ("lookahead:horizon=2.5", "whole number"),
-                         ("planner:info=nan", "info must be"), ("planner:tour=x",
+                         ("planner:info=nan", "info: 'nan' must be a finite number"), ("planner:tour=x",
                                                              "creating planner raised TypeError"),
                          ("greedy:p=1", "no parameter"), ("planner:2", "no bare value")]:
         with pytest.raises(GhostbustersError, match=message):

@@ -175,7 +175,9 @@ def test_calibrate_writes_the_bounds_into_the_case_file(tmp_path, capsys):
     assert case.calibration.startswith("20 runs of the lecture's filter")
     assert load_file(folder / "q6.toml").cases[1] == load_file(source).cases[1]
     assert main(["grade", "--calibrate", "q6.9", "--cases", str(folder)]) == 2
-    assert main(["grade", "--calibrate", "q6.1", "--cases", str(folder), "--runs", "3"]) == 2
+    with pytest.raises(SystemExit) as exc:  # refused where --runs is parsed: at least 10
+        main(["grade", "--calibrate", "q6.1", "--cases", str(folder), "--runs", "3"])
+    assert exc.value.code == 2
 
 
 def test_the_gradescope_bundle_grades_a_submission_locally(tmp_path, capsys):

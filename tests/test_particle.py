@@ -218,7 +218,7 @@ def test_cli_particle_stratified(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--inference", "particle:resampling=nope"], "unknown resampling scheme 'nope'"),
     (["--inference", "particle:0"], "particles must be a whole number 1.."),
-    (["--inference", "particle:inf"], "particles must be a whole number 1.."),
+    (["--inference", "particle:inf"], "'inf' must be a finite number"),
     (["--inference", "particle:1e9"], "particles must be a whole number 1.."),
     (["--inference", "joint:particles=1.5"], "particles must be a whole number 1.."),
     (["--inference", "particle:proposal=best"], "unknown proposal 'best'"),
