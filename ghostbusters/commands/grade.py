@@ -14,15 +14,17 @@ import signal
 from collections.abc import Iterator
 from pathlib import Path
 
-from ghostbusters.cli import bounded_float
+from ghostbusters.cli import bounded_float, bounded_int
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import check_output
+from ghostbusters.files import check_input, check_output
 
 #: The longest time limit per case: a day (beyond it a limit means nothing).
 MAX_TIMEOUT = 86400.0
 #: The whole run's default budget: Gradescope kills an autograder after 10 minutes by default,
 #: with no results; 8 leave 2 for the image's start, the grader's own and the results file.
 TOTAL_TIMEOUT = 480.0
+#: The most runs --calibrate takes (1,000 take about a minute; a million, most of a day).
+MAX_RUNS = 1_000_000
 
 
 @contextlib.contextmanager
@@ -61,9 +63,8 @@ def cmd_grade(args: argparse.Namespace) -> int:
         write_json,
     )
 
-    folder = Path(args.cases) if args.cases else None
-    if folder is not None and not folder.is_dir():
-        raise GhostbustersError(f"--cases {folder}: no such folder")
+    folder = check_input(args.cases, "--cases", "folder") if args.cases is not None else None
+    hide = tuple(check_input(h, "--hide", "folder") for h in args.hide or ())
     if args.calibrate:
         if folder is None:  # never the installed package's own case files
             raise GhostbustersError("--calibrate writes into the case files of a --cases "
@@ -97,7 +98,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
         with interrupt_on_signals():  # also before the first case and after the last
             print(f"Grading {shown(args.path)}", flush=True)
             report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
-                           progress=progress, hide=tuple(Path(h) for h in args.hide or ()),
+                           progress=progress, hide=hide,
                            total_timeout=args.total_timeout)
     except GhostbustersError:
         raise
@@ -190,7 +191,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="recompute the tv bounds of a particle case (e.g. q6.2) from runs of "
                         "the lecture's filter and write them into its case file in --cases DIR "
                         "(required)")
-    p.add_argument("--runs", type=int, default=1000, help="runs for --calibrate (default 1000)")
+    p.add_argument("--runs", type=bounded_int(10, MAX_RUNS), default=1000,
+                   help=f"runs for --calibrate, 10 to {MAX_RUNS:,} (default 1000)")
     p.set_defaults(handler=cmd_grade)
 
     p = sub.add_parser("starter", help="write the student template into a folder",

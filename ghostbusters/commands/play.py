@@ -35,6 +35,7 @@ from ghostbusters.cli import (
 )
 from ghostbusters.display.shell import VIEWS
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import path_kind
 from ghostbusters.game.agents import AGENTS
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import GhostModel, make_ghost_model
@@ -45,6 +46,8 @@ from ghostbusters.world import World
 HUNT_LAYOUT, BUST_LAYOUT = "smallHunt", "room"
 #: The largest --zoom and --fps taken (cells are clipped to a maximum size anyway).
 MAX_ZOOM, MAX_FPS = 100.0, 1000.0
+#: The fewest frames a second: a GIF frame lasts at most 655.35 s (16 bits of 1/100 s).
+MIN_FPS = 0.01
 
 
 def _record_target(args: argparse.Namespace, game_record: bool) -> Path | None:
@@ -59,7 +62,7 @@ def _record_target(args: argparse.Namespace, game_record: bool) -> Path | None:
     if is_animation(target):
         if game_record:
             check_free(target.with_suffix(".json"), args.force)
-    elif target.is_dir() and not args.force:
+    elif path_kind(target, "--record") == "folder" and not args.force:
         earlier = sorted(p.name for p in target.iterdir() if p.suffix in (".png", ".json"))
         if earlier:
             raise GhostbustersError(f"--record {target} already holds {earlier[0]}"
@@ -414,7 +417,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     registry_help(p.add_argument(
         "--agent", "-a", default=None, choices=RegistryChoices(AGENTS), metavar="AGENT",
         help="let an agent play: {names} (default: you, at the keys)"), AGENTS)
-    p.add_argument("--fps", type=bounded_float(0, MAX_FPS), default=8.0,
+    p.add_argument("--fps", type=bounded_float(MIN_FPS, MAX_FPS, low_open=False), default=8.0,
                    help="agent turns per second, replayed turns with --replay, and the "
                         "frame rate of a --record animation (default 8)")
     p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
