@@ -156,6 +156,11 @@ from ghostbusters.envs.wrappers import (  # noqa: E402
 
 
 @pytest.mark.parametrize("make", [
+    lambda: BeliefObservation(gym.make("ghostbusters/Hunt-v0")),
+    lambda: BeliefObservation(gym.make("ghostbusters/Hunt-v0", layout="oneHunt"),
+                              inference="particle:50", image=True),
+    lambda: FullyObservable(gym.make("ghostbusters/Hunt-v0")),
+    lambda: FullyObservable(BeliefObservation(gym.make("ghostbusters/Hunt-v0"))),
     lambda: BeliefObservation(HuntEnv()),
     lambda: BeliefObservation(HuntEnv(layout="maze"), inference="particle:50"),
     lambda: BeliefObservation(HuntEnv(), image=True),
@@ -165,6 +170,81 @@ from ghostbusters.envs.wrappers import (  # noqa: E402
 @pytest.mark.filterwarnings("ignore:.*different from the unwrapped")
 def test_check_env_passes_for_the_wrappers(make):
     check_env(make(), skip_render_check=True)
+
+
+def _wrapped(**kwargs):
+    return FullyObservable(BeliefObservation(gym.make("ghostbusters/Hunt-v0", **kwargs),
+                                             inference="particle:50", image=True))
+
+
+def _play(env, seed, steps=30):
+    """The observations of ``steps`` fixed moves from ``reset(seed=seed)``."""
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for t in range(steps):
+        obs, _, term, trunc, _ = env.step(t % 5)
+        out.append(obs)
+        if term or trunc:
+            break
+    return out
+
+
+def _assert_same_observations(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert sorted(x) == sorted(y)
+        for key in x:
+            np.testing.assert_array_equal(x[key], y[key])
+
+
+def test_a_wrapped_envs_spec_rebuilds_it():
+    env = _wrapped(layout="oneHunt")
+    assert [(w.name, w.kwargs) for w in env.spec.additional_wrappers] == [
+        ("BeliefObservation", {"inference": "particle:50", "image": True}),
+        ("FullyObservable", {}),
+    ]
+    again = gym.make(env.spec)
+    assert isinstance(again, FullyObservable) and isinstance(again.env, BeliefObservation)
+    assert again.env.spec_string == "particle:50" and again.env.image
+    _assert_same_observations(_play(env, 7), _play(again, 7))
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+@pytest.mark.parametrize("from_spec", [False, True])
+def test_make_vec_with_the_wrappers(mode, from_spec):
+    """Each sub-env of make_vec(wrappers=...) (or of the wrapped env's spec) plays the game
+    of the single wrapped env with its seed."""
+    if from_spec:
+        vec = gym.make_vec(_wrapped(layout="oneHunt").spec, num_envs=2, vectorization_mode=mode)
+    else:
+        vec = gym.make_vec("ghostbusters/Hunt-v0", num_envs=2, vectorization_mode=mode,
+                           layout="oneHunt", wrappers=[
+                               lambda e: BeliefObservation(e, inference="particle:50", image=True),
+                               FullyObservable])
+    try:
+        obs, _ = vec.reset(seed=[5, 9])
+        steps = [obs]
+        for t in range(8):
+            obs, *_ = vec.step(np.full(2, t % 5))
+            steps.append(obs)
+    finally:
+        vec.close()
+    for i, seed in enumerate([5, 9]):
+        single = _play(_wrapped(layout="oneHunt"), seed, steps=8)  # up to the game's end
+        _assert_same_observations(single, [{k: v[i] for k, v in o.items()}
+                                           for o in steps[:len(single)]])
+
+
+def test_the_native_vector_mode_takes_the_vector_wrapper_not_single_wrappers():
+    with pytest.raises(gym.error.Error, match="wrappers"):
+        gym.make_vec("ghostbusters/Hunt-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                     wrappers=[BeliefObservation])
+    native = VectorBeliefObservation(gym.make_vec(
+        "ghostbusters/Hunt-v0", num_envs=2, vectorization_mode="vector_entry_point"))
+    obs, _ = native.reset(seed=[5, 9])
+    for i, seed in enumerate([5, 9]):
+        single, _ = BeliefObservation(gym.make("ghostbusters/Hunt-v0")).reset(seed=seed)
+        np.testing.assert_array_equal(obs["beliefs"][i], single["beliefs"])
 
 
 class BeliefTape(Listener):

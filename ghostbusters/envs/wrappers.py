@@ -10,6 +10,12 @@
   :class:`~ghostbusters.inference.exact.ExactFilter`, of which ``exact`` is the batch of one.
 - :class:`FullyObservable` -- adds ``"ghosts"``, the ghosts' true ``(x, y)`` (``(W, H)`` once
   captured). For debugging and for checking a learner; it is not the game.
+
+The single-env wrappers record their arguments (``gymnasium.utils.RecordConstructorArgs``),
+so a wrapped env's ``spec`` rebuilds it: ``gym.make(env.spec)``, ``check_env`` and
+``gym.make_vec(..., wrappers=[...])`` in the ``sync`` and ``async`` modes. The native
+``vector_entry_point`` mode takes no single-env wrappers (Gymnasium refuses them): wrap the
+vector env in :class:`VectorBeliefObservation` instead.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ def belief_image(board: Any, beliefs: np.ndarray) -> np.ndarray:
     return image
 
 
-class BeliefObservation(gym.Wrapper):
+class BeliefObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """``Hunt-v0`` with ``observation["beliefs"]`` (see the module docstring).
 
     Parameters
@@ -50,7 +56,10 @@ class BeliefObservation(gym.Wrapper):
     """
 
     def __init__(self, env: Any, inference: str = "exact", image: bool = False) -> None:
-        super().__init__(env)
+        # Recorded first, as Gymnasium's own wrappers do: the env's spec then lists this
+        # wrapper with its arguments, and gym.make(spec) / make_vec(spec) rebuild it.
+        gym.utils.RecordConstructorArgs.__init__(self, inference=inference, image=image)
+        gym.Wrapper.__init__(self, env)
         if not isinstance(env.unwrapped, HuntEnv):
             raise GhostbustersError("BeliefObservation wraps ghostbusters/Hunt-v0")
         self.spec_string = inference
@@ -87,12 +96,13 @@ class BeliefObservation(gym.Wrapper):
         return {**obs, "beliefs": beliefs}
 
 
-class FullyObservable(gym.ObservationWrapper):
+class FullyObservable(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     """``Hunt-v0`` with ``observation["ghosts"]``: each ghost's true ``(x, y)``, ``(W, H)``
     once it is captured. For debugging: a hunter that sees this is not playing the game."""
 
     def __init__(self, env: Any) -> None:
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(self)  # rebuildable from the spec, as above
+        gym.ObservationWrapper.__init__(self, env)
         hunt = env.unwrapped
         if not isinstance(hunt, HuntEnv):
             raise GhostbustersError("FullyObservable wraps ghostbusters/Hunt-v0")
