@@ -207,12 +207,35 @@ def test_bust_mode_beliefs_agree_across_modules():
     # A missed bust is evidence: nobody is on that cell right after it.
     assert (exact[4][:, missed] == 0).all()
     for spec, tolerance in (("exact-joint", 1e-12), ("exact-ghost", 1e-12),
-                            ("particle:20000", 0.04), ("particle-ghost:20000", 0.04),
-                            ("joint:20000", 0.1)):
+                            ("particle:20000", BUST_TV["particle:20000"]),
+                            ("particle-ghost:20000", BUST_TV["particle-ghost:20000"]),
+                            ("joint:20000", BUST_TV["joint:20000"])):
         _, beliefs, _ = _bust_beliefs(spec)
         worst = max(float(tv_distance(a, b).max()) for a, b in zip(exact, beliefs))
         assert worst <= tolerance, (spec, worst)
         assert beliefs[2][0, own] > 0 and (beliefs[4][:, missed] == 0).all()
+
+
+#: The sampling filters' bound on the worst TV to exact over the 10 steps of
+#: :func:`_bust_beliefs` (the worst ghost of the worst step), calibrated over game seeds
+#: 1,000-1,999 (``tests/calibrate.py bust-joint,bust-particle,bust-particle-ghost 1000``).
+#: The tails are heavy (a few streams lose a ghost for a step), so each bound sits above both
+#: the largest of the 1,000 streams and the 1e-4 point of an exponential fit to the top 5%
+#: (``tail_point``); the normal and log-normal fits' points are lower still:
+#:   joint:20000           mean 0.069, sd 0.027, max 0.326, tail fit 0.324 -> 0.35
+#:   particle:20000        mean 0.027, sd 0.016, max 0.395, tail fit 0.205 -> 0.45
+#:   particle-ghost:20000  mean 0.027, sd 0.012, max 0.176, tail fit 0.165 -> 0.2
+#: One stream in 1,000 (particle:20000) lies beyond its tail fit: 1,000 streams pin the rate
+#: to about 1e-3, and 1e-4 rests on the fit. A filter that ignored the probes would be off by
+#: far more (the exact beliefs move by 0.5-1 in TV over these steps).
+BUST_TV = {"particle:20000": 0.45, "particle-ghost:20000": 0.2, "joint:20000": 0.35}
+
+
+def bust_worst_tv(spec: str, seed: int) -> float:
+    """The worst TV between ``spec``'s and exact's bust-mode beliefs on game ``seed``."""
+    _, exact, _ = _bust_beliefs("exact", seed)
+    _, beliefs, _ = _bust_beliefs(spec, seed)
+    return max(float(tv_distance(a, b).max()) for a, b in zip(exact, beliefs))
 
 
 @pytest.mark.parametrize("spec", ["exact", "exact-ghost", "particle:200", "particle-ghost:200",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -151,12 +152,19 @@ class TvMeter(Listener):
             self.tv[k].append(_tv(w.beliefs, ref))
 
 
-def test_joint_filter_tracks_exact_joint_and_independent_exact_does_not():
+def seeds_of(base, stream: int) -> list[int]:
+    """The test's own seeds for stream 0, disjoint seeds for the calibration's streams."""
+    return list(base) if stream == 0 else [100_000 * stream + s for s in base]
+
+
+def tracking_tv(stream: int = 0) -> tuple[float, float]:
+    """Mean TV to exact-joint of ``joint:10000`` and of independent exact filters, dispersing
+    ghosts on open:6x6:2, three games."""
     board = load_layout("open:6x6:2")
     models = [make_ghost_model("dispersing:p=0.9")] * 2
     sensor = make_sensor("sonar:width=2")
     tv: dict[str, list[float]] = {"joint": [], "exact": []}
-    for seed in range(3):
+    for seed in seeds_of(range(3), stream):
         reference = Watcher(ExactJointInference(), 0)
         others = {"joint": Watcher(JointParticleFilter(particles=10_000), 1),
                   "exact": Watcher(ExactInference(), 2)}
@@ -166,9 +174,22 @@ def test_joint_filter_tracks_exact_joint_and_independent_exact_does_not():
                   seed=seed, listeners=[reference, *others.values(), meter])
         for k in tv:
             tv[k] += meter.tv[k]
-    joint, independent = np.mean(tv["joint"]), np.mean(tv["exact"])
-    assert joint <= 0.05
-    assert independent >= 2 * joint and independent >= 0.05
+    return float(np.mean(tv["joint"])), float(np.mean(tv["exact"]))
+
+
+def test_joint_filter_tracks_exact_joint_and_independent_exact_does_not():
+    """Calibrated over 80 disjoint seed triples (``tests/calibrate.py
+    tracking-joint,tracking-independent 80``): joint's mean TV 0.037 (sd 0.019, max 0.108;
+    1e-4 points: log-normal 0.18, exponential tail 0.215) -> at most 0.22; independent
+    exact's 0.47 (sd 0.18, min 0.123; exponential lower tail 0.108) -> at least 0.1; their
+    ratio 0.086 (sd 0.038, max 0.21; 1e-4 points 0.26-0.41) -> at most 0.5. Each bound lies
+    beyond its fits' one-sided 1e-4 point."""
+    joint, independent = tracking_tv()
+    assert joint <= TRACKING_JOINT_MAX
+    assert independent >= TRACKING_INDEPENDENT_MIN and independent >= 2 * joint
+
+
+TRACKING_JOINT_MAX, TRACKING_INDEPENDENT_MIN = 0.22, 0.1
 
 
 @pytest.mark.parametrize("proposal", ["bootstrap", "optimal"])
@@ -323,40 +344,96 @@ def _joint_tv(modules: dict, layout: str, ghost: str, sensor: str, seeds) -> dic
     return {k: float(np.mean(v)) for k, v in tv.items()}
 
 
-def test_optimal_joint_proposal_is_closer_to_exact_joint_than_bootstrap():
-    """Two mostly random dispersing ghosts and a sharp sensor, N = 500 each: measured mean
-    TV 0.105 (bootstrap) against 0.078 (optimal) here, a ratio of 0.74 (0.73-0.77 on other
-    seed sets); 0.85 leaves room without letting equal filters pass."""
+def optimal_ratio(stream: int = 0) -> float:
+    """Mean TV to exact-joint of the optimal proposal over the bootstrap's, N = 500, ten
+    games of two mostly random dispersing ghosts and a sharp sensor."""
     tv = _joint_tv({"bootstrap": lambda: JointParticleFilter(particles=500),
                     "optimal": lambda: JointParticleFilter(particles=500, proposal="optimal")},
-                   "open:5x5:2", "dispersing:p=0.3", "sonar:width=1", range(10))
-    assert tv["optimal"] < 0.85 * tv["bootstrap"], tv
+                   "open:5x5:2", "dispersing:p=0.3", "sonar:width=1", seeds_of(range(10), stream))
+    return tv["optimal"] / tv["bootstrap"]
+
+
+def test_optimal_joint_proposal_is_closer_to_exact_joint_than_bootstrap():
+    """Two mostly random dispersing ghosts and a sharp sensor, N = 500 each: the optimal
+    proposal's mean TV over the bootstrap's, calibrated over 150 disjoint sets of ten games
+    (``tests/calibrate.py joint-ratio 150``): mean 0.52, sd 0.053, max 0.64; the 1e-4 points
+    of the normal, log-normal and exponential-tail fits are at most 0.76, so 0.85 fails
+    on less than 1e-4 of streams, and equal filters (ratio 1) fail it."""
+    assert optimal_ratio() < OPTIMAL_RATIO_MAX
+
+
+OPTIMAL_RATIO_MAX = 0.85
 
 
 def test_optimal_joint_elapse_only_and_observe_only_calls():
     """The optimal proposal defers each move to the next reading: elapse-only calls must
     still predict (against path enumeration), and observe-only calls (turn 0, the grader's
-    observe cases) still reweight. With N = 50,000 on 9 cells the sampling TV is about
-    0.4 sqrt(n / N) ~ 0.005; the bound 0.02 is four times that."""
+    observe cases) still reweight. The worst of the six TVs at N = 10,000, calibrated over
+    300 filter streams (``tests/calibrate.py deferred 300``): mean 0.0137, sd 0.0040, max
+    0.031; the fits' 1e-4 points are at most 0.038, so the bound is 0.04. A prediction that
+    forgot the deferred move is off by far more (the ghosts move at every step)."""
+    elapse_tv, observe_tv = deferred_tvs()
+    assert max(elapse_tv) < DEFERRED_TV_MAX and max(observe_tv) < DEFERRED_TV_MAX
+
+
+DEFERRED_TV_MAX = 0.04
+
+
+@functools.lru_cache(maxsize=1)
+def _deferred_expected() -> list[np.ndarray]:
+    """The exact predictions of :func:`deferred_tvs`'s path (path enumeration, slow: once)."""
+    board = load_layout("open:3x3:2")
+    path = [board.index(1, 1), board.index(1, 2), board.index(2, 2)]
+    return path_marginals(board, [make_ghost_model("dispersing:p=0.8")] * 2, path)
+
+
+def deferred_tvs(stream: int = 0, particles: int = 10_000) -> tuple[list[float], list[float]]:
+    """TV to exact of the optimal joint filter after each of three elapse-only calls and
+    each of three observe-only calls (two filter streams: ``stream``'s)."""
     board = load_layout("open:3x3:2")
     models = [make_ghost_model("dispersing:p=0.8")] * 2
     sensor = make_sensor("sonar:width=1")
-    module = JointParticleFilter(particles=50_000, proposal="optimal")
-    module.initialize(World(board, tuple(models), sensor), np.random.default_rng(0))
+    module = JointParticleFilter(particles=particles, proposal="optimal")
+    module.initialize(World(board, tuple(models), sensor), np.random.default_rng(2 * stream))
     path = [board.index(1, 1), board.index(1, 2), board.index(2, 2)]
-    expected = path_marginals(board, models, path)
+    expected = _deferred_expected()
+    elapse_tv, observe_tv = [], []
     for t, cell in enumerate(path, start=1):
         module.elapse(_hunt(board, sensor, t, cell, (2, 1)))
         assert np.allclose(module.beliefs.sum(axis=1), 1.0)
-        assert _tv(module.beliefs, expected[t - 1]) < 0.02
+        elapse_tv.append(_tv(module.beliefs, expected[t - 1]))
     stationary = [make_ghost_model("stationary")] * 2
-    exact, joint = ExactJointInference(), JointParticleFilter(50_000, proposal="optimal")
+    exact, joint = ExactJointInference(), JointParticleFilter(particles, proposal="optimal")
     for m in (exact, joint):
-        m.initialize(World(board, tuple(stationary), sensor), np.random.default_rng(1))
+        m.initialize(World(board, tuple(stationary), sensor), np.random.default_rng(2 * stream + 1))
     for t, (cell, r) in enumerate([(0, (2, 3)), (4, (1, 1)), (8, (2, 3))]):
         for m in (exact, joint):
             m.observe(_hunt(board, sensor, t, cell, r))
-        assert _tv(joint.beliefs, exact.beliefs) < 0.02
+        observe_tv.append(_tv(joint.beliefs, exact.beliefs))
+    return elapse_tv, observe_tv
+
+
+@pytest.mark.parametrize("proposal", ["bootstrap", "optimal"])
+def test_zero_weights_raise_no_numpy_warning(proposal):
+    """Particles the evidence rules out get weight 0 (log weight -inf) without numpy's
+    "divide by zero in log", on the resample-every-time and the ESS paths alike."""
+    import warnings
+
+    board = load_layout("oneHunt")
+    sensor = make_sensor("sonar")
+    world = World(board, (make_ghost_model("clockwise"),), sensor)
+    for ess in (None, 0.01):
+        module = JointParticleFilter(particles=200, ess=ess, proposal=proposal)
+        module.initialize(world, np.random.default_rng(0))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            module.observe(_hunt(board, sensor, 0, board.pacman_start, (2,)))
+            module.elapse(_hunt(board, sensor, 1, board.pacman_start, (2,)))
+            module.observe(_hunt(board, sensor, 1, board.pacman_start, (2,)))
+        w = module.weights
+        assert np.isclose(w.sum(), 1.0) and np.isfinite(module.beliefs).all()
+        if proposal == "bootstrap":  # kept weights (ESS path): the ruled-out ones are 0
+            assert (w == 0).any() == (ess is not None)
 
 
 def test_exact_joint_move_cache_tells_nearby_parameters_apart():

@@ -20,6 +20,7 @@ from ghostbusters.inference.particle import (
     alias_tables,
     move_table,
     spread,
+    stratified_cells,
 )
 from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import make_ghost_model
@@ -66,38 +67,146 @@ def mean_tv(layout, models, sensor, modules: dict, seeds, max_moves=40, agent="s
     return {k: float(np.mean(v)) for k, v in tv.items()}
 
 
-def test_tv_to_exact_falls_as_one_over_root_n():
-    sizes = [100, 300, 1000, 3000, 10_000]
+@pytest.mark.parametrize("n,m,exclude", [(59, 100, None), (313, 100, None), (7, 7, None),
+                                         (7, 30, (0, 6)), (1000, 3, 5), (4, 9, (0, 1, 2, 3))])
+def test_the_stratified_start_gives_each_cell_its_share(n, m, exclude):
+    """Every allowed cell ``m // k`` or one more times, ``m % k`` of them once more, none on
+    an excluded cell (unless that leaves none), and over draws every cell equally often."""
+    rng = np.random.default_rng(1)
+    left_out = [] if exclude is None or len(np.atleast_1d(exclude)) >= n else np.atleast_1d(exclude)
+    k = n - len(left_out)
+    total = np.zeros(n, dtype=np.int64)
+    for _ in range(50):
+        counts = np.bincount(stratified_cells(n, m, rng, exclude), minlength=n)
+        allowed = np.delete(counts, left_out)
+        assert counts.sum() == m and not counts[left_out].any()
+        assert set(allowed.tolist()) <= {m // k, m // k + 1}
+        assert (allowed == m // k + 1).sum() == m % k
+        total += counts
+    if m % k and k > 1:
+        assert len(set(np.delete(total, left_out).tolist())) > 1  # the extra cells are drawn
+
+
+def turn0_bias(spec: str, runs: int = 200, stream: int = 0) -> float:
+    """TV between the exact turn-0 belief of smallHunt's game 0 and the mean over ``runs``
+    filter streams of ``spec``'s turn-0 belief: how far the start is from unbiased."""
+    import gymnasium as gym
+
+    import ghostbusters.envs  # noqa: F401
+
+    env = gym.make("ghostbusters/Hunt-v0", layout="smallHunt")
+    env.reset(seed=0)
+    world, evidence = env.unwrapped.game.world, env.unwrapped.game.evidence
+    exact = make_inference("exact")
+    exact.initialize(world, np.random.default_rng(0))
+    exact.update(evidence)
+    mean = np.zeros(exact.beliefs.shape)
+    for run in range(runs):
+        module = make_inference(spec)
+        module.initialize(world, np.random.default_rng([stream, run, 21]))
+        module.update(evidence)
+        mean += module.beliefs
+    return _tv(mean / runs, exact.beliefs)
+
+
+def test_the_default_start_is_unbiased_at_turn_0():
+    """100 particles on smallHunt's 59 cells, turn 0: the mean belief over 200 filter streams
+    against the exact belief. The even spread (``init=uniform``) puts two particles on cells
+    0-40 and one on the rest in every game: TV 0.128. The default stratified draw is unbiased
+    (what is left is the sampling noise of 200 streams): calibrated over 400 independent sets
+    of 200 streams (``tests/calibrate.py turn0 400``), TV mean 0.0113, sd 0.00082, max 0.0142;
+    the 1e-4 points of the normal, log-normal and exponential-tail fits are at most 0.0150,
+    so the bound is 0.016, far below the even spread's 0.128."""
+    assert turn0_bias("particle:100") < 0.016
+    assert turn0_bias("particle:100,init=uniform", runs=20) > 0.1
+
+
+def test_the_joint_filter_starts_each_ghost_from_the_stratified_draw():
+    world = World.from_spec("smallHunt")
+    module = JointParticleFilter(particles=100)
+    module.initialize(world, np.random.default_rng(0))
+    for g in range(world.num_ghosts):
+        counts = np.bincount(module.particles[:, g], minlength=world.n)
+        assert sorted(set(counts.tolist())) == [1, 2] and (counts == 2).sum() == 100 - world.n
+    columns = {tuple(module.particles[:, g]) for g in range(world.num_ghosts)}
+    assert len(columns) == world.num_ghosts  # each ghost's column drawn on its own
+
+
+def seeds_of(base, stream: int) -> list[int]:
+    """The test's own seeds for stream 0, disjoint seeds for the calibration's streams."""
+    return list(base) if stream == 0 else [100_000 * stream + s for s in base]
+
+
+SIZES = [100, 300, 1000, 3000, 10_000]
+
+
+def tv_by_size(stream: int = 0) -> np.ndarray:
+    """Mean TV to exact at each of :data:`SIZES` particles, three smallHunt games."""
     tv = mean_tv("smallHunt", [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
-                 {n: (lambda n=n: ParticleFilter(particles=n)) for n in sizes}, seeds=range(3))
-    values = np.array([tv[n] for n in sizes])
-    slope = np.polyfit(np.log(sizes), np.log(values), 1)[0]
-    print("TV by N", dict(zip(sizes, values.round(4))), "slope", round(slope, 3))
-    assert -0.75 <= slope <= -0.3, (slope, values)
+                 {n: (lambda n=n: ParticleFilter(particles=n)) for n in SIZES},
+                 seeds=seeds_of(range(3), stream))
+    return np.array([tv[n] for n in SIZES])
+
+
+def size_slope(values: np.ndarray) -> float:
+    return float(np.polyfit(np.log(SIZES), np.log(values), 1)[0])
+
+
+def test_tv_to_exact_falls_as_one_over_root_n():
+    """Calibrated over 200 disjoint seed triples (``tests/calibrate.py
+    slope,slope-monotone 200``): the slope has mean -0.501, sd 0.020, range -0.551 to -0.426,
+    and the fits' 1e-4 points are -0.596 and -0.384, inside -0.75..-0.3; the largest step
+    from one size to the next has mean -0.0121, sd 0.0020, max -0.0072 and 1e-4 point
+    -0.0048 < 0. A filter whose error stopped falling (as the unshuffled even prior did)
+    fails both."""
+    values = tv_by_size()
+    slope = size_slope(values)
+    print("TV by N", dict(zip(SIZES, values.round(4))), "slope", round(slope, 3))
+    assert SLOPE_RANGE[0] <= slope <= SLOPE_RANGE[1], (slope, values)
     assert np.all(np.diff(values) < 0)
 
 
-def test_optimal_proposal_is_closer_to_exact_than_bootstrap():
-    """Random-walk ghosts and a sharp sensor, where the proposal matters most (measured
-    here: 0.086 against 0.128 mean TV at N = 300, a ratio of 0.68; the README quotes it and
-    tests/test_readme_figures.py checks the quote)."""
+SLOPE_RANGE = (-0.75, -0.3)
+
+
+def optimal_ratio(stream: int = 0) -> float:
+    """Mean TV to exact of the optimal proposal over the bootstrap's, N = 300, 18 games of
+    random-walk ghosts and a sharp sensor (where the proposal matters most)."""
     tv = mean_tv("smallHunt", [make_ghost_model("random")] * 2, make_sensor("sonar:width=2"),
                  {"bootstrap": lambda: ParticleFilter(particles=300),
                   "optimal": lambda: ParticleFilter(particles=300, proposal="optimal")},
-                 seeds=range(6))
-    assert tv["optimal"] < 0.75 * tv["bootstrap"], tv
+                 seeds=seeds_of(range(18), stream))
+    return tv["optimal"] / tv["bootstrap"]
+
+
+def test_optimal_proposal_is_closer_to_exact_than_bootstrap():
+    """RATIO_CAL (the README quotes the ratio; tests/test_readme_figures.py checks the
+    quote)."""
+    assert optimal_ratio() < OPTIMAL_RATIO_MAX
+
+
+OPTIMAL_RATIO_MAX = 0.75
+
+
+def scheme_tvs(resampling: str, stream: int = 0) -> dict[str, float]:
+    """Mean TV to exact of four filters with ``resampling``, one 25-move smallHunt game."""
+    return mean_tv("smallHunt", [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
+                   {"pf": lambda: ParticleFilter(particles=3000, resampling=resampling),
+                    "ess": lambda: ParticleFilter(particles=3000, resampling=resampling, ess=0.5),
+                    "ghost": lambda: make_inference(f"particle-ghost:3000,resampling={resampling}"),
+                    "opt": lambda: ParticleFilter(particles=3000, proposal="optimal", ess=0.5,
+                                                  init="random")},
+                   seeds=seeds_of([5], stream), max_moves=25)
 
 
 @pytest.mark.parametrize("resampling", ["multinomial", "stratified", "residual"])
 def test_every_scheme_and_ess_tracks_exact(resampling):
-    tv = mean_tv("smallHunt", [make_ghost_model("clockwise")] * 2, make_sensor("sonar"),
-                 {"pf": lambda: ParticleFilter(particles=3000, resampling=resampling),
-                  "ess": lambda: ParticleFilter(particles=3000, resampling=resampling, ess=0.5),
-                  "ghost": lambda: make_inference(f"particle-ghost:3000,resampling={resampling}"),
-                  "opt": lambda: ParticleFilter(particles=3000, proposal="optimal", ess=0.5,
-                                                init="random")},
-                 seeds=[5], max_moves=25)
-    assert max(tv.values()) < 0.12, tv
+    """SCHEME_CAL"""
+    tv = scheme_tvs(resampling)
+    assert max(tv.values()) < SCHEME_TV_MAX, tv
+
+
+SCHEME_TV_MAX = 0.12
 
 
 def test_weights_are_exact_for_a_stationary_ghost_without_resampling():
@@ -264,6 +373,11 @@ def test_systematic_resampling_uses_all_particles_after_one_reading(make):
     N = 40,000 on these 40 cells is at most 0.5 sqrt(2 / pi) sqrt(n / N) ~ 0.013 (measured
     about 0.01, systematic now about 0.006); 0.03 leaves room for a seed's noise and sits far
     below the degenerate 0.18."""
+    assert one_reading_tv(make) < 0.03
+
+
+def one_reading_tv(make, stream: int = 0) -> float:
+    """TV to exact of ``make(40_000)`` after one reading on oneHunt (filter stream ``stream``)."""
     board = load_layout("oneHunt")
     models, sensor = [make_ghost_model("clockwise")], make_sensor("sonar")
     obs = _hunt(board, sensor, 0, board.pacman_start, (5,))
@@ -272,10 +386,10 @@ def test_systematic_resampling_uses_all_particles_after_one_reading(make):
     exact.initialize(world, np.random.default_rng(0))
     exact.observe(obs)
     module = make(40_000)
-    module.initialize(world, np.random.default_rng(0))
+    module.initialize(world, np.random.default_rng(stream))
     module.observe(obs)
     assert getattr(module, "scheme_name", "systematic") == "systematic"
-    assert _tv(module.beliefs, exact.beliefs) < 0.03
+    return _tv(module.beliefs, exact.beliefs)
 
 
 def test_even_prior_is_each_cell_equally_often_in_a_random_order():

@@ -46,9 +46,10 @@ from ghostbusters.board import Board
 from ghostbusters.evidence import Evidence
 from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.particle import (
+    DEFAULT_INIT,
     MoveTable,
     configure,
-    even_cells,
+    initial_cells,
     move_table,
     random_cells,
     sample_successors,
@@ -56,6 +57,7 @@ from ghostbusters.inference.particle import (
 from ghostbusters.inference.resampling import (
     DEFAULT_SCHEME,
     effective_sample_size,
+    log_of_weights,
     normalise_log_weights,
 )
 from ghostbusters.models.ghosts import GhostModel, draw_from_cdf, sample_moves
@@ -104,8 +106,10 @@ class JointParticleFilter(InferenceModule):
     resampling : ``systematic`` (default), ``stratified``, ``multinomial`` or ``residual``.
     ess : resample only when the effective sample size falls below ``ess * N``; ``None``
         resamples after every reading.
-    init : ``uniform`` (each ghost's column spread evenly over the cells, the columns shuffled
-        independently) or ``random`` (independent uniform draws).
+    init : ``stratified`` (default: each ghost's column an unbiased stratified draw over the
+        cells, :func:`~ghostbusters.inference.particle.stratified_cells`), ``uniform`` (each
+        column spread evenly over the cells) or ``random`` (independent uniform draws); the
+        columns are drawn and shuffled independently.
     proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal`` (the
         fully adapted proposal, see the module docstring).
     """
@@ -114,7 +118,7 @@ class JointParticleFilter(InferenceModule):
     positional = "particles"
 
     def __init__(self, particles: int = 1000, resampling: str = DEFAULT_SCHEME,
-                 ess: float | None = None, init: str = "uniform",
+                 ess: float | None = None, init: str = DEFAULT_INIT,
                  proposal: str = "bootstrap") -> None:
         configure(self, particles, resampling, ess, init, proposal)
         self.pins = 0
@@ -141,7 +145,8 @@ class JointParticleFilter(InferenceModule):
             return np.empty((m, 0), dtype=np.int64)
         # Each column in its own random order: an order periodic in the cells would defeat
         # systematic resampling, and equal orders would tie the ghosts together.
-        return np.stack([even_cells(n, m, self.rng, avoid) for _ in range(ghosts.size)],
+        return np.stack([initial_cells(self.init, n, m, self.rng, avoid)
+                         for _ in range(ghosts.size)],
                         axis=1).reshape(m, ghosts.size)
 
     # -- steps ---------------------------------------------------------------------------
@@ -259,8 +264,7 @@ class JointParticleFilter(InferenceModule):
             else:
                 self.pins += int(newly.size)  # no particle foresaw the capture: pin it
         self._pin(evidence)
-        with np.errstate(divide="ignore"):
-            self.log_weights = self.log_weights + np.log(like)
+        self.log_weights = self.log_weights + log_of_weights(like)
         weights, _ = normalise_log_weights(self.log_weights)
         if not weights.any():
             self._reset(living, evidence)
@@ -271,7 +275,7 @@ class JointParticleFilter(InferenceModule):
             self.log_weights = np.zeros(m)
             self.resamples += 1
         else:
-            self.log_weights = np.log(weights)  # keep them on a safe scale
+            self.log_weights = log_of_weights(weights)  # keep them on a safe scale
 
     def _observe_optimal(self, evidence: Evidence, deferred: _Deferred) -> None:
         """Weight by each particle's predictive likelihood, resample, then make the move by
@@ -294,8 +298,7 @@ class JointParticleFilter(InferenceModule):
                 like = like * caught
             else:
                 self.pins += int(newly.size)  # no particle foresaw the capture: pin it
-        with np.errstate(divide="ignore"):
-            self.log_weights = self.log_weights + np.log(like)
+        self.log_weights = self.log_weights + log_of_weights(like)
         weights, _ = normalise_log_weights(self.log_weights)
         if not weights.any():
             self.particles = deferred.before.copy()
@@ -310,7 +313,7 @@ class JointParticleFilter(InferenceModule):
         else:
             parents = np.arange(m)
             self.particles = deferred.before.copy()
-            self.log_weights = np.log(weights)
+            self.log_weights = log_of_weights(weights)
         base = parents * 5
         for g, cdf in cdfs.items():
             # A row with no mass has weight 0 and takes move 0 (it is never drawn again).

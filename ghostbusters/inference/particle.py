@@ -2,10 +2,12 @@
 
 The map of this module
 ----------------------
-- :func:`spread` -- the even ("uniform") initial cells: ``i mod n`` for ``i < N`` when
+- :func:`stratified_cells` -- the default initial cells (``init=stratified``): a stratified
+  draw over the cells, unbiased for the uniform prior (see "The initial particles").
+- :func:`spread` -- the even initial cells of ``init=uniform``: ``i mod n`` for ``i < N`` when
   ``N >= n`` (the lecture's prior), evenly spaced over the cells when ``N < n``;
   :func:`even_cells` puts that multiset in a random order (see "Why the even prior is
-  shuffled").
+  shuffled"). :func:`random_cells` -- ``init=random``, independent uniform draws.
 - :class:`MoveTable` / :func:`move_table` / :func:`alias_tables` -- a cell-only model's moves
   in Walker's alias form, built once per board; :func:`sample_successors` moves any array of
   particles with one uniform draw each and three gathers.
@@ -23,6 +25,21 @@ on a cell ruled out before the move gets weight 0, and the evidence's likelihood
 cells ruled out now. When every particle of a ghost has weight 0 the evidence was impossible
 under the particles: they are spread evenly again over the cells not ruled out and ``resets``
 counts it.
+
+The initial particles
+---------------------
+A start is unbiased when every cell's expected share of the ``N`` particles is ``1/n``. The
+even spread (``init=uniform``) is not, unless ``n`` divides ``N``: with ``N < n`` the same
+cells ``i * n // N`` are chosen in every game and the others never (on a 1,000-cell board
+100 particles never look at 900 cells), and with ``N >= n`` the first ``N mod n`` cells hold
+one particle more than the rest in every game (on smallHunt, 59 cells, 100 particles: cells
+0-40 twice, 41-58 once). Independent draws (``init=random``) are unbiased but noisy: a cell's
+count is binomial. The default, ``init=stratified``, is a stratified draw over the cells:
+writing ``N = q k + r`` over the ``k`` allowed cells, every cell gets ``q`` particles and
+``r`` distinct cells, drawn uniformly without replacement, one more. Every cell's expected
+count is then exactly ``N / k``, and each count is ``q`` or ``q + 1``: no cell is left out
+for ``N >= k``, and the error of any cell's share is at most ``1 / N``. The multiset is
+shuffled like the even spread (below). The draw costs ``O(N)``: no array of all the cells.
 
 Why the even prior is shuffled
 ------------------------------
@@ -69,7 +86,8 @@ from ghostbusters.tables import freeze
 from ghostbusters.world import World
 
 PROPOSALS = ("bootstrap", "optimal")
-INITS = ("uniform", "random")
+INITS = ("stratified", "uniform", "random")
+DEFAULT_INIT = "stratified"
 
 
 def _excluded(n: int, exclude: int | tuple[int, ...] | None) -> np.ndarray:
@@ -105,6 +123,20 @@ def even_cells(n: int, m: int, rng: np.random.Generator,
     return rng.permutation(spread(n, m, exclude))
 
 
+def stratified_cells(n: int, m: int, rng: np.random.Generator,
+                     exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """(m,) cells of ``0..n-1`` (leaving out ``exclude``), each allowed cell ``m // k`` times
+    and ``m % k`` distinct ones, drawn uniformly, once more, in a random order: an unbiased
+    start with the least spread (see "The initial particles" in the module docstring)."""
+    cells = _excluded(n, exclude)
+    k = n - cells.size
+    q, r = divmod(m, k)
+    idx = rng.choice(k, size=r, replace=False)  # O(r) on large boards
+    if q:
+        idx = rng.permutation(np.concatenate([np.tile(np.arange(k), q), idx]))
+    return _skip(idx, cells)
+
+
 def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
                  exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
     """Cells drawn uniformly from ``0..n-1``, leaving out the ``exclude`` cell(s)."""
@@ -112,6 +144,16 @@ def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
     if not cells.size:
         return rng.integers(n, size=shape)
     return _skip(rng.integers(n - cells.size, size=shape), cells)
+
+
+def initial_cells(init: str, n: int, m: int, rng: np.random.Generator,
+                  exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """(m,) initial cells by the ``init`` option (one of :data:`INITS`)."""
+    if init == "stratified":
+        return stratified_cells(n, m, rng, exclude)
+    if init == "uniform":
+        return even_cells(n, m, rng, exclude)
+    return random_cells(n, (m,), rng, exclude)
 
 
 @dataclass(frozen=True, eq=False)
@@ -255,8 +297,10 @@ class ParticleFilter(InferenceModule):
     resampling : ``systematic`` (default), ``stratified``, ``multinomial`` or ``residual``.
     ess : resample only when the effective sample size falls below ``ess * N`` (a fraction in
         ``(0, 1]``); ``None`` resamples after every reading.
-    init : ``uniform`` (the cells of :func:`spread`, each cell equally often, in a random
-        order: :func:`even_cells`) or ``random`` (independent uniform draws).
+    init : ``stratified`` (default: :func:`stratified_cells`, unbiased, each cell ``N // n``
+        or one more times), ``uniform`` (the cells of :func:`spread` in a random order:
+        :func:`even_cells`; biased unless ``n`` divides ``N``) or ``random`` (independent
+        uniform draws).
     proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal``.
 
     Context-dependent ghost models (``dispersing``) contribute their one-ghost approximation;
@@ -267,7 +311,7 @@ class ParticleFilter(InferenceModule):
     positional = "particles"
 
     def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
-                 ess: float | None = None, init: str = "uniform",
+                 ess: float | None = None, init: str = DEFAULT_INIT,
                  proposal: str = "bootstrap") -> None:
         configure(self, particles, resampling, ess, init, proposal)
 
@@ -276,13 +320,13 @@ class ParticleFilter(InferenceModule):
         board, ghost_models = world.board, world.ghost_models
         g, m = len(ghost_models), self.num_particles
         # int32 cells: half the memory traffic of int64 (boards have fewer than 2**31 cells).
-        if self.init == "uniform":
-            # One permutation per ghost: an order periodic in the cells defeats systematic
-            # resampling (see the module docstring).
-            self.particles = np.array([even_cells(board.n, m, rng) for _ in range(g)],
-                                      dtype=np.int32).reshape(g, m)
-        else:
+        if self.init == "random":
             self.particles = rng.integers(board.n, size=(g, m), dtype=np.int32)
+        else:
+            # One draw per ghost, each in a random order: an order periodic in the cells
+            # defeats systematic resampling (see the module docstring).
+            self.particles = np.array([initial_cells(self.init, board.n, m, rng)
+                                       for _ in range(g)], dtype=np.int32).reshape(g, m)
         self.weights = np.full((g, m), 1.0 / m)
         self._work = Workspace()
         self.captured = np.zeros(g, dtype=bool)
@@ -305,10 +349,7 @@ class ParticleFilter(InferenceModule):
         """The lecture's rule for impossible evidence: spread the particles again (counted)
         over the cells the evidence does not rule out."""
         n, m = self.board.n, self.num_particles
-        if self.init == "uniform":
-            self.particles[g] = even_cells(n, m, self.rng, exclude=evidence.ruled_out)
-        else:
-            self.particles[g] = random_cells(n, (m,), self.rng, evidence.ruled_out)
+        self.particles[g] = initial_cells(self.init, n, m, self.rng, evidence.ruled_out)
         self.weights[g] = 1.0 / m
         self.resets += 1
 
@@ -436,7 +477,7 @@ class ParticleGhostInference(GhostInference):
     positional = "particles"
 
     def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
-                 ess: float | None = None, init: str = "uniform",
+                 ess: float | None = None, init: str = DEFAULT_INIT,
                  proposal: str = "bootstrap") -> None:
         self._filter = ParticleFilter(particles=particles, resampling=resampling, ess=ess,
                                       init=init, proposal=proposal)

@@ -15,7 +15,8 @@ scheme is unbiased, and a zero weight is never drawn. They differ in their varia
 - :func:`residual` -- ``floor(m * w_i)`` copies of each index, the remainder multinomial.
 - :data:`SCHEMES`, :data:`DEFAULT_SCHEME` and :func:`get_scheme` -- the registry by name (the
   package's one :class:`~ghostbusters.registry.Registry` mechanism).
-- :func:`normalise_log_weights` -- weights from log weights without underflow.
+- :func:`normalise_log_weights` -- weights from log weights without underflow;
+  :func:`log_of_weights` -- the other way, ``-inf`` for a zero weight.
 - :func:`effective_sample_size` -- ``(sum w)^2 / sum w^2``, the usual trigger for resampling.
 """
 
@@ -150,6 +151,12 @@ def get_scheme(name: str) -> Scheme:
     if not isinstance(name, str):
         raise SCHEMES.unknown(repr(name))
     return SCHEMES.get(name)
+
+
+def log_of_weights(weights: np.ndarray) -> np.ndarray:
+    """``log(weights)``, ``-inf`` where a weight is 0, without numpy's divide-by-zero warning."""
+    w = np.asarray(weights, dtype=np.float64)
+    return np.log(w, out=np.full(w.shape, -np.inf), where=w > 0)
 
 
 def normalise_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, float]:
