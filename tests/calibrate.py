@@ -26,6 +26,9 @@ Z = 3.72  # P(N(0, 1) > 3.72) = 1.0e-4
 
 
 def _quantities() -> dict:
+    import test_agents as ta
+    import test_agents_bust as tb
+    import test_compare as tcmp
     import test_contract as tc
     import test_joint as tj
     import test_particle as tp
@@ -46,6 +49,17 @@ def _quantities() -> dict:
         "tracking-independent": lambda s: tracking(s + 1)[1],
         "joint-ratio": lambda s: tj.optimal_ratio(s + 1),
         "deferred": lambda s: max(max(v) for v in tj.deferred_tvs(s + 1)),
+        # One game per stream, seeds 10,000 on (the planner's info was tuned on 0-999).
+        "small-greedy": lambda s: float(ta._scores("smallHunt", "greedy", [10_000 + s])[0]),
+        "small-planner": lambda s: float(ta._scores("smallHunt", "planner", [10_000 + s])[0]),
+        **{f"big-{a}": (lambda s, a=a: float(ta._scores("bigHunt", a, [10_000 + s])[0]))
+           for a in ("greedy", "planner", "clairvoyant")},
+        **{f"advisor-{rule}": (lambda s, rule=rule: float(tb.probes_taken(rule, [10_000 + s])[0]))
+           for rule in ("info", "likely")},
+        "compare-particle": lambda s: tcmp.error_ratios(tcmp.world.__wrapped__(), "particle", 25,
+                                                         1000, 6 * (s + 1000))[1],
+        "compare-joint": lambda s: tcmp.error_ratios(tcmp.world.__wrapped__(), "joint", 50, 2000,
+                                                      6 * (s + 1000))[1],
         "bust-joint": lambda s: tc.bust_worst_tv("joint:20000", 1000 + s),
         "bust-particle": lambda s: tc.bust_worst_tv("particle:20000", 1000 + s),
         "bust-particle-ghost": lambda s: tc.bust_worst_tv("particle-ghost:20000", 1000 + s),

@@ -228,17 +228,31 @@ def _scores(layout, spec, seeds, ghosts="clockwise"):
 
 
 def test_planner_beats_greedy_on_small_hunt():
-    # Full target: non-overlapping 95% CIs over 1,000 games. Here 30 seeds, paired: the mean
-    # difference must exceed its own 95% interval (measured +12.9 +- 9.2 on these seeds).
-    seeds = range(30)
+    """Full target: non-overlapping 95% CIs over 1,000 games. Here 50 paired games on seeds
+    5,000-5,049 (outside 0-999, where the planner's ``info`` was chosen): the planner's mean
+    score must beat greedy's.
+
+    Calibrated on 2,000 other games (seeds 10,000-11,999, ``tests/calibrate.py
+    small-greedy,small-planner 2000``): the per-game gain has mean +12.9, sd 22.5, skew +1.6
+    (31% of games are lost to greedy). Over 50 games the normal approximation puts
+    P(mean gain <= 0) at 2.3e-5, and 200,000 resampled sets of 50 never had it. (The old
+    test, a 95% interval over 30 games, failed on 3.6% of resampled sets.)"""
+    seeds = range(5000, 5050)
     diff = _scores("smallHunt", "planner", seeds) - _scores("smallHunt", "greedy", seeds)
-    assert diff.mean() - 1.96 * diff.std(ddof=1) / np.sqrt(diff.size) > 0
+    assert diff.mean() > 0
 
 
 def test_planner_closes_the_gap_to_the_clairvoyant_on_big_hunt():
-    # Full target: >= 50% of the greedy -> clairvoyant gap, 1,000 games, bigHunt, 4 clockwise
-    # ghosts. Here 12 seeds; the tolerance for the small sample is a third of the gap
-    # (measured: 65% on these 12 seeds).
+    """Full target: >= 50% of the greedy -> clairvoyant gap, 1,000 games, bigHunt, 4 clockwise
+    ghosts. Here 12 seeds; the tolerance for the small sample is a third of the gap
+    (measured: 65% on these 12 seeds).
+
+    NOT calibrated to 1e-4: a fixed-seed check. On 500 other games (seeds 10,000-10,499,
+    ``tests/calibrate.py big-greedy,big-planner,big-clairvoyant 500``) the planner closes 56%
+    of the gap, but the per-game gain over greedy is small (mean +2.6, sd 7.3): 100,000
+    resampled sets of 12 games close less than a third on 26% of sets (and the planner is
+    below greedy on 9%). A 1e-4 rate needs about 110 games for "beats greedy" alone (about
+    40 s), beyond this suite's budget."""
     seeds = range(12)
     greedy, planner, bound = (_scores("bigHunt", s, seeds).mean()
                               for s in ("greedy", "planner", "clairvoyant"))

@@ -115,18 +115,28 @@ def test_following_the_advice_busts_every_ghost_deterministically():
         BustAdvisor().suggest(game)
 
 
+def probes_taken(rule: str, seeds) -> np.ndarray:
+    """The probes the advisor's ``rule`` takes to bust every ghost, game by game."""
+    taken = []
+    for seed in seeds:
+        game = _bust_game(seed)
+        assert BustAdvisor(rule, 0.5).play(game, max_actions=3000)
+        taken.append(game.readings_taken)
+    return np.array(taken, dtype=float)
+
+
 def test_the_sensing_advisor_needs_fewer_probes_on_room():
-    # Full target: >= 30% fewer probes than probing the most likely cell, 1,000 seeds, room,
-    # 2 clockwise ghosts. Here 30 seeds at the same bust rule (0.5); measured 79% on 50.
-    probes = {}
-    for rule in ("info", "likely"):
-        taken = []
-        for seed in range(30):
-            game = _bust_game(seed)
-            assert BustAdvisor(rule, 0.5).play(game, max_actions=3000)
-            taken.append(game.readings_taken)
-        probes[rule] = np.mean(taken)
-    assert probes["info"] <= 0.7 * probes["likely"]
+    """Full target: >= 30% fewer probes than probing the most likely cell, 1,000 seeds, room,
+    2 clockwise ghosts. Here 30 seeds at the same bust rule (0.5).
+
+    Calibrated on 600 other games (seeds 10,000-10,599, ``tests/calibrate.py
+    advisor-info,advisor-likely 600``): probes per game 12.5 (sd 5.8) for ``info`` against
+    56.9 (sd 43.8) for ``likely``. Over 200,000 resampled sets of 30 paired games the ratio
+    of the means is 0.224 (sd 0.035), its 1e-4 quantile 0.40 and its largest 0.47 (a
+    log-normal fit's 1e-4 point 0.39): the bound 0.7 is far beyond them, and an advisor no
+    better than ``likely`` (1.0) fails it."""
+    ratio = probes_taken("info", range(30)).mean() / probes_taken("likely", range(30)).mean()
+    assert ratio <= 0.7
 
 
 @pytest.mark.parametrize("kwargs,message", [({"probe": "nearest"}, "probe must be"),

@@ -113,17 +113,27 @@ def test_a_module_does_not_depend_on_the_others(world):
     assert [g["reference"] for g in alone.games] == [g["reference"] for g in crowd.games]
 
 
+def error_ratios(world, family: str, n_few: int, n_many: int, seed: int = 0):
+    """The comparison of ``n_few`` and ``n_many`` particles on six games from ``seed``: the
+    summaries (exact, few, many) and the larger of the many/few ratios of mean and p95 TV."""
+    few, many = particle_spec(n_few, family), particle_spec(n_many, family)
+    c = run_comparison(world, [few, many], games=6, seed=seed)
+    exact, small, big = summary(c, "exact"), summary(c, few), summary(c, many)
+    ratio = max(big.tv_mean / small.tv_mean, big.tv_p95 / small.tv_p95)
+    return (exact, small, big), ratio
+
+
 @pytest.mark.parametrize("family, n_few, n_many", [("particle", 25, 1000), ("joint", 50, 2000)])
 def test_more_particles_give_smaller_error(world, family, n_few, n_many):
-    few, many = particle_spec(n_few, family), particle_spec(n_many, family)
-    c = run_comparison(world, [few, many], games=6, seed=0)
-    exact, small, big = summary(c, "exact"), summary(c, few), summary(c, many)
+    """Sampling error falls like 1/sqrt(N): 40x the particles cut the error to about a sixth.
+    The larger of the many/few ratios of mean and p95 TV, calibrated over 60 disjoint sets of
+    six games (seeds 6,000 on, ``tests/calibrate.py compare-particle,compare-joint 60``):
+    particle mean 0.144, sd 0.026, max 0.23 (1e-4 points: log-normal 0.27, exponential tail
+    0.31); joint mean 0.22, sd 0.040, max 0.37 (0.41, 0.59). The bound 0.6 lies beyond all
+    of them; a filter whose error did not fall with N (ratio 1) fails it."""
+    (exact, small, big), ratio = error_ratios(world, family, n_few, n_many)
     assert small.particles == n_few and big.particles == n_many
-    # Sampling error falls like 1/sqrt(N): 40x the particles is far below half the error
-    # (seeded; measured mean TV 0.35 vs 0.05 for particle, 0.50 vs 0.07 for joint, on seeds
-    # 0, 6 and 12 alike).
-    assert big.tv_mean < 0.5 * small.tv_mean
-    assert big.tv_p95 < 0.5 * small.tv_p95
+    assert ratio < 0.6
     # |p(x) - q(x)| <= TV(p, q) cell by cell, so the mean P(true) is within the mean TV.
     for m in (small, big):
         assert abs(m.p_true - exact.p_true) <= m.tv_mean + 1e-12

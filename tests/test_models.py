@@ -80,7 +80,9 @@ def test_sampler_draws_from_the_table(name):
     freq = np.bincount(draws, minlength=board.n) / draws.size
     expect = np.zeros(board.n)
     np.add.at(expect, table.succ[cell], table.probs[cell])
-    # Binomial standard error at 200,000 draws is below 0.0012; allow 5 of them.
+    # Binomial standard error at 200,000 draws is below 0.0012 (0.00112 at p = 1/2); 0.006 is
+    # 5.4 of them: a false failure has probability below 1e-7 per move, 5e-7 over the five
+    # moves (normal approximation, union bound); cells no move reaches are exact zeros.
     assert np.abs(freq - expect).max() < 0.006
 
 

@@ -180,12 +180,16 @@ def optimal_ratio(stream: int = 0) -> float:
 
 
 def test_optimal_proposal_is_closer_to_exact_than_bootstrap():
-    """RATIO_CAL (the README quotes the ratio; tests/test_readme_figures.py checks the
-    quote)."""
+    """The optimal proposal's mean TV over the bootstrap's on 18 games (0.70 on seeds 0-17;
+    the README quotes seeds 0-5, checked by tests/test_readme_figures.py). Calibrated over
+    150 disjoint sets of 18 games (``tests/calibrate.py particle-ratio 150``): mean 0.714, sd
+    0.042, max 0.813; the normal, log-normal and exponential-tail 1e-4 points are at most
+    0.886, so the bound is 0.9, and equal filters (1.0) fail it. (Six games, as before, had
+    sd 0.062 and max 0.91 over 200 sets: the old bound 0.75 failed on about 30% of them.)"""
     assert optimal_ratio() < OPTIMAL_RATIO_MAX
 
 
-OPTIMAL_RATIO_MAX = 0.75
+OPTIMAL_RATIO_MAX = 0.9
 
 
 def scheme_tvs(resampling: str, stream: int = 0) -> dict[str, float]:
@@ -201,12 +205,17 @@ def scheme_tvs(resampling: str, stream: int = 0) -> dict[str, float]:
 
 @pytest.mark.parametrize("resampling", ["multinomial", "stratified", "residual"])
 def test_every_scheme_and_ess_tracks_exact(resampling):
-    """SCHEME_CAL"""
+    """Each scheme's worst filter (plain, ESS-triggered, one-ghost, optimal) against exact on
+    one 25-move game, calibrated over 300 other games (``tests/calibrate.py
+    scheme-multinomial,scheme-stratified,scheme-residual 300``): mean TV 0.046 / 0.034 /
+    0.039, sd 0.012 / 0.010 / 0.010, max 0.162 / 0.137 / 0.129; the heaviest 1e-4 point
+    (exponential tail of the top 5%) is 0.186 / 0.149 / 0.151, so the bound is 0.2. A filter
+    that lost the ghosts is off by 0.5 or more."""
     tv = scheme_tvs(resampling)
     assert max(tv.values()) < SCHEME_TV_MAX, tv
 
 
-SCHEME_TV_MAX = 0.12
+SCHEME_TV_MAX = 0.2
 
 
 def test_weights_are_exact_for_a_stationary_ghost_without_resampling():
@@ -371,8 +380,10 @@ def test_systematic_resampling_uses_all_particles_after_one_reading(make):
     """The even prior in cell order made systematic resampling act on n particles, not N
     (TV 0.18 at N = 400 and at 40,000 alike). Multinomial resampling's expected TV at
     N = 40,000 on these 40 cells is at most 0.5 sqrt(2 / pi) sqrt(n / N) ~ 0.013 (measured
-    about 0.01, systematic now about 0.006); 0.03 leaves room for a seed's noise and sits far
-    below the degenerate 0.18."""
+    about 0.01, systematic now about 0.006). Calibrated over 200 filter streams
+    (``tests/calibrate.py one-reading-particle,one-reading-joint 200``, the two agree): mean
+    0.0056, sd 0.00065, max 0.0071, the fits' 1e-4 points at most 0.0086; 0.03 is far above
+    them and far below the degenerate 0.18."""
     assert one_reading_tv(make) < 0.03
 
 

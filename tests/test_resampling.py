@@ -18,7 +18,12 @@ from ghostbusters.inference.resampling import (
 def test_mean_offspring_counts_are_n_times_w(name):
     """Over R seeded rounds, the mean count of each particle is within 5 standard errors of
     N w_i, using the multinomial variance N w (1 - w) (an upper bound for the other schemes'
-    per-particle variance) plus 1/4 for the rounding of the deterministic schemes."""
+    per-particle variance) plus 1/4 for the rounding of the deterministic schemes.
+
+    False-failure rate: a mean of 4,000 independent rounds is normal to a good approximation;
+    beyond 5 standard errors on either side has probability 5.7e-7 per particle, below
+    3e-5 for the 47 particles of positive weight together (union bound); the zero-weight
+    particles are exact."""
     rng = np.random.default_rng(7)
     n, rounds = 50, 4000
     w = rng.gamma(0.5, size=n)
@@ -42,6 +47,8 @@ def test_schemes_take_unnormalised_weights_and_other_sizes(name):
     w = np.array([0.0, 3.0, 0.0, 1.0, 0.0])
     idx = get_scheme(name)(w, 1000, rng)
     assert idx.size == 1000 and set(np.unique(idx)) <= {1, 3}
+    # 1,000 draws of p = 0.75: the multinomial's sd is 0.0137 (the other schemes' less), so
+    # 0.06 is 4.4 sd: a false failure has probability below 1.2e-5 (normal approximation).
     assert abs((idx == 1).mean() - 0.75) < 0.06
     one = get_scheme(name)(np.array([0.0, 0.0, 2.0]), 7, rng)
     assert one.tolist() == [2] * 7

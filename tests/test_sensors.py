@@ -73,7 +73,9 @@ def test_sampler_draws_from_the_likelihood(sensor):
     readings = sensor.table(board).shape[1]
     freq = np.bincount(draws, minlength=readings) / draws.size
     expect = np.array([sensor.likelihood(board, r, pacman)[ghost] for r in range(readings)])
-    # Standard error below 0.001 at 300,000 draws; allow 5 of them.
+    # Standard error below 0.001 (0.00091 at p = 1/2) at 300,000 draws; 0.005 is 5.5 of them:
+    # a false failure has probability below 4e-8 per reading, 4e-6 over at most 100
+    # readings (normal approximation, union bound).
     assert np.abs(freq - expect).max() < 0.005
     assert expect.sum() == pytest.approx(1.0, abs=1e-12)
 

@@ -23,8 +23,8 @@ Conditioning
 The filter conditions on the evidence as :mod:`ghostbusters.inference.exact` does: a particle
 on a cell ruled out before the move gets weight 0, and the evidence's likelihood is 0 on the
 cells ruled out now. When every particle of a ghost has weight 0 the evidence was impossible
-under the particles: they are spread evenly again over the cells not ruled out and ``resets``
-counts it.
+under the particles: they are started again, by the ``init`` rule, over the cells not ruled
+out and ``resets`` counts it.
 
 The initial particles
 ---------------------
@@ -346,8 +346,8 @@ class ParticleFilter(InferenceModule):
         return np.flatnonzero(~self.captured).tolist()
 
     def _reinitialise(self, g: int, evidence: Evidence) -> None:
-        """The lecture's rule for impossible evidence: spread the particles again (counted)
-        over the cells the evidence does not rule out."""
+        """The lecture's rule for impossible evidence: start the particles again (counted),
+        by the ``init`` rule, over the cells the evidence does not rule out."""
         n, m = self.board.n, self.num_particles
         self.particles[g] = initial_cells(self.init, n, m, self.rng, evidence.ruled_out)
         self.weights[g] = 1.0 / m
