@@ -268,7 +268,9 @@ def test_sampled_moves_follow_the_model():
     nxt = sample_successors(table, np.full(200_000, cell), np.random.default_rng(4))
     freq = np.bincount(nxt, minlength=board.n)[table.succ[cell]]
     probs = model.table(board).probs[cell]
-    # 5 standard errors of a binomial proportion at 200,000 draws.
+    # 5 standard errors of a binomial proportion at 200,000 draws: beyond them on either side
+    # has probability 5.7e-7 per move, below 3e-6 over the five (normal approximation,
+    # union bound).
     assert np.all(np.abs(freq / 200_000 - probs) <= 5 * np.sqrt(probs * (1 - probs) / 2e5) + 1e-9)
 
 
