@@ -124,6 +124,36 @@ def _bench_games_big(quick: bool) -> float:
     return _games_per_second("bigHunt", quick)
 
 
+#: ``ghostbusters run``'s games/s on bigHunt before the batched core (issue 18), one at a time.
+RUN_BEFORE_BATCHES = 130.0
+
+
+@benchmark("run command, bigHunt, clockwise, greedy+exact, 2,000 games (whole process)",
+           "games/s", 10 * RUN_BEFORE_BATCHES, True)
+def _bench_run_command(quick: bool) -> tuple[float, str]:
+    """The command as a user runs it, start-up included, in a child process (median of 3
+    runs, 1 with ``--quick``; one run first, not counted, so bytecode and numba's cache are
+    warm as an installed package has them)."""
+    import os
+    import subprocess
+    import sys
+
+    games = 500 if quick else 2000
+    cmd = [sys.executable, "-m", "ghostbusters", "run", "-l", "bigHunt", "-g", "clockwise",
+           "-i", "exact", "--agent", "greedy", "-n", str(games)]
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    times = []
+    for k in range(2 if quick else 4):
+        start = time.perf_counter()
+        subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       check=True)
+        if k:
+            times.append(time.perf_counter() - start)
+    rate = games / float(np.median(times))
+    return rate, f"{rate / RUN_BEFORE_BATCHES:.1f}x the {RUN_BEFORE_BATCHES:.0f} games/s before"
+
+
 def run_benchmarks(quick: bool = False, only: str | None = None) -> int:
     """Run every registered benchmark (or those whose name contains ``only``) and print them."""
     for name in BENCH_MODULES:
