@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -41,6 +42,36 @@ def test_the_figures_follow_from_the_scores():
     assert rows["clairvoyant"].sees_truth and not rows["planner"].sees_truth
 
 
+def test_moves_to_capture_and_paired_wins_per_game():
+    # Seeds 5-10 on smallHunt, every game won (exact, seeded): greedy 726 781 785 770 780 782,
+    # planner 782 770 770 782 780 777, clairvoyant 785 778 779 782 780 779.
+    rows = {a.spec: a for a in _compare().agents}
+    planner = rows["planner"]
+    assert planner.capture_moves == pytest.approx((18 + 30 + 30 + 18 + 20 + 23) / 6)
+    assert planner.capture_moves == pytest.approx(800 - planner.mean_score)
+    assert (planner.beats_baseline, planner.ties_baseline, planner.loses_to_baseline) == (
+        pytest.approx(2 / 6), pytest.approx(1 / 6), pytest.approx(3 / 6))
+    assert (planner.beats_bound, planner.ties_bound, planner.loses_to_bound) == (
+        0.0, pytest.approx(2 / 6), pytest.approx(4 / 6))
+    greedy = rows["greedy"]
+    assert (greedy.beats_bound, greedy.ties_bound, greedy.loses_to_bound) == (
+        0.5, pytest.approx(1 / 6), pytest.approx(2 / 6))
+    assert (greedy.beats_baseline, greedy.ties_baseline) == (0.0, 1.0)
+    assert rows["clairvoyant"].ties_bound == 1.0
+
+
+def test_moves_to_capture_count_only_the_games_won():
+    world = dataclasses.replace(World.from_spec("smallHunt", "clockwise"), max_moves=30)
+    result = run_agent_comparison(world, ("greedy", "stop"), 4, seed=0)
+    assert result.scores == {"greedy": [570, 370, 778, 785], "stop": [170] * 4}
+    greedy, stop = result.agents
+    assert greedy.win_rate == 0.5 and greedy.mean_moves == 24.25
+    assert greedy.capture_moves == 18.5  # the two games won, 22 and 15 moves
+    assert stop.win_rate == 0 and stop.capture_moves is None and stop.capture_moves_ci95 is None
+    assert (stop.beats_baseline, stop.ties_baseline, stop.loses_to_baseline) == (0, 0, 1)
+    assert stop.beats_bound is None and result.bound is None
+
+
 def test_workers_change_nothing_but_the_timings():
     one, two = _compare(workers=1), _compare(workers=2)
     assert one.to_dict(timing=False) == two.to_dict(timing=False)
@@ -60,12 +91,19 @@ def test_cli_prints_the_table_and_writes_the_files(capsys, tmp_path):
     code, out, err = run(capsys, *argv)
     assert code == 0, err
     for word in ("greedy", "planner", "clairvoyant", "score (95% CI)", "gap closed",
+                 "moves to capture", "games > = < greedy", "games > = < clairvoyant",
                  "ms/move", "exact beliefs"):
         assert word in out
     assert sorted(p.name for p in out_dir.iterdir()) == sorted(FILES)
     data = json.loads((out_dir / "agents.json").read_text())
     assert [a["spec"] for a in data["agents"]] == ["greedy", "planner", "clairvoyant"]
     assert len(data["scores"]["planner"]) == 4
+    planner = data["agents"][1]
+    for key in ("capture_moves", "beats_baseline", "ties_baseline", "loses_to_baseline",
+                "beats_bound", "ties_bound", "loses_to_bound"):
+        assert isinstance(planner[key], float)
+    header = (out_dir / "agents.csv").read_text().splitlines()[0].split(",")
+    assert {"capture_moves", "beats_bound", "loses_to_bound", "ms_per_move"} <= set(header)
     code, _, err = run(capsys, *argv)  # an earlier run's files are kept without --force
     assert code == 2 and "--force" in err and err.count("\n") == 1
     assert run(capsys, *argv, "--force")[0] == 0

@@ -35,12 +35,24 @@ def agent_table(result: AgentComparison) -> str:
     for a in result.agents:
         diff = "" if a.vs_baseline is None else f"{a.vs_baseline:+.1f} ± {a.vs_baseline_ci95:.1f}"
         closed = "" if a.gap_closed is None else f"{a.gap_closed:.0%}"
-        rows.append([a.spec, f"{a.mean_score:.1f} ± {a.ci95:.1f}", diff, closed,
+        capture = ("" if a.capture_moves is None else
+                   f"{a.capture_moves:.1f} ± {a.capture_moves_ci95:.1f}")
+        rows.append([a.spec, f"{a.mean_score:.1f} ± {a.ci95:.1f}", capture, diff, closed,
+                     _shares(a.beats_baseline, a.ties_baseline, a.loses_to_baseline),
+                     _shares(a.beats_bound, a.ties_bound, a.loses_to_bound),
                      f"{a.win_rate:.1%}", f"{a.mean_moves:.1f}", f"{a.ms_per_move:.3f}"])
-    headers = ["agent", "score (95% CI)", f"vs {result.baseline or '-'} (paired)", "gap closed",
-               "wins", "moves", "ms/move"]
+    headers = ["agent", "score (95% CI)", "moves to capture", f"vs {result.baseline or '-'} (paired)",
+               "gap closed", f"games > = < {result.baseline or '-'}",
+               f"games > = < {result.bound or '-'}", "wins", "moves", "ms/move"]
     return tabulate(rows, headers=headers, disable_numparse=True,
-                    colalign=("left",) + ("right",) * 6)
+                    colalign=("left",) + ("right",) * 9)
+
+
+def _shares(above: float | None, same: float | None, below: float | None) -> str:
+    """Per-game paired shares as ``above/same/below`` percentages (blank without the other)."""
+    if above is None or same is None or below is None:
+        return ""
+    return f"{above:.0%}/{same:.0%}/{below:.0%}"
 
 
 def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
@@ -73,6 +85,8 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
                  "NOT wider than (so the shares closed mean little)")
         print(f"gap closed: share of the {result.baseline} -> {result.bound} gap in mean score; "
               f"that gap is {state} the two 95% intervals together.")
+    print("moves to capture: mean over the games won; games > = <: the shares of games "
+          "(paired by seed) scoring above / the same as / below that agent.")
     if out is not None:
         result.write_csv(out / files[0], force=args.force)
         result.write_json(out / files[1], force=args.force)

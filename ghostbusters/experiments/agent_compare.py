@@ -20,6 +20,11 @@ the mean paired difference per seed and its 95% interval. Against the **bound** 
 agent that sees the true ghosts, e.g. ``clairvoyant``): the share of the baseline -> bound gap
 an agent closes, ``(mean - baseline) / (bound - baseline)``, and whether that gap is wider
 than the two confidence intervals together (when it is not, "closing the gap" means nothing).
+Beside the score, the mean moves to capture every ghost (over the games won, with its 95%
+interval; in a won game the score is the capture bonus less the moves, so the two tell the
+same story there). And per game, paired on the seed: the shares of games an agent scores
+above, the same as, and below the baseline and the bound (a mean hides that the bound, a
+better player on average, loses many single games).
 """
 
 from __future__ import annotations
@@ -128,6 +133,21 @@ class AgentSummary:
     vs_baseline: float | None  # mean paired score difference from the baseline
     vs_baseline_ci95: float | None
     gap_closed: float | None  # share of the baseline -> bound gap
+    capture_moves: float | None  # mean moves to capture every ghost, games won
+    capture_moves_ci95: float | None
+    # Per game, paired on the seed: shares scoring above / the same as / below the other.
+    beats_baseline: float | None
+    ties_baseline: float | None
+    loses_to_baseline: float | None
+    beats_bound: float | None
+    ties_bound: float | None
+    loses_to_bound: float | None
+
+
+def paired_shares(scores: np.ndarray, other: np.ndarray) -> tuple[float, float, float]:
+    """The shares of games (paired by seed) where ``scores`` is above, equal to, below ``other``."""
+    diff = np.sign(np.asarray(scores, dtype=np.float64) - np.asarray(other, dtype=np.float64))
+    return float(np.mean(diff > 0)), float(np.mean(diff == 0)), float(np.mean(diff < 0))
 
 
 def mean_ci(values: np.ndarray) -> tuple[float, float, float]:
@@ -188,12 +208,21 @@ def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummar
             diff, diff_ci, _ = mean_ci(table[:, a] - table[:, base])
         if gap is not None and gap > 0:
             closed = (mean - stats[base][0]) / gap  # type: ignore[index]
+        won = np.array([g.results[a][0] for g in games], dtype=bool)
+        capture = capture_ci = None
+        if won.any():
+            capture, capture_ci, _ = mean_ci(np.array([g.results[a][2] for g in games])[won])
+        vs_base = (None,) * 3 if base is None else paired_shares(table[:, a], table[:, base])
+        vs_bound = (None,) * 3 if bound is None else paired_shares(table[:, a], table[:, bound])
         rows.append(AgentSummary(
             spec=spec, sees_truth=truth[a], games=len(games), mean_score=mean, ci95=ci, sd=sd,
             win_rate=float(np.mean([g.results[a][0] for g in games])),
             mean_moves=float(np.mean([g.results[a][2] for g in games])),
             ms_per_move=seconds / max(calls, 1) * 1e3,
             vs_baseline=diff, vs_baseline_ci95=diff_ci, gap_closed=closed,
+            capture_moves=capture, capture_moves_ci95=capture_ci,
+            beats_baseline=vs_base[0], ties_baseline=vs_base[1], loses_to_baseline=vs_base[2],
+            beats_bound=vs_bound[0], ties_bound=vs_bound[1], loses_to_bound=vs_bound[2],
         ))
     return (rows, None if base is None else plan.agents[base],
             None if bound is None else plan.agents[bound], resolved)
