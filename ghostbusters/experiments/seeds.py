@@ -5,11 +5,13 @@ sample's noise as well as the agent), so the two sets are kept apart, here, in o
 
 - :data:`TUNING_SEEDS` (0-999) -- the seeds every tuned parameter was chosen on: the
   planner's ``info=5`` (moves per nat; the best of 0.5-50 on smallHunt and bigHunt), the
-  sensing advisor's default ``bust_at=0.5`` (the best score of 0.3, 0.5 and 0.7 on room) and
-  the tests' calibrated tolerances. Tune only here.
+  sensing advisor's default ``bust_at=0.5`` (of 0.3, 0.5 and 0.7 it scored best on room),
+  and the tolerances of the small seeded tests of the targets in ``tests/test_agents.py``
+  and ``tests/test_agents_bust.py`` (seeds 0-29). Tune only here.
 - :data:`REPORTING_SEEDS` (100,000-100,999) -- the held-out seeds the README's planner and
   advisor tables report (``compare --seed 100000 --games 1000``); no parameter was chosen
-  on them. :func:`held_out` gives the first ``games`` of them, as the tests use.
+  on them. :func:`held_out` gives the first ``games`` of them, as ``tests/test_held_out.py``
+  uses.
 
 The game draws every random stream from its seed alone, so any two seeds give independent
 worlds; disjoint ranges are all that holding out needs.

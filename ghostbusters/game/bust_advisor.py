@@ -69,7 +69,9 @@ class BustAdvisor:
     Parameters
     ----------
     probe : ``"info"`` (the most informative cell) or ``"likely"`` (the most likely cell).
-    bust_at : bust once some ghost is on the most likely cell with at least this probability.
+    bust_at : bust once some ghost is on the most likely cell with at least this probability
+        (0.5: of 0.3, 0.5 and 0.7 it scored best on room on the tuning seeds 0-999 of
+        :mod:`ghostbusters.experiments.seeds`).
     """
 
     def __init__(self, probe: str = "info", bust_at: float = 0.5) -> None:
