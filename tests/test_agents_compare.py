@@ -39,6 +39,13 @@ def test_the_figures_follow_from_the_scores():
     assert rows["planner"].gap_closed == pytest.approx(
         (rows["planner"].mean_score - rows["greedy"].mean_score) / gap)
     assert rows["greedy"].gap_closed == 0 and rows["clairvoyant"].gap_closed == 1
+    # The share's interval by the delta method: the sd of d - share * e over the seeds.
+    d = np.array(result.scores["planner"], dtype=float) - greedy
+    e = np.array(result.scores["clairvoyant"], dtype=float) - greedy
+    share = d.mean() / e.mean()
+    assert rows["planner"].gap_closed_ci95 == pytest.approx(
+        1.959964 * (d - share * e).std(ddof=1) / np.sqrt(6) / e.mean())
+    assert rows["clairvoyant"].gap_closed_ci95 == 0
     assert rows["clairvoyant"].sees_truth and not rows["planner"].sees_truth
 
 

@@ -34,7 +34,7 @@ def agent_table(result: AgentComparison) -> str:
     rows = []
     for a in result.agents:
         diff = "" if a.vs_baseline is None else f"{a.vs_baseline:+.1f} ± {a.vs_baseline_ci95:.1f}"
-        closed = "" if a.gap_closed is None else f"{a.gap_closed:.0%}"
+        closed = "" if a.gap_closed is None else f"{a.gap_closed:.0%} ± {a.gap_closed_ci95:.0%}"
         capture = ("" if a.capture_moves is None else
                    f"{a.capture_moves:.1f} ± {a.capture_moves_ci95:.1f}")
         rows.append([a.spec, f"{a.mean_score:.1f} ± {a.ci95:.1f}", capture, diff, closed,

@@ -18,8 +18,11 @@ the win rate, mean moves and milliseconds per move (the agent's ``act`` alone; t
 figure, left out of identity checks). Against the **baseline** (``greedy`` when compared):
 the mean paired difference per seed and its 95% interval. Against the **bound** (the best
 agent that sees the true ghosts, e.g. ``clairvoyant``): the share of the baseline -> bound gap
-an agent closes, ``(mean - baseline) / (bound - baseline)``, and whether that gap is wider
-than the two confidence intervals together (when it is not, "closing the gap" means nothing).
+an agent closes, ``(mean - baseline) / (bound - baseline)``, with the half-width of its 95%
+interval (the delta method for a ratio of paired means: ``1.96 sd(d - share e) / (sqrt(games)
+mean(e))``, ``d`` and ``e`` the agent's and the bound's paired differences from the baseline),
+and whether that gap is wider than the two confidence intervals together (when it is not,
+"closing the gap" means nothing).
 Beside the score, the mean moves to capture every ghost (over the games won, with its 95%
 interval; in a won game the score is the capture bonus less the moves, so the two tell the
 same story there). And per game, paired on the seed: the shares of games an agent scores
@@ -133,6 +136,7 @@ class AgentSummary:
     vs_baseline: float | None  # mean paired score difference from the baseline
     vs_baseline_ci95: float | None
     gap_closed: float | None  # share of the baseline -> bound gap
+    gap_closed_ci95: float | None  # half-width of its 95% interval (delta method)
     capture_moves: float | None  # mean moves to capture every ghost, games won
     capture_moves_ci95: float | None
     # Per game, paired on the seed: shares scoring above / the same as / below the other.
@@ -203,11 +207,13 @@ def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummar
         mean, ci, sd = stats[a]
         seconds = sum(g.results[a][3] for g in games)
         calls = sum(g.results[a][4] for g in games)
-        diff = diff_ci = closed = None
+        diff = diff_ci = closed = closed_ci = None
         if base is not None:
             diff, diff_ci, _ = mean_ci(table[:, a] - table[:, base])
         if gap is not None and gap > 0:
             closed = (mean - stats[base][0]) / gap  # type: ignore[index]
+            closed_ci = mean_ci((table[:, a] - table[:, base])  # type: ignore[index]
+                                - closed * (table[:, bound] - table[:, base]))[1] / gap
         won = np.array([g.results[a][0] for g in games], dtype=bool)
         capture = capture_ci = None
         if won.any():
@@ -219,7 +225,7 @@ def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummar
             win_rate=float(np.mean([g.results[a][0] for g in games])),
             mean_moves=float(np.mean([g.results[a][2] for g in games])),
             ms_per_move=seconds / max(calls, 1) * 1e3,
-            vs_baseline=diff, vs_baseline_ci95=diff_ci, gap_closed=closed,
+            vs_baseline=diff, vs_baseline_ci95=diff_ci, gap_closed=closed, gap_closed_ci95=closed_ci,
             capture_moves=capture, capture_moves_ci95=capture_ci,
             beats_baseline=vs_base[0], ties_baseline=vs_base[1], loses_to_baseline=vs_base[2],
             beats_bound=vs_bound[0], ties_bound=vs_bound[1], loses_to_bound=vs_bound[2],
