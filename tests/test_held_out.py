@@ -11,6 +11,9 @@ README's claim on that small sample.
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import pytest
 
 from ghostbusters.errors import GhostbustersError
@@ -18,6 +21,15 @@ from ghostbusters.experiments.agent_compare import run_agent_comparison
 from ghostbusters.experiments.bust_compare import run_bust_comparison
 from ghostbusters.experiments.seeds import REPORTING_SEEDS, TUNING_SEEDS, held_out
 from ghostbusters.world import World
+
+README = " ".join((Path(__file__).resolve().parent.parent / "README.md").read_text(
+    encoding="utf-8").split())  # the paragraphs on one line: quotes may wrap anywhere
+
+
+def _quoted(pattern: str) -> tuple[str, ...]:
+    found = re.search(pattern, README)
+    assert found, f"the README no longer says {pattern!r}"
+    return found.groups()
 
 
 def test_the_reporting_seeds_are_disjoint_from_the_tuning_seeds():
@@ -50,6 +62,9 @@ def test_the_planner_closes_part_of_the_gap_on_held_out_seeds():
     assert (round(planner.beats_bound * 60), round(planner.ties_bound * 60),
             round(planner.loses_to_bound * 60)) == (8, 4, 48)
     assert greedy.gap_closed == 0 and bound.gap_closed == 1
+    assert _quoted(r"on the first 60 \(smallHunt, random ghosts\) the planner closes (\d+)% of "
+                   r"the gap and scores above greedy in (\d+) games of 60 and above the bound "
+                   r"in (\d+)") == (f"{planner.gap_closed:.0%}"[:-1], "41", "8")
 
 
 def test_the_sensing_advisor_saves_probes_on_held_out_seeds():
@@ -64,3 +79,6 @@ def test_the_sensing_advisor_saves_probes_on_held_out_seeds():
     assert round(info.mean_probes * 30) == 379 and round(likely.mean_probes * 30) == 1961
     assert info.probes_saved == pytest.approx(1 - 379 / 1961)  # 81%
     assert info.mean_probes + info.probes_ci95 < 0.7 * (likely.mean_probes - likely.probes_ci95)
+    assert _quoted(r"On the first 30 held-out seeds \(`tests/test_held_out.py`, an exact seeded "
+                   r"regression check\) it takes (\d+)% fewer probes") == (
+        f"{info.probes_saved:.0%}"[:-1],)
