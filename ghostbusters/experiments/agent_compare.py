@@ -222,7 +222,7 @@ def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummar
         vs_bound = (None,) * 3 if bound is None else paired_shares(table[:, a], table[:, bound])
         rows.append(AgentSummary(
             spec=spec, sees_truth=truth[a], games=len(games), mean_score=mean, ci95=ci, sd=sd,
-            win_rate=float(np.mean([g.results[a][0] for g in games])),
+            win_rate=float(won.mean()),
             mean_moves=float(np.mean([g.results[a][2] for g in games])),
             ms_per_move=seconds / max(calls, 1) * 1e3,
             vs_baseline=diff, vs_baseline_ci95=diff_ci, gap_closed=closed, gap_closed_ci95=closed_ci,
