@@ -212,7 +212,7 @@ def summarise(plan: AgentPlan, games: list[AgentGame]) -> tuple[list[AgentSummar
             diff, diff_ci, _ = mean_ci(table[:, a] - table[:, base])
         if gap is not None and gap > 0:
             closed = (mean - stats[base][0]) / gap  # type: ignore[index]
-            closed_ci = mean_ci((table[:, a] - table[:, base])  # type: ignore[index]
+            closed_ci = mean_ci((table[:, a] - table[:, base])
                                 - closed * (table[:, bound] - table[:, base]))[1] / gap
         won = np.array([g.results[a][0] for g in games], dtype=bool)
         capture = capture_ci = None
