@@ -252,18 +252,19 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, moves: np.ndarray,
               neighbours: np.ndarray,
               buffer: np.ndarray, cursor: np.ndarray, move_cdf: np.ndarray, succ: np.ndarray,
               sensor_cdf: np.ndarray, sensor_lo: np.ndarray, xy: np.ndarray, code: int,
-              readings: np.ndarray, turn: np.ndarray, score: np.ndarray,
+              readings: np.ndarray, turn: np.ndarray, score: np.ndarray, gained: np.ndarray,
               caught_by_pacman: np.ndarray, caught_by_ghosts: np.ndarray,
-              capture_points: int, turn_cost: int) -> None:  # pragma: no cover - compiled
+              capture_points: int, turn_cost: int) -> int:  # pragma: no cover - compiled
     """``Hunts.step`` for every game (one cell-only model): Pacman moves (a wall is Stop) and
     catches, every living ghost moves (one uniform each, in ghost order), Pacman catches
     again, and every living ghost is read (one uniform each; ``code`` for a captured one).
-    ``cursor`` must leave ``2 G`` numbers.
+    ``cursor`` must leave ``2 G`` numbers. Returns how many ghosts were caught in all.
     The search for a reading starts at ``sensor_lo[d]``, the row's first positive entry:
     the entries before it are 0 and never exceed the drawn value."""
     num_ghosts = ghosts.shape[1]
     m = move_cdf.shape[1]
     r_max = sensor_cdf.shape[1]
+    caught = 0
     for b in range(pacman.shape[0]):
         target = neighbours[pacman[b], moves[b]]
         p = target if target >= 0 else pacman[b]
@@ -308,7 +309,10 @@ def hunt_step(pacman: np.ndarray, ghosts: np.ndarray, moves: np.ndarray,
             readings[b, g] = 0 if k == r_max else k
         cursor[b] = at
         turn[b] += 1
-        score[b] += capture_points * got - turn_cost
+        gained[b] = capture_points * got - turn_cost
+        score[b] += gained[b]
+        caught += got
+    return caught
 
 
 @_jit

@@ -130,9 +130,8 @@ class HuntVectorEnv(gym.vector.VectorEnv):
             raise GhostbustersError("actions must be moves 0..4")
         restart = self._needs_reset
         hunts = self.hunts
-        before = hunts.score.copy()
         hunts.step(actions)
-        rewards = (hunts.score - before).astype(np.float64)
+        rewards = hunts.gained.astype(np.float64)
         terminated = hunts.won
         truncated = (hunts.turn >= self.max_moves) & ~terminated
         if restart.any():  # Gymnasium's next-step autoreset: these games start again

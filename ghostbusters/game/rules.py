@@ -109,7 +109,8 @@ class Hunts:
     ----------
     pacman : (B,) Pacman's cell.
     ghosts : (B, G) each ghost's true cell, ``-1`` once captured. Never shown to the agent.
-    score, turn : (B,) the score so far and the number of moves made.
+    score, turn : (B,) the score so far and the number of moves made; ``gained`` (B,) the
+        score each game made in the last turn.
     readings : (B, G) the latest readings.
     caught_by_pacman, caught_by_ghosts : (B, G) bool, the ghosts captured in the last turn by
         Pacman's move and by the ghosts' own move; ``any_caught`` whether there was any.
@@ -123,20 +124,20 @@ class Hunts:
         self.no_reading = int(no_reading)
         self.board = board = world.board
         self._neighbours = board.neighbours
-        # Where each move takes Pacman: a move into a wall leaves him where he is.
-        self._stays = board.tables.get(("board", "moves-or-stay"), lambda: np.where(
-            board.neighbours >= 0, board.neighbours, np.arange(board.n)[:, None]))
         self._starts = np.array(board.ghost_starts[:g], dtype=np.int64)
         self.pacman = np.full(b, board.pacman_start, dtype=np.int64)
         self.ghosts = np.tile(self._starts, (b, 1))
         self.score = np.zeros(b, dtype=np.int64)
+        self.gained = np.zeros(b, dtype=np.int64)  # the score each game made in the last turn
+        self._turn_cost = np.full(b, -TURN_COST, dtype=np.int64)
         self.turn = np.zeros(b, dtype=np.int64)
         self.readings = np.full((b, g), self.no_reading, dtype=np.int64)
         self.caught_by_pacman = np.zeros((b, g), dtype=bool)
         self.caught_by_ghosts = np.zeros((b, g), dtype=bool)
         self.any_caught = False  # any capture in the last turn
-        self._living_groups: list[list[tuple[GhostModel, np.ndarray]]] | None = None
-        self._living_ghosts: list[np.ndarray] = []
+        self._living_groups: list[list[tuple[GhostModel, slice | np.ndarray, np.ndarray]]] | None
+        self._living_groups = None
+        self._living_ghosts: list[tuple[slice | np.ndarray, int]] = []
         self.use(world)
 
     @property
@@ -198,24 +199,29 @@ class Hunts:
 
     # -- the turn ----------------------------------------------------------------------------
 
-    def step(self, moves: np.ndarray | int) -> None:
-        """One turn of every game with Pacman's ``moves`` (B,) (a move into a wall is Stop)."""
+    def step(self, moves: np.ndarray | int, legal: bool = False) -> None:
+        """One turn of every game with Pacman's ``moves`` (B,) (a move into a wall is Stop;
+        ``legal``: the caller has checked that none is)."""
         if self._compiled is not None:
             self._compiled_turn(np.asarray(moves))
             return
-        self.pacman = self._stays[self.pacman, moves]
+        target = self._neighbours[self.pacman, moves]
+        self.pacman = target if legal else np.where(target >= 0, target, self.pacman)
         self.turn += 1
-        self.score -= TURN_COST
+        self.gained = self._turn_cost.copy()
         self.any_caught = False
         self.caught_by_pacman = self._capture()
         self._move_ghosts()
         self.caught_by_ghosts = self._capture()
+        self.score += self.gained
         self._sense()
 
     @property
     def won(self) -> np.ndarray:
         """(B,) every ghost captured."""
-        won: np.ndarray = np.count_nonzero(self.ghosts >= 0, axis=1) == 0
+        won = self.ghosts[:, 0] < 0
+        for k in range(1, self.ghosts.shape[1]):  # a few ghosts: cheaper than a reduction
+            won &= self.ghosts[:, k] < 0
         return won
 
     @property
@@ -229,7 +235,7 @@ class Hunts:
         hit: np.ndarray = self.ghosts == self.pacman[:, None]
         if np.count_nonzero(hit):
             self.ghosts[hit] = -1
-            self.score += CAPTURE_POINTS * hit.sum(axis=1)
+            self.gained += CAPTURE_POINTS * hit.sum(axis=1)
             self.any_caught = True
             self._living_groups = None
         return hit
@@ -253,7 +259,7 @@ class Hunts:
                 for b in np.flatnonzero(alive[:, rows].any(axis=1)).tolist():
                     living = rows[alive[b, rows]]
                     self.ghosts[b, living] = self._draw_moves(model, before[b], living,
-                                                              u[b, living], b)
+                                                              living, u[b, living], b)
                 continue
             sampler, succ = mover  # the batch back end: every game at once
             living = alive if self._one_group else alive[:, rows]
@@ -266,28 +272,37 @@ class Hunts:
         uniforms = self.uniforms
         assert isinstance(uniforms, GameUniforms)
         for b, groups in enumerate(self._living()):
-            for model, living in groups:
-                self.ghosts[b, living] = self._draw_moves(model, before[b], living,
-                                                          uniforms.next(b, living.size), b)
+            for model, at, living in groups:
+                self.ghosts[b, at] = self._draw_moves(model, before[b], at, living,
+                                                      uniforms.next(b, living.size), b)
 
-    def _living(self) -> list[list[tuple[GhostModel, np.ndarray]]]:
-        """Per game, per model group, the living ghosts (kept until the next capture)."""
+    def _living(self) -> list[list[tuple[GhostModel, slice | np.ndarray, np.ndarray]]]:
+        """Per game, per model group, the living ghosts (kept until the next capture): how to
+        index them (a slice when they are every ghost) and their indices."""
         if self._living_groups is None:
             alive = self.ghosts >= 0
+            g = self.ghosts.shape[1]
+
+            def at(rows: np.ndarray) -> slice | np.ndarray:
+                return slice(None) if rows.size == g else rows
+
             self._living_groups = [
-                [(model, rows[alive[b, rows]]) for model, rows in self._groups
-                 if alive[b, rows].any()] for b in range(self.size)]
-            self._living_ghosts = [np.flatnonzero(alive[b]) for b in range(self.size)]
+                [(model, at(rows[alive[b, rows]]), rows[alive[b, rows]])
+                 for model, rows in self._groups if alive[b, rows].any()]
+                for b in range(self.size)]
+            self._living_ghosts = [(at(np.flatnonzero(alive[b])), int(alive[b].sum()))
+                                   for b in range(self.size)]
         return self._living_groups
 
-    def _draw_moves(self, model: GhostModel, before: np.ndarray, living: np.ndarray,
-                    u: np.ndarray, b: int) -> np.ndarray:
-        """Game ``b``'s ``living`` ghosts of one model moved by its draw, from ``before``."""
+    def _draw_moves(self, model: GhostModel, before: np.ndarray, at: slice | np.ndarray,
+                    living: np.ndarray, u: np.ndarray, b: int) -> np.ndarray:
+        """Game ``b``'s ``living`` ghosts (indexed by ``at``) of one model moved by its draw,
+        from ``before``."""
         others = None
         if model.uses_context:
             # Each ghost sees where every other ghost was before this move.
             others = np.stack([np.delete(before, k) for k in living])
-        return model.sample_with(self.board, before[living], u, int(self.pacman[b]), others)
+        return model.sample_with(self.board, before[at], u, int(self.pacman[b]), others)
 
     def _sense(self, rows: np.ndarray | None = None) -> None:
         """New readings of the living ghosts of the games ``rows`` (default all), taken on
@@ -313,13 +328,12 @@ class Hunts:
             self._living()
             games = range(ghosts.shape[0]) if rows is None else rows.tolist()
             for i, b in enumerate(games):
-                living = self._living_ghosts[b]
-                if living.size < ghosts.shape[1]:
+                at, count = self._living_ghosts[b]
+                if count < ghosts.shape[1]:
                     readings[i] = self.no_reading
-                if living.size:
-                    readings[i, living] = sensor.sample_with(
-                        self.board, ghosts[i, living], int(pacman[i]),
-                        uniforms.next(b, living.size))
+                if count:
+                    readings[i, at] = sensor.sample_with(self.board, ghosts[i, at],
+                                                         int(pacman[i]), uniforms.next(b, count))
         if rows is None:
             self.readings = readings
         else:
@@ -332,13 +346,14 @@ class Hunts:
         assert self._compiled is not None
         buf.ensure(2 * self.num_ghosts)  # the turn reads up to 2 G numbers a game
         move_cdf, succ, sensor_cdf = self._compiled
-        moves = np.ascontiguousarray(np.broadcast_to(moves, self.pacman.shape), dtype=np.int64)
-        kernels.hunt_step(self.pacman, self.ghosts, moves,
+        if moves.shape != self.pacman.shape or moves.dtype != np.int64:
+            moves = np.ascontiguousarray(np.broadcast_to(moves, self.pacman.shape), dtype=np.int64)
+        caught = kernels.hunt_step(self.pacman, self.ghosts, moves,
                           self._neighbours, buf.buffer, buf.cursor, move_cdf, succ, sensor_cdf,
                           self._readers.lo, self._xy, self.no_reading, self.readings, self.turn,
-                          self.score, self.caught_by_pacman, self.caught_by_ghosts,
+                          self.score, self.gained, self.caught_by_pacman, self.caught_by_ghosts,
                           CAPTURE_POINTS, TURN_COST)
-        self.any_caught = bool(self.caught_by_pacman.any() or self.caught_by_ghosts.any())
+        self.any_caught = caught > 0
 
 
 class Game:
@@ -414,7 +429,7 @@ class Game:
         if not (0 <= move < 5 and self.board.neighbours[self.pacman, move] >= 0):
             raise ValueError(f"illegal move {move} from cell {self.pacman}")
         h = self.hunts
-        h.step(move)  # one game: the move broadcasts over the batch of one
+        h.step(move, legal=True)  # one game: the move broadcasts over the batch of one
         caught: list[int] = []
         if h.any_caught:  # kept between captures: the captured mask the evidence shares
             caught = (np.flatnonzero(h.caught_by_pacman[0]).tolist()
