@@ -375,7 +375,14 @@ class Game:
         self._nobody = np.zeros(world.num_ghosts, dtype=bool)  # read-only once evidence has it
         self._captured = self._nobody
         self._living = world.num_ghosts
+        self._read_state()
         self.evidence = self._evidence()
+
+    def _read_state(self) -> None:
+        """Pacman's cell, the turn and the score as Python numbers, read once a turn from the
+        batch (the callers read them many times)."""
+        h = self.hunts
+        self.pacman, self.turn, self.score = int(h.pacman[0]), int(h.turn[0]), int(h.score[0])
 
     def change_world(self, world: World) -> None:
         """From the next turn on, play in ``world`` (the same board and ghosts): the ghosts move
@@ -390,10 +397,7 @@ class Game:
     ghost_models = property(lambda self: self.hunts.world.ghost_models)
     sensor = property(lambda self: self.hunts.world.sensor)
     max_moves = property(lambda self: self.hunts.max_moves)
-    pacman = property(lambda self: int(self.hunts.pacman[0]))
     ghosts = property(lambda self: self.hunts.ghosts[0])
-    score = property(lambda self: int(self.hunts.score[0]))
-    turn = property(lambda self: int(self.hunts.turn[0]))
 
     @property
     def num_ghosts(self) -> int:
@@ -430,6 +434,7 @@ class Game:
             raise ValueError(f"illegal move {move} from cell {self.pacman}")
         h = self.hunts
         h.step(move, legal=True)  # one game: the move broadcasts over the batch of one
+        self._read_state()
         caught: list[int] = []
         if h.any_caught:  # kept between captures: the captured mask the evidence shares
             caught = (np.flatnonzero(h.caught_by_pacman[0]).tolist()

@@ -106,7 +106,8 @@ class ExactFilter:
         if compiled is None:
             compiled = kernels.ENABLED and len(self.groups) == 1
         self.compiled = bool(compiled) and len(self.groups) == 1
-        self._xy = board.xy.astype(np.int64)
+        # The compiled turn's cell coordinates (only then: 16 MB on a million cells).
+        self._xy = board.xy.astype(np.int64) if self.compiled else board.xy
 
     def restart(self, rows: np.ndarray) -> None:
         """The uniform prior for the games ``rows``."""
