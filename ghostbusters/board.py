@@ -110,6 +110,9 @@ def all_pairs_distances(neighbours: np.ndarray) -> np.ndarray:
 
 #: Boards up to this many cells keep all maze distances in one matrix.
 ALL_PAIRS_LIMIT = 1024
+#: Boards up to this many cells keep every pair's Manhattan distance in one matrix for
+#: batches of games (int32: 16 MiB at most).
+MANHATTAN_TABLE_CELLS = 2048
 #: Boards from this many cells keep only the tables a command reads: a row it reads once (a
 #: reading's distances) is not cached, and a few cells' numbers are computed, not gathered
 #: from a table over every cell. Smaller boards keep everything (cheaper to look up).
@@ -222,6 +225,14 @@ class Board:
                 yield row
 
         return frozen_rows((self.n,), np.int32, blocks())
+
+    def manhattan_table(self) -> np.ndarray:
+        """(n, n) int32: every pair's Manhattan distance, built once (boards of up to
+        :data:`MANHATTAN_TABLE_CELLS` cells; the rows of :meth:`manhattan`)."""
+        if self.n > MANHATTAN_TABLE_CELLS:
+            raise ValueError(f"{self.n} cells: no Manhattan table beyond {MANHATTAN_TABLE_CELLS}")
+        return self.tables.get(("board", "manhattan-all"), lambda: freeze(np.abs(
+            self.xy[:, None, :] - self.xy[None, :, :]).sum(axis=-1).astype(np.int32)))
 
     def columns(self) -> tuple[np.ndarray, np.ndarray]:
         """(n,) x and (n,) y of the cells as separate int32 arrays (built once: gathers and

@@ -42,13 +42,11 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.board import Board
+from ghostbusters.board import MANHATTAN_TABLE_CELLS, Board
 from ghostbusters.models.sensors import Sensor
 
 #: The reading of a ghost that was not read this turn (captured, or no reading taken).
 NO_READING = -1
-#: Boards up to this many cells keep every pair's Manhattan distance for batches (int32).
-ALL_DISTANCES_CELLS = 2048
 
 
 class Evidence:
@@ -417,10 +415,8 @@ class HuntTurns:
         pacman = self.pacman if rows is None else self.pacman[rows]
         captured = self.captured if rows is None else self.captured[rows]
         readings = self.readings if rows is None else self.readings[rows]
-        if board.n <= ALL_DISTANCES_CELLS:
-            dist = board.tables.get(("board", "manhattan-all"), lambda: np.abs(
-                board.xy[:, None, :] - board.xy[None, :, :]).sum(axis=-1).astype(np.int32)
-            )[pacman]
+        if board.n <= MANHATTAN_TABLE_CELLS:
+            dist = board.manhattan_table()[pacman]
         else:
             dist = np.stack([board.manhattan(int(c), keep=False) for c in pacman.tolist()])
         table = self.sensor.table(board)

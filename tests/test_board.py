@@ -246,3 +246,16 @@ def test_a_large_boards_reading_rows_keep_only_the_latest():
         first.flags.writeable = True
     small = load_layout("smallHunt")  # a small board caches every row
     assert small.manhattan(3, keep=False) is small.manhattan(3)
+
+
+def test_the_manhattan_table_is_the_manhattan_rows_built_once():
+    from ghostbusters.board import MANHATTAN_TABLE_CELLS
+    from ghostbusters.tables import is_frozen
+
+    board = load_layout("bigHunt")
+    table = board.manhattan_table()
+    assert table.dtype == np.int32 and is_frozen(table) and table is board.manhattan_table()
+    for cell in (0, 17, board.n - 1):
+        np.testing.assert_array_equal(table[cell], board.manhattan(cell))
+    with pytest.raises(ValueError, match="no Manhattan table"):
+        load_layout(f"open:{MANHATTAN_TABLE_CELLS // 2 + 1}x2").manhattan_table()

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ghostbusters import kernels
+from ghostbusters.board import MANHATTAN_TABLE_CELLS
 from ghostbusters.evidence import NO_READING, Evidence
 from ghostbusters.game.draws import GameUniforms, RowSampler, UniformBuffer
 from ghostbusters.models.ghosts import GhostModel
@@ -46,8 +47,6 @@ CAPTURE_POINTS = 200
 TURN_COST = 1
 __all__ = ["CAPTURE_POINTS", "DEFAULT_MAX_MOVES", "TURN_COST", "Game", "Hunts", "Streams", "streams",
            "world_stream"]
-#: Boards up to this many cells keep every pair's Manhattan distance for a batch (int32, 16 MiB).
-MANHATTAN_TABLE_CELLS = 2048
 
 
 @dataclass(frozen=True)
@@ -169,9 +168,8 @@ class Hunts:
         # Batch back ends of the models' draws, built once (bit for bit their draws, tested).
         self._xy = board.xy.astype(np.int64)
         self._manhattan = None
-        if board.n <= MANHATTAN_TABLE_CELLS:
-            self._manhattan = (np.abs(self._xy[:, None, :] - self._xy[None, :, :]).sum(axis=-1)
-                               .astype(np.int32).reshape(-1))
+        if board.n <= MANHATTAN_TABLE_CELLS:  # the board's own table, read flat
+            self._manhattan = board.manhattan_table().reshape(-1)
         self._readers = RowSampler(sensor._cdf(board))
         self._movers = {id(m): (RowSampler(m.table(board).cdf), m.table(board).succ.reshape(-1))
                         for m, _ in self._groups if not m.uses_context}
@@ -309,10 +307,10 @@ class Hunts:
         Pacman's cell; a captured ghost gets ``no_reading``."""
         ghosts = self.ghosts if rows is None else self.ghosts[rows]
         pacman = self.pacman if rows is None else self.pacman[rows]
-        if self._readers is not None:  # the batch back end: every game at once
+        if self._batched:  # the batch back end: every game at once
             alive = ghosts >= 0
             buffer = self.uniforms
-            assert isinstance(buffer, UniformBuffer)  # the batch back ends read ahead
+            assert isinstance(buffer, UniformBuffer) and self._readers is not None
             u = buffer.take(alive, rows)
             cells = np.maximum(ghosts, 0)
             if self._manhattan is not None:
