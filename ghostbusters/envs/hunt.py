@@ -120,6 +120,7 @@ class HuntEnv(gym.Env):  # type: ignore[name-defined]  # gym: loaded, untyped he
         self.shown_beliefs: np.ndarray | None = None
         self.show_ghosts = False
         self._legal = (self.board.neighbours >= 0).astype(np.int8)
+        self._cell_xy = self.board.xy.astype(np.int64)  # the observation's coordinates
         self._render_state: dict[str, Any] = {}
 
     # -- the Gymnasium API ------------------------------------------------------------------
@@ -142,7 +143,7 @@ class HuntEnv(gym.Env):  # type: ignore[name-defined]  # gym: loaded, untyped he
         move = int(action)
         if not 0 <= move < 5:
             raise GhostbustersError(f"action {action!r} is not a move 0..4")
-        if self._legal[game.pacman, move] == 0:
+        if self._legal.item(game.pacman, move) == 0:
             move = 0  # into a wall: Pacman stays put
         before = game.score
         game.step(move)
@@ -175,7 +176,7 @@ class HuntEnv(gym.Env):  # type: ignore[name-defined]  # gym: loaded, untyped he
         game = self.game
         assert game is not None
         return {
-            "pacman": self.board.xy[game.pacman].astype(np.int64),
+            "pacman": self._cell_xy[game.pacman].copy(),
             "readings": encode_readings(game.evidence.readings, self.captured_code),
         }
 

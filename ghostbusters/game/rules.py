@@ -87,6 +87,7 @@ def world_stream(seed: int) -> np.random.Generator:
 
 
 Uniforms = GameUniforms | UniformBuffer
+_EVERY = slice(None)  # how a game's ghosts are indexed when every one is living
 
 
 class Hunts:
@@ -129,6 +130,7 @@ class Hunts:
         self.score = np.zeros(b, dtype=np.int64)
         self.gained = np.zeros(b, dtype=np.int64)  # the score each game made in the last turn
         self._turn_cost = np.full(b, -TURN_COST, dtype=np.int64)
+        self._turn_cost.flags.writeable = False  # ``gained`` of a turn without a capture
         self.turn = np.zeros(b, dtype=np.int64)
         self.readings = np.full((b, g), self.no_reading, dtype=np.int64)
         self.caught_by_pacman = np.zeros((b, g), dtype=bool)
@@ -206,11 +208,12 @@ class Hunts:
         target = self._neighbours[self.pacman, moves]
         self.pacman = target if legal else np.where(target >= 0, target, self.pacman)
         self.turn += 1
-        self.gained = self._turn_cost.copy()
+        self.gained = self._turn_cost  # read-only: a capture makes a new array
         self.any_caught = False
-        self.caught_by_pacman = self._capture()
+        at = self.pacman[:, None]
+        self.caught_by_pacman = self._capture(at)
         self._move_ghosts()
-        self.caught_by_ghosts = self._capture()
+        self.caught_by_ghosts = self._capture(at)
         self.score += self.gained
         self._sense()
 
@@ -228,12 +231,13 @@ class Hunts:
         over: np.ndarray = self.won | (self.turn >= self.max_moves)
         return over
 
-    def _capture(self) -> np.ndarray:
-        """Catch the ghosts on Pacman's cell (a captured ghost, -1, is never hit)."""
-        hit: np.ndarray = self.ghosts == self.pacman[:, None]
+    def _capture(self, pacman: np.ndarray) -> np.ndarray:
+        """Catch the ghosts on Pacman's cell (``pacman``: (B, 1)); a captured ghost, -1, is
+        never hit."""
+        hit: np.ndarray = self.ghosts == pacman
         if np.count_nonzero(hit):
             self.ghosts[hit] = -1
-            self.gained += CAPTURE_POINTS * hit.sum(axis=1)
+            self.gained = self.gained + CAPTURE_POINTS * hit.sum(axis=1)
             self.any_caught = True
             self._living_groups = None
         return hit
@@ -256,8 +260,8 @@ class Hunts:
             if mover is None:  # a context-dependent model: its own draw, game by game
                 for b in np.flatnonzero(alive[:, rows].any(axis=1)).tolist():
                     living = rows[alive[b, rows]]
-                    self.ghosts[b, living] = self._draw_moves(model, before[b], living,
-                                                              living, u[b, living], b)
+                    self.ghosts[b, living] = self._draw_moves(model, before[b], living, living,
+                                                              u[b, living], self.pacman.item(b))
                 continue
             sampler, succ = mover  # the batch back end: every game at once
             living = alive if self._one_group else alive[:, rows]
@@ -270,9 +274,10 @@ class Hunts:
         uniforms = self.uniforms
         assert isinstance(uniforms, GameUniforms)
         for b, groups in enumerate(self._living()):
+            pacman = self.pacman.item(b)
             for model, at, living in groups:
                 self.ghosts[b, at] = self._draw_moves(model, before[b], at, living,
-                                                      uniforms.next(b, living.size), b)
+                                                      uniforms.next(b, living.size), pacman)
 
     def _living(self) -> list[list[tuple[GhostModel, slice | np.ndarray, np.ndarray]]]:
         """Per game, per model group, the living ghosts (kept until the next capture): how to
@@ -282,7 +287,7 @@ class Hunts:
             g = self.ghosts.shape[1]
 
             def at(rows: np.ndarray) -> slice | np.ndarray:
-                return slice(None) if rows.size == g else rows
+                return _EVERY if rows.size == g else rows
 
             self._living_groups = [
                 [(model, at(rows[alive[b, rows]]), rows[alive[b, rows]])
@@ -293,14 +298,15 @@ class Hunts:
         return self._living_groups
 
     def _draw_moves(self, model: GhostModel, before: np.ndarray, at: slice | np.ndarray,
-                    living: np.ndarray, u: np.ndarray, b: int) -> np.ndarray:
-        """Game ``b``'s ``living`` ghosts (indexed by ``at``) of one model moved by its draw,
-        from ``before``."""
+                    living: np.ndarray, u: np.ndarray, pacman: int) -> np.ndarray:
+        """A game's ``living`` ghosts (indexed by ``at``) of one model moved by its draw, from
+        ``before`` (the game's ghosts), with Pacman on ``pacman``."""
         others = None
         if model.uses_context:
             # Each ghost sees where every other ghost was before this move.
             others = np.stack([np.delete(before, k) for k in living])
-        return model.sample_with(self.board, before[at], u, int(self.pacman[b]), others)
+        return model.sample_with(self.board, before if at is _EVERY else before[at], u, pacman,
+                                 others)
 
     def _sense(self, rows: np.ndarray | None = None) -> None:
         """New readings of the living ghosts of the games ``rows`` (default all), taken on
@@ -321,9 +327,14 @@ class Hunts:
         else:  # the sensor's own draw, a game at a time
             uniforms = self.uniforms
             assert isinstance(uniforms, GameUniforms)
-            readings = np.empty(ghosts.shape, dtype=np.int64)
             sensor = self.world.sensor
             self._living()
+            if self.size == 1 and self._living_ghosts[0][0] is _EVERY:  # one game, all living
+                g = ghosts.shape[1]
+                self.readings = sensor.sample_with(self.board, ghosts[0], pacman.item(0),
+                                                   uniforms.next(0, g))[None]
+                return
+            readings = np.empty(ghosts.shape, dtype=np.int64)
             games = range(ghosts.shape[0]) if rows is None else rows.tolist()
             for i, b in enumerate(games):
                 at, count = self._living_ghosts[b]
@@ -331,7 +342,7 @@ class Hunts:
                     readings[i] = self.no_reading
                 if count:
                     readings[i, at] = sensor.sample_with(self.board, ghosts[i, at],
-                                                         int(pacman[i]), uniforms.next(b, count))
+                                                         pacman.item(i), uniforms.next(b, count))
         if rows is None:
             self.readings = readings
         else:
@@ -346,6 +357,8 @@ class Hunts:
         move_cdf, succ, sensor_cdf = self._compiled
         if moves.shape != self.pacman.shape or moves.dtype != np.int64:
             moves = np.ascontiguousarray(np.broadcast_to(moves, self.pacman.shape), dtype=np.int64)
+        if not self.gained.flags.writeable:  # the kernel writes each game's score change
+            self.gained = self.gained.copy()
         caught = kernels.hunt_step(self.pacman, self.ghosts, moves,
                           self._neighbours, buf.buffer, buf.cursor, move_cdf, succ, sensor_cdf,
                           self._readers.lo, self._xy, self.no_reading, self.readings, self.turn,
@@ -370,6 +383,9 @@ class Game:
         self.rng = rng
         self.hunts = Hunts(world, 1)
         self.hunts.start(np.zeros(1, dtype=np.int64), [rng])
+        self._neighbours = world.board.neighbours
+        self._max_moves = world.max_moves
+        self._ghosts = self.hunts.ghosts[0]  # the batch's row (its array is never replaced)
         self._nobody = np.zeros(world.num_ghosts, dtype=bool)  # read-only once evidence has it
         self._captured = self._nobody
         self._living = world.num_ghosts
@@ -380,7 +396,7 @@ class Game:
         """Pacman's cell, the turn and the score as Python numbers, read once a turn from the
         batch (the callers read them many times)."""
         h = self.hunts
-        self.pacman, self.turn, self.score = int(h.pacman[0]), int(h.turn[0]), int(h.score[0])
+        self.pacman, self.turn, self.score = h.pacman.item(0), h.turn.item(0), h.score.item(0)
 
     def change_world(self, world: World) -> None:
         """From the next turn on, play in ``world`` (the same board and ghosts): the ghosts move
@@ -389,13 +405,14 @@ class Game:
             self.hunts.use(world)
         except ValueError:
             raise ValueError("change_world keeps the board and the number of ghosts") from None
+        self._max_moves = world.max_moves
 
     world = property(lambda self: self.hunts.world)
     board = property(lambda self: self.hunts.board)
     ghost_models = property(lambda self: self.hunts.world.ghost_models)
     sensor = property(lambda self: self.hunts.world.sensor)
     max_moves = property(lambda self: self.hunts.max_moves)
-    ghosts = property(lambda self: self.hunts.ghosts[0])
+    ghosts = property(lambda self: self._ghosts)
 
     @property
     def num_ghosts(self) -> int:
@@ -403,7 +420,7 @@ class Game:
 
     @property
     def captured(self) -> np.ndarray:
-        captured: np.ndarray = self.ghosts < 0
+        captured: np.ndarray = self._ghosts < 0
         return captured
 
     @property
@@ -412,7 +429,7 @@ class Game:
 
     @property
     def over(self) -> bool:
-        return self._living == 0 or self.turn >= self.max_moves
+        return self._living == 0 or self.turn >= self._max_moves
 
     def _evidence(self) -> Evidence:
         """The turn's evidence, from the batch's arrays (fresh arrays: evidence freezes them)."""
@@ -428,7 +445,7 @@ class Game:
         """
         if self.over:
             raise ValueError("the game is over")
-        if not (0 <= move < 5 and self.board.neighbours[self.pacman, move] >= 0):
+        if not (0 <= move < 5 and self._neighbours.item(self.pacman, move) >= 0):
             raise ValueError(f"illegal move {move} from cell {self.pacman}")
         h = self.hunts
         h.step(move, legal=True)  # one game: the move broadcasts over the batch of one

@@ -207,6 +207,9 @@ class ExactInference(InferenceModule):
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world, rng)
         self.filter = ExactFilter(world, 1, compiled=False)
+        # One read-only view of the filter's (G, n) rows, made once (the rows change in place).
+        self._shown: np.ndarray = self.filter.beliefs[0].view()
+        self._shown.flags.writeable = False
 
     def observe(self, evidence: Evidence) -> None:
         self.resets += self.filter.observe(
@@ -220,9 +223,7 @@ class ExactInference(InferenceModule):
 
     @property
     def beliefs(self) -> np.ndarray:
-        view: np.ndarray = self.filter.beliefs[0].view()
-        view.flags.writeable = False
-        return view
+        return self._shown
 
 
 class ExactGhostInference(GhostInference):

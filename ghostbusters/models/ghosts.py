@@ -312,7 +312,7 @@ def pick(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
     each row above ``u`` times the row's total (0 in the one case where none is, ``u * total``
     rounding up to the total). Every draw of a move or a reading is this."""
     # The first entry whose cumulative sum exceeds u * total always has positive probability.
-    picked: np.ndarray = np.argmax(cdf > (u * cdf[..., -1])[..., None], axis=-1)
+    picked: np.ndarray = (cdf > (u * cdf[..., -1])[..., None]).argmax(axis=-1)
     return picked
 
 
