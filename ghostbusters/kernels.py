@@ -491,20 +491,6 @@ def greedy_moves(beliefs: np.ndarray, pacman: np.ndarray, neighbours: np.ndarray
         out[b] = move
 
 
-def raster_offsets(pred: np.ndarray, pred_probs: np.ndarray) -> np.ndarray | None:
-    """The fixed offset ``pred[j, k] - j`` of each move when every used predecessor is one
-    (a board whose cells fill a rectangle in raster order), else None."""
-    n = pred.shape[0]
-    j = np.arange(n)
-    offsets = np.zeros(5, dtype=np.int64)
-    for k in range(5):
-        fixed, offset = _offset(pred[:, k], pred_probs[:, k], j, n)
-        if not fixed:
-            return None
-        offsets[k] = offset or 0
-    return offsets
-
-
 def _offset(pred: np.ndarray, probs: np.ndarray, j: np.ndarray, n: int
             ) -> tuple[bool, int | None]:
     """Whether a move's used predecessors over cells ``j`` sit at one fixed offset

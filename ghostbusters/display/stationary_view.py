@@ -15,8 +15,6 @@ from __future__ import annotations
 import textwrap
 from typing import Any
 
-import numpy as np
-
 from ghostbusters.analysis.stationary import Stationary, stationary_distribution
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
@@ -105,10 +103,6 @@ class StationaryWindow(BoardWindow):
         if len(lines) > 2:
             lines = [lines[0], textwrap.shorten(" ".join(lines[1:]), chars, placeholder=" ...")]
         return lines
-
-    @property
-    def most_likely(self) -> int:
-        return int(np.argmax(self.result.vector))
 
 
 def render_stationary(board: Board, model: GhostModel, zoom: float = 1.0,

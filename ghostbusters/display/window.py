@@ -46,12 +46,10 @@ from ghostbusters.display.board_view import (
 from ghostbusters.display.export import DEFAULT_FPS, TurnRange, is_animation, open_recording
 from ghostbusters.display.live import Tuning, install_models
 from ghostbusters.display.render import PANE_GAP, Renderer
-from ghostbusters.display.shell import HEADLESS_DRIVERS as HEADLESS_DRIVERS  # kept importable
 from ghostbusters.display.shell import NoDisplayError as NoDisplayError
 from ghostbusters.display.shell import open_screen as open_screen
 from ghostbusters.display.shell import register_view, run_loop
 from ghostbusters.display.window_base import COMMON_KEYS, SPEED_KEYS, BoardWindow, Key
-from ghostbusters.display.window_base import MAX_FPS as MAX_FPS  # kept importable from here
 from ghostbusters.display.window_base import MIN_FPS as MIN_FPS
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence

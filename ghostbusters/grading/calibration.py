@@ -96,7 +96,6 @@ def bounds(stats: dict[str, float]) -> tuple[float, float, str]:
 
 
 _CASE_HEADER = re.compile(r"^\s*\[\[case\]\]\s*(#.*)?$")
-_KEYS = ("tv_step", "tv_mean", "calibration")
 
 
 def rewrite_case(text: str, number: int, values: dict[str, str]) -> str:

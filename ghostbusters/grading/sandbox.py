@@ -318,12 +318,6 @@ def interpreter_paths() -> list[Path]:
     return sorted(paths)
 
 
-def reachable_by_others(path: Path) -> bool:
-    """Whether every folder on the way to ``path`` lets other users through."""
-    parts = path.resolve().parts
-    return all(os.stat(Path(*parts[:k])).st_mode & 0o001 for k in range(2, len(parts)))
-
-
 def _stat_fields(pid: int) -> tuple[int, int] | None:
     """(ppid, uid) of a process, or None if it is gone (a zombie is gone: it can do nothing,
     and its parent, or the namespace's end, reaps it)."""
