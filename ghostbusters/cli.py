@@ -168,7 +168,7 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"end a game after this many moves (default {DEFAULT_MAX_MOVES})")
 
 
-def build_world(args: argparse.Namespace) -> World:
+def world_from_args(args: argparse.Namespace) -> World:
     """The :class:`~ghostbusters.world.World` that ``args`` describe (parsed once)."""
     if not [s for s in args.ghosts.split(";") if s.strip()]:
         raise GhostbustersError("--ghosts is empty")
@@ -242,7 +242,7 @@ def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    world = build_world(args)
+    world = world_from_args(args)
     spec = inference_spec(args)  # fail early on a bad spec
     check_inference_budget([args.inference], world.board, world.num_ghosts,
                            inference_options(args))

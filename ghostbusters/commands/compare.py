@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING
 from ghostbusters.cli import (
     RegistryChoices,
     add_world_arguments,
-    build_world,
     check_inference_budget,
     positive_int,
     probability,
     registry_help,
+    world_from_args,
 )
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_output, path_kind
@@ -83,7 +83,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         command = cmd_compare_agents if args.agents else cmd_compare_bust
         return command(args, inference_given=args.inference is not DEFAULT_SPECS)
     workers = parse_workers(args.workers, force=args.force_workers)
-    world = build_world(args)
+    world = world_from_args(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     specs = list(dict.fromkeys([args.reference, *args.inference]))
     check_inference_budget(specs, world.board, world.num_ghosts, defaults, copies=workers)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from ghostbusters.cli import build_world
+from ghostbusters.cli import world_from_args
 from ghostbusters.commands.compare import check_out_dir, parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import (
@@ -58,7 +58,7 @@ def _shares(above: float | None, same: float | None, below: float | None) -> str
 def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
     workers = parse_workers(args.workers, force=args.force_workers)
     inference = _one_inference(args, inference_given, "--agents")
-    world = build_world(args)
+    world = world_from_args(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     out = Path(args.out) if args.out else None
     files = agent_files(args.format)
@@ -125,7 +125,7 @@ def _one_inference(args: argparse.Namespace, inference_given: bool, what: str) -
 def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
     workers = parse_workers(args.workers, force=args.force_workers)
     inference = _one_inference(args, inference_given, "--bust")
-    world = build_world(args)
+    world = world_from_args(args)
     if not world.sensor.labels:  # a probe reads colours (as in `play --mode bust`)
         world = dataclasses.replace(world, sensor=make_sensor("colour"))
     out = Path(args.out) if args.out else None

@@ -25,13 +25,13 @@ from ghostbusters.cli import (
     add_world_arguments,
     bounded_float,
     build_inference,
-    build_world,
     check_inference_budget,
     inference_need,
     inference_options,
     inference_spec,
     non_negative_int,
     registry_help,
+    world_from_args,
 )
 from ghostbusters.display.shell import VIEWS
 from ghostbusters.errors import GhostbustersError
@@ -82,7 +82,7 @@ def _setup(args: argparse.Namespace, specs: list[str], window: Any = None):
     from ghostbusters.display.window import PlaySetup
 
     hues_of(args.palette)
-    world = build_world(args)
+    world = world_from_args(args)
     options = inference_options(args)
     for spec in specs:
         ModuleSpec.parse(spec)  # a bad spec fails before any window opens
@@ -231,7 +231,7 @@ def _bust_window(args: argparse.Namespace, recording=None):
     args.layout = args.layout or BUST_LAYOUT
     if args.num_ghosts is None:
         args.num_ghosts = 1  # the lecture's HMM: one ghost
-    world = build_world(args)
+    world = world_from_args(args)
     if not world.sensor.labels:  # a probe reads colours; keep the user's colour parameters
         world = dataclasses.replace(world, sensor=make_sensor("colour"))
     spec = inference_spec(args)

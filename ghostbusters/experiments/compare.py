@@ -138,7 +138,7 @@ class ModuleRecord:
 
 
 @dataclass
-class GameRecord:
+class SeedRecord:
     """Everything one seed contributes to a comparison."""
 
     seed: int
@@ -201,7 +201,7 @@ def _module(plan: Plan, spec: str) -> Timed:
     return Timed(ModuleSpec.parse(spec).build(**plan.defaults), spec)
 
 
-def play_compared(plan: Plan, seed: int) -> GameRecord:
+def play_compared(plan: Plan, seed: int) -> SeedRecord:
     """The reference game of ``seed`` with every module watching, then each module driving."""
     watchers = [Watcher(_module(plan, spec), stream_key(spec)) for spec in plan.specs]
     scorer = Scorer(watchers)
@@ -222,7 +222,7 @@ def play_compared(plan: Plan, seed: int) -> GameRecord:
             updates=timed.updates, resets=int(timed.stats().get("resets", 0)),
             won=driven.won, score=driven.score, moves=driven.moves,
         ))
-    return GameRecord(seed=seed, turn_count=np.array(scorer.turn_count, dtype=np.int64),
+    return SeedRecord(seed=seed, turn_count=np.array(scorer.turn_count, dtype=np.int64),
                       modules=records, reference=reference)
 
 
@@ -348,7 +348,7 @@ class Comparison(ResultFiles):
 
 
 
-def _summarise(plan: Plan, records: list[GameRecord], config: dict[str, Any],
+def _summarise(plan: Plan, records: list[SeedRecord], config: dict[str, Any],
                seconds: float) -> Comparison:
     turns = max((r.turn_count.size for r in records), default=0)
     counts = np.zeros(turns, dtype=np.int64)
@@ -419,7 +419,7 @@ def run_comparison(
     agent: str = "greedy",
     workers: int = 1,
     reference: str = REFERENCE,
-    on_game: Callable[[GameRecord], None] | None = None,
+    on_game: Callable[[SeedRecord], None] | None = None,
 ) -> Comparison:
     """Compare inference modules on ``games`` seeded games (seeds ``seed .. seed+games-1``).
 
