@@ -12,7 +12,9 @@
   :mod:`ghostbusters.game.planners` (``planner``, ``lookahead``) and
   :mod:`ghostbusters.game.clairvoyant` (``clairvoyant``).
 - :data:`AGENTS` and :func:`make_agent` -- the registry (entry-point group
-  ``ghostbusters.agents``; an entry's ``sees_truth`` is its class's, checked by the tests),
+  ``ghostbusters.agents``; ``sees_truth`` is stated once: by a class registered as an object
+  (its entry reads it) or by the entry of one registered by path (its class reads it, as
+  ``clairvoyant`` does); the tests check the two agree),
   with options as ``name:key=value``.
 """
 

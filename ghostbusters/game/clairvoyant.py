@@ -8,7 +8,9 @@
   its play is optimal; with several the order heuristic is not, so comparisons take the
   better of ``clairvoyant`` and ``clairvoyant:tour=0`` as the bound.
 
-It has ``sees_truth = True``: the game loop hands it the truth through ``act_with_truth``
+Its registry entry (:data:`~ghostbusters.game.agents.AGENTS`) says ``sees_truth=True`` -- the
+command line's help reads it there before this module is imported -- and the class reads it
+from the entry: the game loop hands it the truth through ``act_with_truth``
 (never through the evidence), ``make_agent`` refuses it unless ``allow_truth=True``, and
 the grader never allows it. On boards too big for the pursuit table it chases the true cells
 pushed ahead by the motion model, as ``lookahead`` does with beliefs.
@@ -22,6 +24,7 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
+from ghostbusters.game.agents import AGENTS
 from ghostbusters.game.planners import PlannerAgent
 
 
@@ -29,7 +32,6 @@ class ClairvoyantAgent(PlannerAgent):
     """Sees the true ghost cells (an evaluation bound; see the module docstring)."""
 
     name = "clairvoyant"
-    sees_truth = True
 
     def __init__(self, tour: float = 1, horizon: float = 2) -> None:
         super().__init__(tour, horizon, info=0)  # it knows the cells: a reading tells nothing
@@ -45,3 +47,7 @@ class ClairvoyantAgent(PlannerAgent):
         point = np.zeros((ghosts.size, self.board.n))
         point[living, ghosts[living]] = 1.0
         return self.plan(cast(int, evidence.pacman), point)  # a hunt's: Pacman's cell, an int
+
+
+# Stated once, on the entry (registered by path in ghostbusters.game.agents); read, not repeated.
+ClairvoyantAgent.sees_truth = AGENTS.entry_for(ClairvoyantAgent).sees_truth
