@@ -48,11 +48,12 @@ class RegistryChoices:
     them: a built-in name passes without reading the installed packages' metadata (where
     plug-ins are found), which would cost every command's start-up."""
 
-    def __init__(self, registry: Any) -> None:
+    def __init__(self, registry: Any, specs: bool = False) -> None:
         self.registry = registry
+        self.specs = specs  # also path/to/file.py:attr and package.module:attr (checked later)
 
     def __contains__(self, name: object) -> bool:
-        return isinstance(name, str) and name in self.registry
+        return isinstance(name, str) and (name in self.registry or self.specs and ":" in name)
 
     def __iter__(self) -> Any:
         return iter(self.registry.names())
@@ -184,8 +185,10 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
     registry_help(p.add_argument(
-        "--resampling", default=None, choices=RegistryChoices(SCHEMES), metavar="SCHEME",
-        help="resampling scheme for particle filters: {names} (default systematic)"), SCHEMES)
+        "--resampling", default=None, choices=RegistryChoices(SCHEMES, specs=True),
+        metavar="SCHEME",
+        help="resampling scheme for particle filters: {names}, package.module:function or "
+             "path/to/file.py:function (default systematic)"), SCHEMES)
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error in a plug-in module")
     p.add_argument("--step-timeout", type=positive_float, default=DEFAULT_STEP_TIMEOUT,

@@ -20,7 +20,8 @@ The map of this module
   with :meth:`Plugin.make`; :func:`build` is both at once. A class loaded by path or entry
   point keeps the capabilities its own file registered (``REGISTRY.add(cls, memory=...)``).
 - :func:`load` -- ``"module:attr"`` or ``"path/to/file.py:attr"`` to the object, with one-line
-  errors whose cause is kept (``--debug`` shows it).
+  errors whose cause is kept (``--debug`` shows it); a file runs once per version (its
+  resolved path, modification time and size), however often its specs are resolved.
 - :class:`Spec` and :func:`parse_spec` -- the one spec syntax, ``name:key=value,...``, where
   a bare first value sets the kind's positional option (``particle:300``, ``clockwise:0.9``,
   ``sonar:3``); values are numbers when they read as numbers.
@@ -43,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import path_kind
+from ghostbusters.files import os_error_message, path_kind
 from ghostbusters.values import elide, spec_value
 
 
@@ -487,11 +488,26 @@ def load(target: Any, kind: str) -> Any:
         raise GhostbustersError(f"{kind} {elide(target)!r}: {module_name} has no {attr}") from exc
 
 
+#: The modules run from files, by (resolved path, mtime, size): a file runs once, again only
+#: when it changed (a spec resolved every game must not re-run it, nor make a new class).
+_FILE_MODULES: dict[tuple[Path, int, int], Any] = {}
+
+
 def _run_file(path: Path, target: str, kind: str) -> Any:
-    """``path`` run as a new module (each time: a file edited between runs is read again)."""
+    """``path`` run as a new module, once per version of the file (a file edited between
+    loads is read again)."""
     if path_kind(path, f"{kind} {elide(target)!r}:") != "file":  # a FIFO would block the import
         raise GhostbustersError(f"{kind} {elide(target)!r}: no file {elide(path)}")
-    unique = f"ghostbusters_user_{abs(hash(path.resolve()))}"
+    resolved = path.resolve()
+    try:
+        st = resolved.stat()
+    except OSError as exc:
+        raise GhostbustersError(f"{kind} {elide(target)!r}: cannot read {elide(path)}: "
+                                f"{os_error_message(exc)}") from exc
+    version = (resolved, st.st_mtime_ns, st.st_size)
+    if version in _FILE_MODULES:
+        return _FILE_MODULES[version]
+    unique = f"ghostbusters_user_{abs(hash(resolved))}"
     spec = importlib.util.spec_from_file_location(unique, path)
     if spec is None or spec.loader is None:
         raise GhostbustersError(f"{kind} {elide(target)!r}: cannot load {path}")
@@ -503,6 +519,7 @@ def _run_file(path: Path, target: str, kind: str) -> Any:
         sys.modules.pop(unique, None)
         raise GhostbustersError(
             f"{kind} {elide(target)!r}: loading {path} raised {type(exc).__name__}: {exc}") from exc
+    _FILE_MODULES[version] = module
     return module
 
 

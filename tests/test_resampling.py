@@ -142,3 +142,65 @@ def test_the_fused_weigh_and_comb_give_the_numpy_weights_and_children(n, m):
     children = np.empty(4, dtype=np.int32)
     kernels.systematic_comb(w, 4, 0.0, 4.0, 3, np.arange(10, 14, dtype=np.int32), children)
     assert children.tolist() == (10 + _systematic_parents(w, 4, 0.0)).tolist() == [10, 11, 12, 13]
+
+
+SCHEME_FILE = '''
+import numpy as np
+
+from ghostbusters.inference.resampling import systematic
+
+with open({log!r}, "a") as f:  # how many times the file ran
+    f.write("ran\\n")
+
+
+def backwards(weights, m, rng):
+    """Systematic resampling of the weights in reverse order."""
+    w = np.asarray(weights)[::-1]
+    return w.size - 1 - systematic(w, m, rng)
+'''
+
+
+def _scheme_file(tmp_path):
+    log = tmp_path / "runs.log"
+    path = tmp_path / "my_scheme.py"
+    path.write_text(SCHEME_FILE.format(log=str(log)))
+    return path, log
+
+
+def test_a_scheme_by_path_or_module_runs_its_file_once(tmp_path):
+    """Loaded like every plug-in (path.py:fn, module:fn); a file loaded by path runs once,
+    however often the spec is resolved, and again only once it changed."""
+    path, log = _scheme_file(tmp_path)
+    spec = f"{path}:backwards"
+    schemes = [get_scheme(spec) for _ in range(3)]
+    assert schemes[0] is schemes[1] is schemes[2]
+    assert log.read_text() == "ran\n"
+    w = np.array([0.0, 0.5, 0.0, 0.5])
+    assert sorted(schemes[0](w, 4, np.random.default_rng(0)).tolist()) == [1, 1, 3, 3]
+    path.write_text(path.read_text() + "\n# edited: one line longer\n")
+    assert get_scheme(spec) is not schemes[0] and log.read_text() == "ran\nran\n"
+    assert get_scheme("ghostbusters.inference.resampling:residual") is get_scheme("residual")
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("systematic:m=3", "takes no options"),
+    ("{path}:nothing_here", "has no nothing_here"),
+    ("{path}", "name the class, as .*my_scheme.py:"),
+    ("no/such/file.py:fn", "no file"),
+])
+def test_bad_scheme_specs_are_one_line_errors(tmp_path, spec, message):
+    path, _ = _scheme_file(tmp_path)
+    with pytest.raises(GhostbustersError, match=message) as exc:
+        get_scheme(spec.format(path=path))
+    assert "\n" not in str(exc.value)
+
+
+def test_a_scheme_file_drives_the_particle_filter_from_the_command_line(tmp_path, capsys):
+    from ghostbusters.cli import main
+
+    path, log = _scheme_file(tmp_path)
+    argv = ["run", "--inference", "particle:200", "--games", "3", "--max-moves", "30",
+            "--resampling", f"{path}:backwards"]
+    assert main(argv) == 0
+    assert "greedy + particle" in capsys.readouterr().out
+    assert log.read_text() == "ran\n"  # three games, one module each: the file ran once

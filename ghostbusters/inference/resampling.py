@@ -13,8 +13,9 @@ scheme is unbiased, and a zero weight is never drawn. They differ in their varia
 - :func:`systematic` -- one uniform draw shifted across all strata (the default: the lowest
   variance in practice and the cheapest).
 - :func:`residual` -- ``floor(m * w_i)`` copies of each index, the remainder multinomial.
-- :data:`SCHEMES`, :data:`DEFAULT_SCHEME` and :func:`get_scheme` -- the registry by name (the
-  package's one :class:`~ghostbusters.registry.Registry` mechanism).
+- :data:`SCHEMES`, :data:`DEFAULT_SCHEME` and :func:`get_scheme` -- the registry (a
+  :class:`~ghostbusters.registry.Registry`, as every kind of plug-in has): a scheme by name,
+  or one of your own as ``path/to/file.py:function`` or ``package.module:function``.
 - :func:`normalise_log_weights` -- weights from log weights without underflow;
   :func:`log_of_weights` -- the other way, ``-inf`` for a zero weight.
 - :func:`effective_sample_size` -- ``(sum w)^2 / sum w^2``, the usual trigger for resampling.
@@ -27,7 +28,9 @@ from collections.abc import Callable
 import numpy as np
 
 from ghostbusters import kernels
+from ghostbusters.errors import GhostbustersError
 from ghostbusters.registry import Registry
+from ghostbusters.values import elide
 
 Scheme = Callable[[np.ndarray, int, np.random.Generator], np.ndarray]
 
@@ -146,11 +149,18 @@ for _scheme in (multinomial, systematic, stratified, residual):
 DEFAULT_SCHEME = "systematic"
 
 
-def get_scheme(name: str) -> Scheme:
-    """The scheme called ``name``; :class:`GhostbustersError` naming the choices otherwise."""
-    if not isinstance(name, str):
-        raise SCHEMES.unknown(repr(name))
-    scheme: Scheme = SCHEMES.get(name)
+def get_scheme(spec: str) -> Scheme:
+    """The scheme ``spec`` names: a registered name, ``package.module:function`` or
+    ``path/to/file.py:function``, through the one plug-in loader
+    (:meth:`~ghostbusters.registry.Registry.resolve`); :class:`GhostbustersError` naming the
+    choices otherwise. A scheme takes no options."""
+    if not isinstance(spec, str):
+        raise SCHEMES.unknown(repr(spec))
+    plugin = SCHEMES.resolve(spec)
+    if plugin.options or not callable(plugin.obj):
+        raise GhostbustersError(f"resampling scheme {elide(spec)!r}: a scheme is a function "
+                                "f(weights, m, rng) -> indices and takes no options")
+    scheme: Scheme = plugin.obj
     return scheme
 
 
