@@ -1,9 +1,9 @@
 """The ``ghostbusters`` command: it parses arguments and calls the package, nothing more.
 
 Each subcommand is a ``register(subparsers)`` function; the core ones are here, and the other
-concepts (display, grading, experiments, ...) add theirs from their own ``commands`` module,
-listed in :data:`COMMAND_MODULES`. A :class:`~ghostbusters.errors.GhostbustersError` becomes
-one line on stderr and exit code 2.
+concepts (display, grading, experiments, ...) add theirs from a module of
+:mod:`ghostbusters.commands` (``play``, ``grade``, ...), listed in :data:`COMMAND_MODULES`.
+A :class:`~ghostbusters.errors.GhostbustersError` becomes one line on stderr and exit code 2.
 """
 
 from __future__ import annotations

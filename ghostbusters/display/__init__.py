@@ -6,5 +6,5 @@
 - ``shell``, ``window_base`` -- the registered views, their key tables, the interactive loop.
 - ``window`` (play, compare), ``bust``, ``replay_view``, ``stationary_view`` -- the views.
 - ``live`` -- the live teaching controls; ``export`` -- every file written, and animations.
-- ``commands`` -- ``ghostbusters play`` and ``snapshot``.
+- ``ghostbusters play`` and ``snapshot`` are :mod:`ghostbusters.commands.play`'s (outside this package).
 """
