@@ -1,6 +1,6 @@
 """The worked plug-in examples in ``examples/plugins/``: each one file, loaded by path through
 the command line, playing a short game (or passing ``ghostbusters check``, or writing a
-snapshot), its parameters reaching the output."""
+snapshot, or grading), its parameters reaching the output."""
 
 from __future__ import annotations
 
@@ -25,8 +25,9 @@ def _run(argv, capsys):
 
 def test_every_example_is_tested_here():
     assert sorted(p.name for p in PLUGINS.glob("*.py")) == sorted(
-        ["dense_filter.py", "entropy_view.py", "near_far_sensor.py", "sticky_ghost.py",
-         "surest_agent.py"])
+        ["dense_filter.py", "entropy_view.py", "near_far_sensor.py", "ruled_out_bug.py",
+         "sticky_ghost.py", "surest_agent.py"])
+    assert sorted(p.name for p in PLUGINS.glob("*.toml")) == ["ruled_out_question.toml"]
 
 
 def test_a_ghost_model_plugin_plays_and_is_recorded_with_its_parameter(capsys, tmp_path):
@@ -86,3 +87,21 @@ def test_the_view_draws_its_own_note():
     beliefs = window.match.pane_beliefs()[0]
     bits = [-(b[b > 0] * np.log2(b[b > 0])).sum() for b in beliefs]
     assert 0 < min(bits) and note == "greedy 8/s  H " + " ".join(f"{h:.1f}" for h in bits)
+
+
+def test_a_grader_question_is_one_file_and_catches_its_planted_bug(capsys):
+    """The question (ruled_out_question.toml) is found with --add-cases; a correct solution
+    gets its points, the planted bug it names (next to it) loses them."""
+    from ghostbusters.grading.cases import load_questions, planted_bug_paths
+
+    question = load_questions(more=(PLUGINS,))["q10"]
+    [bug] = planted_bug_paths(question)
+    solution = Path(__file__).parent / "grading_fixtures" / "independent_solution.py"
+    grade = ["--add-cases", str(PLUGINS), "--questions", "q10"]
+    assert main(["grade", str(solution), *grade, "--quiet"]) == 0
+    assert "q10  Exact inference: cells Pacman rules out: 2/2" in capsys.readouterr().out
+    assert main(["grade", str(bug), *grade]) == 1
+    out = capsys.readouterr().out
+    assert "q10  Exact inference: cells Pacman rules out: 0/2" in out
+    assert out.count("FAIL  q10.") == 2 and "after observe, ghost 1: L2 distance" in out
+    assert f"--questions q10 --verbose --add-cases {PLUGINS}" in out

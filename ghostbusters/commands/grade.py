@@ -64,6 +64,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
     )
 
     folder = check_input(args.cases, "--cases", "folder") if args.cases is not None else None
+    more = tuple(check_input(m, "--add-cases", "folder") for m in args.add_cases or ())
     hide = tuple(check_input(h, "--hide", "folder") for h in args.hide or ())
     if args.calibrate:
         if folder is None:  # never the installed package's own case files
@@ -75,14 +76,15 @@ def cmd_grade(args: argparse.Namespace) -> int:
         raise GhostbustersError("grade: give the student's .py file (or --calibrate CASE)")
     check_student_path(args.path)
     wanted = args.questions.split(",") if args.questions is not None else None
-    select_questions(load_questions(folder), wanted)  # fail before starting any process
+    select_questions(load_questions(folder, more), wanted)  # fail before starting any process
     if args.json:
         check_json_path(Path(args.json), force=args.force)
 
-    questions = select_questions(load_questions(folder), wanted)
+    questions = select_questions(load_questions(folder, more), wanted)
     titles = {q.id: q.title for q in questions}
     shell = GradeReport(path=str(args.path), questions=questions,
-                        cases_dir=str(folder) if folder else None)
+                        cases_dir=str(folder) if folder else None,
+                        more_cases=tuple(str(m) for m in more))
     seen: set[str] = set()
 
     def progress(result: CaseResult) -> None:  # each case once, as it is known
@@ -99,7 +101,7 @@ def cmd_grade(args: argparse.Namespace) -> int:
             print(f"Grading {shown(args.path)}", flush=True)
             report = grade(args.path, wanted, timeout=args.timeout, folder=folder,
                            progress=progress, hide=hide,
-                           total_timeout=args.total_timeout)
+                           total_timeout=args.total_timeout, more=more)
     except GhostbustersError:
         raise
     except (KeyboardInterrupt, Interrupted):  # outside grade()'s loop: nothing was graded
@@ -153,7 +155,8 @@ def cmd_bundle(args: argparse.Namespace) -> int:
     from ghostbusters.grading.bundle import write_bundle
 
     folder = Path(args.cases) if args.cases else None
-    path = write_bundle(Path(args.out), folder, force=args.force)
+    more = tuple(check_input(m, "--add-cases", "folder") for m in args.add_cases or ())
+    path = write_bundle(Path(args.out), folder, force=args.force, more=more)
     print(f"wrote {path} (upload it as the Gradescope autograder)")
     return 0
 
@@ -170,6 +173,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma-separated questions to grade, e.g. q1,q3 (default all)")
     p.add_argument("--cases", default=None, metavar="DIR",
                    help="a folder of (hidden) case files instead of the shipped ones")
+    p.add_argument("--add-cases", action="append", metavar="DIR",
+                   help="a folder of more question files (one TOML file a question), graded "
+                        "with the shipped ones or --cases' (repeatable)")
     p.add_argument("--hide", action="append", metavar="DIR",
                    help="a folder the student's code must not see (repeatable)")
     p.add_argument("--json", default=None, metavar="FILE",
@@ -208,5 +214,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("out", help="the .zip to write")
     p.add_argument("--cases", default=None, metavar="DIR",
                    help="the case files to grade with (default the shipped ones)")
+    p.add_argument("--add-cases", action="append", metavar="DIR",
+                   help="a folder of more question files to bundle with them (repeatable)")
     p.add_argument("--force", action="store_true", help="replace an existing zip")
     p.set_defaults(handler=cmd_bundle)

@@ -15,7 +15,8 @@ the image, then ``run_autograder`` for each submission, which must leave
   the interpreter (for testing it locally). Its terminal report (the sandbox line, server
   paths) is the run's stdout, which Gradescope shows instructors only.
 - ``ghostbusters/`` -- this package (with the shipped maps), run from the source folder.
-- ``cases/`` -- the case files (``--cases DIR``, default the shipped ones).
+- ``cases/`` -- the case files (``--cases DIR``, default the shipped ones, and those of every
+  ``--add-cases DIR``).
 """
 
 from __future__ import annotations
@@ -86,14 +87,19 @@ def _package_files() -> list[tuple[str, Path]]:
     return out
 
 
-def write_bundle(out: Path, folder: Path | None = None, force: bool = False) -> Path:
+def write_bundle(out: Path, folder: Path | None = None, force: bool = False,
+                 more: tuple[Path, ...] = ()) -> Path:
     """Write the zip to ``out`` through :mod:`ghostbusters.files` (atomically, readable by its
     owner only -- it holds the hidden cases; an existing file only with ``force``)."""
     if out.suffix != ".zip":
         raise GhostbustersError(f"{out}: the bundle is a .zip")
     check_output(out, force=force, what="the bundle")
-    questions = load_questions(folder)  # refuse bad cases before writing anything
-    case_files = [(folder or cases_dir()) / q.source for q in questions.values()]
+    questions = load_questions(folder, more)  # refuse bad cases before writing anything
+    case_files = [q.path or (folder or cases_dir()) / q.source for q in questions.values()]
+    names = [p.name for p in case_files]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # one cases/ folder in the zip
+        raise GhostbustersError(f"two question files are called {twice[0]}: rename one")
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
         for name, text in (("setup.sh", SETUP_SH), ("run_autograder", RUN_AUTOGRADER)):

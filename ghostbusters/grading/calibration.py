@@ -15,14 +15,13 @@ filter, written back into its case file.
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import read_text, write_text
-from ghostbusters.grading.cases import Case, cases_dir, load_questions
+from ghostbusters.grading.cases import CASE_HEADER, Case, cases_dir, load_questions
 from ghostbusters.grading.grader import (
     build_world,
     check_beliefs,
@@ -95,14 +94,11 @@ def bounds(stats: dict[str, float]) -> tuple[float, float, str]:
     return step, mean, note
 
 
-_CASE_HEADER = re.compile(r"^\s*\[\[case\]\]\s*(#.*)?$")
-
-
 def rewrite_case(text: str, number: int, values: dict[str, str]) -> str:
     """``text`` with the ``number``-th ``[[case]]``'s keys in ``values`` set (TOML literals);
     every other line kept as it is."""
     lines = text.splitlines(keepends=True)
-    starts = [i for i, line in enumerate(lines) if _CASE_HEADER.match(line)]
+    starts = [i for i, line in enumerate(lines) if CASE_HEADER.match(line)]
     if not 1 <= number <= len(starts):
         raise GhostbustersError(f"no case {number} in the file ({len(starts)} cases)")
     start = starts[number - 1] + 1

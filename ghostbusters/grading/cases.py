@@ -1,25 +1,30 @@
-"""Grading test cases: TOML files shipped inside the package, loaded and checked here.
+"""Grading questions: one TOML file each, discovered in folders, loaded and checked here.
+
+A new question is one file (plus the planted bug it must catch): nothing else names it.
 
 The map of this module
 ----------------------
 - :class:`Case` -- one test: the world (map, ghost model, sensor, seed, moves), the student
   class to test and its options, what to feed it, what to compare and the tolerance, points.
 - :class:`Question` -- a titled group of cases (``q1`` ... ``q9``); its points are the sum of
-  its cases' points.
-- :func:`load_questions` -- every ``*.toml`` of a folder (the shipped ``cases/`` by default),
-  validated: an unknown key, a missing key or a bad value is a :class:`GhostbustersError`
-  naming the file and the case.
+  its cases' points; ``planted_bugs`` the submissions it must catch (:func:`planted_bug_paths`).
+- :func:`load_questions` -- every ``*.toml`` of a folder (the shipped ``cases/`` by default)
+  and of any more folders given (``grade --add-cases DIR``), validated: an unknown key, a
+  missing key or a bad value is one line (:class:`GhostbustersError`) naming the file, the
+  case and where it is, ``(at path/q1.toml:12: feed = "x")``.
+- :func:`load_file` -- one question file, read through :func:`ghostbusters.files.read_text`.
 
-A case file holds one question::
+A question file::
 
     [question]
     id = "q1"
     title = "Exact inference: observe"
+    planted_bug = "bug_q1.py"   # the submission it must catch (or a list of them)
+    student = "ExactInference"  # the module kind: a case key here is every case's default
 
     [[case]]
     name = "stationary ghost, sonar"
     kind = "beliefs"          # beliefs | game
-    student = "ExactInference"
     layout = "oneHunt"        # or map = '''...''' (inline map text)
     ghosts = "stationary"
     seed = 1
@@ -28,11 +33,17 @@ A case file holds one question::
     compare = "l2"            # l2 (against reference) | tv (against exact)
     tolerance = 1e-4
     points = 1
+
+The planted bug is a student file that must lose this question's points (and no other's):
+the test suite grades it. A question in a folder of your own keeps it next to its file; the
+shipped questions' bugs are the test suite's (``tests/grading_fixtures``), not shipped.
 """
 
 from __future__ import annotations
 
+import re
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -45,6 +56,7 @@ else:  # Python 3.10
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import read_text
+from ghostbusters.values import elide, elide_path
 
 KINDS = ("beliefs", "game")
 FEEDS = ("init", "observe", "elapse", "both")
@@ -113,12 +125,15 @@ class Case:
 
 @dataclass(frozen=True)
 class Question:
-    """A titled group of cases."""
+    """A titled group of cases, from the file ``path`` (``source`` its name); ``planted_bugs``
+    the file names of the submissions it must catch (:func:`planted_bug_paths`)."""
 
     id: str
     title: str
     cases: tuple[Case, ...]
     source: str
+    path: Path | None = None
+    planted_bugs: tuple[str, ...] = ()
 
     @property
     def points(self) -> float:
@@ -135,52 +150,87 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "min_mean_score": (int, float), "calibration": (str,),
 }
 _REQUIRED = ("name", "points", "kind", "student")
+#: The keys of ``[question]`` besides case defaults.
+_QUESTION_KEYS = ("id", "title", "planted_bug")
+#: A ``[[case]]`` header line, and a ``[question]`` one.
+CASE_HEADER = re.compile(r"^\s*\[\[\s*case\s*\]\]\s*(#.*)?$")
+QUESTION_HEADER = re.compile(r"^\s*\[\s*question\s*\]\s*(#.*)?$")
+#: Where tomllib says an error is.
+_TOML_AT = re.compile(r"\(at line (\d+), column (\d+)\)")
+
+#: ``at(key)``: where ``key`` of a table is written, `` (at path:line: text)`` ("" if unknown).
+Locate = Callable[[str | None], str]
 
 
-def _case(raw: Any, question: str, number: int, source: str) -> Case:
-    where = f"{source}: case {number}"
-    if not isinstance(raw, dict):
-        raise GhostbustersError(f"{where}: a case is a [[case]] table")
-    if "name" in raw:
-        where += f" ({raw['name']!r})"
+def _locator(path: Path, lines: Sequence[str], start: int | None, end: int,
+             fallback: Locate | None = None) -> Locate:
+    """Where the keys of the table whose header is line ``start`` (0-based; ``None``: not
+    found) up to line ``end`` are: a key's own line, else ``fallback``'s, else the header."""
+    def at(key: str | None) -> str:
+        if start is None:
+            return ""
+        found = next((i for i in range(start + 1, end)
+                      if key is not None and re.match(rf"\s*{re.escape(key)}\s*=", lines[i])),
+                     None)
+        if found is None and fallback is not None and key is not None and fallback(key):
+            return fallback(key)
+        i = start if found is None else found
+        return f" (at {elide_path(path)}:{i + 1}: {elide(lines[i].strip())})"
+    return at
+
+
+def _checked_keys(raw: dict[str, Any], where: str, at: Locate) -> None:
     for key, value in raw.items():
         if key not in _TYPES:
-            raise GhostbustersError(f"{where}: unknown key {key!r}")
+            raise GhostbustersError(f"{where}: unknown key {key!r}{at(key)}")
         # bool is an int in Python; no field of a case is a flag
         if isinstance(value, bool) or not isinstance(value, _TYPES[key]):
-            raise GhostbustersError(f"{where}: {key} must be {_TYPES[key][0].__name__}")
+            raise GhostbustersError(f"{where}: {key} must be {_TYPES[key][0].__name__}{at(key)}")
+
+
+def _case(raw: Any, question: str, number: int, source: str, defaults: dict[str, Any],
+          at: Locate) -> Case:
+    where = f"{source}: case {number}"
+    if not isinstance(raw, dict):
+        raise GhostbustersError(f"{where}: a case is a [[case]] table{at(None)}")
+    if "name" in raw:
+        where += f" ({raw['name']!r})"
+    _checked_keys(raw, where, at)
+    raw = {**defaults, **raw}
     for key in _REQUIRED:
         if key not in raw:
-            raise GhostbustersError(f"{where}: missing key {key!r}")
+            raise GhostbustersError(f"{where}: missing key {key!r}{at(None)}")
     case = Case(question=question, number=number, source=source, **raw)
 
-    def bad(message: str) -> GhostbustersError:
-        return GhostbustersError(f"{where}: {message}")
+    def bad(message: str, key: str) -> GhostbustersError:
+        return GhostbustersError(f"{where}: {message}{at(key)}")
 
     if case.kind not in KINDS:
-        raise bad(f"kind must be one of {', '.join(KINDS)}")
+        raise bad(f"kind must be one of {', '.join(KINDS)}", "kind")
     if case.student not in STUDENT_CLASSES:
-        raise bad(f"student must be one of {', '.join(STUDENT_CLASSES)}")
+        raise bad(f"student must be one of {', '.join(STUDENT_CLASSES)}", "student")
     if (case.layout is None) == (case.map is None):
-        raise bad("give exactly one of layout and map")
+        raise bad("give exactly one of layout and map", "layout" if case.layout else "map")
     if case.feed not in FEEDS:
-        raise bad(f"feed must be one of {', '.join(FEEDS)}")
+        raise bad(f"feed must be one of {', '.join(FEEDS)}", "feed")
     if case.compare not in COMPARES:
-        raise bad(f"compare must be one of {', '.join(COMPARES)}")
+        raise bad(f"compare must be one of {', '.join(COMPARES)}", "compare")
     if case.agent not in AGENTS:
-        raise bad(f"agent must be one of {', '.join(AGENTS)}")
-    if case.points < 0 or case.seed < 0 or case.moves < 0 or case.num_ghosts < 1:
-        raise bad("points, seed and moves must be >= 0 and num_ghosts >= 1")
+        raise bad(f"agent must be one of {', '.join(AGENTS)}", "agent")
+    for key in ("points", "seed", "moves", "num_ghosts"):
+        if getattr(case, key) < (1 if key == "num_ghosts" else 0):
+            raise bad("points, seed and moves must be >= 0 and num_ghosts >= 1", key)
     if case.kind == "beliefs":
         if case.compare == "l2" and not case.tolerance > 0:
-            raise bad("tolerance must be > 0")
+            raise bad("tolerance must be > 0", "tolerance")
         if case.compare == "tv" and not (case.tv_step and case.tv_mean):
-            raise bad("compare = 'tv' needs tv_step and tv_mean (both > 0)")
+            raise bad("compare = 'tv' needs tv_step and tv_mean (both > 0)",
+                      "tv_step" if not case.tv_step else "tv_mean")
     else:
         if case.games < 1:
-            raise bad("a game case needs games >= 1")
+            raise bad("a game case needs games >= 1", "games")
         if not 0 <= case.min_wins <= case.games:
-            raise bad("min_wins must be between 0 and games")
+            raise bad("min_wins must be between 0 and games", "min_wins")
     return case
 
 
@@ -191,19 +241,54 @@ def load_file(path: Path) -> Question:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise GhostbustersError(f"{source}: not valid TOML: {exc}") from None
+        message = _TOML_AT.sub(lambda m: f"(at {elide_path(path)}:{m[1]}:{m[2]})", str(exc))
+        raise GhostbustersError(f"{source}: not valid TOML: {message}") from None
+    lines = text.splitlines()
+    heads = [i for i, line in enumerate(lines) if QUESTION_HEADER.match(line)]
+    starts = [i for i, line in enumerate(lines) if CASE_HEADER.match(line)]
+    tables = sorted(heads + starts) + [len(lines)]
+
+    def table_at(start: int | None, fallback: Locate | None = None) -> Locate:
+        end = next((t for t in tables if start is not None and t > start), len(lines))
+        return _locator(path, lines, start, end, fallback)
+
+    at_head = table_at(heads[0] if len(heads) == 1 else None)
     unknown = set(data) - {"question", "case"}
     if unknown:
         raise GhostbustersError(f"{source}: unknown table {', '.join(sorted(unknown))}")
     head = data.get("question")
     if not isinstance(head, dict) or not isinstance(head.get("id"), str) \
-            or not isinstance(head.get("title"), str) or set(head) - {"id", "title"}:
-        raise GhostbustersError(f"{source}: needs [question] with id and title (strings) only")
+            or not isinstance(head.get("title"), str):
+        raise GhostbustersError(f"{source}: needs [question] with id and title (strings)"
+                                f"{at_head(None)}")
+    planted = head.get("planted_bug", [])
+    planted = [planted] if isinstance(planted, str) else planted
+    if not isinstance(planted, list) or not all(
+            isinstance(p, str) and p.endswith(".py") and Path(p).name == p for p in planted):
+        raise GhostbustersError(f"{source}: planted_bug must be the name of a .py file (or a "
+                                f"list of them) in the question's folder{at_head('planted_bug')}")
+    defaults = {k: v for k, v in head.items() if k not in _QUESTION_KEYS}
+    _checked_keys(defaults, f"{source}: [question]", at_head)
     raw_cases = data.get("case")
     if not isinstance(raw_cases, list) or not raw_cases:
-        raise GhostbustersError(f"{source}: no [[case]] tables")
-    cases = tuple(_case(raw, head["id"], k, source) for k, raw in enumerate(raw_cases, 1))
-    return Question(id=head["id"], title=head["title"], cases=cases, source=source)
+        raise GhostbustersError(f"{source}: no [[case]] tables{at_head(None)}")
+    # the k-th [[case]] header is case k's, unless a header-like line hides in a string
+    located = len(starts) == len(raw_cases)
+    cases = tuple(_case(raw, head["id"], k, source, defaults,
+                        table_at(starts[k - 1] if located else None, at_head))
+                  for k, raw in enumerate(raw_cases, 1))
+    return Question(id=head["id"], title=head["title"], cases=cases, source=source, path=path,
+                    planted_bugs=tuple(planted))
+
+
+def planted_bug_paths(question: Question, folder: Path | None = None) -> list[Path]:
+    """The planted bugs ``question`` must catch: its ``planted_bug`` files in ``folder``
+    (default the question file's own folder; the shipped questions' are in the test suite's
+    ``tests/grading_fixtures``)."""
+    base = folder if folder is not None else (question.path.parent if question.path else None)
+    if base is None:
+        raise GhostbustersError(f"{question.source}: the question's folder is not known")
+    return [base / name for name in question.planted_bugs]
 
 
 def cases_dir() -> Path:
@@ -216,16 +301,21 @@ def question_order(qid: str) -> tuple[int, str]:
     return (int(digits) if digits else 10**6, qid)
 
 
-def load_questions(folder: Path | None = None) -> dict[str, Question]:
-    """Every question of ``folder`` (default the shipped cases), ordered q1, q2, ..., q10."""
-    folder = folder or cases_dir()
+def load_questions(folder: Path | None = None,
+                   more: Sequence[Path] = ()) -> dict[str, Question]:
+    """Every question of ``folder`` (default the shipped cases) and of the folders ``more``,
+    ordered q1, q2, ..., q10; a question id in two files is refused, naming both."""
     questions: dict[str, Question] = {}
-    for path in sorted(folder.glob("*.toml")):
-        q = load_file(path)
-        if q.id in questions:
-            raise GhostbustersError(f"{path.name}: question {q.id} is also in "
-                                    f"{questions[q.id].source}")
-        questions[q.id] = q
-    if not questions:
-        raise GhostbustersError(f"{folder}: no case files (*.toml)")
+    for where in (folder or cases_dir(), *more):
+        found = sorted(where.glob("*.toml"))
+        if not found:
+            raise GhostbustersError(f"{elide_path(where)}: no case files (*.toml)")
+        for path in found:
+            q = load_file(path)
+            if q.id in questions:
+                other = questions[q.id]
+                shown = other.source if other.path is None or other.path.parent == path.parent \
+                    else elide_path(other.path)
+                raise GhostbustersError(f"{path.name}: question {q.id} is also in {shown}")
+            questions[q.id] = q
     return dict(sorted(questions.items(), key=lambda kv: question_order(kv[0])))

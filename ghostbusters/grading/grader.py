@@ -423,6 +423,8 @@ class GradeReport:
     sandbox: tuple[list[str], list[str]] | None = None
     #: ``--cases DIR`` when the cases are not the shipped ones.
     cases_dir: str | None = None
+    #: ``--add-cases DIR`` folders: questions added to those.
+    more_cases: tuple[str, ...] = ()
 
     @property
     def score(self) -> float:
@@ -576,7 +578,8 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
           folder: Path | None = None,
           progress: Callable[[CaseResult], None] | None = None,
           memory_mb: int = 4096, hide: tuple[Path, ...] = (),
-          namespaces: bool = True, total_timeout: float | None = None) -> GradeReport:
+          namespaces: bool = True, total_timeout: float | None = None,
+          more: tuple[Path, ...] = ()) -> GradeReport:
     """Grade the student's file on the chosen questions.
 
     Parameters
@@ -585,6 +588,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     questions : question ids (default all).
     timeout : seconds per case (the worker's start-up and the file's import not counted).
     folder : a folder of case files instead of the shipped ones (hidden from the worker).
+    more : folders of more question files, graded with those (hidden from the worker too).
     progress : called with each case's result as it is known.
     memory_mb : the memory of the whole submission, every process together.
     hide : more folders the worker must not see.
@@ -600,9 +604,10 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     then fail with the reason, so the caller can still print the summary and write the JSON.
     """
     p = check_student_path(path)
-    chosen = select_questions(load_questions(folder), questions)
+    chosen = select_questions(load_questions(folder, more), questions)
     report = GradeReport(path=str(p), questions=chosen,
-                         cases_dir=str(folder) if folder is not None else None)
+                         cases_dir=str(folder) if folder is not None else None,
+                         more_cases=tuple(str(m) for m in more))
     clock = time.perf_counter()
     cases = [c for q in chosen for c in q.cases]
     limits = Limits(memory_mb=memory_mb,
@@ -611,7 +616,7 @@ def grade(path: str | Path, questions: Iterable[str] | None = None, timeout: flo
     key = stream_key()  # one secret per run, never sent to the worker
     with interrupt_on_signals():
         runner = StudentRunner(p, timeout=timeout, limits=limits,
-                               hide=((folder,) if folder is not None else ()) + tuple(hide),
+                               hide=((folder,) if folder is not None else ()) + more + tuple(hide),
                                namespaces=namespaces, total_timeout=total_timeout)
         try:
             for case in cases:

@@ -72,7 +72,7 @@ def sandbox_line(report: GradeReport) -> str:
 
 def reproduce_line(report: GradeReport, question: str, student: bool = False) -> str:
     """The command that re-runs ``question`` with every detail: the grader's (the file's path,
-    ``--cases``), or with ``student`` the one the student runs at home (their file's own name
+    ``--cases``, ``--add-cases``), or with ``student`` the one the student runs at home (their file's own name
     and the public cases: no path of the machine that graded it)."""
     if student:
         return shown(shlex.join(["ghostbusters", "grade", Path(report.path).name,
@@ -80,6 +80,8 @@ def reproduce_line(report: GradeReport, question: str, student: bool = False) ->
     cmd = ["ghostbusters", "grade", report.path, "--questions", question, "--verbose"]
     if report.cases_dir:
         cmd += ["--cases", report.cases_dir]
+    for more in report.more_cases:
+        cmd += ["--add-cases", more]
     return shown(shlex.join(cmd))
 
 
