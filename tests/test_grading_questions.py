@@ -81,6 +81,8 @@ def test_more_folders_add_questions_and_a_clash_names_both_files(tmp_path):
     (('student = "ExactInference"', 'student = "Exact"'),
      r"case 1 \('first'\): student must be one of", 5),
     (('student = "ExactInference"', "student = 3"), r"\[question\]: student must be str", 5),
+    (('student = "ExactInference"', 'student = "ExactInference"\nfeed = "x"'),
+     r"case 1 \('first'\): feed must be one of", 6),  # a default's own line
     (('planted_bug = "bug.py"', 'planted_bug = "../bug.py"'), "planted_bug must be the name", 4),
     (('title = "t"', 'title = ["t"]'), r"needs \[question\] with id and title", 1),
 ])
@@ -100,6 +102,9 @@ def test_not_toml_names_the_line_and_column(tmp_path):
     path.write_text(GOOD.replace('feed = "observe"', "feed = observe"))
     with pytest.raises(GhostbustersError, match=rf"^q42.toml: not valid TOML: Invalid value "
                                                 rf"\(at {path}:17:8\)$"):
+        load_file(path)
+    path.write_text(GOOD.replace("points = 2", "points = [2"))
+    with pytest.raises(GhostbustersError, match=rf"Unclosed array \(at the end of {path}\)$"):
         load_file(path)
 
 

@@ -162,21 +162,37 @@ _TOML_AT = re.compile(r"\(at line (\d+), column (\d+)\)")
 Locate = Callable[[str | None], str]
 
 
-def _locator(path: Path, lines: Sequence[str], start: int | None, end: int,
-             fallback: Locate | None = None) -> Locate:
-    """Where the keys of the table whose header is line ``start`` (0-based; ``None``: not
-    found) up to line ``end`` are: a key's own line, else ``fallback``'s, else the header."""
-    def at(key: str | None) -> str:
-        if start is None:
-            return ""
-        found = next((i for i in range(start + 1, end)
-                      if key is not None and re.match(rf"\s*{re.escape(key)}\s*=", lines[i])),
-                     None)
-        if found is None and fallback is not None and key is not None and fallback(key):
-            return fallback(key)
-        i = start if found is None else found
-        return f" (at {elide_path(path)}:{i + 1}: {elide(lines[i].strip())})"
-    return at
+@dataclass(frozen=True)
+class _Table:
+    """The lines of one table of a case file: its header is line ``start`` (0-based; None
+    when it cannot be found), its keys up to line ``end``."""
+
+    path: Path
+    lines: Sequence[str]
+    start: int | None
+    end: int
+
+    def line_of(self, key: str) -> int | None:
+        if self.start is None:
+            return None
+        pattern = re.compile(rf"\s*{re.escape(key)}\s*=")
+        return next((i for i in range(self.start + 1, self.end) if pattern.match(self.lines[i])),
+                    None)
+
+    def locator(self, defaults: _Table | None = None) -> Locate:
+        """``at(key)``: the key's own line here, else its line in ``defaults`` (the
+        ``[question]`` it takes its default from), else this table's header."""
+        def at(key: str | None) -> str:
+            table, i = self, None
+            if key is not None:
+                i = self.line_of(key)
+                if i is None and defaults is not None and defaults.line_of(key) is not None:
+                    table, i = defaults, defaults.line_of(key)
+            i = table.start if i is None else i
+            if i is None:
+                return ""
+            return f" (at {elide_path(table.path)}:{i + 1}: {elide(table.lines[i].strip())})"
+        return at
 
 
 def _checked_keys(raw: dict[str, Any], where: str, at: Locate) -> None:
@@ -242,17 +258,19 @@ def load_file(path: Path) -> Question:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         message = _TOML_AT.sub(lambda m: f"(at {elide_path(path)}:{m[1]}:{m[2]})", str(exc))
+        message = message.replace("(at end of document)", f"(at the end of {elide_path(path)})")
         raise GhostbustersError(f"{source}: not valid TOML: {message}") from None
     lines = text.splitlines()
     heads = [i for i, line in enumerate(lines) if QUESTION_HEADER.match(line)]
     starts = [i for i, line in enumerate(lines) if CASE_HEADER.match(line)]
     tables = sorted(heads + starts) + [len(lines)]
 
-    def table_at(start: int | None, fallback: Locate | None = None) -> Locate:
+    def table(start: int | None) -> _Table:
         end = next((t for t in tables if start is not None and t > start), len(lines))
-        return _locator(path, lines, start, end, fallback)
+        return _Table(path, lines, start, end)
 
-    at_head = table_at(heads[0] if len(heads) == 1 else None)
+    question_table = table(heads[0] if len(heads) == 1 else None)
+    at_head = question_table.locator()
     unknown = set(data) - {"question", "case"}
     if unknown:
         raise GhostbustersError(f"{source}: unknown table {', '.join(sorted(unknown))}")
@@ -275,7 +293,7 @@ def load_file(path: Path) -> Question:
     # the k-th [[case]] header is case k's, unless a header-like line hides in a string
     located = len(starts) == len(raw_cases)
     cases = tuple(_case(raw, head["id"], k, source, defaults,
-                        table_at(starts[k - 1] if located else None, at_head))
+                        table(starts[k - 1] if located else None).locator(question_table))
                   for k, raw in enumerate(raw_cases, 1))
     return Question(id=head["id"], title=head["title"], cases=cases, source=source, path=path,
                     planted_bugs=tuple(planted))
