@@ -1,9 +1,9 @@
 """The ``ghostbusters`` command: it parses arguments and calls the package, nothing more.
 
 Each subcommand is a ``register(subparsers)`` function; the core ones are here, and the other
-concepts (display, grading, experiments, ...) add theirs from their own ``commands`` module,
-listed in :data:`COMMAND_MODULES`. A :class:`~ghostbusters.errors.GhostbustersError` becomes
-one line on stderr and exit code 2.
+concepts (display, grading, experiments, ...) add theirs from a module of
+:mod:`ghostbusters.commands` (``play``, ``grade``, ...), listed in :data:`COMMAND_MODULES`.
+A :class:`~ghostbusters.errors.GhostbustersError` becomes one line on stderr and exit code 2.
 """
 
 from __future__ import annotations
@@ -48,11 +48,12 @@ class RegistryChoices:
     them: a built-in name passes without reading the installed packages' metadata (where
     plug-ins are found), which would cost every command's start-up."""
 
-    def __init__(self, registry: Any) -> None:
+    def __init__(self, registry: Any, specs: bool = False) -> None:
         self.registry = registry
+        self.specs = specs  # also path/to/file.py:attr and package.module:attr (checked later)
 
     def __contains__(self, name: object) -> bool:
-        return isinstance(name, str) and name in self.registry
+        return isinstance(name, str) and (name in self.registry or self.specs and ":" in name)
 
     def __iter__(self) -> Any:
         return iter(self.registry.names())
@@ -168,7 +169,7 @@ def add_world_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"end a game after this many moves (default {DEFAULT_MAX_MOVES})")
 
 
-def build_world(args: argparse.Namespace) -> World:
+def world_from_args(args: argparse.Namespace) -> World:
     """The :class:`~ghostbusters.world.World` that ``args`` describe (parsed once)."""
     if not [s for s in args.ghosts.split(";") if s.strip()]:
         raise GhostbustersError("--ghosts is empty")
@@ -184,8 +185,10 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for particle filters")
     registry_help(p.add_argument(
-        "--resampling", default=None, choices=RegistryChoices(SCHEMES), metavar="SCHEME",
-        help="resampling scheme for particle filters: {names} (default systematic)"), SCHEMES)
+        "--resampling", default=None, choices=RegistryChoices(SCHEMES, specs=True),
+        metavar="SCHEME",
+        help="resampling scheme for particle filters: {names}, package.module:function or "
+             "path/to/file.py:function (default systematic)"), SCHEMES)
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error in a plug-in module")
     p.add_argument("--step-timeout", type=positive_float, default=DEFAULT_STEP_TIMEOUT,
@@ -242,7 +245,7 @@ def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    world = build_world(args)
+    world = world_from_args(args)
     spec = inference_spec(args)  # fail early on a bad spec
     check_inference_budget([args.inference], world.board, world.num_ghosts,
                            inference_options(args))
