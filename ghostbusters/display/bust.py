@@ -16,8 +16,17 @@ from typing import Any
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import Frame, fit_scale
+from ghostbusters.display.camera import fit_scale
 from ghostbusters.display.export import Recording
+from ghostbusters.display.frame import Frame, Percentages, Probes, TrueGhosts
+from ghostbusters.display.layers import (
+    BeliefLayer,
+    GhostLayer,
+    JailLayer,
+    OutlineLayer,
+    PercentLayer,
+    ProbeLayer,
+)
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
@@ -53,6 +62,8 @@ class BustWindow(BoardWindow):
 
     name = "bust"
     KEYS = BUST_KEYS
+    #: The layers its legend explains, in order.
+    LEGEND = (BeliefLayer, PercentLayer, ProbeLayer, OutlineLayer, GhostLayer, JailLayer)
 
     def __init__(self, make_game: Any, seed: int, zoom: float = 1.0, show_ghosts: bool = False,
                  title: str = "exact", screen: Any = None, recording: Recording | None = None,
@@ -77,7 +88,7 @@ class BustWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.game.board, cell, len(self.game.ghost_models),
                                  self.game.sensor, palette=self.palette, viewport=self.pane_viewport(),
-                                 legend="bust")
+                                 legend=self.LEGEND)
         self.view = self.renderer.views[0]
 
     def resize(self, width: int, height: int) -> None:
@@ -152,10 +163,14 @@ class BustWindow(BoardWindow):
             x, y = g.board.cell(cell)
             marks[cell] = pal.ADVICE
             note += f"  advice: {'BUST' if action == 'bust' else 'probe'} ({x},{y})"
-        return Frame(beliefs=g.beliefs, pacman=None, readings=g.readings, turn=g.turn,
-                     score=g.score, title=f"bust mode  {self.title}  seed {g.seed}", note=note,
-                     ghosts=g.ghosts if (self.show_ghosts or g.over) else None,
-                     numbers="all", marks=marks, captured=g.busted.tolist())
+        overlays: list = [Percentages()]
+        if self.show_ghosts or g.over:
+            overlays.append(TrueGhosts(g.ghosts))
+        if marks:
+            overlays.append(Probes(marks))
+        return Frame(beliefs=g.beliefs, readings=g.readings, turn=g.turn, score=g.score,
+                     title=f"bust mode  {self.title}  seed {g.seed}", note=note,
+                     captured=g.busted.tolist(), overlays=overlays)
 
     def draw(self) -> Any:
         self.renderer.draw(self.screen, [self.frame()])

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ghostbusters.display.board_view import Frame
+from ghostbusters.display.frame import Frame
 from ghostbusters.display.render import FrameSpec, render_frame
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.loop import GameSession

@@ -5,7 +5,7 @@ an environment's ``rgb_array`` draw through this module.
 
 API
 ---
-- :class:`FrameSpec` -- what to draw: the ``board``, one :class:`~ghostbusters.display.board_view.Frame`
+- :class:`FrameSpec` -- what to draw: the ``board``, one :class:`~ghostbusters.display.frame.Frame`
   per pane (``frames``; a single Frame is one pane), and how: ``sensor`` (formats readings;
   ``None`` shows numbers), ``num_ghosts`` (default: the beliefs' rows), ``cell`` (pixels per
   cell; ``None`` fits the board to about 1280 x 760 times ``zoom``), ``palette``
@@ -19,6 +19,8 @@ API
 - :class:`Renderer` -- the same, held by a window: ``draw(target, frames)`` onto a pygame
   Surface (the window's), ``render(frames)`` to an array; ``views`` are its
   :class:`~ghostbusters.display.board_view.BoardView` s, ``size`` the whole image.
+- :func:`render_surface` ``(spec)`` -- the same drawing on a new pygame Surface (what a caller
+  that blits or saves a Surface takes).
 - :func:`surface_rgb` -- a pygame Surface as an ``(H, W, 3)`` uint8 array (what ``--record``
   keeps of a window's screen, overlays included).
 
@@ -39,7 +41,10 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import BoardView, Frame, default_cell_size, load_pygame
+from ghostbusters.display.board_view import BoardView
+from ghostbusters.display.camera import default_cell_size
+from ghostbusters.display.frame import Frame
+from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.models.sensors import Sensor
 
 #: Pixels between panes side by side.
@@ -94,10 +99,14 @@ class Renderer:
                 view.draw(target, frame, (x, y))
 
     def render(self, frames: Sequence[Frame]) -> np.ndarray:
+        return surface_rgb(self.surface(frames))
+
+    def surface(self, frames: Sequence[Frame]) -> Any:
+        """``frames`` drawn on the renderer's own off-screen Surface (redrawn by the next call)."""
         if self._surface is None:
             self._surface = self.pg.Surface(self.size)
         self.draw(self._surface, frames)
-        return surface_rgb(self._surface)
+        return self._surface
 
 
 def surface_rgb(surface: Any) -> np.ndarray:
@@ -133,3 +142,8 @@ def renderer_for(spec: FrameSpec) -> Renderer:
 def render_frame(spec: FrameSpec) -> np.ndarray:
     """The frame(s) of ``spec`` as an ``(H, W, 3)`` uint8 RGB image (no window needed)."""
     return renderer_for(spec).render(spec.pane_frames)
+
+
+def render_surface(spec: FrameSpec) -> Any:
+    """The frame(s) of ``spec`` on a new pygame Surface (no window needed)."""
+    return renderer_for(spec).surface(spec.pane_frames).copy()

@@ -20,8 +20,18 @@ from typing import Any
 import numpy as np
 
 from ghostbusters.analysis.replay import explain_record, replay, smooth_record
-from ghostbusters.display.board_view import Frame, fit_scale
+from ghostbusters.display.camera import fit_scale
 from ghostbusters.display.export import Recording
+from ghostbusters.display.frame import Frame, MostLikely, Pacman, Paths, TrueGhosts
+from ghostbusters.display.layers import (
+    BeliefLayer,
+    GhostLayer,
+    JailLayer,
+    MarkerLayer,
+    OutlineLayer,
+    PacmanLayer,
+    PathLayer,
+)
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, SPEED_KEYS, BoardWindow, Key
@@ -122,6 +132,8 @@ class ReplayWindow(BoardWindow):
 
     name = "replay"
     KEYS = REPLAY_KEYS
+    #: The layers its legend explains, in order.
+    LEGEND = (BeliefLayer, PacmanLayer, GhostLayer, MarkerLayer, OutlineLayer, PathLayer, JailLayer)
 
     def __init__(self, data: ReplayData, screen: Any = None, fps: float = 8.0, zoom: float = 1.0,
                  show_ghosts: bool = False, name: str = "", palette: str = "default") -> None:
@@ -158,7 +170,7 @@ class ReplayWindow(BoardWindow):
         rec = self.data.record
         self.renderer = Renderer(rec.board, cell, rec.num_ghosts, rec.sensor,
                                  palette=self.palette, viewport=self.pane_viewport(),
-                                 legend="replay")
+                                 legend=self.LEGEND)
         self.view = self.renderer.views[0]
 
     # -- input ------------------------------------------------------------------------------
@@ -225,13 +237,16 @@ class ReplayWindow(BoardWindow):
             notes.append(f"playing {self.fps:g}/s")
         elif self.record_name:
             notes.append(self.record_name)
-        return Frame(
-            beliefs=d.beliefs(t, self.smoothed), pacman=obs.pacman, readings=tuple(obs.reading_list()),
-            turn=t, score=int(d.scores[t]), title=title, note="  ".join(notes),
-            ghosts=rec.truth[t] if self.show_ghosts and rec.truth is not None else None,
-            paths=d.path_rows(t) if self.viterbi else None, facing=int(d.facing[t]),
-            numbers="argmax" if self.numbers else "off", show_beliefs=self.show_beliefs,
-        )
+        overlays: list = [] if obs.pacman is None else [Pacman(obs.pacman, int(d.facing[t]))]
+        if self.show_ghosts and rec.truth is not None:
+            overlays.append(TrueGhosts(rec.truth[t]))
+        if self.viterbi:
+            overlays.append(Paths(d.path_rows(t)))
+        if self.numbers:
+            overlays.append(MostLikely())
+        return Frame(beliefs=d.beliefs(t, self.smoothed), readings=tuple(obs.reading_list()),
+                     turn=t, score=int(d.scores[t]), title=title, note="  ".join(notes),
+                     show_beliefs=self.show_beliefs, overlays=overlays)
 
     def draw(self) -> Any:
         """Draw the current frame (and the help on top); returns the Surface."""

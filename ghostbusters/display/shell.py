@@ -42,7 +42,7 @@ class NoDisplayError(GhostbustersError):
 def open_screen(size: tuple[int, int], hint: str | None = None) -> Any:
     """A resizable window of ``size``; :class:`NoDisplayError` (with ``hint`` for what to do
     instead) if no display can be opened."""
-    from ghostbusters.display.board_view import load_pygame  # the CLI reads VIEWS without it
+    from ghostbusters.display.pygame_import import load_pygame  # the CLI reads VIEWS without it
 
     pg = load_pygame()
     if (sys.platform.startswith("linux") and "SDL_VIDEODRIVER" not in os.environ
@@ -71,7 +71,7 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
     ``screen`` attribute and optionally ``close()`` (called however the loop ends).
     :class:`NoDisplayError` (with ``hint``) if there is no display.
     """
-    from ghostbusters.display.board_view import load_pygame
+    from ghostbusters.display.pygame_import import load_pygame
 
     pg = load_pygame()
     screen = open_screen(size, hint)

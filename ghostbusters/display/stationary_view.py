@@ -20,7 +20,9 @@ import numpy as np
 from ghostbusters.analysis.stationary import Stationary, stationary_distribution
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import Frame, fit_scale
+from ghostbusters.display.camera import fit_scale
+from ghostbusters.display.frame import Frame, MostLikely
+from ghostbusters.display.layers import BeliefLayer, MarkerLayer
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
@@ -42,6 +44,8 @@ class StationaryWindow(BoardWindow):
 
     name = "stationary"
     KEYS = STATIONARY_KEYS
+    #: The layers its legend explains, in order.
+    LEGEND = (BeliefLayer, MarkerLayer)
 
     def __init__(self, board: Board, model: GhostModel, screen: Any = None,
                  zoom: float = 1.0, result: Stationary | None = None,
@@ -60,14 +64,14 @@ class StationaryWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.board, cell, 1, palette=self.palette,
                                  viewport=self.pane_viewport(),
-                                 legend="stationary")
+                                 legend=self.LEGEND)
         self.view = self.renderer.views[0]
 
     def frame(self) -> Frame:
         r = self.result
         note = r.status + ("" if r.converged else " (not converged)")
         return Frame(beliefs=r.vector[None, :], title=f"stationary: {self.model.spec()} ghost",
-                     note=note, numbers="argmax" if self.numbers else "off")
+                     note=note, overlays=(MostLikely(),) if self.numbers else ())
 
     def toggle_numbers(self, name: str, char: str) -> None:
         self.numbers = not self.numbers

@@ -37,13 +37,11 @@ import numpy as np
 from ghostbusters.analysis.metrics import tv_distance
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import (
-    DEFAULT_VIEWPORT,
-    BoardView,
-    Frame,
-    fit_scale,
-)
+from ghostbusters.display.board_view import BoardView
+from ghostbusters.display.camera import DEFAULT_VIEWPORT, fit_scale
 from ghostbusters.display.export import DEFAULT_FPS, TurnRange, is_animation, open_recording
+from ghostbusters.display.frame import Frame, MostLikely, Pacman, Particles, TrueGhosts
+from ghostbusters.display.layers import HUNT_LEGEND
 from ghostbusters.display.live import Tuning, install_models
 from ghostbusters.display.render import PANE_GAP, Renderer
 from ghostbusters.display.shell import HEADLESS_DRIVERS as HEADLESS_DRIVERS  # kept importable
@@ -283,6 +281,8 @@ class PlayWindow(BoardWindow):
 
     name = "play"
     KEYS = PLAY_KEYS
+    #: The layers its legend explains, in order.
+    LEGEND = HUNT_LEGEND
     MOVE_KEYS = MOVE_KEYS
     pane_gap = PANE_GAP
 
@@ -326,7 +326,8 @@ class PlayWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         s = self.setup
         self.renderer = Renderer(s.board, cell, len(s.ghost_models), s.sensor, len(s.specs),
-                                 s.palette, viewport=self.pane_viewport(len(s.specs)))
+                                 s.palette, viewport=self.pane_viewport(len(s.specs)),
+                                 legend=self.LEGEND)
         self.views = self.renderer.views
 
     def new_game(self, seed: int) -> None:
@@ -450,12 +451,17 @@ class PlayWindow(BoardWindow):
                 if self.show_particles else None
             if particles is not None:  # a caught ghost's particles are pinned, not shown
                 particles = [p if r is not None else p[:0] for p, r in zip(particles, obs.readings)]
+            overlays: list = [] if obs.pacman is None else [Pacman(obs.pacman, ev.move)]
+            if self.show_ghosts:
+                overlays.append(TrueGhosts(ev.ghosts))
+            if particles is not None:
+                overlays.append(Particles(particles))
+            if self.numbers:
+                overlays.append(MostLikely())
             frames.append(Frame(
-                beliefs=beliefs, pacman=obs.pacman, readings=tuple(obs.reading_list()), turn=obs.turn,
-                score=ev.score, title=title, note=note,
-                ghosts=ev.ghosts if self.show_ghosts else None, facing=ev.move,
-                numbers="argmax" if self.numbers else "off", show_beliefs=self.show_beliefs,
-                particles=particles, status=status if k == 0 else "",
+                beliefs=beliefs, readings=tuple(obs.reading_list()), turn=obs.turn, score=ev.score,
+                title=title, note=note, status=status if k == 0 else "",
+                show_beliefs=self.show_beliefs, overlays=overlays,
             ))
         return frames
 

@@ -21,8 +21,10 @@ from typing import Any
 
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import DEFAULT_VIEWPORT, BoardView, load_pygame
+from ghostbusters.display.board_view import BoardView
+from ghostbusters.display.camera import DEFAULT_VIEWPORT
 from ghostbusters.display.export import Recording
+from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.display.render import surface_rgb
 
 MIN_FPS, MAX_FPS = 0.5, 240.0

@@ -161,7 +161,7 @@ class BustEnv(gym.Env):
 
     def _frame(self) -> Any:
         from ghostbusters.display import colours as pal
-        from ghostbusters.display.board_view import Frame
+        from ghostbusters.display.frame import Frame
 
         game = self.game
         assert game is not None

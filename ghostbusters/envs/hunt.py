@@ -190,7 +190,7 @@ class HuntEnv(gym.Env):  # type: ignore[name-defined]  # gym: loaded, untyped he
         return np.zeros((self.num_ghosts, self.board.n))
 
     def _frame(self) -> Any:
-        from ghostbusters.display.board_view import Frame
+        from ghostbusters.display.frame import Frame
 
         game = self.game
         assert game is not None
@@ -226,7 +226,7 @@ def render_pixels(env: Any) -> np.ndarray | None:
 
 def _show_window(env: Any, rgb: np.ndarray) -> None:
     """``render_mode="human"``: show a frame in a pygame window at ``render_fps``."""
-    from ghostbusters.display.board_view import load_pygame
+    from ghostbusters.display.pygame_import import load_pygame
 
     state = env._render_state
     if state.get("window") is None:

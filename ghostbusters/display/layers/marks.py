@@ -1,0 +1,158 @@
+"""Marks over the cells: particles, paths, probe readings, percentages, most likely cells.
+
+- :class:`ParticleLayer` -- :class:`~ghostbusters.display.frame.Particles` as dots: one dot
+  per cell that holds any, its area following the share of that ghost's particles there;
+  ghost ``g``'s dots sit at their own spot in the cell.
+- :class:`PathLayer` -- :class:`~ghostbusters.display.frame.Paths` as lines in the ghosts' hues.
+- :class:`ProbeLayer` -- :class:`~ghostbusters.display.frame.Probes`: a small dot per cell.
+- :class:`PercentLayer` -- :class:`~ghostbusters.display.frame.Percentages`: each visible cell's
+  total belief in percent (on cells of 16 pixels or more).
+- :class:`MarkerLayer` -- :class:`~ghostbusters.display.frame.MostLikely`: each ghost's number
+  in a black disc on its most likely cell.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.display import colours as pal
+from ghostbusters.display.camera import Camera
+from ghostbusters.display.frame import Frame, MostLikely, Particles, Paths, Percentages, Probes
+from ghostbusters.display.layers.base import Layer, LegendEntry
+from ghostbusters.display.layers.beliefs import beliefs_of
+from ghostbusters.display.layers.pieces import draw_marker, marker_label
+
+#: Where ghost ``g``'s particle dot sits in a cell (fractions of the cell), ``g`` modulo 5.
+SPOTS = ((0.3, 0.3), (0.7, 0.7), (0.7, 0.3), (0.3, 0.7), (0.5, 0.5))
+
+
+class ParticleLayer(Layer):
+    depth = 30
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        particles = frame.overlay(Particles)
+        if particles is None:
+            return
+        pg, n = self.pg, self.board.n
+        visible = camera.visible_mask()
+        biggest = max(1.5, camera.scale * 0.22)
+        for g, cells in enumerate(particles.cells):
+            cells = np.asarray(cells).ravel()
+            cells = cells[(cells >= 0) & (cells < n)]
+            if not cells.size:
+                continue
+            counts = np.bincount(cells, minlength=n)
+            held = np.flatnonzero(counts if visible is None else counts * visible)
+            radius = np.maximum(1.0, biggest * np.sqrt(counts[held] / counts.max()))
+            sx, sy = SPOTS[g % len(SPOTS)]
+            colour = self.style.ghost_colour(g)
+            for cell, rad in zip(held.tolist(), radius.tolist()):
+                x, y = camera.px(camera.col[cell] + sx, camera.row[cell] + sy)
+                r = int(round(rad))
+                # A dark rim: a dot stays visible on a cell of its own ghost's hue.
+                pg.draw.circle(surface, (0, 0, 0), (x, y), r + 1)
+                pg.draw.circle(surface, colour, (x, y), r)
+
+    def legend(self) -> tuple[LegendEntry, ...]:
+        return (LegendEntry("particles (Shift+D)", self._icon),)
+
+    def _icon(self, target: Any, box: Any, line: int) -> None:
+        first = self.style.ghost_colour(0)
+        for dx, dy, r in ((0.3, 0.35, 0.16), (0.7, 0.6, 0.1), (0.4, 0.75, 0.07)):
+            self.pg.draw.circle(target, first, (int(box.x + dx * box.w), int(box.y + dy * box.h)),
+                                max(1, int(r * box.w)))
+
+
+class PathLayer(Layer):
+    depth = 40
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        paths = frame.overlay(Paths)
+        if paths is None or not paths.paths:
+            return
+        pg = self.pg
+        width = max(2, camera.cell // 7)
+        for g, path in enumerate(paths.paths):
+            pts = [camera.centre(int(i)) for i in path if int(i) >= 0]
+            if not pts:
+                continue
+            colour = self.style.ghost_colour(g)
+            if len(pts) > 1:
+                pg.draw.lines(surface, colour, False, pts, width)
+            pg.draw.circle(surface, colour, pts[-1], width + 2)
+
+    def legend(self) -> tuple[LegendEntry, ...]:
+        return (LegendEntry("Viterbi path (V)", self._icon),)
+
+    def _icon(self, target: Any, box: Any, line: int) -> None:
+        self.pg.draw.line(target, self.style.ghost_colour(0), (box.x, box.bottom - 3),
+                          (box.right, box.y + 3), max(2, line // 8))
+
+
+class ProbeLayer(Layer):
+    depth = 50
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        probes = frame.overlay(Probes)
+        if probes is None:
+            return
+        c = camera.cell
+        for cell, colour in probes.marks.items():
+            r = camera.cell_rect(cell)
+            self.pg.draw.circle(surface, colour, (r.x + c // 4 + 1, r.y + c // 4 + 1), max(2, c // 6))
+
+    def legend(self) -> tuple[LegendEntry, ...]:
+        return (LegendEntry("reading at a probe", self._icon),)
+
+    def _icon(self, target: Any, box: Any, line: int) -> None:
+        for k, colour in enumerate(pal.READING_COLOURS.values()):
+            self.pg.draw.circle(target, colour, (box.x + 3 + k * (box.w - 6) // 3, box.center[1]),
+                                max(2, box.w // 7))
+
+
+class PercentLayer(Layer):
+    depth = 60
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        if frame.overlay(Percentages) is None:
+            return
+        beliefs = beliefs_of(frame)
+        if self.style.small is None or not beliefs.size or camera.scale < 16:
+            return
+        total = np.minimum(beliefs.sum(axis=0), 1.0) * 100
+        for i in camera.visible_cells().tolist():
+            p = total[i]
+            s = "0" if p == 0 else ("<1" if p < 1 else f"{p:.0f}")
+            colour = pal.TEXT if p >= 1 else pal.DIM_TEXT
+            label = self.style.text(s, colour, small=True)
+            surface.blit(label, label.get_rect(center=camera.centre(i)))
+
+    def legend(self) -> tuple[LegendEntry, ...]:
+        return (LegendEntry("belief %", self._icon),)
+
+    def _icon(self, target: Any, box: Any, line: int) -> None:
+        target.fill(tuple(int(v * 0.6) for v in self.style.ghost_colour(0)), box)
+        label = self.style.text("%", pal.TEXT, small=True)
+        if label is not None:
+            target.blit(label, label.get_rect(center=box.center))
+
+
+class MarkerLayer(Layer):
+    depth = 100
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        if frame.overlay(MostLikely) is None:
+            return
+        beliefs = beliefs_of(frame)
+        for g in np.flatnonzero(beliefs.sum(axis=1) > 0).tolist():
+            label = marker_label(self.style, g)
+            radius = max(4, camera.cell // 3, (label.get_height() // 2 + 1) if label else 0)
+            draw_marker(self.style, surface, g, camera.centre(int(np.argmax(beliefs[g]))), radius)
+
+    def legend(self) -> tuple[LegendEntry, ...]:
+        return (LegendEntry("most likely cell (N)", self._icon),)
+
+    def _icon(self, target: Any, box: Any, line: int) -> None:
+        draw_marker(self.style, target, 0, box.center, box.w // 2)
