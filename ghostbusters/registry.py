@@ -7,7 +7,7 @@ The map of this module
   capabilities: ``memory`` (the kind of state :func:`ghostbusters.budget.inference_bytes`
   sizes, for inference modules), ``sees_truth`` (agents shown the true ghosts), ``launch`` and
   ``snapshot`` (views: what ``ghostbusters play`` / ``snapshot`` run with the parsed
-  arguments, objects or ``"module:attr"``).
+  arguments, objects or ``"module:attr"``) and ``arguments`` (views: the options they add).
 - :class:`Registry` -- the entries of one kind (ghost models, sensors, agents, inference,
   resampling schemes, views), registered **by keyword** (``register(name, target,
   aliases=(...), help=...)``) where the plug-in is defined, or by another package through an
@@ -154,6 +154,9 @@ class Entry:
         and ``f(args, out, view) -> exit code`` by ``ghostbusters snapshot``, with the parsed
         arguments and the view class when a plug-in's (``None`` for the package's own);
         objects or ``"module:attr"``; ``None``: the view has none.
+    arguments : views: ``f(parser, command)`` adds the view's own options to the parser of
+        ``command`` (``"play"`` or ``"snapshot"``); ``play`` and ``snapshot`` build their
+        parsers from every view's; an object or ``"module:attr"``.
     """
 
     name: str
@@ -164,6 +167,7 @@ class Entry:
     sees_truth: bool = False
     launch: Any = None
     snapshot: Any = None
+    arguments: Any = None
 
     def __post_init__(self) -> None:
         # A string here once made every character of a description an alias (`--agent e`).

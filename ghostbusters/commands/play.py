@@ -1,6 +1,9 @@
 """The display's subcommands: ``ghostbusters play`` (the pygame board) and ``snapshot``.
 
-``play`` opens a view (play, compare, bust, replay, stationary: :mod:`ghostbusters.display.shell`).
+``play`` opens a view (play, compare, bust, replay, stationary: :mod:`ghostbusters.display.shell`),
+dispatched through its registry entry's ``launch`` (``snapshot``: its ``snapshot``); both
+parsers take the shared options and then each view's own (``arguments_VIEW`` here, named by
+the view's entry).
 ``--record TARGET`` keeps every turn's frame: ``out.gif`` (Pillow), ``out.mp4`` (imageio-ffmpeg)
 or a folder of PNGs, at ``--fps`` frames a second, only ``--turns A:B``; a hunt's game record
 goes beside it (``DIR/game.json`` or ``out.json``). With no display, ``--record`` plays
@@ -389,11 +392,72 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
                    help="the ghosts' hues: default, or okabe-ito (colour-blind safe)")
     p.add_argument("--force", action="store_true",
                    help="replace output files (--record, the snapshot) that already exist")
+
+
+# -- each view's own options (the ``arguments`` of its VIEWS entry) ---------------------------
+
+def arguments_play(p: argparse.ArgumentParser, command: str) -> None:
+    """The play view: who plays."""
+    if command == "play":
+        registry_help(p.add_argument(
+            "--agent", "-a", default=None, choices=RegistryChoices(AGENTS), metavar="AGENT",
+            help="let an agent play: {names} (default: you, at the keys)"), AGENTS)
+    else:
+        registry_help(p.add_argument(
+            "--agent", "-a", default="greedy", choices=RegistryChoices(AGENTS), metavar="AGENT",
+            help="Pacman's agent: {names} (default greedy)"), AGENTS)
+
+
+def arguments_compare(p: argparse.ArgumentParser, command: str) -> None:
+    """The compare view: its panes (a snapshot shows one)."""
+    if command == "play":
+        p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
+                       help="panes side by side on the same game, one inference module each, "
+                            "e.g. --compare exact particle:300 particle:25")
+
+
+def arguments_bust(p: argparse.ArgumentParser, command: str) -> None:
+    """Bust mode: the mode that asks for it, and its scripted steps."""
+    p.add_argument("--mode", choices=("hunt", "bust"), default="hunt",
+                   help="hunt (Pacman) or bust (the lecture's click-to-sense HMM)" if command == "play"
+                   else "hunt (a game at --turn) or bust (bust mode after its --probe steps)")
     p.add_argument("--probe", action="append", metavar="X,Y", default=None,
                    help="bust mode: probe cell X,Y (y = 0 at the bottom); repeat for a sequence")
     p.add_argument("--probe-script", metavar="FILE", default=None,
                    help="bust mode: a file of steps, one a line: 'X,Y' or 'probe X,Y', "
                         "'bust X,Y', 'wait' (# comments); after any --probe")
+
+
+def arguments_replay(p: argparse.ArgumentParser, command: str) -> None:
+    """The replay view: the record, and for a snapshot which beliefs and the Viterbi path."""
+    if command == "play":
+        p.add_argument("--replay", metavar="GAME.json", default=None,
+                       help="step through a recorded game (from --record or 'run --record'), "
+                            "beliefs filtered by --inference (default exact); keys S smoothed, "
+                            "V Viterbi path, G true ghosts")
+        return
+    p.add_argument("--replay", metavar="GAME.json", default=None,
+                   help="render turn T of this game record instead of playing a game")
+    p.add_argument("--smoothed", action="store_true",
+                   help="with --replay: smoothed (forward-backward) beliefs, not filtered")
+    p.add_argument("--viterbi", action="store_true",
+                   help="with --replay: overlay each ghost's most likely path up to turn T")
+
+
+def arguments_stationary(p: argparse.ArgumentParser, command: str) -> None:
+    """The stationary view: the flag that asks for it."""
+    p.add_argument("--stationary", action="store_true",
+                   help="show the stationary distribution of the --ghosts model on --layout"
+                   if command == "play" else "render the stationary distribution of the --ghosts model")
+
+
+def _views_arguments(p: argparse.ArgumentParser, command: str) -> None:
+    """Every registered view's own options, then ``--view``."""
+    for entry in VIEWS.entries():
+        add = entry.resolve("arguments", "view")
+        if add is not None:
+            add(p, command)
+    _view_argument(p)
 
 
 def _view_argument(p: argparse.ArgumentParser) -> None:
@@ -414,17 +478,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "Space/P play, S filtered/smoothed, V Viterbi path, G recorded true "
                     "ghosts. --record OUT.gif / OUT.mp4 / DIR keeps every frame.")
     _display_arguments(p)
-    registry_help(p.add_argument(
-        "--agent", "-a", default=None, choices=RegistryChoices(AGENTS), metavar="AGENT",
-        help="let an agent play: {names} (default: you, at the keys)"), AGENTS)
     p.add_argument("--fps", type=bounded_float(MIN_FPS, MAX_FPS, low_open=False), default=8.0,
                    help="agent turns per second, replayed turns with --replay, and the "
                         "frame rate of a --record animation (default 8)")
-    p.add_argument("--compare", nargs="+", metavar="SPEC", default=None,
-                   help="panes side by side on the same game, one inference module each, "
-                        "e.g. --compare exact particle:300 particle:25")
-    p.add_argument("--mode", choices=("hunt", "bust"), default="hunt",
-                   help="hunt (Pacman) or bust (the lecture's click-to-sense HMM)")
     p.add_argument("--record", metavar="OUT", default=None,
                    help="keep every turn's frame: OUT.gif (needs Pillow: the anim extra), "
                         "OUT.mp4 (imageio-ffmpeg: the video extra) or a folder DIR of PNGs; "
@@ -433,13 +489,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "with --agent, bust mode with --probe, --replay over its turns")
     p.add_argument("--turns", metavar="A:B", default=None,
                    help="with --record: only turns A to B (inclusive; A: or :B open-ended)")
-    p.add_argument("--replay", metavar="GAME.json", default=None,
-                   help="step through a recorded game (from --record or 'run --record'), "
-                        "beliefs filtered by --inference (default exact); keys S smoothed, "
-                        "V Viterbi path, G true ghosts")
-    p.add_argument("--stationary", action="store_true",
-                   help="show the stationary distribution of the --ghosts model on --layout")
-    _view_argument(p)
+    _views_arguments(p, "play")
     p.set_defaults(handler=cmd_play)
 
     p = sub.add_parser("snapshot", help="play headless to a turn and write that frame as PNG",
@@ -450,20 +500,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _display_arguments(p)
     p.add_argument("--turn", "-t", type=non_negative_int, default=10,
                    help="the turn to show (default 10)")
-    registry_help(p.add_argument(
-        "--agent", "-a", default="greedy", choices=RegistryChoices(AGENTS), metavar="AGENT",
-        help="Pacman's agent: {names} (default greedy)"), AGENTS)
     p.add_argument("--numbers", action="store_true", help="mark each ghost's most likely cell")
-    p.add_argument("--mode", choices=("hunt", "bust"), default="hunt",
-                   help="hunt (a game at --turn) or bust (bust mode after its --probe steps)")
-    p.add_argument("--replay", metavar="GAME.json", default=None,
-                   help="render turn T of this game record instead of playing a game")
-    p.add_argument("--smoothed", action="store_true",
-                   help="with --replay: smoothed (forward-backward) beliefs, not filtered")
-    p.add_argument("--viterbi", action="store_true",
-                   help="with --replay: overlay each ghost's most likely path up to turn T")
-    p.add_argument("--stationary", action="store_true",
-                   help="render the stationary distribution of the --ghosts model")
-    _view_argument(p)
+    _views_arguments(p, "snapshot")
     p.add_argument("out", help="the PNG to write")
     p.set_defaults(handler=cmd_snapshot)

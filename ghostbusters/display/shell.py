@@ -2,7 +2,8 @@
 
 - :data:`VIEWS`, :func:`register_view`, :func:`views` -- the views' registry entries:
   ``play``, ``compare``, ``bust``, ``replay``, ``stationary`` (and plug-ins); ``ghostbusters
-  play`` and ``snapshot`` dispatch through each entry's ``launch`` and ``snapshot``. Each is a
+  play`` and ``snapshot`` dispatch through each entry's ``launch`` and ``snapshot``, and
+  build their parsers from each entry's ``arguments``. Each is a
   :class:`~ghostbusters.display.window_base.BoardWindow` with its own key table (``KEYS``:
   dispatch and the H help come from it), drawing through the one frame renderer
   (:mod:`ghostbusters.display.render`), so what a window shows is what ``--record`` and
@@ -93,8 +94,9 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
 
 
 #: The views by name (entry-point group ``ghostbusters.views``): each entry's target is its
-#: window class, ``launch`` what ``ghostbusters play`` runs with the parsed arguments and
-#: ``snapshot`` what ``ghostbusters snapshot`` runs (command-line code, named lazily).
+#: window class, ``launch`` what ``ghostbusters play`` runs with the parsed arguments,
+#: ``snapshot`` what ``ghostbusters snapshot`` runs and ``arguments`` the options the view
+#: adds to both commands' parsers (command-line code, named lazily).
 VIEWS = Registry("view", "ghostbusters.views")
 for _name, _target, _help, _snapshot in (
     ("play", "ghostbusters.display.window:PlayWindow",
@@ -111,7 +113,8 @@ for _name, _target, _help, _snapshot in (
     _launcher = "play" if _name == "compare" else _name
     VIEWS.register(_name, _target, help=_help,
                    launch=f"ghostbusters.commands.play:launch_{_launcher}",
-                   snapshot=f"ghostbusters.commands.play:snapshot_{_name}" if _snapshot else None)
+                   snapshot=f"ghostbusters.commands.play:snapshot_{_name}" if _snapshot else None,
+                   arguments=f"ghostbusters.commands.play:arguments_{_name}")
 
 
 def register_view(cls: Any = None, **capabilities: Any) -> Any:
