@@ -129,16 +129,13 @@ def _view(args: argparse.Namespace) -> tuple[Plugin, Any]:
     ``path/to/file.py:Class``), else the one ``--replay``, ``--stationary``, ``--mode bust``
     or ``--compare`` imply (in that order), else ``play``; and the view class when ``--view``
     named a plug-in (the play view's launcher opens that class)."""
-    implied = [name for name, given in (("replay", args.replay is not None),
-                                         ("stationary", args.stationary),
-                                         ("bust", args.mode == "bust")) if given]
+    implied = [(name, flag) for name, (flag, asks) in ASKED_BY.items() if asks(args)]
     if args.view is None:
-        name = implied[0] if implied else "compare" if getattr(args, "compare", None) else "play"
+        name = implied[0][0] if implied else "compare" if getattr(args, "compare", None) else "play"
         return VIEWS.resolve(name), None
     plugin = VIEWS.resolve(args.view)
-    if implied and plugin.entry.name != implied[0]:
-        flag = {"replay": "--replay", "stationary": "--stationary", "bust": "--mode bust"}
-        raise GhostbustersError(f"--view {args.view} cannot be combined with {flag[implied[0]]}")
+    if implied and plugin.entry.name != implied[0][0]:
+        raise GhostbustersError(f"--view {args.view} cannot be combined with {implied[0][1]}")
     if plugin.builtin:  # --view bust is --mode bust, --view stationary is --stationary
         args.mode = "bust" if plugin.entry.name == "bust" else args.mode
         args.stationary = args.stationary or plugin.entry.name == "stationary"
@@ -449,6 +446,15 @@ def arguments_stationary(p: argparse.ArgumentParser, command: str) -> None:
     p.add_argument("--stationary", action="store_true",
                    help="show the stationary distribution of the --ghosts model on --layout"
                    if command == "play" else "render the stationary distribution of the --ghosts model")
+
+
+#: The views one of their own options asks for (without --view), first match first: the
+#: option as an error names it, and whether the parsed arguments give it.
+ASKED_BY: dict[str, tuple[str, Any]] = {
+    "replay": ("--replay", lambda args: args.replay is not None),
+    "stationary": ("--stationary", lambda args: args.stationary),
+    "bust": ("--mode bust", lambda args: args.mode == "bust"),
+}
 
 
 def _views_arguments(p: argparse.ArgumentParser, command: str) -> None:
