@@ -8,8 +8,9 @@
 - The overlays: :class:`Pacman` (his cell and facing), :class:`TrueGhosts`, :class:`Paths`
   (one cell path per ghost, a Viterbi path), :class:`Particles` (one cell array per ghost,
   drawn as dots), :class:`Probes` (cell -> colour of a small dot: bust mode's readings),
-  :class:`MostLikely` (each ghost's number on its most likely cell) and
-  :class:`Percentages` (every cell's total belief in percent).
+  :class:`MostLikely` (each ghost's number on its most likely cell),
+  :class:`Percentages` (every cell's total belief in percent) and :class:`Message` (lines the
+  status bar shows instead of the turn and the readings).
 
 ``Frame(..., pacman=p, ghosts=g, ...)`` takes the common overlays by keyword too (the old
 flat frame's spelling), and reads them back as properties (``frame.ghosts``).
@@ -70,6 +71,14 @@ class MostLikely:
 @dataclass(frozen=True)
 class Percentages:
     """Every visible cell's total belief in percent (bust mode)."""
+
+
+@dataclass(frozen=True)
+class Message:
+    """Up to two lines of small text in the status bar, in place of the turn/score and the
+    readings (which mean nothing to a stationary distribution)."""
+
+    lines: tuple[str, ...]
 
 
 Overlay = Any

@@ -21,7 +21,7 @@ from ghostbusters.analysis.stationary import Stationary, stationary_distribution
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import fit_scale
-from ghostbusters.display.frame import Frame, MostLikely
+from ghostbusters.display.frame import Frame, Message, MostLikely
 from ghostbusters.display.layers import BeliefLayer, MarkerLayer
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
@@ -70,27 +70,22 @@ class StationaryWindow(BoardWindow):
     def frame(self) -> Frame:
         r = self.result
         note = r.status + ("" if r.converged else " (not converged)")
+        overlays: list = [Message(tuple(self._message_lines()))]
+        if self.numbers:
+            overlays.append(MostLikely())
         return Frame(beliefs=r.vector[None, :], title=f"stationary: {self.model.spec()} ghost",
-                     note=note, overlays=(MostLikely(),) if self.numbers else ())
+                     note=note, overlays=overlays)
 
     def toggle_numbers(self, name: str, char: str) -> None:
         self.numbers = not self.numbers
 
     def draw(self) -> Any:
-        """The board, then the explanation over the status bar's turn and reading lines."""
+        """The board and its status bar (the explanation in place of the turn and readings)."""
         screen, view = self.screen, self.view
         if view.size[0] > screen.get_width() or view.size[1] > screen.get_height():
             screen.fill(pal.BACKGROUND)
             return screen
         self.renderer.draw(screen, [self.frame()])
-        lines = self._message_lines()
-        # The turn/score and reading lines mean nothing here: the message takes their place.
-        top = view.board_size[1] + 4 + view.line
-        screen.fill(pal.STATUS_BG, self.pg.Rect(0, top, view.board_size[0], 2 * view.line))
-        for k, line in enumerate(lines[:2]):
-            surf = view.text(line, pal.DIM_TEXT, small=True)
-            if surf is not None:
-                screen.blit(surf, (6, top + k * view.line + 2))
         if self.help:
             self._help_box("Stationary view keys")
         return screen

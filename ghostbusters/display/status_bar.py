@@ -14,7 +14,7 @@ from typing import Any
 
 from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import Camera
-from ghostbusters.display.frame import Frame
+from ghostbusters.display.frame import Frame, Message
 from ghostbusters.display.layers.base import LegendEntry
 from ghostbusters.display.style import Style
 from ghostbusters.models.sensors import Sensor
@@ -85,6 +85,27 @@ class StatusBar:
             note = style.text(frame.note, pal.TEXT)
             put(note, x0 + width - pad - note.get_width(), y)
         y += line
+        message = frame.overlay(Message)
+        if message is not None:
+            for k, text in enumerate(message.lines[:2]):
+                surf = style.text(text, pal.DIM_TEXT, small=True)
+                if surf is not None:
+                    target.blit(surf, (x0 + pad, y + k * line + 2))
+            y += 2 * line
+        else:
+            y = self._turn_and_readings(target, frame, x0, y)
+        if self.rows:
+            target.blit(self._legend_surface(), (x0, y))
+
+    def _turn_and_readings(self, target: Any, frame: Frame, x0: int, y: int) -> int:
+        """The turn/score line and the readings line from ``y``; the ``y`` after them."""
+        pg, style = self.pg, self.style
+        pad, line = 6, style.line
+
+        def put(surf: Any, x: int, yy: int) -> int:
+            target.blit(surf, (x, yy))
+            return x + surf.get_width()
+
         turn = f"turn {frame.turn}    score {frame.score}"
         put(style.text(turn + (f"    {frame.status}" if frame.status else ""), pal.DIM_TEXT),
             x0 + pad, y)
@@ -105,9 +126,7 @@ class StatusBar:
             target.fill(colour, pg.Rect(x, y + (line - sw) // 2 - 1, sw, sw))
             x = put(style.text(f" {g + 1}: {text}", colour if reading is not None else pal.DIM_TEXT),
                     x + sw, y) + 14
-        y += line
-        if self.rows:
-            target.blit(self._legend_surface(), (x0, y))
+        return y + line
 
     def _legend_surface(self) -> Any:
         if self._legend is None:
