@@ -156,3 +156,18 @@ def test_a_view_registered_with_its_own_option_gets_it_on_the_command_line(capsy
     with pytest.raises(SystemExit) as exit_:  # gone with its view
         main(["play", "--glow", "3"])
     assert exit_.value.code == 2 and "unrecognized arguments: --glow 3" in capsys.readouterr().err
+
+
+def test_a_message_takes_the_place_of_the_turn_and_the_readings(hunt):
+    from ghostbusters.display.frame import Message
+
+    beliefs = np.full((1, hunt.n), 1.0 / hunt.n)
+    told = BoardView(hunt, 24, 1)
+    image = rgb_of(told, Frame(beliefs, readings=(3,), overlays=(Message(("unique: one class",)),)))
+    assert ("unique: one class", pal.DIM_TEXT, True) in told._texts
+    assert not any(key[0].startswith(("turn ", " 1: ")) for key in told._texts)
+    plain = BoardView(hunt, 24, 1)
+    other = rgb_of(plain, Frame(beliefs, readings=(3,)))
+    assert ("turn 0    score 0", pal.DIM_TEXT, False) in plain._texts
+    top = told.board_size[1]
+    assert np.array_equal(image[:top], other[:top]) and not np.array_equal(image, other)
