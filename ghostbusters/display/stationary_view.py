@@ -18,7 +18,9 @@ from typing import Any
 from ghostbusters.analysis.stationary import Stationary, stationary_distribution
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
-from ghostbusters.display.board_view import Frame, fit_scale
+from ghostbusters.display.camera import fit_scale
+from ghostbusters.display.frame import Frame, Message, MostLikely
+from ghostbusters.display.layers import BeliefLayer, MarkerLayer
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
@@ -40,6 +42,8 @@ class StationaryWindow(BoardWindow):
 
     name = "stationary"
     KEYS = STATIONARY_KEYS
+    #: The layers its legend explains, in order.
+    LEGEND = (BeliefLayer, MarkerLayer)
 
     def __init__(self, board: Board, model: GhostModel, screen: Any = None,
                  zoom: float = 1.0, result: Stationary | None = None,
@@ -58,33 +62,28 @@ class StationaryWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.board, cell, 1, palette=self.palette,
                                  viewport=self.pane_viewport(),
-                                 legend="stationary")
+                                 legend=self.LEGEND)
         self.view = self.renderer.views[0]
 
     def frame(self) -> Frame:
         r = self.result
         note = r.status + ("" if r.converged else " (not converged)")
+        overlays: list = [Message(tuple(self._message_lines()))]
+        if self.numbers:
+            overlays.append(MostLikely())
         return Frame(beliefs=r.vector[None, :], title=f"stationary: {self.model.spec()} ghost",
-                     note=note, numbers="argmax" if self.numbers else "off")
+                     note=note, overlays=overlays)
 
     def toggle_numbers(self, name: str, char: str) -> None:
         self.numbers = not self.numbers
 
     def draw(self) -> Any:
-        """The board, then the explanation over the status bar's turn and reading lines."""
+        """The board and its status bar (the explanation in place of the turn and readings)."""
         screen, view = self.screen, self.view
         if view.size[0] > screen.get_width() or view.size[1] > screen.get_height():
             screen.fill(pal.BACKGROUND)
             return screen
         self.renderer.draw(screen, [self.frame()])
-        lines = self._message_lines()
-        # The turn/score and reading lines mean nothing here: the message takes their place.
-        top = view.board_size[1] + 4 + view.line
-        screen.fill(pal.STATUS_BG, self.pg.Rect(0, top, view.board_size[0], 2 * view.line))
-        for k, line in enumerate(lines[:2]):
-            surf = view.text(line, pal.DIM_TEXT, small=True)
-            if surf is not None:
-                screen.blit(surf, (6, top + k * view.line + 2))
         if self.help:
             self._help_box("Stationary view keys")
         return screen
