@@ -4,7 +4,10 @@ The map of this module
 ----------------------
 - :data:`CAPTURED` -- the captured state of a ghost in a particle (``-1``).
 - :class:`JointParticleFilter` -- the ``joint`` module: ``particles`` is ``(N, G)``, one
-  complete assignment of the ghosts' cells per row, with log weights ``(N,)``.
+  complete assignment of the ghosts' cells per row, with log weights ``(N,)``: the joint
+  layout of :class:`~ghostbusters.inference.proposals.ParticleLayout` (one block: every
+  particle), moved by its proposal; its options are a
+  :class:`~ghostbusters.inference.options.ParticleOptions`.
 
 One turn, exactly as the game plays it
 --------------------------------------
@@ -24,6 +27,7 @@ the particles are drawn afresh from the uniform prior and ``resets`` counts it.
 
 Proposals
 ---------
+The steps are composed by the proposal (:mod:`ghostbusters.inference.proposals`).
 ``bootstrap`` (the default) is the turn above: move by the model, weight by the product of
 the ghosts' likelihoods. With several ghosts that product is sharp and few particles
 survive it. ``optimal`` is the fully adapted filter: given a particle the ghosts move
@@ -33,28 +37,29 @@ observe weights each particle by ``prod_g sum_k P(k | particle) L_g(succ_k)``, r
 draws each ghost's successor in proportion to ``P(k | particle) L_g(succ_k)``. While a move is
 deferred (after elapse, before the reading) :attr:`beliefs` is the exact prediction of the
 particles; a second elapse first makes the deferred move by the model, and an observe with
-no move pending (turn 0, observe-only calls) is the bootstrap reweighting.
+no move pending is the bootstrap reweighting, except the very first, which draws each
+ghost's column from its exact posterior (the ghosts are independent under the prior).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.evidence import Evidence
 from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.options import DEFAULT_INIT, ParticleOptions
 from ghostbusters.inference.particle import (
-    DEFAULT_INIT,
     MoveTable,
-    ParticleOptions,
-    configure,
     initial_cells,
     move_table,
     random_cells,
     sample_successors,
 )
+from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, PROPOSALS, Proposal
 from ghostbusters.inference.resampling import (
     DEFAULT_SCHEME,
     effective_sample_size,
@@ -65,6 +70,9 @@ from ghostbusters.models.ghosts import GhostModel, draw_from_cdf, sample_moves
 from ghostbusters.world import World
 
 CAPTURED = -1
+
+#: The joint layout's one block: every particle.
+ALL = (0,)
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,7 +105,7 @@ def padded_moves(board: Board, model: GhostModel) -> tuple[np.ndarray, np.ndarra
     return board.tables.get(model.table_key("joint-moves"), make)
 
 
-class JointParticleFilter(InferenceModule, ParticleOptions):
+class JointParticleFilter(InferenceModule):
     """Particles over the ghosts' joint state, ``(N, G)`` cells (``-1`` = captured).
 
     Parameters
@@ -113,6 +121,8 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         columns are drawn and shuffled independently.
     proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal`` (the
         fully adapted proposal, see the module docstring).
+
+    All of them are checked once, into :attr:`options`.
     """
 
     name = "joint"
@@ -120,9 +130,18 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
 
     def __init__(self, particles: int = 1000, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = DEFAULT_INIT,
-                 proposal: str = "bootstrap") -> None:
-        configure(self, particles, resampling, ess, init, proposal)
+                 proposal: str = DEFAULT_PROPOSAL) -> None:
+        self.options = ParticleOptions(particles, resampling, ess, init, proposal)
+        self.resamples = 0
         self.pins = 0
+
+    @property
+    def num_particles(self) -> int:
+        return self.options.particles
+
+    def spec(self) -> str:
+        """The spec that makes this filter (:meth:`ParticleOptions.spec`)."""
+        return self.options.spec(self.name)
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world, rng)
@@ -134,23 +153,32 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         self.pins = 0
         self._tables: list[MoveTable] = [move_table(board, m) for m in ghost_models]
         self._beliefs: np.ndarray | None = None
-        self._deferred: _Deferred | None = None
-        self._at_prior = True  # the particles are the uniform prior, unweighted
+        self._proposal: Proposal = PROPOSALS.get(self.options.proposal)()
+        self._scheme = self.options.scheme
 
     def _prior(self, ghosts: np.ndarray, avoid: tuple[int, ...] | None) -> np.ndarray:
         """(N, len(ghosts)) cells from the uniform prior (leaving out the ``avoid`` cells)."""
-        n, m = self.board.n, self.num_particles
-        if self.init == "random":
+        n, m, init = self.board.n, self.num_particles, self.options.init
+        if init == "random":
             return random_cells(n, (m, ghosts.size), self.rng, avoid)
         if ghosts.size == 0:
             return np.empty((m, 0), dtype=np.int64)
         # Each column in its own random order: an order periodic in the cells would defeat
         # systematic resampling, and equal orders would tie the ghosts together.
-        return np.stack([initial_cells(self.init, n, m, self.rng, avoid)
+        return np.stack([initial_cells(init, n, m, self.rng, avoid)
                          for _ in range(ghosts.size)],
                         axis=1).reshape(m, ghosts.size)
 
-    # -- steps ---------------------------------------------------------------------------
+    # -- the protocol: the proposal composes the steps below ------------------------------
+    def elapse(self, evidence: Evidence) -> None:
+        self._beliefs = None
+        self._proposal.elapse(self, ALL, evidence)
+
+    def observe(self, evidence: Evidence) -> None:
+        self._beliefs = None
+        self._proposal.observe(self, ALL, evidence)
+
+    # -- steps (of the one block: every particle) -----------------------------------------
     def _pin(self, evidence: Evidence) -> None:
         self.captured |= evidence.captured
         self.particles[:, self.captured] = CAPTURED
@@ -162,20 +190,17 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         before[:, self.captured] = CAPTURED
         return np.where(before == pacman, CAPTURED, before)
 
-    def elapse(self, evidence: Evidence) -> None:
-        self._beliefs = None
-        self._at_prior = False
-        if self._deferred is not None:  # two elapses in a row: make the deferred move first
-            self.particles = self._move(self._deferred)
-            self._deferred = None
+    @staticmethod
+    def _pacman(evidence: Evidence) -> int:
         # No Pacman (bust mode): no cell catches a ghost; CAPTURED itself matches nothing new.
-        pacman = CAPTURED if evidence.pacman is None else evidence.pacman
-        if self.proposal == "optimal":
-            self._deferred = self._defer(pacman)
-        else:
-            self._elapse_bootstrap(pacman)
+        return CAPTURED if evidence.pacman is None else evidence.pacman
 
-    def _elapse_bootstrap(self, pacman: int) -> None:
+    def condition(self, block: int, evidence: Evidence) -> bool:
+        return True  # Pacman's move catches the ghosts on his cell in each particle (below)
+
+    def move(self, block: int, evidence: Evidence) -> None:
+        """Every ghost's move drawn by the model given the whole previous particle."""
+        pacman = self._pacman(evidence)
         before = self._before(pacman)
         after = before.copy()
         g_all = self.num_ghosts
@@ -196,8 +221,9 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         after[after == pacman] = CAPTURED  # landed on Pacman
         self.particles = after
 
-    def _defer(self, pacman: int) -> _Deferred:
+    def moves(self, block: int, evidence: Evidence) -> _Deferred:
         """Each moving ghost's move probabilities and successors given its whole particle."""
+        pacman = self._pacman(evidence)
         before = self._before(pacman)
         g_all = self.num_ghosts
         probs: dict[int, np.ndarray] = {}
@@ -218,13 +244,14 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             probs[g], succ[g] = p, nxt
         return _Deferred(before=before, probs=probs, succ=succ)
 
-    def _move(self, deferred: _Deferred) -> np.ndarray:
-        """(N, G) the particles after the deferred move, drawn from the model alone."""
+    def make(self, block: int, moves: Any) -> None:
+        """The particles after the deferred move, drawn from the model alone."""
+        deferred: _Deferred = moves
         after: np.ndarray = deferred.before.copy()
         rows = np.arange(self.num_particles)
         for g, p in deferred.probs.items():
             after[:, g] = deferred.succ[g][rows, sample_moves(p, self.rng)]
-        return after
+        self.particles = after
 
     def _cell_likelihood(self, cells: np.ndarray, g: int, evidence: Evidence) -> np.ndarray:
         """``P(evidence about ghost g | cell)`` for an array of cells (``CAPTURED`` allowed).
@@ -247,15 +274,7 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             out *= self._cell_likelihood(self.particles[:, g], g, evidence)
         return out
 
-    def observe(self, evidence: Evidence) -> None:
-        self._beliefs = None
-        if self._deferred is not None:
-            deferred, self._deferred = self._deferred, None
-            self._observe_optimal(evidence, deferred)
-            return
-        if self.proposal == "optimal" and self._at_prior:
-            self._observe_prior(evidence)
-            return
+    def reweight(self, block: int, evidence: Evidence) -> None:
         newly = np.flatnonzero(evidence.captured & ~self.captured)
         living = np.flatnonzero(~evidence.captured)
         like = self._likelihood(evidence, living)
@@ -272,16 +291,21 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             self._reset(living, evidence)
             return
         m = self.num_particles
-        if self.ess is None or effective_sample_size(weights) < self.ess * m:
-            self.particles = self.particles[self.scheme(weights, m, self.rng)]
+        if self._should_resample(weights):
+            self.particles = self.particles[self._scheme(weights, m, self.rng)]
             self.log_weights = np.zeros(m)
             self.resamples += 1
         else:
             self.log_weights = log_of_weights(weights)  # keep them on a safe scale
 
-    def _observe_optimal(self, evidence: Evidence, deferred: _Deferred) -> None:
+    def _should_resample(self, weights: np.ndarray) -> bool:
+        ess = self.options.ess
+        return ess is None or effective_sample_size(weights) < ess * self.num_particles
+
+    def adapt(self, block: int, moves: Any, evidence: Evidence) -> None:
         """Weight by each particle's predictive likelihood, resample, then make the move by
         the fully adapted proposal, one ghost at a time (each vectorised over particles)."""
+        deferred: _Deferred = moves
         m = self.num_particles
         like, caught = np.ones(m), np.ones(m)
         cdfs: dict[int, np.ndarray] = {}
@@ -307,8 +331,8 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             self._pin(evidence)
             self._reset(np.flatnonzero(~evidence.captured), evidence)
             return
-        if self.ess is None or effective_sample_size(weights) < self.ess * m:
-            parents = self.scheme(weights, m, self.rng)
+        if self._should_resample(weights):
+            parents = self._scheme(weights, m, self.rng)
             self.particles = deferred.before[parents]
             self.log_weights = np.zeros(m)
             self.resamples += 1
@@ -323,7 +347,7 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             self.particles[:, g] = deferred.succ[g].ravel()[base + col]
         self._pin(evidence)  # the ghosts reported captured are captured in every particle
 
-    def _observe_prior(self, evidence: Evidence) -> None:
+    def first(self, evidence: Evidence) -> bool:
         """The fully adapted step from the uniform prior (the first reading): the ghosts are
         independent there and each reading concerns one ghost, so each living ghost's column
         is drawn from its exact posterior ``P(cell | reading)``, with equal weights.
@@ -331,7 +355,6 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         O(n) per ghost, once. A ghost whose reading is impossible keeps its prior (the reset
         rule, counted) and a ``None`` reading pins the ghost.
         """
-        self._at_prior = False
         self._pin(evidence)
         m = self.num_particles
         impossible = False
@@ -342,10 +365,11 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
                 continue
             # Drawn by the resampling scheme, then shuffled: its output is sorted by cell,
             # and sorted columns side by side would tie the ghosts' cells together.
-            self.particles[:, g] = self.rng.permutation(self.scheme(like, m, self.rng))
+            self.particles[:, g] = self.rng.permutation(self._scheme(like, m, self.rng))
         self.log_weights = np.zeros(m)
         if impossible:
             self.resets += 1
+        return True
 
     def _reset(self, living: np.ndarray, evidence: Evidence) -> None:
         """Impossible evidence: draw every living ghost afresh from the uniform prior over the
@@ -364,16 +388,7 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
     def beliefs(self) -> np.ndarray:
         """(G, n) each ghost's marginal: the weighted histogram of its column."""
         if self._beliefs is None:
-            g, n = self.num_ghosts, self.board.n
-            w = self.weights
-            if self._deferred is not None:
-                out = self._predicted(w)
-            else:
-                cells = self.particles
-                keep = cells >= 0
-                flat = (cells + (np.arange(g) * n)[None, :])[keep]
-                wts = np.broadcast_to(w[:, None], cells.shape)[keep]
-                out = np.bincount(flat, weights=wts, minlength=g * n).astype(float).reshape(g, n)
+            out = self._proposal.histogram(self)
             out[self.captured] = 0.0
             total = out.sum(axis=1, keepdims=True)
             np.divide(out, total, out=out, where=total > 0)
@@ -381,13 +396,23 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             self._beliefs = out
         return self._beliefs
 
-    def _predicted(self, w: np.ndarray) -> np.ndarray:
+    def histogram(self) -> np.ndarray:
+        g, n = self.num_ghosts, self.board.n
+        cells = self.particles
+        keep = cells >= 0
+        flat = (cells + (np.arange(g) * n)[None, :])[keep]
+        wts = np.broadcast_to(self.weights[:, None], cells.shape)[keep]
+        out: np.ndarray = np.bincount(flat, weights=wts,
+                                      minlength=g * n).astype(float).reshape(g, n)
+        return out
+
+    def predicted(self, moves: dict[int, Any]) -> np.ndarray:
         """(G, n) the weighted histogram of the deferred move's successors (a prediction)."""
-        assert self._deferred is not None
-        n = self.board.n
+        deferred: _Deferred = moves[0]
+        n, w = self.board.n, self.weights
         out = np.zeros((self.num_ghosts, n))
-        for g, p in self._deferred.probs.items():
-            succ = self._deferred.succ[g]
+        for g, p in deferred.probs.items():
+            succ = deferred.succ[g]
             keep = succ >= 0
             out[g] = np.bincount(succ[keep], weights=(w[:, None] * p)[keep], minlength=n)
         return out
@@ -396,6 +421,6 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         out = {"resets": int(self.resets)}
         if self.pins:
             out["pins"] = int(self.pins)
-        if self.ess is not None:
+        if self.options.ess is not None:
             out["resamples"] = int(self.resamples)
         return out

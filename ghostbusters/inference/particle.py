@@ -15,7 +15,10 @@ The map of this module
   ``O(N)`` whatever the board size.
 - :func:`optimal_weights` -- the fully adapted proposal's per-particle weights and moves.
 - :class:`Workspace` -- scratch arrays reused from step to step.
-- :class:`ParticleFilter` -- the ``particle`` module, ``(G, N)`` particles.
+- :class:`ParticleFilter` -- the ``particle`` module, ``(G, N)`` particles: the one-ghost
+  layout of :class:`~ghostbusters.inference.proposals.ParticleLayout` (a block is a ghost's
+  row), moved by its proposal; its options are a
+  :class:`~ghostbusters.inference.options.ParticleOptions`.
 - :class:`ParticleGhostInference` -- the same filter for one ghost (``particle-ghost``).
 
 Conditioning
@@ -56,6 +59,7 @@ reorder particles.
 
 Proposals
 ---------
+The filter's steps are composed by its proposal (:mod:`ghostbusters.inference.proposals`).
 ``bootstrap`` moves particles by the ghost model and weights by the likelihood. ``optimal``
 defers the move to the next reading: it weights each particle by
 ``sum_k P(k | cell) P(reading | succ_k)``, resamples, then draws each successor in proportion
@@ -64,7 +68,6 @@ to those terms (the fully adapted filter, exact on a discrete grid).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -72,23 +75,15 @@ import numpy as np
 
 from ghostbusters import kernels
 from ghostbusters.board import Board
-from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence, GhostEvidence
 from ghostbusters.inference.base import GhostInference, InferenceModule
-from ghostbusters.inference.resampling import (
-    DEFAULT_SCHEME,
-    Scheme,
-    effective_sample_size,
-    get_scheme,
-    systematic,
-)
+from ghostbusters.inference.options import DEFAULT_INIT, ParticleOptions
+from ghostbusters.inference.options import check_particles as check_particles  # display.live
+from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, PROPOSALS, Proposal
+from ghostbusters.inference.resampling import DEFAULT_SCHEME, effective_sample_size, systematic
 from ghostbusters.models.ghosts import GhostModel, Transition, draw_from_cdf
 from ghostbusters.tables import freeze
 from ghostbusters.world import World
-
-PROPOSALS = ("bootstrap", "optimal")
-INITS = ("stratified", "uniform", "random")
-DEFAULT_INIT = "stratified"
 
 
 def _excluded(n: int, exclude: int | tuple[int, ...] | None) -> np.ndarray:
@@ -149,7 +144,8 @@ def random_cells(n: int, shape: tuple[int, ...], rng: np.random.Generator,
 
 def initial_cells(init: str, n: int, m: int, rng: np.random.Generator,
                   exclude: int | tuple[int, ...] | None = None) -> np.ndarray:
-    """(m,) initial cells by the ``init`` option (one of :data:`INITS`)."""
+    """(m,) initial cells by the ``init`` option (one of
+    :data:`~ghostbusters.inference.options.INITS`)."""
     if init == "stratified":
         return stratified_cells(n, m, rng, exclude)
     if init == "uniform":
@@ -288,20 +284,7 @@ def draw_rows(terms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return draw_from_cdf(np.cumsum(terms, axis=1), rng)
 
 
-class ParticleOptions:
-    """The options every particle filter takes, as :func:`configure` sets them (declared for
-    the type checker: the one-ghost and the joint layouts share them)."""
-
-    num_particles: int
-    scheme_name: str
-    scheme: Scheme
-    ess: float | None
-    init: str
-    proposal: str
-    resamples: int
-
-
-class ParticleFilter(InferenceModule, ParticleOptions):
+class ParticleFilter(InferenceModule):
     """A particle filter per ghost: ``particles`` are ``(G, N)`` int32 cells, ``weights``
     ``(G, N)``. Each ghost's row is updated in a handful of array operations over its ``N``
     particles; no step touches all ``n`` cells (only reading :attr:`beliefs` does).
@@ -316,10 +299,12 @@ class ParticleFilter(InferenceModule, ParticleOptions):
         or one more times), ``uniform`` (the cells of :func:`spread` in a random order:
         :func:`even_cells`; biased unless ``n`` divides ``N``) or ``random`` (independent
         uniform draws).
-    proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal``.
+    proposal : ``bootstrap`` (move by the model, weight by the sensor) or ``optimal``
+        (:data:`~ghostbusters.inference.proposals.PROPOSALS`).
 
-    Context-dependent ghost models (``dispersing``) contribute their one-ghost approximation;
-    the ``joint`` filter tracks them exactly.
+    All of them are checked once, into :attr:`options`. Context-dependent ghost models
+    (``dispersing``) contribute their one-ghost approximation; the ``joint`` filter tracks
+    them exactly.
     """
 
     name = "particle"
@@ -327,50 +312,49 @@ class ParticleFilter(InferenceModule, ParticleOptions):
 
     def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = DEFAULT_INIT,
-                 proposal: str = "bootstrap") -> None:
-        configure(self, particles, resampling, ess, init, proposal)
+                 proposal: str = DEFAULT_PROPOSAL) -> None:
+        self.options = ParticleOptions(particles, resampling, ess, init, proposal)
+        self.resamples = 0
+
+    @property
+    def num_particles(self) -> int:
+        return self.options.particles
+
+    def spec(self) -> str:
+        """The spec that makes this filter (:meth:`ParticleOptions.spec`)."""
+        return self.options.spec(self.name)
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world, rng)
         board, ghost_models = world.board, world.ghost_models
-        g, m = len(ghost_models), self.num_particles
+        g, m, init = len(ghost_models), self.num_particles, self.options.init
         # int32 cells: half the memory traffic of int64 (boards have fewer than 2**31 cells).
-        if self.init == "random":
+        if init == "random":
             self.particles = rng.integers(board.n, size=(g, m), dtype=np.int32)
         else:
             # One draw per ghost, each in a random order: an order periodic in the cells
             # defeats systematic resampling (see the module docstring).
-            self.particles = np.array([initial_cells(self.init, board.n, m, rng)
+            self.particles = np.array([initial_cells(init, board.n, m, rng)
                                        for _ in range(g)], dtype=np.int32).reshape(g, m)
         self.weights = np.full((g, m), 1.0 / m)
         self._work = Workspace()
         self.captured = np.zeros(g, dtype=bool)
         self.resamples = 0
-        self._pending: int | None = None  # optimal proposal: Pacman's cell of a deferred move
+        self._proposal: Proposal = PROPOSALS.get(self.options.proposal)()
         self._beliefs: np.ndarray | None = None
         self._tables = [move_table(board, model) for model in ghost_models]
+        self._scheme = self.options.scheme
         # Large sets resampled by the systematic comb after every reading take the fused path.
-        self._comb = (kernels.worth(m) and self.scheme is systematic and self.ess is None
-                      and self.proposal == "bootstrap")
+        self._comb = (kernels.worth(m) and self._scheme is systematic
+                      and self.options.ess is None and self._proposal.fuses)
         # The evidence's ghost of each row (a one-ghost filter tracks some ghost g).
         self.ghost_ids = list(range(g))
 
-    # -- steps (one row per ghost, each vectorised over its particles) --------------------
+    # -- the protocol: the proposal composes the steps below ------------------------------
     def _living(self, evidence: Evidence) -> list[int]:
         self.captured |= evidence.captured[self.ghost_ids]
         living: list[int] = np.flatnonzero(~self.captured).tolist()
         return living
-
-    def _reinitialise(self, g: int, evidence: Evidence) -> None:
-        """The lecture's rule for impossible evidence: start the particles again (counted),
-        by the ``init`` rule, over the cells the evidence does not rule out."""
-        n, m = self.board.n, self.num_particles
-        self.particles[g] = initial_cells(self.init, n, m, self.rng, evidence.ruled_out)
-        self.weights[g] = 1.0 / m
-        self.resets += 1
-
-    def _should_resample(self, w: np.ndarray) -> bool:
-        return self.ess is None or effective_sample_size(w) < self.ess * self.num_particles
 
     def elapse(self, evidence: Evidence) -> None:
         self._elapse(evidence, self._living(evidence))
@@ -378,49 +362,69 @@ class ParticleFilter(InferenceModule, ParticleOptions):
     def _elapse(self, evidence: Evidence, living: list[int]) -> None:
         """Move the particles of the ghosts in ``living``."""
         self._beliefs = None
-        pending, self._pending = self._pending, None
-        for g in living:
-            cells, w = self.particles[g], self.weights[g]
-            if pending is not None:  # two elapses in a row: make the deferred move first
-                sample_successors(self._tables[g], cells, self.rng, cells, self._work)
-            for c in evidence.ruled_out_before:
-                at = cells == c
-                if at.any():
-                    w[at] = 0.0  # ruled out: in the hunt, Pacman's move would have caught it
-            if evidence.ruled_out_before and not w.any():
-                self._reinitialise(g, evidence)
-                continue
-            if self.proposal == "bootstrap":
-                sample_successors(self._tables[g], cells, self.rng, cells, self._work)
-        if self.proposal == "optimal" and living:
-            self._pending = True  # the move waits for the reading
+        self._proposal.elapse(self, living, evidence)
 
     def observe(self, evidence: Evidence) -> None:
         self._beliefs = None
-        pending, self._pending = self._pending, None
-        for g in self._living(evidence):
-            ghost = self.ghost_ids[g]
-            if pending is not None:
-                self._observe_optimal(g, ghost, evidence)
-                continue
-            w, m = self.weights[g], self.num_particles
-            like = evidence.likelihood_at(ghost, self.particles[g],
-                                          self._work.get("like", (m,), np.float64), self._work)
-            if self._comb:
-                self._weigh_and_comb(g, evidence, like)
-                continue
-            w *= like
-            total = w.sum()
-            if not total > 0:
-                self._reinitialise(g, evidence)
-            elif self._should_resample(w):
-                parents = self.scheme(w, m, self.rng)
-                self.particles[g] = np.take(self.particles[g], parents,
-                                            out=self._work.get("cells", (m,), np.int32))
-                w.fill(1.0 / m)
-                self.resamples += 1
-            else:
-                w /= total  # long games never underflow
+        self._proposal.observe(self, self._living(evidence), evidence)
+
+    # -- steps of one ghost's row g (each vectorised over its particles) -------------------
+    def _reinitialise(self, g: int, evidence: Evidence) -> None:
+        """The lecture's rule for impossible evidence: start the particles again (counted),
+        by the ``init`` rule, over the cells the evidence does not rule out."""
+        n, m = self.board.n, self.num_particles
+        self.particles[g] = initial_cells(self.options.init, n, m, self.rng, evidence.ruled_out)
+        self.weights[g] = 1.0 / m
+        self.resets += 1
+
+    def _should_resample(self, w: np.ndarray) -> bool:
+        ess = self.options.ess
+        return ess is None or effective_sample_size(w) < ess * self.num_particles
+
+    def condition(self, g: int, evidence: Evidence) -> bool:
+        cells, w = self.particles[g], self.weights[g]
+        for c in evidence.ruled_out_before:
+            at = cells == c
+            if at.any():
+                w[at] = 0.0  # ruled out: in the hunt, Pacman's move would have caught it
+        if evidence.ruled_out_before and not w.any():
+            self._reinitialise(g, evidence)
+            return False
+        return True
+
+    def move(self, g: int, evidence: Evidence) -> None:
+        self.make(g, None)
+
+    def moves(self, g: int, evidence: Evidence) -> None:
+        return None  # the move is made from the row's cells as they are then
+
+    def make(self, g: int, moves: Any) -> None:
+        cells = self.particles[g]
+        sample_successors(self._tables[g], cells, self.rng, cells, self._work)
+
+    def first(self, evidence: Evidence) -> bool:
+        return False  # the first reading reweights the prior like any other
+
+    def reweight(self, g: int, evidence: Evidence) -> None:
+        ghost = self.ghost_ids[g]
+        w, m = self.weights[g], self.num_particles
+        like = evidence.likelihood_at(ghost, self.particles[g],
+                                      self._work.get("like", (m,), np.float64), self._work)
+        if self._comb:
+            self._weigh_and_comb(g, evidence, like)
+            return
+        w *= like
+        total = w.sum()
+        if not total > 0:
+            self._reinitialise(g, evidence)
+        elif self._should_resample(w):
+            parents = self._scheme(w, m, self.rng)
+            self.particles[g] = np.take(self.particles[g], parents,
+                                        out=self._work.get("cells", (m,), np.int32))
+            w.fill(1.0 / m)
+            self.resamples += 1
+        else:
+            w /= total  # long games never underflow
 
     def _weigh_and_comb(self, g: int, evidence: Evidence, like: np.ndarray) -> None:
         """The bootstrap observe with systematic resampling after every reading, as two
@@ -438,10 +442,11 @@ class ParticleFilter(InferenceModule, ParticleOptions):
         w.fill(1.0 / m)
         self.resamples += 1
 
-    def _observe_optimal(self, g: int, ghost: int, evidence: Evidence) -> None:
+    def adapt(self, g: int, moves: Any, evidence: Evidence) -> None:
         """Weight by the predictive likelihood, resample, then move by the adapted proposal."""
         m = self.num_particles
-        terms, succ = optimal_weights(self._tables[g], evidence, ghost, self.particles[g])
+        terms, succ = optimal_weights(self._tables[g], evidence, self.ghost_ids[g],
+                                      self.particles[g])
         w = self.weights[g]
         w *= terms.sum(axis=1)
         total = w.sum()
@@ -449,7 +454,7 @@ class ParticleFilter(InferenceModule, ParticleOptions):
             self._reinitialise(g, evidence)
             return
         if self._should_resample(w):
-            idx = self.scheme(w, m, self.rng)
+            idx = self._scheme(w, m, self.rng)
             w.fill(1.0 / m)
             self.resamples += 1
             terms, succ = terms[idx], succ[idx]
@@ -459,16 +464,24 @@ class ParticleFilter(InferenceModule, ParticleOptions):
         self.particles[g] = succ[np.arange(m), draw_rows(terms, self.rng)]
 
     # -- reading -------------------------------------------------------------------------
+    def histogram(self) -> np.ndarray:
+        g, n = self.num_ghosts, self.board.n
+        flat = (self.particles + (np.arange(g) * n)[:, None]).ravel()
+        out: np.ndarray = np.bincount(flat, weights=self.weights.ravel(),
+                                      minlength=g * n).reshape(g, n)
+        return out
+
+    def predicted(self, moves: dict[int, Any]) -> np.ndarray:
+        """The histogram pushed through each living ghost's model (a deferred move)."""
+        out = self.histogram()
+        for k in np.flatnonzero(~self.captured).tolist():
+            out[k] = self._tables[k].transition.elapse(out[k])
+        return out
+
     @property
     def beliefs(self) -> np.ndarray:
         if self._beliefs is None:
-            g, n = self.num_ghosts, self.board.n
-            flat = (self.particles + (np.arange(g) * n)[:, None]).ravel()
-            out = np.bincount(flat, weights=self.weights.ravel(), minlength=g * n).reshape(g, n)
-            if self._pending is not None:
-                # A deferred move: the prediction is the histogram pushed through the model.
-                for k in np.flatnonzero(~self.captured).tolist():
-                    out[k] = self._tables[k].transition.elapse(out[k])
+            out = self._proposal.histogram(self)
             out[self.captured] = 0.0
             total = out.sum(axis=1, keepdims=True)
             np.divide(out, total, out=out, where=total > 0)
@@ -478,7 +491,7 @@ class ParticleFilter(InferenceModule, ParticleOptions):
 
     def stats(self) -> dict[str, int]:
         out = {"resets": int(self.resets)}
-        if self.ess is not None:
+        if self.options.ess is not None:
             out["resamples"] = int(self.resamples)
         return out
 
@@ -494,9 +507,13 @@ class ParticleGhostInference(GhostInference):
 
     def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = DEFAULT_INIT,
-                 proposal: str = "bootstrap") -> None:
+                 proposal: str = DEFAULT_PROPOSAL) -> None:
         self._filter = ParticleFilter(particles=particles, resampling=resampling, ess=ess,
                                       init=init, proposal=proposal)
+
+    @property
+    def options(self) -> ParticleOptions:
+        return self._filter.options
 
     def initialize(self, world: World, ghost: int, rng: np.random.Generator) -> None:
         super().initialize(world, ghost, rng)
@@ -530,52 +547,3 @@ class ParticleGhostInference(GhostInference):
     @resets.setter
     def resets(self, value: int) -> None:
         pass  # the count lives in the wrapped filter
-
-
-def configure(module: ParticleOptions, particles: Any, resampling: Any, ess: Any, init: Any,
-              proposal: Any) -> None:
-    """Check the options every particle filter takes and set them on ``module``."""
-    module.num_particles = check_particles(particles)
-    module.scheme_name = str(resampling)
-    module.scheme = get_scheme(module.scheme_name)
-    module.ess = check_ess(ess)
-    module.init = check_choice("init", init, INITS)
-    module.proposal = check_choice("proposal", proposal, PROPOSALS)
-    module.resamples = 0
-
-
-#: The most particles per ghost a filter takes (about 45 bytes of arrays each).
-MAX_PARTICLES = 10_000_000
-
-
-def check_particles(particles: Any) -> int:
-    """``particles`` as a whole number ``1..MAX_PARTICLES``, or :class:`GhostbustersError`."""
-    try:
-        value = int(particles)
-    except (TypeError, ValueError, OverflowError):  # OverflowError: inf
-        value = None
-    if value is None or value != particles or not 1 <= value <= MAX_PARTICLES:
-        raise GhostbustersError(
-            f"particles must be a whole number 1..{MAX_PARTICLES:,}, got {particles!r}"
-        )
-    return value
-
-
-def check_ess(ess: Any) -> float | None:
-    """``ess`` as a fraction in ``(0, 1]`` or ``None``, or :class:`GhostbustersError`."""
-    if ess is None or (isinstance(ess, str) and ess.lower() in ("none", "always", "")):
-        return None
-    try:
-        value = float(ess)
-    except (TypeError, ValueError):
-        value = float("nan")
-    if not 0 < value <= 1:
-        raise GhostbustersError(f"ess must be a fraction in (0, 1] or None, got {ess!r}")
-    return value
-
-
-def check_choice(option: str, value: Any, choices: Sequence[str]) -> str:
-    """``value`` if it is one of ``choices``, or :class:`GhostbustersError` naming them."""
-    if value not in choices:
-        raise GhostbustersError(f"unknown {option} {value!r}; choose from {', '.join(choices)}")
-    return str(value)
