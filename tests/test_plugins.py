@@ -132,6 +132,13 @@ def check_scheme(scheme) -> None:
     assert set(np.unique(picked)) <= {1, 3, 4}, "a zero weight is never drawn"
 
 
+def check_proposal(entry: Entry) -> None:
+    """Both particle layouts, moved by the proposal, keep the inference contract."""
+    for layout in ("particle:300", "joint:500"):
+        report = check_inference(f"{layout},proposal={entry.name}")
+        assert report.ok, report.violations
+
+
 def check_view(cls: type, entry: Entry) -> None:
     assert issubclass(cls, BoardWindow) and cls.name == entry.name
     assert any(k.label for k in cls.KEYS), "a view's key table drives it and its help"
@@ -154,6 +161,8 @@ def check_entry(kind: str, entry: Entry) -> None:
         check_inference_module(entry)
     elif kind == "resampling scheme":
         check_scheme(obj)
+    elif kind == "proposal":
+        check_proposal(entry)
     elif kind == "view":
         check_view(obj, entry)
     else:  # a new registry needs its contract here

@@ -1,7 +1,7 @@
 """``ghostbusters plugins``: every kind of plug-in and its entries, read from the registries.
 
 :func:`registries` is the one list of the kinds (ghost models, sensors, agents, inference
-modules, resampling schemes, views); the command prints each entry's name, aliases, help and
+modules, particle proposals, resampling schemes, views); the command prints each entry's name, aliases, help and
 capabilities, and the names installed packages add through entry points (not loaded).
 """
 
@@ -16,12 +16,13 @@ def registries() -> list[Registry]:
     """Every registry, in the order the command prints them."""
     from ghostbusters.display.shell import VIEWS
     from ghostbusters.game.agents import AGENTS
+    from ghostbusters.inference.proposals import PROPOSALS
     from ghostbusters.inference.resampling import SCHEMES
     from ghostbusters.inference.spec import INFERENCE
     from ghostbusters.models.ghosts import GHOST_MODELS
     from ghostbusters.models.sensors import SENSORS
 
-    return [GHOST_MODELS, SENSORS, AGENTS, INFERENCE, SCHEMES, VIEWS]
+    return [GHOST_MODELS, SENSORS, AGENTS, INFERENCE, PROPOSALS, SCHEMES, VIEWS]
 
 
 def _capabilities(entry: Entry) -> str:
