@@ -1,8 +1,9 @@
 """``ghostbusters plugins``: every kind of plug-in and its entries, read from the registries.
 
 :func:`registries` is the one list of the kinds (ghost models, sensors, agents, inference
-modules, particle proposals, resampling schemes, views); the command prints each entry's name, aliases, help and
-capabilities, and the names installed packages add through entry points (not loaded).
+modules, particle proposals, resampling schemes, views); the command prints each entry's
+name, aliases, help and capabilities, and the names installed packages add through entry
+points (not loaded).
 """
 
 from __future__ import annotations

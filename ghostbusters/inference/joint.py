@@ -59,13 +59,8 @@ from ghostbusters.inference.particle import (
     random_cells,
     sample_successors,
 )
-from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, PROPOSALS, Proposal
-from ghostbusters.inference.resampling import (
-    DEFAULT_SCHEME,
-    effective_sample_size,
-    log_of_weights,
-    normalise_log_weights,
-)
+from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, ParticleLayout
+from ghostbusters.inference.resampling import DEFAULT_SCHEME, log_of_weights, normalise_log_weights
 from ghostbusters.models.ghosts import GhostModel, draw_from_cdf, sample_moves
 from ghostbusters.world import World
 
@@ -105,7 +100,7 @@ def padded_moves(board: Board, model: GhostModel) -> tuple[np.ndarray, np.ndarra
     return board.tables.get(model.table_key("joint-moves"), make)
 
 
-class JointParticleFilter(InferenceModule):
+class JointParticleFilter(ParticleLayout, InferenceModule):
     """Particles over the ghosts' joint state, ``(N, G)`` cells (``-1`` = captured).
 
     Parameters
@@ -131,17 +126,8 @@ class JointParticleFilter(InferenceModule):
     def __init__(self, particles: int = 1000, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = DEFAULT_INIT,
                  proposal: str = DEFAULT_PROPOSAL) -> None:
-        self.options = ParticleOptions(particles, resampling, ess, init, proposal)
-        self.resamples = 0
+        super().__init__(ParticleOptions(particles, resampling, ess, init, proposal))
         self.pins = 0
-
-    @property
-    def num_particles(self) -> int:
-        return self.options.particles
-
-    def spec(self) -> str:
-        """The spec that makes this filter (:meth:`ParticleOptions.spec`)."""
-        return self.options.spec(self.name)
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world, rng)
@@ -149,12 +135,9 @@ class JointParticleFilter(InferenceModule):
         self.captured = np.zeros(len(ghost_models), dtype=bool)
         self.particles = self._prior(np.arange(len(ghost_models)), None)
         self.log_weights = np.zeros(self.num_particles)
-        self.resamples = 0
         self.pins = 0
         self._tables: list[MoveTable] = [move_table(board, m) for m in ghost_models]
-        self._beliefs: np.ndarray | None = None
-        self._proposal: Proposal = PROPOSALS.get(self.options.proposal)()
-        self._scheme = self.options.scheme
+        self.start()
 
     def _prior(self, ghosts: np.ndarray, avoid: tuple[int, ...] | None) -> np.ndarray:
         """(N, len(ghosts)) cells from the uniform prior (leaving out the ``avoid`` cells)."""
@@ -298,10 +281,6 @@ class JointParticleFilter(InferenceModule):
         else:
             self.log_weights = log_of_weights(weights)  # keep them on a safe scale
 
-    def _should_resample(self, weights: np.ndarray) -> bool:
-        ess = self.options.ess
-        return ess is None or effective_sample_size(weights) < ess * self.num_particles
-
     def adapt(self, block: int, moves: Any, evidence: Evidence) -> None:
         """Weight by each particle's predictive likelihood, resample, then make the move by
         the fully adapted proposal, one ghost at a time (each vectorised over particles)."""
@@ -384,19 +363,8 @@ class JointParticleFilter(InferenceModule):
         """(N,) the particles' normalised weights."""
         return normalise_log_weights(self.log_weights)[0]
 
-    @property
-    def beliefs(self) -> np.ndarray:
-        """(G, n) each ghost's marginal: the weighted histogram of its column."""
-        if self._beliefs is None:
-            out = self._proposal.histogram(self)
-            out[self.captured] = 0.0
-            total = out.sum(axis=1, keepdims=True)
-            np.divide(out, total, out=out, where=total > 0)
-            out.flags.writeable = False
-            self._beliefs = out
-        return self._beliefs
-
     def histogram(self) -> np.ndarray:
+        """(G, n) each ghost's marginal: the weighted histogram of its column."""
         g, n = self.num_ghosts, self.board.n
         cells = self.particles
         keep = cells >= 0

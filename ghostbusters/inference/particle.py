@@ -79,8 +79,8 @@ from ghostbusters.evidence import Evidence, GhostEvidence
 from ghostbusters.inference.base import GhostInference, InferenceModule
 from ghostbusters.inference.options import DEFAULT_INIT, ParticleOptions
 from ghostbusters.inference.options import check_particles as check_particles  # display.live
-from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, PROPOSALS, Proposal
-from ghostbusters.inference.resampling import DEFAULT_SCHEME, effective_sample_size, systematic
+from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, ParticleLayout
+from ghostbusters.inference.resampling import DEFAULT_SCHEME, systematic
 from ghostbusters.models.ghosts import GhostModel, Transition, draw_from_cdf
 from ghostbusters.tables import freeze
 from ghostbusters.world import World
@@ -284,7 +284,7 @@ def draw_rows(terms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return draw_from_cdf(np.cumsum(terms, axis=1), rng)
 
 
-class ParticleFilter(InferenceModule):
+class ParticleFilter(ParticleLayout, InferenceModule):
     """A particle filter per ghost: ``particles`` are ``(G, N)`` int32 cells, ``weights``
     ``(G, N)``. Each ghost's row is updated in a handful of array operations over its ``N``
     particles; no step touches all ``n`` cells (only reading :attr:`beliefs` does).
@@ -313,16 +313,7 @@ class ParticleFilter(InferenceModule):
     def __init__(self, particles: int = 300, resampling: str = DEFAULT_SCHEME,
                  ess: float | None = None, init: str = DEFAULT_INIT,
                  proposal: str = DEFAULT_PROPOSAL) -> None:
-        self.options = ParticleOptions(particles, resampling, ess, init, proposal)
-        self.resamples = 0
-
-    @property
-    def num_particles(self) -> int:
-        return self.options.particles
-
-    def spec(self) -> str:
-        """The spec that makes this filter (:meth:`ParticleOptions.spec`)."""
-        return self.options.spec(self.name)
+        super().__init__(ParticleOptions(particles, resampling, ess, init, proposal))
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world, rng)
@@ -339,11 +330,8 @@ class ParticleFilter(InferenceModule):
         self.weights = np.full((g, m), 1.0 / m)
         self._work = Workspace()
         self.captured = np.zeros(g, dtype=bool)
-        self.resamples = 0
-        self._proposal: Proposal = PROPOSALS.get(self.options.proposal)()
-        self._beliefs: np.ndarray | None = None
+        self.start()
         self._tables = [move_table(board, model) for model in ghost_models]
-        self._scheme = self.options.scheme
         # Large sets resampled by the systematic comb after every reading take the fused path.
         self._comb = (kernels.worth(m) and self._scheme is systematic
                       and self.options.ess is None and self._proposal.fuses)
@@ -376,10 +364,6 @@ class ParticleFilter(InferenceModule):
         self.particles[g] = initial_cells(self.options.init, n, m, self.rng, evidence.ruled_out)
         self.weights[g] = 1.0 / m
         self.resets += 1
-
-    def _should_resample(self, w: np.ndarray) -> bool:
-        ess = self.options.ess
-        return ess is None or effective_sample_size(w) < ess * self.num_particles
 
     def condition(self, g: int, evidence: Evidence) -> bool:
         cells, w = self.particles[g], self.weights[g]
@@ -477,17 +461,6 @@ class ParticleFilter(InferenceModule):
         for k in np.flatnonzero(~self.captured).tolist():
             out[k] = self._tables[k].transition.elapse(out[k])
         return out
-
-    @property
-    def beliefs(self) -> np.ndarray:
-        if self._beliefs is None:
-            out = self._proposal.histogram(self)
-            out[self.captured] = 0.0
-            total = out.sum(axis=1, keepdims=True)
-            np.divide(out, total, out=out, where=total > 0)
-            out.flags.writeable = False
-            self._beliefs = out
-        return self._beliefs
 
     def stats(self) -> dict[str, int]:
         out = {"resets": int(self.resets)}

@@ -2,7 +2,9 @@
 
 The map of this module
 ----------------------
-- :class:`ParticleLayout` -- what a proposal asks of the particles it moves. The one-ghost
+- :class:`ParticleLayout` -- what a proposal asks of the particles it moves, and what both
+  layouts share (the options, the resampling rule, :attr:`~ParticleLayout.beliefs` as the
+  proposal's histogram normalised, :meth:`~ParticleLayout.spec`). The one-ghost
   filter (:class:`~ghostbusters.inference.particle.ParticleFilter`, ``(G, N)`` particles, one
   *block* per ghost row) and the joint filter
   (:class:`~ghostbusters.inference.joint.JointParticleFilter`, ``(N, G)``, one block of every
@@ -37,45 +39,101 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from ghostbusters.evidence import Evidence
+from ghostbusters.inference.resampling import Scheme, effective_sample_size
 from ghostbusters.registry import Registry
 
+if TYPE_CHECKING:  # options.py reads this module's registry
+    from ghostbusters.inference.options import ParticleOptions
 
-class ParticleLayout(Protocol):
-    """The steps a proposal composes (see the module docstring); ``block`` is a ghost's row
-    in the one-ghost layout and ``0`` (every particle) in the joint one."""
 
+class ParticleLayout(ABC):
+    """The steps a proposal composes (see the module docstring), and what both layouts share.
+
+    ``block`` is a ghost's row in the one-ghost layout and ``0`` (every particle) in the joint
+    one. A layout calls :meth:`start` in its ``initialize`` and keeps ``captured`` (a bool per
+    ghost).
+    """
+
+    name: str
+    captured: np.ndarray
+
+    def __init__(self, options: ParticleOptions) -> None:
+        self.options = options
+        self.resamples = 0
+
+    @property
+    def num_particles(self) -> int:
+        return self.options.particles
+
+    def spec(self) -> str:
+        """The spec that makes this filter (:meth:`ParticleOptions.spec`)."""
+        return self.options.spec(self.name)
+
+    def start(self) -> None:
+        """A new game: a fresh proposal (no state of the last game's), no beliefs yet."""
+        self.resamples = 0
+        self._proposal: Proposal = PROPOSALS.get(self.options.proposal)()
+        self._scheme: Scheme = self.options.scheme
+        self._beliefs: np.ndarray | None = None
+
+    def _should_resample(self, weights: np.ndarray) -> bool:
+        ess = self.options.ess
+        return ess is None or effective_sample_size(weights) < ess * self.num_particles
+
+    @property
+    def beliefs(self) -> np.ndarray:
+        """(G, n) each ghost's belief: the proposal's histogram, normalised (zero rows for
+        captured ghosts), read-only, computed once per step."""
+        if self._beliefs is None:
+            out = self._proposal.histogram(self)
+            out[self.captured] = 0.0
+            total = out.sum(axis=1, keepdims=True)
+            np.divide(out, total, out=out, where=total > 0)
+            out.flags.writeable = False
+            self._beliefs = out
+        return self._beliefs
+
+    @abstractmethod
     def condition(self, block: int, evidence: Evidence) -> bool:
         """Before a move: weight 0 for particles the evidence rules out; False when that left
         none, and they were started again (nothing to move)."""
 
+    @abstractmethod
     def move(self, block: int, evidence: Evidence) -> None:
         """Move the block's particles by the ghost model."""
 
+    @abstractmethod
     def moves(self, block: int, evidence: Evidence) -> Any:
         """What a move made later needs of the particles as they start to move (the
         layout's own; the proposal keeps it)."""
 
+    @abstractmethod
     def make(self, block: int, moves: Any) -> None:
         """Make a deferred move by the ghost model alone (a second elapse in a row)."""
 
+    @abstractmethod
     def reweight(self, block: int, evidence: Evidence) -> None:
         """Weigh by ``P(evidence | particle)`` and resample when due (or start again)."""
 
+    @abstractmethod
     def adapt(self, block: int, moves: Any, evidence: Evidence) -> None:
         """The fully adapted step of a deferred move: weigh by the predictive likelihood,
         resample when due, then draw each move in proportion to ``P(k) P(evidence | succ_k)``."""
 
+    @abstractmethod
     def first(self, evidence: Evidence) -> bool:
         """The first reading's exact posterior drawn directly, if the layout can (True)."""
 
+    @abstractmethod
     def histogram(self) -> np.ndarray:
         """(G, n) the particles' weighted histogram (a new array)."""
 
+    @abstractmethod
     def predicted(self, moves: dict[int, Any]) -> np.ndarray:
         """(G, n) the weighted histogram after the deferred ``moves`` (a new array)."""
 
