@@ -15,10 +15,11 @@ The map of this module
 - :class:`Proposal` -- the strategy: :meth:`~Proposal.elapse`, :meth:`~Proposal.observe` and
   :meth:`~Proposal.histogram` (what :attr:`beliefs` normalises). A filter makes a fresh one
   per game (``initialize``).
-- :data:`PROPOSALS` and :data:`DEFAULT_PROPOSAL` -- the registry by name (entry-point group
-  ``ghostbusters.proposals``): a new proposal is one file that subclasses :class:`Proposal`
-  and registers itself with ``@PROPOSALS.add``; the ``proposal=`` option of every particle
-  filter reads it (:mod:`ghostbusters.inference.options`).
+- :data:`PROPOSALS` and :data:`DEFAULT_PROPOSAL` -- the registry by name: a new proposal is
+  one class that subclasses :class:`Proposal`, registered where it is defined
+  (``@PROPOSALS.add``) or by another package under the entry-point group
+  ``ghostbusters.proposals``; the ``proposal=`` option of every particle filter reads it
+  (:mod:`ghostbusters.inference.options`), so both layouts take it at once.
 - :class:`Bootstrap` -- move by the ghost model, weigh by the readings (the default).
 - :class:`Optimal` -- the fully adapted filter: the move waits for the next reading.
 
