@@ -9,7 +9,7 @@ The map of this module
   ``snapshot`` (views: what ``ghostbusters play`` / ``snapshot`` run with the parsed
   arguments, objects or ``"module:attr"``).
 - :class:`Registry` -- the entries of one kind (ghost models, sensors, agents, inference,
-  resampling schemes, views), registered **by keyword** (``register(name, target,
+  particle proposals, resampling schemes, views), registered **by keyword** (``register(name, target,
   aliases=(...), help=...)``) where the plug-in is defined, or by another package through an
   entry-point group (``ghostbusters.ghosts``, ``.sensors``, ``.agents``, ``.inference``,
   ``.views``). The command line's choices, help, memory budget and dispatch read it; the tests

@@ -49,7 +49,7 @@ def cmd_plugins(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plugins", help="list every registered plug-in: models, sensors, agents, "
-                                       "inference, resampling schemes, views",
+                                       "inference, proposals, resampling schemes, views",
                        description="List the registered plug-ins of every kind, with their help "
                                    "and capabilities (the memory estimate, whether an agent "
                                    "sees the true ghosts, what a view can show).")
