@@ -534,7 +534,7 @@ def test_the_template_answers_what_the_grader_checks():
 
     assert f"sums to 1 within {plain(SUM_TOLERANCE)}" in text
     assert f"no entry below -{plain(NEGATIVE_TOLERANCE)}" in text
-    assert text.count("self.resets += 1") >= 3 and "ghostbusters check" in text
+    assert text.count("self.count_reset()") >= 3 and "ghostbusters check" in text
     assert "np.delete(particles, g, axis=1)" in text
     assert "never the cells they move to in this step" in text
     assert 'load_layout("oneHunt")`` fails there' in text

@@ -40,7 +40,7 @@ class DenseForward(GhostInference):
             self._belief = belief / total
         else:
             self._belief = evidence.uniform()
-            self.resets += 1
+            self.count_reset()
 
     @property
     def belief(self):

@@ -83,13 +83,9 @@ def replay(
     module.initialize(record.world, rng)
     beliefs = np.empty((record.turns, record.num_ghosts, record.board.n))
     for t, ev in enumerate(record.evidences()):
-        if t:
-            module.elapse(ev)
-        module.observe(ev)
+        module.update(ev)
         beliefs[t] = module.beliefs
-    stats = module.stats() if hasattr(module, "stats") else {}
-    return Replay(name=getattr(module, "name", type(module).__name__), beliefs=beliefs,
-                  resets=int(stats.get("resets", 0)))
+    return Replay(name=module.name, beliefs=beliefs, resets=int(module.stats().get("resets", 0)))
 
 
 def smooth_record(record: GameRecord, capture: bool = True) -> GameSmoothing:

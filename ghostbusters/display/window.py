@@ -58,6 +58,7 @@ from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, GameSession, Hunter, Listener, TurnEvent, Watcher
 from ghostbusters.game.record import Recorder, record_path
+from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.spec import make_inference
 from ghostbusters.models.ghosts import GhostModel
 from ghostbusters.models.sensors import Sensor
@@ -224,24 +225,17 @@ class Match:
             module = make_inference(spec, **self.setup.options)
             module.initialize(game.world, streams.extra(1000 * change + k))
             for ev in self.history.evidences:
-                if ev.turn > 0:
-                    module.elapse(ev)
-                module.observe(ev)
+                module.update(ev)
             holder.inference = module
         self.event = replace(self.event, beliefs=self.hunter.inference.beliefs)
 
 
-def particles_of(module: Any, num_ghosts: int) -> list[np.ndarray] | None:
-    """Each ghost's particle cells, if ``module`` keeps particles: ``(G, N)`` per-ghost filters,
-    ``(N, G)`` joint ones (those keep ``log_weights``); ``None`` otherwise."""
-    particles = getattr(module, "particles", None)
-    if not isinstance(particles, np.ndarray) or particles.ndim != 2:
-        return None
-    if hasattr(module, "log_weights"):
-        particles = particles.T
-    if particles.shape[0] != num_ghosts:
-        return None
-    return list(particles)
+def particles_of(module: InferenceModule, num_ghosts: int) -> list[np.ndarray] | None:
+    """Each ghost's particle cells, if ``module`` keeps particles (its ``particle_set()``,
+    through any wrapper); ``None`` otherwise."""
+    found = module.particle_set()
+    cells = None if found is None else found.by_ghost
+    return None if cells is None or cells.shape[0] != num_ghosts else list(cells)
 
 
 MOVE_KEYS = {

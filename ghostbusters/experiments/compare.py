@@ -8,8 +8,8 @@ The map of this module
   order (the agents comparison uses it too).
 - :func:`play_compared` -- one seed's work (a function of the seed alone): the reference game
   with every module watching, then one game per module with that module driving.
-- :class:`Timed` -- wraps a module: times its updates and turns its exceptions into one-line
-  :class:`~ghostbusters.errors.GhostbustersError` naming the spec.
+- :class:`Timed` -- wraps a module (a :class:`~ghostbusters.inference.wrapper.ModuleWrapper`):
+  times its updates; everything else is the wrapped module's.
 - :class:`Scorer` -- the listener that measures every watcher against the reference each turn.
 - :class:`Comparison`, :class:`ModuleSummary` -- the aggregate, with CSV/JSON writers.
 
@@ -50,6 +50,7 @@ from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
 from ghostbusters.inference.base import InferenceModule, PerGhost
 from ghostbusters.inference.spec import ModuleSpec
+from ghostbusters.inference.wrapper import ModuleWrapper
 from ghostbusters.world import World
 
 REFERENCE = "exact"
@@ -65,7 +66,8 @@ def stream_key(spec: str) -> int:
 
 def particle_count(module: InferenceModule) -> int | None:
     """The number of particles a module uses, if it says (``particles`` or ``num_particles``)."""
-    probe: Any = module.factory() if isinstance(module, PerGhost) else module
+    inner = module.unwrapped
+    probe: Any = inner.factory() if isinstance(inner, PerGhost) else inner
     for attr in ("particles", "num_particles", "n_particles"):
         value = getattr(probe, attr, None)
         if isinstance(value, int | np.integer) and not isinstance(value, bool):
@@ -73,36 +75,32 @@ def particle_count(module: InferenceModule) -> int | None:
     return None
 
 
-class Timed(InferenceModule):
+class Timed(ModuleWrapper):
     """A module, timed: seconds spent per full update (elapse + observe + one beliefs read).
 
     Turn 0 (the first observe, with no elapse) is not counted. Reading the beliefs once per
     turn is included because some filters build them lazily from their particles. (Errors
     and broken contracts of plug-in modules are the guard's to report:
-    :mod:`ghostbusters.inference.guard`.)
+    :mod:`ghostbusters.inference.guard`.) The rest of the protocol (its particles for the
+    display, ``stats``, ``unwrapped``) is the wrapped module's.
     """
 
-    def __init__(self, inner: InferenceModule, spec: str) -> None:
-        self.inner = inner
-        self.spec = spec
-        self.name = getattr(inner, "name", spec)
+    def __init__(self, inner: InferenceModule, spec: str | None = None) -> None:
+        super().__init__(inner)
+        self.spec = spec if spec is not None else self.name
         self.seconds = 0.0
         self.updates = 0
         self._turn = 0.0
         self._fresh = False
 
-    def initialize(self, world: World, rng: np.random.Generator) -> None:
-        super().initialize(world, rng)
-        self.inner.initialize(world, rng)
-
     def elapse(self, evidence: Evidence) -> None:
         start = time.perf_counter()
-        self.inner.elapse(evidence)
+        super().elapse(evidence)
         self._turn = time.perf_counter() - start
 
     def observe(self, evidence: Evidence) -> None:
         start = time.perf_counter()
-        self.inner.observe(evidence)
+        super().observe(evidence)
         if evidence.turn > 0:
             self._turn += time.perf_counter() - start
             self._fresh = True
@@ -116,9 +114,6 @@ class Timed(InferenceModule):
             self.updates += 1
             self._fresh = False
         return out
-
-    def stats(self) -> dict[str, int]:
-        return self.inner.stats()
 
 
 @dataclass

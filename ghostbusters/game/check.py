@@ -31,6 +31,7 @@ from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.guard import belief_violations
 from ghostbusters.inference.spec import ModuleSpec
+from ghostbusters.inference.wrapper import ModuleWrapper
 from ghostbusters.world import World
 
 #: The worlds of the checks: a hunt small enough for ``exact-joint``, and the bust room.
@@ -73,12 +74,18 @@ class _StopScenario(Exception):  # noqa: N818 -- control flow, not an error
     """Ends one scenario after its first exception."""
 
 
-class _Runner:
-    """Feeds evidence to a module and checks it after every call."""
+class _Runner(ModuleWrapper):
+    """Wraps a module and checks it after every call of the protocol (``initialize``,
+    ``elapse``, ``observe``, so ``update`` too); :meth:`call` checks any other call.
 
-    def __init__(self, report: CheckReport, scenario: str, module: InferenceModule,
-                 world: World) -> None:
-        self.report, self.scenario, self.module, self.world = report, scenario, module, world
+    ``world`` is the one the beliefs are checked against (default: the one initialised).
+    """
+
+    def __init__(self, inner: InferenceModule, report: CheckReport | None = None,
+                 scenario: str = "check", world: World | None = None) -> None:
+        super().__init__(inner)
+        self.report = report if report is not None else CheckReport(self.name)
+        self.scenario, self.expected = scenario, world
         self.trace: list[np.ndarray] = []
 
     def call(self, method: str, fn: Callable[[], object],
@@ -89,7 +96,7 @@ class _Runner:
             fn()
             if callable(evidence):
                 evidence = evidence()
-            beliefs = self.module.beliefs
+            beliefs = self.inner.beliefs
         except Exception as exc:  # the module's code: every failure is a violation
             turn = "" if not isinstance(evidence, Evidence) else f", turn {evidence.turn}"
             self.report.add(f"{self.scenario}: {method}{turn} raised {type(exc).__name__}: "
@@ -98,24 +105,23 @@ class _Runner:
         turn = "" if evidence is None else f", turn {evidence.turn}"
         self.report.steps += 1
         observed = method != "elapse"
-        for problem in belief_violations(beliefs, evidence, self.world.num_ghosts,
-                                         self.world.n, observed and evidence is not None):
+        world = self.expected if self.expected is not None else self.world
+        for problem in belief_violations(beliefs, evidence, world.num_ghosts,
+                                         world.n, observed and evidence is not None):
             self.report.add(f"{self.scenario}: after {method}{turn}: {problem}")
         try:
             self.trace.append(np.array(beliefs, dtype=np.float64, copy=True))
         except (TypeError, ValueError):
             self.trace.append(np.full(1, np.nan))
 
-    def initialize(self, seed: int) -> None:
-        self.call("initialize", lambda: self.module.initialize(self.world,
-                                                               np.random.default_rng(seed)),
-                  None)
+    def initialize(self, world: World, rng: np.random.Generator) -> None:
+        self.call("initialize", functools.partial(super().initialize, world, rng), None)
 
     def observe(self, evidence: Evidence) -> None:
-        self.call("observe", lambda: self.module.observe(evidence), evidence)
+        self.call("observe", functools.partial(super().observe, evidence), evidence)
 
     def elapse(self, evidence: Evidence) -> None:
-        self.call("elapse", lambda: self.module.elapse(evidence), evidence)
+        self.call("elapse", functools.partial(super().elapse, evidence), evidence)
 
 
 def _hunt_evidence(world: World, seed: int, turns: int) -> Iterator[Evidence]:
@@ -130,13 +136,11 @@ def _hunt_evidence(world: World, seed: int, turns: int) -> Iterator[Evidence]:
 
 
 def _hunt(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> list[np.ndarray]:
-    runner = _Runner(report, f"hunt seed {seed}", spec.build(guard=False), world)
+    runner = _Runner(spec.build(guard=False), report, f"hunt seed {seed}")
     try:
-        runner.initialize(seed)
+        runner.initialize(world, np.random.default_rng(seed))
         for ev in _hunt_evidence(world, seed, 60):
-            if ev.turn:
-                runner.elapse(ev)
-            runner.observe(ev)
+            runner.update(ev)
     except _StopScenario:
         pass
     return runner.trace
@@ -144,19 +148,18 @@ def _hunt(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> lis
 
 def _impossible(report: CheckReport, spec: ModuleSpec, world: World) -> None:
     """A reading no cell can produce, then one more turn: the beliefs must reset, counted."""
-    runner = _Runner(report, "impossible evidence", spec.build(guard=False), world)
+    runner = _Runner(spec.build(guard=False), report, "impossible evidence")
     board, sensor = world.board, world.sensor
     g = world.num_ghosts
     try:
-        runner.initialize(0)
+        runner.initialize(world, np.random.default_rng(0))
         first = next(_hunt_evidence(world, 0, 0))
-        runner.observe(first)
-        before = int(runner.module.stats().get("resets", 0))
+        runner.update(first)
+        before = int(runner.stats().get("resets", 0))
         bad = Evidence.hunt(board, sensor, 1, cast(int, first.pacman),  # a hunt's: his cell
                             np.full(g, sensor.readings_on(board)), np.zeros(g, dtype=bool))
-        runner.elapse(bad)
-        runner.observe(bad)
-        after = int(runner.module.stats().get("resets", 0))
+        runner.update(bad)
+        after = int(runner.stats().get("resets", 0))
         if after <= before:
             report.add("impossible evidence: stats()['resets'] did not count the reset")
     except _StopScenario:
@@ -169,12 +172,14 @@ def _bust(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> Non
     """Probes (one on a ghost's own cell), waits, a missed bust and a hit bust."""
     from ghostbusters.game.bust import BustGame
 
-    runner = _Runner(report, f"bust seed {seed}", spec.build(guard=False), world)
+    # Bust mode's actions are not the hunt's turns (a probe is elapse + observe with two
+    # evidences, a bust an observe alone): the runner checks each action, on the module.
+    runner = _Runner(spec.build(guard=False), report, f"bust seed {seed}", world)
     made: list[BustGame] = []
     try:
         # initialize and the first time step
         runner.call("initialize + elapse",
-                    lambda: made.append(BustGame(world, runner.module, seed)),
+                    lambda: made.append(BustGame(world, runner.inner, seed)),
                     lambda: made[0].evidence)
         game = made[0]
         latest = lambda: game.evidence  # noqa: E731

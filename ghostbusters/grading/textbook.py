@@ -51,7 +51,7 @@ class TextbookParticleFilter(GhostInference):
         self.particles = spread(self.num_particles, np.arange(self.board.n))
 
     def _respread(self, away_from: Sequence[int]) -> None:
-        self.resets += 1
+        self.count_reset()
         cells = np.setdiff1d(np.arange(self.board.n), list(away_from))
         self.particles = spread(self.num_particles, cells)
 
@@ -104,7 +104,7 @@ class TextbookJointFilter(InferenceModule):
             weights *= np.where(p[:, g] >= 0, like, 0.0)
         self.caught = np.array(evidence.captured, dtype=bool)
         if weights.sum() <= 0:
-            self.resets += 1
+            self.count_reset()
             cells = np.setdiff1d(np.arange(self.board.n), [evidence.pacman])
             p = cells[self.rng.integers(cells.size, size=p.shape)]
         else:

@@ -209,14 +209,14 @@ class ExactInference(InferenceModule):
         self.filter = ExactFilter(world, 1, compiled=False)
 
     def observe(self, evidence: Evidence) -> None:
-        self.resets += self.filter.observe(
+        self.count_reset(self.filter.observe(
             evidence.likelihoods()[None], evidence.captured[None] if evidence.any_captured
-            else None, lambda games: evidence.uniform()[None])
+            else None, lambda games: evidence.uniform()[None]))
 
     def elapse(self, evidence: Evidence) -> None:
-        self.resets += self.filter.elapse(
+        self.count_reset(self.filter.elapse(
             (evidence.ruled_out_before,), evidence.captured[None] if evidence.any_captured
-            else None, lambda games: evidence.uniform()[None])
+            else None, lambda games: evidence.uniform()[None]))
 
     @property
     def beliefs(self) -> np.ndarray:
@@ -236,12 +236,12 @@ class ExactGhostInference(GhostInference):
         self.filter = ExactFilter.of(self.board, (self.ghost_model,), 1, compiled=False)
 
     def observe(self, evidence: GhostEvidence) -> None:
-        self.resets += self.filter.observe(evidence.likelihood[None, None], None,
-                                           lambda games: evidence.uniform()[None])
+        self.count_reset(self.filter.observe(evidence.likelihood[None, None], None,
+                                             lambda games: evidence.uniform()[None]))
 
     def elapse(self, evidence: GhostEvidence) -> None:
-        self.resets += self.filter.elapse((evidence.ruled_out_before,), None,
-                                          lambda games: evidence.uniform()[None])
+        self.count_reset(self.filter.elapse((evidence.ruled_out_before,), None,
+                                            lambda games: evidence.uniform()[None]))
 
     @property
     def belief(self) -> np.ndarray:

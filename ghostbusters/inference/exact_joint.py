@@ -138,7 +138,7 @@ class ExactJointInference(InferenceModule):
         one = np.zeros(self.board.n + 1)
         one[:-1] = evidence.uniform()
         self._set_product(one)
-        self.resets += 1
+        self.count_reset()
 
     def elapse(self, evidence: Evidence) -> None:
         """Move every living ghost; captures wait in the ``n`` coordinate for :meth:`observe`.

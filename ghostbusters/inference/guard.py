@@ -1,7 +1,8 @@
 """The run-time guard around inference modules the package did not write.
 
-- :class:`Guarded` -- wraps a module: every call's exception becomes one
-  :class:`ModuleError` line naming the module, the method and the turn; a call longer than
+- :class:`Guarded` -- wraps a module (a :class:`~ghostbusters.inference.wrapper.ModuleWrapper`:
+  ``unwrapped`` is the module, its particles reach the display): every call's exception becomes
+  one :class:`ModuleError` line naming the module, the method and the turn; a call longer than
   ``step_timeout`` seconds is stopped (where the platform has ``SIGALRM`` and this is the main
   thread); every read of ``beliefs`` is validated against the contract.
 - :func:`belief_violations` -- the contract on one ``(G, n)`` beliefs array, as a list of
@@ -17,6 +18,7 @@ prediction); after an ``observe``, no probability on a cell the evidence rules o
 
 from __future__ import annotations
 
+import functools
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -27,7 +29,8 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.base import InferenceModule, ParticleSet
+from ghostbusters.inference.wrapper import ModuleWrapper
 from ghostbusters.world import World
 
 #: How far a living ghost's belief may sum from 1.
@@ -107,22 +110,21 @@ def time_limit(seconds: float | None) -> Iterator[None]:
         signal.signal(signal.SIGALRM, old)
 
 
-class Guarded(InferenceModule):
+class Guarded(ModuleWrapper):
     """A module behind the guard (see the module docstring).
 
     Parameters
     ----------
     inner : the module.
-    spec : how the user named it (for messages).
+    spec : how the user named it (for messages; default: its name).
     step_timeout : seconds each call may take (``None``: no limit).
     """
 
-    def __init__(self, inner: InferenceModule, spec: str,
+    def __init__(self, inner: InferenceModule, spec: str | None = None,
                  step_timeout: float | None = None) -> None:
-        self.inner = inner
-        self.spec = spec
+        super().__init__(inner)
+        self.spec = spec if spec is not None else self.name
         self.step_timeout = step_timeout
-        self.name = getattr(inner, "name", spec)
         self._evidence: Evidence | None = None
         self._observed = False
         self._checked: np.ndarray | None = None
@@ -143,17 +145,16 @@ class Guarded(InferenceModule):
             raise error from exc
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
-        super().initialize(world, rng)
         self._evidence, self._observed, self._checked = None, False, None
-        self._call("initialize", lambda: self.inner.initialize(world, rng))
+        self._call("initialize", functools.partial(super().initialize, world, rng))
 
     def elapse(self, evidence: Evidence) -> None:
         self._evidence, self._observed, self._checked = evidence, False, None
-        self._call("elapse", lambda: self.inner.elapse(evidence))
+        self._call("elapse", functools.partial(super().elapse, evidence))
 
     def observe(self, evidence: Evidence) -> None:
         self._evidence, self._observed, self._checked = evidence, True, None
-        self._call("observe", lambda: self.inner.observe(evidence))
+        self._call("observe", functools.partial(super().observe, evidence))
 
     @property
     def beliefs(self) -> np.ndarray:
@@ -179,8 +180,5 @@ class Guarded(InferenceModule):
         except Exception:
             return {}
 
-    def __getattr__(self, name: str) -> Any:
-        # Attributes of the wrapped module (particles, weights...) for views that show them.
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
+    def particle_set(self) -> ParticleSet | None:
+        return self._call("particle_set", super().particle_set)

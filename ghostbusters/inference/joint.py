@@ -44,7 +44,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.evidence import Evidence
-from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.base import InferenceModule, ParticleSet
 from ghostbusters.inference.particle import (
     DEFAULT_INIT,
     MoveTable,
@@ -345,14 +345,14 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
             self.particles[:, g] = self.rng.permutation(self.scheme(like, m, self.rng))
         self.log_weights = np.zeros(m)
         if impossible:
-            self.resets += 1
+            self.count_reset()
 
     def _reset(self, living: np.ndarray, evidence: Evidence) -> None:
         """Impossible evidence: draw every living ghost afresh from the uniform prior over the
         cells the evidence does not rule out."""
         self.particles[:, living] = self._prior(living, evidence.ruled_out)
         self.log_weights = np.zeros(self.num_particles)
-        self.resets += 1
+        self.count_reset()
 
     # -- reading -------------------------------------------------------------------------
     @property
@@ -399,3 +399,6 @@ class JointParticleFilter(InferenceModule, ParticleOptions):
         if self.ess is not None:
             out["resamples"] = int(self.resamples)
         return out
+
+    def particle_set(self) -> ParticleSet:
+        return ParticleSet.of(self.particles, self.log_weights, "joint")

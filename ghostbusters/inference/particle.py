@@ -74,7 +74,7 @@ from ghostbusters import kernels
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence, GhostEvidence
-from ghostbusters.inference.base import GhostInference, InferenceModule
+from ghostbusters.inference.base import GhostInference, InferenceModule, ParticleSet
 from ghostbusters.inference.resampling import (
     DEFAULT_SCHEME,
     Scheme,
@@ -367,7 +367,7 @@ class ParticleFilter(InferenceModule, ParticleOptions):
         n, m = self.board.n, self.num_particles
         self.particles[g] = initial_cells(self.init, n, m, self.rng, evidence.ruled_out)
         self.weights[g] = 1.0 / m
-        self.resets += 1
+        self.count_reset()
 
     def _should_resample(self, w: np.ndarray) -> bool:
         return self.ess is None or effective_sample_size(w) < self.ess * self.num_particles
@@ -482,6 +482,10 @@ class ParticleFilter(InferenceModule, ParticleOptions):
             out["resamples"] = int(self.resamples)
         return out
 
+    def particle_set(self) -> ParticleSet:
+        with np.errstate(divide="ignore"):  # a weight of 0 is a log weight of -inf
+            return ParticleSet.of(self.particles, np.log(self.weights), "per-ghost")
+
 
 class ParticleGhostInference(GhostInference):
     """:class:`ParticleFilter` for one ghost, on the :class:`GhostInference` interface.
@@ -525,11 +529,10 @@ class ParticleGhostInference(GhostInference):
 
     @property
     def resets(self) -> int:
-        return self._filter.resets if hasattr(self, "_filter") else 0
+        return self._filter.resets  # the filter counts them
 
-    @resets.setter
-    def resets(self, value: int) -> None:
-        pass  # the count lives in the wrapped filter
+    def particle_set(self) -> ParticleSet:
+        return self._filter.particle_set()
 
 
 def configure(module: ParticleOptions, particles: Any, resampling: Any, ess: Any, init: Any,

@@ -29,7 +29,7 @@ class ExactInference(GhostInference):
         if total > 0:
             self._b = b / total
         else:
-            self.resets += 1
+            self.count_reset()
             self._b = np.array(evidence.uniform())
 
     def elapse(self, evidence):
@@ -54,7 +54,7 @@ class ParticleFilter(GhostInference):
         self.particles = _spread(self.num_particles, np.arange(self.board.n))
 
     def _respread(self, away_from):
-        self.resets += 1
+        self.count_reset()
         cells = np.setdiff1d(np.arange(self.board.n), list(away_from))
         self.particles = _spread(self.num_particles, cells)
 
@@ -108,7 +108,7 @@ class JointParticleFilter(InferenceModule):
         self.caught = np.array(evidence.captured, dtype=bool)
         total = w.sum()
         if total <= 0:
-            self.resets += 1
+            self.count_reset()
             cells = np.delete(np.arange(self.board.n), evidence.pacman)
             fresh = cells[self.rng.integers(cells.size, size=p.shape)]
             fresh[:, self.caught] = -1

@@ -57,9 +57,10 @@ far), ``.likelihood_at(g, cells)``. See :class:`JointParticleFilter` for what a 
 
 Impossible evidence (every cell, or every particle, gets probability 0) resets the belief to
 ``evidence.uniform()`` (uniform over every cell except Pacman's). Every reset -- this one, and
-the particle filters' "spread them evenly again" / "start again" below -- adds 1 to
-``self.resets`` (set to 0 by ``super().initialize``; the grader does not score it, but
-``ghostbusters check`` checks that impossible evidence is counted). A belief is a float array
+the particle filters' "spread them evenly again" / "start again" below -- is counted by
+``self.count_reset()`` (``self.resets``, read-only, is the count: 0 after
+``super().initialize``; the grader does not score it, but ``ghostbusters check`` checks that
+impossible evidence is counted). A belief is a float array
 of shape ``(n,)`` (the joint filter: ``(G, n)``) in which each living ghost's row sums to 1
 within 1e-6, with no NaN or infinity and no entry below -1e-12 (a caught ghost's row in the
 joint filter is exactly 0). All randomness comes from ``self.rng``.
@@ -136,7 +137,7 @@ class ParticleFilter(GhostInference):
 
         If every weight is 0, spread the particles evenly again over every cell but
         ``evidence.pacman`` (as in initialize, with the remaining n - 1 cells) (q7); that is a
-        reset (``self.resets += 1``).
+        reset (``self.count_reset()``).
 
         If you keep weights rather than dropping particles in ``elapse``, multiply them by the
         likelihood here (a particle ``elapse`` gave weight 0 stays at 0) before resampling;
@@ -149,7 +150,7 @@ class ParticleFilter(GhostInference):
         the ghost was not there -- then move every particle by sampling the ghost model, all
         at once (q6). If every particle was on those cells, spread them evenly over the other
         cells first (as in initialize, without the ``ruled_out_before`` cells) and move them
-        as usual; that is a reset (``self.resets += 1``)."""
+        as usual; that is a reset (``self.count_reset()``)."""
         raise NotImplementedError("ParticleFilter.elapse")
 
     @property
@@ -196,7 +197,7 @@ class JointParticleFilter(InferenceModule):
         - a ghost caught earlier: 1.
 
         Then every particle has the caught ghosts at ``-1``; their rows of beliefs are zeros
-        from then on. If every weight is 0, start again (a reset: ``self.resets += 1``): draw
+        from then on. If every weight is 0, start again (a reset: ``self.count_reset()``): draw
         each living ghost's cell in each particle at random (``self.rng``), independently and
         uniformly over every cell but ``evidence.pacman``; the caught ghosts stay ``-1``.
         """
