@@ -186,7 +186,7 @@ class Mine(ExactGhostInference):
 def test_loading_by_name_module_path_file_and_entry_point(tmp_path, monkeypatch):
     assert type(make_inference("exact")) is ExactInference
     by_path = make_inference("ghostbusters.inference.exact:ExactInference")
-    assert type(getattr(by_path, "inner", by_path)) is ExactInference  # guarded: named by path
+    assert type(by_path.unwrapped) is ExactInference  # guarded: named by path
     path = tmp_path / "student.py"
     path.write_text(STUDENT)
     module = make_inference(f"{path}:Mine")

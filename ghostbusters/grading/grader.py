@@ -245,7 +245,13 @@ def student_beliefs(runner: StudentRunner, case: Case, world: dict[str, Any],
 
 class RemoteModule(InferenceModule):
     """The student's module as the grader's game sees it: every call goes to the worker, the
-    beliefs come back checked. The game, the agent and the true ghosts stay in the grader."""
+    beliefs come back checked. The game, the agent and the true ghosts stay in the grader.
+
+    Not a :class:`~ghostbusters.inference.wrapper.ModuleWrapper`: the module it stands for
+    lives in the worker, so there is nothing here to unwrap. ``update`` is one round trip a
+    turn (the elapse, unless first, rides with the observe); ``elapse`` and ``observe`` alone
+    are one each.
+    """
 
     def __init__(self, runner: StudentRunner, case: Case, world: dict[str, Any],
                  seed: int, told: Sequence[GhostModel], key: bytes) -> None:
@@ -253,7 +259,6 @@ class RemoteModule(InferenceModule):
         self.stream_seed = student_seed(key, seed)
         self.told = list(told)
         self._beliefs: np.ndarray | None = None
-        self._pending: list[dict[str, Any]] = []
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         super().initialize(world.with_models(self.told), rng)  # the models the case tells it
@@ -263,17 +268,27 @@ class RemoteModule(InferenceModule):
             raise CaseFailed(f"game seed {self.seed}, turn 0, in initialize: {exc.reason}",
                              exc.output) from None
 
+    def update(self, evidence: Evidence) -> None:
+        first = [] if evidence.turn == 0 else [_remote_call("elapse", evidence, read=False)]
+        self._send(first + [_remote_call("observe", evidence, read=True)], evidence)
+
     def observe(self, observation: Evidence) -> None:
-        calls = self._pending + [{"op": "observe", "evidence": observation.to_plain(),
-                                  "read": True}]
-        self._pending = []
+        self._send([_remote_call("observe", observation, read=True)], observation)
+
+    def elapse(self, observation: Evidence) -> None:
+        self._send([_remote_call("elapse", observation, read=False)], observation)
+
+    def _send(self, calls: list[dict[str, Any]], observation: Evidence) -> None:
+        reads = sum(bool(c["read"]) for c in calls)
         try:
-            reply = self.runner.call({"op": "batch", "calls": calls}, 1,
+            reply = self.runner.call({"op": "batch", "calls": calls}, reads,
                                      (self.num_ghosts, self.board.n))
         except CaseFailed as exc:
             op = calls[exc.call]["op"] if exc.call is not None and exc.call < len(calls) else ""
             raise CaseFailed(f"game seed {self.seed}, turn {observation.turn}{exc.ghost_part}"
                              f"{', in ' + op if op else ''}: {exc.reason}", exc.output) from None
+        if not reads:
+            return
         assert reply.beliefs is not None and reply.present is not None
         checked = check_beliefs(reply.beliefs[0], reply.present[0], ~observation.captured,
                                 joint=self.case.student == "JointParticleFilter")
@@ -282,15 +297,14 @@ class RemoteModule(InferenceModule):
                              f"turn {observation.turn}]")
         self._beliefs = checked
 
-    def elapse(self, observation: Evidence) -> None:
-        # sent with the observe that always follows: one round trip per turn
-        self._pending.append({"op": "elapse", "evidence": observation.to_plain(),
-                              "read": False})
-
     @property
     def beliefs(self) -> np.ndarray:
         assert self._beliefs is not None
         return self._beliefs
+
+
+def _remote_call(op: str, evidence: Evidence, read: bool) -> dict[str, Any]:
+    return {"op": op, "evidence": evidence.to_plain(), "read": read}
 
 
 # -- checks ---------------------------------------------------------------------------------

@@ -22,14 +22,15 @@ The protocol each turn
 ----------------------
 ``initialize(world, rng)`` once, then ``observe`` the first
 :class:`~ghostbusters.evidence.Evidence`; after that, each turn, ``elapse(evidence)`` (the
-ghosts moved) then ``observe(evidence)``, with the same evidence object. A row of ``beliefs``
+ghosts moved) then ``observe(evidence)``, with the same evidence object: every caller does this
+through :meth:`InferenceModule.update`, the one place it is written. A row of ``beliefs``
 is ``P(ghost cell | evidence so far)``: it sums to 1 while the ghost lives and is all zeros
 once it is captured. The rules (what is ruled out, what a capture means, what the readings
 say) come from the evidence; a module multiplies, propagates and normalises. Evidence that is
 impossible under the model resets that ghost's belief to ``evidence.uniform()`` and is counted
 by ``self.count_reset()`` (``resets`` is read-only: the base class owns the count); beliefs
-never hold NaN. Modules that are not built in run behind a guard that
-checks all of this at run time (:mod:`ghostbusters.inference.guard`).
+never hold NaN. Modules that are not built in run behind a guard that checks all of this at
+run time (:mod:`ghostbusters.inference.guard`).
 """
 
 from __future__ import annotations
