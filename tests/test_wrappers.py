@@ -128,6 +128,17 @@ def test_every_wrapper_forwards_the_protocol_and_unwraps(cls, world):
         w.resets = 0
 
 
+def test_a_module_counts_resets_through_the_base_only(world):
+    module = Recording()
+    module.initialize(world, np.random.default_rng(0))
+    module.count_reset()
+    module.count_reset(3)
+    assert module.resets == 4
+    with pytest.raises(AttributeError, match="resets"):
+        module.resets += 1  # the old way: refused, not swallowed
+    assert module.resets == 4
+
+
 # -- the particle-set protocol, as the display reads it --------------------------------------
 def _play(world: World, module: InferenceModule, turns: int) -> None:
     session = GameSession(world, Hunter(module, make_agent("greedy")), seed=3)

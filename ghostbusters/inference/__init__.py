@@ -1,8 +1,10 @@
-"""Inference modules: the interface, the registry and specs, the guard, the built-in filters."""
+"""Inference modules: the interface, the wrapper base, the registry and specs, the guard, the
+built-in filters."""
 
-from ghostbusters.inference.base import GhostInference, InferenceModule, PerGhost
+from ghostbusters.inference.base import GhostInference, InferenceModule, ParticleSet, PerGhost
 from ghostbusters.inference.exact import ExactGhostInference, ExactInference
 from ghostbusters.inference.spec import ENTRY_POINT_GROUP, INFERENCE, ModuleSpec, make_inference
+from ghostbusters.inference.wrapper import ModuleWrapper
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -12,6 +14,8 @@ __all__ = [
     "GhostInference",
     "InferenceModule",
     "ModuleSpec",
+    "ModuleWrapper",
+    "ParticleSet",
     "PerGhost",
     "make_inference",
 ]
