@@ -19,7 +19,7 @@ from ghostbusters.experiments.compare import Timed
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import GameSession, Hunter
 from ghostbusters.inference.base import InferenceModule, ParticleSet, PerGhost
-from ghostbusters.inference.guard import Guarded
+from ghostbusters.inference.guard import Guarded, ModuleError
 from ghostbusters.inference.spec import INFERENCE, make_inference
 from ghostbusters.inference.wrapper import ModuleWrapper
 
@@ -187,13 +187,27 @@ def test_a_module_without_particles_shows_none(wrap, world):
     assert wrapped.particle_set() is None and particles_of(wrapped, world.num_ghosts) is None
 
 
+def test_the_guard_refuses_a_particle_set_that_is_not_one(world):
+    class Lies(Recording):
+        def particle_set(self):
+            return [[1, 2, 3]]
+
+    guarded = Guarded(Lies(), "lies.py:Lies")
+    guarded.initialize(world, np.random.default_rng(0))
+    with pytest.raises(ModuleError, match=r"^inference 'lies.py:Lies': particle_set returned "
+                                          r"list, not a ParticleSet or None$"):
+        guarded.particle_set()
+
+
 def test_a_particle_set_says_what_is_wrong_with_it():
     with pytest.raises(ValueError, match="per-ghost or"):
-        ParticleSet(np.zeros(4), None, "per-ghost")
+        ParticleSet(np.zeros(4, dtype=int), None, "per-ghost")
     with pytest.raises(ValueError, match="per-ghost or"):
-        ParticleSet(np.zeros((4, 2)), None, "flat")  # type: ignore[arg-type]
+        ParticleSet(np.zeros((4, 2), dtype=int), None, "flat")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"joint log weights must have shape \(4,\)"):
-        ParticleSet(np.zeros((4, 2)), np.zeros((4, 2)), "joint")
+        ParticleSet(np.zeros((4, 2), dtype=int), np.zeros((4, 2)), "joint")
+    with pytest.raises(ValueError, match="joint cells"):
+        ParticleSet(np.zeros((4, 2)), None, "joint")  # floats are not cells
     joint = ParticleSet(np.arange(8).reshape(4, 2), np.zeros(4), "joint")
     assert joint.by_ghost.tolist() == [[0, 2, 4, 6], [1, 3, 5, 7]]
 

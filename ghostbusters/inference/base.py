@@ -53,7 +53,7 @@ class ParticleSet:
 
     Attributes
     ----------
-    positions : the particles' cells: ``(G, N)`` (one row of ``N`` per ghost) for the
+    positions : the particles' cells (integers): ``(G, N)`` (one row of ``N`` per ghost) for the
         ``"per-ghost"`` layout, ``(N, G)`` (one row per particle, a cell per ghost) for
         ``"joint"``.
     log_weights : the particles' log weights, shaped as ``positions`` for ``"per-ghost"`` and
@@ -66,8 +66,9 @@ class ParticleSet:
     layout: Literal["per-ghost", "joint"]
 
     def __post_init__(self) -> None:
-        if self.layout not in ("per-ghost", "joint") or np.ndim(self.positions) != 2:
-            raise ValueError(f"a particle set is (G, N) per-ghost or (N, G) joint, got "
+        if self.layout not in ("per-ghost", "joint") or np.ndim(self.positions) != 2 \
+                or not np.issubdtype(np.asarray(self.positions).dtype, np.integer):
+            raise ValueError(f"a particle set is (G, N) per-ghost or (N, G) joint cells, got "
                              f"{np.shape(self.positions)} {self.layout!r}")
         weights = self.log_weights
         shape = self.positions.shape if self.layout == "per-ghost" else self.positions.shape[:1]

@@ -181,4 +181,8 @@ class Guarded(ModuleWrapper):
             return {}
 
     def particle_set(self) -> ParticleSet | None:
-        return self._call("particle_set", super().particle_set)
+        found = self._call("particle_set", super().particle_set)
+        if found is not None and not isinstance(found, ParticleSet):
+            raise ModuleError(f"inference {self.spec!r}: particle_set returned "
+                              f"{type(found).__name__}, not a ParticleSet or None")
+        return found
