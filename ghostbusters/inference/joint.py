@@ -50,7 +50,7 @@ import numpy as np
 
 from ghostbusters.board import Board
 from ghostbusters.evidence import Evidence
-from ghostbusters.inference.base import InferenceModule
+from ghostbusters.inference.base import InferenceModule, ParticleSet
 from ghostbusters.inference.options import DEFAULT_INIT, ParticleOptions
 from ghostbusters.inference.particle import (
     MoveTable,
@@ -347,7 +347,7 @@ class JointParticleFilter(ParticleLayout, InferenceModule):
             self.particles[:, g] = self.rng.permutation(self._scheme(like, m, self.rng))
         self.log_weights = np.zeros(m)
         if impossible:
-            self.resets += 1
+            self.count_reset()
         return True
 
     def _reset(self, living: np.ndarray, evidence: Evidence) -> None:
@@ -355,7 +355,7 @@ class JointParticleFilter(ParticleLayout, InferenceModule):
         cells the evidence does not rule out."""
         self.particles[:, living] = self._prior(living, evidence.ruled_out)
         self.log_weights = np.zeros(self.num_particles)
-        self.resets += 1
+        self.count_reset()
 
     # -- reading -------------------------------------------------------------------------
     @property
@@ -392,3 +392,6 @@ class JointParticleFilter(ParticleLayout, InferenceModule):
         if self.options.ess is not None:
             out["resamples"] = int(self.resamples)
         return out
+
+    def particle_set(self) -> ParticleSet:
+        return ParticleSet.of(self.particles, self.log_weights, "joint")

@@ -76,7 +76,7 @@ import numpy as np
 from ghostbusters import kernels
 from ghostbusters.board import Board
 from ghostbusters.evidence import Evidence, GhostEvidence
-from ghostbusters.inference.base import GhostInference, InferenceModule
+from ghostbusters.inference.base import GhostInference, InferenceModule, ParticleSet
 from ghostbusters.inference.options import DEFAULT_INIT, ParticleOptions
 from ghostbusters.inference.options import check_particles as check_particles  # display.live
 from ghostbusters.inference.proposals import DEFAULT_PROPOSAL, ParticleLayout
@@ -363,7 +363,7 @@ class ParticleFilter(ParticleLayout, InferenceModule):
         n, m = self.board.n, self.num_particles
         self.particles[g] = initial_cells(self.options.init, n, m, self.rng, evidence.ruled_out)
         self.weights[g] = 1.0 / m
-        self.resets += 1
+        self.count_reset()
 
     def condition(self, g: int, evidence: Evidence) -> bool:
         cells, w = self.particles[g], self.weights[g]
@@ -468,6 +468,10 @@ class ParticleFilter(ParticleLayout, InferenceModule):
             out["resamples"] = int(self.resamples)
         return out
 
+    def particle_set(self) -> ParticleSet:
+        with np.errstate(divide="ignore"):  # a weight of 0 is a log weight of -inf
+            return ParticleSet.of(self.particles, np.log(self.weights), "per-ghost")
+
 
 class ParticleGhostInference(GhostInference):
     """:class:`ParticleFilter` for one ghost, on the :class:`GhostInference` interface.
@@ -515,8 +519,7 @@ class ParticleGhostInference(GhostInference):
 
     @property
     def resets(self) -> int:
-        return self._filter.resets if hasattr(self, "_filter") else 0
+        return self._filter.resets  # the filter counts them
 
-    @resets.setter
-    def resets(self, value: int) -> None:
-        pass  # the count lives in the wrapped filter
+    def particle_set(self) -> ParticleSet:
+        return self._filter.particle_set()
