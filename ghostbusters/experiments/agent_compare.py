@@ -4,25 +4,31 @@ The map of this module
 ----------------------
 - :func:`run_agent_comparison` -- plays ``games`` seeds with every agent (the same seed gives
   every agent the same world: ghost starts, the ghosts' and the sensor's random streams), in
-  this process or over the worker pool of :func:`ghostbusters.experiments.compare.map_seeds`,
-  and returns an :class:`AgentComparison`.
-- :func:`play_agents` -- one seed's work: one game per agent (a function of the seed alone).
-- :class:`TimedAgent` -- wraps an agent and times its moves.
+  this process or over the worker pool of :func:`ghostbusters.experiments.compare.map_chunks`
+  (chunks of seeds), and returns an :class:`AgentComparison`.
+- :func:`play_agents` -- a chunk of seeds: per agent, their games at once through the batched
+  core (:func:`~ghostbusters.game.batch.play_games`: the rules and the exact filter over the
+  batch; ``greedy`` acts on the whole batch, the other agents game by game behind the same
+  interface); each game is a function of its seed alone, whatever the chunk.
+- :class:`AgentClock` -- times the agents' moves in a batch, each game charged its share.
+- :class:`TimedAgent` -- wraps one agent and times its moves (the agents benchmark).
 - :class:`AgentSummary`, :class:`AgentComparison` -- the table, CSV/JSON writers and the
   figures behind the plot (:func:`write_score_plot`: the score distributions).
 
 The statistics
 --------------
 Per agent: the mean score with a 95% confidence interval (normal, ``1.96 sd / sqrt(games)``),
-the win rate, mean moves and milliseconds per move (the agent's ``act`` alone; the machine's
-figure, left out of identity checks). Against the **baseline** (``greedy`` when compared):
-the mean paired difference per seed and its 95% interval. Against the **bound** (the best
-agent that sees the true ghosts, e.g. ``clairvoyant``): the share of the baseline -> bound gap
-an agent closes, ``(mean - baseline) / (bound - baseline)``, with the half-width of its 95%
-interval (the delta method for a ratio of paired means: ``1.96 sd(d - share e) / (sqrt(games)
-mean(e))``, ``d`` and ``e`` the agent's and the bound's paired differences from the baseline),
-and whether that gap is wider than the two confidence intervals together (when it is not,
-"closing the gap" means nothing).
+the win rate, mean moves and milliseconds per move (the agent's moves alone; the machine's
+figure, left out of identity checks). The games are played in batches, so a move's time is its
+share of the batch's: the time the agent took to choose the moves of every game in the batch
+that turn, over those games (the ``greedy`` batch decides them all in one call).
+Against the **baseline** (``greedy`` when compared): the mean paired difference per seed
+and its 95% interval. Against the **bound** (the best agent that sees the true ghosts, e.g.
+``clairvoyant``): the share of the baseline -> bound gap an agent closes, ``(mean - baseline)
+/ (bound - baseline)``, with the half-width of its 95% interval (the delta method for a ratio
+of paired means: ``1.96 sd(d - share e) / (sqrt(games) mean(e))``, ``d`` and ``e`` the agent's
+and the bound's paired differences from the baseline), and whether that gap is wider than the
+two confidence intervals together (when it is not, "closing the gap" means nothing).
 Beside the score, the mean moves to capture every ghost (over the games won, with its 95%
 interval; in a won game the score is the capture bonus less the moves, so the two tell the
 same story there). And per game, paired on the seed: the shares of games an agent scores
@@ -36,16 +42,19 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.evidence import Evidence
-from ghostbusters.experiments.compare import ResultFiles, map_seeds
+from ghostbusters.evidence import Evidence, HuntTurns
+from ghostbusters.experiments.compare import ResultFiles, filter_work, map_chunks
 from ghostbusters.game.agents import Agent, make_agent
-from ghostbusters.game.loop import Hunter, play_game
+from ghostbusters.game.batch import DEFAULT_BATCH, BatchListener, play_games
+from ghostbusters.game.rules import Hunts, Streams
 from ghostbusters.inference.spec import make_inference
 from ghostbusters.world import World
 
@@ -91,6 +100,25 @@ class TimedAgent(Agent):
         return self._timed(lambda: self.inner.act_with_truth(evidence, beliefs, ghosts))
 
 
+class AgentClock(BatchListener):
+    """The agent's time per game in a batch: each turn's time to choose the moves of the
+    batch's games, shared equally among them (:attr:`seconds`: by game index, once over)."""
+
+    def __init__(self, size: int) -> None:
+        self._slots = np.zeros(size)
+        self.seconds: dict[int, float] = {}
+
+    def begin(self, rows: np.ndarray, games: list[Streams], hunts: Hunts, turns: HuntTurns,
+              beliefs: Callable[[np.ndarray], np.ndarray]) -> None:
+        self._slots[rows] = 0.0
+
+    def acted(self, rows: np.ndarray, seconds: float) -> None:
+        self._slots[rows] += seconds / rows.size
+
+    def end(self, b: int, k: int) -> None:
+        self.seconds[k] = float(self._slots[b])
+
+
 @dataclass(frozen=True)
 class AgentPlan:
     """What every game needs (picklable, sent once to each worker)."""
@@ -99,25 +127,35 @@ class AgentPlan:
     agents: tuple[str, ...]
     inference: str = "exact"
     defaults: dict[str, Any] = field(default_factory=dict)
+    batch: int = DEFAULT_BATCH
 
 
 @dataclass(frozen=True)
 class AgentGame:
-    """One seed: per agent ``(won, score, moves, seconds in act, act calls)``."""
+    """One seed: per agent ``(won, score, moves, seconds choosing moves, moves chosen)``."""
 
     seed: int
     results: tuple[tuple[bool, int, int, float, int], ...]
 
 
-def play_agents(plan: AgentPlan, seed: int) -> AgentGame:
-    """Game ``seed`` once per agent, each with its own fresh inference module."""
-    results = []
-    for spec in plan.agents:
-        agent = TimedAgent(make_agent(spec, allow_truth=True))
-        hunter = Hunter(make_inference(plan.inference, **plan.defaults), agent)
-        r = play_game(plan.world, hunter, seed=seed)
-        results.append((r.won, r.score, r.moves, agent.seconds, agent.moves))
-    return AgentGame(seed=seed, results=tuple(results))
+def play_agents(plan: AgentPlan, seeds: Sequence[int]) -> list[AgentGame]:
+    """The games of ``seeds`` once per agent, ``plan.batch`` at a time, each game with its own
+    fresh inference module (the results do not depend on the batch)."""
+    seeds = list(seeds)
+    size = max(1, min(plan.batch, len(seeds)))
+    per_agent = []
+    with kernels.only_if_worth(filter_work(plan.world, len(seeds), len(plan.agents))):
+        for spec in plan.agents:
+            clock = AgentClock(size)
+            games = list(play_games(plan.world,
+                                    lambda: make_inference(plan.inference, **plan.defaults),
+                                    partial(make_agent, spec, allow_truth=True),
+                                    seeds, size, clock))
+            # one move a turn: the moves chosen are the moves made
+            per_agent.append([(r.won, r.score, r.moves, clock.seconds[k], r.moves)
+                              for k, r in enumerate(games)])
+    return [AgentGame(seed=s, results=tuple(rows[k] for rows in per_agent))
+            for k, s in enumerate(seeds)]
 
 
 @dataclass(frozen=True)
@@ -258,11 +296,13 @@ def run_agent_comparison(
     defaults: dict[str, Any] | None = None,
     workers: int = 1,
     on_game: Callable[[AgentGame], None] | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> AgentComparison:
-    """Compare agents on ``games`` seeded games (seeds ``seed .. seed+games-1``).
+    """Compare agents on ``games`` seeded games (seeds ``seed .. seed+games-1``), ``batch``
+    games at a time.
 
     Every figure but ``ms_per_move`` and ``seconds`` is a function of the arguments alone
-    (not of ``workers``).
+    (not of ``workers`` or ``batch``).
     """
     if games < 1:
         raise GhostbustersError(f"games must be at least 1 (got {games})")
@@ -270,9 +310,12 @@ def run_agent_comparison(
         raise GhostbustersError(f"workers must be at least 1 (got {workers})")
     defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
     make_inference(inference, **defaults)  # fail now, not in a worker
-    plan = AgentPlan(world, check_agents(agents), inference, defaults)
+    if batch < 1:
+        raise GhostbustersError(f"batch must be at least 1 (got {batch})")
+    plan = AgentPlan(world, check_agents(agents), inference, defaults, int(batch))
     start = time.perf_counter()
-    records = map_seeds(play_agents, plan, list(range(seed, seed + games)), workers, on_game)
+    records = map_chunks(play_agents, plan, list(range(seed, seed + games)), workers, on_game,
+                         batch)
     rows, baseline, bound, resolved = summarise(plan, records)
     config = {
         "layout": world.board.name, "cells": world.n,

@@ -4,29 +4,36 @@ The map of this module
 ----------------------
 - :func:`run_comparison` -- the engine: plays ``games`` seeded games, in this process or over a
   pool of local processes, and returns a :class:`Comparison`.
-- :func:`map_seeds` -- the worker pool: one function of the seed over many seeds, in seed
-  order (the agents comparison uses it too).
-- :func:`play_compared` -- one seed's work (a function of the seed alone): the reference game
-  with every module watching, then one game per module with that module driving.
-- :class:`Timed` -- wraps a module: times its updates and turns its exceptions into one-line
-  :class:`~ghostbusters.errors.GhostbustersError` naming the spec.
-- :class:`Scorer` -- the listener that measures every watcher against the reference each turn.
+- :func:`map_seeds` -- the worker pool: one function of the seed (or of a chunk of seeds)
+  over many, in seed order; :func:`map_chunks` sends it chunks of seeds (the agents and bust
+  comparisons use them too).
+- :func:`play_compared` -- a chunk of seeds through the batched core
+  (:func:`~ghostbusters.game.batch.play_games`, ``batch`` games at a time): their reference
+  games with every module watching, then each module driving its own games.
+- :class:`Timed` -- wraps a module: times its updates (errors and broken contracts of
+  plug-in modules are the guard's to report).
+- :class:`Scorer` -- the batch listener that runs the watchers and measures each against the
+  reference every turn of every game.
 - :class:`Comparison`, :class:`ModuleSummary` -- the aggregate, with CSV/JSON writers.
 
 How a seed is played
 --------------------
 1. **Reference game.** ``exact`` drives the agent (it is the reference; ``reference=`` names
    another, e.g. ``exact-joint`` when ghosts react to each other); every module runs
-   alongside as a :class:`~ghostbusters.game.loop.Watcher` on exactly Pacman's evidence.
-   Per living ghost per turn we record the total-variation distance of the module's belief to
-   exact's, the probability it gives to the true cell and whether its argmax is the true cell.
-2. **Driving games.** The same seed once more per module, with that module as the Hunter's
+   alongside on exactly Pacman's evidence (``exact``: the one exact filter over the batch;
+   any other module: one per game). Per living ghost per turn we record the total-variation
+   distance of the module's belief to the reference's, the probability it gives to the true
+   cell and whether its argmax is the true cell.
+2. **Driving games.** The same seed once more per module, with that module as the hunter's
    inference, for win rate and score. The ghosts' and sensor's randomness is the same, but
    Pacman moves differently, so the evidence in these games differs from the reference game.
-   ``exact``'s driving game *is* the reference game (watchers change nothing in a game).
+   The reference's driving game *is* the reference game (watchers change nothing in a game).
 
 Watcher streams: a module's randomness is the game's extra stream ``k = crc32(spec)``, so a
-module's figures do not depend on which other modules are compared or in what order.
+module's figures do not depend on which other modules are compared or in what order, and a
+game is the same whatever batch it is played in (:mod:`ghostbusters.game.batch`): no figure
+but the timings depends on ``batch`` or ``workers``. Timings: a batched module's update time
+is shared equally among the games it updated.
 """
 
 from __future__ import annotations
@@ -37,18 +44,23 @@ import zlib
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ghostbusters import kernels
 from ghostbusters.analysis.metrics import argmax_hit, percentile, prob_true, tv_distance
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.evidence import Evidence
+from ghostbusters.evidence import Evidence, HuntTurns
 from ghostbusters.files import write_csv, write_json
-from ghostbusters.game.agents import make_agent
-from ghostbusters.game.loop import GameResult, Hunter, Listener, TurnEvent, Watcher, play_game
+from ghostbusters.game.agents import Agent, make_agent
+from ghostbusters.game.batch import DEFAULT_BATCH, BatchListener, ExactSeats, ModuleSeats, play_games
+from ghostbusters.game.loop import GameResult
+from ghostbusters.game.rules import Hunts, Streams
 from ghostbusters.inference.base import InferenceModule, PerGhost
+from ghostbusters.inference.exact import ExactInference
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.world import World
 
@@ -147,43 +159,112 @@ class GameRecord:
     reference: GameResult
 
 
-class Scorer(Listener):
-    """Measures every watcher's beliefs against the reference (Pacman's exact) every turn.
+@dataclass
+class Watched:
+    """One module's measurements of one reference game (:class:`Scorer`'s record)."""
 
-    Put it after the watchers in the listener list, so they have seen the turn already.
+    tv: np.ndarray
+    p_true: np.ndarray
+    hit: np.ndarray
+    turn_tv: np.ndarray
+    seconds: float
+    updates: int
+    resets: int
+
+
+class Scorer(BatchListener):
+    """The reference games' watchers, measured against the reference (Pacman's beliefs) every
+    turn: every module runs on exactly Pacman's evidence, game by game as it is played.
+
+    A watcher is ``exact`` (one :class:`~ghostbusters.game.batch.ExactSeats` for the batch,
+    timed per update of the batch, each game charged its share) or one :class:`Timed`
+    module per game drawing from the game's extra stream ``stream_key(spec)``. Per living
+    ghost per turn it keeps the total-variation distance to the reference, the probability
+    given to the true cell and whether the argmax is the true cell; :attr:`records` has
+    them per game (by its index in the seeds) once the game is over.
     """
 
-    def __init__(self, watchers: Sequence[Watcher]) -> None:
-        self.watchers = list(watchers)
-        self.tv: list[np.ndarray] = []
-        self.p_true: list[np.ndarray] = []
-        self.hit: list[np.ndarray] = []
-        self.turn_tv: list[np.ndarray] = []
-        self.turn_count: list[int] = []
+    def __init__(self, plan: Plan, size: int) -> None:
+        world = plan.world
+        self.num_ghosts = world.num_ghosts
+        self.seats: list[ExactSeats | ModuleSeats] = []
+        for spec in plan.specs:
+            if type(_build(plan, spec)) is ExactInference:
+                self.seats.append(ExactSeats(world, size))
+            else:
+                self.seats.append(ModuleSeats(world, size, partial(_module, plan, spec),
+                                              stream=partial(_extra, stream_key(spec))))
+        m = len(self.seats)
+        self.seconds = np.zeros((m, size))  # the batched watchers' share of each update
+        self.updates = np.zeros((m, size), dtype=np.int64)
+        self.turns: list[list[tuple[np.ndarray, ...]]] = [[] for _ in range(size)]
+        self.records: dict[int, tuple[np.ndarray, list[Watched]]] = {}
 
-    def on_turn(self, event: TurnEvent) -> None:
-        alive = np.flatnonzero(event.ghosts >= 0)
-        if alive.size == 0:  # the winning turn: nothing left to track
+    def begin(self, rows: np.ndarray, games: list[Streams], hunts: Hunts, turns: HuntTurns,
+              beliefs: Callable[[np.ndarray], np.ndarray]) -> None:
+        for seat in self.seats:  # turn 0 (no elapse) is not timed, as Timed does
+            seat.begin(rows, games, turns)
+        self.seconds[:, rows] = 0.0
+        self.updates[:, rows] = 0
+        for b in rows.tolist():
+            self.turns[b] = []
+        self._score(rows, hunts, beliefs)
+
+    def turn(self, rows: np.ndarray, hunts: Hunts, turns: HuntTurns,
+             beliefs: Callable[[np.ndarray], np.ndarray]) -> None:
+        active = np.zeros(hunts.size, dtype=bool)
+        active[rows] = True
+        # As Timed counts: the updates whose beliefs are read (a won game's last is not).
+        read = rows[(hunts.ghosts[rows] >= 0).any(axis=1)]
+        for m, seat in enumerate(self.seats):
+            start = time.perf_counter()
+            seat.update(turns, active)
+            if isinstance(seat, ExactSeats):
+                self.seconds[m, read] += (time.perf_counter() - start) / rows.size
+                self.updates[m, read] += 1
+        self._score(rows, hunts, beliefs)
+
+    def _score(self, rows: np.ndarray, hunts: Hunts,
+               beliefs: Callable[[np.ndarray], np.ndarray]) -> None:
+        ghosts = hunts.ghosts[rows]
+        alive = ghosts >= 0
+        tracked = alive.any(axis=1)  # a won game's last turn: nothing left to track
+        rows, ghosts, alive = rows[tracked], ghosts[tracked], alive[tracked]
+        if not rows.size:
             return
-        cells = event.ghosts[alive]
-        reference = np.asarray(event.beliefs)[alive]
-        stacked = np.stack([w.beliefs[alive] for w in self.watchers])  # (M, alive, n)
+        reference = beliefs(rows)  # (R, G, n)
+        stacked = np.stack([seat.rows_beliefs(rows) for seat in self.seats])  # (M, R, G, n)
+        cells = np.broadcast_to(np.where(alive, ghosts, 0), stacked.shape[:-1])
         tv = tv_distance(stacked, reference[None])
-        self.tv.append(tv)
-        self.p_true.append(prob_true(stacked, np.broadcast_to(cells, tv.shape)))
-        self.hit.append(argmax_hit(stacked, np.broadcast_to(cells, tv.shape)))
-        self.turn_tv.append(tv.sum(axis=1))
-        self.turn_count.append(int(alive.size))
+        p_true, hit = prob_true(stacked, cells), argmax_hit(stacked, cells)
+        for i, b in enumerate(rows.tolist()):
+            self.turns[b].append((tv[:, i], p_true[:, i], hit[:, i], alive[i]))
 
-    def columns(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Module ``m``'s TV, P(true), hit (per ghost-turn) and TV per turn, as arrays."""
-        if not self.tv:
-            empty = np.zeros(0)
-            return empty, empty, np.zeros(0, dtype=bool), empty
-        return (np.concatenate([t[m] for t in self.tv]),
-                np.concatenate([p[m] for p in self.p_true]),
-                np.concatenate([h[m] for h in self.hit]),
-                np.array([t[m] for t in self.turn_tv]))
+    def end(self, b: int, k: int) -> None:
+        turns = self.turns[b]
+        self.turns[b] = []
+        m, g = len(self.seats), self.num_ghosts
+        if turns:
+            tv, p_true, hit = (np.stack([t[j] for t in turns]) for j in range(3))  # (T, M, G)
+            alive = np.stack([t[3] for t in turns])  # (T, G)
+        else:
+            tv = p_true = np.zeros((0, m, g))
+            hit, alive = np.zeros((0, m, g), dtype=bool), np.zeros((0, g), dtype=bool)
+        # Each turn's sum over its living ghosts, as one reduction of exactly those values.
+        turn_tv = np.array([t[:, a].sum(axis=1) for t, a in zip(tv, alive)]).reshape(-1, m)
+        watched = []
+        for j, seat in enumerate(self.seats):
+            if isinstance(seat, ModuleSeats):
+                timed = seat.modules[b]
+                assert isinstance(timed, Timed)
+                seconds, updates = timed.seconds, timed.updates
+            else:
+                seconds, updates = float(self.seconds[j, b]), int(self.updates[j, b])
+            watched.append(Watched(
+                tv=tv[:, j][alive], p_true=p_true[:, j][alive], hit=hit[:, j][alive],
+                turn_tv=turn_tv[:, j].copy(), seconds=seconds, updates=updates,
+                resets=int(seat.stats(b).get("resets", 0))))
+        self.records[k] = (alive.sum(axis=1).astype(np.int64), watched)
 
 
 @dataclass(frozen=True)
@@ -195,58 +276,79 @@ class Plan:
     defaults: dict[str, Any] = field(default_factory=dict)
     agent: str = "greedy"
     reference: str = REFERENCE
+    batch: int = DEFAULT_BATCH
+
+
+def _build(plan: Plan, spec: str) -> InferenceModule:
+    return ModuleSpec.parse(spec).build(**plan.defaults)
 
 
 def _module(plan: Plan, spec: str) -> Timed:
-    return Timed(ModuleSpec.parse(spec).build(**plan.defaults), spec)
+    return Timed(_build(plan, spec), spec)
 
 
-def play_compared(plan: Plan, seed: int) -> GameRecord:
-    """The reference game of ``seed`` with every module watching, then each module driving."""
-    watchers = [Watcher(_module(plan, spec), stream_key(spec)) for spec in plan.specs]
-    scorer = Scorer(watchers)
-    hunter = Hunter(_module(plan, plan.reference), make_agent(plan.agent))
-    reference = play_game(plan.world, hunter, seed=seed, listeners=[*watchers, scorer])
+def _extra(key: int, streams: Streams) -> np.random.Generator:
+    """A watcher's stream: the game's extra stream ``key``."""
+    return streams.extra(key)
+
+
+def filter_work(world: World, games: int, filters: int = 1) -> float:
+    """About the cells ``filters`` exact filters put through their steps in ``games`` games
+    (what decides whether the compiled kernels pay for loading them)."""
+    return games * filters * world.num_ghosts * world.board.n * min(world.max_moves, 100)
+
+
+def play_compared(plan: Plan, seeds: Sequence[int]) -> list[GameRecord]:
+    """The reference games of ``seeds`` with every module watching, then each module driving;
+    ``plan.batch`` games at a time (the records do not depend on it)."""
+    seeds = list(seeds)
+    with kernels.only_if_worth(filter_work(plan.world, len(seeds), len(plan.specs) + 1)):
+        scorer = Scorer(plan, max(1, min(plan.batch, len(seeds))))
+
+        def agent() -> Agent:
+            return make_agent(plan.agent)
+
+        reference = list(play_games(plan.world, lambda: _build(plan, plan.reference), agent,
+                                    seeds, plan.batch, scorer))
+        driven = {spec: reference if spec == plan.reference else
+                  list(play_games(plan.world, partial(_build, plan, spec), agent, seeds,
+                                  plan.batch))
+                  for spec in plan.specs}
     records = []
-    for m, (spec, watcher) in enumerate(zip(plan.specs, watchers)):
-        if spec == plan.reference:
-            driven = reference
-        else:
-            driver = Hunter(_module(plan, spec), make_agent(plan.agent))
-            driven = play_game(plan.world, driver, seed=seed)
-        tv, p_true, hit, turn_tv = scorer.columns(m)
-        timed = watcher.inference
-        assert isinstance(timed, Timed)
-        records.append(ModuleRecord(
-            tv=tv, p_true=p_true, hit=hit, turn_tv=turn_tv, seconds=timed.seconds,
-            updates=timed.updates, resets=int(timed.stats().get("resets", 0)),
-            won=driven.won, score=driven.score, moves=driven.moves,
-        ))
-    return GameRecord(seed=seed, turn_count=np.array(scorer.turn_count, dtype=np.int64),
-                      modules=records, reference=reference)
+    for k, (seed, ref) in enumerate(zip(seeds, reference)):
+        turn_count, watched = scorer.records.pop(k)
+        modules = [ModuleRecord(
+            tv=w.tv, p_true=w.p_true, hit=w.hit, turn_tv=w.turn_tv, seconds=w.seconds,
+            updates=w.updates, resets=w.resets, won=driven[spec][k].won,
+            score=driven[spec][k].score, moves=driven[spec][k].moves,
+        ) for spec, w in zip(plan.specs, watched)]
+        records.append(GameRecord(seed=seed, turn_count=turn_count, modules=modules,
+                                  reference=ref))
+    return records
 
 
-_JOB: tuple[Callable[[Any, int], Any], Any] | None = None
+_JOB: tuple[Callable[[Any, Any], Any], Any] | None = None
 
 
-def _init_worker(job: Callable[[Any, int], Any], plan: Any) -> None:
+def _init_worker(job: Callable[[Any, Any], Any], plan: Any) -> None:
     global _JOB
     _JOB = (job, plan)
 
 
-def _work(seed: int) -> tuple[int, Any]:
+def _work(item: Any) -> tuple[Any, Any]:
     assert _JOB is not None, "worker not initialised"
     job, plan = _JOB
-    return seed, job(plan, seed)
+    return item, job(plan, item)
 
 
-def map_seeds(job: Callable[[Any, int], Any], plan: Any, seeds: Sequence[int], workers: int = 1,
+def map_seeds(job: Callable[[Any, Any], Any], plan: Any, seeds: Sequence[Any], workers: int = 1,
               on_game: Callable[[Any], None] | None = None) -> list[Any]:
     """``job(plan, seed)`` for every seed, in seed order, here or over ``workers`` processes.
 
     ``job`` must be a module-level function and ``plan`` picklable (sent once per worker);
     ``on_game`` is called in this process as each seed finishes (progress bars). Each result
-    is a function of its seed, so the list does not depend on ``workers``.
+    is a function of its seed, so the list does not depend on ``workers``. (A "seed" may be
+    any hashable work item: :func:`map_chunks` sends tuples of seeds.)
     """
     if workers == 1:
         results = []
@@ -255,7 +357,7 @@ def map_seeds(job: Callable[[Any, int], Any], plan: Any, seeds: Sequence[int], w
             if on_game:
                 on_game(results[-1])
         return results
-    by_seed: dict[int, Any] = {}
+    by_seed: dict[Any, Any] = {}
     # spawn: a clean interpreter per worker, safe whatever threads this process runs
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(min(workers, len(seeds)), mp_context=context,
@@ -272,6 +374,26 @@ def map_seeds(job: Callable[[Any, int], Any], plan: Any, seeds: Sequence[int], w
                 f.cancel()
             raise
     return [by_seed[s] for s in seeds]
+
+
+def map_chunks(job: Callable[[Any, Sequence[int]], list[Any]], plan: Any, seeds: Sequence[int],
+               workers: int = 1, on_game: Callable[[Any], None] | None = None,
+               batch: int = DEFAULT_BATCH) -> list[Any]:
+    """``job(plan, chunk)`` (one result per seed of the chunk, in order) over chunks of at most
+    ``batch`` seeds, here or over ``workers`` processes (two chunks or more each, so that
+    they finish together); the results in seed order. ``on_game`` hears each seed's result.
+    A batched job's results do not depend on the chunks, so neither do these."""
+    seeds = list(seeds)
+    size = max(1, min(int(batch), -(-len(seeds) // (1 if workers == 1 else 2 * workers))))
+    chunks = [tuple(seeds[i:i + size]) for i in range(0, len(seeds), size)]
+
+    def heard(results: list[Any]) -> None:
+        assert on_game is not None
+        for result in results:
+            on_game(result)
+
+    done = map_seeds(job, plan, chunks, workers, heard if on_game else None)
+    return [result for results in done for result in results]
 
 
 @dataclass(frozen=True)
@@ -420,6 +542,7 @@ def run_comparison(
     workers: int = 1,
     reference: str = REFERENCE,
     on_game: Callable[[GameRecord], None] | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> Comparison:
     """Compare inference modules on ``games`` seeded games (seeds ``seed .. seed+games-1``).
 
@@ -433,6 +556,8 @@ def run_comparison(
     workers : local processes; the results do not depend on it (each game is a function of
         its seed, and games are aggregated in seed order).
     on_game : called in this process as each game finishes (progress bars).
+    batch : games played at once (chunks of seeds, each worker's); the results do not
+        depend on it either (a game is the same in any batch).
 
     Returns
     -------
@@ -446,10 +571,13 @@ def run_comparison(
     make_agent(agent)
     defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
     reference = reference.strip()
-    plan = Plan(world, check_specs(specs, defaults, reference), defaults, agent, reference)
+    if batch < 1:
+        raise GhostbustersError(f"batch must be at least 1 (got {batch})")
+    plan = Plan(world, check_specs(specs, defaults, reference), defaults, agent, reference,
+                int(batch))
     seeds = list(range(seed, seed + games))
     start = time.perf_counter()
-    records = map_seeds(play_compared, plan, seeds, workers, on_game)
+    records = map_chunks(play_compared, plan, seeds, workers, on_game, batch)
     config = {
         "layout": world.board.name, "cells": world.n,
         "ghosts": [m.spec() for m in world.ghost_models], "sensor": world.sensor.spec(),

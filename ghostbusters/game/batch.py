@@ -6,6 +6,8 @@
   filter over every game at once, or one inference module per game.
 - :class:`BatchAgent`, :class:`AgentSeats` -- the agent side: an agent that acts on the whole
   batch (``act_batch``), or one agent per game.
+- :class:`BatchListener` -- told about every turn of the batch (the batch form of
+  :class:`~ghostbusters.game.loop.Listener`): comparisons watch and time the games through it.
 
 Why the results do not depend on the batch
 ------------------------------------------
@@ -57,22 +59,30 @@ class ExactSeats:
     def beliefs(self) -> np.ndarray:
         return self.filter.beliefs
 
+    def rows_beliefs(self, rows: np.ndarray) -> np.ndarray:
+        """(R, G, n) the beliefs of the games ``rows``."""
+        out: np.ndarray = self.filter.beliefs[rows]
+        return out
+
     def stats(self, b: int) -> dict[str, int]:
         return {"resets": int(self.filter.resets[b])}
 
 
 class ModuleSeats:
-    """One inference module per game, each fed its game's evidence."""
+    """One inference module per game, each fed its game's evidence and drawing from its
+    game's ``stream`` (default the inference stream; a comparison's watcher: an extra one)."""
 
-    def __init__(self, world: World, size: int, make: Callable[[], InferenceModule]) -> None:
+    def __init__(self, world: World, size: int, make: Callable[[], InferenceModule],
+                 stream: Callable[[Streams], np.random.Generator] | None = None) -> None:
         self.world, self.make = world, make
+        self.stream = stream or (lambda s: s.inference)
         self.modules: list[InferenceModule | None] = [None] * size
         self._beliefs: np.ndarray | None = None
 
     def begin(self, rows: np.ndarray, games: list[Streams], turns: HuntTurns) -> None:
         for b, rng in zip(rows.tolist(), games):
             module = self.modules[b] = self.make()
-            module.initialize(self.world, rng.inference)
+            module.initialize(self.world, self.stream(rng))
             module.update(turns.game(b))
 
     def update(self, turns: HuntTurns, active: np.ndarray) -> None:
@@ -89,6 +99,10 @@ class ModuleSeats:
         module = self.modules[b]
         assert module is not None
         return module.beliefs
+
+    def rows_beliefs(self, rows: np.ndarray) -> np.ndarray:
+        """(R, G, n) the beliefs of the games ``rows`` (each module's read once)."""
+        return np.stack([self.module_beliefs(b) for b in rows.tolist()])
 
     def stats(self, b: int) -> dict[str, int]:
         module = self.modules[b]
@@ -140,6 +154,26 @@ class AgentSeats:
         return moves
 
 
+class BatchListener:
+    """Told about the games of a batch as they are played (override what you need). ``rows``
+    are slots of the batch; ``beliefs(rows)`` gives the hunter's (R, G, n) beliefs of those
+    games; ``hunts`` is read-only for listeners."""
+
+    def begin(self, rows: np.ndarray, games: list[Streams], hunts: Hunts, turns: HuntTurns,
+              beliefs: Callable[[np.ndarray], np.ndarray]) -> None:
+        """New games in ``rows`` (their streams ``games``), after their turn 0."""
+
+    def acted(self, rows: np.ndarray, seconds: float) -> None:
+        """The agents chose the moves of the games ``rows`` in ``seconds`` (all of them)."""
+
+    def turn(self, rows: np.ndarray, hunts: Hunts, turns: HuntTurns,
+             beliefs: Callable[[np.ndarray], np.ndarray]) -> None:
+        """After a turn of the games ``rows`` and the hunter's update (the last turn included)."""
+
+    def end(self, b: int, k: int) -> None:
+        """The game in slot ``b``, ``seeds[k]``, is over (before the slot takes another)."""
+
+
 def batchable_agent(agent: Agent) -> bool:
     """True for an agent that acts on a whole batch with no per-game state (``greedy``)."""
     return callable(getattr(agent, "act_batch", None)) and not agent.sees_truth
@@ -147,9 +181,11 @@ def batchable_agent(agent: Agent) -> bool:
 
 def play_games(world: World, make_inference: Callable[[], InferenceModule],
                make_agent: Callable[[], Agent], seeds: Sequence[int],
-               batch: int = DEFAULT_BATCH) -> Iterator[GameResult]:
+               batch: int = DEFAULT_BATCH,
+               listener: BatchListener | None = None) -> Iterator[GameResult]:
     """Play the game of each of ``seeds`` to its end, ``batch`` at a time; yield the results
-    in the order of ``seeds``, each as soon as it and those before it are done."""
+    in the order of ``seeds``, each as soon as it and those before it are done. ``listener``
+    hears every turn of every game (:class:`BatchListener`)."""
     seeds = list(seeds)
     if not seeds:
         return
@@ -167,7 +203,8 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
     agents = (BatchAgent(agent_probe, world) if batchable_agent(agent_probe)
               else AgentSeats(world, size, make_agent))
 
-    per_game = isinstance(inference, ModuleSeats) or isinstance(agents, AgentSeats)
+    per_game = (isinstance(inference, ModuleSeats) or isinstance(agents, AgentSeats)
+                or listener is not None)
     board, sensor = world.board, world.sensor
     slot_game = np.full(size, -1, dtype=np.int64)  # which game each slot plays (-1: none)
     clocks = np.zeros(size)
@@ -195,6 +232,8 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
         now = turns()
         inference.begin(rows, games, now)
         agents.begin(rows, games)
+        if listener is not None:
+            listener.begin(rows, games, hunts, now, inference.rows_beliefs)
         clocks[rows] = time.perf_counter()
 
     def beliefs_of(b: int) -> np.ndarray:
@@ -215,6 +254,8 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
                     seed=seeds[k], won=bool(hunts.won[b]), score=int(hunts.score[b]),
                     moves=int(hunts.turn[b]), captured=int((hunts.ghosts[b] < 0).sum()),
                     ghosts=g, seconds=stamp - clocks[b], stats=inference.stats(b))
+                if listener is not None:
+                    listener.end(b, k)
             slot_game[ended] = -1
             while reported in done:
                 yield done.pop(reported)
@@ -223,6 +264,16 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
                 return
             begin(ended)
             continue  # a new game may be over at once (no moves allowed)
+        if listener is None:
+            moves = agents.act(hunts, turns(), beliefs_of, inference.beliefs, active)
+            hunts.step(moves)
+            inference.update(turns(), active)
+            continue
+        rows = np.flatnonzero(active)
+        start = time.perf_counter()
         moves = agents.act(hunts, turns(), beliefs_of, inference.beliefs, active)
+        listener.acted(rows, time.perf_counter() - start)
         hunts.step(moves)
-        inference.update(turns(), active)
+        now = turns()
+        inference.update(now, active)
+        listener.turn(rows, hunts, now, inference.rows_beliefs)
