@@ -17,10 +17,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ghostbusters.cli import (
+    RUN_BATCH_BYTES,
     RegistryChoices,
     add_world_arguments,
     build_world,
     check_inference_budget,
+    inference_need,
     positive_int,
     probability,
     registry_help,
@@ -31,6 +33,7 @@ from ghostbusters.game.agents import AGENTS
 
 if TYPE_CHECKING:  # the command modules load what their handler runs only when it runs
     from ghostbusters.experiments.compare import Comparison
+    from ghostbusters.world import World
 
 DEFAULT_SPECS = ["exact", "particle:25", "particle:300", "particle:3000", "joint:3000"]
 
@@ -56,6 +59,15 @@ def parse_workers(text: str, force: bool = False) -> int:
               "count (--force-workers to start more)", file=sys.stderr)
         return cores
     return value
+
+
+def batch_size(specs: list[str], world: World, defaults: dict[str, object]) -> int:
+    """Games played at once: as many as fit ``RUN_BATCH_BYTES`` of the inference state of the
+    modules ``specs`` (each game holds one of each), as ``run`` does."""
+    from ghostbusters.game.batch import DEFAULT_BATCH
+
+    need = sum(inference_need(s, world.board.n, world.num_ghosts, defaults) for s in specs)
+    return max(1, min(DEFAULT_BATCH, RUN_BATCH_BYTES // max(need, 1)))
 
 
 def _table(c: Comparison) -> str:
@@ -101,7 +113,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         result = run_comparison(
             world, args.inference, args.games, args.seed,
             defaults=defaults, agent=args.agent, workers=workers,
-            reference=args.reference,
+            reference=args.reference, batch=batch_size(specs, world, defaults),
             on_game=lambda _record: bar.update(1),
         )
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from tabulate import tabulate
 
 from ghostbusters.cli import build_world
-from ghostbusters.commands.compare import check_out_dir, parse_workers
+from ghostbusters.commands.compare import batch_size, check_out_dir, parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import (
     AgentComparison,
@@ -73,6 +73,7 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
         result = run_agent_comparison(
             world, args.agents, args.games, args.seed, inference=inference, defaults=defaults,
             workers=workers, on_game=lambda _game: bar.update(1),
+            batch=batch_size([inference], world, defaults),
         )
     cfg = result.config
     print(f"{cfg['layout']} ({cfg['cells']} cells), {len(cfg['ghosts'])} "
@@ -86,7 +87,9 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
         print(f"gap closed: share of the {result.baseline} -> {result.bound} gap in mean score; "
               f"that gap is {state} the two 95% intervals together.")
     print("moves to capture: mean over the games won; games > = <: the shares of games "
-          "(paired by seed) scoring above / the same as / below that agent.")
+          "(paired by seed) scoring above / the same as / below that agent.\nms/move: the "
+          "games are played in batches; a move's time is its share of the time the agent took "
+          "to choose the batch's moves.")
     if out is not None:
         result.write_csv(out / files[0], force=args.force)
         result.write_json(out / files[1], force=args.force)
