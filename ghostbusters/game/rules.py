@@ -11,8 +11,8 @@ sensor (none for a captured ghost); what that tells him is the turn's
 
 - :class:`Hunts` -- the state of ``B`` games as arrays and the one turn function over them
   (:meth:`Hunts.step`): the engine of :class:`Game` (and so of every game played one at a
-  time), of ``ghostbusters run``'s many games per call, of ``Hunt-v0`` and of its native
-  vector env.
+  time), of the many games per call of ``ghostbusters run``, ``compare`` and ``compare
+  --agents``, of ``Hunt-v0`` and of its native vector env.
 - :class:`Game` -- one game: the batch of one, with its evidence.
 - :func:`streams` -- a game's random streams from one seed, so a game is a function of its
   seed, and the ghosts' moves do not depend on how much randomness an inference module uses.

@@ -1,8 +1,9 @@
 """Exact filtering: the forward algorithm, written once, for a batch of games.
 
 - :class:`ExactFilter` -- the forward algorithm of ``B`` games x ``G`` ghosts at once,
-  ``(B, G, n)`` beliefs: the one exact filter. ``exact`` is its batch of one; ``run``'s many
-  games and the vector env's beliefs are batches of many. The compiled
+  ``(B, G, n)`` beliefs: the one exact filter. ``exact`` is its batch of one; the many games
+  of ``run``, ``compare`` and ``compare --agents`` and the vector env's beliefs are batches
+  of many. The compiled
   turn (:func:`ghostbusters.kernels.exact_update`) is a back end of its hunt update, chosen
   once, when the filter is made, and held bit for bit to the numpy path by a test.
 - :func:`normalise_batch` -- rows to sum 1; rows with no mass reset (to the evidence's reset
