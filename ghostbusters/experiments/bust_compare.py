@@ -9,6 +9,13 @@ The map of this module
 - :class:`BustSummary`, :class:`BustComparison` -- the table (probes to bust every ghost with
   a 95% interval, misses, score, the share of games finished within ``max_actions``, and the
   probes saved against ``likely`` at the same threshold), JSON and CSV.
+
+Why a game at a time (unlike ``compare`` and ``compare --agents``): bust mode's turn is not
+the hunt's :class:`~ghostbusters.game.rules.Hunts` turn, and its evidence (a probe, a bust,
+time passing) exists only as one game's :class:`~ghostbusters.evidence.Evidence`; playing it
+over a batch needs those rules written once over a batch (with one game its batch of one),
+not a batched copy beside them. (And the games soon diverge: at one step one game probes
+while another busts or is over.)
 """
 
 from __future__ import annotations
