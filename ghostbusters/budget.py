@@ -13,7 +13,12 @@ The map of this module
   machine swaps, not after): :func:`board_bytes` (a board's tables), :func:`inference_bytes`
   (an inference module's state, by its kind), :data:`JSON_BYTES_PER_BYTE` (parsing a game
   record's JSON: what caps the bytes read), :func:`analysis_bytes` (a replay's beliefs,
-  smoothing and Viterbi). A comparison is its modules' estimates once per worker process.
+  smoothing and Viterbi, and the evidence it keeps), :func:`workers_bytes` (worker processes),
+  :func:`compare_bytes` (a comparison's per-game results), :func:`run_game_bytes` (one game of
+  ``run``'s batch). A comparison is its modules' estimates once per worker process.
+- :data:`PROCESS_BYTES` -- what the process holds before any work (the interpreter, numpy,
+  the package): the commands add it to their estimates, so that the budget bounds the peak
+  resident memory of the whole process.
 
 The estimates read only numbers (cells, ghosts, particles, turns); this module imports
 nothing of the package but its errors, so every layer may use it.
@@ -107,6 +112,13 @@ def require(nbytes: float, what: str) -> None:
 #: Bytes per cell of a board's tables (coordinates, neighbours, index grid, regions, and the
 #: ghost models' transition tables built from them), measured on open:1000x1000 and rounded up.
 BOARD_BYTES_PER_CELL = 420
+#: What a command's process holds before its work: the interpreter, numpy and the package
+#: (40 to 45 MiB measured at the peak of ``run``, ``check``, ``replay`` and ``compare`` on
+#: smallHunt), rounded up.
+PROCESS_BYTES = 48 * 1024**2
+#: One worker process of ``--workers N`` (a fresh interpreter with the package and a copy of
+#: the world; the issue measured about 42 MB each), on top of its modules' estimates.
+WORKER_BYTES = 48 * 1024**2
 #: Bytes per cell and ghost of the exact filter (beliefs, a likelihood row, temporaries).
 EXACT_BYTES_PER_CELL_GHOST = 8 * 6
 #: Bytes per particle and ghost of the particle filter (cells, weights, proposal temporaries;
@@ -115,8 +127,24 @@ PARTICLE_BYTES = 48
 #: Bytes per particle and ghost of the joint filter (the issue measured 5.9 GB for 10,000,000
 #: particles and 4 ghosts: about 147).
 JOINT_BYTES = 150
+#: Bytes per stored joint state and living ghost of ``exact-joint``'s elapse (``(n + 1)^L``
+#: states): the cached move table ``(n^L, L, 5)``, the state coordinates, the move
+#: probabilities gathered from it, the neighbours and successors ``(k, L, 5)`` and their
+#: temporaries, 40 bytes each per state and ghost; measured 170 to 180 on open:4x4:4 and
+#: open:5x5:4 (peak minus the interpreter), rounded up.
+EXACT_JOINT_BYTES = 200
 #: Bytes per turn, ghost and cell of the filtered beliefs kept for a whole game.
 BELIEF_BYTES = 8
+#: Bytes per turn of a record's evidence kept for a whole replay, besides its likelihoods
+#: (the Evidence object, its readings and capture rows; 544 measured), and of the record's
+#: own arrays (Pacman's cell and the readings, int64).
+EVIDENCE_BYTES = 640
+#: Bytes per module, turn and ghost of a comparison's per-game results (TV, P(true) and hit
+#: per living ghost per turn, the per-turn curve, and their concatenation at the end).
+COMPARE_SAMPLE_BYTES = 40
+#: Bytes per game of a comparison's results besides the samples: the game's record and its
+#: entry of the JSON ``games`` list (dicts of Python numbers), per module.
+COMPARE_GAME_BYTES = 2048
 #: Bytes of parsed JSON per byte of record text (Python lists of small ints: 21 measured on a
 #: 1,000,000-turn record).
 JSON_BYTES_PER_BYTE = 24
@@ -136,9 +164,9 @@ def inference_bytes(kind: str, cells: int, ghosts: int, particles: int | None = 
     if kind == "joint":
         n = particles or 1000
         return JOINT_BYTES * n * ghosts + EXACT_BYTES_PER_CELL_GHOST * cells
-    if kind == "exact-joint":
-        states = float(cells) ** ghosts
-        return int(min(states, 1e30) * 8 * 6)
+    if kind == "exact-joint":  # each coordinate runs over the cells and "captured"
+        states = float(cells + 1) ** ghosts
+        return int(min(states, 1e30) * EXACT_JOINT_BYTES * ghosts)
     return EXACT_BYTES_PER_CELL_GHOST * cells * ghosts
 
 
@@ -148,9 +176,12 @@ def analysis_bytes(turns: int, ghosts: int, cells: int, smooth: bool, viterbi: b
     (forward, backward and smoothed tables), plus Viterbi (scores and back-pointers), plus the
     JSON text and Python floats of what is written out. In units of one ``(T, G, n)`` float
     table, measured on a 100,000-turn smallHunt record (peak minus the interpreter): 2.0
-    filtering, 10.2 with smoothing and Viterbi, 13.3 with ``--out`` too."""
+    filtering, 10.2 with smoothing and Viterbi, 13.3 with ``--out`` too. The evidence of
+    every turn is kept for the whole replay, each with its likelihoods once read (one more
+    table) and :data:`EVIDENCE_BYTES` besides."""
     table = float(turns) * ghosts * cells * BELIEF_BYTES
     total = table * 2.5  # the beliefs and the module's own per-turn copies
+    total += table + float(turns) * (EVIDENCE_BYTES + 8 * ghosts)  # the evidence kept
     if smooth:
         total += table * 5
     if viterbi:
@@ -158,3 +189,23 @@ def analysis_bytes(turns: int, ghosts: int, cells: int, smooth: bool, viterbi: b
     if to_json:
         total += table * 4  # Python floats and their text, for the part written out at once
     return int(total)
+
+
+def workers_bytes(workers: int) -> int:
+    """The processes of ``--workers N`` beyond this one (none for a single worker: the work
+    runs here)."""
+    return WORKER_BYTES * workers if workers > 1 else 0
+
+
+def compare_bytes(games: int, modules: int, turns: int, ghosts: int) -> int:
+    """A comparison's results over ``games`` games of at most ``turns`` turns, all kept until
+    the summary: per module, game and turn the samples of every ghost, and per game its
+    record (the seeds' list and the workers' futures included)."""
+    per_game = modules * (COMPARE_GAME_BYTES + COMPARE_SAMPLE_BYTES * (turns + 1) * max(ghosts, 1))
+    return int(min(float(games) * per_game, 1e30))
+
+
+def run_game_bytes(module_bytes: int, ghosts: int, cells: int) -> int:
+    """One game of ``run``'s batch: its inference module, its rows of the batch's likelihoods
+    and beliefs, and its streams and agent (a few KiB)."""
+    return module_bytes + 2 * BELIEF_BYTES * ghosts * cells + 8 * 1024

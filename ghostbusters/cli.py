@@ -13,7 +13,6 @@ import importlib
 import inspect
 import io
 import os
-import statistics
 import sys
 import time
 import traceback
@@ -229,11 +228,13 @@ def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, objec
 
 
 def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
-                           defaults: dict[str, object], copies: int = 1) -> None:
+                           defaults: dict[str, object], copies: int = 1, extra: int = 0) -> None:
     """Refuse, before anything is allocated, modules that would not fit the memory budget
-    (``copies``: how many of them live at once, e.g. one per worker process)."""
+    (``copies``: how many of them live at once, one per worker process; each worker
+    process counted too), with this process and ``extra`` bytes of other work."""
     needs = {spec: inference_need(spec, board.n, ghosts, defaults) for spec in specs}
-    total = copies * sum(needs.values())
+    total = (copies * sum(needs.values()) + budget.workers_bytes(copies) + budget.PROCESS_BYTES
+             + extra)
     worst = max(needs, key=needs.__getitem__)
     where = f" in each of {copies} workers" if copies > 1 else ""
     most = f" (most of it {worst})" if len(needs) > 1 else ""
@@ -244,8 +245,13 @@ def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
 def cmd_run(args: argparse.Namespace) -> int:
     world = build_world(args)
     spec = inference_spec(args)  # fail early on a bad spec
+    need = inference_need(args.inference, world.board.n, world.num_ghosts, inference_options(args))
+    # Many games at once (no listener): the batch's other games and its arrays count too.
+    batched = not (args.text or args.record)
+    per_game = budget.run_game_bytes(need, world.num_ghosts, world.board.n)
     check_inference_budget([args.inference], world.board, world.num_ghosts,
-                           inference_options(args))
+                           inference_options(args),
+                           extra=run_batch(args, world) * per_game - need if batched else 0)
     make_agent(args.agent, allow_truth=True)
     listeners = []
     if args.text:
@@ -253,30 +259,29 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         listeners.append(TextDisplay(show_ghosts=args.show_ghosts))
     paths = record_paths(args)
-    results = []
+    from ghostbusters.game.summary import RunningSummary
+
+    summary = RunningSummary()  # not every result: constant memory in the number of games
     clock = time.perf_counter()
     for k, r in enumerate(run_games(args, world, spec, listeners, paths)):
-        results.append(r)
+        summary.add(r)
         extra = "".join(f"  {k2} {v}" for k2, v in r.stats.items() if v)
         print(f"game {k + 1:>3}  seed {r.seed:<6} {'won ' if r.won else 'lost'}  "
               f"score {r.score:>5}  moves {r.moves:>4}  captured {r.captured}/{r.ghosts}"
               f"  {r.seconds * 1000:.1f} ms{extra}")
-    scores = [r.score for r in results]
-    moves = [r.moves for r in results]
-    wins = sum(r.won for r in results)
-    counters = {key: sum(r.stats.get(key, 0) for r in results)
-                for key in dict.fromkeys(k for r in results for k in r.stats)}
+    games, wins = summary.games, summary.wins
     rows: list[list[Any]] = [
-        ["games", len(results)],
-        ["wins", f"{wins} ({wins / len(results):.0%})"],
-        ["score", f"mean {statistics.fmean(scores):.1f}  sd "
-                  f"{statistics.pstdev(scores):.1f}  min {min(scores)}  max {max(scores)}"],
-        ["moves", f"mean {statistics.fmean(moves):.1f}"],
+        ["games", games],
+        ["wins", f"{wins} ({wins / games:.0%})"],
+        ["score", f"mean {summary.score_mean:.1f}  sd "
+                  f"{summary.score_sd:.1f}  min {summary.score_min}  max {summary.score_max}"],
+        ["moves", f"mean {summary.moves_mean:.1f}"],
         # Games share a batch: the wall-clock time of all of them, per game.
-        ["time per game", f"{(time.perf_counter() - clock) / len(results) * 1000:.2f} ms"],
+        ["time per game", f"{(time.perf_counter() - clock) / games * 1000:.2f} ms"],
     ]
     labels = {"resets": "belief resets"}
-    rows += [[labels.get(key, key.replace("_", " ")), value] for key, value in counters.items()]
+    rows += [[labels.get(key, key.replace("_", " ")), value]
+             for key, value in summary.counters.items()]
     from tabulate import tabulate  # loaded by the commands that print tables
 
     print()
@@ -291,21 +296,17 @@ def run_games(args: argparse.Namespace, world: World, spec: ModuleSpec, listener
               paths: list[str]) -> Iterator[GameResult]:
     """``run``'s games in the order of their seeds: many at once through the batched core,
     or one at a time where a listener watches every turn (``--text``, ``--record``)."""
-    seeds = [args.seed + k for k in range(args.games)]
+    seeds = range(args.seed, args.seed + args.games)  # lazy: constant memory in the games
     if not (listeners or paths):
         from ghostbusters import kernels
-        from ghostbusters.game.batch import DEFAULT_BATCH, play_games
+        from ghostbusters.game.batch import play_games
 
         # Numba pays for itself only over enough filter work (cells x ghosts x turns).
         work = args.games * world.num_ghosts * world.board.n * min(world.max_moves, 100)
-        # The games share memory: as many at once as fit RUN_BATCH_BYTES of inference state.
-        need = inference_need(args.inference, world.board.n, world.num_ghosts,
-                              inference_options(args))
-        batch = max(1, min(DEFAULT_BATCH, RUN_BATCH_BYTES // max(need, 1)))
         with kernels.only_if_worth(work):
             yield from play_games(world, lambda: build_inference(args, spec),
                                   lambda: make_agent(args.agent, allow_truth=True), seeds,
-                                  batch=batch)
+                                  batch=run_batch(args, world))
         return
     for k, seed in enumerate(seeds):
         hunter = Hunter(build_inference(args, spec), make_agent(args.agent, allow_truth=True))
@@ -317,6 +318,20 @@ def run_games(args: argparse.Namespace, world: World, spec: ModuleSpec, listener
                                             make_parents=True,
                                             meta={"agent": args.agent, "inference": args.inference}))
         yield play_game(world, hunter, seed=seed, listeners=listeners + extra_listeners)
+
+
+def run_batch(args: argparse.Namespace, world: World) -> int:
+    """How many of ``run``'s games play at once: as many as fit :data:`RUN_BATCH_BYTES` of
+    inference state and what the memory budget leaves beside this process and the board
+    (the results do not depend on it), and no more than there are games."""
+    from ghostbusters.game.batch import DEFAULT_BATCH
+
+    need = inference_need(args.inference, world.board.n, world.num_ghosts, inference_options(args))
+    per_game = budget.run_game_bytes(need, world.num_ghosts, world.board.n)
+    room = (budget.get_budget() - budget.PROCESS_BYTES
+            - budget.board_bytes(world.board.width, world.board.height))
+    return max(1, min(DEFAULT_BATCH, args.games, RUN_BATCH_BYTES // max(need, 1),
+                      room // per_game))
 
 
 def record_paths(args: argparse.Namespace) -> list[str]:
@@ -346,8 +361,12 @@ def cmd_layouts(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from ghostbusters.game.check import check_inference
+    from ghostbusters.game.check import BUST_WORLD, HUNT_WORLD, check_inference
 
+    worlds = [World.from_spec(*where) for where in (HUNT_WORLD, BUST_WORLD)]
+    for text in args.spec:  # each module on each of the checks' worlds, before any is run
+        for world in worlds:
+            check_inference_budget([text], world.board, world.num_ghosts, {})
     failed = 0
     for text in args.spec:
         report = check_inference(ModuleSpec.parse(text))

@@ -150,7 +150,7 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
                batch: int = DEFAULT_BATCH) -> Iterator[GameResult]:
     """Play the game of each of ``seeds`` to its end, ``batch`` at a time; yield the results
     in the order of ``seeds``, each as soon as it and those before it are done."""
-    seeds = list(seeds)
+    seeds = seeds if isinstance(seeds, range) else list(seeds)  # a range stays lazy (10^7 games)
     if not seeds:
         return
     size = max(1, min(int(batch), len(seeds)))

@@ -1,0 +1,83 @@
+"""The memory budget's estimates and ``run``'s running summary (constant memory in the games).
+
+The peak resident memory of each kind of work under a small budget: tests/test_budget_rss.py.
+"""
+
+from __future__ import annotations
+
+import random
+import statistics
+
+import pytest
+
+from ghostbusters import budget
+from ghostbusters.cli import main
+from ghostbusters.game.loop import GameResult
+from ghostbusters.game.summary import RunningSummary, _sqrt_of_fraction
+
+
+def _result(score: int, moves: int = 10, won: bool = False, **stats: int) -> GameResult:
+    return GameResult(seed=0, won=won, score=score, moves=moves, captured=0, ghosts=1,
+                      seconds=0.0, stats=stats)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_running_summary_is_exactly_what_statistics_gives_the_list(seed):
+    rng = random.Random(seed)
+    scores = [rng.randint(-10**6, 10**6) if seed % 2 else rng.randint(-600, 900)
+              for _ in range(rng.randint(1, 400))]
+    moves = [rng.randint(1, 300) for _ in scores]
+    summary = RunningSummary()
+    for s, m in zip(scores, moves):
+        summary.add(_result(s, m, won=s > 0))
+    assert summary.games == len(scores) and summary.wins == sum(s > 0 for s in scores)
+    assert summary.score_mean == statistics.fmean(scores)  # the same float, not just close
+    assert summary.score_sd == statistics.pstdev(scores)
+    assert summary.moves_mean == statistics.fmean(moves)
+    assert (summary.score_min, summary.score_max) == (min(scores), max(scores))
+
+
+@pytest.mark.parametrize("num, den", [(0, 1), (1, 1), (2, 1), (9, 400), (10**40 + 1, 3),
+                                      (1, 10**30), (7, 49)])
+def test_the_square_root_of_a_fraction_is_correctly_rounded(num, den):
+    from fractions import Fraction
+
+    root = _sqrt_of_fraction(num, den)
+    # The float nearest the true root: its square is on the right side of the neighbours'.
+    exact = Fraction(num, den)
+    import math
+
+    below, above = math.nextafter(root, -math.inf), math.nextafter(root, math.inf)
+    mid_low, mid_high = (Fraction(below) + Fraction(root)) / 2, (Fraction(root) + Fraction(above)) / 2
+    assert (root == 0 and num == 0) or mid_low**2 <= exact <= mid_high**2
+
+
+def test_the_counters_keep_their_first_order_and_sum():
+    summary = RunningSummary()
+    for r in [_result(1, resets=2), _result(2, other=1), _result(3, resets=1)]:
+        summary.add(r)
+    assert list(summary.counters.items()) == [("resets", 3), ("other", 1)]
+
+
+def test_run_prints_the_same_summary_as_from_every_result(capsys):
+    assert main(["run", "-n", "12", "--max-moves", "40", "--seed", "5"]) == 0
+    out = capsys.readouterr().out
+    scores = [int(line.split("score")[1].split()[0]) for line in out.splitlines()
+              if line.startswith("game ")]
+    assert len(scores) == 12
+    assert (f"mean {statistics.fmean(scores):.1f}  sd {statistics.pstdev(scores):.1f}  "
+            f"min {min(scores)}  max {max(scores)}") in out
+
+
+def test_exact_joint_is_sized_by_its_real_working_set():
+    # open:6x6:4 (36 cells, 4 ghosts): the issue measured 1.44 GB where 80 MB was estimated.
+    need = budget.inference_bytes("exact-joint", 36, 4)
+    assert 1.3e9 < need < 2e9
+
+
+def test_workers_are_counted(capsys):
+    code = main(["compare", "-n", "1", "-w", "8", "--force-workers", "-i", "exact",
+                 "--memory-budget", "300M"])
+    err = capsys.readouterr().err
+    assert code == 2 and "in each of 8 workers" in err and "over --memory-budget 300.0 MiB" in err
+    assert budget.workers_bytes(1) == 0 and budget.workers_bytes(4) == 4 * budget.WORKER_BYTES
