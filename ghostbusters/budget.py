@@ -177,11 +177,12 @@ def analysis_bytes(turns: int, ghosts: int, cells: int, smooth: bool, viterbi: b
     JSON text and Python floats of what is written out. In units of one ``(T, G, n)`` float
     table, measured on a 100,000-turn smallHunt record (peak minus the interpreter): 2.0
     filtering, 10.2 with smoothing and Viterbi, 13.3 with ``--out`` too. The evidence of
-    every turn is kept for the whole replay, each with its likelihoods once read (one more
-    table) and :data:`EVIDENCE_BYTES` besides."""
+    every turn is kept for the whole replay: :data:`EVIDENCE_BYTES` a turn, and up to half a
+    table of likelihoods read from it (a plain replay of 1,000,000 turns on smallHunt used
+    5.42 GiB, 3.1 tables, where 2.5 were counted)."""
     table = float(turns) * ghosts * cells * BELIEF_BYTES
-    total = table * 2.5  # the beliefs and the module's own per-turn copies
-    total += table + float(turns) * (EVIDENCE_BYTES + 8 * ghosts)  # the evidence kept
+    total = table * 3  # the beliefs, the module's own per-turn copies, the likelihoods read
+    total += float(turns) * (EVIDENCE_BYTES + 8 * ghosts)  # the evidence and the record
     if smooth:
         total += table * 5
     if viterbi:

@@ -228,10 +228,12 @@ def inference_need(spec: str, cells: int, ghosts: int, defaults: dict[str, objec
 
 
 def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
-                           defaults: dict[str, object], copies: int = 1, extra: int = 0) -> None:
+                           defaults: dict[str, object], copies: int = 1, extra: int = 0,
+                           extra_what: str = "") -> None:
     """Refuse, before anything is allocated, modules that would not fit the memory budget
     (``copies``: how many of them live at once, one per worker process; each worker
-    process counted too), with this process and ``extra`` bytes of other work."""
+    process counted too), with this process and ``extra`` bytes of other work (``extra_what``
+    says which, in the refusal)."""
     needs = {spec: inference_need(spec, board.n, ghosts, defaults) for spec in specs}
     total = (copies * sum(needs.values()) + budget.workers_bytes(copies) + budget.PROCESS_BYTES
              + extra)
@@ -239,7 +241,7 @@ def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
     where = f" in each of {copies} workers" if copies > 1 else ""
     most = f" (most of it {worst})" if len(needs) > 1 else ""
     budget.require(total, f"--inference {' '.join(specs)} with {ghosts} ghost(s) on "
-                          f"{board.name} ({board.n:,} cells){where}{most}")
+                          f"{board.name} ({board.n:,} cells){where}{most}{extra_what}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ghostbusters import budget
 from ghostbusters.cli import (
     RegistryChoices,
     add_world_arguments,
@@ -86,7 +87,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     world = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     specs = list(dict.fromkeys([args.reference, *args.inference]))
-    check_inference_budget(specs, world.board, world.num_ghosts, defaults, copies=workers)
+    # Every game's results are kept until the summary: capped by the budget with the modules.
+    results = budget.compare_bytes(args.games, len(specs), world.max_moves, world.num_ghosts)
+    check_inference_budget(specs, world.board, world.num_ghosts, defaults, copies=workers,
+                           extra=results, extra_what=f" and the results of {args.games:,} games")
     out = Path(args.out) if args.out else None
     if out is not None:
         check_out_dir(out, force=args.force, fmt=args.format)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from ghostbusters.cli import build_world
+from ghostbusters import budget
+from ghostbusters.cli import build_world, check_inference_budget
 from ghostbusters.commands.compare import check_out_dir, parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import (
@@ -60,6 +61,10 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
     inference = _one_inference(args, inference_given, "--agents")
     world = build_world(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
+    check_inference_budget([inference], world.board, world.num_ghosts, defaults, copies=workers,
+                           extra=budget.compare_bytes(args.games, len(args.agents), 0,
+                                                      world.num_ghosts),
+                           extra_what=f" and the results of {args.games:,} games")
     out = Path(args.out) if args.out else None
     files = agent_files(args.format)
     if out is not None:
@@ -128,6 +133,10 @@ def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
     world = build_world(args)
     if not world.sensor.labels:  # a probe reads colours (as in `play --mode bust`)
         world = dataclasses.replace(world, sensor=make_sensor("colour"))
+    check_inference_budget([inference], world.board, world.num_ghosts, {}, copies=workers,
+                           extra=budget.compare_bytes(args.games, 2 * len(args.bust_at), 0,
+                                                      world.num_ghosts),
+                           extra_what=f" and the results of {args.games:,} games")
     out = Path(args.out) if args.out else None
     files = ("bust.csv", "bust.json")
     if out is not None:
