@@ -8,7 +8,14 @@
 - :func:`open_recording` -- a :class:`Recording` for ``--record TARGET``: ``out.gif`` (Pillow,
   the ``anim`` extra), ``out.mp4`` (imageio-ffmpeg, the ``video`` extra) or a folder ``DIR``
   (one PNG per frame). Each takes ``add(turn, rgb)``, keeps only the turns in ``turns``, and
-  writes the animation on ``close()``.
+  writes the animation on ``close()``; a recording that kept no frame is an error (nothing
+  written).
+- :class:`GifStream` -- an animated GIF encoded as its frames come, to a file: the bytes
+  Pillow's ``save(save_all=True)`` writes for the list of every frame, holding two frames.
+
+Memory does not grow with the turns: a GIF's and an MP4's frames are encoded as they come
+into a temporary file beside the destination (a hidden name in its folder, removed on every
+way out but SIGKILL), which :func:`write_output`'s writer then copies into place.
 - :class:`TurnRange` -- ``--turns A:B`` (inclusive; either end may be left out).
 
 A missing encoder is a :class:`~ghostbusters.errors.GhostbustersError` naming the extra, raised
@@ -19,16 +26,19 @@ from __future__ import annotations
 
 import io
 import os
+import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, NoReturn
 
 import numpy as np
 
 from ghostbusters.display.png import encode_rgb
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import check_output, path_kind, write_bytes
+from ghostbusters.files import check_output, path_kind, write_bytes, write_with
 
 ANIMATIONS = (".gif", ".mp4")
 #: Frames per second of an animation unless ``--fps`` says otherwise.
@@ -102,7 +112,9 @@ class Recording:
         raise NotImplementedError
 
     def close(self) -> Path | None:
-        """Write the animation (if any frame was kept); returns what was written."""
+        """Write the animation; returns what was written (refused if no frame was kept)."""
+        if not self.frames:
+            _nothing(self)
         return None
 
     def describe(self) -> str:
@@ -116,32 +128,188 @@ class FolderRecording(Recording):
         write_output(self.target / f"{name}.png", encode_png(rgb), self.force)
 
 
-class GifRecording(Recording):
-    """An animated GIF, looping, one frame per kept turn (Pillow)."""
+def _image_ends(data: bytes) -> list[int]:
+    """The offset just past each image (its descriptor, colour table and data) of a GIF."""
+    flags = data[10]
+    pos = 13 + (3 << ((flags & 7) + 1) if flags & 0x80 else 0)
+    ends = []
+    while pos < len(data) and data[pos] != 0x3B:  # up to the trailer
+        image = data[pos] == 0x2C
+        if image:  # descriptor, local colour table, LZW code size, then sub-blocks
+            local = data[pos + 9]
+            pos += 10 + (3 << ((local & 7) + 1) if local & 0x80 else 0) + 1
+        else:  # 0x21, an extension: its label, then sub-blocks
+            pos += 2
+        while data[pos]:
+            pos += data[pos] + 1
+        pos += 1
+        if image:
+            ends.append(pos)
+    return ends
+
+
+class GifStream:
+    """An animated GIF written as its frames come, holding two frames (not all of them).
+
+    The bytes are exactly Pillow's for ``first.save(fp, "GIF", save_all=True,
+    append_images=rest, loop=0, duration=..., disposal=1, optimize=False)`` over every frame:
+    each frame is Pillow's own encoding of it after the frame before (its pair saved alone:
+    the header and the first frame, then each later frame, cropped to what changed). Frame
+    ``k`` is written once frame ``k + 1`` differs from it, because Pillow folds a repeated
+    frame into the one before by adding its duration; a GIF of one distinct frame is
+    Pillow's single-frame file.
+    """
+
+    def __init__(self, out: IO[bytes], duration: int) -> None:
+        self.out = out
+        self.duration = duration
+        self._prev: tuple[Any, int] | None = None  # the frame before the pending one
+        self._pending: tuple[Any, int] | None = None  # (image, duration so far)
+        self._written = 0  # frames written
+
+    @staticmethod
+    def _same(a: Any, b: Any) -> bool:
+        if a.size != b.size:
+            return False
+        if a.getpalette() == b.getpalette():
+            return bool(a.tobytes() == b.tobytes())
+        return bool(a.convert("RGB").tobytes() == b.convert("RGB").tobytes())
+
+    def _save(self, frames: list[tuple[Any, int]]) -> bytes:
+        buffer = io.BytesIO()
+        (first, d0), *rest = frames
+        durations = [d0] + [d for _, d in rest]
+        # disposal 1 and optimize off: every frame is whole (none is merged but repeats)
+        first.save(buffer, format="GIF", save_all=True, append_images=[im for im, _ in rest],
+                   loop=0, duration=durations if rest else d0, disposal=1, optimize=False)
+        return buffer.getvalue()
+
+    def add(self, image: Any) -> None:
+        """One more frame (a palette image)."""
+        if self._pending is not None and self._same(self._pending[0], image):
+            self._pending = (self._pending[0], self._pending[1] + self.duration)
+            return
+        if self._pending is not None and self._prev is not None:
+            self._flush()
+        self._prev, self._pending = self._pending, (image, self.duration)
+
+    def _flush(self) -> None:
+        """Write the pending frame (its duration is final) after the one before it."""
+        assert self._prev is not None and self._pending is not None
+        data = self._save([self._prev, self._pending])
+        first_end, second_end = _image_ends(data)[:2]
+        if not self._written:  # the header and the first frame come with the second
+            self.out.write(data[:first_end])
+            self._written = 1
+        self.out.write(data[first_end:second_end])
+        self._written += 1
+
+    def close(self) -> int:
+        """Finish the file; the frames written (repeats folded in), 0 if none came."""
+        if self._pending is None:
+            return 0
+        if self._prev is None:  # one distinct frame: Pillow's single-frame file
+            self.out.write(self._save([self._pending]))
+            return 1
+        self._flush()
+        self.out.write(b";")
+        return self._written
+
+
+@contextmanager
+def _beside(target: Path, suffix: str) -> Iterator[Path]:
+    """A fresh hidden path in ``target``'s folder (created if missing), removed afterwards."""
+    folder = target.parent if str(target.parent) else Path(".")
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder))
+    try:
+        yield tmp / f"frames{suffix}"
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+class _Spooled(Recording):
+    """A recording encoded as it comes into a temporary file beside the destination, copied
+    into place by the project's writer on :meth:`close`."""
+
+    suffix = ""
 
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
-        self.image = _pillow()
-        self._images: list[Any] = []
+        self._spool: Any = None  # the context manager of the temporary folder
+        self._path: Path | None = None
 
-    def _keep(self, rgb: np.ndarray, name: str) -> None:
-        # Palette images now: a quarter of the memory of RGB frames for a long game.
-        self._images.append(self.image.fromarray(rgb).quantize(colors=255, dither=0))
+    def _begin(self) -> Path:
+        if self._path is None:
+            try:
+                self._spool = _beside(self.target, self.suffix)
+                self._path = self._spool.__enter__()
+            except OSError as exc:
+                raise GhostbustersError(f"--record {self.target}: cannot write beside it: "
+                                        f"{exc.strerror or exc}") from None
+        return self._path
+
+    def _finish(self) -> None:
+        """Close the encoder (the file at :attr:`_path` is then whole)."""
 
     def close(self) -> Path | None:
-        if not self._images:
-            return None
-        buffer = io.BytesIO()
-        first, *rest = self._images
-        # disposal 1 and optimize off: every frame is whole, so none is merged or dropped
-        first.save(buffer, format="GIF", save_all=True, append_images=rest, loop=0,
-                   duration=max(20, round(1000 / self.fps)), disposal=1, optimize=False)
-        self._images = []
-        return write_output(self.target, buffer.getvalue(), self.force)
+        try:
+            if self._path is None:
+                _nothing(self)
+            self._finish()
+            path = self._path
+
+            def copy(f: IO[bytes]) -> None:
+                with open(path, "rb") as src:
+                    shutil.copyfileobj(src, f, 1 << 20)
+
+            return write_with(self.target, copy, force=self.force, make_parents=True)
+        finally:
+            self._abandon()
+
+    def _abandon(self) -> None:
+        spool, self._spool, self._path = self._spool, None, None
+        if spool is not None:
+            spool.__exit__(None, None, None)
+
+    def __del__(self) -> None:
+        self._abandon()
 
 
-class Mp4Recording(Recording):
+class GifRecording(_Spooled):
+    """An animated GIF, looping, one frame per kept turn (Pillow), encoded as they come."""
+
+    suffix = ".gif"
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        self._file: IO[bytes] | None = None
+        self._gif: GifStream | None = None
+        self.image = _pillow()
+
+    def _keep(self, rgb: np.ndarray, name: str) -> None:
+        if self._gif is None:
+            self._file = open(self._begin(), "wb")
+            self._gif = GifStream(self._file, max(20, round(1000 / self.fps)))
+        # Palette images: what Pillow encodes (and a quarter of an RGB frame).
+        self._gif.add(self.image.fromarray(rgb).quantize(colors=255, dither=0))
+
+    def _finish(self) -> None:
+        assert self._gif is not None and self._file is not None
+        self._gif.close()
+        self._file.close()
+
+    def _abandon(self) -> None:
+        if self._file is not None:
+            self._file.close()
+        self._file, self._gif = None, None
+        super()._abandon()
+
+
+class Mp4Recording(_Spooled):
     """An H.264 MP4 (imageio-ffmpeg), encoded as the frames come, written on close."""
+
+    suffix = ".mp4"
 
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
@@ -151,8 +319,6 @@ class Mp4Recording(Recording):
             raise GhostbustersError("an .mp4 recording needs imageio-ffmpeg: pip install "
                                     "'ghostbusters[video]' (or record a .gif)") from None
         self._ffmpeg = imageio_ffmpeg
-        self._tmp = tempfile.TemporaryDirectory(prefix="ghostbusters-mp4-")
-        self._path = Path(self._tmp.name) / "video.mp4"
         self._writer: Any = None
         self._size: tuple[int, int] | None = None
 
@@ -160,24 +326,34 @@ class Mp4Recording(Recording):
         h, w = rgb.shape[:2]
         if self._writer is None:
             self._size = (w + w % 2, h + h % 2)  # H.264 wants even sides
-            self._writer = self._ffmpeg.write_frames(str(self._path), self._size, fps=self.fps,
-                                                     macro_block_size=1)
+            self._writer = self._ffmpeg.write_frames(str(self._begin()), self._size,
+                                                     fps=self.fps, macro_block_size=1)
             self._writer.send(None)
         assert self._size is not None
         frame = np.zeros((self._size[1], self._size[0], 3), dtype=np.uint8)
         frame[:h, :w] = rgb[: self._size[1], : self._size[0]]
         self._writer.send(np.ascontiguousarray(frame))
 
-    def close(self) -> Path | None:
-        if self._writer is None:
-            self._tmp.cleanup()
-            return None
-        self._writer.close()
-        self._writer = None
-        try:
-            return write_output(self.target, self._path.read_bytes(), self.force)
-        finally:
-            self._tmp.cleanup()
+    def _finish(self) -> None:
+        writer, self._writer = self._writer, None
+        writer.close()
+
+    def _abandon(self) -> None:
+        writer, self._writer = getattr(self, "_writer", None), None
+        if writer is not None:
+            try:
+                writer.close()
+            except Exception:  # noqa: BLE001 -- an encoder already gone: only cleaning up
+                pass
+        super()._abandon()
+
+
+def _nothing(rec: Recording) -> NoReturn:
+    """A recording that kept no frame: one line, nothing written."""
+    turns = rec.turns
+    span = f"{turns.first}:{'' if turns.last is None else turns.last}"
+    raise GhostbustersError(f"--record {rec.target}: no frame was recorded (no turn of --turns "
+                            f"{span} was played); nothing was written")
 
 
 def _pillow() -> Any:
