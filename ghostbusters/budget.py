@@ -119,6 +119,10 @@ PROCESS_BYTES = 48 * 1024**2
 #: One worker process of ``--workers N`` (a fresh interpreter with the package and a copy of
 #: the world; the issue measured about 42 MB each), on top of its modules' estimates.
 WORKER_BYTES = 48 * 1024**2
+#: numba's compiler and the kernels' machine code once loaded (``check particle:100000``
+#: peaks at 149 MiB with them, 50 MiB without): the command line runs the numpy paths (the
+#: same numbers) where the budget leaves no room for them beside the work.
+COMPILER_BYTES = 112 * 1024**2
 #: Bytes per cell and ghost of the exact filter (beliefs, a likelihood row, temporaries).
 EXACT_BYTES_PER_CELL_GHOST = 8 * 6
 #: Bytes per particle and ghost of the particle filter (cells, weights, proposal temporaries;

@@ -242,6 +242,17 @@ def check_inference_budget(specs: Sequence[str], board: Board, ghosts: int,
     most = f" (most of it {worst})" if len(needs) > 1 else ""
     budget.require(total, f"--inference {' '.join(specs)} with {ghosts} ghost(s) on "
                           f"{board.name} ({board.n:,} cells){where}{most}{extra_what}")
+    leave_room_for_the_compiler(total)
+
+
+def leave_room_for_the_compiler(total: float) -> None:
+    """Run the numpy paths (the same numbers, bit for bit) rather than load numba where the
+    budget has no room for its compiler (:data:`~ghostbusters.budget.COMPILER_BYTES`) beside
+    work estimated at ``total`` bytes; :func:`main` restores the switch."""
+    from ghostbusters import kernels
+
+    if kernels.ENABLED and total + budget.COMPILER_BYTES > budget.get_budget():
+        kernels.ENABLED = False
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -512,6 +523,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     _refuse_empty(parser, args)
     terminate_on_sigterm()
+    from ghostbusters import kernels
+
+    compiled = kernels.ENABLED  # leave_room_for_the_compiler may switch it off for a command
     saved, stdout = sys.stdout, _SafeStdout(sys.stdout)
     sys.stdout = stdout
     try:
@@ -537,5 +551,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     finally:
         budget.set_budget(None)
+        kernels.ENABLED = compiled
         if sys.stdout is stdout:
             sys.stdout = saved

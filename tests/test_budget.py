@@ -81,3 +81,110 @@ def test_workers_are_counted(capsys):
     err = capsys.readouterr().err
     assert code == 2 and "in each of 8 workers" in err and "over --memory-budget 300.0 MiB" in err
     assert budget.workers_bytes(1) == 0 and budget.workers_bytes(4) == 4 * budget.WORKER_BYTES
+
+
+# -- recordings: streamed, the same bytes --------------------------------------------------------
+
+def _frames(kind: str, count: int = 12) -> list:
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    base = (rng.integers(0, 4, (30, 40, 3)) * 60).astype(np.uint8)
+    if kind == "one":
+        return [base]
+    if kind == "same":
+        return [base] * 4
+    frames, cur = [], base
+    for k in range(count):
+        if kind == "repeats" and k % 3 == 1:
+            frames.append(cur.copy())  # a repeat: Pillow folds it into the frame before
+            continue
+        cur = cur.copy()
+        y, x = rng.integers(0, 28), rng.integers(0, 38)
+        cur[y:y + 2, x:x + 2] = rng.integers(0, 255, 3)
+        frames.append(cur)
+    return frames + [frames[-1]] * 2 if kind == "repeats" else frames
+
+
+def _pillow_gif(frames: list, fps: float) -> bytes:
+    """The GIF of every frame kept in memory and saved at once (the recorder before streaming)."""
+    import io
+
+    from PIL import Image
+
+    first, *rest = [Image.fromarray(f).quantize(colors=255, dither=0) for f in frames]
+    buffer = io.BytesIO()
+    first.save(buffer, format="GIF", save_all=True, append_images=rest, loop=0,
+               duration=max(20, round(1000 / fps)), disposal=1, optimize=False)
+    return buffer.getvalue()
+
+
+@pytest.mark.parametrize("kind", ["one", "same", "distinct", "repeats"])
+def test_a_streamed_gif_has_the_bytes_of_the_whole_list(tmp_path, kind):
+    pytest.importorskip("PIL")
+    from ghostbusters.display.export import open_recording
+
+    frames = _frames(kind)
+    target = tmp_path / "sub" / "r.gif"
+    rec = open_recording(target, 4.0)
+    for t, f in enumerate(frames):
+        rec.add(t, f)
+    rec.close()
+    assert target.read_bytes() == _pillow_gif(frames, 4.0)
+    assert [p.name for p in target.parent.iterdir()] == ["r.gif"]  # no temporary left
+
+
+def test_a_gif_is_written_as_its_frames_come_beside_the_destination(tmp_path):
+    pytest.importorskip("PIL")
+    from ghostbusters.display.export import open_recording
+
+    frames = _frames("distinct", 80)
+    rec = open_recording(tmp_path / "r.gif", 4.0)
+    for t, f in enumerate(frames):
+        rec.add(t, f)
+    (spool,) = [p for p in tmp_path.iterdir()]  # a hidden folder beside the destination
+    assert spool.name.startswith(".r.gif.")
+    (partial,) = [f.read_bytes() for f in spool.iterdir()]
+    whole = _pillow_gif(frames, 4.0)
+    # most frames are on disk already (the last waits, as a repeat would lengthen it; and the
+    # file's buffer), and they are the start of the file
+    assert len(partial) > len(whole) // 2 and whole.startswith(partial)
+    rec.close()
+    assert [p.name for p in tmp_path.iterdir()] == ["r.gif"]
+
+
+def test_an_mp4_is_encoded_beside_the_destination_with_the_same_bytes(tmp_path):
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    import numpy as np
+
+    from ghostbusters.display.export import open_recording
+
+    frames = _frames("distinct")
+    rec = open_recording(tmp_path / "v.mp4", 4.0)
+    for t, f in enumerate(frames):
+        rec.add(t, f)
+    assert [p.name[:7] for p in tmp_path.iterdir()] == [".v.mp4."]
+    rec.close()
+    assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
+    # the encoder's own file, written anywhere else, is the same bytes
+    h, w = frames[0].shape[:2]
+    writer = imageio_ffmpeg.write_frames(str(tmp_path / "ref.mp4"), (w, h), fps=4.0,
+                                         macro_block_size=1)
+    writer.send(None)
+    for f in frames:
+        writer.send(np.ascontiguousarray(f))
+    writer.close()
+    assert (tmp_path / "v.mp4").read_bytes() == (tmp_path / "ref.mp4").read_bytes()
+
+
+def test_a_recording_of_no_frame_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("PIL")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--seed", "3", "--max-moves", "8", "--record", "game.json"]) == 0
+    capsys.readouterr()
+    code = main(["play", "--replay", "game.json", "--record", "r.gif", "--turns", "100:200"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "no frame was recorded (no turn of --turns 100:200 was played)" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["game.json"]

@@ -33,16 +33,17 @@ from ghostbusters.inference.spec import ModuleSpec
 
 
 def check_replay_budget(record: GameRecord, module_bytes: int = 0, smooth: bool = False,
-                        viterbi: bool = False, to_json: bool = False) -> None:
+                        viterbi: bool = False, to_json: bool = False) -> int:
     """Refuse a replay whose beliefs (``turns x ghosts x cells``), smoothing, Viterbi tables and
     JSON output, plus the module's own ``module_bytes``, the board and this process, would need
-    more memory than the budget: one line saying how much and why."""
+    more memory than the budget: one line saying how much and why. Returns the estimate."""
     g, n = record.num_ghosts, record.board.n
     need = (budget.analysis_bytes(record.turns, g, n, smooth, viterbi, to_json) + module_bytes
             + budget.PROCESS_BYTES + budget.board_bytes(record.board.width, record.board.height))
     parts = ["filtering"] + (["smoothing"] if smooth else []) + (["Viterbi"] if viterbi else [])
     budget.require(need, f"{' + '.join(parts)} of {record.turns:,} turns x {g} ghost(s) x "
                          f"{n:,} cells" + (" written as JSON" if to_json else ""))
+    return need
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         smooth_record,
         truth_scores,
     )
-    from ghostbusters.cli import inference_need, inference_options
+    from ghostbusters.cli import inference_need, inference_options, leave_room_for_the_compiler
     from ghostbusters.game.record import read_record
 
     _check_outputs(args, {"--beliefs": args.beliefs, "--out": args.out})
@@ -65,8 +65,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     record = read_record(args.record)
     module = inference_need(args.inference, record.board.n, record.num_ghosts,
                             inference_options(args))
-    check_replay_budget(record, module, smooth=args.smooth, viterbi=args.viterbi,
-                        to_json=bool(args.out or args.beliefs))
+    leave_room_for_the_compiler(check_replay_budget(record, module, smooth=args.smooth,
+                                                    viterbi=args.viterbi,
+                                                    to_json=bool(args.out or args.beliefs)))
     run = replay(record, args.inference, **inference_options(args))
     captured = int((record.readings[-1] < 0).sum())
     seed = "unseeded" if record.seed is None else record.seed
