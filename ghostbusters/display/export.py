@@ -12,14 +12,15 @@
   written).
 - :class:`GifStream` -- an animated GIF encoded as its frames come, to a file: the bytes
   Pillow's ``save(save_all=True)`` writes for the list of every frame, holding two frames.
-
-Memory does not grow with the turns: a GIF's and an MP4's frames are encoded as they come
-into a temporary file beside the destination (a hidden name in its folder, removed on every
-way out but SIGKILL), which :func:`write_output`'s writer then copies into place.
 - :class:`TurnRange` -- ``--turns A:B`` (inclusive; either end may be left out).
 
 A missing encoder is a :class:`~ghostbusters.errors.GhostbustersError` naming the extra, raised
 when the recording is opened (before any game is played).
+
+Memory does not grow with the turns: a GIF's and an MP4's frames are encoded as they come
+into a temporary file beside the destination (a hidden folder in its folder, removed on close,
+on an error and at exit; only SIGKILL leaves it), which the project's writer then copies into
+place.
 """
 
 from __future__ import annotations
@@ -28,8 +29,7 @@ import io
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, NoReturn
@@ -216,37 +216,29 @@ class GifStream:
         return self._written
 
 
-@contextmanager
-def _beside(target: Path, suffix: str) -> Iterator[Path]:
-    """A fresh hidden path in ``target``'s folder (created if missing), removed afterwards."""
-    folder = target.parent if str(target.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder))
-    try:
-        yield tmp / f"frames{suffix}"
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 class _Spooled(Recording):
-    """A recording encoded as it comes into a temporary file beside the destination, copied
-    into place by the project's writer on :meth:`close`."""
+    """A recording encoded as it comes into a temporary file beside the destination (a hidden
+    folder of its own, removed on close, on an error, or at exit), copied into place by the
+    project's writer on :meth:`close`."""
 
     suffix = ""
 
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
-        self._spool: Any = None  # the context manager of the temporary folder
         self._path: Path | None = None
+        self._cleanup: weakref.finalize | None = None
 
     def _begin(self) -> Path:
         if self._path is None:
+            folder = self.target.parent if str(self.target.parent) else Path(".")
             try:
-                self._spool = _beside(self.target, self.suffix)
-                self._path = self._spool.__enter__()
+                folder.mkdir(parents=True, exist_ok=True)
+                tmp = tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".tmp", dir=folder)
             except OSError as exc:
                 raise GhostbustersError(f"--record {self.target}: cannot write beside it: "
                                         f"{exc.strerror or exc}") from None
+            self._cleanup = weakref.finalize(self, shutil.rmtree, tmp, True)
+            self._path = Path(tmp) / f"frames{self.suffix}"
         return self._path
 
     def _finish(self) -> None:
@@ -268,12 +260,9 @@ class _Spooled(Recording):
             self._abandon()
 
     def _abandon(self) -> None:
-        spool, self._spool, self._path = self._spool, None, None
-        if spool is not None:
-            spool.__exit__(None, None, None)
-
-    def __del__(self) -> None:
-        self._abandon()
+        cleanup, self._cleanup, self._path = self._cleanup, None, None
+        if cleanup is not None:
+            cleanup()
 
 
 class GifRecording(_Spooled):
