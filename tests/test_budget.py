@@ -188,3 +188,18 @@ def test_a_recording_of_no_frame_is_one_line_and_writes_nothing(tmp_path, capsys
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "no frame was recorded (no turn of --turns 100:200 was played)" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["game.json"]
+
+
+def test_an_abandoned_recording_leaves_no_temporary_folder(tmp_path):
+    pytest.importorskip("PIL")
+    import gc
+
+    from ghostbusters.display.export import open_recording
+
+    rec = open_recording(tmp_path / "r.gif", 4.0)
+    for t, f in enumerate(_frames("distinct")):
+        rec.add(t, f)
+    assert len(list(tmp_path.iterdir())) == 1  # the hidden folder of the frames so far
+    del rec  # a game interrupted (Ctrl-C): the recording is never closed
+    gc.collect()
+    assert list(tmp_path.iterdir()) == []
