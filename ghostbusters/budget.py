@@ -18,7 +18,8 @@ The map of this module
   ``run``'s batch). A comparison is its modules' estimates once per worker process.
 - :data:`PROCESS_BYTES` -- what the process holds before any work (the interpreter, numpy,
   the package): the commands add it to their estimates, so that the budget bounds the peak
-  resident memory of the whole process.
+  resident memory of the whole process; :data:`WORKER_BYTES` per worker process and
+  :data:`COMPILER_BYTES` (numba's, loaded only where the budget has room for it) likewise.
 
 The estimates read only numbers (cells, ghosts, particles, turns); this module imports
 nothing of the package but its errors, so every layer may use it.

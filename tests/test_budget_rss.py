@@ -1,8 +1,8 @@
 """Peak resident memory stays under ``--memory-budget`` (+20%) for every kind of work that
 grows with its input, or the command refuses it up front (one line, exit 2).
 
-Each case runs ``python -m ghostbusters --memory-budget SIZE ...`` in a subprocess and reads
-that child's own peak (``ru_maxrss`` from ``os.wait4``). Each case also says whether the work
+Each case runs the command line (``--memory-budget SIZE ...``) in a fresh interpreter that
+reports its own peak (``VmHWM`` of ``/proc/self/status``, Linux). Each case also says whether the work
 fits (it must run, under the budget) or not (it must be refused before it allocates): an
 estimate too low fails the first kind by its peak, one too high fails it by refusing.
 """
@@ -19,21 +19,37 @@ import pytest
 
 from ghostbusters.cli import main
 
+pytestmark = pytest.mark.skipif(not os.path.exists("/proc/self/status"),
+                                reason="reads the peak from /proc (Linux)")
+
 ROOT = Path(__file__).resolve().parents[1]
 MiB = 1024**2
+
+
+#: The child: the command line in a fresh interpreter, then its own peak (``VmHWM``) written
+#: to the file named first. (Not ``ru_maxrss``: Linux keeps the parent's peak in it across
+#: fork and exec, so a child of a large test process would report the test process.)
+CHILD = """
+import sys
+from ghostbusters.cli import main
+try:
+    code = main(sys.argv[2:])
+finally:
+    with open("/proc/self/status") as f:
+        peak = [line.split()[1] for line in f if line.startswith("VmHWM:")][0]
+    with open(sys.argv[1], "w") as f:
+        f.write(peak)
+sys.exit(code)
+"""
 
 
 def _peak(argv: list[str], cwd: Path) -> tuple[int, int, str]:
     """(exit code, the child's peak resident bytes, its stderr)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), SDL_VIDEODRIVER="dummy",
                SDL_AUDIODRIVER="dummy")
-    with open(cwd / "stderr.txt", "w+") as err:
-        child = subprocess.Popen([sys.executable, "-m", "ghostbusters", *argv], cwd=cwd, env=env,
-                                 stdout=subprocess.DEVNULL, stderr=err)
-        _, status, usage = os.wait4(child.pid, 0)
-        child.returncode = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        return child.returncode, usage.ru_maxrss * 1024, err.read()
+    done = subprocess.run([sys.executable, "-c", CHILD, str(cwd / "peak.txt"), *argv], cwd=cwd,
+                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    return done.returncode, int((cwd / "peak.txt").read_text()) * 1024, done.stderr
 
 
 @pytest.fixture(scope="module")
