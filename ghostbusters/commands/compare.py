@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ghostbusters import budget
 from ghostbusters.cli import (
     RUN_BATCH_BYTES,
     RegistryChoices,
@@ -61,13 +62,17 @@ def parse_workers(text: str, force: bool = False) -> int:
     return value
 
 
-def batch_size(specs: list[str], world: World, defaults: dict[str, object]) -> int:
+def batch_size(specs: list[str], world: World, defaults: dict[str, object],
+               workers: int = 1) -> int:
     """Games played at once: as many as fit ``RUN_BATCH_BYTES`` of the inference state of the
-    modules ``specs`` (each game holds one of each), as ``run`` does."""
+    modules ``specs`` (each game holds one of each), and what the memory budget leaves beside
+    this process and the board in each of ``workers`` processes, as ``run`` does."""
     from ghostbusters.game.batch import DEFAULT_BATCH
 
-    need = sum(inference_need(s, world.board.n, world.num_ghosts, defaults) for s in specs)
-    return max(1, min(DEFAULT_BATCH, RUN_BATCH_BYTES // max(need, 1)))
+    need = max(1, sum(inference_need(s, world.board.n, world.num_ghosts, defaults) for s in specs))
+    room = (budget.get_budget() - budget.PROCESS_BYTES
+            - budget.board_bytes(world.board.width, world.board.height)) // max(1, workers)
+    return max(1, min(DEFAULT_BATCH, RUN_BATCH_BYTES // need, room // need))
 
 
 def _table(c: Comparison) -> str:
@@ -98,7 +103,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     world = world_from_args(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
     specs = list(dict.fromkeys([args.reference, *args.inference]))
-    check_inference_budget(specs, world.board, world.num_ghosts, defaults, copies=workers)
+    # Every game's results are kept until the summary: capped by the budget with the modules.
+    results = budget.compare_bytes(args.games, len(specs), world.max_moves, world.num_ghosts)
+    # A batch's other games hold their modules too, in each worker.
+    batch = batch_size(specs, world, defaults, workers)
+    others = workers * (batch - 1) * sum(
+        inference_need(s, world.board.n, world.num_ghosts, defaults) for s in specs)
+    check_inference_budget(specs, world.board, world.num_ghosts, defaults, copies=workers,
+                           extra=results + others,
+                           extra_what=f" and the results of {args.games:,} games")
     out = Path(args.out) if args.out else None
     if out is not None:
         check_out_dir(out, force=args.force, fmt=args.format)
@@ -113,7 +126,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         result = run_comparison(
             world, args.inference, args.games, args.seed,
             defaults=defaults, agent=args.agent, workers=workers,
-            reference=args.reference, batch=batch_size(specs, world, defaults),
+            reference=args.reference, batch=batch,
             on_game=lambda _record: bar.update(1),
         )
 

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from ghostbusters.cli import world_from_args
+from ghostbusters import budget
+from ghostbusters.cli import check_inference_budget, world_from_args
 from ghostbusters.commands.compare import batch_size, check_out_dir, parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import (
@@ -60,6 +61,10 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
     inference = _one_inference(args, inference_given, "--agents")
     world = world_from_args(args)
     defaults = {"particles": args.particles, "resampling": args.resampling}
+    check_inference_budget([inference], world.board, world.num_ghosts, defaults, copies=workers,
+                           extra=budget.compare_bytes(args.games, len(args.agents), 0,
+                                                      world.num_ghosts),
+                           extra_what=f" and the results of {args.games:,} games")
     out = Path(args.out) if args.out else None
     files = agent_files(args.format)
     if out is not None:
@@ -73,7 +78,7 @@ def cmd_compare_agents(args: argparse.Namespace, inference_given: bool) -> int:
         result = run_agent_comparison(
             world, args.agents, args.games, args.seed, inference=inference, defaults=defaults,
             workers=workers, on_game=lambda _game: bar.update(1),
-            batch=batch_size([inference], world, defaults),
+            batch=batch_size([inference], world, defaults, workers),
         )
     cfg = result.config
     print(f"{cfg['layout']} ({cfg['cells']} cells), {len(cfg['ghosts'])} "
@@ -131,6 +136,10 @@ def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
     world = world_from_args(args)
     if not world.sensor.labels:  # a probe reads colours (as in `play --mode bust`)
         world = dataclasses.replace(world, sensor=make_sensor("colour"))
+    check_inference_budget([inference], world.board, world.num_ghosts, {}, copies=workers,
+                           extra=budget.compare_bytes(args.games, 2 * len(args.bust_at), 0,
+                                                      world.num_ghosts),
+                           extra_what=f" and the results of {args.games:,} games")
     out = Path(args.out) if args.out else None
     files = ("bust.csv", "bust.json")
     if out is not None:

@@ -124,6 +124,7 @@ class Hunts:
         self.no_reading = int(no_reading)
         self.board = board = world.board
         self._neighbours = board.neighbours
+        self._moves_flat = board.neighbours.reshape(-1)  # cell * 5 + move
         self._starts = np.array(board.ghost_starts[:g], dtype=np.int64)
         self.pacman = np.full(b, board.pacman_start, dtype=np.int64)
         self.ghosts = np.tile(self._starts, (b, 1))
@@ -205,12 +206,13 @@ class Hunts:
         if self._compiled is not None:
             self._compiled_turn(np.asarray(moves))
             return
-        target = self._neighbours[self.pacman, moves]
+        target = self._moves_flat.take(self.pacman * 5 + moves)
         self.pacman = target if legal else np.where(target >= 0, target, self.pacman)
         self.turn += 1
         self.gained = self._turn_cost  # read-only: a capture makes a new array
         self.any_caught = False
-        at = self.pacman[:, None]
+        # Pacman's cell against each game's row of ghosts (one game: a number, no broadcast).
+        at = self.pacman.item(0) if self.size == 1 else self.pacman[:, None]
         self.caught_by_pacman = self._capture(at)
         self._move_ghosts()
         self.caught_by_ghosts = self._capture(at)
@@ -231,9 +233,9 @@ class Hunts:
         over: np.ndarray = self.won | (self.turn >= self.max_moves)
         return over
 
-    def _capture(self, pacman: np.ndarray) -> np.ndarray:
-        """Catch the ghosts on Pacman's cell (``pacman``: (B, 1)); a captured ghost, -1, is
-        never hit."""
+    def _capture(self, pacman: np.ndarray | int) -> np.ndarray:
+        """Catch the ghosts on Pacman's cell (``pacman``: (B, 1), or one game's cell); a
+        captured ghost, -1, is never hit."""
         hit: np.ndarray = self.ghosts == pacman
         if np.count_nonzero(hit):
             self.ghosts[hit] = -1
