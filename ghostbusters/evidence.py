@@ -44,13 +44,16 @@ import numpy as np
 
 from ghostbusters.board import MANHATTAN_TABLE_CELLS, Board
 from ghostbusters.models.sensors import Sensor
+from ghostbusters.tables import frozen_copy
 
 #: The reading of a ghost that was not read this turn (captured, or no reading taken).
 NO_READING = -1
 
 
 class Evidence:
-    """One turn's evidence (see the module docstring). Immutable; arrays are read-only.
+    """One turn's evidence (see the module docstring). Immutable; every array it hands out
+    (readings, captured, likelihoods, the reset belief) is frozen: a view of immutable memory
+    that no module can make writeable again (:mod:`ghostbusters.tables`).
 
     Attributes
     ----------
@@ -77,8 +80,7 @@ class Evidence:
                  ruled_out_before: Sequence[int] = (), ruled_out: Sequence[int] = ()) -> None:
         pacman = None if pacman is None else int(pacman)
         sensed_at = None if sensed_at is None else int(sensed_at)
-        # Arrays are taken as they are when they already have the right type (the game's
-        # own fresh arrays: no copy per turn) and made read-only.
+        # Arrays end up copied into immutable memory (:func:`~ghostbusters.tables.frozen_copy`).
         captured = np.asarray(captured, dtype=np.bool_)
         readings = np.asarray(readings, dtype=np.int64)
         if readings.shape != captured.shape or readings.ndim != 1:
@@ -89,8 +91,7 @@ class Evidence:
         elif any_captured and (readings[captured] != NO_READING).any():
             readings = readings.copy()
             readings[captured] = NO_READING
-        readings.flags.writeable = False
-        captured.flags.writeable = False
+        readings, captured = frozen_copy(readings), frozen_copy(captured)
         # Living ghosts without a reading (none in the hunt, where every living ghost is read).
         unread = 0 if sensed_at is None else (
             int(np.count_nonzero(readings == NO_READING)) - int(np.count_nonzero(captured)))
@@ -178,9 +179,9 @@ class Evidence:
             raise ValueError(f"{readings.shape} readings for {captured.shape} ghosts")
         if any_captured and (readings[captured] != NO_READING).any():
             readings = np.where(captured, NO_READING, readings)
-        # The game's fresh arrays are taken as they are (no copy per turn), made read-only.
-        readings.flags.writeable = False
-        captured.flags.writeable = False
+        # Copied into immutable memory: no module can make them writeable again (a copy of a
+        # few numbers, as cheap as marking the caller's own array read-only).
+        readings, captured = frozen_copy(readings), frozen_copy(captured)
         pacman = int(pacman)
         ev = object.__new__(cls)
         ev._set((board, sensor, int(turn), pacman, pacman, readings, captured,
@@ -249,7 +250,7 @@ class Evidence:
                 like[~read] = 1.0
             rule_out(like[None], (self.ruled_out,),
                      self.captured[None] if self.any_captured else None)
-            like.flags.writeable = False
+            like = frozen_copy(like)  # shared by every module of the turn: none may write it
             object.__setattr__(self, "_like", like)
             return like
         return self._like
@@ -300,9 +301,8 @@ class Evidence:
         """(n,) the reset belief for impossible evidence: uniform over the cells not ruled out
         (read-only)."""
         if self._uniform is None:
-            out: np.ndarray = reset_belief(self.board.n,
-                                           np.array([self.ruled_out], dtype=np.int64))[0]
-            out.flags.writeable = False
+            out = frozen_copy(reset_belief(self.board.n,
+                                           np.array([self.ruled_out], dtype=np.int64))[0])
             object.__setattr__(self, "_uniform", out)
             return out
         return self._uniform
@@ -385,6 +385,9 @@ class HuntTurns:
     readings : (B, G) each ghost's reading, :data:`NO_READING` for a captured ghost.
     captured : (B, G) the ghosts captured so far.
     turn : (B,) each game's turn (0: no move made, so nothing was ruled out before).
+
+    The arrays are the batch's own, read by the built-in batched exact filter; a module of one
+    game is handed :meth:`game`'s evidence instead, whose arrays are frozen copies.
     """
 
     __slots__ = ("board", "captured", "pacman", "readings", "sensor", "turn")
@@ -424,9 +427,9 @@ class HuntTurns:
         return rule_out(like, pacman[:, None], captured)
 
     def game(self, b: int) -> Evidence:
-        """Game ``b``'s evidence (fresh arrays: the evidence freezes them)."""
+        """Game ``b``'s evidence (the evidence copies its rows into frozen memory)."""
         return Evidence.hunt(self.board, self.sensor, int(self.turn[b]), int(self.pacman[b]),
-                             self.readings[b].copy(), self.captured[b].copy())
+                             self.readings[b], self.captured[b])
 
 
 def _fill(out: np.ndarray, value: float) -> np.ndarray:

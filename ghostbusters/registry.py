@@ -452,9 +452,11 @@ class Plugin:
             pass
         try:
             return self.obj(**kwargs)
-        except GhostbustersError:
-            raise
-        except Exception as exc:  # a plug-in's constructor: report, never a traceback
+        except GhostbustersError as exc:
+            if exc.exit_code == GhostbustersError.exit_code:
+                raise
+            raise GhostbustersError(str(exc)) from exc  # the exit code is not a plug-in's to choose
+        except (Exception, SystemExit) as exc:  # a plug-in's constructor: report, never a traceback
             raise GhostbustersError(f"{self.kind} {elide(self.text)!r}: creating {self.name} raised "
                                     f"{type(exc).__name__}: {exc}") from exc
 

@@ -3,6 +3,7 @@
 - :func:`freeze` -- a read-only copy of an array whose memory is an immutable ``bytes``
   object, so ``a.flags.writeable = True`` (or ``setflags(write=True)``) raises instead of
   handing a plug-in the game's own tables to rewrite. Views of it are read-only too.
+- :func:`frozen_copy` -- the same, always copying (for fresh arrays: no question asked).
 - :func:`frozen_rows` -- the same, written block by block (no whole unfrozen copy first);
   :func:`is_frozen` says whether an array already is one.
 - :class:`DerivedTables` -- the one cache of tables derived from a board (transition tables,
@@ -28,8 +29,14 @@ def freeze(array: np.ndarray) -> np.ndarray:
     """A read-only copy of ``array`` backed by immutable memory (see the module docstring);
     an array that already is one is returned as it is."""
     a = np.asarray(array)
-    if is_frozen(a):
-        return a
+    return a if is_frozen(a) else frozen_copy(a)
+
+
+def frozen_copy(a: np.ndarray) -> np.ndarray:
+    """:func:`freeze` without asking first whether ``a`` already is frozen: always a copy,
+    for the fresh arrays made every turn (an evidence's readings, its likelihoods)."""
+    if a.ndim == 1 and a.size:  # the per-turn case first: one layout, no reshape
+        return np.frombuffer(a.tobytes(), dtype=a.dtype)
     if a.size == 0:
         out = np.empty(a.shape, dtype=a.dtype)
         out.flags.writeable = False

@@ -11,7 +11,10 @@ What is checked, after every call: the beliefs' contract
 living ghosts sum to 1 within 1e-9, zero rows for captured ghosts, no probability on cells
 the evidence rules out); that impossible evidence is counted in ``stats()["resets"]``; that
 the same seed gives the same beliefs; and that the module changed none of the tables it was
-handed. Exceptions are violations too (with the method and the turn).
+handed, nor rebound an attribute of the world, board, models or sensor (the guard's
+:class:`~ghostbusters.inference.guard.WorldSeal`, checked after every call and undone).
+Exceptions of every type are violations too (with the method and the turn), as are
+replaced SIGINT/SIGTERM handlers.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.exact import ExactInference
-from ghostbusters.inference.guard import belief_violations
+from ghostbusters.inference.guard import WorldSeal, as_beliefs, belief_violations, guarded_call
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.world import World
 
@@ -80,31 +83,41 @@ class _Runner:
                  world: World) -> None:
         self.report, self.scenario, self.module, self.world = report, scenario, module, world
         self.trace: list[np.ndarray] = []
+        self.seal = WorldSeal(world)  # the worlds are shared by every scenario: kept intact
 
     def call(self, method: str, fn: Callable[[], object],
              evidence: Evidence | Callable[[], Evidence | None] | None) -> None:
         """Call ``fn``, then check the beliefs against ``evidence`` (or what it returns after
         the call: bust mode makes its evidence inside ``fn``)."""
-        try:
+        def run() -> tuple[Evidence | None, np.ndarray | str]:
             fn()
-            if callable(evidence):
-                evidence = evidence()
-            beliefs = self.module.beliefs
-        except Exception as exc:  # the module's code: every failure is a violation
+            made = evidence() if callable(evidence) else evidence
+            return made, as_beliefs(self.module.beliefs)
+
+        # The guard's own call: every exception type, a changed world, a replaced handler.
+        problem, value = guarded_call(run, None, self.seal)
+        if problem is not None:
             turn = "" if not isinstance(evidence, Evidence) else f", turn {evidence.turn}"
-            self.report.add(f"{self.scenario}: {method}{turn} raised {type(exc).__name__}: "
-                            f"{exc}")
-            raise _StopScenario from None
-        turn = "" if evidence is None else f", turn {evidence.turn}"
+            self.report.add(f"{self.scenario}: {method}{turn} {problem}")
+            raise _StopScenario
+        seen, beliefs = value
+        turn = "" if seen is None else f", turn {seen.turn}"
         self.report.steps += 1
         observed = method != "elapse"
-        for problem in belief_violations(beliefs, evidence, self.world.num_ghosts,
-                                         self.world.n, observed and evidence is not None):
-            self.report.add(f"{self.scenario}: after {method}{turn}: {problem}")
-        try:
-            self.trace.append(np.array(beliefs, dtype=np.float64, copy=True))
-        except (TypeError, ValueError):
-            self.trace.append(np.full(1, np.nan))
+        problems = [beliefs] if isinstance(beliefs, str) else belief_violations(
+            beliefs, seen, self.world.num_ghosts, self.world.n, observed and seen is not None)
+        for line in problems:
+            self.report.add(f"{self.scenario}: after {method}{turn}: {line}")
+        self.trace.append(np.full(1, np.nan) if isinstance(beliefs, str) else beliefs)
+
+    def resets(self) -> int:
+        """``stats()["resets"]`` (guarded like every call; a broken ``stats`` is reported)."""
+        problem, value = guarded_call(lambda: int(self.module.stats().get("resets", 0)), None,
+                                      self.seal)
+        if problem is not None:
+            self.report.add(f"{self.scenario}: stats() {problem}")
+            raise _StopScenario
+        return cast(int, value)
 
     def initialize(self, seed: int) -> None:
         self.call("initialize", lambda: self.module.initialize(self.world,
@@ -151,18 +164,15 @@ def _impossible(report: CheckReport, spec: ModuleSpec, world: World) -> None:
         runner.initialize(0)
         first = next(_hunt_evidence(world, 0, 0))
         runner.observe(first)
-        before = int(runner.module.stats().get("resets", 0))
+        before = runner.resets()
         bad = Evidence.hunt(board, sensor, 1, cast(int, first.pacman),  # a hunt's: his cell
                             np.full(g, sensor.readings_on(board)), np.zeros(g, dtype=bool))
         runner.elapse(bad)
         runner.observe(bad)
-        after = int(runner.module.stats().get("resets", 0))
-        if after <= before:
+        if runner.resets() <= before:
             report.add("impossible evidence: stats()['resets'] did not count the reset")
     except _StopScenario:
         pass
-    except Exception as exc:
-        report.add(f"impossible evidence: stats() raised {type(exc).__name__}: {exc}")
 
 
 def _bust(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> None:
