@@ -188,6 +188,10 @@ def add_inference_arguments(p: argparse.ArgumentParser) -> None:
         help="resampling scheme for particle filters: {names} (default systematic)"), SCHEMES)
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error in a plug-in module")
+    add_step_timeout(p)
+
+
+def add_step_timeout(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step-timeout", type=positive_float, default=DEFAULT_STEP_TIMEOUT,
                    help="stop a plug-in module whose call takes longer than this many seconds "
                         f"(default {DEFAULT_STEP_TIMEOUT:g})")

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 from ghostbusters.cli import (
     RegistryChoices,
+    add_step_timeout,
     add_world_arguments,
     build_world,
     check_inference_budget,
@@ -101,7 +102,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         result = run_comparison(
             world, args.inference, args.games, args.seed,
             defaults=defaults, agent=args.agent, workers=workers,
-            reference=args.reference,
+            reference=args.reference, step_timeout=args.step_timeout,
             on_game=lambda _record: bar.update(1),
         )
 
@@ -165,6 +166,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for modules whose spec does not say")
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
+    add_step_timeout(p)
     registry_help(p.add_argument(
         "--agent", "-a", default="greedy", choices=RegistryChoices(AGENTS), metavar="AGENT",
         help="the agent each module drives: {names} (default greedy)"), AGENTS)

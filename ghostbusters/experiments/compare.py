@@ -195,10 +195,12 @@ class Plan:
     defaults: dict[str, Any] = field(default_factory=dict)
     agent: str = "greedy"
     reference: str = REFERENCE
+    step_timeout: float | None = None  # the guard's limit on a plug-in's call
 
 
 def _module(plan: Plan, spec: str) -> Timed:
-    return Timed(ModuleSpec.parse(spec).build(**plan.defaults), spec)
+    return Timed(ModuleSpec.parse(spec).build(step_timeout=plan.step_timeout, **plan.defaults),
+                 spec)
 
 
 def play_compared(plan: Plan, seed: int) -> GameRecord:
@@ -419,6 +421,7 @@ def run_comparison(
     agent: str = "greedy",
     workers: int = 1,
     reference: str = REFERENCE,
+    step_timeout: float | None = None,
     on_game: Callable[[GameRecord], None] | None = None,
 ) -> Comparison:
     """Compare inference modules on ``games`` seeded games (seeds ``seed .. seed+games-1``).
@@ -430,6 +433,7 @@ def run_comparison(
     agent : the agent every module drives (the reference game's too).
     reference : the module every other is measured against, and that drives the reference
         games (``exact``; ``exact-joint`` for ghosts that react to each other).
+    step_timeout : seconds a plug-in's call may take (the guard's ``--step-timeout``).
     workers : local processes; the results do not depend on it (each game is a function of
         its seed, and games are aggregated in seed order).
     on_game : called in this process as each game finishes (progress bars).
@@ -446,7 +450,8 @@ def run_comparison(
     make_agent(agent)
     defaults = {k: v for k, v in (defaults or {}).items() if v is not None}
     reference = reference.strip()
-    plan = Plan(world, check_specs(specs, defaults, reference), defaults, agent, reference)
+    plan = Plan(world, check_specs(specs, defaults, reference), defaults, agent, reference,
+                step_timeout)
     seeds = list(range(seed, seed + games))
     start = time.perf_counter()
     records = map_seeds(play_compared, plan, seeds, workers, on_game)
