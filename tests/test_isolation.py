@@ -85,6 +85,16 @@ def test_compare_numbers_do_not_depend_on_a_plugin_that_scribbles_on_the_evidenc
     assert rows[hostile]["tv_mean"] == 0.0
 
 
+def test_a_plugin_that_rebinds_the_evidence_is_stopped_and_undone(world):
+    board = world.board
+    ev = Evidence.hunt(board, world.sensor, 0, board.pacman_start, [3, 4], [False, False])
+    module = Guarded(make_inference(f"{HOSTILE}:RebindsEvidence", guard=False), "hostile")
+    module.initialize(world, np.random.default_rng(0))
+    with pytest.raises(ModuleError, match=r"'hostile': observe changed the evidence at turn 0$"):
+        module.observe(ev)
+    assert ev.readings.tolist() == [3, 4]
+
+
 def test_a_recorded_game_holds_the_true_readings(tmp_path):
     """``run --record`` wrote the plug-in's falsified readings on 6d9eb7e."""
     records = {}

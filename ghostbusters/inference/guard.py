@@ -128,6 +128,7 @@ class WorldSeal:
 
     def __init__(self, world: World) -> None:
         board = world.board
+        self._store = board.tables  # a rebound ``board.tables`` is caught on the board
         self._watched: list[tuple[str, Any, type, dict[str, Any]]] = []
         self._ids: set[int] = set()
         roots = [("world", world), ("board", board), ("sensor", world.sensor),
@@ -150,8 +151,7 @@ class WorldSeal:
         self._watch(f"board table {key!r}", value)
 
     def _table_dict(self) -> dict[Any, Any]:
-        store = self._watched[3][1]  # board.tables (rebinding it is caught on the board)
-        tables: dict[Any, Any] = vars(store).get("_tables", {})
+        tables: dict[Any, Any] = vars(self._store).get("_tables", {})
         return tables
 
     def check(self) -> str | None:
@@ -196,11 +196,27 @@ def _changed(obj: Any, cls: type, snapshot: dict[str, Any]) -> str | None:
 def _restore(obj: Any, cls: type, snapshot: dict[str, Any]) -> None:
     if type(obj) is not cls:
         object.__setattr__(obj, "__class__", cls)
-    if not isinstance(vars(obj), dict) or vars(obj) is not snapshot:
-        object.__setattr__(obj, "__dict__", dict(snapshot))
+    object.__setattr__(obj, "__dict__", dict(snapshot))  # what the call added goes too
 
 
 _MISSING = object()
+
+
+def _evidence_state(evidence: Evidence) -> tuple[Any, ...]:
+    get = object.__getattribute__
+    return tuple(get(evidence, name) for name in Evidence.__slots__)
+
+
+def _evidence_rebound(evidence: Evidence, before: tuple[Any, ...]) -> bool:
+    """Whether the call rebound the evidence's fields (undone). Its caches (likelihoods, the
+    reset belief) may have been filled by the call: they are emptied again, so the next
+    reader computes its own rather than trust what the module stored."""
+    now = _evidence_state(evidence)
+    if all(a is b for a, b in zip(now, before)):
+        return False
+    for name, value in zip(Evidence.__slots__, before):
+        object.__setattr__(evidence, name, value)
+    return now[0] is not before[0]
 
 
 # -- a time limit no module can disarm -----------------------------------------------------
@@ -382,7 +398,7 @@ class Guarded(InferenceModule):
             return (f"inference {self.spec!r}: {method} took longer than "
                     f"{self.step_timeout:g} s{self._turn()} (--step-timeout)")
 
-        problem, cause = guarded_call(fn, self.step_timeout, self._seal, timeout)
+        problem, cause = guarded_call(fn, self.step_timeout, self._seal, timeout, self._evidence)
         if problem is None:
             return cast(T, cause)
         error = ModuleError(timeout() if problem == "timeout" else
@@ -438,16 +454,18 @@ class Guarded(InferenceModule):
 
 
 def guarded_call(fn: Callable[[], T], seconds: float | None, seal: WorldSeal | None,
-                 timeout: Callable[[], str] = lambda: "a call took longer than its limit"
-                 ) -> tuple[str | None, Any]:
+                 timeout: Callable[[], str] = lambda: "a call took longer than its limit",
+                 evidence: Evidence | None = None) -> tuple[str | None, Any]:
     """Run ``fn`` (a module's code) behind the guard: ``(None, its value)``, or what it did
     wrong (``"timeout"``, ``"raised X: ..."``, ``"changed the world (board.pacman_start)"``,
     ``"replaced the SIGINT handler"``) and the exception, if one caused it.
 
     Every exception type is caught, ``BaseException`` included; a Ctrl-C or SIGTERM that
     really arrived during the call goes on (the run ends with 130 or 143). ``timeout()`` is
-    the line the watchdog prints if it has to end the process.
+    the line the watchdog prints if it has to end the process; ``evidence``, the evidence
+    the module was handed (shared with the other modules), is checked too.
     """
+    fields = None if evidence is None else _evidence_state(evidence)
     watchdog = Watchdog.get() if seconds is not None else None
     main = threading.current_thread() is threading.main_thread()
     if main:
@@ -474,6 +492,8 @@ def guarded_call(fn: Callable[[], T], seconds: float | None, seal: WorldSeal | N
     changed = seal.check() if seal is not None else None
     if changed is not None:
         return f"changed the world ({changed})", None
+    if fields is not None and _evidence_rebound(cast(Evidence, evidence), fields):
+        return "changed the evidence", None
     replaced = _Signals.replaced() if main else None
     if replaced is not None:
         return f"replaced the {replaced} handler", None

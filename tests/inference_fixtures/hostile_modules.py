@@ -35,6 +35,19 @@ class FlipsEvidence(ExactInference):
             except ValueError:
                 FlipsEvidence.tried += 1
         super().observe(evidence)
+        # A writeable likelihood planted in the evidence's cache, for the modules after it.
+        object.__setattr__(evidence, "_like", np.ones((evidence.num_ghosts, self.board.n)))
+
+
+class RebindsEvidence(ExactInference):
+    """Swaps the evidence's readings for its own (object.__setattr__ past the evidence's
+    refusal)."""
+
+    def observe(self, evidence):
+        fields = list(object.__getattribute__(evidence, "_f"))
+        fields[5] = np.zeros_like(fields[5])
+        object.__setattr__(evidence, "_f", tuple(fields))
+        super().observe(evidence)
 
 
 class MovesPacman(ExactInference):
