@@ -36,6 +36,7 @@ import time
 import zlib
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -269,6 +270,8 @@ def map_seeds(job: Callable[[Any, int], Any], plan: Any, seeds: Sequence[int], w
                 by_seed[s] = result
                 if on_game:
                     on_game(result)
+        except BrokenProcessPool:  # a worker ended itself (the guard's watchdog says why)
+            raise GhostbustersError("a worker process ended before its games were done") from None
         except BaseException:
             for f in futures:
                 f.cancel()
