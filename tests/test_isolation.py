@@ -176,6 +176,19 @@ def test_disarming_the_timer_does_not_disarm_the_step_limit(world):
     assert honest.beliefs.shape == (2, board.n)
 
 
+def test_a_nested_guard_does_not_clear_the_outer_limit(world):
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("the step limit is kept in the main thread")
+    module = Guarded(make_inference(f"{HOSTILE}:NestsAGuard", guard=False), "nests",
+                     step_timeout=0.5)
+    module.initialize(world, np.random.default_rng(0))
+    board = world.board
+    start = time.monotonic()
+    with pytest.raises(ModuleError, match=r"elapse took longer than 0.5 s at turn 1"):
+        module.elapse(Evidence.hunt(board, world.sensor, 1, board.pacman_start, [1, 1], [0, 0]))
+    assert time.monotonic() - start < 2.0
+
+
 @pytest.mark.parametrize("cls", ["IgnoresAlarm", "SwallowsTimeout"])
 def test_a_plugin_that_ignores_the_limit_is_ended_by_the_watchdog(cls):
     start = time.monotonic()

@@ -252,7 +252,8 @@ class Watchdog:
 
     def __init__(self) -> None:
         self._cond = threading.Condition(threading.Lock())
-        self._call: _Call | None = None
+        self._calls: list[_Call] = []  # the timed calls running, outermost first (nested
+        # guards: a module may build a guarded module of its own, each keeps its deadline)
         self._until: float | None = None  # what the thread waits for (None: idle)
         self._main = cast(int, threading.main_thread().ident)  # a started thread has one
         self._old_handler: Any = None
@@ -276,7 +277,7 @@ class Watchdog:
             self._old_handler = old
         call = _Call(time.monotonic() + seconds, message)
         with self._cond:
-            self._call = call
+            self._calls.append(call)
             if self._until is None or call.deadline < self._until:
                 self._cond.notify()
         return call
@@ -284,22 +285,23 @@ class Watchdog:
     def disarm(self, call: _Call) -> bool:
         """Stop timing ``call``; True when it ran past its deadline."""
         with self._cond:
-            if self._call is call:
-                self._call = None
-        if not call.fired:  # no signal is on its way: the old handler can go back
+            if call in self._calls:
+                self._calls.remove(call)
+            idle = not self._calls and not call.fired
+        if idle:  # no signal is on its way: the old handler can go back
             signal.signal(signal.SIGALRM, self._old_handler)
         return call.fired
 
     def _expire(self, signum: int, frame: Any) -> None:
-        call = self._call
-        if call is not None and call.fired and not call.raised:
-            call.raised = True
-            raise StepTimeout()
+        for call in list(self._calls):
+            if call.fired and not call.raised:
+                call.raised = True
+                raise StepTimeout()
 
     def _run(self) -> None:
         with self._cond:
             while True:
-                call = self._call
+                call = min(self._calls, key=lambda c: c.deadline, default=None)
                 now = time.monotonic()
                 if call is None:
                     self._until = None
@@ -488,7 +490,9 @@ def guarded_call(fn: Callable[[], T], seconds: float | None, seal: WorldSeal | N
     except BaseException as exc:  # noqa: BLE001 -- the module's code: every exception is its
         if _Signals.users(exc, before):
             raise
-        problem, value = raised(exc), exc
+        # Past its deadline, whatever it raised on the way out (a nested guard's error) is
+        # the timeout.
+        problem, value = (problem, exc) if problem == "timeout" else (raised(exc), exc)
     changed = seal.check() if seal is not None else None
     if changed is not None:
         return f"changed the world ({changed})", None

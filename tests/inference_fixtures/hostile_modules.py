@@ -161,3 +161,15 @@ class SleepsAfterMarker(ExactInference):
     def elapse(self, evidence):
         Path(os.environ["MARKER"]).write_text("in elapse")
         time.sleep(30)
+
+
+class NestsAGuard(ExactInference):
+    """Runs a guarded module of its own with a long limit (whose end would have cleared the
+    outer call's deadline with one slot), then sleeps."""
+
+    def elapse(self, evidence):
+        from ghostbusters.inference.guard import Guarded
+
+        inner = Guarded(ExactInference(), "inner", step_timeout=100)
+        inner.initialize(self.world, self.rng)
+        time.sleep(50)
