@@ -117,7 +117,7 @@ def test_run_stops_a_plugin_that_rebinds_the_world(cls, what):
     proc = ghostbusters("run", "-l", "smallHunt", "-n", "3", "-i", f"{HOSTILE}:{cls}")
     assert proc.returncode == 2
     line = one_line(proc)
-    assert f"{cls}'" in line and f"initialize changed the world ({what})" in line
+    assert f"{cls}'" in line and line.endswith(f"initialize changed the world ({what}) before turn 0")
 
 
 def test_the_seal_names_the_change_and_undoes_it(world):
@@ -125,7 +125,7 @@ def test_the_seal_names_the_change_and_undoes_it(world):
     start, moves, models = board.pacman_start, world.max_moves, world.ghost_models
     module = Guarded(make_inference(f"{HOSTILE}:MovesPacman", guard=False), "hostile")
     with pytest.raises(ModuleError, match=r"'hostile': initialize changed the world "
-                                          r"\(board\.pacman_start\)$"):
+                                          r"\(board\.pacman_start\) before turn 0$"):
         module.initialize(world, np.random.default_rng(0))
     assert board.pacman_start == start
     seal = WorldSeal(world)

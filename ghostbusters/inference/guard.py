@@ -392,7 +392,7 @@ class Guarded(InferenceModule):
         self._seal: WorldSeal | None = None
 
     def _turn(self) -> str:
-        return "" if self._evidence is None else f" at turn {self._evidence.turn}"
+        return " before turn 0" if self._evidence is None else f" at turn {self._evidence.turn}"
 
     def _call(self, method: str, fn: Callable[[], T]) -> T:
         """``fn()``, the module's code: timed, every exception one line, the world checked."""
