@@ -20,6 +20,7 @@ from ghostbusters import budget
 from ghostbusters.cli import (
     RUN_BATCH_BYTES,
     RegistryChoices,
+    add_step_timeout,
     add_world_arguments,
     check_inference_budget,
     inference_need,
@@ -126,7 +127,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         result = run_comparison(
             world, args.inference, args.games, args.seed,
             defaults=defaults, agent=args.agent, workers=workers,
-            reference=args.reference, batch=batch,
+            reference=args.reference, batch=batch, step_timeout=args.step_timeout,
             on_game=lambda _record: bar.update(1),
         )
 
@@ -190,6 +191,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--particles", type=positive_int, default=None,
                    help="particles for modules whose spec does not say")
     p.add_argument("--resampling", default=None, help="resampling scheme for particle filters")
+    add_step_timeout(p)
     registry_help(p.add_argument(
         "--agent", "-a", default="greedy", choices=RegistryChoices(AGENTS), metavar="AGENT",
         help="the agent each module drives: {names} (default greedy)"), AGENTS)

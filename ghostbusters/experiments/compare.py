@@ -43,6 +43,7 @@ import time
 import zlib
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -272,10 +273,11 @@ class Plan:
     agent: str = "greedy"
     reference: str = REFERENCE
     batch: int = DEFAULT_BATCH
+    step_timeout: float | None = None  # the guard's limit on a plug-in's call
 
 
 def _build(plan: Plan, spec: str) -> InferenceModule:
-    return ModuleSpec.parse(spec).build(**plan.defaults)
+    return ModuleSpec.parse(spec).build(step_timeout=plan.step_timeout, **plan.defaults)
 
 
 def _module(plan: Plan, spec: str) -> Timed:
@@ -364,6 +366,8 @@ def map_seeds(job: Callable[[Any, Any], Any], plan: Any, seeds: Sequence[Any], w
                 by_seed[s] = result
                 if on_game:
                     on_game(result)
+        except BrokenProcessPool:  # a worker ended itself (the guard's watchdog says why)
+            raise GhostbustersError("a worker process ended before its games were done") from None
         except BaseException:
             for f in futures:
                 f.cancel()
@@ -538,6 +542,7 @@ def run_comparison(
     reference: str = REFERENCE,
     on_game: Callable[[SeedRecord], None] | None = None,
     batch: int = DEFAULT_BATCH,
+    step_timeout: float | None = None,
 ) -> Comparison:
     """Compare inference modules on ``games`` seeded games (seeds ``seed .. seed+games-1``).
 
@@ -548,6 +553,7 @@ def run_comparison(
     agent : the agent every module drives (the reference game's too).
     reference : the module every other is measured against, and that drives the reference
         games (``exact``; ``exact-joint`` for ghosts that react to each other).
+    step_timeout : seconds a plug-in's call may take (the guard's ``--step-timeout``).
     workers : local processes; the results do not depend on it (each game is a function of
         its seed, and games are aggregated in seed order).
     on_game : called in this process as each game finishes (progress bars).
@@ -569,7 +575,7 @@ def run_comparison(
     if batch < 1:
         raise GhostbustersError(f"batch must be at least 1 (got {batch})")
     plan = Plan(world, check_specs(specs, defaults, reference), defaults, agent, reference,
-                int(batch))
+                int(batch), step_timeout)
     seeds = list(range(seed, seed + games))
     start = time.perf_counter()
     records = map_chunks(play_compared, plan, seeds, workers, on_game, batch)

@@ -434,11 +434,11 @@ class Game:
         return self._living == 0 or self.turn >= self._max_moves
 
     def _evidence(self) -> Evidence:
-        """The turn's evidence, from the batch's arrays (fresh arrays: evidence freezes them)."""
+        """The turn's evidence, from the batch's arrays (the evidence keeps frozen copies)."""
         h = self.hunts
         any_captured = self._captured is not self._nobody
         return Evidence.hunt(self.board, h.world.sensor, self.turn, self.pacman,
-                             h.readings[0].copy(), self._captured, any_captured=any_captured)
+                             h.readings[0], self._captured, any_captured=any_captured)
 
     def step(self, move: int) -> list[int]:
         """Play one turn with Pacman's ``move``; returns the ghosts captured in it.
