@@ -23,7 +23,13 @@ from typing import Any, NoReturn
 from ghostbusters import __version__, budget, values
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
-from ghostbusters.files import Terminated, check_destination, check_output, terminate_on_sigterm
+from ghostbusters.files import (
+    Terminated,
+    check_destination,
+    check_output,
+    stopped,
+    terminate_on_sigterm,
+)
 from ghostbusters.game.agents import AGENTS, make_agent
 from ghostbusters.game.loop import GameResult, Hunter, play_game
 from ghostbusters.inference.resampling import SCHEMES
@@ -506,12 +512,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"ghostbusters: error: out of memory (the budget is {budget.human(budget.get_budget())}"
               "; try a smaller map, fewer particles or turns, or --memory-budget)", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("ghostbusters: interrupted", file=sys.stderr)
-        return 130
-    except Terminated:
-        print("ghostbusters: terminated", file=sys.stderr)
-        return 143
+    except (KeyboardInterrupt, Terminated) as exc:
+        return stopped(exc)
     except BrokenPipeError:
         return 0
     finally:

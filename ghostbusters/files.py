@@ -12,7 +12,8 @@ The map of this module
   ``O_CREAT | O_EXCL | O_NOFOLLOW``: a pre-placed file or link there is never written
   through), flushed and fsynced, then renamed over the destination. The temporary file is
   removed on every way out: an error, a full disk, Ctrl-C, SIGTERM (the CLI turns it into an
-  exception, :func:`terminate_on_sigterm`), a broken pipe.
+  exception, :func:`terminate_on_sigterm`; :func:`stopped` is the line and exit code the
+  command line ends with on it or on Ctrl-C), a broken pipe.
 - :func:`check_destination` -- only the refusals about the destination itself (for many
   files in one folder, after one :func:`check_output`).
 - :func:`check_output` -- the same refusals, up front, before a command does its work: an
@@ -40,6 +41,7 @@ import os
 import secrets
 import signal
 import stat
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -72,6 +74,14 @@ def terminate_on_sigterm() -> None:
         signal.signal(signal.SIGTERM, _raise_terminated)
     except (ValueError, OSError):  # not the main thread, or no such signal here
         pass
+
+
+def stopped(exc: BaseException) -> int:
+    """A Ctrl-C (``KeyboardInterrupt``) or :class:`Terminated` as the command line ends on
+    them: one line on stderr, and the exit code (130, 143)."""
+    terminated = isinstance(exc, Terminated)
+    print(f"ghostbusters: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+    return 143 if terminated else 130
 
 
 def os_error_message(exc: OSError) -> str:

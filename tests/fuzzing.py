@@ -403,3 +403,63 @@ def every_argv(parser: argparse.ArgumentParser) -> st.SearchStrategy[list[str]]:
     top, commands = grammar(parser)
     registries = registries_of(top, commands)
     return st.one_of([argv_for(commands[n], top, registries) for n in sorted(commands)])
+
+
+#: ``python -X importtime`` prints a line as each import ends: the first package module that
+#: ends after this one is imported after ``run()`` has set its handlers (Ctrl-C, SIGTERM);
+#: before that the interpreter and the first light modules are loading.
+READY_AFTER = "ghostbusters.files"
+
+
+def start_process(argv: list[str], root: Path, entry: str = "-m") -> subprocess.Popen[bytes]:
+    """``ghostbusters argv`` in ``root`` as ``python -m`` (``entry="-m"``) or as the console
+    script pip writes for ``[project.scripts]`` (``entry="script"``), timing its imports."""
+    if entry == "-m":
+        head = ["-m", "ghostbusters"]
+    else:
+        scripts = REPO.joinpath("pyproject.toml").read_text().split("[project.scripts]")[1]
+        target = scripts.split('ghostbusters = "')[1].split('"')[0]
+        module, function = target.split(":")
+        head = ["-c", f"import sys\nfrom {module} import {function}\nsys.exit({function}())"]
+    return subprocess.Popen([sys.executable, "-X", "importtime", *head, *argv], cwd=root,
+                            env=process_env(root), stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def wait_ready(process: subprocess.Popen[bytes], timeout: float = 60.0) -> list[bytes]:
+    """Read ``process``'s stderr until its handlers are set (see :data:`READY_AFTER`), or to
+    its end; returns the lines read."""
+    lines: list[bytes] = []
+    end = time.monotonic() + timeout
+    assert process.stderr is not None
+    seen = False
+    while time.monotonic() < end:
+        line = process.stderr.readline()
+        if not line:
+            break
+        lines.append(line)
+        name = line.rstrip().rsplit(b"|", 1)[-1].strip().decode(errors="replace")
+        if seen and name.startswith("ghostbusters."):
+            break
+        seen = seen or name == READY_AFTER
+    return lines
+
+
+def finish(process: subprocess.Popen[bytes], argv: list[str], before: list[bytes],
+           timeout: float = 120.0) -> Outcome:
+    """Wait for ``process``; its exit code as a shell reports it (killed by signal N: 128 + N,
+    as when a signal comes while the interpreter is already shutting down) and its stderr
+    without the import-time lines."""
+    clock = time.perf_counter()
+    try:
+        out, err = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.communicate()
+        return Outcome(argv, "hang", "", "", timeout, f"no answer after {timeout:g} s")
+    text = b"".join(before).decode(errors="replace") + err.decode(errors="replace")
+    kept = "".join(line for line in text.splitlines(keepends=True)
+                   if not line.startswith("import time:"))
+    code = process.returncode if process.returncode >= 0 else 128 - process.returncode
+    return Outcome(argv, code, out.decode(errors="replace"), kept,
+                   time.perf_counter() - clock)

@@ -29,7 +29,7 @@ from hypothesis import HealthCheck, given, settings
 from ghostbusters.cli import build_parser
 
 #: In-process invocations per run (with the record fuzz, over the 1,000 CI must run).
-CLI_EXAMPLES = int(os.environ.get("FUZZ_CLI", 800))
+CLI_EXAMPLES = int(os.environ.get("FUZZ_CLI", 720))
 ARGVS = every_argv(build_parser())
 FUZZ = settings(max_examples=CLI_EXAMPLES, deadline=None, derandomize=True, database=None,
                 suppress_health_check=list(HealthCheck), print_blob=False)

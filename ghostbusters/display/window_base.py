@@ -24,6 +24,7 @@ from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import DEFAULT_VIEWPORT, BoardView, load_pygame
 from ghostbusters.display.export import Recording
 from ghostbusters.display.render import surface_rgb
+from ghostbusters.errors import GhostbustersError
 
 MIN_FPS, MAX_FPS = 0.5, 240.0
 SPEED_STEP = 1.5
@@ -282,6 +283,10 @@ class BoardWindow:
         if rec is None:
             return None
         rec.close()
+        if not rec.frames:  # an empty animation is no file: say so, never "wrote 0 frames"
+            last = "" if rec.turns.last is None else rec.turns.last
+            raise GhostbustersError(f"--record {rec.target}: no turn of this game is in --turns "
+                                    f"{rec.turns.first}:{last}; nothing was written")
         return rec.describe()
 
     def _box(self, lines: Sequence[tuple[str, pal.Colour]], border: pal.Colour | None = None,
