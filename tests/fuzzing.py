@@ -148,8 +148,10 @@ def registry_specs(registry: Any) -> st.SearchStrategy[str]:
     return st.one_of(one, st.builds(lambda a, b: f"{a};{b}", one, one))
 
 
-def slot_values(slot: Slot, registries: list[Any]) -> st.SearchStrategy[str]:
-    """Values for ``slot``: the families that fit it, and every hostile family."""
+def slot_values(slot: Slot, registries: list[Any], hostile_too: bool = True
+                ) -> st.SearchStrategy[str]:
+    """Values for ``slot``: the families that fit it (each hostile in its own way), and every
+    hostile family unless not ``hostile_too`` (the work then gets further, past the parser)."""
     hostile = st.one_of(st.sampled_from(HOSTILE_TEXT), st.sampled_from(HOSTILE_NUMBERS),
                         path_values(), st.text(max_size=12))
     fitting: list[st.SearchStrategy[str]] = []
@@ -166,11 +168,14 @@ def slot_values(slot: Slot, registries: list[Any]) -> st.SearchStrategy[str]:
         fitting.append(st.builds(lambda t: slot.default + t, st.sampled_from(SPEC_TAILS)))
     if not fitting:  # a plain text option: specs of every kind (--inference lists, --view, ...)
         fitting = [path_values()] + [registry_specs(r) for r in registries]
+    if not hostile_too:
+        return st.one_of(fitting)
     return st.one_of(st.one_of(fitting), st.one_of(fitting), hostile)  # two parts fitting
 
 
-def _values_for(slot: Slot, registries: list[Any]) -> st.SearchStrategy[list[str]]:
-    one = slot_values(slot, registries)
+def _values_for(slot: Slot, registries: list[Any], hostile_too: bool = True
+                ) -> st.SearchStrategy[list[str]]:
+    one = slot_values(slot, registries, hostile_too)
     if slot.nargs in ("+", "*"):
         return st.lists(one, min_size=1 if slot.nargs == "+" else 0, max_size=3)
     if isinstance(slot.nargs, int):
@@ -186,9 +191,11 @@ def registries_of(top: Command, commands: dict[str, Command]) -> list[Any]:
     return found
 
 
-def argv_for(command: Command, top: Command, registries: list[Any]) -> st.SearchStrategy[list[str]]:
+def argv_for(command: Command, top: Command, registries: list[Any], hostile_too: bool = True
+             ) -> st.SearchStrategy[list[str]]:
     """Argument lists for ``command``: top-level options, then the command, some of its options
-    (sometimes repeated, sometimes without their value), its positionals, then :data:`CAPS`."""
+    (sometimes repeated, sometimes without their value), its positionals, then :data:`CAPS`.
+    Without ``hostile_too``: fewer options, each with a value that fits it, every positional."""
     rare = {"-h", "--help", "--version"}  # they stop before any work: seldom
     top_options = [s for s in top.options if not rare & set(s.flags)]
     options = [s for s in command.options if not rare & set(s.flags)]
@@ -197,10 +204,12 @@ def argv_for(command: Command, top: Command, registries: list[Any]) -> st.Search
         flag = st.sampled_from(slot.flags)
         if not slot.takes_value:
             return st.builds(lambda f: [f], flag)
-        given = st.builds(lambda f, v: [f, *v], flag, _values_for(slot, registries))
+        given = st.builds(lambda f, v: [f, *v], flag, _values_for(slot, registries, hostile_too))
         long = [f for f in slot.flags if f.startswith("--")] or list(slot.flags)
         glued = st.builds(lambda f, v: [f"{f}={v}"], st.sampled_from(long),
-                          slot_values(slot, registries))
+                          slot_values(slot, registries, hostile_too))
+        if not hostile_too:
+            return given
         return st.one_of(given, given, given, glued, st.builds(lambda f: [f], flag))
 
     def chosen(pool: list[Slot], most: int) -> st.SearchStrategy[list[str]]:
@@ -212,16 +221,17 @@ def argv_for(command: Command, top: Command, registries: list[Any]) -> st.Search
     forced = FORCED.get(command.name)
     forced_args = (option_args(next(s for s in options if forced in s.flags)) if forced
                    else st.just([]))
-    positionals = st.tuples(*[_values_for(s, registries) for s in command.positionals])
+    positionals = st.tuples(*[_values_for(s, registries, hostile_too) for s in command.positionals])
     # A positional is sometimes left out (an error argparse reports) ...
-    pos = st.one_of(positionals, positionals, positionals, st.just(()))
+    pos = st.one_of(positionals, positionals, positionals, st.just(())) if hostile_too else positionals
     caps = [a for flag, value in CAPS.items() if any(flag in s.flags for s in options)
             for a in (flag, value)]
-    help_flag = st.sampled_from([[]] * 15 + [["-h"], ["--version"]])
+    help_flag = st.sampled_from([[]] * 15 + [["-h"], ["--version"]] if hostile_too else [[]])
     return st.builds(
         lambda t, h, o, p, f: [*t, command.name, *h, *o, *f,
                                *[v for part in p for v in part], *caps],
-        chosen(top_options, 1), help_flag, chosen(options, 6), pos, forced_args)
+        chosen(top_options, 1 if hostile_too else 0), help_flag,
+        chosen(options, 6 if hostile_too else 3), pos, forced_args)
 
 
 # -- the sandbox ------------------------------------------------------------------------------------
@@ -398,11 +408,12 @@ def describe(outcome: Outcome, found: list[str]) -> str:
             f"\n  -> {'; '.join(found)}\n  stderr: {outcome.err[-2000:]}")
 
 
-def every_argv(parser: argparse.ArgumentParser) -> st.SearchStrategy[list[str]]:
+def every_argv(parser: argparse.ArgumentParser, hostile_too: bool = True
+               ) -> st.SearchStrategy[list[str]]:
     """Argument lists for any command of ``parser`` (each command equally often)."""
     top, commands = grammar(parser)
     registries = registries_of(top, commands)
-    return st.one_of([argv_for(commands[n], top, registries) for n in sorted(commands)])
+    return st.one_of([argv_for(commands[n], top, registries, hostile_too) for n in sorted(commands)])
 
 
 #: ``python -X importtime`` prints a line as each import ends: the first package module that

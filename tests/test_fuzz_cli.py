@@ -25,12 +25,16 @@ from fuzzing import (
     sandbox,
 )
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ghostbusters.cli import build_parser
 
 #: In-process invocations per run (with the record fuzz, over the 1,000 CI must run).
-CLI_EXAMPLES = int(os.environ.get("FUZZ_CLI", 720))
-ARGVS = every_argv(build_parser())
+CLI_EXAMPLES = int(os.environ.get("FUZZ_CLI", 700))
+PARSER = build_parser()
+#: Hostile values anywhere, or (a third of the time) values that fit each option, so that more
+#: invocations get past the parser into the work.
+ARGVS = st.one_of(every_argv(PARSER), every_argv(PARSER), every_argv(PARSER, hostile_too=False))
 FUZZ = settings(max_examples=CLI_EXAMPLES, deadline=None, derandomize=True, database=None,
                 suppress_health_check=list(HealthCheck), print_blob=False)
 

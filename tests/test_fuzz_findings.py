@@ -76,3 +76,14 @@ def test_the_console_script_is_the_guarded_entry_point():
                                              (files.Terminated(), 143, "ghostbusters: terminated")])
 def test_a_stop_is_one_line_and_its_exit_code(capsys, exc, code, line):
     assert files.stopped(exc) == code and capsys.readouterr().err == line + "\n"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 22 item 4 (the budget branch): the MP4's temporary "
+                                       "folder is made in /tmp, not beside the destination")
+def test_an_mp4_recording_writes_nothing_outside_its_folder(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    from fuzzing import invoke, problems
+
+    outcome = invoke(["play", "--agent", "greedy", "--max-moves", "3", "--record", "out.mp4"],
+                     tmp_path)
+    assert outcome.code == 0 and problems(outcome, {0}) == [] and (tmp_path / "out.mp4").exists()
