@@ -30,10 +30,10 @@ from ghostbusters.cli import build_parser
 
 #: Processes the property test starts (each ~0.5 s of start-up).
 PROCESS_EXAMPLES = 14
-#: Work long enough for a signal to land in the middle of it (games, records being written).
+#: Work long enough (minutes) for a signal to land in the middle of it (games, records being
+#: written, a comparison's JSON).
 LONG_WORK = [["run", "-n", "100000"], ["run", "-n", "2000", "--record", "games/g.json"],
-             ["compare", "-n", "300", "--out", "cmp.json"],
-             ["snapshot", "--layout", "bigHunt", "--turn", "400", "big.png"]]
+             ["compare", "-n", "300", "--out", "cmp.json"]]
 CODES = {0, 1, 2, 130, 143}
 
 
@@ -73,12 +73,18 @@ def test_sigterm_while_starting_up_is_one_line_and_exit_143(tmp_path, entry):
 ARGVS = every_argv(build_parser()).filter(lambda argv: not any("\x00" in a for a in argv))
 
 
+STOPS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+DELAYS = st.sampled_from([0.0, 0.1, 0.3, 0.6, 1.0, 2.0])
+#: Fuzzed arguments, signalled or not; or long work, always signalled (else it runs minutes).
+RUNS = st.one_of(st.tuples(ARGVS, st.sampled_from([None, *STOPS]), DELAYS),
+                 st.tuples(st.sampled_from(LONG_WORK), st.sampled_from(list(STOPS)), DELAYS))
+
+
 @settings(max_examples=PROCESS_EXAMPLES, deadline=None, derandomize=True, database=None,
           suppress_health_check=list(HealthCheck), print_blob=False)
-@given(argv=st.one_of(ARGVS, st.sampled_from(LONG_WORK)),
-       stop=st.sampled_from([None, signal.SIGINT, signal.SIGTERM]),
-       delay=st.sampled_from([0.0, 0.1, 0.3, 0.6, 1.0, 2.0]))
-def test_a_process_exits_0_1_2_130_or_143_whatever_arrives(folders, argv, stop, delay):
+@given(run=RUNS)
+def test_a_process_exits_0_1_2_130_or_143_whatever_arrives(folders, run):
+    argv, stop, delay = run
     folder = folders()
     process = start_process(argv, folder)
     before = wait_ready(process)
@@ -90,5 +96,7 @@ def test_a_process_exits_0_1_2_130_or_143_whatever_arrives(folders, argv, stop, 
     found = problems(outcome, CODES)
     if stop is None and outcome.code in (130, 143):
         found.append("a signal's exit code, with no signal sent")
+    if argv in LONG_WORK and outcome.code != STOPS[stop]:
+        found.append(f"exit code {outcome.code}, not {STOPS[stop]}, for work the signal stopped")
     found += [f"left behind {name}" for name in _leftovers(folder)]
     assert not found, describe(outcome, found) + f"\n  signal {stop} after {delay} s"
