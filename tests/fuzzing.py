@@ -312,8 +312,9 @@ def _audit(event: str, args: tuple[Any, ...]) -> None:
         if isinstance(p, int):
             continue
         full = os.path.abspath(os.fsdecode(p))
-        if full == root or full.startswith(root + os.sep) or any(c in full for c in CACHES):
-            continue  # the sandbox, or a library's cache
+        if (full == root or full.startswith(root + os.sep) or any(c in full for c in CACHES)
+                or full == os.devnull):
+            continue  # the sandbox, a library's cache, or nowhere (a child's quiet stream)
         writes.append(f"{event} {full}")
 
 

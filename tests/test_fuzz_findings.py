@@ -34,8 +34,8 @@ def test_a_turn_range_past_the_game_is_refused_not_written_as_0_frames(tmp_path,
     code = main(["play", *game, "--record", target, "--turns", "100:200"])
     err = capsys.readouterr().err
     assert code == 2 and err.splitlines()[-1] == (
-        f"ghostbusters: error: --record {target}: no turn of this game is in --turns 100:200; "
-        "nothing was written")
+        f"ghostbusters: error: --record {target}: no frame was recorded (no turn of --turns "
+        "100:200 was played); nothing was written")
     assert not (tmp_path / "r.gif").exists() and list((tmp_path / "frames").glob("*.png")) == []
 
 
@@ -78,8 +78,6 @@ def test_a_stop_is_one_line_and_its_exit_code(capsys, exc, code, line):
     assert files.stopped(exc) == code and capsys.readouterr().err == line + "\n"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 22 item 4 (the budget branch): the MP4's temporary "
-                                       "folder is made in /tmp, not beside the destination")
 def test_an_mp4_recording_writes_nothing_outside_its_folder(tmp_path):
     pytest.importorskip("imageio_ffmpeg")
     from fuzzing import invoke, problems

@@ -26,7 +26,6 @@ from ghostbusters.display.camera import DEFAULT_VIEWPORT
 from ghostbusters.display.export import Recording
 from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.display.render import surface_rgb
-from ghostbusters.errors import GhostbustersError
 
 MIN_FPS, MAX_FPS = 0.5, 240.0
 SPEED_STEP = 1.5
@@ -284,11 +283,7 @@ class BoardWindow:
         rec, self.recording = self.recording, None
         if rec is None:
             return None
-        rec.close()
-        if not rec.frames:  # an empty animation is no file: say so, never "wrote 0 frames"
-            last = "" if rec.turns.last is None else rec.turns.last
-            raise GhostbustersError(f"--record {rec.target}: no turn of this game is in --turns "
-                                    f"{rec.turns.first}:{last}; nothing was written")
+        rec.close()  # a recording that kept no frame is refused there: nothing written
         return rec.describe()
 
     def _box(self, lines: Sequence[tuple[str, pal.Colour]], border: pal.Colour | None = None,
