@@ -395,7 +395,7 @@ def cmd_check(args: argparse.Namespace) -> int:
             check_inference_budget([text], world.board, world.num_ghosts, {})
     failed = 0
     for text in args.spec:
-        report = check_inference(ModuleSpec.parse(text))
+        report = check_inference(ModuleSpec.parse(text), step_timeout=args.step_timeout)
         if report.ok:
             print(f"{text}: the contract holds ({report.steps} checked steps)")
         else:
@@ -440,6 +440,7 @@ def register_core(sub: argparse._SubParsersAction) -> None:
                     "bust-mode probes and busts, and impossible evidence; print every violation "
                     "of the contract on one line. Exit 0 when it holds, 1 when not.")
     p.add_argument("spec", nargs="+", help="inference module spec(s)")
+    add_step_timeout(p)
     p.set_defaults(handler=cmd_check)
 
     p = sub.add_parser("layouts", help="list the shipped maps",

@@ -176,6 +176,17 @@ def test_disarming_the_timer_does_not_disarm_the_step_limit(world):
     assert honest.beliefs.shape == (2, board.n)
 
 
+def test_check_keeps_a_step_limit_the_module_cannot_disarm():
+    """``check`` had no step limit: a module that sleeps hung it."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("the step limit is kept in the main thread")
+    start = time.monotonic()
+    report = check_inference(f"{HOSTILE}:DisarmsTimer", step_timeout=0.3)
+    assert not report.ok
+    assert any("took longer than 0.3 s (--step-timeout)" in line for line in report.violations)
+    assert time.monotonic() - start < 40  # every scenario stopped, not one 50 s sleep each
+
+
 def test_a_nested_guard_does_not_clear_the_outer_limit(world):
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("the step limit is kept in the main thread")

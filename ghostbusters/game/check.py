@@ -24,7 +24,7 @@ import hashlib
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -77,6 +77,9 @@ class _StopScenario(Exception):  # noqa: N818 -- control flow, not an error
     """Ends one scenario after its first exception."""
 
 
+T = TypeVar("T")
+
+
 class _Runner(ModuleWrapper):
     """Wraps a module and checks it after every call of the protocol (``initialize``,
     ``elapse``, ``observe``, so ``update`` too); :meth:`call` checks any other call.
@@ -85,8 +88,10 @@ class _Runner(ModuleWrapper):
     """
 
     def __init__(self, inner: InferenceModule, report: CheckReport | None = None,
-                 scenario: str = "check", world: World | None = None) -> None:
+                 scenario: str = "check", world: World | None = None,
+                 step_timeout: float | None = None) -> None:
         super().__init__(inner)
+        self.step_timeout = step_timeout  # seconds a call may take (``None``: no limit)
         self.report = report if report is not None else CheckReport(self.name)
         self.scenario, self.expected = scenario, world
         self.trace: list[np.ndarray] = []
@@ -103,7 +108,7 @@ class _Runner(ModuleWrapper):
             return made, as_beliefs(self.inner.beliefs)
 
         # The guard's own call: every exception type, a changed world, a replaced handler.
-        problem, value = guarded_call(run, None, self.seal)
+        problem, value = self._guarded(method, run)
         if problem is not None:
             turn = "" if not isinstance(evidence, Evidence) else f", turn {evidence.turn}"
             self.report.add(f"{self.scenario}: {method}{turn} {problem}")
@@ -121,12 +126,23 @@ class _Runner(ModuleWrapper):
 
     def counted_resets(self) -> int:
         """``stats()["resets"]`` (guarded like every call; a broken ``stats`` is reported)."""
-        problem, value = guarded_call(lambda: int(self.inner.stats().get("resets", 0)), None,
-                                      self.seal)
+        problem, value = self._guarded("stats", lambda: int(self.inner.stats().get("resets", 0)))
         if problem is not None:
             self.report.add(f"{self.scenario}: stats() {problem}")
             raise _StopScenario
         return cast(int, value)
+
+    def _guarded(self, method: str, fn: Callable[[], T]) -> tuple[str | None, Any]:
+        """:func:`guarded_call` with this check's time limit ("took longer than ..." when hit)."""
+        limit = self.step_timeout
+
+        def late() -> str:
+            return f"{self.report.spec}: {self.scenario}: {method} took longer than {limit:g} s"
+
+        problem, value = guarded_call(fn, limit, self.seal, late)
+        if problem == "timeout":
+            problem = f"took longer than {limit:g} s (--step-timeout)"
+        return problem, value
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
         if self.seal is None:
@@ -151,8 +167,10 @@ def _hunt_evidence(world: World, seed: int, turns: int) -> Iterator[Evidence]:
         yield session.advance().evidence
 
 
-def _hunt(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> list[np.ndarray]:
-    runner = _Runner(spec.build(guard=False), report, f"hunt seed {seed}")
+def _hunt(report: CheckReport, spec: ModuleSpec, world: World, seed: int,
+          step_timeout: float | None = None) -> list[np.ndarray]:
+    runner = _Runner(spec.build(guard=False), report, f"hunt seed {seed}",
+                     step_timeout=step_timeout)
     try:
         runner.initialize(world, np.random.default_rng(seed))
         for ev in _hunt_evidence(world, seed, 60):
@@ -162,9 +180,11 @@ def _hunt(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> lis
     return runner.trace
 
 
-def _impossible(report: CheckReport, spec: ModuleSpec, world: World) -> None:
+def _impossible(report: CheckReport, spec: ModuleSpec, world: World,
+                step_timeout: float | None = None) -> None:
     """A reading no cell can produce, then one more turn: the beliefs must reset, counted."""
-    runner = _Runner(spec.build(guard=False), report, "impossible evidence")
+    runner = _Runner(spec.build(guard=False), report, "impossible evidence",
+                     step_timeout=step_timeout)
     board, sensor = world.board, world.sensor
     g = world.num_ghosts
     try:
@@ -181,13 +201,14 @@ def _impossible(report: CheckReport, spec: ModuleSpec, world: World) -> None:
         pass
 
 
-def _bust(report: CheckReport, spec: ModuleSpec, world: World, seed: int) -> None:
+def _bust(report: CheckReport, spec: ModuleSpec, world: World, seed: int,
+          step_timeout: float | None = None) -> None:
     """Probes (one on a ghost's own cell), waits, a missed bust and a hit bust."""
     from ghostbusters.game.bust import BustGame
 
     # Bust mode's actions are not the hunt's turns (a probe is elapse + observe with two
     # evidences, a bust an observe alone): the runner checks each action, on the module.
-    runner = _Runner(spec.build(guard=False), report, f"bust seed {seed}", world)
+    runner = _Runner(spec.build(guard=False), report, f"bust seed {seed}", world, step_timeout)
     made: list[BustGame] = []
     try:
         # initialize and the first time step
@@ -238,8 +259,10 @@ def _digest(world: World) -> str:
     return h.hexdigest()
 
 
-def check_inference(spec: str | ModuleSpec, seeds: tuple[int, ...] = (0, 1)) -> CheckReport:
-    """Run the module named by ``spec`` through the checks (see the module docstring).
+def check_inference(spec: str | ModuleSpec, seeds: tuple[int, ...] = (0, 1),
+                    step_timeout: float | None = None) -> CheckReport:
+    """Run the module named by ``spec`` through the checks (see the module docstring); a call
+    longer than ``step_timeout`` seconds is a violation (``None``: no limit).
 
     Raises :class:`~ghostbusters.errors.GhostbustersError` only when ``spec`` names no
     module; everything the module does wrong is in the report.
@@ -250,15 +273,15 @@ def check_inference(spec: str | ModuleSpec, seeds: tuple[int, ...] = (0, 1)) -> 
     bust = World.from_spec(*BUST_WORLD)
     digests = (_digest(hunt), _digest(bust))
     for seed in seeds:
-        first = _hunt(report, parsed, hunt, seed)
-        again = _hunt(CheckReport(parsed.text), parsed, hunt, seed)
+        first = _hunt(report, parsed, hunt, seed, step_timeout)
+        again = _hunt(CheckReport(parsed.text), parsed, hunt, seed, step_timeout)
         if len(first) != len(again) or any(
                 a.shape != b.shape or not np.array_equal(a, b, equal_nan=True)
                 for a, b in zip(first, again)):
             report.add(f"hunt seed {seed}: the same seed gave different beliefs (use only "
                        "the rng given to initialize)")
-        _bust(report, parsed, bust, seed)
-    _impossible(report, parsed, hunt)
+        _bust(report, parsed, bust, seed, step_timeout)
+    _impossible(report, parsed, hunt, step_timeout)
     if (_digest(hunt), _digest(bust)) != digests:
         report.add("the module changed the board's, the models' or the sensor's tables")
     return report
