@@ -19,6 +19,7 @@ one a batch uses is chosen once, when the batch is made.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -28,12 +29,24 @@ from ghostbusters.models.ghosts import pick
 __all__ = ["GameUniforms", "RowSampler", "UniformBuffer", "pick"]
 
 
+class _NotStarted:
+    """The generator of a game not yet started: asking it for numbers is a bug."""
+
+    def random(self, *args: object, **kwargs: object) -> np.ndarray:
+        raise RuntimeError("a game's numbers were asked for before the game started")
+
+
+_NOT_STARTED = cast(np.random.Generator, _NotStarted())
+
+
 class GameUniforms:
     """Each game's numbers drawn from its own ``Generator`` when asked (nothing read ahead,
     so a caller that shares the generator sees it where the game left it)."""
 
     def __init__(self, size: int) -> None:
-        self.generators: list[np.random.Generator | None] = [None] * int(size)
+        # Game b's generator, once started (``restart``): its next numbers are
+        # ``generators[b].random(count)``.
+        self.generators: list[np.random.Generator] = [_NOT_STARTED] * int(size)
 
     def restart(self, b: int, rng: np.random.Generator) -> None:
         """Game ``b`` reads ``rng`` from now on."""
@@ -41,9 +54,7 @@ class GameUniforms:
 
     def next(self, b: int, count: int) -> np.ndarray:
         """Game ``b``'s next ``count`` numbers."""
-        gen = self.generators[b]
-        assert gen is not None
-        return gen.random(count)
+        return self.generators[b].random(count)
 
 
 class UniformBuffer:

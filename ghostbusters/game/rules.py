@@ -33,6 +33,7 @@ ahead into a block) is chosen once too (:mod:`ghostbusters.game.draws`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -273,13 +274,13 @@ class Hunts:
 
     def _move_game_by_game(self, before: np.ndarray) -> None:
         """The models' own draws, a game at a time, numbers straight from its generator."""
-        uniforms = self.uniforms
-        assert isinstance(uniforms, GameUniforms)
-        for b, groups in enumerate(self._living()):
-            pacman = self.pacman.item(b)
+        generators = cast(GameUniforms, self.uniforms).generators  # (not the batch's buffer)
+        living_groups = self._living_groups or self._living()
+        for b, groups in enumerate(living_groups):
+            pacman, rng = self.pacman.item(b), generators[b]
             for model, at, living in groups:
                 self.ghosts[b, at] = self._draw_moves(model, before[b], at, living,
-                                                      uniforms.next(b, living.size), pacman)
+                                                      rng.random(living.size), pacman)
 
     def _living(self) -> list[list[tuple[GhostModel, slice | np.ndarray, np.ndarray]]]:
         """Per game, per model group, the living ghosts (kept until the next capture): how to
@@ -327,14 +328,13 @@ class Hunts:
                 dist = np.abs(self._xy[cells] - self._xy[pacman][:, None, :]).sum(axis=-1)
             readings = np.where(alive, self._readers.draw(dist, u), self.no_reading)
         else:  # the sensor's own draw, a game at a time
-            uniforms = self.uniforms
-            assert isinstance(uniforms, GameUniforms)
+            generators = cast(GameUniforms, self.uniforms).generators
             sensor = self.world.sensor
-            self._living()
+            if self._living_groups is None:
+                self._living()
             if self.size == 1 and self._living_ghosts[0][0] is _EVERY:  # one game, all living
-                g = ghosts.shape[1]
                 self.readings = sensor.sample_with(self.board, ghosts[0], pacman.item(0),
-                                                   uniforms.next(0, g))[None]
+                                                   generators[0].random(int(ghosts.shape[1])))[None]
                 return
             readings = np.empty(ghosts.shape, dtype=np.int64)
             games = range(ghosts.shape[0]) if rows is None else rows.tolist()
@@ -344,7 +344,7 @@ class Hunts:
                     readings[i] = self.no_reading
                 if count:
                     readings[i, at] = sensor.sample_with(self.board, ghosts[i, at],
-                                                         pacman.item(i), uniforms.next(b, count))
+                                                         pacman.item(i), generators[b].random(count))
         if rows is None:
             self.readings = readings
         else:
