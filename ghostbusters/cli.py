@@ -39,7 +39,8 @@ DEFAULT_STEP_TIMEOUT = 60.0
 #: Modules whose ``register(subparsers)`` adds more subcommands.
 COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
                                "ghostbusters.commands.replay", "ghostbusters.commands.grade",
-                               "ghostbusters.commands.fingerprint", "ghostbusters.commands.plugins"]
+                               "ghostbusters.commands.fingerprint", "ghostbusters.commands.plugins",
+                               "ghostbusters.commands.sweep"]
 
 
 class RegistryChoices:
@@ -261,13 +262,8 @@ def leave_room_for_the_compiler(total: float) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     world = world_from_args(args)
     spec = inference_spec(args)  # fail early on a bad spec
-    need = inference_need(args.inference, world.board.n, world.num_ghosts, inference_options(args))
     # Many games at once (no listener): the batch's other games and its arrays count too.
-    batched = not (args.text or args.record)
-    per_game = budget.run_game_bytes(need, world.num_ghosts, world.board.n)
-    check_inference_budget([args.inference], world.board, world.num_ghosts,
-                           inference_options(args),
-                           extra=run_batch(args, world) * per_game - need if batched else 0)
+    check_run_budget(args, world, batched=not (args.text or args.record))
     make_agent(args.agent, allow_truth=True)
     listeners = []
     if args.text:
@@ -306,6 +302,18 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"{world.sensor.spec()}")
     print(tabulate(rows, tablefmt="plain"))
     return 0
+
+
+def check_run_budget(args: argparse.Namespace, world: World, batched: bool = True,
+                     copies: int = 1) -> None:
+    """Refuse ``run``'s games beyond the memory budget: the module, and when ``batched`` the
+    batch's other games and arrays (``copies``: processes doing the same at once)."""
+    need = inference_need(args.inference, world.board.n, world.num_ghosts, inference_options(args))
+    per_game = budget.run_game_bytes(need, world.num_ghosts, world.board.n)
+    check_inference_budget([args.inference], world.board, world.num_ghosts,
+                           inference_options(args), copies=copies,
+                           extra=copies * (run_batch(args, world) * per_game - need) if batched
+                           else 0)
 
 
 def run_games(args: argparse.Namespace, world: World, spec: ModuleSpec, listeners: list,

@@ -22,6 +22,8 @@ The map of this module
   records, probe scripts, case files): at most ``limit`` bytes of a regular file, one line if
   there is more; a FIFO or a device (``/dev/zero``) is opened without blocking and refused by
   its type before anything is read.
+- :func:`read_toml` -- :func:`read_text` parsed as TOML; a syntax error is one line naming
+  ``file:line:col``.
 - :func:`check_input` and :func:`path_kind` -- the one check of a path argument (empty, a
   name too long, missing, the wrong kind), one line and never a traceback.
 - :func:`os_error_message` -- an ``OSError`` as the words a user needs (disk full, ...).
@@ -37,9 +39,11 @@ import errno
 import io
 import json
 import os
+import re
 import secrets
 import signal
 import stat
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -350,3 +354,26 @@ def read_text(path: PathLike, what: str, limit: int = MAX_TEXT_BYTES, why: str =
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         raise LayoutError(elide_path(path), line, col,
                           f"this {what} is not UTF-8 text") from None
+
+
+#: Where tomllib says a syntax error is.
+_TOML_AT = re.compile(r"\(at line (\d+), column (\d+)\)")
+
+
+def read_toml(path: PathLike, what: str, limit: int = MAX_TEXT_BYTES) -> tuple[dict[str, Any], str]:
+    """The TOML file ``path`` parsed, and its text (for locating keys); a syntax error is one
+    line, ``path:line:col: not valid TOML: ...``."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # Python 3.10
+        import tomli as tomllib
+
+    text = read_text(path, what, limit)
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        found = _TOML_AT.search(str(exc))  # or "(at end of document)": the last line
+        where = f"{found[1]}:{found[2]}" if found else f"{len(text.splitlines()) or 1}:1"
+        message = _TOML_AT.sub("", str(exc)).replace("(at end of document)", "(at the end)")
+        raise GhostbustersError(f"{elide_path(path)}:{where}: not valid TOML: "
+                                f"{message.strip()}") from None

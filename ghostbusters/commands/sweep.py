@@ -1,0 +1,141 @@
+"""``ghostbusters sweep``: the command line of :mod:`ghostbusters.experiments.sweep`.
+
+- :func:`register` -- adds the ``sweep`` subcommand.
+- :func:`cmd_sweep` -- reads the sweep file, runs the sweep with a progress bar over cells
+  (stderr, only on a terminal), prints the summary table and what was written; exit 1 when
+  some cells failed (``failures.csv`` says why), 0 when every cell is done.
+- :func:`play_cell` -- one cell's games as ``ghostbusters run`` plays them (its batched
+  games, its memory budget check): what every worker runs, local or on a cluster.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ghostbusters import budget
+from ghostbusters.cli import (
+    DEFAULT_STEP_TIMEOUT,
+    check_run_budget,
+    inference_spec,
+    run_games,
+    world_from_args,
+)
+from ghostbusters.commands.compare import parse_workers
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import check_input
+from ghostbusters.game.loop import GameResult
+
+#: Summary columns the printed table shows besides the axes that vary.
+SHOWN = ("first_seed", "games")
+
+
+def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[GameResult]:
+    """The games of the cell ``spec``, as ``run --games`` plays them, after the memory budget
+    (``memory``, or the worker's default; ``copies`` cells at once on this machine)."""
+    if memory is not None:
+        budget.set_budget(memory)
+    args = argparse.Namespace(
+        layout=spec["layout"], ghosts=spec["ghosts"], sensor=spec["sensor"],
+        num_ghosts=spec["num_ghosts"], max_moves=spec["max_moves"], agent=spec["agent"],
+        inference=spec["inference"], particles=None, resampling=None,
+        seed=spec["first_seed"], games=spec["games"], step_timeout=DEFAULT_STEP_TIMEOUT)
+    world = world_from_args(args)
+    module = inference_spec(args)
+    check_run_budget(args, world, copies=copies)
+    from ghostbusters import kernels
+
+    compiled = kernels.ENABLED  # the budget may switch the compiled kernels off for a cell
+    try:
+        return list(run_games(args, world, module, [], []))
+    finally:
+        kernels.ENABLED = compiled
+
+
+def _table(rows: list[dict[str, Any]], axes: list[str]) -> str:
+    from tabulate import tabulate
+
+    shown = [[*(r[a] for a in axes), *(r[k] for k in SHOWN),
+              f"{r['win_rate']:.0%} [{r['win_lo']:.0%}, {r['win_hi']:.0%}]",
+              f"{r['score_mean']:.1f} ± {r['score_ci95']:.1f}", f"{r['moves_mean']:.1f}"]
+             for r in rows]
+    return tabulate(shown, headers=[*axes, "seed", "games", "wins (95%)", "score (95%)", "moves"],
+                    disable_numparse=True)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from ghostbusters.experiments.sweep import SUMMARY_FILE, run_sweep
+    from ghostbusters.experiments.sweep_grid import load_sweep
+
+    if args.scheduler and args.executor != "dask":
+        raise GhostbustersError("--scheduler needs --executor dask")
+    workers = parse_workers(args.workers, force=args.force_workers)
+    if args.executor == "dask" and not args.scheduler and args.workers == "1":
+        workers = 2  # a LocalCluster of one worker is a slower local run
+    sweep = load_sweep(check_input(args.sweep, "sweep file"))
+    out = Path(args.out)
+
+    from tqdm import tqdm
+
+    show = not args.quiet and sys.stderr.isatty()
+    bar = tqdm(desc="sweep", unit="cell", file=sys.stderr, disable=not show, leave=False)
+
+    def started(todo: int, done: int) -> None:
+        bar.reset(total=todo)
+        if done:
+            print(f"ghostbusters: resuming: {done} of {todo + done} cells done already",
+                  file=sys.stderr)
+
+    with bar:
+        result = run_sweep(sweep, out, play_cell, executor=args.executor, workers=workers,
+                           scheduler=args.scheduler, fmt=args.format, resume=args.resume,
+                           force=args.force,
+                           memory=budget.get_budget() if args.memory_budget else None,
+                           on_start=started, on_cell=lambda _cell, _ok: bar.update(1))
+    where = (f"on {args.scheduler}" if args.scheduler else
+             f"with {workers} {'Dask' if args.executor == 'dask' else 'local'} worker(s)")
+    print(f"{sweep.source}: {result.cells} cells of {sweep.games} games; played "
+          f"{result.played}, kept {result.skipped}, failed {len(result.failures)}, "
+          f"{result.seconds:.1f} s {where}")
+    if result.summary:
+        print(_table(result.summary, sweep.varying()))
+    for cell, reason in result.failures:
+        print(f"failed: {cell.key[:12]} {' '.join(str(cell.spec[a]) for a in sweep.varying())}"
+              f" seed {cell.spec['first_seed']}: {reason}")
+    print(f"wrote {SUMMARY_FILE}, failures.csv and cells/ to {out}")
+    return 1 if result.failures else 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``sweep`` to the ``ghostbusters`` command."""
+    p = sub.add_parser(
+        "sweep", help="play a grid of settings (a TOML file), resumable, locally or on Dask",
+        description="Play every cell of a sweep file's grid (maps x ghost models x sensors x "
+                    "modules x agents x ... x blocks of seeds) and write one file of games per "
+                    "cell, failures.csv and summary.csv (win rate, score and moves with 95% "
+                    "intervals) to --out. A cell's results depend on its settings and seeds "
+                    "alone, never on the executor, the workers or the order.")
+    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (see README: Sweeps)")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="the folder of results")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the cells already in --out (a sweep stopped at any moment) and "
+                        "play the others")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results of another sweep in --out (with --resume: keep "
+                        "the cells the two share), or play this one again")
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local processes (default), or a Dask cluster: --scheduler ADDRESS, "
+                        "else a LocalCluster of --workers workers (needs the [dask] extra)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="with --executor dask: the scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--workers", "-w", default="1",
+                   help="local processes, or the LocalCluster's workers (default 1; 2 for "
+                        "Dask); at most the CPU count")
+    p.add_argument("--force-workers", action="store_true",
+                   help="allow more --workers than this machine has CPUs")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv",
+                   help="the cell files' format (default csv; parquet needs pyarrow)")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(handler=cmd_sweep)

@@ -1,0 +1,350 @@
+"""Sweeps: every cell of a grid (:mod:`~ghostbusters.experiments.sweep_grid`) played, one file
+per cell, resumable, and a summary table.
+
+The map of this module
+----------------------
+- :func:`run_sweep` -- check ``--out`` (:func:`prepare_out`), play the cells not done yet on
+  an executor (:mod:`~ghostbusters.experiments.sweep_executors`), write each cell's rows as it
+  comes back (:func:`write_cell`), record the failures, and summarise every done cell.
+- :func:`run_cell` -- one cell's work, on whatever worker: its games (through the ``play``
+  the command line passes in: ``run``'s batched games and memory budget), as rows; a cell
+  that fails comes back with its reason instead.
+- :func:`cell_done` -- a cell's file is there, whole, and holds this cell's spec and seeds
+  (``--resume`` skips it).
+- :func:`summarise` -- per cell: games, wins and the win rate with its Wilson 95% interval,
+  the mean score with its normal 95% interval, the mean moves.
+
+What ``--out DIR`` holds
+------------------------
+- ``sweep.json`` -- the sweep's canonical spec and its key: a different sweep in the same
+  folder is refused unless ``--force`` (and ``--resume`` keeps the cells the two share, since
+  a cell's file is named by its own spec's key).
+- ``cells/KEY.csv`` (or ``KEY.parquet``) -- one row per game: :data:`ROW_FIELDS`. Each is
+  written whole or not at all (:mod:`ghostbusters.files`), so a sweep killed at any moment
+  leaves only whole cells, and ``--resume`` redoes exactly the missing ones.
+- ``failures.csv`` -- the cells that failed and why (a refusal of the memory budget, a map
+  with too few ghost starts, ...); they are played again by ``--resume``.
+- ``summary.csv`` -- :func:`summarise` of the done cells, in grid order. It holds no timings,
+  so it is the same file whatever the executor, the workers or the interruptions.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import re
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ghostbusters import __version__
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.agent_compare import Z95, mean_ci
+from ghostbusters.experiments.sweep_executors import Lost, run_dask, run_local
+from ghostbusters.experiments.sweep_grid import AXES, Cell, Sweep
+from ghostbusters.files import path_kind, read_capped, read_text, write_csv, write_json, write_with
+from ghostbusters.game.loop import GameResult
+
+SWEEP_FILE = "sweep.json"
+CELLS = "cells"
+SUMMARY_FILE = "summary.csv"
+FAILURES_FILE = "failures.csv"
+FORMATS = ("csv", "parquet")
+#: A cell file's columns.
+ROW_FIELDS = ("cell", *AXES, "seed", "won", "score", "moves", "captured", "resets", "seconds")
+#: A summary row's columns.
+SUMMARY_FIELDS = ("cell", *AXES, "first_seed", "games", "wins", "win_rate", "win_lo", "win_hi",
+                  "score_mean", "score_ci95", "moves_mean")
+FAILURE_FIELDS = ("cell", *AXES, "first_seed", "reason")
+#: The most one cell's file may be (10^7 games of about 150 bytes).
+MAX_CELL_BYTES = 2 * 1024**3
+#: A temporary file of :func:`ghostbusters.files.write_with` left by a killed sweep.
+_LEFT_OVER = re.compile(r"^\.[0-9a-f]{64}\.(csv|parquet)\.[0-9a-f]{12}\.tmp$")
+PARQUET_HINT = "pip install 'ghostbusters[parquet]' (pyarrow)"
+
+#: ``play(spec, memory, copies)``: the games of a cell (see :func:`run_cell`).
+Play = Callable[[dict[str, Any], "int | None", int], Sequence[GameResult]]
+
+
+@dataclass(frozen=True)
+class CellJob:
+    """What a worker needs for one cell: ``play``, the cell, the memory budget (``None``: the
+    worker's default) and how many cells run at once on its machine (``copies``)."""
+
+    play: Play
+    cell: Cell
+    memory: int | None
+    copies: int
+
+
+@dataclass(frozen=True)
+class CellOutcome:
+    """A cell's rows, or why it failed."""
+
+    key: str
+    rows: list[dict[str, Any]] | None
+    reason: str = ""
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did: the summary rows (grid order), the failures, counts."""
+
+    summary: list[dict[str, Any]]
+    failures: list[tuple[Cell, str]]
+    played: int
+    skipped: int
+    seconds: float
+    cells: int = 0
+    games: int = field(default=0)
+
+
+def game_row(cell: Cell, result: GameResult) -> dict[str, Any]:
+    """One game's row of a cell file (:data:`ROW_FIELDS`)."""
+    spec = cell.spec
+    return {"cell": cell.key, **{a: spec[a] for a in AXES}, "seed": result.seed,
+            "won": result.won, "score": result.score, "moves": result.moves,
+            "captured": result.captured, "resets": result.stats.get("resets", 0),
+            "seconds": result.seconds}
+
+
+def run_cell(job: CellJob) -> CellOutcome:
+    """Play one cell (on a worker): its rows, or its failure and the reason in one line."""
+    try:
+        results = job.play(job.cell.spec, job.memory, job.copies)
+    except GhostbustersError as exc:
+        return CellOutcome(job.cell.key, None, str(exc))
+    except MemoryError:
+        return CellOutcome(job.cell.key, None, "out of memory")
+    except Exception as exc:  # a plug-in's bug: recorded, and the sweep goes on
+        return CellOutcome(job.cell.key, None, f"{type(exc).__name__}: {exc}")
+    return CellOutcome(job.cell.key, [game_row(job.cell, r) for r in results])
+
+
+# -- files ----------------------------------------------------------------------------------------
+
+def cell_path(out: Path, cell: Cell, fmt: str) -> Path:
+    return out / CELLS / f"{cell.key}.{fmt}"
+
+
+def _text(value: Any) -> str:
+    """A value as a CSV cell holds it (``None`` as empty), to compare either format's rows."""
+    return "" if value is None else str(value)
+
+
+def _pyarrow() -> Any:
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise GhostbustersError(f"--format parquet needs pyarrow: {PARQUET_HINT}") from None
+    return pyarrow
+
+
+def write_cell(out: Path, cell: Cell, rows: list[dict[str, Any]], fmt: str) -> Path:
+    """Write a cell's rows, whole or not at all, as ``cells/KEY.csv`` or ``.parquet`` (an
+    earlier file of the same key is replaced: the key is the spec, so the rows are too)."""
+    path = cell_path(out, cell, fmt)
+    if fmt == "csv":
+        return write_csv(path, rows, force=True, make_parents=True, what="--out")
+    pa = _pyarrow()
+    table = pa.Table.from_pylist(rows)
+    return write_with(path, lambda f: pa.parquet.write_table(table, f), force=True,
+                      make_parents=True, what="--out")
+
+
+def read_cell(path: Path, fmt: str) -> list[dict[str, str]]:
+    """A cell file's rows, every value as text (as CSV holds it)."""
+    if fmt == "csv":
+        text = read_capped(path, MAX_CELL_BYTES, what="cell file").decode("utf-8")
+        return list(csv.DictReader(io.StringIO(text, newline="")))
+    pa = _pyarrow()
+    try:
+        rows = pa.parquet.read_table(pa.BufferReader(read_capped(path, MAX_CELL_BYTES,
+                                                                 what="cell file"))).to_pylist()
+    except (pa.ArrowException, OSError) as exc:
+        raise GhostbustersError(f"{path}: not a Parquet file ({exc})") from None
+    return [{k: _text(v) for k, v in row.items()} for row in rows]
+
+
+def cell_done(out: Path, cell: Cell, fmt: str) -> bool:
+    """``cell``'s file is a regular file whose rows are this cell's, one per seed in order."""
+    path = cell_path(out, cell, fmt)
+    if os.path.islink(path) or path_kind(path) != "file":
+        return False
+    try:
+        rows = read_cell(path, fmt)
+    except (GhostbustersError, UnicodeDecodeError, csv.Error):
+        return False
+    if [r.get("seed") for r in rows] != [str(s) for s in cell.seeds]:
+        return False
+    expected = {"cell": cell.key, **{a: _text(cell.spec[a]) for a in AXES}}
+    return all(all(r.get(k) == v for k, v in expected.items()) for r in rows)
+
+
+def _csv_text(fields: Sequence[str], rows: Sequence[dict[str, Any]]) -> str:
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(fields))
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def write_failures(out: Path, failures: Sequence[tuple[Cell, str]]) -> None:
+    """``failures.csv``: each failed cell, its axes and the reason (a header alone if none)."""
+    rows = [{"cell": c.key, **{a: c.spec[a] for a in AXES}, "first_seed": c.spec["first_seed"],
+             "reason": reason} for c, reason in failures]
+    data = _csv_text(FAILURE_FIELDS, rows).encode("utf-8")
+    write_with(out / FAILURES_FILE, lambda f: f.write(data), force=True, make_parents=True,
+               what="--out")
+
+
+def _stored_key(out: Path) -> str | None:
+    try:
+        stored = json.loads(read_text(out / SWEEP_FILE, "sweep record"))
+    except (GhostbustersError, ValueError):
+        return None
+    key = stored.get("key") if isinstance(stored, dict) else None
+    return key if isinstance(key, str) else None
+
+
+def prepare_out(out: Path, sweep: Sweep, fmt: str, resume: bool, force: bool) -> None:
+    """Refuse ``--out`` unless it is new, or holds this sweep and ``--resume`` or ``--force``
+    is given, or holds another one and ``--force`` is; then record the sweep there."""
+    if path_kind(out, "--out") not in (None, "folder"):
+        raise GhostbustersError(f"--out {out} exists and is not a folder")
+    record = out / SWEEP_FILE
+    if path_kind(record, "--out") is not None:
+        key = _stored_key(out)
+        if key != sweep.key and not force:
+            what = "a different sweep" if key else f"an unreadable {SWEEP_FILE}"
+            raise GhostbustersError(f"--out {out} holds {what}; add --force to replace it (with "
+                                    "--resume the cells they share are kept), or choose another "
+                                    "folder")
+        if key == sweep.key and not (resume or force):
+            raise GhostbustersError(f"--out {out} already holds this sweep; add --resume to "
+                                    "finish it, or --force to play it again")
+    elif not force:
+        earlier = [n for n in (CELLS, SUMMARY_FILE, FAILURES_FILE)
+                   if path_kind(out / n, "--out") is not None]
+        if earlier:
+            raise GhostbustersError(f"--out {out} holds {', '.join(earlier)} but no "
+                                    f"{SWEEP_FILE}; add --force to use it, or choose another "
+                                    "folder")
+    write_json(record, {"key": sweep.key, "source": sweep.source, "format": fmt,
+                        "ghostbusters": __version__, "sweep": sweep.spec},
+               force=True, make_parents=True, what="--out")
+
+
+def remove_left_overs(out: Path) -> None:
+    """Remove the temporary files of cells a killed sweep was writing (only those names)."""
+    folder = out / CELLS
+    if path_kind(folder) != "folder" or os.path.islink(folder):
+        return
+    for entry in os.scandir(folder):
+        if _LEFT_OVER.match(entry.name) and not entry.is_dir(follow_symlinks=False):
+            try:
+                os.unlink(entry.path)
+            except OSError:
+                pass
+
+
+# -- summary --------------------------------------------------------------------------------------
+
+def wilson(wins: int, games: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of the share ``wins / games`` (95% by default): unlike the
+    normal one, it stays inside [0, 1] and is not empty at 0 or ``games`` wins."""
+    p, z2 = wins / games, z * z
+    centre = (p + z2 / (2 * games)) / (1 + z2 / games)
+    half = z * math.sqrt(p * (1 - p) / games + z2 / (4 * games * games)) / (1 + z2 / games)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarise(cell: Cell, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
+    """A cell's summary row (:data:`SUMMARY_FIELDS`) from its file's rows."""
+    import numpy as np
+
+    games = len(rows)
+    wins = sum(r["won"] == "True" for r in rows)
+    scores = np.array([int(r["score"]) for r in rows], dtype=np.float64)
+    moves = np.array([int(r["moves"]) for r in rows], dtype=np.float64)
+    mean, ci95, _ = mean_ci(scores)
+    low, high = wilson(wins, games)
+    return {"cell": cell.key, **{a: cell.spec[a] for a in AXES},
+            "first_seed": cell.spec["first_seed"], "games": games, "wins": wins,
+            "win_rate": round(wins / games, 6), "win_lo": round(low, 6), "win_hi": round(high, 6),
+            "score_mean": round(mean, 6), "score_ci95": round(ci95, 6),
+            "moves_mean": round(float(moves.mean()), 6)}
+
+
+# -- the sweep ------------------------------------------------------------------------------------
+
+def _outcomes(jobs: list[CellJob], executor: str, workers: int, scheduler: str | None,
+              processes: bool) -> Iterator[tuple[int, Any]]:
+    if executor == "dask":
+        return run_dask(run_cell, jobs, workers, scheduler, processes)
+    return run_local(run_cell, jobs, workers)
+
+
+def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", workers: int = 1,
+              scheduler: str | None = None, processes: bool = True, fmt: str = "csv",
+              resume: bool = False, force: bool = False, memory: int | None = None,
+              on_cell: Callable[[Cell, bool], None] | None = None,
+              on_start: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Play ``sweep``'s cells into ``out`` and summarise them (see the module docstring).
+
+    ``play`` plays a cell's games (:data:`Play`); ``executor`` ``local`` (``workers``
+    processes, here if one) or ``dask`` (at ``scheduler``, or a LocalCluster of ``workers``);
+    ``memory`` the memory budget each worker checks a cell against; ``resume`` skips the
+    cells already done; ``on_start(todo, done)`` and ``on_cell(cell, ok)`` hear the progress.
+    """
+    if fmt not in FORMATS:
+        raise GhostbustersError(f"--format {fmt!r}: use one of {', '.join(FORMATS)}")
+    if fmt == "parquet":
+        _pyarrow()
+    if executor not in ("local", "dask"):
+        raise GhostbustersError(f"--executor {executor!r}: use local or dask")
+    prepare_out(out, sweep, fmt, resume, force)
+    clock = time.perf_counter()
+    cells = sweep.cells()
+    if resume:
+        remove_left_overs(out)
+    done = {c.key for c in cells if resume and cell_done(out, c, fmt)}
+    todo = [c for c in cells if c.key not in done]
+    if on_start is not None:
+        on_start(len(todo), len(done))
+    # One cell per worker at once on this machine (a given scheduler's workers: their own).
+    copies = 1 if (executor == "dask" and scheduler) or workers <= 1 else workers
+    jobs = [CellJob(play, c, memory, copies) for c in todo]
+    order = {c.key: k for k, c in enumerate(cells)}
+    failures: list[tuple[Cell, str]] = []
+    write_failures(out, failures)
+    if todo:
+        for k, outcome in _outcomes(jobs, executor, workers, scheduler, processes):
+            cell = todo[k]
+            if isinstance(outcome, Lost):
+                outcome = CellOutcome(cell.key, None, outcome.reason)
+            if outcome.rows is not None:
+                write_cell(out, cell, outcome.rows, fmt)
+            else:
+                failures.append((cell, outcome.reason))
+                failures.sort(key=lambda f: order[f[0].key])
+                write_failures(out, failures)
+            if on_cell is not None:
+                on_cell(cell, outcome.rows is not None)
+    failed = {c.key for c, _ in failures}
+    summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
+               if c.key not in failed]
+    if summary:
+        write_csv(out / SUMMARY_FILE, summary, force=True, make_parents=True, what="--out")
+    else:
+        data = _csv_text(SUMMARY_FIELDS, []).encode("utf-8")
+        write_with(out / SUMMARY_FILE, lambda f: f.write(data), force=True, what="--out")
+    return SweepResult(summary, failures, played=len(todo) - len(failures), skipped=len(done),
+                       seconds=time.perf_counter() - clock, cells=len(cells),
+                       games=sum(int(r["games"]) for r in summary))

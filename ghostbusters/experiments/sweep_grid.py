@@ -1,0 +1,268 @@
+"""A sweep file: a TOML grid of game settings, read, checked and expanded into cells.
+
+The map of this module
+----------------------
+- :func:`load_sweep` -- read a sweep file (through :func:`ghostbusters.files.read_toml`) and
+  check every key and value before anything runs: an unknown key, a wrong type, an empty or
+  repeated axis value, a map, model, sensor, module or agent that does not load is one line
+  naming ``file:line`` (:class:`~ghostbusters.errors.GhostbustersError`, exit 2).
+- :class:`Sweep` -- the checked grid: its canonical spec (:attr:`Sweep.spec`, every default
+  filled in) and that spec's hash (:attr:`Sweep.key`); :meth:`Sweep.cells` its cells.
+- :class:`Cell` -- one combination of axis values and one block of seeds: ``spec`` (a plain
+  dict) and ``key``, the SHA-256 of the spec's canonical JSON (:func:`spec_key`).
+
+A sweep file::
+
+    games = 20                         # games per cell
+    seeds = { start = 0, count = 3 }   # blocks of seeds per combination of the axes
+
+    [axes]                             # each a value or a list of values
+    layout = ["smallHunt", "bigHunt"]
+    inference = ["exact", { module = "particle", particles = [10, 100, 1000] }]
+    agent = "greedy"
+    ghosts = "clockwise"
+    sensor = "sonar"
+    num_ghosts = [1, 2]
+    max_moves = 300
+
+Why a cell's results depend on its spec alone: the spec holds every setting of its games and
+its seeds (block ``r`` of ``seeds`` plays ``start + r * games`` to ``start + (r + 1) * games -
+1``), and each game draws from its seed alone; no order, executor or worker count enters it.
+The same block of seeds in every combination makes the cells paired, as ``compare`` is: the
+same ghosts' starts and moves for each module and agent on a map.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import itertools
+import json
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ghostbusters.board import load_layout
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import read_toml
+from ghostbusters.game.agents import make_agent
+from ghostbusters.inference.spec import ModuleSpec
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+from ghostbusters.values import elide, elide_path
+from ghostbusters.world import World
+
+#: The axes, in the order the grid nests them (the last varies fastest).
+AXES = ("layout", "ghosts", "sensor", "num_ghosts", "max_moves", "agent", "inference")
+#: Axes a sweep file must give; the others default as ``ghostbusters run`` does.
+REQUIRED_AXES = ("layout", "inference")
+#: The agent ``run`` plays by default.
+DEFAULT_AGENT = "greedy"
+#: The most games of one cell (as ``run --games``).
+MAX_GAMES = 10**7
+#: The largest seed (numpy's int64).
+MAX_SEED = 2**63 - 1
+TOP_KEYS = ("games", "seeds", "axes")
+SEED_KEYS = ("start", "count")
+#: The keys of an inference table: ``{ module = "particle", particles = [10, 100] }``.
+MODULE_KEYS = ("module", "particles", "options")
+
+
+def spec_key(spec: dict[str, Any]) -> str:
+    """The SHA-256 (hex) of ``spec``'s canonical JSON: sorted keys, no spaces, ASCII."""
+    text = json.dumps(spec, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell: ``spec`` (the axis values, ``first_seed`` and ``games``: its seeds) and
+    ``key``, :func:`spec_key` of it."""
+
+    spec: dict[str, Any]
+    key: str
+
+    @property
+    def seeds(self) -> range:
+        return range(self.spec["first_seed"], self.spec["first_seed"] + self.spec["games"])
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A checked sweep file: ``spec`` its canonical form, ``key`` :func:`spec_key` of it."""
+
+    spec: dict[str, Any]
+    source: str
+
+    @property
+    def key(self) -> str:
+        return spec_key(self.spec)
+
+    @property
+    def games(self) -> int:
+        return int(self.spec["games"])
+
+    def varying(self) -> list[str]:
+        """The axes with more than one value (what tells the cells apart), in grid order."""
+        return [a for a in AXES if len(self.spec["axes"][a]) > 1]
+
+    def cells(self) -> list[Cell]:
+        """Every cell, in grid order: the axes nested as :data:`AXES`, the seed blocks last."""
+        axes, games = self.spec["axes"], self.games
+        start, count = self.spec["seeds"]["start"], self.spec["seeds"]["count"]
+        out = []
+        for values in itertools.product(*(axes[a] for a in AXES), range(count)):
+            spec = dict(zip(AXES, values[:-1]))
+            spec.update(first_seed=start + values[-1] * games, games=games)
+            out.append(Cell(spec, spec_key(spec)))
+        return out
+
+
+def _world_defaults() -> dict[str, Any]:
+    """The world's defaults, as :meth:`World.from_spec` (what ``run`` uses) states them."""
+    params = inspect.signature(World.from_spec).parameters
+    return {name: params[name].default for name in ("ghosts", "sensor", "num_ghosts", "max_moves")}
+
+
+class _Where:
+    """Where a key is written in the file: ``file:line`` of its first ``key =`` line."""
+
+    def __init__(self, path: Path, text: str) -> None:
+        self.path, self.lines = path, text.splitlines()
+
+    def __call__(self, key: str | None) -> str:
+        line = 1
+        if key is not None:
+            pattern = re.compile(rf"^\s*(\[\s*)?{re.escape(key)}\s*(=|\])")
+            line = next((i + 1 for i, text in enumerate(self.lines) if pattern.match(text)), 1)
+        return f"{elide_path(self.path)}:{line}"
+
+    def error(self, key: str | None, message: str) -> GhostbustersError:
+        return GhostbustersError(f"{self(key)}: {message}")
+
+
+def _whole(value: Any, low: int, high: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+def _check(where: _Where, key: str, value: Any, load: Callable[[Any], object]) -> None:
+    try:
+        load(value)
+    except GhostbustersError as exc:
+        raise where.error(key, f"{key} {elide(value)!r}: {exc}") from None
+
+
+def _inference_values(where: _Where, raw: Any) -> list[str]:
+    """The module specs of the ``inference`` axis: strings, and tables expanded to one spec
+    per particle count (``particle:10``, ``particle:100``, with ``options`` after them)."""
+    out: list[str] = []
+    for item in raw:
+        if isinstance(item, str):
+            out.append(item)
+            continue
+        if not isinstance(item, dict):
+            raise where.error("inference", "an inference value is a module spec (a string) or "
+                              "a table { module = \"particle\", particles = [10, 100] }")
+        unknown = sorted(set(item) - set(MODULE_KEYS))
+        if unknown:
+            raise where.error("inference", f"unknown key {unknown[0]!r} in an inference table "
+                              f"(keys: {', '.join(MODULE_KEYS)})")
+        module, counts, options = item.get("module"), item.get("particles"), item.get("options", "")
+        if not isinstance(module, str) or not module or ":" in module:
+            raise where.error("inference", "an inference table needs module = a module name "
+                              "(such as \"particle\")")
+        counts = counts if isinstance(counts, list) else [counts]
+        if not counts or not all(_whole(n, 1, MAX_SEED) for n in counts):
+            raise where.error("inference", f"{module}: particles must be a whole number >= 1 "
+                              "or a list of them")
+        if not isinstance(options, str):
+            raise where.error("inference", f"{module}: options must be a string such as "
+                              "\"resampling=stratified\"")
+        out += [f"{module}:{n}" + (f",{options}" if options else "") for n in counts]
+    return out
+
+
+def _ghost_models(text: str) -> None:
+    """Load each model of ``a;b;...`` (one for every ghost, or one each)."""
+    parts = [s.strip() for s in text.split(";") if s.strip()]
+    if not parts:
+        raise GhostbustersError("no ghost model given")
+    for part in parts:
+        make_ghost_model(part)
+
+
+def _axis(where: _Where, name: str, raw: Any) -> list[Any]:
+    values = raw if isinstance(raw, list) else [raw]
+    if not values:
+        raise where.error(name, f"axis {name} is empty; give a value or a list of values")
+    if name == "inference":
+        values = _inference_values(where, values)
+    elif name in ("num_ghosts", "max_moves"):
+        for v in values:
+            if not _whole(v, 1, MAX_SEED):
+                raise where.error(name, f"{name} must be a whole number >= 1 (got {elide(v)!r})")
+    else:
+        for v in values:
+            if not isinstance(v, str) or not v.strip():
+                raise where.error(name, f"{name} must be a non-empty string or a list of them "
+                                  f"(got {elide(v)!r})")
+    repeated = [v for k, v in enumerate(values) if v in values[:k]]
+    if repeated:
+        raise where.error(name, f"{name} {elide(repeated[0])!r} is given twice (two cells would "
+                          "be one)")
+    loaders: dict[str, Callable[[Any], object]] = {
+        "layout": load_layout,
+        "ghosts": _ghost_models,
+        "sensor": make_sensor,
+        "inference": ModuleSpec.parse,
+        "agent": lambda v: make_agent(v, allow_truth=True),
+    }
+    if name in loaders:
+        for v in values:
+            _check(where, name, v, loaders[name])
+    return values
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """The checked :class:`Sweep` of the sweep file ``path`` (see the module docstring)."""
+    path = Path(path)
+    data, text = read_toml(path, "sweep file")
+    where = _Where(path, text)
+    for key in data:
+        if key not in TOP_KEYS:
+            raise where.error(key, f"unknown key {key!r} (keys: {', '.join(TOP_KEYS)})")
+    games = data.get("games")
+    if not _whole(games, 1, MAX_GAMES):
+        raise where.error("games" if "games" in data else None,
+                          f"games (per cell) must be a whole number from 1 to {MAX_GAMES:,}")
+    seeds = data.get("seeds", {"start": 0, "count": 1})
+    if not isinstance(seeds, dict):
+        raise where.error("seeds", "seeds must be a table: seeds = { start = 0, count = 3 }")
+    for key in seeds:
+        if key not in SEED_KEYS:
+            raise where.error("seeds", f"unknown key {key!r} in seeds (keys: start, count)")
+    start, count = seeds.get("start", 0), seeds.get("count", 1)
+    if not _whole(start, 0, MAX_SEED) or not _whole(count, 1, MAX_SEED):
+        raise where.error("seeds", "seeds: start must be a whole number >= 0 and count >= 1")
+    if start + count * games - 1 > MAX_SEED:
+        raise where.error("seeds", f"seeds: the last seed would pass {MAX_SEED:,}")
+    raw_axes = data.get("axes")
+    if not isinstance(raw_axes, dict):
+        raise where.error(None, "no [axes] table (it needs at least layout and inference)")
+    for key in raw_axes:
+        if key not in AXES:
+            raise where.error(key, f"unknown axis {key!r} (axes: {', '.join(AXES)})")
+    for key in REQUIRED_AXES:
+        if key not in raw_axes:
+            raise where.error("axes", f"[axes] needs {key}")
+    defaults = {**_world_defaults(), "agent": DEFAULT_AGENT}
+    axes = {}
+    for name in AXES:
+        if name in raw_axes:
+            axes[name] = _axis(where, name, raw_axes[name])
+        else:
+            axes[name] = [defaults[name]]
+    spec = {"games": games, "seeds": {"start": start, "count": count}, "axes": axes}
+    return Sweep(spec, elide_path(path))
