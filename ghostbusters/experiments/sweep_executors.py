@@ -126,7 +126,7 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
         threads = max(1, sum(client.nthreads().values()))
         todo = iter(range(len(items)))
         pending: dict[str, int] = {}
-        finished = distributed.as_completed()
+        finished = distributed.as_completed(loop=client.loop)
 
         def submit() -> None:
             k = next(todo, None)

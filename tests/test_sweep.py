@@ -1,0 +1,235 @@
+"""``ghostbusters sweep``: the same tables whatever the executor, resumable, refusals in one line."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ghostbusters.cli import main
+from ghostbusters.experiments.sweep import wilson
+from ghostbusters.experiments.sweep_grid import load_sweep, spec_key
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: 2 maps x 2 modules x 3 blocks of seeds: 12 cells of 4 games.
+SMALL = """\
+games = 4
+seeds = { start = 7, count = 3 }
+
+[axes]
+layout = ["oneHunt", "smallHunt"]
+inference = ["exact", { module = "particle", particles = [50] }]
+num_ghosts = 1
+max_moves = 60
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def sweep(path: Path, out: Path, *more: str) -> int:
+    return main(["sweep", str(path), "--out", str(out), "--quiet", *more])
+
+
+def cell_rows(out: Path) -> dict[str, list[dict[str, str]]]:
+    """Every cell file's rows without the timings, by file name."""
+    rows = {}
+    for path in sorted((out / "cells").iterdir()):
+        with path.open(newline="") as f:
+            rows[path.name] = [{k: v for k, v in r.items() if k != "seconds"}
+                               for r in csv.DictReader(f)]
+    return rows
+
+
+def test_cells_and_summary_are_the_same_with_two_workers(tmp_path, capsys):
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "one") == 0
+    assert sweep(path, tmp_path / "two", "--workers", "2", "--force-workers") == 0
+    one, two = cell_rows(tmp_path / "one"), cell_rows(tmp_path / "two")
+    assert len(one) == 12 and all(len(rows) == 4 for rows in one.values())
+    assert one == two
+    summary = (tmp_path / "one" / "summary.csv").read_text()
+    assert summary == (tmp_path / "two" / "summary.csv").read_text()
+    assert summary.count("\n") == 13
+    # Each file is named by its cell's key, the SHA-256 of the cell's spec.
+    grid = load_sweep(path)
+    assert sorted(f"{c.key}.csv" for c in grid.cells()) == sorted(one)
+    first = grid.cells()[0]
+    assert first.key == spec_key(first.spec) and list(first.seeds) == [7, 8, 9, 10]
+    assert [r["seed"] for r in one[f"{first.key}.csv"]] == ["7", "8", "9", "10"]
+    assert (tmp_path / "one" / "failures.csv").read_text().count("\n") == 1  # a header alone
+
+
+def test_a_cell_plays_what_run_plays(tmp_path, capsys):
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "out") == 0
+    cell = next(c for c in load_sweep(path).cells()
+                if c.spec["layout"] == "smallHunt" and c.spec["inference"] == "exact"
+                and c.spec["first_seed"] == 11)
+    rows = cell_rows(tmp_path / "out")[f"{cell.key}.csv"]
+    capsys.readouterr()
+    assert main(["run", "-l", "smallHunt", "-k", "1", "--max-moves", "60", "-i", "exact",
+                 "--seed", "11", "-n", "4"]) == 0
+    games = [line.split() for line in capsys.readouterr().out.splitlines()
+             if line.startswith("game ")]
+    assert [(g[3], g[4], g[6], g[8]) for g in games] == [
+        (r["seed"], "won" if r["won"] == "True" else "lost", r["score"], r["moves"])
+        for r in rows]
+
+
+def test_resume_plays_only_the_missing_cell(tmp_path, capsys):
+    path, out = write(tmp_path, SMALL), tmp_path / "out"
+    assert sweep(path, out) == 0
+    summary = (out / "summary.csv").read_text()
+    files = sorted((out / "cells").iterdir())
+    before = {p.name: p.stat().st_ino for p in files}
+    files[3].unlink()
+    capsys.readouterr()
+    assert sweep(path, out, "--resume") == 0
+    assert "played 1, kept 11, failed 0" in capsys.readouterr().out
+    after = {p.name: p.stat().st_ino for p in (out / "cells").iterdir()}
+    assert sorted(after) == sorted(before)
+    assert [n for n in after if after[n] != before[n]] == [files[3].name]
+    assert (out / "summary.csv").read_text() == summary
+
+
+def test_sigkill_mid_sweep_then_resume_gives_the_uninterrupted_table(tmp_path, capsys):
+    grid = SMALL.replace("games = 4", "games = 6").replace("count = 3", "count = 6")
+    path = write(tmp_path, grid)  # 24 cells
+    assert sweep(path, tmp_path / "whole") == 0
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    child = subprocess.Popen([sys.executable, "-m", "ghostbusters", "sweep", str(path), "--out",
+                              str(out), "--quiet"], env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "cells").is_dir() or not any(
+                p.suffix == ".csv" for p in (out / "cells").iterdir()):
+            assert child.poll() is None and time.monotonic() < deadline
+            time.sleep(0.002)
+        child.send_signal(signal.SIGKILL)
+    finally:
+        child.wait()
+    done = [p for p in (out / "cells").iterdir() if p.suffix == ".csv"]
+    assert 1 <= len(done) < 24 and not (out / "summary.csv").exists()
+    capsys.readouterr()
+    assert sweep(path, out, "--resume") == 0
+    assert f"played {24 - len(done)}, kept {len(done)}" in capsys.readouterr().out
+    assert (out / "summary.csv").read_text() == (tmp_path / "whole" / "summary.csv").read_text()
+    assert cell_rows(out) == cell_rows(tmp_path / "whole")
+    assert not [p for p in (out / "cells").iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("text, where, words", [
+    ("games = 4\n[axes\nlayout = 'oneHunt'\n", ":2:", "not valid TOML"),
+    ("games = 4\ncolour = 1\n[axes]\nlayout = 'oneHunt'\ninference = 'exact'\n", ":2:",
+     "unknown key 'colour'"),
+    ("games = 0\n[axes]\nlayout = 'oneHunt'\ninference = 'exact'\n", ":1:", "games"),
+    ("games = 4\n[axes]\nlayout = 'oneHunt'\ninference = 'exact'\nspeed = 3\n", ":5:",
+     "unknown axis 'speed'"),
+    ("games = 4\n[axes]\nlayout = []\ninference = 'exact'\n", ":3:", "axis layout is empty"),
+    ("games = 4\n[axes]\nlayout = 'noSuchMap'\ninference = 'exact'\n", ":3:", "noSuchMap"),
+    ("games = 4\n[axes]\nlayout = 'oneHunt'\ninference = ['exact', 'nonsense:3']\n", ":4:",
+     "nonsense"),
+    ("games = 4\n[axes]\nlayout = 'oneHunt'\ninference = ['exact', 'exact']\n", ":4:",
+     "given twice"),
+    ("games = 4\n[axes]\nlayout = 'oneHunt'\n\ninference = [{ module = 'particle', "
+     "particles = [0] }]\n", ":5:", "particles must be"),
+    ("games = 4\nseeds = 3\n[axes]\nlayout = 'oneHunt'\ninference = 'exact'\n", ":2:",
+     "seeds must be a table"),
+    ("games = 4\n[axes]\nlayout = 'oneHunt'\ninference = 'exact'\nnum_ghosts = true\n", ":5:",
+     "num_ghosts must be a whole number"),
+    ("games = 4\n[axes]\nlayout = 'oneHunt'\n", ":2:", "needs inference"),
+])
+def test_a_bad_sweep_file_is_one_line_and_exit_2(tmp_path, capsys, text, where, words):
+    path = write(tmp_path, text)
+    assert sweep(path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"{path}{where}" in err and words in err
+    assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+def test_a_changed_sweep_is_refused_unless_forced(tmp_path, capsys):
+    path, out = write(tmp_path, SMALL), tmp_path / "out"
+    assert sweep(path, out) == 0
+    assert sweep(path, out) == 2  # the same sweep again: --resume or --force
+    assert "add --resume to finish it" in capsys.readouterr().err
+    write(tmp_path, SMALL.replace("particles = [50]", "particles = [50, 20]"))
+    assert sweep(path, out, "--resume") == 2
+    err = capsys.readouterr().err
+    assert "holds a different sweep; add --force" in err and err.count("\n") == 1
+    # Forced and resumed: the 12 cells the two sweeps share are kept, 6 new ones played.
+    assert sweep(path, out, "--resume", "--force") == 0
+    assert "played 6, kept 12, failed 0" in capsys.readouterr().out
+    assert (out / "summary.csv").read_text().count("\n") == 19
+
+
+def test_failing_cells_are_recorded_and_the_sweep_goes_on(tmp_path, capsys):
+    text = """\
+games = 3
+[axes]
+layout = ["oneHunt", "smallHunt"]
+inference = ["exact", "particle:5000000"]
+num_ghosts = [1, 2]
+max_moves = 40
+"""
+    path, out = write(tmp_path, text), tmp_path / "out"
+    assert sweep(path, out, "--memory-budget", "200M") == 1
+    printed = capsys.readouterr().out
+    assert "played 3, kept 0, failed 5" in printed
+    with (out / "failures.csv").open(newline="") as f:
+        failures = list(csv.DictReader(f))
+    reasons = {(r["layout"], r["num_ghosts"], r["inference"]): r["reason"] for r in failures}
+    assert "oneHunt has 1 ghost starts; 2 ghosts is too many" in reasons[("oneHunt", "2", "exact")]
+    assert "over --memory-budget 200.0 MiB" in reasons[("smallHunt", "1", "particle:5000000")]
+    assert len(reasons) == 5
+    with (out / "summary.csv").open(newline="") as f:
+        assert [(r["layout"], r["num_ghosts"], r["inference"]) for r in csv.DictReader(f)] == [
+            ("oneHunt", "1", "exact"), ("smallHunt", "1", "exact"), ("smallHunt", "2", "exact")]
+    # --resume plays the failed cells again (and they fail again, for the same reasons).
+    capsys.readouterr()
+    assert sweep(path, out, "--resume", "--memory-budget", "200M") == 1
+    assert "played 0, kept 3, failed 5" in capsys.readouterr().out
+
+
+def test_wilson_interval_exact_values():
+    low, high = wilson(0, 10)
+    assert low == 0.0 and high == pytest.approx(0.27753, abs=1e-5)
+    low, high = wilson(5, 10)
+    assert (low, high) == (pytest.approx(0.23659, abs=1e-5), pytest.approx(0.76341, abs=1e-5))
+    assert wilson(10, 10) == (pytest.approx(0.72247, abs=1e-5), pytest.approx(1.0))
+
+
+def test_dask_local_cluster_gives_the_local_tables(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "local") == 0
+    assert sweep(path, tmp_path / "dask", "--executor", "dask", "--workers", "2",
+                 "--force-workers") == 0
+    assert "with 2 Dask worker(s)" in capsys.readouterr().out
+    assert cell_rows(tmp_path / "dask") == cell_rows(tmp_path / "local")
+    assert ((tmp_path / "dask" / "summary.csv").read_text()
+            == (tmp_path / "local" / "summary.csv").read_text())
+
+
+def test_scheduler_needs_dask_and_parquet_needs_pyarrow(tmp_path, capsys):
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1") == 2
+    assert "--scheduler needs --executor dask" in capsys.readouterr().err
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        assert sweep(path, tmp_path / "out", "--format", "parquet") == 2
+        assert "--format parquet needs pyarrow" in capsys.readouterr().err
