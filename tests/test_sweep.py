@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from ghostbusters.cli import main
-from ghostbusters.experiments.sweep import wilson
+from ghostbusters.commands.sweep import play_cell
+from ghostbusters.experiments.sweep import run_sweep, wilson
 from ghostbusters.experiments.sweep_grid import load_sweep, spec_key
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -202,6 +203,29 @@ max_moves = 40
     capsys.readouterr()
     assert sweep(path, out, "--resume", "--memory-budget", "200M") == 1
     assert "played 0, kept 3, failed 5" in capsys.readouterr().out
+
+
+def play_or_die(spec, memory, copies):
+    """``play_cell``, except that one cell kills its worker process."""
+    if (spec["layout"], spec["inference"], spec["first_seed"]) == ("oneHunt", "exact", 7):
+        os._exit(3)
+    return play_cell(spec, memory, copies)
+
+
+def test_a_cell_that_kills_its_worker_is_recorded_and_the_others_are_played(tmp_path, capsys):
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "whole") == 0
+    grid = load_sweep(path)
+    result = run_sweep(grid, tmp_path / "out", play_or_die, workers=2)
+    # The cells in flight when it died are played again once; only the killer is lost.
+    [(cell, reason)] = result.failures
+    assert (cell.spec["layout"], cell.spec["inference"], cell.spec["first_seed"]) == (
+        "oneHunt", "exact", 7)
+    assert "a worker process died" in reason
+    whole = (tmp_path / "whole" / "summary.csv").read_text().splitlines()
+    assert (tmp_path / "out" / "summary.csv").read_text().splitlines() == [
+        line for line in whole if not line.startswith(cell.key)]
+    assert cell.key in (tmp_path / "out" / "failures.csv").read_text()
 
 
 def test_wilson_interval_exact_values():

@@ -310,6 +310,8 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
     if executor not in ("local", "dask"):
         raise GhostbustersError(f"--executor {executor!r}: use local or dask")
     prepare_out(out, sweep, fmt, resume, force)
+    if os.path.lexists(out / SUMMARY_FILE):  # an earlier run's: no stale table while this runs
+        os.unlink(out / SUMMARY_FILE)
     clock = time.perf_counter()
     cells = sweep.cells()
     if resume:

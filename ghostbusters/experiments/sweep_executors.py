@@ -15,10 +15,11 @@ process that died, a worker the cluster lost) comes back as a :class:`Lost` resu
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import logging
 import multiprocessing
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -42,57 +43,63 @@ class Lost:
 
 def run_local(job: Callable[[Any], Any], items: Sequence[Any],
               workers: int = 1) -> Iterator[tuple[int, Any]]:
-    """``(index, job(item))`` for each of ``items``, here or over ``workers`` processes."""
+    """``(index, job(item))`` for each of ``items``, here or over ``workers`` processes.
+
+    A worker process that dies (killed, out of memory) breaks its pool, and which of the
+    items in flight killed it is not known: they are played again one at a time, in a pool
+    of their own, until a death names its item (it comes back :class:`Lost`); then the rest
+    goes on in a new pool."""
     if workers <= 1:
         for k, item in enumerate(items):
             yield k, job(item)
         return
-    todo = iter(range(len(items)))
-    while True:  # a pool whose worker died is broken: its items are lost, a new pool goes on
-        broken: list[bool] = []
-        yield from _pool(job, items, todo, min(workers, len(items)), broken)
-        if not broken:
-            return
+    queue = collections.deque(range(len(items)))
+    while queue:
+        suspects = collections.deque((yield from _pool(job, items, queue, min(workers, len(items)),
+                                                       IN_FLIGHT * workers)))
+        while suspects:
+            for k in (yield from _pool(job, items, suspects, 1, 1)):
+                yield k, Lost("a worker process died while playing it (killed, or out of "
+                              "memory?)")
+                queue.extendleft(reversed(suspects))  # the others: with the rest, as before
+                suspects.clear()
 
 
-def _pool(job: Callable[[Any], Any], items: Sequence[Any], todo: Iterator[int], workers: int,
-          broken: list[bool]) -> Iterator[tuple[int, Any]]:
-    """One process pool over the items ``todo`` yields, until they end or the pool breaks
-    (then ``broken`` gets an entry, and the items in flight come back :class:`Lost`)."""
-    died = Lost("a worker process died (killed, or out of memory?)")
+def _pool(job: Callable[[Any], Any], items: Sequence[Any], queue: collections.deque[int],
+          workers: int, limit: int) -> Generator[tuple[int, Any], None, list[int]]:
+    """One pool of ``workers`` processes over the items of ``queue`` (at most ``limit`` in
+    flight) until it is empty or the pool breaks; returns the items in flight when it broke
+    (none if it did not)."""
     # spawn: a clean interpreter per worker, safe whatever threads this process runs
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         pending: dict[Future[Any], int] = {}
 
         def fill() -> None:
-            while len(pending) < IN_FLIGHT * workers:
-                k = next(todo, None)
-                if k is None:
-                    return
+            while queue and len(pending) < limit:
+                k = queue.popleft()
                 pending[pool.submit(job, items[k])] = k
 
         try:
             fill()
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
+                lost = []
+                for future in sorted(done, key=pending.__getitem__):
                     k = pending.pop(future)
                     try:
                         result = future.result()
                     except BrokenProcessPool:
-                        broken.append(True)
-                        result = died
+                        lost.append(k)
+                        continue
                     yield k, result
-                if broken:
-                    for k in list(pending.values()):
-                        yield k, died
-                    pending.clear()
-                    return
+                if lost:
+                    return sorted(lost + list(pending.values()))
                 fill()
         except BaseException:
             for future in pending:
                 future.cancel()
             raise
+    return []
 
 
 def _dask() -> Any:
