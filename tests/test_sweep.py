@@ -257,3 +257,10 @@ def test_scheduler_needs_dask_and_parquet_needs_pyarrow(tmp_path, capsys):
     except ImportError:
         assert sweep(path, tmp_path / "out", "--format", "parquet") == 2
         assert "--format parquet needs pyarrow" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "examples" / "sweeps").glob("*.toml")),
+                         ids=lambda p: p.name)
+def test_the_example_sweeps_load(path):
+    grid = load_sweep(path)
+    assert len(grid.cells()) == len({c.key for c in grid.cells()}) >= 20

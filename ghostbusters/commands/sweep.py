@@ -71,9 +71,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.scheduler and args.executor != "dask":
         raise GhostbustersError("--scheduler needs --executor dask")
-    workers = parse_workers(args.workers, force=args.force_workers)
-    if args.executor == "dask" and not args.scheduler and args.workers == "1":
-        workers = 2  # a LocalCluster of one worker is a slower local run
+    # A LocalCluster of one worker would be a slower local run: two by default.
+    default = "2" if args.executor == "dask" else "1"
+    workers = parse_workers(args.workers or default, force=args.force_workers)
     sweep = load_sweep(check_input(args.sweep, "sweep file"))
     out = Path(args.out)
 
@@ -130,7 +130,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "else a LocalCluster of --workers workers (needs the [dask] extra)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="with --executor dask: the scheduler, e.g. tcp://10.0.0.5:8786")
-    p.add_argument("--workers", "-w", default="1",
+    p.add_argument("--workers", "-w", default=None,
                    help="local processes, or the LocalCluster's workers (default 1; 2 for "
                         "Dask); at most the CPU count")
     p.add_argument("--force-workers", action="store_true",

@@ -38,7 +38,7 @@ import os
 import re
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -101,7 +101,7 @@ class SweepResult:
     skipped: int
     seconds: float
     cells: int = 0
-    games: int = field(default=0)
+    games: int = 0
 
 
 def game_row(cell: Cell, result: GameResult) -> dict[str, Any]:
@@ -151,7 +151,9 @@ def write_cell(out: Path, cell: Cell, rows: list[dict[str, Any]], fmt: str) -> P
     earlier file of the same key is replaced: the key is the spec, so the rows are too)."""
     path = cell_path(out, cell, fmt)
     if fmt == "csv":
-        return write_csv(path, rows, force=True, make_parents=True, what="--out")
+        data = _csv_text(ROW_FIELDS, rows).encode("utf-8")
+        return write_with(path, lambda f: f.write(data), force=True, make_parents=True,
+                          what="--out")
     pa = _pyarrow()
     table = pa.Table.from_pylist(rows)
     return write_with(path, lambda f: pa.parquet.write_table(table, f), force=True,
