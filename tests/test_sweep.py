@@ -248,15 +248,36 @@ def test_dask_local_cluster_gives_the_local_tables(tmp_path, capsys):
             == (tmp_path / "local" / "summary.csv").read_text())
 
 
-def test_scheduler_needs_dask_and_parquet_needs_pyarrow(tmp_path, capsys):
+def test_parquet_cells_give_the_csv_table(tmp_path, capsys):
+    pq = pytest.importorskip("pyarrow.parquet")
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "csv") == 0
+    assert sweep(path, tmp_path / "pq", "--format", "parquet") == 0
+    assert ((tmp_path / "pq" / "summary.csv").read_text()
+            == (tmp_path / "csv" / "summary.csv").read_text())
+    files = sorted((tmp_path / "pq" / "cells").iterdir())
+    assert [p.suffix for p in files] == [".parquet"] * 12
+    table = pq.read_table(files[0])
+    assert table.column_names[:2] == ["cell", "layout"] and table.num_rows == 4
+    assert str(table.schema.field("won").type) == "bool"
+    capsys.readouterr()
+    assert sweep(path, tmp_path / "pq", "--format", "parquet", "--resume") == 0
+    assert "played 0, kept 12" in capsys.readouterr().out
+
+
+def test_scheduler_needs_dask_and_parquet_needs_pyarrow(tmp_path, capsys, monkeypatch):
     path = write(tmp_path, SMALL)
     assert sweep(path, tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1") == 2
     assert "--scheduler needs --executor dask" in capsys.readouterr().err
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        assert sweep(path, tmp_path / "out", "--format", "parquet") == 2
-        assert "--format parquet needs pyarrow" in capsys.readouterr().err
+    for name in ("pyarrow", "pyarrow.parquet", "distributed"):  # as if not installed
+        monkeypatch.setitem(sys.modules, name, None)
+    assert sweep(path, tmp_path / "out", "--format", "parquet") == 2
+    err = capsys.readouterr().err
+    assert "--format parquet needs pyarrow: pip install 'ghostbusters[parquet]'" in err
+    assert sweep(path, tmp_path / "out", "--executor", "dask") == 2
+    err = capsys.readouterr().err
+    assert "--executor dask needs Dask: pip install 'ghostbusters[dask]'" in err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "examples" / "sweeps").glob("*.toml")),

@@ -102,7 +102,8 @@ def _pool(job: Callable[[Any], Any], items: Sequence[Any], queue: collections.de
     return []
 
 
-def _dask() -> Any:
+def require_dask() -> Any:
+    """The ``distributed`` package, or a one-line error naming the extra."""
     try:
         import distributed
     except ImportError:
@@ -115,7 +116,7 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
     """``(index, job(item))`` for each of ``items`` on the Dask cluster at ``scheduler``, or on
     a ``LocalCluster`` of ``workers`` single-threaded workers (``processes``: each its own
     process, else threads of this one)."""
-    distributed = _dask()
+    distributed = require_dask()
     with contextlib.ExitStack() as stack:
         if scheduler:
             try:
