@@ -248,6 +248,20 @@ def test_dask_local_cluster_gives_the_local_tables(tmp_path, capsys):
             == (tmp_path / "local" / "summary.csv").read_text())
 
 
+def test_dask_scheduler_address_gives_the_local_tables(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "local") == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert sweep(path, tmp_path / "dask", "--executor", "dask", "--scheduler", address) == 0
+    assert f"on {address}" in capsys.readouterr().out
+    assert cell_rows(tmp_path / "dask") == cell_rows(tmp_path / "local")
+    assert ((tmp_path / "dask" / "summary.csv").read_text()
+            == (tmp_path / "local" / "summary.csv").read_text())
+
+
 def test_parquet_cells_give_the_csv_table(tmp_path, capsys):
     pq = pytest.importorskip("pyarrow.parquet")
     path = write(tmp_path, SMALL)
