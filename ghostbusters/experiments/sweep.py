@@ -47,7 +47,7 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import Z95, mean_ci
 from ghostbusters.experiments.sweep_executors import Lost, require_dask, run_dask, run_local
 from ghostbusters.experiments.sweep_grid import AXES, Cell, Sweep
-from ghostbusters.files import path_kind, read_capped, read_text, write_csv, write_json, write_with
+from ghostbusters.files import path_kind, read_capped, read_text, write_json, write_with
 from ghostbusters.game.loop import GameResult
 
 SWEEP_FILE = "sweep.json"
@@ -346,11 +346,8 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
     failed = {c.key for c, _ in failures}
     summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
                if c.key not in failed]
-    if summary:
-        write_csv(out / SUMMARY_FILE, summary, force=True, make_parents=True, what="--out")
-    else:
-        data = _csv_text(SUMMARY_FIELDS, []).encode("utf-8")
-        write_with(out / SUMMARY_FILE, lambda f: f.write(data), force=True, what="--out")
+    table = _csv_text(SUMMARY_FIELDS, summary).encode("utf-8")  # a header alone if none
+    write_with(out / SUMMARY_FILE, lambda f: f.write(table), force=True, what="--out")
     return SweepResult(summary, failures, played=len(todo) - len(failures), skipped=len(done),
                        seconds=time.perf_counter() - clock, cells=len(cells),
                        games=sum(int(r["games"]) for r in summary))
