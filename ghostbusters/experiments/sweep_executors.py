@@ -1,0 +1,156 @@
+"""Where a sweep's cells run: here, in local processes, or on a Dask cluster.
+
+- :func:`run_local` -- ``job(item)`` for every item, here (one worker) or over ``workers``
+  processes (``concurrent.futures``, spawned: clean interpreters).
+- :func:`run_dask` -- the same on a Dask cluster: the one at ``scheduler``, or a
+  ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it).
+  ``dask`` and ``distributed`` are the optional ``[dask]`` extra, imported only here.
+
+Each yields ``(index, result)`` as items finish, in whatever order they finish: the caller
+keys results by item, never by arrival. A few items per worker are in flight at a time, so a
+sweep of a million cells holds a few results, not a million. What the job raises is the job's
+to catch (a sweep records a failing cell and goes on); what the executor loses (a worker
+process that died, a worker the cluster lost) comes back as a :class:`Lost` result.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import logging
+import multiprocessing
+from collections.abc import Callable, Generator, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from ghostbusters.errors import GhostbustersError
+
+#: Items in flight per worker: enough that no worker waits for the next, few enough to hold.
+IN_FLIGHT = 2
+#: How long to wait for a Dask scheduler to answer (seconds).
+CONNECT_SECONDS = 20
+EXTRA_HINT = "pip install 'ghostbusters[dask]' (dask and distributed)"
+
+
+@dataclass(frozen=True)
+class Lost:
+    """An item the executor lost (not the job's own failure): why, in words."""
+
+    reason: str
+
+
+def run_local(job: Callable[[Any], Any], items: Sequence[Any],
+              workers: int = 1) -> Iterator[tuple[int, Any]]:
+    """``(index, job(item))`` for each of ``items``, here or over ``workers`` processes.
+
+    A worker process that dies (killed, out of memory) breaks its pool, and which of the
+    items in flight killed it is not known: they are played again one at a time, in a pool
+    of their own, until a death names its item (it comes back :class:`Lost`); then the rest
+    goes on in a new pool."""
+    if workers <= 1:
+        for k, item in enumerate(items):
+            yield k, job(item)
+        return
+    queue = collections.deque(range(len(items)))
+    while queue:
+        suspects = collections.deque((yield from _pool(job, items, queue, min(workers, len(items)),
+                                                       IN_FLIGHT * workers)))
+        while suspects:
+            for k in (yield from _pool(job, items, suspects, 1, 1)):
+                yield k, Lost("a worker process died while playing it (killed, or out of "
+                              "memory?)")
+                queue.extendleft(reversed(suspects))  # the others: with the rest, as before
+                suspects.clear()
+
+
+def _pool(job: Callable[[Any], Any], items: Sequence[Any], queue: collections.deque[int],
+          workers: int, limit: int) -> Generator[tuple[int, Any], None, list[int]]:
+    """One pool of ``workers`` processes over the items of ``queue`` (at most ``limit`` in
+    flight) until it is empty or the pool breaks; returns the items in flight when it broke
+    (none if it did not)."""
+    # spawn: a clean interpreter per worker, safe whatever threads this process runs
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pending: dict[Future[Any], int] = {}
+
+        def fill() -> None:
+            while queue and len(pending) < limit:
+                k = queue.popleft()
+                pending[pool.submit(job, items[k])] = k
+
+        try:
+            fill()
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                lost = []
+                for future in sorted(done, key=pending.__getitem__):
+                    k = pending.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        lost.append(k)
+                        continue
+                    yield k, result
+                if lost:
+                    return sorted(lost + list(pending.values()))
+                fill()
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+    return []
+
+
+def require_dask() -> Any:
+    """The ``distributed`` package, or a one-line error naming the extra."""
+    try:
+        import distributed
+    except ImportError:
+        raise GhostbustersError(f"--executor dask needs Dask: {EXTRA_HINT}") from None
+    return distributed
+
+
+def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
+             scheduler: str | None = None, processes: bool = True) -> Iterator[tuple[int, Any]]:
+    """``(index, job(item))`` for each of ``items`` on the Dask cluster at ``scheduler``, or on
+    a ``LocalCluster`` of ``workers`` single-threaded workers (``processes``: each its own
+    process, else threads of this one)."""
+    distributed = require_dask()
+    with contextlib.ExitStack() as stack:
+        if scheduler:
+            try:
+                client = stack.enter_context(
+                    distributed.Client(scheduler, timeout=CONNECT_SECONDS,
+                                       set_as_default=False))
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise GhostbustersError(f"--scheduler {scheduler}: cannot reach a Dask "
+                                        f"scheduler there ({exc})") from None
+        else:
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=processes,
+                dashboard_address=None, silence_logs=logging.ERROR))
+            client = stack.enter_context(distributed.Client(cluster, set_as_default=False))
+        threads = max(1, sum(client.nthreads().values()))
+        todo = iter(range(len(items)))
+        pending: dict[str, int] = {}
+        finished = distributed.as_completed(loop=client.loop)
+
+        def submit() -> None:
+            k = next(todo, None)
+            if k is not None:
+                future = client.submit(job, items[k], pure=False)
+                pending[future.key] = k
+                finished.add(future)
+
+        for _ in range(IN_FLIGHT * threads):
+            submit()
+        for future in finished:
+            k = pending.pop(future.key)
+            try:
+                result = future.result()
+            except Exception as exc:  # a worker the cluster lost, a task it gave up on
+                result = Lost(f"the cluster lost it: {type(exc).__name__}: {exc}")
+            future.release()
+            yield k, result
+            submit()
