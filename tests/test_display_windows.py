@@ -115,12 +115,12 @@ def test_every_resizable_window_refits_its_cells_to_the_new_size(kind, hunt, dat
     assert w.cell == MIN_CELL
 
 
-def test_bust_window_keeps_its_cells_when_resized(hunt, data):
+def test_bust_window_fits_its_cells_to_a_resized_window(hunt, data):
     w = make_window("bust", hunt, data)
-    before = (w.view.cell, w.view.size)
-    post(pygame.VIDEORESIZE, w=200, h=200, size=(200, 200))
+    before = w.view.cell
+    post(pygame.VIDEORESIZE, w=1600, h=1000, size=(1600, 1000))
     assert w.process_events()
-    assert (w.view.cell, w.view.size) == before
+    assert w.view.cell > before and w.size[0] <= 1600 and w.size[1] <= 1000
 
 
 @pytest.mark.parametrize("kind", ("play", "replay"))

@@ -91,11 +91,8 @@ class BustWindow(BoardWindow):
                                  legend=self.LEGEND)
         self.view = self.renderer.views[0]
 
-    def resize(self, width: int, height: int) -> None:
-        """Bust mode keeps its cell size in a resized window (the board stays at the top left)."""
-
     def click_at(self, pos: tuple[int, int]) -> None:
-        self.click(self.view.cell_at(pos))
+        self.click(self.view.cell_at(pos, self.renderer.origins()[0]))
 
     def arm(self, name: str, char: str) -> None:
         self.armed = not self.armed and not self.game.over

@@ -80,6 +80,9 @@ class Renderer:
                       for _ in range(panes)]
         w, h = self.views[0].size
         self.size = (panes * w + (panes - 1) * PANE_GAP, h)
+        #: Where the panes' top left lands on the last target (a window larger than the panes
+        #: has them centred in it).
+        self.shift = (0, 0)
         self._surface: Any = None
 
     @property
@@ -87,13 +90,17 @@ class Renderer:
         return self.views[0].cell
 
     def origins(self) -> list[tuple[int, int]]:
+        """Each pane's top left on the target (as last drawn)."""
         w = self.views[0].size[0]
-        return [(k * (w + PANE_GAP), 0) for k in range(len(self.views))]
+        sx, sy = self.shift
+        return [(sx + k * (w + PANE_GAP), sy) for k in range(len(self.views))]
 
     def draw(self, target: Any, frames: Sequence[Frame]) -> None:
-        """Fill ``target`` and draw one frame per pane (panes that do not fit are left out)."""
+        """Fill ``target`` and draw one frame per pane, centred in it (panes that do not fit
+        are left out)."""
         target.fill(pal.BACKGROUND)
         tw, th = target.get_size()
+        self.shift = (max(0, (tw - self.size[0]) // 2), max(0, (th - self.size[1]) // 2))
         for view, frame, (x, y) in zip(self.views, frames, self.origins()):
             if x + view.size[0] <= tw and y + view.size[1] <= th:
                 view.draw(target, frame, (x, y))

@@ -102,6 +102,7 @@ class BoardWindow:
         self._due = 0.0  # steps owed by the clock, in fractions of a step
         self.recording: Recording | None = None
         self.window_size: tuple[int, int] | None = None  # once the window has been resized
+        self.help_rect: Any = None  # where the help box was last drawn
         self._drag: tuple[int, int] | None = None
 
     @property
@@ -207,10 +208,16 @@ class BoardWindow:
         """Zoom every pane's camera by ``factor`` about pixel ``at`` (only on large boards:
         a small board refits to the window instead)."""
         w = self.view.size[0] + self.pane_gap
-        local = (at[0] % w, at[1]) if at is not None else None
+        sx, sy = self._shift()
+        local = ((at[0] - sx) % w, at[1] - sy) if at is not None else None
         for view in self.all_views():
             view.zoom_by(factor, local)
         self.cell = self.view.cell
+
+    def _shift(self) -> tuple[int, int]:
+        """Where the panes' top left is in the window (they are centred in a larger one)."""
+        renderer = getattr(self, "renderer", None)
+        return renderer.shift if renderer is not None else (0, 0)
 
     def click_at(self, pos: tuple[int, int]) -> None:
         """A left click that was not a drag (bust mode probes with it)."""
@@ -303,31 +310,52 @@ class BoardWindow:
         for s in surfs:
             box.blit(s, ((w - s.get_width()) // 2 if centred else 16, y))
             y += s.get_height() + 4
-        sw = self.screen.get_width()
-        self.screen.blit(box, ((sw - w) // 2, max(0, (self.view.board_size[1] - h) // 2)))
+        sw, sh = self.screen.get_size()
+        y = self._shift()[1] + (self.view.board_size[1] - h) // 2
+        self.screen.blit(box, (max(0, (sw - w) // 2), max(0, min(y, sh - h))))
+
+    def help_lines(self) -> list[str]:
+        """Lines the help shows under its title, before the keys (a view's goal, say)."""
+        return []
 
     def help_layout(self, title: str) -> list[tuple[Any, tuple[int, int]]]:
-        """The help overlay's text surfaces and their positions inside the box: the title,
-        then per row its keys at the left margin and what they do in a second column, all at
-        one x past the widest keys (proportional text lines up only if placed, not padded).
-        The smaller font is used if the normal one makes the box wider than the screen."""
+        """The help overlay's text surfaces and their positions inside the box: the title and
+        :meth:`help_lines`, then per row its keys at the left margin and what they do in a
+        second column, all at one x past the widest keys (proportional text lines up only if
+        placed, not padded). What they do wraps to the screen's width; the smaller font is
+        used if the normal one makes the box wider or taller than the screen."""
         rows = self.help_rows()
-        width = self.screen.get_width() if getattr(self, "screen", None) is not None else 1 << 30
+        screen = getattr(self, "screen", None)
+        width, height = screen.get_size() if screen is not None else (1 << 30, 1 << 30)
+        gap, pad = 24, 16
         for font in (self.view.font, self.view.small):
+            step = font.get_linesize() + 4
             keys = [font.render(k, True, pal.TEXT) for k, _ in rows]
-            acts = [font.render(a, True, pal.DIM_TEXT) for _, a in rows]
             key_w = max(s.get_width() for s in keys)
-            gap, pad, step = 24, 16, font.get_linesize() + 4
-            if 2 * pad + key_w + gap + max(s.get_width() for s in acts) <= width:
+            room = width - 2 * pad - 16 - key_w - gap
+            acts = [[font.render(t, True, pal.DIM_TEXT) for t in _wrap(font, a, room)]
+                    for _, a in rows]
+            intro = [font.render(t, True, pal.DIM_TEXT)
+                     for para in self.help_lines() for t in _wrap(font, para, width - 2 * pad - 16)]
+            lines = 1 + len(intro) + sum(len(a) for a in acts)
+            widest = max(s.get_width() for a in acts for s in a)
+            fits = 2 * pad + 16 + key_w + gap + widest <= width and 2 * pad + 16 + step * lines <= height
+            if fits:
                 break
         placed = [(font.render(title, True, pal.TEXT), (pad, pad))]
-        for k, (ks, act) in enumerate(zip(keys, acts)):
-            y = pad + step * (k + 1)
-            placed += [(ks, (pad, y)), (act, (pad + key_w + gap, y))]
+        y = pad + step
+        for surf in intro:
+            placed.append((surf, (pad, y)))
+            y += step
+        for ks, act in zip(keys, acts):
+            placed.append((ks, (pad, y)))
+            for surf in act:
+                placed.append((surf, (pad + key_w + gap, y)))
+                y += step
         return placed
 
     def _help_box(self, title: str, border: pal.Colour | None = pal.WALL_EDGE) -> None:
-        """The key help (:meth:`help_layout`) in a dark box over the board."""
+        """The key help (:meth:`help_layout`) in a dark box over the board, inside the window."""
         pg = self.pg
         if self.view.font is None:
             return
@@ -340,9 +368,40 @@ class BoardWindow:
             pg.draw.rect(box, border, box.get_rect(), 2)
         for surf, at in placed:
             box.blit(surf, at)
-        view = self.view
         sw, sh = self.screen.get_size()
-        self.screen.blit(box, (max(0, (sw - w) // 2), max(0, (min(sh, view.size[1]) - h) // 2)))
+        sy = self._shift()[1]
+        board_h = self.view.board_size[1]
+        y = sy + (board_h - h) // 2  # over the board, else as high as keeps it in the window
+        y = max(0, min(y, sh - h))
+        self.screen.blit(box, (max(0, (sw - w) // 2), y))
+        self.help_rect = pg.Rect(max(0, (sw - w) // 2), y, w, h)
+
+    def layout_boxes(self) -> dict[str, list[Any]]:
+        """The rects of what the last :meth:`draw` put on the screen: each pane's ``board``,
+        its status bar's text items (``status``) and ``legend``, the ``help`` box if shown."""
+        pg = self.pg
+        boxes: dict[str, list[Any]] = {"board": [], "status": [], "legend": [], "help": []}
+        renderer = getattr(self, "renderer", None)
+        origins = renderer.origins() if renderer is not None else [(0, 0)]
+        for view, origin in zip(self.all_views(), origins):
+            boxes["board"].append(pg.Rect(origin, view.board_size))
+            boxes["status"] += list(view.status.boxes)
+            if view.status.legend_rect is not None:
+                boxes["legend"].append(view.status.legend_rect)
+        if self.help and getattr(self, "help_rect", None) is not None:
+            boxes["help"].append(self.help_rect)
+        return boxes
 
     def draw(self) -> Any:
         raise NotImplementedError
+
+
+def _wrap(font: Any, text: str, width: int) -> list[str]:
+    """``text`` in lines no wider than ``width`` pixels in ``font`` (a word wider stays whole)."""
+    lines: list[str] = []
+    for word in text.split(" "):
+        if lines and font.size(lines[-1] + " " + word)[0] <= width:
+            lines[-1] += " " + word
+        else:
+            lines.append(word)
+    return lines or [""]

@@ -1,0 +1,88 @@
+"""The layout follows the window: at three window sizes the board, the status bar's text
+items and the legend never overlap, and they and the help box stay inside the window (play and
+bust mode, off-screen on the dummy driver)."""
+
+from __future__ import annotations
+
+import itertools
+
+import pygame
+import pytest
+
+from ghostbusters.board import load_layout
+from ghostbusters.display.bust import BustGame, BustWindow
+from ghostbusters.display.window import PlaySetup, PlayWindow
+from ghostbusters.inference.spec import make_inference
+from ghostbusters.models.ghosts import make_ghost_model
+from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
+
+pytestmark = pytest.mark.usefixtures("pygame_display")
+
+#: ``None``: the window's own default size.
+SIZES = ((480, 600), None, (1600, 1000))
+
+
+def play_window() -> PlayWindow:
+    hunt = load_layout("smallHunt")
+    return PlayWindow(PlaySetup(World(hunt, (make_ghost_model("clockwise"),) * 2,
+                                      make_sensor("sonar")), seed=0))
+
+
+def bust_window() -> BustWindow:
+    room = load_layout("smallHunt")
+    world = World(room, (make_ghost_model("clockwise"),) * 2, make_sensor("colour"))
+    w = BustWindow(lambda s: BustGame(world, make_inference("exact"), s), 0)
+    w.game.probe(int(w.game.board.n // 2))
+    w.game.wait()
+    w.advice = True  # the longest note: readings, misses and the advisor's cell
+    w.armed = False
+    return w
+
+
+def laid_out(make, size, help_on):
+    w = make()
+    if size is not None:
+        w.resize(*size)
+        w.screen = pygame.Surface(size)
+        w.offscreen = False
+    w.help = help_on
+    w.draw()
+    return w, w.screen.get_rect()
+
+
+@pytest.mark.parametrize("size", SIZES, ids=("480", "default", "1600x1000"))
+@pytest.mark.parametrize("make", (play_window, bust_window), ids=("play", "bust"))
+def test_layout_boxes_are_apart_and_inside_the_window(make, size):
+    for help_on in (False, True):
+        w, screen = laid_out(make, size, help_on)
+        boxes = w.layout_boxes()
+        assert boxes["board"] and len(boxes["status"]) >= 3 and boxes["legend"]
+        assert bool(boxes["help"]) == help_on
+        drawn = [(k, r) for k in ("board", "status", "legend") for r in boxes[k]]
+        for name, r in drawn + [("help", r) for r in boxes["help"]]:
+            assert screen.contains(r), (name, r, screen)
+        for (a, ra), (b, rb) in itertools.combinations(drawn, 2):
+            assert not ra.colliderect(rb), (a, ra, b, rb)
+
+
+@pytest.mark.parametrize("make", (play_window, bust_window), ids=("play", "bust"))
+def test_a_larger_window_scales_the_board_up_and_centres_it(make):
+    small, _ = laid_out(make, (480, 600), False)
+    big, screen = laid_out(make, (1600, 1000), False)
+    assert big.view.cell > small.view.cell
+    board = big.layout_boxes()["board"][0]
+    status = big.view.status
+    # Centred: the same margin left and right (to a pixel), and above and below the view.
+    assert abs(board.left - (screen.width - board.right)) <= 1
+    assert abs(board.top - (screen.height - board.bottom - status.height)) <= 1
+
+
+def test_bust_clicks_land_on_the_cell_drawn_there_in_a_centred_view():
+    w, _ = laid_out(bust_window, (1600, 1000), False)
+    cell = int(w.game.board.n // 3)
+    x, y = w.view.cell_rect(cell, w.renderer.origins()[0]).center
+    before = w.game.readings_taken
+    w.click_at((x, y))
+    assert w.game.readings_taken == before + 1
+    assert w.game.probes[-1][0] == cell
