@@ -111,8 +111,8 @@ def test_bust_window_clicks_and_keys(board, tmp_path):
         surface = w.draw()
         label = w.game.sensor.labels[w.game.readings[0]]
         r = w.view.cell_rect(cell)
-        dot = (r.x + w.view.cell // 4 + 1, r.y + w.view.cell // 4 + 1)
-        assert tuple(surface.get_at(dot))[:3] == pal.READING_COLOURS[label]
+        frame = (r.x + 1 + max(3, w.view.cell // 8) // 2, r.centery)  # the reading's frame
+        assert tuple(surface.get_at(frame))[:3] == pal.READING_COLOURS[label]
         truth = int(w.game.ghosts[0])
         w.handle(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_b, unicode="b", mod=0))
         assert w.armed

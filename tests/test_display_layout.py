@@ -10,6 +10,7 @@ import pygame
 import pytest
 
 from ghostbusters.board import load_layout
+from ghostbusters.display import colours as pal
 from ghostbusters.display.bust import BustGame, BustWindow
 from ghostbusters.display.window import PlaySetup, PlayWindow
 from ghostbusters.inference.spec import make_inference
@@ -86,3 +87,58 @@ def test_bust_clicks_land_on_the_cell_drawn_there_in_a_centred_view():
     w.click_at((x, y))
     assert w.game.readings_taken == before + 1
     assert w.game.probes[-1][0] == cell
+
+
+# -- the lecture's legend, reading marks and axes ----------------------------------------------
+
+def test_the_readings_legend_says_what_each_colour_means():
+    from ghostbusters.display.layers.marks import reading_bands
+
+    assert reading_bands() == [("red", "0\u20131"), ("orange", "2\u20133"), ("yellow", "4\u20135"),
+                               ("green", "6+")]
+    w = bust_window()
+    labels = [e.label for e in w.view.status.entries]
+    for text in ("red 0\u20131", "orange 2\u20133", "yellow 4\u20135", "green 6+", "advice (A)"):
+        assert text in labels
+
+
+def test_the_axes_number_the_advisors_column_and_row_where_they_are_drawn():
+    w = bust_window()
+    action, cell = w.advisor.suggest(w.game)
+    x, y = w.game.board.cell(cell)
+    assert f"({x},{y})" in w.frame().note
+    with_axes = pygame.surfarray.array3d(w.draw()).copy()
+    w.frame = lambda frame=w.frame: _without_axes(frame())
+    plain = pygame.surfarray.array3d(w.draw())
+    view, (ox, oy) = w.view, w.renderer.origins()[0]
+    # The label of column x sits in the bottom edge's square under the advised cell; the label
+    # of row y in the left edge's square level with it; and nowhere else on those squares.
+    under = view.camera.cell_rect(cell).move(ox, oy)
+    bottom = under.move(0, y * under.height)  # the cell's screen row is height - 1 - y
+    left = under.move(-x * under.width, 0)
+    for square in (bottom, left):
+        area = (slice(square.left, square.right), slice(square.top, square.bottom))
+        assert (with_axes[area] != plain[area]).any(), square
+
+
+def _without_axes(frame):
+    from dataclasses import replace
+
+    from ghostbusters.display.frame import Axes
+
+    return replace(frame, overlays=tuple(o for o in frame.overlays if not isinstance(o, Axes)))
+
+
+def test_probe_readings_frame_the_probed_cell_in_the_readings_colour():
+    w = bust_window()
+    cell, readings = w.game.probes[-1]
+    seen = min(r for r in readings if r is not None)
+    colour = pal.READING_COLOURS[w.game.sensor.labels[seen]]
+    w.advice = False
+    image = pygame.surfarray.array3d(w.draw())
+    r = w.view.cell_rect(cell, w.renderer.origins()[0])
+    thick = max(3, w.view.cell // 8)
+    # The frame's middle, on each side of the cell.
+    for px, py in ((r.left + 1 + thick // 2, r.centery), (r.right - 2 - thick // 2, r.centery),
+                   (r.centerx, r.top + 1 + thick // 2), (r.centerx, r.bottom - 2 - thick // 2)):
+        assert tuple(image[px, py]) == colour, (px, py)

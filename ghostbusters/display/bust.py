@@ -18,7 +18,7 @@ from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import fit_scale
 from ghostbusters.display.export import Recording
-from ghostbusters.display.frame import Frame, Percentages, Probes, TrueGhosts
+from ghostbusters.display.frame import Axes, Frame, Percentages, Probes, TrueGhosts
 from ghostbusters.display.layers import (
     BeliefLayer,
     GhostLayer,
@@ -160,7 +160,7 @@ class BustWindow(BoardWindow):
             x, y = g.board.cell(cell)
             marks[cell] = pal.ADVICE
             note += f"  advice: {'BUST' if action == 'bust' else 'probe'} ({x},{y})"
-        overlays: list = [Percentages()]
+        overlays: list = [Percentages(), Axes()]
         if self.show_ghosts or g.over:
             overlays.append(TrueGhosts(g.ghosts))
         if marks:

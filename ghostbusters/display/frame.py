@@ -9,7 +9,8 @@
   (one cell path per ghost, a Viterbi path), :class:`Particles` (one cell array per ghost,
   drawn as dots), :class:`Probes` (cell -> colour of a small dot: bust mode's readings),
   :class:`MostLikely` (each ghost's number on its most likely cell),
-  :class:`Percentages` (every cell's total belief in percent) and :class:`Message` (lines the
+  :class:`Percentages` (every cell's total belief in percent), :class:`Axes` (coordinates on
+  the board's edges) and :class:`Message` (lines the
   status bar shows instead of the turn and the readings).
 
 ``Frame(..., pacman=p, ghosts=g, ...)`` takes the common overlays by keyword too (the old
@@ -66,6 +67,12 @@ class Probes:
 @dataclass(frozen=True)
 class MostLikely:
     """Each ghost's number on its most likely cell."""
+
+
+@dataclass(frozen=True)
+class Axes:
+    """The board's coordinates on its edges (bust mode: where ``--probe x,y`` and the
+    advisor's cells are)."""
 
 
 @dataclass(frozen=True)

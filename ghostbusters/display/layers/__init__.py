@@ -6,7 +6,7 @@ draw themselves).
 - :mod:`~ghostbusters.display.layers.beliefs` -- :class:`BeliefLayer` (its legend: the
   strength scale), :class:`WallLayer`, :class:`OutlineLayer`.
 - :mod:`~ghostbusters.display.layers.marks` -- :class:`ParticleLayer`, :class:`PathLayer`,
-  :class:`ProbeLayer`, :class:`PercentLayer`, :class:`MarkerLayer`.
+  :class:`ProbeLayer`, :class:`PercentLayer`, :class:`MarkerLayer`, :class:`AxesLayer`.
 - :mod:`~ghostbusters.display.layers.pieces` -- :class:`JailLayer`, :class:`GhostLayer`,
   :class:`PacmanLayer` and the shapes they draw.
 - :data:`STACK` -- every layer, drawn bottom (lowest ``depth``) first; a layer draws nothing
@@ -20,6 +20,7 @@ from __future__ import annotations
 from ghostbusters.display.layers.base import Layer, LegendEntry
 from ghostbusters.display.layers.beliefs import BeliefLayer, OutlineLayer, WallLayer
 from ghostbusters.display.layers.marks import (
+    AxesLayer,
     MarkerLayer,
     ParticleLayer,
     PathLayer,
@@ -28,13 +29,13 @@ from ghostbusters.display.layers.marks import (
 )
 from ghostbusters.display.layers.pieces import GhostLayer, JailLayer, PacmanLayer, jail_squares
 
-__all__ = ["HUNT_LEGEND", "STACK", "BeliefLayer", "GhostLayer", "JailLayer", "Layer",
+__all__ = ["HUNT_LEGEND", "STACK", "AxesLayer", "BeliefLayer", "GhostLayer", "JailLayer", "Layer",
            "LegendEntry", "MarkerLayer", "OutlineLayer", "PacmanLayer", "ParticleLayer",
            "PathLayer", "PercentLayer", "ProbeLayer", "WallLayer", "jail_squares"]
 
 STACK: tuple[type[Layer], ...] = tuple(sorted(
     (BeliefLayer, WallLayer, OutlineLayer, ParticleLayer, PathLayer, ProbeLayer, PercentLayer,
-     JailLayer, GhostLayer, PacmanLayer, MarkerLayer), key=lambda cls: cls.depth))
+     AxesLayer, JailLayer, GhostLayer, PacmanLayer, MarkerLayer), key=lambda cls: cls.depth))
 
 HUNT_LEGEND: tuple[type[Layer], ...] = (
     BeliefLayer, PacmanLayer, GhostLayer, MarkerLayer, OutlineLayer, ParticleLayer, JailLayer)

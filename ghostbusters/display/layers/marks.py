@@ -4,7 +4,11 @@
   per cell that holds any, its area following the share of that ghost's particles there;
   ghost ``g``'s dots sit at their own spot in the cell.
 - :class:`PathLayer` -- :class:`~ghostbusters.display.frame.Paths` as lines in the ghosts' hues.
-- :class:`ProbeLayer` -- :class:`~ghostbusters.display.frame.Probes`: a small dot per cell.
+- :class:`ProbeLayer` -- :class:`~ghostbusters.display.frame.Probes`: a coloured frame per
+  cell; its
+  legend says what each reading colour means (:func:`reading_bands`).
+- :class:`AxesLayer` -- :class:`~ghostbusters.display.frame.Axes`: the board's ``x`` along the
+  bottom edge and ``y`` up the left edge, the coordinates ``--probe x,y`` and the advisor use.
 - :class:`PercentLayer` -- :class:`~ghostbusters.display.frame.Percentages`: each visible cell's
   total belief in percent (on cells of 16 pixels or more).
 - :class:`MarkerLayer` -- :class:`~ghostbusters.display.frame.MostLikely`: each ghost's number
@@ -19,10 +23,11 @@ import numpy as np
 
 from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import Camera
-from ghostbusters.display.frame import Frame, MostLikely, Particles, Paths, Percentages, Probes
+from ghostbusters.display.frame import Axes, Frame, MostLikely, Particles, Paths, Percentages, Probes
 from ghostbusters.display.layers.base import Layer, LegendEntry
 from ghostbusters.display.layers.beliefs import beliefs_of
 from ghostbusters.display.layers.pieces import draw_marker, marker_label
+from ghostbusters.models.sensors import Colour
 
 #: Where ghost ``g``'s particle dot sits in a cell (fractions of the cell), ``g`` modulo 5.
 SPOTS = ((0.3, 0.3), (0.7, 0.7), (0.7, 0.3), (0.3, 0.7), (0.5, 0.5))
@@ -91,25 +96,44 @@ class PathLayer(Layer):
                           (box.right, box.y + 3), max(2, line // 8))
 
 
+def reading_bands() -> list[tuple[str, str]]:
+    """The colour sensor's readings and the noisy distances each stands for, as the legend
+    writes them: ``("red", "0-1")``, ..., ``("green", "6+")`` (from the sensor's bands)."""
+    edges = (0, *Colour.BANDS)
+    labels = Colour.labels or ()
+    return [(label, f"{lo}\u2013{edges[k + 1] - 1}" if k + 1 < len(edges) else f"{lo}+")
+            for k, (label, lo) in enumerate(zip(labels, edges))]
+
+
 class ProbeLayer(Layer):
+    """Bust mode's probe readings: each probed cell framed in its reading's colour (a frame
+    an eighth of the cell thick, dark lines either side so it shows on a cell of any hue; the
+    cell's percentage stays readable inside)."""
+
     depth = 50
 
     def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
         probes = frame.overlay(Probes)
         if probes is None:
             return
-        c = camera.cell
+        pg, c = self.pg, camera.cell
+        thick = max(3, c // 8)
         for cell, colour in probes.marks.items():
             r = camera.cell_rect(cell)
-            self.pg.draw.circle(surface, colour, (r.x + c // 4 + 1, r.y + c // 4 + 1), max(2, c // 6))
+            pg.draw.rect(surface, (0, 0, 0), r, thick + 2)
+            pg.draw.rect(surface, colour, r.inflate(-2, -2), thick)
 
     def legend(self) -> tuple[LegendEntry, ...]:
-        return (LegendEntry("reading at a probe", self._icon),)
+        """One entry per reading colour: the noisy distances it means; then the advisor's."""
+        entries = [LegendEntry(f"{label} {band}", self._dot(pal.READING_COLOURS[label]))
+                   for label, band in reading_bands() if label in pal.READING_COLOURS]
+        return (*entries, LegendEntry("advice (A)", self._dot(pal.ADVICE)))
 
-    def _icon(self, target: Any, box: Any, line: int) -> None:
-        for k, colour in enumerate(pal.READING_COLOURS.values()):
-            self.pg.draw.circle(target, colour, (box.x + 3 + k * (box.w - 6) // 3, box.center[1]),
-                                max(2, box.w // 7))
+    def _dot(self, colour: pal.Colour) -> Any:
+        def icon(target: Any, box: Any, line: int) -> None:  # the frame, as on the board
+            self.pg.draw.rect(target, (0, 0, 0), box, max(3, box.w // 4) + 2)
+            self.pg.draw.rect(target, colour, box.inflate(-2, -2), max(3, box.w // 4))
+        return icon
 
 
 class PercentLayer(Layer):
@@ -156,3 +180,28 @@ class MarkerLayer(Layer):
 
     def _icon(self, target: Any, box: Any, line: int) -> None:
         draw_marker(self.style, target, 0, box.center, box.w // 2)
+
+
+class AxesLayer(Layer):
+    """:class:`~ghostbusters.display.frame.Axes`: column numbers in the bottom edge's squares
+    and row numbers in the left edge's (the board's ``x, y``, ``y = 0`` at the bottom, the
+    outer wall counted), on boards drawn whole at 16 pixels a cell or more."""
+
+    depth = 65
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        if frame.overlay(Axes) is None or self.style.small is None or camera.scale < 16 \
+                or not camera.whole:
+            return
+        board = self.board
+        for x in range(1, board.width - 1):
+            self._label(surface, camera, str(x), x, board.height - 1)
+        for y in range(1, board.height - 1):
+            self._label(surface, camera, str(y), 0, board.height - 1 - y)
+
+    def _label(self, surface: Any, camera: Camera, text: str, col: int, row: int) -> None:
+        label = self.style.text(text, pal.TEXT, small=True)
+        surface.blit(label, label.get_rect(center=camera.px(col + 0.5, row + 0.5)))
+
+    def legend(self) -> tuple[LegendEntry, ...]:
+        return ()
