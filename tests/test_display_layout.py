@@ -142,3 +142,53 @@ def test_probe_readings_frame_the_probed_cell_in_the_readings_colour():
     for px, py in ((r.left + 1 + thick // 2, r.centery), (r.right - 2 - thick // 2, r.centery),
                    (r.centerx, r.top + 1 + thick // 2), (r.centerx, r.bottom - 2 - thick // 2)):
         assert tuple(image[px, py]) == colour, (px, py)
+
+
+# -- onboarding ----------------------------------------------------------------------------------
+
+def shown(make):
+    w = make()
+    w.screen = pygame.Surface(w.size)
+    w.offscreen = False  # as in a window
+    return w
+
+
+@pytest.mark.parametrize("make, hint", ((play_window, "H: help \u00b7 arrows: move"),
+                                        (bust_window, "H: help \u00b7 click a cell: reading")),
+                         ids=("play", "bust"))
+def test_the_hint_shows_until_the_first_key(make, hint):
+    w = shown(make)
+    status = (w.frames()[0] if hasattr(w, "frames") else w.frame()).status
+    assert status.startswith(hint)
+    w.handle(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_g, unicode="g", mod=0))
+    status = (w.frames()[0] if hasattr(w, "frames") else w.frame()).status
+    assert hint not in status
+    assert "H: help" not in (make().frame().status if make is bust_window else make().frames()[0].status)
+
+
+def test_the_help_says_the_goal_and_what_the_readings_mean():
+    play, bust = shown(play_window), shown(bust_window)
+    assert play.help_lines()[0].startswith("Goal: catch every ghost")
+    assert "noisy distance" in play.help_lines()[0]
+    lines = " ".join(bust.help_lines())
+    assert lines.startswith("Goal: bust every ghost")
+    assert "red 0\u20131, orange 2\u20133, yellow 4\u20135, green 6+" in lines
+    bust.help = True
+    bust.draw()
+    texts = len(bust.help_layout("Bust mode"))
+    assert texts > 1 + 2 * len(bust.help_rows())  # the goal's lines come before the keys
+
+
+def test_quitting_prints_the_final_score(capsys):
+    w = shown(play_window)
+    w.match.step(3)
+    w.close()
+    ev = w.match.event
+    assert capsys.readouterr().out == f"left at turn 1: score {ev.score} (seed 0)\n"
+    b = shown(bust_window)
+    b.close()
+    assert capsys.readouterr().out == \
+        f"left at turn 3: score {b.game.score}, 1 readings, 0 misses (seed 0)\n"
+    off = play_window()  # off-screen (a snapshot, a headless game): nothing to say
+    off.close()
+    assert capsys.readouterr().out == ""

@@ -92,8 +92,8 @@ def test_each_views_key_table_drives_it_and_generates_its_help(kind, hunt, data)
     # Two aligned columns: every action starts at one x, right of the widest keys (a long
     # action wraps onto lines of its own in the second column).
     left = placed[0][1][0]
-    keys = [p for p in placed[1:] if p[1][0] == left]
     acts = [p for p in placed[1:] if p[1][0] != left]
+    keys = [p for p in placed[1:] if p[1][0] == left and p[1][1] >= acts[0][1][1]]  # after the goal
     assert len(keys) == len(rows) <= len(acts)
     assert len({x for _, (x, _) in acts}) == 1
     assert acts[0][1][0] > max(x + s.get_width() for s, (x, _) in keys)

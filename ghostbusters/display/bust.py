@@ -27,6 +27,7 @@ from ghostbusters.display.layers import (
     PercentLayer,
     ProbeLayer,
 )
+from ghostbusters.display.layers.marks import reading_bands
 from ghostbusters.display.render import Renderer
 from ghostbusters.display.shell import register_view
 from ghostbusters.display.window_base import COMMON_KEYS, BoardWindow, Key
@@ -62,6 +63,7 @@ class BustWindow(BoardWindow):
 
     name = "bust"
     KEYS = BUST_KEYS
+    HINT = "H: help \u00b7 click a cell: reading"
     #: The layers its legend explains, in order.
     LEGEND = (BeliefLayer, PercentLayer, ProbeLayer, OutlineLayer, GhostLayer, JailLayer)
 
@@ -166,7 +168,7 @@ class BustWindow(BoardWindow):
         if marks:
             overlays.append(Probes(marks))
         return Frame(beliefs=g.beliefs, readings=g.readings, turn=g.turn, score=g.score,
-                     title=f"bust mode  {self.title}  seed {g.seed}", note=note,
+                     title=f"bust mode  {self.title}  seed {g.seed}", note=note, status=self.hint(),
                      captured=g.busted.tolist(), overlays=overlays)
 
     def draw(self) -> Any:
@@ -180,6 +182,19 @@ class BustWindow(BoardWindow):
             self._help_box("Bust mode", border=None)
         return self.screen
 
+    def help_lines(self) -> list[str]:
+        bands = ", ".join(f"{label} {band}" for label, band in reading_bands())
+        return ["Goal: bust every ghost for as few points as you can: a reading costs 1, a "
+                "wrong bust 10.",
+                f"A reading at a cell is each ghost's noisy distance from it, as a colour: {bands}. "
+                "The cells show where the ghosts may be, in percent."]
+
+    def final_score(self) -> str:
+        g = self.game
+        head = "busted every ghost" if g.over else f"left at turn {g.turn}"
+        return f"{head}: score {g.score}, {g.readings_taken} readings, {g.wrong_busts} misses " \
+            f"(seed {g.seed})"
+
     def _record(self) -> None:
         self.actions += 1
         self.capture(self.actions, f"bust{self.game.seed}_{self.actions:04d}")
@@ -188,6 +203,8 @@ class BustWindow(BoardWindow):
         written = self.finish_recording()
         if written:
             print(f"recorded {written}")
+        if not self.offscreen:
+            print(self.final_score())
 
 
 @dataclass(frozen=True)
@@ -258,6 +275,7 @@ def run_bust(window: BustWindow) -> int:
 
     def attach(screen: Any) -> BustWindow:
         window.screen = screen
+        window.offscreen = False  # built off-screen, shown in the window from here
         return window
 
     return run_loop(attach, window.view.size, hint)

@@ -273,6 +273,7 @@ class PlayWindow(BoardWindow):
 
     name = "play"
     KEYS = PLAY_KEYS
+    HINT = "H: help \u00b7 arrows: move"
     #: The layers its legend explains, in order.
     LEGEND = HUNT_LEGEND
     MOVE_KEYS = MOVE_KEYS
@@ -357,6 +358,8 @@ class PlayWindow(BoardWindow):
         written = self.finish_recording()
         if written:
             print(f"recorded {written}")
+        if not self.offscreen:
+            print(self.final_score())
 
     # -- input ------------------------------------------------------------------------------
 
@@ -428,6 +431,8 @@ class PlayWindow(BoardWindow):
         tv = m.distances()
         agent = self.setup.agent or "keyboard"
         status = self.message or self.tuning.describe(self.sensor.name)
+        if self.hint():  # under an agent the arrows do nothing: only H is worth saying
+            status = f"{self.hint() if self.setup.agent is None else BoardWindow.HINT}    {status}"
         frames = []
         modules = m.pane_modules()
         for k, (spec, beliefs) in enumerate(zip(m.specs, m.pane_beliefs())):
@@ -456,6 +461,20 @@ class PlayWindow(BoardWindow):
                 show_beliefs=self.show_beliefs, overlays=overlays,
             ))
         return frames
+
+    def help_lines(self) -> list[str]:
+        return ["Goal: catch every ghost by moving onto its cell, in as few turns as you can. "
+                "You never see the ghosts: each turn a reading per ghost (its noisy distance to "
+                "Pacman, under the board) updates the beliefs, each ghost's in its own hue; "
+                "the brighter a cell, the likelier that ghost is there."]
+
+    def final_score(self) -> str:
+        """The line printed when the window closes."""
+        ev, r = self.match.event, self.match.result
+        if r is not None:
+            return f"{'won' if r.won else 'lost'}: score {r.score}, {r.moves} turns, " \
+                f"{r.captured}/{r.ghosts} ghosts caught (seed {self.seed})"
+        return f"left at turn {ev.evidence.turn}: score {ev.score} (seed {self.seed})"
 
     def draw(self) -> Any:
         """Draw the panes, then the banner or the help on top; returns the Surface."""

@@ -84,6 +84,8 @@ class BoardWindow:
 
     name = ""
     KEYS: tuple[Key, ...] = COMMON_KEYS
+    #: What the status bar says in a window until the first key press or click.
+    HINT = "H: help"
     #: Set by the subclass (see above); ``cell`` is pixels per cell (below 1 on a huge board).
     cell: float
     view: BoardView
@@ -103,6 +105,7 @@ class BoardWindow:
         self.recording: Recording | None = None
         self.window_size: tuple[int, int] | None = None  # once the window has been resized
         self.help_rect: Any = None  # where the help box was last drawn
+        self.touched = False  # a key pressed or a click made: the hint has done its job
         self._drag: tuple[int, int] | None = None
 
     @property
@@ -123,6 +126,7 @@ class BoardWindow:
         elif event.type == pg.VIDEORESIZE:
             self.resize(event.w, event.h)
         elif event.type == pg.KEYDOWN:
+            self.touched = True
             shift = bool(getattr(event, "mod", 0) & pg.KMOD_SHIFT)
             name = pg.key.name(event.key)
             if shift and name in ("left", "right", "up", "down"):
@@ -142,6 +146,7 @@ class BoardWindow:
                 self._dragged = True
         elif event.type == pg.MOUSEBUTTONUP and self._drag is not None:
             if not self._dragged and event.button == 1:
+                self.touched = True
                 self.click_at(event.pos)
             self._drag = None
 
@@ -313,6 +318,11 @@ class BoardWindow:
         sw, sh = self.screen.get_size()
         y = self._shift()[1] + (self.view.board_size[1] - h) // 2
         self.screen.blit(box, (max(0, (sw - w) // 2), max(0, min(y, sh - h))))
+
+    def hint(self) -> str:
+        """:attr:`HINT` in a window nobody has touched yet (never off-screen: a snapshot or a
+        recording shows the game only)."""
+        return "" if self.offscreen or self.touched else self.HINT
 
     def help_lines(self) -> list[str]:
         """Lines the help shows under its title, before the keys (a view's goal, say)."""
