@@ -192,3 +192,28 @@ def test_quitting_prints_the_final_score(capsys):
     off = play_window()  # off-screen (a snapshot, a headless game): nothing to say
     off.close()
     assert capsys.readouterr().out == ""
+
+
+def test_a_true_ghost_is_not_camouflaged_on_its_own_belief():
+    import numpy as np
+
+    from ghostbusters.display.board_view import BoardView
+    from ghostbusters.display.frame import Frame
+    from ghostbusters.display.layers.pieces import ghost_body
+
+    hunt = load_layout("smallHunt")
+    cell = hunt.n // 2
+    beliefs = np.zeros((1, hunt.n))
+    beliefs[0, cell] = 1.0  # the belief is right: the cell is in the ghost's full hue
+    view = BoardView(hunt, 40, 1)
+    surface = pygame.Surface(view.size)
+    view.draw(surface, Frame(beliefs=beliefs, ghosts=np.array([cell])))
+    r = view.cell_rect(cell)
+    hue = view.ghost_colour(0)
+    assert tuple(surface.get_at((r.x + 2, r.y + 2)))[:3] == hue  # the cell around it
+    body = (r.centerx, r.y + int(r.height * 0.68))  # below the eyes, above the hem
+    assert tuple(surface.get_at(body))[:3] == ghost_body(hue) != hue
+    # The outline, in the ghost's hue, between the body and the cell: a dark rim outside it.
+    left = r.x + max(1, r.width // 8)
+    row = [tuple(surface.get_at((x, body[1])))[:3] for x in range(left, left + 4)]
+    assert (0, 0, 0) in row and hue in row

@@ -1,8 +1,11 @@
 """The display's colours, and beliefs turned into cell colours (numpy only, no pygame).
 
 - The palette: :data:`BACKGROUND`, :data:`FLOOR`, :data:`WALL`, :data:`PACMAN`, text colours.
-- :data:`PALETTES` -- the ghost hues by palette name: ``default`` and the colour-blind-safe
-  ``okabe-ito`` (Okabe & Ito's eight colours, black swapped for white on the dark board).
+- :data:`PALETTES` -- the ghost hues by palette name: ``default``, the colour-blind-safe
+  ``okabe-ito`` (Okabe & Ito's eight colours, black swapped for white on the dark board; also
+  named ``okabe-ito``), and ``bright`` (:data:`GHOST_HUES`: further apart for normal colour
+  vision, but under deuteranopia cyan and pink merge; the test of simulated colour vision
+  keeps the default's every pair apart).
 - :func:`ghost_colour` -- one distinct hue per ghost (cycling after the palette's hues).
 - :func:`intensity` -- belief to colour strength on a log scale relative to each ghost's most
   likely cell, so that a cell with a thousandth of the peak is still faintly visible.
@@ -34,7 +37,8 @@ STATUS_BG: Colour = (8, 8, 14)
 BANNER_WON: Colour = (70, 200, 110)
 BANNER_LOST: Colour = (225, 80, 80)
 
-#: Ghost hues, chosen far apart in hue and none close to the wall blue or Pacman yellow.
+#: Ghost hues, chosen far apart in hue and none close to the wall blue or Pacman yellow (the
+#: ``bright`` palette; not colour-blind safe).
 GHOST_HUES: tuple[Colour, ...] = (
     (255, 64, 64),     # red
     (40, 220, 230),    # cyan
@@ -58,7 +62,8 @@ OKABE_ITO: tuple[Colour, ...] = (
     (255, 255, 255),   # white (Okabe-Ito's black, on a dark board)
 )
 
-PALETTES: dict[str, tuple[Colour, ...]] = {"default": GHOST_HUES, "okabe-ito": OKABE_ITO}
+PALETTES: dict[str, tuple[Colour, ...]] = {"default": OKABE_ITO, "okabe-ito": OKABE_ITO,
+                                           "bright": GHOST_HUES}
 
 #: A runner-up ghost is outlined in a cell where its strength is at least this (0.7: at
 #: least a tenth of its own peak belief).

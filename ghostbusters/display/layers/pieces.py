@@ -3,7 +3,8 @@ drawn with (the legend draws the same shapes).
 
 - :func:`draw_pacman`, :func:`draw_ghost`, :func:`draw_marker` -- the shapes.
 - :class:`PacmanLayer`, :class:`GhostLayer` -- the :class:`~ghostbusters.display.frame.Pacman`
-  and :class:`~ghostbusters.display.frame.TrueGhosts` overlays; on a huge board's tiny cells
+  and :class:`~ghostbusters.display.frame.TrueGhosts` overlays (a true ghost: a contrasting
+  body in an outline of its hue, never camouflaged on its own belief); on a huge board's tiny cells
   a piece keeps at least :data:`~ghostbusters.display.camera.MIN_PIECE` pixels.
 - :class:`JailLayer`, :func:`jail_squares` -- the CS188 jail (open squares no ghost can
   reach): caught ghost ``g`` is drawn in the ``g``-th square; on a map without one, only the
@@ -43,8 +44,10 @@ def draw_pacman(pg: Any, area: Any, at: tuple[int, int], facing: int | None, siz
     pg.draw.polygon(area, (90, 70, 0), pts, 1)
 
 
-def draw_ghost(pg: Any, area: Any, r: Any, colour: pal.Colour) -> None:
-    """A ghost icon filling the rect ``r`` (a cell, a jail square, a legend swatch)."""
+def draw_ghost(pg: Any, area: Any, r: Any, colour: pal.Colour, outlined: bool = False) -> None:
+    """A ghost icon filling the rect ``r`` (a cell, a jail square, a legend swatch): a body in
+    ``colour``; ``outlined``, a body that contrasts with every hue (white, or dark for a light
+    hue) inside a thick outline in ``colour`` -- the true ghost on its own belief's hue."""
     pad = max(1, r.width // 8)
     left, right = r.x + pad, r.right - pad
     top, bottom = r.y + pad, r.bottom - pad
@@ -56,12 +59,22 @@ def draw_ghost(pg: Any, area: Any, r: Any, colour: pal.Colour) -> None:
     pts += [(right, bottom)]
     for k in range(1, 7):  # a wavy hem
         pts.append((right - (right - left) * k / 6, bottom - (rad * 0.35 if k % 2 else 0)))
-    pg.draw.polygon(area, colour, pts)
+    if outlined:
+        pg.draw.polygon(area, ghost_body(colour), pts)
+        pg.draw.polygon(area, colour, pts, max(2, r.width // 10))
+    else:
+        pg.draw.polygon(area, colour, pts)
     pg.draw.polygon(area, (0, 0, 0), pts, 1)
     eye = max(1, int(rad * 0.28))
     for ex in (cx - rad * 0.38, cx + rad * 0.38):
         pg.draw.circle(area, (255, 255, 255), (int(ex), int(head)), eye)
         pg.draw.circle(area, (20, 20, 60), (int(ex), int(head)), max(1, eye // 2))
+
+
+def ghost_body(colour: pal.Colour) -> pal.Colour:
+    """The body of an outlined ghost of ``colour``: white, or near-black for a light hue."""
+    light = 0.2126 * colour[0] + 0.7152 * colour[1] + 0.0722 * colour[2] > 200
+    return (24, 24, 36) if light else (250, 250, 250)
 
 
 def marker_label(style: Style, g: int) -> Any:
@@ -132,13 +145,14 @@ class GhostLayer(Layer):
             return
         for g, cell in enumerate(np.asarray(ghosts.cells).tolist()):
             if cell >= 0:
-                draw_ghost(self.pg, surface, camera.piece_rect(int(cell)), self.style.ghost_colour(g))
+                draw_ghost(self.pg, surface, camera.piece_rect(int(cell)), self.style.ghost_colour(g),
+                           outlined=True)
 
     def legend(self) -> tuple[LegendEntry, ...]:
         return (LegendEntry("true ghost (G)", self._icon),)
 
     def _icon(self, target: Any, box: Any, line: int) -> None:
-        draw_ghost(self.pg, target, box, self.style.ghost_colour(0))
+        draw_ghost(self.pg, target, box, self.style.ghost_colour(0), outlined=True)
 
 
 class PacmanLayer(Layer):
