@@ -9,8 +9,8 @@ API
   per pane (``frames``; a single Frame is one pane), and how: ``sensor`` (formats readings;
   ``None`` shows numbers), ``num_ghosts`` (default: the beliefs' rows), ``cell`` (pixels per
   cell; ``None`` fits the board to about 1280 x 760 times ``zoom``), ``palette``
-  (:data:`~ghostbusters.display.colours.PALETTES`: ``"default"`` or the colour-blind-safe
-  ``"okabe-ito"``).
+  (:data:`~ghostbusters.display.colours.PALETTES`: ``"default"``, the colour-blind-safe
+  Okabe-Ito hues, or ``"bright"``).
 - :func:`render_frame` ``(spec) -> np.ndarray`` of shape ``(H, W, 3)``, dtype ``uint8``. It
   needs pygame but no display: it draws on an off-screen Surface (set
   ``SDL_VIDEODRIVER=dummy`` where there is no display at all). Renderers are kept for the
