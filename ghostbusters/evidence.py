@@ -11,6 +11,8 @@ The map of this module
 - :class:`HuntTurns` -- one turn of ``B`` hunts at once, as arrays: the batch form of
   :meth:`Evidence.hunt`, read by the batched exact filter (``run`` of many games, the vector
   env's beliefs); its row ``b`` is game ``b``'s :class:`Evidence`.
+- :class:`BustTurns` -- one step of ``B`` bust games at once: the batch form of
+  :meth:`Evidence.passage`, :meth:`Evidence.probe` and :meth:`Evidence.busted`.
 - :func:`reset_belief`, :func:`rule_out` -- the two rules every form of evidence applies: the
   reset belief (uniform over the cells not ruled out) and "a ruled-out cell, a captured
   ghost: likelihood 0".
@@ -427,6 +429,77 @@ class HuntTurns:
         """Game ``b``'s evidence (fresh arrays: the evidence freezes them)."""
         return Evidence.hunt(self.board, self.sensor, int(self.turn[b]), int(self.pacman[b]),
                              self.readings[b].copy(), self.captured[b].copy())
+
+
+class BustTurns:
+    """One step of ``B`` bust games at once (the batch form of :meth:`Evidence.passage`,
+    :meth:`Evidence.probe` and :meth:`Evidence.busted`, one kind of step for every row): row
+    ``b`` is the :class:`Evidence` its constructor makes (:meth:`game`).
+
+    Attributes
+    ----------
+    board, sensor : where and how the readings were taken.
+    turn : (B,) each game's time step.
+    captured : (B, G) the ghosts captured so far.
+    readings : (B, G) each ghost's reading, :data:`NO_READING` where it was not read.
+    sensed_at : (B,) the probed cell of each game (probes), else ``None``.
+    busted_at : (B,) the busted cell of each game (busts: no living ghost is on it), else
+        ``None``.
+    """
+
+    __slots__ = ("board", "busted_at", "captured", "readings", "sensed_at", "sensor", "turn")
+
+    def __init__(self, board: Board, sensor: Sensor, turn: np.ndarray, captured: np.ndarray,
+                 readings: np.ndarray | None = None, sensed_at: np.ndarray | None = None,
+                 busted_at: np.ndarray | None = None) -> None:
+        self.board, self.sensor, self.turn, self.captured = board, sensor, turn, captured
+        if readings is None or sensed_at is None:
+            readings = np.full(captured.shape, NO_READING, dtype=np.int64)
+        else:  # a captured ghost is not read (as in the one game's constructors)
+            readings = np.where(captured, NO_READING, readings)
+        self.readings, self.sensed_at, self.busted_at = readings, sensed_at, busted_at
+
+    def ruled_out_before(self) -> np.ndarray:
+        """(B, 1) no cell (``n``): without Pacman nothing rules a cell out before a move."""
+        return np.full((self.turn.shape[0], 1), self.board.n, dtype=np.int64)
+
+    def ruled_out(self) -> np.ndarray:
+        """(B, 1) the cell no living ghost is on now (the busted one), ``n`` for none."""
+        if self.busted_at is None:
+            return self.ruled_out_before()
+        return np.asarray(self.busted_at, dtype=np.int64)[:, None]
+
+    def reset_rows(self, games: np.ndarray) -> np.ndarray:
+        """(m, n) the reset belief of each of ``games``."""
+        return reset_belief(self.board.n, self.ruled_out()[games])
+
+    def likelihoods(self) -> np.ndarray:
+        """(B, G, n) ``P(this step's evidence | ghost on cell)``: the sensor's likelihood of
+        each reading at the probed cell (all 1 without a probe), 0 on the busted cell, a zero
+        row for a captured ghost."""
+        board, b, g = self.board, self.turn.shape[0], self.captured.shape[1]
+        if self.sensed_at is None:
+            like = np.ones((b, g, board.n))
+        else:
+            at = np.asarray(self.sensed_at, dtype=np.int64)
+            if board.n <= MANHATTAN_TABLE_CELLS:
+                dist = board.manhattan_table()[at]
+            else:
+                dist = np.stack([board.manhattan(int(c), keep=False) for c in at.tolist()])
+            table = self.sensor.table(board)
+            like = table[dist[:, None, :], np.maximum(self.readings, 0)[:, :, None]]
+        return rule_out(like, self.ruled_out(), self.captured)
+
+    def game(self, b: int) -> Evidence:
+        """Game ``b``'s evidence, by its one-game constructor (fresh arrays: it freezes them)."""
+        turn, captured = int(self.turn[b]), self.captured[b].copy()
+        if self.sensed_at is not None:
+            return Evidence.probe(self.board, self.sensor, turn, int(self.sensed_at[b]),
+                                  self.readings[b].copy(), captured)
+        if self.busted_at is not None:
+            return Evidence.busted(self.board, self.sensor, turn, int(self.busted_at[b]),
+                                   captured)
+        return Evidence.passage(self.board, self.sensor, turn, captured)
 
 
 def _fill(out: np.ndarray, value: float) -> np.ndarray:

@@ -4,18 +4,17 @@ The map of this module
 ----------------------
 - :func:`run_bust_comparison` -- plays ``games`` seeded bust games per (advisor, bust
   threshold), all on the same seeds (the same ghost starts and moves, readings drawn from the
-  same stream), over :func:`ghostbusters.experiments.compare.map_seeds`.
-- :func:`play_bust` -- one seed's work: every advisor follows its own advice to the end.
+  same stream), chunks of seeds over :func:`ghostbusters.experiments.compare.map_chunks`.
+- :func:`play_bust` -- a chunk of seeds' work: per advisor, the chunk's games at once through
+  the batched core (:func:`~ghostbusters.game.bust_batch.play_busts`), each following its
+  own advice to the end.
 - :class:`BustSummary`, :class:`BustComparison` -- the table (probes to bust every ghost with
   a 95% interval, misses, score, the share of games finished within ``max_actions``, and the
   probes saved against ``likely`` at the same threshold), JSON and CSV.
 
-Why a game at a time (unlike ``compare`` and ``compare --agents``): bust mode's turn is not
-the hunt's :class:`~ghostbusters.game.rules.Hunts` turn, and its evidence (a probe, a bust,
-time passing) exists only as one game's :class:`~ghostbusters.evidence.Evidence`; playing it
-over a batch needs those rules written once over a batch (with one game its batch of one),
-not a batched copy beside them. (And the games soon diverge: at one step one game probes
-while another busts or is over.)
+The games are played in batches (the results do not depend on the batch or the workers), so
+a game's seconds are its share of each step's time: the advice and the updates of every game
+in the batch that step, over those games.
 """
 
 from __future__ import annotations
@@ -29,9 +28,10 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
-from ghostbusters.experiments.compare import ResultFiles, map_seeds
-from ghostbusters.game.bust import BustGame
+from ghostbusters.experiments.compare import ResultFiles, map_chunks
+from ghostbusters.game.batch import DEFAULT_BATCH
 from ghostbusters.game.bust_advisor import PROBES, BustAdvisor
+from ghostbusters.game.bust_batch import BustResult, play_busts
 from ghostbusters.inference.spec import make_inference
 from ghostbusters.world import World
 
@@ -48,18 +48,13 @@ class BustPlan:
     max_actions: int = MAX_ACTIONS
 
 
-def play_bust(plan: BustPlan, seed: int) -> list[tuple[bool, int, int, int, float, int]]:
-    """Per run: ``(finished, probes, misses, score, seconds, actions)`` (the seconds are the
-    advice and the game's own updates together)."""
-    out = []
-    for probe, bust_at in plan.runs:
-        game = BustGame(plan.world, make_inference(plan.inference), seed)
-        start = time.perf_counter()
-        finished = BustAdvisor(probe, bust_at).play(game, plan.max_actions)
-        seconds = time.perf_counter() - start
-        actions = game.readings_taken + game.wrong_busts + int(game.busted.sum())
-        out.append((finished, game.readings_taken, game.wrong_busts, game.score, seconds, actions))
-    return out
+def play_bust(plan: BustPlan, seeds: Sequence[int]) -> list[list[BustResult]]:
+    """A chunk of seeds' work: per seed, per run, the :class:`BustResult` of its game, the
+    chunk's games played at once through the batched core (:func:`play_busts`)."""
+    per_run = [play_busts(plan.world, lambda: make_inference(plan.inference),
+                          BustAdvisor(probe, bust_at), seeds, plan.max_actions)
+               for probe, bust_at in plan.runs]
+    return [list(results) for results in zip(*per_run)]
 
 
 @dataclass(frozen=True)
@@ -107,6 +102,7 @@ def run_bust_comparison(
     max_actions: int = MAX_ACTIONS,
     workers: int = 1,
     on_game: Callable[[Any], None] | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> BustComparison:
     """Every probe rule at every bust threshold on seeds ``seed .. seed+games-1``."""
     if games < 1:
@@ -118,17 +114,20 @@ def run_bust_comparison(
             BustAdvisor(p, t)  # fail now, not in a worker
     make_inference(inference)
     runs = tuple((p, float(t)) for t in bust_at for p in probes)
+    if batch < 1:
+        raise GhostbustersError(f"batch must be at least 1 (got {batch})")
     plan = BustPlan(world, runs, inference, max_actions)
     start = time.perf_counter()
-    records = map_seeds(play_bust, plan, list(range(seed, seed + games)), workers, on_game)
-    table = np.array([[r[:4] for r in rec] for rec in records], dtype=np.float64)  # (games, runs, 4)
+    records = map_chunks(play_bust, plan, list(range(seed, seed + games)), workers, on_game, batch)
+    table = np.array([[(r.finished, r.probes, r.misses, r.score) for r in rec] for rec in records],
+                     dtype=np.float64)  # (games, runs, 4)
     means = {run: table[:, i, 1].mean() for i, run in enumerate(runs)}
     rows = []
     for i, (p, t) in enumerate(runs):
         probes_mean, ci, _ = mean_ci(table[:, i, 1])
         base = means.get(("likely", t))
-        seconds = sum(rec[i][4] for rec in records)
-        actions = sum(rec[i][5] for rec in records)
+        seconds = sum(rec[i].seconds for rec in records)
+        actions = sum(rec[i].actions for rec in records)
         rows.append(BustSummary(
             probe=p, bust_at=t, games=games, finished=float(table[:, i, 0].mean()),
             mean_probes=probes_mean, probes_ci95=ci, mean_misses=float(table[:, i, 2].mean()),

@@ -23,6 +23,7 @@ cell).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -30,6 +31,8 @@ import numpy as np
 from ghostbusters.board import Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.game.planners import model_groups, predict, reading_entropy
+from ghostbusters.models.ghosts import GhostModel
+from ghostbusters.models.sensors import Sensor
 
 if TYPE_CHECKING:
     from ghostbusters.game.bust import BustGame
@@ -43,8 +46,9 @@ CANDIDATES = 512
 
 
 def ghost_here(beliefs: np.ndarray) -> np.ndarray:
-    """(n,) ``1 - prod_g (1 - b_g(c))``: the chance that some ghost is on each cell."""
-    hit: np.ndarray = 1.0 - np.prod(1.0 - beliefs, axis=0)
+    """(..., n) ``1 - prod_g (1 - b_g(c))``: the chance that some ghost is on each cell, for
+    beliefs ``(..., G, n)``."""
+    hit: np.ndarray = 1.0 - np.prod(1.0 - beliefs, axis=-2)
     return hit
 
 
@@ -53,15 +57,17 @@ def distances(board: Board, cells: np.ndarray) -> np.ndarray:
     return np.stack([board.manhattan(int(c)) for c in cells.tolist()])
 
 
-def probe_information(sensor_table: np.ndarray, entropy_by_distance: np.ndarray,
-                      dist: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
-    """(k,) the expected information, summed over the ghosts, of a reading at each of the
-    ``k`` cells whose distance rows are ``dist`` (k, n), for beliefs ``(G, n)`` at the time of
-    the reading: ``sum_g H(colour_g) - sum_x b_g(x) H(colour | d(c, x))``."""
-    reading = beliefs[None, :, :] @ sensor_table[dist]  # (k, G, R): P(colour of ghost g)
+def probe_information(by_distance: np.ndarray, entropy: np.ndarray,
+                      beliefs: np.ndarray) -> np.ndarray:
+    """(B, k) the expected information, summed over the ghosts, of a reading at each of ``k``
+    cells, for ``B`` games' beliefs ``(B, G, n)`` at the time of the reading:
+    ``sum_g H(colour_g) - sum_x b_g(x) H(colour | d(c, x))``. ``by_distance`` (k, n, R) is
+    the sensor's table at each cell's distance to every cell, ``entropy`` (n, k) its
+    entropies."""
+    reading = beliefs[:, None, :, :] @ by_distance  # (B, k, G, R): P(colour of ghost g)
     with np.errstate(divide="ignore", invalid="ignore"):
-        h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=(1, 2))
-    gain: np.ndarray = h_reading - (beliefs @ entropy_by_distance[dist].T).sum(axis=0)
+        h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=(2, 3))
+    gain: np.ndarray = h_reading - (beliefs @ entropy).sum(axis=1)
     return gain
 
 
@@ -87,11 +93,20 @@ class BustAdvisor:
         self._game: BustGame | None = None
 
     def _start(self, game: BustGame) -> None:
-        """Tables for a new game: the ghosts' motion, the colour table, its entropies."""
         self._game = game
-        self._motion = [(m.table(game.board), rows) for m, rows in model_groups(game.ghost_models)]
-        self._table = game.sensor.table(game.board)
+        self._tables(game.board, game.ghost_models, game.sensor)
+
+    def _tables(self, board: Board, ghost_models: Sequence[GhostModel], sensor: Sensor) -> None:
+        """Tables for a board: the ghosts' motion, the colour table, its entropies and, on a
+        board small enough to probe every cell, each cell's table by distance to every cell."""
+        self._motion = [(m.table(board), rows) for m, rows in model_groups(ghost_models)]
+        self._table = sensor.table(board)
         self._entropy = reading_entropy(self._table)
+        self._board = board
+        self._every: tuple[np.ndarray, np.ndarray] | None = None
+        if board.n <= ALL_CELLS_LIMIT:
+            dist = distances(board, np.arange(board.n))
+            self._every = (self._table[dist], self._entropy[dist].T)
 
     def suggest(self, game: BustGame) -> Action:
         """``("bust", cell)`` when some ghost is likely enough there, else ``("probe", cell)``."""
@@ -99,19 +114,38 @@ class BustAdvisor:
             raise GhostbustersError("the game is over: nothing to suggest")
         if game is not self._game:
             self._start(game)
-        beliefs = game.beliefs
+        bust, cells = self.suggest_batch(game.beliefs[None])
+        return ("bust" if bust[0] else "probe"), int(cells[0])
+
+    def start_batch(self, board: Board, ghost_models: Sequence[GhostModel],
+                    sensor: Sensor) -> None:
+        """Advise games on ``board`` with these ghosts and sensor (:meth:`suggest_batch`)."""
+        self._game = None
+        self._tables(board, ghost_models, sensor)
+
+    def suggest_batch(self, beliefs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For ``B`` games' beliefs ``(B, G, n)`` (none over): whether each busts, and the cell
+        it busts or probes; game ``b``'s advice is :meth:`suggest` of game ``b`` alone."""
         here = ghost_here(beliefs)
-        best = int(np.argmax(here))
-        if here[best] >= self.bust_at:
-            return "bust", best
-        if self.probe == "likely":
-            return "probe", best
-        ahead = predict(self._motion, beliefs, 1)[1]  # a probe lets one time step pass first
-        n = game.board.n
-        cells = (np.arange(n) if n <= ALL_CELLS_LIMIT
-                 else np.argsort(-ghost_here(ahead), kind="stable")[:CANDIDATES])
-        gain = probe_information(self._table, self._entropy, distances(game.board, cells), ahead)
-        return "probe", int(cells[int(np.argmax(gain))])
+        best = np.argmax(here, axis=1)
+        bust = here[np.arange(best.size), best] >= self.bust_at
+        cells = best.copy()
+        if self.probe == "likely" or bust.all():
+            return bust, cells
+        probing = np.flatnonzero(~bust)
+        ahead = np.ascontiguousarray(  # a probe lets one time step pass first
+            predict(self._motion, beliefs[probing].swapaxes(0, 1), 1)[1].swapaxes(0, 1))
+        if self._every is not None:  # every cell a candidate, the same tables for every game
+            by_distance, entropy = self._every
+            gain = probe_information(by_distance, entropy, ahead)
+            cells[probing] = np.argmax(gain, axis=1)
+            return bust, cells
+        for i, b in enumerate(probing.tolist()):  # the most likely cells, game by game
+            candidates = np.argsort(-ghost_here(ahead[i]), kind="stable")[:CANDIDATES]
+            dist = distances(self._board, candidates)
+            gain = probe_information(self._table[dist], self._entropy[dist].T, ahead[i][None])
+            cells[b] = candidates[int(np.argmax(gain[0]))]
+        return bust, cells
 
     def play(self, game: BustGame, max_actions: int = 2000) -> bool:
         """Follow the advice until every ghost is busted (True) or ``max_actions`` run out."""
