@@ -40,7 +40,8 @@ def test_probe_information_is_the_mutual_information_summed_over_ghosts():
     table = Colour().table(board)
     beliefs = _random_beliefs(np.random.default_rng(1), 2, board.n)
     cells = np.array([0, 17, 35, 69])
-    gain = probe_information(table, reading_entropy(table), distances(board, cells), beliefs)
+    dist = distances(board, cells)
+    gain = probe_information(table[dist], reading_entropy(table)[dist].T, beliefs[None])[0]
     for k, c in enumerate(cells):
         total = 0.0
         for g in range(2):  # I(X; R) = sum_x,r P(x) P(r|x) log(P(r|x) / P(r)), by loops

@@ -60,10 +60,12 @@ class ExactBusts:
         self.filter.resets[rows] = 0
 
     def elapse(self, rows: np.ndarray, turns: BustTurns) -> None:
-        self.filter.elapse(turns.ruled_out_before(), turns.captured, turns.reset_rows, rows)
+        if rows.size:  # (the filter's tables take at least one row)
+            self.filter.elapse(turns.ruled_out_before(), turns.captured, turns.reset_rows, rows)
 
     def observe(self, rows: np.ndarray, turns: BustTurns) -> None:
-        self.filter.observe(turns.likelihoods(), turns.captured, turns.reset_rows, rows)
+        if rows.size:
+            self.filter.observe(turns.likelihoods(), turns.captured, turns.reset_rows, rows)
 
     def beliefs(self, rows: np.ndarray) -> np.ndarray:
         out: np.ndarray = self.filter.beliefs[rows]
