@@ -8,7 +8,7 @@ import pytest
 
 from ghostbusters.evidence import BustTurns, Evidence
 from ghostbusters.experiments.bust_compare import run_bust_comparison
-from ghostbusters.game.bust import Busts, BustGame
+from ghostbusters.game.bust import BustGame, Busts
 from ghostbusters.game.bust_advisor import BustAdvisor
 from ghostbusters.game.bust_batch import ExactBusts, play_busts
 from ghostbusters.game.rules import streams
@@ -100,7 +100,10 @@ def test_diverging_rows_keep_each_games_beliefs_and_state():
         beliefs.elapse(waiting, busts.time_step(waiting))
         for b in playing.tolist():
             game = alone[b]
-            [game.probe, game.bust, lambda c: game.wait()][kinds[b]](int(cells[b]))
+            if kinds[b] == 2:
+                game.wait()
+            else:
+                (game.probe, game.bust)[kinds[b]](int(cells[b]))
         for b, game in enumerate(alone):
             assert np.array_equal(beliefs.beliefs(np.array([b]))[0], game.beliefs)
             assert np.array_equal(busts.ghosts[b], game.ghosts)

@@ -74,7 +74,7 @@ class Busts:
     @property
     def won(self) -> np.ndarray:
         """(B,) every ghost busted."""
-        won: np.ndarray = (self.ghosts < 0).all(axis=1)
+        won: np.ndarray = np.asarray((self.ghosts < 0).all(axis=1))
         return won
 
     def start(self, rows: np.ndarray, generators: list[np.random.Generator]) -> None:
@@ -178,7 +178,7 @@ class BustGame:
         self.rng = rng.world
         self.busts = Busts(world, 1)
         self.busts.start(_ONE, [rng.world])
-        self.ghosts = self.busts.ghosts[0]  # the batch's row (its array is never replaced)
+        self.ghosts: np.ndarray = self.busts.ghosts[0]  # the batch's row (its array is never replaced)
         self.readings: tuple[int | None, ...] = tuple(None for _ in self.ghost_models)
         self.probes: list[tuple[int, tuple[int | None, ...]]] = []
         self.evidence: Evidence | None = None
