@@ -152,7 +152,8 @@ def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
               disable=not show, leave=False) as bar:
         result = run_bust_comparison(world, args.games, args.seed,
                                      bust_at=args.bust_at, inference=inference, workers=workers,
-                                     on_game=lambda _game: bar.update(1))
+                                     on_game=lambda _game: bar.update(1),
+                                     batch=batch_size([inference], world, {}, workers))
     cfg = result.config
     print(f"bust mode on {cfg['layout']} ({cfg['cells']} cells), {len(cfg['ghosts'])} "
           f"{'/'.join(sorted(set(cfg['ghosts'])))} ghost(s), {cfg['sensor']}, {inference} "
