@@ -7,8 +7,11 @@ The map of this module
   probes where the colour reading is expected to tell the most about the ghosts;
   ``probe="likely"`` (the baseline) probes the most likely ghost cell. Both bust the most
   likely cell once some ghost is there with probability at least ``bust_at``.
+  ``suggest_batch(beliefs)`` is the same advice for the rows of a batch of games
+  (``compare --bust``); ``suggest`` is its batch of one.
 - :func:`ghost_here` -- ``P(at least one living ghost on cell c)`` for every cell.
-- :func:`probe_information` -- the expected information (nats) of a probe at every cell.
+- :func:`probe_information` -- the expected information (nats) of a probe at every cell,
+  for a batch of games' beliefs.
 
 What the advisor knows
 ----------------------
