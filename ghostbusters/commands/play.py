@@ -36,6 +36,7 @@ from ghostbusters.cli import (
     registry_help,
     world_from_args,
 )
+from ghostbusters.display.colours import PALETTES
 from ghostbusters.display.shell import VIEWS
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import path_kind
@@ -385,7 +386,7 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zoom", type=bounded_float(0, MAX_ZOOM), default=1.0,
                    help=f"scale the cells, at most {MAX_ZOOM:g} (default 1: fit the screen)")
     p.add_argument("--show-ghosts", action="store_true", help="draw the true ghosts")
-    p.add_argument("--palette", default="default", choices=("default", "okabe-ito", "bright"),
+    p.add_argument("--palette", default="default", choices=tuple(PALETTES),
                    help="the ghosts' hues: default (= okabe-ito, colour-blind safe), or bright")
     p.add_argument("--force", action="store_true",
                    help="replace output files (--record, the snapshot) that already exist")
