@@ -46,7 +46,7 @@ DEFAULT_STEP_TIMEOUT = 60.0
 COMMAND_MODULES: list[str] = ["ghostbusters.commands.compare", "ghostbusters.commands.play",
                                "ghostbusters.commands.replay", "ghostbusters.commands.grade",
                                "ghostbusters.commands.fingerprint", "ghostbusters.commands.plugins",
-                               "ghostbusters.commands.sweep"]
+                               "ghostbusters.commands.sweep", "ghostbusters.commands.serve"]
 
 
 class RegistryChoices:

@@ -1,0 +1,16 @@
+"""The board in a web page: ``ghostbusters serve`` (the ``[web]`` extra: Starlette, uvicorn).
+
+- :mod:`~ghostbusters.web.protocol` -- the messages a page may send (a schema each, checked
+  before anything acts on them) and the ones the server sends back.
+- :mod:`~ghostbusters.web.session` -- one session per browser tab: the very view object the
+  pygame window uses (:mod:`ghostbusters.display.shell`'s views), drawn on an off-screen
+  Surface; a page's keys and clicks go through the view's own key table and click handler,
+  and the frame its one renderer drew goes back as a PNG, with a small JSON state. The
+  :class:`~ghostbusters.web.session.SessionManager` bounds them and calls an optional observer.
+- :mod:`~ghostbusters.web.app` -- the ASGI app (``create_app``): the page, its static files
+  (from this package only) and the ``/ws`` websocket; :func:`~ghostbusters.web.app.serve`
+  runs it under uvicorn.
+- ``static/`` -- the page (HTML, JS, CSS): it draws the frames it is sent and forwards input.
+
+Nothing below this package imports it; it imports Starlette and uvicorn only when serving.
+"""
