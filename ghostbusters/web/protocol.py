@@ -91,17 +91,17 @@ def parse(raw: str | bytes | None, max_bytes: int = DEFAULT_MAX_MESSAGE) -> dict
     for name, (cls, low, high) in fields.items():
         if name not in message:
             raise ProtocolError(f"{kind}: the field {name!r} is missing")
-        value: Any = message[name]
+        value = message[name]
         if value is None and (kind, name) in NULLABLE:
             continue
         # bool is an int in Python: a flag must be a bool, a number must not be one.
-        if type(value) is not cls:
+        if not isinstance(value, cls) or isinstance(value, bool) != (cls is bool):
             raise ProtocolError(f"{kind}.{name}: not a {cls.__name__}")
-        size = len(value) if cls is str else int(value)
+        size = len(value) if isinstance(value, str) else int(value)
         if not low <= size <= high:
             what = "length" if cls is str else "value"
             raise ProtocolError(f"{kind}.{name}: {what} outside {low}..{high}")
-        if cls is str and not value.isprintable():
+        if isinstance(value, str) and not value.isprintable():
             raise ProtocolError(f"{kind}.{name}: unprintable characters")
     if kind == "mouse" and message["action"] not in MOUSE_ACTIONS:
         raise ProtocolError(f"mouse.action: not one of {', '.join(MOUSE_ACTIONS)}")
