@@ -97,7 +97,7 @@ def parse(raw: str | bytes | None, max_bytes: int = DEFAULT_MAX_MESSAGE) -> dict
         # bool is an int in Python: a flag must be a bool, a number must not be one.
         if not isinstance(value, cls) or isinstance(value, bool) != (cls is bool):
             raise ProtocolError(f"{kind}.{name}: not a {cls.__name__}")
-        size = len(value) if isinstance(value, str) else int(value)
+        size = len(value) if isinstance(value, str) else int(value) if isinstance(value, int) else 0
         if not low <= size <= high:
             what = "length" if cls is str else "value"
             raise ProtocolError(f"{kind}.{name}: {what} outside {low}..{high}")
