@@ -28,6 +28,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
+from functools import partial
 from importlib import resources
 from typing import Any
 
@@ -183,14 +184,21 @@ class Connection:
         loop = asyncio.get_running_loop()
         self.flood = Flood(server.settings.rate, server.settings.burst, loop.time)
 
-    async def send_update(self, state: dict[str, Any], png: bytes | None) -> None:
+    async def push(self, work: Callable[[], tuple[dict[str, Any], bytes | None] | None]
+                   ) -> dict[str, Any] | None:
+        """Run ``work`` (a session's step, giving its state and new frame, or ``None``: nothing
+        to send) on the worker thread and send what it gives; one at a time, so the page gets
+        states and frames in the order they were made. The state sent, if any."""
         async with self.lock:
-            if self.closed:
-                return
+            made = await self.server.run(work)
+            if made is None or self.closed:
+                return None
+            state, png = made
             # Says whether a frame follows (else the page's canvas shows this state already).
             await self.ws.send_text(protocol.dumps({**state, "frame": png is not None}))
             if png is not None:
                 await self.ws.send_bytes(png)
+            return state
 
     async def close(self, code: int, reason: str) -> None:
         if self.closed:
@@ -245,22 +253,32 @@ async def session_socket(websocket: Any) -> None:
         if session is None:
             return
         if session.moves_by_itself:
-            ticker = asyncio.create_task(_tick(server, conn, session))
-        while True:
-            message = await conn.receive()
-            if message is None:
-                break
-            if message["kind"] == "hello":
-                raise ProtocolError("hello twice")
-            session.touch()
-            await server.run(session.apply, message)
-            state, png = await server.run(session.update)
-            await conn.send_update(state, png)
-            server.manager.heard(session, state)
-            if session.ended:
-                server.manager.drop(session.token)
-                await _end(session, "you quit (Q); reload the page for a new game")
-                break
+            ticker = asyncio.create_task(_tick(conn, session))
+        # Messages are read (and counted against the rate) as they arrive and applied in
+        # batches: a burst of presses costs one frame, and a flood is seen when it comes.
+        inbox: asyncio.Queue[Any] = asyncio.Queue()
+        reader = asyncio.create_task(_read(conn, inbox))
+        try:
+            while True:
+                batch = [await inbox.get()]
+                while not inbox.empty() and batch[-1] is not None:
+                    batch.append(inbox.get_nowait())
+                if isinstance(batch[-1], BaseException):
+                    raise batch[-1]
+                messages = [m for m in batch if m is not None]
+                if messages:
+                    session.touch()
+                    state = await conn.push(partial(session.step, messages))
+                    if state is not None:
+                        server.manager.heard(session, state)
+                if batch[-1] is None or conn.closed:
+                    break
+                if session.ended:
+                    server.manager.drop(session.token)
+                    await _end(session, "you quit (Q); reload the page for a new game")
+                    break
+        finally:
+            reader.cancel()
     except ProtocolError as exc:
         log.warning("closed %s: %s", conn.peer, exc)
         await conn.close(exc.code, str(exc))
@@ -312,13 +330,30 @@ async def _join(server: Server, conn: Connection, hello: dict[str, Any]) -> Sess
     await conn.ws.send_text(protocol.dumps({
         "kind": "welcome", "token": session.token, "resumed": resumed, "view": session.view.name,
         "name": session.name, "keys": session.key_table()}))
-    state, png = await server.run(session.resend)
-    await conn.send_update(state, png)
-    manager.heard(session, state)
+    state = await conn.push(session.resend)
+    if state is not None:
+        manager.heard(session, state)
     return session
 
 
-async def _tick(server: Server, conn: Connection, session: Session) -> None:
+async def _read(conn: Connection, inbox: asyncio.Queue[Any]) -> None:
+    """Put the page's checked messages in ``inbox``; then ``None`` (the page went away) or
+    the :class:`ProtocolError` that ends the connection."""
+    try:
+        while True:
+            message = await conn.receive()
+            if message is not None and message["kind"] == "hello":
+                raise ProtocolError("hello twice")
+            inbox.put_nowait(message)
+            if message is None:
+                return
+    except ProtocolError as exc:
+        inbox.put_nowait(exc)
+    except Exception:  # noqa: BLE001 - the page went away
+        inbox.put_nowait(None)
+
+
+async def _tick(conn: Connection, session: Session) -> None:
     """Run the view's clock (an agent's turns, a replay's play) while the page is connected."""
     loop = asyncio.get_running_loop()
     at = loop.time()
@@ -326,12 +361,10 @@ async def _tick(server: Server, conn: Connection, session: Session) -> None:
         fps = max(1.0, min(MAX_TICK_RATE, float(getattr(session.view, "fps", 1.0) or 1.0)))
         await asyncio.sleep(1.0 / fps)
         now = loop.time()
-        steps = await server.run(session.tick, now - at)
+        state = await conn.push(partial(session.tick_update, now - at))
         at = now
-        if steps:
-            state, png = await server.run(session.update)
-            await conn.send_update(state, png)
-            server.manager.heard(session, state)
+        if state is not None:
+            conn.server.manager.heard(session, state)
 
 
 def create_app(settings: Settings, extra_routes: Sequence[Any] = (), observer: Any = None,

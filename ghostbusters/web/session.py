@@ -178,9 +178,17 @@ class Session:
                 self.view.key(key.names[0])
                 return
 
-    def tick(self, seconds: float) -> int:
-        """Let ``seconds`` pass on the view's clock; the steps it took."""
-        return int(self.view.tick(seconds))
+    def step(self, messages: list[dict[str, Any]]) -> tuple[dict[str, Any], bytes | None]:
+        """Apply ``messages`` in order; then :meth:`update`."""
+        for message in messages:
+            self.apply(message)
+            if self.ended:
+                break
+        return self.update()
+
+    def tick_update(self, seconds: float) -> tuple[dict[str, Any], bytes | None] | None:
+        """Let ``seconds`` pass on the view's clock; :meth:`update` if it moved, else ``None``."""
+        return self.update() if self.view.tick(seconds) else None
 
     # -- output (the worker thread) ---------------------------------------------------------
 
