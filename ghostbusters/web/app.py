@@ -398,7 +398,10 @@ def create_app(settings: Settings, extra_routes: Sequence[Any] = (), observer: A
             reaper.cancel()
             server.close()
 
-    routes = [Route("/", page), Route("/static/{name}", static),
+    async def no_icon(request: Request) -> Response:
+        return Response(status_code=204)
+
+    routes = [Route("/", page), Route("/static/{name}", static), Route("/favicon.ico", no_icon),
               WebSocketRoute("/ws", session_socket), *extra_routes]
     app = Starlette(routes=routes, lifespan=lifespan)
     app.state.server = server

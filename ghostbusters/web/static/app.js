@@ -70,11 +70,14 @@ function onFrame(blob) {
 }
 
 function keyButtons(rows) {
-  // One button per key a row's label names ("G", "[ / ]", "Shift+D"...): a press of that key.
+  // Per row of the view's key table: a button for each key its label names ("G", "[ / ]",
+  // "Shift+D"...), which presses that key, then what the row does.
   const nav = document.getElementById("keys");
   nav.replaceChildren();
   for (const row of rows) {
     if (!row.label) continue;
+    const group = document.createElement("span");
+    group.className = "row";
     for (const part of row.label.split(" / ")) {
       let key = null;
       if (LABEL_NAMES[part]) key = [LABEL_NAMES[part], "", false];
@@ -83,13 +86,14 @@ function keyButtons(rows) {
       if (!key) continue;
       const button = document.createElement("button");
       button.type = "button";
+      button.textContent = part;
       button.title = row.action;
-      button.innerHTML = "<b></b>";
-      button.firstChild.textContent = part;
-      button.append(row.action);
       button.addEventListener("click", () => { pressKey(...key); canvas.focus(); });
-      nav.append(button);
+      group.append(button);
     }
+    if (!group.childElementCount) continue;
+    group.append(row.action);
+    nav.append(group);
   }
 }
 
