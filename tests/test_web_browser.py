@@ -183,3 +183,20 @@ def test_a_bust_game_played_by_clicks_ends_as_the_engine(browser, bust_url, pyga
     assert state["result"]["readings"] == 4 and state["result"]["misses"] == 1
     assert state["beliefs"] == digest(engine.beliefs)
     page.close()
+
+
+def test_a_reload_resumes_the_tabs_game_and_a_new_tab_starts_its_own(browser, hunt_url):
+    _, moves, _ = greedy_game(3)
+    page = open_page(browser, hunt_url)
+    for turn, move in enumerate(moves[:2], 1):
+        page.keyboard.press(MOVE_BROWSER[move])
+        before = wait_drawn(page, turn)
+    page.reload()
+    page.wait_for_function("window.ghostbusters.frames > 0", timeout=WAIT)
+    again = wait_drawn(page, 2)
+    assert page.evaluate("window.ghostbusters.welcome.resumed")
+    assert again["beliefs"] == before["beliefs"]
+    other = open_page(browser, hunt_url)
+    assert drawn(other)["turn"] == 0 and not other.evaluate("window.ghostbusters.welcome.resumed")
+    other.close()
+    page.close()

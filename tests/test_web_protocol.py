@@ -180,6 +180,19 @@ def test_a_reload_resumes_its_game_and_another_tab_gets_its_own(app):
             assert fresh["turn"] == 0
 
 
+def test_a_second_connection_with_the_token_takes_the_game_over(app):
+    with TestClient(app) as client:
+        with client.websocket_connect("/ws") as first, client.websocket_connect("/ws") as second:
+            welcome, _ = join(first)
+            press(first)
+            _, state = join(second, welcome["token"])  # a reload whose old page lingers
+            assert state["turn"] == 1
+            assert json.loads(first.receive_text()) == {
+                "kind": "bye", "reason": "this game was opened in another tab"}
+            assert close_of(first)[0] == protocol.NORMAL
+            assert press(second)["turn"] == 2
+
+
 def test_a_stale_or_forged_token_gets_a_new_game(app):
     with TestClient(app) as client, client.websocket_connect("/ws") as ws:
         welcome, state = join(ws, token="not-a-token-of-this-server")

@@ -225,10 +225,10 @@ class Session:
         return state, self._last_frame
 
     def key_table(self) -> list[dict[str, Any]]:
-        """The view's key table for the page's buttons and key filter: each row's label,
-        what it does, the pygame key names and typed characters it answers to."""
+        """The view's key table for the page's buttons: each row's label, what it does, the
+        pygame key names and typed characters it answers to, the view's method it calls."""
         return [{"label": k.label, "action": k.action, "names": list(k.names),
-                 "chars": list(k.chars)} for k in self.view.KEYS]
+                 "chars": list(k.chars), "method": k.method} for k in self.view.KEYS]
 
     # -- the observer (the event loop) ------------------------------------------------------
 

@@ -94,6 +94,12 @@ function keyButtons(rows) {
     if (!group.childElementCount) continue;
     group.append(row.action);
     nav.append(group);
+    if (row.method === "arm") {  // what the session makes of a shift-click (session.py)
+      const note = document.createElement("span");
+      note.className = "row";
+      note.textContent = "Shift+click: bust at once";
+      nav.append(note);
+    }
   }
 }
 
