@@ -164,6 +164,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "seeded game, with the board's keys, clicks, help and live controls. The "
                     "options choose what is played, as for 'ghostbusters play'.")
     play._display_arguments(p)
+    for action in p._actions:  # play's --force is for the files it writes; serve writes none
+        if action.dest == "force":
+            action.help = argparse.SUPPRESS
     p.add_argument("--fps", type=bounded_float(play.MIN_FPS, play.MAX_FPS, low_open=False),
                    default=8.0, help="agent turns per second, replayed turns with --replay "
                                      "(default 8)")
