@@ -278,3 +278,33 @@ def test_the_observer_hears_joins_turns_and_the_end_and_setup_for_picks_the_seed
     assert [c[1] for c in heard.calls if c[0] == "turn"] == list(range(len(moves) + 1))
     assert heard.calls[-1] == ("end", True, result.score)
     assert sum(c[0] == "end" for c in heard.calls) == 1
+
+
+def test_an_agent_plays_by_itself_and_the_page_is_sent_each_turn():
+    app = build_app(args_for("--seed", "3", "--agent", "greedy", "--fps", "30"))
+    result, _, beliefs = greedy_game(3)
+    with TestClient(app) as client, client.websocket_connect("/ws") as ws:
+        join(ws)
+        turns, state = [], {"over": False}
+        while not state["over"]:
+            state = json.loads(ws.receive_text())
+            if state["frame"]:
+                ws.receive_bytes()
+            turns.append(state["turn"])
+    assert turns == sorted(turns) and turns[-1] == result.moves
+    assert state["score"] == result.score and state["beliefs"] == beliefs
+
+
+def test_renew_starts_a_new_game_in_a_session_and_sends_it():
+    heard = Heard()
+    app = create_app(settings_from(args_for("--seed", "3")), observer=heard)
+    server = app.state.server
+    with TestClient(app) as client, client.websocket_connect("/ws") as ws:
+        welcome, _ = join(ws)
+        assert press(ws)["turn"] == 1
+        assert client.portal.call(server.renew, welcome["token"], GameSetup(8))
+        state = json.loads(ws.receive_text())
+        assert (state["seed"], state["turn"]) == (8, 0) and state["frame"]
+        ws.receive_bytes()
+        assert not client.portal.call(server.renew, "no-such-token", GameSetup(8))
+    assert heard.calls[-1] == ("turn", 0, 8)

@@ -163,6 +163,13 @@ def test_bad_options_fail_before_serving_in_one_line(capsys, argv, message):
     assert err.count("\n") == 1 and message in err and "serving" not in out
 
 
+def test_max_sessions_games_must_fit_the_memory_budget(capsys):
+    argv = ["--memory-budget", "200M", "serve", "--layout", "open:100x100:4", "--port", "0"]
+    assert main([*argv, "--max-sessions", "100"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "once in each of 100 games (--max-sessions)" in err
+
+
 def test_a_port_in_use_is_one_line(capsys):
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))

@@ -18,7 +18,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ghostbusters.cli import bounded_float, bounded_int
+from ghostbusters.cli import (
+    bounded_float,
+    bounded_int,
+    check_inference_budget,
+    inference_need,
+    inference_options,
+)
 from ghostbusters.commands import play
 from ghostbusters.errors import GhostbustersError
 
@@ -45,6 +51,7 @@ def view_maker(args: argparse.Namespace) -> Callable[[Any, Any], Any]:
     args.layout = args.layout or play.HUNT_LAYOUT
     specs = list(args.compare) if args.compare else [args.inference]
     setup = play._setup(args, specs, cls)
+    _check_sessions(args, specs, setup.world)
 
     def make(game: Any, screen: Any) -> Any:
         return make_play_window(dataclasses.replace(setup, seed=game.seed), screen)
@@ -52,8 +59,21 @@ def view_maker(args: argparse.Namespace) -> Callable[[Any, Any], Any]:
     return make
 
 
+def _check_sessions(args: argparse.Namespace, specs: Sequence[str], world: Any) -> None:
+    """Refuse, before serving, ``--max-sessions`` games whose modules would not fit the
+    memory budget together (``play`` checked one)."""
+    sessions = getattr(args, "max_sessions", 1)
+    if sessions > 1:
+        options = inference_options(args)
+        one = sum(inference_need(s, world.board.n, world.num_ghosts, options) for s in specs)
+        check_inference_budget(specs, world.board, world.num_ghosts, options,
+                               extra=(sessions - 1) * one,
+                               extra_what=f", once in each of {sessions} games (--max-sessions)")
+
+
 def _bust_maker(args: argparse.Namespace) -> Callable[[Any, Any], Any]:
-    play._bust_window(args)  # checks the options (and settles the map and ghosts)
+    window, _ = play._bust_window(args)  # checks the options (and settles the map and ghosts)
+    _check_sessions(args, [args.inference], window.game.world)
 
     def make(game: Any, screen: Any) -> Any:
         own = copy.copy(args)

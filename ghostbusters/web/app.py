@@ -2,6 +2,8 @@
 
 - :func:`load_web` -- Starlette and uvicorn, or a one-line error naming the ``web`` extra.
 - :class:`Settings` -- what the server plays (a view maker, the seed) and its bounds.
+- :class:`Server` -- what one app holds: the settings, the sessions, the worker thread;
+  :meth:`Server.renew` starts a new game in a session (a classroom's "next game").
 - :func:`create_app` -- the Starlette app: ``/`` the page, ``/static/NAME`` its files (a fixed
   list, read from this package), ``/ws`` a session per connection (:func:`session_socket`),
   and ``extra_routes`` (a classroom's). ``observer`` and ``setup_for`` go to the
@@ -137,6 +139,19 @@ class Server:
             self.worker = ThreadPoolExecutor(1, thread_name_prefix="ghostbusters-view")
             await asyncio.get_running_loop().run_in_executor(self.worker, _start_pygame)
         return await asyncio.get_running_loop().run_in_executor(self.worker, fn, *args)
+
+    async def renew(self, token: str, setup: GameSetup) -> bool:
+        """Start a new game for ``setup`` in the session of ``token`` (a classroom's "next
+        game"), and send its page the new state and frame; False if there is no such session."""
+        session = self.manager.find(token)
+        if session is None:
+            return False
+        work = partial(session.renew, setup, self.manager.make_view)
+        conn = session.connection
+        state = await conn.push(work) if conn is not None else (await self.run(work))[0]
+        if state is not None:
+            self.manager.heard(session, state)
+        return True
 
     def close(self) -> None:
         if self.worker is not None:

@@ -114,18 +114,26 @@ class Session:
         self.pg = load_pygame()
         self.token = token
         self.name = name
-        self.setup = setup
         self.clock = clock
         self.last_seen = clock()
+        self.connection: Any = None  # the page's connection, while one is open
+        self.ended = ""  # why the session is over (the player quit), once it is
+        self._last_key: tuple[Any, ...] | None = None
+        self._reported_end: dict[str, Any] | None = None
+        self._build(setup, make_view)
+
+    def _build(self, setup: GameSetup, make_view: ViewMaker) -> None:
+        self.setup = setup
         self.view: Any = make_view(setup, self.pg.Surface((1, 1)))
         self.view.offscreen = False  # drawn as in a window: its hint, its camera
         self.view.screen = self.pg.Surface(self.view.size)
-        self.connection: Any = None  # the page's connection, while one is open
-        self.ended = ""  # why the session is over (the player quit), once it is
-        self.turns = 0  # turns heard by the observer
         self._last_frame = b""
-        self._last_key: tuple[Any, ...] | None = None
-        self._reported_end: dict[str, Any] | None = None
+
+    def renew(self, setup: GameSetup, make_view: ViewMaker) -> tuple[dict[str, Any], bytes]:
+        """A new game for this tab (a classroom's "next game"): the view built again for
+        ``setup``; the state and the frame to send."""
+        self._build(setup, make_view)
+        return self.resend()
 
     @property
     def moves_by_itself(self) -> bool:
