@@ -308,3 +308,23 @@ def test_renew_starts_a_new_game_in_a_session_and_sends_it():
         ws.receive_bytes()
         assert not client.portal.call(server.renew, "no-such-token", GameSetup(8))
     assert heard.calls[-1] == ("turn", 0, 8)
+
+
+def test_a_page_gone_mid_move_and_a_failing_observer_affect_no_other_game(caplog):
+    class Broken:
+        def on_turn(self, token, state):
+            raise RuntimeError("the classroom's database is locked")
+
+    caplog.set_level(logging.WARNING, "ghostbusters.web")
+    app = create_app(settings_from(args_for("--seed", "3")), observer=Broken())
+    with TestClient(app) as client:
+        with client.websocket_connect("/ws") as good:
+            join(good)
+            with client.websocket_connect("/ws") as gone:
+                join(gone)
+                for _ in range(5):
+                    gone.send_text(json.dumps(RIGHT))
+            # `gone` closed with its moves in flight; `good` plays on
+            assert [press(good)["turn"] for _ in range(3)] == [1, 2, 3]
+    lines = {r.getMessage() for r in caplog.records if r.name == "ghostbusters.web"}
+    assert lines == {"the observer's on_turn failed: RuntimeError: the classroom's database is locked"}

@@ -331,7 +331,8 @@ async def _join(server: Server, conn: Connection, hello: dict[str, Any]) -> Sess
             await conn.bye(str(exc))
             return None
         try:
-            session = await server.run(manager.create, token, hello["name"].strip())
+            name = hello["name"].strip()
+            session = await server.run(manager.create, token, name, manager.setup_for(token, name))
         finally:
             manager.release()
         manager.add(session)

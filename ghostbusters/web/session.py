@@ -21,6 +21,7 @@ a view from one worker thread (:mod:`ghostbusters.web.app`), the manager's from 
 from __future__ import annotations
 
 import hashlib
+import logging
 import secrets
 import time
 from collections.abc import Callable
@@ -34,6 +35,8 @@ from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.display.render import surface_rgb
 from ghostbusters.display.window_base import WHEEL_ZOOM, BoardWindow
 from ghostbusters.errors import GhostbustersError
+
+log = logging.getLogger("ghostbusters.web")
 
 
 @dataclass(frozen=True)
@@ -300,9 +303,9 @@ class SessionManager:
         """A reserved token's session was added, or will never be."""
         self.pending = max(0, self.pending - 1)
 
-    def create(self, token: str, name: str) -> Session:
-        """A new session for ``token`` (call from the worker thread: it builds a view)."""
-        setup = self.setup_for(token, name)
+    def create(self, token: str, name: str, setup: GameSetup) -> Session:
+        """A new session for ``token`` playing ``setup`` (from :attr:`setup_for`, called on
+        the event loop); call this on the worker thread: it builds a view."""
         return Session(token, name, setup, self.make_view, self.clock)
 
     def add(self, session: Session) -> None:
@@ -336,6 +339,12 @@ class SessionManager:
             self._call("on_game_end", session.token, result)
 
     def _call(self, hook: str, *args: Any) -> None:
+        """The observer's ``hook``; a failure there is logged in one line, the game goes on."""
         method = getattr(self.observer, hook, None)
-        if method is not None:
+        if method is None:
+            return
+        try:
             method(*args)
+        except Exception as exc:  # noqa: BLE001 - an observer's bug must not end a game
+            log.warning("the observer's %s failed: %s: %s", hook, type(exc).__name__,
+                        str(exc).splitlines()[0] if str(exc) else "")
