@@ -17,7 +17,8 @@ is made otherwise, if there is room); then every message is checked
 and frame are sent back. A message that breaks the protocol, or more than ``rate`` a second
 (after a burst), closes that connection with the reason and the server logs one line; the
 session stays, for a reload. All view work runs on one worker thread (pygame is not
-thread-safe), so the event loop only moves bytes and a bad or slow page holds up no other.
+thread-safe) and PNG encoding on two more (zlib lets go of the GIL), so the event loop only
+moves bytes and a bad or slow page holds up no other.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from functools import partial
 from importlib import resources
 from typing import Any
 
+from ghostbusters.display.png import encode_rgb
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.web import protocol
 from ghostbusters.web.protocol import ProtocolError
@@ -51,6 +53,8 @@ HEADERS = {"Content-Security-Policy": "default-src 'self'; img-src 'self' blob: 
            "Referrer-Policy": "no-referrer"}
 #: The largest websocket frame uvicorn reads at all (the protocol's limit is far lower).
 TRANSPORT_MAX = 64 * 1024
+#: Threads that encode frames as PNG (zlib runs without the GIL).
+ENCODERS = 2
 #: How often a view with a clock is ticked at most (frames a second).
 MAX_TICK_RATE = 30.0
 
@@ -132,6 +136,7 @@ class Server:
         self.manager = SessionManager(settings.make_view, settings.seed, settings.max_sessions,
                                       settings.idle_timeout, observer, setup_for)
         self.worker: ThreadPoolExecutor | None = None
+        self.encoder: ThreadPoolExecutor | None = None
 
     async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
         """``fn(*args)`` on the worker thread (every call that touches a view or pygame)."""
@@ -153,10 +158,17 @@ class Server:
             self.manager.heard(session, state)
         return True
 
+    async def encode(self, rgb: Any) -> bytes:
+        """``rgb`` as PNG bytes, on the encoder threads."""
+        if self.encoder is None:
+            self.encoder = ThreadPoolExecutor(ENCODERS, thread_name_prefix="ghostbusters-png")
+        return await asyncio.get_running_loop().run_in_executor(self.encoder, encode_rgb, rgb)
+
     def close(self) -> None:
-        if self.worker is not None:
-            self.worker.shutdown(wait=False, cancel_futures=True)
-            self.worker = None
+        for pool in (self.worker, self.encoder):
+            if pool is not None:
+                pool.shutdown(wait=False, cancel_futures=True)
+        self.worker = self.encoder = None
 
     async def reap_forever(self) -> None:
         """End idle sessions, closing their pages' connections, every few seconds."""
@@ -199,16 +211,19 @@ class Connection:
         loop = asyncio.get_running_loop()
         self.flood = Flood(server.settings.rate, server.settings.burst, loop.time)
 
-    async def push(self, work: Callable[[], tuple[dict[str, Any], bytes | None] | None]
+    async def push(self, work: Callable[[], tuple[dict[str, Any], Any] | None]
                    ) -> dict[str, Any] | None:
-        """Run ``work`` (a session's step, giving its state and new frame, or ``None``: nothing
-        to send) on the worker thread and send what it gives; one at a time, so the page gets
-        states and frames in the order they were made. The state sent, if any."""
+        """Run ``work`` (a session's step, giving its state and new frame's pixels, or
+        ``None``: nothing to send) on the view's thread, encode the frame as PNG on another
+        (zlib lets go of the GIL: the two cores share the work) and send both; one at a
+        time, so the page gets states and frames in the order they were made. The state
+        sent, if any."""
         async with self.lock:
             made = await self.server.run(work)
             if made is None or self.closed:
                 return None
-            state, png = made
+            state, rgb = made
+            png = None if rgb is None else await self.server.encode(rgb)
             # Says whether a frame follows (else the page's canvas shows this state already).
             await self.ws.send_text(protocol.dumps({**state, "frame": png is not None}))
             if png is not None:

@@ -8,7 +8,8 @@
   mouse events, a resize as ``VIDEORESIZE``: the view's own ``handle`` dispatches them
   through its key table and click handler, so the page has the window's keys, help, speed,
   camera and live controls, and :meth:`Session.frame` is the frame its one renderer drew
-  (PNG bytes: the canvas's pixels are the window's by construction). :meth:`Session.state`
+  (PNG bytes: the canvas's pixels are the window's by construction; :meth:`Session.update`
+  gives the pixels, for the app to encode). :meth:`Session.state`
   is the small JSON the page shows and an observer hears: turn, score, readings, the result.
 - :class:`SessionManager` -- the sessions by token: at most ``max_sessions``, each ended after
   ``idle_timeout`` seconds without a message; an optional observer hears ``on_join(token,
@@ -130,9 +131,9 @@ class Session:
         self.view: Any = make_view(setup, self.pg.Surface((1, 1)))
         self.view.offscreen = False  # drawn as in a window: its hint, its camera
         self.view.screen = self.pg.Surface(self.view.size)
-        self._last_frame = b""
+        self._last_frame: np.ndarray | None = None
 
-    def renew(self, setup: GameSetup, make_view: ViewMaker) -> tuple[dict[str, Any], bytes]:
+    def renew(self, setup: GameSetup, make_view: ViewMaker) -> tuple[dict[str, Any], np.ndarray]:
         """A new game for this tab (a classroom's "next game"): the view built again for
         ``setup``; the state and the frame to send."""
         self._build(setup, make_view)
@@ -189,7 +190,7 @@ class Session:
                 self.view.key(key.names[0])
                 return
 
-    def step(self, messages: list[dict[str, Any]]) -> tuple[dict[str, Any], bytes | None]:
+    def step(self, messages: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarray | None]:
         """Apply ``messages`` in order; then :meth:`update`."""
         for message in messages:
             self.apply(message)
@@ -197,7 +198,7 @@ class Session:
                 break
         return self.update()
 
-    def tick_update(self, seconds: float) -> tuple[dict[str, Any], bytes | None] | None:
+    def tick_update(self, seconds: float) -> tuple[dict[str, Any], np.ndarray | None] | None:
         """Let ``seconds`` pass on the view's clock; :meth:`update` if it moved, else ``None``."""
         return self.update() if self.view.tick(seconds) else None
 
@@ -219,20 +220,26 @@ class Session:
 
     def frame(self) -> bytes:
         """The view drawn now, as PNG bytes."""
-        return encode_rgb(surface_rgb(self.view.draw()))
+        return encode_rgb(self.pixels())
 
-    def update(self) -> tuple[dict[str, Any], bytes | None]:
-        """The state, and the frame if it differs from the last one sent (else ``None``)."""
+    def pixels(self) -> np.ndarray:
+        """The view drawn now, as an ``(H, W, 3)`` array (what :meth:`frame` encodes)."""
+        return surface_rgb(self.view.draw())
+
+    def update(self) -> tuple[dict[str, Any], np.ndarray | None]:
+        """The state, and the frame's pixels if they differ from the last ones made (else
+        ``None``); the app encodes them as PNG off the view's thread (zlib lets go of the GIL)."""
         state = self.state()
-        png = self.frame()
-        if png == self._last_frame:
+        rgb = self.pixels()
+        if self._last_frame is not None and np.array_equal(rgb, self._last_frame):
             return state, None
-        self._last_frame = png
-        return state, png
+        self._last_frame = rgb
+        return state, rgb
 
-    def resend(self) -> tuple[dict[str, Any], bytes]:
-        """The state and the frame, for a page that (re)connects."""
+    def resend(self) -> tuple[dict[str, Any], np.ndarray]:
+        """The state and the frame's pixels, for a page that (re)connects."""
         state, _ = self.update()
+        assert self._last_frame is not None  # update() made one
         return state, self._last_frame
 
     def key_table(self) -> list[dict[str, Any]]:
