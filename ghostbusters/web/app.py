@@ -33,10 +33,12 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass
 from functools import partial
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 from ghostbusters.display.png import encode_rgb
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import read_capped
 from ghostbusters.web import protocol
 from ghostbusters.web.protocol import ProtocolError
 from ghostbusters.web.session import GameSetup, Session, SessionManager, SessionsFullError, ViewMaker
@@ -108,8 +110,9 @@ class Flood:
 
 
 def static_bytes(name: str) -> bytes:
-    """One of the page's files, from this package."""
-    return (resources.files("ghostbusters.web") / "static" / name).read_bytes()
+    """One of the page's files, from this package (they are small: at most 1 MiB)."""
+    return read_capped(Path(str(resources.files("ghostbusters.web"))) / "static" / name, 1 << 20,
+                       "the page's file")
 
 
 def _peer(websocket: Any) -> str:
@@ -409,16 +412,16 @@ def create_app(settings: Settings, extra_routes: Sequence[Any] = (), observer: A
     from starlette.routing import Route, WebSocketRoute
 
     server = Server(settings, observer, setup_for)
+    files = {name: static_bytes(name) for name in STATIC}  # read once, served from memory
 
     async def page(request: Request) -> Response:
-        return Response(static_bytes("index.html"), media_type=STATIC["index.html"],
-                        headers=HEADERS)
+        return Response(files["index.html"], media_type=STATIC["index.html"], headers=HEADERS)
 
     async def static(request: Request) -> Response:
         name = request.path_params["name"]
         if name not in STATIC or name == "index.html":
             return Response("not found", status_code=404, media_type="text/plain")
-        return Response(static_bytes(name), media_type=STATIC[name], headers=HEADERS)
+        return Response(files[name], media_type=STATIC[name], headers=HEADERS)
 
     @asynccontextmanager
     async def lifespan(app: Any) -> Any:
