@@ -254,10 +254,12 @@ def write_json(path: PathLike, data: Any, **options: object) -> Path:
     return write_text(path, json.dumps(data, indent=2) + "\n", **options)
 
 
-def write_csv(path: PathLike, rows: Sequence[dict[str, Any]], **options: object) -> Path:
-    """Write ``rows`` (dicts with the same keys, at least one) as CSV with a header row."""
+def write_csv(path: PathLike, rows: Sequence[dict[str, Any]], *,
+              fieldnames: Sequence[str] | None = None, **options: object) -> Path:
+    """Write ``rows`` (dicts with the same keys) as CSV with a header row: ``fieldnames``, or
+    the first row's keys (then there must be at least one row)."""
     buffer = io.StringIO(newline="")
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    writer = csv.DictWriter(buffer, fieldnames=list(fieldnames if fieldnames is not None else rows[0]))
     writer.writeheader()
     writer.writerows(rows)
     return write_text(path, buffer.getvalue(), **options)
