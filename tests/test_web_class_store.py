@@ -52,15 +52,21 @@ def test_games_and_results_round_trip_and_resume(tmp_path):
         store.add_result(1, "ann", "s1", _result(5, caught=2))
         second = store.add_game(12, {**SETUP, "mode": "bust"})
         store.add_result(2, "bob", "s2", _result(-3, caught=1, missed=2))
+        store.add_result(2, "cy", "s3", {**_result(1), "seed": 13})  # the tab restarted
+        with pytest.raises(GhostbustersError, match="no game 3"):
+            store.add_result(3, "dee", "s4", _result(1))
     assert oct(path.stat().st_mode & 0o777) == "0o600"
     with ClassStore(path, create=False) as store:
         assert store.latest_game() == second
         rows = store.results()
-        assert [r["student"] for r in rows] == ["ann", "bob"]
-        assert [r["student"] for r in store.results(game=2)] == ["bob"]
+        assert [r["student"] for r in rows] == ["ann", "bob", "cy"]
+        assert [r["student"] for r in store.results(game=2)] == ["bob", "cy"]
+        assert [(r["class_seed"], r["seed"]) for r in rows] == [(11, 11), (12, 12), (12, 13)]
     assert list(rows[0]) == list(CSV_COLUMNS)
-    assert {k: rows[1][k] for k in ("game", "seed", "mode", "score", "won", "caught", "missed")} == \
-        {"game": 2, "seed": 12, "mode": "bust", "score": -3, "won": False, "caught": 1, "missed": 2}
+    assert {k: rows[1][k] for k in ("game", "class_seed", "seed", "mode", "score", "won", "caught",
+                                    "missed")} == \
+        {"game": 2, "class_seed": 12, "seed": 12, "mode": "bust", "score": -3, "won": False,
+         "caught": 1, "missed": 2}
 
 
 def test_export_writes_every_game_atomically_and_never_over_a_file(tmp_path):
@@ -74,7 +80,7 @@ def test_export_writes_every_game_atomically_and_never_over_a_file(tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["student"] for r in rows] == ["ann", "'=HYPERLINK(\"x\")", "bo,b \"q\""]
     assert [r["score"] for r in rows] == ["0", "1", "2"]
-    assert rows[0]["seed"] == "3" and rows[0]["layout"] == "smallHunt"
+    assert rows[0]["seed"] == rows[0]["class_seed"] == "3" and rows[0]["layout"] == "smallHunt"
     before = out.read_bytes()
     with pytest.raises(GhostbustersError, match="already exists; add --force"):
         export_csv("cs", out, tmp_path)

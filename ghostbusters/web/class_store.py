@@ -58,6 +58,7 @@ CREATE TABLE IF NOT EXISTS results (
     game INTEGER NOT NULL REFERENCES games(number),
     student TEXT NOT NULL,
     session TEXT NOT NULL,        -- a short id of the tab (never its secret token)
+    seed INTEGER NOT NULL,        -- the seed played (the game's, unless the tab restarted)
     score INTEGER NOT NULL,
     won INTEGER NOT NULL,
     turns INTEGER NOT NULL,
@@ -69,8 +70,8 @@ CREATE TABLE IF NOT EXISTS results (
 """
 
 #: The CSV's columns, in order: the class's game, its setup, then the student's result.
-CSV_COLUMNS = ("game", "seed", "mode", "layout", "ghosts_spec", "sensor", "inference", "student",
-               "session", "score", "won", "turns", "caught", "missed", "ghosts", "ended")
+CSV_COLUMNS = ("game", "class_seed", "seed", "mode", "layout", "ghosts_spec", "sensor", "inference",
+               "student", "session", "score", "won", "turns", "caught", "missed", "ghosts", "ended")
 _SETUP_KEYS = ("mode", "layout", "ghosts", "sensor", "inference")
 #: A spreadsheet runs a cell starting with one of these as a formula.
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
@@ -189,20 +190,28 @@ class ClassStore:
 
     def add_result(self, game: int, student: str, session: str, result: Mapping[str, Any]) -> int:
         """Store a student's finished game of the class's game ``game`` (``result``: score,
-        won, turns, caught, missed, ghosts); durable when it returns. Returns its row id."""
-        values = (int(game), str(student), str(session), int(result["score"]), int(bool(result["won"])),
+        won, turns, caught, missed, ghosts, and the seed played if not the game's); durable when
+        it returns. Returns its row id."""
+        with self._lock:
+            row = self._db.execute("SELECT seed FROM games WHERE number = ?", (int(game),)).fetchone()
+        if row is None:
+            raise GhostbustersError(f"class file {elide_path(self.path)}: no game {game}")
+        seed = result.get("seed")
+        values = (int(game), str(student), str(session), int(row[0] if seed is None else seed),
+                  int(result["score"]), int(bool(result["won"])),
                   int(result["turns"]), int(result.get("caught", 0)), int(result.get("missed", 0)),
                   int(result["ghosts"]), _now())
         with self._lock, self._transaction():
             cursor = self._db.execute(
-                "INSERT INTO results (game, student, session, score, won, turns, caught, missed, "
-                "ghosts, ended) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", values)
+                "INSERT INTO results (game, student, session, seed, score, won, turns, caught, "
+                "missed, ghosts, ended) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", values)
         return int(cursor.lastrowid or 0)
 
     def results(self, game: int | None = None) -> list[dict[str, Any]]:
         """Every finished game (of the class's game ``game`` only, if given), oldest first, as
         :data:`CSV_COLUMNS` dicts."""
-        query = ("SELECT r.*, g.seed, g.setup FROM results r JOIN games g ON g.number = r.game"
+        query = ("SELECT r.*, g.seed AS class_seed, g.setup FROM results r "
+                 "JOIN games g ON g.number = r.game"
                  + (" WHERE r.game = ?" if game is not None else "") + " ORDER BY r.id")
         with self._lock:
             rows = self._db.execute(query, () if game is None else (int(game),)).fetchall()
