@@ -59,7 +59,9 @@ def test_names_are_cleaned():
 
 def test_every_student_plays_the_class_game_and_every_end_is_stored(room):
     assert room.game.number == 1 and room.game.seed == 42 and room.game.setup == SETUP
-    assert room.setup_for("a", "Ann") == room.setup_for("b", "Bob") == room.game
+    first, second = room.setup_for("a", "Ann"), room.setup_for("b", "Bob")
+    assert first.seed == second.seed == 42 and first.options == SETUP
+    assert first.options is second.options  # one options object a game: checked once
     room.on_join("a", "Ann")
     room.on_join("b", "Bob")
     room.on_turn("a", {"turn": 3, "score": -3, "over": False})
@@ -107,7 +109,8 @@ def test_next_game_takes_only_the_servers_choices_and_tells_everyone(room):
     game = room.next_game({"layout": "openHunt", "inference": "particle"}, seed=7)
     assert (game.number, game.seed, game.setup["layout"], game.setup["inference"]) == \
         (2, 7, "openHunt", "particle")
-    assert heard == [game] and room.setup_for("b", "") == game
+    assert heard == [game] and room.setup_for("b", "").seed == 7
+    assert room.setup_for("b", "").options["layout"] == "openHunt"
     assert room.live()["students"][0] | {"session": ""} == \
         {"name": "Ann", "session": "", "game": 2, "turn": 0, "score": 0, "status": "playing",
          "finished": 0}

@@ -34,6 +34,7 @@ from typing import Any
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.web.class_store import ClassGame, ClassStore
+from ghostbusters.web.session import GameSetup
 
 #: The setup an instructor chooses, in the order the page shows it.
 SETUP_KEYS = ("mode", "layout", "ghosts", "sensor", "inference")
@@ -107,6 +108,8 @@ class Classroom:
     seed : the first game's seed (``None``: drawn).
     check : raises a :class:`GhostbustersError` for a setup that cannot be played (a map
         with too few ghost starts, say); called before a game is started.
+    options : a setup as the view maker's options (the server's parsed command line with the
+        setup's names in it); ``None``: the sessions get the setup itself.
     idle_after : seconds without a turn after which a student shows as idle.
     """
 
@@ -116,6 +119,7 @@ class Classroom:
     choices: Mapping[str, Sequence[str]] = field(default_factory=dict)
     seed: int | None = None
     check: Callable[[Mapping[str, Any]], None] | None = None
+    options: Callable[[Mapping[str, Any]], Any] | None = None
     idle_after: float = 120.0
     clock: Callable[[], float] = time.monotonic
     join_code: str = field(default_factory=new_join_code)
@@ -129,6 +133,7 @@ class Classroom:
             plain = {k: self.setup[k] for k in SETUP_KEYS if k in self.setup}
             latest = self.store.add_game(self._seed(self.seed), plain)
         self.game: ClassGame = latest
+        self._options: tuple[int, Any] | None = None  # (game number, its view options)
 
     @staticmethod
     def _seed(seed: int | None) -> int:
@@ -147,9 +152,13 @@ class Classroom:
 
     # -- the session manager's hooks ------------------------------------------------------------
 
-    def setup_for(self, token: str, name: str) -> ClassGame:
-        """What a new session plays: the class's current game."""
-        return self.game
+    def setup_for(self, token: str, name: str) -> GameSetup:
+        """What a new session plays: the class's current game (the same options object for
+        every session of a game, so that the view maker checks them once)."""
+        if self._options is None or self._options[0] != self.game.number:
+            made = self.options(self.game.setup) if self.options else dict(self.game.setup)
+            self._options = (self.game.number, made)
+        return GameSetup(self.game.seed, self._options[1])
 
     def on_join(self, token: str, name: str) -> None:
         now = self.clock()
@@ -179,6 +188,11 @@ class Classroom:
     def on_leave(self, token: str) -> None:
         """The session ended (the idle timeout, or the player quit)."""
         self.students.pop(token, None)
+
+    def keep_only(self, tokens: Any) -> None:
+        """Forget the students whose session is not among ``tokens`` (the live ones)."""
+        for token in [t for t in self.students if t not in tokens]:
+            self.on_leave(token)
 
     # -- the instructor -------------------------------------------------------------------------
 
