@@ -54,7 +54,7 @@ class ClassServer:
 
     def get(self, path: str, token: str | None = None) -> tuple[int, dict]:
         request = urllib.request.Request(self.base + path,
-                                         headers={"X-Class-Token": token or self.token})
+                                         headers={"X-Class-Token": self.token if token is None else token})
         try:
             with urllib.request.urlopen(request, timeout=30) as r:
                 return r.status, json.loads(r.read())
@@ -64,7 +64,7 @@ class ClassServer:
     def post(self, path: str, body: dict, token: str | None = None) -> tuple[int, dict]:
         request = urllib.request.Request(self.base + path, data=json.dumps(body).encode(),
                                          method="POST",
-                                         headers={"X-Class-Token": token or self.token,
+                                         headers={"X-Class-Token": self.token if token is None else token,
                                                   "Content-Type": "application/json"})
         try:
             with urllib.request.urlopen(request, timeout=60) as r:
@@ -134,16 +134,18 @@ def _connect(url: str):
     return connect(url, max_size=2**22, open_timeout=120, close_timeout=5, ping_interval=None)
 
 
-async def play(url: str, name: str, moves: int, seed: int = 0) -> Player:
-    """A student: hello, then up to ``moves`` moves or the game's end."""
+async def play(url: str, name: str, moves: int, seed: int = 0, finish: bool = True) -> Player:
+    """A student: hello, then ``moves`` key presses (an arrow, then Space: a turn standing
+    still, so every other press is a turn even against a wall), and on to the game's end if
+    ``finish`` (the server's ``--max-moves``)."""
     player = Player(name)
     async with _connect(url) as ws:
         await ws.send(json.dumps({"kind": "hello", "token": None, "name": name}))
         state = await _state(ws)
-        for i in range(moves):
-            if state["over"]:
+        for i in range(4 * moves if finish else moves):
+            if state["over"] or i >= moves and not finish:
                 break
-            key = MOVES[(seed + i * 7 + i * i) % 4]
+            key = MOVES[(seed + i * 7 + i * i) % 4] if i % 2 == 0 else "space"
             t0 = time.perf_counter()
             await ws.send(json.dumps({"kind": "key", "name": key, "char": "", "shift": False}))
             player.sent += 1

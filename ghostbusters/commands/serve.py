@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ghostbusters.cli import bounded_float, bounded_int
-from ghostbusters.commands import play
+from ghostbusters.commands import play, serve_class
 from ghostbusters.errors import GhostbustersError
 
 DEFAULT_PORT = 8000
@@ -136,6 +136,10 @@ def build_app(args: argparse.Namespace, extra_routes: Sequence[Any] = (), observ
 def cmd_serve(args: argparse.Namespace) -> int:
     from ghostbusters.web.app import bind, log_to_stderr, serve
 
+    if args.class_name is not None:  # a classroom: ghostbusters.commands.serve_class
+        return serve_class.run_class(args)
+    if args.export is not None:
+        raise GhostbustersError("--export needs --class NAME (the class whose games to write)")
     app = build_app(args)
     sock = bind(args.host, args.port)
     log_to_stderr()
@@ -169,5 +173,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                                      "(default 8)")
     play._views_arguments(p, "play")
     add_serve_arguments(p)
+    serve_class.add_class_arguments(p)
     p.set_defaults(handler=cmd_serve)
 

@@ -65,7 +65,7 @@ def _fresh_view(manager: Any, session: Any) -> tuple[dict[str, Any], bytes]:
     session.view, session.setup = fresh.view, fresh.setup
     if w >= 100 and h >= 100:
         session.apply({"kind": "resize", "w": w, "h": h})
-    return session.resend()  # type: ignore[no-any-return]
+    return session.resend()
 
 
 async def restart_sessions(server: Any) -> int:

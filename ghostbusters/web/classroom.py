@@ -133,7 +133,9 @@ class Classroom:
             plain = {k: self.setup[k] for k in SETUP_KEYS if k in self.setup}
             latest = self.store.add_game(self._seed(self.seed), plain)
         self.game: ClassGame = latest
-        self._options: tuple[int, Any] | None = None  # (game number, its view options)
+        # Each game's view options, kept for the server's life: the view maker knows an
+        # options object by its id, which a freed object's successor could reuse.
+        self._options: dict[int, Any] = {}
 
     @staticmethod
     def _seed(seed: int | None) -> int:
@@ -155,10 +157,10 @@ class Classroom:
     def setup_for(self, token: str, name: str) -> GameSetup:
         """What a new session plays: the class's current game (the same options object for
         every session of a game, so that the view maker checks them once)."""
-        if self._options is None or self._options[0] != self.game.number:
-            made = self.options(self.game.setup) if self.options else dict(self.game.setup)
-            self._options = (self.game.number, made)
-        return GameSetup(self.game.seed, self._options[1])
+        game = self.game
+        if game.number not in self._options:
+            self._options[game.number] = self.options(game.setup) if self.options else dict(game.setup)
+        return GameSetup(game.seed, self._options[game.number])
 
     def on_join(self, token: str, name: str) -> None:
         now = self.clock()

@@ -93,12 +93,25 @@ function keyButtons(rows) {
   }
 }
 
+// A classroom's student URL (?join=CODE): the code goes on to /ws; the tab asks once for a name.
+const JOIN = new URLSearchParams(location.search).get("join");
+function studentName() {
+  if (!JOIN) return "";
+  let name = sessionStorage.getItem("ghostbusters-name");
+  if (name === null) {
+    name = (window.prompt("Your name, as the class will see it:") || "")
+      .replace(/[\p{C}\p{Z}]/gu, " ").trim().slice(0, 40);
+    sessionStorage.setItem("ghostbusters-name", name);
+  }
+  return name;
+}
+
 function connect() {
   const scheme = location.protocol === "https:" ? "wss:" : "ws:";
-  ws = new WebSocket(`${scheme}//${location.host}/ws`);
+  ws = new WebSocket(`${scheme}//${location.host}/ws${JOIN ? "?join=" + encodeURIComponent(JOIN) : ""}`);
   ws.binaryType = "blob";
   ws.onopen = () => {
-    send({ kind: "hello", token: sessionStorage.getItem(TOKEN), name: "" });
+    send({ kind: "hello", token: sessionStorage.getItem(TOKEN), name: studentName() });
   };
   ws.onmessage = (event) => {
     if (typeof event.data !== "string") { onFrame(event.data); return; }
@@ -188,5 +201,6 @@ window.addEventListener("resize", () => {
 });
 window.addEventListener("beforeunload", () => { gb.unloading = true; });
 
+studentName();  // before the connection opens: a prompt would hold up its hello
 connect();
 canvas.focus();
