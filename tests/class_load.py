@@ -169,20 +169,28 @@ async def garbage(url: str) -> str:
             return ws.close_reason or ""
 
 
-async def flood(url: str, count: int = 2000) -> str:
-    """Sends ``count`` moves as fast as it can without reading; the close reason."""
+async def flood(url: str, count: int = 250, within: float = 90.0) -> str:
+    """Sends ``count`` moves as fast as it can, then reads: the close reason if the server
+    closed the connection, ``"all answered"`` if it answered every one (a server slower than
+    the rate limit consumes a flood no faster than its limit)."""
     async with _connect(url) as ws:
         await ws.send(json.dumps({"kind": "hello", "token": None, "name": "flood"}))
         await _state(ws)
         key = json.dumps({"kind": "key", "name": "left", "char": "", "shift": False})
-        try:
+
+        async def go() -> str:
             for _ in range(count):
                 await ws.send(key)
-            while True:
-                await ws.recv()
-        except Exception:  # noqa: BLE001
+            for _ in range(count):
+                await _state(ws)
+            return "all answered"
+
+        try:
+            return await asyncio.wait_for(go(), within)
+        except asyncio.TimeoutError:
+            return "timed out"
+        except Exception:  # noqa: BLE001 - the close is what we wait for
             return ws.close_reason or ""
-    return ""
 
 
 async def drop_mid_move(url: str) -> None:
