@@ -2,6 +2,8 @@
 
 - :func:`load_web` -- Starlette and uvicorn, or a one-line error naming the ``web`` extra.
 - :class:`Settings` -- what the server plays (a view maker, the seed) and its bounds.
+- :class:`Server` -- what one app holds: the settings, the sessions, the worker thread;
+  :meth:`Server.renew` starts a new game in a session (a classroom's "next game").
 - :func:`create_app` -- the Starlette app: ``/`` the page, ``/static/NAME`` its files (a fixed
   list, read from this package), ``/ws`` a session per connection (:func:`session_socket`),
   and ``extra_routes`` (a classroom's). ``observer`` and ``setup_for`` go to the
@@ -15,7 +17,8 @@ is made otherwise, if there is room); then every message is checked
 and frame are sent back. A message that breaks the protocol, or more than ``rate`` a second
 (after a burst), closes that connection with the reason and the server logs one line; the
 session stays, for a reload. All view work runs on one worker thread (pygame is not
-thread-safe), so the event loop only moves bytes and a bad or slow page holds up no other.
+thread-safe) and PNG encoding on two more (zlib lets go of the GIL), so the event loop only
+moves bytes and a bad or slow page holds up no other.
 """
 
 from __future__ import annotations
@@ -28,9 +31,11 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
+from functools import partial
 from importlib import resources
 from typing import Any
 
+from ghostbusters.display.png import encode_rgb
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.web import protocol
 from ghostbusters.web.protocol import ProtocolError
@@ -48,6 +53,8 @@ HEADERS = {"Content-Security-Policy": "default-src 'self'; img-src 'self' blob: 
            "Referrer-Policy": "no-referrer"}
 #: The largest websocket frame uvicorn reads at all (the protocol's limit is far lower).
 TRANSPORT_MAX = 64 * 1024
+#: Threads that encode frames as PNG (zlib runs without the GIL).
+ENCODERS = 2
 #: How often a view with a clock is ticked at most (frames a second).
 MAX_TICK_RATE = 30.0
 
@@ -129,6 +136,7 @@ class Server:
         self.manager = SessionManager(settings.make_view, settings.seed, settings.max_sessions,
                                       settings.idle_timeout, observer, setup_for)
         self.worker: ThreadPoolExecutor | None = None
+        self.encoder: ThreadPoolExecutor | None = None
 
     async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
         """``fn(*args)`` on the worker thread (every call that touches a view or pygame)."""
@@ -137,10 +145,30 @@ class Server:
             await asyncio.get_running_loop().run_in_executor(self.worker, _start_pygame)
         return await asyncio.get_running_loop().run_in_executor(self.worker, fn, *args)
 
+    async def renew(self, token: str, setup: GameSetup) -> bool:
+        """Start a new game for ``setup`` in the session of ``token`` (a classroom's "next
+        game"), and send its page the new state and frame; False if there is no such session."""
+        session = self.manager.find(token)
+        if session is None:
+            return False
+        work = partial(session.renew, setup, self.manager.make_view)
+        conn = session.connection
+        state = await conn.push(work) if conn is not None else (await self.run(work))[0]
+        if state is not None:
+            self.manager.heard(session, state)
+        return True
+
+    async def encode(self, rgb: Any) -> bytes:
+        """``rgb`` as PNG bytes, on the encoder threads."""
+        if self.encoder is None:
+            self.encoder = ThreadPoolExecutor(ENCODERS, thread_name_prefix="ghostbusters-png")
+        return await asyncio.get_running_loop().run_in_executor(self.encoder, encode_rgb, rgb)
+
     def close(self) -> None:
-        if self.worker is not None:
-            self.worker.shutdown(wait=False, cancel_futures=True)
-            self.worker = None
+        for pool in (self.worker, self.encoder):
+            if pool is not None:
+                pool.shutdown(wait=False, cancel_futures=True)
+        self.worker = self.encoder = None
 
     async def reap_forever(self) -> None:
         """End idle sessions, closing their pages' connections, every few seconds."""
@@ -183,14 +211,24 @@ class Connection:
         loop = asyncio.get_running_loop()
         self.flood = Flood(server.settings.rate, server.settings.burst, loop.time)
 
-    async def send_update(self, state: dict[str, Any], png: bytes | None) -> None:
+    async def push(self, work: Callable[[], tuple[dict[str, Any], Any] | None]
+                   ) -> dict[str, Any] | None:
+        """Run ``work`` (a session's step, giving its state and new frame's pixels, or
+        ``None``: nothing to send) on the view's thread, encode the frame as PNG on another
+        (zlib lets go of the GIL: the two cores share the work) and send both; one at a
+        time, so the page gets states and frames in the order they were made. The state
+        sent, if any."""
         async with self.lock:
-            if self.closed:
-                return
+            made = await self.server.run(work)
+            if made is None or self.closed:
+                return None
+            state, rgb = made
+            png = None if rgb is None else await self.server.encode(rgb)
             # Says whether a frame follows (else the page's canvas shows this state already).
             await self.ws.send_text(protocol.dumps({**state, "frame": png is not None}))
             if png is not None:
                 await self.ws.send_bytes(png)
+            return state
 
     async def close(self, code: int, reason: str) -> None:
         if self.closed:
@@ -245,22 +283,32 @@ async def session_socket(websocket: Any) -> None:
         if session is None:
             return
         if session.moves_by_itself:
-            ticker = asyncio.create_task(_tick(server, conn, session))
-        while True:
-            message = await conn.receive()
-            if message is None:
-                break
-            if message["kind"] == "hello":
-                raise ProtocolError("hello twice")
-            session.touch()
-            await server.run(session.apply, message)
-            state, png = await server.run(session.update)
-            await conn.send_update(state, png)
-            server.manager.heard(session, state)
-            if session.ended:
-                server.manager.drop(session.token)
-                await _end(session, "you quit (Q); reload the page for a new game")
-                break
+            ticker = asyncio.create_task(_tick(conn, session))
+        # Messages are read (and counted against the rate) as they arrive and applied in
+        # batches: a burst of presses costs one frame, and a flood is seen when it comes.
+        inbox: asyncio.Queue[Any] = asyncio.Queue()
+        reader = asyncio.create_task(_read(conn, inbox))
+        try:
+            while True:
+                batch = [await inbox.get()]
+                while not inbox.empty() and batch[-1] is not None:
+                    batch.append(inbox.get_nowait())
+                if isinstance(batch[-1], BaseException):
+                    raise batch[-1]
+                messages = [m for m in batch if m is not None]
+                if messages:
+                    session.touch()
+                    state = await conn.push(partial(session.step, messages))
+                    if state is not None:
+                        server.manager.heard(session, state)
+                if batch[-1] is None or conn.closed:
+                    break
+                if session.ended:
+                    server.manager.drop(session.token)
+                    await _end(session, "you quit (Q); reload the page for a new game")
+                    break
+        finally:
+            reader.cancel()
     except ProtocolError as exc:
         log.warning("closed %s: %s", conn.peer, exc)
         await conn.close(exc.code, str(exc))
@@ -298,7 +346,8 @@ async def _join(server: Server, conn: Connection, hello: dict[str, Any]) -> Sess
             await conn.bye(str(exc))
             return None
         try:
-            session = await server.run(manager.create, token, hello["name"].strip())
+            name = hello["name"].strip()
+            session = await server.run(manager.create, token, name, manager.setup_for(token, name))
         finally:
             manager.release()
         manager.add(session)
@@ -312,13 +361,30 @@ async def _join(server: Server, conn: Connection, hello: dict[str, Any]) -> Sess
     await conn.ws.send_text(protocol.dumps({
         "kind": "welcome", "token": session.token, "resumed": resumed, "view": session.view.name,
         "name": session.name, "keys": session.key_table()}))
-    state, png = await server.run(session.resend)
-    await conn.send_update(state, png)
-    manager.heard(session, state)
+    state = await conn.push(session.resend)
+    if state is not None:
+        manager.heard(session, state)
     return session
 
 
-async def _tick(server: Server, conn: Connection, session: Session) -> None:
+async def _read(conn: Connection, inbox: asyncio.Queue[Any]) -> None:
+    """Put the page's checked messages in ``inbox``; then ``None`` (the page went away) or
+    the :class:`ProtocolError` that ends the connection."""
+    try:
+        while True:
+            message = await conn.receive()
+            if message is not None and message["kind"] == "hello":
+                raise ProtocolError("hello twice")
+            inbox.put_nowait(message)
+            if message is None:
+                return
+    except ProtocolError as exc:
+        inbox.put_nowait(exc)
+    except Exception:  # noqa: BLE001 - the page went away
+        inbox.put_nowait(None)
+
+
+async def _tick(conn: Connection, session: Session) -> None:
     """Run the view's clock (an agent's turns, a replay's play) while the page is connected."""
     loop = asyncio.get_running_loop()
     at = loop.time()
@@ -326,12 +392,10 @@ async def _tick(server: Server, conn: Connection, session: Session) -> None:
         fps = max(1.0, min(MAX_TICK_RATE, float(getattr(session.view, "fps", 1.0) or 1.0)))
         await asyncio.sleep(1.0 / fps)
         now = loop.time()
-        steps = await server.run(session.tick, now - at)
+        state = await conn.push(partial(session.tick_update, now - at))
         at = now
-        if steps:
-            state, png = await server.run(session.update)
-            await conn.send_update(state, png)
-            server.manager.heard(session, state)
+        if state is not None:
+            conn.server.manager.heard(session, state)
 
 
 def create_app(settings: Settings, extra_routes: Sequence[Any] = (), observer: Any = None,
@@ -365,7 +429,10 @@ def create_app(settings: Settings, extra_routes: Sequence[Any] = (), observer: A
             reaper.cancel()
             server.close()
 
-    routes = [Route("/", page), Route("/static/{name}", static),
+    async def no_icon(request: Request) -> Response:
+        return Response(status_code=204)
+
+    routes = [Route("/", page), Route("/static/{name}", static), Route("/favicon.ico", no_icon),
               WebSocketRoute("/ws", session_socket), *extra_routes]
     app = Starlette(routes=routes, lifespan=lifespan)
     app.state.server = server

@@ -8,7 +8,8 @@
   mouse events, a resize as ``VIDEORESIZE``: the view's own ``handle`` dispatches them
   through its key table and click handler, so the page has the window's keys, help, speed,
   camera and live controls, and :meth:`Session.frame` is the frame its one renderer drew
-  (PNG bytes: the canvas's pixels are the window's by construction). :meth:`Session.state`
+  (PNG bytes: the canvas's pixels are the window's by construction; :meth:`Session.update`
+  gives the pixels, for the app to encode). :meth:`Session.state`
   is the small JSON the page shows and an observer hears: turn, score, readings, the result.
 - :class:`SessionManager` -- the sessions by token: at most ``max_sessions``, each ended after
   ``idle_timeout`` seconds without a message; an optional observer hears ``on_join(token,
@@ -21,6 +22,7 @@ a view from one worker thread (:mod:`ghostbusters.web.app`), the manager's from 
 from __future__ import annotations
 
 import hashlib
+import logging
 import secrets
 import time
 from collections.abc import Callable
@@ -34,6 +36,8 @@ from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.display.render import surface_rgb
 from ghostbusters.display.window_base import WHEEL_ZOOM, BoardWindow
 from ghostbusters.errors import GhostbustersError
+
+log = logging.getLogger("ghostbusters.web")
 
 
 @dataclass(frozen=True)
@@ -114,18 +118,26 @@ class Session:
         self.pg = load_pygame()
         self.token = token
         self.name = name
-        self.setup = setup
         self.clock = clock
         self.last_seen = clock()
+        self.connection: Any = None  # the page's connection, while one is open
+        self.ended = ""  # why the session is over (the player quit), once it is
+        self._last_key: tuple[Any, ...] | None = None
+        self._reported_end: dict[str, Any] | None = None
+        self._build(setup, make_view)
+
+    def _build(self, setup: GameSetup, make_view: ViewMaker) -> None:
+        self.setup = setup
         self.view: Any = make_view(setup, self.pg.Surface((1, 1)))
         self.view.offscreen = False  # drawn as in a window: its hint, its camera
         self.view.screen = self.pg.Surface(self.view.size)
-        self.connection: Any = None  # the page's connection, while one is open
-        self.ended = ""  # why the session is over (the player quit), once it is
-        self.turns = 0  # turns heard by the observer
-        self._last_frame = b""
-        self._last_key: tuple[Any, ...] | None = None
-        self._reported_end: dict[str, Any] | None = None
+        self._last_frame: np.ndarray | None = None
+
+    def renew(self, setup: GameSetup, make_view: ViewMaker) -> tuple[dict[str, Any], np.ndarray]:
+        """A new game for this tab (a classroom's "next game"): the view built again for
+        ``setup``; the state and the frame to send."""
+        self._build(setup, make_view)
+        return self.resend()
 
     @property
     def moves_by_itself(self) -> bool:
@@ -178,9 +190,17 @@ class Session:
                 self.view.key(key.names[0])
                 return
 
-    def tick(self, seconds: float) -> int:
-        """Let ``seconds`` pass on the view's clock; the steps it took."""
-        return int(self.view.tick(seconds))
+    def step(self, messages: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarray | None]:
+        """Apply ``messages`` in order; then :meth:`update`."""
+        for message in messages:
+            self.apply(message)
+            if self.ended:
+                break
+        return self.update()
+
+    def tick_update(self, seconds: float) -> tuple[dict[str, Any], np.ndarray | None] | None:
+        """Let ``seconds`` pass on the view's clock; :meth:`update` if it moved, else ``None``."""
+        return self.update() if self.view.tick(seconds) else None
 
     # -- output (the worker thread) ---------------------------------------------------------
 
@@ -200,27 +220,33 @@ class Session:
 
     def frame(self) -> bytes:
         """The view drawn now, as PNG bytes."""
-        return encode_rgb(surface_rgb(self.view.draw()))
+        return encode_rgb(self.pixels())
 
-    def update(self) -> tuple[dict[str, Any], bytes | None]:
-        """The state, and the frame if it differs from the last one sent (else ``None``)."""
+    def pixels(self) -> np.ndarray:
+        """The view drawn now, as an ``(H, W, 3)`` array (what :meth:`frame` encodes)."""
+        return surface_rgb(self.view.draw())
+
+    def update(self) -> tuple[dict[str, Any], np.ndarray | None]:
+        """The state, and the frame's pixels if they differ from the last ones made (else
+        ``None``); the app encodes them as PNG off the view's thread (zlib lets go of the GIL)."""
         state = self.state()
-        png = self.frame()
-        if png == self._last_frame:
+        rgb = self.pixels()
+        if self._last_frame is not None and np.array_equal(rgb, self._last_frame):
             return state, None
-        self._last_frame = png
-        return state, png
+        self._last_frame = rgb
+        return state, rgb
 
-    def resend(self) -> tuple[dict[str, Any], bytes]:
-        """The state and the frame, for a page that (re)connects."""
+    def resend(self) -> tuple[dict[str, Any], np.ndarray]:
+        """The state and the frame's pixels, for a page that (re)connects."""
         state, _ = self.update()
+        assert self._last_frame is not None  # update() made one
         return state, self._last_frame
 
     def key_table(self) -> list[dict[str, Any]]:
-        """The view's key table for the page's buttons and key filter: each row's label,
-        what it does, the pygame key names and typed characters it answers to."""
+        """The view's key table for the page's buttons: each row's label, what it does, the
+        pygame key names and typed characters it answers to, the view's method it calls."""
         return [{"label": k.label, "action": k.action, "names": list(k.names),
-                 "chars": list(k.chars)} for k in self.view.KEYS]
+                 "chars": list(k.chars), "method": k.method} for k in self.view.KEYS]
 
     # -- the observer (the event loop) ------------------------------------------------------
 
@@ -284,9 +310,9 @@ class SessionManager:
         """A reserved token's session was added, or will never be."""
         self.pending = max(0, self.pending - 1)
 
-    def create(self, token: str, name: str) -> Session:
-        """A new session for ``token`` (call from the worker thread: it builds a view)."""
-        setup = self.setup_for(token, name)
+    def create(self, token: str, name: str, setup: GameSetup) -> Session:
+        """A new session for ``token`` playing ``setup`` (from :attr:`setup_for`, called on
+        the event loop); call this on the worker thread: it builds a view."""
         return Session(token, name, setup, self.make_view, self.clock)
 
     def add(self, session: Session) -> None:
@@ -320,6 +346,12 @@ class SessionManager:
             self._call("on_game_end", session.token, result)
 
     def _call(self, hook: str, *args: Any) -> None:
+        """The observer's ``hook``; a failure there is logged in one line, the game goes on."""
         method = getattr(self.observer, hook, None)
-        if method is not None:
+        if method is None:
+            return
+        try:
             method(*args)
+        except Exception as exc:  # noqa: BLE001 - an observer's bug must not end a game
+            log.warning("the observer's %s failed: %s: %s", hook, type(exc).__name__,
+                        str(exc).splitlines()[0] if str(exc) else "")
