@@ -84,11 +84,11 @@ def test_every_student_plays_the_class_game_and_every_end_is_stored(room):
 
 def test_bust_results_count_misses(room):
     room.on_join("a", "Ann")
-    room.on_game_end("a", {"won": False, "score": -25, "turns": 9, "readings": 5, "misses": 2,
-                           "seed": 42, "text": ""})
+    room.on_game_end("a", {"won": True, "score": -25, "turns": 9, "readings": 5, "misses": 2,
+                           "captured": 2, "ghosts": 2, "seed": 42, "text": ""})  # session.result_of
     (row,) = room.store.results()
-    assert (row["turns"], row["missed"], row["caught"], row["won"]) == (9, 2, 0, False)
-    assert room.live()["histogram"] == {"caught": [1], "missed": [0, 0, 1]}
+    assert (row["turns"], row["missed"], row["caught"], row["ghosts"], row["won"]) == (9, 2, 2, 2, True)
+    assert room.live()["histogram"] == {"caught": [0, 0, 1], "missed": [0, 0, 1]}
 
 
 def test_idle_students_show_as_idle_and_leave(room):

@@ -38,9 +38,11 @@ def test_many_clients_lose_nothing_and_bad_ones_touch_no_other(tmp_path):
         assert all(len(v) == 1 for v in by_moves.values()), by_moves
         garbage_reason, flood_reason, _ = seen["bad"]
         assert garbage_reason == "a message that is not JSON"
-        # closed for flooding, or (on a machine slower than the rate limit) served at the
-        # pace of the others: either way it held up no one (asserted above)
-        assert flood_reason.startswith("too many messages") or flood_reason == "all answered"
+        # closed for flooding (or, on a loaded machine, for not answering the server's
+        # pings while it flooded), or served at the pace of the others: whichever, it held up
+        # no one (asserted above) and it was not left hanging
+        assert flood_reason.startswith("too many messages") or \
+            flood_reason in ("all answered", "keepalive ping timeout"), flood_reason
         # every finished game stored, none of the others
         status, live = server.get("/class/state")
         assert status == 200

@@ -88,7 +88,8 @@ def test_a_bust_game_played_by_clicks_ends_as_the_engine_does():
     assert engine.won and state["over"]
     assert state["score"] == engine.score == -5 - 10
     assert state["result"] == {"won": True, "score": engine.score, "turns": engine.turn,
-                               "readings": 5, "misses": 1, "seed": 2,
+                               "readings": 5, "misses": 1, "captured": len(engine.ghosts),
+                               "ghosts": len(engine.ghosts), "seed": 2,
                                "text": view.final_score()}
     assert state["beliefs"] == digest(engine.beliefs)
 

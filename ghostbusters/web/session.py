@@ -86,6 +86,7 @@ def result_of(view: Any) -> dict[str, Any] | None:
             return None
         result = {"won": bool(game.won), "score": int(game.score), "turns": int(game.turn),
                   "readings": int(game.readings_taken), "misses": int(game.wrong_busts),
+                  "captured": int(game.busted.sum()), "ghosts": int(game.busted.size),
                   "seed": game.seed}
     result["text"] = view.final_score()
     return result
