@@ -57,11 +57,11 @@ class JoinGate:
         await self.app(scope, receive, send)
 
 
-def _fresh_view(manager: Any, session: Any) -> tuple[dict[str, Any], bytes]:
-    """On the worker thread: ``session``'s view rebuilt for the class's current game, at the
-    page's size; its state and frame."""
+def _rebuild(manager: Any, session: Any, setup: Any) -> tuple[dict[str, Any], Any]:
+    """On the worker thread: ``session``'s view rebuilt for ``setup``, at the page's size;
+    its state and frame's pixels."""
     w, h = session.view.screen.get_size()
-    fresh = manager.create(session.token, session.name)  # the setup_for of the class's game
+    fresh = manager.create(session.token, session.name, setup)
     session.view, session.setup = fresh.view, fresh.setup
     if w >= 100 and h >= 100:
         session.apply({"kind": "resize", "w": w, "h": h})
@@ -73,15 +73,23 @@ async def restart_sessions(server: Any) -> int:
     manager = server.manager
     count = 0
     for session in list(manager.sessions.values()):
-        state, png = await server.run(_fresh_view, manager, session)
-        count += 1
+        setup = manager.setup_for(session.token, session.name)  # on the event loop, as a join's
+
+        def work(session: Any = session, setup: Any = setup) -> tuple[dict[str, Any], Any]:
+            return _rebuild(manager, session, setup)
+
         conn = session.connection
-        if conn is not None:
-            try:
-                await conn.send_update(state, png)
-            except Exception:  # noqa: BLE001 - that page has gone; the others go on
-                pass
-        manager.heard(session, state)
+        state: dict[str, Any] | None = None
+        try:
+            if conn is not None and not conn.closed:
+                state = await conn.push(work)  # the page gets the new game's state and frame
+            else:
+                state = (await server.run(work))[0]  # a reload finds it
+        except Exception as exc:  # noqa: BLE001 - that page has gone; the others go on
+            log.warning("class: a tab missed the next game: %s", type(exc).__name__)
+        count += 1
+        if state is not None:
+            manager.heard(session, state)
     return count
 
 
