@@ -40,15 +40,17 @@ function histogram(canvas, counts, colour) {
   g.font = "11px system-ui, sans-serif";
   if (!counts.length) { g.fillText("no finished game yet", pad, h / 2); return; }
   const top = Math.max(...counts), n = counts.length;
-  const bw = (w - 2 * pad) / n;
+  const bw = Math.min(56, (w - 2 * pad) / n);  // a few bins stay bars, not blocks
+  const left = (w - n * bw) / 2;
+  g.textAlign = "center";
   for (let i = 0; i < n; i++) {
     const bh = top ? (h - 2 * pad) * counts[i] / top : 0;
+    const mid = left + (i + .5) * bw;
     g.fillStyle = colour;
-    g.fillRect(pad + i * bw + 2, h - pad - bh, Math.max(1, bw - 4), bh);
+    g.fillRect(left + i * bw + 3, h - pad - bh, Math.max(1, bw - 6), bh);
     g.fillStyle = "#d8d8e0";
-    g.textAlign = "center";
-    g.fillText(String(i), pad + (i + .5) * bw, h - pad + 13);
-    if (counts[i]) g.fillText(String(counts[i]), pad + (i + .5) * bw, h - pad - bh - 3);
+    g.fillText(String(i), mid, h - pad + 13);
+    if (counts[i]) g.fillText(String(counts[i]), mid, h - pad - bh - 3);
   }
 }
 
@@ -88,8 +90,9 @@ function show(state) {
     .map((k) => k + " " + state.setup[k]).join(" \u00b7 ");
   fillTable("students", state.students,
     [["name"], ["status", true], ["turn"], ["score"], ["finished"]]);
+  for (const r of state.results) r.time = r.ended.slice(11, 19);  // HH:MM:SS of the UTC stamp
   fillTable("results", state.results,
-    [["student"], ["score"], ["won"], ["turns"], ["caught"], ["missed"], ["seed"], ["ended"]]);
+    [["student"], ["score"], ["won"], ["turns"], ["caught"], ["missed"], ["seed"], ["time"]]);
   histogram($("hist-caught"), state.histogram.caught, "#60a0e0");
   histogram($("hist-missed"), state.histogram.missed, "#e07060");
   showChoices(state);
