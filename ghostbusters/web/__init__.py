@@ -10,7 +10,12 @@
 - :mod:`~ghostbusters.web.app` -- the ASGI app (``create_app``): the page, its static files
   (from this package only) and the ``/ws`` websocket; :func:`~ghostbusters.web.app.serve`
   runs it under uvicorn.
-- ``static/`` -- the page (HTML, JS, CSS): it draws the frames it is sent and forwards input.
+- :mod:`~ghostbusters.web.classroom`, :mod:`~ghostbusters.web.class_store`,
+  :mod:`~ghostbusters.web.class_routes` -- ``serve --class NAME``: the class (join code,
+  instructor token, the current game for every tab, next game), its SQLite file (a row
+  committed as each game ends) and its routes (the instructor page, the join code's gate).
+- ``static/`` -- the page (HTML, JS, CSS): it draws the frames it is sent and forwards input;
+  ``instructor.*`` the instructor's page.
 
 Nothing below this package imports it; it imports Starlette and uvicorn only when serving.
 """
