@@ -1,8 +1,10 @@
 """The ``replay`` and ``stationary`` subcommands (registered through ``cli.COMMAND_MODULES``).
 
 - ``ghostbusters replay game.json --inference I [--beliefs out.json] [--smooth] [--viterbi]
-  [--out FILE]`` -- re-run a module on a record's evidence; print a summary (scored against
-  the true cells when the record keeps them); write the beliefs and the whole-game analysis.
+  [--out FILE] [--html PAGE]`` -- re-run a module on a record's evidence; print a summary
+  (scored against the true cells when the record keeps them); write the beliefs, the
+  whole-game analysis, and a self-contained page that scrubs the game
+  (:mod:`ghostbusters.web.replay_page`).
 - ``ghostbusters stationary --layout L --ghosts M [--top K]`` -- the stationary distribution of
   a ghost model on a map: whether it is unique, and the map with its most likely cells.
 """
@@ -59,14 +61,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from ghostbusters.cli import inference_need, inference_options, leave_room_for_the_compiler
     from ghostbusters.game.record import read_record
 
-    _check_outputs(args, {"--beliefs": args.beliefs, "--out": args.out})
-    # With JSON on standard output, the human-readable report goes to stderr.
-    report = sys.stderr if "-" in (args.beliefs, args.out) else sys.stdout
+    _check_outputs(args, {"--beliefs": args.beliefs, "--out": args.out, "--html": args.html})
+    # With JSON (or the page) on standard output, the human-readable report goes to stderr.
+    report = sys.stderr if "-" in (args.beliefs, args.out, args.html) else sys.stdout
     record = read_record(args.record)
     module = inference_need(args.inference, record.board.n, record.num_ghosts,
                             inference_options(args))
-    leave_room_for_the_compiler(check_replay_budget(record, module, smooth=args.smooth,
-                                                    viterbi=args.viterbi,
+    page = bool(args.html)  # the page's toggles need smoothing and Viterbi
+    leave_room_for_the_compiler(check_replay_budget(record, module, smooth=args.smooth or page,
+                                                    viterbi=args.viterbi or page,
                                                     to_json=bool(args.out or args.beliefs)))
     run = replay(record, args.inference, **inference_options(args))
     captured = int((record.readings[-1] < 0).sum())
@@ -122,7 +125,25 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.out:
         _write_json(args.out, out, args.force, "--out")
         print(f"wrote {args.out}", file=report)
+    if args.html:
+        _write_page(args, record, report)
     return 0
+
+
+def _write_page(args: argparse.Namespace, record: Any, report: Any) -> None:
+    from pathlib import Path
+
+    from ghostbusters.cli import inference_options
+    from ghostbusters.display.replay_view import ReplayData
+    from ghostbusters.web.replay_page import build_page, write_page
+
+    data = ReplayData(record, args.inference, inference_options(args))
+    name = Path(args.record).name
+    if args.html == "-":
+        sys.stdout.write(build_page(data, name))
+        return
+    size = write_page(args.html, data, name, force=args.force)
+    print(f"wrote {args.html}: {record.turns} turns, {size / 1e6:.1f} MB", file=report)
 
 
 def cmd_stationary(args: argparse.Namespace) -> int:
@@ -184,7 +205,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--viterbi", action="store_true", help="also find the most likely paths")
     p.add_argument("--out", metavar="FILE", default=None,
                    help=_FILE_HELP + ": the scores, smoothed beliefs and Viterbi paths")
-    p.add_argument("--force", action="store_true", help="replace existing --out/--beliefs files")
+    p.add_argument("--html", metavar="PAGE", default=None,
+                   help="write one self-contained HTML page ('-' for standard output) that "
+                        "scrubs the game turn by turn: filtered or smoothed beliefs, Viterbi "
+                        "paths and the true ghosts on or off (opens anywhere, no server)")
+    p.add_argument("--force", action="store_true",
+                   help="replace existing --out/--beliefs/--html files")
     p.set_defaults(handler=cmd_replay)
 
     p = sub.add_parser(

@@ -1,0 +1,185 @@
+"""``replay --html``: a game record as ONE self-contained HTML page (no server, no network).
+
+The map of this module
+----------------------
+- :func:`page_data` -- what the page's script reads (JSON): the record's facts, the readings
+  per turn, the keys, and every frame the page can show as PNG patches (below).
+- :func:`build_page` -- the page's HTML: ``static/replay.html`` with ``replay.css``,
+  ``replay.js`` and the data inlined (nothing is fetched; no ``http(s)://`` anywhere).
+- :func:`write_page` -- the page to a file through :func:`ghostbusters.files.write_text`
+  (atomic, refused over a file without ``force``, never through a symbolic link).
+
+The frames: the engine's, never redrawn
+---------------------------------------
+Every image the page shows is one the replay view draws
+(:class:`~ghostbusters.display.replay_view.ReplayWindow`, through the one renderer): for each
+turn, each belief view (:data:`VIEWS`: filtered, smoothed, off) with the Viterbi paths and
+the true ghosts on or off, 12 frames a turn. The script only draws PNGs on a canvas at
+offsets. Whole, a smallHunt frame is ~16 KB (20 MB for 100 turns), so each frame is kept as
+a *patch* over another: the bands of rows where the two differ, cropped to the columns that
+differ, each a PNG (indexed colour when it has at most 256 colours):
+
+- ``static``: turn 0, filtered, no overlays, the whole frame, once;
+- ``base``: a view's frame at a turn, over ``static``;
+- ``v`` and ``g``: the frame with the Viterbi paths / the true ghosts, over ``base``;
+- ``vg``: the frame with both, over ``base`` then ``v`` then ``g`` (where they overlap,
+  and the status bar's note, which names both).
+
+A patch's rectangles hold every pixel of the frame there, changed or not, so drawing the
+patches in that order rebuilds each frame exactly.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.display.png import encode_indexed
+from ghostbusters.display.render import surface_rgb
+from ghostbusters.display.replay_view import REPLAY_KEYS, ReplayData, ReplayWindow
+from ghostbusters.display.window_base import MAX_FPS, MIN_FPS, SPEED_STEP
+from ghostbusters.files import write_text
+
+#: The belief views: the module's filtered beliefs, the smoothed ones, none.
+VIEWS = ("filtered", "smoothed", "off")
+#: Changed rows fewer than this apart share a band (one PNG instead of two headers).
+BAND_GAP = 3
+#: zlib's default level: a third smaller than the display's fastest level on these patches.
+PNG_LEVEL = 6
+#: The window's key methods the page has (help, quit and the numbers have no part there).
+PAGE_KEYS = ("step_key", "jump", "toggle_play", "speed", "toggle_smoothed", "toggle_viterbi",
+             "toggle_ghosts", "toggle_beliefs")
+#: The frames a turn holds: (Viterbi, true ghosts) on top of each view's base.
+_OVERLAYS = {"v": (True, False), "g": (False, True), "vg": (True, True)}
+
+Patch = list[list[Any]]  # [x, y, w, h, base64 PNG] per band
+
+
+def _bands(frame: np.ndarray, under: np.ndarray) -> list[tuple[int, int, int, int]]:
+    """The rectangles ``(x, y, w, h)`` that cover every pixel where ``frame`` differs from
+    ``under``: bands of nearby changed rows, each cropped to its changed columns."""
+    changed = (frame != under).any(axis=2)
+    rows = np.flatnonzero(changed.any(axis=1))
+    if rows.size == 0:
+        return []
+    starts = np.flatnonzero(np.diff(rows, prepend=-BAND_GAP - 1) > BAND_GAP)
+    ends = np.append(starts[1:], rows.size) - 1
+    out = []
+    for a, b in zip(rows[starts].tolist(), rows[ends].tolist()):
+        cols = np.flatnonzero(changed[a:b + 1].any(axis=0))
+        x0, x1 = int(cols[0]), int(cols[-1]) + 1
+        out.append((x0, a, x1 - x0, b + 1 - a))
+    return out
+
+
+def _patch(frame: np.ndarray, under: np.ndarray) -> tuple[Patch, np.ndarray]:
+    """``frame`` as a patch over ``under``, and ``under`` with the patch drawn on it."""
+    patch: Patch = []
+    drawn = under.copy()
+    for x, y, w, h in _bands(frame, under):
+        part = np.ascontiguousarray(frame[y:y + h, x:x + w])
+        drawn[y:y + h, x:x + w] = part
+        patch.append([x, y, w, h, base64.b64encode(encode_indexed(part, PNG_LEVEL)).decode()])
+    return patch, drawn
+
+
+def _frames(window: ReplayWindow, view: str) -> dict[tuple[bool, bool], np.ndarray]:
+    """The window's frames at its turn in ``view``, by (Viterbi, true ghosts)."""
+    window.smoothed = view == "smoothed"
+    window.show_beliefs = view != "off"
+    ghosts = (False, True) if window.data.record.truth is not None else (False,)
+    out = {}
+    for v in (False, True):
+        for g in ghosts:
+            window.viterbi, window.show_ghosts = v, g
+            out[v, g] = surface_rgb(window.draw())
+    return out
+
+
+def _facts(data: ReplayData, name: str) -> list[list[str]]:
+    rec = data.record
+    board = rec.board
+    specs = [m.spec() for m in rec.ghost_models]
+    models = ", ".join(f"{specs.count(s)} x {s}" for s in dict.fromkeys(specs))
+    facts = [["record", name], ["map", f"{board.name} ({board.width}x{board.height}, {board.n} cells)"],
+             ["ghosts", models], ["sensor", rec.sensor.spec()],
+             ["seed", "unseeded" if rec.seed is None else str(rec.seed)],
+             ["turns", f"{rec.turns} (at most {rec.max_moves} moves)"],
+             ["filtered by", data.inference + "".join(f", {k}={v}" for k, v in data.options.items()
+                                                      if v is not None)],
+             ["true ghosts", "recorded" if rec.truth is not None else "not recorded"]]
+    if rec.result is not None:
+        facts.append(["result", ", ".join(f"{k} {json.dumps(v)}" for k, v in rec.result.items())])
+    facts += [[f"meta: {k}", json.dumps(v) if not isinstance(v, str) else v]
+              for k, v in rec.meta.items()]
+    return facts
+
+
+def page_data(data: ReplayData, name: str = "") -> dict[str, Any]:
+    """The page's data (see the module docstring); ``name`` is the record's, for the facts."""
+    rec = data.record
+    window = ReplayWindow(data)
+    window.seek(0)
+    static = _frames(window, "filtered")[False, False]
+    patches: dict[str, list[dict[str, Patch]]] = {view: [] for view in VIEWS}
+    for t in range(rec.turns):
+        window.seek(t)
+        for view in VIEWS:
+            frames = _frames(window, view)
+            turn: dict[str, Patch] = {}
+            turn["base"], base = _patch(frames[False, False], static)
+            if (True, True) in frames:
+                turn["v"], with_v = _patch(frames[True, False], base)
+                turn["g"], with_g = _patch(frames[False, True], base)
+                both = with_v.copy()
+                for x, y, w, h, _ in turn["g"]:  # g's rectangles drawn over base and v
+                    both[y:y + h, x:x + w] = with_g[y:y + h, x:x + w]
+                turn["vg"], _ = _patch(frames[True, True], both)
+            else:
+                turn["v"], _ = _patch(frames[True, False], base)
+            patches[view].append(turn)
+    h, w, _ = static.shape
+    turns = []
+    for t in range(rec.turns):
+        ev = rec.evidence(t)
+        x, y = rec.board.cell(int(rec.pacman[t]))
+        turns.append({"pacman": f"({x},{y})", "score": int(data.scores[t]),
+                      "readings": [rec.sensor.format(r) for r in ev.reading_list()]})
+    keys = [[k.label, k.action] for k in REPLAY_KEYS if k.method in PAGE_KEYS and k.label]
+    return {"name": name, "width": w, "height": h, "turns": rec.turns, "ghosts": rec.num_ghosts,
+            "truth": rec.truth is not None, "inference": data.inference,
+            "facts": _facts(data, name), "keys": keys,
+            "fps": {"start": 8.0, "min": MIN_FPS, "max": MAX_FPS, "step": SPEED_STEP},
+            "static": base64.b64encode(encode_indexed(static, PNG_LEVEL)).decode(),
+            "patches": patches, "rows": turns}
+
+
+def _static(name: str) -> str:
+    return resources.files("ghostbusters.web").joinpath("static", name).read_text(encoding="utf-8")
+
+
+def build_page(data: ReplayData, name: str = "") -> str:
+    """The self-contained HTML page of ``data`` (``name``: the record's, shown on the page)."""
+    # Inside <script>, "</script>" or "<!--" in a string (a record's free-form meta) would end
+    # or bend the element: every "<" is written as JSON's own escape.
+    payload = json.dumps(page_data(data, name), separators=(",", ":")).replace("<", "\\u003c")
+    title = name.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    parts = {"/*REPLAY_CSS*/": _static("replay.css"), "/*REPLAY_JS*/": _static("replay.js"),
+             "/*REPLAY_DATA*/": payload, "REPLAY_TITLE": title}
+    # One pass: a mark inside a replacement (a record named "REPLAY_TITLE") stays as it is.
+    page = re.sub("|".join(re.escape(m) for m in parts), lambda m: parts[m.group(0)],
+                  _static("replay.html"))
+    return page
+
+
+def write_page(path: str | Path, data: ReplayData, name: str = "", force: bool = False) -> int:
+    """Write the page to ``path`` (see :func:`build_page`); returns its size in bytes."""
+    page = build_page(data, name)
+    write_text(path, page, force=force, make_parents=True, what="--html")
+    return len(page.encode())
