@@ -19,19 +19,22 @@ offsets. Whole, a smallHunt frame is ~16 KB (20 MB for 100 turns), so each frame
 a *patch* over another: the bands of rows where the two differ, cropped to the columns that
 differ, each a PNG (indexed colour when it has at most 256 colours):
 
-- ``static``: turn 0, filtered, no overlays, the whole frame, once;
-- ``base``: a view's frame at a turn, over ``static``;
+- ``static``: each view's frame at turn 0 with no overlays, whole;
+- ``base``: a view's frame at a turn, over its ``static`` (with the beliefs off, little but
+  Pacman and the status bar's text changes);
 - ``v`` and ``g``: the frame with the Viterbi paths / the true ghosts, over ``base``;
 - ``vg``: the frame with both, over ``base`` then ``v`` then ``g`` (where they overlap,
   and the status bar's note, which names both).
 
-A patch's rectangles hold every pixel of the frame there, changed or not, so drawing the
+Bands that recur (the status bar's note; text lines the views share) are stored once. A
+patch's rectangles hold every pixel of the frame there, changed or not, so drawing the
 patches in that order rebuilds each frame exactly.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import json
 import re
 from importlib import resources
@@ -58,7 +61,7 @@ PAGE_KEYS = ("step_key", "jump", "toggle_play", "speed", "toggle_smoothed", "tog
 #: The frames a turn holds: (Viterbi, true ghosts) on top of each view's base.
 _OVERLAYS = {"v": (True, False), "g": (False, True), "vg": (True, True)}
 
-Patch = list[list[Any]]  # [x, y, w, h, base64 PNG] per band
+Patch = list[list[int]]  # [x, y, w, h, image] per band; image: an index into the PNGs
 
 
 def _bands(frame: np.ndarray, under: np.ndarray) -> list[tuple[int, int, int, int]]:
@@ -78,15 +81,30 @@ def _bands(frame: np.ndarray, under: np.ndarray) -> list[tuple[int, int, int, in
     return out
 
 
-def _patch(frame: np.ndarray, under: np.ndarray) -> tuple[Patch, np.ndarray]:
-    """``frame`` as a patch over ``under``, and ``under`` with the patch drawn on it."""
-    patch: Patch = []
-    drawn = under.copy()
-    for x, y, w, h in _bands(frame, under):
-        part = np.ascontiguousarray(frame[y:y + h, x:x + w])
-        drawn[y:y + h, x:x + w] = part
-        patch.append([x, y, w, h, base64.b64encode(encode_indexed(part, PNG_LEVEL)).decode()])
-    return patch, drawn
+class _Images:
+    """The page's PNGs, each once: a band that recurs (the status bar's note, a line of text
+    every view shares) is stored once and named by its index."""
+
+    def __init__(self) -> None:
+        self.pngs: list[str] = []
+        self._index: dict[bytes, int] = {}
+
+    def add(self, part: np.ndarray) -> int:
+        part = np.ascontiguousarray(part)
+        key = hashlib.blake2b(repr(part.shape).encode() + part.tobytes(), digest_size=16).digest()
+        if key not in self._index:
+            self._index[key] = len(self.pngs)
+            self.pngs.append(base64.b64encode(encode_indexed(part, PNG_LEVEL)).decode())
+        return self._index[key]
+
+    def patch(self, frame: np.ndarray, under: np.ndarray) -> tuple[Patch, np.ndarray]:
+        """``frame`` as a patch over ``under``, and ``under`` with the patch drawn on it."""
+        patch: Patch = []
+        drawn = under.copy()
+        for x, y, w, h in _bands(frame, under):
+            drawn[y:y + h, x:x + w] = frame[y:y + h, x:x + w]
+            patch.append([x, y, w, h, self.add(frame[y:y + h, x:x + w])])
+        return patch, drawn
 
 
 def _frames(window: ReplayWindow, view: str) -> dict[tuple[bool, bool], np.ndarray]:
@@ -126,25 +144,27 @@ def page_data(data: ReplayData, name: str = "") -> dict[str, Any]:
     rec = data.record
     window = ReplayWindow(data)
     window.seek(0)
-    static = _frames(window, "filtered")[False, False]
+    static = {view: _frames(window, view)[False, False] for view in VIEWS}
+    images = _Images()
+    whole = {view: images.add(frame) for view, frame in static.items()}
     patches: dict[str, list[dict[str, Patch]]] = {view: [] for view in VIEWS}
     for t in range(rec.turns):
         window.seek(t)
         for view in VIEWS:
             frames = _frames(window, view)
             turn: dict[str, Patch] = {}
-            turn["base"], base = _patch(frames[False, False], static)
+            turn["base"], base = images.patch(frames[False, False], static[view])
             if (True, True) in frames:
-                turn["v"], with_v = _patch(frames[True, False], base)
-                turn["g"], with_g = _patch(frames[False, True], base)
+                turn["v"], with_v = images.patch(frames[True, False], base)
+                turn["g"], with_g = images.patch(frames[False, True], base)
                 both = with_v.copy()
                 for x, y, w, h, _ in turn["g"]:  # g's rectangles drawn over base and v
                     both[y:y + h, x:x + w] = with_g[y:y + h, x:x + w]
-                turn["vg"], _ = _patch(frames[True, True], both)
+                turn["vg"], _ = images.patch(frames[True, True], both)
             else:
-                turn["v"], _ = _patch(frames[True, False], base)
+                turn["v"], _ = images.patch(frames[True, False], base)
             patches[view].append(turn)
-    h, w, _ = static.shape
+    h, w, _ = static["off"].shape
     turns = []
     for t in range(rec.turns):
         ev = rec.evidence(t)
@@ -156,8 +176,7 @@ def page_data(data: ReplayData, name: str = "") -> dict[str, Any]:
             "truth": rec.truth is not None, "inference": data.inference,
             "facts": _facts(data, name), "keys": keys,
             "fps": {"start": 8.0, "min": MIN_FPS, "max": MAX_FPS, "step": SPEED_STEP},
-            "static": base64.b64encode(encode_indexed(static, PNG_LEVEL)).decode(),
-            "patches": patches, "rows": turns}
+            "static": whole, "patches": patches, "images": images.pngs, "rows": turns}
 
 
 def _static(name: str) -> str:

@@ -17,26 +17,28 @@
   const KEEP = 600;
   const bitmaps = new Map();
   function bitmap(band) {
-    let p = bitmaps.get(band);
+    const key = band[4];
+    let p = bitmaps.get(key);
     if (p) {
-      bitmaps.delete(band);
+      bitmaps.delete(key);
     } else {
-      const text = atob(band[4]);
+      const text = atob(data.images[key]);
       const bytes = new Uint8Array(text.length);
       for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
       // No colour management: the pixels drawn are the PNG's, as the engine wrote them.
       p = createImageBitmap(new Blob([bytes], { type: "image/png" }),
                             { colorSpaceConversion: "none", premultiplyAlpha: "none" });
     }
-    bitmaps.set(band, p);
+    bitmaps.set(key, p);
     if (bitmaps.size > KEEP) bitmaps.delete(bitmaps.keys().next().value);
     return p;
   }
 
-  const whole = [0, 0, data.width, data.height, data.static];
+  const whole = {};
+  for (const [view, image] of Object.entries(data.static)) whole[view] = [0, 0, data.width, data.height, image];
   function layers() {
     const turn = data.patches[state.view][state.turn];
-    const out = [[whole], turn.base];
+    const out = [[whole[state.view]], turn.base];
     if (state.viterbi) out.push(turn.v);
     if (state.ghosts && data.truth) {
       out.push(turn.g);
