@@ -67,7 +67,9 @@ Patch = list[list[int]]  # [x, y, w, h, image] per band; image: an index into th
 def _bands(frame: np.ndarray, under: np.ndarray) -> list[tuple[int, int, int, int]]:
     """The rectangles ``(x, y, w, h)`` that cover every pixel where ``frame`` differs from
     ``under``: bands of nearby changed rows, each cropped to its changed columns."""
-    changed = (frame != under).any(axis=2)
+    h, w, _ = frame.shape
+    # Compared as rows of bytes: numpy reduces a long contiguous axis fast, a length-3 one not.
+    changed = frame.reshape(h, 3 * w) != under.reshape(h, 3 * w)
     rows = np.flatnonzero(changed.any(axis=1))
     if rows.size == 0:
         return []
@@ -76,7 +78,7 @@ def _bands(frame: np.ndarray, under: np.ndarray) -> list[tuple[int, int, int, in
     out = []
     for a, b in zip(rows[starts].tolist(), rows[ends].tolist()):
         cols = np.flatnonzero(changed[a:b + 1].any(axis=0))
-        x0, x1 = int(cols[0]), int(cols[-1]) + 1
+        x0, x1 = int(cols[0]) // 3, int(cols[-1]) // 3 + 1
         out.append((x0, a, x1 - x0, b + 1 - a))
     return out
 
