@@ -207,6 +207,18 @@ def test_every_mark_of_the_template_is_filled_in_and_a_name_is_not_read_as_one(o
     assert "REPLAY_" not in page.replace("REPLAY_TITLE /*REPLAY_DATA*/", "")
 
 
+def test_indexed_png_keeps_the_pixels_and_falls_back_to_rgb_past_256_colours():
+    from ghostbusters.display.png import encode_indexed
+
+    rng = np.random.default_rng(0)
+    few = rng.integers(0, 4, (9, 7, 3), dtype=np.uint8) * 60  # 64 colours at most
+    many = rng.integers(0, 256, (40, 40, 3), dtype=np.uint8)  # ~1600 colours
+    for rgb, colour_type in ((few, 3), (many, 2)):
+        png = encode_indexed(rgb)
+        assert png[25] == colour_type  # IHDR's colour type: 3 indexed, 2 RGB
+        assert np.array_equal(decode(png), rgb)
+
+
 # -- in a browser ---------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
