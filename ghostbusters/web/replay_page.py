@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import html
 import json
 import re
 from importlib import resources
@@ -58,8 +59,6 @@ PNG_LEVEL = 6
 #: The window's key methods the page has (help, quit and the numbers have no part there).
 PAGE_KEYS = ("step_key", "jump", "toggle_play", "speed", "toggle_smoothed", "toggle_viterbi",
              "toggle_ghosts", "toggle_beliefs")
-#: The frames a turn holds: (Viterbi, true ghosts) on top of each view's base.
-_OVERLAYS = {"v": (True, False), "g": (False, True), "vg": (True, True)}
 
 Patch = list[list[int]]  # [x, y, w, h, image] per band; image: an index into the PNGs
 
@@ -177,7 +176,7 @@ def page_data(data: ReplayData, name: str = "") -> dict[str, Any]:
     return {"name": name, "width": w, "height": h, "turns": rec.turns, "ghosts": rec.num_ghosts,
             "truth": rec.truth is not None, "inference": data.inference,
             "facts": _facts(data, name), "keys": keys,
-            "fps": {"start": 8.0, "min": MIN_FPS, "max": MAX_FPS, "step": SPEED_STEP},
+            "fps": {"start": window.fps, "min": MIN_FPS, "max": MAX_FPS, "step": SPEED_STEP},
             "static": whole, "patches": patches, "images": images.pngs, "rows": turns}
 
 
@@ -190,7 +189,7 @@ def build_page(data: ReplayData, name: str = "") -> str:
     # Inside <script>, "</script>" or "<!--" in a string (a record's free-form meta) would end
     # or bend the element: every "<" is written as JSON's own escape.
     payload = json.dumps(page_data(data, name), separators=(",", ":")).replace("<", "\\u003c")
-    title = name.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    title = html.escape(name)
     parts = {"/*REPLAY_CSS*/": _static("replay.css"), "/*REPLAY_JS*/": _static("replay.js"),
              "/*REPLAY_DATA*/": payload, "REPLAY_TITLE": title}
     # One pass: a mark inside a replacement (a record named "REPLAY_TITLE") stays as it is.
