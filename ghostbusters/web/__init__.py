@@ -14,6 +14,8 @@
   :mod:`~ghostbusters.web.class_routes` -- ``serve --class NAME``: the class (join code,
   instructor token, the current game for every tab, next game), its SQLite file (a row
   committed as each game ends) and its routes (the instructor page, the join code's gate).
+- :mod:`~ghostbusters.web.replay_page` -- ``replay --html``: one self-contained page (no server)
+  that scrubs a record through the replay view's own frames.
 - ``static/`` -- the page (HTML, JS, CSS): it draws the frames it is sent and forwards input;
   ``instructor.*`` the instructor's page.
 
