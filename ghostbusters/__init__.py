@@ -63,7 +63,12 @@ def __getattr__(name: str) -> object:
 
 def show(session: GameSession, **options: object) -> object:
     """A session's current turn as an image a notebook displays
-    (:func:`ghostbusters.display.notebook.show`; needs pygame and Pillow)."""
+    (:func:`ghostbusters.display.notebook.show`; needs pygame and Pillow).
+
+    ``options``, each defaulting to what the ``play`` window opens with
+    (:data:`ghostbusters.display.defaults.DEFAULTS`): ``show_ghosts`` (False), ``zoom`` (1.0),
+    ``palette`` ("default", Okabe-Ito), ``belief_scale`` ("linear"; or "log") and ``numbers``
+    (True: each ghost's number on its most likely cell)."""
     from ghostbusters.display.notebook import show as _show
 
     return _show(session, **options)

@@ -39,14 +39,28 @@ def pixel(surface, view: BoardView, cell: int) -> tuple[int, int, int]:
 
 # -- colours ---------------------------------------------------------------------------------
 
-def test_intensity_is_log_scaled_and_zero_only_for_zero():
+def test_the_log_scale_and_zero_only_for_zero():
     b = np.array([[1.0, 0.1, 1e-3, 1e-9, 0.0]])
-    a = pal.intensity(b)[0]
+    a = pal.intensity(b, "log")[0]
     assert a[0] == 1.0 and a[4] == 0.0
     assert 1.0 > a[1] > a[2] > 0 and a[3] == pytest.approx(pal.FLOOR_STRENGTH)
     # One decade below the peak loses a third of the range above the floor strength.
     assert a[1] == pytest.approx(pal.FLOOR_STRENGTH + (1 - pal.FLOOR_STRENGTH) * (2 / 3))
-    assert not pal.intensity(np.zeros((1, 3))).any()  # a captured ghost draws nothing
+    assert not pal.intensity(np.zeros((1, 3)), "log").any()  # a captured ghost draws nothing
+
+
+def test_the_default_scale_is_linear_with_a_floor_for_real_mass():
+    assert pal.DEFAULT_SCALE == "linear"
+    assert pal.LINEAR_CUTOFF == 0.1
+    b = np.array([[2.0, 1.0, 0.5, 0.2, 0.1, 0.04, 2e-3, 0.0]])  # peak 2
+    a = pal.intensity(b)[0]
+    floor = pal.LINEAR_FLOOR
+    assert a.tolist() == pytest.approx([1.0, floor + (1 - floor) * 0.5, floor + (1 - floor) * 0.25,
+                                        floor + (1 - floor) * 0.1, 0.05, 0.02, 1e-3, 0.0])
+    assert (np.diff(a) <= 0).all()  # brighter never means less likely
+    assert not pal.intensity(np.zeros((1, 3))).any()
+    with pytest.raises(GhostbustersError, match="unknown belief scale 'gamma'; choose from linear, log"):
+        pal.intensity(b, "gamma")
 
 
 def test_blend_takes_the_strongest_hue_and_outlines_the_runner_up():
@@ -164,7 +178,7 @@ def test_keys_move_pause_ghosts_quit(board):
     post_key(pygame.K_n)
     post_key(pygame.K_h)
     w.process_events()
-    assert w.show_ghosts and not w.show_beliefs and w.numbers and w.help
+    assert w.show_ghosts and not w.show_beliefs and not w.numbers and w.help  # markers were on
     w.draw()
     post_key(pygame.K_q)
     assert not w.process_events()

@@ -125,6 +125,7 @@ def test_s_switches_to_smoothed_beliefs_and_the_cell_colours_change(data):
     t, cell = (int(v) for v in np.unravel_index(np.argmax(diff), diff.shape))
     assert diff[t, cell] > 0.2
     w = ReplayWindow(data)
+    w.numbers = False  # the cell's own colour, no marker on it
     w.seek(t)
     assert np.array_equal(w.frame().beliefs, data.filtered[t])
     assert w.frame().title.startswith("filtered (exact)")
@@ -150,7 +151,7 @@ def test_v_draws_the_viterbi_path_up_to_the_turn(data):
     end = int(data.paths[t, g])
     w = ReplayWindow(data)
     w.seek(t)
-    w.show_beliefs = False  # the floor colour everywhere but the path
+    w.show_beliefs = w.numbers = False  # the floor colour everywhere but the path
     assert centre(w.draw(), w.view, end) != pal.ghost_colour(g)
     press(w, pygame.K_v)
     frame = w.frame()
@@ -201,6 +202,7 @@ def test_stationary_view_colours_the_distribution():
     model = make_ghost_model("clockwise")
     vector = stationary_distribution(model, board).vector
     w = StationaryWindow(board, model)
+    w.numbers = False  # the cell's own colour, no marker on it
     surface = w.draw()
     assert np.array_equal(w.frame().beliefs[0], vector) and w.frame().note == "unique"
     assert centre(surface, w.view, int(np.argmax(vector))) == pal.ghost_colour(0)

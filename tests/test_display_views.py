@@ -230,7 +230,7 @@ def test_the_legend_explains_icons_and_markers(hunt):
     assert np.all(legend == pal.PACMAN, axis=2).sum() > 20  # the Pacman icon
     assert not np.all(status_pixels(b, without) == pal.PACMAN, axis=2).any()
     labels = {key[0] for key in with_legend._texts}
-    assert {"true ghost (G)", "most likely cell (N)", "caught", "peak"} <= labels
+    assert {"true ghost (G)", "most likely cell (N)", "caught", "peak (linear, L)"} <= labels
     # The strength scale is neutral grey (every ghost's hue follows it), not ghost 1's red.
     px = legend.astype(int)
     greyish = (np.abs(px[:, :, 0] - px[:, :, 1]) <= 12) & (np.abs(px[:, :, 1] - px[:, :, 2]) <= 12)

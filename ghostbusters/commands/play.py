@@ -36,7 +36,8 @@ from ghostbusters.cli import (
     registry_help,
     world_from_args,
 )
-from ghostbusters.display.colours import PALETTES
+from ghostbusters.display.colours import PALETTES, SCALES
+from ghostbusters.display.defaults import DEFAULTS
 from ghostbusters.display.shell import VIEWS
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import path_kind
@@ -95,7 +96,8 @@ def _setup(args: argparse.Namespace, specs: list[str], window: Any = None):
                      seed=args.seed, fps=args.fps, zoom=args.zoom,
                      show_ghosts=args.show_ghosts, record=_record_target(args, True),
                      record_fps=args.fps, turns=_turns(args), force=args.force,
-                     palette=args.palette, allow_truth=True,  # the board shows truth anyway
+                     palette=args.palette, belief_scale=args.belief_scale,
+                     allow_truth=True,  # the board shows truth anyway
                      window=window)
 
 
@@ -174,12 +176,13 @@ def launch_replay(args: argparse.Namespace, view: Any = None) -> int:
         target = cast(Path, _record_target(args, False))  # --record given: a Path
         recording = open_recording(target, args.fps, _turns(args), args.force)
         written = export_replay(data, recording, show_ghosts=args.show_ghosts,
-                                zoom=args.zoom, palette=args.palette)
+                                zoom=args.zoom, palette=args.palette,
+                                belief_scale=args.belief_scale)
         print(f"wrote {written}: {args.replay}, filtered ({args.inference})")
         return 0
     return run_replay(data, fps=args.fps, zoom=args.zoom, show_ghosts=args.show_ghosts,
                       name=Path(args.replay).name, record_path=args.replay,
-                      palette=args.palette)
+                      palette=args.palette, belief_scale=args.belief_scale)
 
 
 def launch_stationary(args: argparse.Namespace, view: Any = None) -> int:
@@ -195,7 +198,8 @@ def launch_stationary(args: argparse.Namespace, view: Any = None) -> int:
     model = _stationary_model(args)
     hint = (f"render it with `ghostbusters snapshot --stationary --layout {layout} "
             f"--ghosts {model.spec()} out.png`, or print it with `ghostbusters stationary`")
-    return run_stationary(load_layout(layout), model, zoom=args.zoom, hint=hint)
+    return run_stationary(load_layout(layout), model, zoom=args.zoom, hint=hint,
+                          belief_scale=args.belief_scale)
 
 
 def launch_bust(args: argparse.Namespace, view: Any = None) -> int:
@@ -246,7 +250,8 @@ def _bust_window(args: argparse.Namespace, recording=None):
         return BustGame(world, build_inference(args, spec), seed)
 
     window = BustWindow(make_game, args.seed, zoom=args.zoom, show_ghosts=args.show_ghosts,
-                        title=args.inference, recording=recording, palette=args.palette)
+                        title=args.inference, recording=recording, palette=args.palette,
+                        belief_scale=args.belief_scale)
     return window, script
 
 
@@ -304,7 +309,7 @@ def snapshot_replay(args: argparse.Namespace, out: Path, view: Any = None) -> in
     turn = min(args.turn, data.turns - 1)
     surface = render_replay(data, turn, smoothed=args.smoothed, viterbi=args.viterbi,
                             show_ghosts=args.show_ghosts, zoom=args.zoom, numbers=args.numbers,
-                            palette=args.palette)
+                            palette=args.palette, belief_scale=args.belief_scale)
     _save_png(surface, out, args.force)
     ended = f"  (the record ends at turn {turn})" if turn < args.turn else ""
     view = "smoothed" if args.smoothed else f"filtered ({args.inference})"
@@ -319,7 +324,8 @@ def snapshot_stationary(args: argparse.Namespace, out: Path, view: Any = None) -
     from ghostbusters.display.stationary_view import StationaryWindow
 
     window = StationaryWindow(load_layout(args.layout or HUNT_LAYOUT), _stationary_model(args),
-                              zoom=args.zoom, palette=args.palette)
+                              zoom=args.zoom, palette=args.palette,
+                              belief_scale=args.belief_scale)
     window.numbers = args.numbers
     surface = window.draw()
     _save_png(surface, out, args.force)
@@ -383,11 +389,15 @@ def _display_arguments(p: argparse.ArgumentParser) -> None:
     add_world_arguments(p)
     p.set_defaults(layout=None)  # the mode picks the map: smallHunt to hunt, room to bust
     add_inference_arguments(p)
-    p.add_argument("--zoom", type=bounded_float(0, MAX_ZOOM), default=1.0,
+    p.add_argument("--zoom", type=bounded_float(0, MAX_ZOOM), default=DEFAULTS.zoom,
                    help=f"scale the cells, at most {MAX_ZOOM:g} (default 1: fit the screen)")
     p.add_argument("--show-ghosts", action="store_true", help="draw the true ghosts")
-    p.add_argument("--palette", default="default", choices=tuple(PALETTES),
+    p.add_argument("--palette", default=DEFAULTS.palette, choices=tuple(PALETTES),
                    help="the ghosts' hues: default (= okabe-ito, colour-blind safe), or bright")
+    p.add_argument("--belief-scale", default=DEFAULTS.belief_scale, choices=SCALES,
+                   help="how a belief becomes brightness: linear (default: brightness is the "
+                        "belief over its ghost's peak; only cells of real mass glow) or log "
+                        "(a thousandth of the peak still shows); key L switches in a window")
     p.add_argument("--force", action="store_true",
                    help="replace output files (--record, the snapshot) that already exist")
 
@@ -479,7 +489,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "play", help="the pygame board: play with the keys, watch an agent, compare, bust",
         description="Open the pygame board. Arrows/WASD move; P pause, +/- speed, G ghosts, "
                     "B beliefs, N numbers, Shift+D particles, [ ] sensor noise, { } "
-                    "particles, < > the ghosts' p, R next seed, H help (every view's keys), "
+                    "particles, < > the ghosts' p, R next seed, L belief scale (linear/log), "
+                    "H help (every view's keys), "
                     "Q quit; on a large board Shift+arrows or a drag pan, the wheel zooms. "
                     "With --replay game.json: Right/Left (or . and ,) step, Home/End jump, "
                     "Space/P play, S filtered/smoothed, V Viterbi path, G recorded true "
@@ -507,7 +518,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     _display_arguments(p)
     p.add_argument("--turn", "-t", type=non_negative_int, default=10,
                    help="the turn to show (default 10)")
-    p.add_argument("--numbers", action="store_true", help="mark each ghost's most likely cell")
+    p.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=DEFAULTS.numbers,
+                   help="mark each ghost's most likely cell (default: on, as in the window)")
     _views_arguments(p, "snapshot")
     p.add_argument("out", help="the PNG to write")
     p.set_defaults(handler=cmd_snapshot)

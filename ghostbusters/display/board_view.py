@@ -58,6 +58,8 @@ class BoardView:
     num_ghosts : ghosts in the status bar and legend.
     sensor : formats the readings (``None``: shown as numbers).
     palette : the ghost hues (:data:`~ghostbusters.display.colours.PALETTES`).
+    belief_scale : how beliefs become brightness (:data:`~ghostbusters.display.colours.SCALES`;
+        :meth:`set_belief_scale` changes it).
     viewport : the largest board area in pixels; a board larger than that at ``cell`` is seen
         through the camera (``None``: always the whole board).
     legend : the layer classes whose entries the legend shows, in order (each view's
@@ -67,12 +69,13 @@ class BoardView:
     def __init__(self, board: Board, cell: float, num_ghosts: int,
                  sensor: Sensor | None = None, palette: str = "default",
                  viewport: tuple[int, int] | None = None,
-                 legend: Sequence[type[Layer]] = HUNT_LEGEND) -> None:
+                 legend: Sequence[type[Layer]] = HUNT_LEGEND,
+                 belief_scale: str = pal.DEFAULT_SCALE) -> None:
         self.pg = load_pygame()
         self.board = board
         self.num_ghosts = num_ghosts
         self.palette = palette
-        self.style = Style(palette)
+        self.style = Style(palette, belief_scale)
         self.hues = self.style.hues
         kinds = sorted(dict.fromkeys((*STACK, *legend)), key=lambda cls: cls.depth)
         self.layers: list[Layer] = [cls(board, self.style, num_ghosts) for cls in kinds]
@@ -88,6 +91,15 @@ class BoardView:
         self.status.fit(self.camera)
         for layer in self.layers:
             layer.fit(self.camera)
+
+    def set_belief_scale(self, scale: str) -> None:
+        """Draw beliefs on ``scale`` from the next frame (the legend's scale follows)."""
+        self.style.belief_scale = pal.scale_of(scale)
+        self._fit()
+
+    @property
+    def belief_scale(self) -> str:
+        return self.style.belief_scale
 
     # -- the camera -------------------------------------------------------------------------
 

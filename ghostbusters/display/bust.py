@@ -17,6 +17,7 @@ from typing import Any
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import fit_scale
+from ghostbusters.display.defaults import DEFAULTS
 from ghostbusters.display.export import Recording
 from ghostbusters.display.frame import Axes, Frame, Percentages, Probes, TrueGhosts
 from ghostbusters.display.layers import (
@@ -69,9 +70,10 @@ class BustWindow(BoardWindow):
 
     def __init__(self, make_game: Any, seed: int, zoom: float = 1.0, show_ghosts: bool = False,
                  title: str = "exact", screen: Any = None, recording: Recording | None = None,
-                 palette: str = "default") -> None:
+                 palette: str = DEFAULTS.palette, belief_scale: str = DEFAULTS.belief_scale) -> None:
         super().__init__(screen)
         self.make_game = make_game
+        self.belief_scale = belief_scale
         self.title = title
         self.show_ghosts = show_ghosts
         self.palette = palette
@@ -90,7 +92,7 @@ class BustWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.game.board, cell, len(self.game.ghost_models),
                                  self.game.sensor, palette=self.palette, viewport=self.pane_viewport(),
-                                 legend=self.LEGEND)
+                                 legend=self.LEGEND, belief_scale=self.belief_scale)
         self.view = self.renderer.views[0]
 
     def click_at(self, pos: tuple[int, int]) -> None:

@@ -7,8 +7,10 @@
   vision, but under deuteranopia cyan and pink merge; the test of simulated colour vision
   keeps the default's every pair apart).
 - :func:`ghost_colour` -- one distinct hue per ghost (cycling after the palette's hues).
-- :func:`intensity` -- belief to colour strength on a log scale relative to each ghost's most
-  likely cell, so that a cell with a thousandth of the peak is still faintly visible.
+- :data:`SCALES` -- how a belief becomes colour strength, relative to each ghost's most likely
+  cell: ``linear`` (the default: brightness says probability, p / peak, with a small floor
+  for cells of real mass, so only they glow) or ``log`` (a thousandth of the peak still
+  faintly visible). :func:`intensity` applies one.
 - :func:`blend` -- the ``(n, 3)`` cell colours of several ghosts' beliefs at once: each cell
   in the hue of its strongest ghost (hues never mix into ambiguous shades).
 - :func:`second_ghost` -- per cell, the runner-up ghost strong enough to be outlined there.
@@ -77,10 +79,19 @@ READING_COLOURS: dict[str, Colour] = {
     "green": (60, 210, 80),
 }
 
-#: How many powers of ten below a ghost's peak belief are still drawn.
+#: The belief scales (``--belief-scale``, key L), the default first.
+SCALES = ("linear", "log")
+DEFAULT_SCALE = SCALES[0]
+#: The log scale: how many powers of ten below a ghost's peak belief are still drawn.
 DECADES = 3.0
-#: The weakest visible strength: any cell with positive belief gets at least this much.
+#: The log scale's weakest visible strength: any cell with positive belief gets at least this.
 FLOOR_STRENGTH = 0.10
+#: The linear scale: a cell with at least ``LINEAR_CUTOFF`` of its ghost's peak belief (a
+#: tenth: real mass, as for the runner-up's outline) gets ``LINEAR_FLOOR + (1 - LINEAR_FLOOR)
+#: * p / peak``, so it is visibly lit; below that, ``p / peak`` itself (a thousandth of the
+#: peak is the floor colour within a level of 255).
+LINEAR_CUTOFF = 0.1
+LINEAR_FLOOR = 0.08
 
 
 def hues_of(palette: str) -> tuple[Colour, ...]:
@@ -104,30 +115,38 @@ def ghost_hues(count: int, palette: str = "default") -> np.ndarray:
                     dtype=np.float64).reshape(count, 3)
 
 
-def intensity(beliefs: np.ndarray) -> np.ndarray:
-    """(G, n) colour strength in ``[0, 1]`` for (G, n) beliefs.
+def scale_of(scale: str) -> str:
+    """``scale`` if it is one of :data:`SCALES` (one-line error otherwise)."""
+    if scale not in SCALES:
+        from ghostbusters.errors import GhostbustersError
 
-    A ghost's most likely cell gets 1; strength falls linearly in ``log10(p / max)`` down to
-    :data:`FLOOR_STRENGTH` at ``DECADES`` powers of ten below the peak, and stays there for
-    anything smaller but positive. A zero belief is 0 (no colour at all), as is a captured
-    ghost's all-zero row.
+        raise GhostbustersError(f"unknown belief scale {scale!r}; choose from {', '.join(SCALES)}")
+    return scale
+
+
+def intensity(beliefs: np.ndarray, scale: str = DEFAULT_SCALE) -> np.ndarray:
+    """(G, n) colour strength in ``[0, 1]`` for (G, n) beliefs on ``scale``.
+
+    A ghost's most likely cell gets 1. ``linear``: ``p / max`` (from :data:`LINEAR_FLOOR` up
+    for cells of at least :data:`LINEAR_CUTOFF` of the peak). ``log``: strength falls linearly
+    in ``log10(p / max)`` down to :data:`FLOOR_STRENGTH` at ``DECADES`` powers of ten below the
+    peak, and stays there for anything smaller but positive. A zero belief is 0 (no colour at
+    all), as is a captured ghost's all-zero row.
     """
     b = np.asarray(beliefs, dtype=np.float64)
     peak = b.max(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(peak > 0, b / np.where(peak > 0, peak, 1.0), 0.0)
-        level = 1.0 + np.log10(np.where(rel > 0, rel, 1.0)) / DECADES
-    strength = FLOOR_STRENGTH + (1.0 - FLOOR_STRENGTH) * np.clip(level, 0.0, 1.0)
-    return np.where(rel > 0, strength, 0.0)
+    return intensity_of_ratio(rel, scale)
 
 
 def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
-          peak: np.ndarray | None = None) -> np.ndarray:
+          peak: np.ndarray | None = None, scale: str = DEFAULT_SCALE) -> np.ndarray:
     """(n, 3) uint8 colours of the cells for (G, n) beliefs.
 
     A cell takes the hue of its strongest ghost -- the one with the largest belief relative
     to its own peak (ties: the lower number) -- moved from the floor colour towards it by that
-    ghost's :func:`intensity`; other ghosts there are drawn as outlines (:func:`second_ghost`),
+    ghost's :func:`intensity` on ``scale``; other ghosts there are drawn as outlines (:func:`second_ghost`),
     so overlapping beliefs never blend into a colour of no ghost. ``peak`` (G,) gives each
     ghost's peak when ``beliefs`` holds only some of the cells (a large board's visible part).
     Only the strongest ghost's strength is computed per cell: a frame of a million cells costs
@@ -138,8 +157,8 @@ def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
     if not g:
         return np.tile(np.asarray(floor, dtype=np.uint8), (n, 1))
     top_peak = (b.max(axis=1) if peak is None else np.asarray(peak, dtype=np.float64))
-    scale = np.where(top_peak > 0, 1.0 / np.where(top_peak > 0, top_peak, 1.0), 0.0)
-    rel = b * scale[:, None]
+    inverse = np.where(top_peak > 0, 1.0 / np.where(top_peak > 0, top_peak, 1.0), 0.0)
+    rel = b * inverse[:, None]
     # The strongest ghost per cell and its ratio, one ghost at a time (an argmax down the
     # few rows is a strided pass per cell); a strict ">" keeps the lower number on ties.
     top, r = None, rel[0]
@@ -149,7 +168,7 @@ def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
             top, r = np.zeros(n, dtype=np.intp), r.copy()
         top[stronger] = k
         np.maximum(r, rel[k], out=r)
-    alpha = intensity_of_ratio(r)
+    alpha = intensity_of_ratio(r, scale)
     hues = ghost_hues(g, palette)
     # Channel by channel, the same float operations as floor * (1 - alpha) + hue * alpha on
     # (n, 3) arrays (the same bits), with a third of the temporary memory.
@@ -168,8 +187,13 @@ def blend(beliefs: np.ndarray, floor: Colour = FLOOR, palette: str = "default",
     return out
 
 
-def intensity_of_ratio(rel: np.ndarray) -> np.ndarray:
+def intensity_of_ratio(rel: np.ndarray, scale: str = DEFAULT_SCALE) -> np.ndarray:
     """:func:`intensity` of beliefs already divided by their peak (values in ``[0, 1]``)."""
+    if scale_of(scale) == "linear":
+        level = np.clip(rel, 0.0, 1.0)  # a new array: ``rel`` is the caller's
+        lit = level >= LINEAR_CUTOFF
+        level[lit] = LINEAR_FLOOR + (1.0 - LINEAR_FLOOR) * level[lit]
+        return level
     positive = rel > 0
     level = np.where(positive, rel, 1.0)
     # In place, in the order of 1 + log10(rel) / DECADES, clipped, scaled from the floor.
@@ -185,8 +209,9 @@ def intensity_of_ratio(rel: np.ndarray) -> np.ndarray:
 
 def second_ghost(beliefs: np.ndarray, minimum: float = OUTLINE_STRENGTH) -> np.ndarray:
     """(n,) per cell the ghost with the second strongest colour there, if its strength is at
-    least ``minimum``; ``-1`` elsewhere (and everywhere with fewer than two ghosts)."""
-    a = intensity(beliefs)
+    least ``minimum`` on the log scale (0.7: a tenth of its peak, whatever scale the cells are
+    drawn on); ``-1`` elsewhere (and everywhere with fewer than two ghosts)."""
+    a = intensity(beliefs, "log")
     n = a.shape[1]
     if a.shape[0] < 2:
         return np.full(n, -1, dtype=np.int64)

@@ -10,7 +10,8 @@ API
   ``None`` shows numbers), ``num_ghosts`` (default: the beliefs' rows), ``cell`` (pixels per
   cell; ``None`` fits the board to about 1280 x 760 times ``zoom``), ``palette``
   (:data:`~ghostbusters.display.colours.PALETTES`: ``"default"``, the colour-blind-safe
-  Okabe-Ito hues, or ``"bright"``).
+  Okabe-Ito hues, or ``"bright"``), ``belief_scale``
+  (:data:`~ghostbusters.display.colours.SCALES`: ``"linear"``, the default, or ``"log"``).
 - :func:`render_frame` ``(spec) -> np.ndarray`` of shape ``(H, W, 3)``, dtype ``uint8``. It
   needs pygame but no display: it draws on an off-screen Surface (set
   ``SDL_VIDEODRIVER=dummy`` where there is no display at all). Renderers are kept for the
@@ -63,6 +64,7 @@ class FrameSpec:
     cell: int | None = None
     zoom: float = 1.0
     palette: str = "default"
+    belief_scale: str = pal.DEFAULT_SCALE
 
     @property
     def pane_frames(self) -> list[Frame]:
@@ -128,17 +130,19 @@ _renderers: OrderedDict[tuple, Renderer] = OrderedDict()
 
 
 def renderer_for(spec: FrameSpec) -> Renderer:
-    """A kept :class:`Renderer` for ``spec``'s board, panes, size, ghosts, sensor and palette."""
+    """A kept :class:`Renderer` for ``spec``'s board, panes, size, ghosts, sensor, palette and
+    belief scale."""
     frames = spec.pane_frames
     g = spec.num_ghosts if spec.num_ghosts is not None else \
         int(np.asarray(frames[0].beliefs).shape[0])
     cell = spec.cell if spec.cell is not None else \
         default_cell_size(spec.board, len(frames), spec.zoom)
     sensor_key = spec.sensor.spec() if spec.sensor is not None else None
-    key = (id(spec.board), len(frames), cell, g, sensor_key, spec.palette)
+    key = (id(spec.board), len(frames), cell, g, sensor_key, spec.palette, spec.belief_scale)
     r = _renderers.get(key)
     if r is None or r.board is not spec.board:
-        r = Renderer(spec.board, cell, g, spec.sensor, len(frames), spec.palette)
+        r = Renderer(spec.board, cell, g, spec.sensor, len(frames), spec.palette,
+                     belief_scale=spec.belief_scale)
         _renderers[key] = r
         while len(_renderers) > _KEPT:
             _renderers.popitem(last=False)

@@ -21,6 +21,7 @@ import numpy as np
 
 from ghostbusters.analysis.replay import explain_record, replay, smooth_record
 from ghostbusters.display.camera import fit_scale
+from ghostbusters.display.defaults import DEFAULTS
 from ghostbusters.display.export import Recording
 from ghostbusters.display.frame import Frame, MostLikely, Pacman, Paths, TrueGhosts
 from ghostbusters.display.layers import (
@@ -136,9 +137,11 @@ class ReplayWindow(BoardWindow):
     LEGEND = (BeliefLayer, PacmanLayer, GhostLayer, MarkerLayer, OutlineLayer, PathLayer, JailLayer)
 
     def __init__(self, data: ReplayData, screen: Any = None, fps: float = 8.0, zoom: float = 1.0,
-                 show_ghosts: bool = False, name: str = "", palette: str = "default") -> None:
+                 show_ghosts: bool = False, name: str = "", palette: str = DEFAULTS.palette,
+                 belief_scale: str = DEFAULTS.belief_scale) -> None:
         super().__init__(screen)
         self.data = data
+        self.belief_scale = belief_scale
         self.record_name = name
         self.palette = palette
         self.turn = 0
@@ -146,7 +149,7 @@ class ReplayWindow(BoardWindow):
         self.viterbi = False
         self.show_ghosts = show_ghosts and data.record.truth is not None
         self.show_beliefs = True
-        self.numbers = False
+        self.numbers = DEFAULTS.numbers
         self.playing = False
         self.fps = float(fps)
         self.message = ""  # a passing note in the status bar (e.g. "no true cells recorded")
@@ -170,7 +173,7 @@ class ReplayWindow(BoardWindow):
         rec = self.data.record
         self.renderer = Renderer(rec.board, cell, rec.num_ghosts, rec.sensor,
                                  palette=self.palette, viewport=self.pane_viewport(),
-                                 legend=self.LEGEND)
+                                 legend=self.LEGEND, belief_scale=self.belief_scale)
         self.view = self.renderer.views[0]
 
     # -- input ------------------------------------------------------------------------------
@@ -257,10 +260,11 @@ class ReplayWindow(BoardWindow):
 
 
 def render_replay(data: ReplayData, turn: int, smoothed: bool = False, viterbi: bool = False,
-                  show_ghosts: bool = False, zoom: float = 1.0, numbers: bool = False,
-                  palette: str = "default") -> Any:
+                  show_ghosts: bool = False, zoom: float = 1.0, numbers: bool = DEFAULTS.numbers,
+                  palette: str = DEFAULTS.palette, belief_scale: str = DEFAULTS.belief_scale) -> Any:
     """Turn ``turn`` (clamped to the record) of a replay drawn on a new off-screen Surface."""
-    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts, palette=palette)
+    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts, palette=palette,
+                          belief_scale=belief_scale)
     window.seek(turn)
     window.smoothed, window.viterbi, window.numbers = smoothed, viterbi, numbers
     return window.draw()
@@ -268,10 +272,12 @@ def render_replay(data: ReplayData, turn: int, smoothed: bool = False, viterbi: 
 
 def export_replay(data: ReplayData, recording: Recording, smoothed: bool = False,
                   viterbi: bool = False, show_ghosts: bool = False, zoom: float = 1.0,
-                  numbers: bool = False, palette: str = "default") -> str:
+                  numbers: bool = DEFAULTS.numbers, palette: str = DEFAULTS.palette,
+                  belief_scale: str = DEFAULTS.belief_scale) -> str:
     """Every turn of the record in ``recording``'s range as frames, off-screen; returns what
     was written."""
-    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts, palette=palette)
+    window = ReplayWindow(data, zoom=zoom, show_ghosts=show_ghosts, palette=palette,
+                          belief_scale=belief_scale)
     window.smoothed, window.viterbi, window.numbers = smoothed, viterbi, numbers
     window.recording = recording
     for t in range(data.turns):
@@ -283,7 +289,8 @@ def export_replay(data: ReplayData, recording: Recording, smoothed: bool = False
 
 
 def run_replay(data: ReplayData, fps: float = 8.0, zoom: float = 1.0, show_ghosts: bool = False,
-               name: str = "", record_path: str = "game.json", palette: str = "default") -> int:
+               name: str = "", record_path: str = "game.json", palette: str = DEFAULTS.palette,
+               belief_scale: str = DEFAULTS.belief_scale) -> int:
     """Open the replay window until the user quits; ``NoDisplayError`` without a display."""
     from ghostbusters.display.shell import run_loop
 
@@ -293,4 +300,5 @@ def run_replay(data: ReplayData, fps: float = 8.0, zoom: float = 1.0, show_ghost
             f"--replay {record_path} --record replay.gif`")
     return run_loop(lambda screen: ReplayWindow(data, screen, fps=fps, zoom=zoom,
                                                 show_ghosts=show_ghosts, name=name,
-                                                palette=palette), size, hint)
+                                                palette=palette, belief_scale=belief_scale),
+                    size, hint)

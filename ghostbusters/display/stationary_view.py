@@ -19,6 +19,7 @@ from ghostbusters.analysis.stationary import Stationary, stationary_distribution
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import fit_scale
+from ghostbusters.display.defaults import DEFAULTS
 from ghostbusters.display.frame import Frame, Message, MostLikely
 from ghostbusters.display.layers import BeliefLayer, MarkerLayer
 from ghostbusters.display.render import Renderer
@@ -47,14 +48,15 @@ class StationaryWindow(BoardWindow):
 
     def __init__(self, board: Board, model: GhostModel, screen: Any = None,
                  zoom: float = 1.0, result: Stationary | None = None,
-                 palette: str = "default") -> None:
+                 palette: str = DEFAULTS.palette, belief_scale: str = DEFAULTS.belief_scale) -> None:
         super().__init__(screen)
         self.palette = palette
+        self.belief_scale = belief_scale
         self.board = board
         self.model = model
         self.result: Stationary = result if result is not None else \
             stationary_distribution(model, board)
-        self.numbers = False
+        self.numbers = DEFAULTS.numbers
         self.cell = fit_scale(board, 1, zoom)
         self._make_views(self.cell)
         self.screen = self._own_screen(screen)
@@ -62,7 +64,7 @@ class StationaryWindow(BoardWindow):
     def _make_views(self, cell: float) -> None:
         self.renderer = Renderer(self.board, cell, 1, palette=self.palette,
                                  viewport=self.pane_viewport(),
-                                 legend=self.LEGEND)
+                                 legend=self.LEGEND, belief_scale=self.belief_scale)
         self.view = self.renderer.views[0]
 
     def frame(self) -> Frame:
@@ -105,20 +107,21 @@ class StationaryWindow(BoardWindow):
 
 
 def render_stationary(board: Board, model: GhostModel, zoom: float = 1.0,
-                      numbers: bool = False) -> Any:
+                      numbers: bool = DEFAULTS.numbers,
+                      belief_scale: str = DEFAULTS.belief_scale) -> Any:
     """The stationary distribution drawn on a new off-screen Surface."""
-    window = StationaryWindow(board, model, zoom=zoom)
+    window = StationaryWindow(board, model, zoom=zoom, belief_scale=belief_scale)
     window.numbers = numbers
     return window.draw()
 
 
 def run_stationary(board: Board, model: GhostModel, zoom: float = 1.0,
-                   hint: str | None = None) -> int:
+                   hint: str | None = None, belief_scale: str = DEFAULTS.belief_scale) -> int:
     """Open the window until the user quits; ``GhostbustersError`` for a dispersing model or
     no display (checked in that order; ``hint`` says what to do without a display)."""
     from ghostbusters.display.shell import run_loop
 
     result = stationary_distribution(model, board)  # refuse a model without a chain first
     size = StationaryWindow(board, model, zoom=zoom, result=result).size
-    return run_loop(lambda screen: StationaryWindow(board, model, screen, zoom, result), size,
-                    hint)
+    return run_loop(lambda screen: StationaryWindow(board, model, screen, zoom, result,
+                                                    belief_scale=belief_scale), size, hint)

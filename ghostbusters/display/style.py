@@ -1,7 +1,8 @@
 """How a view writes and colours: the ghosts' hues and the fonts, sized by the camera.
 
 - :class:`Style` -- ``ghost_colour(g)`` from the palette
-  (:data:`~ghostbusters.display.colours.PALETTES`), ``font``/``small`` and the ``line``
+  (:data:`~ghostbusters.display.colours.PALETTES`), the ``belief_scale``
+  (:data:`~ghostbusters.display.colours.SCALES`), ``font``/``small`` and the ``line``
   height, which follow the cell size (``--zoom``, the window size) and never go below legible
   in compare panes, and :meth:`Style.text`: rendered text, kept, so a status bar re-renders
   only what changed. Every layer and the status bar of a view share one.
@@ -19,12 +20,14 @@ from ghostbusters.display.pygame_import import load_pygame
 
 
 class Style:
-    """The hues of ``palette`` and fonts sized by :meth:`fit` (call it when the camera scales)."""
+    """The hues of ``palette``, beliefs on ``belief_scale``, and fonts sized by :meth:`fit`
+    (call it when the camera scales)."""
 
-    def __init__(self, palette: str = "default") -> None:
+    def __init__(self, palette: str = "default", belief_scale: str = pal.DEFAULT_SCALE) -> None:
         self.pg = load_pygame()
         self.palette = palette
         self.hues = pal.hues_of(palette)
+        self.belief_scale = pal.scale_of(belief_scale)
         self.texts: dict[tuple, Any] = {}
         self.font: Any = None
         self.small: Any = None

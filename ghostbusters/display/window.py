@@ -39,6 +39,7 @@ from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView
 from ghostbusters.display.camera import DEFAULT_VIEWPORT, fit_scale
+from ghostbusters.display.defaults import DEFAULTS
 from ghostbusters.display.export import DEFAULT_FPS, TurnRange, is_animation, open_recording
 from ghostbusters.display.frame import Frame, MostLikely, Pacman, Particles, TrueGhosts
 from ghostbusters.display.layers import HUNT_LEGEND
@@ -79,10 +80,12 @@ class PlaySetup:
 
     ``record`` is the ``--record`` target (a folder, ``.gif`` or ``.mp4``), written at
     ``record_fps`` frames a second, only the turns in ``turns``; ``force`` replaces earlier
-    output. ``palette`` names the ghost hues. ``allow_truth`` lets ``agent`` be one that sees
-    the true ghost cells (``clairvoyant``, an evaluation bound): the ``play`` and ``snapshot``
-    commands allow it, since the board shows the true ghosts anyway when asked; by default
-    it is refused, as everywhere the truth must not reach Pacman. ``window`` is the view
+    output. ``palette`` names the ghost hues, ``belief_scale`` how beliefs become brightness
+    (the defaults: :data:`~ghostbusters.display.defaults.DEFAULTS`). ``allow_truth`` lets
+    ``agent`` be one that sees the true ghost cells (``clairvoyant``, an evaluation bound):
+    the ``play`` and ``snapshot`` commands allow it, since the board shows the true ghosts
+    anyway when asked; by default it is refused, as everywhere the truth must not reach
+    Pacman. ``window`` is the view
     class to open (a plug-in's subclass of :class:`PlayWindow`); ``None``: the play view, or
     the compare view for several specs.
     """
@@ -93,13 +96,14 @@ class PlaySetup:
     agent: str | None = None
     seed: int = 0
     fps: float = 8.0
-    zoom: float = 1.0
-    show_ghosts: bool = False
+    zoom: float = DEFAULTS.zoom
+    show_ghosts: bool = DEFAULTS.show_ghosts
     record: Path | None = None
     record_fps: float | None = None
     turns: TurnRange = field(default_factory=TurnRange)
     force: bool = False
-    palette: str = "default"
+    palette: str = DEFAULTS.palette
+    belief_scale: str = DEFAULTS.belief_scale
     allow_truth: bool = False
     window: type[PlayWindow] | None = None
 
@@ -287,7 +291,8 @@ class PlayWindow(BoardWindow):
         self.paused = False
         self.show_ghosts = setup.show_ghosts
         self.show_beliefs = True
-        self.numbers = False
+        self.numbers = DEFAULTS.numbers
+        self.belief_scale = setup.belief_scale
         self.show_particles = False
         self.show_speed = True  # the agent's speed in the status bar (not in snapshots)
         self.message = ""
@@ -320,7 +325,7 @@ class PlayWindow(BoardWindow):
         s = self.setup
         self.renderer = Renderer(s.board, cell, len(s.ghost_models), s.sensor, len(s.specs),
                                  s.palette, viewport=self.pane_viewport(len(s.specs)),
-                                 legend=self.LEGEND)
+                                 legend=self.LEGEND, belief_scale=self.belief_scale)
         self.views = self.renderer.views
 
     def new_game(self, seed: int) -> None:

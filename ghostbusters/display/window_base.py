@@ -4,7 +4,7 @@
   they do, and the method they call. A view's ``KEYS`` is its whole keyboard: presses are
   dispatched from it and the help overlay (H) is generated from it, in aligned columns.
 - :class:`BoardWindow` -- the base class: pygame events to ``key``/``resize``/clicks, the keys
-  every view has (H help, Q/Esc quit), +/- speed, cells refitted to a resized window, a
+  every view has (L the belief scale, H help, Q/Esc quit), +/- speed, cells refitted to a resized window, a
   camera on large boards (Shift+arrows or a mouse drag pan, the wheel zooms), a clock that
   turns elapsed seconds into steps at ``fps``, a text box over the board, and ``--record``
   (:meth:`BoardWindow.capture` keeps the drawn screen as a frame of a
@@ -51,6 +51,7 @@ class Key:
 
 #: The keys every view has, after its own.
 COMMON_KEYS: tuple[Key, ...] = (
+    Key(("l",), "L", "belief scale: linear (brightness = probability) / log", "toggle_scale"),
     Key(("h",), "H", "this help", "toggle_help"),
     Key(("q", "escape"), "Q / Esc", "quit", "quit"),
 )
@@ -86,6 +87,9 @@ class BoardWindow:
     KEYS: tuple[Key, ...] = COMMON_KEYS
     #: What the status bar says in a window until the first key press or click.
     HINT = "H: help"
+    #: How beliefs become brightness (:data:`~ghostbusters.display.colours.SCALES`); a subclass
+    #: passes it to its views (``belief_scale=``) and key L switches it.
+    belief_scale = pal.DEFAULT_SCALE
     #: Set by the subclass (see above); ``cell`` is pixels per cell (below 1 on a huge board).
     cell: float
     view: BoardView
@@ -178,6 +182,12 @@ class BoardWindow:
 
     def toggle_help(self, name: str = "", char: str = "") -> None:
         self.help = not self.help
+
+    def toggle_scale(self, name: str = "", char: str = "") -> None:
+        """The next belief scale (linear, log) in every pane."""
+        self.belief_scale = pal.SCALES[(pal.SCALES.index(self.belief_scale) + 1) % len(pal.SCALES)]
+        for view in self.all_views():
+            view.set_belief_scale(self.belief_scale)
 
     def quit(self, name: str = "", char: str = "") -> None:
         self.running = False

@@ -91,7 +91,8 @@ class BeliefLayer(Layer):
         the view's pixels, a turn of play the visible cells). A pan or zoom between turns
         colours a margin of half a view around what it shows once, then only slices it."""
         n = self.board.n
-        beliefs_key = (frame.show_beliefs, frame.turn, id(frame.beliefs), beliefs.shape,
+        beliefs_key = (frame.show_beliefs, self.style.belief_scale, frame.turn, id(frame.beliefs),
+                       beliefs.shape,
                        float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
         paint = self._paint
         if camera.scale < 1.0:
@@ -141,7 +142,7 @@ class BeliefLayer(Layer):
             for a in range(0, cells.size, BLEND_BLOCK):
                 b = min(cells.size, a + BLEND_BLOCK)
                 colours[a:b] = pal.blend(beliefs[:, cells[a:b]], palette=self.style.palette,
-                                         peak=self._peak)
+                                         peak=self._peak, scale=self.style.belief_scale)
         else:
             colours[:cells.size] = pal.FLOOR
         slot = np.cumsum(is_cell, dtype=np.int32) - 1
@@ -152,43 +153,55 @@ class BeliefLayer(Layer):
         return (StrengthScale(self.style),)
 
 
+#: The strength scale's labels at its two ends, by belief scale (the key L switches them).
+SCALE_ENDS = {"linear": ("belief: 0", "peak (linear, L)"),
+              "log": ("belief: 1/1,000", "peak (log, L)")}
+
+
 class StrengthScale(LegendEntry):
-    """The strength scale: p / (that ghost's peak) on a log scale, in a neutral grey (every
-    ghost's hue follows it)."""
+    """The strength scale: p / (that ghost's peak) on the view's belief scale, in a neutral
+    grey (every ghost's hue follows it). Its width is the widest scale's, so switching scales
+    never reflows the legend."""
 
     def __init__(self, style: Style) -> None:
         super().__init__("", lambda target, box, line: None)
         self.style = style
 
-    def _ends(self) -> tuple[Any, Any]:
-        return (self.style.text("strength: 1/1,000", pal.DIM_TEXT, small=True),
-                self.style.text("peak", pal.DIM_TEXT, small=True))
+    def _ends(self, scale: str | None = None) -> tuple[Any, Any]:
+        lo, hi = SCALE_ENDS[scale or self.style.belief_scale]
+        return (self.style.text(lo, pal.DIM_TEXT, small=True),
+                self.style.text(hi, pal.DIM_TEXT, small=True))
 
     @staticmethod
     def bar_width(camera: Camera) -> int:
         return int(np.clip(camera.board_size[0] * 0.18, 40, 200))
 
     def width(self, style: Style, camera: Camera) -> int:
-        lo, hi = self._ends()
-        if lo is None or hi is None:
-            return 0
-        return lo.get_width() + hi.get_width() + 12 + self.bar_width(camera)
+        widths = []
+        for scale in SCALE_ENDS:
+            lo, hi = self._ends(scale)
+            if lo is None or hi is None:
+                return 0
+            widths.append(lo.get_width() + hi.get_width() + 12 + self.bar_width(camera))
+        return max(widths)
 
     def draw(self, target: Any, x: int, y: int, style: Style, camera: Camera) -> None:
         pg, line = style.pg, style.line
         lo, hi = self._ends()
         bar_w = self.bar_width(camera)
         h = max(6, line - 10)
-        ramp = pal.intensity(np.logspace(-pal.DECADES, 0, bar_w)[None, :])[0]
+        scale = self.style.belief_scale
+        ramp = pal.intensity((np.logspace(-pal.DECADES, 0, bar_w) if scale == "log"
+                              else np.linspace(0, 1, bar_w))[None, :], scale)[0]
         grey = np.asarray(pal.FLOOR) * (1 - ramp[:, None]) + 235 * ramp[:, None]
         strip = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
         bar = pg.surfarray.make_surface(np.repeat(strip[:, None, :], h, axis=1))
-        scale = pg.Surface((lo.get_width() + hi.get_width() + bar_w + 12, line))
-        scale.fill(pal.STATUS_BG)
-        scale.blit(lo, (0, (line - lo.get_height()) // 2))
-        scale.blit(bar, (lo.get_width() + 6, (line - h) // 2 - 1))
-        scale.blit(hi, (lo.get_width() + bar_w + 12, (line - hi.get_height()) // 2))
-        target.blit(scale, (x, y))
+        entry = pg.Surface((lo.get_width() + hi.get_width() + bar_w + 12, line))
+        entry.fill(pal.STATUS_BG)
+        entry.blit(lo, (0, (line - lo.get_height()) // 2))
+        entry.blit(bar, (lo.get_width() + 6, (line - h) // 2 - 1))
+        entry.blit(hi, (lo.get_width() + bar_w + 12, (line - hi.get_height()) // 2))
+        target.blit(entry, (x, y))
 
 
 class WallLayer(Layer):
