@@ -208,3 +208,91 @@ def test_png_encoder_round_trips_every_pixel(tmp_path):
         assert np.array_equal(back, rgb)
     with pytest.raises(ValueError):
         encode_rgb(np.zeros((2, 2), dtype=np.uint8))
+
+
+# -- a failing encoder is one line ------------------------------------------------------------
+
+def fake_ffmpeg(tmp_path, body: str) -> str:
+    """An ffmpeg that is imageio-ffmpeg's own for its probes, but runs ``body`` (sh) for the
+    recording's encode (the one writing ``frames.mp4``)."""
+    import imageio_ffmpeg
+
+    real = imageio_ffmpeg.get_ffmpeg_exe()
+    path = tmp_path / "bin" / "ffmpeg"
+    path.parent.mkdir()
+    path.write_text(f'#!/bin/sh\ncase "$*" in *frames.mp4*) ;; *) exec "{real}" "$@";; esac\n'
+                    f"{body}\n")
+    path.chmod(0o755)
+    return str(path)
+
+
+@pytest.mark.parametrize("case, body, message", [
+    ("missing", None, "ffmpeg '{exe}' is not an executable file"),
+    ("not executable", "", "ffmpeg '{exe}' is not an executable file"),
+    ("dies at once", "exit 1", "the MP4 encoder ({exe}) failed ("),
+    ("broken pipe", "head -c 5000 >/dev/null; exit 1", "the MP4 encoder ({exe}) failed ("),
+    ("fails at the end", "cat >/dev/null; exit 1", "the MP4 encoder ({exe}) failed ("),
+])
+def test_a_failing_mp4_encoder_is_one_line_exit_2_and_nothing_written(case, body, message,
+                                                                       tmp_path, monkeypatch, capfd):
+    pytest.importorskip("imageio_ffmpeg")
+    if body is None:
+        exe = str(tmp_path / "no-such-ffmpeg")
+    else:
+        exe = fake_ffmpeg(tmp_path, body)
+        if case == "not executable":
+            (tmp_path / "bin" / "ffmpeg").chmod(0o644)
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", exe)
+    out = tmp_path / "out" / "game.mp4"
+    out.parent.mkdir()
+    assert main(["play", "--agent", "greedy", "--record", str(out)]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err  # ffmpeg's own log is kept quiet too
+    assert message.format(exe=exe) in err[0] and f"--record {out}" in err[0]
+    assert "Traceback" not in err[0]
+    # No MP4 and no temporary folder (the game record of a game played to its end stays).
+    left = {p.name for p in out.parent.iterdir()}
+    assert left == ({"game.json"} if case == "fails at the end" else set())
+
+
+def test_a_failing_gif_encoder_is_one_line_exit_2_and_nothing_written(tmp_path, monkeypatch,
+                                                                      capfd):
+    from ghostbusters.display import export
+
+    def full(self, image):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(export.GifStream, "add", full)
+    out = tmp_path / "out" / "game.gif"
+    out.parent.mkdir()
+    assert main(["play", "--agent", "greedy", "--record", str(out)]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert err == [f"ghostbusters: error: --record {out}: the GIF encoder (Pillow) failed "
+                   "([Errno 28] No space left on device); nothing was written"]
+    assert not list(out.parent.iterdir())
+
+
+def test_play_record_says_the_animation_is_written_when_the_window_closes(tmp_path,
+                                                                          monkeypatch, capsys):
+    from ghostbusters.display import window as window_module
+    from ghostbusters.display.window import PlaySetup, run_window
+
+    out = tmp_path / "game.gif"
+    board = load_layout("smallHunt")
+
+    def one_window(make, size, hint=None):  # the loop, with two key presses, then Q
+        w = make(pygame.Surface(size))
+        printed = capsys.readouterr().out
+        assert printed == f"recording to {out}: written when the window closes (Q)\n"
+        w.key("right")
+        w.key("right")
+        assert not out.exists()  # still playing: nothing written yet
+        w.close()
+        return 0
+
+    monkeypatch.setattr(window_module, "run_loop", one_window)
+    setup = PlaySetup(World(board, (make_ghost_model("clockwise"),) * 2, make_sensor("sonar")),
+                      record=out)
+    assert run_window(setup) == 0
+    assert Image.open(out).n_frames == 3  # turns 0, 1 and 2
+    assert f"recorded 3 frame(s) in {out}" in capsys.readouterr().out

@@ -14,8 +14,13 @@
   Pillow's ``save(save_all=True)`` writes for the list of every frame, holding two frames.
 - :class:`TurnRange` -- ``--turns A:B`` (inclusive; either end may be left out).
 
-A missing encoder is a :class:`~ghostbusters.errors.GhostbustersError` naming the extra, raised
-when the recording is opened (before any game is played).
+A missing encoder is a :class:`~ghostbusters.errors.GhostbustersError` naming the extra (or,
+for an MP4, the ffmpeg it looked for), raised when the recording is opened (before any game is
+played). An encoder that fails later (ffmpeg exits, a broken pipe, a full disk) is one line
+too, :class:`EncoderError` (exit 2): the temporary file is removed and nothing is written.
+
+An animation is written when its recording closes: ``play --record x.gif`` when the window
+closes (every game played in it, restarts included), off-screen at the game's end.
 
 Memory does not grow with the turns: a GIF's and an MP4's frames are encoded as they come
 into a temporary file beside the destination (a hidden folder in its folder, removed on close,
@@ -87,6 +92,17 @@ class TurnRange:
         if a < 0 or (b is not None and b < a):
             raise GhostbustersError(f"--turns {text!r}: need 0 <= FIRST <= LAST")
         return cls(a, b)
+
+
+class EncoderError(GhostbustersError):
+    """An animation's encoder failed (one line: what and why; nothing was written)."""
+
+
+def _first_line(exc: BaseException) -> str:
+    """The first non-empty line of ``exc``'s message (ffmpeg's errors run to pages), elided."""
+    lines = [t.strip() for t in str(exc).splitlines() if t.strip()]
+    text = lines[0] if lines else type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 class Recording:
@@ -264,11 +280,21 @@ class _Spooled(Recording):
         if cleanup is not None:
             cleanup()
 
+    #: The encoder's name in a failure's message.
+    encoder = ""
+
+    def _failed(self, exc: BaseException) -> NoReturn:
+        """The encoder failed: clean up, then one line (the encoder's own error kept)."""
+        self._abandon()
+        raise EncoderError(f"--record {self.target}: the {self.encoder} failed "
+                           f"({_first_line(exc)}); nothing was written") from None
+
 
 class GifRecording(_Spooled):
     """An animated GIF, looping, one frame per kept turn (Pillow), encoded as they come."""
 
     suffix = ".gif"
+    encoder = "GIF encoder (Pillow)"
 
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
@@ -277,16 +303,23 @@ class GifRecording(_Spooled):
         self.image = _pillow()
 
     def _keep(self, rgb: np.ndarray, name: str) -> None:
-        if self._gif is None:
-            self._file = open(self._begin(), "wb")
-            self._gif = GifStream(self._file, max(20, round(1000 / self.fps)))
-        # Palette images: what Pillow encodes (and a quarter of an RGB frame).
-        self._gif.add(self.image.fromarray(rgb).quantize(colors=255, dither=0))
+        path = self._begin()
+        try:
+            if self._gif is None:
+                self._file = open(path, "wb")
+                self._gif = GifStream(self._file, max(20, round(1000 / self.fps)))
+            # Palette images: what Pillow encodes (and a quarter of an RGB frame).
+            self._gif.add(self.image.fromarray(rgb).quantize(colors=255, dither=0))
+        except (OSError, ValueError) as exc:  # a full disk, a file gone, a frame Pillow refuses
+            self._failed(exc)
 
     def _finish(self) -> None:
         assert self._gif is not None and self._file is not None
-        self._gif.close()
-        self._file.close()
+        try:
+            self._gif.close()
+            self._file.close()
+        except (OSError, ValueError) as exc:
+            self._failed(exc)
 
     def _abandon(self) -> None:
         if self._file is not None:
@@ -310,22 +343,38 @@ class Mp4Recording(_Spooled):
         self._ffmpeg = imageio_ffmpeg
         self._writer: Any = None
         self._size: tuple[int, int] | None = None
+        self.exe = _ffmpeg_exe(imageio_ffmpeg, self.target)
+        self.encoder = f"MP4 encoder ({self.exe})"
 
     def _keep(self, rgb: np.ndarray, name: str) -> None:
         h, w = rgb.shape[:2]
-        if self._writer is None:
-            self._size = (w + w % 2, h + h % 2)  # H.264 wants even sides
-            self._writer = self._ffmpeg.write_frames(str(self._begin()), self._size,
-                                                     fps=self.fps, macro_block_size=1)
-            self._writer.send(None)
-        assert self._size is not None
-        frame = np.zeros((self._size[1], self._size[0], 3), dtype=np.uint8)
-        frame[:h, :w] = rgb[: self._size[1], : self._size[0]]
-        self._writer.send(np.ascontiguousarray(frame))
+        path = self._begin()
+        # ffmpeg is a child process: it may be missing, exit, or close its pipe at any frame.
+        try:
+            if self._writer is None:
+                self._size = (w + w % 2, h + h % 2)  # H.264 wants even sides
+                # ffmpeg quiet: its pages of log would bury the one line a failure gives
+                self._writer = self._ffmpeg.write_frames(str(path), self._size, fps=self.fps,
+                                                         macro_block_size=1,
+                                                         ffmpeg_log_level="quiet")
+                self._writer.send(None)
+            assert self._size is not None
+            frame = np.zeros((self._size[1], self._size[0], 3), dtype=np.uint8)
+            frame[:h, :w] = rgb[: self._size[1], : self._size[0]]
+            self._writer.send(np.ascontiguousarray(frame))
+        except Exception as exc:  # noqa: BLE001 -- whatever the encoder raises is one line
+            self._failed(exc)
 
     def _finish(self) -> None:
         writer, self._writer = self._writer, None
-        writer.close()
+        try:
+            writer.close()
+        except Exception as exc:  # noqa: BLE001 -- ffmpeg failing as it finishes the file
+            self._failed(exc)
+        path = self._path
+        if path is None or not path.is_file() or not path.stat().st_size:
+            # an ffmpeg that took every frame and exited without a file (imageio says nothing)
+            self._failed(RuntimeError("it wrote no file"))
 
     def _abandon(self) -> None:
         writer, self._writer = getattr(self, "_writer", None), None
@@ -335,6 +384,21 @@ class Mp4Recording(_Spooled):
             except Exception:  # noqa: BLE001 -- an encoder already gone: only cleaning up
                 pass
         super()._abandon()
+
+
+def _ffmpeg_exe(imageio_ffmpeg: Any, target: Path) -> str:
+    """The ffmpeg an MP4 will run (``IMAGEIO_FFMPEG_EXE``, imageio-ffmpeg's own, or the
+    system's), checked to be an executable file now, before any game is played."""
+    try:
+        exe = str(imageio_ffmpeg.get_ffmpeg_exe())
+    except RuntimeError:
+        raise GhostbustersError(f"--record {target}: no ffmpeg found for the MP4 (install "
+                                "ffmpeg or set IMAGEIO_FFMPEG_EXE; or record a .gif)") from None
+    found = exe if os.path.dirname(exe) else shutil.which(exe)
+    if not found or not os.path.isfile(found) or not os.access(found, os.X_OK):
+        raise GhostbustersError(f"--record {target}: ffmpeg {exe!r} is not an executable file "
+                                "(IMAGEIO_FFMPEG_EXE names it?); or record a .gif")
+    return exe
 
 
 def _nothing(rec: Recording) -> NoReturn:

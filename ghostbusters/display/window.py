@@ -522,11 +522,20 @@ def _pane_viewport(panes: int) -> tuple[int, int]:
 
 
 def run_window(setup: PlaySetup) -> int:
-    """Open the window and play until the player quits; :class:`NoDisplayError` without one."""
+    """Open the window and play until the player quits; :class:`NoDisplayError` without one.
+    With ``--record`` an animation is written when the window closes (it keeps every game
+    played in it), which the window says as it opens."""
     size = Renderer(setup.board, fit_scale(setup.board, len(setup.specs), setup.zoom),
                     len(setup.ghost_models), setup.sensor, len(setup.specs), setup.palette,
                     viewport=_pane_viewport(len(setup.specs))).size
-    return run_loop(lambda screen: make_play_window(setup, screen), size)
+
+    def opened(screen: Any) -> PlayWindow:
+        window = make_play_window(setup, screen)
+        if setup.record is not None and is_animation(setup.record):
+            print(f"recording to {setup.record}: written when the window closes (Q)", flush=True)
+        return window
+
+    return run_loop(opened, size)
 
 
 def run_headless(setup: PlaySetup) -> GameResult:

@@ -26,6 +26,7 @@ from ghostbusters.display.camera import DEFAULT_VIEWPORT
 from ghostbusters.display.export import Recording
 from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.display.render import surface_rgb
+from ghostbusters.errors import GhostbustersError
 
 MIN_FPS, MAX_FPS = 0.5, 240.0
 SPEED_STEP = 1.5
@@ -298,7 +299,11 @@ class BoardWindow:
     def capture(self, turn: int, name: str | None = None) -> None:
         """With ``--record``: draw the screen and keep it as the frame of ``turn``."""
         if self.recording is not None and self.recording.wants(turn):
-            self.recording.add(turn, surface_rgb(self.draw()), name)
+            try:
+                self.recording.add(turn, surface_rgb(self.draw()), name)
+            except GhostbustersError:  # the encoder failed: it cleaned up, nothing to write
+                self.recording = None
+                raise
 
     def finish_recording(self) -> str | None:
         """Write the recording (once); what was written, for the user, or ``None``."""
