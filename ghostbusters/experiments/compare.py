@@ -457,6 +457,10 @@ class Comparison(ResultFiles):
     seconds: float = 0.0
     # spec -> each game's mean TV (per living ghost per turn): the plots' error bars
     tv_by_game: dict[str, list[float]] = field(default_factory=dict)
+    # spec -> each game's summed TV per turn, and each game's living ghosts per turn: the
+    # error-over-turns plot's confidence bands (not in the JSON)
+    turn_tv_by_game: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    turn_count_by_game: list[np.ndarray] = field(default_factory=list)
 
     def to_dict(self, timing: bool = True) -> dict[str, Any]:
         """A JSON-ready dict; ``timing=False`` leaves out machine-dependent figures."""
@@ -475,10 +479,11 @@ def _summarise(plan: Plan, records: list[SeedRecord], config: dict[str, Any],
     counts = np.zeros(turns, dtype=np.int64)
     for r in records:
         counts[: r.turn_count.size] += r.turn_count
-    summaries, curves, by_game = [], {}, {}
+    summaries, curves, by_game, turn_by_game = [], {}, {}, {}
     for m, spec in enumerate(plan.specs):
         rows = [r.modules[m] for r in records]
         by_game[spec] = [float(x.tv.mean()) for x in rows if x.tv.size]
+        turn_by_game[spec] = [x.turn_tv for x in rows]
         tv = np.concatenate([x.tv for x in rows])
         p_true = np.concatenate([x.p_true for x in rows])
         hit = np.concatenate([x.hit for x in rows])
@@ -508,7 +513,8 @@ def _summarise(plan: Plan, records: list[SeedRecord], config: dict[str, Any],
     } for r in records]
     return Comparison(config=config, modules=summaries, error_by_turn=curves,
                       ghosts_by_turn=counts.tolist(), games=games, seconds=seconds,
-                      tv_by_game=by_game)
+                      tv_by_game=by_game, turn_tv_by_game=turn_by_game,
+                      turn_count_by_game=[r.turn_count for r in records])
 
 
 def check_specs(specs: Sequence[str], defaults: dict[str, Any] | None = None,

@@ -7,8 +7,13 @@
     log-log (so the 1/sqrt(N) law is a straight line, drawn as a guide), with 95% error bars
     over games (1.96 standard errors of the per-game mean TV);
   * ``time_vs_particles`` -- µs per update, log-log;
-  * ``error_over_turns`` -- mean TV by turn, while at least :data:`MIN_SAMPLES` living ghosts
-    are measured at that turn, over a shaded count of the games still running at each turn.
+  * ``error_over_turns`` -- mean TV by turn with its 95% confidence band (:func:`turn_band`),
+    while at least :data:`MIN_SAMPLES` living ghosts are measured at that turn, over a shaded
+    count of the games still running at each turn (whole-number ticks: it is a count).
+
+- :func:`module_colours` -- the one mapping from a module to its colour, used by every
+  figure: a series (a module family and its options, :func:`series`) has one colour in all
+  three, and its particle counts differ by line style in ``error_over_turns``.
 
 - :func:`series` -- the modules grouped into plotted series: one per module family *and* set
   of options other than the particle count (``joint:3000`` and ``joint:3000,proposal=optimal``
@@ -18,7 +23,8 @@
   ``plots`` extra.
 
 Modules without a particle count (exact, ...) are horizontal reference lines (left off a log
-axis when their figure is 0). Sizes and fonts are for a slide: 10 x 6 inches, 15-18 pt text.
+axis when their figure is 0). Log axes are labelled as plain numbers (50, 200, 1,000, 10,000,
+0.5; never ``1e+04``). Sizes and fonts are for a slide: 10 x 6 inches, 15-18 pt text.
 Files are written through :func:`ghostbusters.display.export.write_output`. matplotlib is
 imported only when plotting, so the package works without it.
 """
@@ -47,9 +53,11 @@ DPI = 150
 STYLE = {"font.size": 15, "axes.titlesize": 18, "axes.labelsize": 16, "legend.fontsize": 13,
          "xtick.labelsize": 14, "ytick.labelsize": 14, "lines.linewidth": 2.2,
          "lines.markersize": 8, "savefig.bbox": "tight"}
-#: Colour-blind-safe series colours (Okabe-Ito), then matplotlib's cycle.
+#: Colour-blind-safe series colours (Okabe-Ito), handed out by :func:`module_colours`.
 COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000",
            "#999999")
+#: Line styles of a series' particle counts on ``error_over_turns`` (fewest particles first).
+DASHES = ("-", "--", "-.", ":")
 
 
 class PlotsUnavailableError(GhostbustersError):
@@ -85,17 +93,33 @@ def _options_label(spec: str) -> str:
     return ", ".join(f"{k}={v}" for k, v in sorted(rest.items()))
 
 
+def series_label(m: ModuleSummary) -> str:
+    """The series a module is drawn in: its family, then its options other than the particle
+    count; a module without a particle count is a series of its own (its spec)."""
+    if m.particles is None:
+        return m.spec
+    options = _options_label(m.spec)
+    return m.name + (f" ({options})" if options else "")
+
+
 def series(modules: list[ModuleSummary]) -> dict[str, list[ModuleSummary]]:
     """Modules with a particle count, by series label (family, then its other options), each
     sorted by particle count."""
     out: dict[str, list[ModuleSummary]] = {}
     for m in modules:
-        if m.particles is None:
-            continue
-        options = _options_label(m.spec)
-        label = m.name + (f" ({options})" if options else "")
-        out.setdefault(label, []).append(m)
+        if m.particles is not None:
+            out.setdefault(series_label(m), []).append(m)
     return {k: sorted(v, key=lambda s: s.particles or 0) for k, v in out.items()}
+
+
+def module_colours(modules: list[ModuleSummary]) -> dict[str, str]:
+    """spec -> colour: each series (:func:`series_label`) gets the next of :data:`COLOURS` in
+    the order the modules come, and every module of a series its colour. Every figure colours
+    through this, so a module has one colour everywhere."""
+    by_series: dict[str, str] = {}
+    for m in modules:
+        by_series.setdefault(series_label(m), COLOURS[len(by_series) % len(COLOURS)])
+    return {m.spec: by_series[series_label(m)] for m in modules}
 
 
 def _error_bar(comparison: Comparison, spec: str) -> float:
@@ -128,12 +152,13 @@ def _against_particles(plt: Any, comparison: Comparison, title: str, ylabel: str
                        bars: bool, guide: bool) -> Any:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     groups = series(comparison.modules)
-    for i, (label, rows) in enumerate(groups.items()):
+    colours = module_colours(comparison.modules)
+    for label, rows in groups.items():
         xs = np.array([r.particles for r in rows], dtype=float)
         ys = np.array([getattr(r, field) for r in rows], dtype=float)
         keep = ys > 0
         err = np.array([_error_bar(comparison, r.spec) for r in rows]) if bars else None
-        colour = COLOURS[i % len(COLOURS)]
+        colour = colours[rows[0].spec]
         if err is not None:
             lower = np.minimum(err, ys * 0.999)  # a log axis cannot go to 0
             ax.errorbar(xs[keep], ys[keep], yerr=[lower[keep], err[keep]], marker="o",
@@ -141,9 +166,8 @@ def _against_particles(plt: Any, comparison: Comparison, title: str, ylabel: str
         else:
             ax.plot(xs[keep], ys[keep], marker="o", color=colour, label=label)
     flat = [m for m in comparison.modules if m.particles is None and getattr(m, field) > 0]
-    for j, m in enumerate(flat):
-        ax.axhline(getattr(m, field), color=COLOURS[(len(groups) + j) % len(COLOURS)],
-                   linestyle=":", label=m.spec)
+    for m in flat:
+        ax.axhline(getattr(m, field), color=colours[m.spec], linestyle=":", label=m.spec)
     if guide and groups:
         _sqrt_guide(ax, groups)
     ax.set_xscale("log")
@@ -173,15 +197,25 @@ def _sqrt_guide(ax: Any, groups: dict[str, list[ModuleSummary]]) -> None:
             label=r"$\propto 1/\sqrt{N}$")
 
 
+def plain_number(v: float) -> str:
+    """A tick label with no exponent: ``10,000``, ``5,000``, ``50``, ``2.5``, ``0.001``."""
+    if v >= 1 and float(v).is_integer():
+        return f"{int(v):,}"
+    if v >= 1:
+        return f"{v:,.4g}" if v < 1e4 else f"{v:,.0f}"
+    return np.format_float_positional(v, precision=4, trim="-")
+
+
 def _plain_log_labels(axes: list[Any]) -> None:
-    """Log axes ticked 1-2-5 and labelled 50, 200, 1,000 (not 5x10^1, nor unlabelled)."""
+    """Log axes ticked 1-2-5 and labelled 50, 200, 1,000, 10,000 (:func:`plain_number`: never
+    5x10^1 or 1e+04, nor unlabelled)."""
     from matplotlib import ticker
 
     for axis in axes:
         if axis.get_scale() != "log":
             continue
         axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
-        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _pos: f"{v:,.4g}"))
+        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _pos: plain_number(v)))
         axis.set_minor_formatter(ticker.NullFormatter())
 
 
@@ -192,7 +226,31 @@ def games_by_turn(comparison: Comparison, turns: int) -> np.ndarray:
     return (lengths[None, :] >= t[:, None]).sum(axis=1)
 
 
+def turn_band(comparison: Comparison, spec: str, turns: int) -> np.ndarray:
+    """(turns,) half the 95% confidence interval of ``spec``'s mean TV at each turn: 1.96
+    standard errors of a ratio of sums over games (the games are the independent units; a
+    game's ghosts are not), ``sqrt(G/(G-1) * sum_g (s_g - m c_g)^2) / sum_g c_g`` with ``s_g``
+    a game's summed TV at that turn, ``c_g`` its living ghosts, ``m`` the turn's mean; 0
+    where fewer than two games reach the turn (or without the per-game sums)."""
+    sums = comparison.turn_tv_by_game.get(spec, [])
+    counts = comparison.turn_count_by_game
+    if not sums or len(sums) != len(counts):
+        return np.zeros(turns)
+    s = np.zeros((len(sums), turns))
+    c = np.zeros((len(sums), turns))
+    for g, (sg, cg) in enumerate(zip(sums, counts)):
+        k = min(turns, len(sg), len(cg))
+        s[g, :k], c[g, :k] = sg[:k], cg[:k]
+    total = c.sum(axis=0)
+    mean = s.sum(axis=0) / np.maximum(total, 1)
+    games = (c > 0).sum(axis=0)
+    spread = ((s - mean * c) ** 2).sum(axis=0) * games / np.maximum(games - 1, 1)
+    return np.where(games >= 2, 1.96 * np.sqrt(spread) / np.maximum(total, 1), 0.0)
+
+
 def _over_turns(plt: Any, comparison: Comparison) -> Any:
+    from matplotlib import ticker
+
     fig, ax = plt.subplots(figsize=FIGSIZE)
     counts = comparison.ghosts_by_turn
     # The last turns of the longest games rest on a ghost or two: stop where samples get thin.
@@ -205,12 +263,27 @@ def _over_turns(plt: Any, comparison: Comparison) -> Any:
     shade.set_ylabel("games still running", color="0.4")
     shade.set_ylim(0, max(1, int(running.max()) if running.size else 1) * 1.05)
     shade.tick_params(axis="y", colors="0.4")
+    shade.yaxis.set_major_locator(ticker.MaxNLocator(integer=True))  # a count of games
+    ax.xaxis.set_major_locator(ticker.MaxNLocator(integer=True))  # turns
     ax.set_zorder(shade.get_zorder() + 1)
     ax.patch.set_visible(False)  # the curves over the shading
-    for i, (spec, curve) in enumerate(comparison.error_by_turn.items()):
-        ax.plot(range(stop), curve[:stop], label=spec, color=COLOURS[i % len(COLOURS)])
+    colours = module_colours(comparison.modules)
+    by_spec = {m.spec: m for m in comparison.modules}
+    groups = series(comparison.modules)
+    turns = np.arange(stop)
+    for spec, curve in comparison.error_by_turn.items():
+        colour = colours.get(spec, COLOURS[0])
+        m = by_spec.get(spec)
+        rows = groups.get(series_label(m), []) if m is not None else []
+        rank = next((k for k, r in enumerate(rows) if r.spec == spec), 0)
+        y = np.asarray(curve[:stop], dtype=float)
+        band = turn_band(comparison, spec, stop)
+        if band.any():
+            ax.fill_between(turns, np.maximum(y - band, 0), y + band, color=colour, alpha=0.18,
+                            linewidth=0, label="_band " + spec)
+        ax.plot(turns, y, label=spec, color=colour, linestyle=DASHES[rank % len(DASHES)])
     ax.set_xlabel("turn")
-    ax.set_ylabel(f"mean TV distance to {comparison.config['reference']}")
+    ax.set_ylabel(f"mean TV distance to {comparison.config['reference']}\n(shaded: 95% CI)")
     ax.set_title(f"Error over the turns of a game ({comparison.config['layout']}, "
                  f"{comparison.config['games']} games)")
     ax.grid(True, alpha=0.3)
