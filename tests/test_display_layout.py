@@ -217,3 +217,23 @@ def test_a_true_ghost_is_not_camouflaged_on_its_own_belief():
     left = r.x + max(1, r.width // 8)
     row = [tuple(surface.get_at((x, body[1])))[:3] for x in range(left, left + 4)]
     assert (0, 0, 0) in row and hue in row
+
+
+@pytest.mark.parametrize("size", SIZES, ids=("480", "default", "1600x1000"))
+def test_the_zoom_indicator_sits_inside_its_board_apart_from_the_rest(size):
+    def huge() -> PlayWindow:
+        board = load_layout("open:300x300")
+        return PlayWindow(PlaySetup(World(board, (make_ghost_model("clockwise"),),
+                                          make_sensor("sonar")), specs=["particle:300"], seed=0))
+
+    for help_on in (False, True):
+        w, screen = laid_out(huge, size, False)
+        w.zoom(3.0)  # the camera: in, about the middle
+        w.help = help_on
+        w.draw()
+        boxes = w.layout_boxes()
+        assert w.panning and len(boxes["zoom"]) == 1
+        (zoom,), (board,) = boxes["zoom"], boxes["board"]
+        assert screen.contains(zoom) and board.contains(zoom)
+        for r in boxes["status"] + boxes["legend"]:
+            assert not zoom.colliderect(r), (zoom, r)

@@ -336,3 +336,95 @@ def test_a_zoomed_in_view_draws_no_piece_whose_cell_it_does_not_show():
     assert not area.colliderect(view.piece_rect(corner))
     shown = view.cell_at((w // 2, h // 2))
     assert area.contains(view.piece_rect(shown))
+
+
+def zoomed_in_window(layout="open:300x300"):
+    board = load_layout(layout)
+    w = make_play_window(PlaySetup(World(board, (make_ghost_model("clockwise"),),
+                                         make_sensor("sonar")), specs=["particle:500"], seed=0))
+    w.handle(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=6))  # in, about the middle
+    assert w.panning
+    return w
+
+
+def test_c_centres_on_pacman_and_m_on_the_strongest_belief():
+    w = zoomed_in_window()
+    view, board = w.view, w.view.board
+    pacman = w.match.event.evidence.pacman
+    w_px, h_px = view.board_size
+    assert not pygame.Rect(0, 0, w_px, h_px).collidepoint(view.centre(pacman))  # out of view
+    w.key("c")
+    x, y = view.centre(pacman)
+    # Pacman's corner cell: clamped to the board's edge, it is in view, at the corner.
+    assert 0 <= x < w_px and 0 <= y < h_px and view.offset == (0.0, board.height - h_px / view.scale)
+    beliefs = w.match.event.beliefs
+    best = int(np.argmax(beliefs.max(axis=0)))
+    w.key("m")
+    bx, by = view.centre(best)
+    clamped = view.offset[0] in (0.0, board.width - w_px / view.scale)
+    assert abs(bx - w_px / 2) <= view.scale or clamped
+    assert view.cell_at((bx, by)) == best and w.match.event.evidence.turn == 0  # no move made
+    help_rows = w.help_rows()
+    assert ("C", "centre on Pacman") in help_rows and ("M", "centre on the strongest belief") \
+        in help_rows and help_rows[-1] == ("Q / Esc", "quit")
+    # On a board seen whole the keys move nothing and the help leaves them out.
+    small = make_play_window(setup_for(load_layout("smallHunt")))
+    small.key("c")
+    small.key("m")
+    assert small.view.offset == (0.0, 0.0) and ("C", "centre on Pacman") not in small.help_rows()
+
+
+def test_the_zoom_indicator_says_how_far_in_and_how_much_is_shown():
+    from ghostbusters.display.layers.marks import zoom_text
+
+    assert zoom_text(4.0, 0.0625) == "zoom 4x \u00b7 6.2% of the board"
+    assert zoom_text(12.3, 0.2) == "zoom 12x \u00b7 20% of the board"
+    assert zoom_text(1.5, 0.0004) == "zoom 1.5x \u00b7 <0.1% of the board"
+    w = zoomed_in_window()
+    w.draw()
+    (box,) = w.layout_boxes()["zoom"]
+    zoom, shown = w.view.camera.zoom_level()
+    assert zoom > 2 and 0 < shown < 0.25
+    assert zoom_text(zoom, shown) in {key[0] for key in w.view._texts}
+    board = w.layout_boxes()["board"][0]
+    assert board.contains(box) and box.right > board.centerx and box.bottom < board.centery
+    # Seen whole (a snapshot, the fitted window): no indicator.
+    fitted = make_play_window(PlaySetup(World(load_layout("open:300x300"),
+                                              (make_ghost_model("clockwise"),),
+                                              make_sensor("sonar")), seed=0))
+    fitted.draw()
+    assert fitted.view.whole and fitted.layout_boxes()["zoom"] == []
+
+
+def test_q_closes_a_huge_board_at_once_with_no_per_cell_work(monkeypatch, capsys):
+    """The loop's last drawing is the frame before Q: after the key nothing is drawn, no cell
+    coloured, no belief read; the window is gone before close() writes what it has."""
+    from ghostbusters.display import colours, shell
+    from ghostbusters.display.layers.beliefs import BeliefLayer
+    from ghostbusters.display.layers.marks import MarkerLayer
+    from ghostbusters.display.render import Renderer
+
+    w = zoomed_in_window("open:1000x1000")
+    w.draw()
+    w.offscreen = False  # shown in the loop's window from here: it prints the score
+    events: list[str] = []
+    monkeypatch.setattr(shell, "open_screen", lambda size, hint=None: pygame.Surface(size))
+    real_quit = pygame.display.quit
+    monkeypatch.setattr(pygame.display, "quit", lambda: (events.append("window closed"),
+                                                         real_quit()))
+    monkeypatch.setattr(pygame.display, "get_surface", lambda: w.screen)
+    monkeypatch.setattr(pygame.display, "flip", lambda: None)
+    real_close = type(w).close
+    monkeypatch.setattr(type(w), "close", lambda self: (events.append("close"), real_close(self)))
+
+    def no_cells(*args, **kw):
+        raise AssertionError("per-cell work after Q")
+
+    for owner, name in ((colours, "blend"), (BeliefLayer, "draw"), (MarkerLayer, "draw"),
+                        (Renderer, "draw"), (type(w), "frames")):
+        monkeypatch.setattr(owner, name, no_cells)
+    pygame.event.clear()
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_q, mod=0, unicode="q"))
+    assert shell.run_loop(lambda screen: w, (800, 600)) == 0
+    assert events == ["window closed", "close"]
+    assert "left at turn 0" in capsys.readouterr().out

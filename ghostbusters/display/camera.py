@@ -3,8 +3,9 @@
 - :class:`Camera` -- pixels per cell (``scale``; below 1 on a huge board seen whole), the cell
   column/row at the view's top left (``offset``), the view's pixel size (``board_size``, at
   most ``viewport``) and whether it shows the whole board (``whole``); :meth:`Camera.pan`,
-  :meth:`Camera.zoom_by`; cell <-> pixel (:meth:`~Camera.cell_rect`, :meth:`~Camera.centre`,
-  :meth:`~Camera.cell_at`, :meth:`~Camera.piece_rect`) and the visible window
+  :meth:`Camera.zoom_by`, :meth:`Camera.centre_on`, :meth:`Camera.zoom_level`; cell <-> pixel
+  (:meth:`~Camera.cell_rect`, :meth:`~Camera.centre`, :meth:`~Camera.cell_at`,
+  :meth:`~Camera.piece_rect`) and the visible window
   (:meth:`~Camera.visible`, :meth:`~Camera.visible_cells`).
 - :func:`default_cell_size`, :func:`fit_scale` -- the cell size that fits panes on a screen.
 
@@ -97,6 +98,21 @@ class Camera:
         self.viewport = viewport
         self.offset = (cx - ax / self.scale, cy - ay / self.scale)
         self.clamp()
+
+    def centre_on(self, i: int) -> None:
+        """Move the view so that cell ``i`` is in its middle (clamped to the board)."""
+        w, h = self.board_size
+        self.offset = (self.col[i] + 0.5 - w / self.scale / 2, self.row[i] + 0.5 - h / self.scale / 2)
+        self.clamp()
+
+    def zoom_level(self) -> tuple[float, float]:
+        """How far in the view is: its scale over the scale at which the whole board fills it,
+        and the fraction of the board's squares it shows."""
+        w, h = self.board_size
+        fill = min(w / self.board.width, h / self.board.height)
+        shown = (min(self.board.width, w / self.scale) * min(self.board.height, h / self.scale)
+                 / (self.board.width * self.board.height))
+        return self.scale / fill, shown
 
     def clamp(self) -> None:
         w, h = self.board_size

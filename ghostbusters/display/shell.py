@@ -11,7 +11,8 @@
 - :func:`key_table` -- a view's (keys, action) rows, as its help shows them.
 - :func:`open_screen` -- the display window, or :class:`NoDisplayError` (one line, exit 2).
 - :func:`run_loop` -- the interactive loop for any view: events, the clock, drawing, and the
-  view's ``close()`` (records and animations are written) however the loop ends.
+  view's ``close()`` (records and animations are written) however the loop ends, after the
+  window has gone (Q closes it at once, whatever is left to write).
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
     """Open a window of ``size``, build ``make_window(screen)`` and run it until the user quits.
 
     The window object needs ``process_events() -> bool``, ``tick(seconds)``, ``draw()``, a
-    ``screen`` attribute and optionally ``close()`` (called however the loop ends).
+    ``screen`` attribute and optionally ``close()`` (called however the loop ends, once the
+    window is closed: nothing is drawn after the key that quits).
     :class:`NoDisplayError` (with ``hint``) if there is no display.
     """
     from ghostbusters.display.pygame_import import load_pygame
@@ -87,9 +89,9 @@ def run_loop(make_window: Any, size: tuple[int, int], hint: str | None = None) -
             pg.display.flip()
             clock.tick(FRAME_RATE)
     finally:
+        pg.display.quit()  # the window first: what close() writes takes no visible time
         if window is not None and hasattr(window, "close"):
             window.close()
-        pg.display.quit()
     return 0
 
 

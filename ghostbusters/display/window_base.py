@@ -5,7 +5,8 @@
   dispatched from it and the help overlay (H) is generated from it, in aligned columns.
 - :class:`BoardWindow` -- the base class: pygame events to ``key``/``resize``/clicks, the keys
   every view has (L the belief scale, H help, Q/Esc quit), +/- speed, cells refitted to a resized window, a
-  camera on large boards (Shift+arrows or a mouse drag pan, the wheel zooms), a clock that
+  camera on large boards (Shift+arrows or a mouse drag pan, the wheel zooms, C centres on
+  Pacman and M on the strongest belief: :data:`CAMERA_KEYS`), a clock that
   turns elapsed seconds into steps at ``fps``, a text box over the board, and ``--record``
   (:meth:`BoardWindow.capture` keeps the drawn screen as a frame of a
   :class:`~ghostbusters.display.export.Recording`).
@@ -19,11 +20,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ghostbusters.board import Board
 from ghostbusters.display import colours as pal
 from ghostbusters.display.board_view import BoardView
 from ghostbusters.display.camera import DEFAULT_VIEWPORT
 from ghostbusters.display.export import Recording
+from ghostbusters.display.layers import ZoomLayer
 from ghostbusters.display.pygame_import import load_pygame
 from ghostbusters.display.render import surface_rgb
 from ghostbusters.errors import GhostbustersError
@@ -61,6 +65,12 @@ SPEED_KEYS: tuple[Key, ...] = (
     Key(SLOWER_KEYS, "", "", "speed", ("-",)),
 )
 CAMERA_HELP = ("Shift+arrows, drag", "pan (large boards)"), ("wheel", "zoom in / out")
+#: The camera's keys in every view (after the view's own, which win): shown in the help, with
+#: :data:`CAMERA_HELP`, on a board larger than its view.
+CAMERA_KEYS: tuple[Key, ...] = (
+    Key(("c",), "C", "centre on Pacman", "centre_on_pacman"),
+    Key(("m",), "M", "centre on the strongest belief", "centre_on_belief"),
+)
 
 
 def fit_cell(board: Board, width: int, height: int, status_height: int, panes: int = 1,
@@ -164,12 +174,12 @@ class BoardWindow:
     def key(self, name: str, char: str = "") -> None:
         """A key press, by pygame key name (``"q"``, ``"right"``, ...) and the character typed,
         dispatched through the view's key table: the typed character first (Shift+D is
-        ``"D"``, Shift+[ is ``"{"``), then the key's name."""
+        ``"D"``, Shift+[ is ``"{"``), then the key's name; then :data:`CAMERA_KEYS`."""
         for binding in self.KEYS:
             if char and char in binding.chars:
                 getattr(self, binding.method)(name, char)
                 return
-        for binding in self.KEYS:
+        for binding in (*self.KEYS, *CAMERA_KEYS):
             if name in binding.names:
                 getattr(self, binding.method)(name, char)
                 return
@@ -178,7 +188,9 @@ class BoardWindow:
         """The help overlay's (keys, what they do) rows, from :attr:`KEYS`."""
         rows = [(k.label, k.action) for k in self.KEYS if k.label]
         if self.panning:
-            rows[-2:-2] = list(CAMERA_HELP)
+            mine = {name for k in self.KEYS for name in k.names}
+            rows[-2:-2] = [*CAMERA_HELP, *((k.label, k.action) for k in CAMERA_KEYS
+                                           if not mine & set(k.names))]
         return rows
 
     def toggle_help(self, name: str = "", char: str = "") -> None:
@@ -219,6 +231,29 @@ class BoardWindow:
         """Move every pane's camera by ``dx``, ``dy`` pixels."""
         for view in self.all_views():
             view.pan(dx, dy)
+
+    def shown_frames(self) -> list[Any]:
+        """The frames the view shows now (its ``frames()``, or its one ``frame()``)."""
+        frames, frame = getattr(self, "frames", None), getattr(self, "frame", None)
+        return list(frames()) if frames is not None else [frame()] if frame is not None else []
+
+    def centre_on(self, cell: int | None) -> None:
+        """Every pane's camera centred on ``cell`` (on a board seen whole: nothing moves)."""
+        if cell is None or cell < 0 or not self.panning:
+            return
+        for view in self.all_views():
+            view.camera.centre_on(int(cell))
+
+    def centre_on_pacman(self, name: str = "", char: str = "") -> None:
+        frames = self.shown_frames() if self.panning else []
+        self.centre_on(frames[0].pacman if frames else None)
+
+    def centre_on_belief(self, name: str = "", char: str = "") -> None:
+        """Centre on the cell of the largest belief of any ghost (the first pane's)."""
+        frames = self.shown_frames() if self.panning else []
+        beliefs = np.asarray(frames[0].beliefs) if frames else np.zeros((0, 0))
+        if beliefs.size and beliefs.max() > 0:
+            self.centre_on(int(np.argmax(beliefs.max(axis=0))))
 
     def zoom(self, factor: float, at: tuple[int, int] | None = None) -> None:
         """Zoom every pane's camera by ``factor`` about pixel ``at`` (only on large boards:
@@ -403,13 +438,18 @@ class BoardWindow:
 
     def layout_boxes(self) -> dict[str, list[Any]]:
         """The rects of what the last :meth:`draw` put on the screen: each pane's ``board``,
-        its status bar's text items (``status``) and ``legend``, the ``help`` box if shown."""
+        its status bar's text items (``status``) and ``legend``, the ``help`` box if shown, and
+        the ``zoom`` indicator over a board seen in part."""
         pg = self.pg
-        boxes: dict[str, list[Any]] = {"board": [], "status": [], "legend": [], "help": []}
+        boxes: dict[str, list[Any]] = {"board": [], "status": [], "legend": [], "help": [],
+                                       "zoom": []}
         renderer = getattr(self, "renderer", None)
         origins = renderer.origins() if renderer is not None else [(0, 0)]
         for view, origin in zip(self.all_views(), origins):
             boxes["board"].append(pg.Rect(origin, view.board_size))
+            for layer in view.layers:
+                if isinstance(layer, ZoomLayer) and layer.rect is not None:
+                    boxes["zoom"].append(layer.rect.move(origin))
             boxes["status"] += list(view.status.boxes)
             if view.status.legend_rect is not None:
                 boxes["legend"].append(view.status.legend_rect)

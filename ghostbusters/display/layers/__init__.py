@@ -6,7 +6,8 @@ draw themselves).
 - :mod:`~ghostbusters.display.layers.beliefs` -- :class:`BeliefLayer` (its legend: the
   strength scale), :class:`WallLayer`, :class:`OutlineLayer`.
 - :mod:`~ghostbusters.display.layers.marks` -- :class:`ParticleLayer`, :class:`PathLayer`,
-  :class:`ProbeLayer`, :class:`PercentLayer`, :class:`MarkerLayer`, :class:`AxesLayer`.
+  :class:`ProbeLayer`, :class:`PercentLayer`, :class:`MarkerLayer`, :class:`AxesLayer`,
+  :class:`ZoomLayer`.
 - :mod:`~ghostbusters.display.layers.pieces` -- :class:`JailLayer`, :class:`GhostLayer`,
   :class:`PacmanLayer` and the shapes they draw.
 - :data:`STACK` -- every layer, drawn bottom (lowest ``depth``) first; a layer draws nothing
@@ -26,16 +27,18 @@ from ghostbusters.display.layers.marks import (
     PathLayer,
     PercentLayer,
     ProbeLayer,
+    ZoomLayer,
 )
 from ghostbusters.display.layers.pieces import GhostLayer, JailLayer, PacmanLayer, jail_squares
 
 __all__ = ["HUNT_LEGEND", "STACK", "AxesLayer", "BeliefLayer", "GhostLayer", "JailLayer", "Layer",
            "LegendEntry", "MarkerLayer", "OutlineLayer", "PacmanLayer", "ParticleLayer",
-           "PathLayer", "PercentLayer", "ProbeLayer", "WallLayer", "jail_squares"]
+           "PathLayer", "PercentLayer", "ProbeLayer", "WallLayer", "ZoomLayer", "jail_squares"]
 
-STACK: tuple[type[Layer], ...] = tuple(sorted(
-    (BeliefLayer, WallLayer, OutlineLayer, ParticleLayer, PathLayer, ProbeLayer, PercentLayer,
-     AxesLayer, JailLayer, GhostLayer, PacmanLayer, MarkerLayer), key=lambda cls: cls.depth))
+_LAYERS: tuple[type[Layer], ...] = (
+    BeliefLayer, WallLayer, OutlineLayer, ParticleLayer, PathLayer, ProbeLayer, PercentLayer,
+    AxesLayer, JailLayer, GhostLayer, PacmanLayer, MarkerLayer, ZoomLayer)
+STACK: tuple[type[Layer], ...] = tuple(sorted(_LAYERS, key=lambda cls: cls.depth))
 
 HUNT_LEGEND: tuple[type[Layer], ...] = (
     BeliefLayer, PacmanLayer, GhostLayer, MarkerLayer, OutlineLayer, ParticleLayer, JailLayer)

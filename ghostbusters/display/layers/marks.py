@@ -13,6 +13,9 @@
   total belief in percent (on cells of 16 pixels or more).
 - :class:`MarkerLayer` -- :class:`~ghostbusters.display.frame.MostLikely`: each ghost's number
   in a black disc on its most likely cell.
+- :class:`ZoomLayer` -- on a board seen in part (the camera of a huge board), how far in the
+  view is and how much of the board it shows (``zoom 4x · 6% of the board``), in the board's
+  top right corner; nothing on a board seen whole.
 """
 
 from __future__ import annotations
@@ -180,6 +183,37 @@ class MarkerLayer(Layer):
 
     def _icon(self, target: Any, box: Any, line: int) -> None:
         draw_marker(self.style, target, 0, box.center, box.w // 2)
+
+
+def zoom_text(zoom: float, shown: float) -> str:
+    """``zoom 4x · 6% of the board`` (the scale over the whole board's, the part shown)."""
+    z = f"{zoom:.0f}" if zoom >= 10 else f"{zoom:.1f}".rstrip("0").rstrip(".")
+    pct = shown * 100
+    part = "<0.1%" if pct < 0.1 else f"{pct:.1f}%" if pct < 10 else f"{pct:.0f}%"
+    return f"zoom {z}x \u00b7 {part} of the board"
+
+
+class ZoomLayer(Layer):
+    """The zoom indicator (see the module docstring); :attr:`rect` is where it was last drawn
+    in the board area (``None``: not drawn)."""
+
+    depth = 200
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        self.rect: Any = None
+
+    def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
+        self.rect = None
+        if camera.whole or self.style.small is None:
+            return
+        label = self.style.text(zoom_text(*camera.zoom_level()), pal.TEXT, small=True)
+        pad = 4
+        box = self.pg.Rect(0, 0, label.get_width() + 2 * pad, label.get_height() + 2 * pad)
+        box.topright = (camera.board_size[0] - pad, pad)
+        surface.fill(pal.STATUS_BG, box)
+        surface.blit(label, (box.x + pad, box.y + pad))
+        self.rect = box
 
 
 class AxesLayer(Layer):
