@@ -22,13 +22,13 @@ from ghostbusters.experiments.bust_compare import run_bust_comparison
 from ghostbusters.experiments.seeds import REPORTING_SEEDS, TUNING_SEEDS, held_out
 from ghostbusters.world import World
 
-README = " ".join((Path(__file__).resolve().parent.parent / "README.md").read_text(
+README = " ".join((Path(__file__).resolve().parent.parent / "docs" / "agents.md").read_text(
     encoding="utf-8").split())  # the paragraphs on one line: quotes may wrap anywhere
 
 
 def _quoted(pattern: str) -> tuple[str, ...]:
     found = re.search(pattern, README)
-    assert found, f"the README no longer says {pattern!r}"
+    assert found, f"docs/agents.md no longer says {pattern!r}"
     return found.groups()
 
 

@@ -1,4 +1,5 @@
-"""The seeded figures the README quotes are the ones the code produces (re-measured here)."""
+"""The seeded figures docs/inference.md quotes (they were the README's) are the ones the code
+produces (re-measured here)."""
 
 from __future__ import annotations
 
@@ -13,13 +14,13 @@ from ghostbusters.inference.particle import ParticleFilter
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 
-README = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+README = (Path(__file__).resolve().parent.parent / "docs" / "inference.md").read_text(encoding="utf-8")
 TEXT = " ".join(README.split())  # the paragraphs on one line: quotes may wrap anywhere
 
 
 def _quoted(pattern: str) -> tuple[str, ...]:
     found = re.search(pattern, TEXT)
-    assert found, f"the README no longer says {pattern!r}"
+    assert found, f"docs/inference.md no longer says {pattern!r}"
     return found.groups()
 
 
