@@ -152,3 +152,18 @@ def test_malformed_blocks_fail_with_a_reason(tmp_path, text, message):
 def test_a_command_that_hangs_is_stopped_at_the_timeout(tmp_path):
     with pytest.raises(DocError, match=r"doc\.md:2: `\$ sleep 30` did not finish within 0\.5 s"):
         _run(tmp_path, "```console\n$ sleep 30\n```\n", timeout=0.5)
+
+
+def test_the_readme_opens_with_a_quick_start_that_fits_on_one_screen():
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    sections = text.split("\n## ")
+    assert sections[1].startswith("Quick start\n"), "the README's first section is the quick start"
+    lines = sections[1].count("\n") + 1
+    assert lines <= 50, f"the quick start is {lines} lines: more than one screen (50)"
+    for command in ("python3 -m venv .venv && . .venv/bin/activate",
+                    "python -m pip install . && ghostbusters play"):
+        assert f"$ {command}\n" in sections[1]  # the newcomer's two commands
+    # The contributors' command is CI's: .ci/run installs the test extra and runs pytest.
+    assert "$ python -m pip install '.[test]' && pytest\n" in text
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert 'python -m pip install --quiet ".[test]"' in ci and ci[-1] == "pytest"
