@@ -104,9 +104,10 @@ class _Reader:
     def parse_skips(self, document: Document):
         for region in SkipParser()(document):
             action, reason = region.parsed
-            if action == "next" and not reason:
-                line = document.text.count("\n", 0, region.start) + 1
-                raise ValueError(f'line {line}: a skip needs its reason: <!-- skip: next "why" -->')
+            line = document.text.count("\n", 0, region.start) + 1
+            if action in ("next", "start") and not re.fullmatch(r"(\"[^\"]+\"|'[^']+')", reason or ""):
+                raise ValueError(f'line {line}: a skip needs its reason, quoted: '
+                                 f'<!-- skip: {action} "why" -->')
             yield region
 
     def evaluate(self, example: Example) -> str | None:
@@ -261,6 +262,8 @@ def run_document(path: Path, folder: Path, *, timeout: float = TIMEOUT) -> int:
         except SybilFailure as failure:
             line = reader.failed_line or example.line
             raise DocError(f"{name}:{line}: {failure.result}") from None
+        except Exception as error:  # a malformed directive (Sybil's skip raises these)
+            raise DocError(f"{name}:{example.line}: {error}") from None
         block = example.parsed
         if isinstance(block, Block) and (block.language in ("console", "python")
                                          or "file" in block.directives):

@@ -136,6 +136,8 @@ def test_a_python_block_that_raises_fails_with_its_traceback(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     ('<!-- skip: next -->\n```console\n$ true\n```\n', r"doc\.md: line 1: a skip needs its reason"),
+    ("<!-- skip: next a window -->\n```console\n$ true\n```\n", r"doc\.md: line 1: a skip needs its reason"),
+    ('<!-- skip: end -->\n```console\n$ true\n```\n', r"doc\.md:1: 'skip: end' must follow 'skip: start'"),
     ("<!-- exit: 2 -->\n```console\n$ true\n```\n", r"doc\.md:3: `\$ true` exited with 0, not 2"),
     ("```bash\n$ ghostbusters run\n```\n", r"doc\.md:1: a block with `\$ ` commands must be"),
     ("```\n$ ghostbusters run\n```\n", r"doc\.md:1: a block with `\$ ` commands must be"),
