@@ -299,3 +299,50 @@ def test_scheduler_needs_dask_and_parquet_needs_pyarrow(tmp_path, capsys, monkey
 def test_the_example_sweeps_load(path):
     grid = load_sweep(path)
     assert len(grid.cells()) == len({c.key for c in grid.cells()}) >= 20
+
+
+def test_a_cell_key_covers_the_map_text_and_the_version(tmp_path, capsys, monkeypatch):
+    lay = tmp_path / "mine.lay"
+    lay.write_text((ROOT / "layouts" / "oneHunt.lay").read_text())
+    path, out = write(tmp_path, SMALL.replace('"oneHunt"', f'"{lay}"')), tmp_path / "out"
+    assert sweep(path, out) == 0
+    before = {c.spec["layout"]: c.key for c in load_sweep(path).cells()}
+    # The same name, another map: its cells are new cells, and the sweep a different sweep.
+    lay.write_text((ROOT / "layouts" / "oneHunt.lay").read_text().replace("%    P   %",
+                                                                           "%   P    %"))
+    after = {c.spec["layout"]: c.key for c in load_sweep(path).cells()}
+    assert after[str(lay)] != before[str(lay)] and after["smallHunt"] == before["smallHunt"]
+    capsys.readouterr()
+    assert sweep(path, out, "--resume") == 2
+    assert "holds a different sweep" in capsys.readouterr().err
+    assert sweep(path, out, "--resume", "--force") == 0
+    assert "played 6, kept 6, failed 0" in capsys.readouterr().out
+    # Another version of the package: every cell is another cell.
+    from ghostbusters.experiments import sweep_grid
+
+    monkeypatch.setattr(sweep_grid, "__version__", "99.0")
+    assert not {c.key for c in load_sweep(path).cells()} & set(after.values())
+
+
+def test_a_worker_with_another_map_or_version_refuses_the_cell(tmp_path, capsys):
+    from ghostbusters.errors import GhostbustersError
+
+    cell = load_sweep(write(tmp_path, SMALL)).cells()[0]
+    assert len(play_cell(cell.spec, None, 1)) == 4
+    with pytest.raises(GhostbustersError, match="not the one the sweep was planned with"):
+        play_cell({**cell.spec, "map": "0" * 64}, None, 1)
+    with pytest.raises(GhostbustersError, match="the sweep 0.0.1: install the same version"):
+        play_cell({**cell.spec, "version": "0.0.1"}, None, 1)
+
+
+def test_an_unreachable_scheduler_is_one_line_at_once_and_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    path = write(tmp_path, SMALL)
+    clock = time.monotonic()
+    assert sweep(path, tmp_path / "out", "--executor", "dask", "--scheduler",
+                 "tcp://127.0.0.1:1") == 2
+    assert time.monotonic() - clock < 5
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "--scheduler tcp://127.0.0.1:1: cannot reach a Dask scheduler there" in err
+    assert not (tmp_path / "out").exists()

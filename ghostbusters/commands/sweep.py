@@ -5,7 +5,8 @@
   (stderr, only on a terminal), prints the summary table and what was written; exit 1 when
   some cells failed (``failures.csv`` says why), 0 when every cell is done.
 - :func:`play_cell` -- one cell's games as ``ghostbusters run`` plays them (its batched
-  games, its memory budget check): what every worker runs, local or on a cluster.
+  games, its memory budget check): what every worker runs, local or on a cluster. A worker
+  whose map (by its text's digest) or package version is not the cell's refuses the cell.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ghostbusters import budget
+from ghostbusters import __version__, budget
 from ghostbusters.cli import (
     DEFAULT_STEP_TIMEOUT,
     check_run_budget,
@@ -30,6 +31,8 @@ from ghostbusters.game.loop import GameResult
 
 #: Summary columns the printed table shows besides the axes that vary.
 SHOWN = ("first_seed", "games")
+#: The most summary rows printed (the whole table is summary.csv).
+MAX_PRINTED = 60
 
 
 def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[GameResult]:
@@ -42,7 +45,15 @@ def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[Gam
         num_ghosts=spec["num_ghosts"], max_moves=spec["max_moves"], agent=spec["agent"],
         inference=spec["inference"], particles=None, resampling=None,
         seed=spec["first_seed"], games=spec["games"], step_timeout=DEFAULT_STEP_TIMEOUT)
+    from ghostbusters.experiments.sweep_grid import map_digest
+
+    if spec["version"] != __version__:
+        raise GhostbustersError(f"this worker runs ghostbusters {__version__}, the sweep "
+                                f"{spec['version']}: install the same version on every worker")
     world = world_from_args(args)
+    if map_digest(world.board.text) != spec["map"]:
+        raise GhostbustersError(f"the map {spec['layout']} on this worker is not the one the "
+                                "sweep was planned with (its text differs)")
     module = inference_spec(args)
     check_run_budget(args, world, copies=copies)
     from ghostbusters import kernels
@@ -100,7 +111,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{result.played}, kept {result.skipped}, failed {len(result.failures)}, "
           f"{result.seconds:.1f} s {where}")
     if result.summary:
-        print(_table(result.summary, sweep.varying()))
+        print(_table(result.summary[:MAX_PRINTED], sweep.varying()))
+        if len(result.summary) > MAX_PRINTED:
+            print(f"... and {len(result.summary) - MAX_PRINTED} more rows in "
+                  f"{out / SUMMARY_FILE}")
     for cell, reason in result.failures:
         print(f"failed: {cell.key[:12]} {' '.join(str(cell.spec[a]) for a in sweep.varying())}"
               f" seed {cell.spec['first_seed']}: {reason}")

@@ -45,7 +45,13 @@ from typing import Any
 from ghostbusters import __version__
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import Z95, mean_ci
-from ghostbusters.experiments.sweep_executors import Lost, require_dask, run_dask, run_local
+from ghostbusters.experiments.sweep_executors import (
+    Lost,
+    check_scheduler,
+    require_dask,
+    run_dask,
+    run_local,
+)
 from ghostbusters.experiments.sweep_grid import AXES, Cell, Sweep
 from ghostbusters.files import path_kind, read_capped, read_text, write_json, write_with
 from ghostbusters.game.loop import GameResult
@@ -313,6 +319,8 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
         raise GhostbustersError(f"--executor {executor!r}: use local or dask")
     if executor == "dask":
         require_dask()  # before anything is written
+        if scheduler:
+            check_scheduler(scheduler)
     prepare_out(out, sweep, fmt, resume, force)
     if os.path.lexists(out / SUMMARY_FILE):  # an earlier run's: no stale table while this runs
         os.unlink(out / SUMMARY_FILE)

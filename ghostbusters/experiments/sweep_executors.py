@@ -5,6 +5,8 @@
 - :func:`run_dask` -- the same on a Dask cluster: the one at ``scheduler``, or a
   ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it).
   ``dask`` and ``distributed`` are the optional ``[dask]`` extra, imported only here.
+- :func:`check_scheduler` -- a TCP scheduler address answers within :data:`PROBE_SECONDS`
+  (asked before anything is written, so a wrong address is one line at once).
 
 Each yields ``(index, result)`` as items finish, in whatever order they finish: the caller
 keys results by item, never by arrival. A few items per worker are in flight at a time, so a
@@ -19,6 +21,7 @@ import collections
 import contextlib
 import logging
 import multiprocessing
+import socket
 from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -31,6 +34,8 @@ from ghostbusters.errors import GhostbustersError
 IN_FLIGHT = 2
 #: How long to wait for a Dask scheduler to answer (seconds).
 CONNECT_SECONDS = 20
+#: How long :func:`check_scheduler` waits for the scheduler's port to accept (seconds).
+PROBE_SECONDS = 3.0
 EXTRA_HINT = "pip install 'ghostbusters[dask]' (dask and distributed)"
 
 
@@ -109,6 +114,30 @@ def require_dask() -> Any:
     except ImportError:
         raise GhostbustersError(f"--executor dask needs Dask: {EXTRA_HINT}") from None
     return distributed
+
+
+def check_scheduler(address: str, timeout: float = PROBE_SECONDS) -> None:
+    """A one-line error unless the scheduler's port at ``address`` accepts a connection within
+    ``timeout`` seconds (``tcp://`` and ``tls://`` addresses, or a bare ``host:port``; other
+    transports are left to the client)."""
+    distributed = require_dask()
+    try:
+        scheme, location = distributed.comm.parse_address(address)
+    except (ValueError, TypeError) as exc:
+        raise GhostbustersError(f"--scheduler {address}: not a Dask address ({exc})") from None
+    if scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = distributed.comm.parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise GhostbustersError(f"--scheduler {address}: not host:port ({exc})") from None
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as exc:
+        why = (f"no answer in {timeout:g} s" if isinstance(exc, TimeoutError)
+               else exc.strerror or str(exc))
+        raise GhostbustersError(f"--scheduler {address}: cannot reach a Dask scheduler there "
+                                f"({why})") from None
 
 
 def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,

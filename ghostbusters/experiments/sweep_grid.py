@@ -10,6 +10,9 @@ The map of this module
   filled in) and that spec's hash (:attr:`Sweep.key`); :meth:`Sweep.cells` its cells.
 - :class:`Cell` -- one combination of axis values and one block of seeds: ``spec`` (a plain
   dict) and ``key``, the SHA-256 of the spec's canonical JSON (:func:`spec_key`).
+- :func:`map_digest` -- the SHA-256 of a map's text: a cell's spec holds its map's digest and
+  the package's version, so an edited ``.lay`` file or another release is another cell (a
+  worker that loads a different map or runs another version refuses the cell).
 
 A sweep file::
 
@@ -25,11 +28,12 @@ A sweep file::
     num_ghosts = [1, 2]
     max_moves = 300
 
-Why a cell's results depend on its spec alone: the spec holds every setting of its games and
-its seeds (block ``r`` of ``seeds`` plays ``start + r * games`` to ``start + (r + 1) * games -
-1``), and each game draws from its seed alone; no order, executor or worker count enters it.
-The same block of seeds in every combination makes the cells paired, as ``compare`` is: the
-same ghosts' starts and moves for each module and agent on a map.
+Why a cell's results depend on its spec alone: the spec holds every setting of its games, the
+digest of its map's text, the package's version and its seeds (block ``r`` of ``seeds``
+plays ``start + r * games`` to ``start + (r + 1) * games - 1``), and each game draws from its
+seed alone; no order, executor or worker count enters it. The same block of seeds in every
+combination makes the cells paired, as ``compare`` is: the same ghosts' starts and moves for
+each module and agent on a map.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ghostbusters import __version__
 from ghostbusters.board import load_layout
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import read_toml
@@ -70,6 +75,11 @@ SEED_KEYS = ("start", "count")
 MODULE_KEYS = ("module", "particles", "options")
 
 
+def map_digest(text: str) -> str:
+    """The SHA-256 (hex) of a map's text (its UTF-8 bytes)."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 def spec_key(spec: dict[str, Any]) -> str:
     """The SHA-256 (hex) of ``spec``'s canonical JSON: sorted keys, no spaces, ASCII."""
     text = json.dumps(spec, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
@@ -78,8 +88,9 @@ def spec_key(spec: dict[str, Any]) -> str:
 
 @dataclass(frozen=True)
 class Cell:
-    """One cell: ``spec`` (the axis values, ``first_seed`` and ``games``: its seeds) and
-    ``key``, :func:`spec_key` of it."""
+    """One cell: ``spec`` (the axis values, ``first_seed`` and ``games``: its seeds, ``map``:
+    :func:`map_digest` of its layout, ``version``: the package's) and ``key``, :func:`spec_key`
+    of it."""
 
     spec: dict[str, Any]
     key: str
@@ -110,12 +121,13 @@ class Sweep:
 
     def cells(self) -> list[Cell]:
         """Every cell, in grid order: the axes nested as :data:`AXES`, the seed blocks last."""
-        axes, games = self.spec["axes"], self.games
+        axes, games, maps = self.spec["axes"], self.games, self.spec["maps"]
         start, count = self.spec["seeds"]["start"], self.spec["seeds"]["count"]
         out = []
         for values in itertools.product(*(axes[a] for a in AXES), range(count)):
             spec = dict(zip(AXES, values[:-1]))
-            spec.update(first_seed=start + values[-1] * games, games=games)
+            spec.update(first_seed=start + values[-1] * games, games=games,
+                        map=maps[spec["layout"]], version=self.spec["version"])
             out.append(Cell(spec, spec_key(spec)))
         return out
 
@@ -264,5 +276,8 @@ def load_sweep(path: str | Path) -> Sweep:
             axes[name] = _axis(where, name, raw_axes[name])
         else:
             axes[name] = [defaults[name]]
-    spec = {"games": games, "seeds": {"start": start, "count": count}, "axes": axes}
+    # Loaded a second time (checked above): cheap, and the digest is of what a worker loads.
+    maps = {name: map_digest(load_layout(name).text) for name in axes["layout"]}
+    spec = {"games": games, "seeds": {"start": start, "count": count}, "axes": axes,
+            "maps": maps, "version": __version__}
     return Sweep(spec, elide_path(path))
