@@ -104,32 +104,72 @@ def test_resume_plays_only_the_missing_cell(tmp_path, capsys):
     assert (out / "summary.csv").read_text() == summary
 
 
-def test_sigkill_mid_sweep_then_resume_gives_the_uninterrupted_table(tmp_path, capsys):
-    grid = SMALL.replace("games = 4", "games = 6").replace("count = 3", "count = 6")
+def test_three_sigkills_at_random_moments_then_resume_give_the_uninterrupted_table(tmp_path,
+                                                                                   capsys):
+    """Killed three times, each a seeded random number of cells (1 to 4) after the last and a
+    random 0-30 ms later (mid-write, mid-play, mid-start), resumed each time: the same bytes."""
+    import random
+
+    grid = SMALL.replace("games = 4", "games = 1").replace("count = 3", "count = 6")
     path = write(tmp_path, grid)  # 24 cells
     assert sweep(path, tmp_path / "whole") == 0
     out = tmp_path / "killed"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    child = subprocess.Popen([sys.executable, "-m", "ghostbusters", "sweep", str(path), "--out",
-                              str(out), "--quiet"], env=env, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 60
-        while not (out / "cells").is_dir() or not any(
-                p.suffix == ".csv" for p in (out / "cells").iterdir()):
-            assert child.poll() is None and time.monotonic() < deadline
-            time.sleep(0.002)
-        child.send_signal(signal.SIGKILL)
-    finally:
-        child.wait()
-    done = [p for p in (out / "cells").iterdir() if p.suffix == ".csv"]
-    assert 1 <= len(done) < 24 and not (out / "summary.csv").exists()
+    rng = random.Random(25)
+    done = 0
+    for kill in range(3):
+        more = ["--resume"] if kill else []
+        child = subprocess.Popen([sys.executable, "-m", "ghostbusters", "sweep", str(path),
+                                  "--out", str(out), "--quiet", *more], env=env,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        target = done + rng.randint(1, 4)
+        try:
+            deadline = time.monotonic() + 60
+            while not (out / "cells").is_dir() or sum(
+                    p.suffix == ".csv" for p in (out / "cells").iterdir()) < target:
+                assert child.poll() is None and time.monotonic() < deadline
+                time.sleep(0.002)
+            time.sleep(rng.uniform(0, 0.03))
+            child.send_signal(signal.SIGKILL)
+        finally:
+            child.wait()
+        done = sum(p.suffix == ".csv" for p in (out / "cells").iterdir())
+        assert target <= done < 24 and not (out / "summary.csv").exists()
     capsys.readouterr()
     assert sweep(path, out, "--resume") == 0
-    assert f"played {24 - len(done)}, kept {len(done)}" in capsys.readouterr().out
-    assert (out / "summary.csv").read_text() == (tmp_path / "whole" / "summary.csv").read_text()
+    assert f"played {24 - done}, kept {done}" in capsys.readouterr().out
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "whole" / "summary.csv").read_bytes()
     assert cell_rows(out) == cell_rows(tmp_path / "whole")
     assert not [p for p in (out / "cells").iterdir() if p.name.startswith(".")]
+
+
+def test_a_full_disk_stops_the_sweep_in_one_line_and_resume_finishes_it(tmp_path, capsys,
+                                                                        monkeypatch):
+    import errno
+
+    path, out = write(tmp_path, SMALL), tmp_path / "out"
+    assert sweep(path, tmp_path / "whole") == 0
+    real, calls = os.fsync, []
+
+    def fsync(fd):  # the disk fills up at the 12th write (sweep.json and 5 cells are done)
+        calls.append(fd)
+        if len(calls) >= 12:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    capsys.readouterr()
+    assert sweep(path, out) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "is full (no space left on the device)" in err and "--resume goes on from them" in err
+    monkeypatch.setattr(os, "fsync", real)
+    kept = sorted(p.name for p in (out / "cells").iterdir())
+    assert 1 <= len(kept) < 12 and not [n for n in kept if n.startswith(".")]
+    assert not (out / "summary.csv").exists()
+    assert sweep(path, out, "--resume") == 0
+    assert f"played {12 - len(kept)}, kept {len(kept)}" in capsys.readouterr().out
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "whole" / "summary.csv").read_bytes()
 
 
 @pytest.mark.parametrize("text, where, words", [
@@ -228,6 +268,40 @@ def test_a_cell_that_kills_its_worker_is_recorded_and_the_others_are_played(tmp_
     assert cell.key in (tmp_path / "out" / "failures.csv").read_text()
 
 
+def play_or_kill_worker(spec, memory, copies):
+    """``play_cell``, except that one cell kills its Dask worker process."""
+    if (spec["layout"], spec["inference"], spec["first_seed"]) == ("smallHunt", "exact", 11):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return play_cell(spec, memory, copies)
+
+
+def test_a_lost_dask_worker_is_recorded_and_resume_finishes_the_sweep(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "whole") == 0
+    grid, out = load_sweep(path), tmp_path / "out"
+    # No second try of a task whose worker died (Dask's default is 3): the loss reaches the
+    # sweep, which records the cells that worker held and goes on with the others.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None) as cluster:
+        result = run_sweep(grid, out, play_or_kill_worker, executor="dask",
+                           scheduler=cluster.scheduler_address)
+    lost = {c.key: reason for c, reason in result.failures}
+    killer = next(c for c in grid.cells() if (c.spec["layout"], c.spec["inference"],
+                                              c.spec["first_seed"]) == ("smallHunt", "exact", 11))
+    assert killer.key in lost and len(lost) <= 4  # the killer, and what its worker held
+    assert all("the cluster lost it" in reason for reason in lost.values())
+    assert result.played == 12 - len(lost)
+    capsys.readouterr()
+    assert sweep(path, out, "--resume") == 0
+    assert f"played {len(lost)}, kept {12 - len(lost)}, failed 0" in capsys.readouterr().out
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "whole" / "summary.csv").read_bytes()
+    assert cell_rows(out) == cell_rows(tmp_path / "whole")
+
+
 def test_wilson_interval_exact_values():
     low, high = wilson(0, 10)
     assert low == 0.0 and high == pytest.approx(0.27753, abs=1e-5)
@@ -236,14 +310,19 @@ def test_wilson_interval_exact_values():
     assert wilson(10, 10) == (pytest.approx(0.72247, abs=1e-5), pytest.approx(1.0))
 
 
-def test_dask_local_cluster_gives_the_local_tables(tmp_path, capsys):
+#: 2 maps x 2 modules x 10 blocks of one seed: 40 cells of one game.
+FORTY = SMALL.replace("games = 4", "games = 1").replace("count = 3", "count = 10")
+
+
+def test_dask_local_cluster_gives_the_local_tables_for_40_cells(tmp_path, capsys):
     pytest.importorskip("distributed")
-    path = write(tmp_path, SMALL)
+    path = write(tmp_path, FORTY)
     assert sweep(path, tmp_path / "local") == 0
     assert sweep(path, tmp_path / "dask", "--executor", "dask", "--workers", "2",
                  "--force-workers") == 0
-    assert "with 2 Dask worker(s)" in capsys.readouterr().out
-    assert cell_rows(tmp_path / "dask") == cell_rows(tmp_path / "local")
+    assert "40 cells of 1 games; played 40" in capsys.readouterr().out
+    local = cell_rows(tmp_path / "local")
+    assert len(local) == 40 and cell_rows(tmp_path / "dask") == local
     assert ((tmp_path / "dask" / "summary.csv").read_text()
             == (tmp_path / "local" / "summary.csv").read_text())
 

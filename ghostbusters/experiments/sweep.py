@@ -338,8 +338,8 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
     order = {c.key: k for k, c in enumerate(cells)}
     failures: list[tuple[Cell, str]] = []
     write_failures(out, failures)
-    if todo:
-        for k, outcome in _outcomes(jobs, executor, workers, scheduler, processes):
+    try:
+        for k, outcome in _outcomes(jobs, executor, workers, scheduler, processes) if todo else ():
             cell = todo[k]
             if isinstance(outcome, Lost):
                 outcome = CellOutcome(cell.key, None, outcome.reason)
@@ -351,11 +351,14 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
                 write_failures(out, failures)
             if on_cell is not None:
                 on_cell(cell, outcome.rows is not None)
-    failed = {c.key for c, _ in failures}
-    summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
-               if c.key not in failed]
-    table = _csv_text(SUMMARY_FIELDS, summary).encode("utf-8")  # a header alone if none
-    write_with(out / SUMMARY_FILE, lambda f: f.write(table), force=True, what="--out")
+        failed = {c.key for c, _ in failures}
+        summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
+                   if c.key not in failed]
+        table = _csv_text(SUMMARY_FIELDS, summary).encode("utf-8")  # a header alone if none
+        write_with(out / SUMMARY_FILE, lambda f: f.write(table), force=True, what="--out")
+    except GhostbustersError as exc:  # a full disk, a lost scheduler: every whole cell stays
+        raise GhostbustersError(f"{exc} (the cells written are kept: --resume goes on from "
+                                "them)") from None
     return SweepResult(summary, failures, played=len(todo) - len(failures), skipped=len(done),
                        seconds=time.perf_counter() - clock, cells=len(cells),
                        games=sum(int(r["games"]) for r in summary))
