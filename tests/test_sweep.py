@@ -425,3 +425,53 @@ def test_an_unreachable_scheduler_is_one_line_at_once_and_writes_nothing(tmp_pat
     assert err.count("\n") == 1
     assert "--scheduler tcp://127.0.0.1:1: cannot reach a Dask scheduler there" in err
     assert not (tmp_path / "out").exists()
+
+
+#: 1 map x 3 modules x 2 agents x 2 blocks: 12 cells of 3 games, for the plots.
+PLOTTED = """\
+games = 3
+seeds = { start = 7, count = 2 }
+
+[axes]
+layout = "smallHunt"
+inference = ["exact", { module = "particle", particles = [10, 50] }]
+agent = ["greedy", "clairvoyant"]
+num_ghosts = 1
+max_moves = 60
+"""
+
+
+def test_plots_across_the_grid_pool_the_seed_blocks(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    from ghostbusters.experiments.sweep_plots import pooled
+
+    path, out = write(tmp_path, PLOTTED), tmp_path / "out"
+    assert sweep(path, out, "--plots", str(tmp_path / "plots")) == 0
+    printed = capsys.readouterr().out
+    names = ["score_vs_particles.png", "time_vs_particles.png", "agents.png"]
+    assert all(f"wrote {tmp_path / 'plots' / n}" in printed for n in names)
+    assert all((tmp_path / "plots" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
+    # Each point pools a combination's blocks of seeds: 6 games, the mean of its 2 cells.
+    with (out / "summary.csv").open(newline="") as f:
+        summary = list(csv.DictReader(f))
+    combos = pooled(load_sweep(path), out)
+    assert len(combos) == 6 and all(c.scores.size == 6 for c in combos)
+    for c in combos:
+        cells = [float(r["score_mean"]) for r in summary
+                 if (r["inference"], r["agent"]) == (c.axes["inference"], c.axes["agent"])]
+        assert c.scores.mean() == pytest.approx(sum(cells) / 2, abs=1e-6)  # 6 decimals
+    # Only the plots, from the finished sweep; again into the same folder needs --force.
+    assert sweep(path, out, "--resume", "--plots", str(tmp_path / "plots")) == 2
+    assert "already exists" in capsys.readouterr().err
+    score = (tmp_path / "plots" / names[0]).read_bytes()
+    assert sweep(path, out, "--resume", "--force", "--plots", str(tmp_path / "again")) == 0
+    assert "played 0, kept 12" in capsys.readouterr().out
+    assert (tmp_path / "again" / names[0]).read_bytes() == score  # no dates in the file
+
+
+def test_plots_of_a_grid_with_nothing_to_plot_are_one_line(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    path = write(tmp_path, SMALL.replace(', { module = "particle", particles = [50] }', ""))
+    assert sweep(path, tmp_path / "out", "--plots", str(tmp_path / "plots")) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "varies neither a particle count nor the agent" in err

@@ -87,6 +87,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     workers = parse_workers(args.workers or default, force=args.force_workers)
     sweep = load_sweep(check_input(args.sweep, "sweep file"))
     out = Path(args.out)
+    if args.plots is not None:
+        from ghostbusters.experiments.sweep_plots import pyplot
+
+        pyplot()  # no matplotlib: said before the sweep, not after it
 
     from tqdm import tqdm
 
@@ -119,6 +123,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"failed: {cell.key[:12]} {' '.join(str(cell.spec[a]) for a in sweep.varying())}"
               f" seed {cell.spec['first_seed']}: {reason}")
     print(f"wrote {SUMMARY_FILE}, failures.csv and cells/ to {out}")
+    if args.plots is not None:
+        from ghostbusters.experiments.sweep_plots import write_sweep_plots
+
+        for path in write_sweep_plots(sweep, out, Path(args.plots), cells_fmt=args.format,
+                                      force=args.force):
+            print(f"wrote {path}")
     return 1 if result.failures else 0
 
 
@@ -151,5 +161,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="allow more --workers than this machine has CPUs")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
                    help="the cell files' format (default csv; parquet needs pyarrow)")
+    p.add_argument("--plots", default=None, metavar="DIR",
+                   help="then write the grid's plots (score and time vs particles, agents' "
+                        "scores, with 95%% bands) as PNGs into DIR; with --resume on a "
+                        "finished sweep, only the plots (needs matplotlib)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_sweep)

@@ -1,0 +1,211 @@
+"""Plots across a finished sweep's grid (matplotlib), in the style of
+:mod:`ghostbusters.experiments.plots` (its sizes, fonts and colours).
+
+- :func:`pooled` -- the games of every combination of the axes, the blocks of seeds pooled:
+  scores, wins and seconds per game, read from the cell files.
+- :func:`write_sweep_plots` -- writes the plots the grid supports into a folder and returns
+  their paths:
+
+  * ``score_vs_particles`` -- mean score against the particle count (log axis) with its 95%
+    band, one line per module family (and options) and combination of the other axes that
+    vary; modules without a particle count (``exact``) are dotted lines with their band;
+  * ``time_vs_particles`` -- seconds per game (the whole game: moves, inference, agent),
+    log-log, with its 95% band;
+  * ``agents`` -- each agent's mean score with its 95% interval, side by side for each
+    combination of the other axes that vary (the maps, say).
+
+The particle plots need an ``inference`` axis with a particle count; ``agents`` an ``agent``
+axis of two or more. (The belief error against exact inference is ``compare``'s plot: it
+needs the exact beliefs every turn, which a sweep does not keep.)
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.agent_compare import mean_ci
+from ghostbusters.experiments.plots import COLOURS, DPI, FIGSIZE, STYLE, PlotsUnavailableError
+from ghostbusters.experiments.sweep import cell_path, read_cell
+from ghostbusters.experiments.sweep_grid import AXES, Sweep
+from ghostbusters.inference.spec import ModuleSpec
+
+NAMES = ("score_vs_particles", "time_vs_particles", "agents")
+FORMATS = ("png", "svg", "pdf")
+
+
+@dataclass(frozen=True)
+class Pooled:
+    """One combination of the axes (``axes``), its blocks of seeds pooled."""
+
+    axes: dict[str, Any]
+    scores: np.ndarray
+    wins: np.ndarray
+    seconds: np.ndarray
+
+
+def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
+    """Every combination with at least one done cell, in grid order."""
+    groups: dict[tuple[Any, ...], list[dict[str, str]]] = {}
+    for cell in sweep.cells():
+        path = cell_path(out, cell, fmt)
+        if not path.is_file():
+            continue  # a failed cell: the others of its combination still count
+        key = tuple(cell.spec[a] for a in AXES)
+        groups.setdefault(key, []).extend(read_cell(path, fmt))
+    return [Pooled(dict(zip(AXES, key)),
+                   np.array([float(r["score"]) for r in rows]),
+                   np.array([r["won"] == "True" for r in rows]),
+                   np.array([float(r["seconds"]) for r in rows])) for key, rows in groups.items()]
+
+
+def _particles(spec: str) -> tuple[str, int | None]:
+    """A module spec's series label (family and options but the count) and particle count."""
+    parsed = ModuleSpec.parse(spec)
+    options = dict(parsed.options)
+    count = options.pop("particles", None)
+    rest = ", ".join(f"{k}={v}" for k, v in sorted(options.items()))
+    return parsed.name + (f" ({rest})" if rest else ""), count
+
+
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg back end, or :class:`PlotsUnavailableError`."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise PlotsUnavailableError("matplotlib is not installed, so no plots: "
+                                    "pip install 'ghostbusters[plots]'") from None
+    matplotlib.use("Agg")  # files only; never a window
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _band(values: np.ndarray) -> tuple[float, float]:
+    mean, ci95, _ = mean_ci(values)
+    return mean, ci95
+
+
+def _label(axes: dict[str, Any], names: list[str]) -> str:
+    return ", ".join(str(axes[a]) for a in names)
+
+
+def _against_particles(plt: Any, combos: list[Pooled], others: list[str], field: str,
+                       ylabel: str, title: str, log_y: bool) -> Any:
+    """One colour per combination of the other axes (a map, say), one line style per module
+    family; a module without a particle count is a dotted line in its combination's colour."""
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    contexts = list(dict.fromkeys(_label(c.axes, others) for c in combos))
+    families = list(dict.fromkeys(_particles(c.axes["inference"])[0] for c in combos
+                                  if _particles(c.axes["inference"])[1] is not None))
+    lines: dict[tuple[str, str], list[tuple[int, float, float]]] = {}
+    for c in combos:
+        family, count = _particles(c.axes["inference"])
+        mean, half = _band(getattr(c, field))
+        context = _label(c.axes, others)
+        colour = COLOURS[contexts.index(context) % len(COLOURS)]
+        if count is None:
+            name = f"{c.axes['inference']}: {context}" if context else c.axes["inference"]
+            ax.axhline(mean, color=colour, linestyle=":", label=name)
+            ax.axhspan(mean - half, mean + half, color=colour, alpha=0.1, linewidth=0)
+        else:
+            lines.setdefault((family, context), []).append((count, mean, half))
+    for (family, context), points in lines.items():
+        points.sort()
+        xs, ys, hs = (np.array(v, dtype=float) for v in zip(*points))
+        colour = COLOURS[contexts.index(context) % len(COLOURS)]
+        style = ("-", "--", "-.")[families.index(family) % 3]
+        ax.plot(xs, ys, marker="o", color=colour, linestyle=style,
+                label=f"{family}: {context}" if context else family)
+        low = np.maximum(ys - hs, ys * 0.01) if log_y else ys - hs
+        ax.fill_between(xs, low, ys + hs, color=colour, alpha=0.2, linewidth=0)
+    ax.set_xscale("log")
+    if log_y:
+        ax.set_yscale("log")
+    from matplotlib import ticker
+
+    for axis in [ax.xaxis] + ([ax.yaxis] if log_y else []):
+        axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _pos: f"{v:,.4g}"))
+        axis.set_minor_formatter(ticker.NullFormatter())
+    ax.set_xlabel("particles")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best", framealpha=0.9)
+    return fig
+
+
+def _agents(plt: Any, combos: list[Pooled], others: list[str], title: str) -> Any:
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    agents = list(dict.fromkeys(c.axes["agent"] for c in combos))
+    contexts = list(dict.fromkeys(_label(c.axes, others) for c in combos))
+    width = 0.8 / len(agents)
+    for i, agent in enumerate(agents):
+        xs, ys, hs = [], [], []
+        for k, context in enumerate(contexts):
+            scores = [c.scores for c in combos
+                      if c.axes["agent"] == agent and _label(c.axes, others) == context]
+            if scores:
+                mean, half = _band(np.concatenate(scores))
+                xs.append(k + (i - (len(agents) - 1) / 2) * width)
+                ys.append(mean)
+                hs.append(half)
+        ax.bar(xs, ys, width=width * 0.9, yerr=hs, capsize=5, color=COLOURS[i % len(COLOURS)],
+               label=agent, error_kw={"elinewidth": 1.6})
+    ax.set_xticks(range(len(contexts)), [c or "all" for c in contexts])
+    ax.set_ylabel("mean score (95% CI)")
+    ax.set_title(title)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(loc="best", framealpha=0.9)
+    return fig
+
+
+def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
+                      cells_fmt: str = "csv", force: bool = False) -> list[Path]:
+    """Write the plots ``sweep``'s grid supports (see the module docstring) from the cells in
+    ``out`` into ``plot_dir``; a one-line error when it supports none."""
+    if fmt not in FORMATS:
+        raise GhostbustersError(f"plot format {fmt!r}: choose from {', '.join(FORMATS)}")
+    combos = pooled(sweep, out, cells_fmt)
+    if not combos:
+        raise GhostbustersError(f"--plots: no finished cells in {out}")
+    varying = sweep.varying()
+    counts = [_particles(c.axes["inference"])[1] for c in combos]
+    figures: list[tuple[str, Any]] = []
+    plt = pyplot()
+    games = f"{sweep.games * sweep.spec['seeds']['count']} games a point"
+    with plt.rc_context(STYLE):
+        if any(n is not None for n in counts):
+            others = [a for a in varying if a not in ("inference", "agent")]
+            if "agent" in varying:
+                others.append("agent")
+            figures.append((NAMES[0], _against_particles(
+                plt, combos, others, "scores", "mean score (95% band)",
+                f"Score vs particles ({games})", log_y=False)))
+            figures.append((NAMES[1], _against_particles(
+                plt, combos, others, "seconds", "seconds per game (95% band)",
+                f"Time per game vs particles ({games})", log_y=True)))
+        if "agent" in varying:
+            others = [a for a in varying if a != "agent"]
+            figures.append((NAMES[2], _agents(plt, combos, others,
+                                              f"Agents' scores ({games})")))
+    if not figures:
+        raise GhostbustersError("--plots: the sweep varies neither a particle count nor the agent")
+    from ghostbusters.display.export import write_output
+
+    paths = []
+    for name, fig in figures:
+        buffer = io.BytesIO()
+        with plt.rc_context({"svg.fonttype": "none", "pdf.fonttype": 42}):
+            metadata = {"png": {"Software": None}, "svg": {"Date": None},
+                        "pdf": {"CreationDate": None}}[fmt]
+            fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata)
+        plt.close(fig)
+        paths.append(write_output(plot_dir / f"{name}.{fmt}", buffer.getvalue(), force))
+    return paths
