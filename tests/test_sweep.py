@@ -443,7 +443,7 @@ max_moves = 60
 
 def test_plots_across_the_grid_pool_the_seed_blocks(tmp_path, capsys):
     pytest.importorskip("matplotlib")
-    from ghostbusters.experiments.sweep_plots import pooled
+    from ghostbusters.experiments.sweep import pooled
 
     path, out = write(tmp_path, PLOTTED), tmp_path / "out"
     assert sweep(path, out, "--plots", str(tmp_path / "plots")) == 0

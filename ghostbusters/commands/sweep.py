@@ -2,8 +2,9 @@
 
 - :func:`register` -- adds the ``sweep`` subcommand.
 - :func:`cmd_sweep` -- reads the sweep file, runs the sweep with a progress bar over cells
-  (stderr, only on a terminal), prints the summary table and what was written; exit 1 when
-  some cells failed (``failures.csv`` says why), 0 when every cell is done.
+  (stderr, only on a terminal), prints the table of each combination of the axes (its blocks
+  of seeds pooled) and what was written; exit 1 when some cells failed (``failures.csv`` says
+  why), 0 when every cell is done.
 - :func:`play_cell` -- one cell's games as ``ghostbusters run`` plays them (its batched
   games, its memory budget check): what every worker runs, local or on a cluster. A worker
   whose map (by its text's digest) or package version is not the cell's refuses the cell.
@@ -30,8 +31,7 @@ from ghostbusters.files import check_input
 from ghostbusters.game.loop import GameResult
 
 #: Summary columns the printed table shows besides the axes that vary.
-SHOWN = ("first_seed", "games")
-#: The most summary rows printed (the whole table is summary.csv).
+#: The most rows printed (summary.csv has every cell).
 MAX_PRINTED = 60
 
 
@@ -68,16 +68,16 @@ def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[Gam
 def _table(rows: list[dict[str, Any]], axes: list[str]) -> str:
     from tabulate import tabulate
 
-    shown = [[*(r[a] for a in axes), *(r[k] for k in SHOWN),
+    shown = [[*(r[a] for a in axes), r["games"],
               f"{r['win_rate']:.0%} [{r['win_lo']:.0%}, {r['win_hi']:.0%}]",
               f"{r['score_mean']:.1f} ± {r['score_ci95']:.1f}", f"{r['moves_mean']:.1f}"]
              for r in rows]
-    return tabulate(shown, headers=[*axes, "seed", "games", "wins (95%)", "score (95%)", "moves"],
+    return tabulate(shown, headers=[*axes, "games", "wins (95%)", "score (95%)", "moves"],
                     disable_numparse=True)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from ghostbusters.experiments.sweep import SUMMARY_FILE, run_sweep
+    from ghostbusters.experiments.sweep import SUMMARY_FILE, pooled, pooled_row, run_sweep
     from ghostbusters.experiments.sweep_grid import load_sweep
 
     if args.scheduler and args.executor != "dask":
@@ -115,10 +115,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{result.played}, kept {result.skipped}, failed {len(result.failures)}, "
           f"{result.seconds:.1f} s {where}")
     if result.summary:
-        print(_table(result.summary[:MAX_PRINTED], sweep.varying()))
-        if len(result.summary) > MAX_PRINTED:
-            print(f"... and {len(result.summary) - MAX_PRINTED} more rows in "
-                  f"{out / SUMMARY_FILE}")
+        # One row per combination of the axes, its blocks of seeds pooled.
+        rows = [pooled_row(p) for p in pooled(sweep, out, args.format)]
+        print(_table(rows[:MAX_PRINTED], sweep.varying()))
+        if len(rows) > MAX_PRINTED:
+            print(f"... and {len(rows) - MAX_PRINTED} more rows (every cell: "
+                  f"{out / SUMMARY_FILE})")
     for cell, reason in result.failures:
         print(f"failed: {cell.key[:12]} {' '.join(str(cell.spec[a]) for a in sweep.varying())}"
               f" seed {cell.spec['first_seed']}: {reason}")

@@ -30,7 +30,8 @@ BENCH_MODULES: list[str] = ["ghostbusters.experiments.bench_display",
                            "ghostbusters.experiments.bench_smoothing",
                            "ghostbusters.experiments.bench_particles",
                            "ghostbusters.experiments.bench_envs",
-                           "ghostbusters.experiments.bench_agents"]
+                           "ghostbusters.experiments.bench_agents",
+                           "ghostbusters.experiments.bench_sweep"]
 
 
 @dataclass(frozen=True)

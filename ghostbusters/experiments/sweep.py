@@ -13,6 +13,8 @@ The map of this module
   (``--resume`` skips it).
 - :func:`summarise` -- per cell: games, wins and the win rate with its Wilson 95% interval,
   the mean score with its normal 95% interval, the mean moves.
+- :func:`pooled` -- the games of every combination of the axes, its blocks of seeds pooled
+  (what the printed table and the plots show); :func:`pooled_row` its summary.
 
 What ``--out DIR`` holds
 ------------------------
@@ -288,6 +290,47 @@ def summarise(cell: Cell, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
             "win_rate": round(wins / games, 6), "win_lo": round(low, 6), "win_hi": round(high, 6),
             "score_mean": round(mean, 6), "score_ci95": round(ci95, 6),
             "moves_mean": round(float(moves.mean()), 6)}
+
+
+@dataclass(frozen=True)
+class Pooled:
+    """One combination of the axes (``axes``), its blocks of seeds pooled: per game."""
+
+    axes: dict[str, Any]
+    scores: Any  # (games,) float64 arrays
+    wins: Any
+    moves: Any
+    seconds: Any
+
+
+def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
+    """Every combination with at least one done cell, in grid order (a failed cell's
+    combination pools the others)."""
+    import numpy as np
+
+    groups: dict[tuple[Any, ...], list[dict[str, str]]] = {}
+    for cell in sweep.cells():
+        path = cell_path(out, cell, fmt)
+        if path_kind(path) != "file":
+            continue
+        groups.setdefault(tuple(cell.spec[a] for a in AXES), []).extend(read_cell(path, fmt))
+
+    def column(rows: list[dict[str, str]], name: str) -> Any:
+        return np.array([float(r[name]) for r in rows])
+
+    return [Pooled(dict(zip(AXES, key)), column(rows, "score"),
+                   np.array([r["won"] == "True" for r in rows]), column(rows, "moves"),
+                   column(rows, "seconds")) for key, rows in groups.items()]
+
+
+def pooled_row(p: Pooled) -> dict[str, Any]:
+    """A pooled combination's summary: :data:`SUMMARY_FIELDS` less the cell and first seed."""
+    games, wins = int(p.scores.size), int(p.wins.sum())
+    mean, ci95, _ = mean_ci(p.scores)
+    low, high = wilson(wins, games)
+    return {**p.axes, "games": games, "wins": wins, "win_rate": round(wins / games, 6),
+            "win_lo": round(low, 6), "win_hi": round(high, 6), "score_mean": round(mean, 6),
+            "score_ci95": round(ci95, 6), "moves_mean": round(float(p.moves.mean()), 6)}
 
 
 # -- the sweep ------------------------------------------------------------------------------------

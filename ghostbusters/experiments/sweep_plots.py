@@ -1,8 +1,6 @@
 """Plots across a finished sweep's grid (matplotlib), in the style of
 :mod:`ghostbusters.experiments.plots` (its sizes, fonts and colours).
 
-- :func:`pooled` -- the games of every combination of the axes, the blocks of seeds pooled:
-  scores, wins and seconds per game, read from the cell files.
 - :func:`write_sweep_plots` -- writes the plots the grid supports into a folder and returns
   their paths:
 
@@ -14,6 +12,7 @@
   * ``agents`` -- each agent's mean score with its 95% interval, side by side for each
     combination of the other axes that vary (the maps, say).
 
+Each point pools a combination's blocks of seeds (:func:`~ghostbusters.experiments.sweep.pooled`).
 The particle plots need an ``inference`` axis with a particle count; ``agents`` an ``agent``
 axis of two or more. (The belief error against exact inference is ``compare``'s plot: it
 needs the exact beliefs every turn, which a sweep does not keep.)
@@ -22,7 +21,6 @@ needs the exact beliefs every turn, which a sweep does not keep.)
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,37 +29,12 @@ import numpy as np
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
 from ghostbusters.experiments.plots import COLOURS, DPI, FIGSIZE, STYLE, PlotsUnavailableError
-from ghostbusters.experiments.sweep import cell_path, read_cell
-from ghostbusters.experiments.sweep_grid import AXES, Sweep
+from ghostbusters.experiments.sweep import Pooled, pooled
+from ghostbusters.experiments.sweep_grid import Sweep
 from ghostbusters.inference.spec import ModuleSpec
 
 NAMES = ("score_vs_particles", "time_vs_particles", "agents")
 FORMATS = ("png", "svg", "pdf")
-
-
-@dataclass(frozen=True)
-class Pooled:
-    """One combination of the axes (``axes``), its blocks of seeds pooled."""
-
-    axes: dict[str, Any]
-    scores: np.ndarray
-    wins: np.ndarray
-    seconds: np.ndarray
-
-
-def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
-    """Every combination with at least one done cell, in grid order."""
-    groups: dict[tuple[Any, ...], list[dict[str, str]]] = {}
-    for cell in sweep.cells():
-        path = cell_path(out, cell, fmt)
-        if not path.is_file():
-            continue  # a failed cell: the others of its combination still count
-        key = tuple(cell.spec[a] for a in AXES)
-        groups.setdefault(key, []).extend(read_cell(path, fmt))
-    return [Pooled(dict(zip(AXES, key)),
-                   np.array([float(r["score"]) for r in rows]),
-                   np.array([r["won"] == "True" for r in rows]),
-                   np.array([float(r["seconds"]) for r in rows])) for key, rows in groups.items()]
 
 
 def _particles(spec: str) -> tuple[str, int | None]:

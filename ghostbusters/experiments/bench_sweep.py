@@ -1,0 +1,106 @@
+"""Benchmarks of ``ghostbusters sweep``: cells and games a second, and what a Dask cluster
+costs a cell beside local processes.
+
+Each figure runs the command as a user does, in a child process, twice: on a grid of ``N``
+cells and of ``2N`` (the same cells and ``N`` more). What the second run costs more is what
+``N`` cells cost, with the start-up (the interpreter, Dask's import, a cluster's start) taken
+out. Wall time gives cells/s and games/s; CPU time (the child and every process it waited
+for: its workers) gives the overhead, which does not depend on how loaded the machine is.
+
+- ``sweep, 1-game cells, local`` / ``... Dask LocalCluster(2)`` -- cells/s of tiny cells
+  (oneHunt, one ghost, one game each): the per-cell cost of the executor itself.
+- ``sweep, Dask LocalCluster(2) CPU overhead per cell, 100 games a cell`` -- the CPU a cell
+  takes on a 2-worker LocalCluster over the CPU it takes in process, less 1 (the issue's
+  target: at most 10%).
+
+Registered with :mod:`ghostbusters.experiments.bench`.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.bench import benchmark
+
+#: Tiny cells: the executor's own cost per cell dominates.
+TINY = """\
+games = 1
+seeds = {{ start = 0, count = {count} }}
+[axes]
+layout = "oneHunt"
+inference = "exact"
+num_ghosts = 1
+max_moves = 60
+"""
+#: Cells of 100 games on smallHunt: a cell's real work.
+HUNDRED = """\
+games = 100
+seeds = {{ start = 0, count = {count} }}
+[axes]
+layout = "smallHunt"
+inference = "exact"
+num_ghosts = 2
+max_moves = 100
+"""
+DASK = ("--executor", "dask", "--workers", "2", "--force-workers")
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def sweep_cost(grid: str, cells: int, options: tuple[str, ...]) -> tuple[float, float]:
+    """(wall s, CPU s) of ``ghostbusters sweep`` on ``grid`` with ``cells`` cells, start-up
+    included."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "sweep.toml"
+        path.write_text(grid.format(count=cells))
+        cmd = [sys.executable, "-m", "ghostbusters", "sweep", str(path), "--out",
+               str(Path(folder) / "out"), "--quiet", *options]
+        cpu, start = _children_cpu(), time.perf_counter()
+        done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              env=dict(os.environ), check=False)
+        wall = time.perf_counter() - start
+        if done.returncode:
+            raise GhostbustersError(f"the sweep benchmark failed: {done.stderr.decode()[-300:]}")
+        return wall, _children_cpu() - cpu
+
+
+def per_cell(grid: str, cells: int, options: tuple[str, ...]) -> tuple[float, float]:
+    """(wall s, CPU s) per cell: the cost of ``cells`` more cells, start-up taken out."""
+    wall1, cpu1 = sweep_cost(grid, cells, options)
+    wall2, cpu2 = sweep_cost(grid, 2 * cells, options)
+    return max(wall2 - wall1, 1e-9) / cells, max(cpu2 - cpu1, 1e-9) / cells
+
+
+def _load() -> str:
+    return f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs"
+
+
+@benchmark("sweep, 1-game cells (oneHunt), local, in process", "cells/s", None, True)
+def _bench_tiny_local(quick: bool) -> tuple[float, str]:
+    wall, cpu = per_cell(TINY, 50 if quick else 200, ())
+    return 1 / wall, f"{1 / wall:.0f} games/s, {cpu * 1e3:.0f} ms CPU a cell; {_load()}"
+
+
+@benchmark("sweep, 1-game cells (oneHunt), Dask LocalCluster(2)", "cells/s", None, True)
+def _bench_tiny_dask(quick: bool) -> tuple[float, str]:
+    wall, cpu = per_cell(TINY, 50 if quick else 200, DASK)
+    return 1 / wall, f"{1 / wall:.0f} games/s, {cpu * 1e3:.0f} ms CPU a cell; {_load()}"
+
+
+@benchmark("sweep, Dask LocalCluster(2) CPU overhead per cell, 100 games a cell", "%", 10)
+def _bench_dask_overhead(quick: bool) -> tuple[float, str]:
+    cells = 2 if quick else 6
+    local_wall, local = per_cell(HUNDRED, cells, ())
+    dask_wall, dask = per_cell(HUNDRED, cells, DASK)
+    return (100 * (dask / local - 1), f"{local:.2f} s CPU a cell in process, {dask:.2f} s on "
+            f"Dask; {100 / local_wall:.0f} and {100 / dask_wall:.0f} games/s; {_load()}")
