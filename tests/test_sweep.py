@@ -93,14 +93,18 @@ def test_resume_plays_only_the_missing_cell(tmp_path, capsys):
     assert sweep(path, out) == 0
     summary = (out / "summary.csv").read_text()
     files = sorted((out / "cells").iterdir())
-    before = {p.name: p.stat().st_ino for p in files}
+    # A second link to each file keeps its inode alive, so a rewritten file cannot reuse it.
+    (tmp_path / "links").mkdir()
+    for p in files:
+        os.link(p, tmp_path / "links" / p.name)
     files[3].unlink()
     capsys.readouterr()
     assert sweep(path, out, "--resume") == 0
     assert "played 1, kept 11, failed 0" in capsys.readouterr().out
-    after = {p.name: p.stat().st_ino for p in (out / "cells").iterdir()}
-    assert sorted(after) == sorted(before)
-    assert [n for n in after if after[n] != before[n]] == [files[3].name]
+    after = sorted((out / "cells").iterdir())
+    assert [p.name for p in after] == [p.name for p in files]
+    assert [p.name for p in after if not os.path.samefile(p, tmp_path / "links" / p.name)] == [
+        files[3].name]
     assert (out / "summary.csv").read_text() == summary
 
 

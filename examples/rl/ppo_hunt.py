@@ -151,8 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         model, cpu = train(observation, args)
         rows.append(summary(f"PPO {observation}", evaluate_policy(model, observation, args),
                             f"{args.steps:,} steps, {cpu / 60:.1f} CPU min"))
-        print(f"trained PPO {observation}: {args.steps:,} steps in {cpu:.0f} CPU s",
-              file=sys.stderr)
+        print(f"trained PPO {observation}: {rows[-1]}", file=sys.stderr, flush=True)
     print(f"{args.layout}, max {args.max_moves} moves, {args.eval_games} held-out games "
           f"(seeds {EVAL_SEED}..{EVAL_SEED + args.eval_games - 1}), PPO seed {args.seed}")
     print(table(rows))
