@@ -93,43 +93,87 @@ def test_resume_plays_only_the_missing_cell(tmp_path, capsys):
     assert sweep(path, out) == 0
     summary = (out / "summary.csv").read_text()
     files = sorted((out / "cells").iterdir())
-    before = {p.name: p.stat().st_ino for p in files}
+    # A second link to each file keeps its inode alive, so a rewritten file cannot reuse it.
+    (tmp_path / "links").mkdir()
+    for p in files:
+        os.link(p, tmp_path / "links" / p.name)
     files[3].unlink()
     capsys.readouterr()
     assert sweep(path, out, "--resume") == 0
     assert "played 1, kept 11, failed 0" in capsys.readouterr().out
-    after = {p.name: p.stat().st_ino for p in (out / "cells").iterdir()}
-    assert sorted(after) == sorted(before)
-    assert [n for n in after if after[n] != before[n]] == [files[3].name]
+    after = sorted((out / "cells").iterdir())
+    assert [p.name for p in after] == [p.name for p in files]
+    assert [p.name for p in after if not os.path.samefile(p, tmp_path / "links" / p.name)] == [
+        files[3].name]
     assert (out / "summary.csv").read_text() == summary
 
 
-def test_sigkill_mid_sweep_then_resume_gives_the_uninterrupted_table(tmp_path, capsys):
-    grid = SMALL.replace("games = 4", "games = 6").replace("count = 3", "count = 6")
+def test_three_sigkills_at_random_moments_then_resume_give_the_uninterrupted_table(tmp_path,
+                                                                                   capsys):
+    """Killed three times, each a seeded random number of cells (1 to 4) after the last and a
+    random 0-30 ms later (mid-write, mid-play, mid-start), resumed each time: the same bytes."""
+    import random
+
+    grid = SMALL.replace("games = 4", "games = 1").replace("count = 3", "count = 6")
     path = write(tmp_path, grid)  # 24 cells
     assert sweep(path, tmp_path / "whole") == 0
     out = tmp_path / "killed"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    child = subprocess.Popen([sys.executable, "-m", "ghostbusters", "sweep", str(path), "--out",
-                              str(out), "--quiet"], env=env, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 60
-        while not (out / "cells").is_dir() or not any(
-                p.suffix == ".csv" for p in (out / "cells").iterdir()):
-            assert child.poll() is None and time.monotonic() < deadline
-            time.sleep(0.002)
-        child.send_signal(signal.SIGKILL)
-    finally:
-        child.wait()
-    done = [p for p in (out / "cells").iterdir() if p.suffix == ".csv"]
-    assert 1 <= len(done) < 24 and not (out / "summary.csv").exists()
+    rng = random.Random(25)
+    done = 0
+    for kill in range(3):
+        more = ["--resume"] if kill else []
+        child = subprocess.Popen([sys.executable, "-m", "ghostbusters", "sweep", str(path),
+                                  "--out", str(out), "--quiet", *more], env=env,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        target = done + rng.randint(1, 4)
+        try:
+            deadline = time.monotonic() + 60
+            while not (out / "cells").is_dir() or sum(
+                    p.suffix == ".csv" for p in (out / "cells").iterdir()) < target:
+                assert child.poll() is None and time.monotonic() < deadline
+                time.sleep(0.002)
+            time.sleep(rng.uniform(0, 0.03))
+            child.send_signal(signal.SIGKILL)
+        finally:
+            child.wait()
+        done = sum(p.suffix == ".csv" for p in (out / "cells").iterdir())
+        assert target <= done < 24 and not (out / "summary.csv").exists()
     capsys.readouterr()
     assert sweep(path, out, "--resume") == 0
-    assert f"played {24 - len(done)}, kept {len(done)}" in capsys.readouterr().out
-    assert (out / "summary.csv").read_text() == (tmp_path / "whole" / "summary.csv").read_text()
+    assert f"played {24 - done}, kept {done}" in capsys.readouterr().out
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "whole" / "summary.csv").read_bytes()
     assert cell_rows(out) == cell_rows(tmp_path / "whole")
     assert not [p for p in (out / "cells").iterdir() if p.name.startswith(".")]
+
+
+def test_a_full_disk_stops_the_sweep_in_one_line_and_resume_finishes_it(tmp_path, capsys,
+                                                                        monkeypatch):
+    import errno
+
+    path, out = write(tmp_path, SMALL), tmp_path / "out"
+    assert sweep(path, tmp_path / "whole") == 0
+    real, calls = os.fsync, []
+
+    def fsync(fd):  # the disk fills up at the 12th write (sweep.json and 5 cells are done)
+        calls.append(fd)
+        if len(calls) >= 12:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    capsys.readouterr()
+    assert sweep(path, out) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "is full (no space left on the device)" in err and "--resume goes on from them" in err
+    monkeypatch.setattr(os, "fsync", real)
+    kept = sorted(p.name for p in (out / "cells").iterdir())
+    assert 1 <= len(kept) < 12 and not [n for n in kept if n.startswith(".")]
+    assert not (out / "summary.csv").exists()
+    assert sweep(path, out, "--resume") == 0
+    assert f"played {12 - len(kept)}, kept {len(kept)}" in capsys.readouterr().out
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "whole" / "summary.csv").read_bytes()
 
 
 @pytest.mark.parametrize("text, where, words", [
@@ -228,6 +272,40 @@ def test_a_cell_that_kills_its_worker_is_recorded_and_the_others_are_played(tmp_
     assert cell.key in (tmp_path / "out" / "failures.csv").read_text()
 
 
+def play_or_kill_worker(spec, memory, copies):
+    """``play_cell``, except that one cell kills its Dask worker process."""
+    if (spec["layout"], spec["inference"], spec["first_seed"]) == ("smallHunt", "exact", 11):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return play_cell(spec, memory, copies)
+
+
+def test_a_lost_dask_worker_is_recorded_and_resume_finishes_the_sweep(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    path = write(tmp_path, SMALL)
+    assert sweep(path, tmp_path / "whole") == 0
+    grid, out = load_sweep(path), tmp_path / "out"
+    # No second try of a task whose worker died (Dask's default is 3): the loss reaches the
+    # sweep, which records the cells that worker held and goes on with the others.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None) as cluster:
+        result = run_sweep(grid, out, play_or_kill_worker, executor="dask",
+                           scheduler=cluster.scheduler_address)
+    lost = {c.key: reason for c, reason in result.failures}
+    killer = next(c for c in grid.cells() if (c.spec["layout"], c.spec["inference"],
+                                              c.spec["first_seed"]) == ("smallHunt", "exact", 11))
+    assert killer.key in lost and len(lost) <= 4  # the killer, and what its worker held
+    assert all("the cluster lost it" in reason for reason in lost.values())
+    assert result.played == 12 - len(lost)
+    capsys.readouterr()
+    assert sweep(path, out, "--resume") == 0
+    assert f"played {len(lost)}, kept {12 - len(lost)}, failed 0" in capsys.readouterr().out
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "whole" / "summary.csv").read_bytes()
+    assert cell_rows(out) == cell_rows(tmp_path / "whole")
+
+
 def test_wilson_interval_exact_values():
     low, high = wilson(0, 10)
     assert low == 0.0 and high == pytest.approx(0.27753, abs=1e-5)
@@ -236,14 +314,19 @@ def test_wilson_interval_exact_values():
     assert wilson(10, 10) == (pytest.approx(0.72247, abs=1e-5), pytest.approx(1.0))
 
 
-def test_dask_local_cluster_gives_the_local_tables(tmp_path, capsys):
+#: 2 maps x 2 modules x 10 blocks of one seed: 40 cells of one game.
+FORTY = SMALL.replace("games = 4", "games = 1").replace("count = 3", "count = 10")
+
+
+def test_dask_local_cluster_gives_the_local_tables_for_40_cells(tmp_path, capsys):
     pytest.importorskip("distributed")
-    path = write(tmp_path, SMALL)
+    path = write(tmp_path, FORTY)
     assert sweep(path, tmp_path / "local") == 0
     assert sweep(path, tmp_path / "dask", "--executor", "dask", "--workers", "2",
                  "--force-workers") == 0
-    assert "with 2 Dask worker(s)" in capsys.readouterr().out
-    assert cell_rows(tmp_path / "dask") == cell_rows(tmp_path / "local")
+    assert "40 cells of 1 games; played 40" in capsys.readouterr().out
+    local = cell_rows(tmp_path / "local")
+    assert len(local) == 40 and cell_rows(tmp_path / "dask") == local
     assert ((tmp_path / "dask" / "summary.csv").read_text()
             == (tmp_path / "local" / "summary.csv").read_text())
 
@@ -299,3 +382,100 @@ def test_scheduler_needs_dask_and_parquet_needs_pyarrow(tmp_path, capsys, monkey
 def test_the_example_sweeps_load(path):
     grid = load_sweep(path)
     assert len(grid.cells()) == len({c.key for c in grid.cells()}) >= 20
+
+
+def test_a_cell_key_covers_the_map_text_and_the_version(tmp_path, capsys, monkeypatch):
+    lay = tmp_path / "mine.lay"
+    lay.write_text((ROOT / "layouts" / "oneHunt.lay").read_text())
+    path, out = write(tmp_path, SMALL.replace('"oneHunt"', f'"{lay}"')), tmp_path / "out"
+    assert sweep(path, out) == 0
+    before = {c.spec["layout"]: c.key for c in load_sweep(path).cells()}
+    # The same name, another map: its cells are new cells, and the sweep a different sweep.
+    lay.write_text((ROOT / "layouts" / "oneHunt.lay").read_text().replace("%    P   %",
+                                                                           "%   P    %"))
+    after = {c.spec["layout"]: c.key for c in load_sweep(path).cells()}
+    assert after[str(lay)] != before[str(lay)] and after["smallHunt"] == before["smallHunt"]
+    capsys.readouterr()
+    assert sweep(path, out, "--resume") == 2
+    assert "holds a different sweep" in capsys.readouterr().err
+    assert sweep(path, out, "--resume", "--force") == 0
+    assert "played 6, kept 6, failed 0" in capsys.readouterr().out
+    # Another version of the package: every cell is another cell.
+    from ghostbusters.experiments import sweep_grid
+
+    monkeypatch.setattr(sweep_grid, "__version__", "99.0")
+    assert not {c.key for c in load_sweep(path).cells()} & set(after.values())
+
+
+def test_a_worker_with_another_map_or_version_refuses_the_cell(tmp_path, capsys):
+    from ghostbusters.errors import GhostbustersError
+
+    cell = load_sweep(write(tmp_path, SMALL)).cells()[0]
+    assert len(play_cell(cell.spec, None, 1)) == 4
+    with pytest.raises(GhostbustersError, match="not the one the sweep was planned with"):
+        play_cell({**cell.spec, "map": "0" * 64}, None, 1)
+    with pytest.raises(GhostbustersError, match="the sweep 0.0.1: install the same version"):
+        play_cell({**cell.spec, "version": "0.0.1"}, None, 1)
+
+
+def test_an_unreachable_scheduler_is_one_line_at_once_and_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    path = write(tmp_path, SMALL)
+    clock = time.monotonic()
+    assert sweep(path, tmp_path / "out", "--executor", "dask", "--scheduler",
+                 "tcp://127.0.0.1:1") == 2
+    assert time.monotonic() - clock < 5
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "--scheduler tcp://127.0.0.1:1: cannot reach a Dask scheduler there" in err
+    assert not (tmp_path / "out").exists()
+
+
+#: 1 map x 3 modules x 2 agents x 2 blocks: 12 cells of 3 games, for the plots.
+PLOTTED = """\
+games = 3
+seeds = { start = 7, count = 2 }
+
+[axes]
+layout = "smallHunt"
+inference = ["exact", { module = "particle", particles = [10, 50] }]
+agent = ["greedy", "clairvoyant"]
+num_ghosts = 1
+max_moves = 60
+"""
+
+
+def test_plots_across_the_grid_pool_the_seed_blocks(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    from ghostbusters.experiments.sweep import pooled
+
+    path, out = write(tmp_path, PLOTTED), tmp_path / "out"
+    assert sweep(path, out, "--plots", str(tmp_path / "plots")) == 0
+    printed = capsys.readouterr().out
+    names = ["score_vs_particles.png", "time_vs_particles.png", "agents.png"]
+    assert all(f"wrote {tmp_path / 'plots' / n}" in printed for n in names)
+    assert all((tmp_path / "plots" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
+    # Each point pools a combination's blocks of seeds: 6 games, the mean of its 2 cells.
+    with (out / "summary.csv").open(newline="") as f:
+        summary = list(csv.DictReader(f))
+    combos = pooled(load_sweep(path), out)
+    assert len(combos) == 6 and all(c.scores.size == 6 for c in combos)
+    for c in combos:
+        cells = [float(r["score_mean"]) for r in summary
+                 if (r["inference"], r["agent"]) == (c.axes["inference"], c.axes["agent"])]
+        assert c.scores.mean() == pytest.approx(sum(cells) / 2, abs=1e-6)  # 6 decimals
+    # Only the plots, from the finished sweep; again into the same folder needs --force.
+    assert sweep(path, out, "--resume", "--plots", str(tmp_path / "plots")) == 2
+    assert "already exists" in capsys.readouterr().err
+    score = (tmp_path / "plots" / names[0]).read_bytes()
+    assert sweep(path, out, "--resume", "--force", "--plots", str(tmp_path / "again")) == 0
+    assert "played 0, kept 12" in capsys.readouterr().out
+    assert (tmp_path / "again" / names[0]).read_bytes() == score  # no dates in the file
+
+
+def test_plots_of_a_grid_with_nothing_to_plot_are_one_line(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    path = write(tmp_path, SMALL.replace(', { module = "particle", particles = [50] }', ""))
+    assert sweep(path, tmp_path / "out", "--plots", str(tmp_path / "plots")) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "varies neither a particle count nor the agent" in err

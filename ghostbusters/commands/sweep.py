@@ -2,10 +2,12 @@
 
 - :func:`register` -- adds the ``sweep`` subcommand.
 - :func:`cmd_sweep` -- reads the sweep file, runs the sweep with a progress bar over cells
-  (stderr, only on a terminal), prints the summary table and what was written; exit 1 when
-  some cells failed (``failures.csv`` says why), 0 when every cell is done.
+  (stderr, only on a terminal), prints the table of each combination of the axes (its blocks
+  of seeds pooled) and what was written; exit 1 when some cells failed (``failures.csv`` says
+  why), 0 when every cell is done.
 - :func:`play_cell` -- one cell's games as ``ghostbusters run`` plays them (its batched
-  games, its memory budget check): what every worker runs, local or on a cluster.
+  games, its memory budget check): what every worker runs, local or on a cluster. A worker
+  whose map (by its text's digest) or package version is not the cell's refuses the cell.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ghostbusters import budget
+from ghostbusters import __version__, budget
 from ghostbusters.cli import (
     DEFAULT_STEP_TIMEOUT,
     check_run_budget,
@@ -29,7 +31,8 @@ from ghostbusters.files import check_input
 from ghostbusters.game.loop import GameResult
 
 #: Summary columns the printed table shows besides the axes that vary.
-SHOWN = ("first_seed", "games")
+#: The most rows printed (summary.csv has every cell).
+MAX_PRINTED = 60
 
 
 def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[GameResult]:
@@ -42,7 +45,15 @@ def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[Gam
         num_ghosts=spec["num_ghosts"], max_moves=spec["max_moves"], agent=spec["agent"],
         inference=spec["inference"], particles=None, resampling=None,
         seed=spec["first_seed"], games=spec["games"], step_timeout=DEFAULT_STEP_TIMEOUT)
+    from ghostbusters.experiments.sweep_grid import map_digest
+
+    if spec["version"] != __version__:
+        raise GhostbustersError(f"this worker runs ghostbusters {__version__}, the sweep "
+                                f"{spec['version']}: install the same version on every worker")
     world = world_from_args(args)
+    if map_digest(world.board.text) != spec["map"]:
+        raise GhostbustersError(f"the map {spec['layout']} on this worker is not the one the "
+                                "sweep was planned with (its text differs)")
     module = inference_spec(args)
     check_run_budget(args, world, copies=copies)
     from ghostbusters import kernels
@@ -57,16 +68,16 @@ def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[Gam
 def _table(rows: list[dict[str, Any]], axes: list[str]) -> str:
     from tabulate import tabulate
 
-    shown = [[*(r[a] for a in axes), *(r[k] for k in SHOWN),
+    shown = [[*(r[a] for a in axes), r["games"],
               f"{r['win_rate']:.0%} [{r['win_lo']:.0%}, {r['win_hi']:.0%}]",
               f"{r['score_mean']:.1f} ± {r['score_ci95']:.1f}", f"{r['moves_mean']:.1f}"]
              for r in rows]
-    return tabulate(shown, headers=[*axes, "seed", "games", "wins (95%)", "score (95%)", "moves"],
+    return tabulate(shown, headers=[*axes, "games", "wins (95%)", "score (95%)", "moves"],
                     disable_numparse=True)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from ghostbusters.experiments.sweep import SUMMARY_FILE, run_sweep
+    from ghostbusters.experiments.sweep import SUMMARY_FILE, pooled, pooled_row, run_sweep
     from ghostbusters.experiments.sweep_grid import load_sweep
 
     if args.scheduler and args.executor != "dask":
@@ -76,6 +87,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     workers = parse_workers(args.workers or default, force=args.force_workers)
     sweep = load_sweep(check_input(args.sweep, "sweep file"))
     out = Path(args.out)
+    if args.plots is not None:
+        from ghostbusters.experiments.sweep_plots import pyplot
+
+        pyplot()  # no matplotlib: said before the sweep, not after it
 
     from tqdm import tqdm
 
@@ -100,11 +115,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{result.played}, kept {result.skipped}, failed {len(result.failures)}, "
           f"{result.seconds:.1f} s {where}")
     if result.summary:
-        print(_table(result.summary, sweep.varying()))
+        # One row per combination of the axes, its blocks of seeds pooled.
+        rows = [pooled_row(p) for p in pooled(sweep, out, args.format)]
+        print(_table(rows[:MAX_PRINTED], sweep.varying()))
+        if len(rows) > MAX_PRINTED:
+            print(f"... and {len(rows) - MAX_PRINTED} more rows (every cell: "
+                  f"{out / SUMMARY_FILE})")
     for cell, reason in result.failures:
         print(f"failed: {cell.key[:12]} {' '.join(str(cell.spec[a]) for a in sweep.varying())}"
               f" seed {cell.spec['first_seed']}: {reason}")
     print(f"wrote {SUMMARY_FILE}, failures.csv and cells/ to {out}")
+    if args.plots is not None:
+        from ghostbusters.experiments.sweep_plots import write_sweep_plots
+
+        for path in write_sweep_plots(sweep, out, Path(args.plots), cells_fmt=args.format,
+                                      force=args.force):
+            print(f"wrote {path}")
     return 1 if result.failures else 0
 
 
@@ -137,5 +163,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="allow more --workers than this machine has CPUs")
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
                    help="the cell files' format (default csv; parquet needs pyarrow)")
+    p.add_argument("--plots", default=None, metavar="DIR",
+                   help="then write the grid's plots (score and time vs particles, agents' "
+                        "scores, with 95%% bands) as PNGs into DIR; with --resume on a "
+                        "finished sweep, only the plots (needs matplotlib)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_sweep)

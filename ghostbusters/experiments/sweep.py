@@ -13,6 +13,8 @@ The map of this module
   (``--resume`` skips it).
 - :func:`summarise` -- per cell: games, wins and the win rate with its Wilson 95% interval,
   the mean score with its normal 95% interval, the mean moves.
+- :func:`pooled` -- the games of every combination of the axes, its blocks of seeds pooled
+  (what the printed table and the plots show); :func:`pooled_row` its summary.
 
 What ``--out DIR`` holds
 ------------------------
@@ -45,7 +47,13 @@ from typing import Any
 from ghostbusters import __version__
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import Z95, mean_ci
-from ghostbusters.experiments.sweep_executors import Lost, require_dask, run_dask, run_local
+from ghostbusters.experiments.sweep_executors import (
+    Lost,
+    check_scheduler,
+    require_dask,
+    run_dask,
+    run_local,
+)
 from ghostbusters.experiments.sweep_grid import AXES, Cell, Sweep
 from ghostbusters.files import path_kind, read_capped, read_text, write_json, write_with
 from ghostbusters.game.loop import GameResult
@@ -284,6 +292,47 @@ def summarise(cell: Cell, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
             "moves_mean": round(float(moves.mean()), 6)}
 
 
+@dataclass(frozen=True)
+class Pooled:
+    """One combination of the axes (``axes``), its blocks of seeds pooled: per game."""
+
+    axes: dict[str, Any]
+    scores: Any  # (games,) float64 arrays
+    wins: Any
+    moves: Any
+    seconds: Any
+
+
+def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
+    """Every combination with at least one done cell, in grid order (a failed cell's
+    combination pools the others)."""
+    import numpy as np
+
+    groups: dict[tuple[Any, ...], list[dict[str, str]]] = {}
+    for cell in sweep.cells():
+        path = cell_path(out, cell, fmt)
+        if path_kind(path) != "file":
+            continue
+        groups.setdefault(tuple(cell.spec[a] for a in AXES), []).extend(read_cell(path, fmt))
+
+    def column(rows: list[dict[str, str]], name: str) -> Any:
+        return np.array([float(r[name]) for r in rows])
+
+    return [Pooled(dict(zip(AXES, key)), column(rows, "score"),
+                   np.array([r["won"] == "True" for r in rows]), column(rows, "moves"),
+                   column(rows, "seconds")) for key, rows in groups.items()]
+
+
+def pooled_row(p: Pooled) -> dict[str, Any]:
+    """A pooled combination's summary: :data:`SUMMARY_FIELDS` less the cell and first seed."""
+    games, wins = int(p.scores.size), int(p.wins.sum())
+    mean, ci95, _ = mean_ci(p.scores)
+    low, high = wilson(wins, games)
+    return {**p.axes, "games": games, "wins": wins, "win_rate": round(wins / games, 6),
+            "win_lo": round(low, 6), "win_hi": round(high, 6), "score_mean": round(mean, 6),
+            "score_ci95": round(ci95, 6), "moves_mean": round(float(p.moves.mean()), 6)}
+
+
 # -- the sweep ------------------------------------------------------------------------------------
 
 def _outcomes(jobs: list[CellJob], executor: str, workers: int, scheduler: str | None,
@@ -313,6 +362,8 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
         raise GhostbustersError(f"--executor {executor!r}: use local or dask")
     if executor == "dask":
         require_dask()  # before anything is written
+        if scheduler:
+            check_scheduler(scheduler)
     prepare_out(out, sweep, fmt, resume, force)
     if os.path.lexists(out / SUMMARY_FILE):  # an earlier run's: no stale table while this runs
         os.unlink(out / SUMMARY_FILE)
@@ -330,8 +381,8 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
     order = {c.key: k for k, c in enumerate(cells)}
     failures: list[tuple[Cell, str]] = []
     write_failures(out, failures)
-    if todo:
-        for k, outcome in _outcomes(jobs, executor, workers, scheduler, processes):
+    try:
+        for k, outcome in _outcomes(jobs, executor, workers, scheduler, processes) if todo else ():
             cell = todo[k]
             if isinstance(outcome, Lost):
                 outcome = CellOutcome(cell.key, None, outcome.reason)
@@ -343,11 +394,14 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
                 write_failures(out, failures)
             if on_cell is not None:
                 on_cell(cell, outcome.rows is not None)
-    failed = {c.key for c, _ in failures}
-    summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
-               if c.key not in failed]
-    table = _csv_text(SUMMARY_FIELDS, summary).encode("utf-8")  # a header alone if none
-    write_with(out / SUMMARY_FILE, lambda f: f.write(table), force=True, what="--out")
+        failed = {c.key for c, _ in failures}
+        summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
+                   if c.key not in failed]
+        table = _csv_text(SUMMARY_FIELDS, summary).encode("utf-8")  # a header alone if none
+        write_with(out / SUMMARY_FILE, lambda f: f.write(table), force=True, what="--out")
+    except GhostbustersError as exc:  # a full disk, a lost scheduler: every whole cell stays
+        raise GhostbustersError(f"{exc} (the cells written are kept: --resume goes on from "
+                                "them)") from None
     return SweepResult(summary, failures, played=len(todo) - len(failures), skipped=len(done),
                        seconds=time.perf_counter() - clock, cells=len(cells),
                        games=sum(int(r["games"]) for r in summary))
