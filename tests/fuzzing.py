@@ -46,8 +46,9 @@ HANG_SECONDS = 30.0
 CAPS = {"--max-moves": "3", "--games": "1", "--workers": "1", "--runs": "10",
         "--only": "no-such-benchmark", "--total-timeout": "5"}
 #: Commands whose work is a fixed, long workload: fuzzed with their cheap mode forced on
-#: (``fingerprint --compare A B`` compares two files; without it, it runs 48 workloads).
-FORCED = {"fingerprint": "--compare"}
+#: (``fingerprint --compare A B`` compares two files; without it, it runs 48 workloads;
+#: ``serve --check`` checks its options and exits; without it, it serves until stopped).
+FORCED = {"fingerprint": "--compare", "serve": "--check"}
 
 
 @dataclass

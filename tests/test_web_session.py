@@ -170,6 +170,12 @@ def test_max_sessions_games_must_fit_the_memory_budget(capsys):
     assert err.count("\n") == 1 and "once in each of 100 games (--max-sessions)" in err
 
 
+def test_check_builds_the_first_game_and_exits_without_serving(capsys):
+    assert main(["serve", "--check", "--compare", "exact", "particle:100", "--seed", "4"]) == 0
+    assert capsys.readouterr().out == ("ok: would serve the compare view on 127.0.0.1:8000, "
+                                       "seed 4, at most 64 games\n")
+
+
 def test_a_port_in_use_is_one_line(capsys):
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))

@@ -157,9 +157,21 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from ghostbusters.web.app import bind, log_to_stderr, serve
 
     app = build_app(args)
+    if args.check:
+        view = app.state.server.settings.make_view
+        print(f"ok: would serve the {_view_name(args, view)} view on {args.host}:{args.port}, "
+              f"seed {args.seed}, at most {args.max_sessions} games")
+        return 0
     sock = bind(args.host, args.port)
     log_to_stderr()
     return serve(app, args.host, args.port, sock=sock)
+
+
+def _view_name(args: argparse.Namespace, make: Callable[[Any, Any], Any]) -> str:
+    from ghostbusters.display.pygame_import import load_pygame
+    from ghostbusters.web.session import GameSetup
+
+    return str(make(GameSetup(args.seed), load_pygame().Surface((1, 1))).name)
 
 
 def add_serve_arguments(p: argparse.ArgumentParser) -> None:
@@ -175,6 +187,8 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
                    help="end a game after this many seconds without a move (default 900)")
     p.add_argument("--max-message", type=bounded_int(256, 65536), default=1024,
                    help="the largest message a page may send, in bytes (default 1024)")
+    p.add_argument("--check", action="store_true",
+                   help="check the options and build the first game, then exit without serving")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
