@@ -86,7 +86,6 @@ def lan_address() -> str:
 
 def run_class(args: argparse.Namespace) -> int:
     """``serve --class NAME`` (see the module docstring)."""
-    from ghostbusters.files import check_input
     from ghostbusters.web.class_store import ClassStore, check_class_name, class_path, export_csv
 
     check_class_name(args.class_name)
@@ -104,9 +103,7 @@ def run_class(args: argparse.Namespace) -> int:
     from ghostbusters.web.classroom import Classroom
 
     path = class_path(args.class_name, args.class_dir)
-    if path.exists():
-        check_input(path, "--class")
-    store = ClassStore(path)
+    store = ClassStore(path)  # refuses a link, a folder, a file that is not a class's
 
     def check(setup: Mapping[str, Any]) -> None:
         view_maker(class_options(args, setup))  # checks every option, builds no view

@@ -6,7 +6,7 @@
   ``/class/state`` the live view as JSON and ``/class/next`` (POST) the next game. Both of
   the last two want the instructor's token in the ``X-Class-Token`` header (the page keeps
   it in its URL's fragment, which no request carries), else 403.
-- :class:`JoinGate` -- wraps the app: a websocket to ``/ws`` must carry the class's join code
+- :class:`JoinGate` -- wraps the app: a websocket (``/ws``) must carry the class's join code
   (``/ws?join=CODE``, as the student URL's page passes it on), else it is refused (HTTP 403)
   and the server logs one line; nothing else changes.
 - :func:`restart_sessions` -- every session starts the class's current game: its view is
@@ -39,14 +39,14 @@ TOKEN_HEADER = "x-class-token"
 
 
 class JoinGate:
-    """The ASGI app ``app``, with ``/ws`` open only to the join code (see the module docstring)."""
+    """The ASGI app ``app``, its websockets open only to the join code (see the module docstring)."""
 
     def __init__(self, app: Any, room: Classroom) -> None:
         self.app, self.room = app, room
         self.state = app.state  # tests and callers reach the server as on the app itself
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
-        if scope["type"] == "websocket" and scope.get("path") == "/ws":
+        if scope["type"] == "websocket":  # /ws, and any websocket route added later
             query = parse_qs(scope.get("query_string", b"").decode("latin-1"))
             if not self.room.admits((query.get("join") or [""])[0]):
                 client = scope.get("client") or ("a client", "")

@@ -44,7 +44,6 @@ SUFFIX = ".sqlite3"
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 #: ``PRAGMA user_version`` of a class file this module writes.
 SCHEMA_VERSION = 1
-_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS games (
@@ -112,12 +111,9 @@ def _open_file(path: Path, create: bool) -> None:
     except FileNotFoundError:
         if not create:
             raise GhostbustersError(f"{label}: no such class (no file there)") from None
-        files.check_output(path, make_parents=True, what="class file")
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW, 0o600))
-        except OSError as exc:
-            raise GhostbustersError(f"{label}: cannot create: {files.os_error_message(exc)}") from None
+        # an empty file (SQLite's own start), made by the project's writer: never through a
+        # link, never over a file that appeared meanwhile, the class's eyes only
+        files.write_bytes(path, b"", make_parents=True, what="class file", mode=0o600)
         return
     except OSError as exc:
         raise GhostbustersError(f"{label}: {files.os_error_message(exc)}") from None
