@@ -36,6 +36,7 @@ from typing import Any
 
 from ghostbusters import files
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.files import write_bytes
 from ghostbusters.values import elide_path
 
 #: The default folder of class files (relative to the current folder).
@@ -113,7 +114,7 @@ def _open_file(path: Path, create: bool) -> None:
             raise GhostbustersError(f"{label}: no such class (no file there)") from None
         # an empty file (SQLite's own start), made by the project's writer: never through a
         # link, never over a file that appeared meanwhile, the class's eyes only
-        files.write_bytes(path, b"", make_parents=True, what="class file", mode=0o600)
+        write_bytes(path, b"", make_parents=True, what="class file", mode=0o600)
         return
     except OSError as exc:
         raise GhostbustersError(f"{label}: {files.os_error_message(exc)}") from None
