@@ -133,16 +133,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def _write_page(args: argparse.Namespace, record: Any, report: Any) -> None:
     from pathlib import Path
 
+    from tqdm import tqdm
+
     from ghostbusters.cli import inference_options
     from ghostbusters.display.replay_view import ReplayData
     from ghostbusters.web.replay_page import build_page, write_page
 
     data = ReplayData(record, args.inference, inference_options(args))
     name = Path(args.record).name
-    if args.html == "-":
-        sys.stdout.write(build_page(data, name))
-        return
-    size = write_page(args.html, data, name, force=args.force)
+    with tqdm(total=record.turns, desc="page", unit="turn", file=sys.stderr,
+              disable=not sys.stderr.isatty(), leave=False) as bar:
+        if args.html == "-":
+            sys.stdout.write(build_page(data, name, lambda _t: bar.update(1)))
+            return
+        size = write_page(args.html, data, name, force=args.force, on_turn=lambda _t: bar.update(1))
     print(f"wrote {args.html}: {record.turns} turns, {size / 1e6:.1f} MB", file=report)
 
 

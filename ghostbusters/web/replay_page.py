@@ -38,6 +38,7 @@ import hashlib
 import html
 import json
 import re
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -140,8 +141,10 @@ def _facts(data: ReplayData, name: str) -> list[list[str]]:
     return facts
 
 
-def page_data(data: ReplayData, name: str = "") -> dict[str, Any]:
-    """The page's data (see the module docstring); ``name`` is the record's, for the facts."""
+def page_data(data: ReplayData, name: str = "",
+              on_turn: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """The page's data (see the module docstring); ``name`` is the record's, for the facts;
+    ``on_turn(t)`` is called as each turn's frames are done (a progress bar)."""
     rec = data.record
     window = ReplayWindow(data)
     window.seek(0)
@@ -165,6 +168,8 @@ def page_data(data: ReplayData, name: str = "") -> dict[str, Any]:
             else:
                 turn["v"], _ = images.patch(frames[True, False], base)
             patches[view].append(turn)
+        if on_turn is not None:
+            on_turn(t)
     h, w, _ = static["off"].shape
     turns = []
     for t in range(rec.turns):
@@ -184,11 +189,13 @@ def _static(name: str) -> str:
     return resources.files("ghostbusters.web").joinpath("static", name).read_text(encoding="utf-8")
 
 
-def build_page(data: ReplayData, name: str = "") -> str:
-    """The self-contained HTML page of ``data`` (``name``: the record's, shown on the page)."""
+def build_page(data: ReplayData, name: str = "",
+               on_turn: Callable[[int], None] | None = None) -> str:
+    """The self-contained HTML page of ``data`` (``name``: the record's, shown on the page;
+    ``on_turn``: as for :func:`page_data`)."""
     # Inside <script>, "</script>" or "<!--" in a string (a record's free-form meta) would end
     # or bend the element: every "<" is written as JSON's own escape.
-    payload = json.dumps(page_data(data, name), separators=(",", ":")).replace("<", "\\u003c")
+    payload = json.dumps(page_data(data, name, on_turn), separators=(",", ":")).replace("<", "\\u003c")
     title = html.escape(name)
     parts = {"/*REPLAY_CSS*/": _static("replay.css"), "/*REPLAY_JS*/": _static("replay.js"),
              "/*REPLAY_DATA*/": payload, "REPLAY_TITLE": title}
@@ -198,8 +205,9 @@ def build_page(data: ReplayData, name: str = "") -> str:
     return page
 
 
-def write_page(path: str | Path, data: ReplayData, name: str = "", force: bool = False) -> int:
+def write_page(path: str | Path, data: ReplayData, name: str = "", force: bool = False,
+               on_turn: Callable[[int], None] | None = None) -> int:
     """Write the page to ``path`` (see :func:`build_page`); returns its size in bytes."""
-    page = build_page(data, name)
+    page = build_page(data, name, on_turn)
     write_text(path, page, force=force, make_parents=True, what="--html")
     return len(page.encode())
