@@ -39,7 +39,6 @@ import html
 import json
 import re
 from collections.abc import Callable
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +48,10 @@ from ghostbusters.display.png import encode_indexed
 from ghostbusters.display.render import surface_rgb
 from ghostbusters.display.replay_view import REPLAY_KEYS, ReplayData, ReplayWindow
 from ghostbusters.display.window_base import MAX_FPS, MIN_FPS, SPEED_STEP
-from ghostbusters.files import write_text
+from ghostbusters.files import read_text, write_text
 
+#: The page's template: replay.html, replay.css, replay.js (package files).
+STATIC = Path(__file__).resolve().parent / "static"
 #: The belief views: the module's filtered beliefs, the smoothed ones, none.
 VIEWS = ("filtered", "smoothed", "off")
 #: Changed rows fewer than this apart share a band (one PNG instead of two headers).
@@ -186,7 +187,8 @@ def page_data(data: ReplayData, name: str = "",
 
 
 def _static(name: str) -> str:
-    return resources.files("ghostbusters.web").joinpath("static", name).read_text(encoding="utf-8")
+    """A file of the page's template, read like every other input (``files.read_text``)."""
+    return read_text(STATIC / name, "the replay page's template")
 
 
 def build_page(data: ReplayData, name: str = "",
