@@ -491,7 +491,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "B beliefs, N numbers, Shift+D particles, [ ] sensor noise, { } "
                     "particles, < > the ghosts' p, R next seed, L belief scale (linear/log), "
                     "H help (every view's keys), "
-                    "Q quit; on a large board Shift+arrows or a drag pan, the wheel zooms. "
+                    "Q quit; on a large board Shift+arrows or a drag pan, the wheel zooms, C "
+                    "centres on Pacman, M on the strongest belief. "
                     "With --replay game.json: Right/Left (or . and ,) step, Home/End jump, "
                     "Space/P play, S filtered/smoothed, V Viterbi path, G recorded true "
                     "ghosts. --record OUT.gif / OUT.mp4 / DIR keeps every frame.")
