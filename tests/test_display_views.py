@@ -428,3 +428,21 @@ def test_q_closes_a_huge_board_at_once_with_no_per_cell_work(monkeypatch, capsys
     assert shell.run_loop(lambda screen: w, (800, 600)) == 0
     assert events == ["window closed", "close"]
     assert "left at turn 0" in capsys.readouterr().out
+
+
+def test_the_markers_search_the_beliefs_once_per_turn(hunt):
+    from ghostbusters.display.layers.marks import MarkerLayer
+
+    view = BoardView(hunt, 20, 2)
+    (layer,) = [x for x in view.layers if isinstance(x, MarkerLayer)]
+    beliefs = np.zeros((2, hunt.n))
+    beliefs[0, 7], beliefs[1, 30] = 1.0, 1.0
+    frame = Frame(beliefs=beliefs, turn=3, numbers="argmax")
+    first = layer.most_likely(frame)
+    assert first == [(0, 7), (1, 30)] and layer.most_likely(frame) is first  # kept
+    moved = beliefs.copy()
+    moved[1, 30], moved[1, 31] = 0.0, 1.0
+    assert layer.most_likely(Frame(beliefs=moved, turn=4, numbers="argmax")) == [(0, 7), (1, 31)]
+    caught = moved.copy()
+    caught[0] = 0.0  # a caught ghost has no marker
+    assert layer.most_likely(Frame(beliefs=caught, turn=5, numbers="argmax")) == [(1, 31)]

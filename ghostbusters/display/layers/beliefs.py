@@ -39,6 +39,14 @@ def beliefs_of(frame: Frame) -> np.ndarray:
     return np.asarray(frame.beliefs, dtype=np.float64)
 
 
+def beliefs_key(frame: Frame, beliefs: np.ndarray) -> tuple:
+    """What tells one frame's beliefs from another's without reading every cell: the turn,
+    the array's identity and shape, and a sum over about a hundred columns of it."""
+    n = beliefs.shape[1] if beliefs.ndim == 2 else beliefs.size
+    return (frame.turn, id(frame.beliefs), beliefs.shape,
+            float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
+
+
 class BeliefLayer(Layer):
     """The cells coloured by the frame's beliefs (floor colour with ``show_beliefs`` off)."""
 
@@ -90,13 +98,10 @@ class BeliefLayer(Layer):
         are coloured (per-pixel work, not per-cell: a million-cell board seen whole colours
         the view's pixels, a turn of play the visible cells). A pan or zoom between turns
         colours a margin of half a view around what it shows once, then only slices it."""
-        n = self.board.n
-        beliefs_key = (frame.show_beliefs, self.style.belief_scale, frame.turn, id(frame.beliefs),
-                       beliefs.shape,
-                       float(beliefs[:, :: max(1, n // 97)].sum()) if beliefs.size else 0.0)
+        key_of_beliefs = (frame.show_beliefs, self.style.belief_scale, *beliefs_key(frame, beliefs))
         paint = self._paint
         if camera.scale < 1.0:
-            key = (beliefs_key, camera.offset, camera.scale, camera.board_size)
+            key = (key_of_beliefs, camera.offset, camera.scale, camera.board_size)
             if self._image_key != key:
                 w, h = camera.board_size
                 cols = np.minimum((camera.offset[0] + (np.arange(w) + 0.5) / camera.scale)
@@ -104,27 +109,27 @@ class BeliefLayer(Layer):
                 rows = np.minimum((camera.offset[1] + (np.arange(h) + 0.5) / camera.scale)
                                   .astype(int), self.board.height - 1)
                 region = paint[cols][:, rows]  # whole columns first: two plain gathers
-                self._image = self._colour(region, frame, beliefs, beliefs_key)
+                self._image = self._colour(region, frame, beliefs, key_of_beliefs)
                 self._image_key, self._held = key, None
             return cast(np.ndarray, self._image)  # made above, or kept from the last frame
         c0, c1, r0, r1 = camera.visible()
         held = self._held  # the beliefs and the cells (a0, a1, b0, b1) of self._image
-        if held is None or held[0] != beliefs_key or not (
+        if held is None or held[0] != key_of_beliefs or not (
                 held[1][0] <= c0 and c1 <= held[1][1] and held[1][2] <= r0 and r1 <= held[1][3]):
             bounds = (c0, c1, r0, r1)
-            if held is not None and held[0] == beliefs_key:  # the camera moved between turns
+            if held is not None and held[0] == key_of_beliefs:  # the camera moved between turns
                 mc, mr = (c1 - c0) // 2, (r1 - r0) // 2
                 bounds = (max(0, c0 - mc), min(self.board.width, c1 + mc),
                           max(0, r0 - mr), min(self.board.height, r1 + mr))
             a0, a1, b0, b1 = bounds
-            self._image = self._colour(paint[a0:a1, b0:b1], frame, beliefs, beliefs_key)
-            self._held, self._image_key = (beliefs_key, bounds), None
+            self._image = self._colour(paint[a0:a1, b0:b1], frame, beliefs, key_of_beliefs)
+            self._held, self._image_key = (key_of_beliefs, bounds), None
         # Both set: just made, or kept with the bounds that cover the view.
         a0, _, b0, _ = cast(tuple, self._held)[1]
         return cast(np.ndarray, self._image)[c0 - a0:c1 - a0, r0 - b0:r1 - b0]
 
     def _colour(self, region: np.ndarray, frame: Frame, beliefs: np.ndarray,
-                beliefs_key: tuple) -> np.ndarray:
+                key_of_beliefs: tuple) -> np.ndarray:
         """``region`` (squares of :meth:`_draw_paint`) as RGB: its cells' colours, then the
         dead floor and the wall, every square one lookup into that table."""
         n = self.board.n
@@ -136,8 +141,8 @@ class BeliefLayer(Layer):
         colours[cells.size + 1] = pal.WALL
         if frame.show_beliefs and beliefs.size:
             # Each ghost's peak over the whole board, kept while the beliefs are (panning).
-            if self._peak_key != beliefs_key:
-                self._peak, self._peak_key = beliefs.max(axis=1), beliefs_key
+            if self._peak_key != key_of_beliefs:
+                self._peak, self._peak_key = beliefs.max(axis=1), key_of_beliefs
             # In blocks of cells: a million cells' float temporaries never exist at once.
             for a in range(0, cells.size, BLEND_BLOCK):
                 b = min(cells.size, a + BLEND_BLOCK)

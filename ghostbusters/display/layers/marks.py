@@ -28,7 +28,7 @@ from ghostbusters.display import colours as pal
 from ghostbusters.display.camera import Camera
 from ghostbusters.display.frame import Axes, Frame, MostLikely, Particles, Paths, Percentages, Probes
 from ghostbusters.display.layers.base import Layer, LegendEntry
-from ghostbusters.display.layers.beliefs import beliefs_of
+from ghostbusters.display.layers.beliefs import beliefs_key, beliefs_of
 from ghostbusters.display.layers.pieces import draw_marker, marker_label
 from ghostbusters.models.sensors import Colour
 
@@ -167,16 +167,34 @@ class PercentLayer(Layer):
 
 
 class MarkerLayer(Layer):
+    """Each living ghost's number on its most likely cell; the cells are found once per turn's
+    beliefs (on by default, it is drawn every frame: a million-cell board is not searched 60
+    times a second)."""
+
     depth = 100
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        self._key: tuple | None = None
+        self._cells: list[tuple[int, int]] = []
+
+    def most_likely(self, frame: Frame) -> list[tuple[int, int]]:
+        """(ghost, its most likely cell) for every ghost with any belief."""
+        beliefs = beliefs_of(frame)
+        key = beliefs_key(frame, beliefs)
+        if key != self._key:
+            alive = np.flatnonzero(beliefs.sum(axis=1) > 0)
+            self._cells = [(g, int(np.argmax(beliefs[g]))) for g in alive.tolist()]
+            self._key = key
+        return self._cells
 
     def draw(self, surface: Any, camera: Camera, frame: Frame) -> None:
         if frame.overlay(MostLikely) is None:
             return
-        beliefs = beliefs_of(frame)
-        for g in np.flatnonzero(beliefs.sum(axis=1) > 0).tolist():
+        for g, cell in self.most_likely(frame):
             label = marker_label(self.style, g)
             radius = max(4, camera.cell // 3, (label.get_height() // 2 + 1) if label else 0)
-            draw_marker(self.style, surface, g, camera.centre(int(np.argmax(beliefs[g]))), radius)
+            draw_marker(self.style, surface, g, camera.centre(cell), radius)
 
     def legend(self) -> tuple[LegendEntry, ...]:
         return (LegendEntry("most likely cell (N)", self._icon),)
