@@ -237,3 +237,22 @@ def test_the_zoom_indicator_sits_inside_its_board_apart_from_the_rest(size):
         assert screen.contains(zoom) and board.contains(zoom)
         for r in boxes["status"] + boxes["legend"]:
             assert not zoom.colliderect(r), (zoom, r)
+
+
+@pytest.mark.parametrize("size", ((900, 700), (700, 900), (1280, 720)))
+def test_a_huge_board_fits_any_window_with_its_status_bar(size):
+    """The fitted view of a board too large for the window keeps its (resized) status bar
+    inside the window too: otherwise the pane is left out and the window is empty."""
+    board = load_layout("open:300x300")
+    w = PlayWindow(PlaySetup(World(board, (make_ghost_model("clockwise"),), make_sensor("sonar")),
+                             specs=["particle:300"], seed=0))
+    w.resize(*size)
+    w.screen = pygame.Surface(size)
+    w.offscreen = False
+    assert w.size[0] <= size[0] and w.size[1] <= size[1]
+    surface = w.draw()
+    board_box = w.layout_boxes()["board"][0]
+    pixels = pygame.surfarray.array3d(surface)[board_box.left:board_box.right,
+                                               board_box.top:board_box.bottom]
+    assert (pixels != pal.BACKGROUND).any(axis=2).mean() > 0.5  # the board is drawn
+    assert w.layout_boxes()["status"]

@@ -292,9 +292,14 @@ class BoardWindow:
         huge = (board.width * MIN_CELL * self.panes > DEFAULT_VIEWPORT[0]
                 or board.height * MIN_CELL > DEFAULT_VIEWPORT[1])
         if not fits and huge:  # a small board keeps MIN_CELL (and the camera) in a tiny window
-            w, h = self.pane_viewport(self.panes) or DEFAULT_VIEWPORT
-            self.cell = min(w / board.width, h / board.height)
-            self._make_views(self.cell)
+            # The status bar's height follows the new cells' fonts: fit again until it fits
+            # (a taller bar would push the view out of the window, which then draws no pane).
+            for _ in range(4):
+                w, h = self.pane_viewport(self.panes) or DEFAULT_VIEWPORT
+                self.cell = min(w / board.width, h / board.height)
+                self._make_views(self.cell)
+                if self.size[1] <= height:
+                    break
 
     def pane_viewport(self, panes: int = 1) -> tuple[int, int] | None:
         """The largest board area of one pane: the window's (less the status bar) once it has
