@@ -47,7 +47,7 @@ def cell_rows(out: Path) -> dict[str, list[dict[str, str]]]:
     rows = {}
     for path in sorted((out / "cells").iterdir()):
         with path.open(newline="") as f:
-            rows[path.name] = [{k: v for k, v in r.items() if k != "seconds"}
+            rows[path.name] = [{k: v for k, v in r.items() if k not in ("seconds", "cell_cpu")}
                                for r in csv.DictReader(f)]
     return rows
 

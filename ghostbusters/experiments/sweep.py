@@ -64,7 +64,10 @@ SUMMARY_FILE = "summary.csv"
 FAILURES_FILE = "failures.csv"
 FORMATS = ("csv", "parquet")
 #: A cell file's columns.
-ROW_FIELDS = ("cell", *AXES, "seed", "won", "score", "moves", "captured", "resets", "seconds")
+#: ``seconds`` is the game's wall time in its batch (shared with the games beside it);
+#: ``cell_cpu`` the CPU seconds the whole cell took on its worker, the same in each row.
+ROW_FIELDS = ("cell", *AXES, "seed", "won", "score", "moves", "captured", "resets", "seconds",
+              "cell_cpu")
 #: A summary row's columns.
 SUMMARY_FIELDS = ("cell", *AXES, "first_seed", "games", "wins", "win_rate", "win_lo", "win_hi",
                   "score_mean", "score_ci95", "moves_mean")
@@ -112,17 +115,18 @@ class SweepResult:
     games: int = 0
 
 
-def game_row(cell: Cell, result: GameResult) -> dict[str, Any]:
+def game_row(cell: Cell, result: GameResult, cell_cpu: float) -> dict[str, Any]:
     """One game's row of a cell file (:data:`ROW_FIELDS`)."""
     spec = cell.spec
     return {"cell": cell.key, **{a: spec[a] for a in AXES}, "seed": result.seed,
             "won": result.won, "score": result.score, "moves": result.moves,
             "captured": result.captured, "resets": result.stats.get("resets", 0),
-            "seconds": result.seconds}
+            "seconds": result.seconds, "cell_cpu": round(cell_cpu, 6)}
 
 
 def run_cell(job: CellJob) -> CellOutcome:
     """Play one cell (on a worker): its rows, or its failure and the reason in one line."""
+    clock = time.process_time()
     try:
         results = job.play(job.cell.spec, job.memory, job.copies)
     except GhostbustersError as exc:
@@ -131,7 +135,8 @@ def run_cell(job: CellJob) -> CellOutcome:
         return CellOutcome(job.cell.key, None, "out of memory")
     except Exception as exc:  # a plug-in's bug: recorded, and the sweep goes on
         return CellOutcome(job.cell.key, None, f"{type(exc).__name__}: {exc}")
-    return CellOutcome(job.cell.key, [game_row(job.cell, r) for r in results])
+    cpu = time.process_time() - clock
+    return CellOutcome(job.cell.key, [game_row(job.cell, r, cpu) for r in results])
 
 
 # -- files ----------------------------------------------------------------------------------------
@@ -192,6 +197,8 @@ def cell_done(out: Path, cell: Cell, fmt: str) -> bool:
     except (GhostbustersError, UnicodeDecodeError, csv.Error):
         return False
     if [r.get("seed") for r in rows] != [str(s) for s in cell.seeds]:
+        return False
+    if list(rows[0]) != list(ROW_FIELDS):  # another release's columns: played again
         return False
     expected = {"cell": cell.key, **{a: _text(cell.spec[a]) for a in AXES}}
     return all(all(r.get(k) == v for k, v in expected.items()) for r in rows)
@@ -294,13 +301,14 @@ def summarise(cell: Cell, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class Pooled:
-    """One combination of the axes (``axes``), its blocks of seeds pooled: per game."""
+    """One combination of the axes (``axes``), its blocks of seeds pooled: per game, and
+    ``cpu_per_game`` per cell (its CPU seconds over its games)."""
 
     axes: dict[str, Any]
     scores: Any  # (games,) float64 arrays
     wins: Any
     moves: Any
-    seconds: Any
+    cpu_per_game: Any  # (cells,)
 
 
 def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
@@ -308,19 +316,21 @@ def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
     combination pools the others)."""
     import numpy as np
 
-    groups: dict[tuple[Any, ...], list[dict[str, str]]] = {}
+    groups: dict[tuple[Any, ...], list[list[dict[str, str]]]] = {}
     for cell in sweep.cells():
         path = cell_path(out, cell, fmt)
         if path_kind(path) != "file":
             continue
-        groups.setdefault(tuple(cell.spec[a] for a in AXES), []).extend(read_cell(path, fmt))
-
-    def column(rows: list[dict[str, str]], name: str) -> Any:
-        return np.array([float(r[name]) for r in rows])
-
-    return [Pooled(dict(zip(AXES, key)), column(rows, "score"),
-                   np.array([r["won"] == "True" for r in rows]), column(rows, "moves"),
-                   column(rows, "seconds")) for key, rows in groups.items()]
+        groups.setdefault(tuple(cell.spec[a] for a in AXES), []).append(read_cell(path, fmt))
+    out_rows = []
+    for key, cells in groups.items():
+        rows = [r for rows in cells for r in rows]
+        out_rows.append(Pooled(
+            dict(zip(AXES, key)), np.array([float(r["score"]) for r in rows]),
+            np.array([r["won"] == "True" for r in rows]),
+            np.array([float(r["moves"]) for r in rows]),
+            np.array([float(rows[0]["cell_cpu"]) / len(rows) for rows in cells])))
+    return out_rows
 
 
 def pooled_row(p: Pooled) -> dict[str, Any]:

@@ -7,8 +7,9 @@
   * ``score_vs_particles`` -- mean score against the particle count (log axis) with its 95%
     band, one line per module family (and options) and combination of the other axes that
     vary; modules without a particle count (``exact``) are dotted lines with their band;
-  * ``time_vs_particles`` -- seconds per game (the whole game: moves, inference, agent),
-    log-log, with its 95% band;
+  * ``time_vs_particles`` -- CPU seconds per game on its worker (the whole game: moves,
+    inference, agent; CPU, not wall time, so a loaded machine does not move it), log-log,
+    with its 95% band over the blocks of seeds;
   * ``agents`` -- each agent's mean score with its 95% interval, side by side for each
     combination of the other axes that vary (the maps, say).
 
@@ -110,8 +111,16 @@ def _against_particles(plt: Any, combos: list[Pooled], others: list[str], field:
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="best", framealpha=0.9)
+    _legend(ax)
     return fig
+
+
+def _legend(ax: Any) -> None:
+    """Inside the axes while it is short; beside them (right) when it would hide the lines."""
+    if len(ax.get_legend_handles_labels()[0]) <= 6:
+        ax.legend(loc="best", framealpha=0.9)
+    else:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.9)
 
 
 def _agents(plt: Any, combos: list[Pooled], others: list[str], title: str) -> Any:
@@ -135,7 +144,7 @@ def _agents(plt: Any, combos: list[Pooled], others: list[str], title: str) -> An
     ax.set_ylabel("mean score (95% CI)")
     ax.set_title(title)
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(loc="best", framealpha=0.9)
+    _legend(ax)
     return fig
 
 
@@ -162,7 +171,7 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
                 plt, combos, others, "scores", "mean score (95% band)",
                 f"Score vs particles ({games})", log_y=False)))
             figures.append((NAMES[1], _against_particles(
-                plt, combos, others, "seconds", "seconds per game (95% band)",
+                plt, combos, others, "cpu_per_game", "CPU seconds per game (95% band)",
                 f"Time per game vs particles ({games})", log_y=True)))
         if "agent" in varying:
             others = [a for a in varying if a != "agent"]
@@ -173,12 +182,12 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
     from ghostbusters.display.export import write_output
 
     paths = []
+    metadata = {"png": {"Software": None}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
     for name, fig in figures:
         buffer = io.BytesIO()
-        with plt.rc_context({"svg.fonttype": "none", "pdf.fonttype": 42}):
-            metadata = {"png": {"Software": None}, "svg": {"Date": None},
-                        "pdf": {"CreationDate": None}}[fmt]
-            fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata)
+        # STYLE's tight box keeps a legend beside the axes; no date: the same sweep, the same file
+        with plt.rc_context({**STYLE, "svg.fonttype": "none", "pdf.fonttype": 42}):
+            fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata[fmt])
         plt.close(fig)
         paths.append(write_output(plot_dir / f"{name}.{fmt}", buffer.getvalue(), force))
     return paths
