@@ -2,10 +2,12 @@
 costs a cell beside local processes.
 
 Each figure runs the command as a user does, in a child process, twice: on a grid of ``N``
-cells and of ``2N`` (the same cells and ``N`` more). What the second run costs more is what
-``N`` cells cost, with the start-up (the interpreter, Dask's import, a cluster's start) taken
-out. Wall time gives cells/s and games/s; CPU time (the child and every process it waited
-for: its workers) gives the overhead, which does not depend on how loaded the machine is.
+cells and of ``2N`` (the same cells and ``N`` more). What the second run's CPU (the child and
+every process it waited for: its workers) is more is what ``N`` cells cost, the start-up (the
+interpreter, Dask's import, a cluster's start) taken out: that gives the overhead, and does
+not depend on how loaded the machine is. Cells/s and games/s are the second run's own (the
+seconds the sweep reports: its executor's start included, the interpreter's not), so they
+depend on the load, which is stated beside them.
 
 - ``sweep, 1-game cells, local`` / ``... Dask LocalCluster(2)`` -- cells/s of tiny cells
   (oneHunt, one ghost, one game each): the per-cell cost of the executor itself.
@@ -19,11 +21,11 @@ Registered with :mod:`ghostbusters.experiments.bench`.
 from __future__ import annotations
 
 import os
+import re
 import resource
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from ghostbusters.errors import GhostbustersError
@@ -58,27 +60,27 @@ def _children_cpu() -> float:
 
 
 def sweep_cost(grid: str, cells: int, options: tuple[str, ...]) -> tuple[float, float]:
-    """(wall s, CPU s) of ``ghostbusters sweep`` on ``grid`` with ``cells`` cells, start-up
-    included."""
+    """(the seconds the sweep reports, CPU s of the whole command) of ``ghostbusters sweep``
+    on ``grid`` with ``cells`` cells."""
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "sweep.toml"
         path.write_text(grid.format(count=cells))
         cmd = [sys.executable, "-m", "ghostbusters", "sweep", str(path), "--out",
                str(Path(folder) / "out"), "--quiet", *options]
-        cpu, start = _children_cpu(), time.perf_counter()
-        done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              env=dict(os.environ), check=False)
-        wall = time.perf_counter() - start
-        if done.returncode:
-            raise GhostbustersError(f"the sweep benchmark failed: {done.stderr.decode()[-300:]}")
-        return wall, _children_cpu() - cpu
+        cpu = _children_cpu()
+        done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ),
+                              check=False)
+        found = re.search(r"failed 0, ([0-9.]+) s with", done.stdout)
+        if done.returncode or not found:
+            raise GhostbustersError(f"the sweep benchmark failed: {done.stderr[-300:]}")
+        return float(found.group(1)), _children_cpu() - cpu
 
 
 def per_cell(grid: str, cells: int, options: tuple[str, ...]) -> tuple[float, float]:
-    """(wall s, CPU s) per cell: the cost of ``cells`` more cells, start-up taken out."""
-    wall1, cpu1 = sweep_cost(grid, cells, options)
+    """(cells/s of ``2 * cells`` cells, CPU s per cell with the start-up taken out)."""
+    _, cpu1 = sweep_cost(grid, cells, options)
     wall2, cpu2 = sweep_cost(grid, 2 * cells, options)
-    return max(wall2 - wall1, 1e-9) / cells, max(cpu2 - cpu1, 1e-9) / cells
+    return 2 * cells / max(wall2, 1e-9), max(cpu2 - cpu1, 1e-9) / cells
 
 
 def _load() -> str:
@@ -87,20 +89,20 @@ def _load() -> str:
 
 @benchmark("sweep, 1-game cells (oneHunt), local, in process", "cells/s", None, True)
 def _bench_tiny_local(quick: bool) -> tuple[float, str]:
-    wall, cpu = per_cell(TINY, 50 if quick else 200, ())
-    return 1 / wall, f"{1 / wall:.0f} games/s, {cpu * 1e3:.0f} ms CPU a cell; {_load()}"
+    rate, cpu = per_cell(TINY, 50 if quick else 200, ())
+    return rate, f"{rate:.0f} games/s, {cpu * 1e3:.0f} ms CPU a cell; {_load()}"
 
 
 @benchmark("sweep, 1-game cells (oneHunt), Dask LocalCluster(2)", "cells/s", None, True)
 def _bench_tiny_dask(quick: bool) -> tuple[float, str]:
-    wall, cpu = per_cell(TINY, 50 if quick else 200, DASK)
-    return 1 / wall, f"{1 / wall:.0f} games/s, {cpu * 1e3:.0f} ms CPU a cell; {_load()}"
+    rate, cpu = per_cell(TINY, 50 if quick else 200, DASK)
+    return rate, f"{rate:.0f} games/s, {cpu * 1e3:.0f} ms CPU a cell; {_load()}"
 
 
 @benchmark("sweep, Dask LocalCluster(2) CPU overhead per cell, 100 games a cell", "%", 10)
 def _bench_dask_overhead(quick: bool) -> tuple[float, str]:
     cells = 2 if quick else 6
-    local_wall, local = per_cell(HUNDRED, cells, ())
-    dask_wall, dask = per_cell(HUNDRED, cells, DASK)
-    return (100 * (dask / local - 1), f"{local:.2f} s CPU a cell in process, {dask:.2f} s on "
-            f"Dask; {100 / local_wall:.0f} and {100 / dask_wall:.0f} games/s; {_load()}")
+    local_rate, local = per_cell(HUNDRED, cells, ())
+    dask_rate, dask = per_cell(HUNDRED, cells, DASK)
+    return (100 * (dask / local - 1), f"{local:.3f} s CPU a cell in process, {dask:.3f} s on "
+            f"Dask; {100 * local_rate:.0f} and {100 * dask_rate:.0f} games/s; {_load()}")
