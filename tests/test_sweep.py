@@ -479,3 +479,11 @@ def test_plots_of_a_grid_with_nothing_to_plot_are_one_line(tmp_path, capsys):
     assert sweep(path, tmp_path / "out", "--plots", str(tmp_path / "plots")) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "varies neither a particle count nor the agent" in err
+
+
+def test_the_sweep_benchmark_measures_a_cell_with_the_start_up_taken_out():
+    from ghostbusters.experiments.bench_sweep import TINY, per_cell
+
+    rate, cpu = per_cell(TINY, 2, ())
+    # Two runs of 2 and 4 one-game cells: a cell costs far less CPU than an interpreter start.
+    assert rate > 0 and 0 < cpu < 1.0
