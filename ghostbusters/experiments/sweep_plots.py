@@ -10,8 +10,8 @@
   * ``time_vs_particles`` -- CPU seconds per game on its worker (the whole game: moves,
     inference, agent; CPU, not wall time, so a loaded machine does not move it), log-log,
     with its 95% band over the blocks of seeds;
-  * ``agents`` -- each agent's mean score with its 95% interval, side by side for each
-    combination of the other axes that vary (the maps, say).
+  * ``agents`` -- each agent's mean score with its 95% interval (points with error bars),
+    side by side for each combination of the other axes that vary (the maps, say).
 
 Each point pools a combination's blocks of seeds (:func:`~ghostbusters.experiments.sweep.pooled`).
 The particle plots need an ``inference`` axis with a particle count; ``agents`` an ``agent``
@@ -138,8 +138,9 @@ def _agents(plt: Any, combos: list[Pooled], others: list[str], title: str) -> An
                 xs.append(k + (i - (len(agents) - 1) / 2) * width)
                 ys.append(mean)
                 hs.append(half)
-        ax.bar(xs, ys, width=width * 0.9, yerr=hs, capsize=5, color=COLOURS[i % len(COLOURS)],
-               label=agent, error_kw={"elinewidth": 1.6})
+        # Points, not bars: the axis starts near the scores, so a few points' gap shows.
+        ax.errorbar(xs, ys, yerr=hs, fmt="o", capsize=5, elinewidth=1.6,
+                    color=COLOURS[i % len(COLOURS)], label=agent)
     ax.set_xticks(range(len(contexts)), [c or "all" for c in contexts])
     ax.set_ylabel("mean score (95% CI)")
     ax.set_title(title)
