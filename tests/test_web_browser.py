@@ -200,3 +200,14 @@ def test_a_reload_resumes_the_tabs_game_and_a_new_tab_starts_its_own(browser, hu
     assert drawn(other)["turn"] == 0 and not other.evaluate("window.ghostbusters.welcome.resumed")
     other.close()
     page.close()
+
+
+def test_a_tab_smaller_than_the_frame_gets_the_board_refitted_to_it(browser, hunt_url):
+    page = browser.new_page(bypass_csp=True, viewport={"width": 600, "height": 700})
+    page.goto(hunt_url)
+    page.wait_for_function("window.ghostbusters.drawn && window.ghostbusters.drawn.size[0] === 600",
+                           timeout=WAIT)  # as a window resized to the tab: cells refitted
+    w, h = page.evaluate("[document.getElementById('board').width, "
+                         "document.getElementById('board').height]")
+    assert w == 600 and h == drawn(page)["size"][1] <= 700
+    page.close()

@@ -28,6 +28,7 @@ let ws = null;
 let drawing = Promise.resolve();
 let pendingState = null;
 let retries = 0;
+let fitted = false;  // the first frame was checked against the page's room
 
 function send(message) {
   if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(message));
@@ -66,6 +67,9 @@ function onFrame(blob) {
     bitmap.close();
     gb.frames += 1;
     gb.drawn = state;
+    const [w, h] = room();
+    if (!fitted && (canvas.width > w || canvas.height > h)) fitToRoom();  // as a small window
+    fitted = true;
   });
 }
 
@@ -185,16 +189,23 @@ canvas.addEventListener("wheel", (event) => {
   send({ kind: "wheel", x, y, dy: event.deltaY < 0 ? 1 : -1 });
 }, { passive: false });
 
+function room() {
+  // The page's room for the board: the window less the header and the key buttons.
+  const used = document.querySelector("header").offsetHeight +
+    document.getElementById("keys").offsetHeight + 8;
+  return [Math.max(100, window.innerWidth), Math.max(100, window.innerHeight - used)];
+}
+
+function fitToRoom() {
+  const [w, h] = room();
+  send({ kind: "resize", w, h });
+}
+
 let resizing = 0;
 window.addEventListener("resize", () => {
   // As a resized window: the view refits its cells to the room the page has.
   clearTimeout(resizing);
-  resizing = setTimeout(() => {
-    const used = document.querySelector("header").offsetHeight +
-      document.getElementById("keys").offsetHeight + 8;
-    send({ kind: "resize", w: Math.max(100, window.innerWidth),
-           h: Math.max(100, window.innerHeight - used) });
-  }, 200);
+  resizing = setTimeout(fitToRoom, 200);
 });
 window.addEventListener("beforeunload", () => { gb.unloading = true; });
 
