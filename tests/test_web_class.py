@@ -164,6 +164,17 @@ def test_refusals_are_one_line(tmp_path, capsys, monkeypatch, argv, words):
     assert not (tmp_path / "x.csv").exists()
 
 
+def test_check_checks_and_makes_no_class_file(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["serve", "--class", "c", "--check"]) == 0
+    assert "ok: would serve class c (games kept in classes/c.sqlite3)" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "classes").mkdir()
+    (tmp_path / "classes" / "c.sqlite3").symlink_to(tmp_path / "elsewhere")
+    assert main(["serve", "--class", "c", "--check"]) == 2
+    assert "symbolic link" in capsys.readouterr().err
+
+
 def test_export_never_writes_over_a_file_without_force(tmp_path, capsys, monkeypatch):
     from ghostbusters.web.class_store import ClassStore, class_path
 

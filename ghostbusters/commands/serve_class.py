@@ -6,7 +6,8 @@
   class's file, build the :class:`~ghostbusters.web.classroom.Classroom` on the command line's
   game, add its routes, observer and setups to the app, gate ``/ws`` by the join code, print
   the students' and the instructor's URLs, serve; or, with ``--export``, write the class's
-  games as CSV and exit.
+  games as CSV and exit; with ``--check``, check the options and the class file's place
+  and exit (no file made).
 - :func:`class_options` -- a class game's setup (mode, map, ghosts, sensor, inference names)
   as the view maker's options: the command line's, with those names in it.
 
@@ -103,6 +104,14 @@ def run_class(args: argparse.Namespace) -> int:
     from ghostbusters.web.classroom import Classroom
 
     path = class_path(args.class_name, args.class_dir)
+    if args.check:  # the options and the first game checked; no class file made or opened
+        from ghostbusters.files import check_output
+
+        check_output(path, force=True, make_parents=True, what="class file")
+        build_app(args)
+        print(f"ok: would serve class {args.class_name} (games kept in {path}) on "
+              f"{args.host}:{args.port}")
+        return 0
     store = ClassStore(path)  # refuses a link, a folder, a file that is not a class's
 
     def check(setup: Mapping[str, Any]) -> None:
