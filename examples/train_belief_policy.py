@@ -15,7 +15,7 @@ stepped together:
 
 The evaluation plays the learned policy (its most likely move) on seeds ``0..K-1`` and the
 project's greedy hunter (``greedy`` + ``exact``) on the same seeds, and prints both mean
-scores. With an RL library, train on the same observation instead (see the README).
+scores. With an RL library, train on the same observation instead (see docs/rl.md).
 """
 
 from __future__ import annotations

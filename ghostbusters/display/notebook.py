@@ -11,7 +11,7 @@ Both take the window's options with the window's defaults
 what ``show(session)`` draws.
 
 These are functions of the display, not methods of the session: the game layer knows no
-display (the layers of the README's Architecture section).
+display (the layers of docs/architecture.md).
 """
 
 from __future__ import annotations

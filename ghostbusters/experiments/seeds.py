@@ -8,7 +8,7 @@ sample's noise as well as the agent), so the two sets are kept apart, here, in o
   sensing advisor's default ``bust_at=0.5`` (of 0.3, 0.5 and 0.7 it scored best on room),
   and the tolerances of the small seeded tests of the targets in ``tests/test_agents.py``
   and ``tests/test_agents_bust.py`` (seeds 0-29). Tune only here.
-- :data:`REPORTING_SEEDS` (100,000-100,999) -- the held-out seeds the README's planner and
+- :data:`REPORTING_SEEDS` (100,000-100,999) -- the held-out seeds docs/agents.md's planner and
   advisor tables report (``compare --seed 100000 --games 1000``); no parameter was chosen
   on them. :func:`held_out` gives the first ``games`` of them, as ``tests/test_held_out.py``
   uses.
