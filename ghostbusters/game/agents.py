@@ -6,6 +6,12 @@
   a separate argument; the game loop is the only caller that has them, and
   :func:`make_agent` refuses such agents unless asked (``allow_truth=True``), so the grader
   never gets one.
+- The batch form (:mod:`ghostbusters.game.batch` plays many games at once): an agent that
+  draws nothing may also act on ``B`` games per call -- ``start_batch(world, B)``, then
+  ``begin_batch(slots)`` as games start in slots and ``act_batch(pacman, beliefs, active)``
+  (``act_batch_with_truth`` for one that sees the truth) each turn, a game's move the one
+  ``act`` would make for it. :func:`acts_on_batches` says whether an agent does (``greedy``,
+  ``planner``, ``lookahead``, ``clairvoyant``); others play game by game.
 - :class:`GreedyAgent` -- the P4 hunter: chase the nearest most-likely ghost cell.
 - :class:`StopAgent`, :class:`RandomAgent` -- for tests and baselines.
 - The planners live in their own modules, registered here by name:
@@ -56,6 +62,42 @@ class Agent(ABC):
         """The move of an agent with ``sees_truth``: ``ghosts`` (G,) are the true cells (-1:
         captured). Only the game loop calls this, and only for such agents."""
         raise NotImplementedError(f"agent {self.name!r} does not see the true ghost cells")
+
+    def start_batch(self, world: World, size: int) -> None:
+        """Play ``size`` games of ``world`` at once, in slots ``0..size-1`` (only for an
+        agent that :func:`acts_on_batches`: it draws nothing, so it gets no stream)."""
+        self.reset(world, np.random.default_rng(0))  # never read
+
+    def begin_batch(self, slots: np.ndarray) -> None:  # noqa: B027 -- most keep nothing
+        """New games start in ``slots``: forget what was kept about the games there before."""
+
+    def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray,
+                  active: np.ndarray | None = None) -> np.ndarray:
+        """(B,) the moves of the batch's games: Pacman on ``pacman`` (B,), beliefs
+        (B, G, n); only the ``active`` (B,) games (default all) need a move. Game ``b``'s
+        move is the one :meth:`act` makes for it alone."""
+        raise NotImplementedError(f"agent {self.name!r} plays game by game")
+
+    def act_batch_with_truth(self, pacman: np.ndarray, beliefs: np.ndarray, ghosts: np.ndarray,
+                             active: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`act_batch` of an agent with ``sees_truth``: ``ghosts`` (B, G) are the true
+        cells (-1: captured); game ``b``'s move is :meth:`act_with_truth`'s."""
+        raise NotImplementedError(f"agent {self.name!r} plays game by game")
+
+
+def acts_on_batches(agent: Agent) -> bool:
+    """True when ``agent`` acts on a batch (:meth:`Agent.act_batch`, or
+    :meth:`Agent.act_batch_with_truth` for one that sees the truth): the class that writes its
+    one-game move writes the batch's too, or a subclass of it does (a subclass that rewrites
+    ``act`` alone plays game by game)."""
+    one, many = (("act_with_truth", "act_batch_with_truth") if agent.sees_truth
+                 else ("act", "act_batch"))
+    mro = type(agent).__mro__
+
+    def writer(name: str) -> int:
+        return next((i for i, c in enumerate(mro) if name in c.__dict__), len(mro))
+
+    return writer(many) <= writer(one) < len(mro)
 
 
 class StopAgent(Agent):
@@ -110,12 +152,14 @@ class GreedyAgent(Agent):
         to_target = np.where(nbrs >= 0, maze[nearest], _FAR)
         return int(np.argmin(to_target))
 
-    def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+    def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray,
+                  active: np.ndarray | None = None) -> np.ndarray:
         """(B,) the moves of ``B`` games at once: Pacman on ``pacman`` (B,), beliefs
         (B, G, n) -- the batch back end of :meth:`act`: game ``b``'s move is ``act``'s for its
-        row, held there by a test (the agent keeps no state between turns). With the
-        compiled kernels, on a board that keeps every pair's maze distance, one compiled
-        pass (:func:`kernels.greedy_moves`)."""
+        row, held there by a test (the agent keeps no state between turns). Every game gets
+        a move, ``active`` or not (cheaper than choosing rows). With the compiled kernels, on
+        a board that keeps every pair's maze distance, one compiled pass
+        (:func:`kernels.greedy_moves`)."""
         board = self.board
         if kernels.ENABLED and board.n <= ALL_PAIRS_LIMIT:
             moves = np.empty(pacman.shape[0], dtype=np.int64)

@@ -5,7 +5,7 @@
 - :class:`ExactSeats`, :class:`ModuleSeats` -- the inference side of a batch: the one exact
   filter over every game at once, or one inference module per game.
 - :class:`BatchAgent`, :class:`AgentSeats` -- the agent side: an agent that acts on the whole
-  batch (``act_batch``), or one agent per game.
+  batch (``act_batch``: greedy and the planners), or one agent per game.
 - :class:`BatchListener` -- told about every turn of the batch (the batch form of
   :class:`~ghostbusters.game.loop.Listener`): comparisons watch and time the games through it.
 
@@ -15,8 +15,8 @@ Game ``k`` is the game :func:`~ghostbusters.game.loop.play_game` plays for ``see
 draws from the same streams (:func:`~ghostbusters.game.rules.streams`: its world stream
 moves its ghosts and takes its readings, its agent and inference streams go to its own agent
 and module), its rules are the same :class:`Hunts` turn, and each batched part is the
-per-game part over rows (the exact filter, the greedy agent), so neither the batch size nor
-which games share a batch changes a number. When a game ends its slot takes the next seed.
+per-game part over rows (the exact filter, the greedy agent and the planners), so neither
+the batch size nor which games share a batch changes a number. When a game ends its slot takes the next seed.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from ghostbusters.evidence import HuntTurns
-from ghostbusters.game.agents import Agent
+from ghostbusters.game.agents import Agent, acts_on_batches
 from ghostbusters.game.draws import UniformBuffer
 from ghostbusters.game.loop import GameResult
 from ghostbusters.game.rules import Hunts, Streams, streams, world_stream
@@ -111,21 +111,23 @@ class ModuleSeats:
 
 
 class BatchAgent:
-    """An agent that acts on every game of the batch at once (``act_batch``); it keeps no
-    per-game state, so one object serves every game."""
+    """An agent that acts on every game of the batch at once (``act_batch``, or
+    ``act_batch_with_truth`` for one that sees the truth): one object serves every game, and
+    keeps what it keeps about a game by slot."""
 
-    def __init__(self, agent: Agent, world: World) -> None:
+    def __init__(self, agent: Agent, world: World, size: int) -> None:
         self.agent = agent
-        agent.reset(world, np.random.default_rng(0))  # its stream is never read
+        agent.start_batch(world, size)
 
     def begin(self, rows: np.ndarray, games: list[Streams]) -> None:
-        """Nothing to start: the agent keeps no state between turns."""
+        self.agent.begin_batch(rows)
 
     def act(self, hunts: Hunts, turns: HuntTurns, beliefs: Callable[[int], np.ndarray],
             stacked: Callable[[], np.ndarray], active: np.ndarray) -> np.ndarray:
-        moves: np.ndarray = self.agent.act_batch(  # type: ignore[attr-defined]
-            hunts.pacman, stacked())
-        return moves
+        if self.agent.sees_truth:
+            return self.agent.act_batch_with_truth(hunts.pacman, stacked(), hunts.ghosts.copy(),
+                                                   active)
+        return self.agent.act_batch(hunts.pacman, stacked(), active)
 
 
 class AgentSeats:
@@ -175,8 +177,8 @@ class BatchListener:
 
 
 def batchable_agent(agent: Agent) -> bool:
-    """True for an agent that acts on a whole batch with no per-game state (``greedy``)."""
-    return callable(getattr(agent, "act_batch", None)) and not agent.sees_truth
+    """True for an agent that acts on a whole batch (:func:`acts_on_batches`)."""
+    return acts_on_batches(agent)
 
 
 def play_games(world: World, make_inference: Callable[[], InferenceModule],
@@ -200,7 +202,7 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
         inference = ModuleSeats(world, size, make_inference)
     agent_probe = make_agent()
     agents: BatchAgent | AgentSeats
-    agents = (BatchAgent(agent_probe, world) if batchable_agent(agent_probe)
+    agents = (BatchAgent(agent_probe, world, size) if batchable_agent(agent_probe)
               else AgentSeats(world, size, make_agent))
 
     per_game = (isinstance(inference, ModuleSeats) or isinstance(agents, AgentSeats)

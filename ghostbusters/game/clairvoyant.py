@@ -10,10 +10,11 @@
 
 Its registry entry (:data:`~ghostbusters.game.agents.AGENTS`) says ``sees_truth=True`` -- the
 command line's help reads it there before this module is imported -- and the class reads it
-from the entry: the game loop hands it the truth through ``act_with_truth``
-(never through the evidence), ``make_agent`` refuses it unless ``allow_truth=True``, and
-the grader never allows it. On boards too big for the pursuit table it chases the true cells
-pushed ahead by the motion model, as ``lookahead`` does with beliefs.
+from the entry: the game loop hands it the truth through ``act_with_truth`` (a batch of
+games through ``act_batch_with_truth``, its one-game move being the batch of one), never
+through the evidence; ``make_agent`` refuses it unless ``allow_truth=True``, and the grader
+never allows it. On boards too big for the pursuit table it chases the true cells pushed
+ahead by the motion model, as ``lookahead`` does with beliefs.
 """
 
 from __future__ import annotations
@@ -40,13 +41,31 @@ class ClairvoyantAgent(PlannerAgent):
         raise GhostbustersError("agent 'clairvoyant' must be told the true ghost cells "
                                 "(the game loop calls act_with_truth)")
 
+    def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray,
+                  active: np.ndarray | None = None) -> np.ndarray:
+        raise GhostbustersError("agent 'clairvoyant' must be told the true ghost cells "
+                                "(the batch calls act_batch_with_truth)")
+
     def act_with_truth(self, evidence: Evidence, beliefs: np.ndarray,
                        ghosts: np.ndarray) -> int:
-        ghosts = np.asarray(ghosts)
-        living = np.flatnonzero(ghosts >= 0)
-        point = np.zeros((ghosts.size, self.board.n))
-        point[living, ghosts[living]] = 1.0
-        return self.plan(cast(int, evidence.pacman), point)  # a hunt's: Pacman's cell, an int
+        # The batch of one; a hunt's evidence: Pacman's cell, an int.
+        pacman = np.array([cast(int, evidence.pacman)])
+        return int(self.act_batch_with_truth(pacman, beliefs, np.asarray(ghosts)[None])[0])
+
+    def act_batch_with_truth(self, pacman: np.ndarray, beliefs: np.ndarray, ghosts: np.ndarray,
+                             active: np.ndarray | None = None) -> np.ndarray:
+        """The planner's moves for beliefs that are a point mass on each true cell (``beliefs``
+        are not read); the slots not ``active`` Stop."""
+        slots = np.arange(pacman.shape[0]) if active is None else np.flatnonzero(active)
+        cells = np.asarray(ghosts)[slots]
+        point = np.zeros((*cells.shape, self.board.n))
+        games, living = np.nonzero(cells >= 0)
+        point[games, living, cells[games, living]] = 1.0
+        if slots.size == pacman.shape[0]:
+            return self.plan_batch(pacman, point, slots)
+        moves = np.zeros(pacman.shape[0], dtype=np.int64)
+        moves[slots] = self.plan_batch(pacman[slots], point, slots)
+        return moves
 
 
 # Stated once, on the entry (registered by path in ghostbusters.game.agents); read, not repeated.

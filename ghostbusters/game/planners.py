@@ -24,13 +24,12 @@ with the ``(G, n)`` beliefs (0.3 ms on bigHunt).
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
 
-from ghostbusters.board import Board
+from ghostbusters.board import MANHATTAN_TABLE_CELLS, Board
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import Agent
@@ -56,29 +55,37 @@ def model_groups(ghost_models: Sequence[GhostModel]) -> list[tuple[GhostModel, n
 
 def pursuit_costs(tables: Sequence[tuple[Pursuit, np.ndarray]], cells: np.ndarray,
                   beliefs: np.ndarray) -> np.ndarray:
-    """(G, 5) ``1 + sum_x b_g(x) after_move[cells[m], x]`` (rows of captured ghosts: 0)."""
-    costs = np.zeros((beliefs.shape[0], cells.size))
+    """(..., G, 5) ``1 + sum_x b_g(x) after_move[cells[..., m], x]`` for one game (``cells``
+    (5,), ``beliefs`` (G, n)) or a batch (leading axes); rows of captured ghosts: 1.
+
+    Each game's product is the one-game ``(G', n) @ (n, 5)`` of its own rows: numpy's matmul
+    hands a stack to BLAS one matrix at a time, with the same shapes and strides, so a game's
+    numbers do not depend on the batch."""
+    costs = np.zeros((*beliefs.shape[:-1], cells.shape[-1]))
     for table, rows in tables:
-        costs[rows] = 1.0 + beliefs[rows] @ table.after_move[cells].T
+        costs[..., rows, :] = 1.0 + beliefs[..., rows, :] @ np.swapaxes(
+            table.after_move[cells], -1, -2)
     return costs
 
 
 def lookahead_costs(board: Board, tables: Sequence[tuple[Transition, np.ndarray]],
                     cells: np.ndarray, beliefs: np.ndarray, horizon: int) -> np.ndarray:
-    """(G, 5) expected maze distance from ``cells[m]`` to each ghost ``horizon`` steps ahead."""
+    """(..., G, 5) expected maze distance from ``cells[..., m]`` to each ghost ``horizon``
+    steps ahead, for one game or a batch (as :func:`pursuit_costs`)."""
     ahead = np.array(beliefs, dtype=np.float64)
     for table, rows in tables:
         for _ in range(horizon):
-            ahead[rows] = table.elapse(ahead[rows])
-    maze = board.maze_rows(cells).astype(np.float64)  # (5, n), -1 across regions
-    maze[maze < 0] = UNREACHABLE
-    costs: np.ndarray = ahead @ maze.T
+            ahead[..., rows, :] = table.elapse(ahead[..., rows, :])
+    maze = board.maze_rows(cells.ravel()).reshape(*cells.shape, board.n).astype(np.float64)
+    maze[maze < 0] = UNREACHABLE  # -1 across regions
+    costs: np.ndarray = ahead @ np.swapaxes(maze, -1, -2)
     return costs
 
 
 def predict(tables: Sequence[tuple[Transition, np.ndarray]], beliefs: np.ndarray,
             horizon: int) -> np.ndarray:
-    """(horizon + 1, G, n): each ghost's belief pushed ``0..horizon`` steps by its model."""
+    """(horizon + 1, G, ..., n): each ghost's belief (``beliefs`` (G, ..., n)) pushed
+    ``0..horizon`` steps by its model."""
     out = np.empty((horizon + 1, *beliefs.shape))
     out[0] = beliefs
     for t in range(1, horizon + 1):
@@ -89,45 +96,93 @@ def predict(tables: Sequence[tuple[Transition, np.ndarray]], beliefs: np.ndarray
 
 def tour_costs(first: np.ndarray, living: np.ndarray, predicted: np.ndarray,
                values: Sequence[np.ndarray]) -> np.ndarray:
-    """(G,) the expected moves to catch every living ghost when ghost ``g`` is caught first
-    (``inf`` for captured ghosts), over the best order of the others.
+    """(R, G) for each of ``R`` games, the expected moves to catch every living ghost when
+    ghost ``g`` is caught first (``inf`` for captured ghosts), over the best order of the
+    others.
 
-    ``first`` (G,) is the expected cost of catching each ghost first. Each order of the living
-    ghosts (every order up to :data:`ORDERS_LIMIT` ghosts; beyond, a nearest-next chain from
-    each first ghost) goes on leg by leg: after ``t`` moves Pacman stands on the likeliest
-    cell of the ghost he has just caught, by ``predicted[t]`` (the beliefs pushed ``t``
-    steps, :func:`predict`), and the next ghost costs its expected pursuit value
-    ``values[g]`` from there under its predicted belief.
+    ``first`` (R, G) is the expected cost of catching each ghost first, ``living`` (R, G)
+    which ghosts are left. Each order of a game's living ghosts (every order up to
+    :data:`ORDERS_LIMIT` ghosts; beyond, a nearest-next chain from each first ghost) goes on
+    leg by leg: after ``t`` moves Pacman stands on the likeliest cell of the ghost he has
+    just caught, by ``predicted[t]`` ((T + 1, R, G, n): the beliefs pushed ``t`` steps,
+    :func:`predict`), and the next ghost costs its expected pursuit value ``values[g]``
+    (n, n) from there under its predicted belief. The games go together, as many as have the
+    same number of living ghosts; each leg is the one-game sum (one dot product a game).
     """
-    alive = [int(g) for g in np.flatnonzero(living)]
+    count, g_all = first.shape
     last = predicted.shape[0] - 1
-    best = np.full(first.shape[0], np.inf)
+    best = np.full((count, g_all), np.inf)
+    # The distinct value tables (one per ghost model) and the table of each ghost.
+    tables: list[np.ndarray] = []
+    owner = np.empty(g_all, dtype=np.intp)
+    for g, table in enumerate(values):
+        known = next((i for i, t in enumerate(tables) if t is table), None)
+        if known is None:
+            tables.append(table)
+            known = len(tables) - 1
+        owner[g] = known
 
-    def leg(g: int, t: float, frm: int) -> float:
-        step = min(int(round(t)), last)
-        return float(predicted[step, g] @ values[g][frm])
+    def at(games: np.ndarray, ghost: np.ndarray, total: np.ndarray) -> np.ndarray:
+        """(k, n) the predicted beliefs of ``ghost`` after ``total`` moves (rounded, half to
+        even as ``round`` does; the last prediction beyond)."""
+        step = np.minimum(np.rint(total), last).astype(np.intp)
+        out: np.ndarray = predicted[step, games, ghost]
+        return out
 
-    def where(g: int, t: float) -> int:
-        return int(np.argmax(predicted[min(int(round(t)), last), g]))
+    def leg(games: np.ndarray, ghost: np.ndarray, total: np.ndarray,
+            here: np.ndarray) -> np.ndarray:
+        """(k,) the expected moves to catch ``ghost`` from ``here`` after ``total`` moves."""
+        if len(tables) == 1:
+            rows = tables[0][here]
+        else:
+            rows = np.empty((games.size, values[0].shape[1]))
+            for i, table in enumerate(tables):
+                mine = owner[ghost] == i
+                rows[mine] = table[here[mine]]
+        cost: np.ndarray = np.vecdot(at(games, ghost, total), rows)
+        return cost
 
-    if len(alive) <= ORDERS_LIMIT:
-        orders: Iterable[Sequence[int]] = itertools.permutations(alive)
-    else:
-        orders = ([g] for g in alive)
-    for order in orders:
-        total, caught = float(first[order[0]]), order[0]
-        rest = [g for g in alive if g not in order]
-        for g in order[1:]:
-            here = where(caught, total)
-            total += leg(g, total, here)
-            caught = g
-        while rest:  # past the enumerated prefix: the nearest next ghost
-            here = where(caught, total)
-            costs = [leg(g, total, here) for g in rest]
-            pick = int(np.argmin(costs))
-            total += costs[pick]
-            caught = rest.pop(pick)
-        best[order[0]] = min(best[order[0]], total)
+    def where(games: np.ndarray, ghost: np.ndarray, total: np.ndarray) -> np.ndarray:
+        cell: np.ndarray = np.argmax(at(games, ghost, total), axis=-1)
+        return cell
+
+    def settle(games: np.ndarray, lead: np.ndarray, total: np.ndarray) -> None:
+        best[games, lead] = np.minimum(best[games, lead], total)
+
+    def orders(games: np.ndarray, alive: np.ndarray, lead: np.ndarray, left: list[int],
+               total: np.ndarray, caught: np.ndarray) -> None:
+        """Every order of the ghosts ``alive[:, left]`` after those caught so far."""
+        if not left:
+            settle(games, lead, total)
+            return
+        here = where(games, caught, total)
+        for j in left:
+            ghost = alive[:, j]
+            orders(games, alive, lead, [i for i in left if i != j],
+                   total + leg(games, ghost, total, here), ghost)
+
+    counts = living.sum(axis=1)
+    for size in np.unique(counts[counts > 0]).tolist():
+        games = np.flatnonzero(counts == size)
+        alive = np.nonzero(living[games])[1].reshape(games.size, size)  # ascending, per game
+        for j in range(size):
+            lead = alive[:, j]
+            total = first[games, lead]
+            rest = [i for i in range(size) if i != j]
+            if size <= ORDERS_LIMIT:
+                orders(games, alive, lead, rest, total, lead)
+                continue
+            left, caught = alive[:, rest], lead  # past the first ghost: the nearest next
+            span = np.arange(games.size)
+            while left.shape[1]:
+                here = where(games, caught, total)
+                costs = np.stack([leg(games, left[:, i], total, here)
+                                  for i in range(left.shape[1])], axis=1)
+                pick = np.argmin(costs, axis=1)  # the first of equals, as a list's argmin
+                total = total + costs[span, pick]
+                caught = left[span, pick]
+                left = left[np.arange(left.shape[1]) != pick[:, None]].reshape(games.size, -1)
+            settle(games, lead, total)
     return best
 
 
@@ -141,15 +196,34 @@ def reading_entropy(sensor_table: np.ndarray) -> np.ndarray:
 
 def information_gain(board: Board, sensor_table: np.ndarray, entropy_by_distance: np.ndarray,
                      cells: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
-    """(G, 5) the mutual information (nats) between ghost ``g``'s cell and the reading Pacman
-    gets next turn on ``cells[m]``, with the beliefs ``(G, n)`` as they will be then:
-    ``H(reading) - sum_x b(x) H(reading | d(cells[m], x))``."""
-    dist = np.stack([board.manhattan(int(c)) for c in cells.tolist()])  # (5, n)
-    reading = beliefs[None, :, :] @ sensor_table[dist]  # (5, G, R): P(reading)
+    """(..., G, 5) the mutual information (nats) between ghost ``g``'s cell and the reading
+    Pacman gets next turn on ``cells[..., m]``, with the beliefs ``(..., G, n)`` as they will
+    be then: ``H(reading) - sum_x b(x) H(reading | d(cells[m], x))``; for one game (``cells``
+    (5,)) or a batch (leading axes; each game's products are its own, as in
+    :func:`pursuit_costs`)."""
+    if board.n <= MANHATTAN_TABLE_CELLS:
+        dist = board.manhattan_table()[cells]  # (..., 5, n)
+    else:
+        dist = np.stack([board.manhattan(int(c)) for c in cells.ravel().tolist()]).reshape(
+            *cells.shape, board.n)
+    reading = beliefs[..., None, :, :] @ sensor_table[dist]  # (..., 5, G, R): P(reading)
     with np.errstate(divide="ignore", invalid="ignore"):
-        h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=2)
-    gain: np.ndarray = h_reading.T - beliefs @ entropy_by_distance[dist].T
+        h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=-1)
+    gain: np.ndarray = np.swapaxes(h_reading, -1, -2) - beliefs @ np.swapaxes(
+        entropy_by_distance[dist], -1, -2)
     return gain
+
+
+#: The slot of a game played alone.
+_SLOT_0 = np.zeros(1, dtype=np.intp)
+#: The most memory a batch's temporaries take at once: beyond, the games go a chunk at a time.
+CHUNK_BYTES = 32 * 1024 * 1024
+
+
+def _chunks(count: int, game_bytes: int) -> list[slice]:
+    """Slices of ``count`` games, each within :data:`CHUNK_BYTES` at ``game_bytes`` a game."""
+    step = max(1, CHUNK_BYTES // max(game_bytes, 1))
+    return [slice(i, i + step) for i in range(0, count, step)]
 
 
 def _whole(value: float, what: str, low: int, high: int) -> int:
@@ -193,7 +267,7 @@ class PlannerAgent(Agent):
         super().reset(world, rng)
         board = self.board
         self.ghost_models = world.ghost_models
-        self._target: int | None = None
+        self._targets = np.full(1, -1)  # the ghost a tour chases, by slot (-1: none yet)
         groups = model_groups(self.ghost_models)
         self._motion = [(model.table(board), rows) for model, rows in groups]
         self._sensor_table = world.sensor.table(board)
@@ -206,43 +280,113 @@ class PlannerAgent(Agent):
             by_ghost = {g: t.value for t, rows in self._pursuit for g in rows.tolist()}
             self._values = [by_ghost[g] for g in range(len(self.ghost_models))]
 
-    def costs(self, pacman: int, beliefs: np.ndarray) -> np.ndarray:
-        """(G, 5) the expected moves to catch each ghost after each move."""
-        cells = candidate_cells(self.board, pacman)
+    def start_batch(self, world: World, size: int) -> None:
+        super().start_batch(world, size)
+        self._targets = np.full(size, -1)
+
+    def begin_batch(self, slots: np.ndarray) -> None:
+        self._targets[slots] = -1
+
+    def costs(self, cells: np.ndarray, beliefs: np.ndarray) -> np.ndarray:
+        """(..., G, 5) the expected moves to catch each ghost after each move to ``cells``
+        (..., 5), for beliefs (..., G, n)."""
         if self._pursuit:
             return pursuit_costs(self._pursuit, cells, beliefs)
         return lookahead_costs(self.board, self._motion, cells, beliefs, self.horizon)
 
     def plan(self, pacman: int, beliefs: np.ndarray) -> int:
-        """The move from ``pacman`` for ``beliefs`` (G, n), zero rows for captured ghosts."""
-        # numpy's stubs allow a scalar for any(axis=...); it is an array here.
-        living = cast(np.ndarray, beliefs.any(axis=1))
-        if not living.any():
-            return 0
-        legal = self.board.neighbours[pacman] >= 0
-        first = self.costs(pacman, beliefs)
-        quickest = np.where(legal[None, :] & living[:, None], first, np.inf).min(axis=1)
-        if self.tour and self._pursuit and living.sum() > 1:
-            predicted = predict(self._motion, beliefs, PREDICTION_HORIZON)
-            tours = tour_costs(quickest, living, predicted, self._values)
-            target = int(np.argmin(tours))
-            kept = self._target
-            if kept is not None and living[kept] and tours[kept] <= tours[target]:
-                target = kept  # a tie goes to the ghost already being chased
-            self._target = target
-        else:
-            target = int(np.argmin(quickest))
-        score = first[target] + TIE_BREAK * first[living].sum(axis=0)  # ties: towards the others
+        """The move from ``pacman`` for ``beliefs`` (G, n), zero rows for captured ghosts: the
+        batch of one of :meth:`plan_batch`."""
+        return int(self.plan_batch(np.array([pacman]), beliefs[None], _SLOT_0)[0])
+
+    def plan_batch(self, pacman: np.ndarray, beliefs: np.ndarray,
+                   slots: np.ndarray) -> np.ndarray:
+        """(B,) the moves of ``B`` games from Pacman's cells ``pacman`` (B,) for their beliefs
+        (B, G, n) (zero rows: captured ghosts; no ghost left: Stop); ``slots`` (B,) are the
+        games' slots, whose tour target each reads and keeps. Game ``b``'s move is a function
+        of its row and its slot's target alone: every sum is the one-game sum."""
+        moves = np.zeros(pacman.shape[0], dtype=np.int64)
+        living: np.ndarray = np.asarray(beliefs.any(axis=-1))  # (B, G)
+        playing = np.flatnonzero(living.any(axis=1))
+        if playing.size < moves.size:
+            pacman, beliefs, living, slots = (pacman[playing], beliefs[playing],
+                                              living[playing], slots[playing])
+        if playing.size:
+            moves[playing] = self._moves(pacman, beliefs, living, slots)
+        return moves
+
+    def _moves(self, pacman: np.ndarray, beliefs: np.ndarray, living: np.ndarray,
+               slots: np.ndarray) -> np.ndarray:
+        """:meth:`plan_batch` of games with a ghost left."""
+        board, games = self.board, np.arange(pacman.shape[0])
+        legal = board.neighbours[pacman] >= 0  # (B, 5)
+        cells = candidate_cells(board, pacman)
+        first = self.costs(cells, beliefs)  # (B, G, 5)
+        quickest = np.where(legal[:, None, :] & living[:, :, None], first, np.inf).min(axis=2)
+        target = np.argmin(quickest, axis=1)
+        if self.tour and self._pursuit:
+            touring = np.flatnonzero(living.sum(axis=1) > 1)
+            if touring.size:
+                target[touring] = self._tour_targets(quickest[touring], living[touring],
+                                                     beliefs[touring], slots[touring])
+        # Ties go towards the others: the living ghosts' costs summed in ghost order, as
+        # first[living].sum(axis=0) sums a game's (a captured ghost adds an exact 0).
+        others = np.where(living[:, 0, None], first[:, 0], 0.0)
+        for g in range(1, first.shape[1]):
+            others = others + np.where(living[:, g, None], first[:, g], 0.0)
+        score = first[games, target] + TIE_BREAK * others
         if self.info and self._pursuit:  # small boards: the (5, n, readings) table fits
-            cells = candidate_cells(self.board, pacman)
-            ahead = predict(self._motion, beliefs, 1)[1, [target]]  # when the reading is taken
-            score = score - self.info * information_gain(
-                self.board, self._sensor_table, self._entropy, cells, ahead)[0]
-        return int(np.argmin(np.where(legal, score, np.inf)))
+            score = score - self.info * self._gain(cells, beliefs, target)
+        moves: np.ndarray = np.argmin(np.where(legal, score, np.inf), axis=1)
+        return moves
+
+    def _tour_targets(self, quickest: np.ndarray, living: np.ndarray, beliefs: np.ndarray,
+                      slots: np.ndarray) -> np.ndarray:
+        """(R,) the ghost to chase first in the best tour of each game (its slot's kept
+        target on a tie), kept for the slot."""
+        tours = np.empty(quickest.shape)
+        for part in _chunks(len(tours), (PREDICTION_HORIZON + 1) * beliefs[0].size * 8):
+            predicted = predict(self._motion, beliefs[part].swapaxes(0, 1), PREDICTION_HORIZON)
+            tours[part] = tour_costs(quickest[part], living[part], predicted.swapaxes(1, 2),
+                                     self._values)
+        games = np.arange(len(tours))
+        target = np.argmin(tours, axis=1)
+        kept = self._targets[slots]
+        keep = (kept >= 0) & living[games, kept] & (tours[games, kept] <= tours[games, target])
+        chosen: np.ndarray = np.where(keep, kept, target)  # a tie: the ghost being chased
+        self._targets[slots] = chosen
+        return chosen
+
+    def _gain(self, cells: np.ndarray, beliefs: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """(B, 5) what the next reading on each move's cell tells about each game's target,
+        with its belief pushed to when the reading is taken."""
+        ahead = beliefs[np.arange(target.size), target]  # (B, n)
+        for table, rows in self._motion:
+            mine = np.flatnonzero(np.isin(target, rows))
+            if mine.size:
+                ahead[mine] = table.elapse(ahead[mine])
+        gain = np.empty(cells.shape)
+        n, readings = self.board.n, int(self._sensor_table.shape[-1])
+        for part in _chunks(len(gain), cells[0].size * (n * readings + 2 * n) * 8):
+            gain[part] = information_gain(self.board, self._sensor_table, self._entropy,
+                                          cells[part], ahead[part, None])[:, 0]
+        return gain
 
     def act(self, evidence: Evidence, beliefs: np.ndarray) -> int:
         # A hunt's evidence: Pacman's cell, an int.
         return self.plan(cast(int, evidence.pacman), np.asarray(beliefs, dtype=np.float64))
+
+    def act_batch(self, pacman: np.ndarray, beliefs: np.ndarray,
+                  active: np.ndarray | None = None) -> np.ndarray:
+        """(B,) the moves of a batch's games (:meth:`Agent.act_batch`); the slots not
+        ``active`` Stop."""
+        slots = np.arange(pacman.shape[0]) if active is None else np.flatnonzero(active)
+        beliefs = np.asarray(beliefs, dtype=np.float64)
+        if slots.size == pacman.shape[0]:
+            return self.plan_batch(pacman, beliefs, slots)
+        moves = np.zeros(pacman.shape[0], dtype=np.int64)
+        moves[slots] = self.plan_batch(pacman[slots], beliefs[slots], slots)
+        return moves
 
 
 class LookaheadAgent(PlannerAgent):

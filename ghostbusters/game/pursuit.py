@@ -8,7 +8,8 @@ The map of this module
   has stepped onto ``q`` with the ghost on ``x`` (about to move). Built once per
   ``(board, model)`` and kept in the board's tables.
 - :func:`pursuit` -- the cached table, or ``None`` when the board is too big for ``n x n``.
-- :func:`candidate_cells` -- the cells Pacman's five moves lead to (a wall: he stays).
+- :func:`candidate_cells` -- the cells Pacman's five moves lead to (a wall: he stays), for
+  one game or a batch.
 
 The game is the hunt's rules for one ghost: Pacman moves onto ``q``; the ghost is caught if it
 is on ``q``; otherwise it moves by its :class:`~ghostbusters.models.ghosts.Transition` table
@@ -63,10 +64,11 @@ class Pursuit:
     converged: bool
 
 
-def candidate_cells(board: Board, pacman: int) -> np.ndarray:
-    """(5,) the cell each of Pacman's moves leads to; a move into a wall leaves him on ``pacman``."""
+def candidate_cells(board: Board, pacman: int | np.ndarray) -> np.ndarray:
+    """(..., 5) the cell each of Pacman's moves leads to from ``pacman`` (a cell, or (B,)
+    cells of a batch); a move into a wall leaves him where he is."""
     nbrs = board.neighbours[pacman]
-    return np.where(nbrs >= 0, nbrs, pacman)
+    return np.where(nbrs >= 0, nbrs, np.asarray(pacman)[..., None])
 
 
 def solve(board: Board, model: GhostModel) -> Pursuit:
