@@ -1,7 +1,7 @@
 """The planners on a batch: every game's result and moves, byte for byte, are the ones it gets
 played alone, whatever the batch (1, 7, or one game at a time through ``play_game``), on the
 numpy and the compiled back ends; the batched tour against the one-game tour it replaced;
-which agents act on batches."""
+the clairvoyant's table of point predictions; which agents act on batches."""
 
 from __future__ import annotations
 
@@ -12,10 +12,17 @@ import numpy as np
 import pytest
 
 from ghostbusters import kernels
+from ghostbusters.game import planners
 from ghostbusters.game.agents import GreedyAgent, acts_on_batches, make_agent
 from ghostbusters.game.batch import BatchListener, play_games
 from ghostbusters.game.loop import Hunter, Listener, play_game
-from ghostbusters.game.planners import ORDERS_LIMIT, PlannerAgent, tour_costs
+from ghostbusters.game.planners import (
+    ORDERS_LIMIT,
+    PlannerAgent,
+    point_predictions,
+    predict,
+    tour_costs,
+)
 from ghostbusters.game.rules import Hunts
 from ghostbusters.inference.spec import make_inference
 from ghostbusters.world import World
@@ -182,3 +189,22 @@ def test_which_agents_act_on_batches():
     assert not acts_on_batches(make_agent("random"))
     for spec in ("planner", "lookahead", "clairvoyant"):
         assert acts_on_batches(make_agent(spec, allow_truth=True))
+
+
+def test_the_table_of_point_predictions_is_predict_of_each_point(monkeypatch):
+    """The clairvoyant's tours read a ghost's predictions from a table built once: row ``x``
+    is predict's push of a point mass on ``x``, bit for bit, and a board whose table would
+    be too big plays the same moves by pushing the points each turn."""
+    world = World.from_spec(layout="smallHunt", ghosts="clockwise;random", num_ghosts=2)
+    board, (clockwise, random) = world.board, world.ghost_models
+    table = point_predictions(board, random, 9)
+    assert table.shape == (10, board.n, board.n)
+    point = np.zeros((1, 3, board.n))
+    cells = [0, 17, board.n - 1]
+    point[0, [0, 1, 2], cells] = 1.0
+    pushed = predict([(random.table(board), np.array([0]))], point, 9)  # (10, 1, 3, n)
+    assert pushed[:, 0].tobytes() == table[:, cells].tobytes()
+    expected = alone(world, "exact", "clairvoyant")
+    monkeypatch.setattr(planners, "POINT_TABLE_BYTES", 0)
+    assert point_predictions(board, clockwise, 48) is None
+    assert alone(world, "exact", "clairvoyant") == expected

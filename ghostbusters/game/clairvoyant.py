@@ -62,9 +62,9 @@ class ClairvoyantAgent(PlannerAgent):
         games, living = np.nonzero(cells >= 0)
         point[games, living, cells[games, living]] = 1.0
         if slots.size == pacman.shape[0]:
-            return self.plan_batch(pacman, point, slots)
+            return self.plan_batch(pacman, point, slots, cells)
         moves = np.zeros(pacman.shape[0], dtype=np.int64)
-        moves[slots] = self.plan_batch(pacman[slots], point, slots)
+        moves[slots] = self.plan_batch(pacman[slots], point, slots, cells)
         return moves
 
 

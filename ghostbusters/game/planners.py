@@ -41,6 +41,9 @@ from ghostbusters.world import World
 PREDICTION_HORIZON = 48
 #: Up to this many living ghosts, every order of catching them is costed.
 ORDERS_LIMIT = 4
+#: The most memory a table of point masses' predictions (:func:`point_predictions`) takes:
+#: bigHunt's is 38 MB.
+POINT_TABLE_BYTES = 64 * 1024 * 1024
 #: The weight of the other ghosts' costs when two moves are equally good for the target.
 TIE_BREAK = 1e-6
 
@@ -94,7 +97,44 @@ def predict(tables: Sequence[tuple[Transition, np.ndarray]], beliefs: np.ndarray
     return out
 
 
-def tour_costs(first: np.ndarray, living: np.ndarray, predicted: np.ndarray,
+def point_predictions(board: Board, model: GhostModel, horizon: int) -> np.ndarray | None:
+    """(horizon + 1, n, n): row ``x`` of ``[t]`` is a ghost seen on ``x`` pushed ``t`` steps by
+    ``model`` -- :func:`predict` of that point mass, the same numbers (a step is row by row),
+    kept in the board's tables; ``None`` when it would take more than
+    :data:`POINT_TABLE_BYTES`."""
+    n = board.n
+    if (horizon + 1) * n * n * 8 > POINT_TABLE_BYTES:
+        return None
+    return board.tables.get(model.table_key(f"point-predictions-{horizon}"), lambda: predict(
+        [(model.table(board), np.arange(n))], np.eye(n), horizon))
+
+
+class PointPredictions:
+    """``predicted[step, games, ghost]`` of point masses on ``cells`` (R, G), read from each
+    model's :func:`point_predictions` (``tables``: (table, ghost rows) per model) -- what
+    :func:`tour_costs` reads of :func:`predict`'s array, without pushing anything."""
+
+    def __init__(self, tables: Sequence[tuple[np.ndarray, np.ndarray]], cells: np.ndarray) -> None:
+        self.tables, self.cells = [t for t, _ in tables], cells
+        self.shape = tables[0][0].shape[:1]
+        self.owner = np.zeros(cells.shape[1], dtype=np.intp)
+        for i, (_, rows) in enumerate(tables):
+            self.owner[rows] = i
+
+    def __getitem__(self, key: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+        step, games, ghost = key
+        cell = self.cells[games, ghost]
+        if len(self.tables) == 1:
+            one: np.ndarray = self.tables[0][step, cell]
+            return one
+        out = np.empty((step.size, self.tables[0].shape[-1]))
+        for i, table in enumerate(self.tables):
+            mine = self.owner[ghost] == i
+            out[mine] = table[step[mine], cell[mine]]
+        return out
+
+
+def tour_costs(first: np.ndarray, living: np.ndarray, predicted: np.ndarray | PointPredictions,
                values: Sequence[np.ndarray]) -> np.ndarray:
     """(R, G) for each of ``R`` games, the expected moves to catch every living ghost when
     ghost ``g`` is caught first (``inf`` for captured ghosts), over the best order of the
@@ -105,9 +145,10 @@ def tour_costs(first: np.ndarray, living: np.ndarray, predicted: np.ndarray,
     :data:`ORDERS_LIMIT` ghosts; beyond, a nearest-next chain from each first ghost) goes on
     leg by leg: after ``t`` moves Pacman stands on the likeliest cell of the ghost he has
     just caught, by ``predicted[t]`` ((T + 1, R, G, n): the beliefs pushed ``t`` steps,
-    :func:`predict`), and the next ghost costs its expected pursuit value ``values[g]``
-    (n, n) from there under its predicted belief. The games go together, as many as have the
-    same number of living ghosts; each leg is the one-game sum (one dot product a game).
+    :func:`predict`, or :class:`PointPredictions` for point masses), and the next ghost costs
+    its expected pursuit value ``values[g]`` (n, n) from there under its predicted belief.
+    The games go together, as many as have the same number of living ghosts; each leg is the
+    one-game sum (one dot product a game).
     """
     count, g_all = first.shape
     last = predicted.shape[0] - 1
@@ -268,6 +309,7 @@ class PlannerAgent(Agent):
         board = self.board
         self.ghost_models = world.ghost_models
         self._targets = np.full(1, -1)  # the ghost a tour chases, by slot (-1: none yet)
+        self._points: list[tuple[np.ndarray, np.ndarray]] | None = None  # built when read
         groups = model_groups(self.ghost_models)
         self._motion = [(model.table(board), rows) for model, rows in groups]
         self._sensor_table = world.sensor.table(board)
@@ -299,24 +341,27 @@ class PlannerAgent(Agent):
         batch of one of :meth:`plan_batch`."""
         return int(self.plan_batch(np.array([pacman]), beliefs[None], _SLOT_0)[0])
 
-    def plan_batch(self, pacman: np.ndarray, beliefs: np.ndarray,
-                   slots: np.ndarray) -> np.ndarray:
+    def plan_batch(self, pacman: np.ndarray, beliefs: np.ndarray, slots: np.ndarray,
+                   points: np.ndarray | None = None) -> np.ndarray:
         """(B,) the moves of ``B`` games from Pacman's cells ``pacman`` (B,) for their beliefs
         (B, G, n) (zero rows: captured ghosts; no ghost left: Stop); ``slots`` (B,) are the
         games' slots, whose tour target each reads and keeps. Game ``b``'s move is a function
-        of its row and its slot's target alone: every sum is the one-game sum."""
+        of its row and its slot's target alone: every sum is the one-game sum. ``points``
+        (B, G): the beliefs are point masses on these cells (-1: captured), whose
+        predictions a tour reads from a table (:func:`point_predictions`)."""
         moves = np.zeros(pacman.shape[0], dtype=np.int64)
         living: np.ndarray = np.asarray(beliefs.any(axis=-1))  # (B, G)
         playing = np.flatnonzero(living.any(axis=1))
         if playing.size < moves.size:
             pacman, beliefs, living, slots = (pacman[playing], beliefs[playing],
                                               living[playing], slots[playing])
+            points = None if points is None else points[playing]
         if playing.size:
-            moves[playing] = self._moves(pacman, beliefs, living, slots)
+            moves[playing] = self._moves(pacman, beliefs, living, slots, points)
         return moves
 
     def _moves(self, pacman: np.ndarray, beliefs: np.ndarray, living: np.ndarray,
-               slots: np.ndarray) -> np.ndarray:
+               slots: np.ndarray, points: np.ndarray | None) -> np.ndarray:
         """:meth:`plan_batch` of games with a ghost left."""
         board, games = self.board, np.arange(pacman.shape[0])
         legal = board.neighbours[pacman] >= 0  # (B, 5)
@@ -327,8 +372,9 @@ class PlannerAgent(Agent):
         if self.tour and self._pursuit:
             touring = np.flatnonzero(living.sum(axis=1) > 1)
             if touring.size:
-                target[touring] = self._tour_targets(quickest[touring], living[touring],
-                                                     beliefs[touring], slots[touring])
+                target[touring] = self._tour_targets(
+                    quickest[touring], living[touring], beliefs[touring], slots[touring],
+                    None if points is None else points[touring])
         # Ties go towards the others: the living ghosts' costs summed in ghost order, as
         # first[living].sum(axis=0) sums a game's (a captured ghost adds an exact 0).
         others = np.where(living[:, 0, None], first[:, 0], 0.0)
@@ -341,14 +387,19 @@ class PlannerAgent(Agent):
         return moves
 
     def _tour_targets(self, quickest: np.ndarray, living: np.ndarray, beliefs: np.ndarray,
-                      slots: np.ndarray) -> np.ndarray:
+                      slots: np.ndarray, points: np.ndarray | None) -> np.ndarray:
         """(R,) the ghost to chase first in the best tour of each game (its slot's kept
         target on a tie), kept for the slot."""
-        tours = np.empty(quickest.shape)
-        for part in _chunks(len(tours), (PREDICTION_HORIZON + 1) * beliefs[0].size * 8):
-            predicted = predict(self._motion, beliefs[part].swapaxes(0, 1), PREDICTION_HORIZON)
-            tours[part] = tour_costs(quickest[part], living[part], predicted.swapaxes(1, 2),
-                                     self._values)
+        tables = None if points is None else self._point_tables()
+        if points is not None and tables is not None:  # the clairvoyant: a table of them
+            tours = tour_costs(quickest, living, PointPredictions(tables, points), self._values)
+        else:
+            tours = np.empty(quickest.shape)
+            for part in _chunks(len(tours), (PREDICTION_HORIZON + 1) * beliefs[0].size * 8):
+                predicted = predict(self._motion, beliefs[part].swapaxes(0, 1),
+                                    PREDICTION_HORIZON)
+                tours[part] = tour_costs(quickest[part], living[part],
+                                         predicted.swapaxes(1, 2), self._values)
         games = np.arange(len(tours))
         target = np.argmin(tours, axis=1)
         kept = self._targets[slots]
@@ -356,6 +407,16 @@ class PlannerAgent(Agent):
         chosen: np.ndarray = np.where(keep, kept, target)  # a tie: the ghost being chased
         self._targets[slots] = chosen
         return chosen
+
+    def _point_tables(self) -> list[tuple[np.ndarray, np.ndarray]] | None:
+        """Each model's :func:`point_predictions` and its ghosts (None: a table too big)."""
+        if self._points is None:
+            tables = [(point_predictions(self.board, model, PREDICTION_HORIZON), rows)
+                      for model, rows in model_groups(self.ghost_models)]
+            self._points = [(t, rows) for t, rows in tables if t is not None]
+            if len(self._points) < len(tables):
+                self._points = []
+        return self._points or None
 
     def _gain(self, cells: np.ndarray, beliefs: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(B, 5) what the next reading on each move's cell tells about each game's target,
