@@ -8,8 +8,9 @@ The map of this module
   (chunks of seeds), and returns an :class:`AgentComparison`.
 - :func:`play_agents` -- a chunk of seeds: per agent, their games at once through the batched
   core (:func:`~ghostbusters.game.batch.play_games`: the rules and the exact filter over the
-  batch; ``greedy`` acts on the whole batch, the other agents game by game behind the same
-  interface); each game is a function of its seed alone, whatever the chunk.
+  batch; ``greedy``, the planners and ``clairvoyant`` act on the whole batch, other agents
+  game by game behind the same interface); each game is a function of its seed alone,
+  whatever the chunk.
 - :class:`AgentClock` -- times the agents' moves in a batch, each game charged its share.
 - :class:`TimedAgent` -- wraps one agent and times its moves (the agents benchmark).
 - :class:`AgentSummary`, :class:`AgentComparison` -- the table, CSV/JSON writers and the
@@ -21,7 +22,7 @@ Per agent: the mean score with a 95% confidence interval (normal, ``1.96 sd / sq
 the win rate, mean moves and milliseconds per move (the agent's moves alone; the machine's
 figure, left out of identity checks). The games are played in batches, so a move's time is its
 share of the batch's: the time the agent took to choose the moves of every game in the batch
-that turn, over those games (the ``greedy`` batch decides them all in one call).
+that turn, over those games (an agent that acts on the batch decides them all in one call).
 Against the **baseline** (``greedy`` when compared): the mean paired difference per seed
 and its 95% interval. Against the **bound** (the best agent that sees the true ghosts, e.g.
 ``clairvoyant``): the share of the baseline -> bound gap an agent closes, ``(mean - baseline)

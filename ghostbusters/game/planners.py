@@ -2,17 +2,19 @@
 
 The map of this module
 ----------------------
-- :func:`pursuit_costs` -- ``(G, 5)``: for each ghost and each of Pacman's five moves, the
-  expected number of moves to catch it, averaged over its belief through the solved pursuit
-  game (:mod:`ghostbusters.game.pursuit`). This is QMDP: the value of a move as if the ghost's
-  cell were revealed right after it.
-- :func:`lookahead_costs` -- ``(G, 5)``: the expected maze distance from each move's cell to
-  the ghost, under its belief pushed ``horizon`` steps ahead through the ghost's motion model
-  (:meth:`~ghostbusters.models.ghosts.Transition.elapse`); works on boards of any size.
-- :func:`information_gain` -- ``(G, 5)``: what the next reading on each move's cell is
+- :func:`pursuit_costs` -- ``(..., G, 5)``: for each ghost and each of Pacman's five moves,
+  the expected number of moves to catch it, averaged over its belief through the solved
+  pursuit game (:mod:`ghostbusters.game.pursuit`). This is QMDP: the value of a move as if
+  the ghost's cell were revealed right after it.
+- :func:`lookahead_costs` -- ``(..., G, 5)``: the expected maze distance from each move's cell
+  to the ghost, under its belief pushed ``horizon`` steps ahead through the ghost's motion
+  model (:meth:`~ghostbusters.models.ghosts.Transition.elapse`); works on boards of any size.
+- :func:`information_gain` -- ``(..., G, 5)``: what the next reading on each move's cell is
   expected to tell about each ghost (mutual information, nats).
 - :func:`predict`, :func:`tour_costs` -- beliefs pushed ahead, and the cost of catching every
-  ghost in the best order (used by ``tour=1``).
+  ghost in the best order (used by ``tour=1``); :func:`point_predictions` and
+  :class:`PointPredictions` -- the pushes of point masses (the clairvoyant's beliefs), a table
+  built once per board and model.
 - :class:`PlannerAgent` (``planner``, the default planner) and :class:`LookaheadAgent`
   (``lookahead``).
 
@@ -20,6 +22,16 @@ Both planners read the ghosts' motion from the same model objects the game sampl
 (``GhostModel.table(board)``), the sensor's own table, and distances from the board; neither
 has dynamics of its own. A turn costs a few matrix products of the five candidate cells' rows
 with the ``(G, n)`` beliefs (0.3 ms on bigHunt).
+
+One game or a batch
+-------------------
+Every function takes one game or a batch of them on leading axes, and the agents move a batch
+at once (:meth:`PlannerAgent.plan_batch`; one game is its batch of one). A game's numbers do
+not depend on the batch: numpy's ``matmul`` hands BLAS a stack one game's matrix product at a
+time, with that game's shapes and strides (``(G, n) @ (n, 5)`` as for one game); the pushes
+are row by row; a sum over ghosts runs in ghost order, as one game's does; and a tour's legs
+are one dot product a game (``vecdot``, the kernel of a one-game ``@``). The tests play each
+game alone and in batches, move for move.
 """
 
 from __future__ import annotations
