@@ -208,3 +208,18 @@ def test_the_table_of_point_predictions_is_predict_of_each_point(monkeypatch):
     monkeypatch.setattr(planners, "POINT_TABLE_BYTES", 0)
     assert point_predictions(board, clockwise, 48) is None
     assert alone(world, "exact", "clairvoyant") == expected
+
+
+def test_numpy_sums_a_middle_axis_in_order_as_one_games_rows():
+    """The planner's tie-break sums a batch's (B, G, 5) costs over ghosts with ``sum(axis=1)``:
+    bit for bit the one-game ``first[living].sum(axis=0)`` (rows added in order, a captured
+    ghost's 0 exact), on many sizes and magnitudes."""
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        b, g = int(rng.integers(1, 300)), int(rng.integers(1, 13))
+        first = rng.random((b, g, 5)) * 10.0 ** rng.integers(-3, 7, (b, g, 1))
+        living = rng.random((b, g)) < 0.7
+        summed = np.where(living[:, :, None], first, 0.0).sum(axis=1)
+        for k in range(min(b, 4)):
+            if living[k].any():
+                assert summed[k].tobytes() == first[k][living[k]].sum(axis=0).tobytes()

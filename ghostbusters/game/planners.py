@@ -76,10 +76,14 @@ def pursuit_costs(tables: Sequence[tuple[Pursuit, np.ndarray]], cells: np.ndarra
     Each game's product is the one-game ``(G', n) @ (n, 5)`` of its own rows: numpy's matmul
     hands a stack to BLAS one matrix at a time, with the same shapes and strides, so a game's
     numbers do not depend on the batch."""
+    if len(tables) == 1:  # every ghost moves by one model: no rows to pick
+        one: np.ndarray = 1.0 + np.ascontiguousarray(beliefs) @ tables[0][0].after_move[
+            cells].swapaxes(-1, -2)
+        return one
     costs = np.zeros((*beliefs.shape[:-1], cells.shape[-1]))
     for table, rows in tables:
-        costs[..., rows, :] = 1.0 + beliefs[..., rows, :] @ np.swapaxes(
-            table.after_move[cells], -1, -2)
+        costs[..., rows, :] = 1.0 + beliefs[..., rows, :] @ table.after_move[cells].swapaxes(
+            -1, -2)
     return costs
 
 
@@ -90,10 +94,13 @@ def lookahead_costs(board: Board, tables: Sequence[tuple[Transition, np.ndarray]
     ahead = np.array(beliefs, dtype=np.float64)
     for table, rows in tables:
         for _ in range(horizon):
-            ahead[..., rows, :] = table.elapse(ahead[..., rows, :])
+            if len(tables) == 1:  # a step is row by row: the same numbers as by rows
+                ahead = table.elapse(ahead)
+            else:
+                ahead[..., rows, :] = table.elapse(ahead[..., rows, :])
     maze = board.maze_rows(cells.ravel()).reshape(*cells.shape, board.n).astype(np.float64)
     maze[maze < 0] = UNREACHABLE  # -1 across regions
-    costs: np.ndarray = ahead @ np.swapaxes(maze, -1, -2)
+    costs: np.ndarray = ahead @ maze.swapaxes(-1, -2)
     return costs
 
 
@@ -262,19 +269,22 @@ def information_gain(board: Board, sensor_table: np.ndarray, entropy_by_distance
     reading = beliefs[..., None, :, :] @ sensor_table[dist]  # (..., 5, G, R): P(reading)
     with np.errstate(divide="ignore", invalid="ignore"):
         h_reading = -np.where(reading > 0, reading * np.log(reading), 0.0).sum(axis=-1)
-    gain: np.ndarray = np.swapaxes(h_reading, -1, -2) - beliefs @ np.swapaxes(
-        entropy_by_distance[dist], -1, -2)
+    gain: np.ndarray = h_reading.swapaxes(-1, -2) - beliefs @ entropy_by_distance[
+        dist].swapaxes(-1, -2)
     return gain
 
 
 #: The slot of a game played alone.
 _SLOT_0 = np.zeros(1, dtype=np.intp)
+_EVERY_GAME = [slice(None)]
 #: The most memory a batch's temporaries take at once: beyond, the games go a chunk at a time.
 CHUNK_BYTES = 32 * 1024 * 1024
 
 
 def _chunks(count: int, game_bytes: int) -> list[slice]:
     """Slices of ``count`` games, each within :data:`CHUNK_BYTES` at ``game_bytes`` a game."""
+    if count * game_bytes <= CHUNK_BYTES:
+        return _EVERY_GAME
     step = max(1, CHUNK_BYTES // max(game_bytes, 1))
     return [slice(i, i + step) for i in range(0, count, step)]
 
@@ -324,6 +334,9 @@ class PlannerAgent(Agent):
         self._points: list[tuple[np.ndarray, np.ndarray]] | None = None  # built when read
         groups = model_groups(self.ghost_models)
         self._motion = [(model.table(board), rows) for model, rows in groups]
+        self._group_of = np.zeros(len(self.ghost_models), dtype=np.intp)  # each ghost's group
+        for i, (_, rows) in enumerate(groups):
+            self._group_of[rows] = i
         self._sensor_table = world.sensor.table(board)
         self._entropy = reading_entropy(self._sensor_table)
         self._pursuit: list[tuple[Pursuit, np.ndarray]] = []
@@ -361,15 +374,15 @@ class PlannerAgent(Agent):
         of its row and its slot's target alone: every sum is the one-game sum. ``points``
         (B, G): the beliefs are point masses on these cells (-1: captured), whose
         predictions a tour reads from a table (:func:`point_predictions`)."""
-        moves = np.zeros(pacman.shape[0], dtype=np.int64)
         living: np.ndarray = np.asarray(beliefs.any(axis=-1))  # (B, G)
-        playing = np.flatnonzero(living.any(axis=1))
-        if playing.size < moves.size:
-            pacman, beliefs, living, slots = (pacman[playing], beliefs[playing],
-                                              living[playing], slots[playing])
-            points = None if points is None else points[playing]
+        left = living.any(axis=1)
+        if left.all():
+            return self._moves(pacman, beliefs, living, slots, points)
+        moves = np.zeros(pacman.shape[0], dtype=np.int64)
+        playing = np.flatnonzero(left)
         if playing.size:
-            moves[playing] = self._moves(pacman, beliefs, living, slots, points)
+            moves[playing] = self._moves(pacman[playing], beliefs[playing], living[playing],
+                                         slots[playing], None if points is None else points[playing])
         return moves
 
     def _moves(self, pacman: np.ndarray, beliefs: np.ndarray, living: np.ndarray,
@@ -387,11 +400,10 @@ class PlannerAgent(Agent):
                 target[touring] = self._tour_targets(
                     quickest[touring], living[touring], beliefs[touring], slots[touring],
                     None if points is None else points[touring])
-        # Ties go towards the others: the living ghosts' costs summed in ghost order, as
-        # first[living].sum(axis=0) sums a game's (a captured ghost adds an exact 0).
-        others = np.where(living[:, 0, None], first[:, 0], 0.0)
-        for g in range(1, first.shape[1]):
-            others = others + np.where(living[:, g, None], first[:, g], 0.0)
+        # Ties go towards the others: the living ghosts' costs summed in ghost order (numpy
+        # adds a middle axis's rows in order, as it adds first[living]'s for one game; a
+        # captured ghost adds an exact 0; a test holds both).
+        others = np.where(living[:, :, None], first, 0.0).sum(axis=1)
         score = first[games, target] + TIE_BREAK * others
         if self.info and self._pursuit:  # small boards: the (5, n, readings) table fits
             score = score - self.info * self._gain(cells, beliefs, target)
@@ -434,10 +446,14 @@ class PlannerAgent(Agent):
         """(B, 5) what the next reading on each move's cell tells about each game's target,
         with its belief pushed to when the reading is taken."""
         ahead = beliefs[np.arange(target.size), target]  # (B, n)
-        for table, rows in self._motion:
-            mine = np.flatnonzero(np.isin(target, rows))
-            if mine.size:
-                ahead[mine] = table.elapse(ahead[mine])
+        if len(self._motion) == 1:
+            ahead = self._motion[0][0].elapse(ahead)
+        else:
+            group = self._group_of[target]
+            for i, (table, _) in enumerate(self._motion):
+                mine = np.flatnonzero(group == i)
+                if mine.size:
+                    ahead[mine] = table.elapse(ahead[mine])
         gain = np.empty(cells.shape)
         n, readings = self.board.n, int(self._sensor_table.shape[-1])
         for part in _chunks(len(gain), cells[0].size * (n * readings + 2 * n) * 8):
