@@ -313,6 +313,9 @@ class PlannerAgent(Agent):
     but cost a hunter with beliefs ~6 points there (without the information term, 200 games),
     so it is off here. On boards too big for the ``n x n`` pursuit table it plans as
     :class:`LookaheadAgent` does (without the information term).
+
+    It moves a batch of games at once (:meth:`act_batch`, :meth:`plan_batch`), keeping each
+    game's tour target by slot; its one-game move is the batch of one.
     """
 
     name = "planner"
