@@ -305,7 +305,7 @@ class PlannerAgent(Agent):
     cell were revealed right after it, so it never moves to learn; each move's cost is
     therefore lowered by ``info`` moves per nat of information its next reading is expected
     to give about that ghost (:func:`information_gain`; ``info=5``, measured best of 0.5-50
-    on smallHunt and bigHunt on the tuning seeds 0-999, never on the seeds the README reports:
+    on smallHunt and bigHunt on the tuning seeds 0-999, never on the seeds docs/agents.md reports:
     :mod:`ghostbusters.experiments.seeds`). Ties go towards the other ghosts.
 
     With ``tour=1`` the ghost to chase is the first of the best order of catching them all
