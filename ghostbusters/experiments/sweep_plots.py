@@ -29,13 +29,19 @@ import numpy as np
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
-from ghostbusters.experiments.plots import COLOURS, DPI, FIGSIZE, STYLE, PlotsUnavailableError
+from ghostbusters.experiments.plots import (
+    COLOURS,
+    DPI,
+    FIGSIZE,
+    FORMATS,
+    STYLE,
+    PlotsUnavailableError,
+)
 from ghostbusters.experiments.sweep import Pooled, pooled
 from ghostbusters.experiments.sweep_grid import Sweep
 from ghostbusters.inference.spec import ModuleSpec
 
 NAMES = ("score_vs_particles", "time_vs_particles", "agents")
-FORMATS = ("png", "svg", "pdf")
 
 
 def _particles(spec: str) -> tuple[str, int | None]:
