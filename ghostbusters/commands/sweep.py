@@ -143,7 +143,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "cell, failures.csv and summary.csv (win rate, score and moves with 95% "
                     "intervals) to --out. A cell's results depend on its settings and seeds "
                     "alone, never on the executor, the workers or the order.")
-    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (see README: Sweeps)")
+    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (see docs/sweeps.md)")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="the folder of results")
     p.add_argument("--resume", action="store_true",
                    help="keep the cells already in --out (a sweep stopped at any moment) and "
