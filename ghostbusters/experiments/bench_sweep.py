@@ -30,6 +30,7 @@ from pathlib import Path
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.bench import benchmark
+from ghostbusters.files import write_text
 
 #: Tiny cells: the executor's own cost per cell dominates.
 TINY = """\
@@ -64,7 +65,7 @@ def sweep_cost(grid: str, cells: int, options: tuple[str, ...]) -> tuple[float, 
     on ``grid`` with ``cells`` cells."""
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "sweep.toml"
-        path.write_text(grid.format(count=cells))
+        write_text(path, grid.format(count=cells))
         cmd = [sys.executable, "-m", "ghostbusters", "sweep", str(path), "--out",
                str(Path(folder) / "out"), "--quiet", *options]
         cpu = _children_cpu()
