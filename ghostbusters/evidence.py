@@ -54,8 +54,11 @@ NO_READING = -1
 
 class Evidence:
     """One turn's evidence (see the module docstring). Immutable; every array it hands out
-    (readings, captured, likelihoods, the reset belief) is frozen: a view of immutable memory
-    that no module can make writeable again (:mod:`ghostbusters.tables`).
+    (readings, captured, likelihoods, the reset belief) is read-only. A *sealed* evidence's
+    arrays are frozen: views of immutable memory that no module can make writeable again
+    (:mod:`ghostbusters.tables`). Every constructor seals, but the game's own turn (the
+    package's modules read it as it is, no copy a turn); the guard hands a plug-in
+    :meth:`sealed`, so what a plug-in writes reaches no other module.
 
     Attributes
     ----------
@@ -99,7 +102,7 @@ class Evidence:
             int(np.count_nonzero(readings == NO_READING)) - int(np.count_nonzero(captured)))
         self._set((board, sensor, int(turn), pacman, sensed_at, readings, captured,
                    tuple(int(c) for c in ruled_out_before), tuple(int(c) for c in ruled_out),
-                   any_captured, unread))
+                   any_captured, unread, True))
 
     def _set(self, fields: tuple[Any, ...]) -> None:
         store = object.__setattr__
@@ -165,14 +168,34 @@ class Evidence:
     def _unread(self) -> int:
         return self._f[10]  # type: ignore[no-any-return]
 
+    @property
+    def is_sealed(self) -> bool:
+        """Whether every array it hands out is frozen (see the class docstring)."""
+        return self._f[11]  # type: ignore[no-any-return]
+
+    def sealed(self) -> Evidence:
+        """This evidence with every array frozen: itself when it already is, else a copy
+        (its likelihoods and reset belief, if computed, copied too: the same numbers)."""
+        if self.is_sealed:
+            return self
+        f = self._f
+        ev = object.__new__(type(self))
+        ev._set((*f[:5], frozen_copy(f[5]), frozen_copy(f[6]), *f[7:11], True))
+        for name in ("_like", "_uniform"):
+            cached = object.__getattribute__(self, name)
+            if cached is not None:
+                object.__setattr__(ev, name, frozen_copy(cached))
+        return ev
+
     # -- the rules -------------------------------------------------------------------------
     @classmethod
     def hunt(cls, board: Board, sensor: Sensor, turn: int, pacman: int, readings: Any,
-             captured: Any, any_captured: bool | None = None) -> Evidence:
+             captured: Any, any_captured: bool | None = None, sealed: bool = True) -> Evidence:
         """A turn of the hunt: readings on Pacman's cell, one per living ghost (a captured
         ghost's entry is ignored); no living ghost there, before the move (from turn 1 on:
         there was a move) or now. ``any_captured`` may say ``captured.any()`` (the game
-        knows it)."""
+        knows it). ``sealed=False`` (the game's own turn) takes ``readings`` and ``captured``
+        as they are, read-only arrays the caller never writes again, without a copy."""
         captured = np.asarray(captured, dtype=np.bool_)
         readings = np.asarray(readings, dtype=np.int64)
         if any_captured is None:
@@ -181,14 +204,14 @@ class Evidence:
             raise ValueError(f"{readings.shape} readings for {captured.shape} ghosts")
         if any_captured and (readings[captured] != NO_READING).any():
             readings = np.where(captured, NO_READING, readings)
-        # Copied into immutable memory: no module can make them writeable again (a copy of a
-        # few numbers, as cheap as marking the caller's own array read-only).
-        readings, captured = frozen_copy(readings), frozen_copy(captured)
+            readings.setflags(write=False)
+        if sealed:  # copied into immutable memory: no module can make them writeable again
+            readings, captured = frozen_copy(readings), frozen_copy(captured)
         pacman = int(pacman)
         ev = object.__new__(cls)
         ev._set((board, sensor, int(turn), pacman, pacman, readings, captured,
                  (pacman,) if turn > 0 else (), (pacman,),
-                 any_captured, 0))  # every living ghost is read in the hunt
+                 any_captured, 0, sealed))  # every living ghost is read in the hunt
         return ev
 
     @classmethod
@@ -252,7 +275,7 @@ class Evidence:
                 like[~read] = 1.0
             rule_out(like[None], (self.ruled_out,),
                      self.captured[None] if self.any_captured else None)
-            like = frozen_copy(like)  # shared by every module of the turn: none may write it
+            like = _shared(like, self.is_sealed)  # every module of the turn reads it
             object.__setattr__(self, "_like", like)
             return like
         return self._like
@@ -303,8 +326,8 @@ class Evidence:
         """(n,) the reset belief for impossible evidence: uniform over the cells not ruled out
         (read-only)."""
         if self._uniform is None:
-            out = frozen_copy(reset_belief(self.board.n,
-                                           np.array([self.ruled_out], dtype=np.int64))[0])
+            out = _shared(reset_belief(self.board.n, np.array([self.ruled_out], dtype=np.int64))[0],
+                          self.is_sealed)
             object.__setattr__(self, "_uniform", out)
             return out
         return self._uniform
@@ -503,6 +526,15 @@ class BustTurns:
             return Evidence.busted(self.board, self.sensor, turn, int(self.busted_at[b]),
                                    captured)
         return Evidence.passage(self.board, self.sensor, turn, captured)
+
+
+def _shared(a: np.ndarray, sealed: bool) -> np.ndarray:
+    """A fresh array an evidence hands out: frozen when the evidence is sealed, else made
+    read-only (the package's own modules do not write what they read)."""
+    if sealed:
+        return frozen_copy(a)
+    a.setflags(write=False)
+    return a
 
 
 def _fill(out: np.ndarray, value: float) -> np.ndarray:

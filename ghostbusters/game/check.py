@@ -150,9 +150,11 @@ class _Runner(ModuleWrapper):
         self.call("initialize", functools.partial(super().initialize, world, rng), None)
 
     def observe(self, evidence: Evidence) -> None:
+        evidence = evidence.sealed()  # the module may not write the game's evidence
         self.call("observe", functools.partial(super().observe, evidence), evidence)
 
     def elapse(self, evidence: Evidence) -> None:
+        evidence = evidence.sealed()
         self.call("elapse", functools.partial(super().elapse, evidence), evidence)
 
 

@@ -129,11 +129,14 @@ class Hunts:
         self._starts = np.array(board.ghost_starts[:g], dtype=np.int64)
         self.pacman = np.full(b, board.pacman_start, dtype=np.int64)
         self.ghosts = np.tile(self._starts, (b, 1))
-        self.score = np.zeros(b, dtype=np.int64)
+        # The turn and the score as of ``_pending`` turns ago: the numpy turn adds the turns'
+        # cost when they are read (one game reads them as numbers: no array op a turn).
+        self._score = np.zeros(b, dtype=np.int64)
+        self._turn = np.zeros(b, dtype=np.int64)
+        self._pending = 0
         self.gained = np.zeros(b, dtype=np.int64)  # the score each game made in the last turn
         self._turn_cost = np.full(b, -TURN_COST, dtype=np.int64)
         self._turn_cost.flags.writeable = False  # ``gained`` of a turn without a capture
-        self.turn = np.zeros(b, dtype=np.int64)
         self.readings = np.full((b, g), self.no_reading, dtype=np.int64)
         self.caught_by_pacman = np.zeros((b, g), dtype=bool)
         self.caught_by_ghosts = np.zeros((b, g), dtype=bool)
@@ -146,6 +149,31 @@ class Hunts:
     @property
     def num_ghosts(self) -> int:
         return int(self.ghosts.shape[1])
+
+    @property
+    def turn(self) -> np.ndarray:
+        """(B,) the number of moves each game has made."""
+        self._settle()
+        return self._turn
+
+    @property
+    def score(self) -> np.ndarray:
+        """(B,) each game's score so far."""
+        self._settle()
+        return self._score
+
+    def counters(self, b: int) -> tuple[int, int]:
+        """Game ``b``'s turn and score as Python numbers (read without an array op)."""
+        p = self._pending
+        return self._turn.item(b) + p, self._score.item(b) - TURN_COST * p
+
+    def _settle(self) -> None:
+        """Add the turns made since the counters were last brought up to date."""
+        p = self._pending
+        if p:
+            self._pending = 0
+            self._turn += p
+            self._score -= TURN_COST * p
 
     def use(self, world: World) -> None:
         """Play in ``world`` (the same board and ghosts) from the next turn on: the models,
@@ -192,8 +220,9 @@ class Hunts:
             self.uniforms.restart(b, rng)
         self.pacman[rows] = self.board.pacman_start
         self.ghosts[rows] = self._starts
-        self.turn[rows] = 0
-        self.score[rows] = 0
+        self._settle()
+        self._turn[rows] = 0
+        self._score[rows] = 0
         self._living_groups = None
         self.caught_by_pacman[rows] = False
         self.caught_by_ghosts[rows] = False
@@ -207,9 +236,12 @@ class Hunts:
         if self._compiled is not None:
             self._compiled_turn(np.asarray(moves))
             return
-        target = self._moves_flat.take(self.pacman * 5 + moves)
-        self.pacman = target if legal else np.where(target >= 0, target, self.pacman)
-        self.turn += 1
+        if legal and self.size == 1 and isinstance(moves, int):  # one game's move: numbers
+            self.pacman[0] = self._moves_flat.item(self.pacman.item(0) * 5 + moves)
+        else:
+            target = self._moves_flat.take(self.pacman * 5 + moves)
+            self.pacman = target if legal else np.where(target >= 0, target, self.pacman)
+        self._pending += 1  # the turn and its cost (``_settle``); captures score at once
         self.gained = self._turn_cost  # read-only: a capture makes a new array
         self.any_caught = False
         # Pacman's cell against each game's row of ghosts (one game: a number, no broadcast).
@@ -217,7 +249,6 @@ class Hunts:
         self.caught_by_pacman = self._capture(at)
         self._move_ghosts()
         self.caught_by_ghosts = self._capture(at)
-        self.score += self.gained
         self._sense()
 
     @property
@@ -240,7 +271,9 @@ class Hunts:
         hit: np.ndarray = self.ghosts == pacman
         if np.count_nonzero(hit):
             self.ghosts[hit] = -1
-            self.gained = self.gained + CAPTURE_POINTS * hit.sum(axis=1)
+            points = CAPTURE_POINTS * hit.sum(axis=1)
+            self.gained = self.gained + points
+            self._score += points
             self.any_caught = True
             self._living_groups = None
         return hit
@@ -361,10 +394,11 @@ class Hunts:
             moves = np.ascontiguousarray(np.broadcast_to(moves, self.pacman.shape), dtype=np.int64)
         if not self.gained.flags.writeable:  # the kernel writes each game's score change
             self.gained = self.gained.copy()
+        self._settle()  # the kernel adds each turn to the counters itself
         caught = kernels.hunt_step(self.pacman, self.ghosts, moves,
                           self._neighbours, buf.buffer, buf.cursor, move_cdf, succ, sensor_cdf,
-                          self._readers.lo, self._xy, self.no_reading, self.readings, self.turn,
-                          self.score, self.gained, self.caught_by_pacman, self.caught_by_ghosts,
+                          self._readers.lo, self._xy, self.no_reading, self.readings, self._turn,
+                          self._score, self.gained, self.caught_by_pacman, self.caught_by_ghosts,
                           CAPTURE_POINTS, TURN_COST)
         self.any_caught = caught > 0
 
@@ -388,7 +422,8 @@ class Game:
         self._neighbours = world.board.neighbours
         self._max_moves = world.max_moves
         self._ghosts = self.hunts.ghosts[0]  # the batch's row (its array is never replaced)
-        self._nobody = np.zeros(world.num_ghosts, dtype=bool)  # read-only once evidence has it
+        self._nobody = np.zeros(world.num_ghosts, dtype=bool)
+        self._nobody.setflags(write=False)  # the evidence's captured mask until a capture
         self._captured = self._nobody
         self._living = world.num_ghosts
         self._read_state()
@@ -398,7 +433,8 @@ class Game:
         """Pacman's cell, the turn and the score as Python numbers, read once a turn from the
         batch (the callers read them many times)."""
         h = self.hunts
-        self.pacman, self.turn, self.score = h.pacman.item(0), h.turn.item(0), h.score.item(0)
+        self.pacman = h.pacman.item(0)
+        self.turn, self.score = h.counters(0)
 
     def change_world(self, world: World) -> None:
         """From the next turn on, play in ``world`` (the same board and ghosts): the ghosts move
@@ -434,11 +470,14 @@ class Game:
         return self._living == 0 or self.turn >= self._max_moves
 
     def _evidence(self) -> Evidence:
-        """The turn's evidence, from the batch's arrays (the evidence keeps frozen copies)."""
+        """The turn's evidence: the batch's readings (a new array every turn) and the captured
+        mask, as they are (read-only, never written again: the guard seals a plug-in's copy)."""
         h = self.hunts
+        readings = h.readings[0]
+        readings.setflags(write=False)
         any_captured = self._captured is not self._nobody
         return Evidence.hunt(self.board, h.world.sensor, self.turn, self.pacman,
-                             h.readings[0], self._captured, any_captured=any_captured)
+                             readings, self._captured, any_captured=any_captured, sealed=False)
 
     def step(self, move: int) -> list[int]:
         """Play one turn with Pacman's ``move``; returns the ghosts captured in it.
@@ -457,6 +496,7 @@ class Game:
             caught = (np.flatnonzero(h.caught_by_pacman[0]).tolist()
                       + np.flatnonzero(h.caught_by_ghosts[0]).tolist())
             self._captured = h.ghosts[0] < 0
+            self._captured.setflags(write=False)
             self._living -= len(caught)
         self.evidence = self._evidence()
         return caught

@@ -22,8 +22,10 @@ to 1 within :data:`SUM_TOLERANCE`; a captured ghost's row is all zeros once an `
 has been told of the capture (between ``elapse`` and ``observe`` it may still be the
 prediction); after an ``observe``, no probability on a cell the evidence rules out.
 
-What the module is handed cannot be changed either: the evidence's arrays and the board's
-tables are frozen (:mod:`ghostbusters.tables`), the world is sealed. This is a guard against
+What the module is handed cannot be changed either: the evidence is sealed (its arrays frozen,
+:meth:`Evidence.sealed <ghostbusters.evidence.Evidence.sealed>`: a copy of the game's own,
+which the package's modules read as it is), the board's tables are frozen
+(:mod:`ghostbusters.tables`), the world is sealed. This is a guard against
 mistakes and casual tampering, not a sandbox: code in the process can reach anything (``gc``,
 ``ctypes``); the grader runs untrusted code in its own sandbox (:mod:`ghostbusters.grading`).
 """
@@ -389,6 +391,7 @@ class Guarded(ModuleWrapper):
         self.spec = spec if spec is not None else self.name
         self.step_timeout = step_timeout
         self._evidence: Evidence | None = None
+        self._given: Evidence | None = None  # the evidence ``_evidence`` is the sealed copy of
         self._observed = False
         self._checked: np.ndarray | None = None
         self._seal: WorldSeal | None = None
@@ -412,17 +415,26 @@ class Guarded(ModuleWrapper):
         raise error from None
 
     def initialize(self, world: World, rng: np.random.Generator) -> None:
-        self._evidence, self._observed, self._checked = None, False, None
+        self._evidence, self._given, self._observed, self._checked = None, None, False, None
         self._seal = WorldSeal(world)
         self._call("initialize", functools.partial(super().initialize, world, rng))
 
+    def _sealed_copy(self, evidence: Evidence) -> Evidence:
+        """The sealed copy of ``evidence`` the module is handed (one per turn: elapse and
+        observe see the same object, as the package's modules do)."""
+        if evidence is not self._given or self._evidence is None:
+            self._given, self._evidence = evidence, evidence.sealed()
+        return self._evidence
+
     def elapse(self, evidence: Evidence) -> None:
-        self._evidence, self._observed, self._checked = evidence, False, None
-        self._call("elapse", functools.partial(super().elapse, evidence))
+        sealed = self._sealed_copy(evidence)
+        self._observed, self._checked = False, None
+        self._call("elapse", functools.partial(super().elapse, sealed))
 
     def observe(self, evidence: Evidence) -> None:
-        self._evidence, self._observed, self._checked = evidence, True, None
-        self._call("observe", functools.partial(super().observe, evidence))
+        sealed = self._sealed_copy(evidence)
+        self._observed, self._checked = True, None
+        self._call("observe", functools.partial(super().observe, sealed))
 
     @property
     def beliefs(self) -> np.ndarray:
