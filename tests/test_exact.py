@@ -15,7 +15,7 @@ from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, play_game
 from ghostbusters.inference.base import PerGhost
-from ghostbusters.inference.exact import ExactInference
+from ghostbusters.inference.exact import ExactFilter, ExactInference
 from ghostbusters.inference.guard import Guarded
 from ghostbusters.inference.spec import INFERENCE, make_inference
 from ghostbusters.models.ghosts import make_ghost_model
@@ -143,6 +143,20 @@ class _CheckBeliefs(Listener):
         assert np.isfinite(event.beliefs).all() and (event.beliefs >= 0).all()
         assert (event.beliefs[:, event.evidence.pacman] == 0).all()
         self.turns += 1
+
+
+def test_the_filter_on_zero_rows_changes_nothing_and_counts_no_reset():
+    world = World.from_spec("smallHunt", "random", "sonar", num_ghosts=2)
+    f = ExactFilter(world, 3)
+    f.elapse([[world.n]] * 3, None, lambda games: np.zeros((len(games), world.n)))
+    before = f.padded.copy()
+    none = np.zeros(0, dtype=np.int64)
+    assert f.elapse(np.zeros((0, 1), dtype=np.int64), None, lambda games: None, none) == 0
+    assert f.observe(np.ones((0, 2, world.n)), None, lambda games: None, none) == 0
+    assert f.padded.tobytes() == before.tobytes() and f.resets.tolist() == [0, 0, 0]
+    empty = ExactFilter(world, 0)  # a batch of none
+    assert empty.elapse(np.zeros((0, 1), dtype=np.int64), None, lambda games: None) == 0
+    assert empty.observe(np.ones((0, 2, world.n)), None, lambda games: None) == 0
 
 
 def test_beliefs_stay_normalised_over_a_long_game():

@@ -138,6 +138,8 @@ class ExactFilter:
         cells ((b, k), ``n`` for none) get probability 0, then every row moves by its ghost's
         table and is normalised. Returns the resets."""
         padded = self.padded if rows is None else self.padded[rows]
+        if not padded.shape[0]:  # no game to move (a batch of none, or no row chosen)
+            return 0
         seen = self._captures(captured, rows)
         beliefs = padded[..., : self.n]
         if rows is not None and seen is not None:
@@ -157,6 +159,8 @@ class ExactFilter:
                 rows: np.ndarray | None = None) -> int:
         """The evidence of the games ``rows`` (all when None): multiply by ``likelihoods``
         ((b, G, n), a zero row for a captured ghost) and normalise. Returns the resets."""
+        if not likelihoods.shape[0]:  # no game to observe
+            return 0
         seen = self._captures(captured, rows)
         if rows is None:
             self.beliefs *= likelihoods
