@@ -8,7 +8,9 @@ The map of this module
   ``probe="likely"`` (the baseline) probes the most likely ghost cell. Both bust the most
   likely cell once some ghost is there with probability at least ``bust_at``.
   ``suggest_batch(beliefs)`` is the same advice for the rows of a batch of games
-  (``compare --bust``); ``suggest`` is its batch of one.
+  (``compare --bust``); ``suggest`` is its batch of one. ``follow`` is "follow the advice to
+  the end" for the rows of a batch (:func:`~ghostbusters.game.bust_batch.play_busts`);
+  ``play(game)`` is its batch of one.
 - :func:`ghost_here` -- ``P(at least one living ghost on cell c)`` for every cell.
 - :func:`probe_information` -- the expected information (nats) of a probe at every cell,
   for a batch of games' beliefs.
@@ -26,7 +28,8 @@ cell).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -150,14 +153,37 @@ class BustAdvisor:
             cells[b] = candidates[int(np.argmax(gain[0]))]
         return bust, cells
 
-    def play(self, game: BustGame, max_actions: int = 2000) -> bool:
-        """Follow the advice until every ghost is busted (True) or ``max_actions`` run out."""
+    def follow(self, rows: np.ndarray, beliefs: Callable[[np.ndarray], np.ndarray],
+               probe: Callable[[np.ndarray, np.ndarray], object],
+               bust: Callable[[np.ndarray, np.ndarray], object],
+               won: Callable[[np.ndarray], np.ndarray], max_actions: int,
+               seconds: np.ndarray | None = None) -> None:
+        """The games ``rows`` of a batch follow the advice until each is won or has taken
+        ``max_actions`` actions (probes and busts). Each action step asks ``beliefs(active)``
+        ((m, G, n), the tables started for their board), then ``probe(rows, cells)`` for the
+        rows that probe and ``bust(rows, cells)`` for those that bust; ``won(rows)`` says which
+        are over. ``seconds`` (by row) adds each row's share of each step's time."""
+        active = rows
         for _ in range(max_actions):
-            if game.over:
-                return True
-            action, cell = self.suggest(game)
-            if action == "bust":
-                game.bust(cell)
-            else:
-                game.probe(cell)
+            active = active[~won(active)]
+            if not active.size:
+                break
+            start = time.perf_counter()
+            busting, cells = self.suggest_batch(beliefs(active))
+            if not busting.all():  # a probe: a time step, then the readings
+                probe(active[~busting], cells[~busting])
+            if busting.any():
+                bust(active[busting], cells[busting])
+            if seconds is not None:
+                seconds[active] += (time.perf_counter() - start) / active.size
+
+    def play(self, game: BustGame, max_actions: int = 2000) -> bool:
+        """Follow the advice until every ghost is busted (True) or ``max_actions`` run out:
+        :meth:`follow` on the batch of one."""
+        if game is not self._game:
+            self._start(game)
+        self.follow(np.zeros(1, dtype=np.int64), lambda rows: game.beliefs[None],
+                    lambda rows, cells: game.probe(int(cells[0])),
+                    lambda rows, cells: game.bust(int(cells[0])),
+                    lambda rows: np.array([game.over]), max_actions)
         return game.over

@@ -11,7 +11,9 @@
 Why the results do not depend on the batch
 ------------------------------------------
 Game ``k`` is the :class:`~ghostbusters.game.bust.BustGame` of ``seeds[k]`` followed by
-:meth:`BustAdvisor.play <ghostbusters.game.bust_advisor.BustAdvisor.play>`: it draws from
+:meth:`BustAdvisor.play <ghostbusters.game.bust_advisor.BustAdvisor.play>` (both are
+:meth:`BustAdvisor.follow <ghostbusters.game.bust_advisor.BustAdvisor.follow>`, the game
+alone its batch of one): it draws from
 the same streams (:func:`~ghostbusters.game.rules.streams`), its rules are the same
 :class:`Busts` steps (the one game is their batch of one), and the advice and the exact
 filter are the per-game ones over rows. At each step the games still playing split by their
@@ -21,7 +23,6 @@ actions, takes no more rows.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -117,21 +118,16 @@ def play_busts(world: World, make_inference: Callable[[], InferenceModule], advi
     beliefs.elapse(rows, busts.time_step(rows))  # the first time step (as a new game's)
     advisor.start_batch(world.board, world.ghost_models, world.sensor)
     seconds = np.zeros(size)
-    active = rows
-    for _ in range(max_actions):
-        active = active[~busts.won[active]]
-        if not active.size:
-            break
-        start = time.perf_counter()
-        bust, cells = advisor.suggest_batch(beliefs.beliefs(active))
-        probing, at = active[~bust], cells[~bust]
-        if probing.size:  # a probe: a time step, then the readings
-            beliefs.elapse(probing, busts.time_step(probing))
-            beliefs.observe(probing, busts.read(probing, at))
-        if bust.any():
-            busting = active[bust]
-            beliefs.observe(busting, busts.bust(busting, cells[bust])[1])
-        seconds[active] += (time.perf_counter() - start) / active.size
+
+    def probe(probing: np.ndarray, at: np.ndarray) -> None:  # a time step, then the readings
+        beliefs.elapse(probing, busts.time_step(probing))
+        beliefs.observe(probing, busts.read(probing, at))
+
+    def bust(busting: np.ndarray, at: np.ndarray) -> None:
+        beliefs.observe(busting, busts.bust(busting, at)[1])
+
+    advisor.follow(rows, beliefs.beliefs, probe, bust, lambda active: busts.won[active],
+                   max_actions, seconds)
     won = busts.won
     caught = (busts.ghosts < 0).sum(axis=1)
     return [BustResult(bool(won[b]), int(busts.readings_taken[b]), int(busts.wrong_busts[b]),
