@@ -15,7 +15,8 @@ The map of this module
   record's JSON: what caps the bytes read), :func:`analysis_bytes` (a replay's beliefs,
   smoothing and Viterbi, and the evidence it keeps), :func:`workers_bytes` (worker processes),
   :func:`compare_bytes` (a comparison's per-game results), :func:`run_game_bytes` (one game of
-  ``run``'s batch). A comparison is its modules' estimates once per worker process.
+  ``run``'s batch), :func:`advisor_bytes` (the bust advisor's per-board table). A comparison
+  is its modules' estimates once per worker process.
 - :data:`PROCESS_BYTES` -- what the process holds before any work (the interpreter, numpy,
   the package): the commands add it to their estimates, so that the budget bounds the peak
   resident memory of the whole process; :data:`WORKER_BYTES` per worker process and
@@ -209,6 +210,14 @@ def compare_bytes(games: int, modules: int, turns: int, ghosts: int) -> int:
     record (the seeds' list and the workers' futures included)."""
     per_game = modules * (COMPARE_GAME_BYTES + COMPARE_SAMPLE_BYTES * (turns + 1) * max(ghosts, 1))
     return int(min(float(games) * per_game, 1e30))
+
+
+def advisor_bytes(rows: int, cells: int, readings: int) -> int:
+    """The bust advisor's table for ``rows`` candidate probe cells (every cell on a board it
+    probes everywhere): each row's sensor table by distance to every cell ``(rows, cells,
+    readings)`` and its entropies ``(rows, cells)``, floats, and the ``int32`` distances they
+    are gathered by (32 + 8 + 4 MiB at 1,024 cells and 4 colours, measured)."""
+    return int(rows) * int(cells) * (8 * int(readings) + 8 + 4)
 
 
 def run_game_bytes(module_bytes: int, ghosts: int, cells: int) -> int:

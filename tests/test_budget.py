@@ -83,6 +83,27 @@ def test_workers_are_counted(capsys):
     assert budget.workers_bytes(1) == 0 and budget.workers_bytes(4) == 4 * budget.WORKER_BYTES
 
 
+def test_the_bust_advisors_table_is_counted(capsys):
+    """1,024 cells: the advisor's table is 44 MiB (its arrays' bytes), which a 64 MiB budget
+    leaves no room for beside the process (uncounted, the command ran)."""
+    import numpy as np
+
+    from ghostbusters.game.bust_advisor import BustAdvisor, advisor_rows
+    from ghostbusters.world import World
+
+    world = World.from_spec("open:32x32", "random", "colour", num_ghosts=1)
+    advisor = BustAdvisor()
+    advisor.start_batch(world.board, world.ghost_models, world.sensor)
+    n, readings = world.board.n, world.sensor.readings_on(world.board)
+    table = sum(a.nbytes for a in advisor._every) + n * n * np.dtype(np.int32).itemsize
+    assert budget.advisor_bytes(advisor_rows(n), n, readings) == table == 44 * 1024**2
+    assert advisor_rows(4096) == 512 and advisor_rows(100) == 100
+    code = main(["compare", "--bust", "-l", "open:32x32", "-n", "1", "--memory-budget", "64M"])
+    err = capsys.readouterr().err
+    assert code == 2 and "the advisor's tables" in err and "over --memory-budget 64.0 MiB" in err
+    assert budget.PROCESS_BYTES + table > 64 * 1024**2 > budget.PROCESS_BYTES + table // 4
+
+
 # -- recordings: streamed, the same bytes --------------------------------------------------------
 
 def _frames(kind: str, count: int = 12) -> list:

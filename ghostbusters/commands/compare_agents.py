@@ -136,10 +136,15 @@ def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
     world = world_from_args(args)
     if not world.sensor.labels:  # a probe reads colours (as in `play --mode bust`)
         world = dataclasses.replace(world, sensor=make_sensor("colour"))
+    from ghostbusters.game.bust_advisor import advisor_rows
+
+    n = world.board.n
+    advisor = workers * budget.advisor_bytes(advisor_rows(n), n, world.sensor.readings_on(world.board))
     check_inference_budget([inference], world.board, world.num_ghosts, {}, copies=workers,
                            extra=budget.compare_bytes(args.games, 2 * len(args.bust_at), 0,
-                                                      world.num_ghosts),
-                           extra_what=f" and the results of {args.games:,} games")
+                                                      world.num_ghosts) + advisor,
+                           extra_what=f", the advisor's tables and the results of {args.games:,} "
+                                      "games")
     out = Path(args.out) if args.out else None
     files = ("bust.csv", "bust.json")
     if out is not None:

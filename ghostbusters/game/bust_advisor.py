@@ -51,6 +51,13 @@ ALL_CELLS_LIMIT = 1024
 CANDIDATES = 512
 
 
+def advisor_rows(cells: int) -> int:
+    """The rows of the advisor's table on a board of ``cells``: a probe at every cell up to
+    :data:`ALL_CELLS_LIMIT`, else one game's :data:`CANDIDATES` at a time
+    (:func:`ghostbusters.budget.advisor_bytes` sizes it)."""
+    return cells if cells <= ALL_CELLS_LIMIT else min(CANDIDATES, cells)
+
+
 def ghost_here(beliefs: np.ndarray) -> np.ndarray:
     """(..., n) ``1 - prod_g (1 - b_g(c))``: the chance that some ghost is on each cell, for
     beliefs ``(..., G, n)``."""
@@ -110,7 +117,7 @@ class BustAdvisor:
         self._entropy = reading_entropy(self._table)
         self._board = board
         self._every: tuple[np.ndarray, np.ndarray] | None = None
-        if board.n <= ALL_CELLS_LIMIT:
+        if advisor_rows(board.n) == board.n:
             dist = distances(board, np.arange(board.n))
             self._every = (self._table[dist], self._entropy[dist].T)
 
