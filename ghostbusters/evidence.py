@@ -273,8 +273,7 @@ class Evidence:
                 like = self.sensor.likelihoods(board, np.where(read, self.readings, 0),
                                                self.sensed_at)
                 like[~read] = 1.0
-            rule_out(like[None], (self.ruled_out,),
-                     self.captured[None] if self.any_captured else None)
+            rule_out(like, (self.ruled_out,), self.captured if self.any_captured else None)
             like = _shared(like, self.is_sealed)  # every module of the turn reads it
             object.__setattr__(self, "_like", like)
             return like
@@ -383,12 +382,13 @@ def reset_belief(n: int, ruled_out: np.ndarray) -> np.ndarray:
 def rule_out(like: np.ndarray, cells: np.ndarray | Sequence[Sequence[int]],
              captured: np.ndarray | None) -> np.ndarray:
     """In place: likelihood 0 on the ruled-out ``cells`` ((B, k), ``n`` for none) of every
-    ghost of ``like`` ((B, G, n)), and on every cell of a ``captured`` ghost ((B, G))."""
+    ghost of ``like`` ((B, G, n); one game's may be (G, n), its ``captured`` (G,)), and on
+    every cell of a ``captured`` ghost ((B, G))."""
     n = like.shape[-1]
     if len(cells) == 1:  # one game (the common call): a cell or two, no index arrays
         for c in (cells[0].tolist() if isinstance(cells, np.ndarray) else cells[0]):
             if c < n:
-                like[0, :, c] = 0.0
+                like[..., c] = 0.0
     else:
         cells = np.asarray(cells)
         games = np.arange(cells.shape[0])

@@ -141,7 +141,7 @@ class ExactFilter:
         if not padded.shape[0]:  # no game to move (a batch of none, or no row chosen)
             return 0
         seen = self._captures(captured, rows)
-        beliefs = padded[..., : self.n]
+        beliefs = self.beliefs if rows is None else padded[..., : self.n]
         if rows is not None and seen is not None:
             beliefs[seen] = 0.0
         rule_out(padded, ruled_out_before, None)
@@ -157,9 +157,10 @@ class ExactFilter:
 
     def observe(self, likelihoods: np.ndarray, captured: np.ndarray | None, reset: Resets,
                 rows: np.ndarray | None = None) -> int:
-        """The evidence of the games ``rows`` (all when None): multiply by ``likelihoods``
-        ((b, G, n), a zero row for a captured ghost) and normalise. Returns the resets."""
-        if not likelihoods.shape[0]:  # no game to observe
+        """The evidence of the games ``rows`` (indices; all when None): multiply by
+        ``likelihoods`` ((b, G, n), a zero row for a captured ghost) and normalise. Returns
+        the resets."""
+        if not (self.size if rows is None else rows.size):  # no game to observe
             return 0
         seen = self._captures(captured, rows)
         if rows is None:
