@@ -9,8 +9,8 @@
 - :class:`JoinGate` -- wraps the app: a websocket (``/ws``) must carry the class's join code
   (``/ws?join=CODE``, as the student URL's page passes it on), else it is refused (HTTP 403)
   and the server logs one line; nothing else changes.
-- :func:`restart_sessions` -- every session starts the class's current game: its view is
-  rebuilt on the worker thread (keeping the page's size) and the new frame pushed to its page.
+- :func:`restart_sessions` -- every session starts the class's current game
+  (:meth:`~ghostbusters.web.app.Server.renew`: the new frame pushed to its page).
 
 A request's body is at most :data:`MAX_BODY` bytes of JSON ``{"setup": {...}, "seed": N|null}``;
 anything else is a 400 with one line, and the setup's values are checked by
@@ -57,39 +57,17 @@ class JoinGate:
         await self.app(scope, receive, send)
 
 
-def _rebuild(manager: Any, session: Any, setup: Any) -> tuple[dict[str, Any], Any]:
-    """On the worker thread: ``session``'s view rebuilt for ``setup``, at the page's size;
-    its state and frame's pixels."""
-    w, h = session.view.screen.get_size()
-    fresh = manager.create(session.token, session.name, setup)
-    session.view, session.setup = fresh.view, fresh.setup
-    if w >= 100 and h >= 100:
-        session.apply({"kind": "resize", "w": w, "h": h})
-    return session.resend()
-
-
 async def restart_sessions(server: Any) -> int:
-    """Every session plays the class's current game now (see the module docstring); how many."""
+    """Every session plays the class's current game now, through the server's own
+    :meth:`~ghostbusters.web.app.Server.renew` (the new frame pushed to its page); how many."""
     manager = server.manager
     count = 0
-    for session in list(manager.sessions.values()):
-        setup = manager.setup_for(session.token, session.name)  # on the event loop, as a join's
-
-        def work(session: Any = session, setup: Any = setup) -> tuple[dict[str, Any], Any]:
-            return _rebuild(manager, session, setup)
-
-        conn = session.connection
-        state: dict[str, Any] | None = None
+    for token, session in list(manager.sessions.items()):
+        setup = manager.setup_for(token, session.name)  # on the event loop, as a join's
         try:
-            if conn is not None and not conn.closed:
-                state = await conn.push(work)  # the page gets the new game's state and frame
-            else:
-                state = (await server.run(work))[0]  # a reload finds it
+            count += bool(await server.renew(token, setup))
         except Exception as exc:  # noqa: BLE001 - that page has gone; the others go on
             log.warning("class: a tab missed the next game: %s", type(exc).__name__)
-        count += 1
-        if state is not None:
-            manager.heard(session, state)
     return count
 
 
