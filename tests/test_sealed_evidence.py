@@ -119,3 +119,75 @@ def test_a_batchs_counters_are_its_games_turn_and_score(world):
             games[1], turns[1] = Game(world, np.random.default_rng(9)), 0
             assert hunts.counters(1) == (0, 0)
     assert any(g.score > 0 for g in games)  # captures were scored
+
+
+# -- agents: one that is not the package's own reads sealed views ----------------------------
+
+from ghostbusters.game.agents import GreedyAgent, acts_on_batches, built_in  # noqa: E402
+from ghostbusters.game.batch import play_games  # noqa: E402
+
+
+class _ScribblingAgent(GreedyAgent):
+    """Greedy's moves, after trying to rewrite what it was handed (a plug-in's mistake)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.refused = 0
+        self.tries = 0
+
+    def _scribble(self, *arrays: np.ndarray) -> None:
+        for a in arrays:
+            self.tries += 1
+            try:
+                a.setflags(write=True)
+                a[...] = 0
+            except ValueError:
+                self.refused += 1
+
+    def act(self, evidence, beliefs):
+        move = super().act(evidence, beliefs)  # greedy's choice on what it was shown
+        self._scribble(evidence.readings, evidence.captured, beliefs)
+        return move
+
+    def act_batch(self, pacman, beliefs, active=None):
+        moves = super().act_batch(pacman, beliefs, active)
+        self._scribble(pacman, beliefs)
+        return moves
+
+
+class _OneGameScribbler(_ScribblingAgent):
+    def act(self, evidence, beliefs):  # `act` rewritten below `act_batch`: plays game by game
+        return super().act(evidence, beliefs)
+
+
+def test_an_agent_from_outside_the_package_cannot_rewrite_what_others_read(world):
+    assert built_in(make_agent("greedy")) and not built_in(_ScribblingAgent())
+
+    def turns_of(agent):
+        seen = _Seen()
+        result = play_game(world, Hunter(ExactInference(), agent), seed=5, listeners=[seen])
+        return seen.turns, result
+
+    plain_turns, plain = turns_of(make_agent("greedy"))
+    scribbler = _ScribblingAgent()
+    turns, result = turns_of(scribbler)
+    assert scribbler.tries > 0 and scribbler.refused == scribbler.tries
+    assert turns == plain_turns and result == plain
+
+
+@pytest.mark.parametrize("agent_class", [_ScribblingAgent, _OneGameScribbler])
+def test_a_batch_of_games_is_the_same_with_an_agent_that_scribbles(world, agent_class):
+    def scores(make):
+        return [(r.score, r.moves, r.won)
+                for r in play_games(world, ExactInference, make, range(6), batch=3)]
+
+    made: list = []
+
+    def make():
+        made.append(agent_class())
+        return made[-1]
+
+    assert acts_on_batches(agent_class()) == (agent_class is _ScribblingAgent)
+    assert scores(make) == scores(lambda: make_agent("greedy"))
+    assert sum(a.tries for a in made) > 0
+    assert sum(a.refused for a in made) == sum(a.tries for a in made)

@@ -83,6 +83,11 @@ class TimedAgent(Agent):
         self.seconds = 0.0
         self.moves = 0
 
+    @property
+    def unwrapped(self) -> Agent:
+        """The agent timed (whose class decides what it may read: ``built_in``)."""
+        return self.inner
+
     def reset(self, world: World, rng: np.random.Generator) -> None:
         self.inner.reset(world, rng)
 

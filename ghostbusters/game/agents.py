@@ -12,6 +12,10 @@
   (``act_batch_with_truth`` for one that sees the truth) each turn, a game's move the one
   ``act`` would make for it. :func:`acts_on_batches` says whether an agent does (``greedy``,
   ``planner``, ``lookahead``, ``clairvoyant``); others play game by game.
+- :func:`built_in` -- whether an agent's class is the package's own. Any other agent (a
+  plug-in's, a subclass written outside) is handed :func:`sealed_view` s: sealed evidence and
+  frozen copies of the beliefs and of Pacman's cells, so that what it writes reaches no one
+  else (the rule :mod:`ghostbusters.inference.guard` keeps for inference modules).
 - :class:`GreedyAgent` -- the P4 hunter: chase the nearest most-likely ghost cell.
 - :class:`StopAgent`, :class:`RandomAgent` -- for tests and baselines.
 - The planners live in their own modules, registered here by name:
@@ -36,6 +40,7 @@ from ghostbusters.board import ALL_PAIRS_LIMIT
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
 from ghostbusters.registry import Registry
+from ghostbusters.tables import frozen_copy
 from ghostbusters.world import World
 
 
@@ -83,6 +88,22 @@ class Agent(ABC):
         """:meth:`act_batch` of an agent with ``sees_truth``: ``ghosts`` (B, G) are the true
         cells (-1: captured); game ``b``'s move is :meth:`act_with_truth`'s."""
         raise NotImplementedError(f"agent {self.name!r} plays game by game")
+
+
+def built_in(agent: Agent) -> bool:
+    """True for an agent whose class is the package's own (plug-in files load under other
+    module names): it reads the game's arrays as they are; any other gets sealed views. A
+    wrapper (a timer, say) is judged by what it wraps (its ``unwrapped``)."""
+    inner = getattr(agent, "unwrapped", agent)
+    return type(inner).__module__.startswith("ghostbusters.")
+
+
+def sealed_view(evidence: Evidence, beliefs: np.ndarray) -> tuple[Evidence, np.ndarray]:
+    """What an agent that is not :func:`built_in` is handed: the evidence sealed (a frozen
+    copy, unless it already is one) and a frozen copy of the beliefs. Neither can be made
+    writeable again, so the game, the listeners and the other modules read what they would
+    read without it."""
+    return evidence.sealed(), frozen_copy(np.asarray(beliefs))
 
 
 def acts_on_batches(agent: Agent) -> bool:

@@ -27,12 +27,13 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from ghostbusters.evidence import HuntTurns
-from ghostbusters.game.agents import Agent, acts_on_batches
+from ghostbusters.game.agents import Agent, acts_on_batches, built_in, sealed_view
 from ghostbusters.game.draws import UniformBuffer
 from ghostbusters.game.loop import GameResult
 from ghostbusters.game.rules import Hunts, Streams, streams, world_stream
 from ghostbusters.inference.base import InferenceModule
 from ghostbusters.inference.exact import ExactFilter, ExactInference
+from ghostbusters.tables import frozen_copy
 from ghostbusters.world import World
 
 #: Games played at once by default: enough to amortise numpy's per-call cost, few enough
@@ -117,6 +118,7 @@ class BatchAgent:
 
     def __init__(self, agent: Agent, world: World, size: int) -> None:
         self.agent = agent
+        self.built_in = built_in(agent)
         agent.start_batch(world, size)
 
     def begin(self, rows: np.ndarray, games: list[Streams]) -> None:
@@ -124,10 +126,12 @@ class BatchAgent:
 
     def act(self, hunts: Hunts, turns: HuntTurns, beliefs: Callable[[int], np.ndarray],
             stacked: Callable[[], np.ndarray], active: np.ndarray) -> np.ndarray:
+        pacman, shown = hunts.pacman, stacked()
+        if not self.built_in:  # a plug-in's batch agent reads frozen copies (see sealed_view)
+            pacman, shown, active = frozen_copy(pacman), frozen_copy(shown), active.copy()
         if self.agent.sees_truth:
-            return self.agent.act_batch_with_truth(hunts.pacman, stacked(), hunts.ghosts.copy(),
-                                                   active)
-        return self.agent.act_batch(hunts.pacman, stacked(), active)
+            return self.agent.act_batch_with_truth(pacman, shown, hunts.ghosts.copy(), active)
+        return self.agent.act_batch(pacman, shown, active)
 
 
 class AgentSeats:
@@ -148,11 +152,13 @@ class AgentSeats:
         for b in np.flatnonzero(active).tolist():
             agent = self.agents[b]
             assert agent is not None
-            evidence = turns.game(b)
+            evidence, seen = turns.game(b), beliefs(b)
+            if not built_in(agent):
+                evidence, seen = sealed_view(evidence, seen)
             if agent.sees_truth:
-                moves[b] = agent.act_with_truth(evidence, beliefs(b), hunts.ghosts[b].copy())
+                moves[b] = agent.act_with_truth(evidence, seen, hunts.ghosts[b].copy())
             else:
-                moves[b] = agent.act(evidence, beliefs(b))
+                moves[b] = agent.act(evidence, seen)
         return moves
 
 

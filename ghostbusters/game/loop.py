@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ghostbusters.evidence import Evidence
-from ghostbusters.game.agents import Agent
+from ghostbusters.game.agents import Agent, built_in, sealed_view
 from ghostbusters.game.rules import Game, Streams, streams
 from ghostbusters.inference.base import InferenceModule
 from ghostbusters.world import World
@@ -79,10 +79,14 @@ class Hunter:
 
     def act(self, evidence: Evidence, ghosts: np.ndarray) -> int:
         """The agent's move; only an agent that ``sees_truth`` (an evaluation bound) is also
-        shown the true ghost cells ``ghosts``."""
+        shown the true ghost cells ``ghosts`` (a copy). An agent that is not the package's own
+        reads sealed views (:func:`~ghostbusters.game.agents.sealed_view`)."""
+        beliefs = self.inference.beliefs
+        if not built_in(self.agent):
+            evidence, beliefs = sealed_view(evidence, beliefs)
         if getattr(self.agent, "sees_truth", False):
-            return self.agent.act_with_truth(evidence, self.inference.beliefs, ghosts.copy())
-        return self.agent.act(evidence, self.inference.beliefs)
+            return self.agent.act_with_truth(evidence, beliefs, ghosts.copy())
+        return self.agent.act(evidence, beliefs)
 
 
 @dataclass(frozen=True)
