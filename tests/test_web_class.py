@@ -189,3 +189,35 @@ def test_export_never_writes_over_a_file_without_force(tmp_path, capsys, monkeyp
     assert main(["serve", "--class", "c", "--export", "x.csv", "--force"]) == 0
     assert "wrote 1 finished game(s) of class c to x.csv" in capsys.readouterr().out
     assert (tmp_path / "x.csv").read_text().splitlines()[1].split(",")[8] == "ann"
+
+
+def test_a_stop_with_tabs_open_ends_within_the_grace(tmp_path):
+    """SIGTERM with games open: the server closes them after its grace (3 s) and exits; the
+    finished game is kept (it was stored as it ended)."""
+    import time
+
+    srv = start_class("stop", tmp_path, max_moves=2, seed=3)
+
+    async def go():
+        await play(srv.ws_url, "finished", 2, seed=0)
+        conn = _connect(srv.ws_url)
+        ws = await conn.__aenter__()
+        await ws.send(json.dumps({"kind": "hello", "token": None, "name": "open"}))
+        await _state(ws)
+        started = time.monotonic()
+        await asyncio.to_thread(srv.kill, signal.SIGTERM)  # waits for the process to end
+        took = time.monotonic() - started
+        try:
+            await conn.__aexit__(None, None, None)
+        except Exception:  # noqa: BLE001 - the server is gone
+            pass
+        return took
+
+    try:
+        took = asyncio.run(go())
+    finally:
+        srv.kill(signal.SIGKILL)
+    assert took < 20, f"the server took {took:.1f} s to stop with a tab open"
+    out = tmp_path / "stop.csv"
+    assert main(["serve", "--class", "stop", "--class-dir", str(tmp_path), "--export", str(out)]) == 0
+    assert "finished" in out.read_text()

@@ -59,6 +59,8 @@ TRANSPORT_MAX = 64 * 1024
 ENCODERS = 2
 #: How often a view with a clock is ticked at most (frames a second).
 MAX_TICK_RATE = 30.0
+#: Seconds a stopping server waits for its open tabs before closing them.
+SHUTDOWN_GRACE = 3.0
 
 
 def load_web() -> tuple[Any, Any]:
@@ -156,9 +158,10 @@ class Server:
             return False
         work = partial(session.renew, setup, self.manager.make_view)
         conn = session.connection
-        state = await conn.push(work) if conn is not None else (await self.run(work))[0]
-        if state is not None:
-            self.manager.heard(session, state)
+        if conn is not None:
+            await conn.push(work, session)
+        else:
+            self.manager.heard(session, (await self.run(work))[0])
         return True
 
     async def encode(self, rgb: Any) -> bytes:
@@ -214,18 +217,22 @@ class Connection:
         loop = asyncio.get_running_loop()
         self.flood = Flood(server.settings.rate, server.settings.burst, loop.time)
 
-    async def push(self, work: Callable[[], tuple[dict[str, Any], Any] | None]
-                   ) -> dict[str, Any] | None:
-        """Run ``work`` (a session's step, giving its state and new frame's pixels, or
-        ``None``: nothing to send) on the view's thread, encode the frame as PNG on another
-        (zlib lets go of the GIL: the two cores share the work) and send both; one at a
-        time, so the page gets states and frames in the order they were made. The state
-        sent, if any."""
+    async def push(self, work: Callable[[], tuple[dict[str, Any], Any] | None],
+                   session: Session) -> dict[str, Any] | None:
+        """Run ``work`` (a ``session``'s step, giving its state and new frame's pixels, or
+        ``None``: nothing to send) on the view's thread, tell the observer (before the page:
+        a classroom has stored a finished game before its student sees the end, and hears
+        it even if the page has gone), encode the frame as PNG on another thread (zlib lets
+        go of the GIL: the two cores share the work) and send both; one at a time, so the
+        page gets states and frames in the order they were made. The state, if any."""
         async with self.lock:
             made = await self.server.run(work)
-            if made is None or self.closed:
+            if made is None:
                 return None
             state, rgb = made
+            self.server.manager.heard(session, state)
+            if self.closed:
+                return None
             png = None if rgb is None else await self.server.encode(rgb)
             # Says whether a frame follows (else the page's canvas shows this state already).
             await self.ws.send_text(protocol.dumps({**state, "frame": png is not None}))
@@ -301,9 +308,7 @@ async def session_socket(websocket: Any) -> None:
                 messages = [m for m in batch if m is not None]
                 if messages:
                     session.touch()
-                    state = await conn.push(partial(session.step, messages))
-                    if state is not None:
-                        server.manager.heard(session, state)
+                    await conn.push(partial(session.step, messages), session)
                 if batch[-1] is None or conn.closed:
                     break
                 if session.ended:
@@ -364,9 +369,7 @@ async def _join(server: Server, conn: Connection, hello: dict[str, Any]) -> Sess
     await conn.ws.send_text(protocol.dumps({
         "kind": "welcome", "token": session.token, "resumed": resumed, "view": session.view.name,
         "name": session.name, "keys": session.key_table()}))
-    state = await conn.push(session.resend)
-    if state is not None:
-        manager.heard(session, state)
+    await conn.push(session.resend, session)
     return session
 
 
@@ -395,10 +398,8 @@ async def _tick(conn: Connection, session: Session) -> None:
         fps = max(1.0, min(MAX_TICK_RATE, float(getattr(session.view, "fps", 1.0) or 1.0)))
         await asyncio.sleep(1.0 / fps)
         now = loop.time()
-        state = await conn.push(partial(session.tick_update, now - at))
+        await conn.push(partial(session.tick_update, now - at), session)
         at = now
-        if state is not None:
-            conn.server.manager.heard(session, state)
 
 
 def create_app(settings: Settings, extra_routes: Sequence[Any] = (), observer: Any = None,
@@ -470,9 +471,11 @@ def serve(app: Any, host: str = "127.0.0.1", port: int = 0, announce: Callable[[
     sock = sock or bind(host, port)
     url = url_of(sock, host)
     (announce or (lambda u: print(f"serving on {u}  (Ctrl+C stops)", flush=True)))(url)
+    # A stop (Ctrl+C, SIGTERM) waits at most SHUTDOWN_GRACE for open tabs' work: a class's
+    # finished games are stored as they end, so nothing finished is lost.
     config = uvicorn.Config(app, log_level="warning", ws_max_size=TRANSPORT_MAX,
                             ws_ping_interval=20.0, ws_ping_timeout=20.0, lifespan="on",
-                            access_log=False)
+                            access_log=False, timeout_graceful_shutdown=SHUTDOWN_GRACE)
     uvicorn.Server(config).run(sockets=[sock])
     return 0
 
