@@ -196,6 +196,26 @@ def test_a_full_disk_stops_the_sweep_in_one_line_and_resume_finishes_it(tmp_path
     ("games = 4\n[axes]\nlayout = 'oneHunt'\ninference = 'exact'\nnum_ghosts = true\n", ":5:",
      "num_ghosts must be a whole number"),
     ("games = 4\n[axes]\nlayout = 'oneHunt'\n", ":2:", "needs inference"),
+    # bust mode: an axis of the other mode is refused where it is written
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nagent = 'greedy'\n", ":5:",
+     "axis 'agent' is not an axis of bust cells"),
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nmax_moves = 100\n", ":5:",
+     "axis 'max_moves' is not an axis of bust cells"),
+    ("games = 4\n[axes]\nlayout = 'room'\ninference = 'exact'\nbust_at = 0.5\n", ":5:",
+     "axis 'bust_at' is not an axis of hunt cells"),
+    ("games = 4\n[axes]\nmode = ['hunt', 'bust']\nlayout = 'room'\ninference = 'exact'\n"
+     "probe = 'likely'\n", ":6:", "axis 'probe' is not an axis of hunt cells"),
+    ("games = 4\n[axes]\nmode = 'chase'\nlayout = 'room'\n", ":3:", "a mode is one of hunt, bust"),
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nprobe = ['info', 'advice']\n", ":5:",
+     "probe must be one of info, likely"),
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nbust_at = [0.5, 1.5]\n", ":5:",
+     "bust_at must be in (0, 1]"),
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nbust_at = '0.5'\n", ":5:",
+     "bust_at must be a number"),
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nmax_actions = 0\n", ":5:",
+     "max_actions must be a whole number"),
+    ("games = 4\n[axes]\nmode = 'bust'\nlayout = 'room'\nsensor = 'sonar'\n", ":5:",
+     "bust mode reads colours"),
 ])
 def test_a_bad_sweep_file_is_one_line_and_exit_2(tmp_path, capsys, text, where, words):
     path = write(tmp_path, text)
@@ -487,3 +507,83 @@ def test_the_sweep_benchmark_measures_a_cell_with_the_start_up_taken_out():
     rate, cpu = per_cell(TINY, 2, ())
     # Two runs of 2 and 4 one-game cells: a cell costs far less CPU than an interpreter start.
     assert rate > 0 and 0 < cpu < 1.0
+
+
+# -- bust mode ------------------------------------------------------------------------------------
+
+#: The advisor against the baseline at two thresholds on room: 4 cells of 5 games.
+BUST = """\
+games = 5
+seeds = { start = 100000, count = 1 }
+
+[axes]
+mode = "bust"
+layout = "room"
+bust_at = [0.5, 0.7]
+probe = ["info", "likely"]
+max_actions = 300
+"""
+
+
+def test_a_bust_cell_plays_what_compare_bust_plays(tmp_path, capsys):
+    from ghostbusters.experiments.bust_compare import BustPlan, play_bust, run_bust_comparison
+    from ghostbusters.experiments.compare import map_chunks
+    from ghostbusters.world import World
+
+    path = write(tmp_path, BUST)
+    assert sweep(path, tmp_path / "out") == 0
+    rows = cell_rows(tmp_path / "out")
+    world = World.from_spec("room", "clockwise", "colour")
+    seeds = list(range(100000, 100005))
+    compared = run_bust_comparison(world, 5, 100000, bust_at=(0.5, 0.7), max_actions=300)
+    summary = {(r["bust_at"], r["probe"]): r
+               for r in csv.DictReader((tmp_path / "out" / "summary.csv").open(newline=""))}
+    assert len(summary) == 4
+    for cell in load_sweep(path).cells():
+        probe, bust_at = cell.spec["probe"], cell.spec["bust_at"]
+        # game for game: compare --bust's own play, in batches of two seeds (the cell: one batch)
+        games = [r[0] for r in map_chunks(play_bust, BustPlan(world, ((probe, bust_at),),
+                                                               "exact", 300), seeds, batch=2)]
+        assert [(r["seed"], r["probes"], r["misses"], r["score"], r["finished"], r["actions"])
+                for r in rows[f"{cell.key}.csv"]] == [
+            (str(s), str(g.probes), str(g.misses), str(g.score), str(g.finished), str(g.actions))
+            for s, g in zip(seeds, games)]
+        # and its summary is compare --bust's row
+        want = next(r for r in compared.rows if (r.probe, r.bust_at) == (probe, bust_at))
+        got = summary[(str(bust_at), probe)]
+        assert (float(got["probes_mean"]), float(got["probes_ci95"]), float(got["misses_mean"]),
+                float(got["score_mean"]), float(got["finished"])) == (
+            round(want.mean_probes, 6), round(want.probes_ci95, 6), round(want.mean_misses, 6),
+            round(want.mean_score, 6), round(want.finished, 6))
+    out = capsys.readouterr().out
+    assert "4 cells of 5 games; played 4" in out and "saved vs likely" in out
+
+
+def test_a_sweep_of_hunts_and_busts_keeps_the_hunt_cells_and_resumes(tmp_path, capsys):
+    text = ("games = 2\n[axes]\nmode = ['hunt', 'bust']\nlayout = 'room'\n"
+            "inference = 'exact'\nnum_ghosts = 1\n")
+    path = write(tmp_path, text)
+    hunt_only = write(tmp_path, text.replace("mode = ['hunt', 'bust']", "mode = 'hunt'"),
+                      "hunt.toml")
+    both = load_sweep(path).cells()
+    assert [c.mode for c in both] == ["hunt", "bust"]
+    # a hunt cell is the cell of a sweep of hunts alone: the same spec and key
+    assert both[0] == load_sweep(hunt_only).cells()[0] and "mode" not in both[0].spec
+    out = tmp_path / "out"
+    assert sweep(path, out) == 0
+    header = (out / "summary.csv").read_text().splitlines()[0].split(",")
+    assert header[:2] == ["cell", "mode"] and {"win_rate", "probes_mean", "agent", "probe"} <= set(header)
+    assert sweep(path, out, "--resume") == 0
+    assert "played 0, kept 2, failed 0" in capsys.readouterr().out
+
+
+def test_dask_local_cluster_gives_the_local_bust_tables(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    path = write(tmp_path, BUST.replace("count = 1", "count = 2").replace("games = 5", "games = 2"))
+    assert sweep(path, tmp_path / "local") == 0
+    assert sweep(path, tmp_path / "dask", "--executor", "dask", "--workers", "2",
+                 "--force-workers") == 0
+    local = cell_rows(tmp_path / "local")
+    assert len(local) == 8 and cell_rows(tmp_path / "dask") == local
+    assert ((tmp_path / "dask" / "summary.csv").read_text()
+            == (tmp_path / "local" / "summary.csv").read_text())

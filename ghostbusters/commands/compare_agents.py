@@ -28,6 +28,7 @@ from ghostbusters.experiments.agent_compare import (
 )
 from ghostbusters.experiments.bust_compare import BustComparison, run_bust_comparison
 from ghostbusters.models.sensors import make_sensor
+from ghostbusters.world import World
 
 
 def agent_table(result: AgentComparison) -> str:
@@ -130,21 +131,26 @@ def _one_inference(args: argparse.Namespace, inference_given: bool, what: str) -
     return args.inference[0] if inference_given else "exact"
 
 
+def check_bust_budget(world: World, inference: str, games: int, runs: int, copies: int) -> None:
+    """Refuse bust games over the memory budget: the beliefs and the advisor's tables in each
+    of ``copies`` processes, and the results of ``games`` games of ``runs`` advisors."""
+    from ghostbusters.game.bust_advisor import advisor_rows
+
+    n = world.board.n
+    advisor = copies * budget.advisor_bytes(advisor_rows(n), n, world.sensor.readings_on(world.board))
+    check_inference_budget([inference], world.board, world.num_ghosts, {}, copies=copies,
+                           extra=budget.compare_bytes(games, runs, 0, world.num_ghosts) + advisor,
+                           extra_what=f", the advisor's tables and the results of {games:,} "
+                                      "games")
+
+
 def cmd_compare_bust(args: argparse.Namespace, inference_given: bool) -> int:
     workers = parse_workers(args.workers, force=args.force_workers)
     inference = _one_inference(args, inference_given, "--bust")
     world = world_from_args(args)
     if not world.sensor.labels:  # a probe reads colours (as in `play --mode bust`)
         world = dataclasses.replace(world, sensor=make_sensor("colour"))
-    from ghostbusters.game.bust_advisor import advisor_rows
-
-    n = world.board.n
-    advisor = workers * budget.advisor_bytes(advisor_rows(n), n, world.sensor.readings_on(world.board))
-    check_inference_budget([inference], world.board, world.num_ghosts, {}, copies=workers,
-                           extra=budget.compare_bytes(args.games, 2 * len(args.bust_at), 0,
-                                                      world.num_ghosts) + advisor,
-                           extra_what=f", the advisor's tables and the results of {args.games:,} "
-                                      "games")
+    check_bust_budget(world, inference, args.games, 2 * len(args.bust_at), workers)
     out = Path(args.out) if args.out else None
     files = ("bust.csv", "bust.json")
     if out is not None:

@@ -6,8 +6,9 @@
   of seeds pooled) and what was written; exit 1 when some cells failed (``failures.csv`` says
   why), 0 when every cell is done.
 - :func:`play_cell` -- one cell's games as ``ghostbusters run`` plays them (its batched
-  games, its memory budget check): what every worker runs, local or on a cluster. A worker
-  whose map (by its text's digest) or package version is not the cell's refuses the cell.
+  games, its memory budget check), a bust cell's as ``compare --bust`` plays them
+  (:func:`play_bust_cell`): what every worker runs, local or on a cluster. A worker whose map
+  (by its text's digest) or package version is not the cell's refuses the cell.
 """
 
 from __future__ import annotations
@@ -28,32 +29,48 @@ from ghostbusters.cli import (
 from ghostbusters.commands.compare import parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_input
+from ghostbusters.game.bust_batch import BustResult
 from ghostbusters.game.loop import GameResult
+from ghostbusters.world import World
 
 #: Summary columns the printed table shows besides the axes that vary.
 #: The most rows printed (summary.csv has every cell).
 MAX_PRINTED = 60
 
 
-def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[GameResult]:
-    """The games of the cell ``spec``, as ``run --games`` plays them, after the memory budget
-    (``memory``, or the worker's default; ``copies`` cells at once on this machine)."""
+def _check_version(spec: dict[str, Any]) -> None:
+    """Refuse a cell planned with another version of the package."""
+    if spec["version"] != __version__:
+        raise GhostbustersError(f"this worker runs ghostbusters {__version__}, the sweep "
+                                f"{spec['version']}: install the same version on every worker")
+
+
+def _check_map(spec: dict[str, Any], world: World) -> None:
+    """Refuse a cell planned with another text of its map."""
+    from ghostbusters.experiments.sweep_grid import map_digest
+
+    if map_digest(world.board.text) != spec["map"]:
+        raise GhostbustersError(f"the map {spec['layout']} on this worker is not the one the "
+                                "sweep was planned with (its text differs)")
+
+
+def play_cell(spec: dict[str, Any], memory: int | None,
+              copies: int) -> list[GameResult] | list[BustResult]:
+    """The games of the cell ``spec``, as ``run --games`` plays them (a bust cell's:
+    :func:`play_bust_cell`), after the memory budget (``memory``, or the worker's default;
+    ``copies`` cells at once on this machine)."""
     if memory is not None:
         budget.set_budget(memory)
+    if spec.get("mode", "hunt") == "bust":
+        return play_bust_cell(spec, copies)
     args = argparse.Namespace(
         layout=spec["layout"], ghosts=spec["ghosts"], sensor=spec["sensor"],
         num_ghosts=spec["num_ghosts"], max_moves=spec["max_moves"], agent=spec["agent"],
         inference=spec["inference"], particles=None, resampling=None,
         seed=spec["first_seed"], games=spec["games"], step_timeout=DEFAULT_STEP_TIMEOUT)
-    from ghostbusters.experiments.sweep_grid import map_digest
-
-    if spec["version"] != __version__:
-        raise GhostbustersError(f"this worker runs ghostbusters {__version__}, the sweep "
-                                f"{spec['version']}: install the same version on every worker")
+    _check_version(spec)
     world = world_from_args(args)
-    if map_digest(world.board.text) != spec["map"]:
-        raise GhostbustersError(f"the map {spec['layout']} on this worker is not the one the "
-                                "sweep was planned with (its text differs)")
+    _check_map(spec, world)
     module = inference_spec(args)
     check_run_budget(args, world, copies=copies)
     from ghostbusters import kernels
@@ -65,6 +82,27 @@ def play_cell(spec: dict[str, Any], memory: int | None, copies: int) -> list[Gam
         kernels.ENABLED = compiled
 
 
+def play_bust_cell(spec: dict[str, Any], copies: int) -> list[BustResult]:
+    """The games of the bust cell ``spec``, as ``compare --bust`` plays them (its
+    :func:`~ghostbusters.experiments.bust_compare.play_bust` over its batches of seeds, its
+    memory budget check), with the cell's one probe rule and threshold."""
+    from ghostbusters.commands.compare import batch_size
+    from ghostbusters.commands.compare_agents import check_bust_budget
+    from ghostbusters.experiments.bust_compare import BustPlan, play_bust
+    from ghostbusters.experiments.compare import map_chunks
+
+    _check_version(spec)
+    world = World.from_spec(spec["layout"], spec["ghosts"], spec["sensor"], spec["num_ghosts"])
+    _check_map(spec, world)
+    inference = spec["inference"]
+    check_bust_budget(world, inference, spec["games"], 1, copies)
+    plan = BustPlan(world, ((spec["probe"], float(spec["bust_at"])),), inference,
+                    spec["max_actions"])
+    seeds = list(range(spec["first_seed"], spec["first_seed"] + spec["games"]))
+    per_seed = map_chunks(play_bust, plan, seeds, 1, None, batch_size([inference], world, {}, copies))
+    return [results[0] for results in per_seed]
+
+
 def _table(rows: list[dict[str, Any]], axes: list[str]) -> str:
     from tabulate import tabulate
 
@@ -74,6 +112,30 @@ def _table(rows: list[dict[str, Any]], axes: list[str]) -> str:
              for r in rows]
     return tabulate(shown, headers=[*axes, "games", "wins (95%)", "score (95%)", "moves"],
                     disable_numparse=True)
+
+
+def _bust_table(rows: list[dict[str, Any]], axes: list[str]) -> str:
+    """Bust cells' table: ``compare --bust``'s columns, with their 95% intervals, and the
+    probes saved against ``likely`` with the same other settings (where the sweep has it)."""
+    from tabulate import tabulate
+
+    from ghostbusters.experiments.sweep_grid import BUST_AXES
+
+    def others(r: dict[str, Any]) -> tuple[Any, ...]:
+        return tuple(r[a] for a in BUST_AXES if a != "probe")
+
+    likely = {others(r): r["probes_mean"] for r in rows if r["probe"] == "likely"}
+
+    def saved(r: dict[str, Any]) -> str:
+        base = likely.get(others(r))
+        return f"{1 - r['probes_mean'] / base:.1%}" if base else ""
+
+    shown = [[*(r[a] for a in axes), r["games"], f"{r['probes_mean']:.2f} ± {r['probes_ci95']:.2f}",
+              saved(r), f"{r['misses_mean']:.2f}", f"{r['score_mean']:.1f} ± {r['score_ci95']:.1f}",
+              f"{r['finished']:.0%} [{r['finished_lo']:.0%}, {r['finished_hi']:.0%}]"]
+             for r in rows]
+    return tabulate(shown, headers=[*axes, "games", "probes (95%)", "saved vs likely", "misses",
+                                    "score (95%)", "finished (95%)"], disable_numparse=True)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -117,7 +179,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if result.summary:
         # One row per combination of the axes, its blocks of seeds pooled.
         rows = [pooled_row(p) for p in pooled(sweep, out, args.format)]
-        print(_table(rows[:MAX_PRINTED], sweep.varying()))
+        from ghostbusters.experiments.sweep_grid import MODE_AXES
+
+        for mode in sweep.modes:  # a table per mode: their columns differ
+            shown = [r for r in rows[:MAX_PRINTED] if r["mode"] == mode]
+            axes = [a for a in sweep.varying() if a in MODE_AXES[mode]]
+            if shown:
+                print((_table if mode == "hunt" else _bust_table)(shown, axes))
         if len(rows) > MAX_PRINTED:
             print(f"... and {len(rows) - MAX_PRINTED} more rows (every cell: "
                   f"{out / SUMMARY_FILE})")

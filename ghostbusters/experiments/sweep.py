@@ -54,8 +54,9 @@ from ghostbusters.experiments.sweep_executors import (
     run_dask,
     run_local,
 )
-from ghostbusters.experiments.sweep_grid import AXES, Cell, Sweep
+from ghostbusters.experiments.sweep_grid import ALL_AXES, AXES, BUST_AXES, MODE_AXES, Cell, Sweep
 from ghostbusters.files import path_kind, read_capped, read_text, write_json, write_with
+from ghostbusters.game.bust_batch import BustResult
 from ghostbusters.game.loop import GameResult
 
 SWEEP_FILE = "sweep.json"
@@ -72,14 +73,44 @@ ROW_FIELDS = ("cell", *AXES, "seed", "won", "score", "moves", "captured", "reset
 SUMMARY_FIELDS = ("cell", *AXES, "first_seed", "games", "wins", "win_rate", "win_lo", "win_hi",
                   "score_mean", "score_ci95", "moves_mean")
 FAILURE_FIELDS = ("cell", *AXES, "first_seed", "reason")
+#: A bust cell file's columns: ``compare --bust``'s per game (probes, missed busts, score,
+#: every ghost busted within ``max_actions``, the actions taken), then the timings as above.
+BUST_ROW_FIELDS = ("cell", "mode", *BUST_AXES, "seed", "probes", "misses", "score", "finished",
+                   "actions", "seconds", "cell_cpu")
+#: A bust summary row's columns: the share finished with its Wilson 95% interval, the mean
+#: probes and score with their normal 95% intervals (``compare --bust``'s table), the misses.
+BUST_SUMMARY_METRICS = ("finished", "finished_lo", "finished_hi", "probes_mean", "probes_ci95",
+                        "misses_mean", "score_mean", "score_ci95")
+HUNT_SUMMARY_METRICS = SUMMARY_FIELDS[len(AXES) + 3:]
 #: The most one cell's file may be (10^7 games of about 150 bytes).
 MAX_CELL_BYTES = 2 * 1024**3
 #: A temporary file of :func:`ghostbusters.files.write_with` left by a killed sweep.
 _LEFT_OVER = re.compile(r"^\.[0-9a-f]{64}\.(csv|parquet)\.[0-9a-f]{12}\.tmp$")
 PARQUET_HINT = "pip install 'ghostbusters[parquet]' (pyarrow)"
 
-#: ``play(spec, memory, copies)``: the games of a cell (see :func:`run_cell`).
-Play = Callable[[dict[str, Any], "int | None", int], Sequence[GameResult]]
+#: ``play(spec, memory, copies)``: the games of a cell (see :func:`run_cell`): a hunt cell's
+#: :class:`GameResult`, a bust cell's :class:`BustResult`, in seed order.
+Play = Callable[[dict[str, Any], "int | None", int], Sequence["GameResult | BustResult"]]
+
+
+def row_fields(cell: Cell) -> tuple[str, ...]:
+    """The columns of ``cell``'s file."""
+    return ROW_FIELDS if cell.mode == "hunt" else BUST_ROW_FIELDS
+
+
+def table_fields(modes: Sequence[str], tail: Sequence[str]) -> tuple[str, ...]:
+    """The columns of a table of cells of ``modes`` (``summary.csv``, ``failures.csv``): the
+    cell, its mode (when a mode is bust), the axes of those modes, then ``tail``. A sweep of
+    hunts alone has the columns it had before bust mode."""
+    axes = (MODE_AXES[modes[0]] if len(modes) == 1 else
+            [a for a in ALL_AXES if a != "mode" and any(a in MODE_AXES[m] for m in modes)])
+    return ("cell", *(["mode"] if "bust" in modes else []), *axes, *tail)
+
+
+def summary_fields(modes: Sequence[str]) -> tuple[str, ...]:
+    metrics = [*(HUNT_SUMMARY_METRICS if "hunt" in modes else ()),
+               *(BUST_SUMMARY_METRICS if "bust" in modes else ())]
+    return table_fields(modes, ("first_seed", "games", *metrics))
 
 
 @dataclass(frozen=True)
@@ -115,9 +146,16 @@ class SweepResult:
     games: int = 0
 
 
-def game_row(cell: Cell, result: GameResult, cell_cpu: float) -> dict[str, Any]:
-    """One game's row of a cell file (:data:`ROW_FIELDS`)."""
+def game_row(cell: Cell, result: GameResult | BustResult, seed: int,
+             cell_cpu: float) -> dict[str, Any]:
+    """The row of the game of ``seed`` in a cell file (:data:`ROW_FIELDS`, a bust cell's
+    :data:`BUST_ROW_FIELDS`)."""
     spec = cell.spec
+    if isinstance(result, BustResult):
+        return {"cell": cell.key, "mode": cell.mode, **{a: spec[a] for a in BUST_AXES},
+                "seed": seed, "probes": result.probes, "misses": result.misses,
+                "score": result.score, "finished": result.finished, "actions": result.actions,
+                "seconds": result.seconds, "cell_cpu": round(cell_cpu, 6)}
     return {"cell": cell.key, **{a: spec[a] for a in AXES}, "seed": result.seed,
             "won": result.won, "score": result.score, "moves": result.moves,
             "captured": result.captured, "resets": result.stats.get("resets", 0),
@@ -136,7 +174,8 @@ def run_cell(job: CellJob) -> CellOutcome:
     except Exception as exc:  # a plug-in's bug: recorded, and the sweep goes on
         return CellOutcome(job.cell.key, None, f"{type(exc).__name__}: {exc}")
     cpu = time.process_time() - clock
-    return CellOutcome(job.cell.key, [game_row(job.cell, r, cpu) for r in results])
+    return CellOutcome(job.cell.key, [game_row(job.cell, r, seed, cpu)
+                                      for r, seed in zip(results, job.cell.seeds)])
 
 
 # -- files ----------------------------------------------------------------------------------------
@@ -164,7 +203,7 @@ def write_cell(out: Path, cell: Cell, rows: list[dict[str, Any]], fmt: str) -> P
     earlier file of the same key is replaced: the key is the spec, so the rows are too)."""
     path = cell_path(out, cell, fmt)
     if fmt == "csv":
-        data = _csv_text(ROW_FIELDS, rows).encode("utf-8")
+        data = _csv_text(row_fields(cell), rows).encode("utf-8")
         return write_with(path, lambda f: f.write(data), force=True, make_parents=True,
                           what="--out")
     pa = _pyarrow()
@@ -198,25 +237,27 @@ def cell_done(out: Path, cell: Cell, fmt: str) -> bool:
         return False
     if [r.get("seed") for r in rows] != [str(s) for s in cell.seeds]:
         return False
-    if list(rows[0]) != list(ROW_FIELDS):  # another release's columns: played again
+    if list(rows[0]) != list(row_fields(cell)):  # another release's columns: played again
         return False
-    expected = {"cell": cell.key, **{a: _text(cell.spec[a]) for a in AXES}}
+    expected = {"cell": cell.key, **{a: _text(cell.spec[a]) for a in cell.axes}}
     return all(all(r.get(k) == v for k, v in expected.items()) for r in rows)
 
 
 def _csv_text(fields: Sequence[str], rows: Sequence[dict[str, Any]]) -> str:
     buffer = io.StringIO(newline="")
-    writer = csv.DictWriter(buffer, fieldnames=list(fields))
+    # A table of hunt and bust cells leaves the other mode's columns empty.
+    writer = csv.DictWriter(buffer, fieldnames=list(fields), restval="", extrasaction="ignore")
     writer.writeheader()
     writer.writerows(rows)
     return buffer.getvalue()
 
 
-def write_failures(out: Path, failures: Sequence[tuple[Cell, str]]) -> None:
+def write_failures(out: Path, failures: Sequence[tuple[Cell, str]],
+                   modes: Sequence[str] = ("hunt",)) -> None:
     """``failures.csv``: each failed cell, its axes and the reason (a header alone if none)."""
-    rows = [{"cell": c.key, **{a: c.spec[a] for a in AXES}, "first_seed": c.spec["first_seed"],
-             "reason": reason} for c, reason in failures]
-    data = _csv_text(FAILURE_FIELDS, rows).encode("utf-8")
+    rows = [{"cell": c.key, "mode": c.mode, **{a: c.spec[a] for a in c.axes},
+             "first_seed": c.spec["first_seed"], "reason": reason} for c, reason in failures]
+    data = _csv_text(table_fields(modes, FAILURE_FIELDS[len(AXES) + 1:]), rows).encode("utf-8")
     write_with(out / FAILURES_FILE, lambda f: f.write(data), force=True, make_parents=True,
                what="--out")
 
@@ -282,33 +323,53 @@ def wilson(wins: int, games: int, z: float = Z95) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def summarise(cell: Cell, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
-    """A cell's summary row (:data:`SUMMARY_FIELDS`) from its file's rows."""
+def metrics(mode: str, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
+    """The summary of games of ``mode`` (a cell's, or a combination's pooled): a hunt's
+    games, wins and win rate (Wilson 95%), mean score (normal 95%) and moves; a bust's share
+    finished (Wilson 95%), mean probes and score (normal 95%, as ``compare --bust``) and misses."""
     import numpy as np
 
     games = len(rows)
+
+    def column(name: str) -> Any:
+        return np.array([int(r[name]) for r in rows], dtype=np.float64)
+
+    mean, ci95, _ = mean_ci(column("score"))
+    if mode == "bust":
+        done = sum(r["finished"] == "True" for r in rows)
+        low, high = wilson(done, games)
+        probes, probes_ci95, _ = mean_ci(column("probes"))
+        return {"games": games, "finished": round(done / games, 6), "finished_lo": round(low, 6),
+                "finished_hi": round(high, 6), "probes_mean": round(probes, 6),
+                "probes_ci95": round(probes_ci95, 6),
+                "misses_mean": round(float(column("misses").mean()), 6),
+                "score_mean": round(mean, 6), "score_ci95": round(ci95, 6)}
     wins = sum(r["won"] == "True" for r in rows)
-    scores = np.array([int(r["score"]) for r in rows], dtype=np.float64)
-    moves = np.array([int(r["moves"]) for r in rows], dtype=np.float64)
-    mean, ci95, _ = mean_ci(scores)
     low, high = wilson(wins, games)
-    return {"cell": cell.key, **{a: cell.spec[a] for a in AXES},
-            "first_seed": cell.spec["first_seed"], "games": games, "wins": wins,
-            "win_rate": round(wins / games, 6), "win_lo": round(low, 6), "win_hi": round(high, 6),
-            "score_mean": round(mean, 6), "score_ci95": round(ci95, 6),
-            "moves_mean": round(float(moves.mean()), 6)}
+    return {"games": games, "wins": wins, "win_rate": round(wins / games, 6),
+            "win_lo": round(low, 6), "win_hi": round(high, 6), "score_mean": round(mean, 6),
+            "score_ci95": round(ci95, 6), "moves_mean": round(float(column("moves").mean()), 6)}
+
+
+def summarise(cell: Cell, rows: Sequence[dict[str, str]]) -> dict[str, Any]:
+    """A cell's summary row (:func:`summary_fields`) from its file's rows."""
+    return {"cell": cell.key, "mode": cell.mode, **{a: cell.spec[a] for a in cell.axes},
+            "first_seed": cell.spec["first_seed"], **metrics(cell.mode, rows)}
 
 
 @dataclass(frozen=True)
 class Pooled:
-    """One combination of the axes (``axes``), its blocks of seeds pooled: per game, and
-    ``cpu_per_game`` per cell (its CPU seconds over its games)."""
+    """One combination of the axes (``axes``) of a ``mode``, its blocks of seeds pooled:
+    ``rows`` its games' rows; per game (a bust game's ``wins``: finished, ``moves``: actions),
+    and ``cpu_per_game`` per cell (its CPU seconds over its games)."""
 
     axes: dict[str, Any]
     scores: Any  # (games,) float64 arrays
     wins: Any
     moves: Any
     cpu_per_game: Any  # (cells,)
+    mode: str = "hunt"
+    rows: tuple[dict[str, str], ...] = ()
 
 
 def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
@@ -321,26 +382,24 @@ def pooled(sweep: Sweep, out: Path, fmt: str = "csv") -> list[Pooled]:
         path = cell_path(out, cell, fmt)
         if path_kind(path) != "file":
             continue
-        groups.setdefault(tuple(cell.spec[a] for a in AXES), []).append(read_cell(path, fmt))
+        key = (cell.mode, *(cell.spec[a] for a in cell.axes))
+        groups.setdefault(key, []).append(read_cell(path, fmt))
     out_rows = []
-    for key, cells in groups.items():
+    for (mode, *values), cells in groups.items():
         rows = [r for rows in cells for r in rows]
+        won, moves = ("won", "moves") if mode == "hunt" else ("finished", "actions")
         out_rows.append(Pooled(
-            dict(zip(AXES, key)), np.array([float(r["score"]) for r in rows]),
-            np.array([r["won"] == "True" for r in rows]),
-            np.array([float(r["moves"]) for r in rows]),
-            np.array([float(rows[0]["cell_cpu"]) / len(rows) for rows in cells])))
+            dict(zip(MODE_AXES[mode], values)), np.array([float(r["score"]) for r in rows]),
+            np.array([r[won] == "True" for r in rows]),
+            np.array([float(r[moves]) for r in rows]),
+            np.array([float(rows[0]["cell_cpu"]) / len(rows) for rows in cells]),
+            mode, tuple(rows)))
     return out_rows
 
 
 def pooled_row(p: Pooled) -> dict[str, Any]:
-    """A pooled combination's summary: :data:`SUMMARY_FIELDS` less the cell and first seed."""
-    games, wins = int(p.scores.size), int(p.wins.sum())
-    mean, ci95, _ = mean_ci(p.scores)
-    low, high = wilson(wins, games)
-    return {**p.axes, "games": games, "wins": wins, "win_rate": round(wins / games, 6),
-            "win_lo": round(low, 6), "win_hi": round(high, 6), "score_mean": round(mean, 6),
-            "score_ci95": round(ci95, 6), "moves_mean": round(float(p.moves.mean()), 6)}
+    """A pooled combination's summary: :func:`summary_fields` less the cell and first seed."""
+    return {"mode": p.mode, **p.axes, **metrics(p.mode, p.rows)}
 
 
 # -- the sweep ------------------------------------------------------------------------------------
@@ -390,7 +449,7 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
     jobs = [CellJob(play, c, memory, copies) for c in todo]
     order = {c.key: k for k, c in enumerate(cells)}
     failures: list[tuple[Cell, str]] = []
-    write_failures(out, failures)
+    write_failures(out, failures, sweep.modes)
     try:
         for k, outcome in _outcomes(jobs, executor, workers, scheduler, processes) if todo else ():
             cell = todo[k]
@@ -401,13 +460,13 @@ def run_sweep(sweep: Sweep, out: Path, play: Play, *, executor: str = "local", w
             else:
                 failures.append((cell, outcome.reason))
                 failures.sort(key=lambda f: order[f[0].key])
-                write_failures(out, failures)
+                write_failures(out, failures, sweep.modes)
             if on_cell is not None:
                 on_cell(cell, outcome.rows is not None)
         failed = {c.key for c, _ in failures}
         summary = [summarise(c, read_cell(cell_path(out, c, fmt), fmt)) for c in cells
                    if c.key not in failed]
-        table = _csv_text(SUMMARY_FIELDS, summary).encode("utf-8")  # a header alone if none
+        table = _csv_text(summary_fields(sweep.modes), summary).encode("utf-8")  # a header alone if none
         write_with(out / SUMMARY_FILE, lambda f: f.write(table), force=True, what="--out")
     except GhostbustersError as exc:  # a full disk, a lost scheduler: every whole cell stays
         raise GhostbustersError(f"{exc} (the cells written are kept: --resume goes on from "

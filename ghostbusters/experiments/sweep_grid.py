@@ -51,18 +51,34 @@ from typing import Any
 from ghostbusters import __version__
 from ghostbusters.board import load_layout
 from ghostbusters.errors import GhostbustersError
+from ghostbusters.experiments.bust_compare import MAX_ACTIONS
 from ghostbusters.files import read_toml
 from ghostbusters.game.agents import make_agent
+from ghostbusters.game.bust_advisor import BustAdvisor
 from ghostbusters.inference.spec import ModuleSpec
 from ghostbusters.models.ghosts import make_ghost_model
 from ghostbusters.models.sensors import make_sensor
 from ghostbusters.values import elide, elide_path
 from ghostbusters.world import World
 
-#: The axes, in the order the grid nests them (the last varies fastest).
+#: The axes of a hunt cell, in the order the grid nests them (the last varies fastest).
 AXES = ("layout", "ghosts", "sensor", "num_ghosts", "max_moves", "agent", "inference")
+#: The modes a cell plays: ``run``'s hunts, or ``compare --bust``'s bust games.
+MODES = ("hunt", "bust")
+#: The axes of a bust cell (``compare --bust``'s settings: its probe rule, ``--bust-at`` and
+#: the most actions a game takes), in grid order: the probe rules side by side last.
+BUST_AXES = ("layout", "ghosts", "sensor", "num_ghosts", "max_actions", "inference", "bust_at",
+             "probe")
+#: Each mode's axes.
+MODE_AXES = {"hunt": AXES, "bust": BUST_AXES}
+#: Every axis a sweep file may give.
+ALL_AXES = ("mode", *AXES, *(a for a in BUST_AXES if a not in AXES))
 #: Axes a sweep file must give; the others default as ``ghostbusters run`` does.
 REQUIRED_AXES = ("layout", "inference")
+#: ... in a sweep of bust cells alone (its beliefs default to exact, as ``compare --bust``'s).
+BUST_REQUIRED_AXES = ("layout",)
+#: A bust cell's sensor unless the file says: the colour sensor ``compare --bust`` reads.
+BUST_SENSOR = "colour"
 #: The agent ``run`` plays by default.
 DEFAULT_AGENT = "greedy"
 #: The most games of one cell (as ``run --games``).
@@ -99,6 +115,15 @@ class Cell:
     def seeds(self) -> range:
         return range(self.spec["first_seed"], self.spec["first_seed"] + self.spec["games"])
 
+    @property
+    def mode(self) -> str:
+        return str(self.spec.get("mode", "hunt"))
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """The axes of this cell's mode (:data:`MODE_AXES`)."""
+        return MODE_AXES[self.mode]
+
 
 @dataclass(frozen=True)
 class Sweep:
@@ -115,21 +140,45 @@ class Sweep:
     def games(self) -> int:
         return int(self.spec["games"])
 
+    def grids(self) -> dict[str, dict[str, list[Any]]]:
+        """Each mode's axes and their values (a sweep of hunts alone: ``spec["axes"]``)."""
+        grids: dict[str, dict[str, list[Any]]] = self.spec.get("grids", {"hunt": self.spec["axes"]})
+        return grids
+
+    @property
+    def modes(self) -> list[str]:
+        return list(self.grids())
+
     def varying(self) -> list[str]:
-        """The axes with more than one value (what tells the cells apart), in grid order."""
-        return [a for a in AXES if len(self.spec["axes"][a]) > 1]
+        """The axes with more than one value (what tells the cells apart), in grid order
+        (``mode`` first when the sweep plays both)."""
+        grids = self.grids()
+        out = ["mode"] if len(grids) > 1 else []
+        return out + [a for a in ALL_AXES if a != "mode" and any(len(g.get(a, ())) > 1
+                                                                  for g in grids.values())]
 
     def cells(self) -> list[Cell]:
-        """Every cell, in grid order: the axes nested as :data:`AXES`, the seed blocks last."""
-        axes, games, maps = self.spec["axes"], self.games, self.spec["maps"]
+        """Every cell, in grid order: per mode, its axes nested as :data:`MODE_AXES` says, the
+        seed blocks last. A hunt cell's spec has no ``mode`` (it is a sweep's cell as before
+        bust mode, under the same key); a bust cell's has ``mode = "bust"``."""
+        games, maps = self.games, self.spec["maps"]
         start, count = self.spec["seeds"]["start"], self.spec["seeds"]["count"]
         out = []
-        for values in itertools.product(*(axes[a] for a in AXES), range(count)):
-            spec = dict(zip(AXES, values[:-1]))
-            spec.update(first_seed=start + values[-1] * games, games=games,
-                        map=maps[spec["layout"]], version=self.spec["version"])
-            out.append(Cell(spec, spec_key(spec)))
+        for mode, axes in self.grids().items():
+            names = MODE_AXES[mode]
+            for values in itertools.product(*(axes[a] for a in names), range(count)):
+                spec: dict[str, Any] = {} if mode == "hunt" else {"mode": mode}
+                spec.update(zip(names, values[:-1]))
+                spec.update(first_seed=start + values[-1] * games, games=games,
+                            map=maps[spec["layout"]], version=self.spec["version"])
+                out.append(Cell(spec, spec_key(spec)))
         return out
+
+
+def _advisor_defaults() -> dict[str, Any]:
+    """The advisor's defaults (its probe rule and threshold), as :class:`BustAdvisor` states them."""
+    params = inspect.signature(BustAdvisor).parameters
+    return {"probe": params["probe"].default, "bust_at": float(params["bust_at"].default)}
 
 
 def _world_defaults() -> dict[str, Any]:
@@ -205,16 +254,33 @@ def _ghost_models(text: str) -> None:
         make_ghost_model(part)
 
 
+def _mode(mode: str) -> None:
+    if mode not in MODES:
+        raise GhostbustersError(f"a mode is one of {', '.join(MODES)}")
+
+
+def _colours(sensor: str) -> None:
+    if not make_sensor(sensor).labels:
+        raise GhostbustersError("bust mode reads colours, and this sensor has none (try "
+                                f"{BUST_SENSOR!r})")
+
+
 def _axis(where: _Where, name: str, raw: Any) -> list[Any]:
     values = raw if isinstance(raw, list) else [raw]
     if not values:
         raise where.error(name, f"axis {name} is empty; give a value or a list of values")
     if name == "inference":
         values = _inference_values(where, values)
-    elif name in ("num_ghosts", "max_moves"):
+    elif name in ("num_ghosts", "max_moves", "max_actions"):
         for v in values:
             if not _whole(v, 1, MAX_SEED):
                 raise where.error(name, f"{name} must be a whole number >= 1 (got {elide(v)!r})")
+    elif name == "bust_at":
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise where.error(name, f"bust_at must be a number in (0, 1] or a list of them "
+                                  f"(got {elide(v)!r})")
+        values = [float(v) for v in values]
     else:
         for v in values:
             if not isinstance(v, str) or not v.strip():
@@ -230,6 +296,9 @@ def _axis(where: _Where, name: str, raw: Any) -> list[Any]:
         "sensor": make_sensor,
         "inference": ModuleSpec.parse,
         "agent": lambda v: make_agent(v, allow_truth=True),
+        "mode": _mode,
+        "probe": lambda v: BustAdvisor(v),
+        "bust_at": lambda v: BustAdvisor(bust_at=v),
     }
     if name in loaders:
         for v in values:
@@ -264,20 +333,36 @@ def load_sweep(path: str | Path) -> Sweep:
     if not isinstance(raw_axes, dict):
         raise where.error(None, "no [axes] table (it needs at least layout and inference)")
     for key in raw_axes:
-        if key not in AXES:
-            raise where.error(key, f"unknown axis {key!r} (axes: {', '.join(AXES)})")
-    for key in REQUIRED_AXES:
+        if key not in ALL_AXES:
+            raise where.error(key, f"unknown axis {key!r} (axes: {', '.join(ALL_AXES)})")
+    modes = _axis(where, "mode", raw_axes["mode"]) if "mode" in raw_axes else ["hunt"]
+    for key in raw_axes:  # an axis a mode of the file does not have would play nothing
+        for mode in modes:
+            if key != "mode" and key not in MODE_AXES[mode]:
+                raise where.error(key, f"axis {key!r} is not an axis of {mode} cells ("
+                                  f"{mode} axes: {', '.join(MODE_AXES[mode])})")
+    for key in REQUIRED_AXES if "hunt" in modes else BUST_REQUIRED_AXES:
         if key not in raw_axes:
             raise where.error("axes", f"[axes] needs {key}")
-    defaults = {**_world_defaults(), "agent": DEFAULT_AGENT}
-    axes = {}
-    for name in AXES:
-        if name in raw_axes:
-            axes[name] = _axis(where, name, raw_axes[name])
-        else:
-            axes[name] = [defaults[name]]
+    given = {name: _axis(where, name, raw_axes[name]) for name in ALL_AXES
+             if name in raw_axes and name != "mode"}
+    defaults = {**_world_defaults(), **_advisor_defaults(), "agent": DEFAULT_AGENT,
+                "inference": "exact", "max_actions": MAX_ACTIONS}
+    grids = {}
+    for mode in modes:
+        mode_defaults = {**defaults, "sensor": BUST_SENSOR} if mode == "bust" else defaults
+        grids[mode] = {name: given[name] if name in given else [mode_defaults[name]]
+                       for name in MODE_AXES[mode]}
+    if "bust" in modes:
+        for sensor in grids["bust"]["sensor"]:
+            _check(where, "sensor", sensor, _colours)
+    layouts = list(given["layout"])
     # Loaded a second time (checked above): cheap, and the digest is of what a worker loads.
-    maps = {name: map_digest(load_layout(name).text) for name in axes["layout"]}
-    spec = {"games": games, "seeds": {"start": start, "count": count}, "axes": axes,
-            "maps": maps, "version": __version__}
+    maps = {name: map_digest(load_layout(name).text) for name in layouts}
+    spec: dict[str, Any] = {"games": games, "seeds": {"start": start, "count": count}}
+    if modes == ["hunt"]:  # a sweep of hunts: its spec (and key) as before bust mode
+        spec["axes"] = grids["hunt"]
+    else:
+        spec.update(axes={"mode": modes}, grids=grids)
+    spec.update(maps=maps, version=__version__)
     return Sweep(spec, elide_path(path))

@@ -161,7 +161,7 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
     ``out`` into ``plot_dir``; a one-line error when it supports none."""
     if fmt not in FORMATS:
         raise GhostbustersError(f"plot format {fmt!r}: choose from {', '.join(FORMATS)}")
-    combos = pooled(sweep, out, cells_fmt)
+    combos = [c for c in pooled(sweep, out, cells_fmt) if c.mode == "hunt"]  # bust: a table
     if not combos:
         raise GhostbustersError(f"--plots: no finished cells in {out}")
     varying = sweep.varying()
