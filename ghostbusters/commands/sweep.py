@@ -209,7 +209,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Play every cell of a sweep file's grid (maps x ghost models x sensors x "
                     "modules x agents x ... x blocks of seeds) and write one file of games per "
                     "cell, failures.csv and summary.csv (win rate, score and moves with 95% "
-                    "intervals) to --out. A cell's results depend on its settings and seeds "
+                    "intervals; with mode = \"bust\", compare --bust's probes, misses, score and "
+                    "finished share) to --out. A cell's results depend on its settings and seeds "
                     "alone, never on the executor, the workers or the order.")
     p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file (see docs/sweeps.md)")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="the folder of results")

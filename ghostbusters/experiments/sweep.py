@@ -11,8 +11,9 @@ The map of this module
   that fails comes back with its reason instead.
 - :func:`cell_done` -- a cell's file is there, whole, and holds this cell's spec and seeds
   (``--resume`` skips it).
-- :func:`summarise` -- per cell: games, wins and the win rate with its Wilson 95% interval,
-  the mean score with its normal 95% interval, the mean moves.
+- :func:`summarise` -- per cell (:func:`metrics`): games, wins and the win rate with its
+  Wilson 95% interval, the mean score with its normal 95% interval, the mean moves; a bust
+  cell's share finished (Wilson), mean probes and score (normal 95%) and misses.
 - :func:`pooled` -- the games of every combination of the axes, its blocks of seeds pooled
   (what the printed table and the plots show); :func:`pooled_row` its summary.
 
@@ -21,7 +22,8 @@ What ``--out DIR`` holds
 - ``sweep.json`` -- the sweep's canonical spec and its key: a different sweep in the same
   folder is refused unless ``--force`` (and ``--resume`` keeps the cells the two share, since
   a cell's file is named by its own spec's key).
-- ``cells/KEY.csv`` (or ``KEY.parquet``) -- one row per game: :data:`ROW_FIELDS`. Each is
+- ``cells/KEY.csv`` (or ``KEY.parquet``) -- one row per game: :data:`ROW_FIELDS` (a bust
+  cell's: :data:`BUST_ROW_FIELDS`, ``compare --bust``'s columns). Each is
   written whole or not at all (:mod:`ghostbusters.files`), so a sweep killed at any moment
   leaves only whole cells, and ``--resume`` redoes exactly the missing ones.
 - ``failures.csv`` -- the cells that failed and why (a refusal of the memory budget, a map

@@ -28,6 +28,11 @@ A sweep file::
     num_ghosts = [1, 2]
     max_moves = 300
 
+``mode = "bust"`` (the default: ``"hunt"``) makes the cells ``compare --bust``'s games: their
+axes are :data:`BUST_AXES` (``probe``, ``bust_at`` and ``max_actions`` in place of ``agent``
+and ``max_moves``); an axis that a mode of the file does not have is refused where it is
+written. A sweep of hunts alone has the spec, the cells and the keys it had before bust mode.
+
 Why a cell's results depend on its spec alone: the spec holds every setting of its games, the
 digest of its map's text, the package's version and its seeds (block ``r`` of ``seeds``
 plays ``start + r * games`` to ``start + (r + 1) * games - 1``), and each game draws from its
