@@ -587,3 +587,30 @@ def test_dask_local_cluster_gives_the_local_bust_tables(tmp_path, capsys):
     assert len(local) == 8 and cell_rows(tmp_path / "dask") == local
     assert ((tmp_path / "dask" / "summary.csv").read_text()
             == (tmp_path / "local" / "summary.csv").read_text())
+
+
+def test_a_failing_bust_cell_is_recorded_and_a_bust_sweep_has_no_plots(tmp_path, capsys):
+    # oneHunt has one ghost start: its cell of 2 ghosts fails on its worker, room's is played
+    path = write(tmp_path, "games = 2\n[axes]\nmode = 'bust'\nlayout = ['room', 'oneHunt']\n"
+                           "num_ghosts = 2\n")
+    out = tmp_path / "out"
+    assert sweep(path, out) == 1
+    with (out / "failures.csv").open(newline="") as f:
+        failures = list(csv.DictReader(f))
+    assert [(r["mode"], r["layout"], r["probe"]) for r in failures] == [("bust", "oneHunt", "info")]
+    assert "ghost start" in failures[0]["reason"]
+    assert len((out / "summary.csv").read_text().splitlines()) == 2  # the header and room's cell
+    capsys.readouterr()
+    pytest.importorskip("matplotlib")
+    assert sweep(path, out, "--resume", "--plots", str(tmp_path / "plots")) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1].startswith("ghostbusters: error: --plots: the plots are of hunt cells")
+    assert "Traceback" not in "".join(err) and not (tmp_path / "plots").exists()
+
+
+def test_failing_cells_of_a_sweep_of_hunts_and_busts_are_named_by_their_own_axes(tmp_path, capsys):
+    path = write(tmp_path, "games = 1\n[axes]\nmode = ['hunt', 'bust']\n"
+                           "layout = ['room', 'oneHunt']\ninference = 'exact'\nnum_ghosts = 2\n")
+    assert sweep(path, tmp_path / "out") == 1
+    failed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("failed:")]
+    assert [line.split()[2:4] for line in failed] == [["hunt", "oneHunt"], ["bust", "oneHunt"]]

@@ -190,7 +190,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             print(f"... and {len(rows) - MAX_PRINTED} more rows (every cell: "
                   f"{out / SUMMARY_FILE})")
     for cell, reason in result.failures:
-        print(f"failed: {cell.key[:12]} {' '.join(str(cell.spec[a]) for a in sweep.varying())}"
+        values = [cell.mode if a == "mode" else cell.spec[a] for a in sweep.varying()
+                  if a == "mode" or a in cell.spec]  # (a mode's own axes)
+        print(f"failed: {cell.key[:12]} {' '.join(str(v) for v in values)}"
               f" seed {cell.spec['first_seed']}: {reason}")
     print(f"wrote {SUMMARY_FILE}, failures.csv and cells/ to {out}")
     if args.plots is not None:

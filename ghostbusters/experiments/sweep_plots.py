@@ -161,9 +161,13 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
     ``out`` into ``plot_dir``; a one-line error when it supports none."""
     if fmt not in FORMATS:
         raise GhostbustersError(f"plot format {fmt!r}: choose from {', '.join(FORMATS)}")
-    combos = [c for c in pooled(sweep, out, cells_fmt) if c.mode == "hunt"]  # bust: a table
-    if not combos:
+    every = pooled(sweep, out, cells_fmt)
+    combos = [c for c in every if c.mode == "hunt"]  # bust cells: their table, no plots
+    if not every:
         raise GhostbustersError(f"--plots: no finished cells in {out}")
+    if not combos:
+        raise GhostbustersError("--plots: the plots are of hunt cells, and this sweep has none "
+                                "(its bust cells' table is summary.csv)")
     varying = sweep.varying()
     counts = [_particles(c.axes["inference"])[1] for c in combos]
     figures: list[tuple[str, Any]] = []
