@@ -573,6 +573,12 @@ def test_a_sweep_of_hunts_and_busts_keeps_the_hunt_cells_and_resumes(tmp_path, c
     assert sweep(path, out) == 0
     header = (out / "summary.csv").read_text().splitlines()[0].split(",")
     assert header[:2] == ["cell", "mode"] and {"win_rate", "probes_mean", "agent", "probe"} <= set(header)
+    assert len(header) == len(set(header))
+    with (out / "summary.csv").open(newline="") as f:
+        hunt, bust = csv.DictReader(f)
+    assert (hunt["mode"], hunt["agent"], hunt["probe"], hunt["probes_mean"]) == ("hunt", "greedy", "", "")
+    assert (bust["mode"], bust["agent"], bust["probe"], bust["win_rate"]) == ("bust", "", "info", "")
+    assert hunt["score_mean"] and bust["score_mean"]
     assert sweep(path, out, "--resume") == 0
     assert "played 0, kept 2, failed 0" in capsys.readouterr().out
 

@@ -83,6 +83,7 @@ BUST_ROW_FIELDS = ("cell", "mode", *BUST_AXES, "seed", "probes", "misses", "scor
 #: probes and score with their normal 95% intervals (``compare --bust``'s table), the misses.
 BUST_SUMMARY_METRICS = ("finished", "finished_lo", "finished_hi", "probes_mean", "probes_ci95",
                         "misses_mean", "score_mean", "score_ci95")
+#: A hunt summary row's columns after its cell, axes, first seed and games.
 HUNT_SUMMARY_METRICS = SUMMARY_FIELDS[len(AXES) + 3:]
 #: The most one cell's file may be (10^7 games of about 150 bytes).
 MAX_CELL_BYTES = 2 * 1024**3
@@ -110,8 +111,9 @@ def table_fields(modes: Sequence[str], tail: Sequence[str]) -> tuple[str, ...]:
 
 
 def summary_fields(modes: Sequence[str]) -> tuple[str, ...]:
-    metrics = [*(HUNT_SUMMARY_METRICS if "hunt" in modes else ()),
-               *(BUST_SUMMARY_METRICS if "bust" in modes else ())]
+    """The columns of ``summary.csv`` for cells of ``modes`` (the score's once for both)."""
+    metrics = dict.fromkeys([*(HUNT_SUMMARY_METRICS if "hunt" in modes else ()),
+                             *(BUST_SUMMARY_METRICS if "bust" in modes else ())])
     return table_fields(modes, ("first_seed", "games", *metrics))
 
 
