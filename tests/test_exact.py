@@ -15,7 +15,7 @@ from ghostbusters.evidence import Evidence
 from ghostbusters.game.agents import make_agent
 from ghostbusters.game.loop import Hunter, Listener, play_game
 from ghostbusters.inference.base import PerGhost
-from ghostbusters.inference.exact import ExactFilter, ExactInference
+from ghostbusters.inference.exact import ExactFilter, ExactInference, normalise_batch
 from ghostbusters.inference.guard import Guarded
 from ghostbusters.inference.spec import INFERENCE, make_inference
 from ghostbusters.models.ghosts import make_ghost_model
@@ -115,6 +115,40 @@ def test_impossible_evidence_resets_to_uniform_and_is_counted():
     assert np.allclose(b[np.arange(board.n) != board.pacman_start], 1 / (board.n - 1))
     module.observe(Evidence.hunt(board, sensor, 0, board.pacman_start, [10_000], [False]))
     assert module.resets == 2 and module.stats() == {"resets": 2}
+
+
+@pytest.mark.parametrize("games,ghosts", [(1, 1), (2, 4), (3, 4), (64, 4)])
+def test_normalise_resets_empty_and_nan_rows_at_every_batch_size(games, ghosts):
+    """A few rows are checked in Python and many by numpy's reduction: both reset a row with no
+    mass or a NaN, count it in its game, leave the skipped rows alone and normalise the rest."""
+    n = 6
+    beliefs = np.random.default_rng(games).random((games, ghosts, n))
+    expected = beliefs / beliefs.sum(axis=-1, keepdims=True)
+    beliefs[-1, 0] = 0.0
+    beliefs[0, -1, 2] = np.nan if (games, ghosts) != (1, 1) else 0.0
+    skip = np.zeros((games, ghosts), dtype=bool)
+    skip[-1, -1] = ghosts > 1
+    beliefs[-1, -1] = 0.0 if ghosts > 1 else beliefs[-1, -1]
+    reset_rows = []
+
+    def reset(rows):
+        reset_rows.append(rows.tolist())
+        return np.full((len(rows), n), 1.0 / n)
+
+    counts = normalise_batch(beliefs, reset, skip)
+    dead = {(games - 1, 0), (0, ghosts - 1)}
+    assert counts is not None and counts.sum() == len(dead)
+    assert counts.tolist() == [sum(1 for g, _ in dead if g == b) for b in range(games)]
+    for b, k in itertools.product(range(games), range(ghosts)):
+        if (b, k) in dead:
+            assert beliefs[b, k].tolist() == [1.0 / n] * n
+        elif skip[b, k]:
+            assert not beliefs[b, k].any()
+        else:
+            assert np.allclose(beliefs[b, k], expected[b, k], rtol=1e-15)
+    clean = np.random.default_rng(0).random((games, ghosts, n))
+    assert normalise_batch(clean, reset, None) is None
+    assert np.allclose(clean.sum(axis=-1), 1.0, rtol=1e-15)
 
 
 def test_capture_zeroes_the_row_and_the_rest_goes_on():

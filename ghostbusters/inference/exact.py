@@ -44,7 +44,7 @@ def normalise_batch(beliefs: np.ndarray, reset: Resets,
     total = beliefs.sum(axis=-1)
     if skip is not None:
         total[skip] = 1.0
-    if total.min() > 0:  # the usual case; NaN compares False and takes the slow path
+    if _all_positive(total):  # the usual case
         beliefs /= total[..., None]
         return None
     dead = ~(total > 0)
@@ -54,6 +54,17 @@ def normalise_batch(beliefs: np.ndarray, reset: Resets,
     beliefs /= total[..., None]
     counts: np.ndarray = dead.sum(axis=1)
     return counts
+
+
+def _all_positive(total: np.ndarray) -> bool:
+    """Whether every entry of ``total`` is > 0 (a NaN is not). A few entries (one game's
+    ghosts) are compared in Python: a numpy reduction's set-up costs more than the test."""
+    if total.size > 8:
+        return bool(total.min() > 0)
+    for t in total.ravel().tolist():
+        if not t > 0:
+            return False
+    return True
 
 
 def forward_step(table: Transition, padded: np.ndarray, ruled_out: tuple[int, ...]) -> np.ndarray:
@@ -140,7 +151,8 @@ class ExactFilter:
         padded = self.padded if rows is None else self.padded[rows]
         if not padded.shape[0]:  # no game to move (a batch of none, or no row chosen)
             return 0
-        seen = self._captures(captured, rows)
+        seen = self._captures(captured, rows) if captured is not None or self._any_captured \
+            else None
         beliefs = self.beliefs if rows is None else padded[..., : self.n]
         if rows is not None and seen is not None:
             beliefs[seen] = 0.0
@@ -150,10 +162,10 @@ class ExactFilter:
         else:
             for table, ghost_rows in self.groups:
                 beliefs[:, ghost_rows] = table.elapse_padded(padded[:, ghost_rows])
-        resets = self._count(normalise_batch(beliefs, reset, seen), rows)
+        resets = normalise_batch(beliefs, reset, seen)
         if rows is not None:
             self.padded[rows] = padded
-        return resets
+        return 0 if resets is None else self._count(resets, rows)
 
     def observe(self, likelihoods: np.ndarray, captured: np.ndarray | None, reset: Resets,
                 rows: np.ndarray | None = None) -> int:
@@ -162,19 +174,21 @@ class ExactFilter:
         the resets."""
         if not (self.size if rows is None else rows.size):  # no game to observe
             return 0
-        seen = self._captures(captured, rows)
+        seen = self._captures(captured, rows) if captured is not None or self._any_captured \
+            else None
         if rows is None:
-            self.beliefs *= likelihoods
-            return self._count(normalise_batch(self.beliefs, reset, seen), None)
-        beliefs = self.beliefs[rows]
-        beliefs *= likelihoods
-        resets = self._count(normalise_batch(beliefs, reset, seen), rows)
-        self.beliefs[rows] = beliefs
-        return resets
+            beliefs = self.beliefs
+            beliefs *= likelihoods
+        else:
+            beliefs = self.beliefs[rows]
+            beliefs *= likelihoods
+        resets = normalise_batch(beliefs, reset, seen)
+        if rows is not None:
+            self.beliefs[rows] = beliefs
+        return 0 if resets is None else self._count(resets, rows)
 
-    def _count(self, resets: np.ndarray | None, rows: np.ndarray | None) -> int:
-        if resets is None:
-            return 0
+    def _count(self, resets: np.ndarray, rows: np.ndarray | None) -> int:
+        """Add the ``resets`` of the games ``rows`` (all when None) to their counts."""
         if rows is None:
             self.resets += resets
         else:
@@ -218,14 +232,18 @@ class ExactInference(InferenceModule):
         self._shown.flags.writeable = False
 
     def observe(self, evidence: Evidence) -> None:
-        self.count_reset(self.filter.observe(
+        resets = self.filter.observe(
             evidence.likelihoods()[None], evidence.captured[None] if evidence.any_captured
-            else None, lambda games: evidence.uniform()[None]))
+            else None, lambda games: evidence.uniform()[None])
+        if resets:
+            self.count_reset(resets)
 
     def elapse(self, evidence: Evidence) -> None:
-        self.count_reset(self.filter.elapse(
+        resets = self.filter.elapse(
             (evidence.ruled_out_before,), evidence.captured[None] if evidence.any_captured
-            else None, lambda games: evidence.uniform()[None]))
+            else None, lambda games: evidence.uniform()[None])
+        if resets:
+            self.count_reset(resets)
 
     @property
     def beliefs(self) -> np.ndarray:
