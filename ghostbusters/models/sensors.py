@@ -120,14 +120,17 @@ class Sensor(ABC):
 
     def likelihoods(self, board: Board, readings: np.ndarray, at: int) -> np.ndarray:
         """(k, n): :meth:`likelihood` for ``k`` readings at once (a new, writeable array)."""
-        # The table by reading, its last row all 0: a reading never given reads that row.
-        table = self._likelihood_by_reading(board, False)
-        never = table.shape[0] - 1
+        table = self.table(board)
         readings = np.asarray(readings)
-        valid = (readings >= 0) & (readings < never)
-        if not valid.all():
-            readings = np.where(valid, readings, never)
-        like: np.ndarray = table[readings].take(board.manhattan(at, keep=False), axis=1)
+        valid = (readings >= 0) & (readings < table.shape[1])
+        distances = board.manhattan(at, keep=False)
+        # The readings' columns gathered as rows: no transposed copy of the table (32 MB on
+        # a million cells, where the filter itself holds 8 MB a ghost).
+        if valid.all():
+            rows: np.ndarray = table.T[readings].take(distances, axis=1)
+            return rows
+        like: np.ndarray = table.T[np.where(valid, readings, 0)].take(distances, axis=1)
+        like[~valid] = 0.0  # a reading the sensor never gives
         return like
 
     def cell_likelihood(self, board: Board, cells: np.ndarray, readings: np.ndarray | int,
