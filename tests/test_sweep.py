@@ -501,12 +501,61 @@ def test_plots_of_a_grid_with_nothing_to_plot_are_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "varies neither a particle count nor the agent" in err
 
 
-def test_the_sweep_benchmark_measures_a_cell_with_the_start_up_taken_out():
-    from ghostbusters.experiments.bench_sweep import TINY, per_cell
+def test_per_cell_cpu_counts_each_process_from_its_first_reading_to_its_last():
+    from ghostbusters.errors import GhostbustersError
+    from ghostbusters.experiments.bench_sweep import per_cell_cpu
 
-    rate, cpu = per_cell(TINY, 2, ())
-    # Two runs of 2 and 4 one-game cells: a cell costs far less CPU than an interpreter start.
-    assert rate > 0 and 0 < cpu < 1.0
+    # Two workers: 2 cells after the first one's first (1.5 s), 1 after the other's (1 s).
+    assert per_cell_cpu([[1.0, 1.5, 2.5], [0.0, 1.0]]) == (pytest.approx(2.5 / 3), 3)
+    # From the reading after the first two (a client hearing 2 workers' first cells).
+    assert per_cell_cpu([[0.0, 0.1, 0.3, 0.6, 1.0]], 2) == (pytest.approx(0.35), 2)
+    with pytest.raises(GhostbustersError, match="at least two cells per worker"):
+        per_cell_cpu([[1.0], [2.0]])
+
+
+def test_the_sweep_benchmark_meters_every_process_it_ran(tmp_path):
+    from ghostbusters.experiments.bench_sweep import TINY, measure, read_stamps
+
+    here = measure(TINY, 4, False)
+    # In process, one process: its clock per cell, from its first cell to its last, is the
+    # whole cost (no interpreter start: far less than a second); nothing else to add.
+    assert (here.cells, here.games, here.client_cpu) == (4, 4, 0.0)
+    assert 0 < here.cpu == here.worker_cpu < 1.0
+    pytest.importorskip("distributed")
+    dask = measure(TINY, 6, True)
+    assert (dask.cells, dask.games) == (6, 6)
+    assert dask.worker_cpu > 0 and dask.client_cpu > 0 and dask.cpu < 1.0
+    (tmp_path / "stamps-12.txt").write_text("0.5\n0.75\n")
+    assert read_stamps(tmp_path) == {12: [0.5, 0.75]}
+
+
+def cluster_settings(_item):
+    """What the worker this runs on was started with: its allocator setting, its profiler and
+    its event loop's tick (ms)."""
+    from distributed import get_worker
+
+    callbacks = get_worker().periodic_callbacks
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), "profile" in callbacks,
+            callbacks["tick"].callback_time)
+
+
+def test_the_sweeps_local_cluster_is_tuned_and_a_given_cluster_is_not(monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    from ghostbusters.experiments.sweep_executors import run_dask
+
+    # Restored after the test, even once a default cluster below has set it in os.environ.
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "")
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_")
+    ours = sorted(result for _, result in run_dask(cluster_settings, [0, 1], workers=2))
+    assert ours == [(None, False, 1000)] * 2
+    assert "MALLOC_TRIM_THRESHOLD_" not in os.environ
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # only for our cluster
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        given = [r for _, r in run_dask(cluster_settings, [0], scheduler=cluster.scheduler_address)]
+    assert given == [("65536", True, 20)]  # Dask's own defaults: a user's cluster is theirs
 
 
 # -- bust mode ------------------------------------------------------------------------------------

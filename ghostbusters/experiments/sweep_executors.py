@@ -37,6 +37,22 @@ CONNECT_SECONDS = 20
 #: How long :func:`check_scheduler` waits for the scheduler's port to accept (seconds).
 PROBE_SECONDS = 3.0
 EXTRA_HINT = "pip install 'ghostbusters[dask]' (dask and distributed)"
+#: Dask settings for the ``LocalCluster`` a sweep starts (never a cluster at ``--scheduler``),
+#: measured in docs/sweeps.md "Throughput". Dask's nanny starts workers with
+#: ``MALLOC_TRIM_THRESHOLD_=65536``, which also turns off glibc's sliding mmap threshold: every
+#: numpy array over 128 KiB is then a fresh mmap, its pages faulted in and zeroed each time
+#: (16,000 page faults a 100-game cell); unset, a worker allocates as any process does. The
+#: rest wake the event loops of the workers, the nannies and the scheduler less often: the
+#: profiler (no dashboard reads it), the loop-health tick (only for a warning), the host
+#: monitor (the dashboard's charts) and the memory monitor (10 a second, 2 will do: a cell's
+#: memory is checked against the budget before it runs).
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+}
 
 
 @dataclass(frozen=True)
@@ -156,9 +172,12 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
                 raise GhostbustersError(f"--scheduler {scheduler}: cannot reach a Dask "
                                         f"scheduler there ({exc})") from None
         else:
-            cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=processes,
-                dashboard_address=None, silence_logs=logging.ERROR))
+            import dask
+
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read as the workers start
+                cluster = stack.enter_context(distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=processes,
+                    dashboard_address=None, silence_logs=logging.ERROR))
             client = stack.enter_context(distributed.Client(cluster, set_as_default=False))
         threads = max(1, sum(client.nthreads().values()))
         todo = iter(range(len(items)))
