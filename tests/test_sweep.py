@@ -525,8 +525,9 @@ def test_the_sweep_benchmark_meters_every_process_it_ran(tmp_path):
     dask = measure(TINY, 6, True)
     assert (dask.cells, dask.games) == (6, 6)
     assert dask.worker_cpu > 0 and dask.client_cpu > 0 and dask.cpu < 1.0
-    (tmp_path / "stamps-12.txt").write_text("0.5\n0.75\n")
-    assert read_stamps(tmp_path) == {12: [0.5, 0.75]}
+    assert 0 < dask.task_cpu < dask.worker_cpu  # the worker's other threads count too
+    (tmp_path / "stamps-12.txt").write_text("0.5 0.25\n0.75 0.5\n")
+    assert read_stamps(tmp_path) == {12: [(0.5, 0.25), (0.75, 0.5)]}
 
 
 def cluster_settings(_item):

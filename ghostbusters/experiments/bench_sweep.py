@@ -80,17 +80,19 @@ STAMPS = "stamps-"
 
 def metered(play: Any, folder: str, spec: dict[str, Any], memory: int | None,
             copies: int) -> Any:
-    """``play``'s games of a cell, then this process's CPU clock appended to its own file in
-    ``folder`` (one line a cell: a few microseconds, beside a cell's milliseconds)."""
+    """``play``'s games of a cell, then this process's CPU clock and its thread's (the task's)
+    appended to the process's own file in ``folder`` (one line a cell: a few microseconds,
+    beside a cell's milliseconds)."""
     results = play(spec, memory, copies)
     with open(Path(folder) / f"{STAMPS}{os.getpid()}.txt", "a", encoding="utf-8") as f:
-        f.write(f"{time.process_time()!r}\n")
+        f.write(f"{time.process_time()!r} {time.thread_time()!r}\n")
     return results
 
 
-def read_stamps(folder: Path) -> dict[int, list[float]]:
-    """Each worker process's clock readings, in order, by its process id."""
-    return {int(p.stem[len(STAMPS):]): [float(x) for x in p.read_text("utf-8").split()]
+def read_stamps(folder: Path) -> dict[int, list[tuple[float, float]]]:
+    """Each worker process's readings (its clock, its task thread's), in order, by its id."""
+    return {int(p.stem[len(STAMPS):]): [(float(a), float(b)) for a, b in
+                                        (line.split() for line in p.read_text("utf-8").splitlines())]
             for p in sorted(folder.glob(f"{STAMPS}*.txt"))}
 
 
@@ -126,14 +128,16 @@ def child(play: Any, argv: list[str]) -> None:
 
 @dataclass(frozen=True)
 class Metered:
-    """A metered sweep: its seconds, cells and games, and a cell's CPU on its workers and in
-    the sweep's own process (both 0 for the latter in process: one process, counted once)."""
+    """A metered sweep: its seconds, cells and games, and a cell's CPU on its worker (of
+    which ``task_cpu`` in the thread that played it) and in the sweep's own process (0 in
+    process: one process, counted once)."""
 
     seconds: float
     cells: int
     games: int
     worker_cpu: float
     client_cpu: float
+    task_cpu: float
 
     @property
     def cpu(self) -> float:
@@ -162,11 +166,13 @@ def measure(grid: str, cells: int, dask: bool, workers: int | None = None) -> Me
         if done.returncode or not got or got["failed"]:
             raise GhostbustersError(f"the sweep benchmark failed: {done.stderr[-300:]}")
         stamped = read_stamps(stamps)
-        worker_cpu, _ = per_cell_cpu(list(stamped.values()))
+        worker_cpu, _ = per_cell_cpu([[a for a, _ in s] for s in stamped.values()])
+        task_cpu, _ = per_cell_cpu([[b for _, b in s] for s in stamped.values()])
         # The sweep's process: from the cell after every worker's first, to the last.
         client_cpu = (0.0 if not dask and workers == 1 else  # in process: counted once
                       per_cell_cpu([got["client"]], len(stamped))[0])
-        return Metered(got["seconds"], got["cells"], got["games"], worker_cpu, client_cpu)
+        return Metered(got["seconds"], got["cells"], got["games"], worker_cpu, client_cpu,
+                       task_cpu)
 
 
 def _load() -> str:
@@ -194,7 +200,7 @@ def overhead(quick: bool) -> tuple[float, str]:
     """The cluster's CPU overhead per 100-game cell, in %, and what it is made of: the median
     over rounds, each a sweep in process and one on Dask back to back (in alternating order),
     so that a change in the machine's load between them moves one round, not the figure."""
-    cells, rounds = (8, 1) if quick else (24, 5)
+    cells, rounds = (8, 1) if quick else (32, 7)
     readings = []
     for k in range(rounds):
         got = {on_dask: measure(HUNDRED, cells, on_dask) for on_dask in (k % 2 == 1, k % 2 == 0)}
@@ -202,10 +208,12 @@ def overhead(quick: bool) -> tuple[float, str]:
         readings.append((100 * (dask.cpu / local.cpu - 1), local, dask))
     value, local, dask = sorted(readings, key=lambda r: r[0])[len(readings) // 2]
     each = ", ".join(f"{r[0]:.1f}%" for r in readings)
-    return (value, f"median of {each}: {local.cpu:.4f} s CPU a cell in process; on Dask "
-            f"{dask.cpu:.4f} s = {dask.worker_cpu:.4f} s its worker + {dask.client_cpu:.4f} s "
-            f"client, scheduler and nannies; {local.games / local.seconds:.0f} and "
-            f"{dask.games / dask.seconds:.0f} games/s; {_load()}")
+    return (value, f"median of {each}: a cell {local.cpu * 1e3:.1f} ms CPU in process; on Dask "
+            f"{dask.cpu * 1e3:.1f} ms = its task's thread {dask.task_cpu * 1e3:.1f} + the rest of "
+            f"its worker {(dask.worker_cpu - dask.task_cpu) * 1e3:.1f} + the sweep's process "
+            f"(client, scheduler, nannies) {dask.client_cpu * 1e3:.1f}; "
+            f"{local.games / local.seconds:.0f} and {dask.games / dask.seconds:.0f} games/s; "
+            f"{_load()}")
 
 
 @benchmark("sweep, Dask LocalCluster(2) CPU overhead per cell, 100 games a cell", "%", 10)

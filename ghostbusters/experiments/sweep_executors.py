@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import itertools
 import logging
 import multiprocessing
 import socket
@@ -182,23 +183,25 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
         threads = max(1, sum(client.nthreads().values()))
         todo = iter(range(len(items)))
         pending: dict[str, int] = {}
-        finished = distributed.as_completed(loop=client.loop)
+        # Results gathered by the client's own loop (no round trip from this thread a result).
+        finished = distributed.as_completed(loop=client.loop, with_results=True,
+                                            raise_errors=False)
 
         def submit() -> None:
-            k = next(todo, None)
-            if k is not None:
-                future = client.submit(job, items[k], pure=False)
-                pending[future.key] = k
-                finished.add(future)
+            # A batch a graph: the scheduler takes one update for IN_FLIGHT items a worker.
+            ks = list(itertools.islice(todo, IN_FLIGHT * threads))
+            if ks:
+                futures = client.map(job, [items[k] for k in ks], pure=False)
+                pending.update((future.key, k) for future, k in zip(futures, ks))
+                finished.update(futures)
 
-        for _ in range(IN_FLIGHT * threads):
-            submit()
-        for future in finished:
+        submit()
+        for future, result in finished:
             k = pending.pop(future.key)
-            try:
-                result = future.result()
-            except Exception as exc:  # a worker the cluster lost, a task it gave up on
+            if future.status != "finished":  # a worker the cluster lost, a task it gave up on
+                exc = result[1] if isinstance(result, tuple) else result
                 result = Lost(f"the cluster lost it: {type(exc).__name__}: {exc}")
             future.release()
             yield k, result
-            submit()
+            if len(pending) <= threads:  # every worker still has one: top up
+                submit()
