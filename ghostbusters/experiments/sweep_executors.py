@@ -199,8 +199,8 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
         for future, result in finished:
             k = pending.pop(future.key)
             if future.status != "finished":  # a worker the cluster lost, a task it gave up on
-                exc = result[1] if isinstance(result, tuple) else result
-                result = Lost(f"the cluster lost it: {type(exc).__name__}: {exc}")
+                why = result[1] if isinstance(result, tuple) else result  # (type, error, tb)
+                result = Lost(f"the cluster lost it: {type(why).__name__}: {why}")
             future.release()
             yield k, result
             if len(pending) <= threads:  # every worker still has one: top up
