@@ -68,7 +68,8 @@ FAILURES_FILE = "failures.csv"
 FORMATS = ("csv", "parquet")
 #: A cell file's columns.
 #: ``seconds`` is the game's wall time in its batch (shared with the games beside it);
-#: ``cell_cpu`` the CPU seconds the whole cell took on its worker, the same in each row.
+#: ``cell_cpu`` the CPU seconds the whole cell took on its worker, the same in each row (the
+#: worker process's clock: on a Dask worker, its event loop's work during the cell too).
 ROW_FIELDS = ("cell", *AXES, "seed", "won", "score", "moves", "captured", "resets", "seconds",
               "cell_cpu")
 #: A summary row's columns.
