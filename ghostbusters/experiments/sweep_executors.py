@@ -3,7 +3,9 @@
 - :func:`run_local` -- ``job(item)`` for every item, here (one worker) or over ``workers``
   processes (``concurrent.futures``, spawned: clean interpreters).
 - :func:`run_dask` -- the same on a Dask cluster: the one at ``scheduler``, or a
-  ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it).
+  ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it), with
+  :data:`LOCAL_CLUSTER_CONFIG` (a cluster at ``scheduler`` is used as its owner set it up).
+  Items go to the scheduler a batch at a time, a graph per batch.
   ``dask`` and ``distributed`` are the optional ``[dask]`` extra, imported only here.
 - :func:`check_scheduler` -- a TCP scheduler address answers within :data:`PROBE_SECONDS`
   (asked before anything is written, so a wrong address is one line at once).
