@@ -47,7 +47,7 @@ from typing import Any
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.bench import benchmark
-from ghostbusters.files import write_text
+from ghostbusters.files import read_text, write_text
 
 #: Tiny cells: the executor's own cost per cell dominates.
 TINY = """\
@@ -84,6 +84,8 @@ def metered(play: Any, folder: str, spec: dict[str, Any], memory: int | None,
     appended to the process's own file in ``folder`` (one line a cell: a few microseconds,
     beside a cell's milliseconds)."""
     results = play(spec, memory, copies)
+    # A line appended to a scratch file in the bench's own temporary folder, not an atomic
+    # write: an fsync a cell would be in the measured time.
     with open(Path(folder) / f"{STAMPS}{os.getpid()}.txt", "a", encoding="utf-8") as f:
         f.write(f"{time.process_time()!r} {time.thread_time()!r}\n")
     return results
@@ -92,7 +94,8 @@ def metered(play: Any, folder: str, spec: dict[str, Any], memory: int | None,
 def read_stamps(folder: Path) -> dict[int, list[tuple[float, float]]]:
     """Each worker process's readings (its clock, its task thread's), in order, by its id."""
     return {int(p.stem[len(STAMPS):]): [(float(a), float(b)) for a, b in
-                                        (line.split() for line in p.read_text("utf-8").splitlines())]
+                                        (line.split() for line in
+                                         read_text(p, "the bench's readings").splitlines())]
             for p in sorted(folder.glob(f"{STAMPS}*.txt"))}
 
 
