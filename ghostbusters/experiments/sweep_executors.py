@@ -3,7 +3,9 @@
 - :func:`run_local` -- ``job(item)`` for every item, here (one worker) or over ``workers``
   processes (``concurrent.futures``, spawned: clean interpreters).
 - :func:`run_dask` -- the same on a Dask cluster: the one at ``scheduler``, or a
-  ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it).
+  ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it), with
+  :data:`LOCAL_CLUSTER_CONFIG` (a cluster at ``scheduler`` is used as its owner set it up).
+  Items go to the scheduler a batch at a time, a graph per batch.
   ``dask`` and ``distributed`` are the optional ``[dask]`` extra, imported only here.
 - :func:`check_scheduler` -- a TCP scheduler address answers within :data:`PROBE_SECONDS`
   (asked before anything is written, so a wrong address is one line at once).
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import itertools
 import logging
 import multiprocessing
 import socket
@@ -37,6 +40,22 @@ CONNECT_SECONDS = 20
 #: How long :func:`check_scheduler` waits for the scheduler's port to accept (seconds).
 PROBE_SECONDS = 3.0
 EXTRA_HINT = "pip install 'ghostbusters[dask]' (dask and distributed)"
+#: Dask settings for the ``LocalCluster`` a sweep starts (never a cluster at ``--scheduler``),
+#: measured in docs/sweeps.md "Throughput". Dask's nanny starts workers with
+#: ``MALLOC_TRIM_THRESHOLD_=65536``, which also turns off glibc's sliding mmap threshold: every
+#: numpy array over 128 KiB is then a fresh mmap, its pages faulted in and zeroed each time
+#: (16,000 page faults a 100-game cell); unset, a worker allocates as any process does. The
+#: rest wake the event loops of the workers, the nannies and the scheduler less often: the
+#: profiler (no dashboard reads it), the loop-health tick (only for a warning), the host
+#: monitor (the dashboard's charts) and the memory monitor (10 a second, 2 will do: a cell's
+#: memory is checked against the budget before it runs).
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+}
 
 
 @dataclass(frozen=True)
@@ -156,30 +175,35 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
                 raise GhostbustersError(f"--scheduler {scheduler}: cannot reach a Dask "
                                         f"scheduler there ({exc})") from None
         else:
-            cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=processes,
-                dashboard_address=None, silence_logs=logging.ERROR))
+            import dask
+
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read as the workers start
+                cluster = stack.enter_context(distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=processes,
+                    dashboard_address=None, silence_logs=logging.ERROR))
             client = stack.enter_context(distributed.Client(cluster, set_as_default=False))
         threads = max(1, sum(client.nthreads().values()))
         todo = iter(range(len(items)))
         pending: dict[str, int] = {}
-        finished = distributed.as_completed(loop=client.loop)
+        # Results gathered by the client's own loop (no round trip from this thread a result).
+        finished = distributed.as_completed(loop=client.loop, with_results=True,
+                                            raise_errors=False)
 
         def submit() -> None:
-            k = next(todo, None)
-            if k is not None:
-                future = client.submit(job, items[k], pure=False)
-                pending[future.key] = k
-                finished.add(future)
+            # A batch a graph: the scheduler takes one update for IN_FLIGHT items a worker.
+            ks = list(itertools.islice(todo, IN_FLIGHT * threads))
+            if ks:
+                futures = client.map(job, [items[k] for k in ks], pure=False)
+                pending.update((future.key, k) for future, k in zip(futures, ks))
+                finished.update(futures)
 
-        for _ in range(IN_FLIGHT * threads):
-            submit()
-        for future in finished:
+        submit()
+        for future, result in finished:
             k = pending.pop(future.key)
-            try:
-                result = future.result()
-            except Exception as exc:  # a worker the cluster lost, a task it gave up on
-                result = Lost(f"the cluster lost it: {type(exc).__name__}: {exc}")
+            if future.status != "finished":  # a worker the cluster lost, a task it gave up on
+                why = result[1] if isinstance(result, tuple) else result  # (type, error, tb)
+                result = Lost(f"the cluster lost it: {type(why).__name__}: {why}")
             future.release()
             yield k, result
-            submit()
+            if len(pending) <= threads:  # every worker still has one: top up
+                submit()
