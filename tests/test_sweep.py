@@ -326,6 +326,33 @@ def test_a_lost_dask_worker_is_recorded_and_resume_finishes_the_sweep(tmp_path, 
     assert cell_rows(out) == cell_rows(tmp_path / "whole")
 
 
+def square_or_kill_worker(x):
+    """``x * x``, except that 13 kills its Dask worker process."""
+    if x == 13:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return x * x
+
+
+def test_dask_tasks_of_several_items_lose_only_the_item_that_kills_its_worker():
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    from ghostbusters.experiments.sweep_executors import Lost, run_dask
+
+    # 40 items on 2 workers: tasks of 5 items. The tasks the dead worker held are played
+    # again an item a task, so only 13 and what that worker held beside it alone are lost.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None) as cluster:
+        results = list(run_dask(square_or_kill_worker, list(range(40)),
+                                scheduler=cluster.scheduler_address))
+    keys = [k for k, _ in results]
+    assert sorted(keys) == list(range(40))  # every item once
+    lost = {k for k, r in results if isinstance(r, Lost)}
+    assert 13 in lost and len(lost) <= 3
+    assert all(r == k * k for k, r in results if k not in lost)
+
+
 def test_wilson_interval_exact_values():
     low, high = wilson(0, 10)
     assert low == 0.0 and high == pytest.approx(0.27753, abs=1e-5)

@@ -5,7 +5,8 @@
 - :func:`run_dask` -- the same on a Dask cluster: the one at ``scheduler``, or a
   ``LocalCluster`` of ``workers`` workers started for the sweep (and stopped after it), with
   :data:`LOCAL_CLUSTER_CONFIG` (a cluster at ``scheduler`` is used as its owner set it up).
-  Items go to the scheduler a batch at a time, a graph per batch.
+  Items go to the scheduler a batch at a time, a graph per batch, up to :data:`PER_TASK`
+  items a task (:func:`play_each`).
   ``dask`` and ``distributed`` are the optional ``[dask]`` extra, imported only here.
 - :func:`check_scheduler` -- a TCP scheduler address answers within :data:`PROBE_SECONDS`
   (asked before anything is written, so a wrong address is one line at once).
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
-import itertools
+import functools
 import logging
 import multiprocessing
 import socket
@@ -35,6 +36,10 @@ from ghostbusters.errors import GhostbustersError
 
 #: Items in flight per worker: enough that no worker waits for the next, few enough to hold.
 IN_FLIGHT = 2
+#: The most items one Dask task plays. Dask's own cost a task (about 13 ms of CPU here,
+#: docs/sweeps.md "Throughput") is shared by them; a sweep still has several tasks a worker to
+#: balance, and a task the cluster loses is played again one item a task.
+PER_TASK = 8
 #: How long to wait for a Dask scheduler to answer (seconds).
 CONNECT_SECONDS = 20
 #: How long :func:`check_scheduler` waits for the scheduler's port to accept (seconds).
@@ -183,27 +188,41 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
                     dashboard_address=None, silence_logs=logging.ERROR))
             client = stack.enter_context(distributed.Client(cluster, set_as_default=False))
         threads = max(1, sum(client.nthreads().values()))
-        todo = iter(range(len(items)))
-        pending: dict[str, int] = {}
+        # Tasks of a few items each, at least 4 tasks a worker while there are items for them.
+        size = max(1, min(PER_TASK, len(items) // (4 * threads)))
+        todo = collections.deque(list(range(k, min(k + size, len(items))))
+                                 for k in range(0, len(items), size))
+        pending: dict[str, list[int]] = {}
         # Results gathered by the client's own loop (no round trip from this thread a result).
         finished = distributed.as_completed(loop=client.loop, with_results=True,
                                             raise_errors=False)
 
         def submit() -> None:
-            # A batch a graph: the scheduler takes one update for IN_FLIGHT items a worker.
-            ks = list(itertools.islice(todo, IN_FLIGHT * threads))
-            if ks:
-                futures = client.map(job, [items[k] for k in ks], pure=False)
-                pending.update((future.key, k) for future, k in zip(futures, ks))
+            # A batch a graph: the scheduler takes one update for IN_FLIGHT tasks a worker.
+            tasks = [todo.popleft() for _ in range(min(len(todo), IN_FLIGHT * threads))]
+            if tasks:
+                futures = client.map(functools.partial(play_each, job),
+                                     [[items[k] for k in ks] for ks in tasks], pure=False)
+                pending.update((future.key, ks) for future, ks in zip(futures, tasks))
                 finished.update(futures)
 
         submit()
-        for future, result in finished:
-            k = pending.pop(future.key)
-            if future.status != "finished":  # a worker the cluster lost, a task it gave up on
-                why = result[1] if isinstance(result, tuple) else result  # (type, error, tb)
-                result = Lost(f"the cluster lost it: {type(why).__name__}: {why}")
+        for future, results in finished:
+            ks = pending.pop(future.key)
+            done = future.status == "finished"
             future.release()
-            yield k, result
+            if not done:  # a worker the cluster lost, a task it gave up on
+                if len(ks) > 1:  # which item killed it is not known: each again, alone
+                    todo.extendleft([k] for k in reversed(ks))
+                else:
+                    why = results[1] if isinstance(results, tuple) else results  # (type, error, tb)
+                    yield ks[0], Lost(f"the cluster lost it: {type(why).__name__}: {why}")
+            else:
+                yield from zip(ks, results)
             if len(pending) <= threads:  # every worker still has one: top up
                 submit()
+
+
+def play_each(job: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    """``job`` of each of ``items``, in order: one Dask task of several items."""
+    return [job(item) for item in items]
