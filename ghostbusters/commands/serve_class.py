@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import socket
 import sys
 from collections.abc import Mapping
 from typing import Any
@@ -33,7 +32,7 @@ from ghostbusters.models.sensors import SENSORS
 
 
 def add_class_arguments(p: argparse.ArgumentParser) -> None:
-    from ghostbusters.web.class_store import DEFAULT_CLASS_DIR
+    from ghostbusters.web import DEFAULT_CLASS_DIR
 
     p.add_argument("--class", dest="class_name", metavar="NAME", default=None,
                    help="run a classroom: every student tab plays the class's game; prints a "
@@ -75,6 +74,8 @@ def class_options(args: argparse.Namespace, setup: Mapping[str, Any]) -> argpars
 
 def lan_address() -> str:
     """This machine's address on its network (what students type), or 127.0.0.1."""
+    import socket
+
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         probe.connect(("192.0.2.1", 9))  # a documentation address: nothing is sent

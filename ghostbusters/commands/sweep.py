@@ -29,9 +29,12 @@ from ghostbusters.cli import (
 from ghostbusters.commands.compare import parse_workers
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import check_input
-from ghostbusters.game.bust_batch import BustResult
 from ghostbusters.game.loop import GameResult
 from ghostbusters.world import World
+
+TYPE_CHECKING = False  # not typing's import: every command's start-up would load the bust games
+if TYPE_CHECKING:
+    from ghostbusters.game.bust_batch import BustResult
 
 #: Summary columns the printed table shows besides the axes that vary.
 #: The most rows printed (summary.csv has every cell).

@@ -2,7 +2,6 @@
 listeners, many games per call, and Pacman's agents."""
 
 from ghostbusters.game.agents import AGENTS, Agent, GreedyAgent, RandomAgent, StopAgent, make_agent
-from ghostbusters.game.batch import play_games
 from ghostbusters.game.loop import (
     GameResult,
     GameSession,
@@ -34,3 +33,13 @@ __all__ = [
     "play_games",
     "streams",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``play_games``, loaded when first asked for: many games per call (and the agents' batch
+    code it brings) is start-up time every command would pay otherwise."""
+    if name == "play_games":
+        from ghostbusters.game.batch import play_games
+
+        return play_games
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -21,3 +21,7 @@
 
 Nothing below this package imports it; it imports Starlette and uvicorn only when serving.
 """
+
+#: Where ``serve --class`` keeps its class files (a constant here, so that the command line's
+#: defaults do not load SQLite).
+DEFAULT_CLASS_DIR = "classes"

@@ -38,9 +38,8 @@ from ghostbusters import files
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import write_bytes
 from ghostbusters.values import elide_path
+from ghostbusters.web import DEFAULT_CLASS_DIR
 
-#: The default folder of class files (relative to the current folder).
-DEFAULT_CLASS_DIR = "classes"
 SUFFIX = ".sqlite3"
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 #: ``PRAGMA user_version`` of a class file this module writes.
