@@ -131,3 +131,19 @@ def test_observing_some_games_is_observing_them_in_the_whole_batch():
     np.testing.assert_array_equal(part.beliefs[rows], whole.beliefs[rows])
     others = np.setdiff1d(np.arange(b), rows)
     assert (part.beliefs[others] == 1.0 / world.board.n).all()
+
+
+@pytest.mark.parametrize("ghosts", range(1, 10))
+def test_won_is_every_ghost_captured_for_any_number_of_ghosts(ghosts):
+    """A row of flags read as one integer (1, 2, 4 or 8 ghosts) or column by column (others, or
+    a batch not laid out by rows): every game's answer is that all its ghosts are captured."""
+    rng = np.random.default_rng(ghosts)
+    hunts = Hunts(World.from_spec(f"open:8x8:{ghosts}", "random", "sonar"), 300,
+                  UniformBuffer(300, 8, 64))
+    cells = np.where(rng.random((300, ghosts)) < 0.7, -1, rng.integers(0, 20, (300, ghosts)))
+    cells[:3] = -1
+    for layout in (cells, np.asfortranarray(cells)):
+        hunts.ghosts = layout
+        expected = (layout < 0).all(axis=1)
+        assert expected[:3].all() and not expected.all()
+        assert hunts.won.tolist() == expected.tolist()

@@ -89,6 +89,11 @@ def world_stream(seed: int) -> np.random.Generator:
 
 Uniforms = GameUniforms | UniformBuffer
 _EVERY = slice(None)  # how a game's ghosts are indexed when every one is living
+#: A row of G captured flags read as one unsigned integer (numpy's True is the byte 1): every
+#: ghost captured is 0x01 in every byte. One comparison over the batch, where G column
+#: operations on a (B, G) array step through it with a stride.
+_ROW_WORDS = {g: (word, word(int("01" * g, 16)))
+              for g, word in ((1, np.uint8), (2, np.uint16), (4, np.uint32), (8, np.uint64))}
 
 
 class Hunts:
@@ -254,9 +259,14 @@ class Hunts:
     @property
     def won(self) -> np.ndarray:
         """(B,) every ghost captured."""
-        won = self.ghosts[:, 0] < 0
-        for k in range(1, self.ghosts.shape[1]):  # a few ghosts: cheaper than a reduction
-            won &= self.ghosts[:, k] < 0
+        dead = self.ghosts < 0
+        read = _ROW_WORDS.get(dead.shape[1])
+        if read is not None and dead.flags.c_contiguous:
+            won: np.ndarray = dead.view(read[0]).reshape(-1) == read[1]
+            return won
+        won = dead[:, 0].copy()
+        for k in range(1, dead.shape[1]):  # a few ghosts: cheaper than a reduction
+            won &= dead[:, k]
         return won
 
     @property
