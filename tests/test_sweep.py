@@ -528,6 +528,18 @@ def test_plots_of_a_grid_with_nothing_to_plot_are_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "varies neither a particle count nor the agent" in err
 
 
+def test_plots_of_a_sweep_of_hunts_and_busts_are_of_its_hunt_cells(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    text = ("games = 2\n[axes]\nmode = ['hunt', 'bust']\nlayout = 'oneHunt'\nnum_ghosts = 1\n"
+            "inference = ['exact', { module = 'particle', particles = [10, 50] }]\n")
+    path = write(tmp_path, text)
+    assert sweep(path, tmp_path / "out", "--plots", str(tmp_path / "plots")) == 0
+    printed = capsys.readouterr().out
+    assert f"wrote {tmp_path / 'plots' / 'score_vs_particles.png'}" in printed
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
+        "score_vs_particles.png", "time_vs_particles.png"]
+
+
 def test_per_cell_cpu_counts_each_process_from_its_first_reading_to_its_last():
     from ghostbusters.errors import GhostbustersError
     from ghostbusters.experiments.bench_sweep import per_cell_cpu

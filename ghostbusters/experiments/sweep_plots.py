@@ -21,7 +21,6 @@ needs the exact beliefs every turn, which a sweep does not keep.)
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 from typing import Any
 
@@ -31,14 +30,15 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.agent_compare import mean_ci
 from ghostbusters.experiments.plots import (
     COLOURS,
-    DPI,
     FIGSIZE,
     FORMATS,
     STYLE,
-    PlotsUnavailableError,
+    _plain_log_labels,
+    _save,
 )
+from ghostbusters.experiments.plots import _pyplot as pyplot
 from ghostbusters.experiments.sweep import Pooled, pooled
-from ghostbusters.experiments.sweep_grid import Sweep
+from ghostbusters.experiments.sweep_grid import MODE_AXES, Sweep
 from ghostbusters.inference.spec import ModuleSpec
 
 NAMES = ("score_vs_particles", "time_vs_particles", "agents")
@@ -51,19 +51,6 @@ def _particles(spec: str) -> tuple[str, int | None]:
     count = options.pop("particles", None)
     rest = ", ".join(f"{k}={v}" for k, v in sorted(options.items()))
     return parsed.name + (f" ({rest})" if rest else ""), count
-
-
-def pyplot() -> Any:
-    """matplotlib.pyplot on the Agg back end, or :class:`PlotsUnavailableError`."""
-    try:
-        import matplotlib
-    except ImportError:
-        raise PlotsUnavailableError("matplotlib is not installed, so no plots: "
-                                    "pip install 'ghostbusters[plots]'") from None
-    matplotlib.use("Agg")  # files only; never a window
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _band(values: np.ndarray) -> tuple[float, float]:
@@ -107,12 +94,7 @@ def _against_particles(plt: Any, combos: list[Pooled], others: list[str], field:
     ax.set_xscale("log")
     if log_y:
         ax.set_yscale("log")
-    from matplotlib import ticker
-
-    for axis in [ax.xaxis] + ([ax.yaxis] if log_y else []):
-        axis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
-        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _pos: f"{v:,.4g}"))
-        axis.set_minor_formatter(ticker.NullFormatter())
+    _plain_log_labels([ax.xaxis, ax.yaxis])
     ax.set_xlabel("particles")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
@@ -168,7 +150,7 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
     if not combos:
         raise GhostbustersError("--plots: the plots are of hunt cells, and this sweep has none "
                                 "(its bust cells' table is summary.csv)")
-    varying = sweep.varying()
+    varying = [a for a in sweep.varying() if a in MODE_AXES["hunt"]]  # the hunt cells' axes
     counts = [_particles(c.axes["inference"])[1] for c in combos]
     figures: list[tuple[str, Any]] = []
     plt = pyplot()
@@ -190,15 +172,5 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
                                               f"Agents' scores ({games})")))
     if not figures:
         raise GhostbustersError("--plots: the sweep varies neither a particle count nor the agent")
-    from ghostbusters.display.export import write_output
-
-    paths = []
-    metadata = {"png": {"Software": None}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
-    for name, fig in figures:
-        buffer = io.BytesIO()
-        # STYLE's tight box keeps a legend beside the axes; no date: the same sweep, the same file
-        with plt.rc_context({**STYLE, "svg.fonttype": "none", "pdf.fonttype": 42}):
-            fig.savefig(buffer, format=fmt, dpi=DPI, metadata=metadata[fmt])
-        plt.close(fig)
-        paths.append(write_output(plot_dir / f"{name}.{fmt}", buffer.getvalue(), force))
-    return paths
+    with plt.rc_context(STYLE):  # its tight box keeps a legend beside the axes
+        return [_save(plt, fig, plot_dir / f"{name}.{fmt}", fmt, force) for name, fig in figures]
