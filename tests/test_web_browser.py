@@ -211,3 +211,29 @@ def test_a_tab_smaller_than_the_frame_gets_the_board_refitted_to_it(browser, hun
                          "document.getElementById('board').height]")
     assert w == 600 and h == drawn(page)["size"][1] <= 700
     page.close()
+
+
+def test_side_buttons_and_sideways_scrolls_send_nothing_and_the_tab_plays_on(browser, hunt_url):
+    page = open_page(browser, hunt_url)
+    page.evaluate("""() => {
+        window.sent = [];
+        const send = WebSocket.prototype.send;
+        WebSocket.prototype.send = function (data) {
+            window.sent.push(JSON.parse(data));
+            return send.call(this, data);
+        };
+        const c = document.getElementById('board');
+        const at = { clientX: 100, clientY: 100, bubbles: true, cancelable: true };
+        for (const button of [3, 4]) {  // a mouse's back and forward buttons
+            c.dispatchEvent(new MouseEvent('mousedown', { ...at, button }));
+            window.dispatchEvent(new MouseEvent('mouseup', { ...at, button }));
+        }
+        c.dispatchEvent(new WheelEvent('wheel', { ...at, deltaX: 40, deltaY: 0 }));  // sideways
+    }""")
+    assert page.evaluate("window.sent") == []
+    page.evaluate("""() => document.getElementById('board').dispatchEvent(new WheelEvent('wheel',
+        { clientX: 100, clientY: 100, deltaY: -100, bubbles: true, cancelable: true }))""")
+    assert [(m["kind"], m["dy"]) for m in page.evaluate("window.sent")] == [("wheel", 1)]
+    page.keyboard.press("ArrowRight")
+    assert wait_drawn(page, 1)["turn"] == 1 and page.evaluate("window.ghostbusters.closed") is None
+    page.close()

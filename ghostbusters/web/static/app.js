@@ -176,6 +176,7 @@ document.addEventListener("keydown", (event) => {
 let held = 0;  // the button held down (pygame numbering), 0 if none
 let lastMove = 0;
 canvas.addEventListener("mousedown", (event) => {
+  if (event.button > 2) return;  // a mouse's back / forward buttons: the board has no use for them
   canvas.focus();
   held = event.button + 1;
   const [x, y] = canvasPos(event);
@@ -196,10 +197,17 @@ window.addEventListener("mouseup", (event) => {
   held = 0;
 });
 canvas.addEventListener("contextmenu", (event) => event.preventDefault());
+let wheel = 0;  // the scroll not yet sent, and when the last step went
+let lastWheel = 0;
 canvas.addEventListener("wheel", (event) => {
   event.preventDefault();
+  wheel += event.deltaY;  // a sideways scroll adds nothing
+  const now = performance.now();
+  if (wheel === 0 || now - lastWheel < 30) return;  // a trackpad's stream: a step each 30 ms
+  lastWheel = now;
   const [x, y] = canvasPos(event);
-  send({ kind: "wheel", x, y, dy: event.deltaY < 0 ? 1 : -1 });
+  send({ kind: "wheel", x, y, dy: wheel < 0 ? 1 : -1 });
+  wheel = 0;
 }, { passive: false });
 
 function room() {
