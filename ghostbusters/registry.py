@@ -206,7 +206,7 @@ def _same_target(a: Any, b: Any) -> bool:
     return False
 
 
-def _in_package(obj: Any) -> bool:
+def in_package(obj: Any) -> bool:
     """True for an object the package itself defines (it runs without the run-time guard)."""
     return str(getattr(obj, "__module__", "")).partition(".")[0] == "ghostbusters"
 
@@ -312,7 +312,7 @@ class Registry:
         entry = self._entries.get(key)
         if entry is None:
             return False
-        return isinstance(entry.target, str) or _in_package(entry.target)
+        return isinstance(entry.target, str) or in_package(entry.target)
 
     def __contains__(self, name: object) -> bool:
         if not isinstance(name, str):

@@ -183,12 +183,30 @@ class Careful(PlannerAgent):
     name = "careful"  # inherits both: acts on batches
 
 
+class Stubborn(PlannerAgent):
+    """A plug-in planner that rewrites ``plan`` alone: its batch is not the parent's."""
+
+    name = "stubborn"
+
+    def plan(self, pacman, beliefs):
+        return 0
+
+
 def test_which_agents_act_on_batches():
     assert acts_on_batches(GreedyAgent()) and acts_on_batches(Careful())
-    assert not acts_on_batches(Rewritten())
+    assert not acts_on_batches(Rewritten()) and not acts_on_batches(Stubborn())
     assert not acts_on_batches(make_agent("random"))
     for spec in ("planner", "lookahead", "clairvoyant"):
         assert acts_on_batches(make_agent(spec, allow_truth=True))
+
+
+def test_a_planner_that_rewrites_plan_plays_its_own_moves_in_a_batch():
+    world = World.from_spec("smallHunt", "clockwise", "sonar", num_ghosts=1, max_moves=20)
+    alone = [play_game(world, Hunter(make_inference("exact"), Stubborn()), seed=s).score
+             for s in range(3)]
+    batch = [r.score for r in play_games(world, lambda: make_inference("exact"), Stubborn,
+                                         range(3))]
+    assert batch == alone == [-20, -20, -20]  # it never moves
 
 
 def test_the_table_of_point_predictions_is_predict_of_each_point(monkeypatch):

@@ -39,7 +39,7 @@ from ghostbusters import kernels
 from ghostbusters.board import ALL_PAIRS_LIMIT
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.evidence import Evidence
-from ghostbusters.registry import Registry
+from ghostbusters.registry import Registry, in_package
 from ghostbusters.tables import frozen_copy
 from ghostbusters.world import World
 
@@ -51,6 +51,9 @@ class Agent(ABC):
     #: True only for evaluation bounds that are shown the true ghost cells
     #: (``act_with_truth``); the grader refuses them.
     sees_truth: ClassVar[bool] = False
+    #: More (one-game, batch) method pairs whose batch method the batch path calls in place of
+    #: the one-game method (a planner's ``plan`` / ``plan_batch``): see :func:`acts_on_batches`.
+    batch_pairs: ClassVar[tuple[tuple[str, str], ...]] = ()
 
     def reset(self, world: World, rng: np.random.Generator) -> None:
         """Start a new game in ``world``."""
@@ -94,8 +97,7 @@ def built_in(agent: Agent) -> bool:
     """True for an agent whose class is the package's own (plug-in files load under other
     module names): it reads the game's arrays as they are; any other gets sealed views. A
     wrapper (a timer, say) is judged by what it wraps (its ``unwrapped``)."""
-    inner = getattr(agent, "unwrapped", agent)
-    return type(inner).__module__.startswith("ghostbusters.")
+    return in_package(type(getattr(agent, "unwrapped", agent)))
 
 
 def sealed_view(evidence: Evidence, beliefs: np.ndarray) -> tuple[Evidence, np.ndarray]:
@@ -110,7 +112,8 @@ def acts_on_batches(agent: Agent) -> bool:
     """True when ``agent`` acts on a batch (:meth:`Agent.act_batch`, or
     :meth:`Agent.act_batch_with_truth` for one that sees the truth): the class that writes its
     one-game move writes the batch's too, or a subclass of it does (a subclass that rewrites
-    ``act`` alone plays game by game)."""
+    ``act`` alone plays game by game). The same holds for each of its :attr:`Agent.batch_pairs`
+    (a planner that rewrites ``plan`` alone plays game by game)."""
     one, many = (("act_with_truth", "act_batch_with_truth") if agent.sees_truth
                  else ("act", "act_batch"))
     mro = type(agent).__mro__
@@ -118,7 +121,8 @@ def acts_on_batches(agent: Agent) -> bool:
     def writer(name: str) -> int:
         return next((i for i, c in enumerate(mro) if name in c.__dict__), len(mro))
 
-    return writer(many) <= writer(one) < len(mro)
+    return writer(many) <= writer(one) < len(mro) and all(
+        writer(batch) <= writer(single) for single, batch in agent.batch_pairs)
 
 
 class StopAgent(Agent):

@@ -182,11 +182,6 @@ class BatchListener:
         """The game in slot ``b``, ``seeds[k]``, is over (before the slot takes another)."""
 
 
-def batchable_agent(agent: Agent) -> bool:
-    """True for an agent that acts on a whole batch (:func:`acts_on_batches`)."""
-    return acts_on_batches(agent)
-
-
 def play_games(world: World, make_inference: Callable[[], InferenceModule],
                make_agent: Callable[[], Agent], seeds: Sequence[int],
                batch: int = DEFAULT_BATCH,
@@ -208,7 +203,7 @@ def play_games(world: World, make_inference: Callable[[], InferenceModule],
         inference = ModuleSeats(world, size, make_inference)
     agent_probe = make_agent()
     agents: BatchAgent | AgentSeats
-    agents = (BatchAgent(agent_probe, world, size) if batchable_agent(agent_probe)
+    agents = (BatchAgent(agent_probe, world, size) if acts_on_batches(agent_probe)
               else AgentSeats(world, size, make_agent))
 
     per_game = (isinstance(inference, ModuleSeats) or isinstance(agents, AgentSeats)

@@ -321,6 +321,7 @@ class PlannerAgent(Agent):
     name = "planner"
     #: Plan with the pursuit table (False: always by the look-ahead distance).
     uses_pursuit = True
+    batch_pairs = (("plan", "plan_batch"),)
 
     def __init__(self, tour: float = 0, horizon: float = 2, info: float = 5) -> None:
         self.tour = bool(_whole(tour, "planner: tour", 0, 1))
