@@ -46,7 +46,7 @@ def test_class_path_is_name_dot_sqlite3_in_the_class_folder(tmp_path):
 def test_games_and_results_round_trip_and_resume(tmp_path):
     path = class_path("cs", tmp_path / "new" / "folder")  # missing folders are made
     with ClassStore(path) as store:
-        assert store.latest_game() is None
+        assert store.latest_game() is None and store.count() == 0
         first = store.add_game(11, {**SETUP, "not a setup key": 1})
         assert (first.number, first.seed, first.setup) == (1, 11, SETUP)
         store.add_result(1, "ann", "s1", _result(5, caught=2))
@@ -59,7 +59,7 @@ def test_games_and_results_round_trip_and_resume(tmp_path):
     with ClassStore(path, create=False) as store:
         assert store.latest_game() == second
         rows = store.results()
-        assert [r["student"] for r in rows] == ["ann", "bob", "cy"]
+        assert [r["student"] for r in rows] == ["ann", "bob", "cy"] and store.count() == 3
         assert [r["student"] for r in store.results(game=2)] == ["bob", "cy"]
         assert [(r["class_seed"], r["seed"]) for r in rows] == [(11, 11), (12, 12), (12, 13)]
     assert list(rows[0]) == list(CSV_COLUMNS)

@@ -203,6 +203,12 @@ class ClassStore:
                 "missed, ghosts, ended) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", values)
         return int(cursor.lastrowid or 0)
 
+    def count(self) -> int:
+        """How many games have finished (without reading them: the instructor page asks every
+        second)."""
+        with self._lock:
+            return int(self._db.execute("SELECT COUNT(*) FROM results").fetchone()[0])
+
     def results(self, game: int | None = None) -> list[dict[str, Any]]:
         """Every finished game (of the class's game ``game`` only, if given), oldest first, as
         :data:`CSV_COLUMNS` dicts."""

@@ -236,7 +236,7 @@ class Classroom:
                                            "caught", "missed", "ended")} for r in done],
             "histogram": {"caught": _histogram(r["caught"] for r in own),
                           "missed": _histogram(r["missed"] for r in own)},
-            "finished_all": len(self.store.results()),
+            "finished_all": self.store.count(),
         }
 
 
