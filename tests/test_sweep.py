@@ -526,6 +526,7 @@ def test_plots_of_a_grid_with_nothing_to_plot_are_one_line(tmp_path, capsys):
     assert sweep(path, tmp_path / "out", "--plots", str(tmp_path / "plots")) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "varies neither a particle count nor the agent" in err
+    assert not (tmp_path / "out").exists()  # said before a game is played
 
 
 def test_plots_of_a_sweep_of_hunts_and_busts_are_of_its_hunt_cells(tmp_path, capsys):

@@ -153,9 +153,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(check_input(args.sweep, "sweep file"))
     out = Path(args.out)
     if args.plots is not None:
-        from ghostbusters.experiments.sweep_plots import pyplot
+        from ghostbusters.experiments.sweep_plots import check_plottable, pyplot
 
-        pyplot()  # no matplotlib: said before the sweep, not after it
+        pyplot()  # no matplotlib, or nothing to plot: said before the sweep, not after it
+        check_plottable(sweep)
 
     from tqdm import tqdm
 

@@ -42,6 +42,9 @@ from ghostbusters.experiments.sweep_grid import MODE_AXES, Sweep
 from ghostbusters.inference.spec import ModuleSpec
 
 NAMES = ("score_vs_particles", "time_vs_particles", "agents")
+NO_HUNTS = ("--plots: the plots are of hunt cells, and this sweep has none (its bust cells' "
+            "table is summary.csv)")
+NOTHING = "--plots: the sweep varies neither a particle count nor the agent"
 
 
 def _particles(spec: str) -> tuple[str, int | None]:
@@ -51,6 +54,18 @@ def _particles(spec: str) -> tuple[str, int | None]:
     count = options.pop("particles", None)
     rest = ", ".join(f"{k}={v}" for k, v in sorted(options.items()))
     return parsed.name + (f" ({rest})" if rest else ""), count
+
+
+def check_plottable(sweep: Sweep) -> list[str]:
+    """The hunt cells' varying axes, or the one-line error of a grid with nothing to plot
+    (read from the sweep file: said before the sweep is played, not after)."""
+    hunt = sweep.grids().get("hunt")
+    if hunt is None:
+        raise GhostbustersError(NO_HUNTS)
+    varying = [a for a in sweep.varying() if a in MODE_AXES["hunt"]]
+    if "agent" not in varying and all(_particles(spec)[1] is None for spec in hunt["inference"]):
+        raise GhostbustersError(NOTHING)
+    return varying
 
 
 def _band(values: np.ndarray) -> tuple[float, float]:
@@ -143,14 +158,13 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
     ``out`` into ``plot_dir``; a one-line error when it supports none."""
     if fmt not in FORMATS:
         raise GhostbustersError(f"plot format {fmt!r}: choose from {', '.join(FORMATS)}")
+    varying = check_plottable(sweep)
     every = pooled(sweep, out, cells_fmt)
     combos = [c for c in every if c.mode == "hunt"]  # bust cells: their table, no plots
     if not every:
         raise GhostbustersError(f"--plots: no finished cells in {out}")
     if not combos:
-        raise GhostbustersError("--plots: the plots are of hunt cells, and this sweep has none "
-                                "(its bust cells' table is summary.csv)")
-    varying = [a for a in sweep.varying() if a in MODE_AXES["hunt"]]  # the hunt cells' axes
+        raise GhostbustersError(NO_HUNTS)
     counts = [_particles(c.axes["inference"])[1] for c in combos]
     figures: list[tuple[str, Any]] = []
     plt = pyplot()
@@ -171,6 +185,6 @@ def write_sweep_plots(sweep: Sweep, out: Path, plot_dir: Path, fmt: str = "png",
             figures.append((NAMES[2], _agents(plt, combos, others,
                                               f"Agents' scores ({games})")))
     if not figures:
-        raise GhostbustersError("--plots: the sweep varies neither a particle count nor the agent")
+        raise GhostbustersError(NOTHING)
     with plt.rc_context(STYLE):  # its tight box keeps a legend beside the axes
         return [_save(plt, fig, plot_dir / f"{name}.{fmt}", fmt, force) for name, fig in figures]
