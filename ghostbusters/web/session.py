@@ -66,11 +66,6 @@ class SessionsFullError(GhostbustersError):
     """No room for another session."""
 
 
-def frames_of(view: Any) -> list[Any]:
-    """The :class:`~ghostbusters.display.frame.Frame` of each of the view's panes, now."""
-    return list(view.frames()) if hasattr(view, "frames") else [view.frame()]
-
-
 def result_of(view: Any) -> dict[str, Any] | None:
     """How the view's game ended (``None``: it has not, or nothing ends there)."""
     match = getattr(view, "match", None)
@@ -208,7 +203,7 @@ class Session:
     def state(self) -> dict[str, Any]:
         """The page's JSON state now (see :mod:`~ghostbusters.web.protocol`)."""
         view = self.view
-        frames = frames_of(view)
+        frames = view.shown_frames()
         first = frames[0]
         result = result_of(view)
         return {"kind": "state", "view": view.name, "seed": seed_of(view),
