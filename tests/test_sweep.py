@@ -463,6 +463,13 @@ def test_a_worker_with_another_map_or_version_refuses_the_cell(tmp_path, capsys)
         play_cell({**cell.spec, "map": "0" * 64}, None, 1)
     with pytest.raises(GhostbustersError, match="the sweep 0.0.1: install the same version"):
         play_cell({**cell.spec, "version": "0.0.1"}, None, 1)
+    bust = load_sweep(write(tmp_path, "games = 1\n[axes]\nmode = 'bust'\nlayout = 'oneHunt'\n"
+                                      "num_ghosts = 1\n", "bust.toml")).cells()[0]
+    assert len(play_cell(bust.spec, None, 1)) == 1
+    with pytest.raises(GhostbustersError, match="not the one the sweep was planned with"):
+        play_cell({**bust.spec, "map": "0" * 64}, None, 1)
+    with pytest.raises(GhostbustersError, match="the sweep 0.0.1: install the same version"):
+        play_cell({**bust.spec, "version": "0.0.1"}, None, 1)
 
 
 def test_an_unreachable_scheduler_is_one_line_at_once_and_writes_nothing(tmp_path, capsys):

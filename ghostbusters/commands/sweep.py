@@ -64,6 +64,7 @@ def play_cell(spec: dict[str, Any], memory: int | None,
     ``copies`` cells at once on this machine)."""
     if memory is not None:
         budget.set_budget(memory)
+    _check_version(spec)
     if spec.get("mode", "hunt") == "bust":
         return play_bust_cell(spec, copies)
     args = argparse.Namespace(
@@ -71,7 +72,6 @@ def play_cell(spec: dict[str, Any], memory: int | None,
         num_ghosts=spec["num_ghosts"], max_moves=spec["max_moves"], agent=spec["agent"],
         inference=spec["inference"], particles=None, resampling=None,
         seed=spec["first_seed"], games=spec["games"], step_timeout=DEFAULT_STEP_TIMEOUT)
-    _check_version(spec)
     world = world_from_args(args)
     _check_map(spec, world)
     module = inference_spec(args)
@@ -94,7 +94,6 @@ def play_bust_cell(spec: dict[str, Any], copies: int) -> list[BustResult]:
     from ghostbusters.experiments.bust_compare import BustPlan, play_bust
     from ghostbusters.experiments.compare import map_chunks
 
-    _check_version(spec)
     world = World.from_spec(spec["layout"], spec["ghosts"], spec["sensor"], spec["num_ghosts"])
     _check_map(spec, world)
     inference = spec["inference"]
