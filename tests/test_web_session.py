@@ -207,3 +207,22 @@ def test_serve_on_port_0_prints_its_url_and_serves_the_page():
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+
+
+def test_a_session_that_ends_tells_the_observer_it_left():
+    """Quit (drop) or idle (reap): the observer hears ``on_leave`` once, for that token."""
+    from types import SimpleNamespace
+
+    from ghostbusters.web.session import SessionManager
+
+    left: list[str] = []
+    now = [0.0]
+    manager = SessionManager(lambda setup: None, idle_timeout=10,
+                             observer=SimpleNamespace(on_leave=left.append),
+                             clock=lambda: now[0])
+    for token, seen in (("quits", 0.0), ("idles", 0.0), ("stays", 15.0)):
+        manager.sessions[token] = SimpleNamespace(token=token, last_seen=seen)
+    assert manager.drop("quits").token == "quits" and manager.drop("quits") is None
+    now[0] = 20.0
+    assert [s.token for s in manager.reap()] == ["idles"]
+    assert left == ["quits", "idles"] and list(manager.sessions) == ["stays"]

@@ -116,7 +116,6 @@ def class_routes(room: Classroom) -> list[Any]:
         no = refused(request)
         if no is not None:
             return no
-        room.keep_only(request.app.state.server.manager.sessions)  # the idle ones are gone
         return JSONResponse(room.live(), headers=HEADERS)
 
     async def next_game(request: Request) -> Response:

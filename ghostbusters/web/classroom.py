@@ -5,7 +5,8 @@ The map of this module
 - :class:`Classroom` -- one class: its name, a join code (in the students' URL) and an
   instructor token (in the instructor's URL only), the current game (the instructor's choice
   of mode, map, ghosts, sensor and inference, and one seed for everyone), and the students by
-  session. It is the session manager's observer (``on_join``, ``on_turn``, ``on_game_end``)
+  session. It is the session manager's observer (``on_join``, ``on_turn``, ``on_game_end``,
+  ``on_leave``)
   and its ``setup_for`` (what a new session plays); each finished game is committed to the
   class's :class:`~ghostbusters.web.class_store.ClassStore` before the hook returns.
 - :meth:`Classroom.next_game` -- the instructor's "next game": a new game number, seed and
@@ -190,11 +191,6 @@ class Classroom:
     def on_leave(self, token: str) -> None:
         """The session ended (the idle timeout, or the player quit)."""
         self.students.pop(token, None)
-
-    def keep_only(self, tokens: Any) -> None:
-        """Forget the students whose session is not among ``tokens`` (the live ones)."""
-        for token in [t for t in self.students if t not in tokens]:
-            self.on_leave(token)
 
     # -- the instructor -------------------------------------------------------------------------
 

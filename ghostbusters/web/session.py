@@ -317,7 +317,11 @@ class SessionManager:
         self._call("on_join", session.token, session.name)
 
     def drop(self, token: str) -> Session | None:
-        return self.sessions.pop(token, None)
+        """Forget ``token``'s session (the player quit, or it was idle) and tell the observer."""
+        session = self.sessions.pop(token, None)
+        if session is not None:
+            self._call("on_leave", token)
+        return session
 
     def idle(self) -> list[Session]:
         """The sessions with no message for ``idle_timeout`` seconds."""
