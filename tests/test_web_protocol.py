@@ -218,6 +218,27 @@ def test_the_sessions_are_bounded_and_idle_ones_end():
             join(third)
 
 
+def test_a_newcomer_to_a_full_server_ends_the_idle_session_and_its_page_hears_why(monkeypatch):
+    from ghostbusters.web.app import Server
+
+    async def no_reaper(self):  # only the join ends idle sessions here
+        return None
+
+    monkeypatch.setattr(Server, "reap_forever", no_reaper)
+    settings = settings_from(args_for("--seed", "3"))
+    settings.max_sessions, settings.idle_timeout = 1, 0.2
+    app = create_app(settings)
+    with TestClient(app) as client, client.websocket_connect("/ws") as first:
+        idle = app.state.server.manager.find(join(first)[0]["token"])
+        time.sleep(0.4)
+        with client.websocket_connect("/ws") as second:
+            welcome, state = join(second)
+            assert state["turn"] == 0
+            assert idle.connection is None  # its page was told (not left open on a lost game)
+            assert json.loads(first.receive_text()) == {"kind": "bye", "reason": "idle for too long"}
+            assert list(app.state.server.manager.sessions) == [welcome["token"]]
+
+
 def test_quit_ends_the_session(app):
     with TestClient(app) as client, client.websocket_connect("/ws") as ws:
         welcome, _ = join(ws)

@@ -347,6 +347,8 @@ async def _join(server: Server, conn: Connection, hello: dict[str, Any]) -> Sess
     manager = server.manager
     session = manager.find(hello["token"])
     if session is None:
+        for idle in manager.reap():  # room for the newcomer; their pages are told and closed
+            await _end(idle, "idle for too long")
         try:
             token = manager.reserve()
         except SessionsFullError as exc:

@@ -294,9 +294,8 @@ class SessionManager:
         return secrets.token_urlsafe(18)
 
     def reserve(self) -> str:
-        """A token for a new session; :class:`SessionsFullError` if there is no room (after the
-        idle ones are ended)."""
-        self.reap()
+        """A token for a new session; :class:`SessionsFullError` if there is no room (the caller
+        ends the idle sessions first, with their pages: :meth:`reap`)."""
         if len(self.sessions) + self.pending >= self.max_sessions:
             raise SessionsFullError(f"the server is full ({self.max_sessions} sessions); try later")
         self.pending += 1
