@@ -18,7 +18,8 @@ Each learner steps ``--envs`` Hunt-v0 games through Stable-Baselines3's ``DummyV
 single env and its wrappers, with the same-step autoreset and terminal observation SB3's
 rollouts expect; the native vector env resets on the next step, Gymnasium's convention).
 Needs ``pip install torch stable-baselines3`` beside ``ghostbusters[gym]``; not part of CI
-(a test checks ``--help``, and a smoke run where SB3 is installed).
+(its tests check ``--help``, a bad observation and the refusal without SB3; the smoke run
+above is run by hand, where SB3 is installed).
 """
 
 from __future__ import annotations
