@@ -19,7 +19,7 @@ import traceback
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn
 
-from ghostbusters import __version__, budget, values
+from ghostbusters import __version__, allocator, budget, values
 from ghostbusters.board import Board, load_layout, shipped_layouts
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.files import (
@@ -415,9 +415,24 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from ghostbusters.experiments.bench import run_benchmarks
+    if args.against is None:
+        if args.pairs is not None or args.tolerance is not None:
+            raise GhostbustersError("--pairs and --tolerance compare with --against REV: give it")
+        from ghostbusters.experiments.bench import run_benchmarks
 
-    return run_benchmarks(quick=args.quick, only=args.only)
+        return run_benchmarks(quick=args.quick, only=args.only)
+    from ghostbusters.experiments import bench_against as ab
+
+    pairs = ab.DEFAULT_PAIRS if args.pairs is None else args.pairs
+    tolerance = ab.DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance / 100
+    before = ab.loadavg()
+    results, only_theirs, only_ours = ab.against(
+        args.against, pairs, args.only, args.quick,
+        progress=lambda line: print(f"bench: {line}", file=sys.stderr, flush=True))
+    text, code = ab.report(results, only_theirs, only_ours, label=args.against,
+                           tolerance=tolerance, load=(before, ab.loadavg()))
+    print(text)
+    return code
 
 
 def register_core(sub: argparse._SubParsersAction) -> None:
@@ -463,6 +478,14 @@ def register_core(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true",
                    help="fewer repetitions: indicative figures, marked '~', not a verdict")
     p.add_argument("--only", default=None, help="run only benchmarks whose name contains this")
+    p.add_argument("--against", metavar="REV", default=None,
+                   help="compare with git revision REV (a temporary worktree): each figure in a "
+                        "fresh process of each, in alternating pairs; exit 1 if one is slower "
+                        "than --tolerance")
+    p.add_argument("--pairs", type=positive_int, default=None,
+                   help="with --against: pairs of runs per figure (default 5)")
+    p.add_argument("--tolerance", type=positive_float, default=None, metavar="PCT",
+                   help="with --against: the slowdown in percent a figure may show (default 5)")
     p.set_defaults(handler=cmd_bench)
 
 
@@ -538,6 +561,7 @@ def _refuse_empty(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
+    allocator.raise_mmap_floor()  # first, while the heap is small (see the module docstring)
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:  # bare `ghostbusters`: the help, as a usage error
