@@ -45,6 +45,7 @@ from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments import fingerprint_workloads
 from ghostbusters.experiments.agent_compare import AgentComparison
 from ghostbusters.experiments.bust_compare import BustComparison
+from ghostbusters.experiments.checkouts import check_tree, checkout, child_env, commit_of, worktree_of
 from ghostbusters.experiments.compare import Comparison
 from ghostbusters.experiments.fingerprint_workloads import WORKLOADS, Workload
 from ghostbusters.files import read_text
@@ -53,28 +54,11 @@ from ghostbusters.files import read_text
 TIMING_KEYS = frozenset({"seconds", *Comparison.TIMING, *AgentComparison.TIMING,
                          *BustComparison.TIMING})
 
-#: The folder that holds this ``ghostbusters`` package (a checkout, for an editable install).
-PACKAGE_ROOT = Path(__file__).resolve().parents[2]
-
-
-def checkout() -> Path:
-    """This checkout: the package's own folder when it is a git checkout (an editable
-    install), else the git checkout the command runs in (a package installed from it, as
-    CI installs it), else the package's folder."""
-    if (PACKAGE_ROOT / ".git").exists():
-        return PACKAGE_ROOT
-    try:
-        top = Path(_git("rev-parse", "--show-toplevel", cwd=Path.cwd()))
-    except (GhostbustersError, OSError):
-        return PACKAGE_ROOT
-    return top if (top / "ghostbusters" / "__init__.py").is_file() else PACKAGE_ROOT
-
 FORMAT = 1
 FAILED = "failed"  # the start of an output's entry when its workload did not run
 
 # A child that runs one of the workload file's functions: file, function, arguments.
 _CALL = "import runpy, sys; runpy.run_path(sys.argv[1])[sys.argv[2]](*sys.argv[3:])"
-_WHERE = "import ghostbusters, os; print(os.path.realpath(ghostbusters.__file__))"
 
 
 def _strip(value):
@@ -114,29 +98,11 @@ def normalised(path: Path) -> bytes:
     return data
 
 
-def _child_env(tree: Path, extra: dict[str, str]) -> dict[str, str]:
-    """The environment of a child: ``tree``'s package, no display, only the workload's own
-    switches (a ``GHOSTBUSTERS_NUMBA`` of the caller's would change what is measured)."""
-    env = {k: v for k, v in os.environ.items() if k != "GHOSTBUSTERS_NUMBA"}
-    return {**env, "PYTHONPATH": str(tree), "SDL_VIDEODRIVER": "dummy",
-            "SDL_AUDIODRIVER": "dummy", "PYTHONHASHSEED": "0", **extra}
-
-
 def _command(work: Workload, folder: Path) -> list[str]:
     if work.cli:
         return [sys.executable, "-m", "ghostbusters", *work.cli]
     out = str(folder / work.outputs[0])
     return [sys.executable, "-c", _CALL, fingerprint_workloads.__file__, *work.call, out]
-
-
-def _check_tree(tree: Path) -> None:
-    """Fail unless a child with ``tree`` on its path imports that tree's package."""
-    where = subprocess.run([sys.executable, "-c", _WHERE], env=_child_env(tree, {}),
-                           cwd=tempfile.gettempdir(), capture_output=True, text=True)
-    expected = (tree / "ghostbusters" / "__init__.py").resolve()
-    if where.returncode != 0 or Path(where.stdout.strip()) != expected:
-        raise GhostbustersError(f"{tree} does not provide the ghostbusters package that a child "
-                                f"process imports (it got {where.stdout.strip() or 'none'})")
 
 
 def fingerprint(tree: Path | None = None, quick: bool = False, only: Sequence[str] | None = None,
@@ -151,7 +117,7 @@ def fingerprint(tree: Path | None = None, quick: bool = False, only: Sequence[st
     stderr>"``.
     """
     tree = checkout() if tree is None else tree
-    _check_tree(tree)
+    check_tree(tree)
     chosen = [w for w in WORKLOADS if (not quick or w.quick) and (only is None or w.name in only)]
     extra_args = extra_args or {}
     results: dict[str, dict[str, str]] = {}
@@ -161,7 +127,7 @@ def fingerprint(tree: Path | None = None, quick: bool = False, only: Sequence[st
         def one(work: Workload) -> None:
             start = time.perf_counter()
             command = _command(work, folder) + list(extra_args.get(work.name, ()))
-            done = subprocess.run(command, cwd=folder, env=_child_env(tree, work.env),
+            done = subprocess.run(command, cwd=folder, env=child_env(tree, work.env),
                                   capture_output=True, text=True)
             found = [sorted(folder.glob(pattern)) for pattern in work.outputs]
             if done.returncode != 0 or not all(found):
@@ -185,46 +151,16 @@ def fingerprint(tree: Path | None = None, quick: bool = False, only: Sequence[st
     return hashes
 
 
-def _git(*args: str, cwd: Path) -> str:
-    done = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise GhostbustersError((done.stderr.strip().splitlines() or ["git failed"])[-1])
-    return done.stdout.strip()
-
-
-def commit_of(tree: Path) -> str | None:
-    """The commit checked out at ``tree`` (None outside git); local changes are not in it."""
-    try:
-        return _git("rev-parse", "HEAD", cwd=tree)
-    except (GhostbustersError, OSError):
-        return None
-
-
 def against(rev: str, repo: Path | None = None, quick: bool = False, only: Sequence[str] | None = None,
             progress: Callable[[str], None] | None = None) -> tuple[dict[str, str], dict[str, str]]:
     """The fingerprints of ``rev`` (in a temporary detached worktree of ``repo``) and of
     ``repo`` as it is (``quick`` and ``only`` as :func:`fingerprint`); the worktree is removed
     even when a workload or git fails."""
     repo = checkout() if repo is None else repo
-    try:
-        _git("rev-parse", "--is-inside-work-tree", cwd=repo)
-    except (GhostbustersError, OSError):
-        raise GhostbustersError(f"{repo} is not a git checkout: --against needs one") from None
-    try:
-        commit = _git("rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}", cwd=repo)
-    except GhostbustersError:
-        raise GhostbustersError(f"unknown revision {rev!r} in {repo}") from None
-    with tempfile.TemporaryDirectory(prefix="ghostbusters-against-") as tmp:
-        tree = Path(tmp) / "tree"
-        _git("worktree", "add", "--detach", "--quiet", str(tree), commit, cwd=repo)
-        try:
-            if progress:
-                progress(f"{rev} ({commit[:12]}) in {tree}")
-            theirs = fingerprint(tree, quick=quick, only=only, progress=progress)
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=repo,
-                           capture_output=True)
-            subprocess.run(["git", "worktree", "prune"], cwd=repo, capture_output=True)
+    with worktree_of(rev, repo) as (tree, commit):
+        if progress:
+            progress(f"{rev} ({commit[:12]}) in {tree}")
+        theirs = fingerprint(tree, quick=quick, only=only, progress=progress)
     if progress:
         progress(f"this checkout ({repo})")
     return theirs, fingerprint(repo, quick=quick, only=only, progress=progress)
