@@ -42,6 +42,8 @@ def _fixed(name, value):
             log.write(f"{TAG} {name} {'quick' if quick else 'full'}\\n")
         if value == "fail":
             raise RuntimeError(f"{name} broke")
+        if value == "exit":
+            raise SystemExit(0)  # ends the child cleanly before it writes the figure
         return (value, "a note") if name.startswith("noted") else value
     return measure
 
@@ -125,14 +127,17 @@ def test_each_figure_runs_in_its_own_process_the_order_swapped_pair_by_pair(tmp_
 def test_a_figure_that_fails_is_reported_and_fails_the_comparison(tmp_path, log):
     theirs = _checkout(tmp_path / "a", "A", [["ok", "ms", False, 1.0],
                                               ["noted", "ms", False, 1.0],
-                                              ["broken", "ms", False, 1.0]])
+                                              ["broken", "ms", False, 1.0],
+                                              ["quits", "ms", False, 1.0]])
     ours = _checkout(tmp_path / "b", "B", [["ok", "ms", False, 1.0],
                                             ["noted", "ms", False, 0.5],
-                                            ["broken", "ms", False, "fail"]])
+                                            ["broken", "ms", False, "fail"],
+                                            ["quits", "ms", False, "exit"]])
     results, _, _ = ab.compare(theirs, ours, pairs=1)
     by_name = {r.figure.name: r for r in results}
     assert by_name["noted"].slowdown() == pytest.approx(0.5)  # a (value, note) figure
     assert by_name["broken"].ours == [None] and "broken broke" in by_name["broken"].error
+    assert by_name["quits"].ours == [None] and "no figure came back" in by_name["quits"].error
     text, code = ab.report(results, [], [])
     assert code == 1
     assert "failed: RuntimeError: broken broke" in text

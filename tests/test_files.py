@@ -489,6 +489,7 @@ def test_no_reader_is_left_outside_files_py():
     writes itself (a temporary MP4) and /proc are the only other reads."""
     root = Path(__file__).resolve().parent.parent / "ghostbusters"
     allowed = {"sandbox.py", "launch.py", "export.py", "starter.py", "fingerprint.py",
+               "checkouts.py",  # is this folder a git checkout with the package in it
                "files.py", "budget.py", "bundle.py"}  # /proc, its own outputs, its own files
     bad = []
     for path in root.rglob("*.py"):

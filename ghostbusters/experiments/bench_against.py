@@ -32,6 +32,7 @@ from tabulate import tabulate
 
 from ghostbusters.errors import GhostbustersError
 from ghostbusters.experiments.checkouts import check_tree, checkout, child_env, worktree_of
+from ghostbusters.files import read_text
 
 #: The default number of pairs, and the slowdown (a fraction) a figure may show.
 DEFAULT_PAIRS = 5
@@ -128,10 +129,12 @@ def measure(tree: Path, name: str, quick: bool = False) -> tuple[float | None, s
         out = Path(tmp) / "value.json"
         done = _run([sys.executable, "-c", _ONE, str(out), name, "quick" if quick else "full"],
                     tree)
-        if done.returncode != 0 or not out.is_file():
-            last = (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1]
-            return None, last
-        value = json.loads(out.read_text())["value"]
+        if done.returncode != 0:
+            return None, (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1]
+        try:
+            value = json.loads(read_text(out, "bench child's figure"))["value"]
+        except (GhostbustersError, ValueError, KeyError, TypeError) as exc:
+            return None, f"no figure came back: {exc}"
         return (None, "no value") if value is None else (float(value), "")
 
 
