@@ -15,11 +15,13 @@ than after another, for the same instructions.
 chunk. Either the block is mmapped, and freeing it raises both thresholds to its size, or it is
 taken from the top of the heap, which glibc does only when its threshold is already above it.
 Either way the mmap threshold ends at or above ``floor`` and stays dynamic: larger blocks freed
-later still raise it. A process whose ``MALLOC_*`` variables or ``mallopt`` fixed the thresholds
-keeps them (glibc then adjusts nothing on a free). Off glibc it does nothing.
+later still raise it. A process whose ``MALLOC_*`` variables (or ``GLIBC_TUNABLES``) fixed the
+thresholds keeps them: glibc then adjusts nothing on a free, and this does nothing. Nor does it
+off glibc.
 
 The command line calls it first thing (:func:`ghostbusters.cli.main`), as Dask's nanny sets the
-allocator for its workers. A program that drives the filters itself can call it the same way.
+allocator for its workers, and so does each worker of a sweep (its process pool's initializer,
+its Dask tasks). A program that drives the filters itself can call it the same way.
 """
 
 from __future__ import annotations
@@ -32,6 +34,12 @@ import os
 DEFAULT_FLOOR = 4 << 20
 #: glibc's cap on the dynamic threshold (64-bit): a freed block larger than this raises nothing.
 DYNAMIC_LIMIT = 32 << 20
+
+#: The settings under which glibc's thresholds are fixed, not dynamic (``mallopt(3)``).
+FIXING_VARIABLES = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC_TOP_PAD_",
+                    "MALLOC_MMAP_MAX_")
+FIXING_TUNABLES = ("glibc.malloc.mmap_threshold", "glibc.malloc.trim_threshold",
+                   "glibc.malloc.top_pad", "glibc.malloc.mmap_max")
 
 _raised = 0  # the largest floor this process has set
 
@@ -73,15 +81,23 @@ def mallinfo(libc: ctypes.CDLL) -> Mallinfo2 | None:
     return info
 
 
+def fixed_by_environment() -> bool:
+    """Whether this process's environment set glibc's thresholds (read at its start)."""
+    tunables = os.environ.get("GLIBC_TUNABLES", "")
+    return (any(os.environ.get(name) for name in FIXING_VARIABLES)
+            or any(f"{name}=" in tunables for name in FIXING_TUNABLES))
+
+
 def raise_mmap_floor(floor: int = DEFAULT_FLOOR) -> bool:
     """Put glibc's mmap threshold at ``floor`` bytes or above (see the module docstring).
 
-    Returns whether it did anything: ``False`` off glibc, when this process has already set a
-    floor as high, or when the heap's free space is so large that a block above it would be over
-    glibc's :data:`DYNAMIC_LIMIT` (the threshold is then left where it is).
+    Returns whether it did anything: ``False`` off glibc, when the environment fixed the
+    thresholds, when this process has already set a floor as high, or when the heap's free space
+    is so large that a block above it would be over glibc's :data:`DYNAMIC_LIMIT` (the threshold
+    is then left where it is).
     """
     global _raised
-    if floor <= _raised:
+    if floor <= _raised or fixed_by_environment():
         return False
     libc = glibc()
     if libc is None:

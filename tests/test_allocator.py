@@ -24,12 +24,12 @@ ROOT = Path(__file__).resolve().parents[1]
 MiB = 1 << 20
 
 
-def _child(code: str) -> dict:
-    """Run ``code`` in a fresh interpreter (no MALLOC_* variables); it prints one JSON object,
-    last."""
+def _child(code: str, **environ: str) -> dict:
+    """Run ``code`` in a fresh interpreter (no MALLOC_* variables but ``environ``'s); it prints
+    one JSON object, last."""
     env = {k: v for k, v in os.environ.items()
            if not k.startswith("MALLOC_") and k != "GLIBC_TUNABLES"}
-    env.update(PYTHONPATH=str(ROOT), SDL_VIDEODRIVER="dummy")
+    env.update(PYTHONPATH=str(ROOT), SDL_VIDEODRIVER="dummy", **environ)
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0, done.stderr
@@ -81,6 +81,19 @@ print(json.dumps(dict(free=free, raised=raised, beyond=mmapped(free + (16 << 10)
     assert out["free"] >= 6 * MiB
     assert out["raised"] is True
     assert out["beyond"] is False
+
+
+@pytest.mark.parametrize("environ", [{"MALLOC_TRIM_THRESHOLD_": "65536"},
+                                     {"GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=131072"}])
+def test_thresholds_the_environment_fixed_are_left_as_they_are(environ):
+    # As Dask's nanny starts its workers: glibc's thresholds are fixed, a free raises nothing,
+    # and the floor says it did nothing.
+    out = _child(PROBE + """
+raised = allocator.raise_mmap_floor(4 << 20)
+print(json.dumps(dict(fixed=allocator.fixed_by_environment(), raised=raised,
+                      under=mmapped(3 << 20), again=mmapped(2 << 20))))
+""", **environ)
+    assert out == dict(fixed=True, raised=False, under=True, again=True)
 
 
 def test_floors_beyond_glibcs_dynamic_limit_or_off_glibc_do_nothing(monkeypatch):

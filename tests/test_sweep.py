@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from ghostbusters import allocator
 from ghostbusters.cli import main
 from ghostbusters.commands.sweep import play_cell
 from ghostbusters.experiments.sweep import run_sweep, wilson
@@ -579,12 +580,14 @@ def test_the_sweep_benchmark_meters_every_process_it_ran(tmp_path):
 
 def cluster_settings(_item):
     """What the worker this runs on was started with: its allocator setting, its profiler and
-    its event loop's tick (ms)."""
+    its event loop's tick (ms), and the floor its tasks gave glibc's mmap threshold."""
     from distributed import get_worker
+
+    from ghostbusters import allocator
 
     callbacks = get_worker().periodic_callbacks
     return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), "profile" in callbacks,
-            callbacks["tick"].callback_time)
+            callbacks["tick"].callback_time, allocator._raised)
 
 
 def test_the_sweeps_local_cluster_is_tuned_and_a_given_cluster_is_not(monkeypatch):
@@ -597,13 +600,27 @@ def test_the_sweeps_local_cluster_is_tuned_and_a_given_cluster_is_not(monkeypatc
     monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "")
     monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_")
     ours = sorted(result for _, result in run_dask(cluster_settings, [0, 1], workers=2))
-    assert ours == [(None, False, 1000)] * 2
+    assert ours == [(None, False, 1000, allocator.DEFAULT_FLOOR)] * 2
     assert "MALLOC_TRIM_THRESHOLD_" not in os.environ
     assert dask.config.get("distributed.worker.profile.enabled") is True  # only for our cluster
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         given = [r for _, r in run_dask(cluster_settings, [0], scheduler=cluster.scheduler_address)]
-    assert given == [("65536", True, 20)]  # Dask's own defaults: a user's cluster is theirs
+    # Dask's own defaults: a user's cluster is theirs (its allocator's thresholds fixed).
+    assert given == [("65536", True, 20, 0)]
+
+
+def floor_in_worker(_item):
+    from ghostbusters import allocator
+
+    return allocator._raised
+
+
+def test_the_local_pools_workers_give_glibc_its_floor():
+    from ghostbusters.experiments.sweep_executors import run_local
+
+    results = [r for _, r in run_local(floor_in_worker, [0, 1, 2], workers=2)]
+    assert results == [allocator.DEFAULT_FLOOR] * 3
 
 
 # -- bust mode ------------------------------------------------------------------------------------

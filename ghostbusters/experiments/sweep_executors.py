@@ -32,6 +32,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+from ghostbusters import allocator
 from ghostbusters.errors import GhostbustersError
 
 #: Items in flight per worker: enough that no worker waits for the next, few enough to hold.
@@ -100,7 +101,8 @@ def _pool(job: Callable[[Any], Any], items: Sequence[Any], queue: collections.de
     flight) until it is empty or the pool breaks; returns the items in flight when it broke
     (none if it did not)."""
     # spawn: a clean interpreter per worker, safe whatever threads this process runs
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=allocator.raise_mmap_floor) as pool:
         pending: dict[Future[Any], int] = {}
 
         def fill() -> None:
@@ -225,4 +227,5 @@ def run_dask(job: Callable[[Any], Any], items: Sequence[Any], workers: int = 2,
 
 def play_each(job: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
     """``job`` of each of ``items``, in order: one Dask task of several items."""
+    allocator.raise_mmap_floor()  # once a worker process: later calls return at once
     return [job(item) for item in items]
