@@ -616,9 +616,15 @@ def floor_in_worker(_item):
     return allocator._raised
 
 
-def test_the_local_pools_workers_give_glibc_its_floor():
+def test_the_local_pools_workers_give_glibc_its_floor(monkeypatch):
     from ghostbusters.experiments.sweep_executors import run_local
 
+    # A LocalCluster started in this process (the Dask tests above) leaves its nanny's
+    # MALLOC_TRIM_THRESHOLD_ in os.environ: workers spawned under it keep glibc's fixed
+    # thresholds, and rightly set no floor.
+    for name in allocator.FIXING_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.delenv("GLIBC_TUNABLES", raising=False)
     results = [r for _, r in run_local(floor_in_worker, [0, 1, 2], workers=2)]
     assert results == [allocator.DEFAULT_FLOOR] * 3
 
